@@ -1,0 +1,67 @@
+"""Exceptions raised by symctl.
+
+Every input check raises a subclass of :class:`SymctlError` whose message names the
+offending field, the value received and what was expected.  They also subclass the
+matching built-in (``ValueError``, ``FileNotFoundError``) so generic handlers work.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "SymctlError",
+    "InputError",
+    "ShapeError",
+    "NonFiniteError",
+    "RobotNotFoundError",
+    "URDFError",
+    "UnsupportedJointError",
+    "InertiaError",
+    "CompareSpecError",
+    "CodegenError",
+]
+
+
+class SymctlError(Exception):
+    """Base class of every error symctl raises on purpose."""
+
+
+class InputError(SymctlError, ValueError):
+    """A user-supplied value is out of its admissible set."""
+
+    def __init__(self, field: str, value, expected: str):
+        self.field = field
+        self.value = value
+        self.expected = expected
+        super().__init__(f"{field}: got {value!r}, expected {expected}")
+
+
+class ShapeError(InputError):
+    """A vector or matrix has the wrong length or shape."""
+
+
+class NonFiniteError(InputError):
+    """A numeric input contains NaN or infinity."""
+
+
+class RobotNotFoundError(SymctlError, FileNotFoundError):
+    """A robot name is not shipped and is not an existing URDF path."""
+
+
+class URDFError(SymctlError, ValueError):
+    """A URDF file is malformed or describes something symctl cannot model."""
+
+
+class UnsupportedJointError(URDFError):
+    """A joint type symctl does not model (floating, planar, spherical, ...)."""
+
+
+class InertiaError(URDFError):
+    """A link has a non-physical mass or inertia tensor."""
+
+
+class CompareSpecError(SymctlError, ValueError):
+    """A hand-derived model specification is malformed."""
+
+
+class CodegenError(SymctlError, RuntimeError):
+    """C code generation or compilation failed."""

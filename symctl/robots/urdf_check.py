@@ -1,0 +1,159 @@
+"""Checks on the URDF text that Pinocchio's parser would accept silently or crash on.
+
+Pinocchio happily builds a model with negative masses or an indefinite inertia, and turns a
+``floating`` joint into a 7-coordinate free-flyer.  symctl models fixed-base chains and trees of
+revolute / continuous / prismatic joints with physically realisable bodies, so we refuse
+anything else here, naming the element at fault.
+"""
+
+from __future__ import annotations
+
+import warnings
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+
+from symctl.errors import InertiaError, RobotNotFoundError, UnsupportedJointError, URDFError
+
+__all__ = ["check_urdf", "SUPPORTED_JOINT_TYPES"]
+
+SUPPORTED_JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed")
+_UNSUPPORTED = ("floating", "planar", "spherical", "ball", "universal", "screw")
+
+# Relative slack for the eigenvalue / triangle-inequality checks: URDF files are written with
+# 6-8 significant digits, so an exactly-degenerate body (rod, point mass) can come out a hair
+# negative.
+_INERTIA_RTOL = 1e-9
+
+
+def _floats(text: str | None, n: int, where: str) -> np.ndarray:
+    try:
+        vals = np.array([float(t) for t in (text or "").split()])
+    except ValueError:
+        raise URDFError(f"{where}: expected {n} numbers, got {text!r}") from None
+    if vals.size != n:
+        raise URDFError(f"{where}: expected {n} numbers, got {text!r}")
+    if not np.all(np.isfinite(vals)):
+        raise URDFError(f"{where}: expected finite numbers, got {text!r}")
+    return vals
+
+
+def check_inertial(link_name: str, mass: float, inertia: np.ndarray) -> None:
+    """Raise :class:`InertiaError` unless (mass, inertia about the CoM) is physical.
+
+    Accepted: ``mass > 0`` (or ``mass == 0`` with a zero tensor: a massless link, which many
+    published URDFs write instead of omitting ``<inertial>``); a symmetric inertia tensor that is positive semi-definite and
+    satisfies the triangle inequalities ``Ixx + Iyy >= Izz`` (and permutations) of its
+    principal moments.  A zero tensor (point mass) is accepted; a rod (one zero principal
+    moment) is accepted.
+    """
+    if not np.isfinite(mass) or mass < 0.0 or (mass == 0.0 and np.any(inertia != 0.0)):
+        raise InertiaError(
+            f"link '{link_name}': <mass value> = {mass!r}"
+            + (" with a non-zero inertia tensor" if mass == 0.0 else "")
+            + ", expected a positive mass in kg (a massless link has mass 0 and zero inertia,"
+            " or no <inertial> element)"
+        )
+    if mass == 0.0:
+        return
+    eig = np.linalg.eigvalsh(inertia)
+    scale = max(float(np.max(np.abs(eig))), 1e-300)
+    if eig.min() < -_INERTIA_RTOL * scale:
+        raise InertiaError(
+            f"link '{link_name}': inertia tensor has eigenvalues {eig.tolist()}, expected a "
+            "positive semi-definite tensor"
+        )
+    a, b, c = eig
+    if a + b < c - _INERTIA_RTOL * scale:
+        raise InertiaError(
+            f"link '{link_name}': principal moments {eig.tolist()} violate the triangle "
+            "inequality I1 + I2 >= I3, expected a physically realisable body"
+        )
+
+
+def check_urdf(path: str | Path) -> ET.Element:
+    """Validate a URDF file and return its parsed XML root.
+
+    Raises
+    ------
+    RobotNotFoundError
+        The file does not exist.
+    URDFError
+        Malformed XML, no ``<robot>`` root, no movable joint.
+    UnsupportedJointError
+        A floating / planar / other joint type (the message names the joint).
+    InertiaError
+        A non-positive mass or a non-physical inertia tensor (names the link).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise RobotNotFoundError(f"URDF file '{path}' does not exist")
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as exc:
+        raise URDFError(f"URDF file '{path}': malformed XML ({exc})") from None
+    if root.tag != "robot":
+        raise URDFError(f"URDF file '{path}': root element is <{root.tag}>, expected <robot>")
+
+    movable = 0
+    for joint in root.findall("joint"):
+        name = joint.get("name", "?")
+        jtype = joint.get("type")
+        if jtype in _UNSUPPORTED or jtype not in SUPPORTED_JOINT_TYPES:
+            raise UnsupportedJointError(
+                f"joint '{name}': type '{jtype}' is not supported, expected one of "
+                f"{SUPPORTED_JOINT_TYPES} (symctl models fixed-base manipulators)"
+            )
+        if joint.find("mimic") is not None:
+            # Pinocchio's default: a mimic joint is an independent DoF.  Say so, loudly.
+            warnings.warn(
+                f"joint '{name}': <mimic> is ignored, the joint is modelled as an independent DoF "
+                "(as pinocchio.buildModelFromUrdf does by default)",
+                stacklevel=3,
+            )
+        if jtype != "fixed":
+            movable += 1
+            axis = joint.find("axis")
+            if axis is not None:
+                v = _floats(axis.get("xyz"), 3, f"joint '{name}' <axis xyz>")
+                if np.linalg.norm(v) == 0.0:
+                    raise URDFError(f"joint '{name}': <axis xyz> is the zero vector")
+    if movable == 0:
+        raise URDFError(
+            f"URDF file '{path}': no movable joint (revolute, continuous or prismatic) found"
+        )
+
+    for link in root.findall("link"):
+        inertial = link.find("inertial")
+        if inertial is None:
+            continue
+        lname = link.get("name", "?")
+        mass_el = inertial.find("mass")
+        if mass_el is None:
+            raise InertiaError(f"link '{lname}': <inertial> has no <mass>")
+        try:
+            mass = float(mass_el.get("value"))
+        except (TypeError, ValueError):
+            raise InertiaError(
+                f"link '{lname}': <mass value> = {mass_el.get('value')!r}, expected a number"
+            ) from None
+        in_el = inertial.find("inertia")
+        if in_el is None:
+            inertia = np.zeros((3, 3))
+        else:
+            try:
+                v = {k: float(in_el.get(k, "0")) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
+            except ValueError:
+                raise InertiaError(f"link '{lname}': <inertia> has a non-numeric entry") from None
+            inertia = np.array(
+                [
+                    [v["ixx"], v["ixy"], v["ixz"]],
+                    [v["ixy"], v["iyy"], v["iyz"]],
+                    [v["ixz"], v["iyz"], v["izz"]],
+                ]
+            )
+            if not np.all(np.isfinite(inertia)):
+                raise InertiaError(f"link '{lname}': <inertia> has a non-finite entry")
+        check_inertial(lname, mass, inertia)
+    return root
