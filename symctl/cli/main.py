@@ -1,0 +1,218 @@
+"""``symctl`` command line.
+
+Sub-commands::
+
+    symctl model NAME|PATH [--q Q ...] [--json]   joints, limits, masses, M and G at a configuration
+    symctl compare NAME [--json] [--samples N]    hand-derived model vs URDF model, term by term
+    symctl verify [NAME ...] [--samples N]        every function vs Pinocchio at random states
+    symctl report [--samples N]                   main job: summary + verification of all shipped robots
+    symctl export NAME --out DIR                  C code of all functions, compiled
+    symctl bench dynamics [--robots ...]          timing and graph-size benchmark
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+import numpy as np
+
+from symctl.errors import SymctlError
+
+__all__ = ["main"]
+
+
+def _robot(args):
+    from symctl.robots import load_robot
+
+    kw = {}
+    if getattr(args, "payload", None) is not None:
+        kw["payload"] = args.payload
+    if getattr(args, "no_armature", False):
+        kw["armature"] = False
+    return load_robot(args.robot, **kw)
+
+
+def model_summary(robot, q=None) -> dict:
+    q = np.zeros(robot.nq) if q is None else np.asarray(q, dtype=float)
+    return {
+        "name": robot.name,
+        "urdf": str(robot.urdf_path),
+        "nq": robot.nq,
+        "ee_frame": robot.ee_frame,
+        "joints": [
+            {"name": j.name, "type": t, "lower": j.lower, "upper": j.upper, "effort": j.effort_limit,
+             "velocity": j.velocity_limit, "damping": j.damping, "friction": j.friction, "armature": float(a),
+             "body_mass": float(b.mass)}
+            for j, t, a, b in zip(robot.tree.joints, robot.joint_types, robot.armature, robot.base_bodies)
+        ],
+        "payload_mass": robot.payload,
+        "total_mass": robot.total_mass,
+        "q": q.tolist(),
+        "M": np.asarray(robot.mass_matrix(q)).tolist(),
+        "G": np.asarray(robot.gravity(q)).ravel().tolist(),
+    }
+
+
+def _print_model(s: dict):
+    print(f"{s['name']}  ({s['urdf']})")
+    print(f"  nq = {s['nq']}, end-effector frame '{s['ee_frame']}', payload {s['payload_mass']:g} kg, "
+          f"total mass {s['total_mass']:.6g} kg")
+    print(f"  {'joint':<22} {'type':<10} {'lower':>9} {'upper':>9} {'effort':>8} {'damping':>9} "
+          f"{'armature':>9} {'mass':>9}")
+    for j in s["joints"]:
+        print(f"  {j['name']:<22} {j['type']:<10} {j['lower']:9.4g} {j['upper']:9.4g} {j['effort']:8.4g} "
+              f"{j['damping']:9.4g} {j['armature']:9.4g} {j['body_mass']:9.4g}")
+    np.set_printoptions(precision=5, suppress=True, linewidth=120)
+    print(f"  at q = {np.array(s['q'])}")
+    print("  M(q) =\n" + "\n".join("    " + line for line in str(np.array(s["M"])).splitlines()))
+    print(f"  G(q) = {np.array(s['G'])}")
+
+
+def cmd_model(args):
+    robot = _robot(args)
+    if args.q is not None and len(args.q) != robot.nq:
+        from symctl.errors import ShapeError
+
+        raise ShapeError("--q", args.q, f"{robot.nq} joint values for {robot.name}")
+    s = model_summary(robot, args.q)
+    print(json.dumps(s, indent=2)) if args.json else _print_model(s)
+    return 0
+
+
+def cmd_compare(args):
+    from symctl.compare import compare_model
+
+    rep = compare_model(args.robot, samples=args.samples, seed=args.seed, rtol=args.rtol)
+    if args.json:
+        print(json.dumps(rep.to_json_rows(), indent=2))
+    else:
+        print(rep.table())
+    return 1 if (args.strict and rep.disagreeing) else 0
+
+
+def _print_verify(robot, rows, samples):
+    print(f"{robot.name}: {samples} seeded random states vs Pinocchio {__import__('pinocchio').__version__}")
+    for r in rows:
+        print(f"  {r.function:<18} vs {r.reference:<40} max abs {r.max_abs_error:9.2e}  "
+              f"rel {r.max_rel_error:9.2e}  {'ok' if r.passed else 'FAIL'}")
+
+
+def cmd_verify(args):
+    from symctl.robots import SHIPPED, load_robot
+    from symctl.robots.verify import verify_robot
+
+    names = args.robots or list(SHIPPED)
+    bad = 0
+    for name in names:
+        robot = load_robot(name)
+        rows = verify_robot(robot, samples=args.samples, seed=args.seed)
+        _print_verify(robot, rows, args.samples)
+        bad += sum(not r.passed for r in rows)
+    return 1 if bad else 0
+
+
+def cmd_report(args):
+    from symctl.compare import available_specs, compare_model
+    from symctl.robots import SHIPPED, load_robot
+    from symctl.robots.verify import verify_robot
+
+    bad = 0
+    for name in SHIPPED:
+        robot = load_robot(name)
+        print("=" * 100)
+        _print_model(model_summary(robot))
+        print()
+        rows = verify_robot(robot, samples=args.samples, seed=args.seed)
+        _print_verify(robot, rows, args.samples)
+        bad += sum(not r.passed for r in rows)
+        if name in available_specs():
+            print()
+            print(compare_model(name, samples=200, seed=args.seed).table())
+    print("=" * 100)
+    print("verification vs Pinocchio:", "all functions agree" if bad == 0 else f"{bad} FAILURES")
+    return 1 if bad else 0
+
+
+def cmd_export(args):
+    from symctl.codegen import export_robot
+
+    robot = _robot(args)
+    man = export_robot(robot, args.out, compile=not args.no_compile)
+    print(f"wrote {args.out}/{man['library'][:-3]}.c/.h" + ("" if args.no_compile else f" and {man['library']}"))
+    for name, info in man["functions"].items():
+        print(f"  {info['symbol']}({', '.join(info['inputs'])}) -> {', '.join(info['outputs'])}")
+    return 0
+
+
+def cmd_bench(args):
+    from symctl.bench.dynamics import run_dynamics_bench
+
+    run_dynamics_bench(args.robots, n_states=args.states, repeats=args.repeats, markdown=args.markdown, seed=args.seed)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="symctl", description="symbolic robot models and controller comparison")
+    sub = p.add_subparsers(dest="cmd", required=True)
+
+    m = sub.add_parser("model", help="joints, limits, masses, M and G at a configuration")
+    m.add_argument("robot", help="shipped name, example-robot-data arm or URDF path")
+    m.add_argument("--q", type=float, nargs="+", help="configuration (default zeros)")
+    m.add_argument("--payload", type=float, help="payload mass in kg")
+    m.add_argument("--no-armature", action="store_true", help="rigid body without rotor inertia")
+    m.add_argument("--json", action="store_true")
+    m.set_defaults(func=cmd_model)
+
+    c = sub.add_parser("compare", help="compare a hand-derived model with the URDF model")
+    c.add_argument("robot", help="a shipped spec name (planar2dof, mico4dof) or a spec .toml path")
+    c.add_argument("--json", action="store_true")
+    c.add_argument("--samples", type=int, default=200)
+    c.add_argument("--seed", type=int, default=0)
+    c.add_argument("--rtol", type=float, default=1e-9)
+    c.add_argument("--strict", action="store_true", help="exit 1 if any term disagrees")
+    c.set_defaults(func=cmd_compare)
+
+    v = sub.add_parser("verify", help="verify functions against Pinocchio")
+    v.add_argument("robots", nargs="*")
+    v.add_argument("--samples", type=int, default=50)
+    v.add_argument("--seed", type=int, default=0)
+    v.set_defaults(func=cmd_verify)
+
+    r = sub.add_parser("report", help="summary and verification of every shipped robot")
+    r.add_argument("--samples", type=int, default=50)
+    r.add_argument("--seed", type=int, default=0)
+    r.set_defaults(func=cmd_report)
+
+    e = sub.add_parser("export", help="generate and compile C code")
+    e.add_argument("robot")
+    e.add_argument("--out", required=True)
+    e.add_argument("--payload", type=float)
+    e.add_argument("--no-armature", action="store_true")
+    e.add_argument("--no-compile", action="store_true")
+    e.set_defaults(func=cmd_export)
+
+    b = sub.add_parser("bench", help="benchmarks")
+    bsub = b.add_subparsers(dest="bench", required=True)
+    bd = bsub.add_parser("dynamics", help="mass_matrix / rnea / forward_dynamics timing vs Pinocchio")
+    bd.add_argument("--robots", nargs="+", default=["ur5", "panda", "puma560"])
+    bd.add_argument("--states", type=int, default=1000)
+    bd.add_argument("--repeats", type=int, default=5)
+    bd.add_argument("--seed", type=int, default=0)
+    bd.add_argument("--markdown", action="store_true", help="print a markdown table")
+    bd.set_defaults(func=cmd_bench)
+    return p
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except SymctlError as exc:
+        print(f"symctl: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

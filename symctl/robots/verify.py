@@ -1,0 +1,81 @@
+"""Numeric verification of a robot's symbolic functions against Pinocchio's C++ algorithms.
+
+This is the report the main job prints; the test-suite performs the same comparisons
+independently (``tests/test_dynamics_vs_pinocchio.py``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+
+__all__ = ["VerifyRow", "verify_robot", "random_states"]
+
+
+@dataclass(frozen=True)
+class VerifyRow:
+    function: str
+    reference: str
+    max_abs_error: float
+    max_rel_error: float
+    passed: bool
+
+
+def random_states(robot, samples: int, rng: np.random.Generator):
+    """(q, dq, ddq, tau) each (samples, n): q uniform within limits clipped to [-pi, pi]."""
+    lim = robot.position_limits
+    lo = np.where(np.isfinite(lim[:, 0]), np.maximum(lim[:, 0], -np.pi), -np.pi)
+    hi = np.where(np.isfinite(lim[:, 1]), np.minimum(lim[:, 1], np.pi), np.pi)
+    n = robot.nq
+    q = rng.uniform(lo, hi, size=(samples, n))
+    dq = rng.normal(scale=2.0, size=(samples, n))
+    ddq = rng.normal(scale=2.0, size=(samples, n))
+    tau = rng.normal(scale=5.0, size=(samples, n))
+    return q, dq, ddq, tau
+
+
+def _sym(M):
+    return np.triu(M) + np.triu(M, 1).T
+
+
+def verify_robot(robot, samples: int = 50, seed: int = 0, rtol: float = 1e-9) -> list[VerifyRow]:
+    """Compare every function with Pinocchio at ``samples`` seeded random states.
+
+    The relative error is ``max |ours - pinocchio| / max(1, max |pinocchio|)`` per function,
+    so it is absolute for small quantities and relative for large ones.
+    """
+    rng = np.random.default_rng(seed)
+    model = robot.pin_model
+    data = model.createData()
+    fid = model.getFrameId(robot.ee_frame)
+    Q, DQ, DDQ, TAU = random_states(robot, samples, rng)
+    acc = {}
+
+    def add(name, ref, ours, theirs):
+        ours = np.asarray(ours, dtype=float).reshape(np.shape(theirs))
+        err = float(np.max(np.abs(ours - theirs)))
+        scale = max(1.0, float(np.max(np.abs(theirs))))
+        a = acc.setdefault(name, [ref, 0.0, 0.0])
+        a[1] = max(a[1], err)
+        a[2] = max(a[2], err / scale)
+
+    for q, dq, ddq, tau in zip(Q, DQ, DDQ, TAU):
+        qp = robot.pin_q(q)
+        add("mass_matrix", "crba", robot.mass_matrix(q), _sym(pin.crba(model, data, qp)))
+        add("rnea", "rnea", robot.rnea(q, dq, ddq), pin.rnea(model, data, qp, dq, ddq))
+        add("gravity", "computeGeneralizedGravity", robot.gravity(q),
+            pin.computeGeneralizedGravity(model, data, qp))
+        add("coriolis (C dq)", "nonLinearEffects - G", ca.mtimes(robot.coriolis(q, dq), dq),
+            pin.nonLinearEffects(model, data, qp, dq) - pin.computeGeneralizedGravity(model, data, qp))
+        add("forward_dynamics", "aba", robot.forward_dynamics(q, dq, tau), pin.aba(model, data, qp, dq, tau))
+        pin.framesForwardKinematics(model, data, qp)
+        add("fk", "updateFramePlacements", robot.fk(q), data.oMf[fid].homogeneous)
+        pin.computeJointJacobians(model, data, qp)
+        add("jacobian", "getFrameJacobian(LOCAL_WORLD_ALIGNED)", robot.jacobian(q),
+            pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED))
+        F = model.damping * dq + model.friction * np.sign(dq)
+        add("friction", "damping dq + friction sign(dq)", robot.friction(dq), F)
+    return [VerifyRow(k, v[0], v[1], v[2], v[2] <= rtol) for k, v in acc.items()]
