@@ -1,0 +1,58 @@
+"""Command line and generated C code."""
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+from conftest import robot
+
+from symctl.cli.main import main
+from symctl.codegen import export_robot, load_compiled
+
+
+def test_model_json_reports_total_mass_and_matrices(capsys):
+    assert main(["model", "planar2dof", "--json", "--q", "0.1", "0.2"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert (s["nq"], len(s["M"]), round(s["total_mass"], 7)) == (2, 2, round(0.3929243 + 0.0944039 + 0.2, 7))
+
+
+def test_compare_json_rows_have_the_documented_fields(capsys):
+    assert main(["compare", "planar2dof", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert [set(r) for r in rows] == [{"term", "max_abs_error", "max_rel_error", "agrees"}] * 9
+
+
+def test_compare_strict_fails_on_disagreement():
+    assert main(["compare", "planar2dof", "--strict"]) == 1
+
+
+def test_cli_error_exit_code(capsys):
+    assert main(["model", "/no/such/file.urdf"]) == 2
+    assert "does not exist" in capsys.readouterr().err
+
+
+def test_model_wrong_q_length(capsys):
+    assert main(["model", "puma560", "--q", "0", "0"]) == 2
+
+
+def test_verify_passes_for_a_shipped_robot(capsys):
+    assert main(["verify", "mico4dof", "--samples", "5"]) == 0
+
+
+@pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None, reason="no C compiler")
+def test_exported_c_library_equals_symbolic_functions(tmp_path):
+    r = robot("kinova")
+    export_robot(r, tmp_path)
+    fs = load_compiled(tmp_path)
+    rng = np.random.default_rng(3)
+    q, dq, tau = rng.normal(size=(3, r.nq))
+    worst = max(float(np.max(np.abs(np.array(fs["forward_dynamics"](q, dq, tau)) - np.array(r.forward_dynamics(q, dq, tau))))),
+                float(np.max(np.abs(np.array(fs["mass_matrix"](q)) - np.array(r.mass_matrix(q))))),
+                float(np.max(np.abs(np.array(fs["jacobian"](q)) - np.array(r.jacobian(q))))))
+    assert worst < 1e-12
+
+
+def test_bench_smoke(capsys):
+    assert main(["bench", "dynamics", "--robots", "planar2dof", "--states", "20", "--repeats", "1"]) == 0
+    assert "mass_matrix" in capsys.readouterr().out

@@ -1,0 +1,127 @@
+"""Bad input raises symctl.errors exceptions that name what is wrong."""
+
+import numpy as np
+import pytest
+from conftest import robot
+
+import symctl
+from symctl import errors
+from symctl.compare import compare_model
+
+GOOD_LINK = """<link name="{name}"><inertial><origin xyz="0 0 0"/><mass value="{m}"/>
+<inertia ixx="{ixx}" ixy="0" ixz="0" iyy="{iyy}" iyz="0" izz="{izz}"/></inertial></link>"""
+
+
+def urdf(tmp_path, joint_type="revolute", m=1.0, ixx=0.1, iyy=0.1, izz=0.1, extra=""):
+    text = f"""<?xml version="1.0"?><robot name="t"><link name="base"/>
+{GOOD_LINK.format(name="arm", m=m, ixx=ixx, iyy=iyy, izz=izz)}
+<joint name="shoulder" type="{joint_type}"><parent link="base"/><child link="arm"/>
+<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>{extra}</robot>"""
+    p = tmp_path / "t.urdf"
+    p.write_text(text)
+    return p
+
+
+def test_good_minimal_urdf_loads(tmp_path):
+    assert symctl.load_robot(urdf(tmp_path)).nq == 1
+
+
+def test_missing_file_names_the_path(tmp_path):
+    with pytest.raises(errors.RobotNotFoundError, match="nope.urdf"):
+        symctl.load_robot(tmp_path / "nope.urdf")
+
+
+def test_unknown_robot_name_lists_choices():
+    with pytest.raises(errors.RobotNotFoundError, match="puma560"):
+        symctl.load_robot("no_such_robot")
+
+
+def test_malformed_xml(tmp_path):
+    p = tmp_path / "bad.urdf"
+    p.write_text("<robot name='x'><link name='a'></robot>")
+    with pytest.raises(errors.URDFError, match="malformed XML"):
+        symctl.load_robot(p)
+
+
+def test_no_movable_joint(tmp_path):
+    with pytest.raises(errors.URDFError, match="no movable joint"):
+        symctl.load_robot(urdf(tmp_path, joint_type="fixed"))
+
+
+@pytest.mark.parametrize("jtype", ["floating", "planar", "spherical"])
+def test_unsupported_joint_type_names_the_joint(tmp_path, jtype):
+    with pytest.raises(errors.UnsupportedJointError, match=f"joint 'shoulder': type '{jtype}'"):
+        symctl.load_robot(urdf(tmp_path, joint_type=jtype))
+
+
+@pytest.mark.parametrize("m", [-1.0, 0.0])
+def test_non_positive_mass_names_the_link(tmp_path, m):
+    with pytest.raises(errors.InertiaError, match="link 'arm'"):
+        symctl.load_robot(urdf(tmp_path, m=m))
+
+
+def test_indefinite_inertia_names_the_link(tmp_path):
+    with pytest.raises(errors.InertiaError, match="link 'arm'.*positive semi-definite"):
+        symctl.load_robot(urdf(tmp_path, ixx=-0.1))
+
+
+def test_inertia_violating_triangle_inequality(tmp_path):
+    with pytest.raises(errors.InertiaError, match="triangle inequality"):
+        symctl.load_robot(urdf(tmp_path, ixx=0.01, iyy=0.01, izz=1.0))
+
+
+def test_wrong_vector_length_names_the_input():
+    with pytest.raises(errors.ShapeError, match=r"mass_matrix\(q\)"):
+        robot("puma560").mass_matrix(np.zeros(5))
+
+
+def test_wrong_number_of_arguments():
+    with pytest.raises(errors.ShapeError, match="3 inputs"):
+        robot("puma560").rnea(np.zeros(6))
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+def test_non_finite_state_names_the_input(bad):
+    dq = np.zeros(6)
+    dq[2] = bad
+    with pytest.raises(errors.NonFiniteError, match=r"forward_dynamics\(dq\)"):
+        robot("puma560").forward_dynamics(np.zeros(6), dq, np.zeros(6))
+
+
+def test_symbolic_calls_are_not_checked():
+    import casadi as ca
+
+    assert robot("planar2dof").mass_matrix(ca.SX.sym("q", 2)).shape == (2, 2)
+
+
+@pytest.mark.parametrize("kw, field", [({"payload": -1.0}, "payload"), ({"armature": [1.0, 2.0]}, "armature"),
+                                       ({"gravity": [0, 9.81]}, "gravity"), ({"ee_frame": "nope"}, "ee_frame")])
+def test_bad_load_options_name_the_field(kw, field):
+    with pytest.raises(errors.InputError, match=field):
+        symctl.load_robot("mico4dof", **kw)
+
+
+def test_bad_friction_smoothing():
+    with pytest.raises(errors.InputError, match="smooth"):
+        robot("planar2dof").friction_function(smooth=-1.0)
+
+
+def test_compare_spec_refuses_code(tmp_path):
+    p = tmp_path / "evil.toml"
+    p.write_text('robot = "planar2dof"\n[terms.M11]\nexpr = "__import__(\'os\').system(\'true\')"\nreference = "M[0,0]"\n')
+    with pytest.raises(errors.CompareSpecError, match="not allowed"):
+        compare_model(p)
+
+
+def test_compare_spec_unknown_symbol(tmp_path):
+    p = tmp_path / "s.toml"
+    p.write_text('robot = "planar2dof"\n[terms.M11]\nexpr = "m9 * cos(q2)"\nreference = "M[0,0]"\n')
+    with pytest.raises(errors.CompareSpecError, match="unknown symbol 'm9'"):
+        compare_model(p)
+
+
+def test_compare_spec_bad_reference(tmp_path):
+    p = tmp_path / "s.toml"
+    p.write_text('robot = "planar2dof"\n[terms.M11]\nexpr = "1"\nreference = "M[5,0]"\n')
+    with pytest.raises(errors.CompareSpecError, match="out of range"):
+        compare_model(p)
