@@ -1,0 +1,27 @@
+# The two commands of the README.  Each creates .venv on first use (fresh machine) and
+# reinstalls when pyproject.toml or constraints.txt change.
+PYTHON ?= python3
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+
+.PHONY: report test bench clean-venv
+
+$(VENV)/.installed: pyproject.toml constraints.txt
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	# CPU build of torch first, pinned (a bare 'torch' would pull a multi-GB CUDA build)
+	$(BIN)/pip install --quiet torch==2.13.0
+	$(BIN)/pip install --quiet -c constraints.txt -e ".[test]"
+	touch $@
+
+report: $(VENV)/.installed   ## main job: model summary + verification of every shipped robot
+	$(BIN)/symctl report
+
+test: $(VENV)/.installed     ## the test-suite (what CI runs)
+	$(BIN)/python -m pytest -n 2
+
+bench: $(VENV)/.installed
+	$(BIN)/symctl bench dynamics --markdown
+
+clean-venv:
+	rm -rf $(VENV)
