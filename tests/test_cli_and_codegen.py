@@ -56,3 +56,10 @@ def test_exported_c_library_equals_symbolic_functions(tmp_path):
 def test_bench_smoke(capsys):
     assert main(["bench", "dynamics", "--robots", "planar2dof", "--states", "20", "--repeats", "1"]) == 0
     assert "mass_matrix" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("fn", ["mass_matrix", "jacobian", "fk", "coriolis"])
+def test_outputs_are_dense_for_a_fixed_c_layout(fn):
+    # scara3dof has structurally zero couplings (prismatic z vs the planar joints)
+    f = getattr(robot("scara3dof"), fn)
+    assert f.sparsity_out(0).is_dense()

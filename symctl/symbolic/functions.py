@@ -120,7 +120,8 @@ class RobotFunctions:
             in_names = [self._name_of(s) for s in ins]
             out = build(self.bodies(parametric))
             fname = name + ("_p" if parametric else "")
-            f = ca.Function(fname, ins, [out], in_names, [_OUT_NAMES[name]], _OPTS)
+            # dense outputs: a fixed column-major layout for generated C and numpy users
+            f = ca.Function(fname, ins, [ca.densify(out)], in_names, [_OUT_NAMES[name]], _OPTS)
             self._cache[key] = CheckedFunction(f)
         return self._cache[key]
 
@@ -164,7 +165,7 @@ class RobotFunctions:
         key = ("friction", smooth)
         if key not in self._cache:
             f = ca.Function("friction" if smooth is None else "friction_smooth", [self.dq],
-                            [friction_torque(self.tree, self.dq, smooth)], ["dq"], ["F"], _OPTS)
+                            [ca.densify(friction_torque(self.tree, self.dq, smooth))], ["dq"], ["F"], _OPTS)
             self._cache[key] = CheckedFunction(f)
         return self._cache[key]
 
@@ -173,7 +174,7 @@ class RobotFunctions:
         key = ("fk", fr.name)
         if key not in self._cache:
             T = homogeneous(frame_pose(self.tree, self.q, fr))
-            self._cache[key] = CheckedFunction(ca.Function("fk", [self.q], [T], ["q"], ["T"], _OPTS))
+            self._cache[key] = CheckedFunction(ca.Function("fk", [self.q], [ca.densify(T)], ["q"], ["T"], _OPTS))
         return self._cache[key]
 
     def jacobian(self, frame=None):
@@ -181,7 +182,7 @@ class RobotFunctions:
         key = ("jacobian", fr.name)
         if key not in self._cache:
             J = frame_jacobian(self.tree, self.q, fr)
-            self._cache[key] = CheckedFunction(ca.Function("jacobian", [self.q], [J], ["q"], ["J"], _OPTS))
+            self._cache[key] = CheckedFunction(ca.Function("jacobian", [self.q], [ca.densify(J)], ["q"], ["J"], _OPTS))
         return self._cache[key]
 
 
