@@ -1,0 +1,165 @@
+"""Zero-copy native evaluation of CasADi functions over a batch: codegen + gcc + ctypes.
+
+CasADi 3.8's Python layer converts numpy arrays to ``DM`` (and back) at roughly 0.1 us per
+element, which for a batch of 1000 runs costs more than evaluating the dynamics.  For hot loops
+(simulation, tuning) we generate C for ``f.map(B)``, compile it once (cached by the hash of the C
+source) and call it through :mod:`ctypes` on numpy buffers directly.
+
+Layout: a batch argument is a C-contiguous numpy array of shape ``(B, rows)`` (or ``(B, rows,
+cols)`` in column-major inner order, see :func:`BatchFunction.__call__`).  Its memory is exactly
+CasADi's column-major ``rows x (cols * B)`` matrix, so no copy is made.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from symctl.errors import CodegenError, ShapeError
+
+from .export import compile_c
+
+__all__ = ["BatchFunction", "native_available", "cache_dir", "as_matrices"]
+
+
+def as_matrices(arr: np.ndarray, rows: int, cols: int) -> np.ndarray:
+    """(B, rows*cols) column-major rows -> (B, rows, cols) matrices."""
+    return arr.reshape(arr.shape[0], cols, rows).transpose(0, 2, 1)
+
+_c_double_p = ctypes.POINTER(ctypes.c_double)
+
+
+def native_available() -> bool:
+    return any(shutil.which(c) for c in ("cc", "gcc", "clang"))
+
+
+def cache_dir() -> Path:
+    d = Path(os.environ.get("SYMCTL_CACHE", Path(tempfile.gettempdir()) / "symctl-cache"))
+    d.mkdir(parents=True, exist_ok=True)
+    return d
+
+
+def _compile_cached(f: ca.Function, flags) -> Path:
+    name = f.name()
+    with tempfile.TemporaryDirectory() as tmp:
+        cwd = os.getcwd()
+        os.chdir(tmp)
+        try:
+            f.generate(f"{name}.c", {"with_header": False})
+            src = Path(f"{name}.c").read_text()
+        finally:
+            os.chdir(cwd)
+    key = hashlib.sha256((src + " ".join(flags)).encode()).hexdigest()[:20]
+    so = cache_dir() / f"{name}_{key}.so"
+    if not so.is_file():
+        d = cache_dir()
+        c_file = d / f"{name}_{key}.c"
+        c_file.write_text(src)
+        tmp_so = d / f"{name}_{key}.{os.getpid()}.so"
+        compile_c(c_file, tmp_so, flags)
+        os.replace(tmp_so, so)  # atomic: concurrent processes never see a partial library
+    return so
+
+
+class BatchFunction:
+    """Evaluate a single-run CasADi function over a batch of B runs in one call.
+
+    Parameters
+    ----------
+    f : casadi.Function
+        Single-run function; all inputs and outputs dense.
+    batch : int
+        Number of runs B.
+    backend : {"native", "vm", "auto"}
+        ``native``: generated C through ctypes (zero-copy); ``vm``: ``f.map(B)`` in the CasADi
+        VM with numpy <-> DM conversion; ``auto``: native when a C compiler exists.
+    flags : tuple
+        C compiler flags for the native backend.
+    """
+
+    def __init__(self, f: ca.Function, batch: int, backend: str = "auto", flags=("-O2",)):
+        if int(batch) < 1:
+            raise ShapeError("batch", batch, "a positive number of runs")
+        if backend not in ("native", "vm", "auto"):
+            raise ShapeError("backend", backend, "'native', 'vm' or 'auto'")
+        self.f = ca.Function(f)
+        self.batch = int(batch)
+        self.in_shapes = [(f.size1_in(i), f.size2_in(i)) for i in range(f.n_in())]
+        self.out_shapes = [(f.size1_out(i), f.size2_out(i)) for i in range(f.n_out())]
+        for i in range(f.n_in()):
+            if not f.sparsity_in(i).is_dense():
+                raise CodegenError(f"{f.name()}: input {i} is sparse; BatchFunction needs dense inputs")
+        ins = f.mx_in()
+        dense = ca.Function(f.name() + "_dense", ins, [ca.densify(o) for o in f.call(ins)])
+        self._mapped = dense.map(self.batch)
+        if backend == "auto":
+            backend = "native" if native_available() else "vm"
+        self.backend = backend
+        if backend == "native":
+            self._setup_native(flags)
+
+    def _setup_native(self, flags):
+        name = f"sym_{self.f.name()}_b{self.batch}"
+        mx = self._mapped.mx_in()
+        g = ca.Function(name, mx, self._mapped.call(mx))
+        so = _compile_cached(g, tuple(flags))
+        self._lib = ctypes.CDLL(str(so))
+        work = getattr(self._lib, f"{name}_work")
+        work.argtypes = [ctypes.POINTER(ctypes.c_longlong)] * 4
+        sz = [ctypes.c_longlong() for _ in range(4)]
+        work(*[ctypes.byref(s) for s in sz])
+        n_arg, n_res, n_iw, n_w = (s.value for s in sz)
+        self._fn = getattr(self._lib, name)
+        self._fn.restype = ctypes.c_int
+        self._arg = (_c_double_p * max(n_arg, 1))()
+        self._res = (_c_double_p * max(n_res, 1))()
+        self._iw = np.zeros(max(n_iw, 1), dtype=np.int64)
+        self._w = np.zeros(max(n_w, 1), dtype=np.float64)
+        self._fn.argtypes = [ctypes.POINTER(_c_double_p), ctypes.POINTER(_c_double_p),
+                             ctypes.POINTER(ctypes.c_longlong), _c_double_p, ctypes.c_int]
+
+    def _as_batch(self, k, a):
+        rows, cols = self.in_shapes[k]
+        a = np.asarray(a, dtype=np.float64)
+        if a.ndim <= 1 or (a.ndim == 2 and a.shape[0] != self.batch and a.size == rows * cols):
+            a = np.broadcast_to(a.reshape(1, -1), (self.batch, rows * cols))  # same for all runs
+        a = a.reshape(self.batch, -1) if a.shape[0] == self.batch else a
+        if a.shape != (self.batch, rows * cols):
+            raise ShapeError(f"{self.f.name()} input {self.f.name_in(k)}", a.shape,
+                             f"({self.batch}, {rows * cols}) or a single ({rows * cols},) shared by all runs")
+        return np.ascontiguousarray(a)
+
+    def __call__(self, *args, out=None):
+        """Evaluate; each input is (B, size) or (size,) shared by all runs.
+
+        Returns one (B, rows * cols) array per output: row b is run b's output in CasADi's
+        column-major order (use :func:`as_matrices` for matrix outputs)."""
+        if len(args) != len(self.in_shapes):
+            raise ShapeError(f"{self.f.name()} arguments", len(args), f"{len(self.in_shapes)} inputs")
+        arrays = [self._as_batch(k, a) for k, a in enumerate(args)]
+        if out is None:
+            out = [np.empty((self.batch, r * c)) for r, c in self.out_shapes]
+        if self.backend == "native":
+            for k, a in enumerate(arrays):
+                self._arg[k] = a.ctypes.data_as(_c_double_p)
+            for k, o in enumerate(out):
+                self._res[k] = o.ctypes.data_as(_c_double_p)
+            if self._fn(self._arg, self._res, self._iw.ctypes.data_as(ctypes.POINTER(ctypes.c_longlong)),
+                        self._w.ctypes.data_as(_c_double_p), 0):
+                raise CodegenError(f"{self.f.name()}: native evaluation failed")
+        else:
+            res = self._mapped(*[ca.DM(a.T.reshape(self.in_shapes[k][0], -1, order="F"))
+                                 if self.in_shapes[k][1] == 1 else ca.DM(a.reshape(-1).reshape(
+                                     (self.in_shapes[k][0], -1), order="F"))
+                                 for k, a in enumerate(arrays)])
+            res = res if isinstance(res, (list, tuple)) else [res]
+            for k, r in enumerate(res):
+                out[k][:] = np.asarray(r.full()).reshape(-1, order="F").reshape(self.batch, -1)
+        return out[0] if len(out) == 1 else tuple(out)

@@ -1,0 +1,9 @@
+"""Controllers with one batch step interface: PID, CTC, fuzzy CTC."""
+
+from .base import Controller, batch_gain
+from .ctc import CTC, ctc_law_function
+from .fctc import FuzzyCTC
+from .fuzzy import TABLE_4_4, Mamdani
+from .pid import PID
+
+__all__ = ["Controller", "batch_gain", "PID", "CTC", "ctc_law_function", "FuzzyCTC", "Mamdani", "TABLE_4_4"]

@@ -1,0 +1,53 @@
+"""The controller interface shared by every controller (and observer-based schemes later).
+
+``reset(runs)`` then, at every sample, ``u = step(k, y, dy, reference)`` with
+
+* ``k``: sample index, ``y`` (B, n): measured positions, ``dy`` (B, n): velocities (true or
+  differenced, see :func:`symctl.sim.simulate`), ``reference``: the whole
+  :class:`~symctl.traj.Reference` (a controller reads sample k, an MPC a window);
+* returns ``u`` (B, n) torques.
+
+Gains may be given per run as arrays (B, n): that is how a whole optimizer population is
+evaluated as one batch of simulations.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from symctl.errors import InputError, ShapeError
+
+__all__ = ["Controller", "batch_gain"]
+
+
+def batch_gain(name: str, value, runs: int, n: int) -> np.ndarray:
+    """Broadcast a scalar, (n,) or (B, n) gain to (B, n), with a clear error otherwise."""
+    a = np.asarray(value, dtype=float)
+    try:
+        out = np.broadcast_to(a if a.ndim < 2 else a, (runs, n)).copy() if a.ndim < 2 else a
+    except ValueError:
+        raise ShapeError(name, a.shape, f"a scalar, ({n},) or ({runs}, {n})") from None
+    if out.shape != (runs, n):
+        raise ShapeError(name, a.shape, f"a scalar, ({n},) or ({runs}, {n})")
+    if not np.all(np.isfinite(out)):
+        raise InputError(name, value, "finite gains")
+    return out
+
+
+class Controller:
+    """Base class: subclasses implement :meth:`step` and may override :meth:`reset`."""
+
+    name = "controller"
+
+    def __init__(self, n: int):
+        self.n = int(n)
+        self.runs = None
+
+    def reset(self, runs: int) -> None:
+        self.runs = int(runs)
+
+    def step(self, k: int, y: np.ndarray, dy: np.ndarray, reference) -> np.ndarray:  # pragma: no cover
+        raise NotImplementedError
+
+    def describe(self) -> dict:
+        return {"name": self.name}

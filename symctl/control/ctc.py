@@ -1,0 +1,72 @@
+"""Computed torque control, thesis eq. (2.26) / (4.13), on the symbolic model.
+
+``tau = M(q) (ddq_ref + Kv (dq_ref - dq) + Kp (q_ref - q)) + C(q, dq) dq + G(q) [+ F(dq)]``
+
+``C dq + G`` is evaluated as the RNEA bias ``nle(q, dq)`` (identical, cheaper).  The model is any
+:class:`~symctl.Robot` with the plant's number of joints, at parameters ``model_parameters``
+(default: its nominal ones), so a mismatch study is ``CTC(other_robot, ...)`` or a different
+payload in the model.  One fused native function evaluates the law for the whole batch.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from symctl.codegen.native import BatchFunction
+from symctl.errors import ShapeError
+
+from .base import Controller, batch_gain
+
+__all__ = ["CTC", "ctc_law_function"]
+
+
+def ctc_law_function(model, friction: bool = True) -> ca.Function:
+    """law(q, dq, q_ref, dq_ref, ddq_ref, Kp, Kv, p) -> tau, one run (SX graph)."""
+    n = model.nq
+    q, dq, qr, dqr, ddqr, kp, kv = (ca.SX.sym(nm, n) for nm in ("q", "dq", "q_ref", "dq_ref", "ddq_ref", "Kp", "Kv"))
+    p = ca.SX.sym("p", len(model.parameter_names))
+    v = ddqr + kv * (dqr - dq) + kp * (qr - q)
+    tau = ca.mtimes(model.parametric.mass_matrix(q, p), v) + model.parametric.nle(q, dq, p)
+    if friction:
+        tau = tau + model.friction(dq)
+    return ca.Function("ctc_law", [q, dq, qr, dqr, ddqr, kp, kv, p], [tau],
+                       ["q", "dq", "q_ref", "dq_ref", "ddq_ref", "Kp", "Kv", "p"], ["tau"], {"cse": True})
+
+
+class CTC(Controller):
+    """Computed torque controller (gains scalars, (n,) or (B, n))."""
+
+    name = "CTC"
+
+    def __init__(self, model, kp, kv, *, friction: bool = True, model_parameters=None, backend: str = "auto"):
+        super().__init__(model.nq)
+        self.model = model
+        self._kp, self._kv = kp, kv
+        self.friction = friction
+        self.backend = backend
+        p = model.nominal_parameters if model_parameters is None else np.asarray(model_parameters, float)
+        if p.shape[-1] != len(model.parameter_names):
+            raise ShapeError("model_parameters", p.shape, f"({len(model.parameter_names)},) = {model.parameter_names}")
+        self.model_parameters = p
+        self._law = ctc_law_function(model, friction)
+        self._batch = {}
+
+    def reset(self, runs):
+        super().reset(runs)
+        self.kp = batch_gain("kp", self._kp, runs, self.n)
+        self.kv = batch_gain("kv", self._kv, runs, self.n)
+        if runs not in self._batch:
+            self._batch[runs] = BatchFunction(self._law, runs, self.backend)
+
+    def torque(self, k, y, dy, reference):
+        return self._batch[self.runs](y, dy, reference.q[k], reference.dq[k], reference.ddq[k],
+                                      self.kp, self.kv, self.model_parameters)
+
+    def step(self, k, y, dy, reference):
+        return self.torque(k, y, dy, reference)
+
+    def describe(self):
+        return {"name": self.name, "model": self.model.name, "kp": np.asarray(self._kp).tolist(),
+                "kv": np.asarray(self._kv).tolist(), "friction": self.friction,
+                "model_parameters": np.asarray(self.model_parameters).tolist()}

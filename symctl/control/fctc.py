@@ -1,0 +1,45 @@
+"""Fuzzy computed torque control (thesis section 4.3.3, Figure 4.8): CTC plus a Mamdani term.
+
+``u = tau_CTC + Gu * FIS(clip(Ge e), clip(Gde de))`` per joint, with ``e = q_ref - y`` and
+``de = e_k - e_{k-1}`` (change of the error over one sample).  Ge, Gde, Gu are per-joint
+(or per-run (B, n)) scaling gains: the tunable breakpoints / output scale.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .base import batch_gain
+from .ctc import CTC
+from .fuzzy import Mamdani
+
+__all__ = ["FuzzyCTC"]
+
+
+class FuzzyCTC(CTC):
+    name = "FCTC"
+
+    def __init__(self, model, kp, kv, *, ge=1.0, gde=1.0, gu=1.0, fis: Mamdani | None = None, **kw):
+        super().__init__(model, kp, kv, **kw)
+        self._ge, self._gde, self._gu = ge, gde, gu
+        self.fis = fis or Mamdani()
+
+    def reset(self, runs):
+        super().reset(runs)
+        self.ge, self.gde, self.gu = (batch_gain(nm, g, runs, self.n)
+                                      for nm, g in zip(("ge", "gde", "gu"), (self._ge, self._gde, self._gu)))
+        self.e_prev = None
+
+    def step(self, k, y, dy, reference):
+        tau = self.torque(k, y, dy, reference)
+        e = reference.q[k] - y
+        de = np.zeros_like(e) if self.e_prev is None else e - self.e_prev
+        self.e_prev = e
+        return tau + self.gu * self.fis(self.ge * e, self.gde * de)
+
+    def describe(self):
+        d = super().describe()
+        d.update(name=self.name, ge=np.asarray(self._ge).tolist(), gde=np.asarray(self._gde).tolist(),
+                 gu=np.asarray(self._gu).tolist(), input_mf=self.fis.input_mf, output_mf=self.fis.output_mf,
+                 rules=[list(r) for r in self.fis.rules])
+        return d

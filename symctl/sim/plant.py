@@ -1,0 +1,105 @@
+"""The simulated plant: symbolic forward dynamics + friction under zero-order hold.
+
+One sampling period ``Ts`` is integrated with ``substeps`` fixed RK4 steps (default) or with
+CasADi's CVODES integrator (reference option).  The commanded torque is saturated at the URDF
+effort limits before it reaches the plant.  Per-run plant parameters ``p`` (payload mass and
+per-link inertia scales, see ``robot.parameter_names``) make payload changes and parameter
+uncertainty a matter of data, not of rebuilding graphs.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from symctl.codegen.native import BatchFunction
+from symctl.errors import InputError
+
+__all__ = ["Plant"]
+
+
+class Plant:
+    """Discrete-time plant ``(q, dq, u, p) -> (q+, dq+, u_applied)`` over a batch of runs.
+
+    Parameters
+    ----------
+    robot : symctl.Robot
+    Ts : float
+        Sampling time (s), zero-order hold of the torque.
+    substeps : int
+        RK4 steps per sample.
+    integrator : {"rk4", "cvodes"}
+    friction_smooth : float or None
+        ``tanh`` smoothing of Coulomb friction (needed by CVODES; RK4 takes the exact sign).
+    saturate : bool
+        Clip torques at ``robot.effort_limits``.
+    backend : {"auto", "native", "vm"}
+        See :class:`symctl.codegen.native.BatchFunction`.
+    """
+
+    def __init__(self, robot, Ts: float, substeps: int = 1, integrator: str = "rk4",
+                 friction_smooth: float | None = None, saturate: bool = True, backend: str = "auto"):
+        from symctl.traj.reference import check_ts
+
+        self.robot = robot
+        self.Ts = check_ts(Ts)
+        if int(substeps) < 1:
+            raise InputError("substeps", substeps, "a positive integer")
+        if integrator not in ("rk4", "cvodes"):
+            raise InputError("integrator", integrator, "'rk4' or 'cvodes'")
+        self.substeps = int(substeps)
+        self.integrator = integrator
+        self.backend = backend
+        self.saturate = bool(saturate)
+        n = robot.nq
+        self.n = n
+        self.limits = robot.effort_limits
+        q, dq, u = ca.SX.sym("q", n), ca.SX.sym("dq", n), ca.SX.sym("u", n)
+        p = ca.SX.sym("p", len(robot.parameter_names))
+        lim = np.where(np.isfinite(self.limits), self.limits, 1e300)
+        ua = ca.fmin(ca.fmax(u, -lim), lim) if self.saturate else u
+        fric = robot.friction_function(friction_smooth if (friction_smooth or integrator == "cvodes") else None)
+        if integrator == "cvodes" and friction_smooth is None:
+            fric = robot.friction_function(1e-3)
+        fd = robot.parametric.forward_dynamics
+
+        def f(qq, vv):
+            return vv, fd(qq, vv, ua - fric(vv), p)
+
+        if integrator == "rk4":
+            h = self.Ts / self.substeps
+            qk, vk = q, dq
+            for _ in range(self.substeps):
+                k1q, k1v = f(qk, vk)
+                k2q, k2v = f(qk + h / 2 * k1q, vk + h / 2 * k1v)
+                k3q, k3v = f(qk + h / 2 * k2q, vk + h / 2 * k2v)
+                k4q, k4v = f(qk + h * k3q, vk + h * k3v)
+                qk = qk + h / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
+                vk = vk + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+            self.step_function = ca.Function("plant_step", [q, dq, u, p], [qk, vk, ua], ["q", "dq", "u", "p"],
+                                             ["q_next", "dq_next", "u_applied"], {"cse": True})
+        else:
+            x = ca.vertcat(q, dq)
+            up = ca.vertcat(u, p)
+            ode = ca.vertcat(*f(q, dq))
+            I = ca.integrator("plant", "cvodes", {"x": x, "p": up, "ode": ode}, 0.0, self.Ts,
+                              {"abstol": 1e-10, "reltol": 1e-10})
+            U = ca.MX.sym("u", n)
+            P = ca.MX.sym("p", p.shape[0])
+            ua_f = ca.Function("ua", [u], [ua])
+            Qm, Vm = ca.MX.sym("q", n), ca.MX.sym("dq", n)
+            xf2 = I(x0=ca.vertcat(Qm, Vm), p=ca.vertcat(U, P))["xf"]
+            self.step_function = ca.Function("plant_step", [Qm, Vm, U, P], [xf2[:n], xf2[n:], ua_f(U)],
+                                             ["q", "dq", "u", "p"], ["q_next", "dq_next", "u_applied"])
+        self._batch = {}
+
+    def batch(self, runs: int) -> BatchFunction:
+        """The step over ``runs`` runs in one call (compiled once per batch size)."""
+        if runs not in self._batch:
+            backend = "vm" if self.integrator == "cvodes" else self.backend
+            self._batch[runs] = BatchFunction(self.step_function, runs, backend)
+        return self._batch[runs]
+
+    def step(self, q, dq, u, p):
+        """Advance every run by one sample: arrays (B, n) and p (B, n_p) or (n_p,)."""
+        return self.batch(q.shape[0])(q, dq, u, p)

@@ -1,0 +1,78 @@
+"""Simulation results: arrays over (run, sample, joint), saved as a self-describing ``.npz``."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["SimResult"]
+
+_ARRAYS = ("t", "q", "dq", "y", "u", "u_cmd", "q_ref", "dq_ref", "ddq_ref", "x_ref", "compute_time")
+
+
+@dataclass
+class SimResult:
+    """Closed-loop simulation of B runs over K samples (K - 1 control steps).
+
+    Attributes
+    ----------
+    t : (K,) time (s)
+    q, dq : (B, K, n) true joint positions and velocities
+    y : (B, K, n) measured output seen by the controller (noise and output disturbances added)
+    u : (B, K-1, n) torque applied to the plant (after input disturbance and saturation)
+    u_cmd : (B, K-1, n) torque the controller commanded
+    q_ref, dq_ref, ddq_ref : (K, n) the reference; x_ref (K, 3) task-space reference or None
+    compute_time : (K-1,) wall time of the controller's step for the whole batch (s)
+    meta : dict (robot, controller, scenario, Ts, seed, ...), JSON-serialisable
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    y: np.ndarray
+    u: np.ndarray
+    u_cmd: np.ndarray
+    q_ref: np.ndarray
+    dq_ref: np.ndarray
+    ddq_ref: np.ndarray
+    x_ref: np.ndarray | None = None
+    compute_time: np.ndarray | None = None
+    meta: dict = field(default_factory=dict)
+
+    @property
+    def runs(self) -> int:
+        return self.q.shape[0]
+
+    @property
+    def error(self) -> np.ndarray:
+        """Tracking error of the true output, q_ref - q, (B, K, n)."""
+        return self.q_ref[None] - self.q
+
+    @property
+    def compute_time_per_run(self) -> np.ndarray:
+        """Controller time per step divided by the batch size (s)."""
+        return self.compute_time / self.runs
+
+    def save(self, path) -> Path:
+        path = Path(path)
+        arrays = {k: getattr(self, k) for k in _ARRAYS if getattr(self, k) is not None}
+        np.savez_compressed(path, **arrays, meta=np.array(json.dumps(self.meta, default=_jsonable)))
+        return path if path.suffix == ".npz" else path.with_suffix(path.suffix + ".npz")
+
+    @classmethod
+    def load(cls, path) -> "SimResult":
+        with np.load(path, allow_pickle=False) as z:
+            kw = {k: z[k] for k in _ARRAYS if k in z.files}
+            meta = json.loads(str(z["meta"]))
+        return cls(**kw, meta=meta)
+
+
+def _jsonable(o):
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    return str(o)

@@ -1,0 +1,233 @@
+"""Composable, seeded simulation scenarios (thesis section 2.4.4).
+
+A :class:`Scenario` is a list of components.  Each component may set per-run plant parameters
+(payload, parameter uncertainty) and contribute, at every sample k, an additive input
+disturbance, an additive output disturbance and measurement noise, all of shape (B, n).  Every
+random draw comes from a generator spawned from the simulation seed, one per component, so a
+scenario is reproducible and adding a component does not change the draws of the others.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from symctl.errors import InputError
+
+__all__ = ["Scenario", "PayloadChange", "ParameterUncertainty", "InputDisturbance", "OutputDisturbance",
+           "MeasurementNoise", "ScenarioContext"]
+
+
+@dataclass
+class ScenarioContext:
+    runs: int
+    n: int
+    Ts: float
+    effort_limits: np.ndarray
+    nominal_parameters: np.ndarray
+    rng: np.random.Generator
+
+
+def _joint_mask(joints, n):
+    m = np.zeros(n)
+    m[list(range(n)) if joints is None else list(joints)] = 1.0
+    return m
+
+
+def _interval(interval):
+    if interval is None:
+        return -np.inf, np.inf
+    t0, t1 = (float(v) for v in interval)
+    if t1 < t0:
+        raise InputError("interval", interval, "(t_start, t_end) with t_end >= t_start")
+    return t0, t1
+
+
+class Component:
+    def prepare(self, ctx: ScenarioContext):
+        self.ctx = ctx
+
+    def parameters(self, p):
+        return p
+
+    def input(self, k, t, y_true):
+        return None
+
+    def output(self, k, t, y_true):
+        return None
+
+    def noise(self, k, t):
+        return None
+
+    def describe(self) -> dict:
+        return {"type": type(self).__name__, **{k: v for k, v in vars(self).items() if k != "ctx"}}
+
+
+@dataclass
+class PayloadChange(Component):
+    """Plant payload mass (kg), scalar or one per run; the controller keeps its nominal model."""
+
+    mass: float | np.ndarray = 0.0
+
+    def parameters(self, p):
+        m = np.broadcast_to(np.asarray(self.mass, float), (p.shape[0],))
+        if np.any(m < 0) or not np.all(np.isfinite(m)):
+            raise InputError("PayloadChange.mass", self.mass, "non-negative masses in kg")
+        p = p.copy()
+        p[:, 0] = m
+        return p
+
+    def describe(self):
+        return {"type": "PayloadChange", "mass": np.asarray(self.mass).tolist()}
+
+
+@dataclass
+class ParameterUncertainty(Component):
+    """Scale every link's inertial parameters in the plant by a factor drawn uniformly from
+    ``[1 - spread, 1 + spread]`` per run and link (or given explicitly as ``scales`` (B, n))."""
+
+    spread: float = 0.1
+    scales: np.ndarray | None = None
+
+    def parameters(self, p):
+        p = p.copy()
+        n = p.shape[1] - 1
+        if self.scales is not None:
+            s = np.broadcast_to(np.asarray(self.scales, float), (p.shape[0], n))
+        else:
+            if not (0 <= self.spread < 1):
+                raise InputError("ParameterUncertainty.spread", self.spread, "a number in [0, 1)")
+            s = self.ctx.rng.uniform(1 - self.spread, 1 + self.spread, size=(p.shape[0], n))
+        if np.any(s <= 0):
+            raise InputError("ParameterUncertainty.scales", "non-positive", "positive scale factors")
+        p[:, 1:] *= s
+        self.drawn = s
+        return p
+
+    def describe(self):
+        return {"type": "ParameterUncertainty", "spread": self.spread}
+
+
+@dataclass
+class InputDisturbance(Component):
+    """Additive torque disturbance.
+
+    kind: ``constant`` (always), ``step`` (during ``interval``), ``sine``
+    (``amplitude sin(frequency t + phase)``, frequency in rad/s, during ``interval`` if given).
+    ``relative=True``: amplitude is a fraction of each joint's effort limit (thesis 2.4.4 adds
+    -20 % and -50 % of the maximum control signal).
+    """
+
+    amplitude: float | np.ndarray = 0.0
+    kind: str = "step"
+    interval: tuple | None = None
+    frequency: float = 1.0
+    phase: float = 0.0
+    relative: bool = False
+    joints: list | None = None
+
+    def prepare(self, ctx):
+        super().prepare(ctx)
+        if self.kind not in ("constant", "step", "sine"):
+            raise InputError("InputDisturbance.kind", self.kind, "'constant', 'step' or 'sine'")
+        self._t = _interval(self.interval) if self.kind != "constant" else (-np.inf, np.inf)
+        a = np.broadcast_to(np.asarray(self.amplitude, float), (ctx.n,)).copy()
+        if self.relative:
+            a = a * ctx.effort_limits
+        self._a = a * _joint_mask(self.joints, ctx.n)
+
+    def input(self, k, t, y_true):
+        if not (self._t[0] <= t < self._t[1]):
+            return None
+        d = self._a if self.kind != "sine" else self._a * np.sin(self.frequency * t + self.phase)
+        return np.broadcast_to(d, (self.ctx.runs, self.ctx.n))
+
+
+@dataclass
+class OutputDisturbance(Component):
+    """Additive disturbance on the measured output during ``interval``.
+
+    Absolute (rad or m), or ``relative=True``: a fraction of the current output (thesis 2.4.4's
+    "+50 % output disturbance" adds 0.5 y)."""
+
+    amplitude: float | np.ndarray = 0.0
+    interval: tuple | None = None
+    relative: bool = False
+    joints: list | None = None
+
+    def prepare(self, ctx):
+        super().prepare(ctx)
+        self._t = _interval(self.interval)
+        self._a = np.broadcast_to(np.asarray(self.amplitude, float), (ctx.n,)) * _joint_mask(self.joints, ctx.n)
+
+    def output(self, k, t, y_true):
+        if not (self._t[0] <= t < self._t[1]):
+            return None
+        return self._a * y_true if self.relative else np.broadcast_to(self._a, y_true.shape)
+
+
+@dataclass
+class MeasurementNoise(Component):
+    """White Gaussian noise of given mean and variance on the measured positions (every sample).
+    ``clip`` bounds |noise - mean| (the thesis quotes a 5 degree amplitude)."""
+
+    mean: float | np.ndarray = 0.0
+    variance: float | np.ndarray = 0.0
+    clip: float | None = None
+    joints: list | None = None
+
+    def prepare(self, ctx):
+        super().prepare(ctx)
+        var = np.broadcast_to(np.asarray(self.variance, float), (ctx.n,))
+        if np.any(var < 0) or not np.all(np.isfinite(var)):
+            raise InputError("MeasurementNoise.variance", self.variance, "non-negative variances")
+        self._std = np.sqrt(var) * _joint_mask(self.joints, ctx.n)
+        self._mean = np.broadcast_to(np.asarray(self.mean, float), (ctx.n,)) * _joint_mask(self.joints, ctx.n)
+
+    def noise(self, k, t):
+        w = self.ctx.rng.standard_normal((self.ctx.runs, self.ctx.n)) * self._std
+        if self.clip is not None:
+            w = np.clip(w, -self.clip, self.clip)
+        return w + self._mean
+
+
+@dataclass
+class Scenario:
+    """A composition of components; the empty scenario is the nominal case."""
+
+    components: list = field(default_factory=list)
+    name: str = "nominal"
+
+    def __init__(self, *components, name: str | None = None):
+        self.components = list(components)
+        self.name = name or ("+".join(type(c).__name__ for c in components) or "nominal")
+
+    def prepare(self, runs, n, Ts, effort_limits, nominal_parameters, seed):
+        root = np.random.default_rng(seed)
+        children = root.spawn(len(self.components) + 1)
+        for c, g in zip(self.components, children[1:]):
+            c.prepare(ScenarioContext(runs, n, Ts, np.asarray(effort_limits, float),
+                                      np.asarray(nominal_parameters, float), g))
+        p = np.tile(np.asarray(nominal_parameters, float), (runs, 1))
+        for c in self.components:
+            p = c.parameters(p)
+        return p
+
+    def _sum(self, parts, shape):
+        out = None
+        for d in parts:
+            if d is not None:
+                out = np.array(d, dtype=float) if out is None else out + d
+        return np.zeros(shape) if out is None else out
+
+    def input(self, k, t, y_true):
+        return self._sum((c.input(k, t, y_true) for c in self.components), y_true.shape)
+
+    def measure(self, k, t, y_true):
+        d = self._sum((c.output(k, t, y_true) for c in self.components), y_true.shape)
+        w = self._sum((c.noise(k, t) for c in self.components), y_true.shape)
+        return y_true + d + w
+
+    def describe(self):
+        return {"name": self.name, "components": [c.describe() for c in self.components]}

@@ -1,0 +1,110 @@
+"""Closed-loop batch simulation: B runs advance in lockstep, one native call per step."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from symctl.errors import InputError, ShapeError
+
+from .plant import Plant
+from .result import SimResult
+from .scenario import Scenario
+
+__all__ = ["simulate"]
+
+
+def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario | None = None, seed: int = 0,
+             substeps: int = 1, integrator: str = "rk4", q0=None, dq0=None, plant: Plant | None = None,
+             backend: str = "auto", velocity: str = "true", progress: bool = False) -> SimResult:
+    """Simulate ``controller`` tracking ``reference`` on ``robot`` for ``runs`` runs.
+
+    At every sample k: the measurement ``y = q + output disturbance + noise``; the controller
+    computes ``u = controller.step(k, y, dy, reference)`` for the whole batch (timed); the input
+    disturbance is added, the torque saturated, and the plant advanced by one ZOH period.
+
+    Parameters
+    ----------
+    runs : number of independent runs B (Monte Carlo draws of the scenario)
+    scenario : payload, disturbances, noise, parameter uncertainty (default nominal)
+    seed : seeds every random draw of the scenario
+    q0, dq0 : initial state (n,) or (B, n); default the reference's first sample, at rest
+    velocity : ``"true"`` (controllers see the plant velocity) or ``"difference"`` (backward
+        difference of the measured output)
+    """
+    n = robot.nq
+    if reference.n != n:
+        raise ShapeError("reference", f"{reference.n} joints", f"{n} joints of {robot.name}")
+    if getattr(controller, "n", n) != n:
+        raise ShapeError("controller", f"{controller.n} joints", f"{n} joints of {robot.name}")
+    if int(runs) < 1:
+        raise InputError("runs", runs, "a positive number of runs")
+    if velocity not in ("true", "difference"):
+        raise InputError("velocity", velocity, "'true' or 'difference'")
+    B = int(runs)
+    K = len(reference)
+    if K < 2:
+        raise InputError("reference", f"{K} samples", "at least 2 samples")
+    Ts = reference.Ts
+    plant = plant or Plant(robot, Ts, substeps=substeps, integrator=integrator, backend=backend)
+    if abs(plant.Ts - Ts) > 1e-12 * Ts:
+        raise InputError("plant.Ts", plant.Ts, f"the reference's sampling time {Ts}")
+    scenario = scenario or Scenario()
+    P = scenario.prepare(B, n, Ts, robot.effort_limits, robot.nominal_parameters, seed)
+
+    def init(v, default):
+        a = np.broadcast_to(np.asarray(default if v is None else v, float), (B, n)).copy()
+        if not np.all(np.isfinite(a)):
+            raise InputError("initial state", v, "finite values")
+        return a
+
+    q = init(q0, reference.q[0])
+    dq = init(dq0, np.zeros(n))
+    Q = np.empty((B, K, n))
+    DQ = np.empty((B, K, n))
+    Y = np.empty((B, K, n))
+    U = np.empty((B, K - 1, n))
+    UC = np.empty((B, K - 1, n))
+    CT = np.empty(K - 1)
+    Q[:, 0], DQ[:, 0] = q, dq
+    controller.reset(B)
+    y_prev = None
+    steps = range(K - 1)
+    if progress:
+        from tqdm import tqdm
+
+        steps = tqdm(steps, desc=f"simulate {getattr(controller, 'name', type(controller).__name__)}", unit="step")
+    batch = plant.batch(B)
+    for k in steps:
+        t = reference.t[k]
+        y = scenario.measure(k, t, q)
+        Y[:, k] = y
+        if velocity == "true":
+            dy = dq
+        else:
+            dy = np.zeros_like(y) if y_prev is None else (y - y_prev) / Ts
+        y_prev = y
+        t0 = time.perf_counter()
+        u = controller.step(k, y, dy, reference)
+        CT[k] = time.perf_counter() - t0
+        u = np.asarray(u, dtype=float)
+        if u.shape != (B, n):
+            u = np.broadcast_to(u, (B, n)) if u.shape in ((n,), (1, n)) else u
+            if u.shape != (B, n):
+                raise ShapeError(f"{type(controller).__name__}.step output", u.shape, f"({B}, {n})")
+        if not np.all(np.isfinite(u)):
+            raise InputError(f"{type(controller).__name__}.step output at sample {k}", "non-finite torque",
+                             "finite torques")
+        UC[:, k] = u
+        q, dq, ua = batch(q, dq, u + scenario.input(k, t, q), P)
+        U[:, k] = ua
+        Q[:, k + 1], DQ[:, k + 1] = q, dq
+    Y[:, K - 1] = scenario.measure(K - 1, reference.t[-1], q)
+    meta = {"robot": robot.name, "Ts": Ts, "runs": B, "seed": seed, "substeps": plant.substeps,
+            "integrator": plant.integrator, "velocity": velocity, "reference": reference.name,
+            "reference_meta": reference.meta, "scenario": scenario.describe(),
+            "controller": controller.describe() if hasattr(controller, "describe") else type(controller).__name__,
+            "backend": batch.backend}
+    return SimResult(reference.t.copy(), Q, DQ, Y, U, UC, reference.q.copy(), reference.dq.copy(),
+                     reference.ddq.copy(), None if reference.x is None else reference.x.copy(), CT, meta)
