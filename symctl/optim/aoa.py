@@ -1,0 +1,98 @@
+"""Archimedes optimization algorithm (Hashim et al. 2021), as written in thesis eq. (2.14)-(2.23).
+
+Constants default to thesis Table 2.4 (C1 = 2, C2 = 6, C3 = 2, C4 = 0.5, l = 0.1, u = 0.9, the
+values Hashim et al. suggest for engineering problems).  Faithfulness notes:
+
+* TF = exp((s - s_max) / s_max) (eq. 2.16): TF <= 0.5 for s <= s_max (1 - ln 2), so the
+  exploration phase really runs in the first ~31 % of the iterations (an implementation with
+  TF = exp(s / s_max) >= 1 never explores).
+* Initial densities and volumes are uniform in [0, 1] (eq. 2.14), not in the search bounds.
+* Positions are replaced unconditionally (no greedy selection, as in the paper); the best
+  object so far (position, density, volume, acceleration) is kept.
+* The normalised acceleration (eq. 2.20) is stored and used in the next iteration's eq. 2.18 /
+  2.19, as in Hashim et al.'s reference code; min / max in eq. 2.20 are taken over the
+  population per dimension.
+* Algorithm 1 of the thesis lists eq. 2.15 twice per iteration (lines 15 and 24); the paper and
+  the thesis's flowchart update densities and volumes once, which we follow.
+* New positions are clipped to the bounds.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .base import Optimizer, check_float
+
+__all__ = ["AOA"]
+
+
+def _other_index(rng, M, P):
+    """A random index != j for every (problem, object j)."""
+    r = rng.integers(0, P - 1, size=(M, P))
+    return r + (r >= np.arange(P))
+
+
+class AOA(Optimizer):
+    name = "AOA"
+
+    def __init__(self, c1: float = 2.0, c2: float = 6.0, c3: float = 2.0, c4: float = 0.5,
+                 acc_low: float = 0.1, acc_high: float = 0.9, tf_switch: float = 0.5):
+        self.c1 = check_float("c1", c1, 0.0, 10.0, lo_open=True)
+        self.c2 = check_float("c2", c2, 0.0, 20.0, lo_open=True)
+        self.c3 = check_float("c3", c3, 0.0, 10.0, lo_open=True)
+        self.c4 = check_float("c4", c4, 0.0, 1.0)
+        self.acc_low = check_float("acc_low (l)", acc_low, 0.0, 1.0)
+        self.acc_high = check_float("acc_high (u)", acc_high, 0.0, 1.0, lo_open=True)
+        self.tf_switch = check_float("tf_switch", tf_switch, 0.0, 1.0, lo_open=True)
+
+    def _best(self, st):
+        j = np.argmin(st["f"], axis=1)
+        m = np.arange(st["f"].shape[0])
+        better = st["f"][m, j] < st["best_f"]
+        for key, src in (("best_x", "x"), ("best_den", "den"), ("best_vol", "vol"), ("best_acc", "acc")):
+            st[key][better] = st[src][m, j][better]
+        st["best_f"][better] = st["f"][m, j][better]
+
+    def init(self, rng, lower, upper, M, P, D, evaluate):
+        lo, hi = lower[:, None, :], upper[:, None, :]
+        x = lo + rng.random((M, P, D)) * (hi - lo)          # eq. 2.14
+        den = rng.random((M, P, D))                          # eq. 2.14
+        vol = rng.random((M, P, D))                          # eq. 2.14
+        acc = lo + rng.random((M, P, D)) * (hi - lo)        # eq. 2.14
+        f = evaluate(x)
+        st = {"x": x, "den": den, "vol": vol, "acc": acc, "f": f, "best_f": np.full(M, np.inf),
+              "best_x": np.zeros((M, D)), "best_den": np.zeros((M, D)), "best_vol": np.zeros((M, D)),
+              "best_acc": np.zeros((M, D)), "trace_phase": []}
+        self._best(st)
+        return st
+
+    def evolve(self, st, s, s_max, rng, lower, upper, evaluate):
+        M, P, D = st["x"].shape
+        TF = np.exp((s - s_max) / s_max)                                    # eq. 2.16
+        d = np.exp((s_max - s) / s_max) - s / s_max                         # eq. 2.17
+        bden, bvol, bacc, bx = (st[k][:, None, :] for k in ("best_den", "best_vol", "best_acc", "best_x"))
+        den = st["den"] + rng.random((M, P, D)) * (bden - st["den"])        # eq. 2.15
+        vol = st["vol"] + rng.random((M, P, D)) * (bvol - st["vol"])        # eq. 2.15
+        explore = TF <= self.tf_switch
+        m = np.arange(M)[:, None]
+        if explore:
+            mr = _other_index(rng, M, P)
+            acc = (st["den"][m, mr] + st["vol"][m, mr] * st["acc"][m, mr]) / (den * vol)   # eq. 2.18
+        else:
+            acc = (bden + bvol * bacc) / (den * vol)                                       # eq. 2.19
+        amin = acc.min(axis=1, keepdims=True)
+        amax = acc.max(axis=1, keepdims=True)
+        span = np.where(amax > amin, amax - amin, 1.0)
+        acc_n = self.acc_high * (acc - amin) / span + self.acc_low                          # eq. 2.20
+        x = st["x"]
+        if explore:
+            pr = st["x"][m, _other_index(rng, M, P)]
+            x_new = x + self.c1 * rng.random((M, P, D)) * acc_n * d * (pr - x)              # eq. 2.21
+        else:
+            F = np.where(2 * rng.random((M, P, 1)) - self.c4 <= 0.5, 1.0, -1.0)            # eq. 2.23
+            x_new = bx + F * self.c2 * rng.random((M, P, D)) * acc_n * d * (self.c3 * TF * bx - x)  # eq. 2.22
+        x_new = np.clip(x_new, lower[:, None, :], upper[:, None, :])
+        st.update(x=x_new, den=den, vol=vol, acc=acc_n, f=evaluate(x_new))
+        st["trace_phase"].append("exploration" if explore else "exploitation")
+        self._best(st)
+        return st

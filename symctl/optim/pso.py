@@ -1,0 +1,55 @@
+"""Particle swarm optimization with inertia damping (thesis Table 2.3: c1 = c2 = 2, w = 1,
+w_d = 0.99).
+
+``v <- w v + c1 r1 (p_best - x) + c2 r2 (g_best - x)``, clamped to ``vmax = v_clamp (ub - lb)``
+(ASSUMPTION: the thesis gives no clamp; default 0.2), ``x <- clip(x + v)``, ``w <- w_d w``.
+Velocities start at zero.  Personal and global bests are kept greedily.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .base import Optimizer, check_float
+
+__all__ = ["PSO"]
+
+
+class PSO(Optimizer):
+    name = "PSO"
+
+    def __init__(self, c1: float = 2.0, c2: float = 2.0, w: float = 1.0, w_damping: float = 0.99,
+                 v_clamp: float = 0.2):
+        self.c1 = check_float("c1", c1, 0.0, 10.0)
+        self.c2 = check_float("c2", c2, 0.0, 10.0)
+        self.w = check_float("w", w, 0.0, 2.0)
+        self.w_damping = check_float("w_damping", w_damping, 0.0, 1.0, lo_open=True)
+        self.v_clamp = check_float("v_clamp", v_clamp, 0.0, 1.0, lo_open=True)
+
+    def init(self, rng, lower, upper, M, P, D, evaluate):
+        lo, hi = lower[:, None, :], upper[:, None, :]
+        x = lo + rng.random((M, P, D)) * (hi - lo)
+        f = evaluate(x)
+        j = np.argmin(f, axis=1)
+        m = np.arange(M)
+        return {"x": x, "v": np.zeros_like(x), "pb_x": x.copy(), "pb_f": f.copy(), "best_x": x[m, j].copy(),
+                "best_f": f[m, j].copy(), "w": self.w}
+
+    def evolve(self, st, it, iterations, rng, lower, upper, evaluate):
+        M, P, D = st["x"].shape
+        vmax = (self.v_clamp * (upper - lower))[:, None, :]
+        r1, r2 = rng.random((M, P, D)), rng.random((M, P, D))
+        v = st["w"] * st["v"] + self.c1 * r1 * (st["pb_x"] - st["x"]) + self.c2 * r2 * (st["best_x"][:, None] - st["x"])
+        v = np.clip(v, -vmax, vmax)
+        x = np.clip(st["x"] + v, lower[:, None, :], upper[:, None, :])
+        f = evaluate(x)
+        imp = f < st["pb_f"]
+        st["pb_x"] = np.where(imp[..., None], x, st["pb_x"])
+        st["pb_f"] = np.where(imp, f, st["pb_f"])
+        j = np.argmin(st["pb_f"], axis=1)
+        m = np.arange(M)
+        better = st["pb_f"][m, j] < st["best_f"]
+        st["best_x"][better] = st["pb_x"][m, j][better]
+        st["best_f"][better] = st["pb_f"][m, j][better]
+        st.update(x=x, v=v, w=st["w"] * self.w_damping)
+        return st

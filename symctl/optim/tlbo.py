@@ -1,0 +1,59 @@
+"""Teaching-learning-based optimization (Rao, Savsani, Vakharia 2011).
+
+Teacher phase: ``x' = x + r (teacher - T_F mean)``, T_F uniformly 1 or 2; learner phase: each
+learner moves towards a better random partner or away from a worse one.  Both phases accept a
+move only if it improves the learner (greedy), so each iteration costs 2P evaluations.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .aoa import _other_index
+from .base import Optimizer
+
+__all__ = ["TLBO"]
+
+
+class TLBO(Optimizer):
+    name = "TLBO"
+
+    def init(self, rng, lower, upper, M, P, D, evaluate):
+        lo, hi = lower[:, None, :], upper[:, None, :]
+        x = lo + rng.random((M, P, D)) * (hi - lo)
+        f = evaluate(x)
+        st = {"x": x, "f": f, "best_x": np.zeros((M, D)), "best_f": np.full(M, np.inf)}
+        self._best(st)
+        return st
+
+    def _best(self, st):
+        j = np.argmin(st["f"], axis=1)
+        m = np.arange(st["f"].shape[0])
+        better = st["f"][m, j] < st["best_f"]
+        st["best_x"][better] = st["x"][m, j][better]
+        st["best_f"][better] = st["f"][m, j][better]
+
+    @staticmethod
+    def _accept(st, x_new, f_new):
+        imp = f_new < st["f"]
+        st["x"] = np.where(imp[..., None], x_new, st["x"])
+        st["f"] = np.where(imp, f_new, st["f"])
+
+    def evolve(self, st, it, iterations, rng, lower, upper, evaluate):
+        M, P, D = st["x"].shape
+        lo, hi = lower[:, None, :], upper[:, None, :]
+        x = st["x"]
+        m = np.arange(M)
+        teacher = x[m, np.argmin(st["f"], axis=1)][:, None, :]
+        mean = x.mean(axis=1, keepdims=True)
+        TF = rng.integers(1, 3, size=(M, P, 1))
+        x_new = np.clip(x + rng.random((M, P, D)) * (teacher - TF * mean), lo, hi)     # teacher phase
+        self._accept(st, x_new, evaluate(x_new))
+        x, f = st["x"], st["f"]
+        partner = _other_index(rng, M, P)
+        xp, fp = x[m[:, None], partner], f[m[:, None], partner]
+        direction = np.where((f < fp)[..., None], x - xp, xp - x)
+        x_new = np.clip(x + rng.random((M, P, D)) * direction, lo, hi)                   # learner phase
+        self._accept(st, x_new, evaluate(x_new))
+        self._best(st)
+        return st
