@@ -34,6 +34,10 @@ class InputError(SymctlError, ValueError):
         self.expected = expected
         super().__init__(f"{field}: got {value!r}, expected {expected}")
 
+    def __reduce__(self):
+        # picklable across process pools (the default would call __init__ with the message only)
+        return (type(self), (self.field, self.value, self.expected))
+
 
 class ShapeError(InputError):
     """A vector or matrix has the wrong length or shape."""

@@ -21,14 +21,11 @@ __all__ = ["Controller", "batch_gain"]
 
 
 def batch_gain(name: str, value, runs: int, n: int) -> np.ndarray:
-    """Broadcast a scalar, (n,) or (B, n) gain to (B, n), with a clear error otherwise."""
+    """Broadcast a scalar, (n,), (B, 1) or (B, n) gain to (B, n), with a clear error otherwise."""
     a = np.asarray(value, dtype=float)
-    try:
-        out = np.broadcast_to(a if a.ndim < 2 else a, (runs, n)).copy() if a.ndim < 2 else a
-    except ValueError:
-        raise ShapeError(name, a.shape, f"a scalar, ({n},) or ({runs}, {n})") from None
-    if out.shape != (runs, n):
-        raise ShapeError(name, a.shape, f"a scalar, ({n},) or ({runs}, {n})")
+    if a.ndim > 2 or (a.ndim == 2 and a.shape[0] not in (1, runs)) or (a.ndim >= 1 and a.shape[-1] not in (1, n)):
+        raise ShapeError(name, a.shape, f"a scalar, ({n},), ({runs}, 1), (1, {n}) or ({runs}, {n})")
+    out = np.broadcast_to(a, (runs, n)).copy()
     if not np.all(np.isfinite(out)):
         raise InputError(name, value, "finite gains")
     return out

@@ -17,7 +17,8 @@ __all__ = ["simulate"]
 
 def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario | None = None, seed: int = 0,
              substeps: int = 1, integrator: str = "rk4", q0=None, dq0=None, plant: Plant | None = None,
-             backend: str = "auto", velocity: str = "true", progress: bool = False) -> SimResult:
+             backend: str = "auto", velocity: str = "true", progress: bool = False,
+             diverged: str = "raise", max_speed: float = 1e4) -> SimResult:
     """Simulate ``controller`` tracking ``reference`` on ``robot`` for ``runs`` runs.
 
     At every sample k: the measurement ``y = q + output disturbance + noise``; the controller
@@ -32,7 +33,13 @@ def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario 
     q0, dq0 : initial state (n,) or (B, n); default the reference's first sample, at rest
     velocity : ``"true"`` (controllers see the plant velocity) or ``"difference"`` (backward
         difference of the measured output)
+    diverged : ``"raise"``: a non-finite torque is an error naming the sample; ``"nan"``: runs
+        whose torque or state becomes non-finite (or |dq| > max_speed) are frozen and reported
+        as NaN from that sample on (used by gain tuning, where unstable candidates are expected).
+        ``result.meta["diverged"]`` lists the sample index of divergence per run (-1: none).
     """
+    if diverged not in ("raise", "nan"):
+        raise InputError("diverged", diverged, "'raise' or 'nan'")
     n = robot.nq
     if reference.n != n:
         raise ShapeError("reference", f"{reference.n} joints", f"{n} joints of {robot.name}")
@@ -76,6 +83,8 @@ def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario 
 
         steps = tqdm(steps, desc=f"simulate {getattr(controller, 'name', type(controller).__name__)}", unit="step")
     batch = plant.batch(B)
+    div_at = np.full(B, -1)
+    alive = np.ones(B, dtype=bool)
     for k in steps:
         t = reference.t[k]
         y = scenario.measure(k, t, q)
@@ -93,18 +102,35 @@ def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario 
             u = np.broadcast_to(u, (B, n)) if u.shape in ((n,), (1, n)) else u
             if u.shape != (B, n):
                 raise ShapeError(f"{type(controller).__name__}.step output", u.shape, f"({B}, {n})")
-        if not np.all(np.isfinite(u)):
-            raise InputError(f"{type(controller).__name__}.step output at sample {k}", "non-finite torque",
-                             "finite torques")
+        finite = np.all(np.isfinite(u), axis=1)
+        if not finite.all():
+            if diverged == "raise":
+                raise InputError(f"{type(controller).__name__}.step output at sample {k}", "non-finite torque",
+                                 "finite torques")
+            u = np.where(finite[:, None], u, 0.0)
         UC[:, k] = u
-        q, dq, ua = batch(q, dq, u + scenario.input(k, t, q), P)
+        q_new, dq_new, ua = batch(q, dq, u + scenario.input(k, t, q), P)
+        if diverged == "nan":
+            ok = finite & np.all(np.isfinite(q_new), axis=1) & np.all(np.abs(dq_new) <= max_speed, axis=1)
+            newly = alive & ~ok
+            div_at[newly] = k + 1
+            alive &= ok
+            q = np.where(alive[:, None], q_new, q)
+            dq = np.where(alive[:, None], dq_new, 0.0 * dq)
+        else:
+            q, dq = q_new, dq_new
         U[:, k] = ua
         Q[:, k + 1], DQ[:, k + 1] = q, dq
     Y[:, K - 1] = scenario.measure(K - 1, reference.t[-1], q)
+    for b in np.flatnonzero(div_at >= 0):
+        Q[b, div_at[b]:] = np.nan
+        DQ[b, div_at[b]:] = np.nan
+        Y[b, div_at[b]:] = np.nan
+        U[b, div_at[b] - 1:] = np.nan
     meta = {"robot": robot.name, "Ts": Ts, "runs": B, "seed": seed, "substeps": plant.substeps,
             "integrator": plant.integrator, "velocity": velocity, "reference": reference.name,
             "reference_meta": reference.meta, "scenario": scenario.describe(),
             "controller": controller.describe() if hasattr(controller, "describe") else type(controller).__name__,
-            "backend": batch.backend}
+            "backend": batch.backend, "diverged": div_at.tolist()}
     return SimResult(reference.t.copy(), Q, DQ, Y, U, UC, reference.q.copy(), reference.dq.copy(),
                      reference.ddq.copy(), None if reference.x is None else reference.x.copy(), CT, meta)

@@ -1,0 +1,175 @@
+"""PUMA 560 fuzzy computed torque study (thesis section 4.3.4, Tables 4.6 and 4.7).
+
+PID vs CTC vs FCTC on a spiral ending in a circle and on a square end-effector trajectory
+(joints 1-3 move, joints 4-6 held at 0), each controller's gains tuned by AOA (P_s = 20,
+s_max = 15, C1..C4 of Table 4.5), then the mean RMSE of the joint angles and of the end-effector
+position over 100 runs.
+
+Every choice the thesis does not state is an ASSUMPTION listed in the output README and in
+docs/studies.md: sampling time, trajectory geometry and timing, gain bounds, what differs
+between the 100 runs (seeded measurement noise and +-10 % link inertia uncertainty in the plant),
+the fuzzy memberships.
+
+    python studies/puma_fctc.py --out results/puma_fctc            # full study
+    python studies/puma_fctc.py --out /tmp/puma --quick            # smoke test (seconds)
+
+Results are written incrementally (results.jsonl); re-running resumes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+import symctl
+from symctl.control import CTC, PID, FuzzyCTC
+from symctl.metrics import error_stats, task_space_positions
+from symctl.sim import MeasurementNoise, ParameterUncertainty, Scenario, simulate
+from symctl.study import run_jobs, tune_gains, write_table
+from symctl.study.plots import plot_joint_tracking, plot_task_path, plot_torques
+from symctl.traj import NumericalIK, Reference, spiral_to_circle, square, task_to_joint
+
+THESIS = {  # Tables 4.6 and 4.7: mean over 100 runs
+    ("spiral", "PID"): (3.0669e-2, 1.6341e-2), ("spiral", "CTC"): (1.1734e-2, 4.9660e-3),
+    ("spiral", "FCTC"): (1.0473e-2, 4.5806e-3),
+    ("square", "PID"): (1.9824e-2, 1.1762e-2), ("square", "CTC"): (5.5832e-3, 2.3542e-3),
+    ("square", "FCTC"): (3.8070e-3, 1.8035e-3),
+}
+THESIS_GAINS = {"PID": "kp = 1000, ki = 1000, kd = 37.5", "CTC": "Kv = 112.5, Kp = 1000", "FCTC": "Kv = 107, Kp = 1000"}
+MOVING = [0, 1, 2]
+CENTER = [0.45, 0.15, 0.25]          # ASSUMPTION: reachable centre below the shoulder
+Q_START = [0.0, 0.4294, -0.2499, 0.0, 0.0, 0.0]  # IK branch at the centre (elbow as at q = 0)
+AOA_OPTIONS = {"c1": 2.0, "c2": 6.0, "c3": 2.0, "c4": 0.5}  # Table 4.5
+BOUNDS = {  # ASSUMPTION: the thesis's tuned values sit at 1000, suggesting [0, 1000] bounds
+    "PID": ([0, 0, 0], [1000, 1000, 100], ["kp", "ki", "kd"]),
+    "CTC": ([0, 0], [1000, 200], ["Kp", "Kv"]),
+    "FCTC": ([0, 0, 0, 0, 0], [1000, 200, 200, 2000, 50], ["Kp", "Kv", "Ge", "Gde", "Gu"]),
+}
+
+
+def config(quick: bool) -> dict:
+    if quick:
+        return {"Ts": 0.002, "spiral": (0.5, 0.5), "side_time": 0.25, "runs": 4, "population": 4, "iterations": 2}
+    return {"Ts": 0.001, "spiral": (4.0, 4.0), "side_time": 2.0, "runs": 100, "population": 20, "iterations": 15}
+
+
+def scenario() -> Scenario:
+    # ASSUMPTION: what differs between the thesis's 100 runs is not stated; ours differ by seeded
+    # measurement noise (std 1e-3 rad) and +-10 % plant link inertias (controllers keep the
+    # nominal model).
+    return Scenario(MeasurementNoise(mean=0.0, variance=1e-6), ParameterUncertainty(spread=0.1),
+                    name="noise 1e-3 rad + 10 % inertia uncertainty")
+
+
+def build_reference(kind: str, cfg: dict, out: Path) -> Reference:
+    cache = out / f"reference_{kind}.npz"
+    if cache.is_file():
+        z = np.load(cache, allow_pickle=False)
+        return Reference(z["t"], z["q"], z["dq"], z["ddq"], z["x"], kind, json.loads(str(z["meta"])))
+    robot = symctl.load_robot("puma560")
+    if kind == "spiral":
+        path = spiral_to_circle(CENTER, 0.0, 0.1, *cfg["spiral"], cfg["Ts"], turns_per_second=0.25)
+    else:
+        path = square(CENTER, 0.2, cfg["side_time"], cfg["Ts"])
+    ik = NumericalIK(robot, joints=MOVING, q_fixed=np.zeros(6), method="newton")
+    q = ik.solve(path.x, q_start=np.array(Q_START))
+    ref = task_to_joint(robot, path, q, joints=MOVING, name=kind)
+    np.savez(cache, t=ref.t, q=ref.q, dq=ref.dq, ddq=ref.ddq, x=ref.x, meta=json.dumps(ref.meta))
+    return ref
+
+
+def make(name, robot, G, Ts):
+    G = np.atleast_2d(G)
+    col = lambda i: G[:, i:i + 1]  # noqa: E731  (one gain for all joints, per run)
+    if name == "PID":
+        return PID(6, col(0), col(1), col(2), Ts, u_limit=robot.effort_limits)
+    if name == "CTC":
+        return CTC(robot, col(0), col(1))
+    return FuzzyCTC(robot, col(0), col(1), ge=col(2), gde=col(3), gu=col(4))
+
+
+def tune_job(kind, controller, quick, out):
+    cfg = config(quick)
+    robot = symctl.load_robot("puma560")
+    ref = build_reference(kind, cfg, Path(out))
+    lo, hi, names = BOUNDS[controller]
+    res = tune_gains(robot, ref, lambda G: make(controller, robot, G, cfg["Ts"]), lo, hi, names=names,
+                     method="aoa", options=AOA_OPTIONS, population=cfg["population"], iterations=cfg["iterations"],
+                     seed=2024, scenario=scenario())
+    return {"kind": kind, "controller": controller, "gains": res.gains.tolist(), "names": names,
+            "tuning_cost": res.cost, "nfev": res.optimizer.nfev, "n_inf": res.optimizer.n_nan,
+            "history": res.optimizer.history.tolist()}
+
+
+def eval_job(kind, controller, gains, quick, out):
+    cfg = config(quick)
+    robot = symctl.load_robot("puma560")
+    ref = build_reference(kind, cfg, Path(out))
+    ctrl = make(controller, robot, np.asarray(gains), cfg["Ts"])
+    res = simulate(robot, ctrl, ref, runs=cfg["runs"], scenario=scenario(), seed=0)
+    joint = error_stats(res.q_ref[None][..., MOVING] - res.q[..., MOVING])
+    x = task_space_positions(robot, res.q)
+    task = error_stats(ref.x[None] - x)
+    res_path = Path(out) / f"sim_{kind}_{controller}.npz"
+    one = simulate(robot, make(controller, robot, np.asarray(gains), cfg["Ts"]), ref, runs=1, scenario=scenario(),
+                   seed=0)
+    one.save(res_path)
+    return {"kind": kind, "controller": controller, "rmse_angles": float(np.mean(joint["rmse_thesis"])),
+            "rmse_angles_std": float(np.std(joint["rmse_thesis"])), "rmse_positions": float(np.mean(task["rmse_thesis"])),
+            "rmse_positions_std": float(np.std(task["rmse_thesis"])), "runs": cfg["runs"],
+            "compute_time_per_run_step_us": float(np.mean(res.compute_time) / res.runs * 1e6),
+            "sim_file": res_path.name}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--out", default="results/puma_fctc")
+    ap.add_argument("--quick", action="store_true", help="tiny horizons and budgets (smoke test)")
+    ap.add_argument("--workers", type=int, default=2)
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    cfg = config(args.quick)
+    for kind in ("spiral", "square"):  # IK once, cached, before the workers start
+        build_reference(kind, cfg, out)
+    ctrls = ("PID", "CTC", "FCTC")
+    kinds = ("spiral", "square")
+    jobs = [(f"tune/{k}/{c}", tune_job, {"kind": k, "controller": c, "quick": args.quick, "out": str(out)})
+            for k in kinds for c in ctrls]
+    tuned = run_jobs(jobs, out / "results.jsonl", max_workers=args.workers)
+    jobs = [(f"eval/{k}/{c}", eval_job, {"kind": k, "controller": c, "gains": tuned[f"tune/{k}/{c}"]["gains"],
+                                         "quick": args.quick, "out": str(out)}) for k in kinds for c in ctrls]
+    done = run_jobs(jobs, out / "results.jsonl", max_workers=args.workers)
+
+    rows = []
+    for k in kinds:
+        for c in ctrls:
+            e, t = done[f"eval/{k}/{c}"], tuned[f"tune/{k}/{c}"]
+            th = THESIS[(k, c)]
+            rows.append({"trajectory": k, "controller": c, "RMSE angles (ours)": e["rmse_angles"],
+                         "RMSE angles (thesis)": th[0], "RMSE positions (ours)": e["rmse_positions"],
+                         "RMSE positions (thesis)": th[1],
+                         "tuned gains (ours)": ", ".join(f"{n} = {g:.4g}" for n, g in zip(t["names"], t["gains"])),
+                         "gains (thesis)": THESIS_GAINS[c]})
+    write_table(rows, list(rows[0]), out / "table_4_6_4_7.md", out / "table_4_6_4_7.csv",
+                title="PUMA 560: mean RMSE over runs (thesis Tables 4.6 spiral, 4.7 square)",
+                notes=(f"Ours: mean over {cfg['runs']} seeded runs, Ts = {cfg['Ts']} s; RMSE = sqrt(sum over the "
+                       "moving joints / the 3 coordinates of the mean squared error) (thesis convention, see "
+                       "docs/metrics.md). Assumptions: see docs/studies.md."))
+    robot = symctl.load_robot("puma560")
+    from symctl.sim import SimResult
+
+    for k in kinds:
+        sims = {c: SimResult.load(out / done[f"eval/{k}/{c}"]["sim_file"]) for c in ctrls}
+        plot_joint_tracking(sims, MOVING, out / f"{k}_joints.png", f"PUMA 560, {k}: joint tracking (run 0)")
+        plot_task_path(sims["CTC"].x_ref, {c: task_space_positions(robot, s.q[0]) for c, s in sims.items()},
+                       out / f"{k}_task.png", f"PUMA 560, {k}: end-effector path")
+        plot_torques(sims, MOVING, out / f"{k}_torques.png", f"PUMA 560, {k}: joint torques (run 0)")
+    print((out / "table_4_6_4_7.md").read_text())
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,82 @@
+"""Standard study figures (matplotlib, Agg backend): joint tracking, task-space path, torques."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["plot_joint_tracking", "plot_task_path", "plot_torques"]
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_joint_tracking(results: dict, joints, path, title=""):
+    """results: {label: SimResult}; run 0 of each is drawn against the reference."""
+    plt = _plt()
+    joints = list(joints)
+    fig, axes = plt.subplots(len(joints), 2, figsize=(11, 2.6 * len(joints)), squeeze=False)
+    first = next(iter(results.values()))
+    for row, j in enumerate(joints):
+        ax, ex = axes[row]
+        ax.plot(first.t, first.q_ref[:, j], "k-", lw=1.5, label="reference")
+        for label, r in results.items():
+            ax.plot(r.t, r.q[0, :, j], "--", lw=1, label=label)
+            ex.plot(r.t, first.q_ref[:, j] - r.q[0, :, j], lw=1, label=label)
+        ax.set_ylabel(f"q{j + 1} (rad)")
+        ex.set_ylabel(f"e{j + 1} (rad)")
+        ax.grid(True, alpha=0.3)
+        ex.grid(True, alpha=0.3)
+    axes[0, 0].legend(fontsize=8)
+    axes[-1, 0].set_xlabel("t (s)")
+    axes[-1, 1].set_xlabel("t (s)")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)
+
+
+def plot_task_path(reference_x: np.ndarray, paths: dict, path, title=""):
+    """3-D end-effector paths {label: (K, 3)} against the reference."""
+    plt = _plt()
+    fig = plt.figure(figsize=(6.5, 5.5))
+    ax = fig.add_subplot(projection="3d")
+    ax.plot(*reference_x.T, "k-", lw=1.5, label="reference")
+    for label, x in paths.items():
+        ax.plot(*np.asarray(x).T, "--", lw=1, label=label)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_zlabel("z (m)")
+    ax.legend(fontsize=8)
+    ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)
+
+
+def plot_torques(results: dict, joints, path, title=""):
+    plt = _plt()
+    joints = list(joints)
+    fig, axes = plt.subplots(len(joints), 1, figsize=(8, 2.2 * len(joints)), squeeze=False)
+    for row, j in enumerate(joints):
+        ax = axes[row, 0]
+        for label, r in results.items():
+            ax.plot(r.t[:-1], r.u[0, :, j], lw=0.8, label=label)
+        ax.set_ylabel(f"tau{j + 1} (N m)")
+        ax.grid(True, alpha=0.3)
+    axes[0, 0].legend(fontsize=8)
+    axes[-1, 0].set_xlabel("t (s)")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)
