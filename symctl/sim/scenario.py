@@ -61,7 +61,11 @@ class Component:
         return None
 
     def describe(self) -> dict:
-        return {"type": type(self).__name__, **{k: v for k, v in vars(self).items() if k != "ctx"}}
+        out = {"type": type(self).__name__}
+        for k, v in vars(self).items():
+            if k != "ctx" and not k.startswith("_") and k != "drawn":
+                out[k] = np.asarray(v).tolist() if isinstance(v, (np.ndarray, np.generic)) else v
+        return out
 
 
 @dataclass

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import time
 
 import numpy as np
@@ -132,5 +133,8 @@ def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario 
             "reference_meta": reference.meta, "scenario": scenario.describe(),
             "controller": controller.describe() if hasattr(controller, "describe") else type(controller).__name__,
             "backend": batch.backend, "diverged": div_at.tolist()}
+    from .result import _jsonable
+
+    meta = json.loads(json.dumps(meta, default=_jsonable))  # exactly what save/load round-trips
     return SimResult(reference.t.copy(), Q, DQ, Y, U, UC, reference.q.copy(), reference.dq.copy(),
                      reference.ddq.copy(), None if reference.x is None else reference.x.copy(), CT, meta)

@@ -1,0 +1,76 @@
+"""Metrics definitions, the incremental job runner, gain tuning and the study scripts."""
+
+import json
+import runpy
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import robot
+
+from symctl.control import PID
+from symctl.metrics import control_energy, error_stats, overshoot, settling_time
+from symctl.study import load_results, run_jobs, tune_gains
+from symctl.traj import multi_step
+
+STUDIES = Path(__file__).resolve().parents[1] / "studies"
+
+
+def test_error_stats_definitions():
+    e = np.array([[[1.0, -2.0], [3.0, 0.0]]])  # 1 run, 2 samples, 2 joints
+    s = error_stats(e)
+    assert (s["mae_joint"].tolist(), s["mse_joint"].tolist(), float(s["rmse_thesis"][0]),
+            float(s["rmse_overall"][0])) == ([[2.0, 1.0]], [[5.0, 2.0]], np.sqrt(7.0), np.sqrt(3.5))
+
+
+def test_overshoot_of_a_second_order_step_matches_the_closed_form():
+    zeta, wn = 0.3, 5.0
+    t = np.linspace(0, 5, 200001)
+    wd = wn * np.sqrt(1 - zeta**2)
+    y = 1 - np.exp(-zeta * wn * t) * (np.cos(wd * t) + zeta / np.sqrt(1 - zeta**2) * np.sin(wd * t))
+    assert overshoot(t, y, 0.0, 1.0) == pytest.approx(100 * np.exp(-zeta * np.pi / np.sqrt(1 - zeta**2)), rel=1e-6)
+
+
+def test_settling_time_of_a_first_order_step():
+    t = np.linspace(0, 10, 100001)
+    y = 1 - np.exp(-t)
+    assert settling_time(t, y, 0.0, 1.0) == pytest.approx(np.log(50.0), abs=1e-3)
+
+
+def test_control_energy():
+    assert control_energy(np.ones((1, 10, 2)) * 2.0, 0.1).tolist() == [[4.0, 4.0]]
+
+
+def _job(x):
+    return {"y": x * x}
+
+
+def test_run_jobs_writes_incrementally_and_resumes(tmp_path):
+    path = tmp_path / "r.jsonl"
+    jobs = [(f"j{i}", _job, {"x": i}) for i in range(3)]
+    with ThreadPoolExecutor(2) as ex:
+        run_jobs(jobs[:2], path, executor=ex, progress=False)
+    path.write_text(path.read_text() + '{"key": "broken')  # an interrupted write
+    calls = []
+    with ThreadPoolExecutor(2) as ex:
+        done = run_jobs([(k, lambda x, _k=k: calls.append(_k) or _job(x), kw) for k, _, kw in jobs], path,
+                        executor=ex, progress=False)
+    assert calls == ["j2"] and {k: v["y"] for k, v in done.items()} == {"j0": 0, "j1": 1, "j2": 4}
+
+
+def test_tuning_improves_on_the_initial_population():
+    r = robot("planar2dof")
+    ref = multi_step([[0.3, -0.2], [0.6, 0.2]], [0.5, 0.5], 0.01)
+    mk = lambda G: PID(2, G[:, 0:1], G[:, 1:2], G[:, 2:3], 0.01, u_limit=r.effort_limits)  # noqa: E731
+    res = tune_gains(r, ref, mk, [0, 0, 0], [500, 200, 10], method="pso", population=6, iterations=4, seed=0)
+    assert res.optimizer.history[-1] <= res.optimizer.history[0] and np.isfinite(res.cost)
+
+
+@pytest.mark.parametrize("script, table", [("planar_pid_ctc.py", "table_2_6.md"), ("puma_fctc.py", "table_4_6_4_7.md")])
+def test_study_smoke(tmp_path, script, table, monkeypatch):
+    monkeypatch.setattr(sys, "argv", [script, "--out", str(tmp_path), "--quick"])
+    runpy.run_path(str(STUDIES / script), run_name="__main__")
+    rows = [json.loads(x) for x in (tmp_path / "results.jsonl").read_text().splitlines()]
+    assert (tmp_path / table).is_file() and len(rows) in (4, 12) and all("key" in r for r in rows)
