@@ -8,6 +8,7 @@ Sub-commands::
     symctl report [--samples N]                   main job: summary + verification of all shipped robots
     symctl export NAME --out DIR                  C code of all functions, compiled
     symctl bench dynamics [--robots ...]          timing and graph-size benchmark
+    symctl bench sim | optim                      batch simulation / optimizer overhead
 """
 
 from __future__ import annotations
@@ -147,9 +148,19 @@ def cmd_export(args):
 
 
 def cmd_bench(args):
-    from symctl.bench.dynamics import run_dynamics_bench
+    if args.bench == "dynamics":
+        from symctl.bench.dynamics import run_dynamics_bench
 
-    run_dynamics_bench(args.robots, n_states=args.states, repeats=args.repeats, markdown=args.markdown, seed=args.seed)
+        run_dynamics_bench(args.robots, n_states=args.states, repeats=args.repeats, markdown=args.markdown,
+                           seed=args.seed)
+    elif args.bench == "sim":
+        from symctl.bench.sim import run_sim_bench
+
+        run_sim_bench(tuple(args.batches), steps=args.steps, loop_runs=args.loop_runs, markdown=args.markdown)
+    else:
+        from symctl.bench.sim import run_optim_bench
+
+        run_optim_bench(repeats=args.repeats, markdown=args.markdown)
     return 0
 
 
@@ -202,6 +213,16 @@ def build_parser() -> argparse.ArgumentParser:
     bd.add_argument("--seed", type=int, default=0)
     bd.add_argument("--markdown", action="store_true", help="print a markdown table")
     bd.set_defaults(func=cmd_bench)
+    bs = bsub.add_parser("sim", help="batched closed-loop CTC on puma560 vs a per-run loop")
+    bs.add_argument("--batches", type=int, nargs="+", default=[1, 100, 1000])
+    bs.add_argument("--steps", type=int, default=1000)
+    bs.add_argument("--loop-runs", type=int, default=5)
+    bs.add_argument("--markdown", action="store_true")
+    bs.set_defaults(func=cmd_bench)
+    bo = bsub.add_parser("optim", help="optimizer overhead: P = 8, 10 iterations, D = 2")
+    bo.add_argument("--repeats", type=int, default=200)
+    bo.add_argument("--markdown", action="store_true")
+    bo.set_defaults(func=cmd_bench)
     return p
 
 

@@ -1,0 +1,101 @@
+"""``symctl bench sim`` and ``symctl bench optim``.
+
+sim: closed-loop CTC (Kp = 1000, Kv = 112.5) on the PUMA 560, Ts = 1 ms, 1000 steps of a
+sinusoidal reference, batch sizes 1, 100, 1000 (``symctl.sim.simulate``: one native call per
+step for the controller and one for the plant), against a plain per-run Python loop that calls
+the same CasADi functions (the CTC law and the RK4 plant step, unbatched ``casadi.Function``)
+on a subset of runs, all in the same process.  Reports run-steps per second and the ratio.
+
+optim: per-solve wall time of AOA / PSO / TLBO with P = 8, 10 iterations, D = 2 on the sphere
+(the cost is negligible: this is the optimizer's own overhead), as single solves and as 1000
+problems solved at once with ``minimize_many``.
+"""
+
+from __future__ import annotations
+
+import time
+
+import casadi as ca
+import numpy as np
+
+__all__ = ["run_sim_bench", "run_optim_bench"]
+
+
+def run_sim_bench(batches=(1, 100, 1000), steps=1000, loop_runs=5, markdown=False):
+    from symctl.control import CTC
+    from symctl.robots import load_robot
+    from symctl.sim import Plant, simulate
+    from symctl.traj import sinusoid
+
+    robot = load_robot("puma560")
+    Ts = 1e-3
+    ref = sinusoid(0.3, 0.5, steps * Ts, Ts, offset=[0.0, 0.4, -0.3, 0.0, 0.0, 0.0])
+    plant = Plant(robot, Ts)
+    rows = []
+    # warm-up: compile the native functions for every batch size outside the timing
+    for B in batches:
+        simulate(robot, CTC(robot, 1000.0, 112.5), ref, runs=B, plant=plant)
+    for B in batches:
+        t0 = time.perf_counter()
+        res = simulate(robot, CTC(robot, 1000.0, 112.5), ref, runs=B, plant=plant)
+        el = time.perf_counter() - t0
+        rows.append({"batch": B, "seconds": el, "run_steps_per_s": B * (len(ref) - 1) / el,
+                     "max_error_rad": float(np.nanmax(np.abs(res.error)))})
+    # baseline: per-run Python loop over plain casadi.Function calls
+    from symctl.control.ctc import ctc_law_function
+
+    law = ctc_law_function(robot)
+    step = plant.step_function
+    p = robot.nominal_parameters
+    kp, kv = np.full(6, 1000.0), np.full(6, 112.5)
+    t0 = time.perf_counter()
+    for _ in range(loop_runs):
+        q, dq = ref.q[0].copy(), np.zeros(6)
+        for k in range(len(ref) - 1):
+            u = law(q, dq, ref.q[k], ref.dq[k], ref.ddq[k], kp, kv, p)
+            q, dq, _ = step(q, dq, u, p)
+            q, dq = np.asarray(q).ravel(), np.asarray(dq).ravel()
+    loop_rate = loop_runs * (len(ref) - 1) / (time.perf_counter() - t0)
+    print(f"# symctl bench sim: CTC on puma560, Ts = 1 ms, {steps} steps, casadi {ca.__version__}; "
+          f"baseline: per-run Python loop over casadi.Function calls ({loop_runs} runs): {loop_rate:.4g} run-steps/s")
+    head = ["batch B", "wall time (s)", "run-steps / s", "ratio to per-run loop", "time for 1000 x 1000 (s)"]
+    lines = []
+    for r in rows:
+        lines.append([str(r["batch"]), f"{r['seconds']:.3f}", f"{r['run_steps_per_s']:.4g}",
+                      f"{r['run_steps_per_s'] / loop_rate:.1f}", f"{1e6 / r['run_steps_per_s']:.1f}"])
+    _print(head, lines, markdown)
+    return rows, loop_rate
+
+
+def run_optim_bench(repeats=200, markdown=False, seed=0):
+    from symctl.optim import minimize, minimize_many
+
+    def sphere(X):
+        return np.sum(X**2, axis=-1)
+
+    lines = []
+    for m in ("aoa", "pso", "tlbo"):
+        t0 = time.perf_counter()
+        for s in range(repeats):
+            minimize(sphere, [-5, -5], [5, 5], m, population=8, iterations=10, seed=seed + s)
+        single = (time.perf_counter() - t0) / repeats
+        t0 = time.perf_counter()
+        minimize_many(sphere, [-5, -5], [5, 5], problems=1000, method=m, population=8, iterations=10, seed=seed)
+        many = (time.perf_counter() - t0) / 1000
+        lines.append([m.upper(), f"{single * 1e3:.3f}", f"{many * 1e6:.2f}", f"{single / many:.0f}"])
+    print(f"# symctl bench optim: P = 8, 10 iterations, D = 2, sphere, {repeats} single solves; "
+          "1000 problems in one minimize_many")
+    _print(["method", "single solve (ms)", "per problem in a batch of 1000 (us)", "batch speed-up"], lines, markdown)
+    return lines
+
+
+def _print(head, lines, markdown):
+    if markdown:
+        print("| " + " | ".join(head) + " |")
+        print("|" + "---|" * len(head))
+        for line in lines:
+            print("| " + " | ".join(line) + " |")
+    else:
+        print("  ".join(f"{h:>22}" for h in head))
+        for line in lines:
+            print("  ".join(f"{c:>22}" for c in line))
