@@ -1,0 +1,210 @@
+"""The NNMPC optimisation problem (thesis eq. 2.6, 2.7, 2.11-2.13), one definition for all solvers.
+
+Decision vector ``x = [u(k), ..., u(k + Nu - 1)]`` (Nu x n, row by row); beyond Nu the input is
+held (du = 0).  Parameters ``p`` of one problem: the input history u(k-1..k-1-n_u), the output
+history y(k..k-n_y), the reference window ref(k+1..k+N2), and the soft output bounds window.
+Cost::
+
+    J = sum_{i=N1}^{N2} sum_j Gamma_j(y_hat_j(k+i)) (ref_j(k+i) - y_hat_j(k+i))^2      (2.6 / 2.11)
+        + sum_{i=1}^{Nu} sum_j R_j du_j(k+i-1)^2
+        + rho sum_{i=2}^{Nu} sum_j max(0, |du_j(k+i-1)| - du_max_j)^2
+
+with ``Gamma_j(y) = Q_j [1 + eps_j (y - y_lo)^2]`` below the lower bound, ``Q_j`` inside,
+``Q_j [1 + eps_j (y - y_hi)^2]`` above (2.12-2.13), and predictions by recursive rollout of the
+NARX network (2.9).  Input bounds and |du(k)| <= du_max are box bounds on x; for Nu > 1 the
+later |du| limits are hard linear constraints for IPOPT / SQP and the (exact, zero on the feasible
+set) penalty rho for the metaheuristics: so every solver minimises the same function over the
+same feasible set.
+
+The CasADi graph (:meth:`MPCProblem.cost_function`) is what IPOPT differentiates; a vectorised
+numpy twin (:meth:`MPCProblem.cost_batch`) evaluates whole populations of many runs at once;
+the two agree to round-off (tested).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from symctl.errors import InputError
+
+__all__ = ["MPCSettings", "MPCProblem"]
+
+BIG = 1e10  # stands for an absent output bound
+
+
+@dataclass(frozen=True)
+class MPCSettings:
+    """NNMPC parameters (defaults: thesis section 2.4.3 for the 2-DoF arm)."""
+
+    N1: int = 1  #: first predicted sample in the cost
+    N2: int = 4  #: prediction horizon
+    Nu: int = 1  #: control horizon (du = 0 beyond)
+    Q: float | tuple = 1.0  #: tracking weight per output (Gamma_y(0) of eq. 2.13)
+    R: float | tuple = 4e-4  #: input-increment weight per input
+    u_min: tuple | None = None  #: input lower bounds (default: -effort limits)
+    u_max: tuple | None = None  #: input upper bounds (default: +effort limits)
+    du_max: float | tuple = np.inf  #: |du| limit per input
+    eps: float | tuple = 0.0  #: soft output-constraint factor epsilon_i of eq. 2.13 (0: no constraint)
+    rho: float = 1e6  #: penalty weight for |du| > du_max beyond the first move (metaheuristics only)
+
+    def validate(self, n: int) -> "MPCSettings":
+        for name in ("N1", "N2", "Nu"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+                raise InputError(f"MPCSettings.{name}", v, "a positive integer")
+        if self.N1 > self.N2:
+            raise InputError("MPCSettings.N1", self.N1, f"N1 <= N2 = {self.N2}")
+        if self.Nu > self.N2:
+            raise InputError("MPCSettings.Nu", self.Nu, f"Nu <= N2 = {self.N2}")
+        for name in ("Q", "R", "du_max", "eps"):
+            a = np.broadcast_to(np.asarray(getattr(self, name), float), (n,))
+            if np.any(np.isnan(a)) or np.any(a < 0) or (name == "du_max" and np.any(a == 0)):
+                raise InputError(f"MPCSettings.{name}", getattr(self, name), "non-negative values (du_max > 0)")
+        return self
+
+
+@dataclass
+class MPCProblem:
+    """The NNMPC problem for a given predictor (shapes, parameter packing, cost)."""
+
+    predictor: object
+    settings: MPCSettings
+    u_min: np.ndarray = field(default=None)
+    u_max: np.ndarray = field(default=None)
+
+    def __post_init__(self):
+        n = self.predictor.n
+        s = self.settings.validate(n)
+        self.n = n
+        self.nu, self.ny = self.predictor.n_u, self.predictor.n_y
+        if self.u_min is None or self.u_max is None:
+            raise InputError("MPCProblem bounds", (self.u_min, self.u_max), "u_min and u_max arrays")
+        self.u_min = np.broadcast_to(np.asarray(self.u_min, float), (n,)).copy()
+        self.u_max = np.broadcast_to(np.asarray(self.u_max, float), (n,)).copy()
+        if np.any(self.u_min > self.u_max):
+            raise InputError("u_min", self.u_min.tolist(), f"<= u_max = {self.u_max.tolist()}")
+        self.Q = np.broadcast_to(np.asarray(s.Q, float), (n,)).copy()
+        self.R = np.broadcast_to(np.asarray(s.R, float), (n,)).copy()
+        self.du_max = np.broadcast_to(np.asarray(s.du_max, float), (n,)).copy()
+        self.eps = np.broadcast_to(np.asarray(s.eps, float), (n,)).copy()
+        self.D = s.Nu * n
+        # parameter layout
+        self.sizes = {"u_hist": n * (self.nu + 1), "y_hist": n * (self.ny + 1), "ref": s.N2 * n,
+                      "y_lo": s.N2 * n, "y_hi": s.N2 * n}
+        self.n_p = sum(self.sizes.values())
+        self._cost_fn = None
+
+    # -- parameters -----------------------------------------------------------------------
+    def pack(self, u_hist, y_hist, ref, y_lo=None, y_hi=None) -> np.ndarray:
+        """p (B, n_p) from u_hist (B, n, nu+1), y_hist (B, n, ny+1), ref (N2, n) or (B, N2, n)."""
+        B = u_hist.shape[0]
+        N2, n = self.settings.N2, self.n
+        ref = np.broadcast_to(ref, (B, N2, n))
+        lo = np.broadcast_to(-BIG if y_lo is None else np.clip(y_lo, -BIG, BIG), (B, N2, n))
+        hi = np.broadcast_to(BIG if y_hi is None else np.clip(y_hi, -BIG, BIG), (B, N2, n))
+        return np.concatenate([u_hist.reshape(B, -1), y_hist.reshape(B, -1), ref.reshape(B, -1),
+                               lo.reshape(B, -1), hi.reshape(B, -1)], axis=1)
+
+    def unpack(self, p):
+        out, o = {}, 0
+        for k, m in self.sizes.items():
+            out[k] = p[..., o:o + m]
+            o += m
+        n, N2 = self.n, self.settings.N2
+        lead = p.shape[:-1]
+        return (out["u_hist"].reshape(lead + (n, self.nu + 1)), out["y_hist"].reshape(lead + (n, self.ny + 1)),
+                out["ref"].reshape(lead + (N2, n)), out["y_lo"].reshape(lead + (N2, n)),
+                out["y_hi"].reshape(lead + (N2, n)))
+
+    def box(self, p) -> tuple[np.ndarray, np.ndarray]:
+        """Box bounds (B, D) on x: input bounds, and |u(k) - u(k-1)| <= du_max for the first move."""
+        u_prev = self.unpack(p)[0][..., 0]
+        lo = np.tile(self.u_min, self.settings.Nu) * np.ones(p.shape[:-1] + (1,))
+        hi = np.tile(self.u_max, self.settings.Nu) * np.ones(p.shape[:-1] + (1,))
+        fin = np.isfinite(self.du_max)
+        lo[..., :self.n] = np.where(fin, np.maximum(lo[..., :self.n], u_prev - self.du_max), lo[..., :self.n])
+        hi[..., :self.n] = np.where(fin, np.minimum(hi[..., :self.n], u_prev + self.du_max), hi[..., :self.n])
+        hi = np.maximum(hi, lo)  # an infeasible previous input: the box collapses to the nearest bound
+        return lo, hi
+
+    # -- CasADi cost ----------------------------------------------------------------------
+    def cost_function(self) -> ca.Function:
+        """J(x, p) as an SX CasADi Function (with its derivatives available to IPOPT)."""
+        if self._cost_fn is not None:
+            return self._cost_fn
+        s, n = self.settings, self.n
+        x = ca.SX.sym("x", self.D)
+        p = ca.SX.sym("p", self.n_p)
+        o = 0
+        parts = {}
+        for k, m in self.sizes.items():
+            parts[k] = p[o:o + m]
+            o += m
+        uh = [parts["u_hist"][j * (self.nu + 1):(j + 1) * (self.nu + 1)] for j in range(n)]
+        yh = [parts["y_hist"][j * (self.ny + 1):(j + 1) * (self.ny + 1)] for j in range(n)]
+        net = self.predictor.casadi_step("SX")
+        U = [x[i * n:(i + 1) * n] for i in range(s.Nu)]
+        J = 0
+        for i in range(s.N2):
+            ui = U[min(i, s.Nu - 1)]
+            uh = [ca.vertcat(ui[j], uh[j][:-1]) if self.nu > 0 else ui[j] for j in range(n)]
+            chi = ca.vertcat(*uh, *yh)
+            yhat = net(chi)
+            yh = [ca.vertcat(yhat[j], yh[j][:-1]) if self.ny > 0 else yhat[j] for j in range(n)]
+            if i + 1 >= s.N1:
+                for j in range(n):
+                    r = parts["ref"][i * n + j]
+                    lo, hi = parts["y_lo"][i * n + j], parts["y_hi"][i * n + j]
+                    yj = yhat[j]
+                    gam = self.Q[j] * (1 + self.eps[j] * (ca.if_else(yj < lo, (yj - lo) ** 2, 0)
+                                                         + ca.if_else(yj > hi, (yj - hi) ** 2, 0)))
+                    J = J + gam * (r - yj) ** 2
+        u_prev = ca.vertcat(*[parts["u_hist"][j * (self.nu + 1)] for j in range(n)])
+        prev = u_prev
+        for i in range(s.Nu):
+            du = U[i] - prev
+            J = J + ca.dot(ca.DM(self.R), du**2)
+            if i > 0:
+                viol = ca.fmax(ca.fabs(du) - ca.DM(np.where(np.isfinite(self.du_max), self.du_max, BIG)), 0)
+                J = J + s.rho * ca.sumsqr(viol)
+            prev = U[i]
+        self._cost_fn = ca.Function("nnmpc_cost", [x, p], [J], ["x", "p"], ["J"], {"cse": True})
+        return self._cost_fn
+
+    def du_constraints(self, x):
+        """Symbolic du(k+i), i = 1..Nu-1 (for the hard |du| <= du_max constraints)."""
+        n = self.n
+        return ca.vertcat(*[x[(i + 1) * n:(i + 2) * n] - x[i * n:(i + 1) * n] for i in range(self.settings.Nu - 1)])
+
+    # -- numpy twin -----------------------------------------------------------------------
+    def cost_batch(self, X: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """J for candidates X (M, P, D) of problems p (M, n_p) -> (M, P), vectorised."""
+        s, n = self.settings, self.n
+        M, P, _ = X.shape
+        uh, yh, ref, lo, hi = self.unpack(p)
+        uh = np.broadcast_to(uh[:, None], (M, P) + uh.shape[1:]).copy()
+        yh = np.broadcast_to(yh[:, None], (M, P) + yh.shape[1:]).copy()
+        U = X.reshape(M, P, s.Nu, n)
+        J = np.zeros((M, P))
+        for i in range(s.N2):
+            ui = U[:, :, min(i, s.Nu - 1)]
+            uh = np.concatenate([ui[..., None], uh[..., :-1]], axis=-1)
+            yhat = self.predictor.predict(self.predictor.regressor(uh, yh))
+            yh = np.concatenate([yhat[..., None], yh[..., :-1]], axis=-1)
+            if i + 1 >= s.N1:
+                l, h = lo[:, None, i], hi[:, None, i]
+                gam = self.Q * (1 + self.eps * (np.where(yhat < l, (yhat - l) ** 2, 0.0)
+                                               + np.where(yhat > h, (yhat - h) ** 2, 0.0)))
+                J += np.sum(gam * (ref[:, None, i] - yhat) ** 2, axis=-1)
+        prev = self.unpack(p)[0][:, None, :, 0]
+        dmax = np.where(np.isfinite(self.du_max), self.du_max, BIG)
+        for i in range(s.Nu):
+            du = U[:, :, i] - prev
+            J += np.sum(self.R * du**2, axis=-1)
+            if i > 0:
+                J += s.rho * np.sum(np.maximum(np.abs(du) - dmax, 0.0) ** 2, axis=-1)
+            prev = U[:, :, i]
+        return J

@@ -1,0 +1,127 @@
+"""Solvers for :class:`~symctl.control.mpc_problem.MPCProblem`: metaheuristics and gradient.
+
+All solvers take a batch of problems ``p`` (B, n_p) with warm starts ``x0`` (B, D) and return a
+:class:`SolveReport` (x, J, per-problem status, evaluations, wall time).
+
+* ``MetaheuristicSolver(method)``: AOA / PSO / TLBO from :mod:`symctl.optim`, the B problems in
+  lockstep (``minimize_many``), the whole population of every problem evaluated in one call.
+* ``GradientSolver("ipopt" | "sqp")``: ``nlpsol`` on the *same* CasADi cost with exact
+  derivatives: IPOPT, or ``sqpmethod`` with the ``qrqp`` QP solver (the fast option).  Problems
+  are solved one by one, warm-started.  A failed solve (infeasible, iteration limit, non-finite)
+  is recorded in ``status``; the returned x is then the better of the solver's last iterate (if
+  finite and within bounds) and the warm start, so the torque is never silently wrong.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from symctl.errors import InputError
+from symctl.optim import minimize_many
+
+__all__ = ["SolveReport", "MetaheuristicSolver", "GradientSolver", "make_solver"]
+
+
+@dataclass
+class SolveReport:
+    x: np.ndarray  #: (B, D)
+    J: np.ndarray  #: (B,)
+    status: list  #: per problem: "ok" or the failure and the fallback used
+    nfev: np.ndarray  #: cost evaluations (metaheuristics) or solver iterations (gradient), (B,)
+    seconds: float  #: wall time for the whole batch
+    info: dict = field(default_factory=dict)
+
+
+class MetaheuristicSolver:
+    def __init__(self, method="aoa", population=8, iterations=10, options=None, seed=0):
+        self.method, self.population, self.iterations = method, population, iterations
+        self.options = options or {}
+        self.rng = np.random.default_rng(seed)
+        self.name = f"NNMPC-{method.upper()}"
+
+    def solve(self, problem, p, x0=None) -> SolveReport:
+        lo, hi = problem.box(p)
+        t0 = time.perf_counter()
+        res = minimize_many(lambda X: problem.cost_batch(X, p), lo, hi, problems=p.shape[0], method=self.method,
+                            population=self.population, iterations=self.iterations,
+                            seed=int(self.rng.integers(2**63)), options=self.options)
+        el = time.perf_counter() - t0
+        return SolveReport(res.x, res.fun, ["ok"] * p.shape[0], np.full(p.shape[0], res.nfev), el,
+                           {"n_nan": res.n_nan})
+
+
+class GradientSolver:
+    def __init__(self, kind="ipopt", max_iter=100, tol=1e-10):
+        if kind not in ("ipopt", "sqp"):
+            raise InputError("kind", kind, "'ipopt' or 'sqp'")
+        self.kind, self.max_iter, self.tol = kind, max_iter, tol
+        self.name = "NNMPC-IPOPT" if kind == "ipopt" else "NNMPC-SQP"
+        self._solvers = {}
+
+    def _solver(self, problem):
+        key = id(problem)
+        if key not in self._solvers:
+            x = ca.SX.sym("x", problem.D)
+            p = ca.SX.sym("p", problem.n_p)
+            f = problem.cost_function()(x, p)
+            g = problem.du_constraints(x) if (problem.settings.Nu > 1 and np.any(np.isfinite(problem.du_max))) else ca.SX(0, 1)
+            nlp = {"x": x, "p": p, "f": f, "g": g}
+            if self.kind == "ipopt":
+                opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": self.tol,
+                        "ipopt.max_iter": self.max_iter, "ipopt.acceptable_tol": 1e-8,
+                        "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-3, "error_on_fail": False}
+                S = ca.nlpsol("mpc_ipopt", "ipopt", nlp, opts)
+            else:
+                opts = {"qpsol": "qrqp", "qpsol_options": {"print_iter": False, "print_header": False,
+                                                           "error_on_fail": False},
+                        "print_header": False, "print_iteration": False, "print_time": False, "print_status": False,
+                        "max_iter": self.max_iter, "tol_pr": 1e-10, "tol_du": 1e-10, "error_on_fail": False}
+                S = ca.nlpsol("mpc_sqp", "sqpmethod", nlp, opts)
+            dm = np.where(np.isfinite(problem.du_max), problem.du_max, 1e20)
+            glim = np.tile(dm, problem.settings.Nu - 1) if g.shape[0] else np.zeros(0)
+            self._solvers[key] = (S, -glim, glim)
+        return self._solvers[key]
+
+    def solve(self, problem, p, x0=None) -> SolveReport:
+        S, lbg, ubg = self._solver(problem)
+        lo, hi = problem.box(p)
+        B = p.shape[0]
+        x0 = 0.5 * (lo + hi) if x0 is None else np.clip(x0, lo, hi)
+        X = np.empty((B, problem.D))
+        iters = np.zeros(B, dtype=int)
+        status = []
+        f = problem.cost_function()
+        t0 = time.perf_counter()
+        for b in range(B):
+            sol = S(x0=x0[b], p=p[b], lbx=lo[b], ubx=hi[b], lbg=lbg, ubg=ubg)
+            st = S.stats()
+            x = np.asarray(sol["x"]).ravel()
+            iters[b] = st.get("iter_count", 0)
+            ok = bool(st.get("success", False)) and np.all(np.isfinite(x))
+            inside = np.all(x >= lo[b] - 1e-9) and np.all(x <= hi[b] + 1e-9)
+            if ok and inside:
+                X[b] = np.clip(x, lo[b], hi[b])
+                status.append("ok")
+            else:
+                cand = [x0[b]] + ([np.clip(x, lo[b], hi[b])] if np.all(np.isfinite(x)) else [])
+                Js = [float(f(c, p[b])) for c in cand]
+                X[b] = cand[int(np.argmin(Js))]
+                status.append(f"{st.get('return_status', 'failed')}; fallback: "
+                              f"{'warm start' if int(np.argmin(Js)) == 0 else 'clipped last iterate'}")
+        el = time.perf_counter() - t0
+        J = np.array([float(f(X[b], p[b])) for b in range(B)])
+        return SolveReport(X, J, status, iters, el)
+
+
+def make_solver(name: str, **kw):
+    """'aoa' | 'pso' | 'tlbo' | 'ipopt' | 'sqp'."""
+    key = name.lower()
+    if key in ("aoa", "pso", "tlbo"):
+        return MetaheuristicSolver(key, **kw)
+    if key in ("ipopt", "sqp"):
+        return GradientSolver(key, **kw)
+    raise InputError("solver", name, "'aoa', 'pso', 'tlbo', 'ipopt' or 'sqp'")

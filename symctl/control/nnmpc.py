@@ -1,0 +1,117 @@
+"""Neural-network model predictive control (thesis section 2.3, Algorithm 1).
+
+At every sample, for every run of the batch: measure y(k), shift the histories, build the
+problem parameters (histories, reference window ref(k+1..k+N2), soft output bounds), solve with
+the chosen solver warm-started from the previous solution, apply u(k).  With ``log=True`` every
+step's problem is recorded (``problem_log()``) so any solver can be replayed on exactly the same
+problems later (:mod:`symctl.study.solver_compare`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from symctl.errors import ShapeError
+
+from .base import Controller
+from .mpc_problem import MPCProblem, MPCSettings
+from .mpc_solvers import make_solver
+
+__all__ = ["NNMPC", "overshoot_bounds"]
+
+
+def overshoot_bounds(reference, percent: float, q0=None):
+    """Soft output bounds limiting the overshoot of every set-point change to ``percent`` %.
+
+    For a step r0 -> r1 the bound on the overshoot side is r1 + percent/100 (r1 - r0); the other
+    side is unbounded.  ``q0`` is the initial output (the first step starts from it).
+    Returns (y_lo, y_hi), each (K, n).
+    """
+    q = reference.q
+    K, n = q.shape
+    lo = np.full((K, n), -np.inf)
+    hi = np.full((K, n), np.inf)
+    prev = np.asarray(q[0] if q0 is None else q0, float).copy()
+    for j in range(n):
+        r0 = prev[j]
+        for k in range(K):
+            if k > 0 and q[k, j] != q[k - 1, j]:
+                r0 = q[k - 1, j]
+            r1 = q[k, j]
+            if r1 > r0:
+                hi[k, j] = r1 + percent / 100 * (r1 - r0)
+            elif r1 < r0:
+                lo[k, j] = r1 - percent / 100 * (r0 - r1)
+    return lo, hi
+
+
+class NNMPC(Controller):
+    """NNMPC with a pluggable solver ('aoa', 'pso', 'tlbo', 'ipopt', 'sqp')."""
+
+    def __init__(self, predictor, settings: MPCSettings | None = None, solver="aoa", *, u_min=None, u_max=None,
+                 output_bounds=None, log=False, **solver_kw):
+        super().__init__(predictor.n)
+        self.predictor = predictor
+        self.settings = settings or MPCSettings()
+        self.problem = MPCProblem(predictor, self.settings, u_min=u_min, u_max=u_max)
+        self.solver = make_solver(solver, **solver_kw) if isinstance(solver, str) else solver
+        self.name = self.solver.name
+        self.output_bounds = output_bounds  # (y_lo, y_hi) arrays (K, n) or None
+        self.log = log
+
+    def reset(self, runs):
+        super().reset(runs)
+        n = self.n
+        self.u_hist = np.zeros((runs, n, self.predictor.n_u + 1))
+        self.y_hist = None
+        self.x_prev = None
+        self.records = {"p": [], "x0": [], "x": [], "J": [], "status": [], "seconds": [], "nfev": []}
+
+    def _window(self, arr, k, N2):
+        idx = np.minimum(np.arange(k + 1, k + N2 + 1), len(arr) - 1)
+        return arr[idx]
+
+    def step(self, k, y, dy, reference):
+        s = self.settings
+        if y.shape[1] != self.n:
+            raise ShapeError("NNMPC measurement", y.shape, f"(B, {self.n})")
+        if self.y_hist is None:
+            self.y_hist = np.repeat(y[:, :, None], self.predictor.n_y + 1, axis=2)
+        else:
+            self.y_hist = np.concatenate([y[:, :, None], self.y_hist[:, :, :-1]], axis=2)
+        ref = reference.window(k, s.N2)
+        lo = hi = None
+        if self.output_bounds is not None:
+            lo = self._window(self.output_bounds[0], k, s.N2)
+            hi = self._window(self.output_bounds[1], k, s.N2)
+        p = self.problem.pack(self.u_hist, self.y_hist, ref, lo, hi)
+        if self.x_prev is None:
+            x0 = np.tile(self.u_hist[:, :, 0], s.Nu)
+        else:  # shift the previous solution
+            x0 = np.concatenate([self.x_prev[:, self.n:], self.x_prev[:, -self.n:]], axis=1)
+        rep = self.solver.solve(self.problem, p, x0)
+        self.x_prev = rep.x
+        u = rep.x[:, :self.n]
+        self.u_hist = np.concatenate([u[:, :, None], self.u_hist[:, :, :-1]], axis=2)
+        self.last_report = rep
+        if self.log:
+            for key, val in (("p", p), ("x0", x0), ("x", rep.x), ("J", rep.J), ("status", rep.status), ("seconds", rep.seconds),
+                             ("nfev", rep.nfev)):
+                self.records[key].append(val)
+        return u
+
+    def problem_log(self) -> dict:
+        """Logged problems: p (K, B, n_p), warm starts x0 and solutions x (K, B, D), J (K, B),
+        status, seconds (K,): everything needed to replay any solver on the same problems."""
+        r = self.records
+        return {"p": np.array(r["p"]), "x0": np.array(r["x0"]), "x": np.array(r["x"]), "J": np.array(r["J"]), "status": r["status"],
+                "seconds": np.array(r["seconds"]), "nfev": np.array(r["nfev"])}
+
+    def describe(self):
+        s = self.settings
+        return {"name": self.name, "N1": s.N1, "N2": s.N2, "Nu": s.Nu, "Q": np.asarray(s.Q).tolist(),
+                "R": np.asarray(s.R).tolist(), "eps": np.asarray(s.eps).tolist(),
+                "u_min": self.problem.u_min.tolist(), "u_max": self.problem.u_max.tolist(),
+                "solver": getattr(self.solver, "method", getattr(self.solver, "kind", "?")),
+                "population": getattr(self.solver, "population", None),
+                "iterations": getattr(self.solver, "iterations", None)}

@@ -1,0 +1,123 @@
+"""Identification data for the NARX predictor (thesis section 2.4.2).
+
+The simulated plant is excited inside its operating range by an amplitude-modulated pseudo-random
+binary signal (APRBS: random levels held for random durations) on every joint, added to a weak
+PD feedback towards random set-points so that the arm explores the operating range instead of
+just falling.  What is recorded is the applied torque u (after saturation) and the measured
+position y at every sample.  Runs (independent seeded simulations) are split into train /
+validation / test sets, so the sets never share a trajectory.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from symctl.control.base import Controller
+from symctl.errors import InputError
+
+__all__ = ["Excitation", "NARXDataset", "generate_dataset"]
+
+
+def _aprbs(rng, K, Ts, lo, hi, hold):
+    """Piecewise-constant random levels in [lo, hi] (n,), held U[hold] seconds; (K, n)."""
+    n = len(lo)
+    out = np.empty((K, n))
+    for j in range(n):
+        k = 0
+        while k < K:
+            m = max(1, int(round(rng.uniform(*hold) / Ts)))
+            out[k:k + m, j] = rng.uniform(lo[j], hi[j])
+            k += m
+    return out
+
+
+class Excitation(Controller):
+    """APRBS torque + weak PD towards random set-points, per run (seeded)."""
+
+    name = "excitation"
+
+    def __init__(self, n, Ts, K, q_low, q_high, u_amplitude, kp, kd, hold=(0.2, 1.0), setpoint_hold=(0.5, 2.0),
+                 seed=0):
+        super().__init__(n)
+        self.Ts, self.K = Ts, K
+        self.q_low, self.q_high = np.asarray(q_low, float), np.asarray(q_high, float)
+        self.u_amp = np.broadcast_to(np.asarray(u_amplitude, float), (n,))
+        self.kp, self.kd = np.broadcast_to(np.asarray(kp, float), (n,)), np.broadcast_to(np.asarray(kd, float), (n,))
+        self.hold, self.sp_hold, self.seed = hold, setpoint_hold, seed
+
+    def reset(self, runs):
+        super().reset(runs)
+        gens = np.random.default_rng(self.seed).spawn(runs)
+        self.sp = np.stack([_aprbs(g, self.K, self.Ts, self.q_low, self.q_high, self.sp_hold) for g in gens])
+        self.ua = np.stack([_aprbs(g, self.K, self.Ts, -self.u_amp, self.u_amp, self.hold) for g in gens])
+
+    def step(self, k, y, dy, reference):
+        return self.kp * (self.sp[:, k] - y) - self.kd * dy + self.ua[:, k]
+
+
+@dataclass
+class NARXDataset:
+    """u, y (R, K, n) per split; Ts; how it was made."""
+
+    train_u: np.ndarray
+    train_y: np.ndarray
+    val_u: np.ndarray
+    val_y: np.ndarray
+    test_u: np.ndarray
+    test_y: np.ndarray
+    Ts: float
+    meta: dict = field(default_factory=dict)
+
+    def save(self, path) -> Path:
+        np.savez_compressed(path, **{k: getattr(self, k) for k in ("train_u", "train_y", "val_u", "val_y",
+                                                                   "test_u", "test_y")},
+                            Ts=self.Ts, meta=np.array(json.dumps(self.meta)))
+        return Path(path)
+
+    @classmethod
+    def load(cls, path) -> "NARXDataset":
+        with np.load(path, allow_pickle=False) as z:
+            return cls(*(z[k] for k in ("train_u", "train_y", "val_u", "val_y", "test_u", "test_y")),
+                       float(z["Ts"]), json.loads(str(z["meta"])))
+
+
+def generate_dataset(robot, Ts, duration, runs, seed=0, q_low=None, q_high=None, u_amplitude=None, kp=None,
+                     kd=None, split=(0.7, 0.15, 0.15), hold=(0.05, 0.5), setpoint_hold=(0.3, 1.5)) -> NARXDataset:
+    """Simulate ``runs`` excited runs of ``duration`` s and split them by run."""
+    from symctl.sim import simulate
+    from symctl.traj.joint import time_grid
+    from symctl.traj.reference import Reference
+
+    n = robot.nq
+    if runs < 3:
+        raise InputError("runs", runs, "at least 3 runs (train, validation, test)")
+    if len(split) != 3 or abs(sum(split) - 1) > 1e-9 or min(split) <= 0:
+        raise InputError("split", split, "three positive fractions summing to 1")
+    lim = robot.effort_limits
+    q_low = -np.ones(n) if q_low is None else np.asarray(q_low, float)
+    q_high = np.ones(n) if q_high is None else np.asarray(q_high, float)
+    u_amplitude = 0.3 * lim if u_amplitude is None else u_amplitude
+    kp = 0.5 * lim if kp is None else kp
+    kd = 0.05 * lim if kd is None else kd
+    t = time_grid(duration, Ts)
+    z = np.zeros((len(t), n))
+    ref = Reference(t, z, z, z, name="excitation")
+    exc = Excitation(n, Ts, len(t), q_low, q_high, u_amplitude, kp, kd, hold, setpoint_hold, seed)
+    res = simulate(robot, exc, ref, runs=runs, q0=(q_low + q_high) / 2, seed=seed)
+    u = np.concatenate([res.u, res.u[:, -1:]], axis=1)  # u(K-1) is never applied; pad
+    y = res.y
+    n_tr = max(1, int(round(split[0] * runs)))
+    n_va = max(1, int(round(split[1] * runs)))
+    idx = np.arange(runs)
+    tr, va, te = idx[:n_tr], idx[n_tr:n_tr + n_va], idx[n_tr + n_va:]
+    if len(te) == 0:
+        raise InputError("split", split, "fractions leaving at least one test run")
+    meta = {"robot": robot.name, "duration": duration, "runs": runs, "seed": seed, "q_low": q_low.tolist(),
+            "q_high": q_high.tolist(), "u_amplitude": np.asarray(u_amplitude).tolist(),
+            "kp": np.asarray(kp).tolist(), "kd": np.asarray(kd).tolist(), "hold": list(hold),
+            "setpoint_hold": list(setpoint_hold), "split_runs": [len(tr), len(va), len(te)]}
+    return NARXDataset(u[tr], y[tr], u[va], y[va], u[te], y[te], Ts, meta)

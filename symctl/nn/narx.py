@@ -1,0 +1,209 @@
+"""NARX neural-network predictor (thesis eq. 2.8-2.10, 2.25).
+
+``y_hat(k+1) = f_NN(chi(k))`` with the regressor
+
+    chi(k) = [u_1(k), ..., u_1(k - n_u), ..., u_n(k), ..., u_n(k - n_u),
+              y_1(k), ..., y_1(k - n_y), ..., y_n(k), ..., y_n(k - n_y)]
+
+(for the 2-DoF arm with n_u = n_y = 1 this is eq. 2.25's order) and a one-hidden-layer MLP
+``f_NN = W2 sigmoid(W1 chi_n + b1) + b2`` (eq. 2.10, linear output), where the input and output
+normalisation is part of the model: ``chi_n = (chi - x_mean) / x_std`` and
+``y = y_mean + y_std * f``.  One network per output (the thesis's choice) or one multi-output
+network: a :class:`NARXPredictor` holds the set and maps histories to the next output vector.
+
+Weights are stored as ``.npz`` with explicit names and validated on load; never pickle.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from symctl.errors import InputError, ShapeError
+
+__all__ = ["MLP", "NARXPredictor", "regressor_size", "build_regressors"]
+
+_KEYS = ("W1", "b1", "W2", "b2", "x_mean", "x_std", "y_mean", "y_std")
+
+
+def regressor_size(n: int, n_u: int, n_y: int) -> int:
+    return n * (n_u + 1) + n * (n_y + 1)
+
+
+def build_regressors(u: np.ndarray, y: np.ndarray, n_u: int, n_y: int):
+    """(chi, y_next) of one run: u, y (K, n) -> chi (K', I), targets (K', n), K' = K - 1 - max(n_u, n_y)."""
+    K, n = y.shape
+    lag = max(n_u, n_y)
+    ks = np.arange(lag, K - 1)
+    cols = []
+    for j in range(n):
+        for d in range(n_u + 1):
+            cols.append(u[ks - d, j])
+    for j in range(n):
+        for d in range(n_y + 1):
+            cols.append(y[ks - d, j])
+    return np.stack(cols, axis=1), y[ks + 1]
+
+
+@dataclass
+class MLP:
+    """One-hidden-layer sigmoid MLP with linear output and built-in normalisation."""
+
+    W1: np.ndarray  #: (H, I)
+    b1: np.ndarray  #: (H,)
+    W2: np.ndarray  #: (O, H)
+    b2: np.ndarray  #: (O,)
+    x_mean: np.ndarray  #: (I,)
+    x_std: np.ndarray  #: (I,)
+    y_mean: np.ndarray  #: (O,)
+    y_std: np.ndarray  #: (O,)
+    outputs: tuple = (0,)  #: indices of the plant outputs this network predicts
+    meta: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        for k in _KEYS:
+            setattr(self, k, np.asarray(getattr(self, k), dtype=float))
+        H, I = self.W1.shape
+        O = self.W2.shape[0]
+        expect = {"b1": (H,), "W2": (O, H), "b2": (O,), "x_mean": (I,), "x_std": (I,), "y_mean": (O,), "y_std": (O,)}
+        for k, shp in expect.items():
+            if getattr(self, k).shape != shp:
+                raise ShapeError(f"MLP.{k}", getattr(self, k).shape, f"{shp} (W1 is {self.W1.shape})")
+        if len(self.outputs) != O:
+            raise ShapeError("MLP.outputs", self.outputs, f"{O} output indices")
+        if np.any(self.x_std <= 0) or np.any(self.y_std <= 0):
+            raise InputError("MLP normalisation", "non-positive std", "positive scales")
+        self.outputs = tuple(int(o) for o in self.outputs)
+
+    @property
+    def n_inputs(self) -> int:
+        return self.W1.shape[1]
+
+    @property
+    def n_hidden(self) -> int:
+        return self.W1.shape[0]
+
+    def __call__(self, chi: np.ndarray) -> np.ndarray:
+        """Numpy forward pass, chi (..., I) -> (..., O)."""
+        xn = (chi - self.x_mean) / self.x_std
+        h = 1.0 / (1.0 + np.exp(-(xn @ self.W1.T + self.b1)))
+        return self.y_mean + self.y_std * (h @ self.W2.T + self.b2)
+
+    def casadi(self, chi):
+        """Symbolic forward pass (SX or MX column chi of size I)."""
+        xn = (chi - ca.DM(self.x_mean)) / ca.DM(self.x_std)
+        h = 1.0 / (1.0 + ca.exp(-(ca.mtimes(ca.DM(self.W1), xn) + ca.DM(self.b1))))
+        return ca.DM(self.y_mean) + ca.DM(self.y_std) * (ca.mtimes(ca.DM(self.W2), h) + ca.DM(self.b2))
+
+    def arrays(self, prefix="") -> dict:
+        return {prefix + k: getattr(self, k) for k in _KEYS}
+
+
+class NARXPredictor:
+    """The set of networks that predicts the whole output vector y(k+1) of an n-output plant."""
+
+    def __init__(self, nets: list[MLP], n: int, n_u: int, n_y: int, Ts: float, meta: dict | None = None):
+        self.nets = list(nets)
+        self.n, self.n_u, self.n_y, self.Ts = int(n), int(n_u), int(n_y), float(Ts)
+        self.meta = dict(meta or {})
+        I = regressor_size(self.n, self.n_u, self.n_y)
+        covered = sorted(o for net in self.nets for o in net.outputs)
+        if covered != list(range(self.n)):
+            raise ShapeError("NARXPredictor outputs", covered, f"each of the {self.n} outputs exactly once")
+        for k, net in enumerate(self.nets):
+            if net.n_inputs != I:
+                raise ShapeError(f"network {k} input size", net.n_inputs,
+                                 f"{I} = n (n_u + 1) + n (n_y + 1) with n = {self.n}, n_u = {self.n_u}, n_y = {self.n_y}")
+        # stacked form for fast batched evaluation: all nets share the regressor
+        self._W1 = np.vstack([net.W1 / net.x_std for net in self.nets])
+        self._b1 = np.concatenate([net.b1 - (net.W1 / net.x_std) @ net.x_mean for net in self.nets])
+        H = np.cumsum([0] + [net.n_hidden for net in self.nets])
+        self._W2 = np.zeros((self.n, H[-1]))
+        self._b2 = np.zeros(self.n)
+        for k, net in enumerate(self.nets):
+            for r, o in enumerate(net.outputs):
+                self._W2[o, H[k]:H[k + 1]] = net.y_std[r] * net.W2[r]
+                self._b2[o] = net.y_mean[r] + net.y_std[r] * net.b2[r]
+
+    @property
+    def regressor_size(self) -> int:
+        return regressor_size(self.n, self.n_u, self.n_y)
+
+    # -- regressors ---------------------------------------------------------------------
+    def regressor(self, u_hist, y_hist):
+        """chi from histories u_hist (..., n, n_u+1), y_hist (..., n, n_y+1) (lag 0 first)."""
+        return np.concatenate([np.reshape(u_hist, u_hist.shape[:-2] + (-1,)),
+                               np.reshape(y_hist, y_hist.shape[:-2] + (-1,))], axis=-1)
+
+    def predict(self, chi: np.ndarray) -> np.ndarray:
+        """y(k+1) for regressors chi (..., I) (stacked networks, one matmul each layer)."""
+        h = 1.0 / (1.0 + np.exp(-(chi @ self._W1.T + self._b1)))
+        return h @ self._W2.T + self._b2
+
+    def predict_nets(self, chi: np.ndarray) -> np.ndarray:
+        """Same as :meth:`predict` through each network's own normalisation (reference path)."""
+        out = np.zeros(chi.shape[:-1] + (self.n,))
+        for net in self.nets:
+            out[..., list(net.outputs)] = net(chi)
+        return out
+
+    def casadi_step(self, kind: str = "SX") -> ca.Function:
+        """CasADi ``step(chi) -> y_next``, the graph IPOPT differentiates."""
+        S = ca.SX if kind == "SX" else ca.MX
+        chi = S.sym("chi", self.regressor_size)
+        y = S.zeros(self.n, 1)
+        for net in self.nets:
+            out = net.casadi(chi)
+            for r, o in enumerate(net.outputs):
+                y[o] = out[r]
+        return ca.Function("narx_step", [chi], [y], ["chi"], ["y_next"])
+
+    def rollout(self, u_hist, y_hist, u_future):
+        """Recursive h-step prediction (predictions fed back), numpy, batched.
+
+        u_hist (..., n, n_u+1) inputs up to k-1 (lag 0 = u(k-1)), y_hist (..., n, n_y+1) outputs
+        up to k, u_future (..., h, n) = u(k), ..., u(k+h-1).  Returns y_hat(k+1..k+h) (..., h, n).
+        """
+        uh = np.array(u_hist, float)
+        yh = np.array(y_hist, float)
+        h = u_future.shape[-2]
+        out = np.empty(u_future.shape[:-2] + (h, self.n))
+        for i in range(h):
+            uh = np.concatenate([u_future[..., i, :, None], uh[..., :-1]], axis=-1)
+            y_next = self.predict(self.regressor(uh, yh))
+            out[..., i, :] = y_next
+            yh = np.concatenate([y_next[..., None], yh[..., :-1]], axis=-1)
+        return out
+
+    # -- persistence --------------------------------------------------------------------
+    def save(self, path) -> Path:
+        path = Path(path)
+        arrays = {}
+        for k, net in enumerate(self.nets):
+            arrays.update(net.arrays(f"net{k}_"))
+            arrays[f"net{k}_outputs"] = np.array(net.outputs, dtype=np.int64)
+        meta = {"format": "symctl-narx-1", "n": self.n, "n_u": self.n_u, "n_y": self.n_y, "Ts": self.Ts,
+                "n_nets": len(self.nets), "meta": self.meta, "net_meta": [net.meta for net in self.nets]}
+        np.savez(path, **arrays, meta=np.array(json.dumps(meta)))
+        return path
+
+    @classmethod
+    def load(cls, path) -> "NARXPredictor":
+        with np.load(path, allow_pickle=False) as z:
+            if "meta" not in z.files:
+                raise InputError("weights file", str(path), "a symctl NARX .npz (with 'meta')")
+            meta = json.loads(str(z["meta"]))
+            if meta.get("format") != "symctl-narx-1":
+                raise InputError("weights file format", meta.get("format"), "'symctl-narx-1'")
+            nets = []
+            for k in range(meta["n_nets"]):
+                missing = [key for key in _KEYS if f"net{k}_{key}" not in z.files]
+                if missing:
+                    raise InputError(f"weights file net{k}", f"missing {missing}", f"arrays {_KEYS}")
+                nets.append(MLP(**{key: z[f"net{k}_{key}"] for key in _KEYS},
+                                outputs=tuple(z[f"net{k}_outputs"].tolist()), meta=meta["net_meta"][k]))
+        return cls(nets, meta["n"], meta["n_u"], meta["n_y"], meta["Ts"], meta.get("meta"))

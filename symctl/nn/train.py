@@ -1,0 +1,159 @@
+"""Training of the NARX networks in torch (float64): Levenberg-Marquardt, Adam or L-BFGS.
+
+Levenberg-Marquardt (the thesis's choice) on torch Jacobians: the residual Jacobian J (N x P) of
+all weights is obtained with ``torch.func`` (``vmap`` of a per-sample ``jacrev``); each epoch solves
+``(J^T J + mu diag(J^T J + 1)) delta = -J^T r``, accepts the step if the training loss falls
+(mu / 10) and otherwise retries with mu * 10.  Early stopping keeps the weights with the best
+validation loss and stops after ``patience`` epochs without improvement.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from symctl.errors import InputError
+
+from .narx import MLP, NARXPredictor, build_regressors
+
+__all__ = ["TrainResult", "train_predictor", "train_mlp"]
+
+
+@dataclass
+class TrainResult:
+    predictor: NARXPredictor
+    history: list  #: per network: list of (epoch, train_mse, val_mse) in normalised units
+
+
+def _regressors(U, Y, n_u, n_y):
+    X, T = zip(*(build_regressors(u, y, n_u, n_y) for u, y in zip(U, Y)))
+    return np.concatenate(X), np.concatenate(T)
+
+
+def train_mlp(X, T, Xv, Tv, hidden, method="lm", epochs=200, patience=20, seed=0, lr=1e-2, progress=False,
+              desc="train"):
+    """Train one MLP on (X, T) with validation (Xv, Tv); returns (MLP weights dict, history)."""
+    import torch
+
+    if method not in ("lm", "adam", "lbfgs"):
+        raise InputError("method", method, "'lm', 'adam' or 'lbfgs'")
+    torch.manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    x_mean, x_std = X.mean(0), X.std(0)
+    x_std = np.where(x_std > 0, x_std, 1.0)
+    y_mean, y_std = T.mean(0), T.std(0)
+    y_std = np.where(y_std > 0, y_std, 1.0)
+    to = lambda a: torch.as_tensor(a, dtype=torch.float64)  # noqa: E731
+    Xn, Tn = to((X - x_mean) / x_std), to((T - y_mean) / y_std)
+    Xvn, Tvn = to((Xv - x_mean) / x_std), to((Tv - y_mean) / y_std)
+    I, O = X.shape[1], T.shape[1]
+    shapes = [(hidden, I), (hidden,), (O, hidden), (O,)]
+    sizes = [int(np.prod(s)) for s in shapes]
+    # Nguyen-Widrow-like scaled uniform initialisation
+    theta = np.concatenate([rng.uniform(-1, 1, sizes[0]) / np.sqrt(I), rng.uniform(-1, 1, sizes[1]),
+                            rng.uniform(-1, 1, sizes[2]) / np.sqrt(hidden), np.zeros(sizes[3])])
+    theta = to(theta)
+
+    def unpack(th):
+        parts, o = [], 0
+        for s, m in zip(shapes, sizes):
+            parts.append(th[o:o + m].reshape(s))
+            o += m
+        return parts
+
+    def forward(th, x):
+        W1, b1, W2, b2 = unpack(th)
+        return torch.sigmoid(x @ W1.T + b1) @ W2.T + b2
+
+    def loss(th, x, t):
+        return float(torch.mean((forward(th, x) - t) ** 2))
+
+    best = (loss(theta, Xvn, Tvn), theta.clone())
+    hist = [(0, loss(theta, Xn, Tn), best[0])]
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=epochs, desc=desc, unit="epoch")
+    stall = 0
+    if method == "lm":
+        from torch.func import jacrev, vmap
+
+        mu = 1e-3
+        resid = lambda th: (forward(th, Xn) - Tn).reshape(-1)  # noqa: E731
+        # per-sample Jacobians (reverse mode through one sample, vectorised over samples):
+        # the (N*O) x P residual Jacobian at the cost of a few forward passes
+        per_sample = vmap(jacrev(lambda th, x: forward(th, x[None])[0]), in_dims=(None, 0))
+        for ep in range(1, epochs + 1):
+            r = resid(theta)
+            J = per_sample(theta, Xn).reshape(-1, theta.numel())
+            A = J.T @ J
+            g = J.T @ r
+            cur = float(r @ r)
+            accepted = False
+            for _ in range(12):
+                step = torch.linalg.solve(A + mu * torch.diag(torch.diagonal(A) + 1.0), -g)
+                th_new = theta + step
+                r_new = resid(th_new)
+                if float(r_new @ r_new) < cur:
+                    theta, mu, accepted = th_new, max(mu / 10, 1e-12), True
+                    break
+                mu *= 10
+            v = loss(theta, Xvn, Tvn)
+            hist.append((ep, loss(theta, Xn, Tn), v))
+            if v < best[0]:
+                best, stall = (v, theta.clone()), 0
+            else:
+                stall += 1
+            if bar:
+                bar.update(1)
+                bar.set_postfix(train=hist[-1][1], val=v, mu=mu)
+            if stall >= patience or not accepted or mu > 1e12:
+                break
+    else:
+        th = theta.clone().requires_grad_(True)
+        opt = (torch.optim.Adam([th], lr=lr) if method == "adam"
+               else torch.optim.LBFGS([th], lr=1.0, max_iter=20, line_search_fn="strong_wolfe"))
+
+        def closure():
+            opt.zero_grad()
+            lo = torch.mean((forward(th, Xn) - Tn) ** 2)
+            lo.backward()
+            return lo
+
+        for ep in range(1, epochs + 1):
+            opt.step(closure)
+            v = loss(th.detach(), Xvn, Tvn)
+            hist.append((ep, loss(th.detach(), Xn, Tn), v))
+            if v < best[0]:
+                best, stall = (v, th.detach().clone()), 0
+            else:
+                stall += 1
+            if bar:
+                bar.update(1)
+                bar.set_postfix(train=hist[-1][1], val=v)
+            if stall >= patience:
+                break
+    if bar:
+        bar.close()
+    W1, b1, W2, b2 = (p.detach().numpy().copy() for p in unpack(best[1]))
+    return {"W1": W1, "b1": b1, "W2": W2, "b2": b2, "x_mean": x_mean, "x_std": x_std, "y_mean": y_mean,
+            "y_std": y_std}, hist
+
+
+def train_predictor(dataset, n_u=1, n_y=1, hidden=20, per_output=True, method="lm", epochs=200, patience=20,
+                    seed=0, progress=False, **kw) -> TrainResult:
+    """Train the predictor of all outputs (one network per output by default)."""
+    X, T = _regressors(dataset.train_u, dataset.train_y, n_u, n_y)
+    Xv, Tv = _regressors(dataset.val_u, dataset.val_y, n_u, n_y)
+    n = T.shape[1]
+    groups = [[j] for j in range(n)] if per_output else [list(range(n))]
+    nets, hist = [], []
+    for gi, outs in enumerate(groups):
+        w, h = train_mlp(X, T[:, outs], Xv, Tv[:, outs], hidden, method, epochs, patience, seed + gi,
+                         progress=progress, desc=f"{method} net for y{outs}", **kw)
+        nets.append(MLP(**w, outputs=tuple(outs), meta={"method": method, "epochs": len(h) - 1, "hidden": hidden}))
+        hist.append(h)
+    pred = NARXPredictor(nets, n, n_u, n_y, dataset.Ts, {"dataset": dataset.meta, "seed": seed})
+    return TrainResult(pred, hist)
