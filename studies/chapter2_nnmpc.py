@@ -1,0 +1,285 @@
+"""Chapter 2 study on the 2-DoF arm: NNMPC solved by AOA / TLBO / PSO and by IPOPT on the same
+problem, against PID and CTC (thesis section 2.4, Tables 2.2, 2.6-2.10), plus the
+metaheuristic-vs-gradient comparison on the logged closed-loop problems.
+
+    python studies/chapter2_nnmpc.py --preset quick --out results/chapter2_quick   # ~2 min (README main command)
+    python studies/chapter2_nnmpc.py --preset full  --out results/chapter2         # 1000 runs (thesis)
+    python studies/chapter2_nnmpc.py --preset smoke --out /tmp/ch2                  # seconds (tests)
+
+MPC parameters of section 2.4.3: N1 = 1, N2 = 4, Nu = 1, R = 4e-4, P_s = 8, s_max = 10, AOA
+Table 2.4, PSO Table 2.3, Ts = 10 ms, tau1 in [-15, 15], tau2 in [-7, 7] N m; the references are
+those of studies/planar_pid_ctc.py.  Every job is appended to results.jsonl as it finishes; a
+re-run resumes.  Assumptions: docs/studies.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+import symctl
+from symctl.control import CTC, PID
+from symctl.control.mpc_problem import MPCSettings
+from symctl.control.nnmpc import NNMPC, overshoot_bounds
+from symctl.metrics import error_stats
+from symctl.nn import NARXDataset, NARXPredictor, generate_dataset, h_step_metrics, train_predictor
+from symctl.sim import InputDisturbance, MeasurementNoise, OutputDisturbance, PayloadChange, Scenario, simulate
+from symctl.study import run_jobs, write_table
+from symctl.study.plots import plot_joint_tracking
+from symctl.study.solver_compare import compare_solvers, plot_comparison
+
+HERE = Path(__file__).resolve().parent
+import sys  # noqa: E402
+
+sys.path.insert(0, str(HERE))
+from planar_pid_ctc import references  # noqa: E402  (the same references as the PID/CTC study)
+
+PRESETS = {
+    "smoke": {"data": (6, 20.0), "epochs": 8, "runs": 2, "runs_extra": 1, "quick_refs": True, "compare_every": 10},
+    "quick": {"data": (12, 40.0), "epochs": 40, "runs": 5, "runs_extra": 3, "quick_refs": False, "compare_every": 4},
+    "full": {"data": (20, 60.0), "epochs": 100, "runs": 1000, "runs_extra": 100, "quick_refs": False,
+             "compare_every": 1},
+}
+SOLVERS = ("aoa", "tlbo", "pso", "ipopt")
+THESIS_2_6 = {("multi-step", "AOA"): (8.505e-2, 5.647e-2, 3.330e-1), ("multi-step", "TLBO"): (9.640e-2, 7.163e-2, 3.748e-1),
+              ("multi-step", "PSO"): (1.004e-1, 6.461e-2, 3.554e-1), ("multi-step", "PID"): (2.415e-1, 2.698e-1, 7.066e-1),
+              ("multi-step", "CTC"): (2.418e-1, 1.749e-1, 5.808e-1),
+              ("sinusoidal", "AOA"): (6.680e-3, 4.037e-5, 8.588e-3), ("sinusoidal", "TLBO"): (6.781e-3, 4.041e-5, 8.591e-3),
+              ("sinusoidal", "PSO"): (9.496e-3, 4.237e-5, 8.837e-3), ("sinusoidal", "PID"): (1.436e-2, 1.597e-4, 1.731e-2),
+              ("sinusoidal", "CTC"): (8.638e-2, 1.196e-2, 1.467e-1)}
+THESIS_2_7 = {("multi-step", "AOA"): 2.068, ("multi-step", "TLBO"): 4.038, ("multi-step", "PSO"): 1.925,
+              ("sinusoidal", "AOA"): 2.073, ("sinusoidal", "TLBO"): 4.043, ("sinusoidal", "PSO"): 1.926}
+THESIS_2_8 = {"AOA": (8.902e-2, 5.781e-2, 3.372e-1, 2.078), "TLBO": (9.629e-2, 7.179e-2, 3.754e-1, 4.070),
+              "PSO": (1.399e-1, 7.387e-2, 3.787e-1, 1.974)}
+THESIS_2_9 = {("multi-step", 0.0): (8.596e-2, 3.064e-2, 2.392e-1), ("multi-step", 0.15): (7.731e-2, 4.321e-2, 2.896e-1),
+              ("multi-step", 0.3): (9.382e-2, 6.267e-2, 3.511e-1), ("multi-step", 0.43): (1.215e-1, 8.299e-2, 4.051e-1),
+              ("multi-step", 0.567): (1.461e-1, 9.993e-2, 4.455e-1), ("sinusoidal", 0.0): (1.316e-2, 1.434e-4, 1.514e-2),
+              ("sinusoidal", 0.15): (7.814e-3, 5.260e-5, 9.624e-3), ("sinusoidal", 0.3): (7.528e-3, 4.802e-5, 9.279e-3),
+              ("sinusoidal", 0.43): (1.315e-2, 1.369e-4, 1.490e-2), ("sinusoidal", 0.567): (1.836e-2, 2.820e-4, 2.092e-2)}
+THESIS_2_10 = {("multi-step", "-20% input"): (9.598e-2, 6.318e-2, 3.529e-1), ("multi-step", "-50% input"): (1.165e-1, 7.776e-2, 3.925e-1),
+               ("multi-step", "+50% output"): (4.244e-1, 9.097e-2, 4.244e-1), ("multi-step", "noise"): (1.704e-1, 7.247e-2, 3.747e-1),
+               ("sinusoidal", "-20% input"): (9.126e-3, 6.238e-5, 1.096e-2), ("sinusoidal", "-50% input"): (1.796e-2, 3.350e-4, 2.587e-2),
+               ("sinusoidal", "+50% output"): (2.648e-2, 1.151e-2, 1.433e-1), ("sinusoidal", "noise"): (6.184e-2, 2.888e-3, 7.583e-2)}
+
+
+def predictor(out: Path, preset: str) -> NARXPredictor:
+    cfg = PRESETS[preset]
+    path = out / "predictor.npz"
+    if path.is_file():
+        return NARXPredictor.load(path)
+    robot = symctl.load_robot("planar2dof")
+    ds_path = out / "dataset.npz"
+    if ds_path.is_file():
+        ds = NARXDataset.load(ds_path)
+    else:
+        runs, dur = cfg["data"]
+        ds = generate_dataset(robot, 0.01, dur, runs, seed=0, q_low=[-0.8, -1.2], q_high=[1.6, 1.6])
+        ds.save(ds_path)
+    tr = train_predictor(ds, n_u=1, n_y=1, hidden=20, per_output=True, method="lm", epochs=cfg["epochs"],
+                         patience=15, seed=0, progress=True)
+    tr.predictor.save(path)
+    return tr.predictor
+
+
+def _refs(preset):
+    return references(quick=PRESETS[preset]["quick_refs"])
+
+
+def make_controller(name, robot, pred, eps=0.0, bounds=None, log=False, seed=0):
+    lim = robot.effort_limits
+    if name == "PID":
+        return PID(2, [40, 50], [12, 20], [0.03, 0.01], 0.01, u_limit=lim)
+    if name == "CTC":
+        return CTC(robot, 651.4, 59.7)
+    s = MPCSettings(N1=1, N2=4, Nu=1, R=4e-4, eps=eps)
+    kw = {"population": 8, "iterations": 10, "seed": seed} if name.lower() in ("aoa", "pso", "tlbo") else {}
+    return NNMPC(pred, s, name.lower(), u_min=-lim, u_max=lim, output_bounds=bounds, log=log, **kw)
+
+
+def closed_loop_job(out, preset, ref_name, controller, runs, scenario=None, eps=0.0, payload=None, log=False,
+                    seed=0):
+    """Simulate one configuration; metrics averaged over runs; returns a JSON record."""
+    out = Path(out)
+    robot = symctl.load_robot("planar2dof")
+    pred = predictor(out, preset)
+    ref, q0 = _refs(preset)[ref_name]
+    bounds = overshoot_bounds(ref, 1.0, q0=np.zeros(2) if q0 is None else q0) if eps > 0 else None
+    ctrl = make_controller(controller, robot, pred, eps, bounds, log, seed)
+    comps = list(scenario or [])
+    if payload is not None:
+        comps.append(PayloadChange(payload))
+    deterministic = controller in ("PID", "CTC", "ipopt") and not any(isinstance(c, MeasurementNoise) for c in comps)
+    n_runs = 1 if deterministic else runs
+    res = simulate(robot, ctrl, ref, runs=n_runs, scenario=Scenario(*comps), seed=seed, q0=q0)
+    st = error_stats(res.q_ref[None] - res.q)
+    sty = error_stats(res.q_ref[None] - res.y)
+    rec = {"reference": ref_name, "controller": controller, "runs": n_runs, "mae": float(st["mae"].mean()),
+           "mse": float(st["mse"].mean()), "rmse": float(st["rmse_thesis"].mean()),
+           "mae_measured": float(sty["mae"].mean()), "rmse_std": float(st["rmse_thesis"].std()),
+           "ms_per_step_per_run": 1e3 * float(res.compute_time.mean()) / n_runs,
+           "ms_per_step_batch": 1e3 * float(res.compute_time.mean())}
+    tag = f"{ref_name}_{controller}_eps{eps}_m{payload}_{len(comps)}"
+    res_small = res
+    if res.runs > 1:
+        from symctl.sim import SimResult
+
+        res_small = SimResult(res.t, res.q[:1], res.dq[:1], res.y[:1], res.u[:1], res.u_cmd[:1], res.q_ref, res.dq_ref,
+                              res.ddq_ref, res.x_ref, res.compute_time, res.meta)
+    res_small.save(out / f"sim_{tag}.npz")
+    rec["sim_file"] = f"sim_{tag}.npz"
+    if log and hasattr(ctrl, "problem_log"):
+        L = ctrl.problem_log()
+        np.savez_compressed(out / f"problems_{tag}.npz", p=L["p"][:, 0], x0=L["x0"][:, 0], x=L["x"][:, 0],
+                            J=L["J"][:, 0])
+        rec["problems_file"] = f"problems_{tag}.npz"
+    return rec
+
+
+def compare_job(out, preset, problems_files, every):
+    out = Path(out)
+    pred = predictor(out, preset)
+    robot = symctl.load_robot("planar2dof")
+    ctrl = make_controller("aoa", robot, pred)
+    P, X0 = [], []
+    for f in problems_files:
+        with np.load(out / f, allow_pickle=False) as z:
+            P.append(z["p"][::every])
+            X0.append(z["x0"][::every])
+    p, x0 = np.concatenate(P), np.concatenate(X0)
+    cmp = compare_solvers(ctrl.problem, p, x0, solvers=("aoa", "pso", "tlbo", "ipopt", "sqp"),
+                          solver_options={k: {"population": 8, "iterations": 10, "seed": 1} for k in ("aoa", "pso", "tlbo")})
+    plot_comparison(cmp, out / "solver_comparison.png",
+                    f"NNMPC problems of the closed loop ({len(p)} problems): cost gap and time")
+    return {"problems": int(len(p)), "rows": cmp.rows}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--out", default="results/chapter2_quick")
+    ap.add_argument("--preset", choices=sorted(PRESETS), default="quick")
+    ap.add_argument("--runs", type=int, help="runs for Tables 2.6-2.8 (preset default)")
+    ap.add_argument("--workers", type=int, default=2)
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    cfg = dict(PRESETS[args.preset])
+    runs = args.runs or cfg["runs"]
+    pred = predictor(out, args.preset)  # train once, before the workers start
+    ds = NARXDataset.load(out / "dataset.npz")
+    hm = h_step_metrics(pred, ds.test_u, ds.test_y)
+    thesis_2_2 = {1: (0.0009728, 0.0007442), 2: (0.0025035, 0.0016849), 3: (0.0043639, 0.0028137),
+                  4: (0.0063865, 0.0041306), 6: (0.0106713, 0.0071915), 8: (0.0151694, 0.0106399),
+                  10: (0.0198856, 0.0144571), 15: (0.0324679, 0.0239938)}
+    rows22 = [{"h": str(h), "RMSE q1 (ours)": float(v["rmse"][0]), "RMSE q1 (thesis)": thesis_2_2[h][0],
+               "R2 q1 (ours)": f"{v['r2'][0]:.7f}", "RMSE q2 (ours)": float(v["rmse"][1]),
+               "RMSE q2 (thesis)": thesis_2_2[h][1], "R2 q2 (ours)": f"{v['r2'][1]:.7f}"} for h, v in hm.items()]
+    write_table(rows22, list(rows22[0]), out / "table_2_2.md", out / "table_2_2.csv",
+                title="Table 2.2: h-step-ahead prediction of the two 8-20-1 networks (test runs)")
+
+    refs = ("multi-step", "sinusoidal")
+    jobs = []
+    for r in refs:
+        for c in ("aoa", "tlbo", "pso", "ipopt", "PID", "CTC"):
+            jobs.append((f"2.6/{r}/{c}", closed_loop_job, dict(out=str(out), preset=args.preset, ref_name=r,
+                                                              controller=c, runs=runs, log=(c == "aoa"))))
+    for c in ("aoa", "tlbo", "pso", "ipopt"):
+        jobs.append((f"2.8/{c}", closed_loop_job, dict(out=str(out), preset=args.preset, ref_name="multi-step",
+                                                      controller=c, runs=runs, eps=100.0)))
+    lim = symctl.load_robot("planar2dof").effort_limits
+    for r in refs:
+        for m in (0.0, 0.15, 0.3, 0.43, 0.567):
+            jobs.append((f"2.9/{r}/{m}", closed_loop_job, dict(out=str(out), preset=args.preset, ref_name=r,
+                                                              controller="aoa", runs=cfg["runs_extra"], payload=m)))
+        iv = (1.5, 2.5) if r == "multi-step" else (3.5, 6.5)
+        if cfg["quick_refs"]:
+            iv = tuple(v / 4 for v in iv)
+        scen = {"-20% input": [InputDisturbance(-0.2, "step", iv, relative=True)],
+                "-50% input": [InputDisturbance(-0.5, "step", iv, relative=True)],
+                "+50% output": [OutputDisturbance(0.5, iv, relative=True)],
+                "noise": [MeasurementNoise(8.93e-4, 0.0026, clip=0.0873)]}
+        for name, comps in scen.items():
+            jobs.append((f"2.10/{r}/{name}", closed_loop_job, dict(out=str(out), preset=args.preset, ref_name=r,
+                                                                  controller="aoa", runs=cfg["runs_extra"],
+                                                                  scenario=comps)))
+    done = run_jobs(jobs, out / "results.jsonl", max_workers=args.workers)
+    pf = [done[f"2.6/{r}/aoa"]["problems_file"] for r in refs]
+    done = run_jobs([("compare", compare_job, dict(out=str(out), preset=args.preset, problems_files=pf,
+                                                  every=cfg["compare_every"]))], out / "results.jsonl",
+                    max_workers=1)
+
+    label = {"aoa": "NNMPC-AOA", "tlbo": "NNMPC-TLBO", "pso": "NNMPC-PSO", "ipopt": "NNMPC-IPOPT", "PID": "PID", "CTC": "CTC"}
+    th_key = {"aoa": "AOA", "tlbo": "TLBO", "pso": "PSO", "PID": "PID", "CTC": "CTC"}
+    rows = []
+    for r in refs:
+        for c in ("aoa", "tlbo", "pso", "ipopt", "PID", "CTC"):
+            e = done[f"2.6/{r}/{c}"]
+            th = THESIS_2_6.get((r, th_key.get(c)), (None, None, None))
+            rows.append({"reference": r, "controller": label[c], "runs": str(e["runs"]), "MAE (ours)": e["mae"],
+                         "MAE (thesis)": th[0], "MSE (ours)": e["mse"], "MSE (thesis)": th[1], "RMSE (ours)": e["rmse"],
+                         "RMSE (thesis)": th[2], "ms/step (ours)": f"{e['ms_per_step_per_run']:.3f}",
+                         "ms/step (thesis, Table 2.7)": (f"{THESIS_2_7[(r, th_key[c])]:.3f}"
+                                                         if (r, th_key.get(c)) in THESIS_2_7 else "—")})
+    write_table(rows, list(rows[0]), out / "table_2_6_2_7.md", out / "table_2_6_2_7.csv",
+                title="Tables 2.6 / 2.7: MAE, MSE, RMSE (rad, thesis RMSE convention) and compute time",
+                notes="ms/step (ours): controller wall time per sample and run (batched runs share one call).")
+    rows = []
+    for c in ("aoa", "tlbo", "pso", "ipopt"):
+        e = done[f"2.8/{c}"]
+        th = THESIS_2_8.get(th_key.get(c), (None,) * 4)
+        rows.append({"controller": label[c], "MAE (ours)": e["mae"], "MAE (thesis)": th[0], "MSE (ours)": e["mse"],
+                     "MSE (thesis)": th[1], "RMSE (ours)": e["rmse"], "RMSE (thesis)": th[2],
+                     "ms/step (ours)": f"{e['ms_per_step_per_run']:.3f}",
+                     "ms/step (thesis)": "—" if th[3] is None else f"{th[3]:.3f}"})
+    write_table(rows, list(rows[0]), out / "table_2_8.md", out / "table_2_8.csv",
+                title="Table 2.8: multi-step with the 1 % overshoot soft constraint (eq. 2.11, epsilon = 100)")
+    rows = []
+    for r in refs:
+        for m in (0.0, 0.15, 0.3, 0.43, 0.567):
+            e = done[f"2.9/{r}/{m}"]
+            th = THESIS_2_9[(r, m)]
+            rows.append({"reference": r, "m_L (kg)": f"{m:.3f}", "MAE (ours)": e["mae"], "MAE (thesis)": th[0],
+                         "MSE (ours)": e["mse"], "MSE (thesis)": th[1], "RMSE (ours)": e["rmse"], "RMSE (thesis)": th[2]})
+    write_table(rows, list(rows[0]), out / "table_2_9.md", out / "table_2_9.csv",
+                title="Table 2.9: NNMPC-AOA with plant loads different from the model's (0.2 kg)")
+    rows = []
+    for r in refs:
+        for name in ("-20% input", "-50% input", "+50% output", "noise"):
+            e = done[f"2.10/{r}/{name}"]
+            th = THESIS_2_10[(r, name)]
+            rows.append({"reference": r, "scenario": name, "MAE (ours)": e["mae"], "MAE measured y (ours)": e["mae_measured"],
+                         "MAE (thesis)": th[0], "MSE (ours)": e["mse"], "MSE (thesis)": th[1], "RMSE (ours)": e["rmse"],
+                         "RMSE (thesis)": th[2]})
+    write_table(rows, list(rows[0]), out / "table_2_10.md", out / "table_2_10.csv",
+                title="Table 2.10: NNMPC-AOA under disturbances and measurement noise (section 2.4.4)")
+    cmp = done["compare"]
+    crow = [{"solver": r["solver"], "median gap": r["median_gap"], "95 % gap": r["p95_gap"],
+             "within 1 %": f"{100 * r['within_1pct']:.1f} %", "bound violation": r["bound_violation"],
+             "evaluations / iterations": f"{r['mean_evaluations_or_iterations']:.1f}",
+             "ms per solve": f"{r['time_per_solve_ms']:.3f}", "failures (fallback used)": str(r["failures"])}
+            for r in cmp["rows"]]
+    write_table(crow, list(crow[0]), out / "solver_comparison.md", out / "solver_comparison.csv",
+                title=f"Metaheuristics vs gradient on {cmp['problems']} logged NNMPC problems (same CasADi cost)",
+                notes=("gap = (J - J*) / J*, J* = best of an IPOPT multistart and a 101 x 101 grid polished by "
+                       "IPOPT; metaheuristics: P = 8, 10 iterations, all problems solved in one batch; gradient "
+                       "solvers warm-started as in the closed loop."))
+    robot = symctl.load_robot("planar2dof")
+    from symctl.sim import SimResult
+
+    for r in refs:
+        sims = {label[c]: SimResult.load(out / done[f"2.6/{r}/{c}"]["sim_file"]) for c in ("aoa", "ipopt", "PID", "CTC")}
+        plot_joint_tracking(sims, [0, 1], out / f"{r}_joints.png", f"2-DoF arm, {r} (run 0)")
+    del robot
+    summary = (out / "table_2_6_2_7.md").read_text() + "\n" + (out / "solver_comparison.md").read_text()
+    (out / "REPORT.md").write_text("# Chapter 2 study (" + args.preset + ")\n\n" + "\n".join(
+        (out / f).read_text() for f in ("table_2_2.md", "table_2_6_2_7.md", "table_2_8.md", "table_2_9.md",
+                                        "table_2_10.md", "solver_comparison.md")))
+    print(summary)
+    print(f"report: {out / 'REPORT.md'}")
+    return json.dumps(cmp)
+
+
+if __name__ == "__main__":
+    main()
