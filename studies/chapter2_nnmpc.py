@@ -162,6 +162,8 @@ def main(argv=None):
     ap.add_argument("--preset", choices=sorted(PRESETS), default="quick")
     ap.add_argument("--runs", type=int, help="runs for Tables 2.6-2.8 (preset default)")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--only", nargs="+", choices=["2.6", "2.8", "2.9", "2.10", "compare"],
+                    help="run only these tables (default: all)")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -204,12 +206,19 @@ def main(argv=None):
             jobs.append((f"2.10/{r}/{name}", closed_loop_job, dict(out=str(out), preset=args.preset, ref_name=r,
                                                                   controller="aoa", runs=cfg["runs_extra"],
                                                                   scenario=comps)))
+    only = tuple(f"{t}/" for t in (args.only or ("2.6", "2.8", "2.9", "2.10")) if t != "compare")
+    if args.only and "compare" in args.only and "2.6/" not in only:
+        only = only + ("2.6/",)
+    jobs = [j for j in jobs if j[0].startswith(only)]
     done = run_jobs(jobs, out / "results.jsonl", max_workers=args.workers)
-    pf = [done[f"2.6/{r}/aoa"]["problems_file"] for r in refs]
-    done = run_jobs([("compare", compare_job, dict(out=str(out), preset=args.preset, problems_files=pf,
-                                                  every=cfg["compare_every"]))], out / "results.jsonl",
-                    max_workers=1)
+    if not args.only or "compare" in args.only:
+        pf = [done[f"2.6/{r}/aoa"]["problems_file"] for r in refs]
+        done = run_jobs([("compare", compare_job, dict(out=str(out), preset=args.preset, problems_files=pf,
+                                                      every=cfg["compare_every"]))], out / "results.jsonl",
+                        max_workers=1)
+    have = lambda prefix: any(k.startswith(prefix) for k in done)  # noqa: E731
 
+    tables = []
     label = {"aoa": "NNMPC-AOA", "tlbo": "NNMPC-TLBO", "pso": "NNMPC-PSO", "ipopt": "NNMPC-IPOPT", "PID": "PID", "CTC": "CTC"}
     th_key = {"aoa": "AOA", "tlbo": "TLBO", "pso": "PSO", "PID": "PID", "CTC": "CTC"}
     rows = []
@@ -225,35 +234,45 @@ def main(argv=None):
     write_table(rows, list(rows[0]), out / "table_2_6_2_7.md", out / "table_2_6_2_7.csv",
                 title="Tables 2.6 / 2.7: MAE, MSE, RMSE (rad, thesis RMSE convention) and compute time",
                 notes="ms/step (ours): controller wall time per sample and run (batched runs share one call).")
+    tables.append("table_2_6_2_7.md")
     rows = []
-    for c in ("aoa", "tlbo", "pso", "ipopt"):
+    for c in (("aoa", "tlbo", "pso", "ipopt") if have("2.8/") else ()):
         e = done[f"2.8/{c}"]
         th = THESIS_2_8.get(th_key.get(c), (None,) * 4)
         rows.append({"controller": label[c], "MAE (ours)": e["mae"], "MAE (thesis)": th[0], "MSE (ours)": e["mse"],
                      "MSE (thesis)": th[1], "RMSE (ours)": e["rmse"], "RMSE (thesis)": th[2],
                      "ms/step (ours)": f"{e['ms_per_step_per_run']:.3f}",
                      "ms/step (thesis)": "—" if th[3] is None else f"{th[3]:.3f}"})
-    write_table(rows, list(rows[0]), out / "table_2_8.md", out / "table_2_8.csv",
-                title="Table 2.8: multi-step with the 1 % overshoot soft constraint (eq. 2.11, epsilon = 100)")
+    if rows:
+        tables.append("table_2_8.md")
+        write_table(rows, list(rows[0]), out / "table_2_8.md", out / "table_2_8.csv",
+                    title="Table 2.8: multi-step with the 1 % overshoot soft constraint (eq. 2.11, epsilon = 100)")
     rows = []
-    for r in refs:
+    for r in (refs if have("2.9/") else ()):
         for m in (0.0, 0.15, 0.3, 0.43, 0.567):
             e = done[f"2.9/{r}/{m}"]
             th = THESIS_2_9[(r, m)]
             rows.append({"reference": r, "m_L (kg)": f"{m:.3f}", "MAE (ours)": e["mae"], "MAE (thesis)": th[0],
                          "MSE (ours)": e["mse"], "MSE (thesis)": th[1], "RMSE (ours)": e["rmse"], "RMSE (thesis)": th[2]})
-    write_table(rows, list(rows[0]), out / "table_2_9.md", out / "table_2_9.csv",
-                title="Table 2.9: NNMPC-AOA with plant loads different from the model's (0.2 kg)")
+    if rows:
+        tables.append("table_2_9.md")
+        write_table(rows, list(rows[0]), out / "table_2_9.md", out / "table_2_9.csv",
+                    title="Table 2.9: NNMPC-AOA with plant loads different from the model's (0.2 kg)")
     rows = []
-    for r in refs:
+    for r in (refs if have("2.10/") else ()):
         for name in ("-20% input", "-50% input", "+50% output", "noise"):
             e = done[f"2.10/{r}/{name}"]
             th = THESIS_2_10[(r, name)]
             rows.append({"reference": r, "scenario": name, "MAE (ours)": e["mae"], "MAE measured y (ours)": e["mae_measured"],
                          "MAE (thesis)": th[0], "MSE (ours)": e["mse"], "MSE (thesis)": th[1], "RMSE (ours)": e["rmse"],
                          "RMSE (thesis)": th[2]})
-    write_table(rows, list(rows[0]), out / "table_2_10.md", out / "table_2_10.csv",
-                title="Table 2.10: NNMPC-AOA under disturbances and measurement noise (section 2.4.4)")
+    if rows:
+        tables.append("table_2_10.md")
+        write_table(rows, list(rows[0]), out / "table_2_10.md", out / "table_2_10.csv",
+                    title="Table 2.10: NNMPC-AOA under disturbances and measurement noise (section 2.4.4)")
+    if "compare" not in done:
+        print((out / "table_2_6_2_7.md").read_text())
+        return None
     cmp = done["compare"]
     crow = [{"solver": r["solver"], "median gap": r["median_gap"], "95 % gap": r["p95_gap"],
              "within 1 %": f"{100 * r['within_1pct']:.1f} %", "bound violation": r["bound_violation"],
@@ -274,8 +293,7 @@ def main(argv=None):
     del robot
     summary = (out / "table_2_6_2_7.md").read_text() + "\n" + (out / "solver_comparison.md").read_text()
     (out / "REPORT.md").write_text("# Chapter 2 study (" + args.preset + ")\n\n" + "\n".join(
-        (out / f).read_text() for f in ("table_2_2.md", "table_2_6_2_7.md", "table_2_8.md", "table_2_9.md",
-                                        "table_2_10.md", "solver_comparison.md")))
+        (out / f).read_text() for f in ["table_2_2.md"] + tables + ["solver_comparison.md"]))
     print(summary)
     print(f"report: {out / 'REPORT.md'}")
     return json.dumps(cmp)

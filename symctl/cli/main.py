@@ -8,7 +8,7 @@ Sub-commands::
     symctl report [--samples N]                   main job: summary + verification of all shipped robots
     symctl export NAME --out DIR                  C code of all functions, compiled
     symctl bench dynamics [--robots ...]          timing and graph-size benchmark
-    symctl bench sim | optim                      batch simulation / optimizer overhead
+    symctl bench sim | optim | mpc                batch simulation / optimizer overhead / NNMPC solves
 """
 
 from __future__ import annotations
@@ -157,6 +157,10 @@ def cmd_bench(args):
         from symctl.bench.sim import run_sim_bench
 
         run_sim_bench(tuple(args.batches), steps=args.steps, loop_runs=args.loop_runs, markdown=args.markdown)
+    elif args.bench == "mpc":
+        from symctl.bench.mpc import run_mpc_bench
+
+        run_mpc_bench(markdown=args.markdown, batch=args.batch, problems_dir=args.problems)
     else:
         from symctl.bench.sim import run_optim_bench
 
@@ -223,6 +227,12 @@ def build_parser() -> argparse.ArgumentParser:
     bo.add_argument("--repeats", type=int, default=200)
     bo.add_argument("--markdown", action="store_true")
     bo.set_defaults(func=cmd_bench)
+    bm = bsub.add_parser("mpc", help="NNMPC time per solve: metaheuristics, IPOPT, SQP")
+    bm.add_argument("--batch", type=int, default=1000)
+    bm.add_argument("--problems", default="results/chapter2_quick",
+                    help="study directory with predictor.npz and logged problems ('' for synthetic)")
+    bm.add_argument("--markdown", action="store_true")
+    bm.set_defaults(func=cmd_bench)
     return p
 
 

@@ -55,7 +55,7 @@ class MetaheuristicSolver:
 
 
 class GradientSolver:
-    def __init__(self, kind="ipopt", max_iter=100, tol=1e-10):
+    def __init__(self, kind="ipopt", max_iter=100, tol=1e-8):
         if kind not in ("ipopt", "sqp"):
             raise InputError("kind", kind, "'ipopt' or 'sqp'")
         self.kind, self.max_iter, self.tol = kind, max_iter, tol
@@ -73,7 +73,8 @@ class GradientSolver:
             if self.kind == "ipopt":
                 opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": self.tol,
                         "ipopt.max_iter": self.max_iter, "ipopt.acceptable_tol": 1e-8,
-                        "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-3, "error_on_fail": False}
+                        "ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-9,
+                        "ipopt.warm_start_mult_bound_push": 1e-9, "ipopt.mu_init": 1e-6, "error_on_fail": False}
                 S = ca.nlpsol("mpc_ipopt", "ipopt", nlp, opts)
             else:
                 opts = {"qpsol": "qrqp", "qpsol_options": {"print_iter": False, "print_header": False,

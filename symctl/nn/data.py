@@ -110,12 +110,13 @@ def generate_dataset(robot, Ts, duration, runs, seed=0, q_low=None, q_high=None,
     res = simulate(robot, exc, ref, runs=runs, q0=(q_low + q_high) / 2, seed=seed)
     u = np.concatenate([res.u, res.u[:, -1:]], axis=1)  # u(K-1) is never applied; pad
     y = res.y
-    n_tr = max(1, int(round(split[0] * runs)))
     n_va = max(1, int(round(split[1] * runs)))
+    n_te = max(1, int(round(split[2] * runs)))
+    n_tr = runs - n_va - n_te
+    if n_tr < 1:
+        raise InputError("split", split, f"fractions leaving at least one training run of {runs}")
     idx = np.arange(runs)
     tr, va, te = idx[:n_tr], idx[n_tr:n_tr + n_va], idx[n_tr + n_va:]
-    if len(te) == 0:
-        raise InputError("split", split, "fractions leaving at least one test run")
     meta = {"robot": robot.name, "duration": duration, "runs": runs, "seed": seed, "q_low": q_low.tolist(),
             "q_high": q_high.tolist(), "u_amplitude": np.asarray(u_amplitude).tolist(),
             "kp": np.asarray(kp).tolist(), "kd": np.asarray(kd).tolist(), "hold": list(hold),

@@ -30,7 +30,7 @@ def best_known(problem, p, x0=None, multistart=4, grid=101, seed=0, chunk=200):
     rng = np.random.default_rng(seed)
     N = p.shape[0]
     lo, hi = problem.box(p)
-    ip = GradientSolver("ipopt", max_iter=200)
+    ip = GradientSolver("ipopt", max_iter=300, tol=1e-12)
     starts = [0.5 * (lo + hi)] + ([np.clip(x0, lo, hi)] if x0 is not None else [])
     starts += [lo + rng.random(lo.shape) * (hi - lo) for _ in range(max(0, multistart - len(starts)))]
     if problem.D <= 2:

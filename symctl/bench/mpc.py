@@ -1,0 +1,104 @@
+"""``symctl bench mpc``: time per NNMPC solve on the 2-DoF problem (thesis section 2.4.3).
+
+Problem: N1 = 1, N2 = 4, Nu = 1, R = 4e-4, two 8-20-1 networks, torque bounds of the planar arm.
+By default the trained predictor and the first 200 logged closed-loop problems of
+``results/chapter2_quick`` (written by the README's main command) are used; without them,
+random-weight networks and synthetic problems.  The problems are solved by AOA, PSO, TLBO
+(P_s = 8, s_max = 10) one problem per call ("single-run") and by 1000 copies solved at once
+("batched", time per run-step), and by IPOPT cold (box centre) and warm (previous solution) and
+SQP (qrqp) warm, all in the same process.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+__all__ = ["run_mpc_bench", "bench_problem"]
+
+
+def bench_problem(seed=0):
+    from symctl.control.mpc_problem import MPCProblem, MPCSettings
+    from symctl.nn import MLP, NARXPredictor
+    from symctl.robots import load_robot
+
+    rng = np.random.default_rng(seed)
+    nets = [MLP(rng.normal(scale=0.5, size=(20, 8)), rng.normal(size=20), rng.normal(scale=0.3, size=(1, 20)),
+                rng.normal(size=1), np.zeros(8), np.r_[np.full(4, 5.0), np.ones(4)], np.zeros(1), np.ones(1),
+                outputs=(j,)) for j in range(2)]
+    pred = NARXPredictor(nets, 2, 1, 1, 0.01)
+    lim = load_robot("planar2dof").effort_limits
+    prob = MPCProblem(pred, MPCSettings(N1=1, N2=4, Nu=1, R=4e-4), u_min=-lim, u_max=lim)
+    t = np.arange(200) * 0.01
+    y = 0.5 * np.sin(2 * np.pi * 0.2 * t)
+    p = []
+    for k in range(len(t)):
+        u_hist = np.full((1, 2, 2), np.sin(t[k]))
+        y_hist = np.array([[[y[k], y[k - 1] if k else y[0]]] * 2])
+        ref = np.stack([0.5 * np.sin(2 * np.pi * 0.2 * (t[k] + 0.01 * i)) for i in range(1, 5)])[:, None].repeat(2, 1)
+        p.append(prob.pack(u_hist, y_hist, ref)[0])
+    return prob, np.array(p)
+
+
+def logged_problem(directory):
+    """The trained predictor and the logged closed-loop problems of a Chapter 2 study run."""
+    from pathlib import Path
+
+    from symctl.control.mpc_problem import MPCProblem, MPCSettings
+    from symctl.nn import NARXPredictor
+    from symctl.robots import load_robot
+
+    d = Path(directory)
+    files = sorted(d.glob("problems_sinusoidal_aoa_*.npz"))
+    if not (d / "predictor.npz").is_file() or not files:
+        return None
+    lim = load_robot("planar2dof").effort_limits
+    prob = MPCProblem(NARXPredictor.load(d / "predictor.npz"), MPCSettings(N1=1, N2=4, Nu=1, R=4e-4),
+                      u_min=-lim, u_max=lim)
+    with np.load(files[0], allow_pickle=False) as z:
+        return prob, z["p"][:200]
+
+
+def run_mpc_bench(markdown=False, batch=1000, repeats=200, problems_dir="results/chapter2_quick"):
+    from symctl.control.mpc_solvers import GradientSolver, MetaheuristicSolver
+
+    logged = logged_problem(problems_dir) if problems_dir else None
+    prob, P = logged if logged is not None else bench_problem()
+    source = f"logged sinusoidal closed-loop problems of {problems_dir}" if logged is not None else \
+        "synthetic problems, random-weight networks"
+    rows = []
+    for m in ("aoa", "pso", "tlbo"):
+        sol = MetaheuristicSolver(m, population=8, iterations=10, seed=0)
+        sol.solve(prob, P[:1])  # warm-up
+        t0 = time.perf_counter()
+        for k in range(repeats):
+            sol.solve(prob, P[k % len(P)][None])
+        single = (time.perf_counter() - t0) / repeats
+        pb = np.repeat(P[:1], batch, axis=0)
+        t0 = time.perf_counter()
+        sol.solve(prob, pb)
+        batched = (time.perf_counter() - t0) / batch
+        rows.append([f"NNMPC-{m.upper()}", f"{single * 1e3:.3f}", f"{batched * 1e3:.4f}"])
+    for kind, warm in (("ipopt", False), ("ipopt", True), ("sqp", True)):
+        sol = GradientSolver(kind)
+        sol.solve(prob, P[:1])
+        x = None
+        t0 = time.perf_counter()
+        for k in range(len(P)):
+            rep = sol.solve(prob, P[k][None], x if warm else None)
+            x = rep.x
+        el = (time.perf_counter() - t0) / len(P)
+        rows.append([f"NNMPC-{kind.upper()} {'warm' if warm else 'cold'}", f"{el * 1e3:.3f}", "—"])
+    print(f"# symctl bench mpc: 2-DoF NNMPC (N2 = 4, Nu = 1, two 8-20-1 nets), P_s = 8, s_max = 10; "
+          f"{repeats} single solves, batch of {batch} runs; {source}")
+    head = ["solver", "single-run (ms / solve)", f"batched over {batch} runs (ms / run-step)"]
+    if markdown:
+        print("| " + " | ".join(head) + " |")
+        print("|" + "---|" * len(head))
+        for r in rows:
+            print("| " + " | ".join(r) + " |")
+    else:
+        for r in [head] + rows:
+            print("  ".join(f"{c:>30}" for c in r))
+    return rows

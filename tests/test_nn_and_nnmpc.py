@@ -1,0 +1,171 @@
+"""NARX predictor, training, export, NNMPC problem and solvers."""
+
+import numpy as np
+import pytest
+from conftest import robot
+
+from symctl import errors
+from symctl.control.mpc_problem import MPCProblem, MPCSettings
+from symctl.control.mpc_solvers import GradientSolver, MetaheuristicSolver
+from symctl.control.nnmpc import NNMPC, overshoot_bounds
+from symctl.nn import MLP, NARXPredictor, build_regressors, generate_dataset, h_step_metrics, train_predictor
+from symctl.sim import simulate
+from symctl.study.solver_compare import compare_solvers
+from symctl.traj import multi_step
+
+
+@pytest.fixture(scope="module")
+def dataset():
+    return generate_dataset(robot("planar2dof"), 0.01, 8.0, 5, seed=0, q_low=[-0.8, -1.2], q_high=[1.6, 1.6])
+
+
+@pytest.fixture(scope="module")
+def trained(dataset):
+    return train_predictor(dataset, hidden=10, method="lm", epochs=15, patience=5, seed=0)
+
+
+def random_predictor(seed=0, n=2, hidden=6):
+    rng = np.random.default_rng(seed)
+    I = 4 * n
+    nets = [MLP(rng.normal(size=(hidden, I)), rng.normal(size=hidden), rng.normal(size=(1, hidden)), rng.normal(size=1),
+                rng.normal(size=I), rng.uniform(0.5, 2, I), rng.normal(size=1), rng.uniform(0.5, 2, 1), outputs=(j,))
+            for j in range(n)]
+    return NARXPredictor(nets, n, 1, 1, 0.01)
+
+
+def test_regressor_order_is_eq_2_25():
+    u = np.arange(10.0).reshape(5, 2)
+    y = 100 + np.arange(10.0).reshape(5, 2)
+    chi, t = build_regressors(u, y, 1, 1)
+    # chi(1) = [tau1(1), tau1(0), tau2(1), tau2(0), q1(1), q1(0), q2(1), q2(0)], target y(2)
+    assert chi[0].tolist() == [2, 0, 3, 1, 102, 100, 103, 101] and t[0].tolist() == [104, 105]
+
+
+def test_dataset_is_split_by_runs_and_inside_limits(dataset):
+    lim = robot("planar2dof").effort_limits
+    assert dataset.meta["split_runs"] == [3, 1, 1] and np.all(np.abs(dataset.train_u) <= lim + 1e-12)
+
+
+def test_lm_training_reduces_validation_error(trained):
+    h = trained.history[0]
+    assert h[-1][2] < 0.05 * h[0][2]
+
+
+def test_casadi_export_reproduces_torch_forward_pass(trained, dataset):
+    import torch
+
+    net = trained.predictor.nets[0]
+    X, _ = build_regressors(dataset.test_u[0], dataset.test_y[0], 1, 1)
+    Xt = torch.as_tensor((X - net.x_mean) / net.x_std)
+    with torch.no_grad():
+        h = torch.sigmoid(Xt @ torch.as_tensor(net.W1).T + torch.as_tensor(net.b1))
+        ref = (h @ torch.as_tensor(net.W2).T + torch.as_tensor(net.b2)).numpy() * net.y_std + net.y_mean
+    f = trained.predictor.casadi_step("SX")
+    ours = np.array(f.map(len(X))(X.T)).T[:, 0:1]
+    assert np.abs(ours - ref).max() < 1e-10
+
+
+def test_stacked_batch_prediction_equals_per_network_path():
+    pred = random_predictor()
+    chi = np.random.default_rng(1).normal(size=(50, 8))
+    assert np.abs(pred.predict(chi) - pred.predict_nets(chi)).max() < 1e-12
+
+
+def test_save_load_roundtrip_and_shape_validation(tmp_path):
+    pred = random_predictor()
+    back = NARXPredictor.load(pred.save(tmp_path / "w.npz"))
+    chi = np.ones((3, 8))
+    assert np.array_equal(back.predict(chi), pred.predict(chi))
+    z = dict(np.load(tmp_path / "w.npz", allow_pickle=False))
+    z["net0_W2"] = z["net0_W2"][:, :-1]
+    np.savez(tmp_path / "bad.npz", **z)
+    with pytest.raises(errors.ShapeError, match="W2"):
+        NARXPredictor.load(tmp_path / "bad.npz")
+
+
+def test_network_input_size_must_match_n_u_n_y():
+    pred = random_predictor()
+    with pytest.raises(errors.ShapeError, match="input size"):
+        NARXPredictor(pred.nets, 2, 2, 1, 0.01)
+
+
+def test_h_step_metrics_one_step_equals_direct_prediction(trained, dataset):
+    m = h_step_metrics(trained.predictor, dataset.test_u, dataset.test_y, horizons=(1, 4))
+    X, T = build_regressors(dataset.test_u[0], dataset.test_y[0], 1, 1)
+    e = T[1:-3] - trained.predictor.predict(X[1:-3])  # same start samples k = 2 .. K-5 as h_step_metrics
+    assert np.allclose(m[1]["rmse"], np.sqrt(np.mean(e**2, axis=0)), rtol=1e-10) and np.all(m[4]["rmse"] > m[1]["rmse"])
+
+
+def _problem(eps=0.0, Nu=1, du_max=np.inf):
+    lim = robot("planar2dof").effort_limits
+    return MPCProblem(random_predictor(), MPCSettings(Nu=Nu, eps=eps, du_max=du_max), u_min=-lim, u_max=lim)
+
+
+def _params(prob, B=4, seed=2):
+    rng = np.random.default_rng(seed)
+    lo = np.full((prob.settings.N2, 2), -0.1)
+    return prob.pack(rng.normal(size=(B, 2, 2)), rng.normal(size=(B, 2, 2)), rng.normal(size=(prob.settings.N2, 2)),
+                     lo, -lo)
+
+
+@pytest.mark.parametrize("eps, Nu, du_max", [(0.0, 1, np.inf), (100.0, 1, np.inf), (10.0, 3, 2.0)])
+def test_numpy_cost_equals_casadi_cost(eps, Nu, du_max):
+    prob = _problem(eps, Nu, du_max)
+    p = _params(prob)
+    X = np.random.default_rng(3).uniform(-6, 6, (4, 7, prob.D))
+    f = prob.cost_function()
+    Jc = np.array([[float(f(X[m, j], p[m])) for j in range(7)] for m in range(4)])
+    assert np.abs(prob.cost_batch(X, p) - Jc).max() <= 1e-12 * max(1.0, np.abs(Jc).max())
+
+
+def test_ipopt_reaches_the_dense_grid_optimum():
+    prob = _problem()
+    p = _params(prob, B=3)
+    lo, hi = prob.box(p)
+    g = np.linspace(0, 1, 301)
+    mesh = np.stack(np.meshgrid(g, g, indexing="ij"), -1).reshape(-1, 2)
+    Xg = lo[:, None] + mesh[None] * (hi - lo)[:, None]
+    Jg = prob.cost_batch(Xg, p).min(axis=1)
+    rep = GradientSolver("ipopt").solve(prob, p)
+    assert np.all(rep.J <= Jg + 1e-9)
+
+
+def test_metaheuristic_solutions_respect_the_box_and_first_move_limit():
+    prob = _problem(du_max=1.0)
+    p = _params(prob, B=5)
+    rep = MetaheuristicSolver("aoa", seed=0).solve(prob, p)
+    u_prev = prob.unpack(p)[0][..., 0]
+    assert np.all(np.abs(rep.x - u_prev) <= 1.0 + 1e-12) and np.allclose(rep.J, prob.cost_batch(rep.x[:, None], p)[:, 0])
+
+
+def test_failed_gradient_solve_is_recorded_with_fallback():
+    prob = _problem()
+    p = _params(prob, B=2)
+    rep = GradientSolver("ipopt", max_iter=1).solve(prob, p)
+    assert all(("fallback" in s) or s == "ok" for s in rep.status) and any("fallback" in s for s in rep.status)
+
+
+@pytest.mark.parametrize("kw, field", [({"N1": 5}, "N1"), ({"Nu": 5}, "Nu"), ({"R": -1.0}, "R"), ({"N2": 0}, "N2")])
+def test_bad_horizons_and_weights(kw, field):
+    with pytest.raises(errors.InputError, match=field):
+        _problem() if not kw else MPCProblem(random_predictor(), MPCSettings(**kw), u_min=[-1, -1], u_max=[1, 1])
+
+
+def test_overshoot_bounds_of_a_multi_step_reference():
+    ref = multi_step([[1.0], [0.5]], [0.1, 0.1], 0.05)
+    lo, hi = overshoot_bounds(ref, 1.0, q0=[0.0])
+    assert (hi[0, 0], lo[0, 0], lo[-1, 0], hi[-1, 0]) == (1.01, -np.inf, 0.495, np.inf)
+
+
+def test_nnmpc_closed_loop_logs_replayable_problems(trained):
+    r = robot("planar2dof")
+    ref = multi_step([[0.2, 0.1]], [0.3], 0.01)
+    lim = r.effort_limits
+    c = NNMPC(trained.predictor, MPCSettings(), "pso", u_min=-lim, u_max=lim, log=True, seed=0)
+    res = simulate(r, c, ref, runs=2, q0=[0.0, 0.0])
+    L = c.problem_log()
+    rep = MetaheuristicSolver("pso").solve(c.problem, L["p"][3], L["x0"][3])
+    cmp = compare_solvers(c.problem, L["p"][::10, 0], L["x0"][::10, 0], solvers=("pso", "ipopt"), multistart=2, grid=21)
+    assert (L["p"].shape == (30, 2, c.problem.n_p) and np.allclose(res.u_cmd[:, 3], L["x"][3])
+            and rep.x.shape == (2, 2) and [row["solver"] for row in cmp.rows] == ["NNMPC-PSO", "NNMPC-IPOPT"]
+            and all(row["median_gap"] >= -1e-9 for row in cmp.rows))
