@@ -14,8 +14,9 @@ $(VENV)/.installed: pyproject.toml constraints.txt
 	$(BIN)/pip install --quiet -c constraints.txt -e ".[test]"
 	touch $@
 
-report: $(VENV)/.installed   ## main job: model summary + verification of every shipped robot
+report: $(VENV)/.installed   ## main job: model verification + quick Chapter 2 NNMPC study (~3 min)
 	$(BIN)/symctl report
+	$(BIN)/python studies/chapter2_nnmpc.py --preset quick --out results/chapter2_quick
 
 test: $(VENV)/.installed     ## the test-suite (what CI runs)
 	$(BIN)/python -m pytest -n 2

@@ -169,3 +169,28 @@ def test_nnmpc_closed_loop_logs_replayable_problems(trained):
     assert (L["p"].shape == (30, 2, c.problem.n_p) and np.allclose(res.u_cmd[:, 3], L["x"][3])
             and rep.x.shape == (2, 2) and [row["solver"] for row in cmp.rows] == ["NNMPC-PSO", "NNMPC-IPOPT"]
             and all(row["median_gap"] >= -1e-9 for row in cmp.rows))
+
+
+def test_compiled_aoa_reproduces_the_numpy_aoa_exactly():
+    from symctl.codegen.native import BatchFunction
+    from symctl.optim import minimize_many
+    from symctl.optim.aoa_compiled import aoa_solve_function, pack_draws
+
+    prob = _problem()
+    p = _params(prob, B=3)
+    lo, hi = prob.box(p)
+    ref = minimize_many(lambda X: prob.cost_batch(X, p), lo, hi, problems=3, method="aoa", population=6,
+                        iterations=7, seed=11)
+    f = BatchFunction(aoa_solve_function(prob.cost_function(), 6, 7), 3, "native")
+    x, J = f(p, lo, hi, pack_draws(np.random.default_rng(11), 3, 6, prob.D, 7))
+    assert np.abs(x - ref.x).max() < 1e-10 and np.abs(J.ravel() - ref.fun).max() < 1e-10
+
+
+def test_fast_draws_have_the_documented_layout():
+    from symctl.optim.aoa_compiled import n_random, pack_draws_fast
+
+    R = pack_draws_fast(np.random.default_rng(0), 4, 5, 2, 3)
+    it = R[:, 4 * 10:].reshape(4, 3, -1)
+    onehot = it[:, :, 20:45].reshape(4, 3, 5, 5)  # (run, iteration, column j, row i)
+    assert R.shape == (4, n_random(5, 2, 3)) and np.all(onehot.sum(axis=-1) == 1) \
+        and np.all(np.einsum("msjj->msj", onehot) == 0)

@@ -37,14 +37,50 @@ class SolveReport:
 
 
 class MetaheuristicSolver:
-    def __init__(self, method="aoa", population=8, iterations=10, options=None, seed=0):
+    """AOA / PSO / TLBO on a batch of MPC problems.
+
+    ``compiled``: for AOA, solve with the whole algorithm compiled to C
+    (:mod:`symctl.optim.aoa_compiled`, same equations, one call per batch) when the batch has at
+    most ``compiled_max_batch`` problems; larger batches use the numpy implementation, whose
+    vectorised cost evaluation is faster there.  ``"auto"``: when a C compiler exists.
+    """
+
+    def __init__(self, method="aoa", population=8, iterations=10, options=None, seed=0, compiled="auto",
+                 compiled_max_batch=64):
         self.method, self.population, self.iterations = method, population, iterations
         self.options = options or {}
         self.rng = np.random.default_rng(seed)
         self.name = f"NNMPC-{method.upper()}"
+        if compiled == "auto":
+            from symctl.codegen.native import native_available
+
+            compiled = native_available()
+        self.compiled = bool(compiled) and method == "aoa"
+        self.compiled_max_batch = compiled_max_batch
+        self._native = {}
+
+    def _compiled_solve(self, problem, p, lo, hi):
+        from symctl.codegen.native import BatchFunction
+        from symctl.optim import AOA
+        from symctl.optim.aoa_compiled import aoa_solve_function, pack_draws_fast
+
+        B = p.shape[0]
+        key = (id(problem), B)
+        if key not in self._native:
+            f = aoa_solve_function(problem.cost_function(), self.population, self.iterations, AOA(**self.options))
+            self._native[key] = BatchFunction(f, B, "native", flags=("-O3",))
+        rand = pack_draws_fast(self.rng, B, self.population, problem.D, self.iterations)
+        x, J = self._native[key](p, lo, hi, rand)
+        return x, J.reshape(-1)
 
     def solve(self, problem, p, x0=None) -> SolveReport:
         lo, hi = problem.box(p)
+        if self.compiled and p.shape[0] <= self.compiled_max_batch:
+            t0 = time.perf_counter()
+            x, J = self._compiled_solve(problem, p, lo, hi)
+            el = time.perf_counter() - t0
+            nfev = self.population * (self.iterations + 1)
+            return SolveReport(x, J, ["ok"] * p.shape[0], np.full(p.shape[0], nfev), el, {"compiled": True})
         t0 = time.perf_counter()
         res = minimize_many(lambda X: problem.cost_batch(X, p), lo, hi, problems=p.shape[0], method=self.method,
                             population=self.population, iterations=self.iterations,

@@ -53,12 +53,26 @@ class AOA(Optimizer):
             st[key][better] = st[src][m, j][better]
         st["best_f"][better] = st["f"][m, j][better]
 
-    def init(self, rng, lower, upper, M, P, D, evaluate):
+    @staticmethod
+    def draw_init(rng, M, P, D) -> dict:
+        """Every random number of the initialisation (eq. 2.14), in a fixed order."""
+        return {"r_x": rng.random((M, P, D)), "den": rng.random((M, P, D)), "vol": rng.random((M, P, D)),
+                "r_acc": rng.random((M, P, D))}
+
+    @staticmethod
+    def draw_iter(rng, M, P, D) -> dict:
+        """Every random number of one iteration, in a fixed order (both phases draw all, so the
+        stream does not depend on the phase, and a compiled solver can take them as input)."""
+        return {"r_den": rng.random((M, P, D)), "r_vol": rng.random((M, P, D)), "mr": _other_index(rng, M, P),
+                "r_pos": rng.random((M, P, D)), "pr": _other_index(rng, M, P), "r_F": rng.random((M, P, 1))}
+
+    def init(self, rng, lower, upper, M, P, D, evaluate, draws=None):
+        r = draws or self.draw_init(rng, M, P, D)
         lo, hi = lower[:, None, :], upper[:, None, :]
-        x = lo + rng.random((M, P, D)) * (hi - lo)          # eq. 2.14
-        den = rng.random((M, P, D))                          # eq. 2.14
-        vol = rng.random((M, P, D))                          # eq. 2.14
-        acc = lo + rng.random((M, P, D)) * (hi - lo)        # eq. 2.14
+        x = lo + r["r_x"] * (hi - lo)                        # eq. 2.14
+        den = r["den"].copy()                                # eq. 2.14
+        vol = r["vol"].copy()                                # eq. 2.14
+        acc = lo + r["r_acc"] * (hi - lo)                    # eq. 2.14
         f = evaluate(x)
         st = {"x": x, "den": den, "vol": vol, "acc": acc, "f": f, "best_f": np.full(M, np.inf),
               "best_x": np.zeros((M, D)), "best_den": np.zeros((M, D)), "best_vol": np.zeros((M, D)),
@@ -66,17 +80,18 @@ class AOA(Optimizer):
         self._best(st)
         return st
 
-    def evolve(self, st, s, s_max, rng, lower, upper, evaluate):
+    def evolve(self, st, s, s_max, rng, lower, upper, evaluate, draws=None):
         M, P, D = st["x"].shape
+        r = draws or self.draw_iter(rng, M, P, D)
         TF = np.exp((s - s_max) / s_max)                                    # eq. 2.16
         d = np.exp((s_max - s) / s_max) - s / s_max                         # eq. 2.17
         bden, bvol, bacc, bx = (st[k][:, None, :] for k in ("best_den", "best_vol", "best_acc", "best_x"))
-        den = st["den"] + rng.random((M, P, D)) * (bden - st["den"])        # eq. 2.15
-        vol = st["vol"] + rng.random((M, P, D)) * (bvol - st["vol"])        # eq. 2.15
+        den = st["den"] + r["r_den"] * (bden - st["den"])                   # eq. 2.15
+        vol = st["vol"] + r["r_vol"] * (bvol - st["vol"])                   # eq. 2.15
         explore = TF <= self.tf_switch
         m = np.arange(M)[:, None]
         if explore:
-            mr = _other_index(rng, M, P)
+            mr = r["mr"]
             acc = (st["den"][m, mr] + st["vol"][m, mr] * st["acc"][m, mr]) / (den * vol)   # eq. 2.18
         else:
             acc = (bden + bvol * bacc) / (den * vol)                                       # eq. 2.19
@@ -86,11 +101,11 @@ class AOA(Optimizer):
         acc_n = self.acc_high * (acc - amin) / span + self.acc_low                          # eq. 2.20
         x = st["x"]
         if explore:
-            pr = st["x"][m, _other_index(rng, M, P)]
-            x_new = x + self.c1 * rng.random((M, P, D)) * acc_n * d * (pr - x)              # eq. 2.21
+            pr = st["x"][m, r["pr"]]
+            x_new = x + self.c1 * r["r_pos"] * acc_n * d * (pr - x)                        # eq. 2.21
         else:
-            F = np.where(2 * rng.random((M, P, 1)) - self.c4 <= 0.5, 1.0, -1.0)            # eq. 2.23
-            x_new = bx + F * self.c2 * rng.random((M, P, D)) * acc_n * d * (self.c3 * TF * bx - x)  # eq. 2.22
+            F = np.where(2 * r["r_F"] - self.c4 <= 0.5, 1.0, -1.0)                         # eq. 2.23
+            x_new = bx + F * self.c2 * r["r_pos"] * acc_n * d * (self.c3 * TF * bx - x)    # eq. 2.22
         x_new = np.clip(x_new, lower[:, None, :], upper[:, None, :])
         st.update(x=x_new, den=den, vol=vol, acc=acc_n, f=evaluate(x_new))
         st["trace_phase"].append("exploration" if explore else "exploitation")
