@@ -194,3 +194,24 @@ def test_fast_draws_have_the_documented_layout():
     onehot = it[:, :, 20:45].reshape(4, 3, 5, 5)  # (run, iteration, column j, row i)
     assert R.shape == (4, n_random(5, 2, 3)) and np.all(onehot.sum(axis=-1) == 1) \
         and np.all(np.einsum("msjj->msj", onehot) == 0)
+
+
+@pytest.mark.parametrize("method", ["adam", "lbfgs"])
+def test_adam_and_lbfgs_also_train(dataset, method):
+    tr = train_predictor(dataset, hidden=6, method=method, epochs=60, patience=60, seed=0, per_output=False, lr=0.05)
+    h = tr.history[0]
+    assert len(tr.predictor.nets) == 1 and tr.predictor.nets[0].outputs == (0, 1) and h[-1][2] < 0.5 * h[0][2]
+
+
+def test_mx_and_sx_exports_agree():
+    pred = random_predictor(3)
+    chi = np.random.default_rng(0).normal(size=8)
+    assert np.abs(np.array(pred.casadi_step("MX")(chi)) - np.array(pred.casadi_step("SX")(chi))).max() < 1e-14
+
+
+def test_nnmpc_with_a_predictor_of_another_plant_is_rejected():
+    r = robot("mico4dof")
+    ref = multi_step([[0.1] * 4], [0.1], 0.01)
+    c = NNMPC(random_predictor(), MPCSettings(), "pso", u_min=[-1, -1], u_max=[1, 1])
+    with pytest.raises(errors.ShapeError, match="controller"):
+        simulate(r, c, ref)
