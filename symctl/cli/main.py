@@ -7,6 +7,7 @@ Sub-commands::
     symctl verify [NAME ...] [--samples N]        every function vs Pinocchio at random states
     symctl report [--samples N]                   main job: summary + verification of all shipped robots
     symctl export NAME --out DIR                  C code of all functions, compiled
+    symctl check --N2 5 --Ns 2 --lambda 0.0018 --w0 30 50 --Ts 0.02   stability conditions
     symctl bench dynamics [--robots ...]          timing and graph-size benchmark
     symctl bench sim | optim | mpc                batch simulation / optimizer overhead / NNMPC solves
 """
@@ -147,6 +148,41 @@ def cmd_export(args):
     return 0
 
 
+def cmd_check(args):
+    from symctl.stability import check_b0_mismatch, check_eso, check_terminal_constraint
+
+    report = {"lemma1": [], "eso": [], "b0": None}
+    lines = []
+    if args.N2 is not None:
+        vs = check_terminal_constraint(args.ny, args.nu, args.Nu, args.N2, args.Ns, args.lam)
+        report["lemma1"] = [v.to_dict() for v in vs]
+        lines.append(f"Terminal-constraint NNMPC (n_y = {args.ny}, n_u = {args.nu}, N_u = {args.Nu}, N_2 = {args.N2}):")
+        for v in vs:
+            mark = "OK  " if v.holds else ("FAIL" if v.holds is False else "INFO")
+            lines.append(f"  [{mark}] {v.condition}: {v.reason}")
+    w0s = args.w0 or []
+    for j, w in enumerate(w0s):
+        r = check_eso(args.eso_order, w0=w, Ts=args.Ts, discretization=args.discretization)
+        report["eso"].append({"joint": j, **r.to_dict()})
+        lines.append(f"Joint {j + 1}: " + str(r))
+    if args.gains:
+        r = check_eso(args.eso_order, gains=args.gains, Ts=args.Ts, discretization=args.discretization)
+        report["eso"].append({"joint": None, **r.to_dict()})
+        lines.append(str(r))
+    if args.b0 is not None and args.b is not None:
+        v = check_b0_mismatch(args.b, args.b0)
+        report["b0"] = v.to_dict()
+        lines.append(f"[{'OK  ' if v.holds else 'FAIL'}] {v.condition}: {v.reason}")
+    if args.json:
+        print(json.dumps(report, indent=2, default=str))
+    else:
+        print("\n".join(lines) if lines else "nothing to check: give --N2 ... and/or --w0 / --gains")
+    violated = any(v.get("holds") is False for v in report["lemma1"]) or any(
+        not e["hurwitz"] or e["discrete_stable"] is False for e in report["eso"]) or (
+        report["b0"] is not None and report["b0"]["holds"] is False)
+    return 1 if (args.strict and violated) else 0
+
+
 def cmd_bench(args):
     if args.bench == "dynamics":
         from symctl.bench.dynamics import run_dynamics_bench
@@ -207,6 +243,24 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--no-armature", action="store_true")
     e.add_argument("--no-compile", action="store_true")
     e.set_defaults(func=cmd_export)
+
+    ck = sub.add_parser("check", help="stability conditions: Lemma 1 (N_s, lambda), Lemma 2 (ESO), b0 mismatch")
+    ck.add_argument("--ny", type=int, default=1)
+    ck.add_argument("--nu", type=int, default=1)
+    ck.add_argument("--Nu", type=int, default=1)
+    ck.add_argument("--N2", type=int)
+    ck.add_argument("--Ns", type=int)
+    ck.add_argument("--lambda", dest="lam", type=float)
+    ck.add_argument("--eso-order", type=int, default=3)
+    ck.add_argument("--w0", type=float, nargs="+", help="observer bandwidth per joint (rad/s)")
+    ck.add_argument("--gains", type=float, nargs="+", help="explicit observer gains delta_1..delta_n")
+    ck.add_argument("--Ts", type=float)
+    ck.add_argument("--discretization", choices=["euler", "zoh"], default="euler")
+    ck.add_argument("--b", type=float, nargs="+", help="plant input gains per joint")
+    ck.add_argument("--b0", type=float, nargs="+", help="ADRC input gains per joint")
+    ck.add_argument("--json", action="store_true")
+    ck.add_argument("--strict", action="store_true", help="exit 1 if a condition is violated")
+    ck.set_defaults(func=cmd_check)
 
     b = sub.add_parser("bench", help="benchmarks")
     bsub = b.add_subparsers(dest="bench", required=True)
