@@ -1,0 +1,85 @@
+"""Active disturbance rejection control, thesis eq. (3.18): u_c = (u0 - x3_hat) / b0.
+
+``ADRC(inner, observer)`` wraps any controller with the common ``step`` interface.  The inner
+controller's output is
+
+* ``inner_output="acceleration"`` (classical ADRC): a virtual acceleration u0, e.g. a PD on the
+  observer's estimates; u_c = (u0 - x3_hat) / b0 exactly as eq. 3.18;
+* ``inner_output="torque"``: a torque tau0 (e.g. the NNMPC of Algorithm 2); it is converted to the
+  virtual acceleration b0 tau0, so u_c = tau0 - x3_hat / b0: the disturbance estimate is
+  subtracted in torque units.  (Eq. 3.18 read literally with u0 = the NNMPC torque would divide
+  the torque by b0; with the thesis's b0 = 2e-5 that scales the torque by 5e4, which cannot be
+  what was run.)
+
+The observer is updated with y(k) and the applied u_c(k) after each step.  ``velocity="observer"``
+gives the inner controller the ESO's velocity estimate x2_hat instead of the measured velocity.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from symctl.errors import InputError, ShapeError
+
+from .base import Controller
+
+__all__ = ["ADRC", "PDAcceleration"]
+
+
+class PDAcceleration(Controller):
+    """Virtual-acceleration PD: u0 = ddq_ref + kp (q_ref - y) + kd (dq_ref - dy)."""
+
+    name = "PD"
+
+    def __init__(self, n, kp, kd):
+        super().__init__(n)
+        self.kp = np.broadcast_to(np.asarray(kp, float), (n,))
+        self.kd = np.broadcast_to(np.asarray(kd, float), (n,))
+
+    def step(self, k, y, dy, reference):
+        return reference.ddq[k] + self.kp * (reference.q[k] - y) + self.kd * (reference.dq[k] - dy)
+
+
+class ADRC(Controller):
+    name = "ADRC"
+
+    def __init__(self, inner, observer, inner_output="acceleration", velocity="observer", u_limit=None):
+        if observer.n != inner.n:
+            raise ShapeError("observer", f"{observer.n} joints", f"{inner.n} joints of the inner controller")
+        if inner_output not in ("acceleration", "torque"):
+            raise InputError("inner_output", inner_output, "'acceleration' or 'torque'")
+        if velocity not in ("observer", "measured"):
+            raise InputError("velocity", velocity, "'observer' or 'measured'")
+        super().__init__(inner.n)
+        self.inner, self.observer = inner, observer
+        self.inner_output, self.velocity = inner_output, velocity
+        self.u_limit = None if u_limit is None else np.broadcast_to(np.asarray(u_limit, float), (inner.n,))
+        self.name = f"{getattr(inner, 'name', 'inner')}-ADRC"
+
+    def reset(self, runs):
+        super().reset(runs)
+        self.inner.reset(runs)
+        self._started = False
+        self.estimates = []
+
+    def step(self, k, y, dy, reference):
+        if not self._started:
+            self.observer.reset(y.shape[0], y)
+            self._started = True
+        xh = self.observer.x_hat
+        v = xh[..., 1] if self.velocity == "observer" else dy
+        u0 = self.inner.step(k, y, v, reference)
+        b0 = self.observer.b0
+        if self.inner_output == "acceleration":
+            u = (u0 - xh[..., 2]) / b0                      # eq. 3.18
+        else:
+            u = u0 - xh[..., 2] / b0
+        if self.u_limit is not None:
+            u = np.clip(u, -self.u_limit, self.u_limit)  # what the plant will apply: keep the ESO consistent
+        self.estimates.append(xh.copy())
+        self.observer.update(y, u)
+        return u
+
+    def describe(self):
+        return {"name": self.name, "inner": self.inner.describe() if hasattr(self.inner, "describe") else None,
+                "observer": self.observer.describe(), "inner_output": self.inner_output, "velocity": self.velocity}

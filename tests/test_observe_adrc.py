@@ -1,0 +1,95 @@
+"""ESO, Kalman disturbance observer and ADRC."""
+
+import numpy as np
+import pytest
+from conftest import robot
+
+from symctl import errors
+from symctl.control import Controller
+from symctl.control.adrc import ADRC, PDAcceleration
+from symctl.observe import KalmanDisturbanceObserver, LinearESO, NonlinearESO
+from symctl.sim import InputDisturbance, Scenario, simulate
+from symctl.stability import check_eso
+from symctl.traj import point_to_point
+
+
+def _double_integrator(obs, f, b0, Ts, K=3000, u=lambda k: np.sin(0.01 * k)):
+    """Simulate x'' = f + b0 u exactly (ZOH) and run the observer on it; returns the x3 estimates."""
+    q, v = 0.0, 0.0
+    obs.reset(1, [q])
+    est = []
+    for k in range(K):
+        uk = u(k)
+        est.append(obs.x_hat[0, 0].copy())
+        obs.update(np.array([[q]]), np.array([[uk]]))
+        a = f + b0 * uk
+        q, v = q + Ts * v + 0.5 * Ts**2 * a, v + Ts * a
+    return np.array(est)
+
+
+@pytest.mark.parametrize("make, tol", [(lambda: LinearESO(40.0, 2.0, 1e-3), 1e-9),
+                                       (lambda: KalmanDisturbanceObserver(2.0, 1e-3), 1e-9),
+                                       # ZOH of the observer holds y over the sample: O(w0 Ts) bias on a ramping y
+                                       (lambda: LinearESO(40.0, 2.0, 1e-3, "zoh"), 0.025 * 3.0)])
+def test_observer_converges_to_a_known_constant_disturbance(make, tol):
+    est = _double_integrator(make(), f=-3.0, b0=2.0, Ts=1e-3, u=lambda k: 0.0)
+    assert abs(est[-1, 2] - (-3.0)) < tol
+
+
+def test_kalman_observer_is_unbiased_with_a_varying_input_and_euler_eso_nearly():
+    kf = _double_integrator(KalmanDisturbanceObserver(2.0, 1e-3), f=-3.0, b0=2.0, Ts=1e-3, K=6000)
+    eso = _double_integrator(LinearESO(40.0, 2.0, 1e-3), f=-3.0, b0=2.0, Ts=1e-3, K=6000)
+    assert abs(kf[-1, 2] + 3.0) < 1e-6 and abs(eso[-1, 2] + 3.0) < 0.01
+
+
+def test_euler_eso_diverges_beyond_the_checker_bound_and_converges_below():
+    Ts = 0.01
+    ok = _double_integrator(LinearESO(0.9 * 2 / Ts, 1.0, Ts), f=1.0, b0=1.0, Ts=Ts, K=400, u=lambda k: 0.0)
+    bad = _double_integrator(LinearESO(1.1 * 2 / Ts, 1.0, Ts), f=1.0, b0=1.0, Ts=Ts, K=400, u=lambda k: 0.0)
+    assert (check_eso(3, w0=0.9 * 2 / Ts, Ts=Ts).discrete_stable, check_eso(3, w0=1.1 * 2 / Ts, Ts=Ts).discrete_stable,
+            abs(ok[-1, 2] - 1.0) < 1e-6, np.abs(bad[-1]).max() > 1e6) == (True, False, True, True)
+
+
+class _Torque(Controller):
+    """The bare inner PD as a torque controller (same gains, scaled by 1 / b0)."""
+
+    def __init__(self, inner, b0):
+        super().__init__(inner.n)
+        self.inner, self.b0 = inner, b0
+
+    def reset(self, runs):
+        self.inner.reset(runs)
+
+    def step(self, k, y, dy, reference):
+        return self.inner.step(k, y, dy, reference) / self.b0
+
+
+def test_adrc_rejects_a_step_disturbance_better_than_the_bare_inner_controller():
+    r = robot("planar2dof")
+    Ts = 1e-3
+    ref = point_to_point([0, 0], [0.5, 0.3], 1.0, Ts, hold=2.0)
+    b0 = 1 / np.diag(np.array(r.mass_matrix([0.25, 0.15])))
+    scen = Scenario(InputDisturbance([1.0, 0.5], "step", (1.5, 3.0)))
+    bare = simulate(r, _Torque(PDAcceleration(2, 400.0, 40.0), b0), ref, scenario=scen)
+    adrc = simulate(r, ADRC(PDAcceleration(2, 400.0, 40.0), LinearESO([80.0, 80.0], b0, Ts)), ref, scenario=scen)
+    k = (ref.t > 2.5) & (ref.t < 3.0)
+    assert np.abs(adrc.error[0][k]).max() < 0.05 * np.abs(bare.error[0][k]).max()
+
+
+def test_nonlinear_eso_runs_and_estimates_a_constant_disturbance():
+    nl = _double_integrator(NonlinearESO(40.0, 2.0, 1e-3, alpha=(1.0, 1.0, 1.0)), f=-3.0, b0=2.0, Ts=1e-3)
+    lin = _double_integrator(LinearESO(40.0, 2.0, 1e-3), f=-3.0, b0=2.0, Ts=1e-3)
+    assert np.allclose(nl, lin, rtol=1e-12, atol=1e-12)  # alpha = 1: fal(e) = e, the linear ESO
+
+
+@pytest.mark.parametrize("kw, field", [({"w0": 0.0}, "w0"), ({"w0": 10.0, "b0": -1.0}, "b0"),
+                                       ({"w0": 10.0, "Ts": 0.0}, "Ts")])
+def test_bad_observer_parameters(kw, field):
+    args = {"w0": 10.0, "b0": 1.0, "Ts": 0.01, **kw}
+    with pytest.raises(errors.InputError, match=field):
+        LinearESO(args["w0"], args["b0"], args["Ts"])
+
+
+def test_observer_order_must_match_the_plant():
+    with pytest.raises(errors.ShapeError, match="observer"):
+        ADRC(PDAcceleration(2, 1.0, 1.0), LinearESO([10.0, 10.0, 10.0], 1.0, 0.01))
