@@ -215,3 +215,74 @@ def test_nnmpc_with_a_predictor_of_another_plant_is_rejected():
     c = NNMPC(random_predictor(), MPCSettings(), "pso", u_min=[-1, -1], u_max=[1, 1])
     with pytest.raises(errors.ShapeError, match="controller"):
         simulate(r, c, ref)
+
+
+# -- terminal constraint (eq. 3.34) and prescribed performance (section 4.2) -------------------
+
+def test_terminal_penalty_adds_the_error_beyond_the_horizon():
+    pred = random_predictor()
+    lim = [15.0, 7.0]
+    base = MPCProblem(pred, MPCSettings(N2=5), u_min=[-v for v in lim], u_max=lim)
+    term = MPCProblem(pred, MPCSettings(N2=5, Ns=2, nu=3.0), u_min=[-v for v in lim], u_max=lim)
+    rng = np.random.default_rng(0)
+    uh, yh, ref = rng.normal(size=(2, 2, 2)), rng.normal(size=(2, 2, 2)), rng.normal(size=(7, 2))
+    X = rng.uniform(-3, 3, (2, 4, 2))
+    pb, pt = base.pack(uh, yh, ref[:5]), term.pack(uh, yh, ref)
+    # independent rollout: the terminal terms are nu * |ref - y_hat|^2 at i = 6, 7 with u held
+    Y = pred.rollout(uh[:, None].repeat(4, 1), yh[:, None].repeat(4, 1), np.repeat(X[:, :, None], 7, axis=2))
+    extra = 3.0 * np.sum((ref[None, None, 5:] - Y[:, :, 5:]) ** 2, axis=(-1, -2))
+    f = term.cost_function()
+    Jc = np.array([[float(f(X[m, j], pt[m])) for j in range(4)] for m in range(2)])
+    assert np.allclose(term.cost_batch(X, pt) - base.cost_batch(X, pb), extra, rtol=1e-12, atol=1e-12) \
+        and np.allclose(Jc, term.cost_batch(X, pt), rtol=1e-12)
+
+
+def test_prescribed_cost_uses_atanh_of_the_normalised_error():
+    from symctl.control.ppf import transformed_error
+
+    pred = random_predictor()
+    prob = MPCProblem(pred, MPCSettings(N2=2, prescribed=True, R=0.0), u_min=[-15, -7], u_max=[15, 7])
+    rng = np.random.default_rng(1)
+    uh, yh = rng.normal(size=(1, 2, 2)), rng.normal(size=(1, 2, 2))
+    X = rng.uniform(-1, 1, (1, 1, 2))
+    Y = pred.rollout(uh[:, None], yh[:, None], np.repeat(X[:, :, None], 2, axis=2))
+    ref = Y[0, 0] + 0.01  # errors of 0.01 rad at both predicted samples
+    eta = np.full((2, 2), 0.5)
+    J = prob.cost_batch(X, prob.pack(uh, yh, ref, eta=eta))
+    expect = np.sum(transformed_error(ref[None] - Y[0], eta[None]) ** 2, axis=(-1, -2))
+    f = prob.cost_function()
+    Jc = float(f(X[0, 0], prob.pack(uh, yh, ref, eta=eta)[0]))
+    assert np.allclose(J[0], expect, rtol=1e-12) and abs(Jc - J[0, 0]) < 1e-12
+
+
+def test_funnel_boundary_is_penalised_not_nan():
+    pred = random_predictor()
+    prob = MPCProblem(pred, MPCSettings(N2=2, prescribed=True), u_min=[-15, -7], u_max=[15, 7])
+    rng = np.random.default_rng(2)
+    p = prob.pack(rng.normal(size=(1, 2, 2)), rng.normal(size=(1, 2, 2)), np.full((2, 2), 100.0), eta=np.full((2, 2), 0.1))
+    J = prob.cost_batch(rng.uniform(-1, 1, (1, 5, 2)), p)
+    assert np.all(np.isfinite(J)) and np.all(J > 1e6)
+
+
+def test_ppf_transform_round_trip_and_validation():
+    from symctl.control.ppf import PPF, THESIS_4_10, inverse_transform, transformed_error
+
+    eta = THESIS_4_10(np.array([0.0, 1.0, 10.0]))
+    e = 0.9 * eta * np.array([1, -1, 0.5, -0.2])
+    assert np.allclose(inverse_transform(transformed_error(e, eta), eta), e, rtol=1e-13)
+    assert np.allclose(THESIS_4_10(0.0), [1.1, 1.15, 1.4, 1.15]) and np.allclose(THESIS_4_10(1e6), [0.1, 0.15, 0.2, 0.15])
+    for kw, field in [({"eta0": (0.1,), "eta_inf": (0.2,), "gamma": (1.0,)}, "eta0"),
+                      ({"eta0": (1.0,), "eta_inf": (0.2,), "gamma": (0.0,)}, "gamma")]:
+        with pytest.raises(errors.InputError, match=field):
+            PPF(**kw)
+
+
+def test_initial_error_outside_the_funnel_names_the_joint(trained):
+    from symctl.control.ppf import PPF
+
+    r = robot("planar2dof")
+    ref = multi_step([[0.5, 0.0]], [0.1], 0.01)
+    c = NNMPC(trained.predictor, MPCSettings(prescribed=True), "pso", u_min=-r.effort_limits, u_max=r.effort_limits,
+              ppf=PPF((0.4, 1.0), (0.05, 0.1), (1.0, 1.0)))
+    with pytest.raises(errors.InputError, match="joint 1"):
+        simulate(r, c, ref, q0=[0.0, 0.0])

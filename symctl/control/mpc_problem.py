@@ -49,12 +49,24 @@ class MPCSettings:
     du_max: float | tuple = np.inf  #: |du| limit per input
     eps: float | tuple = 0.0  #: soft output-constraint factor epsilon_i of eq. 2.13 (0: no constraint)
     rho: float = 1e6  #: penalty weight for |du| > du_max beyond the first move (metaheuristics only)
+    Ns: int = 0  #: terminal constraint horizon (eq. 3.15b in the penalty form 3.34); 0: none
+    nu: float = 1.0  #: terminal penalty weight nu of eq. 3.34
+    prescribed: bool = False  #: prescribed-performance cost (eq. 4.8): transformed errors eps = atanh(e / eta)
+    pp_margin: float = 1e-6  #: |e / eta| is clipped to 1 - pp_margin inside the cost
+    pp_penalty: float = 1e6  #: weight of the squared excess beyond the funnel (counted as a violation)
 
     def validate(self, n: int) -> "MPCSettings":
         for name in ("N1", "N2", "Nu"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
                 raise InputError(f"MPCSettings.{name}", v, "a positive integer")
+        if isinstance(self.Ns, bool) or not isinstance(self.Ns, (int, np.integer)) or self.Ns < 0:
+            raise InputError("MPCSettings.Ns", self.Ns, "a non-negative integer (0: no terminal constraint)")
+        if not (np.isfinite(self.nu) and self.nu >= 0):
+            raise InputError("MPCSettings.nu", self.nu, "a non-negative terminal weight")
+        if not (0 < self.pp_margin < 1) or not self.pp_penalty >= 0:
+            raise InputError("MPCSettings.pp_margin / pp_penalty", (self.pp_margin, self.pp_penalty),
+                             "0 < pp_margin < 1 and pp_penalty >= 0")
         if self.N1 > self.N2:
             raise InputError("MPCSettings.N1", self.N1, f"N1 <= N2 = {self.N2}")
         if self.Nu > self.N2:
@@ -92,21 +104,26 @@ class MPCProblem:
         self.eps = np.broadcast_to(np.asarray(s.eps, float), (n,)).copy()
         self.D = s.Nu * n
         # parameter layout
-        self.sizes = {"u_hist": n * (self.nu + 1), "y_hist": n * (self.ny + 1), "ref": s.N2 * n,
-                      "y_lo": s.N2 * n, "y_hi": s.N2 * n}
+        self.Nh = s.N2 + s.Ns  # rollout length: prediction horizon + terminal horizon
+        self.sizes = {"u_hist": n * (self.nu + 1), "y_hist": n * (self.ny + 1), "ref": self.Nh * n,
+                      "y_lo": s.N2 * n, "y_hi": s.N2 * n, "eta": s.N2 * n}
         self.n_p = sum(self.sizes.values())
         self._cost_fn = None
 
     # -- parameters -----------------------------------------------------------------------
-    def pack(self, u_hist, y_hist, ref, y_lo=None, y_hi=None) -> np.ndarray:
-        """p (B, n_p) from u_hist (B, n, nu+1), y_hist (B, n, ny+1), ref (N2, n) or (B, N2, n)."""
+    def pack(self, u_hist, y_hist, ref, y_lo=None, y_hi=None, eta=None) -> np.ndarray:
+        """p (B, n_p) from u_hist (B, n, nu+1), y_hist (B, n, ny+1), ref (N2+Ns, n) or (B, N2+Ns, n),
+        soft output bounds and prescribed-performance bounds eta, each (N2, n) or (B, N2, n)."""
         B = u_hist.shape[0]
         N2, n = self.settings.N2, self.n
-        ref = np.broadcast_to(ref, (B, N2, n))
+        ref = np.broadcast_to(ref, (B, self.Nh, n))
         lo = np.broadcast_to(-BIG if y_lo is None else np.clip(y_lo, -BIG, BIG), (B, N2, n))
         hi = np.broadcast_to(BIG if y_hi is None else np.clip(y_hi, -BIG, BIG), (B, N2, n))
+        if self.settings.prescribed and eta is None:
+            raise InputError("eta", None, "the prescribed-performance bounds (N2, n) of this step")
+        et = np.broadcast_to(1.0 if eta is None else np.asarray(eta, float), (B, N2, n))
         return np.concatenate([u_hist.reshape(B, -1), y_hist.reshape(B, -1), ref.reshape(B, -1),
-                               lo.reshape(B, -1), hi.reshape(B, -1)], axis=1)
+                               lo.reshape(B, -1), hi.reshape(B, -1), et.reshape(B, -1)], axis=1)
 
     def unpack(self, p):
         out, o = {}, 0
@@ -116,8 +133,8 @@ class MPCProblem:
         n, N2 = self.n, self.settings.N2
         lead = p.shape[:-1]
         return (out["u_hist"].reshape(lead + (n, self.nu + 1)), out["y_hist"].reshape(lead + (n, self.ny + 1)),
-                out["ref"].reshape(lead + (N2, n)), out["y_lo"].reshape(lead + (N2, n)),
-                out["y_hi"].reshape(lead + (N2, n)))
+                out["ref"].reshape(lead + (self.Nh, n)), out["y_lo"].reshape(lead + (N2, n)),
+                out["y_hi"].reshape(lead + (N2, n)), out["eta"].reshape(lead + (N2, n)))
 
     def box(self, p) -> tuple[np.ndarray, np.ndarray]:
         """Box bounds (B, D) on x: input bounds, and |u(k) - u(k-1)| <= du_max for the first move."""
@@ -148,17 +165,24 @@ class MPCProblem:
         net = self.predictor.casadi_step("SX")
         U = [x[i * n:(i + 1) * n] for i in range(s.Nu)]
         J = 0
-        for i in range(s.N2):
+        lim = 1.0 - s.pp_margin
+        for i in range(self.Nh):
             ui = U[min(i, s.Nu - 1)]
             uh = [ca.vertcat(ui[j], uh[j][:-1]) if self.nu > 0 else ui[j] for j in range(n)]
             chi = ca.vertcat(*uh, *yh)
             yhat = net(chi)
             yh = [ca.vertcat(yhat[j], yh[j][:-1]) if self.ny > 0 else yhat[j] for j in range(n)]
-            if i + 1 >= s.N1:
-                for j in range(n):
-                    r = parts["ref"][i * n + j]
+            for j in range(n):
+                r = parts["ref"][i * n + j]
+                yj = yhat[j]
+                if i + 1 > s.N2:  # terminal penalty, eq. 3.34
+                    J = J + s.nu * self.Q[j] * (r - yj) ** 2
+                elif i + 1 >= s.N1 and s.prescribed:  # eq. 4.8 with the boundary handling of ppf.py
+                    x = (r - yj) / parts["eta"][i * n + j]
+                    xc = ca.fmin(ca.fmax(x, -lim), lim)
+                    J = J + self.Q[j] * ca.atanh(xc) ** 2 + s.pp_penalty * ca.fmax(ca.fabs(x) - lim, 0) ** 2
+                elif i + 1 >= s.N1:
                     lo, hi = parts["y_lo"][i * n + j], parts["y_hi"][i * n + j]
-                    yj = yhat[j]
                     gam = self.Q[j] * (1 + self.eps[j] * (ca.if_else(yj < lo, (yj - lo) ** 2, 0)
                                                          + ca.if_else(yj > hi, (yj - hi) ** 2, 0)))
                     J = J + gam * (r - yj) ** 2
@@ -184,17 +208,24 @@ class MPCProblem:
         """J for candidates X (M, P, D) of problems p (M, n_p) -> (M, P), vectorised."""
         s, n = self.settings, self.n
         M, P, _ = X.shape
-        uh, yh, ref, lo, hi = self.unpack(p)
+        uh, yh, ref, lo, hi, eta = self.unpack(p)
         uh = np.broadcast_to(uh[:, None], (M, P) + uh.shape[1:]).copy()
         yh = np.broadcast_to(yh[:, None], (M, P) + yh.shape[1:]).copy()
         U = X.reshape(M, P, s.Nu, n)
         J = np.zeros((M, P))
-        for i in range(s.N2):
+        lim = 1.0 - s.pp_margin
+        for i in range(self.Nh):
             ui = U[:, :, min(i, s.Nu - 1)]
             uh = np.concatenate([ui[..., None], uh[..., :-1]], axis=-1)
             yhat = self.predictor.predict(self.predictor.regressor(uh, yh))
             yh = np.concatenate([yhat[..., None], yh[..., :-1]], axis=-1)
-            if i + 1 >= s.N1:
+            if i + 1 > s.N2:
+                J += s.nu * np.sum(self.Q * (ref[:, None, i] - yhat) ** 2, axis=-1)
+            elif i + 1 >= s.N1 and s.prescribed:
+                x = (ref[:, None, i] - yhat) / eta[:, None, i]
+                J += np.sum(self.Q * np.arctanh(np.clip(x, -lim, lim)) ** 2
+                            + s.pp_penalty * np.maximum(np.abs(x) - lim, 0.0) ** 2, axis=-1)
+            elif i + 1 >= s.N1:
                 l, h = lo[:, None, i], hi[:, None, i]
                 gam = self.Q * (1 + self.eps * (np.where(yhat < l, (yhat - l) ** 2, 0.0)
                                                + np.where(yhat > h, (yhat - h) ** 2, 0.0)))

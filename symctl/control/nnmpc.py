@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from symctl.errors import ShapeError
+from symctl.errors import InputError, ShapeError
 
 from .base import Controller
 from .mpc_problem import MPCProblem, MPCSettings
@@ -49,7 +49,7 @@ class NNMPC(Controller):
     """NNMPC with a pluggable solver ('aoa', 'pso', 'tlbo', 'ipopt', 'sqp')."""
 
     def __init__(self, predictor, settings: MPCSettings | None = None, solver="aoa", *, u_min=None, u_max=None,
-                 output_bounds=None, log=False, **solver_kw):
+                 output_bounds=None, log=False, ppf=None, **solver_kw):
         super().__init__(predictor.n)
         self.predictor = predictor
         self.settings = settings or MPCSettings()
@@ -58,6 +58,13 @@ class NNMPC(Controller):
         self.name = self.solver.name
         self.output_bounds = output_bounds  # (y_lo, y_hi) arrays (K, n) or None
         self.log = log
+        self.ppf = ppf
+        if self.settings.prescribed:
+            if ppf is None:
+                raise InputError("ppf", None, "a PPF (prescribed performance funnel) for a prescribed-performance NNMPC")
+            if ppf.n != predictor.n:
+                raise ShapeError("ppf", f"{ppf.n} joints", f"{predictor.n} joints")
+            self.name = "PP-" + self.name
 
     def reset(self, runs):
         super().reset(runs)
@@ -66,6 +73,7 @@ class NNMPC(Controller):
         self.y_hist = None
         self.x_prev = None
         self.records = {"p": [], "x0": [], "x": [], "J": [], "status": [], "seconds": [], "nfev": []}
+        self.funnel_violations = 0  # measured |e| >= eta (samples x joints x runs)
 
     def _window(self, arr, k, N2):
         idx = np.minimum(np.arange(k + 1, k + N2 + 1), len(arr) - 1)
@@ -79,12 +87,24 @@ class NNMPC(Controller):
             self.y_hist = np.repeat(y[:, :, None], self.predictor.n_y + 1, axis=2)
         else:
             self.y_hist = np.concatenate([y[:, :, None], self.y_hist[:, :, :-1]], axis=2)
-        ref = reference.window(k, s.N2)
+        ref = reference.window(k, self.problem.Nh)
+        eta = None
+        if s.prescribed:
+            t = reference.t[np.minimum(np.arange(k, k + s.N2 + 1), len(reference.t) - 1)] - reference.t[0]
+            etas = self.ppf(t)
+            e_now = reference.q[k] - y
+            outside = np.abs(e_now) >= etas[0]
+            if k == 0 and outside.any():
+                b, j = np.argwhere(outside)[0]
+                raise InputError(f"initial error of joint {j + 1} (run {b})", float(e_now[b, j]),
+                                 f"|e(0)| < eta_{j + 1}(0) = {etas[0, j]:.6g} (inside the prescribed funnel)")
+            self.funnel_violations += int(outside.sum())
+            eta = etas[1:]
         lo = hi = None
         if self.output_bounds is not None:
             lo = self._window(self.output_bounds[0], k, s.N2)
             hi = self._window(self.output_bounds[1], k, s.N2)
-        p = self.problem.pack(self.u_hist, self.y_hist, ref, lo, hi)
+        p = self.problem.pack(self.u_hist, self.y_hist, ref, lo, hi, eta)
         if self.x_prev is None:
             x0 = np.tile(self.u_hist[:, :, 0], s.Nu)
         else:  # shift the previous solution
@@ -109,7 +129,8 @@ class NNMPC(Controller):
 
     def describe(self):
         s = self.settings
-        return {"name": self.name, "N1": s.N1, "N2": s.N2, "Nu": s.Nu, "Q": np.asarray(s.Q).tolist(),
+        return {"name": self.name, "N1": s.N1, "N2": s.N2, "Nu": s.Nu, "Ns": s.Ns, "nu": s.nu,
+                "prescribed": s.prescribed, "funnel_violations": getattr(self, "funnel_violations", 0), "Q": np.asarray(s.Q).tolist(),
                 "R": np.asarray(s.R).tolist(), "eps": np.asarray(s.eps).tolist(),
                 "u_min": self.problem.u_min.tolist(), "u_max": self.problem.u_max.tolist(),
                 "solver": getattr(self.solver, "method", getattr(self.solver, "kind", "?")),
