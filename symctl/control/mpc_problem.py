@@ -178,9 +178,9 @@ class MPCProblem:
                 if i + 1 > s.N2:  # terminal penalty, eq. 3.34
                     J = J + s.nu * self.Q[j] * (r - yj) ** 2
                 elif i + 1 >= s.N1 and s.prescribed:  # eq. 4.8 with the boundary handling of ppf.py
-                    x = (r - yj) / parts["eta"][i * n + j]
-                    xc = ca.fmin(ca.fmax(x, -lim), lim)
-                    J = J + self.Q[j] * ca.atanh(xc) ** 2 + s.pp_penalty * ca.fmax(ca.fabs(x) - lim, 0) ** 2
+                    ratio = (r - yj) / parts["eta"][i * n + j]
+                    rc = ca.fmin(ca.fmax(ratio, -lim), lim)
+                    J = J + self.Q[j] * ca.atanh(rc) ** 2 + s.pp_penalty * ca.fmax(ca.fabs(ratio) - lim, 0) ** 2
                 elif i + 1 >= s.N1:
                     lo, hi = parts["y_lo"][i * n + j], parts["y_hi"][i * n + j]
                     gam = self.Q[j] * (1 + self.eps[j] * (ca.if_else(yj < lo, (yj - lo) ** 2, 0)
