@@ -1,0 +1,264 @@
+"""MICO studies (thesis chapter 3 and section 4.2): NNMPC vs NNMPC-ADRC with the terminal-constraint
+cost, and PP-NNMPC vs NNMPC, on the simulated 4-DoF MICO.
+
+    python studies/mico_adrc_pp.py --preset quick --out results/mico_quick
+    python studies/mico_adrc_pp.py --preset smoke --out /tmp/mico        # seconds (tests)
+
+The thesis's MICO results are experimental (a real arm through QUARC); ours are simulated on our
+URDF with the assumptions of docs/studies.md, so only orderings and orders of magnitude compare.
+Every job is appended to results.jsonl as it finishes; a re-run resumes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+import symctl
+from symctl.control.adrc import ADRC
+from symctl.control.mpc_problem import MPCSettings
+from symctl.control.nnmpc import NNMPC
+from symctl.control.ppf import THESIS_4_10
+from symctl.metrics import error_stats
+from symctl.nn import NARXDataset, NARXPredictor, generate_dataset, h_step_metrics, train_predictor
+from symctl.observe import LinearESO
+from symctl.robots import thesis
+from symctl.sim import InputDisturbance, Scenario, simulate
+from symctl.study import run_jobs, write_table
+from symctl.study.plots import plot_joint_tracking
+from symctl.traj import Reference, circle, mico_ik, task_to_joint
+
+TS = 0.02
+#: ASSUMPTION: geared actuators.  The rigid-body MICO of urdf/ has a 9.8e-6 kg m^2 wrist inertia,
+#: whose dynamics are far faster than Ts = 20 ms; the real joints are 100:1-class geared motors.
+#: We add a reflected rotor inertia of 0.05 kg m^2 to every joint (not given in the thesis).
+ARMATURE = [0.05, 0.05, 0.05, 0.05]
+W0_THESIS = [30.0, 30.0, 50.0, 50.0]
+B0_THESIS = [0.4, 0.00002, 0.0001, 0.001]
+CENTER, RADIUS = [0.25, 0.0, 0.30], 0.05  # ASSUMPTION: circle in a horizontal plane, reachable
+Q0_DEG = [-0.53, -0.46, -0.26, -0.5]      # Table 4.2 / Figure 4.3 initial joint position (deg)
+PRESETS = {"smoke": {"data": (5, 30.0), "epochs": 8, "duration": 4.0, "P": 8, "S": 4, "runs": 1},
+           "quick": {"data": (12, 120.0), "epochs": 60, "duration": 60.0, "P": 40, "S": 15, "runs": 1},
+           "full": {"data": (20, 200.0), "epochs": 150, "duration": 60.0, "P": 40, "S": 15, "runs": 10}}
+THESIS_3_6 = {  # Table 3.6 (no disturbance): (MAE, MSE, RMSE) per joint, NNMPC-ADRC / NNMPC
+    "none": {"ADRC": [(4.1680e-03, 2.6423e-05, 5.1403e-03), (4.2667e-03, 2.7684e-05, 5.2616e-03),
+                      (4.7174e-03, 3.8350e-05, 6.1927e-03)],
+             "NNMPC": [(4.3348e-03, 2.8495e-05, 5.3381e-03), (4.6112e-03, 3.3445e-05, 5.7832e-03),
+                       (4.9855e-03, 4.4012e-05, 6.6342e-03)]},
+    "step": {"ADRC": [(2.5836e-03, 2.0424e-05, 4.5193e-03), (4.3816e-03, 3.2909e-05, 5.7367e-03),
+                      (5.2646e-03, 4.6643e-05, 6.8296e-03)],
+             "NNMPC": [(1.0601e-02, 1.6466e-04, 1.2832e-02), (4.4396e-03, 3.4248e-05, 5.8522e-03),
+                       (5.4468e-03, 4.9235e-05, 7.0168e-03)]},
+}
+
+
+def robot():
+    return symctl.load_robot("mico4dof", armature=ARMATURE)
+
+
+def predictor(out: Path, preset: str) -> NARXPredictor:
+    path = out / "predictor.npz"
+    if path.is_file():
+        return NARXPredictor.load(path)
+    cfg = PRESETS[preset]
+    ds_path = out / "dataset.npz"
+    if ds_path.is_file():
+        ds = NARXDataset.load(ds_path)
+    else:
+        runs, dur = cfg["data"]
+        ds = generate_dataset(robot(), TS, dur, runs, seed=0, q_low=[-0.6, -1.2, -0.6, -0.6],
+                              q_high=[0.6, 0.2, 1.2, 0.6], u_amplitude=[2.0, 2.0, 1.0, 0.5], kp=[20, 20, 10, 5],
+                              kd=[4, 4, 2, 1])
+        ds.save(ds_path)
+    # section 3.6.2: one network, 5 hidden sigmoid neurons, n_y = n_u = 1, outputs = the joint angles
+    tr = train_predictor(ds, n_u=1, n_y=1, hidden=5, per_output=False, method="lm", epochs=cfg["epochs"],
+                         patience=20, seed=0, progress=True)
+    tr.predictor.save(path)
+    return tr.predictor
+
+
+def reference(preset: str) -> Reference:
+    dur = PRESETS[preset]["duration"]
+    path = circle(CENTER, RADIUS, dur, TS, turns=max(1.0, dur / 20.0), timing="cubic")  # cubic time law (3.3.2)
+    p = thesis.MICO
+    q1, q2, q3 = mico_ik(path.x[:, 0], path.x[:, 1], path.x[:, 2], p["l1"], p["l2"], p["l3"], p["l4"])
+    q = np.stack([q1, q2, q3, np.zeros_like(q1)], axis=1)
+    return task_to_joint(robot(), path, q, joints=[0, 1, 2], name="circle")
+
+
+def controller(kind, pred, preset, b0=None, lam=0.0018, solver="aoa"):
+    cfg = PRESETS[preset]
+    lim = robot().effort_limits
+    prescribed = kind == "PP"
+    s = MPCSettings(N1=1, N2=5, Nu=1, R=lam, Ns=2, nu=1.0, prescribed=prescribed)  # Table 3.3, eq. 3.34
+    kw = {"population": cfg["P"], "iterations": cfg["S"], "seed": 0} if solver == "aoa" else {}
+    mpc = NNMPC(pred, s, solver, u_min=-lim, u_max=lim, ppf=THESIS_4_10 if prescribed else None, **kw)
+    if kind == "ADRC":
+        return ADRC(mpc, LinearESO(W0_THESIS, b0, TS), inner_output="torque", velocity="measured", u_limit=lim)
+    return mpc
+
+
+def job(out, preset, kind, scenario, b0_name=None, solver="aoa", lam=0.0018, q0=None):
+    out = Path(out)
+    r = robot()
+    pred = predictor(out, preset)
+    ref = reference(preset)
+    b0 = None
+    if kind == "ADRC":
+        b0 = B0_THESIS if b0_name == "thesis" else (1 / np.diag(np.array(r.mass_matrix(ref.q[0])))).tolist()
+    ctrl = controller(kind, pred, preset, b0, lam, solver)
+    T = ref.t[-1]
+    scen = {"none": Scenario(),
+            "step": Scenario(InputDisturbance(2.0, "step", (0.25 * T, 0.75 * T))),  # [15, 45] s of 60 s
+            "sine": Scenario(InputDisturbance(2.0, "sine", frequency=1.0))}[scenario]
+    res = simulate(r, ctrl, ref, runs=PRESETS[preset]["runs"], scenario=scen, seed=0, q0=q0, diverged="nan")
+    e = res.q_ref[None] - res.q
+    st = error_stats(e[..., :3])
+    rec = {"kind": kind, "scenario": scenario, "b0": b0, "solver": solver,
+           "mae": np.nanmean(st["mae_joint"], axis=0).tolist(), "mse": np.nanmean(st["mse_joint"], axis=0).tolist(),
+           "rmse": np.nanmean(st["rmse_joint"], axis=0).tolist(), "diverged": res.meta["diverged"],
+           "ms_per_step": 1e3 * float(np.mean(res.compute_time)) / res.runs}
+    if kind == "ADRC":
+        est = np.array(ctrl.estimates)  # (K-1, B, n, 3)
+        ee = error_stats(np.moveaxis(res.q[:, :-1, :3] - est[..., :3, 0].transpose(1, 0, 2), 0, 0))
+        rec["eso_mae"] = np.nanmean(ee["mae_joint"], axis=0).tolist()
+        rec["eso_mse"] = np.nanmean(ee["mse_joint"], axis=0).tolist()
+        rec["eso_rmse"] = np.nanmean(ee["rmse_joint"], axis=0).tolist()
+    if kind in ("PP", "NNMPC-PP-baseline") or q0 is not None:
+        from symctl.metrics import settling_time
+
+        rows = []
+        for j in range(4):
+            ej = e[0, :, j]
+            e0 = ej[0]
+            over = 100 * max(0.0, float(np.max(-np.sign(e0) * ej))) / abs(e0) if e0 != 0 else 0.0
+            ts = settling_time(res.t, ej, e0, 0.0) if e0 != 0 else 0.0
+            rows.append({"overshoot_pct": over, "settling_time": ts, "mse": float(np.mean(ej**2)),
+                         "mae": float(np.mean(np.abs(ej)))})
+        rec["transient"] = rows
+        rec["funnel_violations"] = getattr(ctrl, "funnel_violations", None)
+        if kind == "PP":
+            eta = THESIS_4_10(res.t - res.t[0])
+            rec["outside_funnel_samples"] = int(np.sum(np.abs(e[0]) >= eta))
+    tag = f"{kind}_{scenario}_{b0_name}_{solver}_{lam}_{q0 is not None}"
+    res.save(out / f"sim_{tag}.npz")
+    rec["sim_file"] = f"sim_{tag}.npz"
+    return rec
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--out", default="results/mico_quick")
+    ap.add_argument("--preset", choices=sorted(PRESETS), default="quick")
+    ap.add_argument("--workers", type=int, default=2)
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    pred = predictor(out, args.preset)
+    ds = NARXDataset.load(out / "dataset.npz")
+    hm = h_step_metrics(pred, ds.test_u, ds.test_y, horizons=(1, 2, 3, 4, 5, 7, 10, 15))
+    rows = [{"h": str(h), **{f"RMSE q{j + 1}": float(v["rmse"][j]) for j in range(4)},
+             **{f"R2 q{j + 1}": f"{v['r2'][j]:.6f}" for j in range(4)}} for h, v in hm.items()]
+    write_table(rows, list(rows[0]), out / "table_3_4_4_1.md", out / "table_3_4_4_1.csv",
+                title="Tables 3.4 / 4.1: h-step prediction of the 16-5-4 network (simulated test runs)",
+                notes="Thesis Table 3.4 (experimental, q1..q3): RMSE h=1 6.3e-4 / 5.2e-4 / 6.2e-4, h=15 4.0e-2 / 2.9e-2 / 3.6e-2.")
+    q0 = np.deg2rad(Q0_DEG)
+    jobs = []
+    for sc in ("none", "step", "sine"):
+        jobs.append((f"mpc/{sc}", job, dict(out=str(out), preset=args.preset, kind="NNMPC", scenario=sc)))
+        for b0n in ("thesis", "model"):
+            jobs.append((f"adrc/{sc}/{b0n}", job, dict(out=str(out), preset=args.preset, kind="ADRC", scenario=sc,
+                                                      b0_name=b0n)))
+    jobs.append(("adrc/step/model/ipopt", job, dict(out=str(out), preset=args.preset, kind="ADRC", scenario="step",
+                                                    b0_name="model", solver="ipopt")))
+    jobs.append(("pp", job, dict(out=str(out), preset=args.preset, kind="PP", scenario="none", lam=2e-6, q0=q0)))
+    jobs.append(("pp-baseline", job, dict(out=str(out), preset=args.preset, kind="NNMPC", scenario="none",
+                                          lam=2e-6, q0=q0)))
+    done = run_jobs(jobs, out / "results.jsonl", max_workers=args.workers)
+    rows = []
+    for sc in ("none", "step", "sine"):
+        for key, label in ((f"mpc/{sc}", "NNMPC"), (f"adrc/{sc}/thesis", "NNMPC-ADRC (thesis b0)"),
+                           (f"adrc/{sc}/model", "NNMPC-ADRC (model b0)")):
+            e = done[key]
+            th = THESIS_3_6.get(sc, {}).get("NNMPC" if label == "NNMPC" else "ADRC")
+            for j in range(3):
+                rows.append({"disturbance": sc, "controller": label, "joint": f"q{j + 1}", "MAE (ours)": e["mae"][j],
+                             "MAE (thesis)": th[j][0] if th else None, "RMSE (ours)": e["rmse"][j],
+                             "RMSE (thesis)": th[j][2] if th else None,
+                             "ESO MAE (ours)": e.get("eso_mae", [None] * 3)[j],
+                             "diverged runs": str(sum(d >= 0 for d in e["diverged"]))})
+    write_table(rows, list(rows[0]), out / "tables_3_6_3_11.md", out / "tables_3_6_3_11.csv",
+                title="Tables 3.6-3.11: circle tracking, NNMPC vs NNMPC-ADRC (terminal-constraint cost, AOA P_s = 40, s_max = 15)",
+                notes=(f"thesis b0 = {B0_THESIS}; model b0 = 1 / diag M(q_ref(0)) of our URDF with armature {ARMATURE}; "
+                       f"w0 = {W0_THESIS}. Step: 2 N m on every joint over the middle half of the run; sine: 2 N m, "
+                       "1 rad/s throughout. ESO MAE: |q - x1_hat|."))
+    ip = done["adrc/step/model/ipopt"]
+    pp, base = done["pp"], done["pp-baseline"]
+    th42 = {"PP": [(1.66, 0.64, 9.7724e-04, 3.7700e-03), (1.93, 0.70, 1.6587e-03, 4.7369e-03),
+                   (0.10, 0.78, 2.6061e-03, 5.6273e-03), (34.49, 0.80, 6.5515e-04, 2.6421e-03)],
+            "NNMPC": [(25.56, 1.02, 1.0164e-03, 4.0825e-03), (3.08, 1.06, 3.5506e-03, 7.6247e-03),
+                      (0.96, 0.98, 3.0035e-03, 6.7197e-03), (80.36, 1.00, 1.2608e-03, 4.3635e-03)]}
+    rows = []
+    for label, rec, th in (("PP-NNMPC", pp, th42["PP"]), ("NNMPC", base, th42["NNMPC"])):
+        for j in range(4):
+            t = rec["transient"][j]
+            rows.append({"controller": label, "joint": str(j + 1), "overshoot % (ours)": f"{t['overshoot_pct']:.2f}",
+                         "overshoot % (thesis)": f"{th[j][0]:.2f}", "2 % settling s (ours)": f"{t['settling_time']:.2f}",
+                         "settling s (thesis)": f"{th[j][1]:.2f}", "MSE (ours)": t["mse"], "MSE (thesis)": th[j][2],
+                         "MAE (ours)": t["mae"], "MAE (thesis)": th[j][3]})
+    write_table(rows, list(rows[0]), out / "table_4_2.md", out / "table_4_2.csv",
+                title="Table 4.2: PP-NNMPC vs NNMPC from q0 = [-0.53, -0.46, -0.26, -0.5] deg (lambda = 2e-6)",
+                notes=(f"Transient of the error e = q_ref - q from its initial value: overshoot = largest opposite-sign "
+                       f"error / |e(0)|, settling = time to stay within 2 % of |e(0)|. PP-NNMPC funnel eq. 4.10: "
+                       f"measured samples outside the funnel: {pp.get('outside_funnel_samples')}; "
+                       f"NNMPC-ADRC (model b0) solved by IPOPT, step case: MAE {np.round(ip['mae'], 6).tolist()}."))
+    # stability report of every configuration used
+    chk = [sys.executable, "-m", "symctl.cli.main", "check", "--N2", "5", "--Nu", "1", "--Ns", "2", "--lambda", "0.0018",
+           "--w0", *map(str, W0_THESIS), "--Ts", str(TS)]
+    rep = subprocess.run(chk, capture_output=True, text=True).stdout
+    rep_json = subprocess.run(chk + ["--json"], capture_output=True, text=True).stdout
+    r = robot()
+    b_model = 1 / np.diag(np.array(r.mass_matrix(reference(args.preset).q[0])))
+    rep += "\n" + subprocess.run([sys.executable, "-m", "symctl.cli.main", "check", "--b", *map(str, b_model),
+                                  "--b0", *map(str, B0_THESIS)], capture_output=True, text=True).stdout
+    (out / "stability_check.txt").write_text(rep)
+    (out / "stability_check.json").write_text(rep_json)
+    from symctl.sim import SimResult
+
+    sims = {"NNMPC": SimResult.load(out / done["mpc/step"]["sim_file"]),
+            "NNMPC-ADRC (model b0)": SimResult.load(out / done["adrc/step/model"]["sim_file"])}
+    plot_joint_tracking(sims, [0, 1, 2], out / "circle_step_joints.png", "MICO, circle with a step disturbance")
+    _plot_funnel(SimResult.load(out / pp["sim_file"]), SimResult.load(out / base["sim_file"]), out / "pp_funnel.png")
+    text = "\n".join((out / f).read_text() for f in ("table_3_4_4_1.md", "tables_3_6_3_11.md", "table_4_2.md"))
+    (out / "REPORT.md").write_text("# MICO study (" + args.preset + ")\n\n" + text + "\n## symctl check\n\n```\n" + rep + "```\n")
+    print(text)
+
+
+def _plot_funnel(pp, base, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    eta = THESIS_4_10(pp.t - pp.t[0])
+    fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
+    for j, ax in enumerate(axes):
+        ax.fill_between(pp.t, -eta[:, j], eta[:, j], color="0.9", label="funnel eq. 4.10")
+        ax.plot(pp.t, pp.error[0, :, j], label="PP-NNMPC")
+        ax.plot(base.t, base.error[0, :, j], "--", label="NNMPC")
+        ax.set_ylabel(f"e{j + 1} (rad)")
+        ax.set_ylim(-1.5 * eta[-1, j] - abs(pp.error[0, 0, j]), 1.5 * eta[-1, j] + abs(pp.error[0, 0, j]))
+    axes[0].legend(fontsize=8)
+    axes[-1].set_xlabel("t (s)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+if __name__ == "__main__":
+    main()
