@@ -68,9 +68,11 @@ def test_tuning_improves_on_the_initial_population():
     assert res.optimizer.history[-1] <= res.optimizer.history[0] and np.isfinite(res.cost)
 
 
-@pytest.mark.parametrize("script, table", [("planar_pid_ctc.py", "table_2_6.md"), ("puma_fctc.py", "table_4_6_4_7.md")])
+@pytest.mark.parametrize("script, table", [("planar_pid_ctc.py", "table_2_6.md"), ("puma_fctc.py", "table_4_6_4_7.md"),
+                                           ("chapter2_nnmpc.py", "table_2_6_2_7.md"), ("mico_adrc_pp.py", "table_4_2.md")])
 def test_study_smoke(tmp_path, script, table, monkeypatch):
-    monkeypatch.setattr(sys, "argv", [script, "--out", str(tmp_path), "--quick"])
+    flag = ["--quick"] if script in ("planar_pid_ctc.py", "puma_fctc.py") else ["--preset", "smoke"]
+    monkeypatch.setattr(sys, "argv", [script, "--out", str(tmp_path), *flag])
     runpy.run_path(str(STUDIES / script), run_name="__main__")
     rows = [json.loads(x) for x in (tmp_path / "results.jsonl").read_text().splitlines()]
-    assert (tmp_path / table).is_file() and len(rows) in (4, 12) and all("key" in r for r in rows)
+    assert (tmp_path / table).is_file() and len(rows) in (4, 12, 35, 12) and all("key" in r for r in rows)

@@ -34,6 +34,7 @@ def as_matrices(arr: np.ndarray, rows: int, cols: int) -> np.ndarray:
     return arr.reshape(arr.shape[0], cols, rows).transpose(0, 2, 1)
 
 _c_double_p = ctypes.POINTER(ctypes.c_double)
+LARGE_SOURCE = 400_000  # bytes of generated C above which -O1 replaces -O2 / -O3
 
 
 def native_available() -> bool:
@@ -56,15 +57,24 @@ def _compile_cached(f: ca.Function, flags) -> Path:
             src = Path(f"{name}.c").read_text()
         finally:
             os.chdir(cwd)
+    if len(src) > LARGE_SOURCE:
+        # gcc's optimiser is super-linear on huge straight-line functions (a compiled AOA solve
+        # with P = 40 is ~1.5 MB of C): -O1 compiles in seconds and runs nearly as fast
+        flags = tuple("-O1" if f in ("-O2", "-O3") else f for f in flags)
     key = hashlib.sha256((src + " ".join(flags)).encode()).hexdigest()[:20]
     so = cache_dir() / f"{name}_{key}.so"
     if not so.is_file():
+        import fcntl
+
         d = cache_dir()
-        c_file = d / f"{name}_{key}.c"
-        c_file.write_text(src)
-        tmp_so = d / f"{name}_{key}.{os.getpid()}.so"
-        compile_c(c_file, tmp_so, flags)
-        os.replace(tmp_so, so)  # atomic: concurrent processes never see a partial library
+        with open(d / f"{name}_{key}.lock", "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)  # one compiler per library; other processes wait, then reuse
+            if not so.is_file():
+                c_file = d / f"{name}_{key}.c"
+                c_file.write_text(src)
+                tmp_so = d / f"{name}_{key}.{os.getpid()}.so"
+                compile_c(c_file, tmp_so, flags)
+                os.replace(tmp_so, so)  # atomic: concurrent processes never see a partial library
     return so
 
 
