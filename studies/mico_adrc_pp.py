@@ -91,7 +91,37 @@ def reference(preset: str) -> Reference:
     return task_to_joint(robot(), path, q, joints=[0, 1, 2], name="circle")
 
 
-def controller(kind, pred, preset, b0=None, lam=0.0018, solver="aoa"):
+def tune_w0(out, preset, sim_file, b0, noise_std=1e-3, seed=0):
+    """Observer tuning run: AOA over w0 (per joint, within the checker's Euler bound 2/Ts) on the
+    logged (u, q) of a closed-loop run, minimising the RMS error of the total-disturbance estimate
+    x3_hat - f with f = (dq(k+1) - dq(k)) / Ts - b0 u(k), on measurements with sigma = 1 mrad of
+    noise (without noise, the largest admissible w0 would always win)."""
+    from symctl.optim import minimize
+    from symctl.sim import SimResult
+
+    res = SimResult.load(Path(out) / sim_file)
+    q, dq, u = res.q[0], res.dq[0], res.u[0]
+    b0 = np.asarray(b0, float)
+    f_true = (dq[1:] - dq[:-1]) / TS - b0 * u
+    y = q[:-1] + np.random.default_rng(seed).normal(scale=noise_std, size=q[:-1].shape)
+
+    def cost(W):  # (P, 4) candidate bandwidths -> (P,)
+        eso = LinearESO(W, b0, TS)
+        eso.reset(W.shape[0], np.tile(y[0], (W.shape[0], 1)))
+        err = np.zeros(W.shape[0])
+        for k in range(len(u)):
+            err += np.sum((eso.disturbance - f_true[k]) ** 2 * b0**-2, axis=1)  # in torque units
+            eso.update(np.tile(y[k], (W.shape[0], 1)), np.tile(u[k], (W.shape[0], 1)))
+        return np.sqrt(err / len(u))
+
+    hi = 0.95 * 2 / TS
+    r = minimize(cost, [5.0] * 4, [hi] * 4, "aoa", population=10, iterations=10, seed=seed)
+    thesis = float(cost(np.array([W0_THESIS]))[0])
+    return {"w0": r.x.tolist(), "cost": float(r.fun), "cost_thesis_w0": thesis, "nfev": r.nfev,
+            "bound": hi}
+
+
+def controller(kind, pred, preset, b0=None, lam=0.0018, solver="aoa", w0=None, observer="eso"):
     cfg = PRESETS[preset]
     lim = robot().effort_limits
     prescribed = kind == "PP"
@@ -99,11 +129,17 @@ def controller(kind, pred, preset, b0=None, lam=0.0018, solver="aoa"):
     kw = {"population": cfg["P"], "iterations": cfg["S"], "seed": 0} if solver == "aoa" else {}
     mpc = NNMPC(pred, s, solver, u_min=-lim, u_max=lim, ppf=THESIS_4_10 if prescribed else None, **kw)
     if kind == "ADRC":
-        return ADRC(mpc, LinearESO(W0_THESIS, b0, TS), inner_output="torque", velocity="measured", u_limit=lim)
+        if observer == "kalman":
+            from symctl.observe import KalmanDisturbanceObserver
+
+            obs = KalmanDisturbanceObserver(b0, TS)
+        else:
+            obs = LinearESO(W0_THESIS if w0 is None else w0, b0, TS)
+        return ADRC(mpc, obs, inner_output="torque", velocity="measured", u_limit=lim)
     return mpc
 
 
-def job(out, preset, kind, scenario, b0_name=None, solver="aoa", lam=0.0018, q0=None):
+def job(out, preset, kind, scenario, b0_name=None, solver="aoa", lam=0.0018, q0=None, w0=None, observer="eso"):
     out = Path(out)
     r = robot()
     pred = predictor(out, preset)
@@ -111,7 +147,7 @@ def job(out, preset, kind, scenario, b0_name=None, solver="aoa", lam=0.0018, q0=
     b0 = None
     if kind == "ADRC":
         b0 = B0_THESIS if b0_name == "thesis" else (1 / np.diag(np.array(r.mass_matrix(ref.q[0])))).tolist()
-    ctrl = controller(kind, pred, preset, b0, lam, solver)
+    ctrl = controller(kind, pred, preset, b0, lam, solver, w0, observer)
     T = ref.t[-1]
     scen = {"none": Scenario(),
             "step": Scenario(InputDisturbance(2.0, "step", (0.25 * T, 0.75 * T))),  # [15, 45] s of 60 s
@@ -145,7 +181,7 @@ def job(out, preset, kind, scenario, b0_name=None, solver="aoa", lam=0.0018, q0=
         if kind == "PP":
             eta = THESIS_4_10(res.t - res.t[0])
             rec["outside_funnel_samples"] = int(np.sum(np.abs(e[0]) >= eta))
-    tag = f"{kind}_{scenario}_{b0_name}_{solver}_{lam}_{q0 is not None}"
+    tag = f"{kind}_{scenario}_{b0_name}_{solver}_{lam}_{q0 is not None}_{observer}_{w0 is not None}"
     res.save(out / f"sim_{tag}.npz")
     rec["sim_file"] = f"sim_{tag}.npz"
     return rec
@@ -179,7 +215,16 @@ def main(argv=None):
     jobs.append(("pp", job, dict(out=str(out), preset=args.preset, kind="PP", scenario="none", lam=2e-6, q0=q0)))
     jobs.append(("pp-baseline", job, dict(out=str(out), preset=args.preset, kind="NNMPC", scenario="none",
                                           lam=2e-6, q0=q0)))
+    jobs.append(("adrc/step/model/kalman", job, dict(out=str(out), preset=args.preset, kind="ADRC", scenario="step",
+                                                     b0_name="model", observer="kalman")))
     done = run_jobs(jobs, out / "results.jsonl", max_workers=args.workers)
+    b_model = (1 / np.diag(np.array(robot().mass_matrix(reference(args.preset).q[0])))).tolist()
+    done = run_jobs([("tune_w0", tune_w0, dict(out=str(out), preset=args.preset,
+                                                sim_file=done["adrc/step/model"]["sim_file"], b0=b_model))],
+                    out / "results.jsonl", max_workers=1)
+    done = run_jobs([("adrc/step/model/tuned", job, dict(out=str(out), preset=args.preset, kind="ADRC", scenario="step",
+                                                         b0_name="model", w0=done["tune_w0"]["w0"]))],
+                    out / "results.jsonl", max_workers=1)
     rows = []
     for sc in ("none", "step", "sine"):
         for key, label in ((f"mpc/{sc}", "NNMPC"), (f"adrc/{sc}/thesis", "NNMPC-ADRC (thesis b0)"),
@@ -192,11 +237,23 @@ def main(argv=None):
                              "RMSE (thesis)": th[j][2] if th else None,
                              "ESO MAE (ours)": e.get("eso_mae", [None] * 3)[j],
                              "diverged runs": str(sum(d >= 0 for d in e["diverged"]))})
+    for key, label in (("adrc/step/model/kalman", "NNMPC-ADRC (model b0, Kalman observer)"),
+                       ("adrc/step/model/tuned", "NNMPC-ADRC (model b0, tuned w0)"),
+                       ("adrc/step/model/ipopt", "NNMPC-ADRC (model b0, IPOPT)")):
+        e = done[key]
+        for j in range(3):
+            rows.append({"disturbance": "step", "controller": label, "joint": f"q{j + 1}", "MAE (ours)": e["mae"][j],
+                         "MAE (thesis)": None, "RMSE (ours)": e["rmse"][j], "RMSE (thesis)": None,
+                         "ESO MAE (ours)": e.get("eso_mae", [None] * 3)[j],
+                         "diverged runs": str(sum(d >= 0 for d in e["diverged"]))})
+    tw = done["tune_w0"]
     write_table(rows, list(rows[0]), out / "tables_3_6_3_11.md", out / "tables_3_6_3_11.csv",
                 title="Tables 3.6-3.11: circle tracking, NNMPC vs NNMPC-ADRC (terminal-constraint cost, AOA P_s = 40, s_max = 15)",
                 notes=(f"thesis b0 = {B0_THESIS}; model b0 = 1 / diag M(q_ref(0)) of our URDF with armature {ARMATURE}; "
                        f"w0 = {W0_THESIS}. Step: 2 N m on every joint over the middle half of the run; sine: 2 N m, "
-                       "1 rad/s throughout. ESO MAE: |q - x1_hat|."))
+                       "1 rad/s throughout. ESO MAE: |q - x1_hat|. Tuned w0 (AOA on the logged step run, noise "
+                       f"1 mrad, within the Euler bound {tw['bound']:.1f}): {np.round(tw['w0'], 2).tolist()}, "
+                       f"disturbance-estimate RMS {tw['cost']:.4g} N m vs {tw['cost_thesis_w0']:.4g} with the thesis's w0."))
     ip = done["adrc/step/model/ipopt"]
     pp, base = done["pp"], done["pp-baseline"]
     th42 = {"PP": [(1.66, 0.64, 9.7724e-04, 3.7700e-03), (1.93, 0.70, 1.6587e-03, 4.7369e-03),
@@ -220,12 +277,15 @@ def main(argv=None):
     # stability report of every configuration used
     chk = [sys.executable, "-m", "symctl.cli.main", "check", "--N2", "5", "--Nu", "1", "--Ns", "2", "--lambda", "0.0018",
            "--w0", *map(str, W0_THESIS), "--Ts", str(TS)]
-    rep = subprocess.run(chk, capture_output=True, text=True).stdout
+    rep = "$ " + " ".join(chk[2:]) + "\n" + subprocess.run(chk, capture_output=True, text=True).stdout
     rep_json = subprocess.run(chk + ["--json"], capture_output=True, text=True).stdout
-    r = robot()
-    b_model = 1 / np.diag(np.array(r.mass_matrix(reference(args.preset).q[0])))
-    rep += "\n" + subprocess.run([sys.executable, "-m", "symctl.cli.main", "check", "--b", *map(str, b_model),
-                                  "--b0", *map(str, B0_THESIS)], capture_output=True, text=True).stdout
+    extra = [["check", "--w0", *map(str, tw["w0"]), "--Ts", str(TS)],
+             ["check", "--N2", "5", "--Nu", "1", "--Ns", "2", "--lambda", "2e-6"],
+             ["check", "--b", *map(str, b_model), "--b0", *map(str, B0_THESIS)],
+             ["check", "--b", *map(str, b_model), "--b0", *map(str, b_model)]]
+    for cmd in extra:
+        rep += "\n$ symctl " + " ".join(cmd) + "\n" + subprocess.run(
+            [sys.executable, "-m", "symctl.cli.main", *cmd], capture_output=True, text=True).stdout
     (out / "stability_check.txt").write_text(rep)
     (out / "stability_check.json").write_text(rep_json)
     from symctl.sim import SimResult

@@ -30,9 +30,10 @@ class LinearESO:
     """Third-order linear ESO per joint with bandwidth w0 (rad/s) and input gain b0."""
 
     def __init__(self, w0, b0, Ts, discretization: str = "euler"):
+        # w0: (n,) per joint, or (B, n) per run and joint (a tuning population in one batch)
         self.w0 = np.atleast_1d(np.asarray(w0, float))
-        self.b0 = np.broadcast_to(np.asarray(b0, float), self.w0.shape).copy()
-        self.n = self.w0.size
+        self.n = self.w0.shape[-1]
+        self.b0 = np.broadcast_to(np.asarray(b0, float), (self.n,)).copy()
         if np.any(self.w0 <= 0) or not np.all(np.isfinite(self.w0)):
             raise InputError("w0", self.w0.tolist(), "positive observer bandwidths (rad/s)")
         if np.any(self.b0 <= 0) or not np.all(np.isfinite(self.b0)):
@@ -43,6 +44,8 @@ class LinearESO:
             raise InputError("discretization", discretization, "'euler' or 'zoh'")
         self.Ts, self.discretization = float(Ts), discretization
         self.delta = np.stack([3 * self.w0, 3 * self.w0**2, self.w0**3], axis=-1)  # (n, 3), eq. 3.33
+        if discretization == "zoh" and self.w0.ndim > 1:
+            raise InputError("w0", self.w0.shape, "(n,) bandwidths for the ZOH observer (per-run gains: euler)")
         if discretization == "zoh":
             from scipy.linalg import expm
 
@@ -62,11 +65,14 @@ class LinearESO:
             self._Phi, self._Gu, self._Gy = (np.array(a) for a in (self._Phi, self._Gu, self._Gy))
 
     def reset(self, runs: int, y0):
+        if self.w0.ndim > 1 and self.w0.shape[0] != runs:
+            raise InputError("w0", self.w0.shape, f"({runs}, {self.n}) per-run bandwidths for {runs} runs")
         self.x_hat = np.zeros((runs, self.n, 3))
         self.x_hat[:, :, 0] = np.broadcast_to(np.asarray(y0, float), (runs, self.n))
 
     def _g(self, e):
-        return self.delta[None] * e[..., None]
+        d = self.delta if self.delta.ndim == 3 else self.delta[None]
+        return d * e[..., None]
 
     def update(self, y, u):
         """Advance the estimates with the measurement y(k) and the applied input u(k)."""
@@ -105,4 +111,5 @@ class NonlinearESO(LinearESO):
         self.d = float(d)
 
     def _g(self, e):
-        return np.stack([self.delta[None, :, i] * fal(e, self.alpha[i], self.d) for i in range(3)], axis=-1)
+        d = self.delta if self.delta.ndim == 3 else self.delta[None]
+        return np.stack([d[..., i] * fal(e, self.alpha[i], self.d) for i in range(3)], axis=-1)

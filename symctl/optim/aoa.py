@@ -74,9 +74,10 @@ class AOA(Optimizer):
         vol = r["vol"].copy()                                # eq. 2.14
         acc = lo + r["r_acc"] * (hi - lo)                    # eq. 2.14
         f = evaluate(x)
+        # start from object 0 so the best is a member of the population even if every cost is inf
         st = {"x": x, "den": den, "vol": vol, "acc": acc, "f": f, "best_f": np.full(M, np.inf),
-              "best_x": np.zeros((M, D)), "best_den": np.zeros((M, D)), "best_vol": np.zeros((M, D)),
-              "best_acc": np.zeros((M, D)), "trace_phase": []}
+              "best_x": x[:, 0].copy(), "best_den": den[:, 0].copy(), "best_vol": vol[:, 0].copy(),
+              "best_acc": acc[:, 0].copy(), "trace_phase": []}
         self._best(st)
         return st
 

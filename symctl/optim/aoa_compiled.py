@@ -88,8 +88,7 @@ def aoa_solve_function(cost: ca.Function, P: int, S: int, aoa: AOA | None = None
     X = LO + r_x * (HI - LO)                               # eq. 2.14
     acc = LO + r_acc * (HI - LO)                           # eq. 2.14
     f = evaluate(X)
-    zero = ca.MX.zeros(D, 1)
-    best = best_update((ca.MX(np.inf), zero, zero, zero, zero), X, den, vol, acc, f)
+    best = best_update((ca.MX(np.inf), X[:, 0], den[:, 0], vol[:, 0], acc[:, 0]), X, den, vol, acc, f)
     for s in range(1, S + 1):
         r_den, r_vol = take(D, P), take(D, P)
         Smr = take(P, P)

@@ -22,7 +22,7 @@ class TLBO(Optimizer):
         lo, hi = lower[:, None, :], upper[:, None, :]
         x = lo + rng.random((M, P, D)) * (hi - lo)
         f = evaluate(x)
-        st = {"x": x, "f": f, "best_x": np.zeros((M, D)), "best_f": np.full(M, np.inf)}
+        st = {"x": x, "f": f, "best_x": x[:, 0].copy(), "best_f": np.full(M, np.inf)}
         self._best(st)
         return st
 
