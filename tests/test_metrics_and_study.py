@@ -75,4 +75,5 @@ def test_study_smoke(tmp_path, script, table, monkeypatch):
     monkeypatch.setattr(sys, "argv", [script, "--out", str(tmp_path), *flag])
     runpy.run_path(str(STUDIES / script), run_name="__main__")
     rows = [json.loads(x) for x in (tmp_path / "results.jsonl").read_text().splitlines()]
-    assert (tmp_path / table).is_file() and len(rows) in (4, 12, 35, 12) and all("key" in r for r in rows)
+    expected = {"planar_pid_ctc.py": 4, "puma_fctc.py": 12, "chapter2_nnmpc.py": 35, "mico_adrc_pp.py": 15}[script]
+    assert (tmp_path / table).is_file() and len(rows) == expected and all("key" in r for r in rows)
