@@ -92,13 +92,7 @@ def run_mpc_bench(markdown=False, batch=1000, repeats=200, problems_dir="results
         rows.append([f"NNMPC-{kind.upper()} {'warm' if warm else 'cold'}", f"{el * 1e3:.3f}", "—"])
     print(f"# symctl bench mpc: 2-DoF NNMPC (N2 = 4, Nu = 1, two 8-20-1 nets), P_s = 8, s_max = 10; "
           f"{repeats} single solves, batch of {batch} runs; {source}")
-    head = ["solver", "single-run (ms / solve)", f"batched over {batch} runs (ms / run-step)"]
-    if markdown:
-        print("| " + " | ".join(head) + " |")
-        print("|" + "---|" * len(head))
-        for r in rows:
-            print("| " + " | ".join(r) + " |")
-    else:
-        for r in [head] + rows:
-            print("  ".join(f"{c:>30}" for c in r))
+    from .sim import _print
+
+    _print(["solver", "single-run (ms / solve)", f"batched over {batch} runs (ms / run-step)"], rows, markdown)
     return rows
