@@ -190,7 +190,7 @@ def main(argv=None):
     for c in ("aoa", "tlbo", "pso", "ipopt"):
         jobs.append((f"2.8/{c}", closed_loop_job, dict(out=str(out), preset=args.preset, ref_name="multi-step",
                                                       controller=c, runs=runs, eps=100.0)))
-    lim = symctl.load_robot("planar2dof").effort_limits
+
     for r in refs:
         for m in (0.0, 0.15, 0.3, 0.43, 0.567):
             jobs.append((f"2.9/{r}/{m}", closed_loop_job, dict(out=str(out), preset=args.preset, ref_name=r,

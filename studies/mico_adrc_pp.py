@@ -12,7 +12,6 @@ Every job is appended to results.jsonl as it finishes; a re-run resumes.
 from __future__ import annotations
 
 import argparse
-import json
 import subprocess
 import sys
 from pathlib import Path

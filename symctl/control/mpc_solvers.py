@@ -59,18 +59,28 @@ class MetaheuristicSolver:
         self.compiled_max_batch = compiled_max_batch
         self._native = {}
 
-    def _compiled_solve(self, problem, p, lo, hi):
+    def prepare(self, problem, runs: int):
+        """Compile / build everything a batch of ``runs`` problems needs (outside timed steps)."""
+        if self.compiled and runs <= self.compiled_max_batch:
+            self._native_for(problem, runs)
+
+    def _native_for(self, problem, B):
         from symctl.codegen.native import BatchFunction
         from symctl.optim import AOA
-        from symctl.optim.aoa_compiled import aoa_solve_function, pack_draws_fast
+        from symctl.optim.aoa_compiled import aoa_solve_function
 
-        B = p.shape[0]
         key = (id(problem), B)
         if key not in self._native:
             f = aoa_solve_function(problem.cost_function(), self.population, self.iterations, AOA(**self.options))
             self._native[key] = BatchFunction(f, B, "native", flags=("-O3",))
+        return self._native[key]
+
+    def _compiled_solve(self, problem, p, lo, hi):
+        from symctl.optim.aoa_compiled import pack_draws_fast
+
+        B = p.shape[0]
         rand = pack_draws_fast(self.rng, B, self.population, problem.D, self.iterations)
-        x, J = self._native[key](p, lo, hi, rand)
+        x, J = self._native_for(problem, B)(p, lo, hi, rand)
         return x, J.reshape(-1)
 
     def solve(self, problem, p, x0=None) -> SolveReport:
@@ -97,6 +107,9 @@ class GradientSolver:
         self.kind, self.max_iter, self.tol = kind, max_iter, tol
         self.name = "NNMPC-IPOPT" if kind == "ipopt" else "NNMPC-SQP"
         self._solvers = {}
+
+    def prepare(self, problem, runs: int):
+        self._solver(problem)
 
     def _solver(self, problem):
         key = id(problem)

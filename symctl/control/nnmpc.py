@@ -74,6 +74,8 @@ class NNMPC(Controller):
         self.x_prev = None
         self.records = {"p": [], "x0": [], "x": [], "J": [], "status": [], "seconds": [], "nfev": []}
         self.funnel_violations = 0  # measured |e| >= eta (samples x joints x runs)
+        if hasattr(self.solver, "prepare"):  # compile before the timed steps
+            self.solver.prepare(self.problem, runs)
 
     def _window(self, arr, k, N2):
         idx = np.minimum(np.arange(k + 1, k + N2 + 1), len(arr) - 1)
