@@ -12,7 +12,7 @@ from conftest import robot
 
 from symctl.control import PID
 from symctl.metrics import control_energy, error_stats, overshoot, settling_time
-from symctl.study import load_results, run_jobs, tune_gains
+from symctl.study import run_jobs, tune_gains
 from symctl.traj import multi_step
 
 STUDIES = Path(__file__).resolve().parents[1] / "studies"
