@@ -219,6 +219,12 @@ def main(argv=None):
     have = lambda prefix: any(k.startswith(prefix) for k in done)  # noqa: E731
 
     tables = []
+
+    def emit(name, title, rows):  # write a table if its jobs ran (--only) and list it in the report
+        if rows:
+            tables.append(f"{name}.md")
+            write_table(rows, list(rows[0]), out / f"{name}.md", out / f"{name}.csv", title=title)
+
     label = {"aoa": "NNMPC-AOA", "tlbo": "NNMPC-TLBO", "pso": "NNMPC-PSO", "ipopt": "NNMPC-IPOPT", "PID": "PID", "CTC": "CTC"}
     th_key = {"aoa": "AOA", "tlbo": "TLBO", "pso": "PSO", "PID": "PID", "CTC": "CTC"}
     rows = []
@@ -243,10 +249,7 @@ def main(argv=None):
                      "MSE (thesis)": th[1], "RMSE (ours)": e["rmse"], "RMSE (thesis)": th[2],
                      "ms/step (ours)": f"{e['ms_per_step_per_run']:.3f}",
                      "ms/step (thesis)": "—" if th[3] is None else f"{th[3]:.3f}"})
-    if rows:
-        tables.append("table_2_8.md")
-        write_table(rows, list(rows[0]), out / "table_2_8.md", out / "table_2_8.csv",
-                    title="Table 2.8: multi-step with the 1 % overshoot soft constraint (eq. 2.11, epsilon = 100)")
+    emit("table_2_8", "Table 2.8: multi-step with the 1 % overshoot soft constraint (eq. 2.11, epsilon = 100)", rows)
     rows = []
     for r in (refs if have("2.9/") else ()):
         for m in (0.0, 0.15, 0.3, 0.43, 0.567):
@@ -254,10 +257,7 @@ def main(argv=None):
             th = THESIS_2_9[(r, m)]
             rows.append({"reference": r, "m_L (kg)": f"{m:.3f}", "MAE (ours)": e["mae"], "MAE (thesis)": th[0],
                          "MSE (ours)": e["mse"], "MSE (thesis)": th[1], "RMSE (ours)": e["rmse"], "RMSE (thesis)": th[2]})
-    if rows:
-        tables.append("table_2_9.md")
-        write_table(rows, list(rows[0]), out / "table_2_9.md", out / "table_2_9.csv",
-                    title="Table 2.9: NNMPC-AOA with plant loads different from the model's (0.2 kg)")
+    emit("table_2_9", "Table 2.9: NNMPC-AOA with plant loads different from the model's (0.2 kg)", rows)
     rows = []
     for r in (refs if have("2.10/") else ()):
         for name in ("-20% input", "-50% input", "+50% output", "noise"):
@@ -266,10 +266,7 @@ def main(argv=None):
             rows.append({"reference": r, "scenario": name, "MAE (ours)": e["mae"], "MAE measured y (ours)": e["mae_measured"],
                          "MAE (thesis)": th[0], "MSE (ours)": e["mse"], "MSE (thesis)": th[1], "RMSE (ours)": e["rmse"],
                          "RMSE (thesis)": th[2]})
-    if rows:
-        tables.append("table_2_10.md")
-        write_table(rows, list(rows[0]), out / "table_2_10.md", out / "table_2_10.csv",
-                    title="Table 2.10: NNMPC-AOA under disturbances and measurement noise (section 2.4.4)")
+    emit("table_2_10", "Table 2.10: NNMPC-AOA under disturbances and measurement noise (section 2.4.4)", rows)
     if "compare" not in done:
         print((out / "table_2_6_2_7.md").read_text())
         return None
@@ -284,13 +281,11 @@ def main(argv=None):
                 notes=("gap = (J - J*) / J*, J* = best of an IPOPT multistart and a 101 x 101 grid polished by "
                        "IPOPT; metaheuristics: P = 8, 10 iterations, all problems solved in one batch; gradient "
                        "solvers warm-started as in the closed loop."))
-    robot = symctl.load_robot("planar2dof")
     from symctl.sim import SimResult
 
     for r in refs:
         sims = {label[c]: SimResult.load(out / done[f"2.6/{r}/{c}"]["sim_file"]) for c in ("aoa", "ipopt", "PID", "CTC")}
         plot_joint_tracking(sims, [0, 1], out / f"{r}_joints.png", f"2-DoF arm, {r} (run 0)")
-    del robot
     summary = (out / "table_2_6_2_7.md").read_text() + "\n" + (out / "solver_comparison.md").read_text()
     (out / "REPORT.md").write_text("# Chapter 2 study (" + args.preset + ")\n\n" + "\n".join(
         (out / f).read_text() for f in ["table_2_2.md"] + tables + ["solver_comparison.md"]))

@@ -160,7 +160,7 @@ def job(out, preset, kind, scenario, b0_name=None, solver="aoa", lam=0.0018, q0=
            "ms_per_step": 1e3 * float(np.mean(res.compute_time)) / res.runs}
     if kind == "ADRC":
         est = np.array(ctrl.estimates)  # (K-1, B, n, 3)
-        ee = error_stats(np.moveaxis(res.q[:, :-1, :3] - est[..., :3, 0].transpose(1, 0, 2), 0, 0))
+        ee = error_stats(res.q[:, :-1, :3] - est[..., :3, 0].transpose(1, 0, 2))
         rec["eso_mae"] = np.nanmean(ee["mae_joint"], axis=0).tolist()
         rec["eso_mse"] = np.nanmean(ee["mse_joint"], axis=0).tolist()
         rec["eso_rmse"] = np.nanmean(ee["rmse_joint"], axis=0).tolist()

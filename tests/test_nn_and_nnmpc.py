@@ -148,7 +148,7 @@ def test_failed_gradient_solve_is_recorded_with_fallback():
 @pytest.mark.parametrize("kw, field", [({"N1": 5}, "N1"), ({"Nu": 5}, "Nu"), ({"R": -1.0}, "R"), ({"N2": 0}, "N2")])
 def test_bad_horizons_and_weights(kw, field):
     with pytest.raises(errors.InputError, match=field):
-        _problem() if not kw else MPCProblem(random_predictor(), MPCSettings(**kw), u_min=[-1, -1], u_max=[1, 1])
+        MPCProblem(random_predictor(), MPCSettings(**kw), u_min=[-1, -1], u_max=[1, 1])
 
 
 def test_overshoot_bounds_of_a_multi_step_reference():

@@ -8,6 +8,7 @@ from conftest import THESIS, rel_err, robot, states
 from symctl.compare import compare_model
 from symctl.robots import thesis
 from symctl.robots.urdf_writer import mdh_transform, sdh_transform
+from symctl.traj import scara_ik
 
 
 @pytest.mark.parametrize("name", THESIS)
@@ -99,8 +100,7 @@ def test_scara_inverse_kinematics_eq_2_27_recovers_joint_angles():
     for _ in range(50):
         q = np.array([rng.uniform(-np.pi, np.pi), rng.uniform(0.1, np.pi - 0.1), rng.uniform(0, 0.1)])
         x, y, z = np.array(r.fk(q))[:3, 3]
-        q2 = np.arccos((x * x + y * y - p["l1"] ** 2 - p["l2"] ** 2) / (2 * p["l1"] * p["l2"]))
-        q1 = np.arctan2(y, x) - np.arctan2(p["l2"] * np.sin(q2), p["l1"] + p["l2"] * np.cos(q2))
+        q1, q2 = scara_ik(x, y, p["l1"], p["l2"])
         dq1 = np.angle(np.exp(1j * (q1 - q[0])))
         worst = max(worst, abs(dq1), abs(q2 - q[1]), abs(z - q[2]))
     assert worst < 1e-12

@@ -165,9 +165,8 @@ class BatchFunction:
                         self._w.ctypes.data_as(_c_double_p), 0):
                 raise CodegenError(f"{self.f.name()}: native evaluation failed")
         else:
-            res = self._mapped(*[ca.DM(a.T.reshape(self.in_shapes[k][0], -1, order="F"))
-                                 if self.in_shapes[k][1] == 1 else ca.DM(a.reshape(-1).reshape(
-                                     (self.in_shapes[k][0], -1), order="F"))
+            # (B, rows*cols) C-order is the column-major rows x (cols*B) matrix of the map
+            res = self._mapped(*[ca.DM(a.reshape(-1).reshape((self.in_shapes[k][0], -1), order="F"))
                                  for k, a in enumerate(arrays)])
             res = res if isinstance(res, (list, tuple)) else [res]
             for k, r in enumerate(res):

@@ -58,9 +58,10 @@ class Plant:
         p = ca.SX.sym("p", len(robot.parameter_names))
         lim = np.where(np.isfinite(self.limits), self.limits, 1e300)
         ua = ca.fmin(ca.fmax(u, -lim), lim) if self.saturate else u
-        fric = robot.friction_function(friction_smooth if (friction_smooth or integrator == "cvodes") else None)
-        if integrator == "cvodes" and friction_smooth is None:
-            fric = robot.friction_function(1e-3)
+        # CVODES needs a differentiable right-hand side: smooth Coulomb friction unless told otherwise
+        if friction_smooth is None and integrator == "cvodes":
+            friction_smooth = 1e-3
+        fric = robot.friction_function(friction_smooth)
         fd = robot.parametric.forward_dynamics
 
         def f(qq, vv):

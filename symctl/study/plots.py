@@ -18,6 +18,14 @@ def _plt():
     return plt
 
 
+def _finish(plt, fig, path, title):
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)
+
+
 def plot_joint_tracking(results: dict, joints, path, title=""):
     """results: {label: SimResult}; run 0 of each is drawn against the reference."""
     plt = _plt()
@@ -37,11 +45,7 @@ def plot_joint_tracking(results: dict, joints, path, title=""):
     axes[0, 0].legend(fontsize=8)
     axes[-1, 0].set_xlabel("t (s)")
     axes[-1, 1].set_xlabel("t (s)")
-    fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return Path(path)
+    return _finish(plt, fig, path, title)
 
 
 def plot_task_path(reference_x: np.ndarray, paths: dict, path, title=""):
@@ -56,11 +60,7 @@ def plot_task_path(reference_x: np.ndarray, paths: dict, path, title=""):
     ax.set_ylabel("y (m)")
     ax.set_zlabel("z (m)")
     ax.legend(fontsize=8)
-    ax.set_title(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return Path(path)
+    return _finish(plt, fig, path, title)
 
 
 def plot_torques(results: dict, joints, path, title=""):
@@ -75,8 +75,4 @@ def plot_torques(results: dict, joints, path, title=""):
         ax.grid(True, alpha=0.3)
     axes[0, 0].legend(fontsize=8)
     axes[-1, 0].set_xlabel("t (s)")
-    fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return Path(path)
+    return _finish(plt, fig, path, title)

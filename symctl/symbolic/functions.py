@@ -72,14 +72,6 @@ def christoffel_coriolis(M: ca.SX, q: ca.SX, dq: ca.SX) -> ca.SX:
     return 0.5 * (Mdot + J - J.T)
 
 
-class _Namespace:
-    def __init__(self, **fns):
-        self.__dict__.update(fns)
-
-    def __repr__(self):
-        return f"<functions {sorted(self.__dict__)}>"
-
-
 class RobotFunctions:
     """Nominal and parametric CasADi functions of one robot (built lazily, cached)."""
 
