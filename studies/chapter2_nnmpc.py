@@ -29,7 +29,7 @@ from symctl.nn import NARXDataset, NARXPredictor, generate_dataset, h_step_metri
 from symctl.sim import InputDisturbance, MeasurementNoise, OutputDisturbance, PayloadChange, Scenario, simulate
 from symctl.study import run_jobs, write_table
 from symctl.study.plots import plot_joint_tracking
-from symctl.study.solver_compare import compare_solvers, plot_comparison
+from symctl.study.solver_compare import compare_solvers, merge_comparisons, plot_comparison
 
 HERE = Path(__file__).resolve().parent
 import sys  # noqa: E402
@@ -88,26 +88,34 @@ def _refs(preset):
     return references(quick=PRESETS[preset]["quick_refs"])
 
 
-def make_controller(name, robot, pred, eps=0.0, bounds=None, log=False, seed=0):
+DECOMPOSITIONS = MPCSettings.DECOMPOSITIONS
+
+
+def suffix(decomposition):
+    """Job-key / file suffix of a decomposition reading ('' for the default, coupled)."""
+    return "" if decomposition == "coupled" else f"@{decomposition}"
+
+
+def make_controller(name, robot, pred, eps=0.0, bounds=None, log=False, seed=0, decomposition="coupled"):
     lim = robot.effort_limits
     if name == "PID":
         return PID(2, [40, 50], [12, 20], [0.03, 0.01], 0.01, u_limit=lim)
     if name == "CTC":
         return CTC(robot, 651.4, 59.7)
-    s = MPCSettings(N1=1, N2=4, Nu=1, R=4e-4, eps=eps)
+    s = MPCSettings(N1=1, N2=4, Nu=1, R=4e-4, eps=eps, decomposition=decomposition)
     kw = {"population": 8, "iterations": 10, "seed": seed} if name.lower() in ("aoa", "pso", "tlbo") else {}
     return NNMPC(pred, s, name.lower(), u_min=-lim, u_max=lim, output_bounds=bounds, log=log, **kw)
 
 
 def closed_loop_job(out, preset, ref_name, controller, runs, scenario=None, eps=0.0, payload=None, log=False,
-                    seed=0):
+                    seed=0, decomposition="coupled"):
     """Simulate one configuration; metrics averaged over runs; returns a JSON record."""
     out = Path(out)
     robot = symctl.load_robot("planar2dof")
     pred = predictor(out, preset)
     ref, q0 = _refs(preset)[ref_name]
     bounds = overshoot_bounds(ref, 1.0, q0=np.zeros(2) if q0 is None else q0) if eps > 0 else None
-    ctrl = make_controller(controller, robot, pred, eps, bounds, log, seed)
+    ctrl = make_controller(controller, robot, pred, eps, bounds, log, seed, decomposition)
     comps = list(scenario or [])
     if payload is not None:
         comps.append(PayloadChange(payload))
@@ -116,12 +124,12 @@ def closed_loop_job(out, preset, ref_name, controller, runs, scenario=None, eps=
     res = simulate(robot, ctrl, ref, runs=n_runs, scenario=Scenario(*comps), seed=seed, q0=q0)
     st = error_stats(res.q_ref[None] - res.q)
     sty = error_stats(res.q_ref[None] - res.y)
-    rec = {"reference": ref_name, "controller": controller, "runs": n_runs, "mae": float(st["mae"].mean()),
+    rec = {"reference": ref_name, "controller": controller, "runs": n_runs, "decomposition": decomposition, "mae": float(st["mae"].mean()),
            "mse": float(st["mse"].mean()), "rmse": float(st["rmse_thesis"].mean()),
            "mae_measured": float(sty["mae"].mean()), "rmse_std": float(st["rmse_thesis"].std()),
            "ms_per_step_per_run": 1e3 * float(res.compute_time.mean()) / n_runs,
            "ms_per_step_batch": 1e3 * float(res.compute_time.mean())}
-    tag = f"{ref_name}_{controller}_eps{eps}_m{payload}_{len(comps)}"
+    tag = f"{ref_name}_{controller}_eps{eps}_m{payload}_{len(comps)}{suffix(decomposition).replace('@', '_')}"
     res_small = res
     if res.runs > 1:
         from symctl.sim import SimResult
@@ -138,22 +146,31 @@ def closed_loop_job(out, preset, ref_name, controller, runs, scenario=None, eps=
     return rec
 
 
-def compare_job(out, preset, problems_files, every):
+def compare_job(out, preset, problems_files, every, decomposition="coupled"):
+    """Replay the logged closed-loop problems with every solver.  Per-joint reading: each sample
+    logged one problem per joint (same p, joint j's slice of x0); the gaps are pooled."""
     out = Path(out)
     pred = predictor(out, preset)
     robot = symctl.load_robot("planar2dof")
-    ctrl = make_controller("aoa", robot, pred)
+    ctrl = make_controller("aoa", robot, pred, decomposition=decomposition)
     P, X0 = [], []
     for f in problems_files:
         with np.load(out / f, allow_pickle=False) as z:
             P.append(z["p"][::every])
             X0.append(z["x0"][::every])
     p, x0 = np.concatenate(P), np.concatenate(X0)
-    cmp = compare_solvers(ctrl.problem, p, x0, solvers=("aoa", "pso", "tlbo", "ipopt", "sqp"),
-                          solver_options={k: {"population": 8, "iterations": 10, "seed": 1} for k in ("aoa", "pso", "tlbo")})
-    plot_comparison(cmp, out / "solver_comparison.png",
-                    f"NNMPC problems of the closed loop ({len(p)} problems): cost gap and time")
-    return {"problems": int(len(p)), "rows": cmp.rows}
+    opts = {k: {"population": 8, "iterations": 10, "seed": 1} for k in ("aoa", "pso", "tlbo")}
+    cmps, o = [], 0
+    for prob in ctrl.problems:
+        cmps.append(compare_solvers(prob, p, x0[:, o:o + prob.D], solvers=("aoa", "pso", "tlbo", "ipopt", "sqp"),
+                                    solver_options=opts))
+        o += prob.D
+    cmp = cmps[0] if len(cmps) == 1 else merge_comparisons(cmps)
+    n_prob = len(p) * len(ctrl.problems)
+    plot_comparison(cmp, out / f"solver_comparison{suffix(decomposition).replace('@', '_')}.png",
+                    f"NNMPC problems of the closed loop, {decomposition} ({n_prob} problems): cost gap and time")
+    quant = {name: np.quantile(g, [0.1, 0.25, 0.5, 0.75, 0.9]).tolist() for name, g in cmp.gaps.items()}
+    return {"problems": int(n_prob), "rows": cmp.rows, "decomposition": decomposition, "gap_quantiles": quant}
 
 
 def main(argv=None):

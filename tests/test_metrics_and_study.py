@@ -43,7 +43,11 @@ def test_control_energy():
     assert control_energy(np.ones((1, 10, 2)) * 2.0, 0.1).tolist() == [[4.0, 4.0]]
 
 
+CALLS = []
+
+
 def _job(x):
+    CALLS.append(x)
     return {"y": x * x}
 
 
@@ -53,11 +57,23 @@ def test_run_jobs_writes_incrementally_and_resumes(tmp_path):
     with ThreadPoolExecutor(2) as ex:
         run_jobs(jobs[:2], path, executor=ex, progress=False)
     path.write_text(path.read_text() + '{"key": "broken')  # an interrupted write
-    calls = []
+    CALLS.clear()
     with ThreadPoolExecutor(2) as ex:
-        done = run_jobs([(k, lambda x, _k=k: calls.append(_k) or _job(x), kw) for k, _, kw in jobs], path,
-                        executor=ex, progress=False)
-    assert calls == ["j2"] and {k: v["y"] for k, v in done.items()} == {"j0": 0, "j1": 1, "j2": 4}
+        done = run_jobs(jobs, path, executor=ex, progress=False)
+    assert CALLS == [2] and {k: v["y"] for k, v in done.items()} == {"j0": 0, "j1": 1, "j2": 4} \
+        and [done[k]["reused"] for k in ("j0", "j1", "j2")] == [True, True, False]
+
+
+def test_run_jobs_never_reuses_a_record_of_another_configuration(tmp_path):
+    from symctl.study.runner import load_results
+
+    path = tmp_path / "r.jsonl"
+    with ThreadPoolExecutor(1) as ex:
+        run_jobs([("j", _job, {"x": 2})], path, executor=ex, progress=False)
+        CALLS.clear()
+        done = run_jobs([("j", _job, {"x": 3})], path, executor=ex, progress=False)  # same key, other kwargs
+        again = run_jobs([("j", _job, {"x": 3})], path, executor=ex, progress=False, recompute=True)
+    assert CALLS == [3, 3] and done["j"]["y"] == 9 and again["j"]["y"] == 9 and load_results(path)["j"]["y"] == 9
 
 
 def test_tuning_improves_on_the_initial_population():

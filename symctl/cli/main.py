@@ -148,8 +148,32 @@ def cmd_export(args):
     return 0
 
 
+def cmd_check_pid(args):
+    from symctl.errors import InputError
+    from symctl.robots import load_robot
+    from symctl.stability import check_sampled_pid
+
+    if len(args.target) != 2:
+        raise InputError("symctl check pid", " ".join(args.target), "'symctl check pid ROBOT --kp .. --ki .. --kd .. --Ts ..'")
+    missing = [f"--{k}" for k in ("kp", "ki", "kd", "Ts") if getattr(args, k) is None]
+    if missing:
+        raise InputError("symctl check pid", f"missing {' '.join(missing)}", "--kp, --ki, --kd (one value or one per joint) and --Ts")
+    robot = load_robot(args.target[1])
+    one = lambda v: v[0] if len(v) == 1 else v  # noqa: E731
+    rep = check_sampled_pid(robot, one(args.kp), one(args.ki), one(args.kd), args.Ts, q=args.q, dq=args.dq)
+    print(json.dumps(rep.to_dict(), indent=2) if args.json else str(rep))
+    return 1 if (args.strict and not rep.stable) else 0
+
+
 def cmd_check(args):
     from symctl.stability import check_b0_mismatch, check_eso, check_terminal_constraint
+
+    if args.target:
+        if args.target[0] != "pid":
+            from symctl.errors import InputError
+
+            raise InputError("symctl check", args.target[0], "'pid ROBOT' or no positional argument (Lemma 1 / ESO checks)")
+        return cmd_check_pid(args)
 
     report = {"lemma1": [], "eso": [], "b0": None}
     lines = []
@@ -244,7 +268,15 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--no-compile", action="store_true")
     e.set_defaults(func=cmd_export)
 
-    ck = sub.add_parser("check", help="stability conditions: Lemma 1 (N_s, lambda), Lemma 2 (ESO), b0 mismatch")
+    ck = sub.add_parser("check", help="stability conditions: Lemma 1 (N_s, lambda), Lemma 2 (ESO), b0 mismatch; "
+                                      "'check pid ROBOT': sampled PID loop")
+    ck.add_argument("target", nargs="*", metavar="pid ROBOT",
+                    help="'pid ROBOT': linearised sampled-loop PID check (with --kp --ki --kd --Ts [--q])")
+    ck.add_argument("--kp", type=float, nargs="+", help="PID proportional gain(s), one or one per joint")
+    ck.add_argument("--ki", type=float, nargs="+", help="PID integral gain(s)")
+    ck.add_argument("--kd", type=float, nargs="+", help="PID derivative gain(s)")
+    ck.add_argument("--q", type=float, nargs="+", help="operating point (default 0)")
+    ck.add_argument("--dq", type=float, nargs="+", help="operating velocity (default 0)")
     ck.add_argument("--ny", type=int, default=1)
     ck.add_argument("--nu", type=int, default=1)
     ck.add_argument("--Nu", type=int, default=1)

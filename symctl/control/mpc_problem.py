@@ -16,6 +16,16 @@ later |du| limits are hard linear constraints for IPOPT / SQP and the (exact, ze
 set) penalty rho for the metaheuristics: so every solver minimises the same function over the
 same feasible set.
 
+Decomposition (``MPCSettings.decomposition``, thesis section 2.4.3 writes ``D = N_u``):
+
+* ``"coupled"`` (default): one problem, ``x`` holds every joint's inputs (D = Nu n).
+* ``"per-joint"``: n problems, ``MPCProblem(..., joint=j)`` has D = Nu: joint j's input
+  sequence only.  The other joints' inputs are held at their *previous applied values*
+  u_i(k-1) over the whole horizon (a Jacobi split: every joint's problem sees the same
+  parameters p), the predictions are the full network rollout (the regressor needs every
+  output), and the cost keeps joint j's terms only (its tracking error against its own
+  network's prediction, its R du^2, its terminal / funnel terms).
+
 The CasADi graph (:meth:`MPCProblem.cost_function`) is what IPOPT differentiates; a vectorised
 numpy twin (:meth:`MPCProblem.cost_batch`) evaluates whole populations of many runs at once;
 the two agree to round-off (tested).
@@ -54,8 +64,13 @@ class MPCSettings:
     prescribed: bool = False  #: prescribed-performance cost (eq. 4.8): transformed errors eps = atanh(e / eta)
     pp_margin: float = 1e-6  #: |e / eta| is clipped to 1 - pp_margin inside the cost
     pp_penalty: float = 1e6  #: weight of the squared excess beyond the funnel (counted as a violation)
+    decomposition: str = "coupled"  #: "coupled": one problem over all inputs (D = Nu n); "per-joint": one problem per joint (D = Nu), others held at u(k-1)
+
+    DECOMPOSITIONS = ("coupled", "per-joint")
 
     def validate(self, n: int) -> "MPCSettings":
+        if self.decomposition not in self.DECOMPOSITIONS:
+            raise InputError("MPCSettings.decomposition", self.decomposition, f"one of {self.DECOMPOSITIONS}")
         for name in ("N1", "N2", "Nu"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
@@ -86,11 +101,18 @@ class MPCProblem:
     settings: MPCSettings
     u_min: np.ndarray = field(default=None)
     u_max: np.ndarray = field(default=None)
+    joint: int | None = None  #: per-joint problem of this joint (D = Nu); None: the coupled problem
 
     def __post_init__(self):
         n = self.predictor.n
         s = self.settings.validate(n)
         self.n = n
+        if self.joint is not None:
+            if isinstance(self.joint, bool) or not isinstance(self.joint, (int, np.integer)) or not 0 <= self.joint < n:
+                raise InputError("MPCProblem.joint", self.joint, f"None or a joint index in [0, {n - 1}]")
+            self.joint = int(self.joint)
+        #: the joints whose inputs are decided and whose terms enter the cost
+        self.joints = list(range(n)) if self.joint is None else [self.joint]
         self.nu, self.ny = self.predictor.n_u, self.predictor.n_y
         if self.u_min is None or self.u_max is None:
             raise InputError("MPCProblem bounds", (self.u_min, self.u_max), "u_min and u_max arrays")
@@ -102,7 +124,8 @@ class MPCProblem:
         self.R = np.broadcast_to(np.asarray(s.R, float), (n,)).copy()
         self.du_max = np.broadcast_to(np.asarray(s.du_max, float), (n,)).copy()
         self.eps = np.broadcast_to(np.asarray(s.eps, float), (n,)).copy()
-        self.D = s.Nu * n
+        self.m = len(self.joints)  # decided inputs per move
+        self.D = s.Nu * self.m
         # parameter layout
         self.Nh = s.N2 + s.Ns  # rollout length: prediction horizon + terminal horizon
         self.sizes = {"u_hist": n * (self.nu + 1), "y_hist": n * (self.ny + 1), "ref": self.Nh * n,
@@ -138,12 +161,15 @@ class MPCProblem:
 
     def box(self, p) -> tuple[np.ndarray, np.ndarray]:
         """Box bounds (B, D) on x: input bounds, and |u(k) - u(k-1)| <= du_max for the first move."""
-        u_prev = self.unpack(p)[0][..., 0]
-        lo = np.tile(self.u_min, self.settings.Nu) * np.ones(p.shape[:-1] + (1,))
-        hi = np.tile(self.u_max, self.settings.Nu) * np.ones(p.shape[:-1] + (1,))
-        fin = np.isfinite(self.du_max)
-        lo[..., :self.n] = np.where(fin, np.maximum(lo[..., :self.n], u_prev - self.du_max), lo[..., :self.n])
-        hi[..., :self.n] = np.where(fin, np.minimum(hi[..., :self.n], u_prev + self.du_max), hi[..., :self.n])
+        J_ = self.joints
+        m = self.m
+        u_prev = self.unpack(p)[0][..., J_, 0]
+        lo = np.tile(self.u_min[J_], self.settings.Nu) * np.ones(p.shape[:-1] + (1,))
+        hi = np.tile(self.u_max[J_], self.settings.Nu) * np.ones(p.shape[:-1] + (1,))
+        fin = np.isfinite(self.du_max[J_])
+        dmx = self.du_max[J_]
+        lo[..., :m] = np.where(fin, np.maximum(lo[..., :m], u_prev - dmx), lo[..., :m])
+        hi[..., :m] = np.where(fin, np.minimum(hi[..., :m], u_prev + dmx), hi[..., :m])
         hi = np.maximum(hi, lo)  # an infeasible previous input: the box collapses to the nearest bound
         return lo, hi
 
@@ -163,7 +189,8 @@ class MPCProblem:
         uh = [parts["u_hist"][j * (self.nu + 1):(j + 1) * (self.nu + 1)] for j in range(n)]
         yh = [parts["y_hist"][j * (self.ny + 1):(j + 1) * (self.ny + 1)] for j in range(n)]
         net = self.predictor.casadi_step("SX")
-        U = [x[i * n:(i + 1) * n] for i in range(s.Nu)]
+        u_prev = ca.vertcat(*[parts["u_hist"][j * (self.nu + 1)] for j in range(n)])
+        U = [self._full_input(x[i * self.m:(i + 1) * self.m], u_prev) for i in range(s.Nu)]
         J = 0
         lim = 1.0 - s.pp_margin
         for i in range(self.Nh):
@@ -172,7 +199,7 @@ class MPCProblem:
             chi = ca.vertcat(*uh, *yh)
             yhat = net(chi)
             yh = [ca.vertcat(yhat[j], yh[j][:-1]) if self.ny > 0 else yhat[j] for j in range(n)]
-            for j in range(n):
+            for j in self.joints:
                 r = parts["ref"][i * n + j]
                 yj = yhat[j]
                 if i + 1 > s.N2:  # terminal penalty, eq. 3.34
@@ -186,22 +213,44 @@ class MPCProblem:
                     gam = self.Q[j] * (1 + self.eps[j] * (ca.if_else(yj < lo, (yj - lo) ** 2, 0)
                                                          + ca.if_else(yj > hi, (yj - hi) ** 2, 0)))
                     J = J + gam * (r - yj) ** 2
-        u_prev = ca.vertcat(*[parts["u_hist"][j * (self.nu + 1)] for j in range(n)])
-        prev = u_prev
+        jj = self.joints
+        prev = u_prev[jj]
         for i in range(s.Nu):
-            du = U[i] - prev
-            J = J + ca.dot(ca.DM(self.R), du**2)
+            du = U[i][jj] - prev
+            J = J + ca.dot(ca.DM(self.R[jj]), du**2)
             if i > 0:
-                viol = ca.fmax(ca.fabs(du) - ca.DM(np.where(np.isfinite(self.du_max), self.du_max, BIG)), 0)
+                viol = ca.fmax(ca.fabs(du) - ca.DM(np.where(np.isfinite(self.du_max[jj]), self.du_max[jj], BIG)), 0)
                 J = J + s.rho * ca.sumsqr(viol)
-            prev = U[i]
+            prev = U[i][jj]
         self._cost_fn = ca.Function("nnmpc_cost", [x, p], [J], ["x", "p"], ["J"], {"cse": True})
         return self._cost_fn
 
+    def _full_input(self, xi, u_prev):
+        """The n-vector input of one move: the decided entries from xi, the others held at u(k-1)."""
+        if self.joint is None:
+            return xi
+        return ca.vertcat(*[xi[0] if j == self.joint else u_prev[j] for j in range(self.n)])
+
+    @property
+    def du_max_decided(self) -> np.ndarray:
+        """|du| limits of the decided inputs (one move), (m,)."""
+        return self.du_max[self.joints]
+
     def du_constraints(self, x):
         """Symbolic du(k+i), i = 1..Nu-1 (for the hard |du| <= du_max constraints)."""
-        n = self.n
-        return ca.vertcat(*[x[(i + 1) * n:(i + 2) * n] - x[i * n:(i + 1) * n] for i in range(self.settings.Nu - 1)])
+        m = self.m
+        return ca.vertcat(*[x[(i + 1) * m:(i + 2) * m] - x[i * m:(i + 1) * m] for i in range(self.settings.Nu - 1)])
+
+    def full_inputs(self, X: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """(..., Nu, n) input moves of candidates X (..., D) of problems p (broadcastable, n_p)."""
+        s, n = self.settings, self.n
+        Xm = X.reshape(X.shape[:-1] + (s.Nu, self.m))
+        if self.joint is None:
+            return Xm
+        u_prev = self.unpack(p)[0][..., 0]
+        U = np.broadcast_to(u_prev[..., None, :], X.shape[:-1] + (s.Nu, n)).copy()
+        U[..., self.joint] = Xm[..., 0]
+        return U
 
     # -- numpy twin -----------------------------------------------------------------------
     def cost_batch(self, X: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -211,7 +260,9 @@ class MPCProblem:
         uh, yh, ref, lo, hi, eta = self.unpack(p)
         uh = np.broadcast_to(uh[:, None], (M, P) + uh.shape[1:]).copy()
         yh = np.broadcast_to(yh[:, None], (M, P) + yh.shape[1:]).copy()
-        U = X.reshape(M, P, s.Nu, n)
+        U = self.full_inputs(X, p[:, None, :])
+        jj = self.joints
+        Qj, Rj, epsj = self.Q[jj], self.R[jj], self.eps[jj]
         J = np.zeros((M, P))
         lim = 1.0 - s.pp_margin
         for i in range(self.Nh):
@@ -219,23 +270,24 @@ class MPCProblem:
             uh = np.concatenate([ui[..., None], uh[..., :-1]], axis=-1)
             yhat = self.predictor.predict(self.predictor.regressor(uh, yh))
             yh = np.concatenate([yhat[..., None], yh[..., :-1]], axis=-1)
+            yj, rj = yhat[..., jj], ref[:, None, i][..., jj]
             if i + 1 > s.N2:
-                J += s.nu * np.sum(self.Q * (ref[:, None, i] - yhat) ** 2, axis=-1)
+                J += s.nu * np.sum(Qj * (rj - yj) ** 2, axis=-1)
             elif i + 1 >= s.N1 and s.prescribed:
-                x = (ref[:, None, i] - yhat) / eta[:, None, i]
-                J += np.sum(self.Q * np.arctanh(np.clip(x, -lim, lim)) ** 2
+                x = (rj - yj) / eta[:, None, i][..., jj]
+                J += np.sum(Qj * np.arctanh(np.clip(x, -lim, lim)) ** 2
                             + s.pp_penalty * np.maximum(np.abs(x) - lim, 0.0) ** 2, axis=-1)
             elif i + 1 >= s.N1:
-                l, h = lo[:, None, i], hi[:, None, i]
-                gam = self.Q * (1 + self.eps * (np.where(yhat < l, (yhat - l) ** 2, 0.0)
-                                               + np.where(yhat > h, (yhat - h) ** 2, 0.0)))
-                J += np.sum(gam * (ref[:, None, i] - yhat) ** 2, axis=-1)
-        prev = self.unpack(p)[0][:, None, :, 0]
-        dmax = np.where(np.isfinite(self.du_max), self.du_max, BIG)
+                l, h = lo[:, None, i][..., jj], hi[:, None, i][..., jj]
+                gam = Qj * (1 + epsj * (np.where(yj < l, (yj - l) ** 2, 0.0)
+                                        + np.where(yj > h, (yj - h) ** 2, 0.0)))
+                J += np.sum(gam * (rj - yj) ** 2, axis=-1)
+        prev = self.unpack(p)[0][:, None, jj, 0]
+        dmax = np.where(np.isfinite(self.du_max[jj]), self.du_max[jj], BIG)
         for i in range(s.Nu):
-            du = U[:, :, i] - prev
-            J += np.sum(self.R * du**2, axis=-1)
+            du = U[:, :, i][..., jj] - prev
+            J += np.sum(Rj * du**2, axis=-1)
             if i > 0:
                 J += s.rho * np.sum(np.maximum(np.abs(du) - dmax, 0.0) ** 2, axis=-1)
-            prev = U[:, :, i]
+            prev = U[:, :, i][..., jj]
         return J

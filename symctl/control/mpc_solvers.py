@@ -131,7 +131,7 @@ class GradientSolver:
                         "print_header": False, "print_iteration": False, "print_time": False, "print_status": False,
                         "max_iter": self.max_iter, "tol_pr": 1e-10, "tol_du": 1e-10, "error_on_fail": False}
                 S = ca.nlpsol("mpc_sqp", "sqpmethod", nlp, opts)
-            dm = np.where(np.isfinite(problem.du_max), problem.du_max, 1e20)
+            dm = np.where(np.isfinite(problem.du_max_decided), problem.du_max_decided, 1e20)
             glim = np.tile(dm, problem.settings.Nu - 1) if g.shape[0] else np.zeros(0)
             self._solvers[key] = (S, -glim, glim)
         return self._solvers[key]

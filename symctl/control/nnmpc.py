@@ -54,6 +54,11 @@ class NNMPC(Controller):
         self.predictor = predictor
         self.settings = settings or MPCSettings()
         self.problem = MPCProblem(predictor, self.settings, u_min=u_min, u_max=u_max)
+        if self.settings.decomposition == "per-joint":
+            self.problems = [MPCProblem(predictor, self.settings, u_min=u_min, u_max=u_max, joint=j)
+                             for j in range(predictor.n)]
+        else:
+            self.problems = [self.problem]
         self.solver = make_solver(solver, **solver_kw) if isinstance(solver, str) else solver
         self.name = self.solver.name
         self.output_bounds = output_bounds  # (y_lo, y_hi) arrays (K, n) or None
@@ -75,7 +80,8 @@ class NNMPC(Controller):
         self.records = {"p": [], "x0": [], "x": [], "J": [], "status": [], "seconds": [], "nfev": []}
         self.funnel_violations = 0  # measured |e| >= eta (samples x joints x runs)
         if hasattr(self.solver, "prepare"):  # compile before the timed steps
-            self.solver.prepare(self.problem, runs)
+            for prob in self.problems:
+                self.solver.prepare(prob, runs)
 
     def _window(self, arr, k, N2):
         idx = np.minimum(np.arange(k + 1, k + N2 + 1), len(arr) - 1)
@@ -107,13 +113,23 @@ class NNMPC(Controller):
             lo = self._window(self.output_bounds[0], k, s.N2)
             hi = self._window(self.output_bounds[1], k, s.N2)
         p = self.problem.pack(self.u_hist, self.y_hist, ref, lo, hi, eta)
+        # x_prev / x0 are the concatenation of every problem's decision vector (coupled: one)
         if self.x_prev is None:
-            x0 = np.tile(self.u_hist[:, :, 0], s.Nu)
-        else:  # shift the previous solution
-            x0 = np.concatenate([self.x_prev[:, self.n:], self.x_prev[:, -self.n:]], axis=1)
-        rep = self.solver.solve(self.problem, p, x0)
+            x0 = np.concatenate([np.tile(self.u_hist[:, prob.joints, 0], s.Nu) for prob in self.problems], axis=1)
+        else:  # shift each problem's previous solution by one move, repeating the last
+            parts, o = [], 0
+            for prob in self.problems:
+                xp = self.x_prev[:, o:o + prob.D]
+                parts.append(np.concatenate([xp[:, prob.m:], xp[:, -prob.m:]], axis=1))
+                o += prob.D
+            x0 = np.concatenate(parts, axis=1)
+        reps, o = [], 0
+        for prob in self.problems:
+            reps.append(self.solver.solve(prob, p, x0[:, o:o + prob.D]))
+            o += prob.D
+        rep = reps[0] if len(reps) == 1 else _merge_reports(reps)
         self.x_prev = rep.x
-        u = rep.x[:, :self.n]
+        u = np.concatenate([r.x[:, :prob.m] for r, prob in zip(reps, self.problems)], axis=1)
         self.u_hist = np.concatenate([u[:, :, None], self.u_hist[:, :, :-1]], axis=2)
         self.last_report = rep
         if self.log:
@@ -124,17 +140,31 @@ class NNMPC(Controller):
 
     def problem_log(self) -> dict:
         """Logged problems: p (K, B, n_p), warm starts x0 and solutions x (K, B, D), J (K, B),
-        status, seconds (K,): everything needed to replay any solver on the same problems."""
+        status, seconds (K,): everything needed to replay any solver on the same problems.
+
+        Per-joint decomposition: x0 / x hold the joints' decision vectors side by side
+        (K, B, n Nu; joint j's slice is ``[j Nu, (j + 1) Nu)``) and J is (K, B, n); all of a
+        sample's problems share p."""
         r = self.records
         return {"p": np.array(r["p"]), "x0": np.array(r["x0"]), "x": np.array(r["x"]), "J": np.array(r["J"]), "status": r["status"],
                 "seconds": np.array(r["seconds"]), "nfev": np.array(r["nfev"])}
 
     def describe(self):
         s = self.settings
-        return {"name": self.name, "N1": s.N1, "N2": s.N2, "Nu": s.Nu, "Ns": s.Ns, "nu": s.nu,
+        return {"name": self.name, "decomposition": s.decomposition, "N1": s.N1, "N2": s.N2, "Nu": s.Nu, "Ns": s.Ns, "nu": s.nu,
                 "prescribed": s.prescribed, "funnel_violations": getattr(self, "funnel_violations", 0), "Q": np.asarray(s.Q).tolist(),
                 "R": np.asarray(s.R).tolist(), "eps": np.asarray(s.eps).tolist(),
                 "u_min": self.problem.u_min.tolist(), "u_max": self.problem.u_max.tolist(),
                 "solver": getattr(self.solver, "method", getattr(self.solver, "kind", "?")),
                 "population": getattr(self.solver, "population", None),
                 "iterations": getattr(self.solver, "iterations", None)}
+
+
+def _merge_reports(reps):
+    """One report for a sample's per-joint problems: x side by side, J (B, n), summed counts."""
+    from .mpc_solvers import SolveReport
+
+    status = [";".join(st) if any(x != "ok" for x in st) else "ok" for st in zip(*(r.status for r in reps))]
+    return SolveReport(np.concatenate([r.x for r in reps], axis=1), np.stack([r.J for r in reps], axis=1), status,
+                       np.sum([r.nfev for r in reps], axis=0), float(sum(r.seconds for r in reps)),
+                       {"per_joint": [r.info for r in reps]})

@@ -2,18 +2,41 @@
 
 Each job is ``(key, fn, kwargs)`` with a picklable top-level ``fn`` returning a JSON-able dict.
 Finished jobs are appended to a JSON-lines file as they complete; on restart, jobs whose key is
-already in the file are skipped, so an interrupted study resumes where it stopped.  The default
-executor is a local process pool; pass any ``Executor`` (e.g. a distributed one) instead.
+already in the file *with the same configuration* are skipped, so an interrupted study resumes
+where it stopped.  Every record carries ``job_hash``, a fingerprint of the job's function name and
+keyword arguments: a record whose fingerprint differs from the job's (another preset, reading,
+option) is never reused, so a resumed run never mixes configurations; it is recomputed and the
+newer line wins.  ``recompute=True`` ignores every earlier record (the file is kept, appended).
+The returned records say whether they were reused (``rec["reused"]``).  The default executor is a
+local process pool; pass any ``Executor`` (e.g. a distributed one) instead.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from pathlib import Path
 
-__all__ = ["run_jobs", "load_results"]
+__all__ = ["run_jobs", "load_results", "job_hash", "reuse_summary"]
+
+
+def job_hash(fn, kwargs: dict) -> str:
+    """Fingerprint of a job's configuration: function name and keyword arguments (JSON, sorted)."""
+    name = f"{getattr(fn, '__module__', '')}.{getattr(fn, '__qualname__', repr(fn))}"
+    text = json.dumps({"fn": name, "kwargs": kwargs}, sort_keys=True, default=repr)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def reuse_summary(done: dict, keys=None) -> str:
+    """One line for consoles and reports: how many of the records were reused from the file."""
+    keys = list(done) if keys is None else [k for k in keys if k in done]
+    n = sum(bool(done[k].get("reused")) for k in keys)
+    if not n:
+        return f"all {len(keys)} jobs computed in this run"
+    return (f"{n} of {len(keys)} jobs reused from an earlier run's results.jsonl (same configuration); "
+            "pass --recompute to recompute them")
 
 
 def load_results(path) -> dict:
@@ -32,12 +55,26 @@ def load_results(path) -> dict:
 
 
 def run_jobs(jobs, results_path, executor: Executor | None = None, max_workers: int | None = None,
-             progress: bool = True) -> dict:
-    """Run the jobs not yet in ``results_path``; returns all records by key."""
+             progress: bool = True, recompute: bool = False) -> dict:
+    """Run the jobs not yet in ``results_path`` with the same configuration; returns the records
+    by key (those of earlier runs with ``reused=True``)."""
     path = Path(results_path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    done = load_results(path)
+    done = {} if recompute else load_results(path)
+    hashes = {k: job_hash(fn, kw) for k, fn, kw in jobs}
+    stale = [k for k in hashes if k in done and done[k].get("job_hash") != hashes[k]]
+    for k in stale:
+        del done[k]
+    for k in done:
+        done[k]["reused"] = True
     todo = [(k, fn, kw) for k, fn, kw in jobs if k not in done]
+    if progress:
+        mine = [k for k in hashes if k in done]
+        if mine:
+            print(f"{path}: {reuse_summary(done, mine)}", flush=True)
+        if stale:
+            print(f"{path}: {len(stale)} earlier records have another configuration and are recomputed: "
+                  f"{', '.join(stale[:5])}{' ...' if len(stale) > 5 else ''}", flush=True)
     if not todo:
         return done
     own = executor is None
@@ -53,10 +90,12 @@ def run_jobs(jobs, results_path, executor: Executor | None = None, max_workers: 
             for fut in as_completed(futures):
                 rec = dict(fut.result())
                 rec["key"] = futures[fut]
-                fh.write(json.dumps(rec) + "\n")
+                rec["job_hash"] = hashes[rec["key"]]
+                rec.pop("reused", None)
+                fh.write(json.dumps(rec) + "\n")  # one write per line: a crash leaves at most a truncated last line
                 fh.flush()
                 os.fsync(fh.fileno())
-                done[rec["key"]] = rec
+                done[rec["key"]] = dict(rec, reused=False)
                 if bar:
                     bar.update(1)
     finally:

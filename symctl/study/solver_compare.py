@@ -15,7 +15,7 @@ import numpy as np
 
 from symctl.control.mpc_solvers import GradientSolver, make_solver
 
-__all__ = ["SolverComparison", "best_known", "compare_solvers", "plot_comparison"]
+__all__ = ["SolverComparison", "best_known", "compare_solvers", "merge_comparisons", "plot_comparison"]
 
 
 @dataclass
@@ -23,6 +23,29 @@ class SolverComparison:
     J_best: np.ndarray  #: (N,)
     rows: list  #: one dict per solver
     gaps: dict  #: solver -> (N,) relative gaps
+    raw: dict = None  #: solver -> per-problem arrays (gap, violation, nfev, failed) and the batch seconds
+
+
+def _summary(name, raw):
+    gap = raw["gap"]
+    return {"solver": name, "median_gap": float(np.median(gap)), "p95_gap": float(np.quantile(gap, 0.95)),
+            "max_gap": float(np.max(gap)), "within_1pct": float(np.mean(gap <= 0.01)),
+            "bound_violation": float(np.max(raw["violation"])),
+            "mean_evaluations_or_iterations": float(np.mean(raw["nfev"])),
+            "time_per_solve_ms": 1e3 * raw["seconds"] / len(gap), "failures": int(np.sum(raw["failed"])),
+            "below_best_known": int(np.sum(gap < -1e-9))}
+
+
+def merge_comparisons(cmps) -> SolverComparison:
+    """Pool comparisons of different problem sets (e.g. the per-joint problems of one loop)."""
+    names = list(cmps[0].gaps)
+    raw = {}
+    for name in names:
+        parts = [c.raw[name] for c in cmps]
+        raw[name] = {k: np.concatenate([r[k] for r in parts]) for k in ("gap", "violation", "nfev", "failed")}
+        raw[name]["seconds"] = float(sum(r["seconds"] for r in parts))
+    return SolverComparison(np.concatenate([c.J_best for c in cmps]), [_summary(n, raw[n]) for n in names],
+                            {n: raw[n]["gap"] for n in names}, raw)
 
 
 def best_known(problem, p, x0=None, multistart=4, grid=101, seed=0, chunk=200):
@@ -60,21 +83,17 @@ def compare_solvers(problem, p, x0, solvers=("aoa", "pso", "tlbo", "ipopt", "sqp
     solver_options = solver_options or {}
     Jb, _ = best_known(problem, p, x0, multistart, grid, seed)
     lo, hi = problem.box(p)
-    rows, gaps = [], {}
+    rows, gaps, raws = [], {}, {}
     for name in solvers:
         sol = make_solver(name, **solver_options.get(name, {}))
         rep = sol.solve(problem, p, x0)
-        J = rep.J
-        gap = (J - Jb) / np.maximum(Jb, 1e-12)
-        viol = float(np.max(np.maximum(lo - rep.x, 0) + np.maximum(rep.x - hi, 0)))
-        failed = sum(s != "ok" for s in rep.status)
-        gaps[sol.name] = gap
-        rows.append({"solver": sol.name, "median_gap": float(np.median(gap)), "p95_gap": float(np.quantile(gap, 0.95)),
-                     "max_gap": float(np.max(gap)), "within_1pct": float(np.mean(gap <= 0.01)),
-                     "bound_violation": viol, "mean_evaluations_or_iterations": float(np.mean(rep.nfev)),
-                     "time_per_solve_ms": 1e3 * rep.seconds / p.shape[0], "failures": failed,
-                     "below_best_known": int(np.sum(gap < -1e-9))})
-    return SolverComparison(Jb, rows, gaps)
+        gap = (rep.J - Jb) / np.maximum(Jb, 1e-12)
+        raw = {"gap": gap, "violation": np.max(np.maximum(lo - rep.x, 0) + np.maximum(rep.x - hi, 0), axis=1),
+               "nfev": np.asarray(rep.nfev, float), "failed": np.array([s != "ok" for s in rep.status]),
+               "seconds": float(rep.seconds)}
+        gaps[sol.name], raws[sol.name] = gap, raw
+        rows.append(_summary(sol.name, raw))
+    return SolverComparison(Jb, rows, gaps, raws)
 
 
 def plot_comparison(cmp: SolverComparison, path, title=""):
@@ -91,7 +110,8 @@ def plot_comparison(cmp: SolverComparison, path, title=""):
     a.set_xlabel("relative cost gap to the best known solution")
     a.set_ylabel("fraction of problems")
     a.axvline(0.01, color="k", ls=":", lw=1)
-    a.legend(fontsize=8)
+    a.annotate("1 % gap", (0.01, 0.02), xytext=(3, 0), textcoords="offset points", fontsize=8)
+    a.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     a.grid(True, alpha=0.3)
     names = [r["solver"] for r in cmp.rows]
     b.bar(names, [r["time_per_solve_ms"] for r in cmp.rows])

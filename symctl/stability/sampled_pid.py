@@ -1,0 +1,178 @@
+"""Sampled-loop stability of a discrete PID on a robot, linearised at an operating point.
+
+The plant ``ddq = FD(q, dq, tau - F(dq))`` (forward dynamics with the URDF friction) is
+linearised by automatic differentiation at ``(q0, dq0, tau0)`` with ``tau0 = nle(q0, dq0) +
+F(dq0)`` (at rest: ``tau0 = G(q0)``, the torque the integrator supplies in steady state), so
+with ``x = (dq_pos, dq_vel)`` deviations::
+
+    dx/dt = A x + B dtau,   A = [[0, I], [d ddq/dq, d ddq/d dq]],   B = [[0], [M(q0)^-1]]
+
+Gravity enters ``A`` through ``d ddq / dq = -M^-1 dG/dq``; viscous friction (URDF ``damping``)
+through ``d ddq / d dq``.  **Coulomb friction adds no linear damping**: the derivative of
+``sign(dq)`` is zero away from dq = 0 and undefined at 0, so a small-signal analysis ignores it
+(it can only add dead-band / limit-cycle behaviour, not linear damping).  The pair is discretised
+exactly under a zero-order hold (``expm`` of the augmented matrix), and closed with the discrete
+PID exactly as :class:`symctl.control.PID` implements it (no computation delay: u(k) acts on
+[k Ts, (k+1) Ts))::
+
+    e_k = r - q_k,  u_k = Kp e_k + Ki I_k + Kd (e_k - e_{k-1}) / Ts,  I_{k+1} = I_k + Ts e_k
+
+Closed-loop state ``z = (x, I, e_prev)``; a joint with ``Ki = 0`` has no integrator state (it
+would be an uncontrollable pole at 1 that never reaches the output) and one with ``Kd = 0`` no
+``e_prev`` state.  Saturation and anti-windup are not part of the linear model.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+from scipy.linalg import expm
+
+from symctl.errors import InputError, ShapeError
+
+__all__ = ["SampledPIDReport", "linearize_at", "zoh", "check_sampled_pid"]
+
+
+@dataclass
+class SampledPIDReport:
+    """Result of :func:`check_sampled_pid`."""
+
+    robot: str
+    q: np.ndarray  #: operating point
+    dq: np.ndarray
+    Ts: float
+    kp: np.ndarray
+    ki: np.ndarray
+    kd: np.ndarray
+    A: np.ndarray  #: continuous plant (2n x 2n)
+    B: np.ndarray  #: continuous input matrix (2n x n)
+    Ad: np.ndarray  #: ZOH plant
+    Bd: np.ndarray
+    Acl: np.ndarray  #: closed-loop matrix
+    poles: np.ndarray  #: closed-loop eigenvalues (z-plane), sorted by decreasing modulus
+    notes: list = field(default_factory=list)
+
+    @property
+    def spectral_radius(self) -> float:
+        return float(np.max(np.abs(self.poles)))
+
+    @property
+    def stable(self) -> bool:
+        return self.spectral_radius < 1.0
+
+    @property
+    def dominant_frequency_hz(self) -> float:
+        """Oscillation frequency of the largest-modulus pole, |arg z| / (2 pi Ts)."""
+        return float(abs(np.angle(self.poles[0])) / (2 * np.pi * self.Ts))
+
+    @property
+    def growth_rate(self) -> float:
+        """ln(spectral radius) / Ts (1/s): > 0 grows, < 0 decays."""
+        return float(np.log(self.spectral_radius) / self.Ts)
+
+    def to_dict(self) -> dict:
+        return {"robot": self.robot, "q": self.q.tolist(), "dq": self.dq.tolist(), "Ts": self.Ts,
+                "kp": self.kp.tolist(), "ki": self.ki.tolist(), "kd": self.kd.tolist(),
+                "spectral_radius": self.spectral_radius, "stable": self.stable,
+                "dominant_frequency_hz": self.dominant_frequency_hz, "growth_rate_per_s": self.growth_rate,
+                "poles": [[float(p.real), float(p.imag)] for p in self.poles], "notes": list(self.notes)}
+
+    def __str__(self) -> str:
+        verdict = "STABLE" if self.stable else "UNSTABLE"
+        lines = [f"Sampled PID loop of {self.robot} at q = {np.round(self.q, 6).tolist()}, Ts = {self.Ts:g} s: {verdict}",
+                 f"  spectral radius {self.spectral_radius:.6f} (growth {self.growth_rate:+.4g} 1/s), "
+                 f"dominant pole at {self.dominant_frequency_hz:.3f} Hz",
+                 "  poles: " + ", ".join(f"{p.real:+.4f}{p.imag:+.4f}j" for p in self.poles)]
+        lines += [f"  note: {n}" for n in self.notes]
+        return "\n".join(lines)
+
+
+def _vector(name, value, n):
+    a = np.asarray(value, dtype=float)
+    if a.ndim > 1 or (a.ndim == 1 and a.shape[0] not in (1, n)):
+        raise ShapeError(name, a.shape, f"a scalar or ({n},)")
+    a = np.broadcast_to(a, (n,)).astype(float)
+    if not np.all(np.isfinite(a)):
+        raise InputError(name, value, "finite values")
+    return a
+
+
+def linearize_at(robot, q=None, dq=None):
+    """Continuous (A, B, tau0) of ``x = (q, dq)`` at (q, dq), friction included (see module doc)."""
+    n = robot.nq
+    q0 = np.zeros(n) if q is None else _vector("q", q, n)
+    dq0 = np.zeros(n) if dq is None else _vector("dq", dq, n)
+    qs, dqs, taus = ca.SX.sym("q", n), ca.SX.sym("dq", n), ca.SX.sym("tau", n)
+    fr = robot.friction(dqs)
+    ddq = robot.forward_dynamics(qs, dqs, taus - fr)
+    jac = ca.Function("lin", [qs, dqs, taus], [ca.jacobian(ddq, ca.vertcat(qs, dqs)), ca.jacobian(ddq, taus)])
+    tau0 = np.asarray(robot.nle(q0, dq0)).ravel() + np.asarray(robot.friction(dq0)).ravel()
+    Jx, Ju = (np.asarray(v) for v in jac(q0, dq0, tau0))
+    A = np.zeros((2 * n, 2 * n))
+    A[:n, n:] = np.eye(n)
+    A[n:] = Jx
+    B = np.zeros((2 * n, n))
+    B[n:] = Ju
+    return A, B, tau0
+
+
+def zoh(A, B, Ts):
+    """Exact zero-order-hold discretisation: expm([[A, B], [0, 0]] Ts) = [[Ad, Bd], [0, I]]."""
+    nx, nu = B.shape
+    Maug = np.zeros((nx + nu, nx + nu))
+    Maug[:nx, :nx], Maug[:nx, nx:] = A, B
+    E = expm(Maug * Ts)
+    return E[:nx, :nx], E[:nx, nx:]
+
+
+def check_sampled_pid(robot, kp, ki, kd, Ts, q=None, dq=None) -> SampledPIDReport:
+    """Linearise, discretise (ZOH) and close the loop with :class:`symctl.control.PID`'s law.
+
+    Parameters
+    ----------
+    robot : symctl.Robot
+    kp, ki, kd : scalar or (n,) gains, as given to ``PID``
+    Ts : sampling time (s)
+    q, dq : operating point (default 0, at rest; tau0 = G(q))
+    """
+    n = robot.nq
+    if not (isinstance(Ts, (int, float, np.floating)) and np.isfinite(Ts) and Ts > 0):
+        raise InputError("Ts", Ts, "a positive sampling time in seconds")
+    kp, ki, kd = (_vector(nm, g, n) for nm, g in (("kp", kp), ("ki", ki), ("kd", kd)))
+    A, B, tau0 = linearize_at(robot, q, dq)
+    q0 = np.zeros(n) if q is None else _vector("q", q, n)
+    dq0 = np.zeros(n) if dq is None else _vector("dq", dq, n)
+    Ad, Bd = zoh(A, B, float(Ts))
+    C = np.hstack([np.eye(n), np.zeros((n, n))])  # measured positions
+    ji = np.flatnonzero(ki != 0)  # joints with an integrator state
+    jd = np.flatnonzero(kd != 0)  # joints with an e_prev state
+    ni, nd = len(ji), len(jd)
+    nz = 2 * n + ni + nd
+    # u = Kp e + Ki I + Kd (e - e_prev) / Ts with e = -C x (constant reference, deviations):
+    # u = Ku_x x + Ku_i I + Ku_d e_prev
+    Ku_x = -(np.diag(kp + kd / Ts)) @ C
+    Ku_i = np.diag(ki)[:, ji]
+    Ku_d = -np.diag(kd / Ts)[:, jd]
+    Acl = np.zeros((nz, nz))
+    sx, si, sd = slice(0, 2 * n), slice(2 * n, 2 * n + ni), slice(2 * n + ni, nz)
+    Acl[sx, sx] = Ad + Bd @ Ku_x
+    Acl[sx, si] = Bd @ Ku_i
+    Acl[sx, sd] = Bd @ Ku_d
+    Acl[si, sx] = -Ts * C[ji]
+    Acl[si, si] = np.eye(ni)
+    Acl[sd, sx] = -C[jd]
+    poles = np.linalg.eigvals(Acl)
+    poles = poles[np.argsort(-np.abs(poles), kind="stable")]
+    notes = ["linearised at tau0 = nle(q0, dq0) + F(dq0) = " + str(np.round(tau0, 6).tolist()) + " N m (gravity linearised)",
+             "viscous friction (URDF damping) enters A; Coulomb friction adds no linear damping (d sign/d dq = 0 "
+             "away from 0, undefined at 0) and is ignored by this small-signal check",
+             "saturation and anti-windup are not modelled (small-signal loop)"]
+    if ni < n:
+        notes.append(f"joints {[int(j) + 1 for j in np.flatnonzero(ki == 0)]} have ki = 0: no integrator state")
+    fr = getattr(robot, "tree", None)
+    coul = [j.friction for j in fr.joints] if fr is not None and hasattr(fr, "joints") else []
+    if any(c != 0 for c in coul):
+        notes.append(f"this robot has Coulomb friction {coul} N m: not in the linear model")
+    return SampledPIDReport(robot.name, q0, dq0, float(Ts), kp, ki, kd, A, B, Ad, Bd, Acl, poles, notes)

@@ -1,0 +1,105 @@
+"""Per-joint NNMPC decomposition (thesis 2.4.3, D = N_u): one problem per joint, others held at u(k-1)."""
+
+import numpy as np
+import pytest
+from conftest import robot
+from test_nn_and_nnmpc import random_predictor
+
+from symctl import errors
+from symctl.control.mpc_problem import MPCProblem, MPCSettings
+from symctl.control.mpc_solvers import GradientSolver, MetaheuristicSolver
+from symctl.control.nnmpc import NNMPC
+from symctl.sim import simulate
+from symctl.traj import multi_step
+
+LIM = np.array([15.0, 7.0])
+
+
+def _setup(Nu=1, seed=0, B=3, **kw):
+    pred = random_predictor(seed)
+    s = MPCSettings(Nu=Nu, decomposition="per-joint", R=(4e-4, 2e-3), Q=(1.0, 3.0), **kw)
+    probs = [MPCProblem(pred, s, u_min=-LIM, u_max=LIM, joint=j) for j in range(2)]
+    rng = np.random.default_rng(seed + 10)
+    uh, yh, ref = rng.normal(size=(B, 2, 2)), rng.normal(size=(B, 2, 2)), rng.normal(size=(s.N2, 2))
+    return pred, s, probs, uh, yh, ref, probs[0].pack(uh, yh, ref)
+
+
+@pytest.mark.parametrize("joint", [0, 1])
+@pytest.mark.parametrize("Nu", [1, 2])
+def test_per_joint_cost_is_own_error_with_the_other_input_held(joint, Nu):
+    """Reference: an independent rollout with joint `joint`'s moves from x and the other input at u(k-1)."""
+    pred, s, probs, uh, yh, ref, p = _setup(Nu)
+    prob = probs[joint]
+    X = np.random.default_rng(5).uniform(-5, 5, (3, 6, prob.D))
+    U = np.repeat(uh[:, None, None, :, 0], 6, axis=1).repeat(s.N2, axis=2)  # (B, P, N2, n) held at u(k-1)
+    for i in range(s.N2):
+        U[:, :, i, joint] = X[:, :, min(i, Nu - 1)]
+    Y = pred.rollout(uh[:, None].repeat(6, 1), yh[:, None].repeat(6, 1), U)
+    Q, R = np.array([1.0, 3.0])[joint], np.array([4e-4, 2e-3])[joint]
+    du = np.diff(np.concatenate([uh[:, None, joint, :1].repeat(6, 1), X], axis=-1), axis=-1)
+    expect = Q * np.sum((ref[None, None, :, joint] - Y[..., joint]) ** 2, axis=-1) + R * np.sum(du**2, axis=-1)
+    assert np.allclose(prob.cost_batch(X, p), expect, rtol=1e-12, atol=1e-13)
+
+
+@pytest.mark.parametrize("joint", [0, 1])
+def test_per_joint_casadi_cost_equals_numpy_twin(joint):
+    _, _, probs, _, _, _, p = _setup(Nu=2, du_max=1.5)
+    prob = probs[joint]
+    X = np.random.default_rng(6).uniform(-5, 5, (3, 4, prob.D))
+    f = prob.cost_function()
+    Jc = np.array([[float(f(X[m, k], p[m])) for k in range(4)] for m in range(3)])
+    assert np.abs(prob.cost_batch(X, p) - Jc).max() <= 1e-12 * max(1.0, np.abs(Jc).max())
+
+
+def test_per_joint_box_is_the_joints_own_bounds():
+    _, _, probs, _, _, _, p = _setup(Nu=2)
+    lo, hi = probs[1].box(p)
+    assert lo.shape == (3, 2) and np.all(lo == -7.0) and np.all(hi == 7.0)
+
+
+@pytest.mark.parametrize("joint", [0, 1])
+def test_ipopt_per_joint_polishes_the_grid_optimum(joint):
+    """Started at the best of a 2001-point grid (the random net is multimodal), IPOPT on the same
+    CasADi graph must reach a stationary point no worse than the grid and with zero gradient."""
+    _, _, probs, _, _, _, p = _setup()
+    prob = probs[joint]
+    lo, hi = prob.box(p)
+    Xg = lo[:, None] + np.linspace(0, 1, 2001)[None, :, None] * (hi - lo)[:, None]
+    Jg = prob.cost_batch(Xg, p)
+    x0 = Xg[np.arange(3), np.argmin(Jg, axis=1)]
+    rep = GradientSolver("ipopt").solve(prob, p, x0)
+    h = 1e-6
+    g = (prob.cost_batch(rep.x[:, None] + h, p) - prob.cost_batch(rep.x[:, None] - h, p))[:, 0] / (2 * h)
+    interior = (rep.x[:, 0] > lo[:, 0] + 1e-6) & (rep.x[:, 0] < hi[:, 0] - 1e-6)
+    assert np.all(rep.J <= Jg.min(axis=1) + 1e-9) and np.all(np.abs(g[interior]) < 1e-4)
+
+
+def test_bad_decomposition_and_joint_are_named():
+    pred = random_predictor()
+    with pytest.raises(errors.InputError, match="decomposition"):
+        MPCProblem(pred, MPCSettings(decomposition="split"), u_min=-LIM, u_max=LIM)
+    with pytest.raises(errors.InputError, match="joint"):
+        MPCProblem(pred, MPCSettings(), u_min=-LIM, u_max=LIM, joint=2)
+
+
+@pytest.mark.parametrize("solver", ["pso", "ipopt"])
+def test_per_joint_closed_loop_applies_each_problems_first_move(solver):
+    r = robot("planar2dof")
+    ref = multi_step([[0.2, 0.1]], [0.2], 0.01)
+    kw = {"seed": 0} if solver == "pso" else {}
+    c = NNMPC(random_predictor(3), MPCSettings(decomposition="per-joint"), solver, u_min=-LIM, u_max=LIM,
+              log=True, **kw)
+    res = simulate(r, c, ref, runs=2, q0=[0.0, 0.0])
+    L = c.problem_log()
+    k = 7
+    # replaying joint 1's logged problem alone must give the same cost as logged
+    J1 = c.problems[1].cost_batch(L["x"][k][:, None, 1:2], L["p"][k])[:, 0]
+    assert (L["x"].shape == (20, 2, 2) and L["J"].shape == (20, 2, 2) and np.allclose(res.u_cmd[:, k], L["x"][k])
+            and np.allclose(J1, L["J"][k][:, 1], rtol=1e-10) and c.describe()["decomposition"] == "per-joint")
+
+
+def test_per_joint_metaheuristic_draws_are_deterministic():
+    _, _, probs, _, _, _, p = _setup()
+    a = [MetaheuristicSolver("aoa", seed=4, compiled=False).solve(pr, p).x for pr in probs]
+    b = [MetaheuristicSolver("aoa", seed=4, compiled=False).solve(pr, p).x for pr in probs]
+    assert all(np.array_equal(x, y) for x, y in zip(a, b))

@@ -1,0 +1,102 @@
+"""Sampled-loop PID check: closed-form discrete characteristic polynomial, simulated growth rates."""
+
+import json
+
+import numpy as np
+import pytest
+
+import symctl
+from symctl import errors
+from symctl.control import PID
+from symctl.sim import simulate
+from symctl.stability import check_sampled_pid
+from symctl.traj import multi_step
+
+
+def _one_dof(tmp_path, izz=0.1, damping=0.0):
+    text = f"""<?xml version="1.0"?><robot name="inertia"><link name="base"/>
+<link name="arm"><inertial><origin xyz="0 0 0"/><mass value="1.0"/>
+<inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="{izz}"/></inertial></link>
+<joint name="j" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>
+<limit lower="-3" upper="3" effort="100" velocity="10"/><dynamics damping="{damping}" friction="0"/></joint></robot>"""
+    p = tmp_path / "inertia.urdf"
+    p.write_text(text)
+    return symctl.load_robot(p, armature=False)
+
+
+@pytest.mark.parametrize("kp, kd, Ts", [(40.0, 0.5, 0.01), (400.0, 3.0, 0.01), (40.0, 0.0, 0.05), (5.0, 2.0, 0.02)])
+def test_pd_on_a_pure_inertia_matches_the_closed_form_polynomial(tmp_path, kp, kd, Ts):
+    """1-DoF inertia m, ZOH: x+ = [[1, Ts], [0, 1]] x + [Ts^2/2m, Ts/m] u; u = -(kp + kd/Ts) q + kd/Ts q_prev.
+    By hand (state (q, dq, q_prev)): det(zI - Acl) = z^3 + (aK - 2) z^2 + (1 + aK - a Kd') z - a Kd',
+    a = Ts^2 / 2m, K = kp + Kd', Kd' = kd / Ts (the z-factor of the e_prev state drops when kd = 0)."""
+    r = _one_dof(tmp_path)
+    m = float(r.mass_matrix(np.zeros(1)))
+    a, Kd = Ts**2 / (2 * m), kd / Ts
+    K = kp + Kd
+    expect = np.roots([1, a * K - 2, 1 + a * K - a * Kd, -a * Kd])
+    if kd == 0:
+        expect = expect[np.abs(expect) > 1e-12]
+    rep = check_sampled_pid(r, kp, 0.0, kd, Ts)
+    assert np.allclose(np.sort_complex(rep.poles), np.sort_complex(expect), atol=1e-9)
+
+
+def test_viscous_damping_enters_the_continuous_model(tmp_path):
+    r = _one_dof(tmp_path, izz=0.2, damping=0.3)
+    m = float(r.mass_matrix(np.zeros(1)))
+    rep = check_sampled_pid(r, 10.0, 0.0, 0.0, 0.01)
+    assert np.allclose(rep.A, [[0, 1], [0, -0.3 / m]], atol=1e-12) and np.allclose(rep.B, [[0], [1 / m]], atol=1e-12)
+
+
+def test_zoh_is_exact_for_a_double_integrator(tmp_path):
+    r = _one_dof(tmp_path)
+    m = float(r.mass_matrix(np.zeros(1)))
+    rep = check_sampled_pid(r, 1.0, 0.0, 0.0, 0.05)
+    assert np.allclose(rep.Ad, [[1, 0.05], [0, 1]], atol=1e-12) and np.allclose(rep.Bd, [[0.05**2 / (2 * m)], [0.05 / m]])
+
+
+def _growth(robot, kp, ki, kd, Ts, dur=4.0, amp=1e-4):
+    ref = multi_step([[0.0, 0.0]], [dur], Ts)
+    res = simulate(robot, PID(2, kp, ki, kd, Ts, u_limit=robot.effort_limits), ref, q0=[amp, -amp])
+    e = np.abs(res.q[0, :, :]).max(axis=1)
+    k = int(round(0.5 / Ts))  # envelope over half-second windows
+    w1, w2 = e[int(1 / Ts):int(1 / Ts) + k].max(), e[int(3 / Ts):int(3 / Ts) + k].max()
+    return np.log(w2 / w1) / 2.0, res
+
+
+def test_growth_rate_of_the_unstable_table_2_5_loop_matches_the_nonlinear_simulation():
+    r = symctl.load_robot("planar2dof", gravity=0.0)  # no gravity: the PID starts at its equilibrium
+    gains = ([40, 50], [12, 20], [0.03, 0.01])
+    rep = check_sampled_pid(r, *gains, 0.01)
+    rate, res = _growth(r, *gains, 0.01)
+    e = res.q[0, int(1 / 0.01):, 0]
+    f_sim = np.sum(np.diff(np.sign(e)) != 0) / 2 / (len(e) * 0.01)  # zero crossings per second / 2
+    assert (not rep.stable and abs(rate - rep.growth_rate) < 0.1 * abs(rep.growth_rate)
+            and abs(f_sim - rep.dominant_frequency_hz) < 0.1 * rep.dominant_frequency_hz)
+
+
+def test_the_same_gains_are_stable_at_1_ms_and_the_simulation_decays():
+    r = symctl.load_robot("planar2dof", gravity=0.0)
+    gains = ([40, 50], [12, 20], [0.03, 0.01])
+    rep = check_sampled_pid(r, *gains, 0.001)
+    rate, _ = _growth(r, *gains, 0.001)
+    assert rep.stable and rate < 0
+
+
+def test_bad_inputs_name_the_field():
+    r = symctl.load_robot("planar2dof")
+    with pytest.raises(errors.InputError, match="Ts"):
+        check_sampled_pid(r, 1, 1, 1, 0.0)
+    with pytest.raises(errors.ShapeError, match="kp"):
+        check_sampled_pid(r, [1, 2, 3], 1, 1, 0.01)
+    with pytest.raises(errors.InputError, match="q"):
+        check_sampled_pid(r, 1, 1, 1, 0.01, q=[np.nan, 0])
+
+
+def test_cli_check_pid_json_and_strict(capsys):
+    from symctl.cli.main import main
+
+    rc = main(["check", "pid", "planar2dof", "--kp", "40", "50", "--ki", "12", "20", "--kd", "0.03", "0.01",
+               "--Ts", "0.01", "--json", "--strict"])
+    out = json.loads(capsys.readouterr().out)
+    rc_missing = main(["check", "pid", "planar2dof", "--kp", "40"])
+    assert rc == 1 and out["stable"] is False and out["spectral_radius"] > 1 and rc_missing == 2
