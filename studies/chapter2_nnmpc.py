@@ -28,6 +28,8 @@ from symctl.metrics import error_stats
 from symctl.nn import NARXDataset, NARXPredictor, generate_dataset, h_step_metrics, train_predictor
 from symctl.sim import InputDisturbance, MeasurementNoise, OutputDisturbance, PayloadChange, Scenario, simulate
 from symctl.study import run_jobs, write_table
+from symctl.study.report import report_header
+from symctl.study.runner import reuse_summary
 from symctl.study.plots import plot_joint_tracking
 from symctl.study.solver_compare import compare_solvers, merge_comparisons, plot_comparison
 
@@ -35,13 +37,16 @@ HERE = Path(__file__).resolve().parent
 import sys  # noqa: E402
 
 sys.path.insert(0, str(HERE))
-from planar_pid_ctc import references  # noqa: E402  (the same references as the PID/CTC study)
+from planar_pid_ctc import (LABEL_PSO, LABEL_PSO_STABLE, LABEL_T25, TABLE_2_5, fmt_gains,  # noqa: E402
+                            references, stability, stability_mark, table_2_5_max_ts, tune_pid)
 
 PRESETS = {
-    "smoke": {"data": (6, 20.0), "epochs": 8, "runs": 2, "runs_extra": 1, "quick_refs": True, "compare_every": 10},
-    "quick": {"data": (12, 40.0), "epochs": 40, "runs": 5, "runs_extra": 3, "quick_refs": False, "compare_every": 4},
+    "smoke": {"data": (6, 20.0), "epochs": 8, "runs": 2, "runs_extra": 1, "quick_refs": True, "compare_every": 10,
+              "pid_budget": (4, 2)},
+    "quick": {"data": (12, 40.0), "epochs": 40, "runs": 5, "runs_extra": 3, "quick_refs": False, "compare_every": 4,
+              "pid_budget": (20, 30)},
     "full": {"data": (20, 60.0), "epochs": 100, "runs": 1000, "runs_extra": 100, "quick_refs": False,
-             "compare_every": 1},
+             "compare_every": 1, "pid_budget": (20, 30)},
 }
 SOLVERS = ("aoa", "tlbo", "pso", "ipopt")
 THESIS_2_6 = {("multi-step", "AOA"): (8.505e-2, 5.647e-2, 3.330e-1), ("multi-step", "TLBO"): (9.640e-2, 7.163e-2, 3.748e-1),
@@ -96,10 +101,11 @@ def suffix(decomposition):
     return "" if decomposition == "coupled" else f"@{decomposition}"
 
 
-def make_controller(name, robot, pred, eps=0.0, bounds=None, log=False, seed=0, decomposition="coupled"):
+def make_controller(name, robot, pred, eps=0.0, bounds=None, log=False, seed=0, decomposition="coupled", gains=None):
     lim = robot.effort_limits
     if name == "PID":
-        return PID(2, [40, 50], [12, 20], [0.03, 0.01], 0.01, u_limit=lim)
+        g = gains or TABLE_2_5
+        return PID(2, g["kp"], g["ki"], g["kd"], 0.01, u_limit=lim)
     if name == "CTC":
         return CTC(robot, 651.4, 59.7)
     s = MPCSettings(N1=1, N2=4, Nu=1, R=4e-4, eps=eps, decomposition=decomposition)
@@ -107,15 +113,27 @@ def make_controller(name, robot, pred, eps=0.0, bounds=None, log=False, seed=0, 
     return NNMPC(pred, s, name.lower(), u_min=-lim, u_max=lim, output_bounds=bounds, log=log, **kw)
 
 
+def pid_tuned_job(out, preset, ref_name, stable_only=False):
+    """PSO-tune the PID on our plant (studies/planar_pid_ctc.py), then run it like the other rows."""
+    robot = symctl.load_robot("planar2dof")
+    ref, q0 = _refs(preset)[ref_name]
+    pop, its = PRESETS[preset]["pid_budget"]
+    g = tune_pid(robot, ref, np.zeros(2) if q0 is None else q0, pop, its, seed=0, stable_only=stable_only)
+    rec = closed_loop_job(out, preset, ref_name, "PID", 1, gains=g,
+                          tag_extra="_pso_stable" if stable_only else "_pso")
+    rec.update(gains={k: g[k] for k in ("kp", "ki", "kd")}, found=g["found"], tuning_budget=[pop, its])
+    return rec
+
+
 def closed_loop_job(out, preset, ref_name, controller, runs, scenario=None, eps=0.0, payload=None, log=False,
-                    seed=0, decomposition="coupled"):
+                    seed=0, decomposition="coupled", gains=None, tag_extra=""):
     """Simulate one configuration; metrics averaged over runs; returns a JSON record."""
     out = Path(out)
     robot = symctl.load_robot("planar2dof")
     pred = predictor(out, preset)
     ref, q0 = _refs(preset)[ref_name]
     bounds = overshoot_bounds(ref, 1.0, q0=np.zeros(2) if q0 is None else q0) if eps > 0 else None
-    ctrl = make_controller(controller, robot, pred, eps, bounds, log, seed, decomposition)
+    ctrl = make_controller(controller, robot, pred, eps, bounds, log, seed, decomposition, gains)
     comps = list(scenario or [])
     if payload is not None:
         comps.append(PayloadChange(payload))
@@ -129,7 +147,11 @@ def closed_loop_job(out, preset, ref_name, controller, runs, scenario=None, eps=
            "mae_measured": float(sty["mae"].mean()), "rmse_std": float(st["rmse_thesis"].std()),
            "ms_per_step_per_run": 1e3 * float(res.compute_time.mean()) / n_runs,
            "ms_per_step_batch": 1e3 * float(res.compute_time.mean())}
-    tag = f"{ref_name}_{controller}_eps{eps}_m{payload}_{len(comps)}{suffix(decomposition).replace('@', '_')}"
+    if controller in ("PID", "CTC") and not comps and eps == 0:
+        g = gains or TABLE_2_5
+        rec["stability"] = stability(robot, controller, g if controller == "PID" else {"kp": 651.4, "kv": 59.7}, ref)
+    tag = (f"{ref_name}_{controller}_eps{eps}_m{payload}_{len(comps)}{suffix(decomposition).replace('@', '_')}"
+           f"{tag_extra}")
     res_small = res
     if res.runs > 1:
         from symctl.sim import SimResult
@@ -174,6 +196,9 @@ def compare_job(out, preset, problems_files, every, decomposition="coupled"):
 
 
 def main(argv=None):
+    import time
+
+    t_start = time.perf_counter()
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", default="results/chapter2_quick")
     ap.add_argument("--preset", choices=sorted(PRESETS), default="quick")
@@ -181,11 +206,17 @@ def main(argv=None):
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--only", nargs="+", choices=["2.6", "2.8", "2.9", "2.10", "compare"],
                     help="run only these tables (default: all)")
+    ap.add_argument("--decomposition", nargs="+", choices=DECOMPOSITIONS, default=["coupled"],
+                    help="NNMPC decision vector reading(s) of section 2.4.3: 'coupled' (both torques, D = 2) and/or "
+                         "'per-joint' (D = N_u = 1 per joint, the other torque held at its previous value); several "
+                         "are run and reported side by side")
+    ap.add_argument("--recompute", action="store_true", help="ignore results.jsonl of earlier runs")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     cfg = dict(PRESETS[args.preset])
     runs = args.runs or cfg["runs"]
+    readings = list(dict.fromkeys(args.decomposition))
     pred = predictor(out, args.preset)  # train once, before the workers start
     ds = NARXDataset.load(out / "dataset.npz")
     hm = h_step_metrics(pred, ds.test_u, ds.test_y)
@@ -199,116 +230,180 @@ def main(argv=None):
                 title="Table 2.2: h-step-ahead prediction of the two 8-20-1 networks (test runs)")
 
     refs = ("multi-step", "sinusoidal")
+    MPC = ("aoa", "tlbo", "pso", "ipopt")
+    base = dict(out=str(out), preset=args.preset)
     jobs = []
     for r in refs:
-        for c in ("aoa", "tlbo", "pso", "ipopt", "PID", "CTC"):
-            jobs.append((f"2.6/{r}/{c}", closed_loop_job, dict(out=str(out), preset=args.preset, ref_name=r,
-                                                              controller=c, runs=runs, log=(c == "aoa"))))
-    for c in ("aoa", "tlbo", "pso", "ipopt"):
-        jobs.append((f"2.8/{c}", closed_loop_job, dict(out=str(out), preset=args.preset, ref_name="multi-step",
-                                                      controller=c, runs=runs, eps=100.0)))
-
+        for d in readings:
+            for c in MPC:
+                jobs.append((f"2.6/{r}/{c}{suffix(d)}", closed_loop_job,
+                             dict(base, ref_name=r, controller=c, runs=runs, log=(c == "aoa"), decomposition=d)))
+        for c in ("PID", "CTC"):
+            jobs.append((f"2.6/{r}/{c}", closed_loop_job, dict(base, ref_name=r, controller=c, runs=runs)))
+        jobs.append((f"2.6/{r}/PID-PSO", pid_tuned_job, dict(base, ref_name=r)))
+        jobs.append((f"2.6/{r}/PID-PSO-stable", pid_tuned_job, dict(base, ref_name=r, stable_only=True)))
+    for d in readings:
+        for c in MPC:
+            jobs.append((f"2.8/{c}{suffix(d)}", closed_loop_job, dict(base, ref_name="multi-step", controller=c, runs=runs,
+                                                                    eps=100.0, decomposition=d)))
     for r in refs:
-        for m in (0.0, 0.15, 0.3, 0.43, 0.567):
-            jobs.append((f"2.9/{r}/{m}", closed_loop_job, dict(out=str(out), preset=args.preset, ref_name=r,
-                                                              controller="aoa", runs=cfg["runs_extra"], payload=m)))
-        iv = (1.5, 2.5) if r == "multi-step" else (3.5, 6.5)
-        if cfg["quick_refs"]:
-            iv = tuple(v / 4 for v in iv)
-        scen = {"-20% input": [InputDisturbance(-0.2, "step", iv, relative=True)],
-                "-50% input": [InputDisturbance(-0.5, "step", iv, relative=True)],
-                "+50% output": [OutputDisturbance(0.5, iv, relative=True)],
-                "noise": [MeasurementNoise(8.93e-4, 0.0026, clip=0.0873)]}
-        for name, comps in scen.items():
-            jobs.append((f"2.10/{r}/{name}", closed_loop_job, dict(out=str(out), preset=args.preset, ref_name=r,
-                                                                  controller="aoa", runs=cfg["runs_extra"],
-                                                                  scenario=comps)))
+        for d in readings:
+            for m in (0.0, 0.15, 0.3, 0.43, 0.567):
+                jobs.append((f"2.9/{r}/{m}{suffix(d)}", closed_loop_job,
+                             dict(base, ref_name=r, controller="aoa", runs=cfg["runs_extra"], payload=m, decomposition=d)))
+            iv = (1.5, 2.5) if r == "multi-step" else (3.5, 6.5)
+            if cfg["quick_refs"]:
+                iv = tuple(v / 4 for v in iv)
+            scen = {"-20% input": [InputDisturbance(-0.2, "step", iv, relative=True)],
+                    "-50% input": [InputDisturbance(-0.5, "step", iv, relative=True)],
+                    "+50% output": [OutputDisturbance(0.5, iv, relative=True)],
+                    "noise": [MeasurementNoise(8.93e-4, 0.0026, clip=0.0873)]}
+            for name, comps in scen.items():
+                jobs.append((f"2.10/{r}/{name}{suffix(d)}", closed_loop_job,
+                             dict(base, ref_name=r, controller="aoa", runs=cfg["runs_extra"], scenario=comps,
+                                  decomposition=d)))
     only = tuple(f"{t}/" for t in (args.only or ("2.6", "2.8", "2.9", "2.10")) if t != "compare")
     if args.only and "compare" in args.only and "2.6/" not in only:
         only = only + ("2.6/",)
     jobs = [j for j in jobs if j[0].startswith(only)]
-    done = run_jobs(jobs, out / "results.jsonl", max_workers=args.workers)
-    if not args.only or "compare" in args.only:
-        pf = [done[f"2.6/{r}/aoa"]["problems_file"] for r in refs]
-        done = run_jobs([("compare", compare_job, dict(out=str(out), preset=args.preset, problems_files=pf,
-                                                      every=cfg["compare_every"]))], out / "results.jsonl",
-                        max_workers=1)
+    done = run_jobs(jobs, out / "results.jsonl", max_workers=args.workers, recompute=args.recompute)
+    keys = [j[0] for j in jobs]
+    want_compare = not args.only or "compare" in args.only
+    if want_compare:
+        cjobs = [(f"compare{suffix(d)}", compare_job,
+                  dict(base, problems_files=[done[f"2.6/{r}/aoa{suffix(d)}"]["problems_file"] for r in refs],
+                       every=cfg["compare_every"], decomposition=d)) for d in readings]
+        done.update(run_jobs(cjobs, out / "results.jsonl", max_workers=1, recompute=args.recompute))
+        keys += [j[0] for j in cjobs]
     have = lambda prefix: any(k.startswith(prefix) for k in done)  # noqa: E731
+    multi = len(readings) > 1
 
     tables = []
 
-    def emit(name, title, rows):  # write a table if its jobs ran (--only) and list it in the report
+    def emit(name, title, rows, notes=""):  # write a table if its jobs ran (--only) and list it in the report
         if rows:
             tables.append(f"{name}.md")
-            write_table(rows, list(rows[0]), out / f"{name}.md", out / f"{name}.csv", title=title)
+            write_table(rows, list(rows[0]), out / f"{name}.md", out / f"{name}.csv", title=title, notes=notes)
 
-    label = {"aoa": "NNMPC-AOA", "tlbo": "NNMPC-TLBO", "pso": "NNMPC-PSO", "ipopt": "NNMPC-IPOPT", "PID": "PID", "CTC": "CTC"}
+    label = {"aoa": "NNMPC-AOA", "tlbo": "NNMPC-TLBO", "pso": "NNMPC-PSO", "ipopt": "NNMPC-IPOPT", "PID": LABEL_T25,
+             "PID-PSO": LABEL_PSO, "PID-PSO-stable": LABEL_PSO_STABLE, "CTC": "CTC"}
     th_key = {"aoa": "AOA", "tlbo": "TLBO", "pso": "PSO", "PID": "PID", "CTC": "CTC"}
+
+    def lab(c, d):
+        return label[c] + (f" [{d}]" if (multi or d != "coupled") and c in MPC else "")
+
     rows = []
     for r in refs:
-        for c in ("aoa", "tlbo", "pso", "ipopt", "PID", "CTC"):
-            e = done[f"2.6/{r}/{c}"]
+        entries = [(c, d) for d in readings for c in MPC] + [(c, "coupled") for c in ("PID", "PID-PSO", "PID-PSO-stable", "CTC")]
+        for c, d in entries:
+            e = done[f"2.6/{r}/{c}{suffix(d) if c in MPC else ''}"]
             th = THESIS_2_6.get((r, th_key.get(c)), (None, None, None))
-            rows.append({"reference": r, "controller": label[c], "runs": str(e["runs"]), "MAE (ours)": e["mae"],
+            name = lab(c, d) + ("" if e.get("found", True) else " (no stable candidate found)")
+            rows.append({"reference": r, "controller": name, "runs": str(e["runs"]), "MAE (ours)": e["mae"],
                          "MAE (thesis)": th[0], "MSE (ours)": e["mse"], "MSE (thesis)": th[1], "RMSE (ours)": e["rmse"],
                          "RMSE (thesis)": th[2], "ms/step (ours)": f"{e['ms_per_step_per_run']:.3f}",
                          "ms/step (thesis, Table 2.7)": (f"{THESIS_2_7[(r, th_key[c])]:.3f}"
-                                                         if (r, th_key.get(c)) in THESIS_2_7 else "—")})
-    write_table(rows, list(rows[0]), out / "table_2_6_2_7.md", out / "table_2_6_2_7.csv",
-                title="Tables 2.6 / 2.7: MAE, MSE, RMSE (rad, thesis RMSE convention) and compute time",
-                notes="ms/step (ours): controller wall time per sample and run (batched runs share one call).")
-    tables.append("table_2_6_2_7.md")
+                                                         if (r, th_key.get(c)) in THESIS_2_7 else "—"),
+                         "linearised loop": stability_mark(e.get("stability")),
+                         "gains": fmt_gains(e.get("gains", TABLE_2_5 if c == "PID" else None))})
+    robot = symctl.load_robot("planar2dof")
+    ts_note = "; ".join(f"{r}: Ts <= {1e3 * table_2_5_max_ts(robot, _refs(args.preset)[r][0]):.1f} ms" for r in refs)
+    emit("table_2_6_2_7", "Tables 2.6 / 2.7: MAE, MSE, RMSE (rad, thesis RMSE convention) and compute time", rows,
+         notes=("ms/step (ours): controller wall time per sample and run (batched runs share one call). "
+                "Linearised loop: worst spectral radius of the ZOH-sampled loop at the reference's set-points / "
+                "8 sinusoid points (symctl.stability); NNMPC rows: not applicable (nonlinear MPC). "
+                f"The Table 2.5 gains are stable for {ts_note}. Decomposition readings: coupled = both torques "
+                "in one problem (D = 2); per-joint = one problem per joint (D = N_u = 1), the other torque held "
+                "at its previous applied value."))
     rows = []
-    for c in (("aoa", "tlbo", "pso", "ipopt") if have("2.8/") else ()):
-        e = done[f"2.8/{c}"]
-        th = THESIS_2_8.get(th_key.get(c), (None,) * 4)
-        rows.append({"controller": label[c], "MAE (ours)": e["mae"], "MAE (thesis)": th[0], "MSE (ours)": e["mse"],
-                     "MSE (thesis)": th[1], "RMSE (ours)": e["rmse"], "RMSE (thesis)": th[2],
-                     "ms/step (ours)": f"{e['ms_per_step_per_run']:.3f}",
-                     "ms/step (thesis)": "—" if th[3] is None else f"{th[3]:.3f}"})
+    for d in (readings if have("2.8/") else ()):
+        for c in MPC:
+            e = done[f"2.8/{c}{suffix(d)}"]
+            th = THESIS_2_8.get(th_key.get(c), (None,) * 4)
+            rows.append({"controller": lab(c, d), "MAE (ours)": e["mae"], "MAE (thesis)": th[0], "MSE (ours)": e["mse"],
+                         "MSE (thesis)": th[1], "RMSE (ours)": e["rmse"], "RMSE (thesis)": th[2],
+                         "ms/step (ours)": f"{e['ms_per_step_per_run']:.3f}",
+                         "ms/step (thesis)": "—" if th[3] is None else f"{th[3]:.3f}"})
     emit("table_2_8", "Table 2.8: multi-step with the 1 % overshoot soft constraint (eq. 2.11, epsilon = 100)", rows)
     rows = []
     for r in (refs if have("2.9/") else ()):
-        for m in (0.0, 0.15, 0.3, 0.43, 0.567):
-            e = done[f"2.9/{r}/{m}"]
-            th = THESIS_2_9[(r, m)]
-            rows.append({"reference": r, "m_L (kg)": f"{m:.3f}", "MAE (ours)": e["mae"], "MAE (thesis)": th[0],
-                         "MSE (ours)": e["mse"], "MSE (thesis)": th[1], "RMSE (ours)": e["rmse"], "RMSE (thesis)": th[2]})
+        for d in readings:
+            for m in (0.0, 0.15, 0.3, 0.43, 0.567):
+                e = done[f"2.9/{r}/{m}{suffix(d)}"]
+                th = THESIS_2_9[(r, m)]
+                rows.append({"reference": r, "reading": d, "m_L (kg)": f"{m:.3f}", "MAE (ours)": e["mae"],
+                             "MAE (thesis)": th[0], "MSE (ours)": e["mse"], "MSE (thesis)": th[1],
+                             "RMSE (ours)": e["rmse"], "RMSE (thesis)": th[2]})
     emit("table_2_9", "Table 2.9: NNMPC-AOA with plant loads different from the model's (0.2 kg)", rows)
     rows = []
     for r in (refs if have("2.10/") else ()):
-        for name in ("-20% input", "-50% input", "+50% output", "noise"):
-            e = done[f"2.10/{r}/{name}"]
-            th = THESIS_2_10[(r, name)]
-            rows.append({"reference": r, "scenario": name, "MAE (ours)": e["mae"], "MAE measured y (ours)": e["mae_measured"],
-                         "MAE (thesis)": th[0], "MSE (ours)": e["mse"], "MSE (thesis)": th[1], "RMSE (ours)": e["rmse"],
-                         "RMSE (thesis)": th[2]})
+        for d in readings:
+            for name in ("-20% input", "-50% input", "+50% output", "noise"):
+                e = done[f"2.10/{r}/{name}{suffix(d)}"]
+                th = THESIS_2_10[(r, name)]
+                rows.append({"reference": r, "reading": d, "scenario": name, "MAE (ours)": e["mae"],
+                             "MAE measured y (ours)": e["mae_measured"], "MAE (thesis)": th[0], "MSE (ours)": e["mse"],
+                             "MSE (thesis)": th[1], "RMSE (ours)": e["rmse"], "RMSE (thesis)": th[2]})
     emit("table_2_10", "Table 2.10: NNMPC-AOA under disturbances and measurement noise (section 2.4.4)", rows)
-    if "compare" not in done:
-        print((out / "table_2_6_2_7.md").read_text())
-        return None
-    cmp = done["compare"]
-    crow = [{"solver": r["solver"], "median gap": r["median_gap"], "95 % gap": r["p95_gap"],
-             "within 1 %": f"{100 * r['within_1pct']:.1f} %", "bound violation": r["bound_violation"],
-             "evaluations / iterations": f"{r['mean_evaluations_or_iterations']:.1f}",
-             "ms per solve": f"{r['time_per_solve_ms']:.3f}", "failures (fallback used)": str(r["failures"])}
-            for r in cmp["rows"]]
-    write_table(crow, list(crow[0]), out / "solver_comparison.md", out / "solver_comparison.csv",
-                title=f"Metaheuristics vs gradient on {cmp['problems']} logged NNMPC problems (same CasADi cost)",
-                notes=("gap = (J - J*) / J*, J* = best of an IPOPT multistart and a 101 x 101 grid polished by "
-                       "IPOPT; metaheuristics: P = 8, 10 iterations, all problems solved in one batch; gradient "
-                       "solvers warm-started as in the closed loop."))
+    figures = []
+    if want_compare:
+        crow = []
+        for d in readings:
+            cmp = done[f"compare{suffix(d)}"]
+            for r in cmp["rows"]:
+                q = cmp.get("gap_quantiles", {}).get(r["solver"])
+                crow.append({"reading": d, "problems": str(cmp["problems"]), "solver": r["solver"],
+                             "median gap": r["median_gap"], "90 % gap": q[4] if q else None, "95 % gap": r["p95_gap"],
+                             "within 1 %": f"{100 * r['within_1pct']:.1f} %", "bound violation": r["bound_violation"],
+                             "evaluations / iterations": f"{r['mean_evaluations_or_iterations']:.1f}",
+                             "ms per solve": f"{r['time_per_solve_ms']:.3f}",
+                             "failures (fallback used)": str(r["failures"])})
+            figures.append(f"solver_comparison{suffix(d).replace('@', '_')}.png")
+        emit("solver_comparison", "Metaheuristics vs gradient on the logged NNMPC problems (same CasADi cost)", crow,
+             notes=("gap = (J - J*) / J*, J* = best of an IPOPT multistart and a 101-point-per-dimension grid "
+                    "polished by IPOPT; metaheuristics: P = 8, 10 iterations, all problems solved in one batch; "
+                    "gradient solvers warm-started as in the closed loop. Per-joint reading: each sample has one "
+                    "problem per joint; the gaps of both joints' problems are pooled."))
     from symctl.sim import SimResult
 
-    for r in refs:
-        sims = {label[c]: SimResult.load(out / done[f"2.6/{r}/{c}"]["sim_file"]) for c in ("aoa", "ipopt", "PID", "CTC")}
-        plot_joint_tracking(sims, [0, 1], out / f"{r}_joints.png", f"2-DoF arm, {r} (run 0)")
-    summary = (out / "table_2_6_2_7.md").read_text() + "\n" + (out / "solver_comparison.md").read_text()
-    (out / "REPORT.md").write_text("# Chapter 2 study (" + args.preset + ")\n\n" + "\n".join(
-        (out / f).read_text() for f in ["table_2_2.md"] + tables + ["solver_comparison.md"]))
-    print(summary)
+    if have("2.6/"):
+        for r in refs:
+            sims = {lab(c, d): SimResult.load(out / done[f"2.6/{r}/{c}{suffix(d)}"]["sim_file"])
+                    for d in readings for c in MPC}
+            for c in ("PID", "PID-PSO-stable", "CTC"):
+                sims[label[c]] = SimResult.load(out / done[f"2.6/{r}/{c}"]["sim_file"])
+            plot_joint_tracking(sims, [0, 1], out / f"{r}_joints.png", f"2-DoF arm, {r} (run 0)")
+            figures.append(f"{r}_joints.png")
+    rank = {}
+    for d in readings:
+        for r in refs:
+            if f"2.6/{r}/aoa{suffix(d)}" in done:
+                order = sorted(("aoa", "tlbo", "pso"), key=lambda c: done[f"2.6/{r}/{c}{suffix(d)}"]["mae"])
+                rank[(d, r)] = " < ".join(label[c] for c in order)
+    diffs = [("Table 2.2", "prediction RMSE within a small factor of the thesis's (our data and training, docs/nnmpc.md)")]
+    if rank:
+        diffs.append(("Table 2.6 (ranking by MAE)", "; ".join(f"{d}, {r}: {v}" for (d, r), v in rank.items())
+                      + " (thesis: AOA < TLBO < PSO); the solver-comparison table gives the cause (cost left on the "
+                        "table per solver)"))
+    diffs.append(("Table 2.6 PID", "the Table 2.5 gains give an unstable linearised sampled loop at Ts = 10 ms "
+                                   f"(stable for {ts_note}), see the 'linearised loop' column"))
+    diffs.append(("Tables 2.6-2.10", "our references are assumptions (the thesis's Figures 2.6 / 2.7 are missing); "
+                                     "only orderings and orders of magnitude compare"))
+    wall = time.perf_counter() - t_start
+    header = report_header(f"Chapter 2 study ({args.preset})", preset=args.preset,
+                           runs=f"{runs} (metaheuristic rows of Tables 2.6-2.8; thesis: 1000), {cfg['runs_extra']} "
+                                f"(Tables 2.9 / 2.10; thesis: 1000); deterministic rows (IPOPT, PID, CTC) 1",
+                           seeds="network data seed 0, training seed 0, closed-loop / solver seed 0 (run r of a batch "
+                                 "draws from the solver's stream), replay solvers seed 1, PID tuning seed 0",
+                           wall_seconds=wall, reuse=reuse_summary(done, keys), differences=diffs, figures=figures,
+                           options=f"decomposition {', '.join(readings)}")
+    (out / "REPORT.md").write_text(header + "\n".join((out / f).read_text() for f in ["table_2_2.md"] + tables))
+    print(reuse_summary(done, keys))
+    print((out / "table_2_6_2_7.md").read_text() if (out / "table_2_6_2_7.md").is_file() else "")
+    if want_compare:
+        print((out / "solver_comparison.md").read_text())
     print(f"report: {out / 'REPORT.md'}")
-    return json.dumps(cmp)
+    return None
 
 
 if __name__ == "__main__":

@@ -13,6 +13,13 @@ also in docs/studies.md):
 The nominal simulation is deterministic, so the thesis's "average over a thousand runs" equals
 one run; ``--runs N --noise`` repeats it with seeded measurement noise (section 2.4.4's noise).
 
+Rows: "PID (Table 2.5 gains)", "PID (PSO-tuned on our plant)" (the thesis tuned its PID by PSO on
+the RMSE: we do the same on our plant and reference, Table 2.3's PSO, per-joint gains, bounds
+kp, ki in [0, 500], kd in [0, 0.5]; the tuned gains are part of the record), and CTC.  Every row
+carries the verdict of the linearised sampled loop (``symctl.stability.check_sampled_pid`` /
+``check_sampled_ctc``) at every set-point of the reference (multi-step) or at 8 points of the
+sinusoid, and the table notes give the largest Ts at which the Table 2.5 gains are stable.
+
     python studies/planar_pid_ctc.py --out results/planar_pid_ctc
 """
 
@@ -27,7 +34,8 @@ import symctl
 from symctl.control import CTC, PID
 from symctl.metrics import error_stats
 from symctl.sim import MeasurementNoise, Scenario, simulate
-from symctl.study import load_results, write_table
+from symctl.stability import check_sampled_ctc, check_sampled_pid, max_stable_ts
+from symctl.study import load_results, tune_gains, write_table
 from symctl.study.plots import plot_joint_tracking, plot_torques
 from symctl.traj import multi_step, sinusoid
 
@@ -45,9 +53,95 @@ def references(quick=False):
     return {"multi-step": (ms, np.zeros(2)), "sinusoidal": (sn, None)}
 
 
-def controllers(robot):
-    return {"PID": PID(2, [40, 50], [12, 20], [0.03, 0.01], TS, u_limit=robot.effort_limits),
-            "CTC": CTC(robot, 651.4, 59.7)}
+TABLE_2_5 = {"kp": [40.0, 50.0], "ki": [12.0, 20.0], "kd": [0.03, 0.01]}
+CTC_GAINS = {"kp": 651.4, "kv": 59.7}
+PID_BOUNDS = ([0, 0, 0, 0, 0, 0], [500, 500, 500, 500, 0.5, 0.5])  # kp1 kp2 ki1 ki2 kd1 kd2 (kd: 17x Table 2.5)
+LABEL_T25, LABEL_PSO = "PID (Table 2.5 gains)", "PID (PSO-tuned on our plant)"
+LABEL_PSO_STABLE = "PID (PSO-tuned, stable linearised loop)"
+
+
+def operating_points(ref, points=8):
+    """Where the loop is linearised: the distinct set-points (steps) or `points` samples (smooth)."""
+    q = ref.q
+    distinct = np.unique(np.round(q, 12), axis=0)
+    if len(distinct) <= points:
+        return distinct
+    return q[np.linspace(0, len(q) - 1, points).astype(int)]
+
+
+def stability(robot, controller, gains, ref, Ts=TS):
+    """Worst spectral radius of the linearised sampled loop over the reference's operating points."""
+    pts = operating_points(ref)
+    if controller == "CTC":
+        reps = [check_sampled_ctc(robot, gains["kp"], gains["kv"], Ts, q=q) for q in pts]
+    else:
+        reps = [check_sampled_pid(robot, gains["kp"], gains["ki"], gains["kd"], Ts, q=q) for q in pts]
+    worst = max(reps, key=lambda r: r.spectral_radius)
+    return {"spectral_radius": worst.spectral_radius, "stable": bool(all(r.stable for r in reps)),
+            "frequency_hz": worst.dominant_frequency_hz, "q_worst": worst.q.tolist(), "points": len(pts)}
+
+
+def stability_mark(st) -> str:
+    if st is None:
+        return "—"
+    return (f"stable (rho = {st['spectral_radius']:.4f})" if st["stable"]
+            else f"**UNSTABLE** (rho = {st['spectral_radius']:.4f}, {st['frequency_hz']:.1f} Hz)")
+
+
+def table_2_5_max_ts(robot, ref):
+    """Largest Ts (s) at which the Table 2.5 gains give a stable linearised loop at every point."""
+    pts = operating_points(ref)
+    g = TABLE_2_5
+    chk = lambda T: type("V", (), {"stable": all(check_sampled_pid(robot, g["kp"], g["ki"], g["kd"], T, q=q).stable  # noqa: E731
+                                                  for q in pts)})
+    return max_stable_ts(chk, np.round(np.arange(0.0005, 0.0201, 0.0005), 6))
+
+
+def tune_pid(robot, ref, q0, population=20, iterations=30, seed=0, stable_only=False):
+    """PSO (Table 2.3) on the RMSE of our plant: per-joint (kp, ki, kd), the whole swarm one batch.
+    ``stable_only``: candidates whose linearised sampled loop is unstable at any operating point
+    cost +inf (the thesis's tuning is on the RMSE alone; this is the second reading)."""
+    from symctl.study import rmse_cost
+
+    last = {}
+
+    def mk(G):
+        last["G"] = G
+        return PID(2, G[:, 0:2], G[:, 2:4], G[:, 4:6], TS, u_limit=robot.effort_limits)
+
+    def cost(res):
+        c = rmse_cost(res)
+        if stable_only:
+            for i, g in enumerate(last["G"]):
+                st = stability(robot, "PID", {"kp": g[0:2], "ki": g[2:4], "kd": g[4:6]}, ref)
+                c[i] = c[i] if st["stable"] else np.inf
+        return c
+
+    res = tune_gains(robot, ref, mk, *PID_BOUNDS, method="pso", population=population, iterations=iterations,
+                     seed=seed, sim_kwargs={"q0": q0}, cost=cost)
+    g = res.gains
+    return {"kp": g[0:2].tolist(), "ki": g[2:4].tolist(), "kd": g[4:6].tolist(), "tuning_rmse": res.cost,
+            "found": bool(np.isfinite(res.cost)),  # False: no candidate met the constraint (gains meaningless)
+            "evaluations": int(population * (iterations + 1))}
+
+
+def controllers(robot, tuned=None):
+    """{label: controller}; ``tuned`` = {label: gains} of the PSO-tuned PIDs."""
+    out = {LABEL_T25: PID(2, TABLE_2_5["kp"], TABLE_2_5["ki"], TABLE_2_5["kd"], TS, u_limit=robot.effort_limits)}
+    for label, g in (tuned or {}).items():
+        out[label] = PID(2, g["kp"], g["ki"], g["kd"], TS, u_limit=robot.effort_limits)
+    out["CTC"] = CTC(robot, CTC_GAINS["kp"], CTC_GAINS["kv"])
+    return out
+
+
+def gains_of(label, tuned=None):
+    return CTC_GAINS if label == "CTC" else (TABLE_2_5 if label == LABEL_T25 else tuned[label])
+
+
+def fmt_gains(g):
+    if g is None:
+        return "—"
+    return ", ".join(f"{k} = {np.round(np.asarray(v, float), 3).tolist()}" for k, v in g.items() if k in ("kp", "ki", "kd", "kv"))
 
 
 def main(argv=None):
@@ -56,41 +150,72 @@ def main(argv=None):
     ap.add_argument("--runs", type=int, default=1)
     ap.add_argument("--noise", action="store_true", help="add section 2.4.4's measurement noise")
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--tune-budget", type=int, nargs=2, metavar=("POPULATION", "ITERATIONS"),
+                    help="PSO budget of the PID tuning (default 20 30; --quick 6 3)")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     robot = symctl.load_robot("planar2dof")
     scen = (Scenario(MeasurementNoise(mean=8.93e-4, variance=0.0026, clip=0.0873), name="noise")
             if args.noise else Scenario())
+    pop, its = args.tune_budget or ((6, 3) if args.quick else (20, 30))
     rows, sims = [], {}
     done = load_results(out / "results.jsonl")
     import json
 
+    def record(key, make):  # append-only, one line per finished record (resumable)
+        if key not in done:
+            rec = dict(make(), key=key)
+            with (out / "results.jsonl").open("a") as fh:
+                fh.write(json.dumps(rec) + "\n")
+            done[key] = rec
+        return done[key]
+
+    max_ts = {}
     for rname, (ref, q0) in references(args.quick).items():
         sims[rname] = {}
-        for cname, ctrl in controllers(robot).items():
+        q0v = np.zeros(2) if q0 is None else q0
+        tuned = {LABEL_PSO: record(f"tune/{rname}/{pop}x{its}/{args.quick}",
+                                   lambda: tune_pid(robot, ref, q0v, pop, its, seed=0)),
+                 LABEL_PSO_STABLE: record(f"tune-stable/{rname}/{pop}x{its}/{args.quick}",
+                                          lambda: tune_pid(robot, ref, q0v, pop, its, seed=0, stable_only=True))}
+        max_ts[rname] = table_2_5_max_ts(robot, ref)
+        for cname, ctrl in controllers(robot, tuned).items():
             res = simulate(robot, ctrl, ref, runs=args.runs, scenario=scen, seed=0, q0=q0)
             sims[rname][cname] = res
-            key = f"{rname}/{cname}/{args.runs}/{args.noise}"
-            if key not in done:
+            g = gains_of(cname, tuned)
+
+            def make():
                 st = error_stats(res.q_ref[None] - res.q)
-                rec = {"key": key, "mae": float(st["mae"].mean()), "mse": float(st["mse"].mean()),
-                       "rmse": float(st["rmse_thesis"].mean()), "rmse_overall": float(st["rmse_overall"].mean()),
-                       "saturated_fraction": float(np.mean(np.abs(res.u_cmd) >= robot.effort_limits * (1 - 1e-12)))}
-                with (out / "results.jsonl").open("a") as fh:
-                    fh.write(json.dumps(rec) + "\n")
-                done[key] = rec
-            rec = done[key]
-            th = THESIS[(rname, cname)]
-            rows.append({"reference": rname, "controller": cname, "MAE (ours)": rec["mae"], "MAE (thesis)": th[0],
+                return {"mae": float(st["mae"].mean()), "mse": float(st["mse"].mean()),
+                        "rmse": float(st["rmse_thesis"].mean()), "rmse_overall": float(st["rmse_overall"].mean()),
+                        "saturated_fraction": float(np.mean(np.abs(res.u_cmd) >= robot.effort_limits * (1 - 1e-12))),
+                        "stability": stability(robot, "CTC" if cname == "CTC" else "PID", g, ref),
+                        "gains": {k: np.asarray(v, float).tolist() for k, v in g.items() if k in ("kp", "ki", "kd", "kv")}}
+            rec = record(f"{rname}/{cname}/{args.runs}/{args.noise}/{pop}x{its}", make)
+            th = THESIS[(rname, "CTC" if cname == "CTC" else "PID")] if cname in ("CTC", LABEL_T25) else (None,) * 3
+            if cname in tuned and not tuned[cname]["found"]:
+                cname_shown = cname + " (no stable candidate found)"
+            else:
+                cname_shown = cname
+            rows.append({"reference": rname, "controller": cname_shown, "MAE (ours)": rec["mae"], "MAE (thesis)": th[0],
                          "MSE (ours)": rec["mse"], "MSE (thesis)": th[1], "RMSE (ours)": rec["rmse"],
-                         "RMSE (thesis)": th[2], "saturated samples": f"{100 * rec['saturated_fraction']:.1f} %"})
+                         "RMSE (thesis)": th[2], "saturated samples": f"{100 * rec['saturated_fraction']:.1f} %",
+                         "linearised loop (Ts = 10 ms)": stability_mark(rec["stability"]),
+                         "gains": fmt_gains(rec["gains"])})
         plot_joint_tracking(sims[rname], [0, 1], out / f"{rname}_joints.png", f"2-DoF arm, {rname} (run 0)")
         plot_torques(sims[rname], [0, 1], out / f"{rname}_torques.png", f"2-DoF arm, {rname}: torques")
+    ts_note = "; ".join(f"{r}: Ts <= {1e3 * v:.1f} ms" for r, v in max_ts.items())
     write_table(rows, list(rows[0]), out / "table_2_6.md", out / "table_2_6.csv",
                 title="2-DoF arm: PID and CTC rows of thesis Table 2.6",
                 notes=("RMSE = sqrt(sum_j MSE_j) (thesis convention, docs/metrics.md); errors in rad over all "
-                       f"samples; {args.runs} run(s){' with measurement noise' if args.noise else ', nominal'}."))
+                       f"samples; {args.runs} run(s){' with measurement noise' if args.noise else ', nominal'}. "
+                       "Linearised loop: worst spectral radius of the ZOH-sampled loop linearised at the reference's "
+                       "set-points / 8 sinusoid points (symctl.stability.check_sampled_pid / check_sampled_ctc). "
+                       f"The Table 2.5 gains give a stable linearised loop for {ts_note} (0.5 ms grid). "
+                       f"PSO-tuned PID: Table 2.3 PSO, {pop} particles x {its} iterations on the RMSE, bounds "
+                       "kp, ki in [0, 500], kd in [0, 0.5]; the 'stable' variant rejects candidates whose "
+                       "linearised loop is unstable."))
     print((out / "table_2_6.md").read_text())
 
 

@@ -129,7 +129,10 @@ class GradientSolver:
                 opts = {"qpsol": "qrqp", "qpsol_options": {"print_iter": False, "print_header": False,
                                                            "error_on_fail": False},
                         "print_header": False, "print_iteration": False, "print_time": False, "print_status": False,
-                        "max_iter": self.max_iter, "tol_pr": 1e-10, "tol_du": 1e-10, "error_on_fail": False}
+                        "max_iter": self.max_iter, "tol_pr": 1e-10, "tol_du": 1e-10, "error_on_fail": False,
+                        # the exact Hessian of the NN cost is indefinite: qrqp needs a convex QP (an
+                        # indefinite one made CasADi 3.8 abort with heap corruption on a D = 1 problem)
+                        "convexify_strategy": "eigen-clip"}
                 S = ca.nlpsol("mpc_sqp", "sqpmethod", nlp, opts)
             dm = np.where(np.isfinite(problem.du_max_decided), problem.du_max_decided, 1e20)
             glim = np.tile(dm, problem.settings.Nu - 1) if g.shape[0] else np.zeros(0)

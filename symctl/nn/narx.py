@@ -96,7 +96,10 @@ class MLP:
     def casadi(self, chi):
         """Symbolic forward pass (SX or MX column chi of size I)."""
         xn = (chi - ca.DM(self.x_mean)) / ca.DM(self.x_std)
-        h = 1.0 / (1.0 + ca.exp(-(ca.mtimes(ca.DM(self.W1), xn) + ca.DM(self.b1))))
+        # sigmoid as 0.5 (1 + tanh(z / 2)): the same function, but its derivative stays finite for
+        # saturated neurons (1 / (1 + exp(-z)) differentiates to inf / inf = NaN once exp(-z) overflows,
+        # which poisons IPOPT's gradient and Hessian)
+        h = 0.5 * (1.0 + ca.tanh(0.5 * (ca.mtimes(ca.DM(self.W1), xn) + ca.DM(self.b1))))
         return ca.DM(self.y_mean) + ca.DM(self.y_std) * (ca.mtimes(ca.DM(self.W2), h) + ca.DM(self.b2))
 
     def arrays(self, prefix="") -> dict:

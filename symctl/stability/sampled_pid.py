@@ -32,20 +32,20 @@ from scipy.linalg import expm
 
 from symctl.errors import InputError, ShapeError
 
-__all__ = ["SampledPIDReport", "linearize_at", "zoh", "check_sampled_pid"]
+__all__ = ["SampledLoopReport", "SampledPIDReport", "linearize_at", "zoh", "check_sampled_pid", "check_sampled_ctc",
+           "max_stable_ts"]
 
 
 @dataclass
-class SampledPIDReport:
-    """Result of :func:`check_sampled_pid`."""
+class SampledLoopReport:
+    """Result of :func:`check_sampled_pid` / :func:`check_sampled_ctc`."""
 
     robot: str
     q: np.ndarray  #: operating point
     dq: np.ndarray
     Ts: float
-    kp: np.ndarray
-    ki: np.ndarray
-    kd: np.ndarray
+    controller: str  #: "PID" or "CTC"
+    gains: dict  #: name -> (n,) array
     A: np.ndarray  #: continuous plant (2n x 2n)
     B: np.ndarray  #: continuous input matrix (2n x n)
     Ad: np.ndarray  #: ZOH plant
@@ -53,6 +53,12 @@ class SampledPIDReport:
     Acl: np.ndarray  #: closed-loop matrix
     poles: np.ndarray  #: closed-loop eigenvalues (z-plane), sorted by decreasing modulus
     notes: list = field(default_factory=list)
+
+    def __getattr__(self, name):  # report.kp, report.kv, ... for the gains
+        gains = self.__dict__.get("gains") or {}
+        if name in gains:
+            return gains[name]
+        raise AttributeError(name)
 
     @property
     def spectral_radius(self) -> float:
@@ -73,15 +79,15 @@ class SampledPIDReport:
         return float(np.log(self.spectral_radius) / self.Ts)
 
     def to_dict(self) -> dict:
-        return {"robot": self.robot, "q": self.q.tolist(), "dq": self.dq.tolist(), "Ts": self.Ts,
-                "kp": self.kp.tolist(), "ki": self.ki.tolist(), "kd": self.kd.tolist(),
+        return {"robot": self.robot, "controller": self.controller, "q": self.q.tolist(), "dq": self.dq.tolist(),
+                "Ts": self.Ts, **{k: np.asarray(v).tolist() for k, v in self.gains.items()},
                 "spectral_radius": self.spectral_radius, "stable": self.stable,
                 "dominant_frequency_hz": self.dominant_frequency_hz, "growth_rate_per_s": self.growth_rate,
                 "poles": [[float(p.real), float(p.imag)] for p in self.poles], "notes": list(self.notes)}
 
     def __str__(self) -> str:
         verdict = "STABLE" if self.stable else "UNSTABLE"
-        lines = [f"Sampled PID loop of {self.robot} at q = {np.round(self.q, 6).tolist()}, Ts = {self.Ts:g} s: {verdict}",
+        lines = [f"Sampled {self.controller} loop of {self.robot} at q = {np.round(self.q, 6).tolist()}, Ts = {self.Ts:g} s: {verdict}",
                  f"  spectral radius {self.spectral_radius:.6f} (growth {self.growth_rate:+.4g} 1/s), "
                  f"dominant pole at {self.dominant_frequency_hz:.3f} Hz",
                  "  poles: " + ", ".join(f"{p.real:+.4f}{p.imag:+.4f}j" for p in self.poles)]
@@ -175,4 +181,47 @@ def check_sampled_pid(robot, kp, ki, kd, Ts, q=None, dq=None) -> SampledPIDRepor
     coul = [j.friction for j in fr.joints] if fr is not None and hasattr(fr, "joints") else []
     if any(c != 0 for c in coul):
         notes.append(f"this robot has Coulomb friction {coul} N m: not in the linear model")
-    return SampledPIDReport(robot.name, q0, dq0, float(Ts), kp, ki, kd, A, B, Ad, Bd, Acl, poles, notes)
+    return SampledLoopReport(robot.name, q0, dq0, float(Ts), "PID", {"kp": kp, "ki": ki, "kd": kd}, A, B, Ad, Bd, Acl,
+                             poles, notes)
+
+
+SampledPIDReport = SampledLoopReport  # the name of the first version
+
+
+def check_sampled_ctc(robot, kp, kv, Ts, q=None, model=None, friction: bool = True) -> SampledLoopReport:
+    """Computed torque (:class:`symctl.control.CTC` law, model = ``model`` or the plant) held over
+    each period, on the ZOH-discretised linearised plant, for a constant reference q0 (ddq_ref =
+    dq_ref = 0): u = tau0 + K_x x with K_x the Jacobian of the law at (q0, 0)."""
+    from symctl.control.ctc import ctc_law_function
+
+    n = robot.nq
+    if not (isinstance(Ts, (int, float, np.floating)) and np.isfinite(Ts) and Ts > 0):
+        raise InputError("Ts", Ts, "a positive sampling time in seconds")
+    kp, kv = _vector("kp", kp, n), _vector("kv", kv, n)
+    model = model or robot
+    q0 = np.zeros(n) if q is None else _vector("q", q, n)
+    A, B, _ = linearize_at(robot, q0, None)
+    law = ctc_law_function(model, friction)
+    qs, dqs = ca.SX.sym("q", n), ca.SX.sym("dq", n)
+    z = ca.DM.zeros(n)
+    tau = law(qs, dqs, ca.DM(q0), z, z, ca.DM(kp), ca.DM(kv), ca.DM(model.nominal_parameters))
+    Kx = np.asarray(ca.Function("K", [qs, dqs], [ca.jacobian(tau, ca.vertcat(qs, dqs))])(q0, np.zeros(n)))
+    Ad, Bd = zoh(A, B, float(Ts))
+    Acl = Ad + Bd @ Kx
+    poles = np.linalg.eigvals(Acl)
+    poles = poles[np.argsort(-np.abs(poles), kind="stable")]
+    notes = ["CTC law of symctl.control.CTC, constant reference q0 (a regulation loop), torque held over Ts",
+             "viscous friction enters A (and the law's compensation); Coulomb friction adds no linear damping"]
+    return SampledLoopReport(robot.name, q0, np.zeros(n), float(Ts), "CTC", {"kp": kp, "kv": kv}, A, B, Ad, Bd, Acl,
+                             poles, notes)
+
+
+def max_stable_ts(check, Ts_grid) -> float:
+    """Largest Ts of an increasing grid up to which ``check(Ts).stable`` holds at every grid
+    point (0.0 if the first fails): the sampling period a design needs."""
+    best = 0.0
+    for Ts in np.asarray(Ts_grid, float):
+        if not check(float(Ts)).stable:
+            break
+        best = float(Ts)
+    return best

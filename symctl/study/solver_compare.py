@@ -86,6 +86,8 @@ def compare_solvers(problem, p, x0, solvers=("aoa", "pso", "tlbo", "ipopt", "sqp
     rows, gaps, raws = [], {}, {}
     for name in solvers:
         sol = make_solver(name, **solver_options.get(name, {}))
+        if hasattr(sol, "prepare"):  # compile / build outside the timed solve
+            sol.prepare(problem, p.shape[0])
         rep = sol.solve(problem, p, x0)
         gap = (rep.J - Jb) / np.maximum(Jb, 1e-12)
         raw = {"gap": gap, "violation": np.max(np.maximum(lo - rep.x, 0) + np.maximum(rep.x - hi, 0), axis=1),
