@@ -1,0 +1,55 @@
+"""Internal consistency of the reference thesis's result tables (studies/data/thesis_tables.toml).
+
+    python studies/thesis_consistency.py            # violations, then the inferred conventions
+    python studies/thesis_consistency.py --all      # every finding, information included
+    python studies/thesis_consistency.py --json
+
+Checks (symctl.study.thesis): MAE <= sqrt(MSE); RMSE^2 / MSE against the per-joint and combined
+conventions (at most n joints); duplicated cells across rows; and the peak error MSE / MAE implied
+by each row.  A flagged row is marked in the study tables and never used as evidence.  Exit code 0
+(the violations are findings about the thesis, not errors of this script).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from dataclasses import asdict
+
+from symctl.study.thesis import check_tables, load_tables
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--file", help="tables file (default studies/data/thesis_tables.toml)")
+    ap.add_argument("--all", action="store_true", help="print information findings too")
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args(argv)
+    tables = load_tables(args.file)
+    found = check_tables(tables)
+    if args.json:
+        print(json.dumps([asdict(f) for f in found], indent=2))
+        return 0
+    bad = [f for f in found if f.violation]
+    n_rows = sum(len(t.rows) for t in tables.values())
+    print(f"{len(tables)} tables, {n_rows} rows: {len(bad)} violations in "
+          f"{len({(f.table, f.group, f.row) for f in bad})} rows")
+    for f in bad:
+        print(f"  VIOLATION Table {f.table} {f.group} / {f.row}: {f.check}: {f.message}")
+    print("Readings of the metrics that every row of a table allows (a table has one convention):")
+    for tid in tables:
+        per_row = [set(f.message.removeprefix("possible under: ").split("; ")) for f in found
+                   if f.table == tid and f.check == "readings"]
+        n_bad = len({(f.group, f.row) for f in bad if f.table == tid and f.check == "metric bounds"})
+        if per_row or n_bad:
+            common = set.intersection(*per_row) if per_row and not n_bad else set()
+            print(f"  Table {tid}: {'; '.join(sorted(common)) if common else 'none common to all rows'}")
+    if args.all:
+        for f in found:
+            if not f.violation and f.check != "readings":
+                print(f"  info Table {f.table} {f.group} / {f.row}: {f.check}: {f.message}")
+    return 0
+
+
+if __name__ == "__main__":
+    main()
