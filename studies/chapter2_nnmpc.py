@@ -29,6 +29,7 @@ from symctl.nn import NARXDataset, NARXPredictor, generate_dataset, h_step_metri
 from symctl.sim import InputDisturbance, MeasurementNoise, OutputDisturbance, PayloadChange, Scenario, simulate
 from symctl.study import run_jobs, write_table
 from symctl.study.report import report_header
+from symctl.study.thesis import check_tables, load_tables, thesis_row
 from symctl.study.runner import reuse_summary
 from symctl.study.plots import plot_joint_tracking
 from symctl.study.solver_compare import compare_solvers, merge_comparisons, plot_comparison
@@ -49,25 +50,36 @@ PRESETS = {
              "compare_every": 1, "pid_budget": (20, 30)},
 }
 SOLVERS = ("aoa", "tlbo", "pso", "ipopt")
-THESIS_2_6 = {("multi-step", "AOA"): (8.505e-2, 5.647e-2, 3.330e-1), ("multi-step", "TLBO"): (9.640e-2, 7.163e-2, 3.748e-1),
-              ("multi-step", "PSO"): (1.004e-1, 6.461e-2, 3.554e-1), ("multi-step", "PID"): (2.415e-1, 2.698e-1, 7.066e-1),
-              ("multi-step", "CTC"): (2.418e-1, 1.749e-1, 5.808e-1),
-              ("sinusoidal", "AOA"): (6.680e-3, 4.037e-5, 8.588e-3), ("sinusoidal", "TLBO"): (6.781e-3, 4.041e-5, 8.591e-3),
-              ("sinusoidal", "PSO"): (9.496e-3, 4.237e-5, 8.837e-3), ("sinusoidal", "PID"): (1.436e-2, 1.597e-4, 1.731e-2),
-              ("sinusoidal", "CTC"): (8.638e-2, 1.196e-2, 1.467e-1)}
-THESIS_2_7 = {("multi-step", "AOA"): 2.068, ("multi-step", "TLBO"): 4.038, ("multi-step", "PSO"): 1.925,
-              ("sinusoidal", "AOA"): 2.073, ("sinusoidal", "TLBO"): 4.043, ("sinusoidal", "PSO"): 1.926}
-THESIS_2_8 = {"AOA": (8.902e-2, 5.781e-2, 3.372e-1, 2.078), "TLBO": (9.629e-2, 7.179e-2, 3.754e-1, 4.070),
-              "PSO": (1.399e-1, 7.387e-2, 3.787e-1, 1.974)}
-THESIS_2_9 = {("multi-step", 0.0): (8.596e-2, 3.064e-2, 2.392e-1), ("multi-step", 0.15): (7.731e-2, 4.321e-2, 2.896e-1),
-              ("multi-step", 0.3): (9.382e-2, 6.267e-2, 3.511e-1), ("multi-step", 0.43): (1.215e-1, 8.299e-2, 4.051e-1),
-              ("multi-step", 0.567): (1.461e-1, 9.993e-2, 4.455e-1), ("sinusoidal", 0.0): (1.316e-2, 1.434e-4, 1.514e-2),
-              ("sinusoidal", 0.15): (7.814e-3, 5.260e-5, 9.624e-3), ("sinusoidal", 0.3): (7.528e-3, 4.802e-5, 9.279e-3),
-              ("sinusoidal", 0.43): (1.315e-2, 1.369e-4, 1.490e-2), ("sinusoidal", 0.567): (1.836e-2, 2.820e-4, 2.092e-2)}
-THESIS_2_10 = {("multi-step", "-20% input"): (9.598e-2, 6.318e-2, 3.529e-1), ("multi-step", "-50% input"): (1.165e-1, 7.776e-2, 3.925e-1),
-               ("multi-step", "+50% output"): (4.244e-1, 9.097e-2, 4.244e-1), ("multi-step", "noise"): (1.704e-1, 7.247e-2, 3.747e-1),
-               ("sinusoidal", "-20% input"): (9.126e-3, 6.238e-5, 1.096e-2), ("sinusoidal", "-50% input"): (1.796e-2, 3.350e-4, 2.587e-2),
-               ("sinusoidal", "+50% output"): (2.648e-2, 1.151e-2, 1.433e-1), ("sinusoidal", "noise"): (6.184e-2, 2.888e-3, 7.583e-2)}
+# the thesis's columns come from studies/data/thesis_tables.toml (symctl.study.thesis); a row the
+# consistency checker flags is marked in our tables ("thesis row check") and never used as evidence
+_TABLES = load_tables()
+_FINDINGS = check_tables(_TABLES)
+_NAME = {"AOA": "NNMPC-AOA", "TLBO": "NNMPC-TLBO", "PSO": "NNMPC-PSO", "PID": "PID", "CTC": "CTC"}
+
+
+def _published(table, group, row, cols=("MAE", "MSE", "RMSE")):
+    r = thesis_row(table, group, row, _TABLES, _FINDINGS)
+    FLAGS[(table, str(group), str(row))] = r["flag"]
+    return tuple(r[c] for c in cols)
+
+
+FLAGS = {}
+THESIS_2_6 = {(g, k): _published("2.6", g, v) for g in ("multi-step", "sinusoidal") for k, v in _NAME.items()}
+THESIS_2_7 = {(g, k): _published("2.7", g, _NAME[k], ("time",))[0] for g in ("multi-step", "sinusoidal")
+              for k in ("AOA", "TLBO", "PSO")}
+THESIS_2_8 = {k: _published("2.8", "multi-step", _NAME[k], ("MAE", "MSE", "RMSE", "time")) for k in ("AOA", "TLBO", "PSO")}
+THESIS_2_9 = {(g, m): _published("2.9", g, str(m)) for g in ("multi-step", "sinusoidal")
+              for m in (0.0, 0.15, 0.3, 0.43, 0.567)}
+THESIS_2_10 = {(g, k): _published("2.10", g, k) for g in ("multi-step", "sinusoidal")
+               for k in ("-20% input", "-50% input", "+50% output", "noise")}
+
+
+def thesis_check(table, group, row) -> str:
+    """'ok' or the consistency checker's flag of a published row ('—' when there is none)."""
+    key = (table, str(group), str(row))
+    if key not in FLAGS:
+        return "—"
+    return f"**flagged: {FLAGS[key]}**" if FLAGS[key] else "ok"
 
 
 def predictor(out: Path, preset: str) -> NARXPredictor:
@@ -300,10 +312,11 @@ def main(argv=None):
             th = THESIS_2_6.get((r, th_key.get(c)), (None, None, None))
             name = lab(c, d) + ("" if e.get("found", True) else " (no stable candidate found)")
             rows.append({"reference": r, "controller": name, "runs": str(e["runs"]), "MAE (ours)": e["mae"],
-                         "MAE (thesis)": th[0], "MSE (ours)": e["mse"], "MSE (thesis)": th[1], "RMSE (ours)": e["rmse"],
+                         "MAE sum_j (ours)": 2 * e["mae"], "MAE (thesis)": th[0], "MSE (ours)": e["mse"], "MSE (thesis)": th[1], "RMSE (ours)": e["rmse"],
                          "RMSE (thesis)": th[2], "ms/step (ours)": f"{e['ms_per_step_per_run']:.3f}",
                          "ms/step (thesis, Table 2.7)": (f"{THESIS_2_7[(r, th_key[c])]:.3f}"
                                                          if (r, th_key.get(c)) in THESIS_2_7 else "—"),
+                         "thesis row check": thesis_check("2.6", r, _NAME.get(th_key.get(c), "")),
                          "linearised loop": stability_mark(e.get("stability")),
                          "gains": fmt_gains(e.get("gains", TABLE_2_5 if c == "PID" else None))})
     robot = symctl.load_robot("planar2dof")
@@ -312,6 +325,8 @@ def main(argv=None):
          notes=("ms/step (ours): controller wall time per sample and run (batched runs share one call). "
                 "Linearised loop: worst spectral radius of the ZOH-sampled loop at the reference's set-points / "
                 "8 sinusoid points (symctl.stability); NNMPC rows: not applicable (nonlinear MPC). "
+                "MAE sum_j: the sum of the joints' MAEs, the only reading of the MAE under which every row of the "
+                "thesis's Table 2.6 is possible (studies/thesis_consistency.py). "
                 f"The Table 2.5 gains are stable for {ts_note}. Decomposition readings: coupled = both torques "
                 "in one problem (D = 2); per-joint = one problem per joint (D = N_u = 1), the other torque held "
                 "at its previous applied value."))
@@ -323,7 +338,8 @@ def main(argv=None):
             rows.append({"controller": lab(c, d), "MAE (ours)": e["mae"], "MAE (thesis)": th[0], "MSE (ours)": e["mse"],
                          "MSE (thesis)": th[1], "RMSE (ours)": e["rmse"], "RMSE (thesis)": th[2],
                          "ms/step (ours)": f"{e['ms_per_step_per_run']:.3f}",
-                         "ms/step (thesis)": "—" if th[3] is None else f"{th[3]:.3f}"})
+                         "ms/step (thesis)": "—" if th[3] is None else f"{th[3]:.3f}",
+                         "thesis row check": thesis_check("2.8", "multi-step", _NAME.get(th_key.get(c), ""))})
     emit("table_2_8", "Table 2.8: multi-step with the 1 % overshoot soft constraint (eq. 2.11, epsilon = 100)", rows)
     rows = []
     for r in (refs if have("2.9/") else ()):
@@ -333,7 +349,8 @@ def main(argv=None):
                 th = THESIS_2_9[(r, m)]
                 rows.append({"reference": r, "reading": d, "m_L (kg)": f"{m:.3f}", "MAE (ours)": e["mae"],
                              "MAE (thesis)": th[0], "MSE (ours)": e["mse"], "MSE (thesis)": th[1],
-                             "RMSE (ours)": e["rmse"], "RMSE (thesis)": th[2]})
+                             "RMSE (ours)": e["rmse"], "RMSE (thesis)": th[2],
+                             "thesis row check": thesis_check("2.9", r, m)})
     emit("table_2_9", "Table 2.9: NNMPC-AOA with plant loads different from the model's (0.2 kg)", rows)
     rows = []
     for r in (refs if have("2.10/") else ()):
@@ -343,7 +360,8 @@ def main(argv=None):
                 th = THESIS_2_10[(r, name)]
                 rows.append({"reference": r, "reading": d, "scenario": name, "MAE (ours)": e["mae"],
                              "MAE measured y (ours)": e["mae_measured"], "MAE (thesis)": th[0], "MSE (ours)": e["mse"],
-                             "MSE (thesis)": th[1], "RMSE (ours)": e["rmse"], "RMSE (thesis)": th[2]})
+                             "MSE (thesis)": th[1], "RMSE (ours)": e["rmse"], "RMSE (thesis)": th[2],
+                             "thesis row check": thesis_check("2.10", r, name)})
     emit("table_2_10", "Table 2.10: NNMPC-AOA under disturbances and measurement noise (section 2.4.4)", rows)
     figures = []
     if want_compare:

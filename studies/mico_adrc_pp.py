@@ -28,7 +28,9 @@ from symctl.nn import NARXDataset, NARXPredictor, generate_dataset, h_step_metri
 from symctl.observe import LinearESO
 from symctl.robots import thesis
 from symctl.sim import InputDisturbance, Scenario, simulate
+from symctl.errors import InputError
 from symctl.study import run_jobs, write_table
+from symctl.study.thesis import check_tables, load_tables, thesis_row
 from symctl.study.plots import plot_joint_tracking
 from symctl.traj import Reference, circle, mico_ik, task_to_joint
 
@@ -39,21 +41,32 @@ TS = 0.02
 ARMATURE = [0.05, 0.05, 0.05, 0.05]
 W0_THESIS = [30.0, 30.0, 50.0, 50.0]
 B0_THESIS = [0.4, 0.00002, 0.0001, 0.001]
+#: Readings of the ADRC input gain (issue: the thesis's b0 destabilises u = tau0 - x3/b0):
+#: "thesis": b0 = B0_THESIS as the ESO input gain, u = tau0 - x3 / b0 (torque units);
+#: "thesis-literal": eq. 3.18 literally, u = (tau0 - x3) / b0 with the NNMPC torque as u0;
+#: "thesis-inertia": B0_THESIS read as inertias (kg m^2): input gain 1 / b0, u = tau0 - b0 x3;
+#: "model": b0 = 1 / M_jj(q_ref(0)) of our model (the physical input gain).
+B0_READINGS = ("thesis", "thesis-literal", "thesis-inertia", "model")
 CENTER, RADIUS = [0.25, 0.0, 0.30], 0.05  # ASSUMPTION: circle in a horizontal plane, reachable
-Q0_DEG = [-0.53, -0.46, -0.26, -0.5]      # Table 4.2 / Figure 4.3 initial joint position (deg)
+Q0_DEG = [-0.53, -0.46, -0.26, -0.5]      # Table 4.2 / Figure 4.3 initial joint position, printed "(deg)"
+#: Readings of Table 4.2's units (issue: the printed "(deg)" against the metrics' magnitudes):
+#: "rad": q0 = Q0_DEG's numbers in rad, the funnel eq. 4.10 in rad, metrics in rad;
+#: "deg": q0 in deg, the funnel eq. 4.10 in deg (eta in rad = pi/180 eq. 4.10), metrics in deg;
+#: "mixed": q0 in deg, funnel and metrics in rad (this study's first reading, kept for comparison).
+Q0_READINGS = ("rad", "deg", "mixed")
 PRESETS = {"smoke": {"data": (5, 30.0), "epochs": 8, "duration": 4.0, "P": 8, "S": 4, "runs": 1},
            "quick": {"data": (12, 120.0), "epochs": 60, "duration": 60.0, "P": 40, "S": 15, "runs": 1},
            "full": {"data": (20, 200.0), "epochs": 150, "duration": 60.0, "P": 40, "S": 15, "runs": 10}}
-THESIS_3_6 = {  # Table 3.6 (no disturbance): (MAE, MSE, RMSE) per joint, NNMPC-ADRC / NNMPC
-    "none": {"ADRC": [(4.1680e-03, 2.6423e-05, 5.1403e-03), (4.2667e-03, 2.7684e-05, 5.2616e-03),
-                      (4.7174e-03, 3.8350e-05, 6.1927e-03)],
-             "NNMPC": [(4.3348e-03, 2.8495e-05, 5.3381e-03), (4.6112e-03, 3.3445e-05, 5.7832e-03),
-                       (4.9855e-03, 4.4012e-05, 6.6342e-03)]},
-    "step": {"ADRC": [(2.5836e-03, 2.0424e-05, 4.5193e-03), (4.3816e-03, 3.2909e-05, 5.7367e-03),
-                      (5.2646e-03, 4.6643e-05, 6.8296e-03)],
-             "NNMPC": [(1.0601e-02, 1.6466e-04, 1.2832e-02), (4.4396e-03, 3.4248e-05, 5.8522e-03),
-                       (5.4468e-03, 4.9235e-05, 7.0168e-03)]},
-}
+_TABLES = load_tables()  # studies/data/thesis_tables.toml
+_FINDINGS = check_tables(_TABLES)
+_BY_SCENARIO = {"none": "3.6", "step": "3.8", "sine": "3.10"}
+
+
+def thesis_cells(scenario, controller, joint):
+    """((MAE, MSE, RMSE), flag) of Tables 3.6 / 3.8 / 3.10 for "NNMPC" or "ADRC", joint 0..2."""
+    r = thesis_row(_BY_SCENARIO[scenario], f"q{joint + 1}", "NNMPC" if controller == "NNMPC" else "NNMPC-ADRC",
+                   _TABLES, _FINDINGS)
+    return (r["MAE"], r["MSE"], r["RMSE"]), r["flag"]
 
 
 def robot():
@@ -120,13 +133,14 @@ def tune_w0(out, preset, sim_file, b0, noise_std=1e-3, seed=0):
             "bound": hi}
 
 
-def controller(kind, pred, preset, b0=None, lam=0.0018, solver="aoa", w0=None, observer="eso"):
+def controller(kind, pred, preset, b0=None, lam=0.0018, solver="aoa", w0=None, observer="eso", ppf=THESIS_4_10,
+               law="torque"):
     cfg = PRESETS[preset]
     lim = robot().effort_limits
     prescribed = kind == "PP"
     s = MPCSettings(N1=1, N2=5, Nu=1, R=lam, Ns=2, nu=1.0, prescribed=prescribed)  # Table 3.3, eq. 3.34
     kw = {"population": cfg["P"], "iterations": cfg["S"], "seed": 0} if solver == "aoa" else {}
-    mpc = NNMPC(pred, s, solver, u_min=-lim, u_max=lim, ppf=THESIS_4_10 if prescribed else None, **kw)
+    mpc = NNMPC(pred, s, solver, u_min=-lim, u_max=lim, ppf=ppf if prescribed else None, **kw)
     if kind == "ADRC":
         if observer == "kalman":
             from symctl.observe import KalmanDisturbanceObserver
@@ -134,23 +148,63 @@ def controller(kind, pred, preset, b0=None, lam=0.0018, solver="aoa", w0=None, o
             obs = KalmanDisturbanceObserver(b0, TS)
         else:
             obs = LinearESO(W0_THESIS if w0 is None else w0, b0, TS)
-        return ADRC(mpc, obs, inner_output="torque", velocity="measured", u_limit=lim)
+        return ADRC(mpc, obs, inner_output=law, velocity="measured", u_limit=lim)
     return mpc
 
 
-def job(out, preset, kind, scenario, b0_name=None, solver="aoa", lam=0.0018, q0=None, w0=None, observer="eso"):
+def q0_reading(reading):
+    """(q0 in rad, funnel PPF, metric scale) of a Table 4.2 units reading (see Q0_READINGS)."""
+    from symctl.control.ppf import PPF
+
+    if reading == "rad":
+        return np.array(Q0_DEG, float), THESIS_4_10, 1.0
+    k = np.pi / 180
+    if reading == "deg":
+        f = THESIS_4_10
+        return np.deg2rad(Q0_DEG), PPF(tuple(k * np.asarray(f.eta0)), tuple(k * np.asarray(f.eta_inf)), f.gamma), 1 / k
+    if reading == "mixed":
+        return np.deg2rad(Q0_DEG), THESIS_4_10, 1.0
+    raise InputError("q0 reading", reading, f"one of {Q0_READINGS}")
+
+
+def b0_reading(name, r, ref):
+    """(ESO input gain b0, ADRC law) of a b0 reading (see B0_READINGS)."""
+    if name == "thesis":
+        return list(B0_THESIS), "torque"
+    if name == "thesis-literal":
+        return list(B0_THESIS), "torque-literal"
+    if name == "thesis-inertia":
+        return (1 / np.asarray(B0_THESIS)).tolist(), "torque"
+    if name == "model":
+        return (1 / np.diag(np.array(r.mass_matrix(ref.q[0])))).tolist(), "torque"
+    raise InputError("b0 reading", name, f"one of {B0_READINGS}")
+
+
+def job(out, preset, kind, scenario, b0_name=None, solver="aoa", lam=0.0018, q0=None, w0=None, observer="eso",
+        q0_reading_name=None):
     out = Path(out)
     r = robot()
+    ppf, scale = THESIS_4_10, 1.0
+    if q0_reading_name is not None:
+        q0, ppf, scale = q0_reading(q0_reading_name)
     pred = predictor(out, preset)
     ref = reference(preset)
     b0 = None
     if kind == "ADRC":
-        b0 = B0_THESIS if b0_name == "thesis" else (1 / np.diag(np.array(r.mass_matrix(ref.q[0])))).tolist()
-    ctrl = controller(kind, pred, preset, b0, lam, solver, w0, observer)
+        b0, law = b0_reading(b0_name, r, ref)
+    ctrl = controller(kind, pred, preset, b0, lam, solver, w0, observer, ppf, law if kind == "ADRC" else "torque")
     T = ref.t[-1]
     scen = {"none": Scenario(),
             "step": Scenario(InputDisturbance(2.0, "step", (0.25 * T, 0.75 * T))),  # [15, 45] s of 60 s
             "sine": Scenario(InputDisturbance(2.0, "sine", frequency=1.0))}[scenario]
+    if kind == "PP":  # a reading whose funnel cannot contain e(0) is a result, not a crash
+        e0 = ref.q[0] - np.asarray(q0, float)
+        eta0 = ppf(np.zeros(1))[0]
+        if np.any(np.abs(e0) >= eta0):
+            return {"kind": kind, "scenario": scenario, "infeasible": True,
+                    "reason": (f"|e(0)| = {np.round(np.abs(e0) * scale, 4).tolist()} >= eta(0) = "
+                               f"{np.round(eta0 * scale, 4).tolist()} ({'deg' if scale != 1 else 'rad'}): the initial "
+                               "error lies outside the prescribed funnel, eq. 4.8 is undefined at k = 0")}
     res = simulate(r, ctrl, ref, runs=PRESETS[preset]["runs"], scenario=scen, seed=0, q0=q0, diverged="nan")
     e = res.q_ref[None] - res.q
     st = error_stats(e[..., :3])
@@ -169,18 +223,21 @@ def job(out, preset, kind, scenario, b0_name=None, solver="aoa", lam=0.0018, q0=
 
         rows = []
         for j in range(4):
-            ej = e[0, :, j]
+            ej = e[0, :, j] * scale  # in the reading's metric unit
             e0 = ej[0]
             over = 100 * max(0.0, float(np.max(-np.sign(e0) * ej))) / abs(e0) if e0 != 0 else 0.0
             ts = settling_time(res.t, ej, e0, 0.0) if e0 != 0 else 0.0
             rows.append({"overshoot_pct": over, "settling_time": ts, "mse": float(np.mean(ej**2)),
-                         "mae": float(np.mean(np.abs(ej)))})
+                         "mae": float(np.mean(np.abs(ej))), "e0": float(e0), "max_abs": float(np.max(np.abs(ej))),
+                         "mae_after_2s": float(np.mean(np.abs(ej[res.t - res.t[0] >= 2.0])))})
         rec["transient"] = rows
+        rec["unit"] = "deg" if scale != 1.0 else "rad"
         rec["funnel_violations"] = getattr(ctrl, "funnel_violations", None)
         if kind == "PP":
-            eta = THESIS_4_10(res.t - res.t[0])
+            eta = ppf(res.t - res.t[0])
             rec["outside_funnel_samples"] = int(np.sum(np.abs(e[0]) >= eta))
-    tag = f"{kind}_{scenario}_{b0_name}_{solver}_{lam}_{q0 is not None}_{observer}_{w0 is not None}"
+    tag = (f"{kind}_{scenario}_{b0_name}_{solver}_{lam}_{q0 is not None}_{observer}_{w0 is not None}"
+           f"{'' if q0_reading_name is None else '_q0' + q0_reading_name}")
     res.save(out / f"sim_{tag}.npz")
     rec["sim_file"] = f"sim_{tag}.npz"
     return rec
@@ -202,18 +259,20 @@ def main(argv=None):
     write_table(rows, list(rows[0]), out / "table_3_4_4_1.md", out / "table_3_4_4_1.csv",
                 title="Tables 3.4 / 4.1: h-step prediction of the 16-5-4 network (simulated test runs)",
                 notes="Thesis Table 3.4 (experimental, q1..q3): RMSE h=1 6.3e-4 / 5.2e-4 / 6.2e-4, h=15 4.0e-2 / 2.9e-2 / 3.6e-2.")
-    q0 = np.deg2rad(Q0_DEG)
     jobs = []
     for sc in ("none", "step", "sine"):
         jobs.append((f"mpc/{sc}", job, dict(out=str(out), preset=args.preset, kind="NNMPC", scenario=sc)))
-        for b0n in ("thesis", "model"):
+        for b0n in B0_READINGS:
             jobs.append((f"adrc/{sc}/{b0n}", job, dict(out=str(out), preset=args.preset, kind="ADRC", scenario=sc,
                                                       b0_name=b0n)))
     jobs.append(("adrc/step/model/ipopt", job, dict(out=str(out), preset=args.preset, kind="ADRC", scenario="step",
                                                     b0_name="model", solver="ipopt")))
-    jobs.append(("pp", job, dict(out=str(out), preset=args.preset, kind="PP", scenario="none", lam=2e-6, q0=q0)))
-    jobs.append(("pp-baseline", job, dict(out=str(out), preset=args.preset, kind="NNMPC", scenario="none",
-                                          lam=2e-6, q0=q0)))
+    for rd in Q0_READINGS:
+        sfx = "" if rd == "mixed" else f"@q0-{rd}"  # "pp" / "pp-baseline": the first (mixed) reading
+        jobs.append((f"pp{sfx}", job, dict(out=str(out), preset=args.preset, kind="PP", scenario="none", lam=2e-6,
+                                           q0_reading_name=rd)))
+        jobs.append((f"pp-baseline{sfx}", job, dict(out=str(out), preset=args.preset, kind="NNMPC", scenario="none",
+                                                    lam=2e-6, q0_reading_name=rd)))
     jobs.append(("adrc/step/model/kalman", job, dict(out=str(out), preset=args.preset, kind="ADRC", scenario="step",
                                                      b0_name="model", observer="kalman")))
     done = run_jobs(jobs, out / "results.jsonl", max_workers=args.workers)
@@ -226,14 +285,16 @@ def main(argv=None):
                     out / "results.jsonl", max_workers=1)
     rows = []
     for sc in ("none", "step", "sine"):
-        for key, label in ((f"mpc/{sc}", "NNMPC"), (f"adrc/{sc}/thesis", "NNMPC-ADRC (thesis b0)"),
+        for key, label in ((f"mpc/{sc}", "NNMPC"), (f"adrc/{sc}/thesis", "NNMPC-ADRC (thesis b0, u = tau0 - x3/b0)"),
+                           (f"adrc/{sc}/thesis-literal", "NNMPC-ADRC (thesis b0, eq. 3.18 literal)"),
+                           (f"adrc/{sc}/thesis-inertia", "NNMPC-ADRC (thesis b0 as inertia, u = tau0 - b0 x3)"),
                            (f"adrc/{sc}/model", "NNMPC-ADRC (model b0)")):
             e = done[key]
-            th = THESIS_3_6.get(sc, {}).get("NNMPC" if label == "NNMPC" else "ADRC")
             for j in range(3):
+                th, flag = thesis_cells(sc, "NNMPC" if label == "NNMPC" else "ADRC", j)
                 rows.append({"disturbance": sc, "controller": label, "joint": f"q{j + 1}", "MAE (ours)": e["mae"][j],
-                             "MAE (thesis)": th[j][0] if th else None, "RMSE (ours)": e["rmse"][j],
-                             "RMSE (thesis)": th[j][2] if th else None,
+                             "MAE (thesis)": th[0], "RMSE (ours)": e["rmse"][j], "RMSE (thesis)": th[2],
+                             "thesis row check": f"**flagged: {flag}**" if flag else "ok",
                              "ESO MAE (ours)": e.get("eso_mae", [None] * 3)[j],
                              "diverged runs": str(sum(d >= 0 for d in e["diverged"]))})
     for key, label in (("adrc/step/model/kalman", "NNMPC-ADRC (model b0, Kalman observer)"),
@@ -242,7 +303,7 @@ def main(argv=None):
         e = done[key]
         for j in range(3):
             rows.append({"disturbance": "step", "controller": label, "joint": f"q{j + 1}", "MAE (ours)": e["mae"][j],
-                         "MAE (thesis)": None, "RMSE (ours)": e["rmse"][j], "RMSE (thesis)": None,
+                         "MAE (thesis)": None, "RMSE (ours)": e["rmse"][j], "RMSE (thesis)": None, "thesis row check": "—",
                          "ESO MAE (ours)": e.get("eso_mae", [None] * 3)[j],
                          "diverged runs": str(sum(d >= 0 for d in e["diverged"]))})
     tw = done["tune_w0"]
@@ -254,25 +315,42 @@ def main(argv=None):
                        f"1 mrad, within the Euler bound {tw['bound']:.1f}): {np.round(tw['w0'], 2).tolist()}, "
                        f"disturbance-estimate RMS {tw['cost']:.4g} N m vs {tw['cost_thesis_w0']:.4g} with the thesis's w0."))
     ip = done["adrc/step/model/ipopt"]
-    pp, base = done["pp"], done["pp-baseline"]
-    th42 = {"PP": [(1.66, 0.64, 9.7724e-04, 3.7700e-03), (1.93, 0.70, 1.6587e-03, 4.7369e-03),
-                   (0.10, 0.78, 2.6061e-03, 5.6273e-03), (34.49, 0.80, 6.5515e-04, 2.6421e-03)],
-            "NNMPC": [(25.56, 1.02, 1.0164e-03, 4.0825e-03), (3.08, 1.06, 3.5506e-03, 7.6247e-03),
-                      (0.96, 0.98, 3.0035e-03, 6.7197e-03), (80.36, 1.00, 1.2608e-03, 4.3635e-03)]}
+    t42 = {(r["group"], r["row"]): r["values"] for r in load_tables()["4.2"].rows}
     rows = []
-    for label, rec, th in (("PP-NNMPC", pp, th42["PP"]), ("NNMPC", base, th42["NNMPC"])):
-        for j in range(4):
-            t = rec["transient"][j]
-            rows.append({"controller": label, "joint": str(j + 1), "overshoot % (ours)": f"{t['overshoot_pct']:.2f}",
-                         "overshoot % (thesis)": f"{th[j][0]:.2f}", "2 % settling s (ours)": f"{t['settling_time']:.2f}",
-                         "settling s (thesis)": f"{th[j][1]:.2f}", "MSE (ours)": t["mse"], "MSE (thesis)": th[j][2],
-                         "MAE (ours)": t["mae"], "MAE (thesis)": th[j][3]})
+    for rd in Q0_READINGS:
+        sfx = "" if rd == "mixed" else f"@q0-{rd}"
+        for label, key, thname in (("PP-NNMPC", f"pp{sfx}", "PP-NNMPC"), ("NNMPC", f"pp-baseline{sfx}", "NNMPC")):
+            rec = done[key]
+            for j in range(4):
+                th = t42[(str(j + 1), thname)]
+                if rec.get("infeasible"):
+                    rows.append({"reading": {"rad": "q0, funnel, metrics in rad", "deg": "q0, funnel, metrics in deg",
+                                             "mixed": "q0 deg; funnel, metrics rad"}[rd], "controller": label,
+                                 "joint": str(j + 1), "e(0)": "infeasible: " + rec["reason"] if j == 0 else "infeasible",
+                                 "overshoot % (thesis)": f"{th[0]:.2f}", "settling s (thesis)": f"{th[1]:.2f}",
+                                 "MSE (thesis)": th[2], "MAE (thesis)": th[3], "MSE/MAE (thesis)": th[2] / th[3]})
+                    continue
+                t = rec["transient"][j]
+                rows.append({"reading": {"rad": "q0, funnel, metrics in rad", "deg": "q0, funnel, metrics in deg",
+                                         "mixed": "q0 deg; funnel, metrics rad"}[rd],
+                             "controller": label, "joint": str(j + 1), "e(0)": f"{t['e0']:.4g}",
+                             "overshoot % (ours)": f"{t['overshoot_pct']:.2f}", "overshoot % (thesis)": f"{th[0]:.2f}",
+                             "2 % settling s (ours)": f"{t['settling_time']:.2f}", "settling s (thesis)": f"{th[1]:.2f}",
+                             "MSE (ours)": t["mse"], "MSE (thesis)": th[2], "MAE (ours)": t["mae"], "MAE (thesis)": th[3],
+                             "MAE after 2 s (ours)": t["mae_after_2s"], "MSE/MAE (ours)": t["mse"] / t["mae"],
+                             "MSE/MAE (thesis)": th[2] / th[3]})
+    pp = done["pp@q0-rad"]
+    rows = [dict({c: None for c in max(rows, key=len)}, **r) for r in rows]  # same columns for infeasible rows
     write_table(rows, list(rows[0]), out / "table_4_2.md", out / "table_4_2.csv",
-                title="Table 4.2: PP-NNMPC vs NNMPC from q0 = [-0.53, -0.46, -0.26, -0.5] deg (lambda = 2e-6)",
-                notes=(f"Transient of the error e = q_ref - q from its initial value: overshoot = largest opposite-sign "
-                       f"error / |e(0)|, settling = time to stay within 2 % of |e(0)|. PP-NNMPC funnel eq. 4.10: "
-                       f"measured samples outside the funnel: {pp.get('outside_funnel_samples')}; "
-                       f"NNMPC-ADRC (model b0) solved by IPOPT, step case: MAE {np.round(ip['mae'], 6).tolist()}."))
+                title="Table 4.2: PP-NNMPC vs NNMPC from q0 = [-0.53, -0.46, -0.26, -0.5] under each units reading "
+                      "(lambda = 2e-6)",
+                notes=("Transient of the error e = q_ref - q from its initial value e(0) (in the reading's unit): "
+                       "overshoot = largest opposite-sign error / |e(0)|, settling = time to stay within 2 % of "
+                       "|e(0)|; MSE / MAE in the reading's unit. MSE / MAE <= max|e| for any error signal, so the "
+                       "thesis's MSE / MAE (0.25-0.47) is a lower bound on its peak error in its unit. PP-NNMPC funnel "
+                       "eq. 4.10 in the reading's unit; measured samples outside the funnel (rad reading): "
+                       f"{pp.get('outside_funnel_samples')}. NNMPC-ADRC (model b0) solved by IPOPT, step case: "
+                       f"MAE {np.round(ip['mae'], 6).tolist()}."))
     # stability report of every configuration used
     chk = [sys.executable, "-m", "symctl.cli.main", "check", "--N2", "5", "--Nu", "1", "--Ns", "2", "--lambda", "0.0018",
            "--w0", *map(str, W0_THESIS), "--Ts", str(TS)]
@@ -292,7 +370,8 @@ def main(argv=None):
     sims = {"NNMPC": SimResult.load(out / done["mpc/step"]["sim_file"]),
             "NNMPC-ADRC (model b0)": SimResult.load(out / done["adrc/step/model"]["sim_file"])}
     plot_joint_tracking(sims, [0, 1, 2], out / "circle_step_joints.png", "MICO, circle with a step disturbance")
-    _plot_funnel(SimResult.load(out / pp["sim_file"]), SimResult.load(out / base["sim_file"]), out / "pp_funnel.png")
+    _plot_funnel(SimResult.load(out / pp["sim_file"]), SimResult.load(out / done["pp-baseline@q0-rad"]["sim_file"]),
+                 out / "pp_funnel.png")
     text = "\n".join((out / f).read_text() for f in ("table_3_4_4_1.md", "tables_3_6_3_11.md", "table_4_2.md"))
     (out / "REPORT.md").write_text("# MICO study (" + args.preset + ")\n\n" + text + "\n## symctl check\n\n```\n" + rep + "```\n")
     print(text)

@@ -91,5 +91,24 @@ def test_study_smoke(tmp_path, script, table, monkeypatch):
     monkeypatch.setattr(sys, "argv", [script, "--out", str(tmp_path), *flag])
     runpy.run_path(str(STUDIES / script), run_name="__main__")
     rows = [json.loads(x) for x in (tmp_path / "results.jsonl").read_text().splitlines()]
-    expected = {"planar_pid_ctc.py": 4, "puma_fctc.py": 12, "chapter2_nnmpc.py": 35, "mico_adrc_pp.py": 15}[script]
+    expected = {"planar_pid_ctc.py": 12, "puma_fctc.py": 12, "chapter2_nnmpc.py": 39, "mico_adrc_pp.py": 25}[script]
     assert (tmp_path / table).is_file() and len(rows) == expected and all("key" in r for r in rows)
+
+
+def test_chapter2_smoke_runs_both_decomposition_readings_side_by_side(tmp_path, monkeypatch):
+    argv = ["chapter2_nnmpc.py", "--out", str(tmp_path), "--preset", "smoke", "--only", "2.6", "compare",
+            "--decomposition", "coupled", "per-joint"]
+    monkeypatch.setattr(sys, "argv", argv)
+    runpy.run_path(str(STUDIES / "chapter2_nnmpc.py"), run_name="__main__")
+    rows = {json.loads(x)["key"]: json.loads(x) for x in (tmp_path / "results.jsonl").read_text().splitlines()}
+    table = (tmp_path / "table_2_6_2_7.md").read_text()
+    report = (tmp_path / "REPORT.md").read_text()
+    # a re-run reuses every job and says so
+    monkeypatch.setattr(sys, "argv", argv)
+    runpy.run_path(str(STUDIES / "chapter2_nnmpc.py"), run_name="__main__")
+    again = (tmp_path / "REPORT.md").read_text()
+    assert (rows["2.6/sinusoidal/aoa@per-joint"]["decomposition"] == "per-joint"
+            and rows["compare@per-joint"]["problems"] == 2 * rows["compare"]["problems"]
+            and "NNMPC-AOA [per-joint]" in table and "NNMPC-AOA [coupled]" in table
+            and "**UNSTABLE**" in table and "- preset: `smoke`" in report and "casadi" in report
+            and "all 26 jobs computed" in report and "26 of 26 jobs reused" in again)

@@ -93,3 +93,28 @@ def test_bad_observer_parameters(kw, field):
 def test_observer_order_must_match_the_plant():
     with pytest.raises(errors.ShapeError, match="observer"):
         ADRC(PDAcceleration(2, 1.0, 1.0), LinearESO([10.0, 10.0, 10.0], 1.0, 0.01))
+
+
+class _ConstTorque(Controller):
+    def __init__(self, n, tau):
+        super().__init__(n)
+        self.tau = np.asarray(tau, float)
+
+    def step(self, k, y, dy, reference):
+        return np.broadcast_to(self.tau, y.shape).copy()
+
+
+@pytest.mark.parametrize("law, expect", [("torque", lambda tau, x3, b0: tau - x3 / b0),
+                                         ("torque-literal", lambda tau, x3, b0: (tau - x3) / b0)])
+def test_adrc_torque_laws_are_the_documented_readings(law, expect):
+    """u of the two readings of eq. 3.18 with a torque inner controller, at a known ESO state."""
+    b0 = np.array([0.5, 4.0])
+    eso = LinearESO([20.0, 30.0], b0, 0.01)
+    adrc = ADRC(_ConstTorque(2, [1.5, -0.7]), eso, inner_output=law, velocity="measured")
+    ref = point_to_point([0.0, 0.0], [0.1, 0.1], 0.2, 0.01)
+    adrc.reset(3)
+    y = np.zeros((3, 2))
+    adrc.step(0, y, y, ref)  # x3_hat = 0 at the first sample; the update moves it
+    x3 = eso.x_hat[..., 2].copy()
+    u = adrc.step(1, y, y, ref)
+    assert np.any(x3 != 0) and np.allclose(u, expect(np.array([1.5, -0.7]), x3, b0), rtol=1e-14)

@@ -10,6 +10,12 @@ controller's output is
   subtracted in torque units.  (Eq. 3.18 read literally with u0 = the NNMPC torque would divide
   the torque by b0; with the thesis's b0 = 2e-5 that scales the torque by 5e4, which cannot be
   what was run.)
+* ``inner_output="torque-literal"``: eq. 3.18 read literally with u0 = the inner controller's
+  torque, u_c = (tau0 - x3_hat) / b0 (the second reading of the thesis's b0; documented so it
+  can be run and compared, not because it is physically consistent).
+
+A third reading of the thesis's b0 needs no mode: b0 read as an *inertia* (kg m^2), the
+compensation u_c = tau0 - b0 x3_hat is the ``"torque"`` law with input gain 1 / b0.
 
 The observer is updated with y(k) and the applied u_c(k) after each step.  ``velocity="observer"``
 gives the inner controller the ESO's velocity estimate x2_hat instead of the measured velocity.
@@ -46,8 +52,8 @@ class ADRC(Controller):
     def __init__(self, inner, observer, inner_output="acceleration", velocity="observer", u_limit=None):
         if observer.n != inner.n:
             raise ShapeError("observer", f"{observer.n} joints", f"{inner.n} joints of the inner controller")
-        if inner_output not in ("acceleration", "torque"):
-            raise InputError("inner_output", inner_output, "'acceleration' or 'torque'")
+        if inner_output not in ("acceleration", "torque", "torque-literal"):
+            raise InputError("inner_output", inner_output, "'acceleration', 'torque' or 'torque-literal'")
         if velocity not in ("observer", "measured"):
             raise InputError("velocity", velocity, "'observer' or 'measured'")
         super().__init__(inner.n)
@@ -70,7 +76,7 @@ class ADRC(Controller):
         v = xh[..., 1] if self.velocity == "observer" else dy
         u0 = self.inner.step(k, y, v, reference)
         b0 = self.observer.b0
-        if self.inner_output == "acceleration":
+        if self.inner_output in ("acceleration", "torque-literal"):
             u = (u0 - xh[..., 2]) / b0                      # eq. 3.18
         else:
             u = u0 - xh[..., 2] / b0
