@@ -113,8 +113,9 @@ def test_adrc_torque_laws_are_the_documented_readings(law, expect):
     adrc = ADRC(_ConstTorque(2, [1.5, -0.7]), eso, inner_output=law, velocity="measured")
     ref = point_to_point([0.0, 0.0], [0.1, 0.1], 0.2, 0.01)
     adrc.reset(3)
-    y = np.zeros((3, 2))
-    adrc.step(0, y, y, ref)  # x3_hat = 0 at the first sample; the update moves it
+    for k in range(4):  # measurements that move the ESO state
+        y = np.full((3, 2), 0.01 * k)
+        adrc.step(k, y, y, ref)
     x3 = eso.x_hat[..., 2].copy()
-    u = adrc.step(1, y, y, ref)
+    u = adrc.step(4, y, y, ref)
     assert np.any(x3 != 0) and np.allclose(u, expect(np.array([1.5, -0.7]), x3, b0), rtol=1e-14)
