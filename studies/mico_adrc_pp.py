@@ -133,8 +133,20 @@ def tune_w0(out, preset, sim_file, b0, noise_std=1e-3, seed=0):
             "bound": hi}
 
 
+def gravity_acceleration(b0):
+    """y -> -b0 G(y): the gravity part of the ESO's total disturbance, which the network (trained on
+    the plant with gravity) already predicts (diagnostic of the joint-2 bias)."""
+    r = robot()
+    b0 = np.asarray(b0, float)
+
+    def f(y):
+        return -b0 * np.stack([np.asarray(r.gravity(q)).ravel() for q in y])
+
+    return f
+
+
 def controller(kind, pred, preset, b0=None, lam=0.0018, solver="aoa", w0=None, observer="eso", ppf=THESIS_4_10,
-               law="torque"):
+               law="torque", exclude_gravity=False):
     cfg = PRESETS[preset]
     lim = robot().effort_limits
     prescribed = kind == "PP"
@@ -148,7 +160,8 @@ def controller(kind, pred, preset, b0=None, lam=0.0018, solver="aoa", w0=None, o
             obs = KalmanDisturbanceObserver(b0, TS)
         else:
             obs = LinearESO(W0_THESIS if w0 is None else w0, b0, TS)
-        return ADRC(mpc, obs, inner_output=law, velocity="measured", u_limit=lim)
+        return ADRC(mpc, obs, inner_output=law, velocity="measured", u_limit=lim,
+                    model_disturbance=gravity_acceleration(b0) if exclude_gravity else None)
     return mpc
 
 
@@ -181,7 +194,7 @@ def b0_reading(name, r, ref):
 
 
 def job(out, preset, kind, scenario, b0_name=None, solver="aoa", lam=0.0018, q0=None, w0=None, observer="eso",
-        q0_reading_name=None):
+        q0_reading_name=None, exclude_gravity=False):
     out = Path(out)
     r = robot()
     ppf, scale = THESIS_4_10, 1.0
@@ -192,7 +205,8 @@ def job(out, preset, kind, scenario, b0_name=None, solver="aoa", lam=0.0018, q0=
     b0 = None
     if kind == "ADRC":
         b0, law = b0_reading(b0_name, r, ref)
-    ctrl = controller(kind, pred, preset, b0, lam, solver, w0, observer, ppf, law if kind == "ADRC" else "torque")
+    ctrl = controller(kind, pred, preset, b0, lam, solver, w0, observer, ppf, law if kind == "ADRC" else "torque",
+                      exclude_gravity)
     T = ref.t[-1]
     scen = {"none": Scenario(),
             "step": Scenario(InputDisturbance(2.0, "step", (0.25 * T, 0.75 * T))),  # [15, 45] s of 60 s
@@ -211,13 +225,26 @@ def job(out, preset, kind, scenario, b0_name=None, solver="aoa", lam=0.0018, q0=
     rec = {"kind": kind, "scenario": scenario, "b0": b0, "solver": solver,
            "mae": np.nanmean(st["mae_joint"], axis=0).tolist(), "mse": np.nanmean(st["mse_joint"], axis=0).tolist(),
            "rmse": np.nanmean(st["rmse_joint"], axis=0).tolist(), "diverged": res.meta["diverged"],
-           "ms_per_step": 1e3 * float(np.mean(res.compute_time)) / res.runs}
+           "ms_per_step": 1e3 * float(np.mean(res.compute_time)) / res.runs,
+           "mean_error": np.nanmean(e[:, :, :3], axis=(0, 1)).tolist()}
     if kind == "ADRC":
         est = np.array(ctrl.estimates)  # (K-1, B, n, 3)
         ee = error_stats(res.q[:, :-1, :3] - est[..., :3, 0].transpose(1, 0, 2))
         rec["eso_mae"] = np.nanmean(ee["mae_joint"], axis=0).tolist()
         rec["eso_mse"] = np.nanmean(ee["mse_joint"], axis=0).tolist()
         rec["eso_rmse"] = np.nanmean(ee["rmse_joint"], axis=0).tolist()
+        # joint-2 bias diagnostic: how much of the compensation x3 / b0 is gravity (run 0)
+        comp = est[:, 0, :, 2] / np.asarray(ctrl.observer.b0)  # (K-1, n) torque units
+        G = np.stack([np.asarray(r.gravity(q)).ravel() if np.all(np.isfinite(q)) else np.full(r.nq, np.nan)
+                      for q in res.q[0, :-1]])  # NaN after a divergence
+        ok = np.all(np.isfinite(comp), axis=1) & np.all(np.isfinite(G), axis=1)
+        corr, slope = [], []
+        for j in range(r.nq):
+            c, g = comp[ok, j], G[ok, j]
+            corr.append(float(np.corrcoef(c, -g)[0, 1]) if np.std(c) > 0 and np.std(g) > 0 else float("nan"))
+            slope.append(float(np.dot(c, -g) / np.dot(g, g)) if np.dot(g, g) > 0 else float("nan"))
+        rec["x3_vs_gravity"] = {"corr": corr, "slope": slope, "mean_comp": np.nanmean(comp, axis=0).tolist(),
+                                "mean_gravity": np.nanmean(G, axis=0).tolist()}
     if kind in ("PP", "NNMPC-PP-baseline") or q0 is not None:
         from symctl.metrics import settling_time
 
@@ -237,7 +264,7 @@ def job(out, preset, kind, scenario, b0_name=None, solver="aoa", lam=0.0018, q0=
             eta = ppf(res.t - res.t[0])
             rec["outside_funnel_samples"] = int(np.sum(np.abs(e[0]) >= eta))
     tag = (f"{kind}_{scenario}_{b0_name}_{solver}_{lam}_{q0 is not None}_{observer}_{w0 is not None}"
-           f"{'' if q0_reading_name is None else '_q0' + q0_reading_name}")
+           f"{'' if q0_reading_name is None else '_q0' + q0_reading_name}{'_nog' if exclude_gravity else ''}")
     res.save(out / f"sim_{tag}.npz")
     rec["sim_file"] = f"sim_{tag}.npz"
     return rec
@@ -273,6 +300,9 @@ def main(argv=None):
                                            q0_reading_name=rd)))
         jobs.append((f"pp-baseline{sfx}", job, dict(out=str(out), preset=args.preset, kind="NNMPC", scenario="none",
                                                     lam=2e-6, q0_reading_name=rd)))
+    for sc in ("none", "step"):  # joint-2 bias: the ESO's gravity part left to the network
+        jobs.append((f"adrc/{sc}/model/no-gravity", job, dict(out=str(out), preset=args.preset, kind="ADRC", scenario=sc,
+                                                              b0_name="model", exclude_gravity=True)))
     jobs.append(("adrc/step/model/kalman", job, dict(out=str(out), preset=args.preset, kind="ADRC", scenario="step",
                                                      b0_name="model", observer="kalman")))
     done = run_jobs(jobs, out / "results.jsonl", max_workers=args.workers)
@@ -297,12 +327,14 @@ def main(argv=None):
                              "thesis row check": f"**flagged: {flag}**" if flag else "ok",
                              "ESO MAE (ours)": e.get("eso_mae", [None] * 3)[j],
                              "diverged runs": str(sum(d >= 0 for d in e["diverged"]))})
-    for key, label in (("adrc/step/model/kalman", "NNMPC-ADRC (model b0, Kalman observer)"),
+    for key, label in (("adrc/none/model/no-gravity", "NNMPC-ADRC (model b0, gravity left to the network)"),
+                       ("adrc/step/model/no-gravity", "NNMPC-ADRC (model b0, gravity left to the network)"),
+                       ("adrc/step/model/kalman", "NNMPC-ADRC (model b0, Kalman observer)"),
                        ("adrc/step/model/tuned", "NNMPC-ADRC (model b0, tuned w0)"),
                        ("adrc/step/model/ipopt", "NNMPC-ADRC (model b0, IPOPT)")):
         e = done[key]
         for j in range(3):
-            rows.append({"disturbance": "step", "controller": label, "joint": f"q{j + 1}", "MAE (ours)": e["mae"][j],
+            rows.append({"disturbance": key.split("/")[1], "controller": label, "joint": f"q{j + 1}", "MAE (ours)": e["mae"][j],
                          "MAE (thesis)": None, "RMSE (ours)": e["rmse"][j], "RMSE (thesis)": None, "thesis row check": "—",
                          "ESO MAE (ours)": e.get("eso_mae", [None] * 3)[j],
                          "diverged runs": str(sum(d >= 0 for d in e["diverged"]))})
@@ -314,6 +346,25 @@ def main(argv=None):
                        "1 rad/s throughout. ESO MAE: |q - x1_hat|. Tuned w0 (AOA on the logged step run, noise "
                        f"1 mrad, within the Euler bound {tw['bound']:.1f}): {np.round(tw['w0'], 2).tolist()}, "
                        f"disturbance-estimate RMS {tw['cost']:.4g} N m vs {tw['cost_thesis_w0']:.4g} with the thesis's w0."))
+    diag = []
+    for key, label in (("adrc/none/model", "NNMPC-ADRC (model b0)"),
+                       ("adrc/none/model/no-gravity", "NNMPC-ADRC (model b0, gravity left to the network)"),
+                       ("mpc/none", "NNMPC")):
+        e = done[key]
+        xg = e.get("x3_vs_gravity")
+        for j in range(3):
+            diag.append({"controller": label, "joint": f"q{j + 1}", "mean error (bias, rad)": e["mean_error"][j]
+                         if "mean_error" in e else None, "MAE": e["mae"][j],
+                         "corr(x3/b0, -G)": f"{xg['corr'][j]:.3f}" if xg else "—",
+                         "mean x3/b0 (N m)": xg["mean_comp"][j] if xg else None,
+                         "mean G (N m)": xg["mean_gravity"][j] if xg else None})
+    write_table(diag, list(diag[0]), out / "adrc_bias_diagnostic.md", out / "adrc_bias_diagnostic.csv",
+                title="NNMPC-ADRC without disturbance: is the ESO compensating gravity the network already predicts?",
+                notes=("x3/b0: the ESO's total-disturbance estimate in torque units (the compensation u = tau0 - x3/b0); "
+                       "G: the gravity torque of the model along the run; corr near 1 with mean x3/b0 near -mean G "
+                       "means the ESO cancels gravity, which the network (trained on the plant with gravity) also "
+                       "compensates through tau0: a double compensation. 'Gravity left to the network' removes -b0 G(y) "
+                       "from x3 before compensating."))
     ip = done["adrc/step/model/ipopt"]
     t42 = {(r["group"], r["row"]): r["values"] for r in load_tables()["4.2"].rows}
     rows = []
@@ -372,7 +423,8 @@ def main(argv=None):
     plot_joint_tracking(sims, [0, 1, 2], out / "circle_step_joints.png", "MICO, circle with a step disturbance")
     _plot_funnel(SimResult.load(out / pp["sim_file"]), SimResult.load(out / done["pp-baseline@q0-rad"]["sim_file"]),
                  out / "pp_funnel.png")
-    text = "\n".join((out / f).read_text() for f in ("table_3_4_4_1.md", "tables_3_6_3_11.md", "table_4_2.md"))
+    text = "\n".join((out / f).read_text() for f in ("table_3_4_4_1.md", "tables_3_6_3_11.md", "adrc_bias_diagnostic.md",
+                                                     "table_4_2.md"))
     (out / "REPORT.md").write_text("# MICO study (" + args.preset + ")\n\n" + text + "\n## symctl check\n\n```\n" + rep + "```\n")
     print(text)
 

@@ -17,6 +17,13 @@ controller's output is
 A third reading of the thesis's b0 needs no mode: b0 read as an *inertia* (kg m^2), the
 compensation u_c = tau0 - b0 x3_hat is the ``"torque"`` law with input gain 1 / b0.
 
+``model_disturbance`` (optional callable ``y (B, n) -> (B, n)``): the part of the total
+disturbance (in x3's acceleration units) that the inner controller's own model already predicts,
+e.g. ``-b0 G(y)`` for an NNMPC whose network was trained on the plant *with* gravity.  It is
+removed from the compensation, u_c = tau0 - (x3_hat - f_model(y)) / b0, so the ESO only cancels
+what the inner model does not know (a diagnostic of double compensation; the thesis does not
+state it).
+
 The observer is updated with y(k) and the applied u_c(k) after each step.  ``velocity="observer"``
 gives the inner controller the ESO's velocity estimate x2_hat instead of the measured velocity.
 """
@@ -49,7 +56,8 @@ class PDAcceleration(Controller):
 class ADRC(Controller):
     name = "ADRC"
 
-    def __init__(self, inner, observer, inner_output="acceleration", velocity="observer", u_limit=None):
+    def __init__(self, inner, observer, inner_output="acceleration", velocity="observer", u_limit=None,
+                 model_disturbance=None):
         if observer.n != inner.n:
             raise ShapeError("observer", f"{observer.n} joints", f"{inner.n} joints of the inner controller")
         if inner_output not in ("acceleration", "torque", "torque-literal"):
@@ -60,6 +68,9 @@ class ADRC(Controller):
         self.inner, self.observer = inner, observer
         self.inner_output, self.velocity = inner_output, velocity
         self.u_limit = None if u_limit is None else np.broadcast_to(np.asarray(u_limit, float), (inner.n,))
+        if model_disturbance is not None and not callable(model_disturbance):
+            raise InputError("model_disturbance", type(model_disturbance).__name__, "None or a callable y -> (B, n)")
+        self.model_disturbance = model_disturbance
         self.name = f"{getattr(inner, 'name', 'inner')}-ADRC"
 
     def reset(self, runs):
@@ -76,10 +87,13 @@ class ADRC(Controller):
         v = xh[..., 1] if self.velocity == "observer" else dy
         u0 = self.inner.step(k, y, v, reference)
         b0 = self.observer.b0
+        x3 = xh[..., 2]
+        if self.model_disturbance is not None:
+            x3 = x3 - np.asarray(self.model_disturbance(y), float)
         if self.inner_output in ("acceleration", "torque-literal"):
-            u = (u0 - xh[..., 2]) / b0                      # eq. 3.18
+            u = (u0 - x3) / b0                      # eq. 3.18
         else:
-            u = u0 - xh[..., 2] / b0
+            u = u0 - x3 / b0
         if self.u_limit is not None:
             u = np.clip(u, -self.u_limit, self.u_limit)  # what the plant will apply: keep the ESO consistent
         self.estimates.append(xh.copy())
