@@ -48,6 +48,17 @@ BOUNDS = {  # ASSUMPTION: the thesis's tuned values sit at 1000, suggesting [0, 
     "CTC": ([0, 0], [1000, 200], ["Kp", "Kv"]),
     "FCTC": ([0, 0, 0, 0, 0], [1000, 200, 200, 2000, 50], ["Kp", "Kv", "Ge", "Gde", "Gu"]),
 }
+#: "wide" (second reading: the [0, 1000] bounds bind, so the tuned optimum may lie beyond them):
+#: every upper bound x5 (Kv, kd x5 too)
+WIDE_BOUNDS = {c: (lo, [5 * v for v in hi], names) for c, (lo, hi, names) in BOUNDS.items()}
+BOUND_SETS = {"thesis": BOUNDS, "wide": WIDE_BOUNDS}
+
+
+def at_bound(gains, lo, hi, rel=1e-3) -> list:
+    """Names of the gains within rel of a search bound (the optimum may lie beyond it)."""
+    span = np.asarray(hi, float) - np.asarray(lo, float)
+    g = np.asarray(gains, float)
+    return [i for i in range(len(g)) if g[i] <= lo[i] + rel * span[i] or g[i] >= hi[i] - rel * span[i]]
 
 
 def config(quick: bool) -> dict:
@@ -91,20 +102,23 @@ def make(name, robot, G, Ts):
     return FuzzyCTC(robot, col(0), col(1), ge=col(2), gde=col(3), gu=col(4))
 
 
-def tune_job(kind, controller, quick, out):
+def tune_job(kind, controller, quick, out, bounds="thesis", budget=None):
     cfg = config(quick)
     robot = symctl.load_robot("puma560")
     ref = build_reference(kind, cfg, Path(out))
-    lo, hi, names = BOUNDS[controller]
+    lo, hi, names = BOUND_SETS[bounds][controller]
+    P, S = budget or (cfg["population"], cfg["iterations"])
     res = tune_gains(robot, ref, lambda G: make(controller, robot, G, cfg["Ts"]), lo, hi, names=names,
-                     method="aoa", options=AOA_OPTIONS, population=cfg["population"], iterations=cfg["iterations"],
+                     method="aoa", options=AOA_OPTIONS, population=P, iterations=S,
                      seed=2024, scenario=scenario())
     return {"kind": kind, "controller": controller, "gains": res.gains.tolist(), "names": names,
+            "bounds": bounds, "lower": list(lo), "upper": list(hi), "budget": [P, S],
+            "at_bound": [names[i] for i in at_bound(res.gains, lo, hi)],
             "tuning_cost": res.cost, "nfev": res.optimizer.nfev, "n_inf": res.optimizer.n_nan,
             "history": res.optimizer.history.tolist()}
 
 
-def eval_job(kind, controller, gains, quick, out):
+def eval_job(kind, controller, gains, quick, out, tag=""):
     cfg = config(quick)
     robot = symctl.load_robot("puma560")
     ref = build_reference(kind, cfg, Path(out))
@@ -113,7 +127,7 @@ def eval_job(kind, controller, gains, quick, out):
     joint = error_stats(res.q_ref[None][..., MOVING] - res.q[..., MOVING])
     x = task_space_positions(robot, res.q)
     task = error_stats(ref.x[None] - x)
-    res_path = Path(out) / f"sim_{kind}_{controller}.npz"
+    res_path = Path(out) / f"sim_{kind}_{controller}{tag}.npz"
     one = simulate(robot, make(controller, robot, np.asarray(gains), cfg["Ts"]), ref, runs=1, scenario=scenario(),
                    seed=0)
     one.save(res_path)
@@ -129,6 +143,10 @@ def main(argv=None):
     ap.add_argument("--out", default="results/puma_fctc")
     ap.add_argument("--quick", action="store_true", help="tiny horizons and budgets (smoke test)")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--bounds", nargs="+", choices=sorted(BOUND_SETS), default=["thesis"],
+                    help="gain search bounds: 'thesis' ([0, 1000]-class) and/or 'wide' (x5); run side by side")
+    ap.add_argument("--budget", type=int, nargs=2, metavar=("POPULATION", "ITERATIONS"),
+                    help="AOA tuning budget of the 'wide' runs (default: the thesis's P_s = 20, s_max = 15)")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -137,23 +155,35 @@ def main(argv=None):
         build_reference(kind, cfg, out)
     ctrls = ("PID", "CTC", "FCTC")
     kinds = ("spiral", "square")
-    jobs = [(f"tune/{k}/{c}", tune_job, {"kind": k, "controller": c, "quick": args.quick, "out": str(out)})
-            for k in kinds for c in ctrls]
+    def sfx(b):  # job-key suffix of a bounds reading ('' for the thesis's, as before)
+        if b == "thesis":
+            return ""
+        return f"@{b}" + (f"-{args.budget[0]}x{args.budget[1]}" if args.budget else "")
+
+    jobs = [(f"tune/{k}/{c}{sfx(b)}", tune_job, {"kind": k, "controller": c, "quick": args.quick, "out": str(out),
+                                                 "bounds": b, "budget": args.budget if b != "thesis" else None})
+            for b in args.bounds for k in kinds for c in ctrls]
     tuned = run_jobs(jobs, out / "results.jsonl", max_workers=args.workers)
-    jobs = [(f"eval/{k}/{c}", eval_job, {"kind": k, "controller": c, "gains": tuned[f"tune/{k}/{c}"]["gains"],
-                                         "quick": args.quick, "out": str(out)}) for k in kinds for c in ctrls]
+    jobs = [(f"eval/{k}/{c}{sfx(b)}", eval_job, {"kind": k, "controller": c, "gains": tuned[f"tune/{k}/{c}{sfx(b)}"]["gains"],
+                                                 "quick": args.quick, "out": str(out), "tag": sfx(b).replace("@", "_")})
+            for b in args.bounds for k in kinds for c in ctrls]
     done = run_jobs(jobs, out / "results.jsonl", max_workers=args.workers)
 
     rows = []
-    for k in kinds:
-        for c in ctrls:
-            e, t = done[f"eval/{k}/{c}"], tuned[f"tune/{k}/{c}"]
-            th = THESIS[(k, c)]
-            rows.append({"trajectory": k, "controller": c, "RMSE angles (ours)": e["rmse_angles"],
-                         "RMSE angles (thesis)": th[0], "RMSE positions (ours)": e["rmse_positions"],
-                         "RMSE positions (thesis)": th[1],
-                         "tuned gains (ours)": ", ".join(f"{n} = {g:.4g}" for n, g in zip(t["names"], t["gains"])),
-                         "gains (thesis)": THESIS_GAINS[c]})
+    for b in args.bounds:
+        for k in kinds:
+            for c in ctrls:
+                e, t = done[f"eval/{k}/{c}{sfx(b)}"], tuned[f"tune/{k}/{c}{sfx(b)}"]
+                th = THESIS[(k, c)]
+                flagged = set(t.get("at_bound", []))
+                rows.append({"bounds": b, "budget (P x s_max)": "x".join(map(str, t.get("budget", [cfg["population"],
+                                                                                             cfg["iterations"]]))),
+                             "trajectory": k, "controller": c, "RMSE angles (ours)": e["rmse_angles"],
+                             "RMSE angles (thesis)": th[0], "RMSE positions (ours)": e["rmse_positions"],
+                             "RMSE positions (thesis)": th[1],
+                             "tuned gains (ours)": ", ".join(f"{n} = {g:.4g}" + (" (at bound)" if n in flagged else "")
+                                                             for n, g in zip(t["names"], t["gains"])),
+                             "gains (thesis)": THESIS_GAINS[c]})
     write_table(rows, list(rows[0]), out / "table_4_6_4_7.md", out / "table_4_6_4_7.csv",
                 title="PUMA 560: mean RMSE over runs (thesis Tables 4.6 spiral, 4.7 square)",
                 notes=(f"Ours: mean over {cfg['runs']} seeded runs, Ts = {cfg['Ts']} s; RMSE = sqrt(sum over the "
@@ -163,9 +193,10 @@ def main(argv=None):
     from symctl.sim import SimResult
 
     for k in kinds:
-        sims = {c: SimResult.load(out / done[f"eval/{k}/{c}"]["sim_file"]) for c in ctrls}
+        sims = {c + ("" if b == "thesis" else f" ({b} bounds)"): SimResult.load(out / done[f"eval/{k}/{c}{sfx(b)}"]["sim_file"])
+                for b in args.bounds for c in ctrls}
         plot_joint_tracking(sims, MOVING, out / f"{k}_joints.png", f"PUMA 560, {k}: joint tracking (run 0)")
-        plot_task_path(sims["CTC"].x_ref, {c: task_space_positions(robot, s.q[0]) for c, s in sims.items()},
+        plot_task_path(next(iter(sims.values())).x_ref, {c: task_space_positions(robot, s.q[0]) for c, s in sims.items()},
                        out / f"{k}_task.png", f"PUMA 560, {k}: end-effector path")
         plot_torques(sims, MOVING, out / f"{k}_torques.png", f"PUMA 560, {k}: joint torques (run 0)")
     print((out / "table_4_6_4_7.md").read_text())
