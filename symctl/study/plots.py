@@ -18,9 +18,16 @@ def _plt():
     return plt
 
 
-def _finish(plt, fig, path, title):
+def _finish(plt, fig, path, title, legend_ax=None):
+    """Title, layout and save; with ``legend_ax`` one legend for the figure, outside the data
+    (to the right of the axes), so no curve is hidden by it."""
     fig.suptitle(title)
-    fig.tight_layout()
+    if legend_ax is not None:
+        handles, labels = legend_ax.get_legend_handles_labels()
+        fig.tight_layout(rect=(0, 0, 0.8, 1))
+        fig.legend(handles, labels, loc="center left", bbox_to_anchor=(0.8, 0.5), fontsize=8, frameon=False)
+    else:
+        fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return Path(path)
@@ -30,7 +37,7 @@ def plot_joint_tracking(results: dict, joints, path, title=""):
     """results: {label: SimResult}; run 0 of each is drawn against the reference."""
     plt = _plt()
     joints = list(joints)
-    fig, axes = plt.subplots(len(joints), 2, figsize=(11, 2.6 * len(joints)), squeeze=False)
+    fig, axes = plt.subplots(len(joints), 2, figsize=(13.5, 2.6 * len(joints)), squeeze=False)
     first = next(iter(results.values()))
     for row, j in enumerate(joints):
         ax, ex = axes[row]
@@ -42,10 +49,9 @@ def plot_joint_tracking(results: dict, joints, path, title=""):
         ex.set_ylabel(f"e{j + 1} (rad)")
         ax.grid(True, alpha=0.3)
         ex.grid(True, alpha=0.3)
-    axes[0, 0].legend(fontsize=8)
     axes[-1, 0].set_xlabel("t (s)")
     axes[-1, 1].set_xlabel("t (s)")
-    return _finish(plt, fig, path, title)
+    return _finish(plt, fig, path, title, legend_ax=axes[0, 0])
 
 
 def plot_task_path(reference_x: np.ndarray, paths: dict, path, title=""):
@@ -66,13 +72,12 @@ def plot_task_path(reference_x: np.ndarray, paths: dict, path, title=""):
 def plot_torques(results: dict, joints, path, title=""):
     plt = _plt()
     joints = list(joints)
-    fig, axes = plt.subplots(len(joints), 1, figsize=(8, 2.2 * len(joints)), squeeze=False)
+    fig, axes = plt.subplots(len(joints), 1, figsize=(10, 2.2 * len(joints)), squeeze=False)
     for row, j in enumerate(joints):
         ax = axes[row, 0]
         for label, r in results.items():
             ax.plot(r.t[:-1], r.u[0, :, j], lw=0.8, label=label)
         ax.set_ylabel(f"tau{j + 1} (N m)")
         ax.grid(True, alpha=0.3)
-    axes[0, 0].legend(fontsize=8)
     axes[-1, 0].set_xlabel("t (s)")
-    return _finish(plt, fig, path, title)
+    return _finish(plt, fig, path, title, legend_ax=axes[0, 0])
