@@ -285,7 +285,8 @@ def main(argv=None):
         cjobs = [(f"compare{suffix(d)}", compare_job,
                   dict(base, problems_files=[done[f"2.6/{r}/aoa{suffix(d)}"]["problems_file"] for r in refs],
                        every=cfg["compare_every"], decomposition=d)) for d in readings]
-        done.update(run_jobs(cjobs, out / "results.jsonl", max_workers=1, recompute=args.recompute))
+        cdone = run_jobs(cjobs, out / "results.jsonl", max_workers=1, recompute=args.recompute)
+        done.update({k: cdone[k] for k, _, _ in cjobs})  # (the other records were loaded back as "reused")
         keys += [j[0] for j in cjobs]
     have = lambda prefix: any(k.startswith(prefix) for k in done)  # noqa: E731
     multi = len(readings) > 1

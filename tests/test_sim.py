@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from conftest import robot
 
+import symctl
 from symctl import errors
 from symctl.control import CTC, PID
 from symctl.sim import (InputDisturbance, MeasurementNoise, OutputDisturbance, ParameterUncertainty, PayloadChange,
@@ -128,3 +129,33 @@ def test_diverging_runs_become_nan_in_tuning_mode():
     gains = np.array([[10.0], [-1e6]])
     res = simulate(r, CTC(r, gains, 0.0), _ref(r, 0.5), runs=2, diverged="nan", max_speed=50.0)
     assert np.isfinite(res.q[0]).all() and np.isnan(res.q[1, -1]).all() and res.meta["diverged"][1] > 0
+
+
+def test_auto_substeps_resolve_the_stiffest_mode_of_the_2dof_arm():
+    """One RK4 step per 10 ms misrepresents the arm's joint-2 friction mode (lambda Ts = -2.2);
+    'auto' picks enough substeps that the one-sample transition equals the exact ZOH matrix."""
+    from symctl.sim.plant import stiffest_mode
+    from symctl.stability import linearize_at, zoh
+
+    r = symctl.load_robot("planar2dof", gravity=0.0)
+    A, B, _ = linearize_at(r)
+    Ad, _ = zoh(A, B, 0.01)
+
+    def transition(plant):
+        h = 1e-7
+        E = np.eye(4) * h
+        qn, dqn, _ = plant.step(E[:, :2], E[:, 2:], np.zeros((4, 2)), np.tile(r.nominal_parameters, (4, 1)))
+        return np.concatenate([qn, dqn], axis=1).T / h
+
+    auto, one = Plant(r, 0.01), Plant(r, 0.01, substeps=1)
+    lam = stiffest_mode(r)
+    assert (auto.substeps == int(np.ceil(lam * 0.01 / 0.5)) and auto.substeps > 1
+            and np.abs(transition(auto) - Ad).max() < 1e-3 < np.abs(transition(one) - Ad).max()
+            and Plant(symctl.load_robot("puma560"), 0.001).substeps == 1)
+
+
+def test_bad_substeps_are_named():
+    r = symctl.load_robot("planar2dof")
+    for bad in (0, 1.5, "many", True):
+        with pytest.raises(errors.InputError, match="substeps"):
+            Plant(r, 0.01, substeps=bad)

@@ -15,7 +15,35 @@ import numpy as np
 from symctl.codegen.native import BatchFunction
 from symctl.errors import InputError
 
-__all__ = ["Plant"]
+__all__ = ["Plant", "stiffest_mode"]
+
+AUTO_LAMBDA_H = 0.5  #: |lambda| h bound of substeps="auto"
+AUTO_MAX_SUBSTEPS = 200
+
+
+def stiffest_mode(robot, states: int = 16, seed: int = 0) -> float:
+    """Largest |eigenvalue| (1/s) of the linearised plant d(q, dq)/dt over q = 0 and ``states``
+    seeded states inside the position limits (±pi where unlimited), at rest and with velocities
+    up to 1 rad/s; friction included (Coulomb adds no linear term)."""
+    from symctl.stability.sampled_pid import linearize_at
+
+    cache = robot.__dict__.setdefault("_stiffest_mode_cache", {})  # one estimate per robot object
+    if (states, seed) in cache:
+        return cache[(states, seed)]
+    n = robot.nq
+    rng = np.random.default_rng(seed)
+    lim = np.asarray(robot.position_limits, float)  # (n, 2)
+    lo, hi = lim[:, 0], lim[:, 1]
+    lo = np.where(np.isfinite(lo), lo, -np.pi)
+    hi = np.where(np.isfinite(hi), hi, np.pi)
+    pts = [(np.zeros(n), np.zeros(n))] + [(lo + rng.random(n) * (hi - lo), rng.uniform(-1, 1, n) * (k % 2))
+                                          for k in range(states)]
+    worst = 0.0
+    for q, dq in pts:
+        A, _, _ = linearize_at(robot, q, dq)
+        worst = max(worst, float(np.max(np.abs(np.linalg.eigvals(A)))))
+    cache[(states, seed)] = worst
+    return worst
 
 
 class Plant:
@@ -26,8 +54,13 @@ class Plant:
     robot : symctl.Robot
     Ts : float
         Sampling time (s), zero-order hold of the torque.
-    substeps : int
-        RK4 steps per sample.
+    substeps : int or "auto"
+        RK4 steps per sample.  ``"auto"`` (default): the smallest number for which the stiffest
+        linearised mode of the plant satisfies |lambda| Ts / substeps <= ``AUTO_LAMBDA_H`` (0.5;
+        one RK4 step then reproduces exp(lambda h) to 5e-4), estimated at q = 0 and 16 seeded
+        states in the position limits, at rest and moving; see :func:`stiffest_mode`.  (One step
+        per sample is not always enough: the 2-DoF arm's joint-2 friction mode has lambda Ts =
+        -2.2 at Ts = 10 ms, where one RK4 step decays by 0.43 per sample instead of 0.11.)
     integrator : {"rk4", "cvodes"}
     friction_smooth : float or None
         ``tanh`` smoothing of Coulomb friction (needed by CVODES; RK4 takes the exact sign).
@@ -37,14 +70,21 @@ class Plant:
         See :class:`symctl.codegen.native.BatchFunction`.
     """
 
-    def __init__(self, robot, Ts: float, substeps: int = 1, integrator: str = "rk4",
+    def __init__(self, robot, Ts: float, substeps: int | str = "auto", integrator: str = "rk4",
                  friction_smooth: float | None = None, saturate: bool = True, backend: str = "auto"):
         from symctl.traj.reference import check_ts
 
         self.robot = robot
         self.Ts = check_ts(Ts)
-        if int(substeps) < 1:
-            raise InputError("substeps", substeps, "a positive integer")
+        self.stiffest = None
+        if isinstance(substeps, str):
+            if substeps != "auto":
+                raise InputError("substeps", substeps, "a positive integer or 'auto'")
+            self.stiffest = stiffest_mode(robot)
+            substeps = max(1, int(np.ceil(self.stiffest * self.Ts / AUTO_LAMBDA_H - 1e-9)))
+            substeps = min(substeps, AUTO_MAX_SUBSTEPS)
+        if isinstance(substeps, bool) or int(substeps) != substeps or int(substeps) < 1:
+            raise InputError("substeps", substeps, "a positive integer or 'auto'")
         if integrator not in ("rk4", "cvodes"):
             raise InputError("integrator", integrator, "'rk4' or 'cvodes'")
         self.substeps = int(substeps)

@@ -17,7 +17,7 @@ __all__ = ["simulate"]
 
 
 def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario | None = None, seed: int = 0,
-             substeps: int = 1, integrator: str = "rk4", q0=None, dq0=None, plant: Plant | None = None,
+             substeps: int | str = "auto", integrator: str = "rk4", q0=None, dq0=None, plant: Plant | None = None,
              backend: str = "auto", velocity: str = "true", progress: bool = False,
              diverged: str = "raise", max_speed: float = 1e4) -> SimResult:
     """Simulate ``controller`` tracking ``reference`` on ``robot`` for ``runs`` runs.
