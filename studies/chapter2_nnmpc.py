@@ -38,7 +38,7 @@ HERE = Path(__file__).resolve().parent
 import sys  # noqa: E402
 
 sys.path.insert(0, str(HERE))
-from planar_pid_ctc import (LABEL_PSO, LABEL_PSO_STABLE, LABEL_T25, TABLE_2_5, fmt_gains,  # noqa: E402
+from planar_pid_ctc import (LABEL_PSO, LABEL_PSO_STABLE, LABEL_T25, PID_BOUNDS, TABLE_2_5, fmt_gains,  # noqa: E402
                             references, stability, stability_mark, table_2_5_max_ts, tune_pid)
 
 PRESETS = {
@@ -319,7 +319,8 @@ def main(argv=None):
                                                          if (r, th_key.get(c)) in THESIS_2_7 else "—"),
                          "thesis row check": thesis_check("2.6", r, _NAME.get(th_key.get(c), "")),
                          "linearised loop": stability_mark(e.get("stability")),
-                         "gains": fmt_gains(e.get("gains", TABLE_2_5 if c == "PID" else None))})
+                         "gains": fmt_gains(e.get("gains", TABLE_2_5 if c == "PID" else None),
+                                            PID_BOUNDS if c.startswith("PID-PSO") else None)})
     robot = symctl.load_robot("planar2dof")
     ts_note = "; ".join(f"{r}: Ts <= {1e3 * table_2_5_max_ts(robot, _refs(args.preset)[r][0]):.1f} ms" for r in refs)
     emit("table_2_6_2_7", "Tables 2.6 / 2.7: MAE, MSE, RMSE (rad, thesis RMSE convention) and compute time", rows,

@@ -275,7 +275,11 @@ def main(argv=None):
     ap.add_argument("--out", default="results/mico_quick")
     ap.add_argument("--preset", choices=sorted(PRESETS), default="quick")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--recompute", action="store_true", help="ignore results.jsonl of earlier runs")
     args = ap.parse_args(argv)
+    import time
+
+    t_start = time.perf_counter()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     pred = predictor(out, args.preset)
@@ -305,14 +309,18 @@ def main(argv=None):
                                                               b0_name="model", exclude_gravity=True)))
     jobs.append(("adrc/step/model/kalman", job, dict(out=str(out), preset=args.preset, kind="ADRC", scenario="step",
                                                      b0_name="model", observer="kalman")))
-    done = run_jobs(jobs, out / "results.jsonl", max_workers=args.workers)
+    done = run_jobs(jobs, out / "results.jsonl", max_workers=args.workers, recompute=args.recompute)
+    done_all = {k: done[k] for k, _, _ in jobs}
     b_model = (1 / np.diag(np.array(robot().mass_matrix(reference(args.preset).q[0])))).tolist()
-    done = run_jobs([("tune_w0", tune_w0, dict(out=str(out), preset=args.preset,
-                                                sim_file=done["adrc/step/model"]["sim_file"], b0=b_model))],
-                    out / "results.jsonl", max_workers=1)
-    done = run_jobs([("adrc/step/model/tuned", job, dict(out=str(out), preset=args.preset, kind="ADRC", scenario="step",
-                                                         b0_name="model", w0=done["tune_w0"]["w0"]))],
-                    out / "results.jsonl", max_workers=1)
+    d2 = run_jobs([("tune_w0", tune_w0, dict(out=str(out), preset=args.preset,
+                                              sim_file=done["adrc/step/model"]["sim_file"], b0=b_model))],
+                  out / "results.jsonl", max_workers=1, recompute=args.recompute)
+    done_all["tune_w0"] = d2["tune_w0"]
+    d3 = run_jobs([("adrc/step/model/tuned", job, dict(out=str(out), preset=args.preset, kind="ADRC", scenario="step",
+                                                       b0_name="model", w0=d2["tune_w0"]["w0"]))],
+                  out / "results.jsonl", max_workers=1, recompute=args.recompute)
+    done_all["adrc/step/model/tuned"] = d3["adrc/step/model/tuned"]
+    done = done_all
     rows = []
     for sc in ("none", "step", "sine"):
         for key, label in ((f"mpc/{sc}", "NNMPC"), (f"adrc/{sc}/thesis", "NNMPC-ADRC (thesis b0, u = tau0 - x3/b0)"),
@@ -425,7 +433,35 @@ def main(argv=None):
                  out / "pp_funnel.png")
     text = "\n".join((out / f).read_text() for f in ("table_3_4_4_1.md", "tables_3_6_3_11.md", "adrc_bias_diagnostic.md",
                                                      "table_4_2.md"))
-    (out / "REPORT.md").write_text("# MICO study (" + args.preset + ")\n\n" + text + "\n## symctl check\n\n```\n" + rep + "```\n")
+    from symctl.study.report import report_header
+    from symctl.study.runner import reuse_summary
+
+    def row_mae(key, j):
+        return done[key]["mae"][j]
+
+    def n_div(key):
+        return sum(d >= 0 for d in done[key]["diverged"])
+
+    th_q1 = thesis_cells("step", "ADRC", 0)[0][0]
+    diffs = [("Tables 3.6-3.11 magnitude", "simulated arm with assumed actuators and circle vs the thesis's experiments; "
+                                           f"step case q1 MAE: AOA-solved NNMPC-ADRC (model b0) {row_mae('adrc/step/model', 0):.3g}, "
+                                           f"IPOPT-solved {row_mae('adrc/step/model/ipopt', 0):.3g}, thesis {th_q1:.3g}"),
+             ("Tables 3.6-3.11 b0 readings", "; ".join(
+                 f"{b}: {n_div(f'adrc/step/{b}')} of {len(done[f'adrc/step/{b}']['diverged'])} step runs diverge, "
+                 f"q1 MAE {row_mae(f'adrc/step/{b}', 0):.3g}" for b in B0_READINGS)),
+             ("Table 3.6 joint-2 bias", f"NNMPC-ADRC (model b0) q2 MAE {row_mae('adrc/none/model', 1):.3g} vs NNMPC "
+                                        f"{row_mae('mpc/none', 1):.3g}; with the gravity part left to the network "
+                                        f"{row_mae('adrc/none/model/no-gravity', 1):.3g} (adrc_bias_diagnostic.md)"),
+             ("Table 3.10", "q2 NNMPC and q3 NNMPC-ADRC share their MSE and RMSE: flagged by the consistency checker"),
+             ("Table 4.2", "run under the rad / deg / mixed readings of q0; the deg reading's funnel cannot contain our "
+                           "initial error (reported, not run)")]
+    header = report_header(f"MICO study ({args.preset})", preset=args.preset,
+                           runs=f"{PRESETS[args.preset]['runs']} per stochastic row (the thesis: one experiment per row)",
+                           seeds="network data seed 0, training seed 0, AOA seed 0, w0 tuning seed 0",
+                           wall_seconds=time.perf_counter() - t_start, reuse=reuse_summary(done_all),
+                           differences=diffs, figures=["circle_step_joints.png", "pp_funnel.png"])
+    (out / "REPORT.md").write_text(header + text + "\n## symctl check\n\n```\n" + rep + "```\n")
+    print(reuse_summary(done_all))
     print(text)
 
 

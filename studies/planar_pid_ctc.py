@@ -138,9 +138,20 @@ def gains_of(label, tuned=None):
     return CTC_GAINS if label == "CTC" else (TABLE_2_5 if label == LABEL_T25 else tuned[label])
 
 
-def fmt_gains(g):
+def fmt_gains(g, bounds=None):
+    """'kp = [..], ...'; with ``bounds`` (PID_BOUNDS) a gain within 0.1 % of a search bound is
+    marked '(at bound)': the optimum may lie beyond the box."""
     if g is None:
         return "—"
+    out = []
+    for i, k in enumerate(("kp", "ki", "kd")) if bounds else ():
+        v = np.asarray(g[k], float)
+        lo, hi = np.asarray(bounds[0][2 * i:2 * i + 2], float), np.asarray(bounds[1][2 * i:2 * i + 2], float)
+        tol = 1e-3 * (hi - lo)
+        mark = [j + 1 for j in range(len(v)) if v[j] <= lo[j] + tol[j] or v[j] >= hi[j] - tol[j]]
+        out.append(f"{k} = {np.round(v, 3).tolist()}" + (f" (joint {mark} at bound)" if mark else ""))
+    if bounds:
+        return ", ".join(out)
     return ", ".join(f"{k} = {np.round(np.asarray(v, float), 3).tolist()}" for k, v in g.items() if k in ("kp", "ki", "kd", "kv"))
 
 
@@ -152,7 +163,11 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--tune-budget", type=int, nargs=2, metavar=("POPULATION", "ITERATIONS"),
                     help="PSO budget of the PID tuning (default 20 30; --quick 6 3)")
+    ap.add_argument("--recompute", action="store_true", help="ignore results.jsonl of earlier runs")
     args = ap.parse_args(argv)
+    import time
+
+    t_start = time.perf_counter()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     robot = symctl.load_robot("planar2dof")
@@ -160,10 +175,12 @@ def main(argv=None):
             if args.noise else Scenario())
     pop, its = args.tune_budget or ((6, 3) if args.quick else (20, 30))
     rows, sims = [], {}
-    done = load_results(out / "results.jsonl")
+    done = {} if args.recompute else load_results(out / "results.jsonl")
+    earlier, used = set(done), []
     import json
 
     def record(key, make):  # append-only, one line per finished record (resumable)
+        used.append(key)
         if key not in done:
             rec = dict(make(), key=key)
             with (out / "results.jsonl").open("a") as fh:
@@ -202,7 +219,7 @@ def main(argv=None):
                          "MSE (ours)": rec["mse"], "MSE (thesis)": th[1], "RMSE (ours)": rec["rmse"],
                          "RMSE (thesis)": th[2], "saturated samples": f"{100 * rec['saturated_fraction']:.1f} %",
                          "linearised loop (Ts = 10 ms)": stability_mark(rec["stability"]),
-                         "gains": fmt_gains(rec["gains"])})
+                         "gains": fmt_gains(rec["gains"], PID_BOUNDS if cname in tuned else None)})
         plot_joint_tracking(sims[rname], [0, 1], out / f"{rname}_joints.png", f"2-DoF arm, {rname} (run 0)")
         plot_torques(sims[rname], [0, 1], out / f"{rname}_torques.png", f"2-DoF arm, {rname}: torques")
     ts_note = "; ".join(f"{r}: Ts <= {1e3 * v:.1f} ms" for r, v in max_ts.items())
@@ -216,6 +233,26 @@ def main(argv=None):
                        f"PSO-tuned PID: Table 2.3 PSO, {pop} particles x {its} iterations on the RMSE, bounds "
                        "kp, ki in [0, 500], kd in [0, 0.5]; the 'stable' variant rejects candidates whose "
                        "linearised loop is unstable."))
+    from symctl.study.report import report_header
+
+    n_re = sum(k in earlier for k in used)
+    reuse = (f"{n_re} of {len(used)} records reused from an earlier run's results.jsonl (keys carry runs, noise, "
+             "tuning budget); pass --recompute to recompute them" if n_re else f"all {len(used)} records computed")
+    diffs = [("Table 2.6 PID (Table 2.5 gains)", "unstable sampled loop at Ts = 10 ms (linearised loop column), "
+                                                  f"stable for {ts_note}: the growing 5 Hz oscillation of the figures"),
+             ("Table 2.6 PID (PSO-tuned)", "the thesis tuned its PID by PSO on the RMSE; on our plant the same "
+                                           "procedure gives a stable PID that tracks better than the thesis's"),
+             ("Table 2.6 CTC", "our CTC's model equals the plant; the thesis's CTC errors are 10-100x larger "
+                               "(unexplained by the text)"),
+             ("references", "ours are assumptions (Figures 2.6 / 2.7 are missing): orders of magnitude compare")]
+    figs = [f"{r}_{kind}.png" for r in references(args.quick) for kind in ("joints", "torques")]
+    header = report_header("2-DoF arm: PID and CTC (thesis Table 2.6 rows)", preset="quick" if args.quick else "default",
+                           runs=f"{args.runs} (thesis: 1000; the nominal loop is deterministic)",
+                           seeds="scenario seed 0, PSO tuning seed 0", wall_seconds=time.perf_counter() - t_start,
+                           reuse=reuse, differences=diffs, figures=figs,
+                           options=f"noise {args.noise}, tuning budget {pop} x {its}")
+    print(reuse)
+    (out / "REPORT.md").write_text(header + (out / "table_2_6.md").read_text())
     print((out / "table_2_6.md").read_text())
 
 

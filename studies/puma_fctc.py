@@ -147,7 +147,11 @@ def main(argv=None):
                     help="gain search bounds: 'thesis' ([0, 1000]-class) and/or 'wide' (x5); run side by side")
     ap.add_argument("--budget", type=int, nargs=2, metavar=("POPULATION", "ITERATIONS"),
                     help="AOA tuning budget of the 'wide' runs (default: the thesis's P_s = 20, s_max = 15)")
+    ap.add_argument("--recompute", action="store_true", help="ignore results.jsonl of earlier runs")
     args = ap.parse_args(argv)
+    import time
+
+    t_start = time.perf_counter()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     cfg = config(args.quick)
@@ -163,11 +167,15 @@ def main(argv=None):
     jobs = [(f"tune/{k}/{c}{sfx(b)}", tune_job, {"kind": k, "controller": c, "quick": args.quick, "out": str(out),
                                                  "bounds": b, "budget": args.budget if b != "thesis" else None})
             for b in args.bounds for k in kinds for c in ctrls]
-    tuned = run_jobs(jobs, out / "results.jsonl", max_workers=args.workers)
+    tuned = run_jobs(jobs, out / "results.jsonl", max_workers=args.workers, recompute=args.recompute)
+    keys = [j[0] for j in jobs]
+    tuned = {k: tuned[k] for k in keys}
     jobs = [(f"eval/{k}/{c}{sfx(b)}", eval_job, {"kind": k, "controller": c, "gains": tuned[f"tune/{k}/{c}{sfx(b)}"]["gains"],
                                                  "quick": args.quick, "out": str(out), "tag": sfx(b).replace("@", "_")})
             for b in args.bounds for k in kinds for c in ctrls]
-    done = run_jobs(jobs, out / "results.jsonl", max_workers=args.workers)
+    done = run_jobs(jobs, out / "results.jsonl", max_workers=args.workers, recompute=args.recompute)
+    done = {k: done[k] for k, _, _ in jobs}
+    keys += [j[0] for j in jobs]
 
     rows = []
     for b in args.bounds:
@@ -199,6 +207,25 @@ def main(argv=None):
         plot_task_path(next(iter(sims.values())).x_ref, {c: task_space_positions(robot, s.q[0]) for c, s in sims.items()},
                        out / f"{k}_task.png", f"PUMA 560, {k}: end-effector path")
         plot_torques(sims, MOVING, out / f"{k}_torques.png", f"PUMA 560, {k}: joint torques (run 0)")
+    from symctl.study.report import report_header
+    from symctl.study.runner import reuse_summary
+
+    allrec = dict(tuned, **done)
+    better = {b: [k for k in kinds if done[f"eval/{k}/FCTC{sfx(b)}"]["rmse_angles"] < done[f"eval/{k}/CTC{sfx(b)}"]["rmse_angles"]]
+              for b in args.bounds}
+    diffs = [("Tables 4.6 / 4.7 ordering", "; ".join(f"{b} bounds: FCTC beats CTC on {v or 'no trajectory'}"
+                                                       for b, v in better.items()) + " (thesis: on both)"),
+             ("Tables 4.6 / 4.7 magnitude", "our CTC / FCTC errors are 20-50x smaller than the thesis's (exact model up "
+                                            "to +-10 % inertia, 1 kHz; the thesis's scenario is not stated)"),
+             ("gains", "gains on a search bound are marked '(at bound)'")]
+    figs = [f"{k}_{kind}.png" for k in kinds for kind in ("joints", "task", "torques")]
+    header = report_header("PUMA 560: PID, CTC, fuzzy CTC (thesis Tables 4.6 / 4.7)",
+                           preset="quick" if args.quick else "default", runs=f"{cfg['runs']} (thesis: 100)",
+                           seeds="tuning seed 2024, evaluation scenario seed 0", wall_seconds=time.perf_counter() - t_start,
+                           reuse=reuse_summary(allrec, keys), differences=diffs, figures=figs,
+                           options=f"bounds {', '.join(args.bounds)}; budget {args.budget or 'thesis'}")
+    (out / "REPORT.md").write_text(header + (out / "table_4_6_4_7.md").read_text())
+    print(reuse_summary(allrec, keys))
     print((out / "table_4_6_4_7.md").read_text())
 
 
