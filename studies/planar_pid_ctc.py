@@ -40,10 +40,19 @@ from symctl.study.plots import plot_joint_tracking, plot_torques
 from symctl.traj import multi_step, sinusoid
 
 TS = 0.01
-THESIS = {  # Table 2.6 (MAE, MSE, RMSE)
-    ("multi-step", "PID"): (2.415e-1, 2.698e-1, 7.066e-1), ("multi-step", "CTC"): (2.418e-1, 1.749e-1, 5.808e-1),
-    ("sinusoidal", "PID"): (1.436e-2, 1.597e-4, 1.731e-2), ("sinusoidal", "CTC"): (8.638e-2, 1.196e-2, 1.467e-1),
-}
+def _thesis_2_6():
+    """Table 2.6's PID / CTC rows (MAE, MSE, RMSE) from studies/data/thesis_tables.toml, with flags."""
+    from symctl.study.thesis import thesis_row
+
+    out = {}
+    for g in ("multi-step", "sinusoidal"):
+        for c in ("PID", "CTC"):
+            r = thesis_row("2.6", g, c)
+            out[(g, c)] = (r["MAE"], r["MSE"], r["RMSE"], r["flag"])
+    return out
+
+
+THESIS = _thesis_2_6()
 
 
 def references(quick=False):
@@ -210,14 +219,16 @@ def main(argv=None):
                         "stability": stability(robot, "CTC" if cname == "CTC" else "PID", g, ref),
                         "gains": {k: np.asarray(v, float).tolist() for k, v in g.items() if k in ("kp", "ki", "kd", "kv")}}
             rec = record(f"{rname}/{cname}/{args.runs}/{args.noise}/{pop}x{its}", make)
-            th = THESIS[(rname, "CTC" if cname == "CTC" else "PID")] if cname in ("CTC", LABEL_T25) else (None,) * 3
+            th = THESIS[(rname, "CTC" if cname == "CTC" else "PID")] if cname in ("CTC", LABEL_T25) else (None,) * 4
             if cname in tuned and not tuned[cname]["found"]:
                 cname_shown = cname + " (no stable candidate found)"
             else:
                 cname_shown = cname
-            rows.append({"reference": rname, "controller": cname_shown, "MAE (ours)": rec["mae"], "MAE (thesis)": th[0],
+            rows.append({"reference": rname, "controller": cname_shown, "MAE (ours)": rec["mae"],
+                         "MAE sum_j (ours)": 2 * rec["mae"], "MAE (thesis)": th[0],
                          "MSE (ours)": rec["mse"], "MSE (thesis)": th[1], "RMSE (ours)": rec["rmse"],
                          "RMSE (thesis)": th[2], "saturated samples": f"{100 * rec['saturated_fraction']:.1f} %",
+                         "thesis row check": "—" if th[3] is None else (f"**flagged: {th[3]}**" if th[3] else "ok"),
                          "linearised loop (Ts = 10 ms)": stability_mark(rec["stability"]),
                          "gains": fmt_gains(rec["gains"], PID_BOUNDS if cname in tuned else None)})
         plot_joint_tracking(sims[rname], [0, 1], out / f"{rname}_joints.png", f"2-DoF arm, {rname} (run 0)")

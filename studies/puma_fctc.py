@@ -32,12 +32,15 @@ from symctl.study import run_jobs, tune_gains, write_table
 from symctl.study.plots import plot_joint_tracking, plot_task_path, plot_torques
 from symctl.traj import NumericalIK, Reference, spiral_to_circle, square, task_to_joint
 
-THESIS = {  # Tables 4.6 and 4.7: mean over 100 runs
-    ("spiral", "PID"): (3.0669e-2, 1.6341e-2), ("spiral", "CTC"): (1.1734e-2, 4.9660e-3),
-    ("spiral", "FCTC"): (1.0473e-2, 4.5806e-3),
-    ("square", "PID"): (1.9824e-2, 1.1762e-2), ("square", "CTC"): (5.5832e-3, 2.3542e-3),
-    ("square", "FCTC"): (3.8070e-3, 1.8035e-3),
-}
+def _thesis():
+    """Tables 4.6 (spiral) / 4.7 (square), mean over 100 runs, from studies/data/thesis_tables.toml."""
+    from symctl.study.thesis import thesis_row
+
+    return {(k, c): tuple(thesis_row(t, k, c)[col] for col in ("RMSE angles", "RMSE positions"))
+            for t, k in (("4.6", "spiral"), ("4.7", "square")) for c in ("PID", "CTC", "FCTC")}
+
+
+THESIS = _thesis()
 THESIS_GAINS = {"PID": "kp = 1000, ki = 1000, kd = 37.5", "CTC": "Kv = 112.5, Kp = 1000", "FCTC": "Kv = 107, Kp = 1000"}
 MOVING = [0, 1, 2]
 CENTER = [0.45, 0.15, 0.25]          # ASSUMPTION: reachable centre below the shoulder
