@@ -236,7 +236,9 @@ def main(argv=None):
     ts_note = "; ".join(f"{r}: Ts <= {1e3 * v:.1f} ms" for r, v in max_ts.items())
     write_table(rows, list(rows[0]), out / "table_2_6.md", out / "table_2_6.csv",
                 title="2-DoF arm: PID and CTC rows of thesis Table 2.6",
-                notes=("RMSE = sqrt(sum_j MSE_j) (thesis convention, docs/metrics.md); errors in rad over all "
+                notes=("RMSE = sqrt(sum_j MSE_j) (thesis convention, docs/metrics.md); MAE sum_j = the sum of the "
+                       "joints' MAEs, the only reading under which every row of Table 2.6 is possible "
+                       "(studies/thesis_consistency.py); errors in rad over all "
                        f"samples; {args.runs} run(s){' with measurement noise' if args.noise else ', nominal'}. "
                        "Linearised loop: worst spectral radius of the ZOH-sampled loop linearised at the reference's "
                        "set-points / 8 sinusoid points (symctl.stability.check_sampled_pid / check_sampled_ctc). "
