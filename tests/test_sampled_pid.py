@@ -41,7 +41,7 @@ def test_pd_on_a_pure_inertia_matches_the_closed_form_polynomial(tmp_path, kp, k
 
 
 def test_viscous_damping_enters_the_continuous_model(tmp_path):
-    r = _one_dof(tmp_path, izz=0.2, damping=0.3)
+    r = _one_dof(tmp_path, izz=0.15, damping=0.3)
     m = float(r.mass_matrix(np.zeros(1)))
     rep = check_sampled_pid(r, 10.0, 0.0, 0.0, 0.01)
     assert np.allclose(rep.A, [[0, 1], [0, -0.3 / m]], atol=1e-12) and np.allclose(rep.B, [[0], [1 / m]], atol=1e-12)
@@ -100,3 +100,14 @@ def test_cli_check_pid_json_and_strict(capsys):
     out = json.loads(capsys.readouterr().out)
     rc_missing = main(["check", "pid", "planar2dof", "--kp", "40"])
     assert rc == 1 and out["stable"] is False and out["spectral_radius"] > 1 and rc_missing == 2
+
+
+@pytest.mark.parametrize("kp, kv, Ts", [(651.4, 59.7, 0.01), (1000.0, 112.5, 0.001), (400.0, 10.0, 0.05)])
+def test_ctc_on_a_pure_inertia_is_the_sampled_double_integrator_loop(tmp_path, kp, kv, Ts):
+    """Exact-model CTC held over Ts on m ddq = tau: ddq = -Kp q - Kv dq over the period, so by hand
+    Acl = [[1 - Ts^2 Kp / 2, Ts - Ts^2 Kv / 2], [-Ts Kp, 1 - Ts Kv]] (independent of m)."""
+    from symctl.stability import check_sampled_ctc
+
+    rep = check_sampled_ctc(_one_dof(tmp_path, izz=0.15), kp, kv, Ts)
+    expect = np.array([[1 - Ts**2 * kp / 2, Ts - Ts**2 * kv / 2], [-Ts * kp, 1 - Ts * kv]])
+    assert np.allclose(rep.Acl, expect, atol=1e-9) and rep.stable == bool(np.max(np.abs(np.linalg.eigvals(expect))) < 1)
