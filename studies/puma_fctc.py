@@ -216,8 +216,18 @@ def main(argv=None):
     allrec = dict(tuned, **done)
     better = {b: [k for k in kinds if done[f"eval/{k}/FCTC{sfx(b)}"]["rmse_angles"] < done[f"eval/{k}/CTC{sfx(b)}"]["rmse_angles"]]
               for b in args.bounds}
-    diffs = [("Tables 4.6 / 4.7 ordering", "; ".join(f"{b} bounds: FCTC beats CTC on {v or 'no trajectory'}"
-                                                       for b, v in better.items()) + " (thesis: on both)"),
+    def gu(b, k):
+        t = tuned[f"tune/{k}/FCTC{sfx(b)}"]
+        return t["gains"][t["names"].index("Gu")]
+
+    def gain_pct(b, k):
+        c, f = done[f"eval/{k}/CTC{sfx(b)}"]["rmse_angles"], done[f"eval/{k}/FCTC{sfx(b)}"]["rmse_angles"]
+        return 100 * (c - f) / c
+
+    diffs = [("Tables 4.6 / 4.7 ordering", "; ".join(
+        f"{b} bounds: " + ", ".join(f"{k}: FCTC {gain_pct(b, k):+.1f} % vs CTC (fuzzy output gain Gu = {gu(b, k):.3g}"
+                                    f"{', so the fuzzy term is off and FCTC is a CTC with other gains' if gu(b, k) == 0 else ''})"
+                                    for k in kinds) for b in better) + " (thesis: FCTC +10.7 % spiral, +31.8 % square)"),
              ("Tables 4.6 / 4.7 magnitude", "our CTC / FCTC errors are 20-50x smaller than the thesis's (exact model up "
                                             "to +-10 % inertia, 1 kHz; the thesis's scenario is not stated)"),
              ("gains", "gains on a search bound are marked '(at bound)'")]
