@@ -392,7 +392,9 @@ def main(argv=None):
                     for d in readings for c in MPC}
             for c in ("PID", "PID-PSO-stable", "CTC"):
                 sims[label[c]] = SimResult.load(out / done[f"2.6/{r}/{c}"]["sim_file"])
-            plot_joint_tracking(sims, [0, 1], out / f"{r}_joints.png", f"2-DoF arm, {r} (run 0)")
+            groups = {f"NNMPC, {d}": [lab(c, d) for c in MPC] for d in readings}
+            groups["PID / CTC"] = [label[c] for c in ("PID", "PID-PSO-stable", "CTC")]
+            plot_joint_tracking(sims, [0, 1], out / f"{r}_joints.png", f"2-DoF arm, {r} (run 0)", groups=groups)
             figures.append(f"{r}_joints.png")
     rank = {}
     for d in readings:

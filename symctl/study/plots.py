@@ -33,24 +33,38 @@ def _finish(plt, fig, path, title, legend_ax=None):
     return Path(path)
 
 
-def plot_joint_tracking(results: dict, joints, path, title=""):
-    """results: {label: SimResult}; run 0 of each is drawn against the reference."""
+def plot_joint_tracking(results: dict, joints, path, title="", groups: dict | None = None):
+    """results: {label: SimResult}; run 0 of each is drawn against the reference.
+
+    ``groups`` ({group title: [labels]}): small multiples, one error column per group with its own
+    scale, so a diverging controller does not flatten the others; every label keeps one colour.
+    """
     plt = _plt()
     joints = list(joints)
-    fig, axes = plt.subplots(len(joints), 2, figsize=(13.5, 2.6 * len(joints)), squeeze=False)
+    groups = groups or {"": list(results)}
+    ncol = 1 + len(groups)
+    fig, axes = plt.subplots(len(joints), ncol, figsize=(5.2 * ncol + 2.5, 2.6 * len(joints)), squeeze=False)
     first = next(iter(results.values()))
+    cmap = plt.get_cmap("tab20" if len(results) > 10 else "tab10")
+    colour = {label: cmap(i % cmap.N) for i, label in enumerate(results)}
     for row, j in enumerate(joints):
-        ax, ex = axes[row]
+        ax = axes[row, 0]
         ax.plot(first.t, first.q_ref[:, j], "k-", lw=1.5, label="reference")
         for label, r in results.items():
-            ax.plot(r.t, r.q[0, :, j], "--", lw=1, label=label)
-            ex.plot(r.t, first.q_ref[:, j] - r.q[0, :, j], lw=1, label=label)
+            ax.plot(r.t, r.q[0, :, j], "--", lw=1, color=colour[label], label=label)
         ax.set_ylabel(f"q{j + 1} (rad)")
-        ex.set_ylabel(f"e{j + 1} (rad)")
         ax.grid(True, alpha=0.3)
-        ex.grid(True, alpha=0.3)
-    axes[-1, 0].set_xlabel("t (s)")
-    axes[-1, 1].set_xlabel("t (s)")
+        for c, (gname, labels) in enumerate(groups.items(), start=1):
+            ex = axes[row, c]
+            for label in labels:
+                r = results[label]
+                ex.plot(r.t, first.q_ref[:, j] - r.q[0, :, j], lw=1, color=colour[label], label=label)
+            ex.set_ylabel(f"e{j + 1} (rad)")
+            ex.grid(True, alpha=0.3)
+            if row == 0 and gname:
+                ex.set_title(f"error: {gname}", fontsize=9)
+    for c in range(ncol):
+        axes[-1, c].set_xlabel("t (s)")
     return _finish(plt, fig, path, title, legend_ax=axes[0, 0])
 
 
