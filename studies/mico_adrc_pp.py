@@ -363,16 +363,17 @@ def main(argv=None):
         for j in range(3):
             diag.append({"controller": label, "joint": f"q{j + 1}", "mean error (bias, rad)": e["mean_error"][j]
                          if "mean_error" in e else None, "MAE": e["mae"][j],
-                         "corr(x3/b0, -G)": f"{xg['corr'][j]:.3f}" if xg else "—",
                          "mean x3/b0 (N m)": xg["mean_comp"][j] if xg else None,
-                         "mean G (N m)": xg["mean_gravity"][j] if xg else None})
+                         "mean G (N m)": xg["mean_gravity"][j] if xg else None,
+                         "mean x3/b0 + mean G (N m)": (xg["mean_comp"][j] + xg["mean_gravity"][j]) if xg else None})
     write_table(diag, list(diag[0]), out / "adrc_bias_diagnostic.md", out / "adrc_bias_diagnostic.csv",
                 title="NNMPC-ADRC without disturbance: is the ESO compensating gravity the network already predicts?",
                 notes=("x3/b0: the ESO's total-disturbance estimate in torque units (the compensation u = tau0 - x3/b0); "
-                       "G: the gravity torque of the model along the run; corr near 1 with mean x3/b0 near -mean G "
-                       "means the ESO cancels gravity, which the network (trained on the plant with gravity) also "
-                       "compensates through tau0: a double compensation. 'Gravity left to the network' removes -b0 G(y) "
-                       "from x3 before compensating."))
+                       "G: the gravity torque of the model along the run (nearly constant on the circle, so a "
+                       "correlation would say nothing: the means are the evidence). mean x3/b0 = -mean G means the ESO "
+                       "cancels gravity, which the network (trained on the plant with gravity) also compensates through "
+                       "tau0: a double compensation. 'Gravity left to the network' removes -b0 G(y) from x3 before "
+                       "compensating."))
     ip = done["adrc/step/model/ipopt"]
     t42 = {(r["group"], r["row"]): r["values"] for r in load_tables()["4.2"].rows}
     rows = []

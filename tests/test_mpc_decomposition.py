@@ -103,3 +103,22 @@ def test_per_joint_metaheuristic_draws_are_deterministic():
     a = [MetaheuristicSolver("aoa", seed=4, compiled=False).solve(pr, p).x for pr in probs]
     b = [MetaheuristicSolver("aoa", seed=4, compiled=False).solve(pr, p).x for pr in probs]
     assert all(np.array_equal(x, y) for x, y in zip(a, b))
+
+
+def test_guarded_and_unguarded_cost_graphs_agree_and_the_guarded_gradient_is_finite_when_saturated():
+    """The compiled AOA evaluates the unguarded graph, IPOPT the guarded one: same values; a
+    neuron driven far into saturation (z << -709) gives NaN derivatives only without the guard."""
+    import casadi as ca
+
+    pred = random_predictor(5)
+    prob = MPCProblem(pred, MPCSettings(), u_min=-LIM, u_max=LIM)
+    rng = np.random.default_rng(3)
+    p = prob.pack(rng.normal(size=(2, 2, 2)), rng.normal(size=(2, 2, 2)), rng.normal(size=(4, 2)))
+    X = rng.uniform(-7, 7, (2, 5, 2))
+    fg, fu = prob.cost_function(), prob.cost_function(guarded=False)
+    same = all(abs(float(fg(X[m, k], p[m])) - float(fu(X[m, k], p[m]))) <= 1e-12 * max(1.0, abs(float(fg(X[m, k], p[m]))))
+               for m in range(2) for k in range(5))
+    x = ca.SX.sym("x", 2)
+    big = np.array([1e5, -1e5])  # far outside the torque box: saturates neurons
+    grads = [np.asarray(ca.Function("g", [x], [ca.gradient(f(x, p[0]), x)])(big)) for f in (fg, fu)]
+    assert same and np.all(np.isfinite(grads[0])) and not np.all(np.isfinite(grads[1]))

@@ -60,39 +60,55 @@ def logged_problem(directory):
         return prob, z["p"][:200]
 
 
-def run_mpc_bench(markdown=False, batch=1000, repeats=200, problems_dir="results/chapter2_quick"):
+def run_mpc_bench(markdown=False, batch=1000, repeats=200, problems_dir="results/chapter2_quick",
+                  decomposition="coupled"):
+    """``decomposition="per-joint"``: every sample is the two D = 1 problems of the per-joint reading
+    (same parameters p), and the times are per sample (both problems)."""
+    from dataclasses import replace
+
+    from symctl.control.mpc_problem import MPCProblem
     from symctl.control.mpc_solvers import GradientSolver, MetaheuristicSolver
 
     logged = logged_problem(problems_dir) if problems_dir else None
     prob, P = logged if logged is not None else bench_problem()
     source = f"logged sinusoidal closed-loop problems of {problems_dir}" if logged is not None else \
         "synthetic problems, random-weight networks"
+    if decomposition == "per-joint":
+        s = replace(prob.settings, decomposition="per-joint")
+        probs = [MPCProblem(prob.predictor, s, u_min=prob.u_min, u_max=prob.u_max, joint=j) for j in range(prob.n)]
+    else:
+        probs = [prob]
     rows = []
     for m in ("aoa", "pso", "tlbo"):
         sol = MetaheuristicSolver(m, population=8, iterations=10, seed=0)
-        sol.solve(prob, P[:1])  # warm-up
+        for pr in probs:
+            sol.solve(pr, P[:1])  # warm-up (and compile)
         t0 = time.perf_counter()
         for k in range(repeats):
-            sol.solve(prob, P[k % len(P)][None])
+            for pr in probs:
+                sol.solve(pr, P[k % len(P)][None])
         single = (time.perf_counter() - t0) / repeats
         pb = np.repeat(P[:1], batch, axis=0)
         t0 = time.perf_counter()
-        sol.solve(prob, pb)
+        for pr in probs:
+            sol.solve(pr, pb)
         batched = (time.perf_counter() - t0) / batch
         rows.append([f"NNMPC-{m.upper()}", f"{single * 1e3:.3f}", f"{batched * 1e3:.4f}"])
     for kind, warm in (("ipopt", False), ("ipopt", True), ("sqp", True)):
         sol = GradientSolver(kind)
-        sol.solve(prob, P[:1])
-        x = None
+        for pr in probs:
+            sol.solve(pr, P[:1])
+        xs = [None] * len(probs)
         t0 = time.perf_counter()
         for k in range(len(P)):
-            rep = sol.solve(prob, P[k][None], x if warm else None)
-            x = rep.x
+            for i, pr in enumerate(probs):
+                xs[i] = sol.solve(pr, P[k][None], xs[i] if warm else None).x
         el = (time.perf_counter() - t0) / len(P)
         rows.append([f"NNMPC-{kind.upper()} {'warm' if warm else 'cold'}", f"{el * 1e3:.3f}", "—"])
-    print(f"# symctl bench mpc: 2-DoF NNMPC (N2 = 4, Nu = 1, two 8-20-1 nets), P_s = 8, s_max = 10; "
-          f"{repeats} single solves, batch of {batch} runs; {source}")
+    print(f"# symctl bench mpc: 2-DoF NNMPC (N2 = 4, Nu = 1, two 8-20-1 nets), {decomposition} "
+          f"({len(probs)} problem(s) of D = {probs[0].D} per sample), P_s = 8, s_max = 10; "
+          f"{repeats} single samples, batch of {batch} runs; {source}")
     from .sim import _print
 
-    _print(["solver", "single-run (ms / solve)", f"batched over {batch} runs (ms / run-step)"], rows, markdown)
+    _print(["solver", "single-run (ms / sample)", f"batched over {batch} runs (ms / run-step)"], rows, markdown)
     return rows

@@ -99,3 +99,45 @@ def _print(head, lines, markdown):
         print("  ".join(f"{h:>22}" for h in head))
         for line in lines:
             print("  ".join(f"{c:>22}" for c in line))
+
+
+def run_plant_bench(robots=("planar2dof", "puma560"), batch=1000, repeats=200, markdown=False, seed=0):
+    """Plant step with ``substeps="auto"`` against one RK4 step (the baseline, same run): time per
+    run-step of a batch, and the error of one sample from seeded states against a 64-substep
+    reference (what the extra substeps buy)."""
+    from symctl.robots import load_robot
+    from symctl.sim import Plant
+
+    periods = {"planar2dof": 0.01, "puma560": 0.001, "mico4dof": 0.02, "scara3dof": 0.02}
+    rng = np.random.default_rng(seed)
+    lines = []
+    for name in robots:
+        robot = load_robot(name)
+        Ts = periods.get(name, 0.001)
+        n = robot.nq
+        lim = np.asarray(robot.position_limits, float)
+        lo, hi = np.where(np.isfinite(lim[:, 0]), lim[:, 0], -np.pi), np.where(np.isfinite(lim[:, 1]), lim[:, 1], np.pi)
+        q = lo + rng.random((batch, n)) * (hi - lo)
+        dq = rng.uniform(-1, 1, (batch, n))
+        u = rng.uniform(-0.3, 0.3, (batch, n)) * np.where(np.isfinite(robot.effort_limits), robot.effort_limits, 10.0)
+        p = np.tile(robot.nominal_parameters, (batch, 1))
+        ref = Plant(robot, Ts, substeps=64, backend="vm").step(q, dq, u, p)  # (generated C of 64 unrolled steps: minutes of gcc)
+        res = {}
+        for label, sub in (("1 substep", 1), ("auto", "auto")):
+            plant = Plant(robot, Ts, substeps=sub)
+            f = plant.batch(batch)
+            out = f(q, dq, u, p)  # compile / warm up
+            t0 = time.perf_counter()
+            for _ in range(repeats):
+                f(q, dq, u, p)
+            el = (time.perf_counter() - t0) / repeats / batch
+            err = max(float(np.max(np.abs(out[0] - ref[0]))), float(np.max(np.abs(out[1] - ref[1])) * Ts))
+            res[label] = (plant.substeps, el, err)
+        (s1, t1, e1), (sa, ta, ea) = res["1 substep"], res["auto"]
+        lines.append([name, f"{Ts:g}", str(sa), f"{t1 * 1e6:.3f}", f"{ta * 1e6:.3f}", f"{ta / t1:.2f}", f"{e1:.2e}",
+                      f"{ea:.2e}"])
+    print(f"# symctl bench plant: one sample of the RK4 plant, batch of {batch} seeded states, {repeats} calls; "
+          "error = max(|q - q_ref|, Ts |dq - dq_ref|) against 64 substeps")
+    _print(["robot", "Ts (s)", "auto substeps", "1 substep (us / run-step)", "auto (us / run-step)",
+            "time ratio auto / 1", "error, 1 substep", "error, auto"], lines, markdown)
+    return lines

@@ -9,7 +9,7 @@ Sub-commands::
     symctl export NAME --out DIR                  C code of all functions, compiled
     symctl check --N2 5 --Ns 2 --lambda 0.0018 --w0 30 50 --Ts 0.02   stability conditions
     symctl bench dynamics [--robots ...]          timing and graph-size benchmark
-    symctl bench sim | optim | mpc                batch simulation / optimizer overhead / NNMPC solves
+    symctl bench sim | plant | optim | mpc        batch simulation / plant substeps / optimizer overhead / NNMPC solves
 """
 
 from __future__ import annotations
@@ -217,10 +217,15 @@ def cmd_bench(args):
         from symctl.bench.sim import run_sim_bench
 
         run_sim_bench(tuple(args.batches), steps=args.steps, loop_runs=args.loop_runs, markdown=args.markdown)
+    elif args.bench == "plant":
+        from symctl.bench.sim import run_plant_bench
+
+        run_plant_bench(tuple(args.robots), batch=args.batch, markdown=args.markdown)
     elif args.bench == "mpc":
         from symctl.bench.mpc import run_mpc_bench
 
-        run_mpc_bench(markdown=args.markdown, batch=args.batch, problems_dir=args.problems)
+        run_mpc_bench(markdown=args.markdown, batch=args.batch, problems_dir=args.problems,
+                      decomposition=args.decomposition)
     else:
         from symctl.bench.sim import run_optim_bench
 
@@ -313,10 +318,17 @@ def build_parser() -> argparse.ArgumentParser:
     bo.add_argument("--repeats", type=int, default=200)
     bo.add_argument("--markdown", action="store_true")
     bo.set_defaults(func=cmd_bench)
+    bp = bsub.add_parser("plant", help="RK4 plant step: substeps='auto' vs one step (time and accuracy)")
+    bp.add_argument("--robots", nargs="+", default=["planar2dof", "puma560"])
+    bp.add_argument("--batch", type=int, default=1000)
+    bp.add_argument("--markdown", action="store_true")
+    bp.set_defaults(func=cmd_bench)
     bm = bsub.add_parser("mpc", help="NNMPC time per solve: metaheuristics, IPOPT, SQP")
     bm.add_argument("--batch", type=int, default=1000)
     bm.add_argument("--problems", default="results/chapter2_quick",
                     help="study directory with predictor.npz and logged problems ('' for synthetic)")
+    bm.add_argument("--decomposition", choices=["coupled", "per-joint"], default="coupled",
+                    help="the NNMPC reading: one D = 2 problem or two D = 1 problems per sample")
     bm.add_argument("--markdown", action="store_true")
     bm.set_defaults(func=cmd_bench)
     return p

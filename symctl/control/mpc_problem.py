@@ -131,7 +131,7 @@ class MPCProblem:
         self.sizes = {"u_hist": n * (self.nu + 1), "y_hist": n * (self.ny + 1), "ref": self.Nh * n,
                       "y_lo": s.N2 * n, "y_hi": s.N2 * n, "eta": s.N2 * n}
         self.n_p = sum(self.sizes.values())
-        self._cost_fn = None
+        self._cost_fns = {}
 
     # -- parameters -----------------------------------------------------------------------
     def pack(self, u_hist, y_hist, ref, y_lo=None, y_hi=None, eta=None) -> np.ndarray:
@@ -174,10 +174,15 @@ class MPCProblem:
         return lo, hi
 
     # -- CasADi cost ----------------------------------------------------------------------
-    def cost_function(self) -> ca.Function:
-        """J(x, p) as an SX CasADi Function (with its derivatives available to IPOPT)."""
-        if self._cost_fn is not None:
-            return self._cost_fn
+    def cost_function(self, guarded: bool = True) -> ca.Function:
+        """J(x, p) as an SX CasADi Function (with its derivatives available to IPOPT).
+
+        ``guarded=False``: the same expression without the clip of the sigmoid's argument
+        (:meth:`symctl.nn.MLP.casadi`; values equal to < 4.3e-18 per neuron), for solvers that
+        never differentiate (the compiled AOA)."""
+        self._cost_fns = getattr(self, "_cost_fns", {})
+        if guarded in self._cost_fns:
+            return self._cost_fns[guarded]
         s, n = self.settings, self.n
         x = ca.SX.sym("x", self.D)
         p = ca.SX.sym("p", self.n_p)
@@ -188,7 +193,7 @@ class MPCProblem:
             o += m
         uh = [parts["u_hist"][j * (self.nu + 1):(j + 1) * (self.nu + 1)] for j in range(n)]
         yh = [parts["y_hist"][j * (self.ny + 1):(j + 1) * (self.ny + 1)] for j in range(n)]
-        net = self.predictor.casadi_step("SX")
+        net = self.predictor.casadi_step("SX", guarded)
         u_prev = ca.vertcat(*[parts["u_hist"][j * (self.nu + 1)] for j in range(n)])
         U = [self._full_input(x[i * self.m:(i + 1) * self.m], u_prev) for i in range(s.Nu)]
         J = 0
@@ -222,8 +227,8 @@ class MPCProblem:
                 viol = ca.fmax(ca.fabs(du) - ca.DM(np.where(np.isfinite(self.du_max[jj]), self.du_max[jj], BIG)), 0)
                 J = J + s.rho * ca.sumsqr(viol)
             prev = U[i][jj]
-        self._cost_fn = ca.Function("nnmpc_cost", [x, p], [J], ["x", "p"], ["J"], {"cse": True})
-        return self._cost_fn
+        self._cost_fns[guarded] = ca.Function("nnmpc_cost", [x, p], [J], ["x", "p"], ["J"], {"cse": True})
+        return self._cost_fns[guarded]
 
     def _full_input(self, xi, u_prev):
         """The n-vector input of one move: the decided entries from xi, the others held at u(k-1)."""
@@ -261,7 +266,8 @@ class MPCProblem:
         uh = np.broadcast_to(uh[:, None], (M, P) + uh.shape[1:]).copy()
         yh = np.broadcast_to(yh[:, None], (M, P) + yh.shape[1:]).copy()
         U = self.full_inputs(X, p[:, None, :])
-        jj = self.joints
+        # basic slices (views, no copies in this hot loop): all joints, or the decided one
+        jj = slice(None) if self.joint is None else slice(self.joint, self.joint + 1)
         Qj, Rj, epsj = self.Q[jj], self.R[jj], self.eps[jj]
         J = np.zeros((M, P))
         lim = 1.0 - s.pp_margin

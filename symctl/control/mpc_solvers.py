@@ -71,7 +71,9 @@ class MetaheuristicSolver:
 
         key = (id(problem), B)
         if key not in self._native:
-            f = aoa_solve_function(problem.cost_function(), self.population, self.iterations, AOA(**self.options))
+            # derivative-free: the unguarded graph (same values, see MPCProblem.cost_function)
+            f = aoa_solve_function(problem.cost_function(guarded=False), self.population, self.iterations,
+                                   AOA(**self.options))
             self._native[key] = BatchFunction(f, B, "native", flags=("-O3",))
         return self._native[key]
 

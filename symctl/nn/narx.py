@@ -93,13 +93,20 @@ class MLP:
         h = 1.0 / (1.0 + np.exp(-(xn @ self.W1.T + self.b1)))
         return self.y_mean + self.y_std * (h @ self.W2.T + self.b2)
 
-    def casadi(self, chi):
-        """Symbolic forward pass (SX or MX column chi of size I)."""
+    def casadi(self, chi, guarded: bool = True):
+        """Symbolic forward pass (SX or MX column chi of size I).
+
+        ``guarded``: 1 / (1 + exp(-z)) differentiates to inf / inf = NaN once exp(-z) overflows (a
+        saturated neuron, z < -709), which poisons IPOPT's gradient and Hessian; the guarded graph
+        clips z to [-40, 40], which changes the value by < 4.3e-18 (exp(-40)) and keeps every
+        derivative finite.  Derivative-free users (the compiled AOA) take ``guarded=False``: libm's
+        fmin / fmax are calls, and the clip made the compiled solve 1.7x slower.
+        """
         xn = (chi - ca.DM(self.x_mean)) / ca.DM(self.x_std)
-        # sigmoid as 0.5 (1 + tanh(z / 2)): the same function, but its derivative stays finite for
-        # saturated neurons (1 / (1 + exp(-z)) differentiates to inf / inf = NaN once exp(-z) overflows,
-        # which poisons IPOPT's gradient and Hessian)
-        h = 0.5 * (1.0 + ca.tanh(0.5 * (ca.mtimes(ca.DM(self.W1), xn) + ca.DM(self.b1))))
+        z = ca.mtimes(ca.DM(self.W1), xn) + ca.DM(self.b1)
+        if guarded:
+            z = ca.fmin(ca.fmax(z, -40.0), 40.0)
+        h = 1.0 / (1.0 + ca.exp(-z))
         return ca.DM(self.y_mean) + ca.DM(self.y_std) * (ca.mtimes(ca.DM(self.W2), h) + ca.DM(self.b2))
 
     def arrays(self, prefix="") -> dict:
@@ -154,13 +161,14 @@ class NARXPredictor:
             out[..., list(net.outputs)] = net(chi)
         return out
 
-    def casadi_step(self, kind: str = "SX") -> ca.Function:
-        """CasADi ``step(chi) -> y_next``, the graph IPOPT differentiates."""
+    def casadi_step(self, kind: str = "SX", guarded: bool = True) -> ca.Function:
+        """CasADi ``step(chi) -> y_next``, the graph IPOPT differentiates (``guarded``: see
+        :meth:`MLP.casadi`)."""
         S = ca.SX if kind == "SX" else ca.MX
         chi = S.sym("chi", self.regressor_size)
         y = S.zeros(self.n, 1)
         for net in self.nets:
-            out = net.casadi(chi)
+            out = net.casadi(chi, guarded)
             for r, o in enumerate(net.outputs):
                 y[o] = out[r]
         return ca.Function("narx_step", [chi], [y], ["chi"], ["y_next"])
