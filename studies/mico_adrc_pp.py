@@ -307,6 +307,9 @@ def main(argv=None):
     for sc in ("none", "step"):  # joint-2 bias: the ESO's gravity part left to the network
         jobs.append((f"adrc/{sc}/model/no-gravity", job, dict(out=str(out), preset=args.preset, kind="ADRC", scenario=sc,
                                                               b0_name="model", exclude_gravity=True)))
+    jobs.append(("adrc/step/model/ipopt/no-gravity", job, dict(out=str(out), preset=args.preset, kind="ADRC",
+                                                               scenario="step", b0_name="model", solver="ipopt",
+                                                               exclude_gravity=True)))
     jobs.append(("adrc/step/model/kalman", job, dict(out=str(out), preset=args.preset, kind="ADRC", scenario="step",
                                                      b0_name="model", observer="kalman")))
     done = run_jobs(jobs, out / "results.jsonl", max_workers=args.workers, recompute=args.recompute)
@@ -339,7 +342,8 @@ def main(argv=None):
                        ("adrc/step/model/no-gravity", "NNMPC-ADRC (model b0, gravity left to the network)"),
                        ("adrc/step/model/kalman", "NNMPC-ADRC (model b0, Kalman observer)"),
                        ("adrc/step/model/tuned", "NNMPC-ADRC (model b0, tuned w0)"),
-                       ("adrc/step/model/ipopt", "NNMPC-ADRC (model b0, IPOPT)")):
+                       ("adrc/step/model/ipopt", "NNMPC-ADRC (model b0, IPOPT)"),
+                       ("adrc/step/model/ipopt/no-gravity", "NNMPC-ADRC (model b0, IPOPT, gravity left to the network)")):
         e = done[key]
         for j in range(3):
             rows.append({"disturbance": key.split("/")[1], "controller": label, "joint": f"q{j + 1}", "MAE (ours)": e["mae"][j],

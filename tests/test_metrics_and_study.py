@@ -91,7 +91,7 @@ def test_study_smoke(tmp_path, script, table, monkeypatch):
     monkeypatch.setattr(sys, "argv", [script, "--out", str(tmp_path), *flag])
     runpy.run_path(str(STUDIES / script), run_name="__main__")
     rows = [json.loads(x) for x in (tmp_path / "results.jsonl").read_text().splitlines()]
-    expected = {"planar_pid_ctc.py": 12, "puma_fctc.py": 12, "chapter2_nnmpc.py": 39, "mico_adrc_pp.py": 27}[script]
+    expected = {"planar_pid_ctc.py": 12, "puma_fctc.py": 12, "chapter2_nnmpc.py": 39, "mico_adrc_pp.py": 28}[script]
     assert (tmp_path / table).is_file() and len(rows) == expected and all("key" in r for r in rows)
 
 
