@@ -148,20 +148,21 @@ def gains_of(label, tuned=None):
 
 
 def fmt_gains(g, bounds=None):
-    """'kp = [..], ...'; with ``bounds`` (PID_BOUNDS) a gain within 0.1 % of a search bound is
-    marked '(at bound)': the optimum may lie beyond the box."""
+    """'kp = [..], ...'; with ``bounds`` (PID_BOUNDS, per-joint kp, ki, kd) a gain within 0.1 % of a
+    search bound is marked '(at bound)': the optimum may lie beyond the box."""
     if g is None:
         return "—"
+    lo, hi = (np.asarray(b, float) for b in bounds) if bounds else (None, None)
     out = []
-    for i, k in enumerate(("kp", "ki", "kd")) if bounds else ():
-        v = np.asarray(g[k], float)
-        lo, hi = np.asarray(bounds[0][2 * i:2 * i + 2], float), np.asarray(bounds[1][2 * i:2 * i + 2], float)
-        tol = 1e-3 * (hi - lo)
-        mark = [j + 1 for j in range(len(v)) if v[j] <= lo[j] + tol[j] or v[j] >= hi[j] - tol[j]]
-        out.append(f"{k} = {np.round(v, 3).tolist()}" + (f" (joint {mark} at bound)" if mark else ""))
-    if bounds:
-        return ", ".join(out)
-    return ", ".join(f"{k} = {np.round(np.asarray(v, float), 3).tolist()}" for k, v in g.items() if k in ("kp", "ki", "kd", "kv"))
+    for i, k in enumerate(k for k in ("kp", "ki", "kd", "kv") if k in g):
+        v = np.atleast_1d(np.asarray(g[k], float))
+        text = f"{k} = {np.round(v, 3).tolist() if v.size > 1 else round(float(v[0]), 3)}"
+        if bounds:
+            l, h = lo[2 * i:2 * i + 2], hi[2 * i:2 * i + 2]
+            mark = [j + 1 for j in range(v.size) if v[j] <= l[j] + 1e-3 * (h[j] - l[j]) or v[j] >= h[j] - 1e-3 * (h[j] - l[j])]
+            text += f" (joint {mark} at bound)" if mark else ""
+        out.append(text)
+    return ", ".join(out)
 
 
 def main(argv=None):

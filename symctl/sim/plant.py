@@ -25,7 +25,7 @@ def stiffest_mode(robot, states: int = 16, seed: int = 0) -> float:
     """Largest |eigenvalue| (1/s) of the linearised plant d(q, dq)/dt over q = 0 and ``states``
     seeded states inside the position limits (±pi where unlimited), at rest and with velocities
     up to 1 rad/s; friction included (Coulomb adds no linear term)."""
-    from symctl.stability.sampled_pid import linearize_at
+    from symctl.symbolic.linearize import linearize_at
 
     cache = robot.__dict__.setdefault("_stiffest_mode_cache", {})  # one estimate per robot object
     if (states, seed) in cache:

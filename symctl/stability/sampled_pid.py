@@ -28,9 +28,8 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
-from scipy.linalg import expm
 
-from symctl.errors import InputError, ShapeError
+from symctl.errors import InputError
 
 __all__ = ["SampledLoopReport", "SampledPIDReport", "linearize_at", "zoh", "check_sampled_pid", "check_sampled_ctc",
            "max_stable_ts"]
@@ -95,42 +94,7 @@ class SampledLoopReport:
         return "\n".join(lines)
 
 
-def _vector(name, value, n):
-    a = np.asarray(value, dtype=float)
-    if a.ndim > 1 or (a.ndim == 1 and a.shape[0] not in (1, n)):
-        raise ShapeError(name, a.shape, f"a scalar or ({n},)")
-    a = np.broadcast_to(a, (n,)).astype(float)
-    if not np.all(np.isfinite(a)):
-        raise InputError(name, value, "finite values")
-    return a
-
-
-def linearize_at(robot, q=None, dq=None):
-    """Continuous (A, B, tau0) of ``x = (q, dq)`` at (q, dq), friction included (see module doc)."""
-    n = robot.nq
-    q0 = np.zeros(n) if q is None else _vector("q", q, n)
-    dq0 = np.zeros(n) if dq is None else _vector("dq", dq, n)
-    qs, dqs, taus = ca.SX.sym("q", n), ca.SX.sym("dq", n), ca.SX.sym("tau", n)
-    fr = robot.friction(dqs)
-    ddq = robot.forward_dynamics(qs, dqs, taus - fr)
-    jac = ca.Function("lin", [qs, dqs, taus], [ca.jacobian(ddq, ca.vertcat(qs, dqs)), ca.jacobian(ddq, taus)])
-    tau0 = np.asarray(robot.nle(q0, dq0)).ravel() + np.asarray(robot.friction(dq0)).ravel()
-    Jx, Ju = (np.asarray(v) for v in jac(q0, dq0, tau0))
-    A = np.zeros((2 * n, 2 * n))
-    A[:n, n:] = np.eye(n)
-    A[n:] = Jx
-    B = np.zeros((2 * n, n))
-    B[n:] = Ju
-    return A, B, tau0
-
-
-def zoh(A, B, Ts):
-    """Exact zero-order-hold discretisation: expm([[A, B], [0, 0]] Ts) = [[Ad, Bd], [0, I]]."""
-    nx, nu = B.shape
-    Maug = np.zeros((nx + nu, nx + nu))
-    Maug[:nx, :nx], Maug[:nx, nx:] = A, B
-    E = expm(Maug * Ts)
-    return E[:nx, :nx], E[:nx, nx:]
+from symctl.symbolic.linearize import _vector, linearize_at, zoh  # noqa: E402  (re-exported)
 
 
 def check_sampled_pid(robot, kp, ki, kd, Ts, q=None, dq=None) -> SampledPIDReport:
