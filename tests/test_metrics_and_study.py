@@ -112,3 +112,14 @@ def test_chapter2_smoke_runs_both_decomposition_readings_side_by_side(tmp_path, 
             and "NNMPC-AOA [per-joint]" in table and "NNMPC-AOA [coupled]" in table
             and "**UNSTABLE**" in table and "- preset: `smoke`" in report and "casadi" in report
             and "all 26 jobs computed" in report and "26 of 26 jobs reused" in again)
+
+
+def test_puma_smoke_runs_the_wide_bounds_reading_and_flags_gains_at_bounds(tmp_path, monkeypatch):
+    argv = ["puma_fctc.py", "--out", str(tmp_path), "--quick", "--bounds", "wide", "--budget", "4", "2"]
+    monkeypatch.setattr(sys, "argv", argv)
+    runpy.run_path(str(STUDIES / "puma_fctc.py"), run_name="__main__")
+    rows = {json.loads(x)["key"]: json.loads(x) for x in (tmp_path / "results.jsonl").read_text().splitlines()}
+    t = rows["tune/spiral/FCTC@wide-4x2"]
+    assert (t["bounds"] == "wide" and t["upper"] == [5000, 1000, 1000, 10000, 250] and t["budget"] == [4, 2]
+            and "| wide | 4x2 |" in (tmp_path / "table_4_6_4_7.md").read_text()
+            and "wide bounds:" in (tmp_path / "REPORT.md").read_text())
