@@ -14,7 +14,7 @@ $(VENV)/.installed: pyproject.toml constraints.txt
 	$(BIN)/pip install --quiet -c constraints.txt -e ".[test]"
 	touch $@
 
-report: $(VENV)/.installed   ## main job: model verification + quick Chapter 2 NNMPC study (~2 min)
+report: $(VENV)/.installed   ## main job: model verification + quick Chapter 2 NNMPC study (~2.5 min)
 	$(BIN)/symctl report
 	$(BIN)/python studies/chapter2_nnmpc.py --preset quick --out results/chapter2_quick
 
