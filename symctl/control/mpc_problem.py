@@ -180,7 +180,6 @@ class MPCProblem:
         ``guarded=False``: the same expression without the clip of the sigmoid's argument
         (:meth:`symctl.nn.MLP.casadi`; values equal to < 4.3e-18 per neuron), for solvers that
         never differentiate (the compiled AOA)."""
-        self._cost_fns = getattr(self, "_cost_fns", {})
         if guarded in self._cost_fns:
             return self._cost_fns[guarded]
         s, n = self.settings, self.n
