@@ -64,6 +64,16 @@ def test_run_jobs_writes_incrementally_and_resumes(tmp_path):
         and [done[k]["reused"] for k in ("j0", "j1", "j2")] == [True, True, False]
 
 
+def test_a_torn_last_line_is_cut_before_appending(tmp_path):
+    path = tmp_path / "r.jsonl"
+    with ThreadPoolExecutor(1) as ex:
+        run_jobs([("a", _job, {"x": 1})], path, executor=ex, progress=False)
+        path.write_text(path.read_text() + '{"key": "b", "y"')  # crash mid-write
+        run_jobs([("a", _job, {"x": 1}), ("c", _job, {"x": 3})], path, executor=ex, progress=False)
+    lines = path.read_text().splitlines()
+    assert [json.loads(x)["key"] for x in lines] == ["a", "c"]
+
+
 def test_run_jobs_never_reuses_a_record_of_another_configuration(tmp_path):
     from symctl.study.runner import load_results
 

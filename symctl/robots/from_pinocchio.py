@@ -19,25 +19,35 @@ __all__ = ["tree_from_pinocchio", "pin_inertia", "to_pin_q"]
 _AXES = {"X": np.array([1.0, 0, 0]), "Y": np.array([0, 1.0, 0]), "Z": np.array([0, 0, 1.0])}
 
 
-def _joint_kind(jmodel, name: str):
-    """Return (kind, axis, continuous) for a Pinocchio joint model, or raise."""
+def _joint_kind(jmodel, name: str, model=None):
+    """Return (kind, axis, continuous) for a Pinocchio 1-DoF joint model, or raise.
+
+    One mechanism for every variant (revolute / prismatic / unbounded, aligned / unaligned): the
+    kind and the axis come from the joint's motion subspace S = [v; w] (6 x 1) evaluated at the
+    neutral configuration (revolute: v = 0, axis = w; prismatic: w = 0, axis = v), "continuous"
+    from nq = 2 (Pinocchio's unbounded joints store cos / sin).  (The Python bindings of some
+    variants, e.g. JointModelRevoluteUnboundedUnaligned, expose no ``axis``.)
+    """
     short = jmodel.shortname()
-    if short in ("JointModelRX", "JointModelRY", "JointModelRZ"):
-        return "revolute", _AXES[short[-1]].copy(), False
-    if short in ("JointModelRUBX", "JointModelRUBY", "JointModelRUBZ"):
-        return "revolute", _AXES[short[-1]].copy(), True
-    if short in ("JointModelPX", "JointModelPY", "JointModelPZ"):
-        return "prismatic", _AXES[short[-1]].copy(), False
-    if short == "JointModelRevoluteUnaligned":
-        return "revolute", np.array(jmodel.extract().axis, dtype=float), False
-    if short == "JointModelRevoluteUnboundedUnaligned":
-        return "revolute", np.array(jmodel.extract().axis, dtype=float), True
-    if short == "JointModelPrismaticUnaligned":
-        return "prismatic", np.array(jmodel.extract().axis, dtype=float), False
-    raise UnsupportedJointError(
+    unsupported = UnsupportedJointError(
         f"joint '{name}': Pinocchio joint model {short} is not supported, expected a "
-        "revolute, continuous or prismatic joint"
-    )
+        "revolute, continuous or prismatic joint")
+    if jmodel.nv != 1 or jmodel.nq not in (1, 2):
+        raise unsupported
+    data = jmodel.createData()
+    nq_total = (model.nq if model is not None else jmodel.idx_q + jmodel.nq)
+    q = np.zeros(nq_total)
+    if jmodel.nq == 2:
+        q[jmodel.idx_q] = 1.0  # (cos 0, sin 0)
+    jmodel.calc(data, q)
+    S = np.asarray(data.S, dtype=float).reshape(6)
+    v, w = S[:3], S[3:]
+    nv_, nw_ = np.linalg.norm(v), np.linalg.norm(w)
+    if nw_ > 1e-12 and nv_ <= 1e-12 * nw_:
+        return "revolute", w / nw_, jmodel.nq == 2
+    if nv_ > 1e-12 and nw_ <= 1e-12 * nv_ and jmodel.nq == 1:
+        return "prismatic", v / nv_, False
+    raise unsupported
 
 
 def pin_inertia(b: BodyInertia) -> "pin.Inertia":
@@ -65,7 +75,7 @@ def tree_from_pinocchio(model: "pin.Model", name: str) -> KinematicTree:
     for jid in range(1, model.njoints):
         jm = model.joints[jid]
         jname = model.names[jid]
-        kind, axis, continuous = _joint_kind(jm, jname)
+        kind, axis, continuous = _joint_kind(jm, jname, model)
         if jm.idx_v != jid - 1:
             raise UnsupportedJointError(
                 f"joint '{jname}': velocity index {jm.idx_v} != {jid - 1}; expected one DoF per joint"

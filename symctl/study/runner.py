@@ -54,6 +54,17 @@ def load_results(path) -> dict:
     return out
 
 
+def _repair_torn_tail(path: Path) -> None:
+    """Cut a last line that a crash left without its newline, so the next record is not glued onto
+    it (the torn record was never complete: its job is simply run again)."""
+    if not path.is_file():
+        return
+    data = path.read_bytes()
+    if data and not data.endswith(b"\n"):
+        with path.open("r+b") as fh:
+            fh.truncate(data.rfind(b"\n") + 1)
+
+
 def run_jobs(jobs, results_path, executor: Executor | None = None, max_workers: int | None = None,
              progress: bool = True, recompute: bool = False) -> dict:
     """Run the jobs not yet in ``results_path`` with the same configuration; returns the records
@@ -84,6 +95,7 @@ def run_jobs(jobs, results_path, executor: Executor | None = None, max_workers: 
         from tqdm import tqdm
 
         bar = tqdm(total=len(todo), desc=f"jobs ({len(done)} already done)", unit="job")
+    _repair_torn_tail(path)
     try:
         futures = {ex.submit(fn, **kw): k for k, fn, kw in todo}
         with path.open("a") as fh:
