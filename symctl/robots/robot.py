@@ -190,6 +190,16 @@ class Robot:
         return to_pin_q(self.pin_model, q)
 
 
+def _scalar(field, value, expected) -> float:
+    """A real number from a user value (bool, strings and complex refused) or InputError."""
+    if isinstance(value, (bool, str, bytes, complex)):
+        raise InputError(field, value, expected)
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise InputError(field, value, expected) from None
+
+
 def load_robot(name_or_path, *, payload=None, armature=None, gravity=None, ee_frame=None) -> Robot:
     """Load a robot and build its symbolic dynamics.
 
@@ -246,7 +256,7 @@ def load_robot(name_or_path, *, payload=None, armature=None, gravity=None, ee_fr
         m0, point, unit, body = 0.0, np.array(fr.placement.translation), np.zeros((3, 3)), int(fr.parentJoint)
     if body == 0:
         raise InputError("payload frame", payload_link or ee, "a frame attached to a moving joint")
-    mass = m0 if payload is None else payload
+    mass = m0 if payload is None else _scalar("payload", payload, "a non-negative mass in kg")
     if not np.isfinite(mass) or mass < 0:
         raise InputError("payload", payload, "a non-negative mass in kg")
 
@@ -264,9 +274,12 @@ def load_robot(name_or_path, *, payload=None, armature=None, gravity=None, ee_fr
     if gravity is None:
         g = np.array([0.0, 0.0, -9.81])
     elif np.ndim(gravity) == 0:
-        g = np.array([0.0, 0.0, -float(gravity)])
+        g = np.array([0.0, 0.0, -_scalar("gravity", gravity, "a scalar g or a 3-vector in m/s^2")])
     else:
-        g = np.asarray(gravity, dtype=float).reshape(-1)
+        try:
+            g = np.asarray(gravity, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise InputError("gravity", gravity, "a scalar g or a 3-vector in m/s^2") from None
         if g.size != 3:
             raise InputError("gravity", gravity, "a scalar g or a 3-vector in m/s^2")
     if not np.all(np.isfinite(g)):

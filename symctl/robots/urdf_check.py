@@ -39,6 +39,36 @@ def _floats(text: str | None, n: int, where: str) -> np.ndarray:
     return vals
 
 
+def _attr(el, key, where):
+    """A finite float attribute of an element, or None when absent."""
+    text = el.get(key)
+    if text is None:
+        return None
+    return float(_floats(text, 1, f"{where} {key}")[0])
+
+
+def _check_joint_numbers(joint, name: str, jtype: str) -> None:
+    """<limit> and <dynamics> of a movable joint: lower <= upper, effort and velocity >= 0,
+    damping and friction >= 0 (a negative damping makes a silently energy-injecting model)."""
+    lim = joint.find("limit")
+    if lim is not None:
+        where = f"joint '{name}' <limit>"
+        lo, hi = _attr(lim, "lower", where), _attr(lim, "upper", where)
+        if jtype != "continuous" and lo is not None and hi is not None and lo > hi:
+            raise URDFError(f"{where}: lower = {lo} > upper = {hi}, expected lower <= upper")
+        for key in ("effort", "velocity"):
+            v = _attr(lim, key, where)
+            if v is not None and v < 0:
+                raise URDFError(f"{where}: {key} = {v}, expected a non-negative limit")
+    dyn = joint.find("dynamics")
+    if dyn is not None:
+        where = f"joint '{name}' <dynamics>"
+        for key in ("damping", "friction"):
+            v = _attr(dyn, key, where)
+            if v is not None and v < 0:
+                raise URDFError(f"{where}: {key} = {v}, expected a non-negative coefficient")
+
+
 def check_inertial(link_name: str, mass: float, inertia: np.ndarray) -> None:
     """Raise :class:`InertiaError` unless (mass, inertia about the CoM) is physical.
 
@@ -114,6 +144,7 @@ def check_urdf(path: str | Path) -> ET.Element:
             )
         if jtype != "fixed":
             movable += 1
+            _check_joint_numbers(joint, name, jtype)
             axis = joint.find("axis")
             if axis is not None:
                 v = _floats(axis.get("xyz"), 3, f"joint '{name}' <axis xyz>")
