@@ -73,10 +73,11 @@ class NARXDataset:
     meta: dict = field(default_factory=dict)
 
     def save(self, path) -> Path:
-        np.savez_compressed(path, **{k: getattr(self, k) for k in ("train_u", "train_y", "val_u", "val_y",
-                                                                   "test_u", "test_y")},
-                            Ts=self.Ts, meta=np.array(json.dumps(self.meta)))
-        return Path(path)
+        from symctl.fileio import save_npz_atomic
+
+        return save_npz_atomic(path, True, **{k: getattr(self, k) for k in ("train_u", "train_y", "val_u", "val_y",
+                                                                            "test_u", "test_y")},
+                               Ts=self.Ts, meta=np.array(json.dumps(self.meta)))
 
     @classmethod
     def load(cls, path) -> "NARXDataset":

@@ -199,8 +199,9 @@ class NARXPredictor:
             arrays[f"net{k}_outputs"] = np.array(net.outputs, dtype=np.int64)
         meta = {"format": "symctl-narx-1", "n": self.n, "n_u": self.n_u, "n_y": self.n_y, "Ts": self.Ts,
                 "n_nets": len(self.nets), "meta": self.meta, "net_meta": [net.meta for net in self.nets]}
-        np.savez(path, **arrays, meta=np.array(json.dumps(meta)))
-        return path
+        from symctl.fileio import save_npz_atomic
+
+        return save_npz_atomic(path, False, **arrays, meta=np.array(json.dumps(meta)))
 
     @classmethod
     def load(cls, path) -> "NARXPredictor":

@@ -59,8 +59,9 @@ class SimResult:
     def save(self, path) -> Path:
         path = Path(path)
         arrays = {k: getattr(self, k) for k in _ARRAYS if getattr(self, k) is not None}
-        np.savez_compressed(path, **arrays, meta=np.array(json.dumps(self.meta, default=_jsonable)))
-        return path if path.suffix == ".npz" else path.with_suffix(path.suffix + ".npz")
+        from symctl.fileio import save_npz_atomic
+
+        return save_npz_atomic(path, True, **arrays, meta=np.array(json.dumps(self.meta, default=_jsonable)))
 
     @classmethod
     def load(cls, path) -> "SimResult":
