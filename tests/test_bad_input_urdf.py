@@ -41,3 +41,10 @@ def test_negative_damping_or_friction_name_the_joint(tmp_path, dynamics, field):
 def test_bad_load_arguments_are_input_errors(kw, field):
     with pytest.raises(errors.InputError, match=field):
         symctl.load_robot("planar2dof", **kw)
+
+
+def test_finite_inputs_that_overflow_inside_the_graph_raise_named_errors():
+    r = symctl.load_robot("planar2dof")
+    with pytest.raises(errors.NonFiniteError, match="rnea output"):
+        r.rnea([0.1, 0.2], [1e160, 1e160], [0.0, 0.0])
+    assert abs(float(r.rnea([0.1, 0.2], [0.0, 0.0], [0.0, 0.0])[0])) > 0  # a normal call still works

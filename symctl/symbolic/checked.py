@@ -2,7 +2,8 @@
 
 Symbolic arguments (SX / MX) pass straight through, so the functions compose into larger graphs
 exactly like plain CasADi functions; numeric arguments are checked for shape and finiteness and
-raise :mod:`symctl.errors` exceptions that name the input.  ``map``, ``jacobian``, code
+raise :mod:`symctl.errors` exceptions that name the input; a non-finite output from finite numeric
+inputs (an overflow inside the graph) raises ``NonFiniteError`` naming the function and output.  ``map``, ``jacobian``, code
 generation etc. are inherited unchanged.
 """
 
@@ -58,4 +59,15 @@ class CheckedFunction(ca.Function):
                 if key not in names:
                     raise ShapeError(f"{self.name()} keyword", key, f"one of {names}")
             kwargs = {k: self._check(names.index(k), v) for k, v in kwargs.items()}
-        return super().__call__(*args, **kwargs)
+        out = super().__call__(*args, **kwargs)
+        numeric = not any(isinstance(a, _SYMBOLIC) for a in (*args, *kwargs.values()))
+        if numeric:  # finite inputs (checked above) must give finite outputs
+            items = out.items() if isinstance(out, dict) else enumerate(out if isinstance(out, tuple) else (out,))
+            for key, val in items:
+                arr = np.asarray(val.full() if isinstance(val, ca.DM) else val, dtype=float)
+                if not np.all(np.isfinite(arr)):
+                    oname = key if isinstance(key, str) else self.name_out(key)
+                    raise NonFiniteError(
+                        f"{self.name()} output {oname}", "non-finite values from finite inputs",
+                        "finite outputs (an overflow inside the graph: inputs far outside the physical range?)")
+        return out
