@@ -38,7 +38,7 @@ HERE = Path(__file__).resolve().parent
 import sys  # noqa: E402
 
 sys.path.insert(0, str(HERE))
-from planar_pid_ctc import (LABEL_PSO, LABEL_PSO_STABLE, LABEL_T25, PID_BOUNDS, TABLE_2_5, fmt_gains,  # noqa: E402
+from planar_pid_ctc import (CTC_GAINS, LABEL_PSO, LABEL_PSO_STABLE, LABEL_T25, PID_BOUNDS, TABLE_2_5, fmt_gains,  # noqa: E402
                             references, stability, stability_mark, table_2_5_max_ts, tune_pid)
 
 PRESETS = {
@@ -119,7 +119,7 @@ def make_controller(name, robot, pred, eps=0.0, bounds=None, log=False, seed=0, 
         g = gains or TABLE_2_5
         return PID(2, g["kp"], g["ki"], g["kd"], 0.01, u_limit=lim)
     if name == "CTC":
-        return CTC(robot, 651.4, 59.7)
+        return CTC(robot, CTC_GAINS["kp"], CTC_GAINS["kv"])
     s = MPCSettings(N1=1, N2=4, Nu=1, R=4e-4, eps=eps, decomposition=decomposition)
     kw = {"population": 8, "iterations": 10, "seed": seed} if name.lower() in ("aoa", "pso", "tlbo") else {}
     return NNMPC(pred, s, name.lower(), u_min=-lim, u_max=lim, output_bounds=bounds, log=log, **kw)
@@ -161,7 +161,7 @@ def closed_loop_job(out, preset, ref_name, controller, runs, scenario=None, eps=
            "ms_per_step_batch": 1e3 * float(res.compute_time.mean())}
     if controller in ("PID", "CTC") and not comps and eps == 0:
         g = gains or TABLE_2_5
-        rec["stability"] = stability(robot, controller, g if controller == "PID" else {"kp": 651.4, "kv": 59.7}, ref)
+        rec["stability"] = stability(robot, controller, g if controller == "PID" else CTC_GAINS, ref)
     tag = (f"{ref_name}_{controller}_eps{eps}_m{payload}_{len(comps)}{suffix(decomposition).replace('@', '_')}"
            f"{tag_extra}")
     res_small = res

@@ -237,13 +237,7 @@ def job(out, preset, kind, scenario, b0_name=None, solver="aoa", lam=0.0018, q0=
         comp = est[:, 0, :, 2] / np.asarray(ctrl.observer.b0)  # (K-1, n) torque units
         G = np.stack([np.asarray(r.gravity(q)).ravel() if np.all(np.isfinite(q)) else np.full(r.nq, np.nan)
                       for q in res.q[0, :-1]])  # NaN after a divergence
-        ok = np.all(np.isfinite(comp), axis=1) & np.all(np.isfinite(G), axis=1)
-        corr, slope = [], []
-        for j in range(r.nq):
-            c, g = comp[ok, j], G[ok, j]
-            corr.append(float(np.corrcoef(c, -g)[0, 1]) if np.std(c) > 0 and np.std(g) > 0 else float("nan"))
-            slope.append(float(np.dot(c, -g) / np.dot(g, g)) if np.dot(g, g) > 0 else float("nan"))
-        rec["x3_vs_gravity"] = {"corr": corr, "slope": slope, "mean_comp": np.nanmean(comp, axis=0).tolist(),
+        rec["x3_vs_gravity"] = {"mean_comp": np.nanmean(comp, axis=0).tolist(),
                                 "mean_gravity": np.nanmean(G, axis=0).tolist()}
     if kind in ("PP", "NNMPC-PP-baseline") or q0 is not None:
         from symctl.metrics import settling_time

@@ -101,8 +101,10 @@ def table_2_5_max_ts(robot, ref):
     """Largest Ts (s) at which the Table 2.5 gains give a stable linearised loop at every point."""
     pts = operating_points(ref)
     g = TABLE_2_5
-    chk = lambda T: type("V", (), {"stable": all(check_sampled_pid(robot, g["kp"], g["ki"], g["kd"], T, q=q).stable  # noqa: E731
-                                                  for q in pts)})
+
+    def chk(T):
+        return all(check_sampled_pid(robot, g["kp"], g["ki"], g["kd"], T, q=q).stable for q in pts)
+
     return max_stable_ts(chk, np.round(np.arange(0.0005, 0.0201, 0.0005), 6))
 
 
@@ -256,8 +258,9 @@ def main(argv=None):
                                                   f"stable for {ts_note}: the growing 5 Hz oscillation of the figures"),
              ("Table 2.6 PID (PSO-tuned)", "the thesis tuned its PID by PSO on the RMSE; on our plant the same "
                                            "procedure gives a stable PID that tracks better than the thesis's"),
-             ("Table 2.6 CTC", "our CTC's model equals the plant; the thesis's CTC errors are 10-100x larger "
-                               "(unexplained by the text)"),
+             ("Table 2.6 CTC", "our CTC's model equals the plant; the thesis's CTC MAE is "
+                               + ", ".join(f"{r}: {THESIS[(r, 'CTC')][0] / done[f'{r}/CTC/{args.runs}/{args.noise}/{pop}x{its}']['mae']:.0f}x"
+                                           for r in references(args.quick)) + " ours (unexplained by the text)"),
              ("references", "ours are assumptions (Figures 2.6 / 2.7 are missing): orders of magnitude compare")]
     figs = [f"{r}_{kind}.png" for r in references(args.quick) for kind in ("joints", "torques")]
     header = report_header("2-DoF arm: PID and CTC (thesis Table 2.6 rows)", preset="quick" if args.quick else "default",

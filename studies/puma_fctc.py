@@ -227,7 +227,9 @@ def main(argv=None):
     diffs = [("Tables 4.6 / 4.7 ordering", "; ".join(
         f"{b} bounds: " + ", ".join(f"{k}: FCTC {gain_pct(b, k):+.1f} % vs CTC (fuzzy output gain Gu = {gu(b, k):.3g}"
                                     f"{', so the fuzzy term is off and FCTC is a CTC with other gains' if gu(b, k) == 0 else ''})"
-                                    for k in kinds) for b in better) + " (thesis: FCTC +10.7 % spiral, +31.8 % square)"),
+                                    for k in kinds) for b in better)
+        + " (thesis: " + ", ".join(f"FCTC {100 * (THESIS[(k, 'CTC')][0] - THESIS[(k, 'FCTC')][0]) / THESIS[(k, 'CTC')][0]:+.1f} % {k}"
+                                   for k in kinds) + ")"),
              ("Tables 4.6 / 4.7 magnitude", "our CTC / FCTC errors are 20-50x smaller than the thesis's (exact model up "
                                             "to +-10 % inertia, 1 kHz; the thesis's scenario is not stated)"),
              ("gains", "gains on a search bound are marked '(at bound)'")]

@@ -31,7 +31,7 @@ import numpy as np
 
 from symctl.errors import InputError
 
-__all__ = ["SampledLoopReport", "SampledPIDReport", "linearize_at", "zoh", "check_sampled_pid", "check_sampled_ctc",
+__all__ = ["SampledLoopReport", "linearize_at", "zoh", "check_sampled_pid", "check_sampled_ctc",
            "max_stable_ts"]
 
 
@@ -97,7 +97,18 @@ class SampledLoopReport:
 from symctl.symbolic.linearize import _vector, linearize_at, zoh  # noqa: E402  (re-exported)
 
 
-def check_sampled_pid(robot, kp, ki, kd, Ts, q=None, dq=None) -> SampledPIDReport:
+def _check_ts(Ts):
+    if not (isinstance(Ts, (int, float, np.floating)) and np.isfinite(Ts) and Ts > 0):
+        raise InputError("Ts", Ts, "a positive sampling time in seconds")
+
+
+def _poles(Acl):
+    """Closed-loop eigenvalues sorted by decreasing modulus (the first one decides stability)."""
+    poles = np.linalg.eigvals(Acl)
+    return poles[np.argsort(-np.abs(poles), kind="stable")]
+
+
+def check_sampled_pid(robot, kp, ki, kd, Ts, q=None, dq=None) -> SampledLoopReport:
     """Linearise, discretise (ZOH) and close the loop with :class:`symctl.control.PID`'s law.
 
     Parameters
@@ -108,8 +119,7 @@ def check_sampled_pid(robot, kp, ki, kd, Ts, q=None, dq=None) -> SampledPIDRepor
     q, dq : operating point (default 0, at rest; tau0 = G(q))
     """
     n = robot.nq
-    if not (isinstance(Ts, (int, float, np.floating)) and np.isfinite(Ts) and Ts > 0):
-        raise InputError("Ts", Ts, "a positive sampling time in seconds")
+    _check_ts(Ts)
     kp, ki, kd = (_vector(nm, g, n) for nm, g in (("kp", kp), ("ki", ki), ("kd", kd)))
     A, B, tau0 = linearize_at(robot, q, dq)
     q0 = np.zeros(n) if q is None else _vector("q", q, n)
@@ -133,8 +143,7 @@ def check_sampled_pid(robot, kp, ki, kd, Ts, q=None, dq=None) -> SampledPIDRepor
     Acl[si, sx] = -Ts * C[ji]
     Acl[si, si] = np.eye(ni)
     Acl[sd, sx] = -C[jd]
-    poles = np.linalg.eigvals(Acl)
-    poles = poles[np.argsort(-np.abs(poles), kind="stable")]
+    poles = _poles(Acl)
     notes = ["linearised at tau0 = nle(q0, dq0) + F(dq0) = " + str(np.round(tau0, 6).tolist()) + " N m (gravity linearised)",
              "viscous friction (URDF damping) enters A; Coulomb friction adds no linear damping (d sign/d dq = 0 "
              "away from 0, undefined at 0) and is ignored by this small-signal check",
@@ -149,8 +158,6 @@ def check_sampled_pid(robot, kp, ki, kd, Ts, q=None, dq=None) -> SampledPIDRepor
                              poles, notes)
 
 
-SampledPIDReport = SampledLoopReport  # the name of the first version
-
 
 def check_sampled_ctc(robot, kp, kv, Ts, q=None, model=None, friction: bool = True) -> SampledLoopReport:
     """Computed torque (:class:`symctl.control.CTC` law, model = ``model`` or the plant) held over
@@ -159,8 +166,7 @@ def check_sampled_ctc(robot, kp, kv, Ts, q=None, model=None, friction: bool = Tr
     from symctl.control.ctc import ctc_law_function
 
     n = robot.nq
-    if not (isinstance(Ts, (int, float, np.floating)) and np.isfinite(Ts) and Ts > 0):
-        raise InputError("Ts", Ts, "a positive sampling time in seconds")
+    _check_ts(Ts)
     kp, kv = _vector("kp", kp, n), _vector("kv", kv, n)
     model = model or robot
     q0 = np.zeros(n) if q is None else _vector("q", q, n)
@@ -172,8 +178,7 @@ def check_sampled_ctc(robot, kp, kv, Ts, q=None, model=None, friction: bool = Tr
     Kx = np.asarray(ca.Function("K", [qs, dqs], [ca.jacobian(tau, ca.vertcat(qs, dqs))])(q0, np.zeros(n)))
     Ad, Bd = zoh(A, B, float(Ts))
     Acl = Ad + Bd @ Kx
-    poles = np.linalg.eigvals(Acl)
-    poles = poles[np.argsort(-np.abs(poles), kind="stable")]
+    poles = _poles(Acl)
     notes = ["CTC law of symctl.control.CTC, constant reference q0 (a regulation loop), torque held over Ts",
              "viscous friction enters A (and the law's compensation); Coulomb friction adds no linear damping"]
     return SampledLoopReport(robot.name, q0, np.zeros(n), float(Ts), "CTC", {"kp": kp, "kv": kv}, A, B, Ad, Bd, Acl,
@@ -181,11 +186,13 @@ def check_sampled_ctc(robot, kp, kv, Ts, q=None, model=None, friction: bool = Tr
 
 
 def max_stable_ts(check, Ts_grid) -> float:
-    """Largest Ts of an increasing grid up to which ``check(Ts).stable`` holds at every grid
-    point (0.0 if the first fails): the sampling period a design needs."""
+    """Largest Ts of an increasing grid up to which ``check(Ts)`` is stable at every grid point
+    (0.0 if the first fails): the sampling period a design needs.  ``check`` returns a report
+    (its ``.stable``) or a bool."""
     best = 0.0
     for Ts in np.asarray(Ts_grid, float):
-        if not check(float(Ts)).stable:
+        r = check(float(Ts))
+        if not (r.stable if hasattr(r, "stable") else bool(r)):
             break
         best = float(Ts)
     return best
