@@ -18,6 +18,11 @@ __all__ = [
     "InertiaError",
     "CompareSpecError",
     "CodegenError",
+    "FileFormatError",
+    "OptimizationError",
+    "SymctlWarning",
+    "InertiaWarning",
+    "URDFWarning",
 ]
 
 
@@ -69,3 +74,34 @@ class CompareSpecError(SymctlError, ValueError):
 
 class CodegenError(SymctlError, RuntimeError):
     """C code generation or compilation failed."""
+
+
+class FileFormatError(SymctlError, ValueError):
+    """A weight, data or result file is missing, malformed or holds invalid values.
+
+    The message names the file and what is wrong with it.
+    """
+
+    def __init__(self, path, problem: str):
+        self.path = str(path)
+        self.problem = problem
+        super().__init__(f"file '{path}': {problem}")
+
+    def __reduce__(self):
+        return (type(self), (self.path, self.problem))
+
+
+class OptimizationError(SymctlError, RuntimeError):
+    """An optimizer could not produce a usable result (e.g. the cost is NaN everywhere)."""
+
+
+class SymctlWarning(UserWarning):
+    """Base class of the warnings symctl emits on purpose."""
+
+
+class InertiaWarning(SymctlWarning):
+    """A link's inertia is not physical but was loaded as written (``inertia_check="warn"``)."""
+
+
+class URDFWarning(SymctlWarning):
+    """A URDF value was read with a documented interpretation (e.g. effort = 0 as unlimited)."""

@@ -54,20 +54,25 @@ def test_unsupported_joint_type_names_the_joint(tmp_path, jtype):
         symctl.load_robot(urdf(tmp_path, joint_type=jtype))
 
 
-@pytest.mark.parametrize("m", [-1.0, 0.0])
-def test_non_positive_mass_names_the_link(tmp_path, m):
-    with pytest.raises(errors.InertiaError, match="link 'arm'"):
-        symctl.load_robot(urdf(tmp_path, m=m))
+def test_negative_mass_names_the_link_under_every_inertia_check(tmp_path):
+    for mode in ("warn", "error", "off"):
+        with pytest.raises(errors.InertiaError, match="link 'arm'"):
+            symctl.load_robot(urdf(tmp_path, m=-1.0), inertia_check=mode)
+
+
+def test_zero_mass_with_inertia_names_the_link_under_error(tmp_path):
+    with pytest.raises(errors.InertiaError, match="link 'arm'.*inertia_check='warn'"):
+        symctl.load_robot(urdf(tmp_path, m=0.0), inertia_check="error")
 
 
 def test_indefinite_inertia_names_the_link(tmp_path):
     with pytest.raises(errors.InertiaError, match="link 'arm'.*positive semi-definite"):
-        symctl.load_robot(urdf(tmp_path, ixx=-0.1))
+        symctl.load_robot(urdf(tmp_path, ixx=-0.1), inertia_check="error")
 
 
 def test_inertia_violating_triangle_inequality(tmp_path):
     with pytest.raises(errors.InertiaError, match="triangle inequality"):
-        symctl.load_robot(urdf(tmp_path, ixx=0.01, iyy=0.01, izz=1.0))
+        symctl.load_robot(urdf(tmp_path, ixx=0.01, iyy=0.01, izz=1.0), inertia_check="error")
 
 
 def test_wrong_vector_length_names_the_input():

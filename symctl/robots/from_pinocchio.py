@@ -93,8 +93,9 @@ def tree_from_pinocchio(model: "pin.Model", name: str) -> KinematicTree:
                 continuous=continuous,
                 lower=-np.inf if continuous else float(model.lowerPositionLimit[iq]),
                 upper=np.inf if continuous else float(model.upperPositionLimit[iq]),
-                velocity_limit=float(model.velocityLimit[iv]),
-                effort_limit=float(model.effortLimit[iv]),
+                # 0 = "not given" in many URDFs (urdf_check warns): unlimited, not "clip to 0"
+                velocity_limit=float(model.velocityLimit[iv]) or np.inf,
+                effort_limit=float(model.effortLimit[iv]) or np.inf,
                 damping=float(model.damping[iv]),
                 friction=float(model.friction[iv]),
             )

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 import xml.etree.ElementTree as ET
 from functools import cached_property
 from pathlib import Path
@@ -9,13 +10,13 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from symctl.errors import InputError, URDFError
+from symctl.errors import InertiaError, InertiaWarning, InputError, URDFError
 from symctl.symbolic.functions import PayloadSpec, RobotFunctions
 
 from .from_pinocchio import pin_inertia, to_pin_q, tree_from_pinocchio
 from .registry import resolve
 from .tree import BodyInertia, KinematicTree
-from .urdf_check import check_urdf
+from .urdf_check import INERTIA_CHECKS, check_urdf, xml_link_masses
 
 __all__ = ["Robot", "load_robot"]
 
@@ -144,8 +145,16 @@ class Robot:
     def coriolis(self):
         return self._fns.coriolis()
 
+    singular_reason: str | None = None
+    """Why forward dynamics is refused (singular mass matrix found at load), else None."""
+
+    def _regular(self):
+        if self.singular_reason is not None:
+            raise InertiaError(self.singular_reason)
+
     @cached_property
     def forward_dynamics(self):
+        self._regular()
         return self._fns.forward_dynamics()
 
     @cached_property
@@ -173,21 +182,29 @@ class Robot:
     @cached_property
     def parametric(self):
         """Functions with a trailing parameter input ``p`` (``robot.parameter_names``)."""
-        f = self._fns
-
-        class _P:
-            mass_matrix = f.mass_matrix(True)
-            rnea = f.rnea(True)
-            gravity = f.gravity(True)
-            nle = f.nle(True)
-            coriolis = f.coriolis(True)
-            forward_dynamics = f.forward_dynamics(True)
-
-        return _P()
+        return _Parametric(self)
 
     def pin_q(self, q) -> np.ndarray:
         """Our q (one angle per DoF) as a Pinocchio configuration vector."""
         return to_pin_q(self.pin_model, q)
+
+
+class _Parametric:
+    """``robot.parametric.<function>``: the functions with a trailing parameter vector ``p``."""
+
+    def __init__(self, robot: Robot):
+        self._robot = robot
+
+    mass_matrix = cached_property(lambda self: self._robot._fns.mass_matrix(True))
+    rnea = cached_property(lambda self: self._robot._fns.rnea(True))
+    gravity = cached_property(lambda self: self._robot._fns.gravity(True))
+    nle = cached_property(lambda self: self._robot._fns.nle(True))
+    coriolis = cached_property(lambda self: self._robot._fns.coriolis(True))
+
+    @cached_property
+    def forward_dynamics(self):
+        self._robot._regular()
+        return self._robot._fns.forward_dynamics(True)
 
 
 def _scalar(field, value, expected) -> float:
@@ -200,7 +217,59 @@ def _scalar(field, value, expected) -> float:
         raise InputError(field, value, expected) from None
 
 
-def load_robot(name_or_path, *, payload=None, armature=None, gravity=None, ee_frame=None) -> Robot:
+def _cross_check_masses(root: ET.Element, model: "pin.Model", path) -> None:
+    """Per-body mass Pinocchio parsed == sum of the XML masses of the links welded to that body.
+
+    urdfdom silently drops an ``<inertial>`` it cannot read (it prints to stderr only); this
+    catches every such loss, whatever its cause, and names the links of the body at fault.
+    """
+    xml = xml_link_masses(root)
+    per_body: dict[int, list[str]] = {}
+    for fr in model.frames:
+        if fr.type == pin.FrameType.BODY and fr.parentJoint > 0 and fr.name in xml:
+            per_body.setdefault(int(fr.parentJoint), []).append(fr.name)
+    for jid in range(1, model.njoints):
+        links = per_body.get(jid, [])
+        want = sum(xml[ln] for ln in links)
+        got = float(model.inertias[jid].mass)
+        if abs(got - want) > 1e-9 * max(1.0, abs(want)):
+            raise URDFError(
+                f"URDF file '{path}': links {links} of joint '{model.names[jid]}' have a total "
+                f"<mass> of {want} kg in the XML but Pinocchio parsed {got} kg (urdfdom dropped an "
+                "<inertial> it could not read; see its stderr), expected the two to agree")
+
+
+def _singular_joints(model: "pin.Model", seed: int = 0) -> list[str] | None:
+    """Joints whose subtree has no inertia about their axis (M_jj = 0), or None if M is regular.
+
+    M (Pinocchio's CRBA, armature included) at two seeded configurations inside the position
+    limits; ``[]`` when M is singular but no diagonal entry vanishes.
+    """
+    rng = np.random.default_rng(seed)
+    lo, hi = np.full(model.nv, -np.pi), np.full(model.nv, np.pi)
+    for jm in model.joints[1:]:
+        if jm.nq == 1:  # bounded joint: sample inside its limits where they are finite
+            a, b = model.lowerPositionLimit[jm.idx_q], model.upperPositionLimit[jm.idx_q]
+            lo[jm.idx_v] = a if np.isfinite(a) else -np.pi
+            hi[jm.idx_v] = b if np.isfinite(b) else np.pi
+    data = model.createData()
+    zero = np.ones(model.nv, bool)
+    singular = True
+    for _ in range(2):
+        q = to_pin_q(model, rng.uniform(lo, hi))
+        M = np.array(pin.crba(model, data, q))
+        M = np.triu(M) + np.triu(M, 1).T
+        ev = np.linalg.eigvalsh(M)
+        scale = max(float(ev[-1]), 1e-300)
+        singular &= bool(ev[0] <= 1e-12 * scale)
+        zero &= np.diag(M) <= 1e-12 * scale
+    if not singular:
+        return None
+    return [model.names[int(j) + 1] for j in np.flatnonzero(zero)]
+
+
+def load_robot(name_or_path, *, payload=None, armature=None, gravity=None, ee_frame=None,
+               inertia_check="warn") -> Robot:
     """Load a robot and build its symbolic dynamics.
 
     Parameters
@@ -220,13 +289,28 @@ def load_robot(name_or_path, *, payload=None, armature=None, gravity=None, ee_fr
         Default ``(0, 0, -9.81)``.
     ee_frame : str, optional
         End-effector frame name.  Default: the robot's metadata, else the last body frame.
+    inertia_check : {"warn", "error", "off"}
+        What a physically impossible link inertia (indefinite tensor, violated triangle
+        inequality, beyond round-off) or a singular mass matrix does: ``"warn"`` (default)
+        loads the model as written, which then matches Pinocchio's, and names each link in an
+        :class:`~symctl.errors.InertiaWarning`; ``"error"`` raises
+        :class:`~symctl.errors.InertiaError`; ``"off"`` checks nothing.  With a singular mass
+        matrix under "warn", ``forward_dynamics`` raises an InertiaError naming the joints
+        whose subtree has no inertia (kinematics and inverse dynamics work).
+
+    Raises
+    ------
+    RobotNotFoundError, URDFError, UnsupportedJointError, InertiaError, InputError
     """
+    if inertia_check not in INERTIA_CHECKS:
+        raise InputError("inertia_check", inertia_check, f"one of {INERTIA_CHECKS}")
     name, path, meta = resolve(name_or_path)
-    root = check_urdf(path)
+    root = check_urdf(path, inertia_check)
     try:
         model = pin.buildModelFromUrdf(str(path))
     except (RuntimeError, ValueError) as exc:
         raise URDFError(f"URDF file '{path}': Pinocchio could not parse it ({exc})") from None
+    _cross_check_masses(root, model, path)
     n = model.nv
 
     # payload: separate the URDF payload link from the body it is welded to
@@ -296,4 +380,18 @@ def load_robot(name_or_path, *, payload=None, armature=None, gravity=None, ee_fr
         ref.inertias[body] = ref.inertias[body] + pin_inertia(BodyInertia.from_com(mass, point, unit * mass))
     ref.armature = arm
     ref.gravity = pin.Motion(g, np.zeros(3))
-    return Robot(name, path, tree, base_bodies, spec, mass, arm, g, ee, ref, meta)
+    robot = Robot(name, path, tree, base_bodies, spec, mass, arm, g, ee, ref, meta)
+    if inertia_check != "off":
+        joints = _singular_joints(ref)
+        if joints is not None:
+            why = (f"robot '{name}': the mass matrix is singular"
+                   + (f"; joints {joints} carry no inertia about their axis (their subtree has no mass"
+                      " or inertia)" if joints else "")
+                   + ", so forward dynamics is undefined; give those links an <inertial>, or pass "
+                   "armature=[...] (rotor inertia) to load_robot")
+            if inertia_check == "error":
+                raise InertiaError(why)
+            warnings.warn(why + "; forward_dynamics will raise, kinematics and inverse dynamics work",
+                          InertiaWarning, stacklevel=2)
+            robot.singular_reason = why
+    return robot

@@ -1,9 +1,11 @@
 """Checks on the URDF text that Pinocchio's parser would accept silently or crash on.
 
-Pinocchio happily builds a model with negative masses or an indefinite inertia, and turns a
-``floating`` joint into a 7-coordinate free-flyer.  symctl models fixed-base chains and trees of
-revolute / continuous / prismatic joints with physically realisable bodies, so we refuse
-anything else here, naming the element at fault.
+Pinocchio happily builds a model with negative masses, silently drops an ``<inertial>`` whose
+origin urdfdom cannot parse, and turns a ``floating`` joint into a 7-coordinate free-flyer.
+symctl models fixed-base chains and trees of revolute / continuous / prismatic joints, so we
+refuse anything else here, naming the element at fault.  Non-physical inertia tensors are
+common in published CAD exports: ``inertia_check`` chooses between a warning (default, the
+model matches Pinocchio's), an error, or no check.
 """
 
 from __future__ import annotations
@@ -14,17 +16,23 @@ from pathlib import Path
 
 import numpy as np
 
-from symctl.errors import InertiaError, RobotNotFoundError, UnsupportedJointError, URDFError
+from symctl.errors import (InertiaError, InertiaWarning, InputError, RobotNotFoundError,
+                           UnsupportedJointError, URDFError, URDFWarning)
 
-__all__ = ["check_urdf", "SUPPORTED_JOINT_TYPES"]
+__all__ = ["check_urdf", "check_inertial", "inertia_violation", "xml_link_masses", "SUPPORTED_JOINT_TYPES",
+           "INERTIA_CHECKS"]
 
 SUPPORTED_JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed")
 _UNSUPPORTED = ("floating", "planar", "spherical", "ball", "universal", "screw")
 
-# Relative slack for the eigenvalue / triangle-inequality checks: URDF files are written with
-# 6-8 significant digits, so an exactly-degenerate body (rod, point mass) can come out a hair
-# negative.
-_INERTIA_RTOL = 1e-9
+INERTIA_CHECKS = ("warn", "error", "off")
+
+# Tolerance of the eigenvalue / triangle-inequality checks, absolute (kg m^2) and relative to the
+# largest principal moment.  It ignores round-off only: an exactly degenerate body (rod, point
+# mass) written with 6-8 significant digits comes out a hair negative (eigenvalues of -2.4e-35 of
+# an "all-zero" tensor, moments 1e-22 apart), which is not a physical violation.
+INERTIA_ATOL = 1e-12
+INERTIA_RTOL = 1e-6
 
 
 def _floats(text: str | None, n: int, where: str) -> np.ndarray:
@@ -59,7 +67,12 @@ def _check_joint_numbers(joint, name: str, jtype: str) -> None:
         for key in ("effort", "velocity"):
             v = _attr(lim, key, where)
             if v is not None and v < 0:
-                raise URDFError(f"{where}: {key} = {v}, expected a non-negative limit")
+                raise URDFError(f"{where}: {key} = {v}, expected a positive limit (0 = none)")
+            if v == 0.0:
+                # Many published URDFs (example-robot-data's kinova, romeo, double pendulum) write
+                # 0 for "not given"; taken literally it would clip every torque to zero.
+                warnings.warn(f"{where}: {key} = 0 is read as 'no limit' (inf), as most URDF "
+                              "tools do; write a positive limit to saturate", URDFWarning, stacklevel=4)
     dyn = joint.find("dynamics")
     if dyn is not None:
         where = f"joint '{name}' <dynamics>"
@@ -69,41 +82,69 @@ def _check_joint_numbers(joint, name: str, jtype: str) -> None:
                 raise URDFError(f"{where}: {key} = {v}, expected a non-negative coefficient")
 
 
-def check_inertial(link_name: str, mass: float, inertia: np.ndarray) -> None:
-    """Raise :class:`InertiaError` unless (mass, inertia about the CoM) is physical.
+def inertia_violation(link_name: str, mass: float, inertia: np.ndarray) -> str | None:
+    """Why (mass, inertia about the CoM) is not a physical body, or ``None`` when it is.
 
     Accepted: ``mass > 0`` (or ``mass == 0`` with a zero tensor: a massless link, which many
-    published URDFs write instead of omitting ``<inertial>``); a symmetric inertia tensor that is positive semi-definite and
-    satisfies the triangle inequalities ``Ixx + Iyy >= Izz`` (and permutations) of its
-    principal moments.  A zero tensor (point mass) is accepted; a rod (one zero principal
-    moment) is accepted.
+    published URDFs write instead of omitting ``<inertial>``); a symmetric tensor that is
+    positive semi-definite and whose principal moments satisfy the triangle inequality
+    ``I1 + I2 >= I3``, both up to ``INERTIA_ATOL + INERTIA_RTOL * max |I_k|`` (round-off).
+    A point mass (zero tensor) and a rod (one zero principal moment) are accepted.
     """
-    if not np.isfinite(mass) or mass < 0.0 or (mass == 0.0 and np.any(inertia != 0.0)):
-        raise InertiaError(
-            f"link '{link_name}': <mass value> = {mass!r}"
-            + (" with a non-zero inertia tensor" if mass == 0.0 else "")
-            + ", expected a positive mass in kg (a massless link has mass 0 and zero inertia,"
-            " or no <inertial> element)"
-        )
+    if mass == 0.0 and np.any(inertia != 0.0):
+        return (f"link '{link_name}': <mass value> = 0.0 with a non-zero inertia tensor, expected a "
+                "positive mass in kg (a massless link has mass 0 and zero inertia, or no <inertial>)")
     if mass == 0.0:
-        return
+        return None
     eig = np.linalg.eigvalsh(inertia)
-    scale = max(float(np.max(np.abs(eig))), 1e-300)
-    if eig.min() < -_INERTIA_RTOL * scale:
-        raise InertiaError(
-            f"link '{link_name}': inertia tensor has eigenvalues {eig.tolist()}, expected a "
-            "positive semi-definite tensor"
-        )
+    tol = INERTIA_ATOL + INERTIA_RTOL * float(np.max(np.abs(eig)))
+    if eig.min() < -tol:
+        return (f"link '{link_name}': inertia tensor has eigenvalues {eig.tolist()}, expected a "
+                "positive semi-definite tensor")
     a, b, c = eig
-    if a + b < c - _INERTIA_RTOL * scale:
-        raise InertiaError(
-            f"link '{link_name}': principal moments {eig.tolist()} violate the triangle "
-            "inequality I1 + I2 >= I3, expected a physically realisable body"
-        )
+    if a + b < c - tol:
+        return (f"link '{link_name}': principal moments {eig.tolist()} violate the triangle "
+                "inequality I1 + I2 >= I3 by "
+                f"{c - a - b:.3g} kg m^2, expected a physically realisable body")
+    return None
 
 
-def check_urdf(path: str | Path) -> ET.Element:
+def check_inertial(link_name: str, mass: float, inertia: np.ndarray, inertia_check: str = "error") -> None:
+    """Apply :func:`inertia_violation` under ``inertia_check`` ("error" raises, "warn" warns).
+
+    A negative or non-finite mass is always refused: no rigid body has one and Pinocchio's
+    algorithms would silently produce garbage.
+    """
+    if not np.isfinite(mass) or mass < 0.0:
+        raise InertiaError(f"link '{link_name}': <mass value> = {mass!r}, expected a non-negative "
+                           "mass in kg")
+    if inertia_check == "off":
+        return
+    why = inertia_violation(link_name, mass, inertia)
+    if why is None:
+        return
+    if inertia_check == "error":
+        raise InertiaError(why + "; load_robot(..., inertia_check='warn') (CLI --inertia-check warn) "
+                           "loads it anyway, as Pinocchio does")
+    warnings.warn(why + " (loaded as written, as Pinocchio does; inertia_check='error' refuses it)",
+                  InertiaWarning, stacklevel=4)
+
+
+def xml_link_masses(root: ET.Element) -> dict[str, float]:
+    """Mass of every link that has an ``<inertial>`` in the XML (checked by :func:`check_urdf`)."""
+    out = {}
+    for link in root.findall("link"):
+        inertial = link.find("inertial")
+        if inertial is not None and inertial.find("mass") is not None:
+            out[link.get("name", "?")] = float(inertial.find("mass").get("value"))
+    return out
+
+
+def check_urdf(path: str | Path, inertia_check: str = "warn") -> ET.Element:
     """Validate a URDF file and return its parsed XML root.
+
+    ``inertia_check`` ("warn", "error", "off") says what a non-physical inertia tensor does
+    (see :func:`check_inertial`); malformed numbers and negative masses always raise.
 
     Raises
     ------
@@ -116,6 +157,8 @@ def check_urdf(path: str | Path) -> ET.Element:
     InertiaError
         A non-positive mass or a non-physical inertia tensor (names the link).
     """
+    if inertia_check not in INERTIA_CHECKS:
+        raise InputError("inertia_check", inertia_check, f"one of {INERTIA_CHECKS}")
     path = Path(path)
     if not path.is_file():
         raise RobotNotFoundError(f"URDF file '{path}' does not exist")
@@ -160,6 +203,13 @@ def check_urdf(path: str | Path) -> ET.Element:
         if inertial is None:
             continue
         lname = link.get("name", "?")
+        origin = inertial.find("origin")
+        if origin is not None:
+            # urdfdom drops an <inertial> whose origin it cannot parse (printing to stderr only):
+            # the model would silently lose the link's mass
+            for key in ("xyz", "rpy"):
+                if origin.get(key) is not None:
+                    _floats(origin.get(key), 3, f"link '{lname}' <inertial><origin {key}>")
         mass_el = inertial.find("mass")
         if mass_el is None:
             raise InertiaError(f"link '{lname}': <inertial> has no <mass>")
@@ -186,5 +236,5 @@ def check_urdf(path: str | Path) -> ET.Element:
             )
             if not np.all(np.isfinite(inertia)):
                 raise InertiaError(f"link '{lname}': <inertia> has a non-finite entry")
-        check_inertial(lname, mass, inertia)
+        check_inertial(lname, mass, inertia, inertia_check)
     return root

@@ -17,6 +17,8 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from symctl.errors import InputError
+
 from . import spatial as sp
 from .aba import aba
 from .checked import CheckedFunction
@@ -114,8 +116,19 @@ class RobotFunctions:
             fname = name + ("_p" if parametric else "")
             # dense outputs: a fixed column-major layout for generated C and numpy users
             f = ca.Function(fname, ins, [ca.densify(out)], in_names, [_OUT_NAMES[name]], _OPTS)
-            self._cache[key] = CheckedFunction(f)
+            self._cache[key] = CheckedFunction(f, {"p": self._check_parameters} if parametric else None)
         return self._cache[key]
+
+    def _check_parameters(self, field: str, p: np.ndarray) -> None:
+        """p = [payload mass >= 0, one link scale > 0 per joint] (a column per sample)."""
+        names = self.parameter_names
+        bad_m = np.flatnonzero(p[0] < 0)
+        if bad_m.size:
+            raise InputError(f"{field} {names[0]}", float(p[0, bad_m[0]]), "a non-negative mass in kg")
+        rows, cols = np.nonzero(p[1:] <= 0)
+        if rows.size:
+            raise InputError(f"{field} {names[1 + rows[0]]}", float(p[1 + rows[0], cols[0]]),
+                             "a positive link scale (1 = nominal)")
 
     def _name_of(self, s):
         for nm in ("q", "dq", "ddq", "tau", "p"):
