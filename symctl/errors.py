@@ -20,6 +20,7 @@ __all__ = [
     "CodegenError",
     "FileFormatError",
     "OptimizationError",
+    "SimulationDiverged",
     "SymctlWarning",
     "InertiaWarning",
     "URDFWarning",
@@ -93,6 +94,20 @@ class FileFormatError(SymctlError, ValueError):
 
 class OptimizationError(SymctlError, RuntimeError):
     """An optimizer could not produce a usable result (e.g. the cost is NaN everywhere)."""
+
+
+class SimulationDiverged(SymctlError, RuntimeError):
+    """The plant state became non-finite (``simulate(..., diverged="raise")``)."""
+
+    def __init__(self, sample: int, runs: list, Ts: float):
+        self.sample, self.runs, self.Ts = int(sample), list(runs), float(Ts)
+        super().__init__(
+            f"plant state: non-finite at sample {sample} (t = {sample * Ts:g} s) in runs {runs[:10]}, "
+            "expected a finite trajectory (an unstable loop or a stiff plant: try smaller gains, more "
+            "substeps, or diverged='nan' to flag the runs instead)")
+
+    def __reduce__(self):
+        return (type(self), (self.sample, self.runs, self.Ts))
 
 
 class SymctlWarning(UserWarning):

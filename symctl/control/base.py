@@ -46,5 +46,14 @@ class Controller:
     def step(self, k: int, y: np.ndarray, dy: np.ndarray, reference) -> np.ndarray:  # pragma: no cover
         raise NotImplementedError
 
+    def sampling_time(self) -> float | None:
+        """The sampling time this controller was designed for (``simulate`` checks it against the
+        reference's): its own ``Ts``, its observer's or its predictor's; None if it has none."""
+        for owner in (self, getattr(self, "observer", None), getattr(self, "predictor", None)):
+            ts = getattr(owner, "Ts", None)
+            if isinstance(ts, (int, float, np.floating)) and not isinstance(ts, bool):
+                return float(ts)
+        return None
+
     def describe(self) -> dict:
         return {"name": self.name}

@@ -17,25 +17,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from symctl.errors import InputError, ShapeError
+from symctl.validate import check_float, check_int
 
 __all__ = ["OptimizeResult", "Optimizer", "minimize", "minimize_many", "check_int", "check_float"]
-
-
-def check_int(name, v, lo, hi=None):
-    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo or (hi is not None and v > hi):
-        raise InputError(name, v, f"an integer in [{lo}, {hi if hi is not None else 'inf'}]")
-    return int(v)
-
-
-def check_float(name, v, lo, hi, lo_open=False, hi_open=False):
-    try:
-        x = float(v)
-    except (TypeError, ValueError):
-        raise InputError(name, v, "a number") from None
-    ok = np.isfinite(x) and (x > lo if lo_open else x >= lo) and (x < hi if hi_open else x <= hi)
-    if not ok:
-        raise InputError(name, v, f"a number in {'(' if lo_open else '['}{lo}, {hi}{')' if hi_open else ']'}")
-    return x
 
 
 @dataclass

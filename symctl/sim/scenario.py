@@ -13,7 +13,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from symctl.errors import InputError
+from symctl.errors import InputError, ShapeError
+from symctl.validate import check_choice, check_float, joint_indices, real_array, vector
 
 __all__ = ["Scenario", "PayloadChange", "ParameterUncertainty", "InputDisturbance", "OutputDisturbance",
            "MeasurementNoise", "ScenarioContext"]
@@ -29,19 +30,27 @@ class ScenarioContext:
     rng: np.random.Generator
 
 
-def _joint_mask(joints, n):
+def _joint_mask(owner, joints, n):
     m = np.zeros(n)
-    m[list(range(n)) if joints is None else list(joints)] = 1.0
+    m[joint_indices(f"{owner}.joints", joints, n)] = 1.0
     return m
 
 
-def _interval(interval):
+def _per_joint(field, value, n, nonneg=False):
+    """(n,) finite amplitudes from a scalar or one value per joint."""
+    a = vector(field, value, n)
+    if nonneg and np.any(a < 0):
+        raise InputError(field, value, "non-negative values")
+    return a
+
+
+def _interval(owner, interval):
     if interval is None:
         return -np.inf, np.inf
-    t0, t1 = (float(v) for v in interval)
-    if t1 < t0:
-        raise InputError("interval", interval, "(t_start, t_end) with t_end >= t_start")
-    return t0, t1
+    a = real_array(f"{owner}.interval", interval, "(t_start, t_end) in s")
+    if a.shape != (2,) or a[1] < a[0]:
+        raise InputError(f"{owner}.interval", interval, "(t_start, t_end) in s with t_end >= t_start")
+    return float(a[0]), float(a[1])
 
 
 class Component:
@@ -75,8 +84,11 @@ class PayloadChange(Component):
     mass: float | np.ndarray = 0.0
 
     def parameters(self, p):
-        m = np.broadcast_to(np.asarray(self.mass, float), (p.shape[0],))
-        if np.any(m < 0) or not np.all(np.isfinite(m)):
+        m = real_array("PayloadChange.mass", self.mass, "masses in kg")
+        if m.ndim > 1 or (m.ndim == 1 and m.shape[0] != p.shape[0]):
+            raise ShapeError("PayloadChange.mass", m.shape, f"a scalar or ({p.shape[0]},) (one per run)")
+        m = np.broadcast_to(m, (p.shape[0],))
+        if np.any(m < 0):
             raise InputError("PayloadChange.mass", self.mass, "non-negative masses in kg")
         p = p.copy()
         p[:, 0] = m
@@ -98,10 +110,12 @@ class ParameterUncertainty(Component):
         p = p.copy()
         n = p.shape[1] - 1
         if self.scales is not None:
-            s = np.broadcast_to(np.asarray(self.scales, float), (p.shape[0], n))
+            s = real_array("ParameterUncertainty.scales", self.scales, "scale factors")
+            if s.shape not in ((), (n,), (p.shape[0], n)):
+                raise ShapeError("ParameterUncertainty.scales", s.shape, f"a scalar, ({n},) or ({p.shape[0]}, {n})")
+            s = np.broadcast_to(s, (p.shape[0], n))
         else:
-            if not (0 <= self.spread < 1):
-                raise InputError("ParameterUncertainty.spread", self.spread, "a number in [0, 1)")
+            check_float("ParameterUncertainty.spread", self.spread, 0.0, 1.0, hi_open=True)
             s = self.ctx.rng.uniform(1 - self.spread, 1 + self.spread, size=(p.shape[0], n))
         if np.any(s <= 0):
             raise InputError("ParameterUncertainty.scales", "non-positive", "positive scale factors")
@@ -133,13 +147,20 @@ class InputDisturbance(Component):
 
     def prepare(self, ctx):
         super().prepare(ctx)
-        if self.kind not in ("constant", "step", "sine"):
-            raise InputError("InputDisturbance.kind", self.kind, "'constant', 'step' or 'sine'")
-        self._t = _interval(self.interval) if self.kind != "constant" else (-np.inf, np.inf)
-        a = np.broadcast_to(np.asarray(self.amplitude, float), (ctx.n,)).copy()
+        check_choice("InputDisturbance.kind", self.kind, ("constant", "step", "sine"))
+        self._t = _interval("InputDisturbance", self.interval) if self.kind != "constant" else (-np.inf, np.inf)
+        check_float("InputDisturbance.frequency", self.frequency, -np.inf, np.inf, True, True)
+        check_float("InputDisturbance.phase", self.phase, -np.inf, np.inf, True, True)
+        a = _per_joint("InputDisturbance.amplitude", self.amplitude, ctx.n)
+        mask = _joint_mask("InputDisturbance", self.joints, ctx.n)
         if self.relative:
-            a = a * ctx.effort_limits
-        self._a = a * _joint_mask(self.joints, ctx.n)
+            unlimited = (mask > 0) & (a != 0) & ~np.isfinite(ctx.effort_limits)
+            if unlimited.any():
+                raise InputError("InputDisturbance.relative", True,
+                                 f"joints with a finite effort limit (joints {np.flatnonzero(unlimited).tolist()} "
+                                 "have none: give an absolute amplitude in N m)")
+            a = a * np.where(np.isfinite(ctx.effort_limits), ctx.effort_limits, 0.0)
+        self._a = a * mask
 
     def input(self, k, t, y_true):
         if not (self._t[0] <= t < self._t[1]):
@@ -162,8 +183,9 @@ class OutputDisturbance(Component):
 
     def prepare(self, ctx):
         super().prepare(ctx)
-        self._t = _interval(self.interval)
-        self._a = np.broadcast_to(np.asarray(self.amplitude, float), (ctx.n,)) * _joint_mask(self.joints, ctx.n)
+        self._t = _interval("OutputDisturbance", self.interval)
+        self._a = (_per_joint("OutputDisturbance.amplitude", self.amplitude, ctx.n)
+                   * _joint_mask("OutputDisturbance", self.joints, ctx.n))
 
     def output(self, k, t, y_true):
         if not (self._t[0] <= t < self._t[1]):
@@ -183,11 +205,12 @@ class MeasurementNoise(Component):
 
     def prepare(self, ctx):
         super().prepare(ctx)
-        var = np.broadcast_to(np.asarray(self.variance, float), (ctx.n,))
-        if np.any(var < 0) or not np.all(np.isfinite(var)):
-            raise InputError("MeasurementNoise.variance", self.variance, "non-negative variances")
-        self._std = np.sqrt(var) * _joint_mask(self.joints, ctx.n)
-        self._mean = np.broadcast_to(np.asarray(self.mean, float), (ctx.n,)) * _joint_mask(self.joints, ctx.n)
+        var = _per_joint("MeasurementNoise.variance", self.variance, ctx.n, nonneg=True)
+        mask = _joint_mask("MeasurementNoise", self.joints, ctx.n)
+        if self.clip is not None:
+            check_float("MeasurementNoise.clip", self.clip, 0.0, np.inf, hi_open=True)
+        self._std = np.sqrt(var) * mask
+        self._mean = _per_joint("MeasurementNoise.mean", self.mean, ctx.n) * mask
 
     def noise(self, k, t):
         w = self.ctx.rng.standard_normal((self.ctx.runs, self.ctx.n)) * self._std
@@ -204,6 +227,11 @@ class Scenario:
     name: str = "nominal"
 
     def __init__(self, *components, name: str | None = None):
+        for i, c in enumerate(components):
+            if not isinstance(c, Component):
+                raise InputError(f"Scenario component {i}", type(c).__name__,
+                                 "a scenario component (PayloadChange, InputDisturbance, ...); pass them as "
+                                 "separate arguments: Scenario(*components)")
         self.components = list(components)
         self.name = name or ("+".join(type(c).__name__ for c in components) or "nominal")
 

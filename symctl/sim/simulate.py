@@ -7,13 +7,21 @@ import time
 
 import numpy as np
 
-from symctl.errors import InputError, ShapeError
+from symctl.errors import InputError, ShapeError, SimulationDiverged
+from symctl.traj.reference import Reference
+from symctl.validate import check_choice, check_float, check_int, per_run
 
 from .plant import Plant
 from .result import SimResult
 from .scenario import Scenario
 
-__all__ = ["simulate"]
+__all__ = ["simulate", "controller_ts"]
+
+
+def controller_ts(controller) -> float | None:
+    """The sampling time a controller was built for (its own, its observer's or its predictor's)."""
+    fn = getattr(controller, "sampling_time", None)  # Controller.sampling_time; duck-typed ones may lack it
+    return fn() if callable(fn) else None
 
 
 def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario | None = None, seed: int = 0,
@@ -34,23 +42,27 @@ def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario 
     q0, dq0 : initial state (n,) or (B, n); default the reference's first sample, at rest
     velocity : ``"true"`` (controllers see the plant velocity) or ``"difference"`` (backward
         difference of the measured output)
-    diverged : ``"raise"``: a non-finite torque is an error naming the sample; ``"nan"``: runs
+    diverged : ``"raise"``: a non-finite torque (InputError) or plant state
+        (:class:`~symctl.errors.SimulationDiverged`) is an error naming the sample; ``"nan"``: runs
         whose torque or state becomes non-finite (or |dq| > max_speed) are frozen and reported
         as NaN from that sample on (used by gain tuning, where unstable candidates are expected).
         ``result.meta["diverged"]`` lists the sample index of divergence per run (-1: none).
     """
-    if diverged not in ("raise", "nan"):
-        raise InputError("diverged", diverged, "'raise' or 'nan'")
+    check_choice("diverged", diverged, ("raise", "nan"))
+    check_choice("velocity", velocity, ("true", "difference"))
+    B = check_int("runs", runs, 1)
+    check_float("max_speed", max_speed, 0.0, np.inf, lo_open=True, hi_open=False)
+    seed = check_int("seed", seed, 0)
+    if not isinstance(reference, Reference):
+        raise InputError("reference", type(reference).__name__, "a symctl.traj.Reference")
+    if scenario is not None and not isinstance(scenario, Scenario):
+        raise InputError("scenario", type(scenario).__name__,
+                         "a Scenario (wrap the components: Scenario(InputDisturbance(...), ...))")
     n = robot.nq
     if reference.n != n:
         raise ShapeError("reference", f"{reference.n} joints", f"{n} joints of {robot.name}")
     if getattr(controller, "n", n) != n:
         raise ShapeError("controller", f"{controller.n} joints", f"{n} joints of {robot.name}")
-    if int(runs) < 1:
-        raise InputError("runs", runs, "a positive number of runs")
-    if velocity not in ("true", "difference"):
-        raise InputError("velocity", velocity, "'true' or 'difference'")
-    B = int(runs)
     K = len(reference)
     if K < 2:
         raise InputError("reference", f"{K} samples", "at least 2 samples")
@@ -58,17 +70,15 @@ def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario 
     plant = plant or Plant(robot, Ts, substeps=substeps, integrator=integrator, backend=backend)
     if abs(plant.Ts - Ts) > 1e-12 * Ts:
         raise InputError("plant.Ts", plant.Ts, f"the reference's sampling time {Ts}")
+    cts = controller_ts(controller)
+    if cts is not None and abs(cts - Ts) > 1e-9 * Ts:
+        raise InputError(f"{type(controller).__name__} sampling time", cts,
+                         f"the reference's sampling time {Ts} s (build the controller with Ts={Ts})")
     scenario = scenario or Scenario()
     P = scenario.prepare(B, n, Ts, robot.effort_limits, robot.nominal_parameters, seed)
 
-    def init(v, default):
-        a = np.broadcast_to(np.asarray(default if v is None else v, float), (B, n)).copy()
-        if not np.all(np.isfinite(a)):
-            raise InputError("initial state", v, "finite values")
-        return a
-
-    q = init(q0, reference.q[0])
-    dq = init(dq0, np.zeros(n))
+    q = per_run("q0", reference.q[0] if q0 is None else q0, B, n)
+    dq = per_run("dq0", np.zeros(n) if dq0 is None else dq0, B, n)
     Q = np.empty((B, K, n))
     DQ = np.empty((B, K, n))
     Y = np.empty((B, K, n))
@@ -111,8 +121,13 @@ def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario 
             u = np.where(finite[:, None], u, 0.0)
         UC[:, k] = u
         q_new, dq_new, ua = batch(q, dq, u + scenario.input(k, t, q), P)
+        if diverged == "raise":
+            bad = ~(np.all(np.isfinite(q_new), axis=1) & np.all(np.isfinite(dq_new), axis=1))
+            if bad.any():
+                raise SimulationDiverged(k + 1, np.flatnonzero(bad).tolist(), Ts)
         if diverged == "nan":
-            ok = finite & np.all(np.isfinite(q_new), axis=1) & np.all(np.abs(dq_new) <= max_speed, axis=1)
+            ok = (finite & np.all(np.isfinite(q_new), axis=1) & np.all(np.isfinite(dq_new), axis=1)
+                  & np.all(np.abs(dq_new) <= max_speed, axis=1))
             newly = alive & ~ok
             div_at[newly] = k + 1
             alive &= ok

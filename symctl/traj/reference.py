@@ -43,7 +43,18 @@ class Reference:
     meta: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        K = len(self.t)
+        t = np.asarray(self.t)
+        if t.ndim != 1 or t.dtype.kind not in "fiu" or not np.all(np.isfinite(t)):
+            raise InputError("Reference.t", getattr(t, "shape", t), "a 1-D array of finite times in s")
+        K = len(t)
+        if K >= 2:
+            dt = np.diff(t)
+            Ts = dt[0]
+            if Ts <= 0 or np.max(np.abs(dt - Ts)) > 1e-9 * max(Ts, 1e-300) + 1e-12 * np.max(np.abs(t)):
+                k = int(np.argmax(np.abs(dt - Ts)))
+                raise InputError("Reference.t", f"a step of {dt[k]:.6g} s at sample {k} (first step {Ts:.6g} s)",
+                                 "a uniform, increasing time grid t = t0 + k Ts (the controllers and the "
+                                 "plant run at one sampling time)")
         for nm in ("q", "dq", "ddq"):
             a = getattr(self, nm)
             if a.ndim != 2 or a.shape[0] != K:

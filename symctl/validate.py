@@ -1,0 +1,92 @@
+"""Shared validators of user values: each returns the clean value or raises a named error.
+
+Every public entry point checks its arguments through these, so that the same mistake gives the
+same message everywhere: ``<field>: got <value>, expected <what>`` (see :mod:`symctl.errors`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from symctl.errors import InputError, NonFiniteError, ShapeError
+
+__all__ = ["check_int", "check_float", "check_choice", "real_array", "vector", "per_run", "joint_indices"]
+
+
+def check_int(name, v, lo, hi=None) -> int:
+    """An integer in [lo, hi] (bool, 2.7, "3" refused: a count is never silently truncated)."""
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo or (hi is not None and v > hi):
+        raise InputError(name, v, f"an integer in [{lo}, {hi if hi is not None else 'inf'}]")
+    return int(v)
+
+
+def check_float(name, v, lo, hi, lo_open=False, hi_open=False) -> float:
+    """A finite real number in the interval (strings, bool and complex refused)."""
+    if isinstance(v, (bool, str, bytes, complex, np.complexfloating)):
+        raise InputError(name, v, "a number")
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        raise InputError(name, v, "a number") from None
+    ok = np.isfinite(x) and (x > lo if lo_open else x >= lo) and (x < hi if hi_open else x <= hi)
+    if not ok:
+        raise InputError(name, v, f"a number in {'(' if lo_open else '['}{lo}, {hi}{')' if hi_open else ']'}")
+    return x
+
+
+def check_choice(name, v, options) -> str:
+    if not isinstance(v, str) or v not in options:
+        raise InputError(name, v, f"one of {tuple(options)}")
+    return v
+
+
+def real_array(name, value, expected="numbers") -> np.ndarray:
+    """``value`` as a finite float ndarray (strings, complex, objects refused)."""
+    if isinstance(value, (str, bytes)) or np.iscomplexobj(value):
+        raise InputError(name, value, f"real {expected}")
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(name, value, f"real {expected}") from None
+    if not np.all(np.isfinite(a)):
+        raise NonFiniteError(name, value, f"finite {expected} (no NaN / inf)")
+    return a
+
+
+def vector(name, value, n, *, scalar_ok=True) -> np.ndarray:
+    """(n,) finite floats from a scalar (when ``scalar_ok``) or n values."""
+    a = real_array(name, value)
+    if a.ndim == 0 and scalar_ok:
+        return np.full(n, float(a))
+    if a.ndim != 1 or a.shape[0] != n:
+        raise ShapeError(name, a.shape, f"{'a scalar or ' if scalar_ok else ''}({n},) (one value per joint)")
+    return a.copy()
+
+
+def per_run(name, value, runs, n) -> np.ndarray:
+    """(runs, n) finite floats from (n,) (shared) or (runs, n)."""
+    a = real_array(name, value)
+    if a.shape == (n,):
+        return np.tile(a, (runs, 1))
+    if a.shape == (runs, n):
+        return a.copy()
+    raise ShapeError(name, a.shape, f"({n},) or ({runs}, {n}) (one row per run)")
+
+
+def joint_indices(name, joints, n) -> list[int]:
+    """Distinct joint indices in [0, n) from None (all), an int or a sequence of ints."""
+    if joints is None:
+        return list(range(n))
+    items = [joints] if isinstance(joints, (int, np.integer)) and not isinstance(joints, bool) else joints
+    try:
+        items = list(items)
+    except TypeError:
+        raise InputError(name, joints, f"None (all joints) or joint indices in [0, {n})") from None
+    out = []
+    for j in items:
+        if isinstance(j, bool) or not isinstance(j, (int, np.integer)) or not 0 <= j < n:
+            raise InputError(name, joints, f"None (all joints) or distinct joint indices in [0, {n})")
+        out.append(int(j))
+    if len(set(out)) != len(out) or not out:
+        raise InputError(name, joints, f"None (all joints) or distinct joint indices in [0, {n})")
+    return out

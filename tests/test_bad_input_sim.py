@@ -1,0 +1,143 @@
+"""simulate / Scenario / Reference inputs give named errors; divergence is never silent (issue 9)."""
+
+import numpy as np
+import pytest
+from conftest import robot
+
+from symctl import errors
+from symctl.control import CTC, PID
+from symctl.sim import (InputDisturbance, MeasurementNoise, OutputDisturbance, ParameterUncertainty, PayloadChange,
+                        Scenario, simulate)
+from symctl.traj import Reference, sinusoid
+
+
+@pytest.fixture(scope="module")
+def arm():
+    return robot("planar2dof")
+
+
+@pytest.fixture(scope="module")
+def ref(arm):
+    return sinusoid(0.2, 0.5, 0.2, 0.01, offset=np.zeros(arm.nq))
+
+
+def _sim(arm, ref, **kw):
+    ctrl = kw.pop("controller", None) or CTC(arm, 100, 20)
+    return simulate(arm, ctrl, ref, backend="vm", **kw)
+
+
+@pytest.mark.parametrize("runs", [2.7, 0, -1, True, "3", None])
+def test_runs_must_be_a_positive_int(arm, ref, runs):
+    with pytest.raises(errors.InputError, match="runs"):
+        _sim(arm, ref, runs=runs)
+
+
+@pytest.mark.parametrize("field, value", [("q0", np.zeros(3)), ("q0", np.zeros((3, 2))), ("dq0", np.zeros((2, 3))),
+                                          ("q0", [0.0, np.nan]), ("dq0", "abc")])
+def test_initial_state_shapes_and_values(arm, ref, field, value):
+    with pytest.raises(errors.InputError, match=field):
+        _sim(arm, ref, runs=2, **{field: value})
+
+
+def test_initial_state_per_run_is_accepted(arm, ref):
+    q0 = np.array([[0.0, 0.0], [0.1, -0.1]])
+    res = _sim(arm, ref, runs=2, q0=q0)
+    assert np.array_equal(res.q[:, 0], q0)
+
+
+@pytest.mark.parametrize("value", [np.nan, -1.0, 0.0, "fast"])
+def test_max_speed_must_be_positive(arm, ref, value):
+    with pytest.raises(errors.InputError, match="max_speed"):
+        _sim(arm, ref, max_speed=value, diverged="nan")
+
+
+def test_non_integer_seed_is_refused(arm, ref):
+    with pytest.raises(errors.InputError, match="seed"):
+        _sim(arm, ref, seed=1.5)
+
+
+def test_non_uniform_time_grid_is_refused(ref):
+    t = ref.t.copy()
+    t[5:] += 0.003
+    with pytest.raises(errors.InputError, match="Reference.t.*uniform"):
+        Reference(t, ref.q, ref.dq, ref.ddq)
+
+
+def test_decreasing_time_grid_is_refused(ref):
+    with pytest.raises(errors.InputError, match="Reference.t"):
+        Reference(ref.t[::-1].copy(), ref.q, ref.dq, ref.ddq)
+
+
+def test_controller_sampling_time_must_match_the_reference(arm, ref):
+    with pytest.raises(errors.InputError, match="PID sampling time.*0.01"):
+        _sim(arm, ref, controller=PID(2, 10, 1, 1, Ts=0.005))
+
+
+def test_scenario_as_a_plain_list_is_refused(arm, ref):
+    with pytest.raises(errors.InputError, match="scenario.*Scenario"):
+        _sim(arm, ref, scenario=[InputDisturbance(1.0)])
+    with pytest.raises(errors.InputError, match="Scenario component 0"):
+        Scenario([InputDisturbance(1.0)])
+
+
+@pytest.mark.parametrize("component, field", [
+    (InputDisturbance(np.nan), "InputDisturbance.amplitude"),
+    (InputDisturbance([1.0, 2.0, 3.0]), "InputDisturbance.amplitude"),
+    (InputDisturbance(1.0, joints=[2]), "InputDisturbance.joints"),
+    (InputDisturbance(1.0, joints=[0, 0]), "InputDisturbance.joints"),
+    (InputDisturbance(1.0, joints=[0.5]), "InputDisturbance.joints"),
+    (InputDisturbance(1.0, kind="ramp"), "InputDisturbance.kind"),
+    (InputDisturbance(1.0, interval=(0.5,)), "InputDisturbance.interval"),
+    (InputDisturbance(1.0, kind="sine", frequency=np.inf), "InputDisturbance.frequency"),
+    (OutputDisturbance(np.inf), "OutputDisturbance.amplitude"),
+    (OutputDisturbance(0.1, joints=[-1]), "OutputDisturbance.joints"),
+    (MeasurementNoise(variance=np.nan), "MeasurementNoise.variance"),
+    (MeasurementNoise(variance=1e-4, mean=[0.0, np.nan]), "MeasurementNoise.mean"),
+    (MeasurementNoise(variance=1e-4, clip=-1.0), "MeasurementNoise.clip"),
+    (PayloadChange(np.nan), "PayloadChange.mass"),
+    (PayloadChange([1.0, 2.0, 3.0]), "PayloadChange.mass"),
+    (ParameterUncertainty(spread=1.5), "ParameterUncertainty.spread"),
+    (ParameterUncertainty(scales=[1.0, np.nan]), "ParameterUncertainty.scales"),
+])
+def test_scenario_components_name_their_field(arm, ref, component, field):
+    with pytest.raises(errors.InputError, match=field.replace(".", r"\.")):
+        _sim(arm, ref, runs=2, scenario=Scenario(component))
+
+
+def test_relative_disturbance_on_an_unlimited_joint_is_refused(tmp_path, ref):
+    import symctl
+
+    p = tmp_path / "u.urdf"
+    p.write_text("""<?xml version="1.0"?><robot name="u"><link name="base"/>
+<link name="a"><inertial><origin xyz="0.5 0 0"/><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+<joint name="j" type="continuous"><parent link="base"/><child link="a"/><axis xyz="0 0 1"/></joint></robot>""")
+    r = symctl.load_robot(p)
+    one = sinusoid(0.2, 0.5, 0.2, 0.01, offset=np.zeros(1))
+    with pytest.raises(errors.InputError, match="InputDisturbance.relative.*finite effort limit"):
+        simulate(r, CTC(r, 100, 20), one, scenario=Scenario(InputDisturbance(-0.2, relative=True)), backend="vm")
+
+
+class _Kick(PID):
+    """A finite but absurd constant torque: the unsaturated plant's state overflows to inf / NaN
+    (dq^2 in the Coriolis terms) within a few samples while every torque stays finite."""
+
+    def step(self, k, y, dy, reference):
+        return np.full(y.shape, 1e200)
+
+
+def _wild(arm):
+    from symctl.sim import Plant
+    return _Kick(arm.nq, 0, 0, 0, Ts=0.01), Plant(arm, 0.01, substeps=1, saturate=False, backend="vm")
+
+
+def test_non_finite_plant_state_raises_by_default(arm, ref):
+    wild, plant = _wild(arm)
+    with pytest.raises(errors.SimulationDiverged, match="plant state: non-finite at sample"):
+        _sim(arm, ref, controller=wild, q0=[1.0, -1.0], plant=plant)
+
+
+def test_non_finite_plant_state_is_flagged_under_nan(arm, ref):
+    wild, plant = _wild(arm)
+    res = _sim(arm, ref, controller=wild, q0=[1.0, -1.0], plant=plant, diverged="nan", max_speed=1e300)
+    k = res.meta["diverged"][0]
+    assert k > 0 and np.isnan(res.q[0, k:]).all() and np.isfinite(res.q[0, :k]).all()
