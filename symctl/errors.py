@@ -23,6 +23,7 @@ __all__ = [
     "SimulationDiverged",
     "SymctlWarning",
     "InertiaWarning",
+    "OptimizationWarning",
     "URDFWarning",
 ]
 
@@ -120,3 +121,7 @@ class InertiaWarning(SymctlWarning):
 
 class URDFWarning(SymctlWarning):
     """A URDF value was read with a documented interpretation (e.g. effort = 0 as unlimited)."""
+
+
+class OptimizationWarning(SymctlWarning):
+    """An optimizer failed on some problem (``on_failure="warn"``); ``result.message`` says which."""

@@ -114,6 +114,7 @@ def test_unknown_method_and_bad_population():
 
 @pytest.mark.parametrize("method", ["aoa", "pso", "tlbo"])
 def test_all_infinite_costs_still_return_a_point_inside_the_bounds(method):
-    res = minimize(lambda X: np.full(len(X), np.nan), [1.0, 2.0], [3.0, 4.0], method, 6, 3, seed=0)
+    res = minimize(lambda X: np.full(len(X), np.nan), [1.0, 2.0], [3.0, 4.0], method, 6, 3, seed=0,
+                   on_failure="ignore")
     per_iter = 2 if method == "tlbo" else 1
     assert np.all(res.x >= [1.0, 2.0]) and np.all(res.x <= [3.0, 4.0]) and res.n_nan == 6 * (1 + per_iter * 3)

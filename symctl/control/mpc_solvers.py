@@ -96,10 +96,10 @@ class MetaheuristicSolver:
         t0 = time.perf_counter()
         res = minimize_many(lambda X: problem.cost_batch(X, p), lo, hi, problems=p.shape[0], method=self.method,
                             population=self.population, iterations=self.iterations,
-                            seed=int(self.rng.integers(2**63)), options=self.options)
+                            seed=int(self.rng.integers(2**63)), options=self.options, on_failure="ignore")
         el = time.perf_counter() - t0
-        return SolveReport(res.x, res.fun, ["ok"] * p.shape[0], np.full(p.shape[0], res.nfev), el,
-                           {"n_nan": res.n_nan})
+        status = ["no-finite-cost" if not np.isfinite(J) else "ok" for J in res.fun]
+        return SolveReport(res.x, res.fun, status, np.full(p.shape[0], res.nfev), el, {"n_nan": res.n_nan})
 
 
 class GradientSolver:

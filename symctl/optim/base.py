@@ -6,18 +6,26 @@
 * :func:`minimize_many`: M independent problems advanced in lockstep (one per Monte Carlo run
   or per MPC instance), ``cost(X)`` with X (M, P, D) -> (M, P).
 
-A NaN (or any non-finite value but -inf) returned by the cost is treated as +inf and counted in
-``n_nan``.  Every random draw comes from ``numpy.random.default_rng(seed)``.
+A NaN (or +inf) returned by the cost is treated as +inf and counted in ``n_nan``; ``-inf``,
+complex or non-numeric costs are errors.  A problem on which no candidate had a finite cost has
+failed: ``result.success`` is False, ``result.message`` says which problems, and
+``minimize`` / ``minimize_many`` warn (default), raise :class:`~symctl.errors.OptimizationError`
+or stay silent per ``on_failure``.  Every random draw comes from
+``numpy.random.default_rng(seed)`` with an explicit integer seed (default 0).
 """
 
 from __future__ import annotations
 
+import inspect
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from symctl.errors import InputError, ShapeError
-from symctl.validate import check_float, check_int
+from symctl.errors import InputError, OptimizationError, OptimizationWarning, ShapeError
+from symctl.validate import check_choice, check_float, check_int, real_array
+
+FAILURE_POLICIES = ("warn", "raise", "ignore")
 
 __all__ = ["OptimizeResult", "Optimizer", "minimize", "minimize_many", "check_int", "check_float"]
 
@@ -35,6 +43,8 @@ class OptimizeResult:
     method: str = ""
     seed: int | None = None
     info: dict = field(default_factory=dict)  #: method-specific traces (e.g. AOA phases)
+    success: bool = True  #: every problem found at least one candidate with a finite cost
+    message: str = ""  #: why not, naming the failed problems
 
 
 class Optimizer:
@@ -52,15 +62,27 @@ class Optimizer:
         P = check_int("population", population, 2)
         S = check_int("iterations", iterations, 1)
         M = check_int("problems", problems, 1)
+        seed = check_int("seed", seed, 0)
+        if not callable(cost):
+            raise InputError("cost", type(cost).__name__, "a callable cost(X) -> one value per member")
         lower, upper = _bounds(lower, upper, M)
         D = lower.shape[1]
         rng = np.random.default_rng(seed)
         counter = {"nfev": 0, "nan": 0}
 
         def evaluate(X):
-            f = np.asarray(cost(X), dtype=float)
+            raw = cost(X)  # the user's own exceptions propagate unchanged
+            if np.iscomplexobj(raw):
+                raise InputError("cost(X) result", "complex values", "real costs")
+            try:
+                f = np.asarray(raw, dtype=float)
+            except (TypeError, ValueError):
+                raise InputError("cost(X) result", type(raw).__name__, "real numbers, one per member") from None
             if f.shape != X.shape[:2]:
                 raise ShapeError("cost(X) result", f.shape, f"{X.shape[:2]} (one value per member of each problem)")
+            if np.any(f == -np.inf):
+                raise InputError("cost(X) result", "-inf", "costs bounded below (a -inf cost makes every "
+                                 "candidate comparison meaningless; clip it to a finite value)")
             bad = np.isnan(f) | (f == np.inf)
             counter["nan"] += int(np.count_nonzero(np.isnan(f)))
             counter["nfev"] += X.shape[1]
@@ -71,14 +93,23 @@ class Optimizer:
         for it in range(1, S + 1):
             state = self.evolve(state, it, S, rng, lower, upper, evaluate)
             hist.append(state["best_f"].copy())
+        failed = np.flatnonzero(~np.isfinite(state["best_f"]))
+        message = ("" if not failed.size else
+                   f"{self.name}: no candidate had a finite cost in problems {failed[:10].tolist()}"
+                   f"{' ...' if failed.size > 10 else ''} of {M} ({counter['nan']} NaN / inf costs in "
+                   f"{counter['nfev'] * M} evaluations): x is a random point of the box, not a solution")
+        info = {k: v for k, v in state.items() if k.startswith("trace_")}
+        info["failed"] = failed.tolist()
         return OptimizeResult(x=state["best_x"], fun=state["best_f"], nfev=counter["nfev"], nit=S,
                               history=np.array(hist), n_nan=counter["nan"], method=self.name, seed=seed,
-                              info={k: v for k, v in state.items() if k.startswith("trace_")})
+                              info=info, success=not failed.size, message=message)
 
 
 def _bounds(lower, upper, M):
-    lo = np.atleast_1d(np.asarray(lower, float))
-    hi = np.atleast_1d(np.asarray(upper, float))
+    lo = np.atleast_1d(real_array("bounds (lower)", lower, "bounds"))
+    hi = np.atleast_1d(real_array("bounds (upper)", upper, "bounds"))
+    if lo.size == 0 or hi.size == 0:
+        raise ShapeError("bounds", (lo.shape, hi.shape), "at least one decision variable (D >= 1)")
     if lo.shape != hi.shape:
         raise ShapeError("bounds", (lo.shape, hi.shape), "lower and upper of the same shape")
     if lo.ndim == 1:
@@ -108,20 +139,51 @@ def _method(method, options):
     key = str(method).lower()
     if key not in table:
         raise InputError("method", method, f"one of {sorted(table)} or an Optimizer instance")
-    return table[key](**(options or {}))
+    options = {} if options is None else options
+    if not isinstance(options, dict):
+        raise InputError("options", options, "a dict of hyperparameters")
+    valid = [k for k in inspect.signature(table[key].__init__).parameters if k != "self"]
+    unknown = [k for k in options if k not in valid]
+    if unknown:
+        raise InputError(f"options of {key}", unknown, f"hyperparameters among {valid}")
+    return table[key](**options)
 
 
-def minimize(cost, lower, upper, method="aoa", population=8, iterations=10, seed=None, options=None):
-    """Minimise ``cost`` over the box [lower, upper] (D,); ``cost(X (P, D)) -> (P,)``."""
-    opt = _method(method, options)
-    res = opt.solve(lambda X: np.asarray(cost(X[0]), dtype=float)[None], lower, upper, problems=1,
-                    population=population, iterations=iterations, seed=seed)
-    res.x, res.fun, res.history = res.x[0], float(res.fun[0]), res.history[:, 0]
+def _on_failure(res, on_failure):
+    if res.success or on_failure == "ignore":
+        return res
+    if on_failure == "raise":
+        raise OptimizationError(res.message)
+    warnings.warn(res.message, OptimizationWarning, stacklevel=3)
     return res
 
 
-def minimize_many(cost, lower, upper, problems, method="aoa", population=8, iterations=10, seed=None,
-                  options=None):
-    """Minimise M independent problems in lockstep; ``cost(X (M, P, D)) -> (M, P)``."""
+def minimize(cost, lower, upper, method="aoa", population=8, iterations=10, seed=0, options=None,
+             on_failure="warn"):
+    """Minimise ``cost`` over the box [lower, upper] (D,); ``cost(X (P, D)) -> (P,)``.
+
+    ``on_failure`` ("warn", "raise", "ignore"): what happens when no candidate had a finite cost
+    (``result.success`` is False either way).  ``options``: the method's hyperparameters (an
+    unknown name is an error listing the valid ones).
+    """
+    check_choice("on_failure", on_failure, FAILURE_POLICIES)
     opt = _method(method, options)
-    return opt.solve(cost, lower, upper, problems=problems, population=population, iterations=iterations, seed=seed)
+    if not callable(cost):
+        raise InputError("cost", type(cost).__name__, "a callable cost(X) -> one value per member")
+
+    def one(X):
+        raw = cost(X[0])
+        return raw[None] if isinstance(raw, np.ndarray) else np.asarray(raw, dtype=object)[None]
+
+    res = opt.solve(one, lower, upper, problems=1, population=population, iterations=iterations, seed=seed)
+    res.x, res.fun, res.history = res.x[0], float(res.fun[0]), res.history[:, 0]
+    return _on_failure(res, on_failure)
+
+
+def minimize_many(cost, lower, upper, problems, method="aoa", population=8, iterations=10, seed=0,
+                  options=None, on_failure="warn"):
+    """Minimise M independent problems in lockstep; ``cost(X (M, P, D)) -> (M, P)`` (see :func:`minimize`)."""
+    check_choice("on_failure", on_failure, FAILURE_POLICIES)
+    opt = _method(method, options)
+    res = opt.solve(cost, lower, upper, problems=problems, population=population, iterations=iterations, seed=seed)
+    return _on_failure(res, on_failure)
