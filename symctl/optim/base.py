@@ -39,7 +39,7 @@ class OptimizeResult:
     nfev: int  #: cost evaluations per problem (population members evaluated)
     nit: int
     history: np.ndarray  #: best cost after each iteration (iterations + 1,) or (iterations + 1, M)
-    n_nan: int = 0  #: non-finite costs replaced by +inf (all problems)
+    n_nan: int = 0  #: NaN and +inf costs (NaN replaced by +inf), all problems
     method: str = ""
     seed: int | None = None
     info: dict = field(default_factory=dict)  #: method-specific traces (e.g. AOA phases)
@@ -84,7 +84,7 @@ class Optimizer:
                 raise InputError("cost(X) result", "-inf", "costs bounded below (a -inf cost makes every "
                                  "candidate comparison meaningless; clip it to a finite value)")
             bad = np.isnan(f) | (f == np.inf)
-            counter["nan"] += int(np.count_nonzero(np.isnan(f)))
+            counter["nan"] += int(np.count_nonzero(bad))
             counter["nfev"] += X.shape[1]
             return np.where(bad, np.inf, f)
 
