@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 import symctl
+from symctl.fileio import ArraySpec, read_npz, save_npz_atomic
 from symctl.control import CTC, PID
 from symctl.control.mpc_problem import MPCSettings
 from symctl.control.nnmpc import NNMPC, overshoot_bounds
@@ -174,8 +175,8 @@ def closed_loop_job(out, preset, ref_name, controller, runs, scenario=None, eps=
     rec["sim_file"] = f"sim_{tag}.npz"
     if log and hasattr(ctrl, "problem_log"):
         L = ctrl.problem_log()
-        np.savez_compressed(out / f"problems_{tag}.npz", p=L["p"][:, 0], x0=L["x0"][:, 0], x=L["x"][:, 0],
-                            J=L["J"][:, 0])
+        save_npz_atomic(out / f"problems_{tag}.npz", True, p=L["p"][:, 0], x0=L["x0"][:, 0], x=L["x"][:, 0],
+                        J=L["J"][:, 0])
         rec["problems_file"] = f"problems_{tag}.npz"
     return rec
 
@@ -189,9 +190,10 @@ def compare_job(out, preset, problems_files, every, decomposition="coupled"):
     ctrl = make_controller("aoa", robot, pred, decomposition=decomposition)
     P, X0 = [], []
     for f in problems_files:
-        with np.load(out / f, allow_pickle=False) as z:
-            P.append(z["p"][::every])
-            X0.append(z["x0"][::every])
+        z, _ = read_npz(out / f, {"p": ArraySpec(2), "x0": ArraySpec(2)}, what="logged MPC problems",
+                        require_meta=False)
+        P.append(z["p"][::every])
+        X0.append(z["x0"][::every])
     p, x0 = np.concatenate(P), np.concatenate(X0)
     opts = {k: {"population": 8, "iterations": 10, "seed": 1} for k in ("aoa", "pso", "tlbo")}
     cmps, o = [], 0

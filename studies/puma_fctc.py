@@ -25,6 +25,8 @@ from pathlib import Path
 import numpy as np
 
 import symctl
+from symctl.errors import FileFormatError, InputError
+from symctl.fileio import ArraySpec, read_npz, save_npz_atomic
 from symctl.control import CTC, PID, FuzzyCTC
 from symctl.metrics import error_stats, task_space_positions
 from symctl.sim import MeasurementNoise, ParameterUncertainty, Scenario, simulate
@@ -81,8 +83,12 @@ def scenario() -> Scenario:
 def build_reference(kind: str, cfg: dict, out: Path) -> Reference:
     cache = out / f"reference_{kind}.npz"
     if cache.is_file():
-        z = np.load(cache, allow_pickle=False)
-        return Reference(z["t"], z["q"], z["dq"], z["ddq"], z["x"], kind, json.loads(str(z["meta"])))
+        try:
+            z, meta = read_npz(cache, {k: ArraySpec(1 if k == "t" else 2) for k in ("t", "q", "dq", "ddq", "x")},
+                               what="cached reference")
+            return Reference(z["t"], z["q"], z["dq"], z["ddq"], z["x"], kind, meta)
+        except (FileFormatError, InputError) as exc:  # a damaged cache is rebuilt, not trusted
+            print(f"  {exc}: rebuilding it", flush=True)
     robot = symctl.load_robot("puma560")
     if kind == "spiral":
         path = spiral_to_circle(CENTER, 0.0, 0.1, *cfg["spiral"], cfg["Ts"], turns_per_second=0.25)
@@ -91,7 +97,8 @@ def build_reference(kind: str, cfg: dict, out: Path) -> Reference:
     ik = NumericalIK(robot, joints=MOVING, q_fixed=np.zeros(6), method="newton")
     q = ik.solve(path.x, q_start=np.array(Q_START))
     ref = task_to_joint(robot, path, q, joints=MOVING, name=kind)
-    np.savez(cache, t=ref.t, q=ref.q, dq=ref.dq, ddq=ref.ddq, x=ref.x, meta=json.dumps(ref.meta))
+    save_npz_atomic(cache, False, t=ref.t, q=ref.q, dq=ref.dq, ddq=ref.ddq, x=ref.x,
+                    meta=np.array(json.dumps(ref.meta)))
     return ref
 
 

@@ -56,8 +56,10 @@ def logged_problem(directory):
     lim = load_robot("planar2dof").effort_limits
     prob = MPCProblem(NARXPredictor.load(d / "predictor.npz"), MPCSettings(N1=1, N2=4, Nu=1, R=4e-4),
                       u_min=-lim, u_max=lim)
-    with np.load(files[0], allow_pickle=False) as z:
-        return prob, z["p"][:200]
+    from symctl.fileio import ArraySpec, read_npz
+
+    z, _ = read_npz(files[0], {"p": ArraySpec(2)}, what="logged MPC problems", require_meta=False)
+    return prob, z["p"][:200]
 
 
 def run_mpc_bench(markdown=False, batch=1000, repeats=200, problems_dir="results/chapter2_quick",

@@ -81,9 +81,23 @@ class NARXDataset:
 
     @classmethod
     def load(cls, path) -> "NARXDataset":
-        with np.load(path, allow_pickle=False) as z:
-            return cls(*(z[k] for k in ("train_u", "train_y", "val_u", "val_y", "test_u", "test_y")),
-                       float(z["Ts"]), json.loads(str(z["meta"])))
+        """Read a dataset saved by :meth:`save`; any defect is a FileFormatError naming the file."""
+        from symctl.errors import FileFormatError
+        from symctl.fileio import ArraySpec, read_npz
+
+        names = ("train_u", "train_y", "val_u", "val_y", "test_u", "test_y")
+        arrays, meta = read_npz(path, {**{k: ArraySpec(3) for k in names}, "Ts": ArraySpec(0)},
+                                what="symctl NARX dataset")
+        Ts = float(arrays["Ts"])
+        if Ts <= 0:
+            raise FileFormatError(path, f"Ts = {Ts}, expected a positive sampling time")
+        n = arrays["train_u"].shape[2]
+        for split in ("train", "val", "test"):
+            u, y = arrays[f"{split}_u"], arrays[f"{split}_y"]
+            if u.shape != y.shape or u.shape[2] != n:
+                raise FileFormatError(path, f"{split}_u {u.shape} and {split}_y {y.shape} do not match, expected "
+                                            f"(runs, samples, {n}) both")
+        return cls(*(arrays[k] for k in names), Ts, meta)
 
 
 def generate_dataset(robot, Ts, duration, runs, seed=0, q_low=None, q_high=None, u_amplitude=None, kp=None,

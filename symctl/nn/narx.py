@@ -23,7 +23,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from symctl.errors import InputError, ShapeError
+from symctl.errors import FileFormatError, InputError, NonFiniteError, ShapeError
 
 __all__ = ["MLP", "NARXPredictor", "regressor_size", "build_regressors"]
 
@@ -75,6 +75,9 @@ class MLP:
                 raise ShapeError(f"MLP.{k}", getattr(self, k).shape, f"{shp} (W1 is {self.W1.shape})")
         if len(self.outputs) != O:
             raise ShapeError("MLP.outputs", self.outputs, f"{O} output indices")
+        for k in _KEYS:
+            if not np.all(np.isfinite(getattr(self, k))):
+                raise NonFiniteError(f"MLP.{k}", "NaN / inf values", "finite weights and normalisation constants")
         if np.any(self.x_std <= 0) or np.any(self.y_std <= 0):
             raise InputError("MLP normalisation", "non-positive std", "positive scales")
         self.outputs = tuple(int(o) for o in self.outputs)
@@ -205,17 +208,29 @@ class NARXPredictor:
 
     @classmethod
     def load(cls, path) -> "NARXPredictor":
-        with np.load(path, allow_pickle=False) as z:
-            if "meta" not in z.files:
-                raise InputError("weights file", str(path), "a symctl NARX .npz (with 'meta')")
-            meta = json.loads(str(z["meta"]))
-            if meta.get("format") != "symctl-narx-1":
-                raise InputError("weights file format", meta.get("format"), "'symctl-narx-1'")
-            nets = []
-            for k in range(meta["n_nets"]):
-                missing = [key for key in _KEYS if f"net{k}_{key}" not in z.files]
-                if missing:
-                    raise InputError(f"weights file net{k}", f"missing {missing}", f"arrays {_KEYS}")
-                nets.append(MLP(**{key: z[f"net{k}_{key}"] for key in _KEYS},
-                                outputs=tuple(z[f"net{k}_outputs"].tolist()), meta=meta["net_meta"][k]))
-        return cls(nets, meta["n"], meta["n_u"], meta["n_y"], meta["Ts"], meta.get("meta"))
+        """Read a predictor saved by :meth:`save`; any defect is a FileFormatError naming the file.
+
+        NaN / inf weights or normalisation constants are refused (an MPC would apply junk torques).
+        """
+        from symctl.fileio import ArraySpec, meta_field, read_npz
+
+        _, meta = read_npz(path, {}, what="symctl NARX weights file")
+        if meta.get("format") != "symctl-narx-1":
+            raise FileFormatError(path, f"meta 'format' = {meta.get('format')!r}, expected 'symctl-narx-1'")
+        n_nets = meta_field(path, meta, "n_nets", "pos_int")
+        net_meta = meta_field(path, meta, "net_meta", "list")
+        if len(net_meta) != n_nets or not all(isinstance(m, dict) for m in net_meta):
+            raise FileFormatError(path, f"meta 'net_meta' has {len(net_meta)} entries, expected {n_nets} JSON objects")
+        n, n_u, n_y = (meta_field(path, meta, k, kind) for k, kind in (("n", "pos_int"), ("n_u", "nonneg_int"),
+                                                                        ("n_y", "nonneg_int")))
+        Ts = meta_field(path, meta, "Ts", "pos_float")
+        ranks = {"W1": 2, "b1": 1, "W2": 2, "b2": 1, "x_mean": 1, "x_std": 1, "y_mean": 1, "y_std": 1}
+        spec = {f"net{k}_{key}": ArraySpec(ranks[key]) for k in range(n_nets) for key in _KEYS}
+        spec.update({f"net{k}_outputs": ArraySpec(1, integer=True) for k in range(n_nets)})
+        arrays, _ = read_npz(path, spec, what="symctl NARX weights file")
+        try:
+            nets = [MLP(**{key: arrays[f"net{k}_{key}"] for key in _KEYS},
+                        outputs=tuple(arrays[f"net{k}_outputs"].tolist()), meta=net_meta[k]) for k in range(n_nets)]
+            return cls(nets, n, n_u, n_y, Ts, meta.get("meta"))
+        except InputError as exc:  # shapes that do not fit together, non-positive scales, ...
+            raise FileFormatError(path, str(exc)) from None

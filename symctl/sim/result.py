@@ -8,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
+from symctl.errors import FileFormatError
+
 __all__ = ["SimResult"]
 
 _ARRAYS = ("t", "q", "dq", "y", "u", "u_cmd", "q_ref", "dq_ref", "ddq_ref", "x_ref", "compute_time")
@@ -65,9 +67,28 @@ class SimResult:
 
     @classmethod
     def load(cls, path) -> "SimResult":
-        with np.load(path, allow_pickle=False) as z:
-            kw = {k: z[k] for k in _ARRAYS if k in z.files}
-            meta = json.loads(str(z["meta"]))
+        """Read a result saved by :meth:`save`; any defect is a FileFormatError naming the file.
+
+        NaN is allowed in the trajectories (runs that diverged under ``diverged="nan"``), not in
+        the time grid or the reference.
+        """
+        from symctl.fileio import ArraySpec, meta_field, read_npz
+
+        traj = ArraySpec(3, allow_nonfinite=True)
+        required = {"t": ArraySpec(1), "q": traj, "dq": traj, "y": traj, "u": traj, "u_cmd": traj,
+                    "q_ref": ArraySpec(2), "dq_ref": ArraySpec(2), "ddq_ref": ArraySpec(2)}
+        kw, meta = read_npz(path, required, {"x_ref": ArraySpec(2), "compute_time": ArraySpec(1)},
+                            what="symctl simulation result")
+        B, K, n = kw["q"].shape
+        expect = {"t": (K,), "dq": (B, K, n), "y": (B, K, n), "u": (B, K - 1, n), "u_cmd": (B, K - 1, n),
+                  "q_ref": (K, n), "dq_ref": (K, n), "ddq_ref": (K, n), "compute_time": (K - 1,)}
+        for k, shape in expect.items():
+            if k in kw and kw[k].shape != shape:
+                raise FileFormatError(path, f"array '{k}' has shape {kw[k].shape}, expected {shape} (q is {(B, K, n)})")
+        if K >= 2 and not np.all(np.diff(kw["t"]) > 0):
+            raise FileFormatError(path, "array 't' is not increasing, expected a time grid")
+        if "Ts" in meta:
+            meta_field(path, meta, "Ts", "pos_float")
         return cls(**kw, meta=meta)
 
 
