@@ -79,7 +79,7 @@ def test_save_load_roundtrip_and_shape_validation(tmp_path):
     z = dict(np.load(tmp_path / "w.npz", allow_pickle=False))
     z["net0_W2"] = z["net0_W2"][:, :-1]
     np.savez(tmp_path / "bad.npz", **z)
-    with pytest.raises(errors.ShapeError, match="W2"):
+    with pytest.raises(errors.FileFormatError, match="bad.npz.*W2"):
         NARXPredictor.load(tmp_path / "bad.npz")
 
 
