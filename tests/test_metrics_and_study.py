@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from conftest import robot
 
+from symctl import errors
 from symctl.control import PID
 from symctl.metrics import control_energy, error_stats, overshoot, settling_time
 from symctl.study import run_jobs, tune_gains
@@ -133,3 +134,24 @@ def test_puma_smoke_runs_the_wide_bounds_reading_and_flags_gains_at_bounds(tmp_p
     assert (t["bounds"] == "wide" and t["upper"] == [5000, 1000, 1000, 10000, 250] and t["budget"] == [4, 2]
             and "| wide | 4x2 |" in (tmp_path / "table_4_6_4_7.md").read_text()
             and "wide bounds:" in (tmp_path / "REPORT.md").read_text())
+
+
+def test_run_jobs_returns_only_the_jobs_asked_for(tmp_path):
+    path = tmp_path / "r.jsonl"
+    with ThreadPoolExecutor(1) as ex:
+        run_jobs([("a", _job, {"x": 1}), ("b", _job, {"x": 2})], path, executor=ex, progress=False)
+        done = run_jobs([("a", _job, {"x": 1})], path, executor=ex, progress=False)  # "b" of another run stays out
+    assert list(done) == ["a"] and done["a"]["reused"] is True
+
+
+def test_run_jobs_refuses_duplicate_keys(tmp_path):
+    with pytest.raises(errors.InputError, match="distinct job keys"):
+        run_jobs([("a", _job, {"x": 1}), ("a", _job, {"x": 2})], tmp_path / "r.jsonl", progress=False)
+
+
+def test_results_lines_without_a_key_are_ignored(tmp_path):
+    from symctl.study.runner import load_results
+
+    p = tmp_path / "r.jsonl"
+    p.write_text('{"key": "a", "y": 1}\n[1, 2]\n{"y": 3}\n"text"\n')
+    assert list(load_results(p)) == ["a"]

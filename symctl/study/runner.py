@@ -7,19 +7,29 @@ where it stopped.  Every record carries ``job_hash``, a fingerprint of the job's
 keyword arguments: a record whose fingerprint differs from the job's (another preset, reading,
 option) is never reused, so a resumed run never mixes configurations; it is recomputed and the
 newer line wins.  ``recompute=True`` ignores every earlier record (the file is kept, appended).
-The returned records say whether they were reused (``rec["reused"]``).  The default executor is a
-local process pool; pass any ``Executor`` (e.g. a distributed one) instead.
+The returned records are exactly those of the jobs passed in (never another configuration's
+keys that happen to be in the file) and say whether they were reused (``rec["reused"]``).
+
+The default executor is a local process pool whose workers die with the parent: each worker asks
+the kernel for SIGKILL when its parent dies (Linux ``PR_SET_PDEATHSIG``) and, everywhere, a
+watchdog thread exits the worker once its parent is gone, so a ``kill -9`` of a study leaves no
+worker running or writing files.  Pass any ``Executor`` (e.g. a distributed one) instead.
 """
 
 from __future__ import annotations
 
+import ctypes
 import hashlib
 import json
 import os
+import signal
+import sys
+import threading
+import time
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from pathlib import Path
 
-__all__ = ["run_jobs", "load_results", "job_hash", "reuse_summary"]
+__all__ = ["run_jobs", "load_results", "job_hash", "reuse_summary", "worker_pool"]
 
 
 def job_hash(fn, kwargs: dict) -> str:
@@ -50,7 +60,8 @@ def load_results(path) -> dict:
             rec = json.loads(line)
         except json.JSONDecodeError:
             continue  # interrupted while writing
-        out[rec["key"]] = rec
+        if isinstance(rec, dict) and isinstance(rec.get("key"), str):
+            out[rec["key"]] = rec
     return out
 
 
@@ -65,14 +76,47 @@ def _repair_torn_tail(path: Path) -> None:
             fh.truncate(data.rfind(b"\n") + 1)
 
 
+_PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent(parent_pid: int) -> None:
+    """Worker initializer: never outlive the study process (see the module docstring)."""
+    if sys.platform.startswith("linux"):
+        try:
+            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        except (OSError, AttributeError):
+            pass
+    if os.getppid() != parent_pid:  # the parent died before prctl took effect
+        os._exit(1)
+
+    def watch():
+        while True:
+            if os.getppid() != parent_pid:
+                os._exit(1)
+            time.sleep(0.2)
+
+    threading.Thread(target=watch, name="symctl-parent-watchdog", daemon=True).start()
+
+
+def worker_pool(max_workers: int | None = None) -> ProcessPoolExecutor:
+    """A process pool whose workers die with this process (the default executor of run_jobs)."""
+    return ProcessPoolExecutor(max_workers=max_workers or min(2, os.cpu_count() or 1),
+                               initializer=_die_with_parent, initargs=(os.getpid(),))
+
+
 def run_jobs(jobs, results_path, executor: Executor | None = None, max_workers: int | None = None,
              progress: bool = True, recompute: bool = False) -> dict:
     """Run the jobs not yet in ``results_path`` with the same configuration; returns the records
     by key (those of earlier runs with ``reused=True``)."""
     path = Path(results_path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    done = {} if recompute else load_results(path)
     hashes = {k: job_hash(fn, kw) for k, fn, kw in jobs}
+    if len(hashes) != len(jobs):
+        from symctl.errors import InputError
+
+        keys = [k for k, _, _ in jobs]
+        raise InputError("jobs", sorted({k for k in keys if keys.count(k) > 1}), "distinct job keys")
+    done = {} if recompute else {k: r for k, r in load_results(path).items() if k in hashes}
     stale = [k for k in hashes if k in done and done[k].get("job_hash") != hashes[k]]
     for k in stale:
         del done[k]
@@ -89,7 +133,7 @@ def run_jobs(jobs, results_path, executor: Executor | None = None, max_workers: 
     if not todo:
         return done
     own = executor is None
-    ex = executor or ProcessPoolExecutor(max_workers=max_workers or min(2, os.cpu_count() or 1))
+    ex = executor or worker_pool(max_workers)
     bar = None
     if progress:
         from tqdm import tqdm
