@@ -31,6 +31,7 @@ from symctl.sim import InputDisturbance, MeasurementNoise, OutputDisturbance, Pa
 from symctl.study import run_jobs, write_table
 from symctl.study.report import report_header
 from symctl.study.thesis import check_tables, load_tables, thesis_row
+from symctl.study.artifacts import cached_artifact
 from symctl.study.runner import reuse_summary
 from symctl.study.plots import plot_joint_tracking
 from symctl.study.solver_compare import compare_solvers, merge_comparisons, plot_comparison
@@ -85,21 +86,22 @@ def thesis_check(table, group, row) -> str:
 
 def predictor(out: Path, preset: str) -> NARXPredictor:
     cfg = PRESETS[preset]
-    path = out / "predictor.npz"
-    if path.is_file():
-        return NARXPredictor.load(path)
-    robot = symctl.load_robot("planar2dof")
-    ds_path = out / "dataset.npz"
-    if ds_path.is_file():
-        ds = NARXDataset.load(ds_path)
-    else:
+    data_cfg = {"robot": "planar2dof", "Ts": 0.01, "data": cfg["data"], "seed": 0, "q_low": [-0.8, -1.2],
+                "q_high": [1.6, 1.6]}
+    train_cfg = {"data": data_cfg, "n_u": 1, "n_y": 1, "hidden": 20, "per_output": True, "method": "lm",
+                 "epochs": cfg["epochs"], "patience": 15, "seed": 0}
+
+    def dataset():
         runs, dur = cfg["data"]
-        ds = generate_dataset(robot, 0.01, dur, runs, seed=0, q_low=[-0.8, -1.2], q_high=[1.6, 1.6])
-        ds.save(ds_path)
-    tr = train_predictor(ds, n_u=1, n_y=1, hidden=20, per_output=True, method="lm", epochs=cfg["epochs"],
-                         patience=15, seed=0, progress=True)
-    tr.predictor.save(path)
-    return tr.predictor
+        return generate_dataset(symctl.load_robot("planar2dof"), 0.01, dur, runs, seed=0, q_low=data_cfg["q_low"],
+                                q_high=data_cfg["q_high"])
+
+    def train():
+        ds = cached_artifact(out / "dataset.npz", data_cfg, dataset, NARXDataset.load, NARXDataset.save)
+        return train_predictor(ds, n_u=1, n_y=1, hidden=20, per_output=True, method="lm", epochs=cfg["epochs"],
+                               patience=15, seed=0, progress=True).predictor
+
+    return cached_artifact(out / "predictor.npz", train_cfg, train, NARXPredictor.load, NARXPredictor.save)
 
 
 def _refs(preset):
@@ -280,14 +282,16 @@ def main(argv=None):
     if args.only and "compare" in args.only and "2.6/" not in only:
         only = only + ("2.6/",)
     jobs = [j for j in jobs if j[0].startswith(only)]
-    done = run_jobs(jobs, out / "results.jsonl", max_workers=args.workers, recompute=args.recompute)
+    done = run_jobs(jobs, out / "results.jsonl", max_workers=args.workers, recompute=args.recompute,
+                    context={"preset": PRESETS[args.preset]})
     keys = [j[0] for j in jobs]
     want_compare = not args.only or "compare" in args.only
     if want_compare:
         cjobs = [(f"compare{suffix(d)}", compare_job,
                   dict(base, problems_files=[done[f"2.6/{r}/aoa{suffix(d)}"]["problems_file"] for r in refs],
                        every=cfg["compare_every"], decomposition=d)) for d in readings]
-        cdone = run_jobs(cjobs, out / "results.jsonl", max_workers=1, recompute=args.recompute)
+        cdone = run_jobs(cjobs, out / "results.jsonl", max_workers=1, recompute=args.recompute,
+                         context={"preset": PRESETS[args.preset]})
         done.update({k: cdone[k] for k, _, _ in cjobs})  # (the other records were loaded back as "reused")
         keys += [j[0] for j in cjobs]
     have = lambda prefix: any(k.startswith(prefix) for k in done)  # noqa: E731

@@ -30,6 +30,7 @@ from symctl.robots import thesis
 from symctl.sim import InputDisturbance, Scenario, simulate
 from symctl.errors import InputError
 from symctl.study import run_jobs, write_table
+from symctl.study.artifacts import cached_artifact
 from symctl.study.thesis import check_tables, load_tables, thesis_row
 from symctl.study.plots import plot_joint_tracking
 from symctl.traj import Reference, circle, mico_ik, task_to_joint
@@ -74,24 +75,24 @@ def robot():
 
 
 def predictor(out: Path, preset: str) -> NARXPredictor:
-    path = out / "predictor.npz"
-    if path.is_file():
-        return NARXPredictor.load(path)
     cfg = PRESETS[preset]
-    ds_path = out / "dataset.npz"
-    if ds_path.is_file():
-        ds = NARXDataset.load(ds_path)
-    else:
+    excite = dict(q_low=[-0.6, -1.2, -0.6, -0.6], q_high=[0.6, 0.2, 1.2, 0.6], u_amplitude=[2.0, 2.0, 1.0, 0.5],
+                  kp=[20, 20, 10, 5], kd=[4, 4, 2, 1])
+    data_cfg = {"robot": "mico4dof", "armature": ARMATURE, "Ts": TS, "data": cfg["data"], "seed": 0, **excite}
+    train_cfg = {"data": data_cfg, "n_u": 1, "n_y": 1, "hidden": 5, "per_output": False, "method": "lm",
+                 "epochs": cfg["epochs"], "patience": 20, "seed": 0}
+
+    def dataset():
         runs, dur = cfg["data"]
-        ds = generate_dataset(robot(), TS, dur, runs, seed=0, q_low=[-0.6, -1.2, -0.6, -0.6],
-                              q_high=[0.6, 0.2, 1.2, 0.6], u_amplitude=[2.0, 2.0, 1.0, 0.5], kp=[20, 20, 10, 5],
-                              kd=[4, 4, 2, 1])
-        ds.save(ds_path)
-    # section 3.6.2: one network, 5 hidden sigmoid neurons, n_y = n_u = 1, outputs = the joint angles
-    tr = train_predictor(ds, n_u=1, n_y=1, hidden=5, per_output=False, method="lm", epochs=cfg["epochs"],
-                         patience=20, seed=0, progress=True)
-    tr.predictor.save(path)
-    return tr.predictor
+        return generate_dataset(robot(), TS, dur, runs, seed=0, **excite)
+
+    def train():
+        ds = cached_artifact(out / "dataset.npz", data_cfg, dataset, NARXDataset.load, NARXDataset.save)
+        # section 3.6.2: one network, 5 hidden sigmoid neurons, n_y = n_u = 1, outputs = the joint angles
+        return train_predictor(ds, n_u=1, n_y=1, hidden=5, per_output=False, method="lm", epochs=cfg["epochs"],
+                               patience=20, seed=0, progress=True).predictor
+
+    return cached_artifact(out / "predictor.npz", train_cfg, train, NARXPredictor.load, NARXPredictor.save)
 
 
 def reference(preset: str) -> Reference:
@@ -306,16 +307,19 @@ def main(argv=None):
                                                                exclude_gravity=True)))
     jobs.append(("adrc/step/model/kalman", job, dict(out=str(out), preset=args.preset, kind="ADRC", scenario="step",
                                                      b0_name="model", observer="kalman")))
-    done = run_jobs(jobs, out / "results.jsonl", max_workers=args.workers, recompute=args.recompute)
+    done = run_jobs(jobs, out / "results.jsonl", max_workers=args.workers, recompute=args.recompute,
+                    context={"preset": PRESETS[args.preset], "armature": ARMATURE})
     done_all = {k: done[k] for k, _, _ in jobs}
     b_model = (1 / np.diag(np.array(robot().mass_matrix(reference(args.preset).q[0])))).tolist()
     d2 = run_jobs([("tune_w0", tune_w0, dict(out=str(out), preset=args.preset,
                                               sim_file=done["adrc/step/model"]["sim_file"], b0=b_model))],
-                  out / "results.jsonl", max_workers=1, recompute=args.recompute)
+                  out / "results.jsonl", max_workers=1, recompute=args.recompute,
+                  context={"preset": PRESETS[args.preset], "armature": ARMATURE})
     done_all["tune_w0"] = d2["tune_w0"]
     d3 = run_jobs([("adrc/step/model/tuned", job, dict(out=str(out), preset=args.preset, kind="ADRC", scenario="step",
                                                        b0_name="model", w0=d2["tune_w0"]["w0"]))],
-                  out / "results.jsonl", max_workers=1, recompute=args.recompute)
+                  out / "results.jsonl", max_workers=1, recompute=args.recompute,
+                  context={"preset": PRESETS[args.preset], "armature": ARMATURE})
     done_all["adrc/step/model/tuned"] = d3["adrc/step/model/tuned"]
     done = done_all
     rows = []

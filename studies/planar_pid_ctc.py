@@ -35,8 +35,9 @@ from symctl.control import CTC, PID
 from symctl.metrics import error_stats
 from symctl.sim import MeasurementNoise, Scenario, simulate
 from symctl.stability import check_sampled_ctc, check_sampled_pid, max_stable_ts
-from symctl.study import load_results, tune_gains, write_table
+from symctl.study import tune_gains, write_table
 from symctl.study.plots import plot_joint_tracking, plot_torques
+from symctl.study.runner import ResultLog
 from symctl.traj import multi_step, sinusoid
 
 TS = 0.01
@@ -187,18 +188,13 @@ def main(argv=None):
             if args.noise else Scenario())
     pop, its = args.tune_budget or ((6, 3) if args.quick else (20, 30))
     rows, sims = [], {}
-    done = {} if args.recompute else load_results(out / "results.jsonl")
-    earlier, used = set(done), []
-    import json
+    log = ResultLog(out / "results.jsonl", recompute=args.recompute)
+    done, used = log.records, []
+    study_cfg = {"quick": args.quick, "runs": args.runs, "noise": args.noise, "budget": [pop, its]}
 
-    def record(key, make):  # append-only, one line per finished record (resumable)
+    def record(key, make, **config):  # append-only, resumable, reused only under the same configuration
         used.append(key)
-        if key not in done:
-            rec = dict(make(), key=key)
-            with (out / "results.jsonl").open("a") as fh:
-                fh.write(json.dumps(rec) + "\n")
-            done[key] = rec
-        return done[key]
+        return log.record(key, make, {**study_cfg, **config})
 
     max_ts = {}
     for rname, (ref, q0) in references(args.quick).items():
@@ -221,7 +217,9 @@ def main(argv=None):
                         "saturated_fraction": float(np.mean(np.abs(res.u_cmd) >= robot.effort_limits * (1 - 1e-12))),
                         "stability": stability(robot, "CTC" if cname == "CTC" else "PID", g, ref),
                         "gains": {k: np.asarray(v, float).tolist() for k, v in g.items() if k in ("kp", "ki", "kd", "kv")}}
-            rec = record(f"{rname}/{cname}/{args.runs}/{args.noise}/{pop}x{its}", make)
+            rec = record(f"{rname}/{cname}/{args.runs}/{args.noise}/{pop}x{its}", make,
+                         gains={k: np.asarray(v, float).tolist() for k, v in g.items()
+                                if k in ("kp", "ki", "kd", "kv")})
             th = THESIS[(rname, "CTC" if cname == "CTC" else "PID")] if cname in ("CTC", LABEL_T25) else (None,) * 4
             if cname in tuned and not tuned[cname]["found"]:
                 cname_shown = cname + " (no stable candidate found)"
@@ -251,7 +249,7 @@ def main(argv=None):
                        "linearised loop is unstable."))
     from symctl.study.report import report_header
 
-    n_re = sum(k in earlier for k in used)
+    n_re = sum(bool(done[k].get("reused")) for k in used)
     reuse = (f"{n_re} of {len(used)} records reused from an earlier run's results.jsonl (keys carry runs, noise, "
              "tuning budget); pass --recompute to recompute them" if n_re else f"all {len(used)} records computed")
     diffs = [("Table 2.6 PID (Table 2.5 gains)", "unstable sampled loop at Ts = 10 ms (linearised loop column), "

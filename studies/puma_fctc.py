@@ -31,6 +31,7 @@ from symctl.control import CTC, PID, FuzzyCTC
 from symctl.metrics import error_stats, task_space_positions
 from symctl.sim import MeasurementNoise, ParameterUncertainty, Scenario, simulate
 from symctl.study import run_jobs, tune_gains, write_table
+from symctl.study.artifacts import cached_artifact
 from symctl.study.plots import plot_joint_tracking, plot_task_path, plot_torques
 from symctl.traj import NumericalIK, Reference, spiral_to_circle, square, task_to_joint
 
@@ -82,13 +83,24 @@ def scenario() -> Scenario:
 
 def build_reference(kind: str, cfg: dict, out: Path) -> Reference:
     cache = out / f"reference_{kind}.npz"
-    if cache.is_file():
+
+    def load(path):
+        z, meta = read_npz(path, {k: ArraySpec(1 if k == "t" else 2) for k in ("t", "q", "dq", "ddq", "x")},
+                           what="cached reference")
         try:
-            z, meta = read_npz(cache, {k: ArraySpec(1 if k == "t" else 2) for k in ("t", "q", "dq", "ddq", "x")},
-                               what="cached reference")
             return Reference(z["t"], z["q"], z["dq"], z["ddq"], z["x"], kind, meta)
-        except (FileFormatError, InputError) as exc:  # a damaged cache is rebuilt, not trusted
-            print(f"  {exc}: rebuilding it", flush=True)
+        except InputError as exc:  # a damaged cache is rebuilt, not trusted
+            raise FileFormatError(path, str(exc)) from None
+
+    def save(ref, path):
+        save_npz_atomic(path, False, t=ref.t, q=ref.q, dq=ref.dq, ddq=ref.ddq, x=ref.x,
+                        meta=np.array(json.dumps(ref.meta)))
+
+    built = {"kind": kind, "config": cfg, "center": CENTER, "q_start": Q_START, "moving": MOVING}
+    return cached_artifact(cache, built, lambda: _build_reference(kind, cfg), load, save)
+
+
+def _build_reference(kind: str, cfg: dict) -> Reference:
     robot = symctl.load_robot("puma560")
     if kind == "spiral":
         path = spiral_to_circle(CENTER, 0.0, 0.1, *cfg["spiral"], cfg["Ts"], turns_per_second=0.25)
@@ -96,10 +108,7 @@ def build_reference(kind: str, cfg: dict, out: Path) -> Reference:
         path = square(CENTER, 0.2, cfg["side_time"], cfg["Ts"])
     ik = NumericalIK(robot, joints=MOVING, q_fixed=np.zeros(6), method="newton")
     q = ik.solve(path.x, q_start=np.array(Q_START))
-    ref = task_to_joint(robot, path, q, joints=MOVING, name=kind)
-    save_npz_atomic(cache, False, t=ref.t, q=ref.q, dq=ref.dq, ddq=ref.ddq, x=ref.x,
-                    meta=np.array(json.dumps(ref.meta)))
-    return ref
+    return task_to_joint(robot, path, q, joints=MOVING, name=kind)
 
 
 def make(name, robot, G, Ts):
@@ -177,13 +186,14 @@ def main(argv=None):
     jobs = [(f"tune/{k}/{c}{sfx(b)}", tune_job, {"kind": k, "controller": c, "quick": args.quick, "out": str(out),
                                                  "bounds": b, "budget": args.budget if b != "thesis" else None})
             for b in args.bounds for k in kinds for c in ctrls]
-    tuned = run_jobs(jobs, out / "results.jsonl", max_workers=args.workers, recompute=args.recompute)
+    ctx = {"config": config(args.quick)}  # what the jobs read through config(quick)
+    tuned = run_jobs(jobs, out / "results.jsonl", max_workers=args.workers, recompute=args.recompute, context=ctx)
     keys = [j[0] for j in jobs]
     tuned = {k: tuned[k] for k in keys}
     jobs = [(f"eval/{k}/{c}{sfx(b)}", eval_job, {"kind": k, "controller": c, "gains": tuned[f"tune/{k}/{c}{sfx(b)}"]["gains"],
                                                  "quick": args.quick, "out": str(out), "tag": sfx(b).replace("@", "_")})
             for b in args.bounds for k in kinds for c in ctrls]
-    done = run_jobs(jobs, out / "results.jsonl", max_workers=args.workers, recompute=args.recompute)
+    done = run_jobs(jobs, out / "results.jsonl", max_workers=args.workers, recompute=args.recompute, context=ctx)
     done = {k: done[k] for k, _, _ in jobs}
     keys += [j[0] for j in jobs]
 

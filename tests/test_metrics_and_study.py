@@ -155,3 +155,48 @@ def test_results_lines_without_a_key_are_ignored(tmp_path):
     p = tmp_path / "r.jsonl"
     p.write_text('{"key": "a", "y": 1}\n[1, 2]\n{"y": 3}\n"text"\n')
     assert list(load_results(p)) == ["a"]
+
+
+def test_cached_artifact_is_reused_only_under_its_configuration(tmp_path):
+    from symctl.nn.data import NARXDataset
+    from symctl.study.artifacts import cached_artifact
+
+    built, logs = [], []
+
+    def build(seed):
+        def f():
+            built.append(seed)
+            a = [np.random.default_rng(seed).normal(size=(1, 5, 1)) for _ in range(6)]
+            return NARXDataset(*a, 0.01, {})
+        return f
+
+    path = tmp_path / "dataset.npz"
+    get = lambda cfg: cached_artifact(path, cfg, build(cfg["seed"]), NARXDataset.load,  # noqa: E731
+                                      NARXDataset.save, log=logs.append)
+    a = get({"seed": 1})
+    b = get({"seed": 1})                 # reused
+    c = get({"seed": 2})                 # another configuration: rebuilt
+    path.write_bytes(b"garbage")
+    d = get({"seed": 2})                 # damaged: rebuilt
+    (tmp_path / "dataset.npz.config.json").unlink()
+    get({"seed": 2})                     # no record of its configuration: rebuilt
+    assert (built, np.array_equal(a.train_u, b.train_u), np.array_equal(c.train_u, d.train_u),
+            ["another configuration" in logs[0], "unreadable" in logs[1], "no record" in logs[2]]) == \
+        ([1, 2, 2, 2], True, True, [True, True, True])
+
+
+def test_result_log_reuses_only_the_same_configuration_and_repairs_a_torn_tail(tmp_path):
+    from symctl.study.runner import ResultLog, load_results
+
+    path = tmp_path / "r.jsonl"
+    calls = []
+    mk = lambda v: (lambda: calls.append(v) or {"v": v})  # noqa: E731
+    ResultLog(path).record("a", mk(1), {"runs": 1})
+    path.write_text(path.read_text() + '{"key": "b", "v"')  # a crash mid-write
+    log = ResultLog(path)
+    same = log.record("a", mk(1), {"runs": 1})
+    other = ResultLog(path).record("a", mk(2), {"runs": 50})
+    b = log.record("b", mk(3), {})
+    lines = path.read_text().splitlines()
+    assert (calls, same["reused"], other["v"], b["v"], len(lines), load_results(path)["a"]["v"]) == \
+        ([1, 2, 3], True, 2, 3, 3, 2)

@@ -29,13 +29,15 @@ import time
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from pathlib import Path
 
-__all__ = ["run_jobs", "load_results", "job_hash", "reuse_summary", "worker_pool"]
+__all__ = ["run_jobs", "load_results", "job_hash", "reuse_summary", "worker_pool", "ResultLog"]
 
 
-def job_hash(fn, kwargs: dict) -> str:
-    """Fingerprint of a job's configuration: function name and keyword arguments (JSON, sorted)."""
+def job_hash(fn, kwargs: dict, context=None) -> str:
+    """Fingerprint of a job's configuration: function name, keyword arguments and the study's
+    ``context`` (e.g. the preset's whole definition, which the job only names) (JSON, sorted)."""
     name = f"{getattr(fn, '__module__', '')}.{getattr(fn, '__qualname__', repr(fn))}"
-    text = json.dumps({"fn": name, "kwargs": kwargs}, sort_keys=True, default=repr)
+    text = json.dumps({"fn": name, "kwargs": kwargs, **({"context": context} if context is not None else {})},
+                      sort_keys=True, default=repr)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -104,13 +106,59 @@ def worker_pool(max_workers: int | None = None) -> ProcessPoolExecutor:
                                initializer=_die_with_parent, initargs=(os.getpid(),))
 
 
+def _append(fh, result: dict, key: str, jhash: str) -> dict:
+    """Append one record (one write, flushed and fsynced: a crash leaves at most a torn last line)."""
+    rec = dict(result)
+    rec["key"] = key
+    rec["job_hash"] = jhash
+    rec.pop("reused", None)
+    fh.write(json.dumps(rec) + "\n")
+    fh.flush()
+    os.fsync(fh.fileno())
+    return dict(rec, reused=False)
+
+
+class ResultLog:
+    """The same append-only, resumable results file for studies that compute records in-process.
+
+    ``log.record(key, make, config)`` returns the file's record of ``key`` when it was written
+    under the same ``config`` (fingerprinted like :func:`job_hash`), else calls ``make()``, appends
+    its record and returns it.  A torn last line is repaired before the first append.
+    """
+
+    def __init__(self, path, recompute: bool = False):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._earlier = {} if recompute else load_results(self.path)
+        self.records: dict[str, dict] = {}
+        self._repaired = False
+
+    def record(self, key: str, make, config) -> dict:
+        if key in self.records:
+            return self.records[key]
+        jhash = job_hash(make, {}, config)
+        old = self._earlier.get(key)
+        if old is not None and old.get("job_hash") == jhash:
+            self.records[key] = dict(old, reused=True)
+            return self.records[key]
+        result = make()
+        if not self._repaired:
+            _repair_torn_tail(self.path)
+            self._repaired = True
+        with self.path.open("a") as fh:
+            self.records[key] = _append(fh, result, key, jhash)
+        return self.records[key]
+
+
 def run_jobs(jobs, results_path, executor: Executor | None = None, max_workers: int | None = None,
-             progress: bool = True, recompute: bool = False) -> dict:
+             progress: bool = True, recompute: bool = False, context=None) -> dict:
     """Run the jobs not yet in ``results_path`` with the same configuration; returns the records
-    by key (those of earlier runs with ``reused=True``)."""
+    by key (those of earlier runs with ``reused=True``).  ``context``: JSON-able values every job
+    depends on without receiving them (preset definitions, study-level options), fingerprinted
+    into every job's hash."""
     path = Path(results_path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    hashes = {k: job_hash(fn, kw) for k, fn, kw in jobs}
+    hashes = {k: job_hash(fn, kw, context) for k, fn, kw in jobs}
     if len(hashes) != len(jobs):
         from symctl.errors import InputError
 
@@ -144,14 +192,8 @@ def run_jobs(jobs, results_path, executor: Executor | None = None, max_workers: 
         futures = {ex.submit(fn, **kw): k for k, fn, kw in todo}
         with path.open("a") as fh:
             for fut in as_completed(futures):
-                rec = dict(fut.result())
-                rec["key"] = futures[fut]
-                rec["job_hash"] = hashes[rec["key"]]
-                rec.pop("reused", None)
-                fh.write(json.dumps(rec) + "\n")  # one write per line: a crash leaves at most a truncated last line
-                fh.flush()
-                os.fsync(fh.fileno())
-                done[rec["key"]] = dict(rec, reused=False)
+                key = futures[fut]
+                done[key] = _append(fh, fut.result(), key, hashes[key])
                 if bar:
                     bar.update(1)
     finally:
