@@ -18,6 +18,7 @@ __all__ = [
     "InertiaError",
     "CompareSpecError",
     "CodegenError",
+    "CacheError",
     "FileFormatError",
     "OptimizationError",
     "SimulationDiverged",
@@ -76,6 +77,10 @@ class CompareSpecError(SymctlError, ValueError):
 
 class CodegenError(SymctlError, RuntimeError):
     """C code generation or compilation failed."""
+
+
+class CacheError(InputError):
+    """The compiled-code cache directory is unusable or unsafe (a file, another user's, writable by others)."""
 
 
 class FileFormatError(SymctlError, ValueError):

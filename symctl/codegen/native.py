@@ -3,7 +3,8 @@
 CasADi 3.8's Python layer converts numpy arrays to ``DM`` (and back) at roughly 0.1 us per
 element, which for a batch of 1000 runs costs more than evaluating the dynamics.  For hot loops
 (simulation, tuning) we generate C for ``f.map(B)``, compile it once (cached by the hash of the C
-source) and call it through :mod:`ctypes` on numpy buffers directly.
+source, verified before loading: :mod:`symctl.codegen.cache`) and call it through :mod:`ctypes`
+on numpy buffers directly.
 
 Layout: a batch argument is a C-contiguous numpy array of shape ``(B, rows)`` (or ``(B, rows,
 cols)`` in column-major inner order, see :func:`BatchFunction.__call__`).  Its memory is exactly
@@ -24,6 +25,7 @@ import numpy as np
 
 from symctl.errors import CodegenError, ShapeError
 
+from .cache import cache_dir, cached_library
 from .export import compile_c
 
 __all__ = ["BatchFunction", "native_available", "cache_dir", "as_matrices"]
@@ -41,12 +43,6 @@ def native_available() -> bool:
     return any(shutil.which(c) for c in ("cc", "gcc", "clang"))
 
 
-def cache_dir() -> Path:
-    d = Path(os.environ.get("SYMCTL_CACHE", Path(tempfile.gettempdir()) / "symctl-cache"))
-    d.mkdir(parents=True, exist_ok=True)
-    return d
-
-
 def _compile_cached(f: ca.Function, flags) -> Path:
     name = f.name()
     with tempfile.TemporaryDirectory() as tmp:
@@ -62,20 +58,14 @@ def _compile_cached(f: ca.Function, flags) -> Path:
         # with P = 40 is ~1.5 MB of C): -O1 compiles in seconds and runs nearly as fast
         flags = tuple("-O1" if f in ("-O2", "-O3") else f for f in flags)
     key = hashlib.sha256((src + " ".join(flags)).encode()).hexdigest()[:20]
-    so = cache_dir() / f"{name}_{key}.so"
-    if not so.is_file():
-        import fcntl
+    stem = f"{name}_{key}"
 
-        d = cache_dir()
-        with open(d / f"{name}_{key}.lock", "w") as lock:
-            fcntl.flock(lock, fcntl.LOCK_EX)  # one compiler per library; other processes wait, then reuse
-            if not so.is_file():
-                c_file = d / f"{name}_{key}.c"
-                c_file.write_text(src)
-                tmp_so = d / f"{name}_{key}.{os.getpid()}.so"
-                compile_c(c_file, tmp_so, flags)
-                os.replace(tmp_so, so)  # atomic: concurrent processes never see a partial library
-    return so
+    def build(tmp_so: Path) -> None:
+        c_file = cache_dir() / f"{stem}.c"
+        c_file.write_text(src)
+        compile_c(c_file, tmp_so, flags)
+
+    return cached_library(stem, build)
 
 
 class BatchFunction:
