@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -28,7 +29,7 @@ __all__ = ["main"]
 def _robot(args):
     from symctl.robots import load_robot
 
-    kw = {}
+    kw = {"inertia_check": getattr(args, "inertia_check", "warn")}
     if getattr(args, "payload", None) is not None:
         kw["payload"] = args.payload
     if getattr(args, "no_armature", False):
@@ -108,7 +109,7 @@ def cmd_verify(args):
     names = args.robots or list(SHIPPED)
     bad = 0
     for name in names:
-        robot = load_robot(name)
+        robot = load_robot(name, inertia_check=args.inertia_check)
         rows = verify_robot(robot, samples=args.samples, seed=args.seed)
         _print_verify(robot, rows, args.samples)
         bad += sum(not r.passed for r in rows)
@@ -140,8 +141,17 @@ def cmd_report(args):
 def cmd_export(args):
     from symctl.codegen import export_robot
 
+    from symctl.errors import InputError
+
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise InputError("--out", args.out, "a directory (it is an existing file)")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError("--out", args.out, f"a directory that can be created ({exc.strerror})") from None
     robot = _robot(args)
-    man = export_robot(robot, args.out, compile=not args.no_compile)
+    man = export_robot(robot, out, compile=not args.no_compile)
     print(f"wrote {args.out}/{man['library'][:-3]}.c/.h" + ("" if args.no_compile else f" and {man['library']}"))
     for name, info in man["functions"].items():
         print(f"  {info['symbol']}({', '.join(info['inputs'])}) -> {', '.join(info['outputs'])}")
@@ -193,6 +203,12 @@ def cmd_check(args):
         r = check_eso(args.eso_order, gains=args.gains, Ts=args.Ts, discretization=args.discretization)
         report["eso"].append({"joint": None, **r.to_dict()})
         lines.append(str(r))
+    if (args.b is None) != (args.b0 is None):
+        from symctl.errors import InputError
+
+        given, missing = ("--b", "--b0") if args.b is not None else ("--b0", "--b")
+        raise InputError(given, args.b if args.b is not None else args.b0,
+                         f"{missing} as well: the mismatch check compares the plant gains --b with the ADRC's --b0")
     if args.b0 is not None and args.b is not None:
         v = check_b0_mismatch(args.b, args.b0)
         report["b0"] = v.to_dict()
@@ -233,103 +249,163 @@ def cmd_bench(args):
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="symctl", description="symbolic robot models and controller comparison")
-    sub = p.add_subparsers(dest="cmd", required=True)
+_KINDS = {  # argparse number types: (parser, admissible?, what is expected)
+    "int+": (int, lambda v: v >= 1, "a positive integer"),
+    "int0": (int, lambda v: v >= 0, "a non-negative integer"),
+    "float": (float, np.isfinite, "a finite number"),
+    "float+": (float, lambda v: np.isfinite(v) and v > 0, "a positive finite number"),
+    "float0": (float, lambda v: np.isfinite(v) and v >= 0, "a non-negative finite number"),
+}
 
-    m = sub.add_parser("model", help="joints, limits, masses, M and G at a configuration")
+
+def _number(kind):
+    """argparse type of one of :data:`_KINDS` (a bad value is a one-line usage error, exit 2)."""
+    conv, ok, expected = _KINDS[kind]
+
+    def parse(text):
+        try:
+            v = conv(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r}: expected {expected}") from None
+        if not ok(v):
+            raise argparse.ArgumentTypeError(f"{text!r}: expected {expected}")
+        return v
+
+    parse.__name__ = expected  # argparse's "invalid <name> value" message
+    return parse
+
+
+POS_INT, NONNEG_INT, FINITE, POSITIVE, NONNEG = (_number(k) for k in ("int+", "int0", "float", "float+", "float0"))
+
+
+class _Formatter(argparse.HelpFormatter):
+    """Appends each option's default to its help, unless the help already says it or there is
+    none to show (flags, options whose absence means 'not given')."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if ("default" in text or action.default is None or action.default is False
+                or action.default == argparse.SUPPRESS or not action.option_strings):
+            return text
+        d = " ".join(map(str, action.default)) if isinstance(action.default, (list, tuple)) else action.default
+        return f"{text} (default: {d})"
+
+
+def _add_robot_options(parser, payload=True):
+    if payload:
+        parser.add_argument("--payload", type=NONNEG, help="tip payload mass in kg (default: the URDF's)")
+        parser.add_argument("--no-armature", action="store_true", help="rigid body without rotor inertia")
+    parser.add_argument("--inertia-check", choices=["warn", "error", "off"], default="warn",
+                        help="non-physical link inertias: warn and load as written (matches Pinocchio), "
+                             "refuse, or do not check")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from symctl import __version__
+    from symctl.stability.checks import MAX_ESO_ORDER
+
+    p = argparse.ArgumentParser(prog="symctl", description="symbolic robot models and controller comparison",
+                                formatter_class=_Formatter)
+    p.add_argument("--version", action="version", version=f"symctl {__version__}")
+    sub = p.add_subparsers(dest="cmd", required=True, metavar="COMMAND")
+    add = lambda name, **kw: sub.add_parser(name, formatter_class=_Formatter, **kw)  # noqa: E731
+
+    m = add("model", help="joints, limits, masses, M and G at a configuration")
     m.add_argument("robot", help="shipped name, example-robot-data arm or URDF path")
-    m.add_argument("--q", type=float, nargs="+", help="configuration (default zeros)")
-    m.add_argument("--payload", type=float, help="payload mass in kg")
-    m.add_argument("--no-armature", action="store_true", help="rigid body without rotor inertia")
-    m.add_argument("--json", action="store_true")
+    m.add_argument("--q", type=FINITE, nargs="+", help="configuration, one value per joint (default: zeros)")
+    _add_robot_options(m)
+    m.add_argument("--json", action="store_true", help="print JSON instead of a table")
     m.set_defaults(func=cmd_model)
 
-    c = sub.add_parser("compare", help="compare a hand-derived model with the URDF model")
+    c = add("compare", help="compare a hand-derived model with the URDF model")
     c.add_argument("robot", help="a shipped spec name (planar2dof, mico4dof) or a spec .toml path")
-    c.add_argument("--json", action="store_true")
-    c.add_argument("--samples", type=int, default=200)
-    c.add_argument("--seed", type=int, default=0)
-    c.add_argument("--rtol", type=float, default=1e-9)
+    c.add_argument("--json", action="store_true", help="print JSON rows instead of a table")
+    c.add_argument("--samples", type=POS_INT, default=200, help="seeded random states compared")
+    c.add_argument("--seed", type=NONNEG_INT, default=0, help="seed of the random states")
+    c.add_argument("--rtol", type=POSITIVE, default=1e-9, help="relative tolerance of agreement")
     c.add_argument("--strict", action="store_true", help="exit 1 if any term disagrees")
     c.set_defaults(func=cmd_compare)
 
-    v = sub.add_parser("verify", help="verify functions against Pinocchio")
-    v.add_argument("robots", nargs="*")
-    v.add_argument("--samples", type=int, default=50)
-    v.add_argument("--seed", type=int, default=0)
+    v = add("verify", help="verify functions against Pinocchio")
+    v.add_argument("robots", nargs="*", help="robots to verify (default: every shipped robot)")
+    v.add_argument("--samples", type=POS_INT, default=50, help="seeded random states per robot")
+    v.add_argument("--seed", type=NONNEG_INT, default=0, help="seed of the random states")
+    _add_robot_options(v, payload=False)
     v.set_defaults(func=cmd_verify)
 
-    r = sub.add_parser("report", help="summary and verification of every shipped robot")
-    r.add_argument("--samples", type=int, default=50)
-    r.add_argument("--seed", type=int, default=0)
+    r = add("report", help="summary and verification of every shipped robot")
+    r.add_argument("--samples", type=POS_INT, default=50, help="seeded random states per robot")
+    r.add_argument("--seed", type=NONNEG_INT, default=0, help="seed of the random states")
     r.set_defaults(func=cmd_report)
 
-    e = sub.add_parser("export", help="generate and compile C code")
-    e.add_argument("robot")
-    e.add_argument("--out", required=True)
-    e.add_argument("--payload", type=float)
-    e.add_argument("--no-armature", action="store_true")
-    e.add_argument("--no-compile", action="store_true")
+    e = add("export", help="generate and compile C code")
+    e.add_argument("robot", help="shipped name, example-robot-data arm or URDF path")
+    e.add_argument("--out", required=True, help="output directory (created; must not be an existing file)")
+    _add_robot_options(e)
+    e.add_argument("--no-compile", action="store_true", help="write the C code only")
     e.set_defaults(func=cmd_export)
 
-    ck = sub.add_parser("check", help="stability conditions: Lemma 1 (N_s, lambda), Lemma 2 (ESO), b0 mismatch; "
-                                      "'check pid ROBOT': sampled PID loop")
+    ck = add("check", help="stability conditions: Lemma 1 (N_s, lambda), Lemma 2 (ESO), b0 mismatch; "
+                           "'check pid ROBOT': sampled PID loop")
     ck.add_argument("target", nargs="*", metavar="pid ROBOT",
                     help="'pid ROBOT': linearised sampled-loop PID check (with --kp --ki --kd --Ts [--q])")
-    ck.add_argument("--kp", type=float, nargs="+", help="PID proportional gain(s), one or one per joint")
-    ck.add_argument("--ki", type=float, nargs="+", help="PID integral gain(s)")
-    ck.add_argument("--kd", type=float, nargs="+", help="PID derivative gain(s)")
-    ck.add_argument("--q", type=float, nargs="+", help="operating point (default 0)")
-    ck.add_argument("--dq", type=float, nargs="+", help="operating velocity (default 0)")
-    ck.add_argument("--ny", type=int, default=1)
-    ck.add_argument("--nu", type=int, default=1)
-    ck.add_argument("--Nu", type=int, default=1)
-    ck.add_argument("--N2", type=int)
-    ck.add_argument("--Ns", type=int)
-    ck.add_argument("--lambda", dest="lam", type=float)
-    ck.add_argument("--eso-order", type=int, default=3)
-    ck.add_argument("--w0", type=float, nargs="+", help="observer bandwidth per joint (rad/s)")
-    ck.add_argument("--gains", type=float, nargs="+", help="explicit observer gains delta_1..delta_n")
-    ck.add_argument("--Ts", type=float)
-    ck.add_argument("--discretization", choices=["euler", "zoh"], default="euler")
-    ck.add_argument("--b", type=float, nargs="+", help="plant input gains per joint")
-    ck.add_argument("--b0", type=float, nargs="+", help="ADRC input gains per joint")
-    ck.add_argument("--json", action="store_true")
+    ck.add_argument("--kp", type=FINITE, nargs="+", help="PID proportional gain(s), one or one per joint")
+    ck.add_argument("--ki", type=FINITE, nargs="+", help="PID integral gain(s), one or one per joint")
+    ck.add_argument("--kd", type=FINITE, nargs="+", help="PID derivative gain(s), one or one per joint")
+    ck.add_argument("--q", type=FINITE, nargs="+", help="operating point (default: zeros)")
+    ck.add_argument("--dq", type=FINITE, nargs="+", help="operating velocity (default: zeros)")
+    ck.add_argument("--ny", type=NONNEG_INT, default=1, help="output lags n_y of the NARX regressor")
+    ck.add_argument("--nu", type=NONNEG_INT, default=1, help="input lags n_u of the NARX regressor")
+    ck.add_argument("--Nu", type=POS_INT, default=1, help="control horizon N_u (<= N_2)")
+    ck.add_argument("--N2", type=POS_INT, help="prediction horizon N_2 (enables the Lemma 1 check)")
+    ck.add_argument("--Ns", type=NONNEG_INT, help="terminal-constraint horizon N_s to check")
+    ck.add_argument("--lambda", dest="lam", type=FINITE, help="move-suppression weight lambda")
+    ck.add_argument("--eso-order", type=POS_INT, default=3,
+                    help=f"ESO order (plant order + 1), at most {MAX_ESO_ORDER}")
+    ck.add_argument("--w0", type=POSITIVE, nargs="+", help="observer bandwidth per joint (rad/s)")
+    ck.add_argument("--gains", type=FINITE, nargs="+", help="explicit observer gains delta_1..delta_n")
+    ck.add_argument("--Ts", type=POSITIVE, help="sampling time in s (discrete-time checks)")
+    ck.add_argument("--discretization", choices=["euler", "zoh"], default="euler",
+                    help="how the observer is discretised for the discrete-time check")
+    ck.add_argument("--b", type=FINITE, nargs="+", help="plant input gains per joint (with --b0)")
+    ck.add_argument("--b0", type=FINITE, nargs="+", help="ADRC input gains per joint (with --b)")
+    ck.add_argument("--json", action="store_true", help="print JSON instead of text")
     ck.add_argument("--strict", action="store_true", help="exit 1 if a condition is violated")
     ck.set_defaults(func=cmd_check)
 
-    b = sub.add_parser("bench", help="benchmarks")
-    bsub = b.add_subparsers(dest="bench", required=True)
-    bd = bsub.add_parser("dynamics", help="mass_matrix / rnea / forward_dynamics timing vs Pinocchio")
-    bd.add_argument("--robots", nargs="+", default=["ur5", "panda", "puma560"])
-    bd.add_argument("--states", type=int, default=1000)
-    bd.add_argument("--repeats", type=int, default=5)
-    bd.add_argument("--seed", type=int, default=0)
-    bd.add_argument("--markdown", action="store_true", help="print a markdown table")
+    b = add("bench", help="benchmarks")
+    bsub = b.add_subparsers(dest="bench", required=True, metavar="BENCH")
+    badd = lambda name, **kw: bsub.add_parser(name, formatter_class=_Formatter, **kw)  # noqa: E731
+    md = "print a markdown table (for docs/benchmarks.md)"
+    bd = badd("dynamics", help="mass_matrix / rnea / forward_dynamics timing vs Pinocchio")
+    bd.add_argument("--robots", nargs="+", default=["ur5", "panda", "puma560"], help="robots to time")
+    bd.add_argument("--states", type=POS_INT, default=1000, help="seeded random states per call")
+    bd.add_argument("--repeats", type=POS_INT, default=5, help="repetitions (the best is kept)")
+    bd.add_argument("--seed", type=NONNEG_INT, default=0, help="seed of the random states")
+    bd.add_argument("--markdown", action="store_true", help=md)
     bd.set_defaults(func=cmd_bench)
-    bs = bsub.add_parser("sim", help="batched closed-loop CTC on puma560 vs a per-run loop")
-    bs.add_argument("--batches", type=int, nargs="+", default=[1, 100, 1000])
-    bs.add_argument("--steps", type=int, default=1000)
-    bs.add_argument("--loop-runs", type=int, default=5)
-    bs.add_argument("--markdown", action="store_true")
+    bs = badd("sim", help="batched closed-loop CTC on puma560 vs a per-run loop")
+    bs.add_argument("--batches", type=POS_INT, nargs="+", default=[1, 100, 1000], help="batch sizes B")
+    bs.add_argument("--steps", type=POS_INT, default=1000, help="simulated samples per run")
+    bs.add_argument("--loop-runs", type=POS_INT, default=5, help="runs of the per-run Python loop baseline")
+    bs.add_argument("--markdown", action="store_true", help=md)
     bs.set_defaults(func=cmd_bench)
-    bo = bsub.add_parser("optim", help="optimizer overhead: P = 8, 10 iterations, D = 2")
-    bo.add_argument("--repeats", type=int, default=200)
-    bo.add_argument("--markdown", action="store_true")
+    bo = badd("optim", help="optimizer overhead: P = 8, 10 iterations, D = 2")
+    bo.add_argument("--repeats", type=POS_INT, default=200, help="solves timed per optimizer")
+    bo.add_argument("--markdown", action="store_true", help=md)
     bo.set_defaults(func=cmd_bench)
-    bp = bsub.add_parser("plant", help="RK4 plant step: substeps='auto' vs one step (time and accuracy)")
-    bp.add_argument("--robots", nargs="+", default=["planar2dof", "puma560"])
-    bp.add_argument("--batch", type=int, default=1000)
-    bp.add_argument("--markdown", action="store_true")
+    bp = badd("plant", help="RK4 plant step: substeps='auto' vs one step (time and accuracy)")
+    bp.add_argument("--robots", nargs="+", default=["planar2dof", "puma560"], help="robots to time")
+    bp.add_argument("--batch", type=POS_INT, default=1000, help="batch size B")
+    bp.add_argument("--markdown", action="store_true", help=md)
     bp.set_defaults(func=cmd_bench)
-    bm = bsub.add_parser("mpc", help="NNMPC time per solve: metaheuristics, IPOPT, SQP")
-    bm.add_argument("--batch", type=int, default=1000)
+    bm = badd("mpc", help="NNMPC time per solve: metaheuristics, IPOPT, SQP")
+    bm.add_argument("--batch", type=POS_INT, default=1000, help="problems solved per batched call")
     bm.add_argument("--problems", default="results/chapter2_quick",
                     help="study directory with predictor.npz and logged problems ('' for synthetic)")
     bm.add_argument("--decomposition", choices=["coupled", "per-joint"], default="coupled",
                     help="the NNMPC reading: one D = 2 problem or two D = 1 problems per sample")
-    bm.add_argument("--markdown", action="store_true")
+    bm.add_argument("--markdown", action="store_true", help=md)
     bm.set_defaults(func=cmd_bench)
     return p
 
@@ -337,10 +413,20 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        return args.func(args)
+        code = args.func(args)
+        sys.stdout.flush()  # inside the try: a reader that left surfaces here, not at exit
+        return code
     except SymctlError as exc:
         print(f"symctl: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        # `symctl ... | head`: the reader left; exit quietly (Python's recommended recipe: point
+        # stdout at devnull so the interpreter's final flush does not raise again)
+        import os
+
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 1
 
 
 if __name__ == "__main__":  # pragma: no cover

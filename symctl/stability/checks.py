@@ -32,16 +32,23 @@ class Verdict:
         return asdict(self)
 
 
-def _int(name, v, lo):
-    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
-        raise InputError(name, v, f"an integer >= {lo}")
+def _int(name, v, lo, hi=None, why=""):
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo or (hi is not None and v > hi):
+        raise InputError(name, v, (f"an integer >= {lo}" if hi is None else f"an integer in [{lo}, {hi}]") + why)
     return int(v)
+
+
+#: Largest ESO order checked: the symbolic characteristic polynomial and Routh column grow
+#: exponentially with the order (order 12: ~1.5 s, 16: ~3 s, 20: ~35 s, 25: minutes).
+MAX_ESO_ORDER = 12
 
 
 def required_ns(n_y: int, n_u: int, N_u: int, N_2: int) -> int:
     """Constraint horizon of Lemma 1, eq. (3.29): N_s = max(n_y + 1, n_u + 1 + N_u - N_2)."""
     n_y, n_u, N_u, N_2 = (_int(k, v, lo) for k, v, lo in (("n_y", n_y, 0), ("n_u", n_u, 0), ("N_u", N_u, 1),
                                                           ("N_2", N_2, 1)))
+    if N_u > N_2:
+        raise InputError("N_u", N_u, f"a control horizon N_u <= N_2 = {N_2} (the prediction horizon)")
     return max(n_y + 1, n_u + 1 + N_u - N_2)
 
 
@@ -62,6 +69,8 @@ def check_terminal_constraint(n_y, n_u, N_u, N_2, N_s=None, lam=None) -> list[Ve
                             f"condition violated: N_s = {N_s} < required {req}") + f"; {why}",
                            {"required": req, "given": N_s}))
     if lam is not None:
+        if isinstance(lam, (bool, str)) or not np.isfinite(float(lam)):
+            raise InputError("lambda", lam, "a finite move-suppression weight")
         ok = float(lam) > 0
         out.append(Verdict("Lemma 1(b) lambda > 0", ok,
                            f"lambda = {lam} {'>' if ok else '<='} 0: the cost decrease J(k+1) - J(k) <= "
@@ -154,7 +163,9 @@ def check_eso(order: int, w0=None, gains=None, Ts=None, discretization: str = "e
     (``euler``: I + Ts A, as observers are coded; ``zoh``: expm(A Ts)) inside the unit circle, and
     the largest w0 that keeps the Euler-discretised bandwidth observer stable (2 / Ts).
     """
-    order = _int("order", order, 2)
+    order = _int("order", order, 2, MAX_ESO_ORDER,
+                 " (the symbolic Routh-Hurwitz check grows exponentially with the order; an ESO for an r-th "
+                 "order plant has order r + 1)")
     if discretization not in ("euler", "zoh"):
         raise InputError("discretization", discretization, "'euler' or 'zoh'")
     if (w0 is None) == (gains is None):
@@ -166,6 +177,8 @@ def check_eso(order: int, w0=None, gains=None, Ts=None, discretization: str = "e
             raise InputError("w0", w0, "a positive observer bandwidth (rad/s)")
         gains = [comb(order, i) * w0**i for i in range(1, order + 1)]
     gains = [float(g) for g in gains]
+    if not np.all(np.isfinite(gains)):
+        raise InputError("gains", gains, "finite observer gains")
     if len(gains) != order:
         raise InputError("gains", gains, f"{order} gains for an order-{order} ESO")
     ok_id, coeffs_sx, w_sym = _bandwidth_identity(order)

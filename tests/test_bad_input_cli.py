@@ -1,0 +1,109 @@
+"""Command line: one-line errors with exit code 2, --version, help with defaults, quiet pipes (issue 9)."""
+
+import argparse
+import subprocess
+import sys
+
+import pytest
+
+import symctl
+from symctl.cli.main import build_parser, main
+
+
+@pytest.mark.parametrize("argv, field", [
+    (["verify", "--samples", "0"], "--samples"),
+    (["verify", "--samples", "-3"], "--samples"),
+    (["report", "--samples", "x"], "--samples"),
+    (["check", "--w0", "nan", "--Ts", "0.01"], "--w0"),
+    (["check", "--kp", "nan"], "--kp"),
+    (["check", "--Ts", "0"], "--Ts"),
+    (["check", "--N2", "2", "--Nu", "5"], "N_u"),
+    (["check", "--b", "1", "2"], "--b0"),
+    (["check", "--b0", "1"], "--b"),
+    (["check", "--w0", "30", "--eso-order", "25"], "order"),
+    (["check", "--N2", "5", "--lambda", "inf"], "--lambda"),
+    (["check", "--N2", "5", "--Ns", "-1"], "--Ns"),
+    (["model", "planar2dof", "--payload", "-1"], "--payload"),
+    (["model", "planar2dof", "--q", "1"], "--q"),
+    (["model", "planar2dof", "--inertia-check", "strict"], "--inertia-check"),
+    (["model", "no_such_robot"], "no_such_robot"),
+])
+def test_bad_arguments_are_one_line_errors_with_exit_code_2(capsys, argv, field):
+    try:
+        code = main(argv)
+    except SystemExit as exc:  # argparse's own usage errors
+        code = exc.code
+    err = capsys.readouterr().err.strip().splitlines()
+    assert (code, field in err[-1], "Traceback" in "\n".join(err)) == (2, True, False)
+
+
+def test_export_onto_an_existing_file(tmp_path, capsys):
+    f = tmp_path / "taken"
+    f.write_text("x")
+    assert main(["export", "planar2dof", "--out", str(f), "--no-compile"]) == 2
+    assert "--out" in capsys.readouterr().err and f.read_text() == "x"
+
+
+def test_export_to_an_impossible_path(tmp_path, capsys):
+    (tmp_path / "file").write_text("x")
+    assert main(["export", "planar2dof", "--out", str(tmp_path / "file" / "sub"), "--no-compile"]) == 2
+    assert "--out" in capsys.readouterr().err
+
+
+def test_eso_check_of_the_largest_order_is_fast():
+    import time
+
+    from symctl.stability.checks import MAX_ESO_ORDER, check_eso
+    t0 = time.perf_counter()
+    rep = check_eso(MAX_ESO_ORDER, w0=30.0, Ts=0.01)
+    assert rep.hurwitz and time.perf_counter() - t0 < 30.0
+
+
+def test_version(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0 and capsys.readouterr().out.strip() == f"symctl {symctl.__version__}"
+
+
+def _parsers(p, path=("symctl",)):
+    yield path, p
+    for a in p._actions:
+        if isinstance(a, argparse._SubParsersAction):
+            for name, sp in a.choices.items():
+                yield from _parsers(sp, path + (name,))
+
+
+def _options():
+    for path, p in _parsers(build_parser()):
+        for a in p._actions:
+            if a.option_strings and a.dest not in ("help", "version"):
+                yield " ".join(path), a, p
+
+
+@pytest.mark.parametrize("where, action, parser", list(_options()), ids=lambda x: getattr(x, "dest", str(x)))
+def test_every_option_has_help_and_shows_its_default(where, action, parser):
+    text = parser.format_help()
+    has_default = action.default not in (None, False) and action.default is not argparse.SUPPRESS
+    shown = not has_default or "default" in (parser.formatter_class(where)._get_help_string(action) or "")
+    assert (bool(action.help), shown, action.option_strings[0] in text) == (True, True, True)
+
+
+def test_a_closed_pipe_exits_quietly():
+    p = subprocess.Popen([sys.executable, "-m", "symctl.cli.main", "model", "puma560", "--json"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    p.stdout.close()  # the reader leaves at once, as `| head -0` would
+    err = p.stderr.read().decode()
+    p.wait(timeout=120)
+    assert "Traceback" not in err and "BrokenPipe" not in err
+
+
+def test_subpackages_are_reachable_after_a_bare_import():
+    code = ("import symctl; r = symctl.optim.minimize(lambda X: (X ** 2).sum(1), [-1, -1], [1, 1]); "
+            "print(r.success, symctl.sim.simulate.__name__, symctl.stability.check_eso.__name__)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.stdout.split() == ["True", "simulate", "check_eso"]
+
+
+def test_unknown_attribute_lists_the_subpackages():
+    with pytest.raises(AttributeError, match="sub-packages"):
+        symctl.no_such_thing  # noqa: B018
