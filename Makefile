@@ -3,6 +3,11 @@
 PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
+# Index that serves torch's CPU build.  Empty (default): whatever pip's configuration provides
+# (on the project machines a local wheel directory holds the CPU wheel).  On an ordinary machine
+# with only PyPI, PyPI's torch==2.13.0 is the multi-GB CUDA build: run
+#     make test TORCH_INDEX=https://download.pytorch.org/whl/cpu
+TORCH_INDEX ?=
 
 .PHONY: report test bench clean-venv
 
@@ -10,8 +15,8 @@ $(VENV)/.installed: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	# CPU build of torch first, pinned (a bare 'torch' would pull a multi-GB CUDA build)
-	$(BIN)/pip install --quiet torch==2.13.0
-	$(BIN)/pip install --quiet -c constraints.txt -e ".[test]"
+	$(BIN)/pip install --quiet torch==2.13.0 $(if $(TORCH_INDEX),--index-url $(TORCH_INDEX))
+	$(BIN)/pip install --quiet -c constraints.txt -e ".[nn,test]"
 	touch $@
 
 report: $(VENV)/.installed   ## main job: model verification + quick Chapter 2 NNMPC study (~2.5 min)

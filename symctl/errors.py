@@ -19,6 +19,7 @@ __all__ = [
     "CompareSpecError",
     "CodegenError",
     "CacheError",
+    "OptionalDependencyError",
     "FileFormatError",
     "OptimizationError",
     "SimulationDiverged",
@@ -77,6 +78,10 @@ class CompareSpecError(SymctlError, ValueError):
 
 class CodegenError(SymctlError, RuntimeError):
     """C code generation or compilation failed."""
+
+
+class OptionalDependencyError(SymctlError, ImportError):
+    """A feature needs an optional package (e.g. torch for training: ``pip install 'symctl[nn]'``)."""
 
 
 class CacheError(InputError):

@@ -4,10 +4,11 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 import pytest
-import torch
 from conftest import robot
 
 from symctl import errors
+
+torch = pytest.importorskip("torch")  # torch is the optional extra symctl[nn]
 
 N = 5
 

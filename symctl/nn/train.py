@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from symctl.errors import InputError
+from symctl.errors import InputError, OptionalDependencyError
 
 from .narx import MLP, NARXPredictor, build_regressors
 
@@ -26,6 +26,18 @@ class TrainResult:
     history: list  #: per network: list of (epoch, train_mse, val_mse) in normalised units
 
 
+def require_torch():
+    """torch, or an OptionalDependencyError saying how to install the CPU build."""
+    try:
+        import torch
+    except ImportError:
+        raise OptionalDependencyError(
+            "training a network needs torch, which is optional: pip install 'symctl[nn]' (for the CPU "
+            "build: pip install torch==2.13.0 --index-url https://download.pytorch.org/whl/cpu); trained "
+            "predictors load and run without it") from None
+    return torch
+
+
 def _regressors(U, Y, n_u, n_y):
     X, T = zip(*(build_regressors(u, y, n_u, n_y) for u, y in zip(U, Y)))
     return np.concatenate(X), np.concatenate(T)
@@ -34,7 +46,7 @@ def _regressors(U, Y, n_u, n_y):
 def train_mlp(X, T, Xv, Tv, hidden, method="lm", epochs=200, patience=20, seed=0, lr=1e-2, progress=False,
               desc="train"):
     """Train one MLP on (X, T) with validation (Xv, Tv); returns (MLP weights dict, history)."""
-    import torch
+    torch = require_torch()
 
     if method not in ("lm", "adam", "lbfgs"):
         raise InputError("method", method, "'lm', 'adam' or 'lbfgs'")
