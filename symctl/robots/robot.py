@@ -12,6 +12,7 @@ import pinocchio as pin
 
 from symctl.errors import InertiaError, InertiaWarning, InputError, URDFError
 from symctl.symbolic.functions import PayloadSpec, RobotFunctions
+from symctl.validate import check_float, vector
 
 from .from_pinocchio import pin_inertia, to_pin_q, tree_from_pinocchio
 from .registry import resolve
@@ -19,20 +20,6 @@ from .tree import BodyInertia, KinematicTree
 from .urdf_check import INERTIA_CHECKS, check_urdf, xml_link_masses
 
 __all__ = ["Robot", "load_robot"]
-
-
-def _vec(name, value, n):
-    try:
-        arr = np.asarray(value, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        raise InputError(name, value, f"{n} numbers") from None
-    if arr.size == 1 and n > 1:
-        arr = np.full(n, float(arr[0]))
-    if arr.size != n:
-        raise InputError(name, value, f"{n} numbers (one per joint)")
-    if not np.all(np.isfinite(arr)):
-        raise InputError(name, value, "finite numbers")
-    return arr
 
 
 def _payload_from_urdf(root: ET.Element, link: str):
@@ -207,16 +194,6 @@ class _Parametric:
         return self._robot._fns.forward_dynamics(True)
 
 
-def _scalar(field, value, expected) -> float:
-    """A real number from a user value (bool, strings and complex refused) or InputError."""
-    if isinstance(value, (bool, str, bytes, complex)):
-        raise InputError(field, value, expected)
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        raise InputError(field, value, expected) from None
-
-
 def _cross_check_masses(root: ET.Element, model: "pin.Model", path) -> None:
     """Per-body mass Pinocchio parsed == sum of the XML masses of the links welded to that body.
 
@@ -340,34 +317,23 @@ def load_robot(name_or_path, *, payload=None, armature=None, gravity=None, ee_fr
         m0, point, unit, body = 0.0, np.array(fr.placement.translation), np.zeros((3, 3)), int(fr.parentJoint)
     if body == 0:
         raise InputError("payload frame", payload_link or ee, "a frame attached to a moving joint")
-    mass = m0 if payload is None else _scalar("payload", payload, "a non-negative mass in kg")
-    if not np.isfinite(mass) or mass < 0:
-        raise InputError("payload", payload, "a non-negative mass in kg")
+    mass = m0 if payload is None else check_float("payload", payload, 0.0, np.inf, hi_open=True)
 
-    if armature is None:
-        arm = _vec("armature (metadata)", meta.get("armature", 0.0), n)
+    if armature is None or armature is True:
+        arm = vector("armature (metadata)", meta.get("armature", 0.0), n)
     elif armature is False:
         arm = np.zeros(n)
-    elif armature is True:
-        arm = _vec("armature (metadata)", meta.get("armature", 0.0), n)
     else:
-        arm = _vec("armature", armature, n)
+        arm = vector("armature", armature, n)
     if np.any(arm < 0):
         raise InputError("armature", armature, "non-negative rotor inertias")
 
     if gravity is None:
         g = np.array([0.0, 0.0, -9.81])
     elif np.ndim(gravity) == 0:
-        g = np.array([0.0, 0.0, -_scalar("gravity", gravity, "a scalar g or a 3-vector in m/s^2")])
+        g = np.array([0.0, 0.0, -check_float("gravity", gravity, -np.inf, np.inf, True, True)])
     else:
-        try:
-            g = np.asarray(gravity, dtype=float).reshape(-1)
-        except (TypeError, ValueError):
-            raise InputError("gravity", gravity, "a scalar g or a 3-vector in m/s^2") from None
-        if g.size != 3:
-            raise InputError("gravity", gravity, "a scalar g or a 3-vector in m/s^2")
-    if not np.all(np.isfinite(g)):
-        raise InputError("gravity", gravity, "finite values")
+        g = vector("gravity", gravity, 3, scalar_ok=False)
 
     base_tree = tree_from_pinocchio(model, name)
     base_bodies = base_tree.inertias
