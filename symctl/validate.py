@@ -42,12 +42,17 @@ def check_choice(name, v, options) -> str:
 
 def real_array(name, value, expected="numbers") -> np.ndarray:
     """``value`` as a finite float ndarray (strings, complex, objects refused)."""
-    if isinstance(value, (str, bytes)) or np.iscomplexobj(value):
+    if isinstance(value, (str, bytes)):
         raise InputError(name, value, f"real {expected}")
     try:
-        a = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(name, value, f"real {expected}") from None
+        raw = np.asarray(value)  # ragged nesting fails here
+        if np.iscomplexobj(raw):
+            raise InputError(name, value, f"real {expected} (got complex values)")
+        a = np.asarray(raw, dtype=float)
+    except (TypeError, ValueError) as exc:
+        if isinstance(exc, InputError):
+            raise
+        raise InputError(name, value, f"real {expected} (a rectangular array of numbers)") from None
     if not np.all(np.isfinite(a)):
         raise NonFiniteError(name, value, f"finite {expected} (no NaN / inf)")
     return a

@@ -141,3 +141,36 @@ def test_non_finite_plant_state_is_flagged_under_nan(arm, ref):
     res = _sim(arm, ref, controller=wild, q0=[1.0, -1.0], plant=plant, diverged="nan", max_speed=1e300)
     k = res.meta["diverged"][0]
     assert k > 0 and np.isnan(res.q[0, k:]).all() and np.isfinite(res.q[0, :k]).all()
+
+
+@pytest.mark.parametrize("make, field", [
+    (lambda arm: PID(0, 1, 0, 0, 0.01), "n"),
+    (lambda arm: PID(2.5, 1, 0, 0, 0.01), "n"),
+])
+def test_controller_joint_count(arm, make, field):
+    with pytest.raises(errors.InputError, match=field):
+        make(arm)
+
+
+def test_non_numeric_gains(arm, ref):
+    with pytest.raises(errors.InputError, match="kp"):
+        _sim(arm, ref, controller=CTC(arm, "a", 1))
+
+
+def test_robot_and_controller_types(arm, ref):
+    with pytest.raises(errors.InputError, match="robot"):
+        simulate(None, CTC(arm, 1, 1), ref)
+    with pytest.raises(errors.InputError, match="controller"):
+        simulate(arm, None, ref)
+
+
+def test_plant_backend_is_checked_at_construction(arm):
+    from symctl.sim import Plant
+    with pytest.raises(errors.InputError, match="backend"):
+        Plant(arm, 0.01, backend="gpu")
+
+
+def test_ragged_setpoints(arm):
+    from symctl.traj import multi_step
+    with pytest.raises(errors.InputError, match="setpoints"):
+        multi_step([[0, 1], [1]], [1, 1], 0.01)

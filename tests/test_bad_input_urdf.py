@@ -167,3 +167,19 @@ def test_published_urdfs_load_by_default_and_match_pinocchio(rel):
     M_pin = np.triu(M_pin) + np.triu(M_pin, 1).T
     # snapped placements (tree.SNAP_TOL = 1e-10) move entries by ~1e-12 of the largest one
     assert np.allclose(np.array(r.mass_matrix(q)), M_pin, rtol=1e-9, atol=1e-10 * np.abs(M_pin).max())
+
+
+@pytest.mark.parametrize("ee", [5, None.__class__, ["ee"]])
+def test_ee_frame_of_the_wrong_type(ee):
+    with pytest.raises(errors.InputError, match="ee_frame"):
+        symctl.load_robot("planar2dof", ee_frame=ee)
+
+
+def test_a_directory_is_not_a_urdf(tmp_path):
+    with pytest.raises(errors.RobotNotFoundError, match="is a directory"):
+        symctl.load_robot(tmp_path)
+
+
+def test_pin_q_checks_its_length():
+    with pytest.raises(errors.ShapeError, match="q"):
+        symctl.load_robot("planar2dof").pin_q([1.0, 2.0, 3.0])

@@ -16,13 +16,14 @@ from __future__ import annotations
 import numpy as np
 
 from symctl.errors import InputError, ShapeError
+from symctl.validate import check_int, real_array
 
 __all__ = ["Controller", "batch_gain"]
 
 
 def batch_gain(name: str, value, runs: int, n: int) -> np.ndarray:
     """Broadcast a scalar, (n,), (B, 1) or (B, n) gain to (B, n), with a clear error otherwise."""
-    a = np.asarray(value, dtype=float)
+    a = real_array(name, value, "gains")
     if a.ndim > 2 or (a.ndim == 2 and a.shape[0] not in (1, runs)) or (a.ndim >= 1 and a.shape[-1] not in (1, n)):
         raise ShapeError(name, a.shape, f"a scalar, ({n},), ({runs}, 1), (1, {n}) or ({runs}, {n})")
     out = np.broadcast_to(a, (runs, n)).copy()
@@ -37,7 +38,7 @@ class Controller:
     name = "controller"
 
     def __init__(self, n: int):
-        self.n = int(n)
+        self.n = check_int("n (joints)", n, 1)
         self.runs = None
 
     def reset(self, runs: int) -> None:

@@ -173,7 +173,7 @@ class Robot:
 
     def pin_q(self, q) -> np.ndarray:
         """Our q (one angle per DoF) as a Pinocchio configuration vector."""
-        return to_pin_q(self.pin_model, q)
+        return to_pin_q(self.pin_model, vector("q", q, self.nq, scalar_ok=False))
 
 
 class _Parametric:
@@ -298,7 +298,7 @@ def load_robot(name_or_path, *, payload=None, armature=None, gravity=None, ee_fr
     if ee is None:
         bodies = [f for f in model.frames if f.type == pin.FrameType.BODY and f.parentJoint == model.njoints - 1]
         ee = bodies[-1].name if bodies else model.names[model.njoints - 1]
-    if not model.existFrame(ee):
+    if not isinstance(ee, str) or not model.existFrame(ee):
         raise InputError("ee_frame", ee, f"a frame of {name}: {[f.name for f in model.frames][1:]}")
 
     if payload_link is not None:

@@ -160,6 +160,8 @@ def check_urdf(path: str | Path, inertia_check: str = "warn") -> ET.Element:
     if inertia_check not in INERTIA_CHECKS:
         raise InputError("inertia_check", inertia_check, f"one of {INERTIA_CHECKS}")
     path = Path(path)
+    if path.is_dir():
+        raise RobotNotFoundError(f"URDF file '{path}' is a directory, expected a URDF file")
     if not path.is_file():
         raise RobotNotFoundError(f"URDF file '{path}' does not exist")
     try:

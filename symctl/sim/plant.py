@@ -85,6 +85,8 @@ class Plant:
             substeps = min(substeps, AUTO_MAX_SUBSTEPS)
         if isinstance(substeps, bool) or int(substeps) != substeps or int(substeps) < 1:
             raise InputError("substeps", substeps, "a positive integer or 'auto'")
+        if backend not in ("native", "vm", "auto"):
+            raise InputError("backend", backend, "'native', 'vm' or 'auto'")
         if integrator not in ("rk4", "cvodes"):
             raise InputError("integrator", integrator, "'rk4' or 'cvodes'")
         self.substeps = int(substeps)

@@ -53,6 +53,13 @@ def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario 
     B = check_int("runs", runs, 1)
     check_float("max_speed", max_speed, 0.0, np.inf, lo_open=True, hi_open=False)
     seed = check_int("seed", seed, 0)
+    from symctl.robots.robot import Robot
+
+    if not isinstance(robot, Robot):
+        raise InputError("robot", type(robot).__name__, "a symctl Robot (symctl.load_robot(...))")
+    if not (callable(getattr(controller, "step", None)) and callable(getattr(controller, "reset", None))):
+        raise InputError("controller", type(controller).__name__,
+                         "a controller with reset(runs) and step(k, y, dy, reference) (symctl.control.Controller)")
     if not isinstance(reference, Reference):
         raise InputError("reference", type(reference).__name__, "a symctl.traj.Reference")
     if scenario is not None and not isinstance(scenario, Scenario):

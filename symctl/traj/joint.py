@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from symctl.errors import InputError
+from symctl.validate import real_array
 
 from .reference import Reference, check_ts
 
@@ -26,8 +27,10 @@ def multi_step(setpoints, durations, Ts, name="multi-step") -> Reference:
     Velocity and acceleration are zero (a step has no finite derivative; controllers see the
     jump in the position error).
     """
-    sp = np.atleast_2d(np.asarray(setpoints, dtype=float))
-    dur = np.asarray(durations, dtype=float).reshape(-1)
+    sp = np.atleast_2d(real_array("setpoints", setpoints, "set-points (one row of n joint values each)"))
+    dur = real_array("durations", durations, "durations in s").reshape(-1)
+    if sp.ndim != 2:
+        raise InputError("setpoints", setpoints, "a list of set-points, each with one value per joint")
     if sp.shape[0] != dur.size:
         raise InputError("durations", durations, f"one duration per set-point ({sp.shape[0]})")
     if np.any(dur <= 0):
