@@ -128,7 +128,9 @@ def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario 
             u = np.where(finite[:, None], u, 0.0)
         UC[:, k] = u
         q_new, dq_new, ua = batch(q, dq, u + scenario.input(k, t, q), P)
-        if diverged == "raise":
+        # fast path: a sum is finite iff no entry is NaN / inf (barring overflow of huge finite
+        # values, which the exact per-run test below then sorts out)
+        if diverged == "raise" and not np.isfinite(q_new.sum() + dq_new.sum()):
             bad = ~(np.all(np.isfinite(q_new), axis=1) & np.all(np.isfinite(dq_new), axis=1))
             if bad.any():
                 raise SimulationDiverged(k + 1, np.flatnonzero(bad).tolist(), Ts)
