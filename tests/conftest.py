@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import functools
+import os
+import shutil
+import tempfile
 import warnings
 
 import numpy as np
@@ -16,6 +19,22 @@ ERD = ["ur5", "ur10", "panda", "kinova", "xarm7", "z1", "so101"]
 ALL_ROBOTS = THESIS + ERD
 N_STATES = 50
 TOL = 1e-9
+
+
+def pytest_configure(config):
+    """The session compiles into its own, empty cache (shared by its xdist workers, which inherit
+    the environment): no test depends on a warm cache left by an earlier run, and the run time
+    measured is the cold-cache one (docs/testing.md)."""
+    if "PYTEST_XDIST_WORKER" in os.environ:
+        return
+    config._symctl_cache = tempfile.mkdtemp(prefix="symctl-test-cache-")
+    os.environ["SYMCTL_CACHE"] = config._symctl_cache
+
+
+def pytest_unconfigure(config):
+    d = getattr(config, "_symctl_cache", None)
+    if d:
+        shutil.rmtree(d, ignore_errors=True)
 
 
 @functools.lru_cache(maxsize=None)

@@ -120,3 +120,26 @@ def test_fctc_with_zero_fuzzy_gain_equals_ctc():
     a = simulate(r, CTC(r, 300.0, 30.0), ref)
     b = simulate(r, FuzzyCTC(r, 300.0, 30.0, ge=10.0, gde=10.0, gu=0.0), ref)
     assert np.array_equal(a.q, b.q)
+
+
+def test_fctc_with_a_nonzero_fuzzy_gain_is_ctc_plus_the_scaled_mamdani_term():
+    # u_k = tau_CTC,k + gu * FIS(ge e_k, gde (e_k - e_{k-1})), de = 0 at the first sample (section 4.3.3)
+    r = robot("planar2dof")
+    ref = point_to_point([0, 0], [0.5, -0.4], 0.3, 0.01)
+    ge, gde, gu = np.array([2.0, 3.0]), np.array([5.0, 7.0]), np.array([1.5, 0.8])
+    fctc, ctc, fis = FuzzyCTC(r, 300.0, 30.0, ge=ge, gde=gde, gu=gu), CTC(r, 300.0, 30.0), Mamdani()
+    fctc.reset(2)
+    ctc.reset(2)
+    rng = np.random.default_rng(5)
+    e_prev, worst, fuzzy_size = None, 0.0, 0.0
+    for k in range(6):
+        y = ref.q[k] + rng.uniform(-0.3, 0.3, (2, 2))
+        dy = rng.uniform(-1, 1, (2, 2))
+        e = ref.q[k] - y
+        de = np.zeros_like(e) if e_prev is None else e - e_prev
+        e_prev = e
+        term = gu * np.vectorize(fis)(np.clip(ge * e, -1, 1), np.clip(gde * de, -1, 1))
+        expected = ctc.step(k, y, dy, ref) + term
+        worst = max(worst, np.abs(fctc.step(k, y, dy, ref) - expected).max())
+        fuzzy_size = max(fuzzy_size, np.abs(term).max())
+    assert worst < 1e-12 and fuzzy_size > 0.1  # the fuzzy term is really exercised

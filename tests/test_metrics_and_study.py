@@ -13,6 +13,7 @@ from conftest import robot
 from symctl import errors
 from symctl.control import PID
 from symctl.metrics import control_energy, error_stats, overshoot, settling_time
+from symctl.sim import simulate
 from symctl.study import run_jobs, tune_gains
 from symctl.traj import multi_step
 
@@ -87,14 +88,30 @@ def test_run_jobs_never_reuses_a_record_of_another_configuration(tmp_path):
     assert CALLS == [3, 3] and done["j"]["y"] == 9 and again["j"]["y"] == 9 and load_results(path)["j"]["y"] == 9
 
 
-def test_tuning_improves_on_the_initial_population():
+def test_tuning_returns_the_best_simulated_candidate_and_its_true_cost():
+    # (the old "history[-1] <= history[0]" could not fail: the history is best-so-far)
     r = robot("planar2dof")
     ref = multi_step([[0.3, -0.2], [0.6, 0.2]], [0.5, 0.5], 0.01)
     mk = lambda G: PID(2, G[:, 0:1], G[:, 1:2], G[:, 2:3], 0.01, u_limit=r.effort_limits)  # noqa: E731
-    res = tune_gains(r, ref, mk, [0, 0, 0], [500, 200, 10], method="pso", population=6, iterations=4, seed=0)
-    assert res.optimizer.history[-1] <= res.optimizer.history[0] and np.isfinite(res.cost)
+    seen = []
+
+    def cost(res):  # record every candidate's RMSE, computed here from the definition
+        e = res.q_ref[None] - res.q
+        c = np.sqrt(np.mean(e ** 2, axis=1).sum(axis=-1))
+        seen.extend(c.tolist())
+        return c
+
+    res = tune_gains(r, ref, mk, [0, 0, 0], [500, 200, 10], method="pso", population=6, iterations=4, seed=0,
+                     cost=cost)
+    again = simulate(r, mk(np.asarray(res.gains)[None]), ref, diverged="nan")
+    e = again.q_ref[None] - again.q
+    true_cost = float(np.sqrt(np.mean(e ** 2, axis=1).sum(axis=-1))[0])
+    finite = [c for c in seen if np.isfinite(c)]
+    assert (len(seen), res.cost == min(finite), abs(true_cost - res.cost) < 1e-12, min(finite) < max(finite)) == \
+        (6 * 5, True, True, True)
 
 
+@pytest.mark.study
 @pytest.mark.parametrize("script, table", [("planar_pid_ctc.py", "table_2_6.md"), ("puma_fctc.py", "table_4_6_4_7.md"),
                                            ("chapter2_nnmpc.py", "table_2_6_2_7.md"), ("mico_adrc_pp.py", "table_4_2.md")])
 def test_study_smoke(tmp_path, script, table, monkeypatch):
@@ -106,6 +123,7 @@ def test_study_smoke(tmp_path, script, table, monkeypatch):
     assert (tmp_path / table).is_file() and len(rows) == expected and all("key" in r for r in rows)
 
 
+@pytest.mark.study
 def test_chapter2_smoke_runs_both_decomposition_readings_side_by_side(tmp_path, monkeypatch):
     argv = ["chapter2_nnmpc.py", "--out", str(tmp_path), "--preset", "smoke", "--only", "2.6", "compare",
             "--decomposition", "coupled", "per-joint"]
@@ -125,6 +143,7 @@ def test_chapter2_smoke_runs_both_decomposition_readings_side_by_side(tmp_path, 
             and "all 26 jobs computed" in report and "26 of 26 jobs reused" in again)
 
 
+@pytest.mark.study
 def test_puma_smoke_runs_the_wide_bounds_reading_and_flags_gains_at_bounds(tmp_path, monkeypatch):
     argv = ["puma_fctc.py", "--out", str(tmp_path), "--quick", "--bounds", "wide", "--budget", "4", "2"]
     monkeypatch.setattr(sys, "argv", argv)

@@ -119,3 +119,50 @@ def test_adrc_torque_laws_are_the_documented_readings(law, expect):
     x3 = eso.x_hat[..., 2].copy()
     u = adrc.step(4, y, y, ref)
     assert np.any(x3 != 0) and np.allclose(u, expect(np.array([1.5, -0.7]), x3, b0), rtol=1e-14)
+
+
+# --- fal and the nonlinear ESO with alpha < 1 (issue 10) ---------------------------------------
+
+@pytest.mark.parametrize("e, alpha, d, expected", [
+    (0.5, 0.5, 0.1, 0.5 ** 0.5),             # outside |e| <= d: |e|^alpha sgn(e)
+    (-0.5, 0.25, 0.1, -(0.5 ** 0.25)),
+    (2.0, 0.5, 0.1, 2.0 ** 0.5),
+    (0.05, 0.5, 0.1, 0.05 / 0.1 ** 0.5),      # inside: e / d^(1 - alpha)
+    (-0.02, 0.25, 0.1, -0.02 / 0.1 ** 0.75),
+    (0.1, 0.5, 0.1, 0.1 / 0.1 ** 0.5),        # the boundary |e| = d belongs to the linear zone ...
+    (0.0, 0.5, 0.1, 0.0),
+])
+def test_fal_in_both_zones_against_its_definition(e, alpha, d, expected):
+    from symctl.observe.eso import fal
+    assert float(fal(e, alpha, d)) == pytest.approx(expected, rel=1e-14, abs=1e-300)
+
+
+def test_fal_is_continuous_at_the_zone_boundary():
+    from symctl.observe.eso import fal
+    d = 0.1
+    # ... and both formulas agree there: d^alpha = d / d^(1 - alpha)
+    assert abs(float(fal(d * (1 + 1e-12), 0.5, d)) - float(fal(d, 0.5, d))) < 1e-12
+
+
+def test_nonlinear_eso_with_alpha_below_one_converges_to_the_disturbance():
+    # alpha = (1, 0.5, 0.25), the default: the observer is not the linear one but still converges
+    nl = _double_integrator(NonlinearESO(40.0, 2.0, 1e-3), f=-3.0, b0=2.0, Ts=1e-3, K=8000, u=lambda k: 0.0)
+    lin = _double_integrator(LinearESO(40.0, 2.0, 1e-3), f=-3.0, b0=2.0, Ts=1e-3, K=8000, u=lambda k: 0.0)
+    differs = np.abs(nl[:2000, 2] - lin[:2000, 2]).max()
+    assert abs(nl[-1, 2] + 3.0) < 1e-3 and differs > 0.1
+
+
+def test_nonlinear_eso_update_is_the_euler_step_of_its_equations():
+    # x1' = x2 + d1 fal(e, a1, d), x2' = x3 + d2 fal(e, a2, d) + b0 u, x3' = d3 fal(e, a3, d), e = y - x1
+    from symctl.observe.eso import fal
+    w0, b0, Ts, a, d = 30.0, 2.0, 1e-3, (1.0, 0.5, 0.25), 0.01
+    obs = NonlinearESO(w0, b0, Ts, alpha=a, d=d)
+    obs.reset(1, [0.2])
+    x = np.array([0.2, 0.0, 0.0])
+    delta = [3 * w0, 3 * w0 ** 2, w0 ** 3]
+    for y, u in [(0.25, 1.0), (0.3, -0.5), (0.1, 0.2)]:
+        got = obs.update(np.array([[y]]), np.array([[u]]))[0, 0]
+        e = y - x[0]
+        g = [delta[i] * float(fal(e, a[i], d)) for i in range(3)]
+        x = x + Ts * np.array([x[1] + g[0], x[2] + g[1] + b0 * u, g[2]])
+        assert np.allclose(got, x, rtol=1e-13, atol=1e-13)

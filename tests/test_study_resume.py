@@ -30,6 +30,7 @@ def _group_alive(pgid):
         return False
 
 
+@pytest.mark.study
 @pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals and process groups")
 def test_sigkill_midway_then_resume_equals_an_uninterrupted_run(tmp_path):
     clean, killed = tmp_path / "clean", tmp_path / "killed"

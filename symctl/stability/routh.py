@@ -38,5 +38,8 @@ def is_hurwitz_routh(coeffs) -> bool:
         c = -c
     if np.any(c <= 0):
         return False
-    col = routh_first_column(list(c))
-    return bool(np.all(np.asarray(col, float) > 0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # a zero first-column entry (a row of zeros: roots on the imaginary axis) gives 0 / 0:
+        # such a polynomial is not Hurwitz, and NaN > 0 is False
+        col = np.asarray(routh_first_column(list(c)), float)
+    return bool(np.all(col > 0))

@@ -1,0 +1,173 @@
+"""One iteration of AOA, PSO and TLBO against the papers' update equations written out here,
+member by member, with the same random draws (issue 10).
+
+The references are plain loops over members and dimensions, written from the equations (thesis
+eq. 2.14-2.23 for AOA; Table 2.3's PSO with inertia damping; Rao et al. 2011 for TLBO), not
+from the vectorised code.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from symctl.optim import AOA, PSO, TLBO
+
+LO, HI = np.array([[-2.0, -1.0, 0.0]]), np.array([[2.0, 3.0, 1.0]])
+TARGET = np.array([0.3, -0.2, 0.7])
+
+
+def cost(X):
+    return np.sum((X - TARGET) ** 2, axis=-1) + 0.1 * np.sin(5 * X[..., 0])
+
+
+def f1(x):
+    return float(np.sum((x - TARGET) ** 2) + 0.1 * math.sin(5 * x[0]))
+
+
+def _other(rng, P):
+    """The partner index draw: uniform over the other P - 1 members."""
+    r = rng.integers(0, P - 1, size=(1, P))
+    return (r + (r >= np.arange(P)))[0]
+
+
+# ---------------------------------------------------------------------------- PSO
+@pytest.mark.parametrize("seed", [0, 1])
+def test_pso_two_iterations_follow_the_velocity_equation(seed):
+    P, D, c1, c2, w, wd, vc = 5, 3, 1.7, 2.1, 0.9, 0.95, 0.3
+    opt = PSO(c1=c1, c2=c2, w=w, w_damping=wd, v_clamp=vc)
+    st = opt.init(np.random.default_rng(seed), LO, HI, 1, P, D, cost)
+    rng_code = np.random.default_rng(seed)
+    rng_code.random((1, P, D))
+    for it in (1, 2):
+        st = opt.evolve(st, it, 2, rng_code, LO, HI, cost)
+    # reference: the same draws (uniform init, then r1, r2 per iteration), the equations in loops
+    r0 = np.random.default_rng(seed).random((1, P, D))[0]
+    x = [[LO[0, d] + r0[i, d] * (HI[0, d] - LO[0, d]) for d in range(D)] for i in range(P)]
+    v = [[0.0] * D for _ in range(P)]
+    pb = [list(xi) for xi in x]
+    pbf = [f1(np.array(xi)) for xi in x]
+    g = list(pb[int(np.argmin(pbf))])
+    gf = min(pbf)
+    rng = np.random.default_rng(seed)
+    rng.random((1, P, D))
+    inertia = w
+    for _ in range(2):
+        r1, r2 = rng.random((1, P, D))[0], rng.random((1, P, D))[0]
+        for i in range(P):
+            for d in range(D):
+                vmax = vc * (HI[0, d] - LO[0, d])
+                vi = inertia * v[i][d] + c1 * r1[i, d] * (pb[i][d] - x[i][d]) + c2 * r2[i, d] * (g[d] - x[i][d])
+                v[i][d] = min(max(vi, -vmax), vmax)
+                x[i][d] = min(max(x[i][d] + v[i][d], LO[0, d]), HI[0, d])
+            fi = f1(np.array(x[i]))
+            if fi < pbf[i]:
+                pb[i], pbf[i] = list(x[i]), fi
+        k = int(np.argmin(pbf))
+        if pbf[k] < gf:
+            g, gf = list(pb[k]), pbf[k]
+        inertia *= wd
+    got = np.concatenate([st["x"][0].ravel(), st["v"][0].ravel(), st["pb_x"][0].ravel(), st["best_x"][0], [st["w"]]])
+    want = np.concatenate([np.ravel(x), np.ravel(v), np.ravel(pb), g, [inertia]])
+    assert np.allclose(got, want, rtol=0, atol=1e-14)
+
+
+# ---------------------------------------------------------------------------- TLBO
+@pytest.mark.parametrize("seed", [0, 3])
+def test_tlbo_one_iteration_follows_teacher_and_learner_phases(seed):
+    P, D = 6, 3
+    opt = TLBO()
+    rng_code = np.random.default_rng(seed)
+    st = opt.init(rng_code, LO, HI, 1, P, D, cost)
+    st = opt.evolve(st, 1, 1, rng_code, LO, HI, cost)
+    rng = np.random.default_rng(seed)
+    r0 = rng.random((1, P, D))[0]
+    x = LO[0] + r0 * (HI[0] - LO[0])
+    f = np.array([f1(xi) for xi in x])
+    # teacher phase: x' = x + r (teacher - T_F mean), T_F in {1, 2}, greedy acceptance
+    teacher, mean = x[int(np.argmin(f))].copy(), x.mean(axis=0)
+    TF = rng.integers(1, 3, size=(1, P, 1))[0, :, 0]
+    r = rng.random((1, P, D))[0]
+    for i in range(P):
+        xn = np.clip(x[i] + r[i] * (teacher - TF[i] * mean), LO[0], HI[0])
+        if f1(xn) < f[i]:
+            x[i], f[i] = xn, f1(xn)
+    # learner phase: towards a better partner, away from a worse one, greedy acceptance
+    partner = _other(rng, P)
+    r = rng.random((1, P, D))[0]
+    x_old, f_old = x.copy(), f.copy()
+    for i in range(P):
+        p = partner[i]
+        step = (x_old[i] - x_old[p]) if f_old[i] < f_old[p] else (x_old[p] - x_old[i])
+        xn = np.clip(x_old[i] + r[i] * step, LO[0], HI[0])
+        if f1(xn) < f_old[i]:
+            x[i], f[i] = xn, f1(xn)
+    assert (np.allclose(st["x"][0], x, rtol=0, atol=1e-14), np.allclose(st["f"][0], f, rtol=0, atol=1e-14),
+            np.allclose(st["best_x"][0], x[int(np.argmin(f))], atol=1e-14)) == (True, True, True)
+
+
+# ---------------------------------------------------------------------------- AOA
+def _aoa_reference(opt, st0, s, s_max, dr):
+    """Eq. 2.15-2.23 member by member (M = 1)."""
+    P, D = st0["x"].shape[1:]
+    x, den, vol, acc = (st0[k][0].copy() for k in ("x", "den", "vol", "acc"))
+    bx, bden, bvol, bacc = (st0[k][0] for k in ("best_x", "best_den", "best_vol", "best_acc"))
+    TF = math.exp((s - s_max) / s_max)                              # eq. 2.16
+    dd = math.exp((s_max - s) / s_max) - s / s_max                  # eq. 2.17
+    den_n = np.empty_like(den)
+    vol_n = np.empty_like(vol)
+    acc_n = np.empty_like(acc)
+    for i in range(P):
+        for j in range(D):
+            den_n[i, j] = den[i, j] + dr["r_den"][0, i, j] * (bden[j] - den[i, j])   # eq. 2.15
+            vol_n[i, j] = vol[i, j] + dr["r_vol"][0, i, j] * (bvol[j] - vol[i, j])
+    explore = TF <= opt.tf_switch
+    for i in range(P):
+        for j in range(D):
+            if explore:
+                mr = dr["mr"][0, i]
+                acc_n[i, j] = (den[mr, j] + vol[mr, j] * acc[mr, j]) / (den_n[i, j] * vol_n[i, j])   # eq. 2.18
+            else:
+                acc_n[i, j] = (bden[j] + bvol[j] * bacc[j]) / (den_n[i, j] * vol_n[i, j])            # eq. 2.19
+    norm = np.empty_like(acc_n)
+    for j in range(D):
+        lo_, hi_ = acc_n[:, j].min(), acc_n[:, j].max()
+        for i in range(P):
+            norm[i, j] = opt.acc_high * (acc_n[i, j] - lo_) / (hi_ - lo_) + opt.acc_low                 # eq. 2.20
+    x_new = np.empty_like(x)
+    for i in range(P):
+        for j in range(D):
+            if explore:
+                xr = x[dr["pr"][0, i], j]
+                v = x[i, j] + opt.c1 * dr["r_pos"][0, i, j] * norm[i, j] * dd * (xr - x[i, j])           # eq. 2.21
+            else:
+                F = 1.0 if 2 * dr["r_F"][0, i, 0] - opt.c4 <= 0.5 else -1.0                                # eq. 2.23
+                v = bx[j] + F * opt.c2 * dr["r_pos"][0, i, j] * norm[i, j] * dd * (opt.c3 * TF * bx[j] - x[i, j])  # 2.22
+            x_new[i, j] = min(max(v, LO[0, j]), HI[0, j])
+    return x_new, den_n, vol_n, norm, explore
+
+
+@pytest.mark.parametrize("s, s_max, phase", [(1, 10, True), (2, 10, True), (8, 10, False), (10, 10, False)])
+def test_aoa_one_iteration_follows_eq_2_15_to_2_23(s, s_max, phase):
+    P, D = 5, 3
+    opt = AOA(c1=2.0, c2=6.0, c3=2.0, c4=0.5, acc_low=0.1, acc_high=0.9)
+    st = opt.init(np.random.default_rng(4), LO, HI, 1, P, D, cost)
+    st0 = {k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in st.items()}
+    draws = AOA.draw_iter(np.random.default_rng(9), 1, P, D)
+    x_new, den, vol, acc, explore = _aoa_reference(opt, st0, s, s_max, draws)
+    st = opt.evolve(st, s, s_max, None, LO, HI, cost, draws=draws)
+    got = np.concatenate([st["x"][0].ravel(), st["den"][0].ravel(), st["vol"][0].ravel(), st["acc"][0].ravel()])
+    want = np.concatenate([x_new.ravel(), den.ravel(), vol.ravel(), acc.ravel()])
+    assert (explore, st["trace_phase"][-1], np.allclose(got, want, rtol=1e-13, atol=1e-13)) == \
+        (phase, "exploration" if phase else "exploitation", True)
+
+
+def test_aoa_initialisation_is_eq_2_14():
+    P, D = 4, 3
+    st = AOA().init(np.random.default_rng(2), LO, HI, 1, P, D, cost)
+    r = np.random.default_rng(2)
+    rx, den, vol, racc = (r.random((1, P, D))[0] for _ in range(4))
+    want = np.concatenate([(LO[0] + rx * (HI[0] - LO[0])).ravel(), den.ravel(), vol.ravel(),
+                           (LO[0] + racc * (HI[0] - LO[0])).ravel()])
+    got = np.concatenate([st[k][0].ravel() for k in ("x", "den", "vol", "acc")])
+    assert np.allclose(got, want, rtol=0, atol=1e-15)

@@ -1,0 +1,105 @@
+"""`make mutation`: mutmut over the numerical core, one package (shard) at a time, then a score
+per package.
+
+    python tools/mutation.py [PACKAGE ...]        # default: every package of docs/testing.md
+    python tools/mutation.py --report-only        # only summarise the last run (mutants/)
+
+Each package's mutants run against the tests that execute the mutated function (mutmut's
+coverage-based selection; the slow end-to-end study tests, marked ``study``, are excluded in
+pyproject's [tool.mutmut]).  Score = killed / (killed + survived) over the mutants that are not
+listed as equivalent in tests/mutation_equivalent.toml (each with its reason); timeouts count as
+killed (the mutant was detected).  Survivors are printed, with their diff, to
+``mutants/survivors-<package>.txt``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import subprocess
+import sys
+import time
+import tomllib
+from collections import Counter, defaultdict
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+BIN = Path(sys.executable).parent
+PACKAGES = {"symbolic": "symctl.symbolic.*", "metrics": "symctl.metrics.*", "stability": "symctl.stability.*",
+            "optim": "symctl.optim.*", "control": "symctl.control.*", "observe": "symctl.observe.*",
+            "sim": "symctl.sim.*", "traj": "symctl.traj.*", "nn": "symctl.nn.*",
+            "study.runner": "symctl.study.runner.*"}
+LINE = re.compile(r"^\s*(symctl\.[\w.ǁ]+__mutmut_\d+): (.+)$")
+
+
+def equivalent() -> dict[str, str]:
+    p = ROOT / "tests" / "mutation_equivalent.toml"
+    return tomllib.loads(p.read_text()).get("equivalent", {}) if p.is_file() else {}
+
+
+def results() -> dict[str, str]:
+    out = subprocess.run([str(BIN / "mutmut"), "results", "--all", "true"], cwd=ROOT, capture_output=True,
+                         text=True).stdout
+    return {m.group(1): m.group(2).strip() for m in map(LINE.match, out.splitlines()) if m}
+
+
+def package_of(name: str) -> str | None:
+    for pkg, pattern in PACKAGES.items():
+        if name.startswith(pattern.rstrip("*")):
+            return pkg
+    return None
+
+
+def summarise(pkgs) -> int:
+    eq = equivalent()
+    by = defaultdict(Counter)
+    survivors = defaultdict(list)
+    for name, status in results().items():
+        pkg = package_of(name)
+        if pkg not in pkgs:
+            continue
+        if name in eq:
+            status = "equivalent"
+        by[pkg][status] += 1
+        if status == "survived":
+            survivors[pkg].append(name)
+    print("| package | mutants | killed | survived | timeout | equivalent | no tests | score |")
+    print("|---|---|---|---|---|---|---|---|")
+    worst = 100.0
+    for pkg in pkgs:
+        c = by[pkg]
+        killed = c["killed"] + c["timeout"]
+        denom = killed + c["survived"]
+        score = 100.0 * killed / denom if denom else float("nan")
+        worst = min(worst, score) if denom else worst
+        print(f"| {pkg} | {sum(c.values())} | {c['killed']} | {c['survived']} | {c['timeout']} | {c['equivalent']} "
+              f"| {c['no tests']} | {score:.1f} % |")
+        with open(ROOT / "mutants" / f"survivors-{pkg}.txt", "w") as fh:
+            for name in sorted(survivors[pkg]):
+                diff = subprocess.run([str(BIN / "mutmut"), "show", name], cwd=ROOT, capture_output=True,
+                                      text=True).stdout
+                fh.write(f"## {name}\n" + "\n".join(x for x in diff.splitlines()
+                                                      if x[:1] in "+-" and x[:3] not in ("+++", "---")) + "\n")
+    return 0 if worst >= 90.0 else 1
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("packages", nargs="*", default=list(PACKAGES), help=f"shards among {list(PACKAGES)}")
+    ap.add_argument("--report-only", action="store_true", help="summarise the last run only")
+    ap.add_argument("--max-children", type=int, default=2, help="parallel mutant runs (cores)")
+    args = ap.parse_args(argv)
+    unknown = [p for p in args.packages if p not in PACKAGES]
+    if unknown:
+        ap.error(f"unknown packages {unknown}; choose among {list(PACKAGES)}")
+    if not args.report_only:
+        for pkg in args.packages:
+            t0 = time.time()
+            subprocess.run([str(BIN / "mutmut"), "run", "--max-children", str(args.max_children), PACKAGES[pkg]],
+                           cwd=ROOT, stdout=subprocess.DEVNULL)
+            print(f"{pkg}: {time.time() - t0:.0f} s", flush=True)
+    return summarise(args.packages)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
