@@ -9,7 +9,7 @@ BIN    := $(VENV)/bin
 #     make test TORCH_INDEX=https://download.pytorch.org/whl/cpu
 TORCH_INDEX ?=
 
-.PHONY: report test bench clean-venv
+.PHONY: report test bench mutation clean-venv
 
 $(VENV)/.installed: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -25,6 +25,14 @@ report: $(VENV)/.installed   ## main job: model verification + quick Chapter 2 N
 
 test: $(VENV)/.installed     ## the test-suite (what CI runs)
 	$(BIN)/python -m pytest -n 2
+
+# mutation testing of the numerical core (not in CI: tens of minutes; docs/testing.md).
+# MUTATE: the shards to run (default: all of tools/mutation.py's packages)
+MUTATE ?=
+mutation: $(VENV)/.installed
+	$(BIN)/pip install --quiet "mutmut==3.8.1"
+	rm -rf mutants
+	$(BIN)/python tools/mutation.py $(MUTATE)
 
 bench: $(VENV)/.installed
 	$(BIN)/symctl bench dynamics --markdown

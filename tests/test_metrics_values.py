@@ -52,6 +52,7 @@ def test_tracking_metrics_use_q_ref_minus_the_chosen_output():
     res = _result(q, y=y, u=u, ct=np.array([0.1, 0.2, 0.3]))
     mq, my = tracking_metrics(res), tracking_metrics(res, output="y")
     # e_y joint 0: [0, -2, 1, -1] -> mae 1, mse 1.5; joint 1: [-1, 2, -1, -2] -> mae 1.5, mse 2.5
+    assert np.allclose(mq["joint"]["mae_joint"][0], [1.0, 1.0]) and np.allclose(mq["joint"]["mse_joint"][0], [1.5, 2.5])
     got = (mq["joint"]["mse"][0], my["joint"]["mae_joint"][0].tolist(), my["joint"]["mse_joint"][0].tolist(),
            mq["control_energy"][0].tolist(), mq["compute_time_per_step"], mq["compute_time_per_run_step"])
     assert np.allclose(np.hstack([np.ravel(g) for g in got]), [2.0, 1.0, 1.5, 1.5, 2.5, 0.2, 0.5, 0.2, 0.2])
@@ -150,25 +151,28 @@ def test_task_space_positions_keep_the_leading_axes():
 
 
 def test_overshoot_window_bounds_are_inclusive_then_exclusive():
-    t = 0.1 * np.arange(8)
-    y = np.array([0.5, 3.0, 2.1, 2.0, 2.0, 2.0, 2.9, 2.0])
-    # step 0.5 -> 2 at t = 0.1 (sample 1 is in the window, t_end = 0.6 is not): peak 3.0 -> 1 / 1.5 = 66.67 %
-    assert overshoot(t, y, 0.5, 2.0, t_step=0.1, t_end=0.6) == pytest.approx(100.0 / 1.5, abs=1e-9)
-    # from t = 0.2 on, until the end (t_end None): the 2.9 at sample 6 counts -> 60 %
-    assert overshoot(t, y, 0.5, 2.0, t_step=0.2) == pytest.approx(60.0, abs=1e-9)
+    t = 0.25 * np.arange(8)                  # exact binary times: the window bounds are hit exactly
+    y = np.array([0.5, 3.0, 2.1, 2.0, 2.0, 2.0, 3.5, 2.0])
+    # step 0.5 -> 2 at t = 0.25 (sample 1 is in the window, t_end = 1.5 = sample 6 is not): 1 / 1.5
+    assert overshoot(t, y, 0.5, 2.0, t_step=0.25, t_end=1.5) == pytest.approx(100.0 / 1.5, abs=1e-9)
+    # from t = 0.5 on, until the end (t_end None): the 3.5 at sample 6 counts -> 100 %
+    assert overshoot(t, y, 0.5, 2.0, t_step=0.5) == pytest.approx(100.0, abs=1e-9)
+    # an empty window (a step after the last sample) has no overshoot
+    assert overshoot(t, y, 0.5, 2.0, t_step=5.0) == 0.0
 
 
 def test_settling_window_bounds_and_band():
-    t = 0.1 * np.arange(8)
-    y = np.array([0.5, 1.0, 2.5, 2.02, 2.0, 2.0, 2.5, 2.0])
-    # band 2 % of |2 - 0.5| = 0.03: from t = 0.1 until t_end = 0.6 the last sample outside is 2 (y = 2.5)
-    assert settling_time(t, y, 0.5, 2.0, t_step=0.1, t_end=0.6) == pytest.approx(0.2, abs=1e-12)
+    t = 0.25 * np.arange(9)
+    y = np.array([0.5, 1.0, 2.5, 2.02, 2.0, 2.0, 2.5, 2.0, 2.0])
+    # band 2 % of |2 - 0.5| = 0.03: from t = 0.25 until t_end = 1.5 (sample 6, excluded) the last
+    # sample outside is 2 (y = 2.5): settled from sample 3, 0.5 s after the step
+    assert settling_time(t, y, 0.5, 2.0, t_step=0.25, t_end=1.5) == 0.5
     # a band of 1 % (0.015) makes sample 3 (2.02) outside too
-    assert settling_time(t, y, 0.5, 2.0, t_step=0.1, t_end=0.6, band=0.01) == pytest.approx(0.3, abs=1e-12)
-    # the window starts at t_step inclusively: from t = 0.6 the sample at 0.6 (2.5) is outside
-    assert settling_time(t, y, 0.5, 2.0, t_step=0.6) == pytest.approx(0.1, abs=1e-12)
+    assert settling_time(t, y, 0.5, 2.0, t_step=0.25, t_end=1.5, band=0.01) == 0.75
+    # the window starts at t_step inclusively: from t = 1.5 the sample at 1.5 (2.5) is outside
+    assert settling_time(t, y, 0.5, 2.0, t_step=1.5) == 0.25
     # already inside from t_step on
-    assert settling_time(t, y, 0.5, 2.0, t_step=0.7) == 0.0
+    assert settling_time(t, y, 0.5, 2.0, t_step=1.75) == 0.0
 
 
 @pytest.mark.parametrize("fn", [overshoot, settling_time])
@@ -195,3 +199,17 @@ def test_step_metrics_on_the_measured_output_and_a_later_run():
     res = _result(q, y=y, q_ref=q_ref)
     rows = step_metrics(res, run=1, output="y")
     assert [(r["overshoot_pct"], r["settling_time_2pct"]) for r in rows] == [(25.0, pytest.approx(0.2))]
+
+
+def test_step_metrics_windows_end_at_the_next_change_and_default_to_the_true_output():
+    Ts = 0.25
+    q_ref = np.zeros((12, 1))
+    q_ref[3:5, 0] = 1.0                    # 0 -> 1 at sample 3, then
+    q_ref[5:, 0] = 3.0                     # 1 -> 3 at sample 5 (r[a - 2] != r[a - 1] for this one)
+    q = q_ref.copy()
+    q[4, 0] = 1.4                          # peak of the first step at its window's last sample: 40 %
+    q[6, 0] = 3.2                          # 10 % overshoot of the second step
+    y = q + 5.0                            # the measured output is far off: the default must use q
+    rows = step_metrics(_result(q[None], y=y[None], q_ref=q_ref, Ts=Ts))
+    got = [(r["joint"], r["t_step"], r["from"], r["to"], r["overshoot_pct"]) for r in rows]
+    assert np.allclose(np.array(got), [[0, 0.75, 0.0, 1.0, 40.0], [0, 1.25, 1.0, 3.0, 10.0]], atol=1e-9)

@@ -45,11 +45,14 @@ def as_real_array(field: str, value, expected: str) -> np.ndarray:
         value = value.detach().cpu().numpy()
     if isinstance(value, (str, bytes)):
         raise ShapeError(field, value, expected)
-    if np.iscomplexobj(value):
-        raise InputError(field, value, f"{expected} of real numbers (got complex values)")
     try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError, RuntimeError):
+        raw = np.asarray(value)  # ragged nesting fails here
+        if np.iscomplexobj(raw):
+            raise InputError(field, value, f"{expected} of real numbers (got complex values)")
+        arr = np.asarray(raw, dtype=float)
+    except (TypeError, ValueError, RuntimeError) as exc:
+        if isinstance(exc, InputError):
+            raise
         raise ShapeError(field, value, expected) from None
     return arr
 
