@@ -7,8 +7,25 @@ from conftest import THESIS, rel_err, robot, states
 
 from symctl.compare import compare_model
 from symctl.robots import thesis
-from symctl.robots.urdf_writer import mdh_transform, sdh_transform
 from symctl.traj import scara_ik
+
+
+# DH references written out entry by entry (Craig 2005 eq. 3.6; Spong et al. eq. 3.10), independent
+# of symctl.robots.urdf_writer, which composes elementary rotations to build the shipped URDFs.
+def mdh_transform(alpha, a, d, theta=0.0):
+    ca_, sa, ct, st = np.cos(alpha), np.sin(alpha), np.cos(theta), np.sin(theta)
+    return np.array([[ct, -st, 0.0, a],
+                     [st * ca_, ct * ca_, -sa, -sa * d],
+                     [st * sa, ct * sa, ca_, ca_ * d],
+                     [0.0, 0.0, 0.0, 1.0]])
+
+
+def sdh_transform(theta, d, a, alpha):
+    ca_, sa, ct, st = np.cos(alpha), np.sin(alpha), np.cos(theta), np.sin(theta)
+    return np.array([[ct, -st * ca_, st * sa, a * ct],
+                     [st, ct * ca_, -ct * sa, a * st],
+                     [0.0, sa, ca_, d],
+                     [0.0, 0.0, 0.0, 1.0]])
 
 
 @pytest.mark.parametrize("name", THESIS)

@@ -23,9 +23,8 @@ def routh_first_column(coeffs):
     for _ in range(n - 1):
         a, b = rows[-2], rows[-1]
         new = []
-        for j in range(len(a) - 1):
-            bj1 = b[j + 1] if j + 1 < len(b) else 0 * c[0]
-            new.append((b[0] * a[j + 1] - a[0] * bj1) / b[0])
+        for j in range(len(a) - 1):  # every row has len(r0) entries (zero-padded), so b[j + 1] exists
+            new.append((b[0] * a[j + 1] - a[0] * b[j + 1]) / b[0])
         new.append(0 * c[0])
         rows.append(new)
     return [row[0] for row in rows[: n + 1]]

@@ -1,0 +1,105 @@
+"""Stability reports, the grid search for the largest stable Ts and the integer checks, by value
+(issue 10: the mutation run showed these were never checked)."""
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from conftest import robot
+
+from symctl import errors
+from symctl.stability import check_eso, check_sampled_pid, check_terminal_constraint, max_stable_ts
+from symctl.stability.checks import required_ns
+
+GRID = [0.005, 0.01, 0.015, 0.02]
+
+
+def test_max_stable_ts_is_the_last_grid_point_before_the_first_failure():
+    assert max_stable_ts(lambda Ts: Ts < 0.0125, GRID) == 0.01
+
+
+def test_max_stable_ts_stops_at_the_first_failure_even_if_later_points_pass():
+    assert max_stable_ts(lambda Ts: Ts != 0.01, GRID) == 0.005
+
+
+def test_max_stable_ts_is_zero_when_the_first_point_fails_and_the_last_when_none_does():
+    assert (max_stable_ts(lambda Ts: False, GRID), max_stable_ts(lambda Ts: True, GRID)) == (0.0, 0.02)
+
+
+def test_max_stable_ts_reads_reports():
+    assert max_stable_ts(lambda Ts: SimpleNamespace(stable=Ts <= 0.015), GRID) == 0.015
+
+
+@pytest.fixture(scope="module")
+def report():
+    return check_sampled_pid(robot("planar2dof"), [318.0, 134.0], [20.0, 8.0], [0.4, 0.45], 0.01, q=[0.3, -0.2])
+
+
+def test_report_quantities_from_the_closed_loop_matrix(report):
+    ev = np.linalg.eigvals(report.Acl)
+    p0 = ev[np.argmax(np.abs(ev))]
+    rho = float(np.max(np.abs(ev)))
+    got = (report.spectral_radius, report.dominant_frequency_hz, report.growth_rate, report.stable)
+    want = (rho, abs(np.angle(p0)) / (2 * np.pi * 0.01), np.log(rho) / 0.01, rho < 1)
+    assert np.allclose(got[:3], want[:3], rtol=1e-12) and got[3] == want[3]
+
+
+def test_report_poles_are_sorted_by_decreasing_modulus(report):
+    m = np.abs(report.poles)
+    assert np.all(m[:-1] >= m[1:]) and len(report.poles) == 2 * 2 + 2 + 2  # x (4), integrators (2), e_prev (2)
+
+
+def test_report_dict_mirrors_the_properties(report):
+    d = report.to_dict()
+    assert (d["robot"], d["controller"], d["Ts"], d["q"], d["kp"], d["stable"], d["spectral_radius"],
+            d["dominant_frequency_hz"], d["growth_rate_per_s"], len(d["poles"]), d["poles"][0]) == \
+        ("planar2dof", "PID", 0.01, [0.3, -0.2], [318.0, 134.0], report.stable, report.spectral_radius,
+         report.dominant_frequency_hz, report.growth_rate, 8, [report.poles[0].real, report.poles[0].imag])
+
+
+def test_report_text(report):
+    text = str(report).splitlines()
+    verdict = "STABLE" if report.stable else "UNSTABLE"
+    assert (text[0] == f"Sampled PID loop of planar2dof at q = [0.3, -0.2], Ts = 0.01 s: {verdict}"
+            and f"spectral radius {report.spectral_radius:.6f}" in text[1]
+            and f"dominant pole at {report.dominant_frequency_hz:.3f} Hz" in text[1]
+            and text[2].startswith("  poles: ") and all(t.startswith("  note: ") for t in text[3:])
+            and len(text) == 3 + len(report.notes))
+
+
+def test_report_gains_are_attributes(report):
+    assert np.array_equal(report.kd, [0.4, 0.45])
+    with pytest.raises(AttributeError):
+        report.kv  # noqa: B018
+
+
+@pytest.mark.parametrize("args, field", [((1.5, 1, 1, 5), "n_y"), ((1, 2.0, 1, 5), "n_u"), ((1, 1, 0, 5), "N_u"),
+                                         ((1, 1, 1, True), "N_2"), ((-1, 1, 1, 5), "n_y")])
+def test_required_ns_integer_arguments(args, field):
+    with pytest.raises(errors.InputError, match=f"^{field}: got"):
+        required_ns(*args)
+
+
+def test_integer_messages_state_the_admissible_range():
+    with pytest.raises(errors.InputError, match=r"^N_u: got 0, expected an integer >= 1$"):
+        required_ns(1, 1, 0, 5)
+    with pytest.raises(errors.InputError, match=r"^order: got 2.5, expected an integer in \[2, 12\] \(the symbolic"):
+        check_eso(2.5, w0=10.0)
+
+
+def test_terminal_constraint_verdict_texts():
+    a, b = check_terminal_constraint(1, 3, 4, 4, N_s=1, lam=0.0)   # n_y = 1, n_u = 3, N_u = N_2 = 4
+    assert (a.holds, a.condition, a.reason.startswith("condition violated: N_s = 1 < required 4;"),
+            "eq. 3.26: N_s >= n_y + 1 = 2" in a.reason, "eq. 3.28: N_s >= n_u + 1 + N_u - N_2 = 4" in a.reason,
+            b.holds, b.reason.startswith("lambda = 0.0 <= 0"), "not guaranteed" in b.reason) == \
+        (False, "Lemma 1(a) constraint horizon", True, True, True, False, True, True)
+
+
+def test_terminal_constraint_without_ns_reports_the_requirement():
+    (v,) = check_terminal_constraint(2, 1, 1, 4)
+    assert (v.holds, v.reason.startswith("required N_s = 3:"), v.details) == (None, True, {"required": 3})
+
+
+def test_control_horizon_longer_than_the_prediction_horizon_is_refused():
+    with pytest.raises(errors.InputError, match=r"^N_u: got 5, expected a control horizon N_u <= N_2 = 2"):
+        required_ns(1, 1, 5, 2)
