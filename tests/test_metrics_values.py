@@ -204,12 +204,12 @@ def test_step_metrics_on_the_measured_output_and_a_later_run():
 def test_step_metrics_windows_end_at_the_next_change_and_default_to_the_true_output():
     Ts = 0.25
     q_ref = np.zeros((12, 1))
-    q_ref[3:5, 0] = 1.0                    # 0 -> 1 at sample 3, then
-    q_ref[5:, 0] = 3.0                     # 1 -> 3 at sample 5 (r[a - 2] != r[a - 1] for this one)
+    q_ref[3, 0] = 1.0                      # 0 -> 1 at sample 3 (a one-sample plateau), then
+    q_ref[4:, 0] = 3.0                     # 1 -> 3 at sample 4: its "from" is r[3] = 1, not r[2] = 0
     q = q_ref.copy()
-    q[4, 0] = 1.4                          # peak of the first step at its window's last sample: 40 %
+    q[3, 0] = 1.4                          # the first step's whole window is sample 3: 40 %
     q[6, 0] = 3.2                          # 10 % overshoot of the second step
     y = q + 5.0                            # the measured output is far off: the default must use q
     rows = step_metrics(_result(q[None], y=y[None], q_ref=q_ref, Ts=Ts))
     got = [(r["joint"], r["t_step"], r["from"], r["to"], r["overshoot_pct"]) for r in rows]
-    assert np.allclose(np.array(got), [[0, 0.75, 0.0, 1.0, 40.0], [0, 1.25, 1.0, 3.0, 10.0]], atol=1e-9)
+    assert np.allclose(np.array(got), [[0, 0.75, 0.0, 1.0, 40.0], [0, 1.0, 1.0, 3.0, 10.0]], atol=1e-9)
