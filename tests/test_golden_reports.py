@@ -40,7 +40,16 @@ def _cases():
             robot("planar2dof"), [318.481, 134.893], [20.487, 8.264], [0.407, 0.456], 0.01)),
         "sampled CTC, planar, 10 ms": lambda: str(check_sampled_ctc(robot("planar2dof"), 651.4, 59.7, 0.01,
                                                                     q=[0.3, -0.2])),
+        "sampled PID, Coulomb arm, moving, ki = 0 on joint 1": lambda: str(check_sampled_pid(
+            _coulomb(), [80.0, 40.0], [0.0, 5.0], [2.0, 1.0], 0.005, q=[0.4, -0.3], dq=[0.2, -0.1])),
+        "sampled CTC, Coulomb arm, without friction compensation": lambda: str(check_sampled_ctc(
+            _coulomb(), [400.0, 300.0], [40.0, 30.0], 0.005, q=[0.4, -0.3], friction=False)),
     }
+
+
+def _coulomb():
+    import symctl
+    return symctl.load_robot(GOLDEN.parent / "coulomb_arm.urdf")
 
 
 def _render(value):

@@ -166,3 +166,46 @@ def test_nonlinear_eso_update_is_the_euler_step_of_its_equations():
         g = [delta[i] * float(fal(e, a[i], d)) for i in range(3)]
         x = x + Ts * np.array([x[1] + g[0], x[2] + g[1] + b0 * u, g[2]])
         assert np.allclose(got, x, rtol=1e-13, atol=1e-13)
+
+
+def test_zoh_eso_update_equals_scipy_discretisation_of_the_observer():
+    # x' = (A - L C) x + [0, b0, 0]' u + L y, L = (3 w0, 3 w0^2, w0^3) (eq. 3.33), ZOH of (u, y)
+    from scipy.signal import cont2discrete
+    w0, b0, Ts = 25.0, 1.7, 0.01
+    L = np.array([3 * w0, 3 * w0 ** 2, w0 ** 3])
+    A = np.array([[0.0, 1, 0], [0, 0, 1], [0, 0, 0]]) - np.outer(L, [1.0, 0, 0])
+    B = np.column_stack([[0.0, b0, 0.0], L])
+    Ad, Bd, *_ = cont2discrete((A, B, np.eye(3), np.zeros((3, 2))), Ts, method="zoh")
+    obs = LinearESO(w0, b0, Ts, "zoh")
+    obs.reset(1, [0.1])
+    x = np.array([0.1, 0.0, 0.0])
+    for y, u in [(0.12, 0.5), (0.15, -1.0), (0.13, 2.0)]:
+        got = obs.update(np.array([[y]]), np.array([[u]]))[0, 0]
+        x = Ad @ x + Bd @ np.array([u, y])
+        assert np.allclose(got, x, rtol=1e-10, atol=1e-12)
+
+
+def test_bandwidths_below_one_are_valid():
+    assert LinearESO(0.5, 1.0, 0.01).w0.tolist() == [0.5]
+
+
+@pytest.mark.parametrize("kw, message", [
+    ({"w0": -1.0}, r"^w0: got \[-1.0\], expected positive observer bandwidths \(rad/s\)$"),
+    ({"b0": 0.0}, r"^b0: got \[0.0\], expected positive input gains$"),
+    ({"Ts": np.nan}, r"^Ts: got nan, expected a positive sampling time$"),
+    ({"discretization": "tustin"}, r"^discretization: got 'tustin', expected 'euler' or 'zoh'$"),
+    ({"w0": [[10.0], [20.0]], "discretization": "zoh"},
+     r"^w0: got \(2, 1\), expected \(n,\) bandwidths for the ZOH observer \(per-run gains: euler\)$"),
+])
+def test_eso_parameter_messages(kw, message):
+    args = {"w0": 10.0, "b0": 1.0, "Ts": 0.01, "discretization": "euler", **kw}
+    with pytest.raises(errors.InputError, match=message):
+        LinearESO(args["w0"], args["b0"], args["Ts"], args["discretization"])
+
+
+def test_per_run_bandwidths_are_accepted_by_the_euler_observer():
+    obs = LinearESO([[10.0], [20.0]], 1.0, 0.01)
+    obs.reset(2, [0.0])
+    x = obs.update(np.array([[1.0], [1.0]]), np.array([[0.0], [0.0]]))
+    # first Euler step from 0 with e = 1: x1 = Ts 3 w0, x2 = Ts 3 w0^2, x3 = Ts w0^3 per run
+    assert np.allclose(x[:, 0], [[0.3, 3.0, 10.0], [0.6, 12.0, 80.0]], rtol=1e-14)

@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from symctl.optim import AOA, PSO, TLBO
+from symctl.optim import AOA, PSO, TLBO, minimize
 
 LO, HI = np.array([[-2.0, -1.0, 0.0]]), np.array([[2.0, 3.0, 1.0]])
 TARGET = np.array([0.3, -0.2, 0.7])
@@ -171,3 +171,50 @@ def test_aoa_initialisation_is_eq_2_14():
                            (LO[0] + racc * (HI[0] - LO[0])).ravel()])
     got = np.concatenate([st[k][0].ravel() for k in ("x", "den", "vol", "acc")])
     assert np.allclose(got, want, rtol=0, atol=1e-15)
+
+
+# --- ties, defaults and the all-inf start (mutation survivors of the first run) -------------------
+
+@pytest.mark.parametrize("method", ["aoa", "pso", "tlbo"])
+def test_on_a_constant_cost_the_best_stays_the_first_initial_member(method):
+    # every comparison is strict: an equal cost never replaces the incumbent
+    res = minimize(lambda X: np.ones(len(X)), LO[0], HI[0], method=method, population=5, iterations=4, seed=3)
+    first = LO[0] + np.random.default_rng(3).random((1, 5, 3))[0, 0] * (HI[0] - LO[0])
+    assert np.allclose(res.x, first, rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("method", ["aoa", "tlbo"])
+def test_when_every_cost_is_inf_the_result_is_the_first_initial_member(method):
+    res = minimize(lambda X: np.full(len(X), np.inf), LO[0], HI[0], method=method, population=5, iterations=3,
+                   seed=8, on_failure="ignore")
+    first = LO[0] + np.random.default_rng(8).random((1, 5, 3))[0, 0] * (HI[0] - LO[0])
+    assert np.allclose(res.x, first, rtol=0, atol=1e-15) and res.success is False
+
+
+def test_tlbo_greedy_acceptance_keeps_the_population_on_a_constant_cost():
+    opt = TLBO()
+    rng = np.random.default_rng(0)
+    flat = lambda X: np.ones(X.shape[:2])  # noqa: E731
+    st = opt.init(rng, LO, HI, 1, 6, 3, flat)
+    x0 = st["x"].copy()
+    st = opt.evolve(st, 1, 1, rng, LO, HI, flat)
+    assert np.array_equal(st["x"], x0)
+
+
+def test_minimize_defaults_are_aoa_p8_s10_seed0():
+    a = minimize(lambda X: np.sum(X ** 2, axis=1), LO[0], HI[0])
+    b = minimize(lambda X: np.sum(X ** 2, axis=1), LO[0], HI[0], method="aoa", population=8, iterations=10, seed=0)
+    assert (a.method, a.nfev, a.nit, a.seed, np.array_equal(a.x, b.x)) == ("AOA", 88, 10, 0, True)
+
+
+def test_a_cost_returning_a_python_list_is_accepted():
+    res = minimize(lambda X: [float(np.sum(x ** 2)) for x in X], LO[0], HI[0], method="pso", seed=1)
+    assert res.success and np.isfinite(res.fun)
+
+
+def test_cost_must_be_callable_message():
+    from symctl import errors
+    with pytest.raises(errors.InputError, match=r"^cost: got 'float', expected a callable cost\(X\) -> one value per member$"):
+        minimize(3.0, LO[0], HI[0])
+    with pytest.raises(errors.InputError, match=r"^on_failure: got 'x', expected one of"):
+        minimize(lambda X: np.ones(len(X)), LO[0], HI[0], on_failure="x")

@@ -39,9 +39,8 @@ def pack_draws(rng: np.random.Generator, M: int, P: int, D: int, S: int) -> np.n
     def dp(a):  # (M, P, D) row-major == (M, D x P column-major): object j is column j
         return a.reshape(M, -1)
 
-    parts = []
     init = AOA.draw_init(rng, M, P, D)
-    parts += [dp(init[k]) for k in ("r_x", "den", "vol", "r_acc")]
+    parts = [dp(init[k]) for k in ("r_x", "den", "vol", "r_acc")]
     for _ in range(S):
         r = AOA.draw_iter(rng, M, P, D)
         parts += [dp(r["r_den"]), dp(r["r_vol"]), _onehot(r["mr"], P).transpose(0, 2, 1).reshape(M, -1),
