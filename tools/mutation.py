@@ -63,8 +63,8 @@ def summarise(pkgs) -> int:
         by[pkg][status] += 1
         if status == "survived":
             survivors[pkg].append(name)
-    print("| package | mutants | killed | survived | timeout | equivalent | no tests | score |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| package | mutants | killed | survived | timeout | equivalent | no tests | not run | score |")
+    print("|---|---|---|---|---|---|---|---|---|")
     worst = 100.0
     for pkg in pkgs:
         c = by[pkg]
@@ -73,7 +73,7 @@ def summarise(pkgs) -> int:
         score = 100.0 * killed / denom if denom else float("nan")
         worst = min(worst, score) if denom else worst
         print(f"| {pkg} | {sum(c.values())} | {c['killed']} | {c['survived']} | {c['timeout']} | {c['equivalent']} "
-              f"| {c['no tests']} | {score:.1f} % |")
+              f"| {c['no tests']} | {c['not checked']} | {score:.1f} % |")
         with open(ROOT / "mutants" / f"survivors-{pkg}.txt", "w") as fh:
             for name in sorted(survivors[pkg]):
                 diff = subprocess.run([str(BIN / "mutmut"), "show", name], cwd=ROOT, capture_output=True,
