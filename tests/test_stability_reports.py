@@ -103,3 +103,69 @@ def test_terminal_constraint_without_ns_reports_the_requirement():
 def test_control_horizon_longer_than_the_prediction_horizon_is_refused():
     with pytest.raises(errors.InputError, match=r"^N_u: got 5, expected a control horizon N_u <= N_2 = 2"):
         required_ns(1, 1, 5, 2)
+
+
+# --- the symbolic self-checks must be able to fail (fault injection) ----------------------------
+
+@pytest.mark.parametrize("k", [0, 1, 2, 3])
+def test_bandwidth_identity_detects_a_wrong_coefficient(monkeypatch, k):
+    # a characteristic polynomial wrong in one coefficient only (here c_k + 1e-3 w0^2, zero at w0 = 0):
+    # every coefficient and every evaluation point 1..n+1 must be checked to see it
+    import symctl.stability.checks as chk
+    real = chk._charpoly_sx
+
+    def wrong(A, s, n):
+        c = real(A, s, n)
+        w0 = ca.symvar(A)[0] if ca.symvar(A) else 0
+        c[k] = c[k] + 1e-3 * w0 ** 2
+        return c
+    import casadi as ca
+    monkeypatch.setattr(chk, "_charpoly_sx", wrong)
+    ok, _, _ = chk._bandwidth_identity(3)
+    assert ok is False
+
+
+def test_bandwidth_identity_checks_the_last_evaluation_point(monkeypatch):
+    # a defect that vanishes at w0 = 1, 2, 3 but not at w0 = 4 = n + 1
+    import casadi as ca
+
+    import symctl.stability.checks as chk
+    real = chk._charpoly_sx
+
+    def wrong(A, s, n):
+        c = real(A, s, n)
+        w0 = ca.symvar(A)[0]
+        c[-1] = c[-1] + (w0 - 1) * (w0 - 2) * (w0 - 3)
+        return c
+    monkeypatch.setattr(chk, "_charpoly_sx", wrong)
+    assert chk._bandwidth_identity(3)[0] is False
+
+
+def test_routh_homogeneity_verdict_detects_a_non_homogeneous_column(monkeypatch):
+    # check (b) for the bandwidth family relies on each Routh entry being c_k w0^m_k with c_k > 0
+    import symctl.stability.checks as chk
+    real = chk.routh_first_column
+
+    def wrong(coeffs):
+        col = real(coeffs)
+        col[2] = col[2] + 1.0   # not a monomial in w0 any more
+        return col
+    monkeypatch.setattr(chk, "routh_first_column", wrong)
+    rep = check_eso(3, w0=10.0)
+    v = [x for x in rep.verdicts if x.condition.startswith("(b) Routh-Hurwitz, bandwidth")][0]
+    assert v.holds is False
+
+
+@pytest.mark.parametrize("field, kw", [("kp", {"kp": [1.0, 2.0, 3.0]}), ("ki", {"ki": [np.nan, 1.0]}),
+                                       ("kd", {"kd": "x"}), ("q", {"q": [0.1, 0.2, 0.3]}), ("dq", {"dq": [0.0, np.inf]})])
+def test_sampled_pid_arguments_name_the_field(field, kw):
+    args = {"kp": 10.0, "ki": 1.0, "kd": 0.1, **kw}
+    q, dq = args.pop("q", None), args.pop("dq", None)
+    with pytest.raises(errors.InputError, match=f"^{field}: got"):
+        check_sampled_pid(robot("planar2dof"), args["kp"], args["ki"], args["kd"], 0.01, q=q, dq=dq)
+
+
+@pytest.mark.parametrize("Ts", [0.0, -0.01, np.nan, "0.01", True])
+def test_sampled_loop_sampling_time_is_checked(Ts):
+    with pytest.raises(errors.InputError, match=r"^Ts: got .*, expected a positive sampling time in seconds$"):
+        check_sampled_pid(robot("planar2dof"), 10.0, 1.0, 0.1, Ts)

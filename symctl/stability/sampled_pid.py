@@ -98,7 +98,7 @@ from symctl.symbolic.linearize import _vector, linearize_at, zoh  # noqa: E402  
 
 
 def _check_ts(Ts):
-    if not (isinstance(Ts, (int, float, np.floating)) and np.isfinite(Ts) and Ts > 0):
+    if isinstance(Ts, bool) or not (isinstance(Ts, (int, float, np.floating)) and np.isfinite(Ts) and Ts > 0):
         raise InputError("Ts", Ts, "a positive sampling time in seconds")
 
 

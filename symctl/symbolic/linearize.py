@@ -13,19 +13,18 @@ import casadi as ca
 import numpy as np
 from scipy.linalg import expm
 
-from symctl.errors import InputError, ShapeError
+from symctl.errors import ShapeError
+from symctl.validate import real_array
 
 __all__ = ["linearize_at", "zoh"]
 
 
 def _vector(name, value, n):
-    a = np.asarray(value, dtype=float)
+    """(n,) finite floats from a scalar, a 1-vector or n values (a named error otherwise)."""
+    a = real_array(name, value, "values")
     if a.ndim > 1 or (a.ndim == 1 and a.shape[0] not in (1, n)):
         raise ShapeError(name, a.shape, f"a scalar or ({n},)")
-    a = np.broadcast_to(a, (n,)).astype(float)
-    if not np.all(np.isfinite(a)):
-        raise InputError(name, value, "finite values")
-    return a
+    return np.broadcast_to(a, (n,)).astype(float)
 
 
 def linearize_at(robot, q=None, dq=None):
