@@ -209,3 +209,40 @@ def test_per_run_bandwidths_are_accepted_by_the_euler_observer():
     x = obs.update(np.array([[1.0], [1.0]]), np.array([[0.0], [0.0]]))
     # first Euler step from 0 with e = 1: x1 = Ts 3 w0, x2 = Ts 3 w0^2, x3 = Ts w0^3 per run
     assert np.allclose(x[:, 0], [[0.3, 3.0, 10.0], [0.6, 12.0, 80.0]], rtol=1e-14)
+
+
+def test_eso_describe_is_the_result_files_record():
+    d = LinearESO([10.0, 20.0], [1.0, 2.0], 0.01, "zoh").describe()
+    assert d == {"type": "LinearESO", "w0": [10.0, 20.0], "b0": [1.0, 2.0], "Ts": 0.01, "discretization": "zoh"}
+
+
+def test_per_run_bandwidths_must_match_the_number_of_runs():
+    obs = LinearESO([[10.0], [20.0]], 1.0, 0.01)
+    with pytest.raises(errors.InputError, match=r"^w0: got \(2, 1\), expected \(3, 1\) per-run bandwidths for 3 runs$"):
+        obs.reset(3, [0.0])
+
+
+@pytest.mark.parametrize("alpha", [(1.0, 0.5), (1.0, 0.5, 0.0), (1.0, 0.5, 1.5), (1.0, 0.5, 0.25, 0.1)])
+def test_nonlinear_eso_exponents_are_three_in_0_1(alpha):
+    with pytest.raises(errors.InputError, match=r"^alpha: got .*, expected three exponents in \(0, 1\]$"):
+        NonlinearESO(10.0, 1.0, 0.01, alpha=alpha)
+
+
+@pytest.mark.parametrize("d", [0.0, -0.1])
+def test_nonlinear_eso_linear_zone_width_is_positive(d):
+    with pytest.raises(errors.InputError, match=r"^d: got .*, expected a positive linear-zone width$"):
+        NonlinearESO(10.0, 1.0, 0.01, d=d)
+
+
+def test_nonlinear_eso_with_per_run_bandwidths_matches_single_runs():
+    a = NonlinearESO([[10.0], [30.0]], 1.0, 0.01)
+    a.reset(2, [0.0])
+    singles = []
+    for w in (10.0, 30.0):
+        s = NonlinearESO(w, 1.0, 0.01)
+        s.reset(1, [0.0])
+        singles.append(s)
+    for y, u in [(0.2, 1.0), (0.5, -1.0), (0.1, 0.3)]:
+        xa = a.update(np.array([[y], [y]]), np.array([[u], [u]]))
+        xs = [s.update(np.array([[y]]), np.array([[u]]))[0] for s in singles]
+    assert np.allclose(xa, np.stack(xs), rtol=1e-14)
