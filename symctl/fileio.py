@@ -26,7 +26,24 @@ import numpy as np
 
 from symctl.errors import FileFormatError, InputError
 
-__all__ = ["save_npz_atomic", "read_npz", "ArraySpec", "meta_field"]
+__all__ = ["save_npz_atomic", "write_text_atomic", "read_npz", "ArraySpec", "meta_field"]
+
+
+def write_text_atomic(path, text: str) -> Path:
+    """Write ``text`` to ``path`` atomically (temporary file in the same directory, fsync, replace)."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
 
 
 def save_npz_atomic(path, compressed: bool = True, **arrays) -> Path:

@@ -10,7 +10,7 @@ import numpy as np
 
 from symctl.errors import InputError, NonFiniteError, ShapeError
 
-__all__ = ["check_int", "check_float", "check_choice", "real_array", "vector", "per_run", "joint_indices"]
+__all__ = ["check_int", "check_float", "check_choice", "to_real", "real_array", "vector", "per_run", "joint_indices"]
 
 
 def check_int(name, v, lo, hi=None) -> int:
@@ -40,19 +40,25 @@ def check_choice(name, v, options) -> str:
     return v
 
 
-def real_array(name, value, expected="numbers") -> np.ndarray:
-    """``value`` as a finite float ndarray (strings, complex, objects refused)."""
+def to_real(name, value, expected="numbers", error=InputError) -> np.ndarray:
+    """``value`` as a float ndarray, NaN / inf allowed; strings, complex numbers (numpy would drop
+    the imaginary part), ragged nesting and objects raise ``error`` naming ``name``."""
     if isinstance(value, (str, bytes)):
-        raise InputError(name, value, f"real {expected}")
+        raise error(name, value, f"real {expected}")
     try:
         raw = np.asarray(value)  # ragged nesting fails here
         if np.iscomplexobj(raw):
             raise InputError(name, value, f"real {expected} (got complex values)")
-        a = np.asarray(raw, dtype=float)
-    except (TypeError, ValueError) as exc:
+        return np.asarray(raw, dtype=float)
+    except (TypeError, ValueError, RuntimeError) as exc:
         if isinstance(exc, InputError):
             raise
-        raise InputError(name, value, f"real {expected} (a rectangular array of numbers)") from None
+        raise error(name, value, f"real {expected} (a rectangular array of numbers)") from None
+
+
+def real_array(name, value, expected="numbers") -> np.ndarray:
+    """``value`` as a finite float ndarray (strings, complex, objects refused)."""
+    a = to_real(name, value, expected)
     if not np.all(np.isfinite(a)):
         raise NonFiniteError(name, value, f"finite {expected} (no NaN / inf)")
     return a

@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Callable
 
 from symctl.errors import CacheError
+from symctl.fileio import write_text_atomic
 
 __all__ = ["cache_dir", "cached_library", "file_sha256"]
 
@@ -77,15 +78,6 @@ def _verified(so: Path) -> bool:
         return False
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "w") as fh:
-        fh.write(text)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
-
-
 def cached_library(stem: str, build: Callable[[Path], None], log: Callable[[str], None] | None = None) -> Path:
     """Path of the verified library ``<cache>/<stem>.so``, building it with ``build(tmp_path)``
     when it is missing or fails verification."""
@@ -105,5 +97,5 @@ def cached_library(stem: str, build: Callable[[Path], None], log: Callable[[str]
         build(tmp)
         digest = file_sha256(tmp)
         os.replace(tmp, so)  # atomic: concurrent processes never see a partial library
-        _write_atomic(_record(so), digest + "\n")
+        write_text_atomic(_record(so), digest + "\n")
     return so

@@ -13,12 +13,11 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
-import tempfile
 from pathlib import Path
 from typing import Callable
 
 from symctl.errors import FileFormatError
+from symctl.fileio import write_text_atomic
 
 __all__ = ["fingerprint", "cached_artifact"]
 
@@ -26,15 +25,6 @@ __all__ = ["fingerprint", "cached_artifact"]
 def fingerprint(config) -> str:
     """Stable hash of a JSON-able configuration (sorted keys; non-JSON values by repr)."""
     return hashlib.sha256(json.dumps(config, sort_keys=True, default=repr).encode()).hexdigest()[:16]
-
-
-def _write_text_atomic(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    with os.fdopen(fd, "w") as fh:
-        fh.write(text)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
 
 
 def cached_artifact(path, config, build: Callable[[], object], load: Callable[[Path], object],
@@ -60,6 +50,6 @@ def cached_artifact(path, config, build: Callable[[], object], load: Callable[[P
         log(f"{path}: {reason}: rebuilding it")
     obj = build()
     save(obj, path)
-    _write_text_atomic(side, json.dumps({"fingerprint": fp, "config": config}, sort_keys=True, default=repr,
+    write_text_atomic(side, json.dumps({"fingerprint": fp, "config": config}, sort_keys=True, default=repr,
                                         indent=1))
     return obj

@@ -21,6 +21,7 @@ import casadi as ca
 import numpy as np
 
 from symctl.errors import InputError, NonFiniteError, ShapeError
+from symctl.validate import to_real
 
 __all__ = ["CheckedFunction", "as_real_array"]
 
@@ -43,18 +44,7 @@ def as_real_array(field: str, value, expected: str) -> np.ndarray:
             raise InputError(field, "a torch tensor with requires_grad=True",
                              f"{expected} (call .detach() first: symctl functions are not part of the torch graph)")
         value = value.detach().cpu().numpy()
-    if isinstance(value, (str, bytes)):
-        raise ShapeError(field, value, expected)
-    try:
-        raw = np.asarray(value)  # ragged nesting fails here
-        if np.iscomplexobj(raw):
-            raise InputError(field, value, f"{expected} of real numbers (got complex values)")
-        arr = np.asarray(raw, dtype=float)
-    except (TypeError, ValueError, RuntimeError) as exc:
-        if isinstance(exc, InputError):
-            raise
-        raise ShapeError(field, value, expected) from None
-    return arr
+    return to_real(field, value, expected, error=ShapeError)
 
 
 class CheckedFunction(ca.Function):
@@ -94,7 +84,7 @@ class CheckedFunction(ca.Function):
         name = self.name_in(k)
         field = f"{self.name()}({name})"
         r, c = self._shape(k)
-        arr = as_real_array(field, value, f"a numeric array of shape {(r, c)}")
+        arr = as_real_array(field, value, f"numbers in an array of shape {(r, c)}")
         if self._batch:
             arr = self._batch_layout(field, arr, r, c)
         else:
