@@ -19,6 +19,7 @@ import os
 import tempfile
 import zipfile
 import zlib
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,20 +30,28 @@ from symctl.errors import FileFormatError, InputError
 __all__ = ["save_npz_atomic", "write_text_atomic", "read_npz", "ArraySpec", "meta_field"]
 
 
-def write_text_atomic(path, text: str) -> Path:
-    """Write ``text`` to ``path`` atomically (temporary file in the same directory, fsync, replace)."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+@contextmanager
+def _atomic(final: Path, mode: str):
+    """An open temporary file next to ``final``; on success it is fsynced and moved over ``final``,
+    on any error it is removed (a reader sees the old file or the new one, never part of one)."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{final.name}.", suffix=".tmp", dir=final.parent)
     try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
+        with os.fdopen(fd, mode) as fh:
+            yield fh
             fh.flush()
             os.fsync(fh.fileno())
-        os.replace(tmp, path)
+        os.replace(tmp, final)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def write_text_atomic(path, text: str) -> Path:
+    """Write ``text`` to ``path`` atomically."""
+    path = Path(path)
+    with _atomic(path, "w") as fh:
+        fh.write(text)
     return path
 
 
@@ -51,22 +60,13 @@ def save_npz_atomic(path, compressed: bool = True, **arrays) -> Path:
     path = Path(path)
     final = path if path.suffix == ".npz" else path.with_name(path.name + ".npz")
     final.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{final.name}.", suffix=".tmp", dir=final.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            for k, v in arrays.items():
-                a = np.asanyarray(v)
-                if a.dtype == object:
-                    raise InputError(f"array '{k}' of {final.name}", "an object array", "numeric or string arrays (no pickles)")
-                arrays[k] = a
-            (np.savez_compressed if compressed else np.savez)(fh, **arrays)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, final)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with _atomic(final, "wb") as fh:
+        for k, v in arrays.items():
+            a = np.asanyarray(v)
+            if a.dtype == object:
+                raise InputError(f"array '{k}' of {final.name}", "an object array", "numeric or string arrays (no pickles)")
+            arrays[k] = a
+        (np.savez_compressed if compressed else np.savez)(fh, **arrays)
     return final
 
 
