@@ -24,7 +24,7 @@ report: $(VENV)/.installed   ## main job: model verification + quick Chapter 2 N
 	$(BIN)/python studies/chapter2_nnmpc.py --preset quick --out results/chapter2_quick
 
 test: $(VENV)/.installed     ## the test-suite (what CI runs)
-	$(BIN)/python -m pytest -n 2
+	$(BIN)/python -m pytest -n 2 --dist loadgroup
 
 # mutation testing of the numerical core (not in CI: tens of minutes; docs/testing.md).
 # MUTATE: the shards to run (default: all of tools/mutation.py's packages)

@@ -44,12 +44,16 @@ from planar_pid_ctc import (CTC_GAINS, LABEL_PSO, LABEL_PSO_STABLE, LABEL_T25, P
                             references, stability, stability_mark, table_2_5_max_ts, tune_pid)
 
 PRESETS = {
-    "smoke": {"data": (6, 20.0), "epochs": 8, "runs": 2, "runs_extra": 1, "quick_refs": True, "compare_every": 10,
-              "pid_budget": (4, 2)},
-    "quick": {"data": (12, 40.0), "epochs": 40, "runs": 5, "runs_extra": 3, "quick_refs": False, "compare_every": 4,
-              "pid_budget": (20, 30)},
-    "full": {"data": (20, 60.0), "epochs": 100, "runs": 1000, "runs_extra": 100, "quick_refs": False,
-             "compare_every": 1, "pid_budget": (20, 30)},
+    # smoke: the test-suite's preset (every table and code path, tiny sizes: seconds).  compiled_aoa:
+    # AOA compiled to C ("auto": when a compiler exists) or numpy; smoke uses numpy, since every
+    # network and batch size is a new C compile of ~5-10 s and the two implementations' equality is
+    # a test of its own (tests/test_nn_and_nnmpc.py)
+    "smoke": {"data": (4, 10.0), "epochs": 4, "runs": 2, "runs_extra": 1, "ref_scale": 0.05, "compare_every": 2,
+              "pid_budget": (4, 2), "compiled_aoa": False},
+    "quick": {"data": (12, 40.0), "epochs": 40, "runs": 5, "runs_extra": 3, "ref_scale": 1.0, "compare_every": 4,
+              "pid_budget": (20, 30), "compiled_aoa": "auto"},
+    "full": {"data": (20, 60.0), "epochs": 100, "runs": 1000, "runs_extra": 100, "ref_scale": 1.0,
+             "compare_every": 1, "pid_budget": (20, 30), "compiled_aoa": "auto"},
 }
 SOLVERS = ("aoa", "tlbo", "pso", "ipopt")
 # the thesis's columns come from studies/data/thesis_tables.toml (symctl.study.thesis); a row the
@@ -105,7 +109,7 @@ def predictor(out: Path, preset: str) -> NARXPredictor:
 
 
 def _refs(preset):
-    return references(quick=PRESETS[preset]["quick_refs"])
+    return references(scale=PRESETS[preset]["ref_scale"])
 
 
 DECOMPOSITIONS = MPCSettings.DECOMPOSITIONS
@@ -116,7 +120,8 @@ def suffix(decomposition):
     return "" if decomposition == "coupled" else f"@{decomposition}"
 
 
-def make_controller(name, robot, pred, eps=0.0, bounds=None, log=False, seed=0, decomposition="coupled", gains=None):
+def make_controller(name, robot, pred, eps=0.0, bounds=None, log=False, seed=0, decomposition="coupled", gains=None,
+                    compiled="auto"):
     lim = robot.effort_limits
     if name == "PID":
         g = gains or TABLE_2_5
@@ -125,6 +130,8 @@ def make_controller(name, robot, pred, eps=0.0, bounds=None, log=False, seed=0, 
         return CTC(robot, CTC_GAINS["kp"], CTC_GAINS["kv"])
     s = MPCSettings(N1=1, N2=4, Nu=1, R=4e-4, eps=eps, decomposition=decomposition)
     kw = {"population": 8, "iterations": 10, "seed": seed} if name.lower() in ("aoa", "pso", "tlbo") else {}
+    if name.lower() == "aoa":
+        kw["compiled"] = compiled
     return NNMPC(pred, s, name.lower(), u_min=-lim, u_max=lim, output_bounds=bounds, log=log, **kw)
 
 
@@ -148,7 +155,8 @@ def closed_loop_job(out, preset, ref_name, controller, runs, scenario=None, eps=
     pred = predictor(out, preset)
     ref, q0 = _refs(preset)[ref_name]
     bounds = overshoot_bounds(ref, 1.0, q0=np.zeros(2) if q0 is None else q0) if eps > 0 else None
-    ctrl = make_controller(controller, robot, pred, eps, bounds, log, seed, decomposition, gains)
+    ctrl = make_controller(controller, robot, pred, eps, bounds, log, seed, decomposition, gains,
+                           PRESETS[preset]["compiled_aoa"])
     comps = list(scenario or [])
     if payload is not None:
         comps.append(PayloadChange(payload))
@@ -160,8 +168,8 @@ def closed_loop_job(out, preset, ref_name, controller, runs, scenario=None, eps=
     rec = {"reference": ref_name, "controller": controller, "runs": n_runs, "decomposition": decomposition, "mae": float(st["mae"].mean()),
            "mse": float(st["mse"].mean()), "rmse": float(st["rmse_thesis"].mean()),
            "mae_measured": float(sty["mae"].mean()), "rmse_std": float(st["rmse_thesis"].std()),
-           "ms_per_step_per_run": 1e3 * float(res.compute_time.mean()) / n_runs,
-           "ms_per_step_batch": 1e3 * float(res.compute_time.mean())}
+           "ms_per_step_per_run": 1e3 * float(np.nanmean(res.compute_time)) / n_runs,
+           "ms_per_step_batch": 1e3 * float(np.nanmean(res.compute_time))}
     if controller in ("PID", "CTC") and not comps and eps == 0:
         g = gains or TABLE_2_5
         rec["stability"] = stability(robot, controller, g if controller == "PID" else CTC_GAINS, ref)
@@ -198,6 +206,7 @@ def compare_job(out, preset, problems_files, every, decomposition="coupled"):
         X0.append(z["x0"][::every])
     p, x0 = np.concatenate(P), np.concatenate(X0)
     opts = {k: {"population": 8, "iterations": 10, "seed": 1} for k in ("aoa", "pso", "tlbo")}
+    opts["aoa"]["compiled"] = PRESETS[preset]["compiled_aoa"]
     cmps, o = [], 0
     for prob in ctrl.problems:
         cmps.append(compare_solvers(prob, p, x0[:, o:o + prob.D], solvers=("aoa", "pso", "tlbo", "ipopt", "sqp"),
@@ -268,8 +277,7 @@ def main(argv=None):
                 jobs.append((f"2.9/{r}/{m}{suffix(d)}", closed_loop_job,
                              dict(base, ref_name=r, controller="aoa", runs=cfg["runs_extra"], payload=m, decomposition=d)))
             iv = (1.5, 2.5) if r == "multi-step" else (3.5, 6.5)
-            if cfg["quick_refs"]:
-                iv = tuple(v / 4 for v in iv)
+            iv = tuple(v * cfg["ref_scale"] for v in iv)
             scen = {"-20% input": [InputDisturbance(-0.2, "step", iv, relative=True)],
                     "-50% input": [InputDisturbance(-0.5, "step", iv, relative=True)],
                     "+50% output": [OutputDisturbance(0.5, iv, relative=True)],

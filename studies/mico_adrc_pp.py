@@ -12,8 +12,9 @@ Every job is appended to results.jsonl as it finishes; a re-run resumes.
 from __future__ import annotations
 
 import argparse
-import subprocess
-import sys
+import contextlib
+import functools
+import io
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +31,7 @@ from symctl.robots import thesis
 from symctl.sim import InputDisturbance, Scenario, simulate
 from symctl.errors import InputError
 from symctl.study import run_jobs, write_table
+from symctl.study.report import diverged_cell, fmt, metric_cell
 from symctl.study.artifacts import cached_artifact
 from symctl.study.thesis import check_tables, load_tables, thesis_row
 from symctl.study.plots import plot_joint_tracking
@@ -55,12 +57,19 @@ Q0_DEG = [-0.53, -0.46, -0.26, -0.5]      # Table 4.2 / Figure 4.3 initial joint
 #: "deg": q0 in deg, the funnel eq. 4.10 in deg (eta in rad = pi/180 eq. 4.10), metrics in deg;
 #: "mixed": q0 in deg, funnel and metrics in rad (this study's first reading, kept for comparison).
 Q0_READINGS = ("rad", "deg", "mixed")
-PRESETS = {"smoke": {"data": (5, 30.0), "epochs": 8, "duration": 4.0, "P": 8, "S": 4, "runs": 1},
-           "quick": {"data": (12, 120.0), "epochs": 60, "duration": 60.0, "P": 40, "S": 15, "runs": 1},
-           "full": {"data": (20, 200.0), "epochs": 150, "duration": 60.0, "P": 40, "S": 15, "runs": 10}}
+#: compiled_aoa: AOA compiled to C ("auto": when a compiler exists) or numpy.  The smoke preset (the
+#: test-suite's) uses numpy: every network and batch size is a new C compile of ~5-10 s, and the
+#: two implementations' equality is a test of its own (tests/test_nn_and_nnmpc.py).
+PRESETS = {"smoke": {"data": (3, 20.0), "epochs": 4, "duration": 2.0, "P": 8, "S": 4, "runs": 1,
+                     "compiled_aoa": False},  # tests: seconds
+           "quick": {"data": (12, 120.0), "epochs": 60, "duration": 60.0, "P": 40, "S": 15, "runs": 1,
+                     "compiled_aoa": "auto"},
+           "full": {"data": (20, 200.0), "epochs": 150, "duration": 60.0, "P": 40, "S": 15, "runs": 10,
+                    "compiled_aoa": "auto"}}
 _TABLES = load_tables()  # studies/data/thesis_tables.toml
 _FINDINGS = check_tables(_TABLES)
 _BY_SCENARIO = {"none": "3.6", "step": "3.8", "sine": "3.10"}
+_ESO_BY_SCENARIO = {"none": "3.7", "step": "3.9", "sine": "3.11"}  # the ESO's estimation error
 
 
 def thesis_cells(scenario, controller, joint):
@@ -70,7 +79,9 @@ def thesis_cells(scenario, controller, joint):
     return (r["MAE"], r["MSE"], r["RMSE"]), r["flag"]
 
 
+@functools.cache
 def robot():
+    """The study's arm, one object per process (its linearisation and substep choice are cached on it)."""
     return symctl.load_robot("mico4dof", armature=ARMATURE)
 
 
@@ -95,6 +106,7 @@ def predictor(out: Path, preset: str) -> NARXPredictor:
     return cached_artifact(out / "predictor.npz", train_cfg, train, NARXPredictor.load, NARXPredictor.save)
 
 
+@functools.cache
 def reference(preset: str) -> Reference:
     dur = PRESETS[preset]["duration"]
     path = circle(CENTER, RADIUS, dur, TS, turns=max(1.0, dur / 20.0), timing="cubic")  # cubic time law (3.3.2)
@@ -114,6 +126,11 @@ def tune_w0(out, preset, sim_file, b0, noise_std=1e-3, seed=0):
 
     res = SimResult.load(Path(out) / sim_file)
     q, dq, u = res.q[0], res.dq[0], res.u[0]
+    finite = np.isfinite(q).all(axis=1) & np.isfinite(dq).all(axis=1)
+    K = int(np.argmin(finite)) if not finite.all() else len(q)  # a diverged run: the samples before it
+    if K < 20:
+        return {"skipped": f"the logged run diverged at sample {K}: too few samples to tune w0 on"}
+    q, dq, u = q[:K], dq[:K], u[:K - 1]
     b0 = np.asarray(b0, float)
     f_true = (dq[1:] - dq[:-1]) / TS - b0 * u
     y = q[:-1] + np.random.default_rng(seed).normal(scale=noise_std, size=q[:-1].shape)
@@ -134,6 +151,31 @@ def tune_w0(out, preset, sim_file, b0, noise_std=1e-3, seed=0):
             "bound": hi}
 
 
+def eso_cells(scenario, joint):
+    """((MAE, MSE, RMSE), flag) of the ESO estimation-error Tables 3.7 / 3.9 / 3.11, joint 0..2."""
+    r = thesis_row(_ESO_BY_SCENARIO[scenario], f"q{joint + 1}", "ESO", _TABLES, _FINDINGS)
+    return (r["MAE"], r["MSE"], r["RMSE"]), r["flag"]
+
+
+def cell(rec, key, j):
+    """Joint j's value of a record's per-joint metric, or why it has none (its runs diverged)."""
+    if key not in rec:
+        return None
+    return metric_cell(rec[key][j], rec.get("diverged"), TS)
+
+
+def symctl_check(args) -> str:
+    """What ``symctl check ARGS`` prints (the CLI run in this process: no interpreter start-up)."""
+    from symctl.cli.main import main as cli
+
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        code = cli(["check", *args])
+    if code not in (0, 1):
+        raise RuntimeError(f"symctl check {' '.join(args)} exited with {code}")
+    return buf.getvalue()
+
+
 def gravity_acceleration(b0):
     """y -> -b0 G(y): the gravity part of the ESO's total disturbance, which the network (trained on
     the plant with gravity) already predicts (diagnostic of the joint-2 bias)."""
@@ -152,7 +194,8 @@ def controller(kind, pred, preset, b0=None, lam=0.0018, solver="aoa", w0=None, o
     lim = robot().effort_limits
     prescribed = kind == "PP"
     s = MPCSettings(N1=1, N2=5, Nu=1, R=lam, Ns=2, nu=1.0, prescribed=prescribed)  # Table 3.3, eq. 3.34
-    kw = {"population": cfg["P"], "iterations": cfg["S"], "seed": 0} if solver == "aoa" else {}
+    kw = ({"population": cfg["P"], "iterations": cfg["S"], "seed": 0, "compiled": cfg["compiled_aoa"]}
+          if solver == "aoa" else {})
     mpc = NNMPC(pred, s, solver, u_min=-lim, u_max=lim, ppf=ppf if prescribed else None, **kw)
     if kind == "ADRC":
         if observer == "kalman":
@@ -226,10 +269,11 @@ def job(out, preset, kind, scenario, b0_name=None, solver="aoa", lam=0.0018, q0=
     rec = {"kind": kind, "scenario": scenario, "b0": b0, "solver": solver,
            "mae": np.nanmean(st["mae_joint"], axis=0).tolist(), "mse": np.nanmean(st["mse_joint"], axis=0).tolist(),
            "rmse": np.nanmean(st["rmse_joint"], axis=0).tolist(), "diverged": res.meta["diverged"],
-           "ms_per_step": 1e3 * float(np.mean(res.compute_time)) / res.runs,
+           "ms_per_step": 1e3 * float(np.nanmean(res.compute_time)) / res.runs,
            "mean_error": np.nanmean(e[:, :, :3], axis=(0, 1)).tolist()}
     if kind == "ADRC":
-        est = np.array(ctrl.estimates)  # (K-1, B, n, 3)
+        est = np.full((len(res.t) - 1, res.runs, r.nq, 3), np.nan)  # (K-1, B, n, 3); NaN where the
+        est[:len(ctrl.estimates)] = np.array(ctrl.estimates)        # simulation stopped (all diverged)
         ee = error_stats(res.q[:, :-1, :3] - est[..., :3, 0].transpose(1, 0, 2))
         rec["eso_mae"] = np.nanmean(ee["mae_joint"], axis=0).tolist()
         rec["eso_mse"] = np.nanmean(ee["mse_joint"], axis=0).tolist()
@@ -244,8 +288,12 @@ def job(out, preset, kind, scenario, b0_name=None, solver="aoa", lam=0.0018, q0=
         from symctl.metrics import settling_time
 
         rows = []
+        k_div = int(res.meta["diverged"][0])
         for j in range(4):
             ej = e[0, :, j] * scale  # in the reading's metric unit
+            if k_div >= 0:  # run 0 diverged: no transient metric is defined (NaN samples after k_div)
+                rows.append({"e0": float(ej[0]), "diverged_at": k_div})
+                continue
             e0 = ej[0]
             over = 100 * max(0.0, float(np.max(-np.sign(e0) * ej))) / abs(e0) if e0 != 0 else 0.0
             ts = settling_time(res.t, ej, e0, 0.0) if e0 != 0 else 0.0
@@ -316,11 +364,15 @@ def main(argv=None):
                   out / "results.jsonl", max_workers=1, recompute=args.recompute,
                   context={"preset": PRESETS[args.preset], "armature": ARMATURE})
     done_all["tune_w0"] = d2["tune_w0"]
-    d3 = run_jobs([("adrc/step/model/tuned", job, dict(out=str(out), preset=args.preset, kind="ADRC", scenario="step",
-                                                       b0_name="model", w0=d2["tune_w0"]["w0"]))],
-                  out / "results.jsonl", max_workers=1, recompute=args.recompute,
-                  context={"preset": PRESETS[args.preset], "armature": ARMATURE})
-    done_all["adrc/step/model/tuned"] = d3["adrc/step/model/tuned"]
+    tw = d2["tune_w0"]
+    if "skipped" in tw:  # nothing to tune on: the row says why instead of a run with made-up gains
+        done_all["adrc/step/model/tuned"] = {"skipped": tw["skipped"]}
+    else:
+        d3 = run_jobs([("adrc/step/model/tuned", job, dict(out=str(out), preset=args.preset, kind="ADRC",
+                                                           scenario="step", b0_name="model", w0=tw["w0"]))],
+                      out / "results.jsonl", max_workers=1, recompute=args.recompute,
+                      context={"preset": PRESETS[args.preset], "armature": ARMATURE})
+        done_all["adrc/step/model/tuned"] = d3["adrc/step/model/tuned"]
     done = done_all
     rows = []
     for sc in ("none", "step", "sine"):
@@ -331,10 +383,14 @@ def main(argv=None):
             e = done[key]
             for j in range(3):
                 th, flag = thesis_cells(sc, "NNMPC" if label == "NNMPC" else "ADRC", j)
-                rows.append({"disturbance": sc, "controller": label, "joint": f"q{j + 1}", "MAE (ours)": e["mae"][j],
-                             "MAE (thesis)": th[0], "RMSE (ours)": e["rmse"][j], "RMSE (thesis)": th[2],
+                eso = eso_cells(sc, j) if label != "NNMPC" else ((None,) * 3, None)
+                rows.append({"disturbance": sc, "controller": label, "joint": f"q{j + 1}", "MAE (ours)": cell(e, "mae", j),
+                             "MAE (thesis)": th[0], "MSE (ours)": cell(e, "mse", j), "MSE (thesis)": th[1],
+                             "RMSE (ours)": cell(e, "rmse", j), "RMSE (thesis)": th[2],
                              "thesis row check": f"**flagged: {flag}**" if flag else "ok",
-                             "ESO MAE (ours)": e.get("eso_mae", [None] * 3)[j],
+                             "ESO MAE (ours)": cell(e, "eso_mae", j), "ESO MAE (thesis)": eso[0][0],
+                             "ESO RMSE (ours)": cell(e, "eso_rmse", j), "ESO RMSE (thesis)": eso[0][2],
+                             "ESO row check": "—" if eso[0][0] is None else (f"**flagged: {eso[1]}**" if eso[1] else "ok"),
                              "diverged runs": str(sum(d >= 0 for d in e["diverged"]))})
     for key, label in (("adrc/none/model/no-gravity", "NNMPC-ADRC (model b0, gravity left to the network)"),
                        ("adrc/step/model/no-gravity", "NNMPC-ADRC (model b0, gravity left to the network)"),
@@ -344,18 +400,24 @@ def main(argv=None):
                        ("adrc/step/model/ipopt/no-gravity", "NNMPC-ADRC (model b0, IPOPT, gravity left to the network)")):
         e = done[key]
         for j in range(3):
-            rows.append({"disturbance": key.split("/")[1], "controller": label, "joint": f"q{j + 1}", "MAE (ours)": e["mae"][j],
-                         "MAE (thesis)": None, "RMSE (ours)": e["rmse"][j], "RMSE (thesis)": None, "thesis row check": "—",
-                         "ESO MAE (ours)": e.get("eso_mae", [None] * 3)[j],
+            if "skipped" in e:
+                rows.append({"disturbance": key.split("/")[1], "controller": label, "joint": f"q{j + 1}",
+                             "MAE (ours)": "not run: " + e["skipped"], "thesis row check": "—"})
+                continue
+            rows.append({"disturbance": key.split("/")[1], "controller": label, "joint": f"q{j + 1}",
+                         "MAE (ours)": cell(e, "mae", j), "MAE (thesis)": None, "MSE (ours)": cell(e, "mse", j),
+                         "RMSE (ours)": cell(e, "rmse", j), "RMSE (thesis)": None, "thesis row check": "—",
+                         "ESO MAE (ours)": cell(e, "eso_mae", j), "ESO RMSE (ours)": cell(e, "eso_rmse", j),
                          "diverged runs": str(sum(d >= 0 for d in e["diverged"]))})
-    tw = done["tune_w0"]
+    tuned = ("the step run diverged before w0 could be tuned on it" if "skipped" in tw else
+             f"{np.round(tw['w0'], 2).tolist()}, disturbance-estimate RMS {tw['cost']:.4g} N m vs "
+             f"{tw['cost_thesis_w0']:.4g} with the thesis's w0")
     write_table(rows, list(rows[0]), out / "tables_3_6_3_11.md", out / "tables_3_6_3_11.csv",
                 title="Tables 3.6-3.11: circle tracking, NNMPC vs NNMPC-ADRC (terminal-constraint cost, AOA P_s = 40, s_max = 15)",
                 notes=(f"thesis b0 = {B0_THESIS}; model b0 = 1 / diag M(q_ref(0)) of our URDF with armature {ARMATURE}; "
                        f"w0 = {W0_THESIS}. Step: 2 N m on every joint over the middle half of the run; sine: 2 N m, "
                        "1 rad/s throughout. ESO MAE: |q - x1_hat|. Tuned w0 (AOA on the logged step run, noise "
-                       f"1 mrad, within the Euler bound {tw['bound']:.1f}): {np.round(tw['w0'], 2).tolist()}, "
-                       f"disturbance-estimate RMS {tw['cost']:.4g} N m vs {tw['cost_thesis_w0']:.4g} with the thesis's w0."))
+                       f"1 mrad, within the Euler bound {0.95 * 2 / TS:.1f}): {tuned}."))
     diag = []
     for key, label in (("adrc/none/model", "NNMPC-ADRC (model b0)"),
                        ("adrc/none/model/no-gravity", "NNMPC-ADRC (model b0, gravity left to the network)"),
@@ -363,6 +425,12 @@ def main(argv=None):
         e = done[key]
         xg = e.get("x3_vs_gravity")
         for j in range(3):
+            if any(d >= 0 for d in e["diverged"]):  # means over a run cut short would not compare
+                why = diverged_cell(e["diverged"], TS)
+                diag.append({"controller": label, "joint": f"q{j + 1}", "mean error (bias, rad)": why, "MAE": why,
+                             "mean x3/b0 (N m)": why if xg else None, "mean G (N m)": why if xg else None,
+                             "mean x3/b0 + mean G (N m)": why if xg else None})
+                continue
             diag.append({"controller": label, "joint": f"q{j + 1}", "mean error (bias, rad)": e["mean_error"][j]
                          if "mean_error" in e else None, "MAE": e["mae"][j],
                          "mean x3/b0 (N m)": xg["mean_comp"][j] if xg else None,
@@ -393,6 +461,16 @@ def main(argv=None):
                                  "MSE (thesis)": th[2], "MAE (thesis)": th[3], "MSE/MAE (thesis)": th[2] / th[3]})
                     continue
                 t = rec["transient"][j]
+                if "diverged_at" in t:
+                    why = diverged_cell([t["diverged_at"]], TS)
+                    rows.append({"reading": {"rad": "q0, funnel, metrics in rad", "deg": "q0, funnel, metrics in deg",
+                                             "mixed": "q0 deg; funnel, metrics rad"}[rd],
+                                 "controller": label, "joint": str(j + 1), "e(0)": f"{t['e0']:.4g}",
+                                 "overshoot % (ours)": why, "overshoot % (thesis)": f"{th[0]:.2f}",
+                                 "2 % settling s (ours)": why, "settling s (thesis)": f"{th[1]:.2f}",
+                                 "MSE (ours)": why, "MSE (thesis)": th[2], "MAE (ours)": why, "MAE (thesis)": th[3],
+                                 "MAE after 2 s (ours)": why, "MSE/MAE (ours)": why, "MSE/MAE (thesis)": th[2] / th[3]})
+                    continue
                 rows.append({"reading": {"rad": "q0, funnel, metrics in rad", "deg": "q0, funnel, metrics in deg",
                                          "mixed": "q0 deg; funnel, metrics rad"}[rd],
                              "controller": label, "joint": str(j + 1), "e(0)": f"{t['e0']:.4g}",
@@ -412,19 +490,18 @@ def main(argv=None):
                        "thesis's MSE / MAE (0.25-0.47) is a lower bound on its peak error in its unit. PP-NNMPC funnel "
                        "eq. 4.10 in the reading's unit; measured samples outside the funnel (rad reading): "
                        f"{pp.get('outside_funnel_samples')}. NNMPC-ADRC (model b0) solved by IPOPT, step case: "
-                       f"MAE {np.round(ip['mae'], 6).tolist()}."))
+                       f"MAE {[fmt(cell(ip, 'mae', j)) for j in range(3)]}."))
     # stability report of every configuration used
-    chk = [sys.executable, "-m", "symctl.cli.main", "check", "--N2", "5", "--Nu", "1", "--Ns", "2", "--lambda", "0.0018",
-           "--w0", *map(str, W0_THESIS), "--Ts", str(TS)]
-    rep = "$ " + " ".join(chk[2:]) + "\n" + subprocess.run(chk, capture_output=True, text=True).stdout
-    rep_json = subprocess.run(chk + ["--json"], capture_output=True, text=True).stdout
-    extra = [["check", "--w0", *map(str, tw["w0"]), "--Ts", str(TS)],
+    chk = ["check", "--N2", "5", "--Nu", "1", "--Ns", "2", "--lambda", "0.0018", "--w0", *map(str, W0_THESIS),
+           "--Ts", str(TS)]
+    rep = "$ symctl " + " ".join(chk) + "\n" + symctl_check(chk[1:])
+    rep_json = symctl_check(chk[1:] + ["--json"])
+    extra = ([] if "skipped" in tw else [["check", "--w0", *map(str, tw["w0"]), "--Ts", str(TS)]]) + [
              ["check", "--N2", "5", "--Nu", "1", "--Ns", "2", "--lambda", "2e-6"],
              ["check", "--b", *map(str, b_model), "--b0", *map(str, B0_THESIS)],
              ["check", "--b", *map(str, b_model), "--b0", *map(str, b_model)]]
     for cmd in extra:
-        rep += "\n$ symctl " + " ".join(cmd) + "\n" + subprocess.run(
-            [sys.executable, "-m", "symctl.cli.main", *cmd], capture_output=True, text=True).stdout
+        rep += "\n$ symctl " + " ".join(cmd) + "\n" + symctl_check(cmd[1:])
     (out / "stability_check.txt").write_text(rep)
     (out / "stability_check.json").write_text(rep_json)
     from symctl.sim import SimResult
@@ -440,21 +517,22 @@ def main(argv=None):
     from symctl.study.runner import reuse_summary
 
     def row_mae(key, j):
-        return done[key]["mae"][j]
+        v = cell(done[key], "mae", j)
+        return v if isinstance(v, str) else f"{v:.3g}"
 
     def n_div(key):
         return sum(d >= 0 for d in done[key]["diverged"])
 
     th_q1 = thesis_cells("step", "ADRC", 0)[0][0]
     diffs = [("Tables 3.6-3.11 magnitude", "simulated arm with assumed actuators and circle vs the thesis's experiments; "
-                                           f"step case q1 MAE: AOA-solved NNMPC-ADRC (model b0) {row_mae('adrc/step/model', 0):.3g}, "
-                                           f"IPOPT-solved {row_mae('adrc/step/model/ipopt', 0):.3g}, thesis {th_q1:.3g}"),
+                                           f"step case q1 MAE: AOA-solved NNMPC-ADRC (model b0) {row_mae('adrc/step/model', 0)}, "
+                                           f"IPOPT-solved {row_mae('adrc/step/model/ipopt', 0)}, thesis {th_q1:.3g}"),
              ("Tables 3.6-3.11 b0 readings", "; ".join(
                  f"{b}: {n_div(f'adrc/step/{b}')} of {len(done[f'adrc/step/{b}']['diverged'])} step runs diverge, "
-                 f"q1 MAE {row_mae(f'adrc/step/{b}', 0):.3g}" for b in B0_READINGS)),
-             ("Table 3.6 joint-2 bias", f"NNMPC-ADRC (model b0) q2 MAE {row_mae('adrc/none/model', 1):.3g} vs NNMPC "
-                                        f"{row_mae('mpc/none', 1):.3g}; with the gravity part left to the network "
-                                        f"{row_mae('adrc/none/model/no-gravity', 1):.3g} (adrc_bias_diagnostic.md)"),
+                 f"q1 MAE {row_mae(f'adrc/step/{b}', 0)}" for b in B0_READINGS)),
+             ("Table 3.6 joint-2 bias", f"NNMPC-ADRC (model b0) q2 MAE {row_mae('adrc/none/model', 1)} vs NNMPC "
+                                        f"{row_mae('mpc/none', 1)}; with the gravity part left to the network "
+                                        f"{row_mae('adrc/none/model/no-gravity', 1)} (adrc_bias_diagnostic.md)"),
              ("Table 3.10", "q2 NNMPC and q3 NNMPC-ADRC share their MSE and RMSE: flagged by the consistency checker"),
              ("Table 4.2", "run under the rad / deg / mixed readings of q0; the deg reading's funnel cannot contain our "
                            "initial error (reported, not run)")]

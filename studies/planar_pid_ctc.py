@@ -56,8 +56,9 @@ def _thesis_2_6():
 THESIS = _thesis_2_6()
 
 
-def references(quick=False):
-    scale = 0.25 if quick else 1.0
+def references(quick=False, scale=None):
+    """The two references; ``quick``: every duration x 0.25 (``scale`` sets another factor)."""
+    scale = (0.25 if quick else 1.0) if scale is None else scale
     ms = multi_step([[0.5, -0.5], [1.0, 0.5], [0.0, 1.0], [0.5, 0.0]], [2 * scale] * 4, TS, name="multi-step")
     sn = sinusoid([0.5, 0.5], 0.2, 10 * scale, TS, phase=[0.0, np.pi / 2], name="sinusoidal")
     return {"multi-step": (ms, np.zeros(2)), "sinusoidal": (sn, None)}

@@ -153,7 +153,7 @@ def eval_job(kind, controller, gains, quick, out, tag=""):
     return {"kind": kind, "controller": controller, "rmse_angles": float(np.mean(joint["rmse_thesis"])),
             "rmse_angles_std": float(np.std(joint["rmse_thesis"])), "rmse_positions": float(np.mean(task["rmse_thesis"])),
             "rmse_positions_std": float(np.std(task["rmse_thesis"])), "runs": cfg["runs"],
-            "compute_time_per_run_step_us": float(np.mean(res.compute_time) / res.runs * 1e6),
+            "compute_time_per_run_step_us": float(np.nanmean(res.compute_time) / res.runs * 1e6),
             "sim_file": res_path.name}
 
 

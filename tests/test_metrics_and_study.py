@@ -111,50 +111,6 @@ def test_tuning_returns_the_best_simulated_candidate_and_its_true_cost():
         (6 * 5, True, True, True)
 
 
-@pytest.mark.study
-@pytest.mark.parametrize("script, table", [("planar_pid_ctc.py", "table_2_6.md"), ("puma_fctc.py", "table_4_6_4_7.md"),
-                                           ("chapter2_nnmpc.py", "table_2_6_2_7.md"), ("mico_adrc_pp.py", "table_4_2.md")])
-def test_study_smoke(tmp_path, script, table, monkeypatch):
-    flag = ["--quick"] if script in ("planar_pid_ctc.py", "puma_fctc.py") else ["--preset", "smoke"]
-    monkeypatch.setattr(sys, "argv", [script, "--out", str(tmp_path), *flag])
-    runpy.run_path(str(STUDIES / script), run_name="__main__")
-    rows = [json.loads(x) for x in (tmp_path / "results.jsonl").read_text().splitlines()]
-    expected = {"planar_pid_ctc.py": 12, "puma_fctc.py": 12, "chapter2_nnmpc.py": 39, "mico_adrc_pp.py": 28}[script]
-    assert (tmp_path / table).is_file() and len(rows) == expected and all("key" in r for r in rows)
-
-
-@pytest.mark.study
-def test_chapter2_smoke_runs_both_decomposition_readings_side_by_side(tmp_path, monkeypatch):
-    argv = ["chapter2_nnmpc.py", "--out", str(tmp_path), "--preset", "smoke", "--only", "2.6", "compare",
-            "--decomposition", "coupled", "per-joint"]
-    monkeypatch.setattr(sys, "argv", argv)
-    runpy.run_path(str(STUDIES / "chapter2_nnmpc.py"), run_name="__main__")
-    rows = {json.loads(x)["key"]: json.loads(x) for x in (tmp_path / "results.jsonl").read_text().splitlines()}
-    table = (tmp_path / "table_2_6_2_7.md").read_text()
-    report = (tmp_path / "REPORT.md").read_text()
-    # a re-run reuses every job and says so
-    monkeypatch.setattr(sys, "argv", argv)
-    runpy.run_path(str(STUDIES / "chapter2_nnmpc.py"), run_name="__main__")
-    again = (tmp_path / "REPORT.md").read_text()
-    assert (rows["2.6/sinusoidal/aoa@per-joint"]["decomposition"] == "per-joint"
-            and rows["compare@per-joint"]["problems"] == 2 * rows["compare"]["problems"]
-            and "NNMPC-AOA [per-joint]" in table and "NNMPC-AOA [coupled]" in table
-            and "**UNSTABLE**" in table and "- preset: `smoke`" in report and "casadi" in report
-            and "all 26 jobs computed" in report and "26 of 26 jobs reused" in again)
-
-
-@pytest.mark.study
-def test_puma_smoke_runs_the_wide_bounds_reading_and_flags_gains_at_bounds(tmp_path, monkeypatch):
-    argv = ["puma_fctc.py", "--out", str(tmp_path), "--quick", "--bounds", "wide", "--budget", "4", "2"]
-    monkeypatch.setattr(sys, "argv", argv)
-    runpy.run_path(str(STUDIES / "puma_fctc.py"), run_name="__main__")
-    rows = {json.loads(x)["key"]: json.loads(x) for x in (tmp_path / "results.jsonl").read_text().splitlines()}
-    t = rows["tune/spiral/FCTC@wide-4x2"]
-    assert (t["bounds"] == "wide" and t["upper"] == [5000, 1000, 1000, 10000, 250] and t["budget"] == [4, 2]
-            and "| wide | 4x2 |" in (tmp_path / "table_4_6_4_7.md").read_text()
-            and "wide bounds:" in (tmp_path / "REPORT.md").read_text())
-
-
 def test_run_jobs_returns_only_the_jobs_asked_for(tmp_path):
     path = tmp_path / "r.jsonl"
     with ThreadPoolExecutor(1) as ex:

@@ -61,8 +61,9 @@ def tracking_metrics(result, robot=None, output: str = "q") -> dict:
     m = {"joint": error_stats(result.q_ref[None] - out)}
     m["control_energy"] = control_energy(result.u, result.meta.get("Ts", float(result.t[1] - result.t[0])))
     if result.compute_time is not None:
-        m["compute_time_per_step"] = float(np.mean(result.compute_time))
-        m["compute_time_per_run_step"] = float(np.mean(result.compute_time)) / result.runs
+        # NaN after every run diverged (the simulation stopped there)
+        m["compute_time_per_step"] = float(np.nanmean(result.compute_time))
+        m["compute_time_per_run_step"] = float(np.nanmean(result.compute_time)) / result.runs
     if robot is not None:
         x = task_space_positions(robot, out)
         xr = result.x_ref if result.x_ref is not None else task_space_positions(robot, result.q_ref)

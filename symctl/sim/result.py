@@ -69,7 +69,8 @@ class SimResult:
     def load(cls, path) -> "SimResult":
         """Read a result saved by :meth:`save`; any defect is a FileFormatError naming the file.
 
-        NaN is allowed in the trajectories (runs that diverged under ``diverged="nan"``), not in
+        NaN is allowed in the trajectories (runs that diverged under ``diverged="nan"``) and in
+        ``compute_time`` (after every run diverged), not in
         the time grid or the reference.
         """
         from symctl.fileio import ArraySpec, meta_field, read_npz
@@ -77,7 +78,7 @@ class SimResult:
         traj = ArraySpec(3, allow_nonfinite=True)
         required = {"t": ArraySpec(1), "q": traj, "dq": traj, "y": traj, "u": traj, "u_cmd": traj,
                     "q_ref": ArraySpec(2), "dq_ref": ArraySpec(2), "ddq_ref": ArraySpec(2)}
-        kw, meta = read_npz(path, required, {"x_ref": ArraySpec(2), "compute_time": ArraySpec(1)},
+        kw, meta = read_npz(path, required, {"x_ref": ArraySpec(2), "compute_time": ArraySpec(1, allow_nonfinite=True)},
                             what="symctl simulation result")
         B, K, n = kw["q"].shape
         expect = {"t": (K,), "dq": (B, K, n), "y": (B, K, n), "u": (B, K - 1, n), "u_cmd": (B, K - 1, n),

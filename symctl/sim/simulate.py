@@ -47,6 +47,8 @@ def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario 
         whose torque or state becomes non-finite (or |dq| > max_speed) are frozen and reported
         as NaN from that sample on (used by gain tuning, where unstable candidates are expected).
         ``result.meta["diverged"]`` lists the sample index of divergence per run (-1: none).
+        Once every run has diverged the simulation stops: the remaining samples, commands and
+        ``compute_time`` entries are NaN (use ``np.nanmean`` for timing statistics).
     """
     check_choice("diverged", diverged, ("raise", "nan"))
     check_choice("velocity", velocity, ("true", "difference"))
@@ -146,6 +148,10 @@ def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario 
             q, dq = q_new, dq_new
         U[:, k] = ua
         Q[:, k + 1], DQ[:, k + 1] = q, dq
+        if diverged == "nan" and not alive.any():  # every run diverged: nothing is left to simulate
+            UC[:, k + 1:] = np.nan
+            CT[k + 1:] = np.nan
+            break
     Y[:, K - 1] = scenario.measure(K - 1, reference.t[-1], q)
     for b in np.flatnonzero(div_at >= 0):
         Q[b, div_at[b]:] = np.nan

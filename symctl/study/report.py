@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 import csv
+import math
 from pathlib import Path
 
-__all__ = ["write_table", "fmt"]
+from symctl.errors import NonFiniteError
+
+__all__ = ["write_table", "fmt", "diverged_cell", "metric_cell"]
 
 
 def fmt(v) -> str:
+    """A table cell: ``—`` for None, strings as given, numbers in 5 significant digits."""
     if v is None:
         return "—"
     if isinstance(v, str):
@@ -16,8 +20,42 @@ def fmt(v) -> str:
     return f"{v:.4e}"
 
 
+def diverged_cell(diverged, Ts: float | None = None) -> str:
+    """Why a metric has no value: ``"diverged at sample k (t = ... s)"`` for one run, or how many
+    of the runs diverged and the first sample.  ``diverged``: per-run sample index of divergence
+    (-1: none), ``SimResult.meta["diverged"]``."""
+    d = [int(k) for k in diverged]
+    bad = sorted(k for k in d if k >= 0)
+    if not bad:
+        raise ValueError("diverged_cell: no run diverged")
+    when = f"sample {bad[0]}" + (f" (t = {bad[0] * Ts:.3g} s)" if Ts else "")
+    if len(d) == 1:
+        return f"diverged at {when}"
+    return f"{len(bad)} of {len(d)} runs diverged (first at {when})"
+
+
+def metric_cell(value, diverged=None, Ts: float | None = None):
+    """``value`` if it is a finite number (or None / a string), otherwise the divergence that
+    explains it (:func:`diverged_cell`); a non-finite value without a diverged run is an error."""
+    if value is None or isinstance(value, str) or math.isfinite(value):
+        return value
+    if diverged is not None and any(int(k) >= 0 for k in diverged):
+        return diverged_cell(diverged, Ts)
+    raise NonFiniteError("metric", value, "a finite number (no run diverged, so nothing explains it)")
+
+
 def write_table(rows: list[dict], columns: list[str], md_path, csv_path=None, title: str = "", notes: str = ""):
-    """Write rows (dicts) as a Markdown table (and a CSV with the same columns)."""
+    """Write rows (dicts) as a Markdown table (and a CSV with the same columns).
+
+    A NaN / inf cell is refused (NonFiniteError naming the table, row and column): a study says
+    why a number is missing (:func:`metric_cell`, e.g. "diverged at sample 22") instead.
+    """
+    for i, r in enumerate(rows):
+        for c in columns:
+            v = r.get(c)
+            if isinstance(v, (int, float)) and not isinstance(v, bool) and not math.isfinite(v):
+                raise NonFiniteError(f"{Path(md_path).name} row {i} column {c!r}", v,
+                                     "a finite number, or a string saying why there is none (metric_cell)")
     md = [f"## {title}", ""] if title else []
     md.append("| " + " | ".join(columns) + " |")
     md.append("|" + "---|" * len(columns))

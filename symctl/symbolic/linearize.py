@@ -27,17 +27,26 @@ def _vector(name, value, n):
     return np.broadcast_to(a, (n,)).astype(float)
 
 
+def _jacobian_function(robot) -> ca.Function:
+    """``(q, dq, tau) -> (d ddq / d(q, dq), d ddq / d tau)``, built once per robot object (the AD
+    graph costs ~10 ms; the plant's substep choice linearises at 17 states per simulation)."""
+    fn = robot.__dict__.get("_linearization_jacobians")
+    if fn is None:
+        n = robot.nq
+        qs, dqs, taus = ca.SX.sym("q", n), ca.SX.sym("dq", n), ca.SX.sym("tau", n)
+        ddq = robot.forward_dynamics(qs, dqs, taus - robot.friction(dqs))
+        fn = ca.Function("lin", [qs, dqs, taus], [ca.jacobian(ddq, ca.vertcat(qs, dqs)), ca.jacobian(ddq, taus)])
+        robot.__dict__["_linearization_jacobians"] = fn
+    return fn
+
+
 def linearize_at(robot, q=None, dq=None):
     """Continuous (A, B, tau0) of ``x = (q, dq)`` at (q, dq), friction included (see module doc)."""
     n = robot.nq
     q0 = np.zeros(n) if q is None else _vector("q", q, n)
     dq0 = np.zeros(n) if dq is None else _vector("dq", dq, n)
-    qs, dqs, taus = ca.SX.sym("q", n), ca.SX.sym("dq", n), ca.SX.sym("tau", n)
-    fr = robot.friction(dqs)
-    ddq = robot.forward_dynamics(qs, dqs, taus - fr)
-    jac = ca.Function("lin", [qs, dqs, taus], [ca.jacobian(ddq, ca.vertcat(qs, dqs)), ca.jacobian(ddq, taus)])
     tau0 = np.asarray(robot.nle(q0, dq0)).ravel() + np.asarray(robot.friction(dq0)).ravel()
-    Jx, Ju = (np.asarray(v) for v in jac(q0, dq0, tau0))
+    Jx, Ju = (np.asarray(v) for v in _jacobian_function(robot)(q0, dq0, tau0))
     A = np.zeros((2 * n, 2 * n))
     A[:n, n:] = np.eye(n)
     A[n:] = Jx

@@ -1,0 +1,287 @@
+"""The study scripts end to end, at their smoke presets (issue 10): golden values, every thesis row
+beside ours, no NaN cell, reuse of earlier results, and a SIGKILL midway that resumes to the same
+tables.
+
+Each study runs once per test session (a module fixture; the tests of one study share an xdist
+group, so ``pytest -n 2 --dist loadgroup`` runs it on one worker).
+
+Golden values: every number of every record in the study's results.jsonl (timing fields
+excluded) is compared with tests/golden/studies.json to a relative 1e-6 (the runs are
+deterministic on a given machine and library set; the tolerance absorbs libm differences).
+After a deliberate change that moves them, regenerate and read the diff::
+
+    SYMCTL_REGENERATE_GOLDEN=1 .venv/bin/python -m pytest tests/test_studies.py -k golden -p no:randomly
+    git diff tests/golden/studies.json
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import re
+import runpy
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from symctl.study.thesis import load_tables
+
+ROOT = Path(__file__).resolve().parents[1]
+STUDIES = ROOT / "studies"
+GOLDEN = Path(__file__).resolve().parent / "golden" / "studies.json"
+REGENERATE = os.environ.get("SYMCTL_REGENERATE_GOLDEN") == "1"
+TIMING = re.compile(r"(^|_)(ms|us|time|seconds|wall)(_|$)|compute_time|ms_per|_us$")
+
+RUNS = {
+    "planar": ("planar_pid_ctc.py", ["--quick"]),
+    "puma": ("puma_fctc.py", ["--quick", "--bounds", "thesis", "wide", "--budget", "4", "2"]),
+    "chapter2": ("chapter2_nnmpc.py", ["--preset", "smoke"]),
+    "mico": ("mico_adrc_pp.py", ["--preset", "smoke"]),
+}
+
+#: (thesis table, our CSV, {thesis column: (our thesis column, our column)}) per study: every
+#: published row must appear in our table (its value in the thesis column) with our cell beside it.
+THESIS_COLUMNS = {
+    # (the planar study has the PID and CTC rows of Table 2.6; its NNMPC rows are chapter 2's)
+    "planar": [("2.6", "table_2_6.csv", {"MAE": ("MAE (thesis)", "MAE (ours)"), "MSE": ("MSE (thesis)", "MSE (ours)"),
+                                         "RMSE": ("RMSE (thesis)", "RMSE (ours)")}, {"PID", "CTC"})],
+    "puma": [(t, "table_4_6_4_7.csv", {"RMSE angles": ("RMSE angles (thesis)", "RMSE angles (ours)"),
+                                       "RMSE positions": ("RMSE positions (thesis)", "RMSE positions (ours)")})
+             for t in ("4.6", "4.7")],
+    "chapter2": [("2.2", "table_2_2.csv", {"RMSE q1": ("RMSE q1 (thesis)", "RMSE q1 (ours)"),
+                                           "RMSE q2": ("RMSE q2 (thesis)", "RMSE q2 (ours)")}),
+                 ("2.6", "table_2_6_2_7.csv", {c: (f"{c} (thesis)", f"{c} (ours)") for c in ("MAE", "MSE", "RMSE")}),
+                 ("2.7", "table_2_6_2_7.csv", {"time": ("ms/step (thesis, Table 2.7)", "ms/step (ours)")}),
+                 ("2.8", "table_2_8.csv", {**{c: (f"{c} (thesis)", f"{c} (ours)") for c in ("MAE", "MSE", "RMSE")},
+                                           "time": ("ms/step (thesis)", "ms/step (ours)")}),
+                 ("2.9", "table_2_9.csv", {c: (f"{c} (thesis)", f"{c} (ours)") for c in ("MAE", "MSE", "RMSE")}),
+                 ("2.10", "table_2_10.csv", {c: (f"{c} (thesis)", f"{c} (ours)") for c in ("MAE", "MSE", "RMSE")})],
+    "mico": [*((t, "tables_3_6_3_11.csv", {c: (f"{c} (thesis)", f"{c} (ours)") for c in ("MAE", "MSE", "RMSE")})
+               for t in ("3.6", "3.8", "3.10")),
+             *((t, "tables_3_6_3_11.csv", {c: (f"ESO {c} (thesis)", f"ESO {c} (ours)") for c in ("MAE", "RMSE")})
+               for t in ("3.7", "3.9", "3.11")),
+             ("4.2", "table_4_2.csv", {"overshoot %": ("overshoot % (thesis)", "overshoot % (ours)"),
+                                       "settling s": ("settling s (thesis)", "2 % settling s (ours)"),
+                                       "MSE": ("MSE (thesis)", "MSE (ours)"), "MAE": ("MAE (thesis)", "MAE (ours)")})],
+}
+EXPLAINED = re.compile(r"^(diverged at sample \d+|\d+ of \d+ runs diverged|infeasible|not run: )")
+
+
+def run_study(script, argv):
+    """Run a study script as ``python studies/SCRIPT ARGV`` does, in this process."""
+    old = sys.argv
+    sys.argv = [script, *argv]
+    try:
+        runpy.run_path(str(STUDIES / script), run_name="__main__")
+    finally:
+        sys.argv = old
+
+
+def snapshot(out: Path) -> dict:
+    """{file name: text} of a study's tables, report and results (what the tests read)."""
+    return {p.name: p.read_text() for p in sorted(out.iterdir()) if p.suffix in (".md", ".csv", ".jsonl")}
+
+
+_DONE = {}
+
+
+def study_output(name, tmp_path_factory) -> dict:
+    if name not in _DONE:
+        out = tmp_path_factory.mktemp(name)
+        script, argv = RUNS[name]
+        run_study(script, ["--out", str(out), *argv])
+        _DONE[name] = {"out": out, "files": snapshot(out)}
+    return _DONE[name]
+
+
+def records(files) -> dict:
+    return {r["key"]: r for r in map(json.loads, files["results.jsonl"].splitlines())}
+
+
+def numbers(rec, prefix="") -> dict:
+    """{field path: number or 'nan' / 'inf' / '-inf'} of a record's numeric content, timing excluded."""
+    out = {}
+    items = rec.items() if isinstance(rec, dict) else enumerate(rec)
+    for k, v in items:
+        path = f"{prefix}{k}"
+        if isinstance(k, str) and TIMING.search(k):
+            continue
+        if isinstance(v, bool) or v is None or isinstance(v, str):
+            continue
+        if isinstance(v, (int, float)):
+            out[path] = v if math.isfinite(v) else str(v)
+        elif isinstance(v, (list, dict)):
+            out.update(numbers(v, path + "."))
+    return out
+
+
+def golden_values(files) -> dict:
+    return {key: numbers({k: v for k, v in rec.items() if k not in ("key", "reused")})
+            for key, rec in sorted(records(files).items())}
+
+
+def csv_rows(files, name):
+    return list(csv.DictReader(files[name].splitlines()))
+
+
+def _close(a, b, rtol=1e-6, atol=1e-12):
+    if isinstance(a, str) or isinstance(b, str):
+        return a == b
+    return abs(a - b) <= atol + rtol * abs(b)
+
+
+def _number(text):
+    try:
+        return float(text)
+    except (TypeError, ValueError):
+        return None
+
+
+STUDY_PARAMS = [pytest.param(n, marks=[pytest.mark.study, pytest.mark.xdist_group(f"study-{n}")]) for n in RUNS]
+
+
+@pytest.mark.parametrize("name", STUDY_PARAMS)
+def test_every_number_equals_the_golden_run(name, tmp_path_factory):
+    got = golden_values(study_output(name, tmp_path_factory)["files"])
+    if REGENERATE:
+        data = json.loads(GOLDEN.read_text()) if GOLDEN.is_file() else {}
+        data[name] = got
+        GOLDEN.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
+        pytest.skip(f"regenerated the golden values of {name}")
+    want = json.loads(GOLDEN.read_text())[name]
+    wrong = [f"{k}.{f}: {got[k].get(f)} != {v}" for k, fields in want.items() if k in got for f, v in fields.items()
+             if f not in got[k] or not _close(got[k][f], v)]
+    assert (sorted(got) == sorted(want), [f for k in got if k in want for f in got[k] if f not in want[k]], wrong) == \
+        (True, [], [])
+
+
+@pytest.mark.parametrize("name", STUDY_PARAMS)
+def test_every_thesis_row_has_ours_beside_it(name, tmp_path_factory):
+    files = study_output(name, tmp_path_factory)["files"]
+    tables = load_tables()
+    missing = []
+    for tid, fname, cols, *only in THESIS_COLUMNS[name]:
+        rows = csv_rows(files, fname)
+        for trow in tables[tid].rows:
+            if only and trow["row"] not in only[0]:
+                continue
+            for c, v in zip(tables[tid].columns, trow["values"]):
+                if c not in cols or not math.isfinite(v):
+                    continue
+                th_col, our_col = cols[c]
+                beside = [r[our_col] for r in rows if _number(r.get(th_col)) is not None
+                          and math.isclose(_number(r[th_col]), v, rel_tol=1e-3)]
+                ok = [x for x in beside if (_number(x) is not None and math.isfinite(_number(x))) or EXPLAINED.match(x)]
+                if not ok:
+                    missing.append(f"{tid} {trow['group']}/{trow['row']} {c} = {v}: ours {beside or 'absent'}")
+    assert missing == []
+
+
+@pytest.mark.parametrize("name", STUDY_PARAMS)
+def test_no_table_cell_is_nan_or_empty_without_a_reason(name, tmp_path_factory):
+    files = study_output(name, tmp_path_factory)["files"]
+    bad = []
+    for fname, text in files.items():
+        if fname.endswith(".md"):
+            for line in text.splitlines():
+                if line.startswith("|"):
+                    bad += [f"{fname}: {c.strip()}" for c in line.split("|")[1:-1]
+                            if c.strip().lower() in ("nan", "inf", "-inf", "") or c.strip() == "None"]
+    assert bad == []
+
+
+@pytest.mark.study
+@pytest.mark.xdist_group("study-chapter2")
+def test_chapter2_second_reading_reuses_the_first_and_sits_beside_it(tmp_path_factory):
+    first = study_output("chapter2", tmp_path_factory)
+    out = first["out"]
+    run_study("chapter2_nnmpc.py", ["--out", str(out), "--preset", "smoke", "--only", "2.6", "compare",
+                                    "--decomposition", "coupled", "per-joint"])
+    files = snapshot(out)
+    rows = records(files)
+    table = files["table_2_6_2_7.md"]
+    before = records(first["files"])
+    assert (rows["2.6/sinusoidal/aoa@per-joint"]["decomposition"] == "per-joint",
+            rows["compare@per-joint"]["problems"] == 2 * rows["compare"]["problems"],
+            "NNMPC-AOA [per-joint]" in table and "NNMPC-AOA [coupled]" in table, "**UNSTABLE**" in table,
+            "- preset: `smoke`" in files["REPORT.md"], "17 of 26 jobs reused" in files["REPORT.md"],
+            rows["2.6/multi-step/aoa"] == before["2.6/multi-step/aoa"]) == (True,) * 7
+
+
+@pytest.mark.study
+@pytest.mark.xdist_group("study-puma")
+def test_puma_wide_bounds_reading_is_reported_beside_the_thesis_bounds(tmp_path_factory):
+    files = study_output("puma", tmp_path_factory)["files"]
+    t = records(files)["tune/spiral/FCTC@wide-4x2"]
+    assert (t["bounds"], t["upper"], t["budget"], "| wide | 4x2 |" in files["table_4_6_4_7.md"],
+            "| thesis |" in files["table_4_6_4_7.md"], "wide bounds:" in files["REPORT.md"]) == \
+        ("wide", [5000, 1000, 1000, 10000, 250], [4, 2], True, True, True)
+
+
+@pytest.mark.study
+@pytest.mark.xdist_group("study-mico")
+def test_mico_divergence_is_reported_with_its_sample(tmp_path_factory):
+    """A run that diverges is a result: its cells say where, never NaN (the smoke network is tiny)."""
+    files = study_output("mico", tmp_path_factory)["files"]
+    recs = records(files)
+    diverged = {k: r["diverged"] for k, r in recs.items() if any(d >= 0 for d in r.get("diverged", []))}
+    text = files["tables_3_6_3_11.md"] + files["table_4_2.md"]
+    assert all(f"diverged at sample {d[0]} (" in text for k, d in diverged.items() if not k.startswith("tune"))
+
+
+# -- interrupted runs --------------------------------------------------------------------------
+
+
+def _popen(out, **kw):
+    script, argv = RUNS["mico"]
+    return subprocess.Popen([sys.executable, str(STUDIES / script), *argv, "--out", str(out)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, **kw)
+
+
+def _lines(path):
+    return path.read_text().splitlines() if path.is_file() else []
+
+
+def _group_alive(pgid):
+    try:
+        os.killpg(pgid, 0)
+        return True
+    except ProcessLookupError:
+        return False
+
+
+@pytest.mark.study
+@pytest.mark.xdist_group("study-mico")
+@pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals and process groups")
+def test_sigkill_midway_then_resume_equals_an_uninterrupted_run(tmp_path, tmp_path_factory):
+    clean = study_output("mico", tmp_path_factory)["files"]  # the uninterrupted run
+    killed = tmp_path / "killed"
+    victim = _popen(killed, start_new_session=True)  # its own process group: the pool workers are in it
+    t0 = time.time()
+    while len(_lines(killed / "results.jsonl")) < 6 and victim.poll() is None and time.time() - t0 < 300:
+        time.sleep(0.01)
+    assert victim.poll() is None, "the study finished before it could be killed"
+    victim.send_signal(signal.SIGKILL)  # the study process only, as `kill -9 <pid>` does
+    victim.wait()
+    t0 = time.time()
+    while _group_alive(victim.pid) and time.time() - t0 < 10:
+        time.sleep(0.05)
+    orphans = _group_alive(victim.pid)
+    files_after_kill = sorted(p.name for p in killed.iterdir())
+    time.sleep(0.5)
+    files_later = sorted(p.name for p in killed.iterdir())
+    n_before = len(_lines(killed / "results.jsonl"))
+    assert _popen(killed).wait(timeout=600) == 0
+    lines = _lines(killed / "results.jsonl")
+    keys = [json.loads(x)["key"] for x in lines]  # every line is valid JSON
+    tables = sorted(n for n in clean if n.endswith(".csv"))
+    same = [(killed / t).read_text() == clean[t] for t in tables]
+    assert (orphans, files_after_kill == files_later, 0 < n_before < len(lines), len(keys) == len(set(keys)),
+            len(keys) == len(clean["results.jsonl"].splitlines()), len(tables) >= 3, all(same)) == \
+        (False, True, True, True, True, True, True)
