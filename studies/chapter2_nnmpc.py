@@ -15,6 +15,7 @@ re-run resumes.  Assumptions: docs/studies.md.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 from pathlib import Path
 
@@ -47,13 +48,14 @@ PRESETS = {
     # smoke: the test-suite's preset (every table and code path, tiny sizes: seconds).  compiled_aoa:
     # AOA compiled to C ("auto": when a compiler exists) or numpy; smoke uses numpy, since every
     # network and batch size is a new C compile of ~5-10 s and the two implementations' equality is
-    # a test of its own (tests/test_nn_and_nnmpc.py)
-    "smoke": {"data": (4, 10.0), "epochs": 4, "runs": 2, "runs_extra": 1, "ref_scale": 0.05, "compare_every": 2,
-              "pid_budget": (4, 2), "compiled_aoa": False},
+    # a test of its own (tests/test_nn_and_nnmpc.py).  mpc_budget: the metaheuristics' (population,
+    # iterations); the thesis's P_s = 8, s_max = 10 except in the smoke preset
+    "smoke": {"data": (4, 10.0), "epochs": 4, "runs": 2, "runs_extra": 1, "ref_scale": 0.05, "compare_every": 5,
+              "pid_budget": (4, 2), "compiled_aoa": False, "mpc_budget": (4, 3)},
     "quick": {"data": (12, 40.0), "epochs": 40, "runs": 5, "runs_extra": 3, "ref_scale": 1.0, "compare_every": 4,
-              "pid_budget": (20, 30), "compiled_aoa": "auto"},
+              "pid_budget": (20, 30), "compiled_aoa": "auto", "mpc_budget": (8, 10)},
     "full": {"data": (20, 60.0), "epochs": 100, "runs": 1000, "runs_extra": 100, "ref_scale": 1.0,
-             "compare_every": 1, "pid_budget": (20, 30), "compiled_aoa": "auto"},
+             "compare_every": 1, "pid_budget": (20, 30), "compiled_aoa": "auto", "mpc_budget": (8, 10)},
 }
 SOLVERS = ("aoa", "tlbo", "pso", "ipopt")
 # the thesis's columns come from studies/data/thesis_tables.toml (symctl.study.thesis); a row the
@@ -88,6 +90,12 @@ def thesis_check(table, group, row) -> str:
     return f"**flagged: {FLAGS[key]}**" if FLAGS[key] else "ok"
 
 
+@functools.cache
+def arm():
+    """The 2-DoF arm, one object per process (its linearisation and substep choice are cached on it)."""
+    return symctl.load_robot("planar2dof")
+
+
 def predictor(out: Path, preset: str) -> NARXPredictor:
     cfg = PRESETS[preset]
     data_cfg = {"robot": "planar2dof", "Ts": 0.01, "data": cfg["data"], "seed": 0, "q_low": [-0.8, -1.2],
@@ -97,7 +105,7 @@ def predictor(out: Path, preset: str) -> NARXPredictor:
 
     def dataset():
         runs, dur = cfg["data"]
-        return generate_dataset(symctl.load_robot("planar2dof"), 0.01, dur, runs, seed=0, q_low=data_cfg["q_low"],
+        return generate_dataset(arm(), 0.01, dur, runs, seed=0, q_low=data_cfg["q_low"],
                                 q_high=data_cfg["q_high"])
 
     def train():
@@ -121,7 +129,7 @@ def suffix(decomposition):
 
 
 def make_controller(name, robot, pred, eps=0.0, bounds=None, log=False, seed=0, decomposition="coupled", gains=None,
-                    compiled="auto"):
+                    compiled="auto", budget=(8, 10)):
     lim = robot.effort_limits
     if name == "PID":
         g = gains or TABLE_2_5
@@ -129,7 +137,7 @@ def make_controller(name, robot, pred, eps=0.0, bounds=None, log=False, seed=0, 
     if name == "CTC":
         return CTC(robot, CTC_GAINS["kp"], CTC_GAINS["kv"])
     s = MPCSettings(N1=1, N2=4, Nu=1, R=4e-4, eps=eps, decomposition=decomposition)
-    kw = {"population": 8, "iterations": 10, "seed": seed} if name.lower() in ("aoa", "pso", "tlbo") else {}
+    kw = {"population": budget[0], "iterations": budget[1], "seed": seed} if name.lower() in ("aoa", "pso", "tlbo") else {}
     if name.lower() == "aoa":
         kw["compiled"] = compiled
     return NNMPC(pred, s, name.lower(), u_min=-lim, u_max=lim, output_bounds=bounds, log=log, **kw)
@@ -137,7 +145,7 @@ def make_controller(name, robot, pred, eps=0.0, bounds=None, log=False, seed=0, 
 
 def pid_tuned_job(out, preset, ref_name, stable_only=False):
     """PSO-tune the PID on our plant (studies/planar_pid_ctc.py), then run it like the other rows."""
-    robot = symctl.load_robot("planar2dof")
+    robot = arm()
     ref, q0 = _refs(preset)[ref_name]
     pop, its = PRESETS[preset]["pid_budget"]
     g = tune_pid(robot, ref, np.zeros(2) if q0 is None else q0, pop, its, seed=0, stable_only=stable_only)
@@ -151,12 +159,12 @@ def closed_loop_job(out, preset, ref_name, controller, runs, scenario=None, eps=
                     seed=0, decomposition="coupled", gains=None, tag_extra=""):
     """Simulate one configuration; metrics averaged over runs; returns a JSON record."""
     out = Path(out)
-    robot = symctl.load_robot("planar2dof")
+    robot = arm()
     pred = predictor(out, preset)
     ref, q0 = _refs(preset)[ref_name]
     bounds = overshoot_bounds(ref, 1.0, q0=np.zeros(2) if q0 is None else q0) if eps > 0 else None
     ctrl = make_controller(controller, robot, pred, eps, bounds, log, seed, decomposition, gains,
-                           PRESETS[preset]["compiled_aoa"])
+                           PRESETS[preset]["compiled_aoa"], PRESETS[preset]["mpc_budget"])
     comps = list(scenario or [])
     if payload is not None:
         comps.append(PayloadChange(payload))
@@ -196,7 +204,7 @@ def compare_job(out, preset, problems_files, every, decomposition="coupled"):
     logged one problem per joint (same p, joint j's slice of x0); the gaps are pooled."""
     out = Path(out)
     pred = predictor(out, preset)
-    robot = symctl.load_robot("planar2dof")
+    robot = arm()
     ctrl = make_controller("aoa", robot, pred, decomposition=decomposition)
     P, X0 = [], []
     for f in problems_files:
@@ -205,7 +213,8 @@ def compare_job(out, preset, problems_files, every, decomposition="coupled"):
         P.append(z["p"][::every])
         X0.append(z["x0"][::every])
     p, x0 = np.concatenate(P), np.concatenate(X0)
-    opts = {k: {"population": 8, "iterations": 10, "seed": 1} for k in ("aoa", "pso", "tlbo")}
+    P, S = PRESETS[preset]["mpc_budget"]
+    opts = {k: {"population": P, "iterations": S, "seed": 1} for k in ("aoa", "pso", "tlbo")}
     opts["aoa"]["compiled"] = PRESETS[preset]["compiled_aoa"]
     cmps, o = [], 0
     for prob in ctrl.problems:
@@ -335,7 +344,7 @@ def main(argv=None):
                          "linearised loop": stability_mark(e.get("stability")),
                          "gains": fmt_gains(e.get("gains", TABLE_2_5 if c == "PID" else None),
                                             PID_BOUNDS if c.startswith("PID-PSO") else None)})
-    robot = symctl.load_robot("planar2dof")
+    robot = arm()
     ts_note = "; ".join(f"{r}: Ts <= {1e3 * table_2_5_max_ts(robot, _refs(args.preset)[r][0]):.1f} ms" for r in refs)
     emit("table_2_6_2_7", "Tables 2.6 / 2.7: MAE, MSE, RMSE (rad, thesis RMSE convention) and compute time", rows,
          notes=("ms/step (ours): controller wall time per sample and run (batched runs share one call). "
@@ -395,7 +404,8 @@ def main(argv=None):
             figures.append(f"solver_comparison{suffix(d).replace('@', '_')}.png")
         emit("solver_comparison", "Metaheuristics vs gradient on the logged NNMPC problems (same CasADi cost)", crow,
              notes=("gap = (J - J*) / J*, J* = best of an IPOPT multistart and a 101-point-per-dimension grid "
-                    "polished by IPOPT; metaheuristics: P = 8, 10 iterations, all problems solved in one batch; "
+                    f"polished by IPOPT; metaheuristics: P = {cfg['mpc_budget'][0]}, {cfg['mpc_budget'][1]} iterations, all "
+                    "problems solved in one batch; "
                     "gradient solvers warm-started as in the closed loop. Per-joint reading: each sample has one "
                     "problem per joint; the gaps of both joints' problems are pooled."))
     from symctl.sim import SimResult

@@ -69,7 +69,7 @@ def at_bound(gains, lo, hi, rel=1e-3) -> list:
 
 def config(quick: bool) -> dict:
     if quick:
-        return {"Ts": 0.002, "spiral": (0.5, 0.5), "side_time": 0.25, "runs": 4, "population": 4, "iterations": 2}
+        return {"Ts": 0.002, "spiral": (0.25, 0.25), "side_time": 0.125, "runs": 2, "population": 4, "iterations": 2}
     return {"Ts": 0.001, "spiral": (4.0, 4.0), "side_time": 2.0, "runs": 100, "population": 20, "iterations": 15}
 
 

@@ -50,13 +50,17 @@ def test_export_to_an_impossible_path(tmp_path, capsys):
     assert "--out" in capsys.readouterr().err
 
 
-def test_eso_check_of_the_largest_order_is_fast():
-    import time
-
+def test_eso_check_of_the_largest_order_gives_the_binomial_verdict_and_one_more_is_refused(capsys):
+    """The largest admitted order is checked (bandwidth gains: every pole at -w0, Hurwitz); one
+    more is a named CLI error, not a symbolic computation that never ends (no timing here: the
+    bound itself is the mechanism)."""
     from symctl.stability.checks import MAX_ESO_ORDER, check_eso
-    t0 = time.perf_counter()
+
     rep = check_eso(MAX_ESO_ORDER, w0=30.0, Ts=0.01)
-    assert rep.hurwitz and time.perf_counter() - t0 < 30.0
+    code = main(["check", "--eso-order", str(MAX_ESO_ORDER + 1), "--w0", "30"])
+    err = capsys.readouterr().err
+    assert (rep.hurwitz, code, f"order: got {MAX_ESO_ORDER + 1}" in err, f"[2, {MAX_ESO_ORDER}]" in err) == \
+        (True, 2, True, True)
 
 
 def test_version(capsys):

@@ -133,7 +133,8 @@ def test_ipopt_reaches_the_dense_grid_optimum():
 def test_metaheuristic_solutions_respect_the_box_and_first_move_limit():
     prob = _problem(du_max=1.0)
     p = _params(prob, B=5)
-    rep = MetaheuristicSolver("aoa", seed=0).solve(prob, p)
+    # numpy AOA (the compiled one reproduces it exactly: test_compiled_aoa_reproduces_the_numpy_aoa_exactly)
+    rep = MetaheuristicSolver("aoa", seed=0, compiled=False).solve(prob, p)
     u_prev = prob.unpack(p)[0][..., 0]
     assert np.all(np.abs(rep.x - u_prev) <= 1.0 + 1e-12) and np.allclose(rep.J, prob.cost_batch(rep.x[:, None], p)[:, 0])
 
@@ -196,9 +197,10 @@ def test_fast_draws_have_the_documented_layout():
         and np.all(np.einsum("msjj->msj", onehot) == 0)
 
 
-@pytest.mark.parametrize("method", ["adam", "lbfgs"])
-def test_adam_and_lbfgs_also_train(dataset, method):
-    tr = train_predictor(dataset, hidden=6, method=method, epochs=60, patience=60, seed=0, per_output=False, lr=0.05)
+@pytest.mark.parametrize("method, epochs", [("adam", 60), ("lbfgs", 8)])  # an L-BFGS epoch is ~20 inner steps
+def test_adam_and_lbfgs_also_train(dataset, method, epochs):
+    tr = train_predictor(dataset, hidden=6, method=method, epochs=epochs, patience=60, seed=0, per_output=False,
+                         lr=0.05)
     h = tr.history[0]
     assert len(tr.predictor.nets) == 1 and tr.predictor.nets[0].outputs == (0, 1) and h[-1][2] < 0.5 * h[0][2]
 

@@ -21,7 +21,9 @@ def test_rk4_with_substeps_matches_cvodes():
     r = robot("mico4dof")
     q, dq, u = _state(r, 3)
     p = r.nominal_parameters
-    a = Plant(r, 0.01, substeps=20, friction_smooth=1e-3).step(q, dq, u, p)
+    # the VM backend: this checks the integrator (native == VM is its own test); a native build of
+    # 20 unrolled RK4 substeps of the 4-DoF arm costs ~13 s of gcc
+    a = Plant(r, 0.01, substeps=20, friction_smooth=1e-3, backend="vm").step(q, dq, u, p)
     b = Plant(r, 0.01, integrator="cvodes").step(q, dq, u, p)
     rel = max(np.abs(a[k] - b[k]).max() / max(1.0, np.abs(b[k]).max()) for k in (0, 1))
     assert rel < 1e-9
