@@ -27,6 +27,11 @@ def pytest_configure(config):
     measured is the cold-cache one (docs/testing.md)."""
     if "PYTEST_XDIST_WORKER" in os.environ:
         return
+    shared = os.environ.get("SYMCTL_TEST_CACHE")
+    if shared:  # tools/mutation.py: thousands of short sessions share one cache (kept, not deleted)
+        os.makedirs(shared, mode=0o700, exist_ok=True)
+        os.environ["SYMCTL_CACHE"] = shared
+        return
     config._symctl_cache = tempfile.mkdtemp(prefix="symctl-test-cache-")
     os.environ["SYMCTL_CACHE"] = config._symctl_cache
 

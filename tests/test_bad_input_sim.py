@@ -81,27 +81,28 @@ def test_scenario_as_a_plain_list_is_refused(arm, ref):
 
 
 @pytest.mark.parametrize("component, field", [
-    (InputDisturbance(np.nan), "InputDisturbance.amplitude"),
-    (InputDisturbance([1.0, 2.0, 3.0]), "InputDisturbance.amplitude"),
-    (InputDisturbance(1.0, joints=[2]), "InputDisturbance.joints"),
-    (InputDisturbance(1.0, joints=[0, 0]), "InputDisturbance.joints"),
-    (InputDisturbance(1.0, joints=[0.5]), "InputDisturbance.joints"),
-    (InputDisturbance(1.0, kind="ramp"), "InputDisturbance.kind"),
-    (InputDisturbance(1.0, interval=(0.5,)), "InputDisturbance.interval"),
-    (InputDisturbance(1.0, kind="sine", frequency=np.inf), "InputDisturbance.frequency"),
-    (OutputDisturbance(np.inf), "OutputDisturbance.amplitude"),
-    (OutputDisturbance(0.1, joints=[-1]), "OutputDisturbance.joints"),
-    (MeasurementNoise(variance=np.nan), "MeasurementNoise.variance"),
-    (MeasurementNoise(variance=1e-4, mean=[0.0, np.nan]), "MeasurementNoise.mean"),
-    (MeasurementNoise(variance=1e-4, clip=-1.0), "MeasurementNoise.clip"),
-    (PayloadChange(np.nan), "PayloadChange.mass"),
-    (PayloadChange([1.0, 2.0, 3.0]), "PayloadChange.mass"),
-    (ParameterUncertainty(spread=1.5), "ParameterUncertainty.spread"),
-    (ParameterUncertainty(scales=[1.0, np.nan]), "ParameterUncertainty.scales"),
+    (lambda: InputDisturbance(np.nan), "InputDisturbance.amplitude"),
+    (lambda: InputDisturbance([1.0, 2.0, 3.0]), "InputDisturbance.amplitude"),
+    (lambda: InputDisturbance(1.0, joints=[2]), "InputDisturbance.joints"),
+    (lambda: InputDisturbance(1.0, joints=[0, 0]), "InputDisturbance.joints"),
+    (lambda: InputDisturbance(1.0, joints=[0.5]), "InputDisturbance.joints"),
+    (lambda: InputDisturbance(1.0, kind="ramp"), "InputDisturbance.kind"),
+    (lambda: InputDisturbance(1.0, interval=(0.5,)), "InputDisturbance.interval"),
+    (lambda: InputDisturbance(1.0, kind="sine", frequency=np.inf), "InputDisturbance.frequency"),
+    (lambda: OutputDisturbance(np.inf), "OutputDisturbance.amplitude"),
+    (lambda: OutputDisturbance(0.1, joints=[-1]), "OutputDisturbance.joints"),
+    (lambda: MeasurementNoise(variance=np.nan), "MeasurementNoise.variance"),
+    (lambda: MeasurementNoise(variance=1e-4, mean=[0.0, np.nan]), "MeasurementNoise.mean"),
+    (lambda: MeasurementNoise(variance=1e-4, clip=-1.0), "MeasurementNoise.clip"),
+    (lambda: PayloadChange(np.nan), "PayloadChange.mass"),
+    (lambda: PayloadChange([1.0, 2.0, 3.0]), "PayloadChange.mass"),
+    (lambda: ParameterUncertainty(spread=1.5), "ParameterUncertainty.spread"),
+    (lambda: ParameterUncertainty(scales=[1.0, np.nan]), "ParameterUncertainty.scales"),
 ])
 def test_scenario_components_name_their_field(arm, ref, component, field):
+    """Where it is written (the robot-independent checks) or, at the latest, when the run starts."""
     with pytest.raises(errors.InputError, match=field.replace(".", r"\.")):
-        _sim(arm, ref, runs=2, scenario=Scenario(component))
+        _sim(arm, ref, runs=2, scenario=Scenario(component()))
 
 
 def test_relative_disturbance_on_an_unlimited_joint_is_refused(tmp_path, ref):

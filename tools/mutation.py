@@ -15,6 +15,7 @@ killed (the mutant was detected).  Survivors are printed, with their diff, to
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import subprocess
 import sys
@@ -93,10 +94,13 @@ def main(argv=None) -> int:
     if unknown:
         ap.error(f"unknown packages {unknown}; choose among {list(PACKAGES)}")
     if not args.report_only:
+        # one compile cache for every mutant's pytest session (tests/conftest.py would otherwise
+        # give each session an empty one, and recompiling the native code would dominate the run)
+        env = dict(os.environ, SYMCTL_TEST_CACHE=str(ROOT / "mutants" / ".symctl-cache"))
         for pkg in args.packages:
             t0 = time.time()
             subprocess.run([str(BIN / "mutmut"), "run", "--max-children", str(args.max_children), PACKAGES[pkg]],
-                           cwd=ROOT, stdout=subprocess.DEVNULL)
+                           cwd=ROOT, stdout=subprocess.DEVNULL, env=env)
             print(f"{pkg}: {time.time() - t0:.0f} s", flush=True)
     return summarise(args.packages)
 

@@ -68,7 +68,19 @@ class MPCSettings:
 
     DECOMPOSITIONS = ("coupled", "per-joint")
 
+    def __post_init__(self):
+        self._check_scalars()  # at construction: a bad setting is an error where it is written
+
     def validate(self, n: int) -> "MPCSettings":
+        """Check every field, the per-joint ones (Q, R, du_max, eps) against ``n`` joints."""
+        self._check_scalars()
+        for name in ("Q", "R", "du_max", "eps"):
+            a = np.broadcast_to(np.asarray(getattr(self, name), float), (n,))
+            if np.any(np.isnan(a)) or np.any(a < 0) or (name == "du_max" and np.any(a == 0)):
+                raise InputError(f"MPCSettings.{name}", getattr(self, name), "non-negative values (du_max > 0)")
+        return self
+
+    def _check_scalars(self):
         if self.decomposition not in self.DECOMPOSITIONS:
             raise InputError("MPCSettings.decomposition", self.decomposition, f"one of {self.DECOMPOSITIONS}")
         for name in ("N1", "N2", "Nu"):
@@ -86,11 +98,13 @@ class MPCSettings:
             raise InputError("MPCSettings.N1", self.N1, f"N1 <= N2 = {self.N2}")
         if self.Nu > self.N2:
             raise InputError("MPCSettings.Nu", self.Nu, f"Nu <= N2 = {self.N2}")
-        for name in ("Q", "R", "du_max", "eps"):
-            a = np.broadcast_to(np.asarray(getattr(self, name), float), (n,))
+        for name in ("Q", "R", "du_max", "eps"):  # their length is checked by validate(n)
+            try:
+                a = np.asarray(getattr(self, name), float)
+            except (TypeError, ValueError):
+                raise InputError(f"MPCSettings.{name}", getattr(self, name), "real numbers") from None
             if np.any(np.isnan(a)) or np.any(a < 0) or (name == "du_max" and np.any(a == 0)):
                 raise InputError(f"MPCSettings.{name}", getattr(self, name), "non-negative values (du_max > 0)")
-        return self
 
 
 @dataclass

@@ -145,6 +145,11 @@ class InputDisturbance(Component):
     relative: bool = False
     joints: list | None = None
 
+    def __post_init__(self):  # what does not depend on the robot is checked where it is written
+        check_choice("InputDisturbance.kind", self.kind, ("constant", "step", "sine"))
+        if self.kind != "constant":
+            _interval("InputDisturbance", self.interval)
+
     def prepare(self, ctx):
         super().prepare(ctx)
         check_choice("InputDisturbance.kind", self.kind, ("constant", "step", "sine"))
@@ -181,6 +186,9 @@ class OutputDisturbance(Component):
     relative: bool = False
     joints: list | None = None
 
+    def __post_init__(self):
+        _interval("OutputDisturbance", self.interval)
+
     def prepare(self, ctx):
         super().prepare(ctx)
         self._t = _interval("OutputDisturbance", self.interval)
@@ -202,6 +210,13 @@ class MeasurementNoise(Component):
     variance: float | np.ndarray = 0.0
     clip: float | None = None
     joints: list | None = None
+
+    def __post_init__(self):
+        v = real_array("MeasurementNoise.variance", self.variance, "variances")
+        if np.any(v < 0):
+            raise InputError("MeasurementNoise.variance", self.variance, "non-negative variances (rad^2)")
+        if self.clip is not None:
+            check_float("MeasurementNoise.clip", self.clip, 0.0, np.inf, hi_open=True)
 
     def prepare(self, ctx):
         super().prepare(ctx)

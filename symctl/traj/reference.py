@@ -61,7 +61,7 @@ class Reference:
                 raise ShapeError(f"Reference.{nm}", a.shape, f"({K}, n) matching t")
             if not np.all(np.isfinite(a)):
                 raise InputError(f"Reference.{nm}", "non-finite values", "finite numbers")
-        if self.x is not None and self.x.shape[0] != K:
+        if self.x is not None and (np.ndim(self.x) != 2 or np.shape(self.x) != (K, 3)):
             raise ShapeError("Reference.x", self.x.shape, f"({K}, 3)")
 
     @property

@@ -1,0 +1,221 @@
+"""Every error a user can provoke in the numerical core, pinned as golden text (issue 10): the
+exception type and the whole message (field, value, what was expected), which docs/errors.md
+promises.  A test that only matches a word of a message would pass with a wrong value or a
+garbled explanation; these do not.  After a deliberate change of wording, regenerate and read the
+diff:
+
+    .venv/bin/python tests/test_golden_errors.py --regenerate
+"""
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+GOLDEN = Path(__file__).with_name("golden") / "errors.json"
+
+
+def _cases():
+    from conftest import robot
+
+    from symctl.control import CTC, PID
+    from symctl.control.adrc import ADRC, PDAcceleration
+    from symctl.control.mpc_problem import MPCProblem, MPCSettings
+    from symctl.control.mpc_solvers import GradientSolver, make_solver
+    from symctl.control.ppf import PPF, transformed_error
+    from symctl.control.td import TrackingDifferentiator
+    from symctl.metrics import overshoot, settling_time, tracking_metrics
+    from symctl.nn import generate_dataset
+    from symctl.nn.narx import MLP
+    from symctl.nn.train import train_mlp
+    from symctl.observe import KalmanDisturbanceObserver, LinearESO, NonlinearESO
+    from symctl.optim import minimize
+    from symctl.sim import (InputDisturbance, MeasurementNoise, OutputDisturbance, ParameterUncertainty, PayloadChange,
+                            Scenario, simulate)
+    from symctl.sim.plant import Plant
+    from symctl.stability import check_b0_mismatch, check_eso, check_sampled_pid, check_terminal_constraint
+    from symctl.traj import Reference, circle, mico_ik, multi_step, scara_ik, sinusoid, spiral_to_circle, square
+    from symctl.traj.ik import NumericalIK
+    from symctl.traj.joint import cubic_coefficients, point_to_point, quintic_coefficients, time_grid
+    from symctl.traj.reference import check_ts
+    from symctl.traj.task import time_law
+
+    arm = robot("planar2dof")
+    ref = multi_step([[0.1, 0.2]], [0.05], 0.01)
+    t = np.arange(5) * 0.1
+    z = np.zeros((5, 2))
+
+    def pred():
+        from test_nn_and_nnmpc import random_predictor
+        return random_predictor()
+
+    return {
+        # traj
+        "check_ts(0)": lambda: check_ts(0.0),
+        "check_ts('a')": lambda: check_ts("a"),
+        "time_grid duration 0": lambda: time_grid(0.0, 0.01),
+        "multi_step ragged": lambda: multi_step([[0.1, 0.2], [0.3]], [1.0, 1.0], 0.01),
+        "multi_step durations count": lambda: multi_step([[0.1], [0.2]], [1.0], 0.01),
+        "multi_step negative duration": lambda: multi_step([[0.1], [0.2]], [1.0, -1.0], 0.01),
+        "sinusoid negative frequency": lambda: sinusoid([1.0], -1.0, 1.0, 0.01),
+        "cubic tf <= t0": lambda: cubic_coefficients(1.0, 1.0, 0.0, 1.0),
+        "quintic tf <= t0": lambda: quintic_coefficients(2.0, 1.0, 0.0, 1.0),
+        "point_to_point kind": lambda: point_to_point([0.0], [1.0], 1.0, 0.01, kind="septic"),
+        "Reference t 2-D": lambda: Reference(np.zeros((3, 2)), z[:3], z[:3], z[:3]),
+        "Reference t non-uniform": lambda: Reference(np.array([0.0, 0.1, 0.3, 0.4, 0.5]), z, z, z),
+        "Reference q rows": lambda: Reference(t, z[:4], z, z),
+        "Reference dq NaN": lambda: Reference(t, z, np.full((5, 2), np.nan), z),
+        "Reference x shape": lambda: Reference(t, z, z, z, np.zeros((5, 2))),
+        "Reference window horizon": lambda: ref.window(0, 99),
+        "time_law kind": lambda: time_law(np.linspace(0, 1, 3), "septic"),
+        "circle radius 0": lambda: circle([0, 0, 0], 0.0, 1.0, 0.01),
+        "circle normal 0": lambda: circle([0, 0, 0], 0.1, 1.0, 0.01, normal=(0, 0, 0)),
+        "spiral r_start < 0": lambda: spiral_to_circle([0, 0, 0], -0.1, 0.1, 1.0, 1.0, 0.01),
+        "square side 0": lambda: square([0, 0, 0], 0.0, 1.0, 0.01),
+        "scara_ik out of reach": lambda: scara_ik(np.array([5.0]), np.array([0.0]), 1.0, 1.0),
+        "mico_ik out of reach": lambda: mico_ik(np.array([5.0]), np.array([0.0]), np.array([0.0]), 0.3, 0.3, 0.3, 0.1),
+        "NumericalIK joints": lambda: NumericalIK(arm, joints=[0, 5]),
+        "NumericalIK method": lambda: NumericalIK(arm, method="bfgs"),
+        # stability
+        "check_eso order 1": lambda: check_eso(1, w0=10.0),
+        "check_eso order 13": lambda: check_eso(13, w0=10.0),
+        "check_eso discretization": lambda: check_eso(3, w0=10.0, Ts=0.01, discretization="tustin"),
+        "check_eso w0 and gains": lambda: check_eso(3, w0=10.0, gains=[1, 2, 3]),
+        "check_eso w0 negative": lambda: check_eso(3, w0=-1.0),
+        "check_eso gains NaN": lambda: check_eso(3, gains=[1.0, np.nan, 1.0]),
+        "check_eso gains count": lambda: check_eso(3, gains=[1.0, 2.0]),
+        "check_eso Ts 0": lambda: check_eso(3, w0=10.0, Ts=0.0),
+        "terminal N_u > N_2": lambda: check_terminal_constraint(1, 1, 5, 4),
+        "terminal lambda inf": lambda: check_terminal_constraint(1, 1, 1, 4, N_s=2, lam=np.inf),
+        "terminal n_y -1": lambda: check_terminal_constraint(-1, 1, 1, 4),
+        "b0 mismatch negative b0": lambda: check_b0_mismatch([1.0, 2.0], [1.0, -2.0]),
+        "sampled PID Ts 0": lambda: check_sampled_pid(arm, [1, 1], [0, 0], [0, 0], 0.0),
+        # observe
+        "LinearESO w0 < 0": lambda: LinearESO([-1.0, 1.0], [1.0, 1.0], 0.01),
+        "LinearESO b0 0": lambda: LinearESO([1.0, 1.0], [0.0, 1.0], 0.01),
+        "LinearESO Ts 0": lambda: LinearESO([1.0, 1.0], [1.0, 1.0], 0.0),
+        "LinearESO discretization": lambda: LinearESO([1.0, 1.0], [1.0, 1.0], 0.01, discretization="tustin"),
+        "LinearESO zoh per-run w0": lambda: LinearESO(np.ones((3, 2)), [1.0, 1.0], 0.01, discretization="zoh"),
+        "LinearESO reset runs": lambda: LinearESO(np.ones((3, 2)), [1.0, 1.0], 0.01).reset(2, np.zeros((2, 2))),
+        "NonlinearESO alpha": lambda: NonlinearESO([1.0], [1.0], 0.01, alpha=(1.0, 1.5, 0.25)),
+        "NonlinearESO d": lambda: NonlinearESO([1.0], [1.0], 0.01, d=0.0),
+        "Kalman b0": lambda: KalmanDisturbanceObserver([0.0], 0.01),
+        "Kalman Ts": lambda: KalmanDisturbanceObserver([1.0], -0.01),
+        "Kalman r": lambda: KalmanDisturbanceObserver([1.0], 0.01, r_meas=0.0),
+        # optim
+        "minimize cost not callable": lambda: minimize(3, [0], [1], "aoa"),
+        "minimize bounds empty": lambda: minimize(lambda X: X.sum(-1), [], [], "aoa"),
+        "minimize bounds shapes": lambda: minimize(lambda X: X.sum(-1), [0, 0], [1], "aoa"),
+        "minimize bounds inf": lambda: minimize(lambda X: X.sum(-1), [0, -np.inf], [1, 1], "aoa"),
+        "minimize lower > upper": lambda: minimize(lambda X: X.sum(-1), [0, 2], [1, 1], "aoa"),
+        "minimize method": lambda: minimize(lambda X: X.sum(-1), [0], [1], "ga"),
+        "minimize options type": lambda: minimize(lambda X: X.sum(-1), [0], [1], "aoa", options=[1]),
+        "minimize unknown option": lambda: minimize(lambda X: X.sum(-1), [0], [1], "pso", options={"c9": 1.0}),
+        "minimize cost shape": lambda: minimize(lambda X: X.sum(), [0], [1], "pso", population=4, iterations=1),
+        "minimize cost -inf": lambda: minimize(lambda X: np.full(X.shape[:-1], -np.inf), [0], [1], "pso",
+                                               population=4, iterations=1),
+        "minimize cost complex": lambda: minimize(lambda X: X.sum(-1) + 1j, [0], [1], "pso", population=4,
+                                                  iterations=1),
+        "minimize population 1": lambda: minimize(lambda X: X.sum(-1), [0], [1], "pso", population=1),
+        "minimize on_failure": lambda: minimize(lambda X: X.sum(-1), [0], [1], "pso", on_failure="explode"),
+        # metrics
+        "tracking_metrics output": lambda: tracking_metrics(None, output="z"),
+        "overshoot r1 == r0": lambda: overshoot(t, t, 1.0, 1.0),
+        "settling_time r1 == r0": lambda: settling_time(t, t, 1.0, 1.0),
+        # sim
+        "simulate diverged": lambda: simulate(arm, PID(2, 1, 0, 0, 0.01), ref, diverged="ignore"),
+        "simulate runs 0": lambda: simulate(arm, PID(2, 1, 0, 0, 0.01), ref, runs=0),
+        "simulate max_speed 0": lambda: simulate(arm, PID(2, 1, 0, 0, 0.01), ref, max_speed=0.0),
+        "simulate robot": lambda: simulate("planar2dof", PID(2, 1, 0, 0, 0.01), ref),
+        "simulate controller": lambda: simulate(arm, object(), ref),
+        "simulate reference": lambda: simulate(arm, PID(2, 1, 0, 0, 0.01), [0.1, 0.2]),
+        "simulate scenario": lambda: simulate(arm, PID(2, 1, 0, 0, 0.01), ref, scenario=[PayloadChange(0.1)]),
+        "simulate reference joints": lambda: simulate(arm, PID(2, 1, 0, 0, 0.01), multi_step([[0.1]], [0.05], 0.01)),
+        "simulate controller joints": lambda: simulate(arm, PID(3, 1, 0, 0, 0.01), ref),
+        "simulate controller Ts": lambda: simulate(arm, PID(2, 1, 0, 0, 0.02), ref),
+        "Plant substeps": lambda: Plant(arm, 0.01, substeps=0),
+        "Plant substeps string": lambda: Plant(arm, 0.01, substeps="many"),
+        "Plant backend": lambda: Plant(arm, 0.01, backend="gpu"),
+        "Plant integrator": lambda: Plant(arm, 0.01, integrator="euler"),
+        "PayloadChange negative": lambda: simulate(arm, PID(2, 1, 0, 0, 0.01), ref, scenario=Scenario(PayloadChange(-1.0))),
+        "ParameterUncertainty spread 1": lambda: simulate(arm, PID(2, 1, 0, 0, 0.01), ref,
+                                                          scenario=Scenario(ParameterUncertainty(spread=1.0))),
+        "InputDisturbance kind": lambda: InputDisturbance(1.0, "ramp"),
+        "InputDisturbance interval": lambda: InputDisturbance(1.0, "step", (2.0, 1.0)),
+        "OutputDisturbance interval": lambda: OutputDisturbance(0.5, (2.0, 1.0)),
+        "MeasurementNoise variance": lambda: MeasurementNoise(0.0, -1.0),
+        "Scenario component": lambda: Scenario(PayloadChange(0.1), "noise"),
+        # control
+        "PID n 0": lambda: PID(0, 1, 0, 0, 0.01),
+        "PID gains shape": lambda: PID(2, [1, 2, 3], 0, 0, 0.01).reset(1),
+        "PID gains NaN": lambda: PID(2, [1, np.nan], 0, 0, 0.01).reset(1),
+        "CTC model_parameters": lambda: CTC(arm, 100.0, 20.0, model_parameters=[1.0]),
+        "TD r0": lambda: TrackingDifferentiator([-1.0], 0.01),
+        "TD Ts": lambda: TrackingDifferentiator([1.0], 0.0),
+        "TD step before reset": lambda: TrackingDifferentiator([1.0], 0.01).step(np.zeros((1, 1))),
+        "PPF lengths": lambda: PPF([1.0, 1.0], [0.1], [1.0, 1.0]),
+        "PPF eta_inf": lambda: PPF([1.0], [0.0], [1.0]),
+        "PPF eta0 <= eta_inf": lambda: PPF([0.1], [0.2], [1.0]),
+        "PPF gamma": lambda: PPF([1.0], [0.1], [0.0]),
+        "transformed_error outside": lambda: transformed_error(np.array([2.0]), np.array([1.0])),
+        "MPCSettings decomposition": lambda: MPCSettings(decomposition="diagonal"),
+        "MPCSettings N2 0": lambda: MPCSettings(N2=0),
+        "MPCSettings Ns -1": lambda: MPCSettings(Ns=-1),
+        "MPCSettings nu -1": lambda: MPCSettings(nu=-1.0),
+        "MPCSettings N1 > N2": lambda: MPCSettings(N1=5, N2=4),
+        "MPCSettings Nu > N2": lambda: MPCSettings(Nu=5, N2=4),
+        "MPCSettings R < 0": lambda: MPCSettings(R=-1.0),
+        "MPCProblem joint": lambda: MPCProblem(pred(), MPCSettings(decomposition="per-joint"), u_min=[-1, -1],
+                                               u_max=[1, 1], joint=5),
+        "MPCProblem u_min > u_max": lambda: MPCProblem(pred(), MPCSettings(), u_min=[2, -1], u_max=[1, 1]),
+        "GradientSolver kind": lambda: GradientSolver("newton"),
+        "make_solver": lambda: make_solver("de"),
+        "ADRC inner_output": lambda: ADRC(PDAcceleration(2, 1.0, 1.0), LinearESO([1.0, 1.0], [1.0, 1.0], 0.01),
+                                          inner_output="jerk"),
+        "ADRC velocity": lambda: ADRC(PDAcceleration(2, 1.0, 1.0), LinearESO([1.0, 1.0], [1.0, 1.0], 0.01),
+                                      velocity="guessed"),
+        "ADRC joints": lambda: ADRC(PDAcceleration(3, 1.0, 1.0), LinearESO([1.0, 1.0], [1.0, 1.0], 0.01)),
+        "ADRC model_disturbance": lambda: ADRC(PDAcceleration(2, 1.0, 1.0), LinearESO([1.0, 1.0], [1.0, 1.0], 0.01),
+                                               model_disturbance=3),
+        # nn
+        "generate_dataset runs 2": lambda: generate_dataset(arm, 0.01, 1.0, 2),
+        "generate_dataset split": lambda: generate_dataset(arm, 0.01, 1.0, 3, split=(0.5, 0.5, 0.5)),
+        "MLP shapes": lambda: MLP(np.zeros((3, 2)), np.zeros(2), np.zeros((1, 3)), np.zeros(1), np.zeros(2),
+                                  np.ones(2), np.zeros(1), np.ones(1), (0,)),
+        "train_mlp method": lambda: train_mlp(np.zeros((10, 2)), np.zeros((10, 1)), np.zeros((4, 2)), np.zeros((4, 1)),
+                                              hidden=2, method="sgd"),
+    }
+
+
+def _text(fn):
+    from symctl.errors import SymctlError
+
+    try:
+        fn()
+    except SymctlError as exc:
+        return f"{type(exc).__name__}: {exc}"
+    except Exception as exc:  # noqa: BLE001 - recorded, so the test shows what leaked
+        return f"NOT A SYMCTL ERROR {type(exc).__name__}: {exc}"
+    return "NO ERROR"
+
+
+@pytest.mark.parametrize("name", list(json.loads(GOLDEN.read_text())) if GOLDEN.is_file() else [])
+def test_error_text_equals_its_golden_text(name):
+    assert _text(_cases()[name]) == json.loads(GOLDEN.read_text())[name]
+
+
+def test_every_case_is_a_symctl_error_with_a_golden_text():
+    golden = json.loads(GOLDEN.read_text())
+    assert (sorted(golden) == sorted(_cases()),
+            [k for k, v in golden.items() if v.startswith(("NO ERROR", "NOT A SYMCTL ERROR"))]) == (True, [])
+
+
+if __name__ == "__main__" and "--regenerate" in sys.argv:
+    sys.path.insert(0, str(Path(__file__).parent))
+    import warnings
+
+    warnings.simplefilter("ignore")
+    GOLDEN.write_text(json.dumps({k: _text(f) for k, f in _cases().items()}, indent=1, sort_keys=True) + "\n")
+    print(f"wrote {GOLDEN}")
