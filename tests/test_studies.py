@@ -22,6 +22,7 @@ import math
 import os
 import re
 import runpy
+import shutil
 import signal
 import subprocess
 import sys
@@ -260,8 +261,13 @@ def _group_alive(pgid):
 @pytest.mark.xdist_group("study-mico")
 @pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals and process groups")
 def test_sigkill_midway_then_resume_equals_an_uninterrupted_run(tmp_path, tmp_path_factory):
-    clean = study_output("mico", tmp_path_factory)["files"]  # the uninterrupted run
+    first = study_output("mico", tmp_path_factory)
+    clean = first["files"]  # the uninterrupted run
     killed = tmp_path / "killed"
+    killed.mkdir()
+    for f in ("dataset.npz", "predictor.npz"):  # the trained network is reused (fingerprint-checked)
+        for suffix in ("", ".config.json"):
+            shutil.copy(first["out"] / (f + suffix), killed / (f + suffix))
     victim = _popen(killed, start_new_session=True)  # its own process group: the pool workers are in it
     t0 = time.time()
     while len(_lines(killed / "results.jsonl")) < 6 and victim.poll() is None and time.time() - t0 < 300:

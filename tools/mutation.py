@@ -89,6 +89,8 @@ def main(argv=None) -> int:
     ap.add_argument("packages", nargs="*", default=list(PACKAGES), help=f"shards among {list(PACKAGES)}")
     ap.add_argument("--report-only", action="store_true", help="summarise the last run only")
     ap.add_argument("--max-children", type=int, default=2, help="parallel mutant runs (cores)")
+    ap.add_argument("--survivors", action="store_true",
+                    help="re-run only the last run's surviving mutants of each package (after new tests)")
     args = ap.parse_args(argv)
     unknown = [p for p in args.packages if p not in PACKAGES]
     if unknown:
@@ -97,10 +99,14 @@ def main(argv=None) -> int:
         # one compile cache for every mutant's pytest session (tests/conftest.py would otherwise
         # give each session an empty one, and recompiling the native code would dominate the run)
         env = dict(os.environ, SYMCTL_TEST_CACHE=str(ROOT / "mutants" / ".symctl-cache"))
+        last = results() if args.survivors else {}
         for pkg in args.packages:
             t0 = time.time()
-            subprocess.run([str(BIN / "mutmut"), "run", "--max-children", str(args.max_children), PACKAGES[pkg]],
-                           cwd=ROOT, stdout=subprocess.DEVNULL, env=env)
+            names = ([n for n, st in last.items() if st == "survived" and package_of(n) == pkg] if args.survivors
+                     else [PACKAGES[pkg]])
+            if names:
+                subprocess.run([str(BIN / "mutmut"), "run", "--max-children", str(args.max_children), *names],
+                               cwd=ROOT, stdout=subprocess.DEVNULL, env=env)
             print(f"{pkg}: {time.time() - t0:.0f} s", flush=True)
     return summarise(args.packages)
 
