@@ -1,0 +1,144 @@
+"""References against values written out in the test (issue 10): sample-by-sample set-points,
+the sinusoid's closed form, polynomial moves at their symmetric midpoint, circle / spiral /
+square geometry (radius, plane, angle swept, speed, corners), windows and embedding."""
+
+import numpy as np
+import pytest
+
+from symctl.traj import Reference, circle, multi_step, point_to_point, sinusoid, spiral_to_circle, square
+from symctl.traj.joint import time_grid
+from symctl.traj.task import time_law
+
+TS = 0.125  # exact in binary: sample times are exact, so a < / <= slip at an edge is visible
+
+
+def test_time_grid_has_duration_over_ts_plus_one_samples_and_ends_at_the_duration():
+    t = time_grid(1.0, TS)
+    assert (len(t), t[0], t[-1], float(np.max(np.abs(np.diff(t) - TS)))) == (9, 0.0, 1.0, 0.0)
+
+
+def test_multi_step_values_sample_by_sample():
+    ref = multi_step([[1.0, -1.0], [2.0, 0.5], [3.0, 0.0]], [0.25, 0.5, 0.25], TS)
+    # edges at 0.25 and 0.75 s: the new set-point starts exactly at its edge
+    want = [[1.0, -1.0], [1.0, -1.0], [2.0, 0.5], [2.0, 0.5], [2.0, 0.5], [2.0, 0.5], [3.0, 0.0], [3.0, 0.0],
+            [3.0, 0.0]]
+    assert (ref.q.tolist(), float(np.abs(ref.dq).max()), float(np.abs(ref.ddq).max()), ref.name, ref.Ts,
+            ref.meta["durations"]) == (want, 0.0, 0.0, "multi-step", TS, [0.25, 0.5, 0.25])
+
+
+def test_sinusoid_equals_its_closed_form_per_joint():
+    A, f, off, ph = np.array([0.5, 2.0]), np.array([0.5, 2.0]), np.array([0.1, -0.2]), np.array([0.0, 0.7])
+    ref = sinusoid(A, f, 2.0, TS, offset=off, phase=ph)
+    t = np.arange(17) * TS
+    q = np.stack([off[j] + A[j] * np.sin(2 * np.pi * f[j] * t + ph[j]) for j in range(2)], axis=1)
+    dq = np.stack([A[j] * 2 * np.pi * f[j] * np.cos(2 * np.pi * f[j] * t + ph[j]) for j in range(2)], axis=1)
+    ddq = np.stack([-A[j] * (2 * np.pi * f[j]) ** 2 * np.sin(2 * np.pi * f[j] * t + ph[j]) for j in range(2)], axis=1)
+    err = max(np.abs(ref.q - q).max(), np.abs(ref.dq - dq).max(), np.abs(ref.ddq - ddq).max())
+    assert (ref.q.shape, err < 1e-12) == ((17, 2), True)
+
+
+def test_sinusoid_broadcasts_a_scalar_amplitude_over_the_joints_of_the_offset():
+    ref = sinusoid(1.0, 0.25, 1.0, TS, offset=[0.0, 1.0, 2.0])
+    assert (ref.n, float(ref.q[2, 2]), float(ref.q[2, 0])) == (3, 2.0 + np.sin(2 * np.pi * 0.25 * 0.25),
+                                                              np.sin(2 * np.pi * 0.25 * 0.25))
+
+
+@pytest.mark.parametrize("kind, peak_speed", [("cubic", 1.5), ("quintic", 1.875)])
+def test_point_to_point_midpoint_peak_speed_and_hold(kind, peak_speed):
+    """Rest to rest from 0 to 1 in 1 s: q(0.5) = 0.5 by symmetry; peak speed 3/2 (cubic) or 15/8
+    (quintic) at the midpoint; after the move the position is held at qf with zero derivatives."""
+    ref = point_to_point([0.0], [1.0], 1.0, TS, kind=kind, hold=0.5)
+    mid = 4  # t = 0.5
+    assert (len(ref), abs(ref.q[mid, 0] - 0.5) < 1e-15, abs(ref.dq[mid, 0] - peak_speed) < 1e-12,
+            ref.q[0, 0], ref.dq[0, 0], abs(ref.q[8, 0] - 1.0) < 1e-14, ref.q[-1, 0] == ref.q[8, 0],
+            float(np.abs(ref.dq[9:]).max()), float(np.abs(ref.ddq[9:]).max())) == \
+        (13, True, True, 0.0, 0.0, True, True, 0.0, 0.0)
+
+
+@pytest.mark.parametrize("kind", ["linear", "cubic", "quintic"])
+def test_time_laws_go_from_0_to_1_and_their_derivatives_are_those_of_the_polynomial(kind):
+    tau = np.linspace(0, 1, 11)
+    s, ds, dds = time_law(tau, kind)
+    poly = {"linear": [0, 1], "cubic": [0, 0, 3, -2], "quintic": [0, 0, 0, 10, -15, 6]}[kind]
+    P = np.polynomial.Polynomial(poly)
+    assert (s[0], s[-1], np.allclose(s, P(tau), atol=1e-15), np.allclose(ds, P.deriv()(tau), atol=1e-13),
+            np.allclose(dds, P.deriv(2)(tau), atol=1e-12)) == (0.0, 1.0, True, True, True)
+
+
+def test_time_law_clips_outside_the_unit_interval():
+    s, _, _ = time_law(np.array([-0.5, 1.5]), "cubic")
+    assert s.tolist() == [0.0, 1.0]
+
+
+def test_circle_radius_plane_angle_and_speed():
+    c, r, T, turns = np.array([0.3, -0.1, 0.5]), 0.2, 2.0, 1.5
+    path = circle(c, r, T, TS, turns=turns, normal=(0, 1, 1), phase=0.3)
+    n = np.array([0, 1, 1]) / np.sqrt(2)
+    rel = path.x - c
+    speed = np.linalg.norm(path.dx, axis=1)
+    # the angle swept between consecutive samples, summed: 2 pi turns (linear time law)
+    cosang = np.sum(rel[1:] * rel[:-1], axis=1) / r**2
+    swept = float(np.sum(np.arccos(np.clip(cosang, -1, 1))))
+    assert (float(np.abs(np.linalg.norm(rel, axis=1) - r).max()) < 1e-15, float(np.abs(rel @ n).max()) < 1e-15,
+            abs(swept - 2 * np.pi * turns) < 1e-12, float(np.abs(speed - 2 * np.pi * turns * r / T).max()) < 1e-13,
+            float(np.abs(path.ddx @ n).max()) < 1e-12, path.meta["turns"]) == (True,) * 5 + (1.5,)
+
+
+def test_circle_phase_sets_the_starting_point_and_cubic_timing_starts_and_stops_at_rest():
+    a = circle([0, 0, 0], 1.0, 1.0, TS, phase=0.0)
+    b = circle([0, 0, 0], 1.0, 1.0, TS, phase=np.pi, timing="cubic")
+    assert (np.allclose(a.x[0], -b.x[0], atol=1e-15), float(np.abs(b.dx[[0, -1]]).max()) < 1e-15,
+            float(np.abs(a.dx[0]).max()) > 1.0) == (True, True, True)
+
+
+def test_spiral_radius_follows_the_quintic_law_then_stays_and_the_angle_rate_is_constant():
+    c, r0, r1, Tsp, Tc, tps = np.zeros(3), 0.05, 0.15, 1.0, 1.0, 0.5
+    path = spiral_to_circle(c, r0, r1, Tsp, Tc, TS, turns_per_second=tps)
+    t = path.t
+    s = np.clip(t / Tsp, 0, 1)
+    radius = r0 + (r1 - r0) * (10 * s**3 - 15 * s**4 + 6 * s**5)
+    ang = np.unwrap(np.arctan2(path.x[:, 1], path.x[:, 0]) - np.arctan2(path.x[0, 1], path.x[0, 0]))
+    assert (float(np.abs(np.linalg.norm(path.x, axis=1) - radius).max()) < 1e-15,
+            float(np.abs(ang - 2 * np.pi * tps * t).max()) < 1e-12, float(np.abs(path.x[:, 2]).max()),
+            len(t)) == (True, True, 0.0, 17)
+
+
+def test_spiral_velocity_is_the_derivative_of_its_position():
+    path = spiral_to_circle([0.1, 0.2, 0.3], 0.0, 0.1, 0.5, 0.5, 1e-4, turns_per_second=1.0)
+    fd = (path.x[2:] - path.x[:-2]) / 2e-4
+    fdd = (path.x[2:] - 2 * path.x[1:-1] + path.x[:-2]) / 1e-8
+    assert (float(np.abs(fd - path.dx[1:-1]).max()) < 1e-6, float(np.abs(fdd - path.ddx[1:-1]).max()) < 1e-3) == \
+        (True, True)
+
+
+def test_square_corners_side_lengths_and_stops():
+    c, side, T = np.array([0.5, 0.0, 0.2]), 0.4, 0.5
+    path = square(c, side, T, TS)
+    k = [0, 4, 8, 12, 16]  # corners every side_time = 4 samples
+    corners = path.x[k] - c
+    sides = np.linalg.norm(np.diff(path.x[k], axis=0), axis=1)
+    assert (np.allclose(np.abs(corners[:, :2]), side / 2, atol=1e-15), np.allclose(sides, side, atol=1e-15),
+            np.allclose(path.x[0], path.x[-1], atol=1e-15), float(np.abs(path.dx[k]).max()) < 1e-15,
+            float(np.abs(path.x[:, 2] - c[2]).max()) < 1e-15,
+            abs(np.linalg.norm(path.dx[2]) - 1.875 * side / T) < 1e-12) == (True,) * 6
+
+
+def test_window_holds_the_last_sample_past_the_end_and_starts_after_k():
+    ref = multi_step([[1.0], [2.0], [3.0]], [0.25, 0.25, 0.25], TS)  # 7 samples
+    assert (ref.window(0, 3).ravel().tolist(), ref.window(4, 4).ravel().tolist(),
+            ref.window(2, 3, start=0).ravel().tolist()) == ([1.0, 2.0, 2.0], [3.0, 3.0, 3.0, 3.0], [2.0, 2.0, 3.0, 3.0])
+
+
+def test_with_joints_embeds_the_moving_joints_and_holds_the_others():
+    ref = sinusoid([1.0, 2.0], 1.0, 0.5, TS)
+    big = ref.with_joints(4, [1, 3], [0.1, 0.2, 0.3, 0.4])
+    assert (big.n, np.array_equal(big.q[:, [1, 3]], ref.q), np.array_equal(big.dq[:, [1, 3]], ref.dq),
+            np.array_equal(big.ddq[:, [1, 3]], ref.ddq), big.q[:, 0].tolist() == [0.1] * 5,
+            big.q[:, 2].tolist() == [0.3] * 5, float(np.abs(big.dq[:, [0, 2]]).max()),
+            big.meta["joints"]) == (4, True, True, True, True, True, 0.0, [1, 3])
+
+
+def test_reference_properties():
+    ref = Reference(np.arange(4) * 0.5 + 1.0, np.zeros((4, 2)), np.zeros((4, 2)), np.zeros((4, 2)))
+    one = Reference(np.array([0.0]), np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1)))
+    assert (ref.n, ref.Ts, len(ref), one.Ts) == (2, 0.5, 4, 0.0)
