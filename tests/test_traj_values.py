@@ -142,3 +142,52 @@ def test_reference_properties():
     ref = Reference(np.arange(4) * 0.5 + 1.0, np.zeros((4, 2)), np.zeros((4, 2)), np.zeros((4, 2)))
     one = Reference(np.array([0.0]), np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1)))
     assert (ref.n, ref.Ts, len(ref), one.Ts) == (2, 0.5, 4, 0.0)
+
+
+@pytest.mark.parametrize("elbow", [1, -1])
+def test_scara_ik_is_inverted_by_the_planar_forward_kinematics_written_out(elbow):
+    """x = l1 cos q1 + l2 cos(q1 + q2), y = l1 sin q1 + l2 sin(q1 + q2); q2 has the elbow's sign."""
+    from symctl.traj import scara_ik
+
+    l1, l2 = 0.4, 0.3
+    rng = np.random.default_rng(0)
+    rad = rng.uniform(0.15, 0.65, 20)
+    ang = rng.uniform(-np.pi, np.pi, 20)
+    x, y = rad * np.cos(ang), rad * np.sin(ang)
+    q1, q2 = scara_ik(x, y, l1, l2, elbow=elbow)
+    fx, fy = l1 * np.cos(q1) + l2 * np.cos(q1 + q2), l1 * np.sin(q1) + l2 * np.sin(q1 + q2)
+    assert (max(np.abs(fx - x).max(), np.abs(fy - y).max()) < 1e-12, bool(np.all(np.sign(q2) == elbow))) == \
+        (True, True)
+
+
+def test_scara_ik_reaches_the_workspace_boundary_without_error():
+    from symctl.traj import scara_ik
+
+    q1, q2 = scara_ik(np.array([0.7, 0.0]), np.array([0.0, 0.1]), 0.4, 0.3)
+    assert (abs(float(q2[0])) < 1e-7, abs(float(q1[0])) < 1e-7, abs(abs(float(q2[1])) - np.pi) < 1e-7) == \
+        (True, True, True)
+
+
+def test_task_to_joint_velocity_and_acceleration_of_the_planar_arm_by_hand():
+    """2-link planar arm (the URDF's link lengths): dq = J^-1 dx and ddq = J^-1 (ddx - Jdot dq)
+    with J and Jdot written out."""
+    from conftest import robot
+
+    from symctl.traj import TaskPath, task_to_joint
+
+    arm = robot("planar2dof")
+    q = np.array([[0.3, 0.8], [0.35, 0.75]])
+    dq_true = np.array([[0.5, -0.4], [0.2, 0.1]])
+    ddq_true = np.array([[1.0, 2.0], [-0.5, 0.3]])
+    fk = np.array([np.asarray(arm.fk(qk))[:3, 3] for qk in q])  # end-effector position
+    J = np.asarray(arm.jacobian(q[0]))[0:3, :]
+    # a consistent path at q: dx = J dq, ddx = J ddq + Jdot dq (Jdot by central differences in time)
+    path_dx = np.array([np.asarray(arm.jacobian(qk))[0:3, :] @ v for qk, v in zip(q, dq_true)])
+    h = 1e-6
+    Jd = [(np.asarray(arm.jacobian(qk + h * v))[0:3, :] - np.asarray(arm.jacobian(qk - h * v))[0:3, :]) / (2 * h)
+          for qk, v in zip(q, dq_true)]
+    path_ddx = np.array([np.asarray(arm.jacobian(qk))[0:3, :] @ a + Jdk @ v
+                         for qk, a, v, Jdk in zip(q, ddq_true, dq_true, Jd)])
+    ref = task_to_joint(arm, TaskPath(np.array([0.0, 0.01]), fk, path_dx, path_ddx), q)
+    assert (J.shape, float(np.abs(ref.dq - dq_true).max()) < 1e-9, float(np.abs(ref.ddq - ddq_true).max()) < 1e-6,
+            ref.meta["joints"]) == ((3, 2), True, True, [0, 1])
