@@ -191,3 +191,36 @@ def test_task_to_joint_velocity_and_acceleration_of_the_planar_arm_by_hand():
     ref = task_to_joint(arm, TaskPath(np.array([0.0, 0.01]), fk, path_dx, path_ddx), q)
     assert (J.shape, float(np.abs(ref.dq - dq_true).max()) < 1e-9, float(np.abs(ref.ddq - ddq_true).max()) < 1e-6,
             ref.meta["joints"]) == ((3, 2), True, True, [0, 1])
+
+
+def test_circle_starts_where_its_documented_plane_basis_says():
+    """In-plane basis: u = n x e_x / |n x e_x| (n x e_y when |n_x| >= 0.9), v = n x u; the circle
+    starts at center + r (cos(phase) u + sin(phase) v) and moves along -sin u + cos v."""
+    c = np.array([1.0, 2.0, 3.0])
+    z = circle(c, 0.5, 1.0, TS, normal=(0, 0, 2))                    # u = e_y, v = -e_x
+    zp = circle(c, 0.5, 1.0, TS, normal=(0, 0, 1), phase=np.pi / 2)  # starts at c + r v
+    x = circle(c, 0.5, 1.0, TS, normal=(3, 0, 0))                    # u = e_z, v = -e_y
+    assert (np.allclose(z.x[0], c + [0, 0.5, 0], atol=1e-15), np.allclose(zp.x[0], c + [-0.5, 0, 0], atol=1e-15),
+            np.allclose(x.x[0], c + [0, 0, 0.5], atol=1e-15), bool(z.dx[0] @ [-1, 0, 0] > 0),
+            bool(x.dx[0] @ [0, -1, 0] > 0)) == (True,) * 5
+
+
+def test_default_names_and_meta_of_every_reference():
+    from symctl.traj import point_to_point
+
+    c, s, sq = circle([0, 0, 0], 0.1, 1.0, TS, turns=2.0), spiral_to_circle([0, 0, 0], 0.0, 0.1, 0.5, 0.5, TS), \
+        square([0, 0, 0], 0.1, 0.25, TS)
+    ms, sn = multi_step([[0.0]], [0.5], TS), sinusoid([0.5], [1.0], 0.5, TS, offset=[0.1], phase=[0.2])
+    p2p = point_to_point([0.0], [1.0], 0.5, TS, kind="cubic", hold=0.25)
+    assert ((c.name, c.meta["kind"], c.meta["radius"], c.meta["turns"], c.meta["timing"], c.meta["normal"]),
+            (s.name, s.meta["kind"], s.meta["r_start"], s.meta["turns_per_second"]),
+            (sq.name, sq.meta["kind"], sq.meta["side"], sq.meta["timing"]),
+            (ms.name, ms.meta["kind"], ms.meta["setpoints"]),
+            (sn.name, sn.meta["kind"], sn.meta["amplitude"], sn.meta["frequency_hz"], sn.meta["offset"], sn.meta["phase"]),
+            (p2p.name, p2p.meta["kind"], p2p.meta["q0"], p2p.meta["qf"], p2p.meta["duration"], p2p.meta["hold"])) == \
+        (("circle", "circle", 0.1, 2.0, "linear", [0.0, 0.0, 1.0]),
+         ("spiral-to-circle", "spiral_to_circle", 0.0, 0.25),
+         ("square", "square", 0.1, "quintic"),
+         ("multi-step", "multi_step", [[0.0]]),
+         ("sinusoid", "sinusoid", [0.5], [1.0], [0.1], [0.2]),
+         ("cubic point-to-point", "cubic", [0.0], [1.0], 0.5, 0.25))
