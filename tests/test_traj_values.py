@@ -224,3 +224,34 @@ def test_default_names_and_meta_of_every_reference():
          ("multi-step", "multi_step", [[0.0]]),
          ("sinusoid", "sinusoid", [0.5], [1.0], [0.1], [0.2]),
          ("cubic point-to-point", "cubic", [0.0], [1.0], 0.5, 0.25))
+
+
+def test_numerical_ik_holds_the_fixed_joints_reaches_a_named_frame_and_prints_nothing(capfd):
+    """The joints that do not move stay at q_fixed (the FK is evaluated with them); a named frame
+    is reached instead of the end-effector; IPOPT's banner and iteration log stay silent."""
+    from conftest import robot
+
+    from symctl.traj.ik import NumericalIK
+
+    r = robot("puma560")
+    q_fixed = np.array([0.0, 0.0, 0.0, 0.3, -0.4, 0.5])
+    q_goal = np.array([0.2, 0.5, -0.3, 0.3, -0.4, 0.5])
+    x = np.array(r.fk(q_goal))[:3, 3]
+    x5 = np.array(r.fk_frame("link5")(q_goal))[:3, 3]
+    capfd.readouterr()
+    q = NumericalIK(r, joints=[0, 1, 2], q_fixed=q_fixed).solve([x], q_start=[0.1, 0.4, -0.2, 0, 0, 0])
+    q5 = NumericalIK(r, joints=[0, 1, 2], q_fixed=q_fixed, frame="link5").solve([x5], q_start=[0.1, 0.4, -0.2, 0, 0, 0])
+    out = capfd.readouterr()
+    assert (q[0, 3:].tolist(), float(np.abs(np.array(r.fk(q[0]))[:3, 3] - x).max()) < 1e-6,
+            float(np.abs(np.array(r.fk_frame("link5")(q5[0]))[:3, 3] - x5).max()) < 1e-6, out.out, out.err) == \
+        ([0.3, -0.4, 0.5], True, True, "", "")
+
+
+def test_numerical_ik_refuses_a_joint_index_equal_to_the_joint_count():
+    from conftest import robot
+
+    from symctl import errors
+    from symctl.traj.ik import NumericalIK
+
+    with pytest.raises(errors.InputError, match=r"joints: got \[0, 2\], expected indices in \[0, 1\]"):
+        NumericalIK(robot("planar2dof"), joints=[0, 2])

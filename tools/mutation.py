@@ -7,14 +7,18 @@ per package.
 Each package's mutants run against the tests that execute the mutated function (mutmut's
 coverage-based selection; the slow end-to-end study tests, marked ``study``, are excluded in
 pyproject's [tool.mutmut]).  Score = killed / (killed + survived) over the mutants that are not
-listed as equivalent in tests/mutation_equivalent.toml (each with its reason); timeouts count as
-killed (the mutant was detected).  Survivors are printed, with their diff, to
+listed as equivalent in tests/mutation_equivalent.toml (each with its reason) or matched by one of
+the RULES below (a whole diff that only renames a CasADi symbol / function, or rewrites a literal
+to the same float; listed per mutant in ``mutants/equivalent-by-rule-<package>.txt``); timeouts
+count as killed (the mutant was detected).  Survivors are printed, with their diff, to
 ``mutants/survivors-<package>.txt``.
 """
 
 from __future__ import annotations
 
 import argparse
+import ast
+import difflib
 import os
 import re
 import subprocess
@@ -51,16 +55,68 @@ def package_of(name: str) -> str | None:
     return None
 
 
+_SOURCES: dict = {}
+
+
+def mutant_diff(name: str) -> tuple[list[str], list[str]]:
+    """(removed lines, added lines) of a mutant against its original function, read from the
+    mutated sources mutmut writes to mutants/ (much faster than one ``mutmut show`` per mutant)."""
+    module, func = name.rsplit(".", 1)
+    path = ROOT / "mutants" / (module.replace(".", "/") + ".py")
+    if path not in _SOURCES:
+        src = path.read_text()
+        _SOURCES[path] = (src, {n.name: n for n in ast.walk(ast.parse(src)) if isinstance(n, ast.FunctionDef)})
+    src, defs = _SOURCES[path]
+    orig = func.rsplit("__mutmut_", 1)[0] + "__mutmut_orig"
+    if func not in defs or orig not in defs:
+        return [], []
+    a = ast.get_source_segment(src, defs[orig]).splitlines()[1:]
+    b = ast.get_source_segment(src, defs[func]).splitlines()[1:]
+    d = list(difflib.ndiff(a, b))
+    return [x[2:].strip() for x in d if x.startswith("- ")], [x[2:].strip() for x in d if x.startswith("+ ")]
+
+
+_CASADI_NAME = re.compile(r'((?:SX|MX)\.sym|Function|nlpsol|integrator|qpsol|conic)\(\s*f?"[^"]*"')
+_NUMBER = re.compile(r"(?<![\w.])(\d+\.?\d*(?:[eE][+-]?\d+)?)(?![\w.])")
+
+
+def _same_numbers(line: str) -> str:
+    return _NUMBER.sub(lambda m: repr(float(m.group(1))), line)
+
+
+#: equivalence rules applied to survivors (each: why the mutant cannot change any result)
+RULES = {
+    "casadi-name": ("the name of a CasADi symbol or function labels the graph (and a cache file name); "
+                    "no value depends on it", lambda x: _CASADI_NAME.sub(r'\1("NAME"', x)),
+    "same-number": ("the literal is rewritten to the same float (1e20 -> 1e+20)", _same_numbers),
+}
+
+
+def rule_of(name: str) -> str | None:
+    """The equivalence rule a mutant's whole diff falls under, or None."""
+    minus, plus = mutant_diff(name)
+    if not minus or len(minus) != len(plus):
+        return None
+    for rule, (_, norm) in RULES.items():
+        if all(norm(a) == norm(b) for a, b in zip(minus, plus)):
+            return rule
+    return None
+
+
 def summarise(pkgs) -> int:
     eq = equivalent()
     by = defaultdict(Counter)
     survivors = defaultdict(list)
+    by_rule = defaultdict(list)
     for name, status in results().items():
         pkg = package_of(name)
         if pkg not in pkgs:
             continue
         if name in eq:
             status = "equivalent"
+        elif status == "survived" and (rule := rule_of(name)):
+            status = "equivalent"
+            by_rule[pkg].append((name, rule))
         by[pkg][status] += 1
         if status == "survived":
             survivors[pkg].append(name)
@@ -77,10 +133,11 @@ def summarise(pkgs) -> int:
               f"| {c['no tests']} | {c['not checked']} | {score:.1f} % |")
         with open(ROOT / "mutants" / f"survivors-{pkg}.txt", "w") as fh:
             for name in sorted(survivors[pkg]):
-                diff = subprocess.run([str(BIN / "mutmut"), "show", name], cwd=ROOT, capture_output=True,
-                                      text=True).stdout
-                fh.write(f"## {name}\n" + "\n".join(x for x in diff.splitlines()
-                                                      if x[:1] in "+-" and x[:3] not in ("+++", "---")) + "\n")
+                minus, plus = mutant_diff(name)
+                fh.write(f"## {name}\n" + "".join(f"- {x}\n" for x in minus) + "".join(f"+ {x}\n" for x in plus))
+        with open(ROOT / "mutants" / f"equivalent-by-rule-{pkg}.txt", "w") as fh:
+            for name, rule in sorted(by_rule[pkg]):
+                fh.write(f"{name}: {rule} ({RULES[rule][0]})\n")
     return 0 if worst >= 90.0 else 1
 
 
@@ -90,7 +147,8 @@ def main(argv=None) -> int:
     ap.add_argument("--report-only", action="store_true", help="summarise the last run only")
     ap.add_argument("--max-children", type=int, default=2, help="parallel mutant runs (cores)")
     ap.add_argument("--survivors", action="store_true",
-                    help="re-run only the last run's surviving mutants of each package (after new tests)")
+                    help="re-run only the last run's surviving and not yet run mutants of each package (after new "
+                         "tests; a named mutant is always re-run, a package pattern re-runs every mutant)")
     args = ap.parse_args(argv)
     unknown = [p for p in args.packages if p not in PACKAGES]
     if unknown:
@@ -102,8 +160,8 @@ def main(argv=None) -> int:
         last = results() if args.survivors else {}
         for pkg in args.packages:
             t0 = time.time()
-            names = ([n for n, st in last.items() if st == "survived" and package_of(n) == pkg] if args.survivors
-                     else [PACKAGES[pkg]])
+            names = ([n for n, st in last.items() if st in ("survived", "not checked") and package_of(n) == pkg]
+                     if args.survivors else [PACKAGES[pkg]])
             if names:
                 subprocess.run([str(BIN / "mutmut"), "run", "--max-children", str(args.max_children), *names],
                                cwd=ROOT, stdout=subprocess.DEVNULL, env=env)
