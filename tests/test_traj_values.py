@@ -188,9 +188,13 @@ def test_task_to_joint_velocity_and_acceleration_of_the_planar_arm_by_hand():
           for qk, v in zip(q, dq_true)]
     path_ddx = np.array([np.asarray(arm.jacobian(qk))[0:3, :] @ a + Jdk @ v
                          for qk, a, v, Jdk in zip(q, ddq_true, dq_true, Jd)])
-    ref = task_to_joint(arm, TaskPath(np.array([0.0, 0.01]), fk, path_dx, path_ddx), q)
+    path = TaskPath(np.array([0.0, 0.01]), fk, path_dx, path_ddx, name="by hand", meta={"kind": "test"})
+    ref = task_to_joint(arm, path, q)
+    named = task_to_joint(arm, path, q, frame=arm.ee_frame, name="renamed")
     assert (J.shape, float(np.abs(ref.dq - dq_true).max()) < 1e-9, float(np.abs(ref.ddq - ddq_true).max()) < 1e-6,
-            ref.meta["joints"]) == ((3, 2), True, True, [0, 1])
+            ref.meta, ref.name, ref.x is path.x or np.array_equal(ref.x, path.x), named.name,
+            float(np.abs(named.ddq - ref.ddq).max()) < 1e-12) == \
+        ((3, 2), True, True, {"kind": "test", "joints": [0, 1]}, "by hand", True, "renamed", True)
 
 
 def test_circle_starts_where_its_documented_plane_basis_says():
