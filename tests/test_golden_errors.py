@@ -35,7 +35,8 @@ def _cases():
     from symctl.sim import (InputDisturbance, MeasurementNoise, OutputDisturbance, ParameterUncertainty, PayloadChange,
                             Scenario, simulate)
     from symctl.sim.plant import Plant
-    from symctl.stability import check_b0_mismatch, check_eso, check_sampled_pid, check_terminal_constraint
+    from symctl.stability import (check_b0_mismatch, check_eso, check_sampled_ctc, check_sampled_pid,
+                                  check_terminal_constraint)
     from symctl.traj import Reference, circle, mico_ik, multi_step, scara_ik, sinusoid, spiral_to_circle, square
     from symctl.traj.ik import NumericalIK
     from symctl.traj.joint import cubic_coefficients, point_to_point, quintic_coefficients, time_grid
@@ -86,6 +87,16 @@ def _cases():
         "check_eso w0 negative": lambda: check_eso(3, w0=-1.0),
         "check_eso gains NaN": lambda: check_eso(3, gains=[1.0, np.nan, 1.0]),
         "check_eso gains count": lambda: check_eso(3, gains=[1.0, 2.0]),
+        "check_eso w0 list": lambda: check_eso(3, w0=[20.0, 30.0]),
+        "check_eso gains strings": lambda: check_eso(3, gains=["a", 1.0, 2.0]),
+        "sampled CTC kp shape": lambda: check_sampled_ctc(arm, [1.0, 2.0, 3.0], 1.0, 0.01),
+        "sampled CTC kv NaN": lambda: check_sampled_ctc(arm, 1.0, [1.0, np.nan], 0.01),
+        "sampled CTC q shape": lambda: check_sampled_ctc(arm, 1.0, 1.0, 0.01, q=[0.1, 0.2, 0.3]),
+        "sampled PID ki shape": lambda: check_sampled_pid(arm, 1.0, [1.0, 2.0, 3.0], 0.0, 0.01),
+        "sampled PID dq NaN": lambda: check_sampled_pid(arm, 1.0, 0.0, 0.0, 0.01, dq=[np.nan, 0.0]),
+        "b0 mismatch lengths": lambda: check_b0_mismatch([1.0, 2.0], [1.0, 2.0, 3.0]),
+        "b0 mismatch NaN": lambda: check_b0_mismatch([1.0, 2.0], [1.0, np.nan]),
+        "b0 mismatch string": lambda: check_b0_mismatch(["a", 2.0], [1.0, 2.0]),
         "check_eso Ts 0": lambda: check_eso(3, w0=10.0, Ts=0.0),
         "terminal N_u > N_2": lambda: check_terminal_constraint(1, 1, 5, 4),
         "terminal lambda inf": lambda: check_terminal_constraint(1, 1, 1, 4, N_s=2, lam=np.inf),

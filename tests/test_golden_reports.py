@@ -44,7 +44,23 @@ def _cases():
             _coulomb(), [80.0, 40.0], [0.0, 5.0], [2.0, 1.0], 0.005, q=[0.4, -0.3], dq=[0.2, -0.1])),
         "sampled CTC, Coulomb arm, without friction compensation": lambda: str(check_sampled_ctc(
             _coulomb(), [400.0, 300.0], [40.0, 30.0], 0.005, q=[0.4, -0.3], friction=False)),
+        "sampled CTC, planar, to_dict": lambda: _rounded(check_sampled_ctc(robot("planar2dof"), [600.0, 500.0],
+                                                                           [50.0, 40.0], 0.01, q=[0.2, 0.1]).to_dict()),
+        "sampled PID, planar, to_dict": lambda: _rounded(check_sampled_pid(
+            robot("planar2dof"), [40.0, 50.0], [12.0, 20.0], [0.03, 0.01], 0.005, q=[0.3, -0.2], dq=[0.1, 0.0]).to_dict()),
+        "eso, to_dict": lambda: _rounded(check_eso(3, w0=20.0, Ts=0.01).to_dict()),
     }
+
+
+def _rounded(v):
+    """Floats to 6 significant digits (stable across machines), recursively."""
+    if isinstance(v, float):
+        return float(f"{v:.6g}")
+    if isinstance(v, dict):
+        return {k: _rounded(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_rounded(x) for x in v]
+    return v
 
 
 def _coulomb():

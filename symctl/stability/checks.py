@@ -13,7 +13,8 @@ from math import comb
 import casadi as ca
 import numpy as np
 
-from symctl.errors import InputError
+from symctl.errors import InputError, ShapeError
+from symctl.validate import real_array, vector
 
 from .routh import is_hurwitz_routh, routh_first_column
 
@@ -172,11 +173,17 @@ def check_eso(order: int, w0=None, gains=None, Ts=None, discretization: str = "e
         raise InputError("w0 / gains", (w0, gains), "exactly one of w0 (bandwidth) or gains")
     verdicts = []
     if w0 is not None:
-        w0 = float(w0)
+        try:
+            w0 = float(w0)
+        except (TypeError, ValueError):  # a list, a string, ...: one bandwidth per check
+            raise InputError("w0", w0, "a positive observer bandwidth (rad/s), one number") from None
         if not np.isfinite(w0) or w0 <= 0:
             raise InputError("w0", w0, "a positive observer bandwidth (rad/s)")
         gains = [comb(order, i) * w0**i for i in range(1, order + 1)]
-    gains = [float(g) for g in gains]
+    try:
+        gains = [float(g) for g in np.ravel(np.asarray(gains, dtype=object))]
+    except (TypeError, ValueError):
+        raise InputError("gains", gains, "finite observer gains (numbers)") from None
     if not np.all(np.isfinite(gains)):
         raise InputError("gains", gains, "finite observer gains")
     if len(gains) != order:
@@ -246,8 +253,10 @@ def check_b0_mismatch(b, b0) -> Verdict:
     ADRC with bandwidth observer) stays stable for 0 < b / b0 < 2, i.e. b0 > b / 2 (the classical
     large-bandwidth condition).  Reported per joint.
     """
-    b = np.atleast_1d(np.asarray(b, float))
-    b0 = np.atleast_1d(np.asarray(b0, float))
+    b = np.atleast_1d(real_array("b", b, "plant input gains")).ravel()
+    b0 = vector("b0", b0, b.size) if np.ndim(b0) == 0 else np.atleast_1d(real_array("b0", b0, "input gains")).ravel()
+    if b0.size != b.size:
+        raise ShapeError("b0", b0.shape, f"one input gain per joint of b ({b.size},)")
     if np.any(b0 <= 0):
         raise InputError("b0", b0.tolist(), "positive input gains")
     r = b / b0
