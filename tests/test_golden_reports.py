@@ -23,7 +23,7 @@ def _cases():
                                   check_terminal_constraint)
 
     def verdicts(vs):
-        return [[v.condition, v.holds, v.reason] for v in vs]
+        return [[v.condition, v.holds, v.reason, _rounded(v.details)] for v in vs]
 
     return {
         "eso order 3, w0 = 30, Ts = 0.01, euler": lambda: str(check_eso(3, w0=30.0, Ts=0.01)),
@@ -49,6 +49,8 @@ def _cases():
         "sampled PID, planar, to_dict": lambda: _rounded(check_sampled_pid(
             robot("planar2dof"), [40.0, 50.0], [12.0, 20.0], [0.03, 0.01], 0.005, q=[0.3, -0.2], dq=[0.1, 0.0]).to_dict()),
         "eso, to_dict": lambda: _rounded(check_eso(3, w0=20.0, Ts=0.01).to_dict()),
+        "eso zoh, verdicts": lambda: verdicts(check_eso(4, w0=40.0, Ts=0.01, discretization="zoh").verdicts),
+        "lemma 1 with N_s = 0": lambda: verdicts(check_terminal_constraint(1, 1, 1, 5, N_s=0, lam=1e-3)),
     }
 
 
