@@ -1,0 +1,59 @@
+"""Observers against independent references (issue 10): the Kalman observer's steady-state gain
+against scipy's discrete algebraic Riccati solution, its ZOH model written out, reset states,
+and the nonlinear ESO with per-run bandwidths against one observer per run."""
+
+import numpy as np
+import pytest
+from scipy.linalg import solve_discrete_are
+
+from symctl.observe import KalmanDisturbanceObserver, NonlinearESO
+
+
+@pytest.mark.parametrize("b0, Ts, q, r", [(2.0, 0.01, (1e-8, 1e-6, 1.0), 1e-6), (0.5, 0.02, (0.0, 1e-4, 10.0), 1e-4)])
+def test_kalman_gain_is_the_dare_steady_state_gain_of_the_zoh_model(b0, Ts, q, r):
+    """x = (q, dq, f): F = expm(A Ts) with A = [[0,1,0],[0,0,1],[0,0,0]], G = (b0 Ts^2/2, b0 Ts, 0);
+    Q = diag(q) Ts, R = r; the prior covariance P solves the DARE and K = P H' / (H P H' + R)."""
+    obs = KalmanDisturbanceObserver([b0], Ts, q_process=q, r_meas=r)
+    F = np.array([[1, Ts, Ts**2 / 2], [0, 1, Ts], [0, 0, 1.0]])
+    G = np.array([b0 * Ts**2 / 2, b0 * Ts, 0.0])
+    H = np.array([[1.0, 0, 0]])
+    P = solve_discrete_are(F.T, H.T, np.diag(q) * Ts, np.array([[r]]))
+    K = (P @ H.T / (H @ P @ H.T + r)).ravel()
+    assert (float(np.abs(obs.F[0] - F).max()) < 1e-14, float(np.abs(obs.G[0] - G).max()) < 1e-15,
+            float(np.abs(obs.K[0] - K).max() / np.abs(K).max()) < 1e-8) == (True, True, True)
+
+
+def test_kalman_reset_puts_the_measurement_in_the_position_and_zeros_elsewhere():
+    obs = KalmanDisturbanceObserver([1.0, 2.0], 0.01)
+    obs.reset(3, np.array([0.5, -0.25]))
+    assert (obs.x_hat.shape, obs.x_hat[:, :, 0].tolist(), float(np.abs(obs.x_hat[:, :, 1:]).max())) == \
+        ((3, 2, 3), [[0.5, -0.25]] * 3, 0.0)
+
+
+def test_kalman_update_is_the_fixed_gain_filter_written_out():
+    obs = KalmanDisturbanceObserver([2.0], 0.01)
+    obs.reset(1, [0.1])
+    x0 = obs.x_hat[0, 0].copy()
+    y, u = 0.13, 0.7
+    xp = x0 + obs.K[0] * (y - x0[0])
+    want = obs.F[0] @ xp + obs.G[0] * u
+    got = obs.update(np.array([[y]]), np.array([[u]]))[0, 0]
+    assert (float(np.abs(got - want).max()) < 1e-15, float(obs.disturbance[0, 0]) == float(want[2])) == (True, True)
+
+
+def test_nonlinear_eso_with_per_run_bandwidths_equals_one_observer_per_run():
+    rng = np.random.default_rng(3)
+    W = np.array([[20.0, 30.0], [45.0, 15.0], [60.0, 25.0]])
+    b0, Ts = [2.0, 0.5], 0.005
+    batch = NonlinearESO(W, b0, Ts, alpha=(1.0, 0.6, 0.3), d=0.02)
+    singles = [NonlinearESO(W[r], b0, Ts, alpha=(1.0, 0.6, 0.3), d=0.02) for r in range(3)]
+    y0 = np.array([0.1, -0.2])
+    batch.reset(3, y0)
+    for s in singles:
+        s.reset(1, y0)
+    for _ in range(40):
+        y = y0 + rng.normal(scale=0.05, size=(3, 2))
+        u = rng.normal(size=(3, 2))
+        xb = batch.update(y, u).copy()
+        xs = np.concatenate([s.update(y[r:r + 1], u[r:r + 1]) for r, s in enumerate(singles)])
+    assert float(np.abs(xb - xs).max()) < 1e-12
