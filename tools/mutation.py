@@ -70,8 +70,8 @@ def mutant_diff(name: str) -> tuple[list[str], list[str]]:
     orig = func.rsplit("__mutmut_", 1)[0] + "__mutmut_orig"
     if func not in defs or orig not in defs:
         return [], []
-    a = ast.get_source_segment(src, defs[orig]).splitlines()[1:]
-    b = ast.get_source_segment(src, defs[func]).splitlines()[1:]
+    a = ast.get_source_segment(src, defs[orig]).splitlines()
+    b = ast.get_source_segment(src, defs[func]).replace(func, orig, 1).splitlines()  # the def line too (defaults)
     d = list(difflib.ndiff(a, b))
     return [x[2:].strip() for x in d if x.startswith("- ")], [x[2:].strip() for x in d if x.startswith("+ ")]
 
@@ -84,8 +84,18 @@ def _same_numbers(line: str) -> str:
     return _NUMBER.sub(lambda m: repr(float(m.group(1))), line)
 
 
+_ASARRAY = re.compile(r"np\.asarray\(([^()]*(?:\([^()]*\))?[^()]*?),\s*(?:float|None|)\s*\)")
+_SUBSCRIPT_ASSIGN = re.compile(r"^[\w.]+\[[^=]*\]\s*=[^=]")
+
+
+def _cast_on_assign(line: str) -> str:
+    return _ASARRAY.sub(r"np.asarray(\1)", line) if _SUBSCRIPT_ASSIGN.match(line) else line
+
+
 #: equivalence rules applied to survivors (each: why the mutant cannot change any result)
 RULES = {
+    "cast-on-assign": ("np.asarray(x, float) -> dtype None in a value assigned into a slice of a float "
+                       "array: the assignment casts to float either way", _cast_on_assign),
     "casadi-name": ("the name of a CasADi symbol or function labels the graph (and a cache file name); "
                     "no value depends on it", lambda x: _CASADI_NAME.sub(r'\1("NAME"', x)),
     "same-number": ("the literal is rewritten to the same float (1e20 -> 1e+20)", _same_numbers),
