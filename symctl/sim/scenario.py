@@ -118,13 +118,16 @@ class ParameterUncertainty(Component):
             check_float("ParameterUncertainty.spread", self.spread, 0.0, 1.0, hi_open=True)
             s = self.ctx.rng.uniform(1 - self.spread, 1 + self.spread, size=(p.shape[0], n))
         if np.any(s <= 0):
-            raise InputError("ParameterUncertainty.scales", "non-positive", "positive scale factors")
+            raise InputError("ParameterUncertainty.scales", np.asarray(self.scales).tolist(), "positive scale factors")
         p[:, 1:] *= s
         self.drawn = s
         return p
 
-    def describe(self):
-        return {"type": "ParameterUncertainty", "spread": self.spread}
+    def describe(self):  # explicit scales are part of the configuration (fingerprints, metadata)
+        out = {"type": "ParameterUncertainty", "spread": self.spread}
+        if self.scales is not None:
+            out["scales"] = np.asarray(self.scales).tolist()
+        return out
 
 
 @dataclass

@@ -1,0 +1,64 @@
+"""Scenario components by value (issue 10): explicit parameter scales applied as given, payloads
+of zero and one-instant intervals accepted, descriptions that name every setting, and results
+whose metadata carries numpy values through save / load."""
+
+import numpy as np
+import pytest
+from conftest import robot
+
+from symctl.control import PID
+from symctl.sim import (InputDisturbance, MeasurementNoise, OutputDisturbance, ParameterUncertainty, PayloadChange,
+                        Scenario, SimResult, simulate)
+from symctl.traj import multi_step
+
+
+@pytest.fixture(scope="module")
+def arm():
+    return robot("planar2dof")
+
+
+def _params(arm, *components, runs=3):
+    sc = Scenario(*components)
+    return sc.prepare(runs, arm.nq, 0.01, arm.effort_limits, arm.nominal_parameters, 0)
+
+
+@pytest.mark.parametrize("scales", [1.5, [0.5, 2.0], [[0.5, 2.0], [1.0, 1.0], [3.0, 0.25]]])
+def test_explicit_parameter_scales_multiply_the_link_parameters_as_given(arm, scales):
+    p0 = np.asarray(arm.nominal_parameters, float)
+    P = _params(arm, ParameterUncertainty(scales=scales))
+    want = np.tile(p0, (3, 1))
+    want[:, 1:] *= np.broadcast_to(np.asarray(scales, float), (3, 2))
+    assert np.array_equal(P, want)
+
+
+def test_zero_payload_and_an_instant_interval_are_accepted(arm):
+    P = _params(arm, PayloadChange(0.0), InputDisturbance(1.0, "step", (0.5, 0.5)), OutputDisturbance(0.1, (0.2, 0.2)))
+    assert (P[:, 0].tolist(), P.shape) == ([0.0, 0.0, 0.0], (3, 3))
+
+
+def test_payload_mass_per_run_is_used_per_run(arm):
+    P = _params(arm, PayloadChange([0.1, 0.2, 0.3]))
+    assert P[:, 0].tolist() == [0.1, 0.2, 0.3]
+
+
+def test_descriptions_name_every_setting():
+    sc = Scenario(PayloadChange([0.1, 0.2]), ParameterUncertainty(spread=0.2), ParameterUncertainty(scales=[1.0, 2.0]),
+                  InputDisturbance(2.0, "sine", frequency=3.0, phase=0.5, joints=[1]),
+                  MeasurementNoise(0.001, 1e-6, clip=0.01), name="all")
+    d = sc.describe()
+    assert d == {"name": "all", "components": [
+        {"type": "PayloadChange", "mass": [0.1, 0.2]},
+        {"type": "ParameterUncertainty", "spread": 0.2},
+        {"type": "ParameterUncertainty", "spread": 0.1, "scales": [1.0, 2.0]},
+        {"type": "InputDisturbance", "amplitude": 2.0, "kind": "sine", "interval": None, "frequency": 3.0, "phase": 0.5,
+         "relative": False, "joints": [1]},
+        {"type": "MeasurementNoise", "mean": 0.001, "variance": 1e-6, "clip": 0.01, "joints": None}]}
+
+
+def test_result_metadata_with_numpy_values_survives_save_and_load(arm, tmp_path):
+    ref = multi_step([[0.1, 0.2]], [0.05], 0.01)
+    res = simulate(arm, PID(2, 10.0, 0.0, 1.0, 0.01), ref, scenario=Scenario(ParameterUncertainty(scales=np.array([1.0, 2.0]))))
+    res.meta["extra"] = {"a": np.float64(1.5), "b": np.arange(3), "c": np.int64(7)}
+    back = SimResult.load(res.save(tmp_path / "r.npz"))
+    assert (back.meta["extra"], back.meta["scenario"]["components"][0]["scales"], np.array_equal(back.q, res.q)) == \
+        ({"a": 1.5, "b": [0, 1, 2], "c": 7}, [1.0, 2.0], True)
