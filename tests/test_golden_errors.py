@@ -171,6 +171,11 @@ def _cases():
         "InputDisturbance interval": lambda: InputDisturbance(1.0, "step", (2.0, 1.0)),
         "OutputDisturbance interval": lambda: OutputDisturbance(0.5, (2.0, 1.0)),
         "MeasurementNoise variance": lambda: MeasurementNoise(0.0, -1.0),
+        "MeasurementNoise clip inf": lambda: MeasurementNoise(0.0, 1.0, clip=np.inf),
+        "MeasurementNoise clip < 0": lambda: MeasurementNoise(0.0, 1.0, clip=-0.1),
+        "InputDisturbance frequency inf": lambda: InputDisturbance(1.0, "sine", frequency=np.inf),
+        "InputDisturbance phase NaN": lambda: InputDisturbance(1.0, "sine", phase=np.nan),
+        "InputDisturbance changed after construction": lambda: _changed(InputDisturbance(1.0), arm, ref),
         "Scenario component": lambda: Scenario(PayloadChange(0.1), "noise"),
         # control
         "PID n 0": lambda: PID(0, 1, 0, 0, 0.01),
@@ -212,6 +217,15 @@ def _cases():
         "train_mlp method": lambda: train_mlp(np.zeros((10, 2)), np.zeros((10, 1)), np.zeros((4, 2)), np.zeros((4, 1)),
                                               hidden=2, method="sgd"),
     }
+
+
+def _changed(component, arm, ref):
+    """A field set to a bad value after construction is caught when the run starts."""
+    from symctl.control import PID
+    from symctl.sim import Scenario, simulate
+
+    component.kind = "ramp"
+    simulate(arm, PID(2, 1, 0, 0, 0.01), ref, scenario=Scenario(component))
 
 
 def _text(fn):

@@ -62,3 +62,48 @@ def test_result_metadata_with_numpy_values_survives_save_and_load(arm, tmp_path)
     back = SimResult.load(res.save(tmp_path / "r.npz"))
     assert (back.meta["extra"], back.meta["scenario"]["components"][0]["scales"], np.array_equal(back.q, res.q)) == \
         ({"a": 1.5, "b": [0, 1, 2], "c": 7}, [1.0, 2.0], True)
+
+
+def test_parameter_uncertainties_compound_and_record_what_they_drew(arm):
+    a, b = ParameterUncertainty(scales=2.0), ParameterUncertainty(spread=0.3)
+    P = _params(arm, a, b)
+    p0 = np.asarray(arm.nominal_parameters, float)
+    assert (np.allclose(P[:, 1:], p0[1:] * 2.0 * b.drawn), a.drawn.tolist() == [[2.0, 2.0]] * 3,
+            bool(np.all((b.drawn >= 0.7) & (b.drawn <= 1.3)))) == (True, True, True)
+
+
+def _one_step_inputs(arm, component, t):
+    sc = Scenario(component)
+    sc.prepare(2, arm.nq, 0.01, arm.effort_limits, arm.nominal_parameters, 0)
+    return sc.input(int(round(t / 0.01)), t, np.zeros((2, arm.nq)))
+
+
+def test_input_disturbance_values_masked_joints_relative_and_sine_phase(arm):
+    lim = np.asarray(arm.effort_limits, float)
+    step = _one_step_inputs(arm, InputDisturbance(1.5, "step", (0.1, 0.2), joints=[1]), 0.15)
+    before = _one_step_inputs(arm, InputDisturbance(1.5, "step", (0.1, 0.2)), 0.05)
+    end = _one_step_inputs(arm, InputDisturbance(1.5, "step", (0.1, 0.2)), 0.2)
+    rel = _one_step_inputs(arm, InputDisturbance(-0.2, "constant", relative=True), 0.0)
+    sine = _one_step_inputs(arm, InputDisturbance(2.0, "sine", frequency=3.0, phase=0.4), 0.25)
+    assert (step.tolist(), float(np.abs(before).max()), float(np.abs(end).max()), np.allclose(rel, -0.2 * lim),
+            np.allclose(sine, 2.0 * np.sin(3.0 * 0.25 + 0.4))) == ([[0.0, 1.5], [0.0, 1.5]], 0.0, 0.0, True, True)
+
+
+def test_output_disturbance_is_absolute_unless_relative_and_off_at_the_interval_end(arm):
+    def out(c, t, y):
+        sc = Scenario(c)
+        sc.prepare(1, arm.nq, 0.01, arm.effort_limits, arm.nominal_parameters, 0)
+        return sc.measure(int(round(t / 0.01)), t, y)
+
+    y = np.array([[0.4, -0.2]])
+    assert (np.allclose(out(OutputDisturbance(0.1, (0.0, 0.5)), 0.1, y), [[0.5, -0.1]], atol=1e-15),
+            np.allclose(out(OutputDisturbance(0.5, (0.0, 0.5), True), 0.1, y), [[0.6, -0.3]], atol=1e-15),
+            out(OutputDisturbance(0.1, (0.0, 0.5)), 0.5, y).tolist()) == (True, True, [[0.4, -0.2]])
+
+
+def test_noise_free_measurement_and_a_clip_of_half_a_radian_are_accepted(arm):
+    y = np.array([[0.4, -0.2]])
+    sc = Scenario(MeasurementNoise(0.0, 0.0), MeasurementNoise(0.0, 1.0, clip=0.5))
+    sc.prepare(1, arm.nq, 0.01, arm.effort_limits, arm.nominal_parameters, 0)
+    m = sc.measure(0, 0.0, y)
+    assert bool(np.all(np.abs(m - y) <= 0.5)) and bool(np.any(m != y))

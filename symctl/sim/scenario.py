@@ -149,16 +149,19 @@ class InputDisturbance(Component):
     joints: list | None = None
 
     def __post_init__(self):  # what does not depend on the robot is checked where it is written
+        self._settings()
+
+    def _settings(self):
+        """The robot-independent checks (at construction, and again at prepare: fields may have
+        been changed since); returns the active interval."""
         check_choice("InputDisturbance.kind", self.kind, ("constant", "step", "sine"))
-        if self.kind != "constant":
-            _interval("InputDisturbance", self.interval)
+        check_float("InputDisturbance.frequency", self.frequency, -np.inf, np.inf, True, True)
+        check_float("InputDisturbance.phase", self.phase, -np.inf, np.inf, True, True)
+        return _interval("InputDisturbance", self.interval) if self.kind != "constant" else (-np.inf, np.inf)
 
     def prepare(self, ctx):
         super().prepare(ctx)
-        check_choice("InputDisturbance.kind", self.kind, ("constant", "step", "sine"))
-        self._t = _interval("InputDisturbance", self.interval) if self.kind != "constant" else (-np.inf, np.inf)
-        check_float("InputDisturbance.frequency", self.frequency, -np.inf, np.inf, True, True)
-        check_float("InputDisturbance.phase", self.phase, -np.inf, np.inf, True, True)
+        self._t = self._settings()
         a = _per_joint("InputDisturbance.amplitude", self.amplitude, ctx.n)
         mask = _joint_mask("InputDisturbance", self.joints, ctx.n)
         if self.relative:
@@ -194,7 +197,7 @@ class OutputDisturbance(Component):
 
     def prepare(self, ctx):
         super().prepare(ctx)
-        self._t = _interval("OutputDisturbance", self.interval)
+        self._t = _interval("OutputDisturbance", self.interval)  # again: fields may have changed
         self._a = (_per_joint("OutputDisturbance.amplitude", self.amplitude, ctx.n)
                    * _joint_mask("OutputDisturbance", self.joints, ctx.n))
 
@@ -215,6 +218,10 @@ class MeasurementNoise(Component):
     joints: list | None = None
 
     def __post_init__(self):
+        self._settings()
+
+    def _settings(self):
+        """The robot-independent checks (at construction and at prepare)."""
         v = real_array("MeasurementNoise.variance", self.variance, "variances")
         if np.any(v < 0):
             raise InputError("MeasurementNoise.variance", self.variance, "non-negative variances (rad^2)")
@@ -223,10 +230,9 @@ class MeasurementNoise(Component):
 
     def prepare(self, ctx):
         super().prepare(ctx)
+        self._settings()
         var = _per_joint("MeasurementNoise.variance", self.variance, ctx.n, nonneg=True)
         mask = _joint_mask("MeasurementNoise", self.joints, ctx.n)
-        if self.clip is not None:
-            check_float("MeasurementNoise.clip", self.clip, 0.0, np.inf, hi_open=True)
         self._std = np.sqrt(var) * mask
         self._mean = _per_joint("MeasurementNoise.mean", self.mean, ctx.n) * mask
 
