@@ -177,6 +177,10 @@ def _cases():
         "InputDisturbance phase NaN": lambda: InputDisturbance(1.0, "sine", phase=np.nan),
         "InputDisturbance changed after construction": lambda: _changed(InputDisturbance(1.0), arm, ref),
         "Scenario component": lambda: Scenario(PayloadChange(0.1), "noise"),
+        **{f"SimResult.load {what}": (lambda what=what: _damaged_result(arm, ref, what)) for what in (
+            "t decreasing", "dq shape", "y shape", "u shape", "u_cmd shape", "q_ref shape", "dq_ref shape",
+            "ddq_ref shape", "compute_time shape", "x_ref 3-D", "t NaN", "q_ref NaN", "Ts negative", "Ts string")},
+        "SimResult.load NaN compute_time (allowed)": lambda: _damaged_result(arm, ref, "compute_time NaN"),
         # control
         "PID n 0": lambda: PID(0, 1, 0, 0, 0.01),
         "PID gains shape": lambda: PID(2, [1, 2, 3], 0, 0, 0.01).reset(1),
@@ -228,13 +232,47 @@ def _changed(component, arm, ref):
     simulate(arm, PID(2, 1, 0, 0, 0.01), ref, scenario=Scenario(component))
 
 
+_TMP = None
+
+
+def _damaged_result(arm, ref, what):
+    """Save a valid result, damage one array or meta field, load it back (NO ERROR where the
+    damage is allowed, e.g. NaN compute times after every run diverged)."""
+    import tempfile
+
+    from symctl.control import PID
+    from symctl.sim import SimResult, simulate
+
+    global _TMP
+    _TMP = _TMP or tempfile.mkdtemp(prefix="symctl-golden-")
+    res = simulate(arm, PID(2, 1, 0, 0, 0.01), ref)
+    path = res.save(Path(_TMP) / "r.npz")
+    z = dict(np.load(path))
+    meta = json.loads(str(z["meta"]))
+    key, _, kind = what.partition(" ")
+    if kind == "shape":
+        z[key] = z[key][..., :-1] if z[key].ndim > 1 else z[key][:-1]
+    elif kind == "decreasing":
+        z[key] = z[key][::-1].copy()
+    elif kind == "NaN":
+        z[key] = z[key].copy()
+        z[key].flat[1] = np.nan
+    elif kind == "3-D":
+        z[key] = np.zeros((2, 2, 2))
+    elif key == "Ts":
+        meta["Ts"] = -0.01 if kind == "negative" else "ten ms"
+    z["meta"] = np.array(json.dumps(meta))
+    np.savez(path, **z)
+    SimResult.load(path)
+
+
 def _text(fn):
     from symctl.errors import SymctlError
 
     try:
         fn()
-    except SymctlError as exc:
-        return f"{type(exc).__name__}: {exc}"
+    except SymctlError as exc:  # temporary paths replaced: the text is the same on every run
+        return f"{type(exc).__name__}: {exc}".replace(str(_TMP), "<tmp>") if _TMP else f"{type(exc).__name__}: {exc}"
     except Exception as exc:  # noqa: BLE001 - recorded, so the test shows what leaked
         return f"NOT A SYMCTL ERROR {type(exc).__name__}: {exc}"
     return "NO ERROR"
@@ -248,7 +286,8 @@ def test_error_text_equals_its_golden_text(name):
 def test_every_case_is_a_symctl_error_with_a_golden_text():
     golden = json.loads(GOLDEN.read_text())
     assert (sorted(golden) == sorted(_cases()),
-            [k for k, v in golden.items() if v.startswith(("NO ERROR", "NOT A SYMCTL ERROR"))]) == (True, [])
+            [k for k, v in golden.items() if v.startswith("NOT A SYMCTL ERROR")
+             or (v == "NO ERROR") != k.endswith("(allowed)")]) == (True, [])
 
 
 if __name__ == "__main__" and "--regenerate" in sys.argv:
