@@ -157,8 +157,10 @@ def main(argv=None) -> int:
     ap.add_argument("--report-only", action="store_true", help="summarise the last run only")
     ap.add_argument("--max-children", type=int, default=2, help="parallel mutant runs (cores)")
     ap.add_argument("--survivors", action="store_true",
-                    help="re-run only the last run's surviving and not yet run mutants of each package (after new "
-                         "tests; a named mutant is always re-run, a package pattern re-runs every mutant)")
+                    help="re-run only the last run's surviving mutants of each package (after new tests; a named "
+                         "mutant is always re-run, a package pattern re-runs every mutant)")
+    ap.add_argument("--not-run", action="store_true",
+                    help="run only the mutants of each package that no run has reached yet (resume a stopped run)")
     args = ap.parse_args(argv)
     unknown = [p for p in args.packages if p not in PACKAGES]
     if unknown:
@@ -167,11 +169,12 @@ def main(argv=None) -> int:
         # one compile cache for every mutant's pytest session (tests/conftest.py would otherwise
         # give each session an empty one, and recompiling the native code would dominate the run)
         env = dict(os.environ, SYMCTL_TEST_CACHE=str(ROOT / "mutants" / ".symctl-cache"))
-        last = results() if args.survivors else {}
+        wanted = ({"survived"} if args.survivors else set()) | ({"not checked"} if args.not_run else set())
+        last = results() if wanted else {}
         for pkg in args.packages:
             t0 = time.time()
-            names = ([n for n, st in last.items() if st in ("survived", "not checked") and package_of(n) == pkg]
-                     if args.survivors else [PACKAGES[pkg]])
+            names = ([n for n, st in last.items() if st in wanted and package_of(n) == pkg] if wanted
+                     else [PACKAGES[pkg]])
             if names:
                 subprocess.run([str(BIN / "mutmut"), "run", "--max-children", str(args.max_children), *names],
                                cwd=ROOT, stdout=subprocess.DEVNULL, env=env)
