@@ -1,0 +1,99 @@
+"""simulate() semantics by value (issue 10): what each diverged run records and from which
+sample, the all-diverged early stop, the measured-velocity backward difference, torque
+saturation at the limits, and the controller seeing the measured (noisy) output."""
+
+import numpy as np
+import pytest
+from conftest import robot
+
+from symctl.control.base import Controller
+from symctl.sim import MeasurementNoise, Scenario, simulate
+from symctl.traj import multi_step
+
+
+class Script(Controller):
+    """Returns a scripted torque per (sample, run); records what it was given."""
+
+    name = "script"
+
+    def __init__(self, n, torques):
+        super().__init__(n)
+        self.torques = torques  # callable (k, runs) -> (runs, n)
+        self.seen = []
+
+    def step(self, k, y, dy, reference):
+        self.seen.append((k, y.copy(), dy.copy()))
+        return self.torques(k, y.shape[0])
+
+
+@pytest.fixture(scope="module")
+def arm():
+    return robot("planar2dof")
+
+
+@pytest.fixture(scope="module")
+def ref():
+    return multi_step([[0.0, 0.0]], [0.1], 0.01)  # 11 samples, 10 steps
+
+
+def test_a_nan_torque_freezes_that_run_from_the_next_sample_and_the_others_go_on(arm, ref):
+    def tq(k, B):
+        u = np.zeros((B, 2))
+        if k >= 3:
+            u[1] = np.nan  # run 1 fails at step 3
+        return u
+
+    res = simulate(arm, Script(2, tq), ref, runs=3, diverged="nan", backend="vm")
+    assert (res.meta["diverged"], bool(np.isnan(res.q[1, 4:]).all()), bool(np.isfinite(res.q[1, :4]).all()),
+            bool(np.isnan(res.u[1, 3:]).all()), bool(np.isfinite(res.u[1, :3]).all()),
+            bool(np.isfinite(res.q[[0, 2]]).all()), bool(np.isfinite(res.compute_time).all())) == \
+        ([-1, 4, -1], True, True, True, True, True, True)
+
+
+def test_a_speed_beyond_max_speed_is_a_divergence_at_that_sample(arm, ref):
+    big = np.array([[0.0, 0.0], [1e3, 1e3]])
+    res = simulate(arm, Script(2, lambda k, B: big), ref, runs=2, diverged="nan", max_speed=10.0, backend="vm")
+    d = res.meta["diverged"][1]
+    speeds = np.abs(res.dq[1, :d])
+    assert (res.meta["diverged"][0], 1 <= d <= 10, bool(np.all(speeds <= 10.0)), bool(np.isnan(res.dq[1, d:]).all())) == \
+        (-1, True, True, True)
+
+
+def test_when_every_run_has_diverged_the_simulation_stops_and_the_rest_is_nan(arm, ref):
+    ctrl = Script(2, lambda k, B: np.full((B, 2), np.nan) if k >= 2 else np.zeros((B, 2)))
+    res = simulate(arm, ctrl, ref, runs=2, diverged="nan", backend="vm")
+    assert (res.meta["diverged"], [k for k, _, _ in ctrl.seen], bool(np.isnan(res.compute_time[3:]).all()),
+            bool(np.isfinite(res.compute_time[:3]).all()), bool(np.isnan(res.u_cmd[:, 3:]).all()),
+            res.q.shape) == ([3, 3], [0, 1, 2], True, True, True, (2, 11, 2))
+
+
+def test_raise_mode_names_the_sample_of_a_nan_torque(arm, ref):
+    from symctl import errors
+
+    with pytest.raises(errors.InputError, match="script.step output at sample 3|Script.step output at sample 3"):
+        simulate(arm, Script(2, lambda k, B: np.full((B, 2), np.nan) if k == 3 else np.zeros((B, 2))), ref,
+                 backend="vm")
+
+
+def test_difference_velocity_is_the_backward_difference_of_the_measurement(arm, ref):
+    ctrl = Script(2, lambda k, B: np.tile([5.0, -3.0], (B, 1)))
+    res = simulate(arm, ctrl, ref, velocity="difference", backend="vm")
+    dy = np.array([s[2][0] for s in ctrl.seen])
+    want = np.vstack([np.zeros(2), np.diff(res.y[0, :10], axis=0) / 0.01])
+    assert float(np.abs(dy - want).max()) < 1e-12
+
+
+def test_true_velocity_is_the_plant_velocity(arm, ref):
+    ctrl = Script(2, lambda k, B: np.tile([5.0, -3.0], (B, 1)))
+    res = simulate(arm, ctrl, ref, backend="vm")
+    dy = np.array([s[2][0] for s in ctrl.seen])
+    assert float(np.abs(dy - res.dq[0, :10]).max()) == 0.0
+
+
+def test_controller_sees_the_noisy_measurement_and_the_torque_is_saturated(arm, ref):
+    lim = np.asarray(arm.effort_limits, float)
+    ctrl = Script(2, lambda k, B: np.tile(3 * lim, (B, 1)))
+    res = simulate(arm, ctrl, ref, scenario=Scenario(MeasurementNoise(0.0, 1e-4)), seed=4, backend="vm")
+    y_seen = np.array([s[1][0] for s in ctrl.seen])
+    assert (float(np.abs(y_seen - res.y[0, :10]).max()), bool(np.any(res.y[0] != res.q[0])),
+            np.allclose(res.u[0], lim), np.allclose(res.u_cmd[0], 3 * lim)) == (0.0, True, True, True)
