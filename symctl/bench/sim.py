@@ -64,7 +64,37 @@ def run_sim_bench(batches=(1, 100, 1000), steps=1000, loop_runs=5, markdown=Fals
         lines.append([str(r["batch"]), f"{r['seconds']:.3f}", f"{r['run_steps_per_s']:.4g}",
                       f"{r['run_steps_per_s'] / loop_rate:.1f}", f"{1e6 / r['run_steps_per_s']:.1f}"])
     _print(head, lines, markdown)
+    _simulate_overhead(markdown)
     return rows, loop_rate
+
+
+def _simulate_overhead(markdown, calls=20):
+    """Fixed cost of one ``simulate`` call on a 3-sample reference: the plant of the robot object
+    reused (the default since Plant.cached) against a new Plant per call (the baseline, what every
+    call paid before: graph construction and loading the compiled step), in the same run."""
+    from symctl.control import CTC
+    from symctl.robots import load_robot
+    from symctl.sim import Plant, simulate
+    from symctl.traj import multi_step
+
+    lines = []
+    for name, Ts in (("planar2dof", 0.01), ("puma560", 0.002)):
+        robot = load_robot(name)
+        ref = multi_step([[0.1] * robot.nq], [2 * Ts], Ts)
+        ctrl = CTC(robot, 100.0, 20.0)
+        simulate(robot, ctrl, ref)  # warm: compiled libraries on disk
+        t0 = time.perf_counter()
+        for _ in range(calls):
+            simulate(robot, ctrl, ref, plant=Plant(robot, Ts))
+        fresh = (time.perf_counter() - t0) / calls
+        t0 = time.perf_counter()
+        for _ in range(calls):
+            simulate(robot, ctrl, ref)
+        cached = (time.perf_counter() - t0) / calls
+        lines.append([name, f"{fresh * 1e3:.1f}", f"{cached * 1e3:.2f}", f"{fresh / cached:.0f}"])
+    print(f"# simulate() fixed cost per call (3-sample reference, {calls} calls): new Plant per call (baseline) "
+          "vs the robot's cached plant")
+    _print(["robot", "new plant (ms)", "cached plant (ms)", "ratio"], lines, markdown)
 
 
 def run_optim_bench(repeats=200, markdown=False, seed=0):

@@ -136,6 +136,18 @@ class Plant:
                                              ["q", "dq", "u", "p"], ["q_next", "dq_next", "u_applied"])
         self._batch = {}
 
+    @classmethod
+    def cached(cls, robot, Ts: float, substeps: int | str = "auto", integrator: str = "rk4",
+               backend: str = "auto") -> "Plant":
+        """The plant of ``robot`` with these options, built once per robot object (its graph and
+        compiled batch steps are reused by every later simulation: tuning loops call
+        :func:`simulate` thousands of times)."""
+        key = (float(Ts), substeps if isinstance(substeps, str) else int(substeps), integrator, backend)
+        plants = robot.__dict__.setdefault("_plants", {})
+        if key not in plants:
+            plants[key] = cls(robot, Ts, substeps=substeps, integrator=integrator, backend=backend)
+        return plants[key]
+
     def batch(self, runs: int) -> BatchFunction:
         """The step over ``runs`` runs in one call (compiled once per batch size)."""
         if runs not in self._batch:
