@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import math
+import numbers
 from pathlib import Path
 
 from symctl.errors import NonFiniteError
@@ -37,7 +38,7 @@ def diverged_cell(diverged, Ts: float | None = None) -> str:
 def metric_cell(value, diverged=None, Ts: float | None = None):
     """``value`` if it is a finite number (or None / a string), otherwise the divergence that
     explains it (:func:`diverged_cell`); a non-finite value without a diverged run is an error."""
-    if value is None or isinstance(value, str) or math.isfinite(value):
+    if value is None or isinstance(value, str) or math.isfinite(value):  # (numbers: numpy scalars too)
         return value
     if diverged is not None and any(int(k) >= 0 for k in diverged):
         return diverged_cell(diverged, Ts)
@@ -53,7 +54,7 @@ def write_table(rows: list[dict], columns: list[str], md_path, csv_path=None, ti
     for i, r in enumerate(rows):
         for c in columns:
             v = r.get(c)
-            if isinstance(v, (int, float)) and not isinstance(v, bool) and not math.isfinite(v):
+            if isinstance(v, numbers.Real) and not isinstance(v, bool) and not math.isfinite(v):
                 raise NonFiniteError(f"{Path(md_path).name} row {i} column {c!r}", v,
                                      "a finite number, or a string saying why there is none (metric_cell)")
     md = [f"## {title}", ""] if title else []
