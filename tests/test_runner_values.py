@@ -1,0 +1,154 @@
+"""The study job runner by value (issue 10): the fingerprint's exact definition, the file's
+exact lines, torn-tail repair, reuse accounting and messages, stale records, the worker pool's
+parent watchdog (run in-process with a fake parent id), ResultLog."""
+
+import hashlib
+import json
+import os
+from concurrent.futures import ThreadPoolExecutor
+
+import pytest
+
+from symctl.study import runner
+from symctl.study.runner import ResultLog, job_hash, load_results, reuse_summary, run_jobs
+
+
+def square(x):
+    return {"y": x * x}
+
+
+def test_job_hash_is_the_sha256_of_the_sorted_json_of_name_kwargs_and_context():
+    text = json.dumps({"fn": f"{__name__}.square", "kwargs": {"x": 3, "a": [1, 2]}, "context": {"p": 1}},
+                      sort_keys=True, default=repr)
+    plain = json.dumps({"fn": f"{__name__}.square", "kwargs": {"x": 3}}, sort_keys=True, default=repr)
+    assert (job_hash(square, {"a": [1, 2], "x": 3}, {"p": 1}), job_hash(square, {"x": 3})) == \
+        (hashlib.sha256(text.encode()).hexdigest()[:16], hashlib.sha256(plain.encode()).hexdigest()[:16])
+
+
+def test_job_hash_of_a_callable_object_uses_its_repr_and_unjsonable_arguments_their_repr():
+    class Obj:
+        def __repr__(self):
+            return "Obj()"
+
+        def __call__(self):
+            return {}
+
+    fn = Obj()  # an instance has its class's __module__ but no __qualname__: repr(fn) names it
+    text = json.dumps({"fn": f"{__name__}.Obj()", "kwargs": {"o": "Obj()"}}, sort_keys=True)
+    assert job_hash(fn, {"o": Obj()}) == hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def test_run_jobs_writes_exact_lines_and_reports_reuse(tmp_path, capsys):
+    path = tmp_path / "r.jsonl"
+    jobs = [("a", square, {"x": 2}), ("b", square, {"x": 3})]
+    with ThreadPoolExecutor(1) as ex:
+        first = run_jobs(jobs, path, executor=ex, progress=False)
+    lines = [json.loads(x) for x in path.read_text().splitlines()]
+    with ThreadPoolExecutor(1) as ex:
+        again = run_jobs(jobs, path, executor=ex, progress=True)
+    out = capsys.readouterr().out
+    assert (sorted(first), [r["reused"] for r in first.values()], lines[0]["y"] + lines[1]["y"],
+            {tuple(sorted(r)) for r in lines}, [again[k]["reused"] for k in "ab"],
+            f"{path}: 2 of 2 jobs reused" in out) == \
+        (["a", "b"], [False, False], 13, {("job_hash", "key", "y")}, [True, True], True)
+
+
+def test_a_stale_record_is_recomputed_and_said_so(tmp_path, capsys):
+    path = tmp_path / "r.jsonl"
+    with ThreadPoolExecutor(1) as ex:
+        run_jobs([("a", square, {"x": 2})], path, executor=ex, progress=False)
+        out = run_jobs([("a", square, {"x": 5})], path, executor=ex, progress=True)
+    msg = capsys.readouterr().out
+    assert (out["a"]["y"], out["a"]["reused"], len(path.read_text().splitlines()),
+            "1 earlier records have another configuration and are recomputed: a" in msg,
+            load_results(path)["a"]["y"]) == (25, False, 2, True, 25)
+
+
+def test_recompute_ignores_earlier_records_and_keeps_the_file(tmp_path):
+    path = tmp_path / "r.jsonl"
+    with ThreadPoolExecutor(1) as ex:
+        run_jobs([("a", square, {"x": 2})], path, executor=ex, progress=False)
+        out = run_jobs([("a", square, {"x": 2})], path, executor=ex, progress=False, recompute=True)
+    assert (out["a"]["reused"], len(path.read_text().splitlines())) == (False, 2)
+
+
+def test_a_returned_reused_flag_is_not_written(tmp_path):
+    def flagged(x):
+        return {"y": x, "reused": True}
+
+    path = tmp_path / "r.jsonl"
+    with ThreadPoolExecutor(1) as ex:
+        out = run_jobs([("a", flagged, {"x": 1})], path, executor=ex, progress=False)
+    assert ("reused" in json.loads(path.read_text()), out["a"]["reused"]) == (False, False)
+
+
+@pytest.mark.parametrize("content, kept", [(b'{"key": "a"}\n{"key": "b"', b'{"key": "a"}\n'),
+                                           (b'{"key": "a"}\n{"key": "b"}\n{"ke', b'{"key": "a"}\n{"key": "b"}\n'),
+                                           (b'{"key": "a"}\n', b'{"key": "a"}\n'), (b"", b""), (b'{"ke', b"")])
+def test_torn_tail_repair_cuts_only_the_last_unfinished_line(tmp_path, content, kept):
+    p = tmp_path / "r.jsonl"
+    p.write_bytes(content)
+    runner._repair_torn_tail(p)
+    runner._repair_torn_tail(tmp_path / "absent.jsonl")  # nothing to repair
+    assert (p.read_bytes(), (tmp_path / "absent.jsonl").exists()) == (kept, False)
+
+
+def test_reuse_summary_wording():
+    done = {"a": {"reused": True}, "b": {"reused": False}, "c": {}}
+    assert (reuse_summary(done), reuse_summary(done, ["b", "c", "zz"]), reuse_summary({"a": {"reused": True}})) == \
+        ("1 of 3 jobs reused from an earlier run's results.jsonl (same configuration); pass --recompute to "
+         "recompute them", "all 2 jobs computed in this run",
+         "1 of 1 jobs reused from an earlier run's results.jsonl (same configuration); pass --recompute to "
+         "recompute them")
+
+
+def test_worker_pool_has_the_parent_watchdog_initializer_and_two_workers_at_most():
+    pool = runner.worker_pool()
+    try:
+        assert (pool._initializer is runner._die_with_parent, pool._initargs == (os.getpid(),),
+                pool._max_workers == min(2, os.cpu_count() or 1), runner.worker_pool(3)._max_workers) == \
+            (True, True, True, 3)
+    finally:
+        pool.shutdown()
+
+
+def test_die_with_parent_exits_when_the_parent_is_not_the_expected_one(monkeypatch):
+    exits = []
+    monkeypatch.setattr(runner.os, "_exit", lambda code: exits.append(code) or (_ for _ in ()).throw(SystemExit))
+    with pytest.raises(SystemExit):
+        runner._die_with_parent(os.getppid() + 12345)  # a parent that is not ours: exit at once
+    assert exits == [1]
+
+
+def test_die_with_parent_starts_a_daemon_watchdog_for_the_right_parent(monkeypatch):
+    started = []
+
+    class FakeThread:
+        def __init__(self, target, name, daemon):
+            started.append((name, daemon))
+
+        def start(self):
+            started.append("started")
+
+    monkeypatch.setattr(runner.threading, "Thread", FakeThread)
+    runner._die_with_parent(os.getppid())
+    assert started == [("symctl-parent-watchdog", True), "started"]
+
+
+def test_result_log_reuses_the_same_config_recomputes_another_and_caches_in_memory(tmp_path):
+    calls = []
+
+    def make():
+        calls.append(1)
+        return {"v": len(calls)}
+
+    path = tmp_path / "sub" / "r.jsonl"
+    log = ResultLog(path)
+    a = log.record("k", make, {"c": 1})
+    a2 = log.record("k", make, {"c": 2})  # same key in this log: the in-memory record
+    again = ResultLog(path).record("k", make, {"c": 1})
+    other = ResultLog(path).record("k", make, {"c": 2})
+    fresh = ResultLog(path, recompute=True).record("k", make, {"c": 1})
+    assert ((a["v"], a["reused"]), a2 is a, (again["v"], again["reused"]), (other["v"], other["reused"]),
+            (fresh["v"], fresh["reused"]), len(path.read_text().splitlines())) == \
+        ((1, False), True, (1, True), (2, False), (3, False), 3)
