@@ -259,3 +259,64 @@ def test_numerical_ik_refuses_a_joint_index_equal_to_the_joint_count():
 
     with pytest.raises(errors.InputError, match=r"joints: got \[0, 2\], expected indices in \[0, 1\]"):
         NumericalIK(robot("planar2dof"), joints=[0, 2])
+
+
+def test_newton_ik_solves_a_smooth_path_without_ipopt_and_ipopt_ik_calls_it_per_point():
+    """method="newton": damped Gauss-Newton from the previous solution, IPOPT only where it fails
+    (the speed-up the docstring promises); method="ipopt": one IPOPT solve per point."""
+    from conftest import robot
+
+    from symctl.traj.ik import NumericalIK
+
+    r = robot("puma560")
+    path = circle([0.45, 0.15, 0.25], 0.05, 1.0, 0.05)
+    start = [0.0, 0.43, -0.25, 0.0, 0.0, 0.0]
+    counts = {}
+    for method in ("newton", "ipopt"):
+        ik = NumericalIK(r, joints=[0, 1, 2], method=method)
+        inner, n = ik._solver, [0]
+
+        def counted(*a, _inner=inner, _n=n, **kw):
+            _n[0] += 1
+            return _inner(*a, **kw)
+
+        ik._solver = counted
+        first = ik.solve(path.x[:1], q_start=start)  # from afar: may need IPOPT
+        n[0] = 0
+        q = ik.solve(path.x, q_start=first[0])         # along the path: the counted solves
+        x = np.array([np.array(r.fk(qk))[:3, 3] for qk in q])
+        counts[method] = (n[0], float(np.abs(x - path.x).max()) < 1e-6)
+    assert (counts["newton"][1], counts["ipopt"][1], counts["ipopt"][0] == len(path.x),
+            counts["newton"][0]) == (True, True, True, 0)
+
+
+def test_ik_start_may_be_the_moving_joints_only_or_a_full_configuration():
+    from conftest import robot
+
+    from symctl.traj.ik import NumericalIK
+
+    r = robot("puma560")
+    x = np.array(r.fk(np.array([0.2, 0.5, -0.3, 0, 0, 0])))[:3, 3]
+    ik = NumericalIK(r, joints=[0, 1, 2])
+    a = ik.solve([x], q_start=[0.1, 0.4, -0.2, 0, 0, 0])
+    b = ik.solve([x], q_start=[0.1, 0.4, -0.2])
+    assert float(np.abs(a - b).max()) < 1e-9
+
+
+def test_mico_ik_on_the_workspace_boundary_is_finite_and_exact():
+    """Fully stretched (R = l2 + l3 + l4) and folded (R = |l2 - l3 - l4|) arms: the acos / asin
+    arguments are +-1 up to rounding, which the clipping absorbs."""
+    from symctl.traj import mico_ik
+
+    l1, l2, l3, l4 = 0.2755, 0.41, 0.2073, 0.1038
+    L = l3 + l4
+    ang = np.array([0.3, 1.1, -0.7])
+    pts = []
+    for R in (l2 + L, abs(l2 - L)):
+        for a in ang:
+            pts.append([R * np.cos(a) * np.cos(0.4), R * np.cos(a) * np.sin(0.4), l1 + R * np.sin(a)])
+    pts = np.array(pts)
+    q1, q2, q3 = mico_ik(pts[:, 0], pts[:, 1], pts[:, 2], l1, l2, l3, l4)
+    assert (bool(np.all(np.isfinite(np.concatenate([q1, q2, q3])))),
+            np.allclose(np.abs(q3[:3]), np.pi / 2, atol=1e-6), np.allclose(np.abs(q3[3:]), np.pi / 2, atol=1e-6)) == \
+        (True, True, True)
