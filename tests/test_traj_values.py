@@ -104,7 +104,7 @@ def test_spiral_radius_follows_the_quintic_law_then_stays_and_the_angle_rate_is_
 
 
 def test_spiral_velocity_is_the_derivative_of_its_position():
-    path = spiral_to_circle([0.1, 0.2, 0.3], 0.0, 0.1, 0.5, 0.5, 1e-4, turns_per_second=1.0)
+    path = spiral_to_circle([0.1, 0.2, 0.3], 0.03, 0.1, 0.5, 0.5, 1e-4, turns_per_second=1.0)
     fd = (path.x[2:] - path.x[:-2]) / 2e-4
     fdd = (path.x[2:] - 2 * path.x[1:-1] + path.x[:-2]) / 1e-8
     assert (float(np.abs(fd - path.dx[1:-1]).max()) < 1e-6, float(np.abs(fdd - path.ddx[1:-1]).max()) < 1e-3) == \
@@ -320,3 +320,29 @@ def test_mico_ik_on_the_workspace_boundary_is_finite_and_exact():
     assert (bool(np.all(np.isfinite(np.concatenate([q1, q2, q3])))),
             np.allclose(np.abs(q3[:3]), np.pi / 2, atol=1e-6), np.allclose(np.abs(q3[3:]), np.pi / 2, atol=1e-6)) == \
         (True, True, True)
+
+
+def test_square_every_sample_and_its_acceleration_by_the_quintic_law():
+    c, side, T = np.array([0.5, 0.0, 0.2]), 0.4, 0.5
+    path = square(c, side, T, TS)
+    h = side / 2
+    # normal z: u = e_y, v = -e_x, so (a, b) = (-1, -1) is c + h (-e_y + e_x)
+    corners = np.array([c + h * (a * np.array([0, 1, 0]) + b * np.array([-1, 0, 0]))
+                        for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1), (-1, -1))])
+    want_x, want_ddx = [], []
+    for t in path.t:
+        seg = min(int(t // T), 3)
+        tau = min((t - seg * T) / T, 1.0)
+        s_, dds = 10 * tau**3 - 15 * tau**4 + 6 * tau**5, 60 * tau - 180 * tau**2 + 120 * tau**3
+        D = corners[seg + 1] - corners[seg]
+        want_x.append(corners[seg] + s_ * D)
+        want_ddx.append(dds / T**2 * D)
+    assert (len(path.t), float(np.abs(path.x - want_x).max()) < 1e-15,
+            float(np.abs(path.ddx - want_ddx).max()) < 1e-12) == (17, True, True)
+
+
+def test_circle_in_an_oblique_plane_keeps_its_radius():
+    n = np.array([1.0, 2.0, 2.0]) / 3.0
+    path = circle([0.0, 0.0, 0.0], 0.3, 1.0, TS, normal=(1, 2, 2))
+    assert (float(np.abs(np.linalg.norm(path.x, axis=1) - 0.3).max()) < 1e-15,
+            float(np.abs(path.x @ n).max()) < 1e-15) == (True, True)
