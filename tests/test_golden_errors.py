@@ -178,9 +178,11 @@ def _cases():
         "InputDisturbance changed after construction": lambda: _changed(InputDisturbance(1.0), arm, ref),
         "Scenario component": lambda: Scenario(PayloadChange(0.1), "noise"),
         **{f"SimResult.load {what}": (lambda what=what: _damaged_result(arm, ref, what)) for what in (
-            "t decreasing", "dq shape", "y shape", "u shape", "u_cmd shape", "q_ref shape", "dq_ref shape",
+            "t decreasing", "t repeated", "q missing", "dq shape", "y shape", "u shape", "u_cmd shape", "q_ref shape", "dq_ref shape",
             "ddq_ref shape", "compute_time shape", "x_ref 3-D", "t NaN", "q_ref NaN", "Ts negative", "Ts string")},
         "SimResult.load NaN compute_time (allowed)": lambda: _damaged_result(arm, ref, "compute_time NaN"),
+        "SimResult.load two samples, t decreasing": lambda: _damaged_result(arm, multi_step([[0.1, 0.2]], [0.01], 0.01),
+                                                                           "t decreasing"),
         # control
         "PID n 0": lambda: PID(0, 1, 0, 0, 0.01),
         "PID gains shape": lambda: PID(2, [1, 2, 3], 0, 0, 0.01).reset(1),
@@ -254,6 +256,11 @@ def _damaged_result(arm, ref, what):
         z[key] = z[key][..., :-1] if z[key].ndim > 1 else z[key][:-1]
     elif kind == "decreasing":
         z[key] = z[key][::-1].copy()
+    elif kind == "repeated":
+        z[key] = z[key].copy()
+        z[key][2] = z[key][1]
+    elif kind == "missing":
+        del z[key]
     elif kind == "NaN":
         z[key] = z[key].copy()
         z[key].flat[1] = np.nan

@@ -107,3 +107,12 @@ def test_noise_free_measurement_and_a_clip_of_half_a_radian_are_accepted(arm):
     sc.prepare(1, arm.nq, 0.01, arm.effort_limits, arm.nominal_parameters, 0)
     m = sc.measure(0, 0.0, y)
     assert bool(np.all(np.abs(m - y) <= 0.5)) and bool(np.any(m != y))
+
+
+def test_results_are_saved_compressed(arm, tmp_path):
+    import zipfile
+
+    ref = multi_step([[0.1, 0.2]], [0.05], 0.01)
+    path = simulate(arm, PID(2, 10.0, 0.0, 1.0, 0.01), ref).save(tmp_path / "r.npz")
+    with zipfile.ZipFile(path) as zf:
+        assert {i.compress_type for i in zf.infolist()} == {zipfile.ZIP_DEFLATED}
