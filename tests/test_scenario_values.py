@@ -116,3 +116,31 @@ def test_results_are_saved_compressed(arm, tmp_path):
     path = simulate(arm, PID(2, 10.0, 0.0, 1.0, 0.01), ref).save(tmp_path / "r.npz")
     with zipfile.ZipFile(path) as zf:
         assert {i.compress_type for i in zf.infolist()} == {zipfile.ZIP_DEFLATED}
+
+
+def test_a_relative_disturbance_may_skip_an_unlimited_joint_but_not_act_on_it(tmp_path):
+    """Relative amplitudes are fractions of the effort limit: a joint without one is refused only
+    where the disturbance acts (masked out or zero amplitude is fine)."""
+    import symctl
+    from symctl import errors
+
+    p = tmp_path / "u.urdf"
+    p.write_text("""<?xml version="1.0"?><robot name="u"><link name="base"/>
+<link name="a"><inertial><origin xyz="0.5 0 0"/><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+<link name="b"><inertial><origin xyz="0.5 0 0"/><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+<joint name="j1" type="revolute"><parent link="base"/><child link="a"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="10" velocity="5"/></joint>
+<joint name="j2" type="continuous"><parent link="a"/><child link="b"/><origin xyz="1 0 0"/><axis xyz="0 0 1"/></joint>
+</robot>""")
+    r = symctl.load_robot(p)
+
+    def prep(c):
+        sc = Scenario(c)
+        sc.prepare(1, 2, 0.01, r.effort_limits, r.nominal_parameters, 0)
+        return sc.input(0, 0.0, np.zeros((1, 2)))
+
+    masked = prep(InputDisturbance(-0.2, "constant", relative=True, joints=[0]))
+    zero = prep(InputDisturbance([-0.2, 0.0], "constant", relative=True))
+    with pytest.raises(errors.InputError, match=r"InputDisturbance.relative: got True, expected joints with a finite "
+                                                r"effort limit \(joints \[1\] have none"):
+        prep(InputDisturbance(-0.2, "constant", relative=True))
+    assert (masked.tolist(), zero.tolist()) == ([[-2.0, 0.0]], [[-2.0, 0.0]])

@@ -36,12 +36,9 @@ def _joint_mask(owner, joints, n):
     return m
 
 
-def _per_joint(field, value, n, nonneg=False):
+def _per_joint(field, value, n):
     """(n,) finite amplitudes from a scalar or one value per joint."""
-    a = vector(field, value, n)
-    if nonneg and np.any(a < 0):
-        raise InputError(field, value, "non-negative values")
-    return a
+    return vector(field, value, n)
 
 
 def _interval(owner, interval):
@@ -231,7 +228,7 @@ class MeasurementNoise(Component):
     def prepare(self, ctx):
         super().prepare(ctx)
         self._settings()
-        var = _per_joint("MeasurementNoise.variance", self.variance, ctx.n, nonneg=True)
+        var = _per_joint("MeasurementNoise.variance", self.variance, ctx.n)  # sign: _settings
         mask = _joint_mask("MeasurementNoise", self.joints, ctx.n)
         self._std = np.sqrt(var) * mask
         self._mean = _per_joint("MeasurementNoise.mean", self.mean, ctx.n) * mask
