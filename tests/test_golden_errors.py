@@ -101,6 +101,7 @@ def _cases():
         "terminal N_u > N_2": lambda: check_terminal_constraint(1, 1, 5, 4),
         "terminal lambda inf": lambda: check_terminal_constraint(1, 1, 1, 4, N_s=2, lam=np.inf),
         "terminal n_y -1": lambda: check_terminal_constraint(-1, 1, 1, 4),
+        "terminal N_s -1": lambda: check_terminal_constraint(1, 1, 1, 4, N_s=-1),
         "b0 mismatch negative b0": lambda: check_b0_mismatch([1.0, 2.0], [1.0, -2.0]),
         "sampled PID Ts 0": lambda: check_sampled_pid(arm, [1, 1], [0, 0], [0, 0], 0.0),
         # observe

@@ -49,6 +49,7 @@ def _cases():
         "sampled PID, planar, to_dict": lambda: _rounded(check_sampled_pid(
             robot("planar2dof"), [40.0, 50.0], [12.0, 20.0], [0.03, 0.01], 0.005, q=[0.3, -0.2], dq=[0.1, 0.0]).to_dict()),
         "eso, to_dict": lambda: _rounded(check_eso(3, w0=20.0, Ts=0.01).to_dict()),
+        "eso order 3, irrational gains": lambda: str(check_eso(3, gains=[3.14159265, 2.7182818, 1.41421356])),
         "eso zoh, verdicts": lambda: verdicts(check_eso(4, w0=40.0, Ts=0.01, discretization="zoh").verdicts),
         "lemma 1 with N_s = 0": lambda: verdicts(check_terminal_constraint(1, 1, 1, 5, N_s=0, lam=1e-3)),
     }
