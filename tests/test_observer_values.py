@@ -56,4 +56,4 @@ def test_nonlinear_eso_with_per_run_bandwidths_equals_one_observer_per_run():
         u = rng.normal(size=(3, 2))
         xb = batch.update(y, u).copy()
         xs = np.concatenate([s.update(y[r:r + 1], u[r:r + 1]) for r, s in enumerate(singles)])
-    assert float(np.abs(xb - xs).max()) < 1e-12
+    assert (xb.shape, batch.disturbance.shape, float(np.abs(xb - xs).max()) < 1e-12) == ((3, 2, 3), (3, 2), True)
