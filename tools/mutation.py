@@ -160,7 +160,8 @@ def main(argv=None) -> int:
                     help="re-run only the last run's surviving mutants of each package (after new tests; a named "
                          "mutant is always re-run, a package pattern re-runs every mutant)")
     ap.add_argument("--not-run", action="store_true",
-                    help="run only the mutants of each package that no run has reached yet (resume a stopped run)")
+                    help="run only the mutants of each package that no run has reached yet, or that had no test "
+                         "when they ran (resume a stopped run; after adding tests)")
     args = ap.parse_args(argv)
     unknown = [p for p in args.packages if p not in PACKAGES]
     if unknown:
@@ -169,7 +170,7 @@ def main(argv=None) -> int:
         # one compile cache for every mutant's pytest session (tests/conftest.py would otherwise
         # give each session an empty one, and recompiling the native code would dominate the run)
         env = dict(os.environ, SYMCTL_TEST_CACHE=str(ROOT / "mutants" / ".symctl-cache"))
-        wanted = ({"survived"} if args.survivors else set()) | ({"not checked"} if args.not_run else set())
+        wanted = ({"survived"} if args.survivors else set()) | ({"not checked", "no tests"} if args.not_run else set())
         last = results() if wanted else {}
         for pkg in args.packages:
             t0 = time.time()
