@@ -152,3 +152,33 @@ def test_result_log_reuses_the_same_config_recomputes_another_and_caches_in_memo
     assert ((a["v"], a["reused"]), a2 is a, (again["v"], again["reused"]), (other["v"], other["reused"]),
             (fresh["v"], fresh["reused"]), len(path.read_text().splitlines())) == \
         ((1, False), True, (1, True), (2, False), (3, False), 3)
+
+
+def test_duplicate_keys_are_named_in_the_error(tmp_path):
+    from symctl import errors
+
+    jobs = [("a", square, {"x": 1}), ("b", square, {"x": 1}), ("a", square, {"x": 2}), ("c", square, {"x": 1}),
+            ("b", square, {"x": 3})]
+    with pytest.raises(errors.InputError) as exc:
+        run_jobs(jobs, tmp_path / "r.jsonl", progress=False)
+    assert str(exc.value) == "jobs: got ['a', 'b'], expected distinct job keys"
+
+
+def test_the_context_is_part_of_every_jobs_configuration(tmp_path):
+    path = tmp_path / "deep" / "er" / "r.jsonl"  # parents are created
+    with ThreadPoolExecutor(1) as ex:
+        run_jobs([("a", square, {"x": 2})], path, executor=ex, progress=False, context={"preset": 1})
+        same = run_jobs([("a", square, {"x": 2})], path, executor=ex, progress=False, context={"preset": 1})
+        other = run_jobs([("a", square, {"x": 2})], path, executor=ex, progress=False, context={"preset": 2})
+    assert (same["a"]["reused"], other["a"]["reused"], len(path.read_text().splitlines())) == (True, False, 2)
+
+
+@pytest.mark.parametrize("n, tail", [(5, "a0, a1, a2, a3, a4\n"), (7, "a0, a1, a2, a3, a4 ...\n")])
+def test_stale_records_are_listed_five_at_most(tmp_path, capsys, n, tail):
+    path = tmp_path / "r.jsonl"
+    with ThreadPoolExecutor(1) as ex:
+        run_jobs([(f"a{i}", square, {"x": i}) for i in range(n)], path, executor=ex, progress=False)
+        capsys.readouterr()
+        run_jobs([(f"a{i}", square, {"x": i + 1}) for i in range(n)], path, executor=ex)  # progress by default
+    lines = [x for x in capsys.readouterr().out.splitlines() if "another configuration" in x]
+    assert lines == [f"{path}: {n} earlier records have another configuration and are recomputed: " + tail[:-1]]
