@@ -346,3 +346,25 @@ def test_circle_in_an_oblique_plane_keeps_its_radius():
     path = circle([0.0, 0.0, 0.0], 0.3, 1.0, TS, normal=(1, 2, 2))
     assert (float(np.abs(np.linalg.norm(path.x, axis=1) - 0.3).max()) < 1e-15,
             float(np.abs(path.x @ n).max()) < 1e-15) == (True, True)
+
+
+def test_sinusoid_defaults_per_joint_frequencies_and_zero_frequency():
+    a = sinusoid(1.0, 1.0, 1.0, TS)                       # offset 0, phase 0: starts at 0
+    b = sinusoid(1.0, [0.5, 1.0], 1.0, TS)                # two joints from the frequencies
+    c = sinusoid([0.3], 0.0, 1.0, TS, offset=[0.2], phase=[np.pi / 2])  # f = 0: constant
+    assert (a.q[0, 0], b.n, float(b.q[2, 0]), float(b.q[2, 1]), float(np.ptp(c.q)), float(c.q[0, 0])) == \
+        (0.0, 2, np.sin(2 * np.pi * 0.5 * 0.25), np.sin(2 * np.pi * 1.0 * 0.25), 0.0, 0.5)
+
+
+def test_cubic_move_keeps_its_acceleration_at_the_final_sample_of_the_move():
+    """The cubic's acceleration at t = T is -6 (qf - q0) / T^2 (it is zero only after the move)."""
+    ref = point_to_point([0.0], [1.0], 1.0, TS, kind="cubic", hold=0.25)
+    assert (abs(ref.ddq[8, 0] + 6.0) < 1e-12, ref.ddq[9, 0], ref.ddq[0, 0] == 6.0) == (True, 0.0, True)
+
+
+def test_circle_with_a_cubic_time_law_has_the_acceleration_of_its_position():
+    path = circle([0.1, 0.2, 0.3], 0.2, 1.0, 1e-4, turns=2.0, timing="cubic", normal=(1, 2, 2))
+    fdd = (path.x[2:] - 2 * path.x[1:-1] + path.x[:-2]) / 1e-8
+    fd = (path.x[2:] - path.x[:-2]) / 2e-4
+    assert (float(np.abs(fd - path.dx[1:-1]).max()) < 1e-5, float(np.abs(fdd - path.ddx[1:-1]).max()) < 1e-2) == \
+        (True, True)
