@@ -489,7 +489,10 @@ def main(argv=None):
                        "|e(0)|; MSE / MAE in the reading's unit. MSE / MAE <= max|e| for any error signal, so the "
                        "thesis's MSE / MAE (0.25-0.47) is a lower bound on its peak error in its unit. PP-NNMPC funnel "
                        "eq. 4.10 in the reading's unit; measured samples outside the funnel (rad reading): "
-                       f"{pp.get('outside_funnel_samples')}. NNMPC-ADRC (model b0) solved by IPOPT, step case: "
+                       f"{pp.get('outside_funnel_samples')}"
+                       + (f" (before the run diverged at sample {pp['diverged'][0]})"
+                          if pp.get("diverged") and pp["diverged"][0] >= 0 else "")
+                       + ". NNMPC-ADRC (model b0) solved by IPOPT, step case: "
                        f"MAE {[fmt(cell(ip, 'mae', j)) for j in range(3)]}."))
     # stability report of every configuration used
     chk = ["check", "--N2", "5", "--Nu", "1", "--Ns", "2", "--lambda", "0.0018", "--w0", *map(str, W0_THESIS),
