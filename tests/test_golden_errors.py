@@ -96,6 +96,8 @@ def _cases():
         "sampled PID dq NaN": lambda: check_sampled_pid(arm, 1.0, 0.0, 0.0, 0.01, dq=[np.nan, 0.0]),
         "b0 mismatch lengths": lambda: check_b0_mismatch([1.0, 2.0], [1.0, 2.0, 3.0]),
         "b0 mismatch NaN": lambda: check_b0_mismatch([1.0, 2.0], [1.0, np.nan]),
+        "b0 mismatch scalar NaN": lambda: check_b0_mismatch([1.0, 2.0], np.nan),
+        "b0 mismatch scalar negative": lambda: check_b0_mismatch([1.0, 2.0], -1.0),
         "b0 mismatch string": lambda: check_b0_mismatch(["a", 2.0], [1.0, 2.0]),
         "check_eso Ts 0": lambda: check_eso(3, w0=10.0, Ts=0.0),
         "terminal N_u > N_2": lambda: check_terminal_constraint(1, 1, 5, 4),

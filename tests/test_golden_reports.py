@@ -4,7 +4,10 @@ accepted by regenerating the file (and reading the diff):
 
     .venv/bin/python tests/test_golden_reports.py --regenerate
 
-Numbers are printed by the reports with 6 significant digits, which are stable across machines.
+Numbers are printed by the reports with 6 significant digits, stable for the pinned numpy /
+OpenBLAS wheels (constraints.txt). One caveat: the repeated poles of a bandwidth-designed ESO,
+(s + w0)^n, are ill-conditioned (about w0 eps^(1/n), 1e-4 here), so their printed digits could
+differ under another LAPACK build; the to_dict cases leave them out, the str cases keep them.
 """
 
 import json
@@ -36,6 +39,13 @@ def _cases():
         "lemma 1, requirement only": lambda: verdicts(check_terminal_constraint(2, 1, 1, 4)),
         "b0 mismatch, ok": lambda: verdicts([check_b0_mismatch([1.0, 2.0], [1.2, 1.5])]),
         "b0 mismatch, violated": lambda: verdicts([check_b0_mismatch([1.0, 2.0], [0.4, 5.0])]),
+        "b0 mismatch, scalar b0": lambda: verdicts([check_b0_mismatch([1.0, 2.0], 1.5)]),
+        "b0 mismatch, ratios exactly 2 and 0": lambda: verdicts([check_b0_mismatch([2.0, 0.0], [1.0, 1.0])]),
+        "eso order 3, marginal gains (a pole at 0)": lambda: verdicts(check_eso(3, gains=[1.0, 1.0, 0.0]).verdicts),
+        "eso zoh, to_dict": lambda: _rounded(_without(check_eso(3, w0=40.0, Ts=0.01, discretization="zoh").to_dict(),
+                                                       "poles")),
+        "eso zoh, distinct poles, to_dict": lambda: _rounded(check_eso(3, gains=[6.0, 11.0, 6.0], Ts=0.01,
+                                                                       discretization="zoh").to_dict()),
         "sampled PID, planar, Table 2.5 gains, 10 ms": lambda: str(check_sampled_pid(
             robot("planar2dof"), [318.481, 134.893], [20.487, 8.264], [0.407, 0.456], 0.01)),
         "sampled CTC, planar, 10 ms": lambda: str(check_sampled_ctc(robot("planar2dof"), 651.4, 59.7, 0.01,
@@ -48,11 +58,16 @@ def _cases():
                                                                            [50.0, 40.0], 0.01, q=[0.2, 0.1]).to_dict()),
         "sampled PID, planar, to_dict": lambda: _rounded(check_sampled_pid(
             robot("planar2dof"), [40.0, 50.0], [12.0, 20.0], [0.03, 0.01], 0.005, q=[0.3, -0.2], dq=[0.1, 0.0]).to_dict()),
-        "eso, to_dict": lambda: _rounded(check_eso(3, w0=20.0, Ts=0.01).to_dict()),
+        # (repeated poles of a bandwidth design are ill-conditioned in their last digits: left out)
+        "eso, to_dict": lambda: _rounded(_without(check_eso(3, w0=20.0, Ts=0.01).to_dict(), "poles")),
         "eso order 3, irrational gains": lambda: str(check_eso(3, gains=[3.14159265, 2.7182818, 1.41421356])),
         "eso zoh, verdicts": lambda: verdicts(check_eso(4, w0=40.0, Ts=0.01, discretization="zoh").verdicts),
         "lemma 1 with N_s = 0": lambda: verdicts(check_terminal_constraint(1, 1, 1, 5, N_s=0, lam=1e-3)),
     }
+
+
+def _without(d, *keys):
+    return {k: v for k, v in d.items() if k not in keys}
 
 
 def _rounded(v):
