@@ -97,3 +97,35 @@ def test_controller_sees_the_noisy_measurement_and_the_torque_is_saturated(arm, 
     y_seen = np.array([s[1][0] for s in ctrl.seen])
     assert (float(np.abs(y_seen - res.y[0, :10]).max()), bool(np.any(res.y[0] != res.q[0])),
             np.allclose(res.u[0], lim), np.allclose(res.u_cmd[0], 3 * lim)) == (0.0, True, True, True)
+
+
+def test_plant_without_saturation_applies_the_commanded_torque(arm):
+    from symctl.sim import Plant
+
+    lim = np.asarray(arm.effort_limits, float)
+    q, dq = np.zeros((1, 2)), np.zeros((1, 2))
+    u = (3 * lim)[None]
+    _, _, ua_sat = Plant(arm, 0.01, backend="vm").step(q, dq, u, arm.nominal_parameters)
+    q2, _, ua = Plant(arm, 0.01, saturate=False, backend="vm").step(q, dq, u, arm.nominal_parameters)
+    q1, _, _ = Plant(arm, 0.01, backend="vm").step(q, dq, u, arm.nominal_parameters)
+    assert (ua.tolist(), ua_sat.tolist(), bool(np.all(np.abs(q2) > np.abs(q1)))) == \
+        ((3 * lim)[None].tolist(), lim[None].tolist(), True)
+
+
+def test_auto_substeps_follow_the_stiffest_mode_and_are_capped(arm):
+    from symctl.sim.plant import AUTO_LAMBDA_H, AUTO_MAX_SUBSTEPS, Plant, stiffest_mode
+
+    lam = stiffest_mode(arm)
+    p = Plant(arm, 0.01)
+    big = Plant(arm, 50.0)  # a long sample: the rule would ask for more than the cap
+    assert (p.substeps, p.stiffest == lam, big.substeps, lam * 0.01 / p.substeps <= AUTO_LAMBDA_H,
+            lam * 0.01 / (p.substeps - 1) > AUTO_LAMBDA_H if p.substeps > 1 else True) == \
+        (int(np.ceil(lam * 0.01 / AUTO_LAMBDA_H - 1e-9)), True, AUTO_MAX_SUBSTEPS, True, True)
+
+
+def test_the_cached_plant_is_reused_per_robot_and_options(arm):
+    from symctl.sim import Plant
+
+    a = Plant.cached(arm, 0.01)
+    assert (Plant.cached(arm, 0.01) is a, Plant.cached(arm, 0.02) is a, Plant.cached(arm, 0.01, substeps=2) is a,
+            Plant.cached(arm, 0.01, backend="vm") is a) == (True, False, False, False)
