@@ -368,3 +368,53 @@ def test_circle_with_a_cubic_time_law_has_the_acceleration_of_its_position():
     fd = (path.x[2:] - path.x[:-2]) / 2e-4
     assert (float(np.abs(fd - path.dx[1:-1]).max()) < 1e-5, float(np.abs(fdd - path.ddx[1:-1]).max()) < 1e-2) == \
         (True, True)
+
+
+def test_every_path_records_its_whole_definition():
+    c = circle([1, 2, 3], 0.1, 1.0, TS, turns=2.0, normal=(0, 1, 0), timing="cubic")
+    s = spiral_to_circle([1, 2, 3], 0.02, 0.1, 0.5, 0.5, TS, turns_per_second=0.5, normal=(0, 0, 2))
+    q = square([1, 2, 3], 0.2, 0.25, TS, normal=(1, 0, 0), timing="cubic")
+    p = sinusoid(1.0, 0.5, 1.0, TS, phase=[0.0, 0.5, 1.0])  # the joint count from the phases alone
+    assert (c.meta, s.meta, q.meta, p.n) == (
+        {"kind": "circle", "center": [1.0, 2.0, 3.0], "radius": 0.1, "turns": 2.0, "duration": 1.0,
+         "normal": [0.0, 1.0, 0.0], "timing": "cubic"},
+        {"kind": "spiral_to_circle", "center": [1.0, 2.0, 3.0], "r_start": 0.02, "radius": 0.1, "spiral_time": 0.5,
+         "circle_time": 0.5, "turns_per_second": 0.5, "normal": [0.0, 0.0, 2.0]},
+        {"kind": "square", "center": [1.0, 2.0, 3.0], "side": 0.2, "side_time": 0.25, "normal": [1.0, 0.0, 0.0],
+         "timing": "cubic"}, 3)
+
+
+@pytest.mark.parametrize("scale, reachable", [(1 + 1e-13, True), (1 + 1e-6, False)])
+def test_closed_form_iks_round_off_at_the_boundary_and_refuse_just_beyond_it(scale, reachable):
+    """A point 1e-13 beyond full stretch is round-off (accepted, finite angles); 1e-6 beyond is
+    out of reach (IKError naming the point)."""
+    from symctl.traj import IKError, mico_ik, scara_ik
+
+    l1, l2 = 0.4, 0.3
+    x = np.array([(l1 + l2) * scale])
+    L1, L2, L3, L4 = 0.2755, 0.41, 0.2073, 0.1038
+    R = (L2 + L3 + L4) * scale
+    calls = [lambda: scara_ik(x, np.zeros(1), l1, l2),
+             lambda: mico_ik(np.array([R]), np.zeros(1), np.array([L1]), L1, L2, L3, L4)]
+    out = []
+    for call in calls:
+        try:
+            out.append(bool(np.all(np.isfinite(np.concatenate(call())))))
+        except IKError as exc:
+            out.append("point 0" in str(exc) and "out of reach" in str(exc) and "refused")
+    assert out == ([True, True] if reachable else ["refused", "refused"])
+
+
+def test_task_to_joint_of_the_first_joint_only_and_of_another_frame():
+    from conftest import robot
+
+    from symctl.traj import TaskPath, task_to_joint
+
+    arm = robot("planar2dof")
+    q = np.array([[0.3, 0.8], [0.32, 0.8]])
+    J = np.asarray(arm.jacobian_frame("link2")(q[0]))[0:3, :]
+    dx = np.array([J[:, 0] * 0.7, J[:, 0] * 0.7])  # only joint 1 moves
+    path = TaskPath(np.array([0.0, 0.01]), np.zeros((2, 3)), dx, np.zeros((2, 3)))
+    ref = task_to_joint(arm, path, q, joints=[0], frame="link2")
+    assert (np.allclose(ref.dq[0], [0.7, 0.0], atol=1e-12), ref.meta["joints"], float(np.abs(ref.dq[:, 1]).max())) == \
+        (True, [0], 0.0)
