@@ -142,7 +142,11 @@ class Plant:
         """The plant of ``robot`` with these options, built once per robot object (its graph and
         compiled batch steps are reused by every later simulation: tuning loops call
         :func:`simulate` thousands of times)."""
-        key = (float(Ts), substeps if isinstance(substeps, str) else int(substeps), integrator, backend)
+        from symctl.traj.reference import check_ts
+
+        if isinstance(substeps, bool) or not isinstance(substeps, (str, int, np.integer)):
+            raise InputError("substeps", substeps, "a positive integer or 'auto'")
+        key = (check_ts(Ts), substeps if isinstance(substeps, str) else int(substeps), str(integrator), str(backend))
         plants = robot.__dict__.setdefault("_plants", {})
         if key not in plants:
             plants[key] = cls(robot, Ts, substeps=substeps, integrator=integrator, backend=backend)
