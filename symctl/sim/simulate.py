@@ -76,9 +76,7 @@ def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario 
     if K < 2:
         raise InputError("reference", f"{K} samples", "at least 2 samples")
     Ts = reference.Ts
-    if plant is None:
-        if isinstance(substeps, bool) or not (substeps == "auto" or isinstance(substeps, (int, np.integer))):
-            raise InputError("substeps", substeps, "a positive integer or 'auto'")
+    if plant is None:  # the robot's plant for these options, built once (Plant.cached checks them)
         plant = Plant.cached(robot, Ts, substeps=substeps, integrator=integrator, backend=backend)
     if abs(plant.Ts - Ts) > 1e-12 * Ts:
         raise InputError("plant.Ts", plant.Ts, f"the reference's sampling time {Ts}")
