@@ -144,3 +144,23 @@ def test_a_relative_disturbance_may_skip_an_unlimited_joint_but_not_act_on_it(tm
                                                 r"effort limit \(joints \[1\] have none"):
         prep(InputDisturbance(-0.2, "constant", relative=True))
     assert (masked.tolist(), zero.tolist()) == ([[-2.0, 0.0]], [[-2.0, 0.0]])
+
+
+def test_descriptions_after_a_run_hold_settings_only_and_plain_lists(arm, tmp_path):
+    from pathlib import Path
+
+    comps = (InputDisturbance(np.array([1.0, 2.0]), "constant", (0.5, 0.6)), ParameterUncertainty(spread=0.2))
+    ref = multi_step([[0.1, 0.2]], [0.03], 0.01)
+    res = simulate(arm, PID(2, 10.0, 0.0, 1.0, 0.01), ref, scenario=Scenario(*comps), backend="vm")
+    d = [c.describe() for c in comps]
+    res.meta["where"] = Path("some/dir")  # not JSON: saved as its text
+    back = SimResult.load(res.save(tmp_path / "r.npz"))
+    assert (d[0], d[1], back.meta["where"]) == (
+        {"type": "InputDisturbance", "amplitude": [1.0, 2.0], "kind": "constant", "interval": (0.5, 0.6),
+         "frequency": 1.0, "phase": 0.0, "relative": False, "joints": None},
+        {"type": "ParameterUncertainty", "spread": 0.2}, "some/dir")
+
+
+def test_a_constant_disturbance_ignores_its_interval(arm):
+    u = _one_step_inputs(arm, InputDisturbance(1.5, "constant", (0.5, 0.6)), 0.0)
+    assert u.tolist() == [[1.5, 1.5], [1.5, 1.5]]
