@@ -108,6 +108,8 @@ def rule_of(name: str) -> str | None:
     if not minus or len(minus) != len(plus):
         return None
     for rule, (_, norm) in RULES.items():
+        if rule == "casadi-name" and package_of(name) == "symbolic":
+            continue  # there the Function names are the exported C symbols (symctl export): observable
         if all(norm(a) == norm(b) for a, b in zip(minus, plus)):
             return rule
     return None
