@@ -237,7 +237,7 @@ def main(argv=None):
     ap.add_argument("--out", default="results/chapter2_quick")
     ap.add_argument("--preset", choices=sorted(PRESETS), default="quick")
     ap.add_argument("--runs", type=int, help="runs for Tables 2.6-2.8 (preset default)")
-    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--workers", type=int, default=2, help="worker processes (0: every job in this process, in order)")
     ap.add_argument("--only", nargs="+", choices=["2.6", "2.8", "2.9", "2.10", "compare"],
                     help="run only these tables (default: all)")
     ap.add_argument("--decomposition", nargs="+", choices=DECOMPOSITIONS, default=["coupled"],
@@ -307,7 +307,7 @@ def main(argv=None):
         cjobs = [(f"compare{suffix(d)}", compare_job,
                   dict(base, problems_files=[done[f"2.6/{r}/aoa{suffix(d)}"]["problems_file"] for r in refs],
                        every=cfg["compare_every"], decomposition=d)) for d in readings]
-        cdone = run_jobs(cjobs, out / "results.jsonl", max_workers=1, recompute=args.recompute,
+        cdone = run_jobs(cjobs, out / "results.jsonl", max_workers=min(1, args.workers), recompute=args.recompute,
                          context={"preset": PRESETS[args.preset]})
         done.update({k: cdone[k] for k, _, _ in cjobs})  # (the other records were loaded back as "reused")
         keys += [j[0] for j in cjobs]

@@ -317,7 +317,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", default="results/mico_quick")
     ap.add_argument("--preset", choices=sorted(PRESETS), default="quick")
-    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--workers", type=int, default=2, help="worker processes (0: every job in this process, in order)")
     ap.add_argument("--recompute", action="store_true", help="ignore results.jsonl of earlier runs")
     args = ap.parse_args(argv)
     import time
@@ -361,7 +361,7 @@ def main(argv=None):
     b_model = (1 / np.diag(np.array(robot().mass_matrix(reference(args.preset).q[0])))).tolist()
     d2 = run_jobs([("tune_w0", tune_w0, dict(out=str(out), preset=args.preset,
                                               sim_file=done["adrc/step/model"]["sim_file"], b0=b_model))],
-                  out / "results.jsonl", max_workers=1, recompute=args.recompute,
+                  out / "results.jsonl", max_workers=min(1, args.workers), recompute=args.recompute,
                   context={"preset": PRESETS[args.preset], "armature": ARMATURE})
     done_all["tune_w0"] = d2["tune_w0"]
     tw = d2["tune_w0"]
@@ -370,7 +370,7 @@ def main(argv=None):
     else:
         d3 = run_jobs([("adrc/step/model/tuned", job, dict(out=str(out), preset=args.preset, kind="ADRC",
                                                            scenario="step", b0_name="model", w0=tw["w0"]))],
-                      out / "results.jsonl", max_workers=1, recompute=args.recompute,
+                      out / "results.jsonl", max_workers=min(1, args.workers), recompute=args.recompute,
                       context={"preset": PRESETS[args.preset], "armature": ARMATURE})
         done_all["adrc/step/model/tuned"] = d3["adrc/step/model/tuned"]
     done = done_all

@@ -161,7 +161,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", default="results/puma_fctc")
     ap.add_argument("--quick", action="store_true", help="tiny horizons and budgets (smoke test)")
-    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--workers", type=int, default=2, help="worker processes (0: every job in this process, in order)")
     ap.add_argument("--bounds", nargs="+", choices=sorted(BOUND_SETS), default=["thesis"],
                     help="gain search bounds: 'thesis' ([0, 1000]-class) and/or 'wide' (x5); run side by side")
     ap.add_argument("--budget", type=int, nargs=2, metavar=("POPULATION", "ITERATIONS"),

@@ -91,13 +91,13 @@ def test_fuzzy_matches_scikit_fuzzy_on_a_grid():
     T = ("N", "Z", "P")
     rules = [ctrl.Rule(e[T[i]] & de[T[j]], u[m.rules[i][j]]) for i in range(3) for j in range(3)]
     sim = ctrl.ControlSystemSimulation(ctrl.ControlSystem(rules))
-    grid = np.linspace(-1, 1, 17)
+    grid = np.linspace(-1, 1, 9)  # the grid (every term's peaks and feet) and seeded random points
+    pairs = [(a, b) for a in grid for b in grid] + [tuple(p) for p in np.random.default_rng(5).uniform(-1, 1, (24, 2))]
     worst = 0.0
-    for a in grid:
-        for b in grid:
-            sim.input["e"], sim.input["de"] = a, b
-            sim.compute()
-            worst = max(worst, abs(sim.output["u"] - m(a, b)))
+    for a, b in pairs:
+        sim.input["e"], sim.input["de"] = a, b
+        sim.compute()
+        worst = max(worst, abs(sim.output["u"] - m(a, b)))
     # scikit-fuzzy inserts only each term's own cut points into the universe, so where the
     # plateau of one clipped term crosses the edge of another between universe points it
     # interpolates linearly: an O(h^2) error (3.4e-7 here with h = 1e-3).  Ours is exact.
@@ -106,7 +106,7 @@ def test_fuzzy_matches_scikit_fuzzy_on_a_grid():
 
 def test_fuzzy_exact_centroid_equals_brute_force_integration():
     m = Mamdani()
-    x = np.linspace(-1, 1, 2_000_001)
+    x = np.linspace(-1, 1, 200_001)  # trapezoid error at h = 1e-5: ~1e-11
     worst = 0.0
     for a, b in [(0.13, -0.71), (-0.42, 0.33), (0.9, 0.05), (0.375, 0.125)]:
         mu = m.aggregated(x, m.strengths(np.array(a), np.array(b))[None])

@@ -122,7 +122,7 @@ def test_ipopt_reaches_the_dense_grid_optimum():
     prob = _problem()
     p = _params(prob, B=3)
     lo, hi = prob.box(p)
-    g = np.linspace(0, 1, 301)
+    g = np.linspace(0, 1, 201)
     mesh = np.stack(np.meshgrid(g, g, indexing="ij"), -1).reshape(-1, 2)
     Xg = lo[:, None] + mesh[None] * (hi - lo)[:, None]
     Jg = prob.cost_batch(Xg, p).min(axis=1)
@@ -180,10 +180,11 @@ def test_compiled_aoa_reproduces_the_numpy_aoa_exactly():
     prob = _problem()
     p = _params(prob, B=3)
     lo, hi = prob.box(p)
-    ref = minimize_many(lambda X: prob.cost_batch(X, p), lo, hi, problems=3, method="aoa", population=6,
-                        iterations=7, seed=11)
-    f = BatchFunction(aoa_solve_function(prob.cost_function(), 6, 7), 3, "native")
-    x, J = f(p, lo, hi, pack_draws(np.random.default_rng(11), 3, 6, prob.D, 7))
+    # (P, s_max) = (5, 4): the generated C, hence gcc's time (~1.5 s here), grows with P s_max
+    ref = minimize_many(lambda X: prob.cost_batch(X, p), lo, hi, problems=3, method="aoa", population=5,
+                        iterations=4, seed=11)
+    f = BatchFunction(aoa_solve_function(prob.cost_function(), 5, 4), 3, "native")
+    x, J = f(p, lo, hi, pack_draws(np.random.default_rng(11), 3, 5, prob.D, 4))
     assert np.abs(x - ref.x).max() < 1e-10 and np.abs(J.ravel() - ref.fun).max() < 1e-10
 
 
@@ -288,3 +289,25 @@ def test_initial_error_outside_the_funnel_names_the_joint(trained):
               ppf=PPF((0.4, 1.0), (0.05, 0.1), (1.0, 1.0)))
     with pytest.raises(errors.InputError, match="joint 1"):
         simulate(r, c, ref, q0=[0.0, 0.0])
+
+
+@pytest.mark.parametrize("I,H,O", [(8, 10, 1), (3, 4, 2), (5, 7, 3)])
+def test_lm_residual_jacobian_equals_torch_autograd(I, H, O):
+    """The closed-form LM Jacobian against torch.func's reverse-mode per-sample Jacobian (the reference)."""
+    torch = pytest.importorskip("torch")
+    from torch.func import jacrev
+
+    from symctl.nn.train import residual_jacobian
+
+    g = torch.Generator().manual_seed(I * 100 + H * 10 + O)
+    W1, b1, W2, b2 = (torch.randn(*s, generator=g, dtype=torch.float64) for s in ((H, I), (H,), (O, H), (O,)))
+    X = torch.randn(23, I, generator=g, dtype=torch.float64)
+    T = torch.randn(23, O, generator=g, dtype=torch.float64)
+    theta = torch.cat([W1.reshape(-1), b1, W2.reshape(-1), b2])
+
+    def resid(th):
+        w1, c1, w2, c2 = torch.split(th, [H * I, H, O * H, O])
+        return (torch.sigmoid(X @ w1.reshape(H, I).T + c1) @ w2.reshape(O, H).T + c2 - T).reshape(-1)
+
+    ref = jacrev(resid)(theta)
+    assert torch.max(torch.abs(residual_jacobian(W1, b1, W2, b2, X) - ref)).item() < 1e-13

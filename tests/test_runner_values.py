@@ -182,3 +182,38 @@ def test_stale_records_are_listed_five_at_most(tmp_path, capsys, n, tail):
         run_jobs([(f"a{i}", square, {"x": i + 1}) for i in range(n)], path, executor=ex)  # progress by default
     lines = [x for x in capsys.readouterr().out.splitlines() if "another configuration" in x]
     assert lines == [f"{path}: {n} earlier records have another configuration and are recomputed: " + tail[:-1]]
+
+
+def test_max_workers_zero_runs_in_this_process_in_order_and_writes_each_record_as_it_finishes(tmp_path):
+    path = tmp_path / "r.jsonl"
+    seen = []  # (key being run, lines already in the file): each earlier record is on disk before the next job
+
+    def job(x, key):
+        seen.append((key, len(path.read_text().splitlines()) if path.exists() else 0, os.getpid()))
+        return {"y": x * x}
+
+    jobs = [("c", job, {"x": 4, "key": "c"}), ("a", job, {"x": 2, "key": "a"}), ("b", job, {"x": 3, "key": "b"})]
+    out = run_jobs(jobs, path, max_workers=0, progress=False)
+    lines = [json.loads(x) for x in path.read_text().splitlines()]
+    assert (seen, [r["key"] for r in lines], [out[k]["y"] for k in "abc"]) == \
+        ([("c", 0, os.getpid()), ("a", 1, os.getpid()), ("b", 2, os.getpid())], ["c", "a", "b"], [4, 9, 16])
+
+
+def test_an_inline_job_that_raises_keeps_the_records_before_it(tmp_path):
+    path = tmp_path / "r.jsonl"
+
+    def boom(x):
+        raise ValueError("job failed")
+
+    jobs = [("a", square, {"x": 2}), ("b", boom, {"x": 3}), ("c", square, {"x": 4})]
+    with pytest.raises(ValueError, match="job failed"):
+        run_jobs(jobs, path, max_workers=0, progress=False)
+    assert [json.loads(x)["key"] for x in path.read_text().splitlines()] == ["a"]
+
+
+@pytest.mark.parametrize("bad", [-1, 1.5, True, "2"])
+def test_a_bad_worker_count_is_named(tmp_path, bad):
+    from symctl.errors import InputError
+
+    with pytest.raises(InputError, match="max_workers"):
+        run_jobs([("a", square, {"x": 2})], tmp_path / "r.jsonl", max_workers=bad, progress=False)

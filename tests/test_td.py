@@ -18,7 +18,7 @@ def bang_bang(t, R, r0):
 @pytest.mark.parametrize("R, r0", [(1.0, 10.0), (-0.5, 40.0), (2.0, 5.0)])
 def test_step_response_is_the_time_optimal_transition(R, r0):
     Ts = 1e-4
-    ref = multi_step([[R]], [3.0], Ts)
+    ref = multi_step([[R]], [1.5 * 2 * np.sqrt(abs(R) / r0) + 0.05], Ts)  # the transition, then rest at R
     out = TrackingDifferentiator(r0, Ts).filter(ref, q0=[0.0])
     expect, T = bang_bang(ref.t, R, r0)
     peak_v = np.max(np.abs(out.dq[:, 0]))

@@ -3,6 +3,14 @@ per package.
 
     python tools/mutation.py [PACKAGE ...]        # default: every package of docs/testing.md
     python tools/mutation.py --report-only        # only summarise the last run (mutants/)
+    python tools/mutation.py --sample 300 control # a seeded random sample of 300 mutants
+
+``--sample N`` runs a seeded random sample of N of a package's mutants (drawn from those not
+listed as equivalent) and scores the sample, with its 95 % Wilson interval: an unbiased estimate of
+the package's score at a fraction of the run time (a package of 3500 mutants at ~5 s each is
+hours on 2 cores).  The sample is written to ``mutants/sample-<package>.txt`` and reused by later
+runs (``--report-only`` then scores the sample), so re-running after new tests re-runs the same
+mutants.
 
 Each package's mutants run against the tests that execute the mutated function (mutmut's
 coverage-based selection; the slow end-to-end study tests, marked ``study``, are excluded in
@@ -65,13 +73,16 @@ def mutant_diff(name: str) -> tuple[list[str], list[str]]:
     path = ROOT / "mutants" / (module.replace(".", "/") + ".py")
     if path not in _SOURCES:
         src = path.read_text()
-        _SOURCES[path] = (src, {n.name: n for n in ast.walk(ast.parse(src)) if isinstance(n, ast.FunctionDef)})
-    src, defs = _SOURCES[path]
+        # (first, last line) of each function: slicing the line list is linear in the function, where
+        # ast.get_source_segment re-splits the whole (multi-MB) mutated file on every call
+        _SOURCES[path] = (src.splitlines(), {n.name: (n.lineno - 1, n.end_lineno) for n in ast.walk(ast.parse(src))
+                                             if isinstance(n, ast.FunctionDef)})
+    lines, defs = _SOURCES[path]
     orig = func.rsplit("__mutmut_", 1)[0] + "__mutmut_orig"
     if func not in defs or orig not in defs:
         return [], []
-    a = ast.get_source_segment(src, defs[orig]).splitlines()
-    b = ast.get_source_segment(src, defs[func]).replace(func, orig, 1).splitlines()  # the def line too (defaults)
+    a = lines[slice(*defs[orig])]
+    b = "\n".join(lines[slice(*defs[func])]).replace(func, orig, 1).splitlines()  # the def line too (defaults)
     d = list(difflib.ndiff(a, b))
     return [x[2:].strip() for x in d if x.startswith("- ")], [x[2:].strip() for x in d if x.startswith("+ ")]
 
@@ -115,14 +126,46 @@ def rule_of(name: str) -> str | None:
     return None
 
 
+def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """95 % Wilson score interval of a binomial proportion k / n, in percent."""
+    if n == 0:
+        return float("nan"), float("nan")
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * ((p * (1 - p) / n + z * z / (4 * n * n)) ** 0.5) / (1 + z * z / n)
+    return 100.0 * (centre - half), 100.0 * (centre + half)
+
+
+def sample_path(pkg: str) -> Path:
+    return ROOT / "mutants" / f"sample-{pkg}.txt"
+
+
+def draw_sample(pkg: str, n: int, seed: int) -> list[str]:
+    """A seeded random sample of n of the package's mutants that are not listed as equivalent or
+    matched by an equivalence rule (the population the score is over); kept in sample-<pkg>.txt."""
+    import random
+
+    path = sample_path(pkg)
+    if path.is_file():
+        old = path.read_text().split()
+        if len(old) == n:
+            return old
+    eq = equivalent()
+    pool = sorted(m for m in results() if package_of(m) == pkg and m not in eq and not rule_of(m))
+    chosen = sorted(random.Random(f"{seed}:{pkg}").sample(pool, min(n, len(pool))))
+    path.write_text("\n".join(chosen) + "\n")
+    return chosen
+
+
 def summarise(pkgs) -> int:
     eq = equivalent()
+    samples = {p: set(sample_path(p).read_text().split()) for p in pkgs if sample_path(p).is_file()}
     by = defaultdict(Counter)
     survivors = defaultdict(list)
     by_rule = defaultdict(list)
     for name, status in results().items():
         pkg = package_of(name)
-        if pkg not in pkgs:
+        if pkg not in pkgs or (pkg in samples and name not in samples[pkg]):
             continue
         if name in eq:
             status = "equivalent"
@@ -132,8 +175,8 @@ def summarise(pkgs) -> int:
         by[pkg][status] += 1
         if status == "survived":
             survivors[pkg].append(name)
-    print("| package | mutants | killed | survived | timeout | equivalent | no tests | not run | score |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("| package | mutants | killed | survived | timeout | equivalent | no tests | not run | score | 95 % interval |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     worst = 100.0
     for pkg in pkgs:
         c = by[pkg]
@@ -141,8 +184,10 @@ def summarise(pkgs) -> int:
         denom = killed + c["survived"]
         score = 100.0 * killed / denom if denom else float("nan")
         worst = min(worst, score) if denom else worst
-        print(f"| {pkg} | {sum(c.values())} | {c['killed']} | {c['survived']} | {c['timeout']} | {c['equivalent']} "
-              f"| {c['no tests']} | {c['not checked']} | {score:.1f} % |")
+        lo, hi = wilson(killed, denom)
+        what = f"sample of {len(samples[pkg])}" if pkg in samples else str(sum(c.values()))
+        print(f"| {pkg} | {what} | {c['killed']} | {c['survived']} | {c['timeout']} | {c['equivalent']} "
+              f"| {c['no tests']} | {c['not checked']} | {score:.1f} % | {lo:.1f}-{hi:.1f} % |")
         with open(ROOT / "mutants" / f"survivors-{pkg}.txt", "w") as fh:
             for name in sorted(survivors[pkg]):
                 minus, plus = mutant_diff(name)
@@ -164,7 +209,12 @@ def main(argv=None) -> int:
     ap.add_argument("--not-run", action="store_true",
                     help="run only the mutants of each package that no run has reached yet, or that had no test "
                          "when they ran (resume a stopped run; after adding tests)")
+    ap.add_argument("--sample", type=int, metavar="N",
+                    help="run a seeded random sample of N mutants per package and score the sample")
+    ap.add_argument("--seed", type=int, default=2026, help="seed of --sample")
     args = ap.parse_args(argv)
+    if args.sample is not None and args.sample < 1:
+        ap.error(f"--sample must be a positive count of mutants, got {args.sample}")
     unknown = [p for p in args.packages if p not in PACKAGES]
     if unknown:
         ap.error(f"unknown packages {unknown}; choose among {list(PACKAGES)}")
@@ -178,6 +228,9 @@ def main(argv=None) -> int:
             t0 = time.time()
             names = ([n for n, st in last.items() if st in wanted and package_of(n) == pkg] if wanted
                      else [PACKAGES[pkg]])
+            if args.sample:
+                chosen = draw_sample(pkg, args.sample, args.seed)
+                names = [n for n in chosen if n in names] if wanted else chosen
             if names:
                 subprocess.run([str(BIN / "mutmut"), "run", "--max-children", str(args.max_children), *names],
                                cwd=ROOT, stdout=subprocess.DEVNULL, env=env)

@@ -118,15 +118,22 @@ class BatchFunction:
         n_arg, n_res, n_iw, n_w = (s.value for s in sz)
         self._fn = getattr(self._lib, name)
         self._fn.restype = ctypes.c_int
-        self._arg = (_c_double_p * max(n_arg, 1))()
-        self._res = (_c_double_p * max(n_res, 1))()
+        # The pointer tables and work arrays live as long as this object; every call only writes
+        # the data addresses (plain ints) of its arrays into the tables: converting each array with
+        # ``ndarray.ctypes.data_as`` cost ~3 us per argument and dominated short calls.
+        self._arg = (ctypes.c_void_p * max(n_arg, 1))()
+        self._res = (ctypes.c_void_p * max(n_res, 1))()
         self._iw = np.zeros(max(n_iw, 1), dtype=np.int64)
         self._w = np.zeros(max(n_w, 1), dtype=np.float64)
-        self._fn.argtypes = [ctypes.POINTER(_c_double_p), ctypes.POINTER(_c_double_p),
-                             ctypes.POINTER(ctypes.c_longlong), _c_double_p, ctypes.c_int]
+        self._fn.argtypes = [ctypes.c_void_p] * 4 + [ctypes.c_int]
+        self._call_args = (ctypes.addressof(self._arg), ctypes.addressof(self._res), self._iw.ctypes.data,
+                           self._w.ctypes.data, 0)
 
     def _as_batch(self, k, a):
         rows, cols = self.in_shapes[k]
+        if (type(a) is np.ndarray and a.dtype == np.float64 and a.shape == (self.batch, rows * cols)
+                and a.flags.c_contiguous):
+            return a  # the common case of the simulators' hot loops, without a copy or a view
         a = np.asarray(a, dtype=np.float64)
         if a.ndim <= 1 or (a.ndim == 2 and a.shape[0] != self.batch and a.size == rows * cols):
             a = np.broadcast_to(a.reshape(1, -1), (self.batch, rows * cols))  # same for all runs
@@ -146,13 +153,21 @@ class BatchFunction:
         arrays = [self._as_batch(k, a) for k, a in enumerate(args)]
         if out is None:
             out = [np.empty((self.batch, r * c)) for r, c in self.out_shapes]
+        else:  # written through raw pointers: anything but the exact layout would be corrupted
+            out = [out] if isinstance(out, np.ndarray) else list(out)
+            if len(out) != len(self.out_shapes):
+                raise ShapeError(f"{self.f.name()} out", len(out), f"{len(self.out_shapes)} output arrays")
+            for k, ((r, c), o) in enumerate(zip(self.out_shapes, out)):
+                if not (isinstance(o, np.ndarray) and o.dtype == np.float64 and o.flags.c_contiguous
+                        and o.flags.writeable and o.shape == (self.batch, r * c)):
+                    raise ShapeError(f"{self.f.name()} out[{k}]", getattr(o, "shape", type(o).__name__),
+                                     f"a writeable C-contiguous float64 array of shape ({self.batch}, {r * c})")
         if self.backend == "native":
             for k, a in enumerate(arrays):
-                self._arg[k] = a.ctypes.data_as(_c_double_p)
+                self._arg[k] = a.ctypes.data
             for k, o in enumerate(out):
-                self._res[k] = o.ctypes.data_as(_c_double_p)
-            if self._fn(self._arg, self._res, self._iw.ctypes.data_as(ctypes.POINTER(ctypes.c_longlong)),
-                        self._w.ctypes.data_as(_c_double_p), 0):
+                self._res[k] = o.ctypes.data
+            if self._fn(*self._call_args):
                 raise CodegenError(f"{self.f.name()}: native evaluation failed")
         else:
             # (B, rows*cols) C-order is the column-major rows x (cols*B) matrix of the map

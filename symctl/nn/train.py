@@ -1,7 +1,9 @@
 """Training of the NARX networks in torch (float64): Levenberg-Marquardt, Adam or L-BFGS.
 
-Levenberg-Marquardt (the thesis's choice) on torch Jacobians: the residual Jacobian J (N x P) of
-all weights is obtained with ``torch.func`` (``vmap`` of a per-sample ``jacrev``); each epoch solves
+Levenberg-Marquardt (the thesis's choice): the residual Jacobian J (N O x P) of all weights of the
+one-hidden-layer sigmoid network is written in closed form (``residual_jacobian``; tested against
+``torch.func.jacrev``: the closed form costs two broadcasts where ``vmap(jacrev)`` costs a traced
+backward pass per sample and, at first use, the import of ``torch._dynamo``, ~2 s); each epoch solves
 ``(J^T J + mu diag(J^T J + 1)) delta = -J^T r``, accepts the step if the training loss falls
 (mu / 10) and otherwise retries with mu * 10.  Early stopping keeps the weights with the best
 validation loss and stops after ``patience`` epochs without improvement.
@@ -17,7 +19,7 @@ from symctl.errors import InputError, OptionalDependencyError
 
 from .narx import MLP, NARXPredictor, build_regressors
 
-__all__ = ["TrainResult", "train_predictor", "train_mlp"]
+__all__ = ["TrainResult", "train_predictor", "train_mlp", "residual_jacobian"]
 
 
 @dataclass
@@ -36,6 +38,32 @@ def require_torch():
             "build: pip install torch==2.13.0 --index-url https://download.pytorch.org/whl/cpu); trained "
             "predictors load and run without it") from None
     return torch
+
+
+def residual_jacobian(W1, b1, W2, b2, X):
+    """d r / d theta of the residuals r = sigmoid(X W1^T + b1) W2^T + b2 - T of an (I, H, O) network.
+
+    Parameters
+    ----------
+    W1, b1, W2, b2 : torch tensors of shapes (H, I), (H,), (O, H), (O,)
+    X : torch tensor (N, I) of inputs
+
+    Returns
+    -------
+    J : (N * O, H I + H + O H + O) tensor; row n O + o is the gradient of r[n, o] with respect to
+        theta = (W1 row-major, b1, W2 row-major, b2), the order of ``train_mlp``'s parameter vector.
+    """
+    import torch
+
+    N, O, H = X.shape[0], W2.shape[0], W2.shape[1]
+    s = torch.sigmoid(X @ W1.T + b1)                              # (N, H) hidden outputs
+    G = W2[None, :, :] * (s * (1.0 - s))[:, None, :]              # (N, O, H): d r_o / d a_h
+    eye = torch.eye(O, dtype=X.dtype)
+    parts = [(G[:, :, :, None] * X[:, None, None, :]).reshape(N, O, -1),    # W1[h, i]: G x_i
+             G,                                                             # b1[h]
+             (eye[None, :, :, None] * s[:, None, None, :]).reshape(N, O, O * H),  # W2[o', h]: [o = o'] s_h
+             eye.expand(N, O, O)]                                           # b2[o']: [o = o']
+    return torch.cat(parts, dim=2).reshape(N * O, -1)
 
 
 def _regressors(U, Y, n_u, n_y):
@@ -90,16 +118,11 @@ def train_mlp(X, T, Xv, Tv, hidden, method="lm", epochs=200, patience=20, seed=0
         bar = tqdm(total=epochs, desc=desc, unit="epoch")
     stall = 0
     if method == "lm":
-        from torch.func import jacrev, vmap
-
         mu = 1e-3
         resid = lambda th: (forward(th, Xn) - Tn).reshape(-1)  # noqa: E731
-        # per-sample Jacobians (reverse mode through one sample, vectorised over samples):
-        # the (N*O) x P residual Jacobian at the cost of a few forward passes
-        per_sample = vmap(jacrev(lambda th, x: forward(th, x[None])[0]), in_dims=(None, 0))
         for ep in range(1, epochs + 1):
             r = resid(theta)
-            J = per_sample(theta, Xn).reshape(-1, theta.numel())
+            J = residual_jacobian(*unpack(theta), Xn)
             A = J.T @ J
             g = J.T @ r
             cur = float(r @ r)

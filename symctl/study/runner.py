@@ -155,7 +155,13 @@ def run_jobs(jobs, results_path, executor: Executor | None = None, max_workers: 
     """Run the jobs not yet in ``results_path`` with the same configuration; returns the records
     by key (those of earlier runs with ``reused=True``).  ``context``: JSON-able values every job
     depends on without receiving them (preset definitions, study-level options), fingerprinted
-    into every job's hash."""
+    into every job's hash.
+
+    ``executor``: any ``concurrent.futures.Executor``; without one, a process pool of
+    ``max_workers`` (default: min(2, cores)) whose workers die with this process.
+    ``max_workers=0`` runs the jobs in this process, one after the other in the given order (for
+    debugging and profiling, and where the caller already runs in parallel, e.g. a test worker): no
+    process start-up, each record appended as its job finishes, as with a pool."""
     path = Path(results_path)
     path.parent.mkdir(parents=True, exist_ok=True)
     hashes = {k: job_hash(fn, kw, context) for k, fn, kw in jobs}
@@ -180,8 +186,14 @@ def run_jobs(jobs, results_path, executor: Executor | None = None, max_workers: 
                   f"{', '.join(stale[:5])}{' ...' if len(stale) > 5 else ''}", flush=True)
     if not todo:
         return done
-    own = executor is None
-    ex = executor or worker_pool(max_workers)
+    if max_workers is not None and (not isinstance(max_workers, int) or isinstance(max_workers, bool)
+                                    or max_workers < 0):
+        from symctl.errors import InputError
+
+        raise InputError("max_workers", max_workers, "a count of worker processes >= 1, or 0 to run in this process")
+    inline = executor is None and max_workers == 0
+    own = executor is None and not inline
+    ex = None if inline else (executor or worker_pool(max_workers))
     bar = None
     if progress:
         from tqdm import tqdm
@@ -189,8 +201,14 @@ def run_jobs(jobs, results_path, executor: Executor | None = None, max_workers: 
         bar = tqdm(total=len(todo), desc=f"jobs ({len(done)} already done)", unit="job")
     _repair_torn_tail(path)
     try:
-        futures = {ex.submit(fn, **kw): k for k, fn, kw in todo}
         with path.open("a") as fh:
+            if inline:
+                for key, fn, kw in todo:
+                    done[key] = _append(fh, fn(**kw), key, hashes[key])
+                    if bar:
+                        bar.update(1)
+                return done
+            futures = {ex.submit(fn, **kw): k for k, fn, kw in todo}
             for fut in as_completed(futures):
                 key = futures[fut]
                 done[key] = _append(fh, fut.result(), key, hashes[key])

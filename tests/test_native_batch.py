@@ -1,0 +1,61 @@
+"""BatchFunction's native call path by value: batched and shared inputs, preallocated outputs
+written in place, and outputs of the wrong layout refused (they are written through raw pointers)."""
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from symctl import errors
+from symctl.codegen.native import BatchFunction, native_available
+
+pytestmark = pytest.mark.skipif(not native_available(), reason="needs a C compiler")
+
+
+@pytest.fixture(scope="module")
+def two_outputs():
+    x, y = ca.SX.sym("x", 3), ca.SX.sym("y", 2)
+    f = ca.Function("native_probe", [x, y], [ca.sin(x) * y[0], ca.vertcat(x[0] * y[1], ca.sumsqr(x))])
+    return BatchFunction(f, 4, "native")
+
+
+def _expected(X, Y):
+    return np.sin(X) * Y[:, :1], np.stack([X[:, 0] * Y[:, 1], np.sum(X**2, axis=1)], axis=1)
+
+
+def test_batched_and_shared_inputs_give_the_closed_form(two_outputs):
+    rng = np.random.default_rng(0)
+    X, Y = rng.normal(size=(4, 3)), rng.normal(size=(4, 2))
+    a, b = two_outputs(X, Y)
+    c, d = two_outputs(X, Y[1])  # one y shared by every run
+    ea, eb = _expected(X, Y)
+    ec, ed = _expected(X, np.tile(Y[1], (4, 1)))
+    assert max(np.abs(a - ea).max(), np.abs(b - eb).max(), np.abs(c - ec).max(), np.abs(d - ed).max()) < 1e-15
+
+
+def test_outputs_are_written_into_the_given_arrays(two_outputs):
+    rng = np.random.default_rng(1)
+    X, Y = rng.normal(size=(4, 3)), rng.normal(size=(4, 2))
+    out = [np.full((4, 3), np.nan), np.full((4, 2), np.nan)]
+    got = two_outputs(X, Y, out=out)
+    ea, eb = _expected(X, Y)
+    assert (got[0] is out[0], got[1] is out[1], np.abs(out[0] - ea).max() < 1e-15,
+            np.abs(out[1] - eb).max() < 1e-15) == (True, True, True, True)
+
+
+@pytest.mark.parametrize("bad", ["float32", "fortran", "shape", "readonly", "count", "list"])
+def test_an_output_of_the_wrong_layout_is_refused(two_outputs, bad):
+    out = [np.zeros((4, 3)), np.zeros((4, 2))]
+    if bad == "float32":
+        out[0] = np.zeros((4, 3), dtype=np.float32)
+    elif bad == "fortran":
+        out[0] = np.asfortranarray(np.zeros((4, 3)))
+    elif bad == "shape":
+        out[1] = np.zeros((4, 3))
+    elif bad == "readonly":
+        out[0].flags.writeable = False
+    elif bad == "count":
+        out = out[:1]
+    else:
+        out[1] = [[0.0, 0.0]] * 4
+    with pytest.raises(errors.ShapeError, match="out"):
+        two_outputs(np.zeros((4, 3)), np.zeros((4, 2)), out=out)
