@@ -23,8 +23,12 @@ report: $(VENV)/.installed   ## main job: model verification + quick Chapter 2 N
 	$(BIN)/symctl report
 	$(BIN)/python studies/chapter2_nnmpc.py --preset quick --out results/chapter2_quick
 
+# PYTEST_DISABLE_PLUGIN_AUTOLOAD + explicit -p: pytest marks every module of an auto-loaded plugin's
+# distribution for assertion rewriting, i.e. all of hypothesis (80 modules, ~1 s per xdist worker);
+# loaded by name, only the plugin module itself is rewritten.  Plain `pytest` works too, slower.
 test: $(VENV)/.installed     ## the test-suite (what CI runs)
-	$(BIN)/python -m pytest -n 2 --dist loadgroup
+	PYTEST_DISABLE_PLUGIN_AUTOLOAD=1 $(BIN)/python -m pytest -p xdist.plugin -p _hypothesis_pytestplugin \
+		-n 2 --dist loadgroup
 
 # mutation testing of the numerical core (not in CI: tens of minutes; docs/testing.md).
 # MUTATE: the shards to run (default: all of tools/mutation.py's packages)

@@ -50,7 +50,7 @@ PRESETS = {
     # network and batch size is a new C compile of ~5-10 s and the two implementations' equality is
     # a test of its own (tests/test_nn_and_nnmpc.py).  mpc_budget: the metaheuristics' (population,
     # iterations); the thesis's P_s = 8, s_max = 10 except in the smoke preset
-    "smoke": {"data": (4, 10.0), "epochs": 4, "runs": 2, "runs_extra": 1, "ref_scale": 0.05, "compare_every": 5,
+    "smoke": {"data": (4, 10.0), "epochs": 4, "runs": 2, "runs_extra": 1, "ref_scale": 0.05, "compare_every": 10,
               "pid_budget": (4, 2), "compiled_aoa": False, "mpc_budget": (4, 3)},
     "quick": {"data": (12, 40.0), "epochs": 40, "runs": 5, "runs_extra": 3, "ref_scale": 1.0, "compare_every": 4,
               "pid_budget": (20, 30), "compiled_aoa": "auto", "mpc_budget": (8, 10)},
@@ -246,6 +246,8 @@ def main(argv=None):
                          "are run and reported side by side")
     ap.add_argument("--recompute", action="store_true", help="ignore results.jsonl of earlier runs")
     args = ap.parse_args(argv)
+    if args.workers < 0:
+        ap.error(f"--workers: expected a count of worker processes >= 1, or 0 to run every job in this process; got {args.workers}")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     cfg = dict(PRESETS[args.preset])

@@ -320,6 +320,8 @@ def main(argv=None):
     ap.add_argument("--workers", type=int, default=2, help="worker processes (0: every job in this process, in order)")
     ap.add_argument("--recompute", action="store_true", help="ignore results.jsonl of earlier runs")
     args = ap.parse_args(argv)
+    if args.workers < 0:
+        ap.error(f"--workers: expected a count of worker processes >= 1, or 0 to run every job in this process; got {args.workers}")
     import time
 
     t_start = time.perf_counter()

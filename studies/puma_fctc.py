@@ -19,6 +19,8 @@ Results are written incrementally (results.jsonl); re-running resumes.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import functools
 import json
 from pathlib import Path
 
@@ -31,6 +33,7 @@ from symctl.control import CTC, PID, FuzzyCTC
 from symctl.metrics import error_stats, task_space_positions
 from symctl.sim import MeasurementNoise, ParameterUncertainty, Scenario, simulate
 from symctl.study import run_jobs, tune_gains, write_table
+from symctl.study.runner import worker_pool
 from symctl.study.artifacts import cached_artifact
 from symctl.study.plots import plot_joint_tracking, plot_task_path, plot_torques
 from symctl.traj import NumericalIK, Reference, spiral_to_circle, square, task_to_joint
@@ -60,6 +63,13 @@ WIDE_BOUNDS = {c: (lo, [5 * v for v in hi], names) for c, (lo, hi, names) in BOU
 BOUND_SETS = {"thesis": BOUNDS, "wide": WIDE_BOUNDS}
 
 
+@functools.cache
+def puma():
+    """The PUMA 560, one object per process: its symbolic functions and compiled kernels are built
+    once, not once per job."""
+    return symctl.load_robot("puma560")
+
+
 def at_bound(gains, lo, hi, rel=1e-3) -> list:
     """Names of the gains within rel of a search bound (the optimum may lie beyond it)."""
     span = np.asarray(hi, float) - np.asarray(lo, float)
@@ -69,7 +79,7 @@ def at_bound(gains, lo, hi, rel=1e-3) -> list:
 
 def config(quick: bool) -> dict:
     if quick:
-        return {"Ts": 0.002, "spiral": (0.25, 0.25), "side_time": 0.125, "runs": 2, "population": 4, "iterations": 2}
+        return {"Ts": 0.002, "spiral": (0.1, 0.1), "side_time": 0.05, "runs": 2, "population": 4, "iterations": 2}
     return {"Ts": 0.001, "spiral": (4.0, 4.0), "side_time": 2.0, "runs": 100, "population": 20, "iterations": 15}
 
 
@@ -101,7 +111,7 @@ def build_reference(kind: str, cfg: dict, out: Path) -> Reference:
 
 
 def _build_reference(kind: str, cfg: dict) -> Reference:
-    robot = symctl.load_robot("puma560")
+    robot = puma()
     if kind == "spiral":
         path = spiral_to_circle(CENTER, 0.0, 0.1, *cfg["spiral"], cfg["Ts"], turns_per_second=0.25)
     else:
@@ -123,7 +133,7 @@ def make(name, robot, G, Ts):
 
 def tune_job(kind, controller, quick, out, bounds="thesis", budget=None):
     cfg = config(quick)
-    robot = symctl.load_robot("puma560")
+    robot = puma()
     ref = build_reference(kind, cfg, Path(out))
     lo, hi, names = BOUND_SETS[bounds][controller]
     P, S = budget or (cfg["population"], cfg["iterations"])
@@ -139,7 +149,7 @@ def tune_job(kind, controller, quick, out, bounds="thesis", budget=None):
 
 def eval_job(kind, controller, gains, quick, out, tag=""):
     cfg = config(quick)
-    robot = symctl.load_robot("puma560")
+    robot = puma()
     ref = build_reference(kind, cfg, Path(out))
     ctrl = make(controller, robot, np.asarray(gains), cfg["Ts"])
     res = simulate(robot, ctrl, ref, runs=cfg["runs"], scenario=scenario(), seed=0)
@@ -147,14 +157,25 @@ def eval_job(kind, controller, gains, quick, out, tag=""):
     x = task_space_positions(robot, res.q)
     task = error_stats(ref.x[None] - x)
     res_path = Path(out) / f"sim_{kind}_{controller}{tag}.npz"
-    one = simulate(robot, make(controller, robot, np.asarray(gains), cfg["Ts"]), ref, runs=1, scenario=scenario(),
-                   seed=0)
-    one.save(res_path)
+    res.save(res_path)  # every evaluated run (the plots show run 0)
     return {"kind": kind, "controller": controller, "rmse_angles": float(np.mean(joint["rmse_thesis"])),
             "rmse_angles_std": float(np.std(joint["rmse_thesis"])), "rmse_positions": float(np.mean(task["rmse_thesis"])),
             "rmse_positions_std": float(np.std(task["rmse_thesis"])), "runs": cfg["runs"],
             "compute_time_per_run_step_us": float(np.nanmean(res.compute_time) / res.runs * 1e6),
             "sim_file": res_path.name}
+
+
+def _run_phases(args, out, jobs, sfx, ctrls, kinds, ctx, executor):
+    """Tune every (bounds, trajectory, controller), then evaluate the tuned gains; records by key."""
+    tuned = run_jobs(jobs, out / "results.jsonl", executor=executor, max_workers=args.workers,
+                     recompute=args.recompute, context=ctx)
+    tuned = {k: tuned[k] for k, _, _ in jobs}
+    evals = [(f"eval/{k}/{c}{sfx(b)}", eval_job, {"kind": k, "controller": c, "gains": tuned[f"tune/{k}/{c}{sfx(b)}"]["gains"],
+                                                  "quick": args.quick, "out": str(out), "tag": sfx(b).replace("@", "_")})
+             for b in args.bounds for k in kinds for c in ctrls]
+    done = run_jobs(evals, out / "results.jsonl", executor=executor, max_workers=args.workers,
+                    recompute=args.recompute, context=ctx)
+    return tuned, {k: done[k] for k, _, _ in evals}
 
 
 def main(argv=None):
@@ -168,6 +189,8 @@ def main(argv=None):
                     help="AOA tuning budget of the 'wide' runs (default: the thesis's P_s = 20, s_max = 15)")
     ap.add_argument("--recompute", action="store_true", help="ignore results.jsonl of earlier runs")
     args = ap.parse_args(argv)
+    if args.workers < 0:
+        ap.error(f"--workers: expected a count of worker processes >= 1, or 0 to run every job in this process; got {args.workers}")
     import time
 
     t_start = time.perf_counter()
@@ -187,15 +210,13 @@ def main(argv=None):
                                                  "bounds": b, "budget": args.budget if b != "thesis" else None})
             for b in args.bounds for k in kinds for c in ctrls]
     ctx = {"config": config(args.quick)}  # what the jobs read through config(quick)
-    tuned = run_jobs(jobs, out / "results.jsonl", max_workers=args.workers, recompute=args.recompute, context=ctx)
+    # one pool for both phases: each worker builds the PUMA's functions once (puma()), not once per phase
+    pool = worker_pool(args.workers) if args.workers else contextlib.nullcontext()
+    with pool as ex:
+        done = _run_phases(args, out, jobs, sfx, ctrls, kinds, ctx, ex)
+    tuned, done = done
     keys = [j[0] for j in jobs]
-    tuned = {k: tuned[k] for k in keys}
-    jobs = [(f"eval/{k}/{c}{sfx(b)}", eval_job, {"kind": k, "controller": c, "gains": tuned[f"tune/{k}/{c}{sfx(b)}"]["gains"],
-                                                 "quick": args.quick, "out": str(out), "tag": sfx(b).replace("@", "_")})
-            for b in args.bounds for k in kinds for c in ctrls]
-    done = run_jobs(jobs, out / "results.jsonl", max_workers=args.workers, recompute=args.recompute, context=ctx)
-    done = {k: done[k] for k, _, _ in jobs}
-    keys += [j[0] for j in jobs]
+    keys += [k for k in done]
 
     rows = []
     for b in args.bounds:
@@ -217,7 +238,7 @@ def main(argv=None):
                 notes=(f"Ours: mean over {cfg['runs']} seeded runs, Ts = {cfg['Ts']} s; RMSE = sqrt(sum over the "
                        "moving joints / the 3 coordinates of the mean squared error) (thesis convention, see "
                        "docs/metrics.md). Assumptions: see docs/studies.md."))
-    robot = symctl.load_robot("puma560")
+    robot = puma()
     from symctl.sim import SimResult
 
     for k in kinds:

@@ -293,9 +293,9 @@ def test_initial_error_outside_the_funnel_names_the_joint(trained):
 
 @pytest.mark.parametrize("I,H,O", [(8, 10, 1), (3, 4, 2), (5, 7, 3)])
 def test_lm_residual_jacobian_equals_torch_autograd(I, H, O):
-    """The closed-form LM Jacobian against torch.func's reverse-mode per-sample Jacobian (the reference)."""
+    """The closed-form LM Jacobian against torch autograd, one reverse pass per residual (the reference;
+    plain autograd, since torch.func would import torch._dynamo, ~1.5 s)."""
     torch = pytest.importorskip("torch")
-    from torch.func import jacrev
 
     from symctl.nn.train import residual_jacobian
 
@@ -309,5 +309,7 @@ def test_lm_residual_jacobian_equals_torch_autograd(I, H, O):
         w1, c1, w2, c2 = torch.split(th, [H * I, H, O * H, O])
         return (torch.sigmoid(X @ w1.reshape(H, I).T + c1) @ w2.reshape(O, H).T + c2 - T).reshape(-1)
 
-    ref = jacrev(resid)(theta)
+    th = theta.clone().requires_grad_(True)
+    r = resid(th)
+    ref = torch.stack([torch.autograd.grad(r[i], th, retain_graph=True)[0] for i in range(r.numel())])
     assert torch.max(torch.abs(residual_jacobian(W1, b1, W2, b2, X) - ref)).item() < 1e-13

@@ -92,11 +92,16 @@ def snapshot(out: Path) -> dict:
 _DONE = {}
 
 
+#: the in-process runs execute their jobs in the test worker (``--workers 0``): pytest-xdist already
+#: keeps both cores busy, and a pool would add process start-ups (the SIGKILL test below runs a pool)
+IN_PROCESS = {"planar": [], "puma": ["--workers", "0"], "chapter2": ["--workers", "0"], "mico": ["--workers", "0"]}
+
+
 def study_output(name, tmp_path_factory) -> dict:
     if name not in _DONE:
         out = tmp_path_factory.mktemp(name)
         script, argv = RUNS[name]
-        run_study(script, ["--out", str(out), *argv])
+        run_study(script, ["--out", str(out), *argv, *IN_PROCESS[name]])
         _DONE[name] = {"out": out, "files": snapshot(out)}
     return _DONE[name]
 
@@ -203,7 +208,7 @@ def test_chapter2_second_reading_reuses_the_first_and_sits_beside_it(tmp_path_fa
     first = study_output("chapter2", tmp_path_factory)
     out = first["out"]
     run_study("chapter2_nnmpc.py", ["--out", str(out), "--preset", "smoke", "--only", "2.6", "compare",
-                                    "--decomposition", "coupled", "per-joint"])
+                                    "--decomposition", "coupled", "per-joint", "--workers", "0"])
     files = snapshot(out)
     rows = records(files)
     table = files["table_2_6_2_7.md"]
@@ -240,8 +245,9 @@ def test_mico_divergence_is_reported_with_its_sample(tmp_path_factory):
 
 
 def _popen(out, **kw):
-    script, argv = RUNS["mico"]
-    return subprocess.Popen([sys.executable, str(STUDIES / script), *argv, "--out", str(out)],
+    # its default pool of 2 workers, the thesis bounds only (12 of the in-process reference run's 24 records)
+    script = RUNS["puma"][0]
+    return subprocess.Popen([sys.executable, str(STUDIES / script), "--quick", "--bounds", "thesis", "--out", str(out)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, **kw)
 
 
@@ -258,19 +264,23 @@ def _group_alive(pgid):
 
 
 @pytest.mark.study
-@pytest.mark.xdist_group("study-mico")
+@pytest.mark.xdist_group("study-puma")
 @pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals and process groups")
 def test_sigkill_midway_then_resume_equals_an_uninterrupted_run(tmp_path, tmp_path_factory):
-    first = study_output("mico", tmp_path_factory)
+    """The PUMA study (thesis bounds) under its process pool, SIGKILLed after 4 of its 12 records,
+    then resumed: no orphaned worker, no file written after the kill, every record once, and its
+    records and table rows equal to the same rows of the uninterrupted in-process run (so they
+    depend neither on the interruption nor on how the jobs were split across processes)."""
+    first = study_output("puma", tmp_path_factory)
     clean = first["files"]  # the uninterrupted run
     killed = tmp_path / "killed"
     killed.mkdir()
-    for f in ("dataset.npz", "predictor.npz"):  # the trained network is reused (fingerprint-checked)
+    for f in ("reference_spiral.npz", "reference_square.npz"):  # the IK references are reused (fingerprint-checked)
         for suffix in ("", ".config.json"):
             shutil.copy(first["out"] / (f + suffix), killed / (f + suffix))
     victim = _popen(killed, start_new_session=True)  # its own process group: the pool workers are in it
     t0 = time.time()
-    while len(_lines(killed / "results.jsonl")) < 6 and victim.poll() is None and time.time() - t0 < 300:
+    while len(_lines(killed / "results.jsonl")) < 4 and victim.poll() is None and time.time() - t0 < 300:
         time.sleep(0.01)
     assert victim.poll() is None, "the study finished before it could be killed"
     victim.send_signal(signal.SIGKILL)  # the study process only, as `kill -9 <pid>` does
@@ -286,8 +296,10 @@ def test_sigkill_midway_then_resume_equals_an_uninterrupted_run(tmp_path, tmp_pa
     assert _popen(killed).wait(timeout=600) == 0
     lines = _lines(killed / "results.jsonl")
     keys = [json.loads(x)["key"] for x in lines]  # every line is valid JSON
-    tables = sorted(n for n in clean if n.endswith(".csv"))
-    same = [(killed / t).read_text() == clean[t] for t in tables]
+    resumed = golden_values({"results.jsonl": "\n".join(lines)})
+    reference = {k: v for k, v in golden_values(clean).items() if "@" not in k}  # the thesis-bounds records
+    rows = list(csv.DictReader((killed / "table_4_6_4_7.csv").read_text().splitlines()))
+    ref_rows = [r for r in csv_rows(clean, "table_4_6_4_7.csv") if r["bounds"] == "thesis"]
     assert (orphans, files_after_kill == files_later, 0 < n_before < len(lines), len(keys) == len(set(keys)),
-            len(keys) == len(clean["results.jsonl"].splitlines()), len(tables) >= 3, all(same)) == \
-        (False, True, True, True, True, True, True)
+            len(keys), resumed == reference, len(rows), rows == ref_rows) == \
+        (False, True, True, True, 12, True, 6, True)
