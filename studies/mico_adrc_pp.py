@@ -60,7 +60,7 @@ Q0_READINGS = ("rad", "deg", "mixed")
 #: compiled_aoa: AOA compiled to C ("auto": when a compiler exists) or numpy.  The smoke preset (the
 #: test-suite's) uses numpy: every network and batch size is a new C compile of ~5-10 s, and the
 #: two implementations' equality is a test of its own (tests/test_nn_and_nnmpc.py).
-PRESETS = {"smoke": {"data": (3, 20.0), "epochs": 4, "duration": 2.0, "P": 8, "S": 4, "runs": 1,
+PRESETS = {"smoke": {"data": (3, 20.0), "epochs": 4, "duration": 1.2, "P": 8, "S": 4, "runs": 1,
                      "compiled_aoa": False},  # tests: seconds
            "quick": {"data": (12, 120.0), "epochs": 60, "duration": 60.0, "P": 40, "S": 15, "runs": 1,
                      "compiled_aoa": "auto"},
@@ -299,7 +299,9 @@ def job(out, preset, kind, scenario, b0_name=None, solver="aoa", lam=0.0018, q0=
             ts = settling_time(res.t, ej, e0, 0.0) if e0 != 0 else 0.0
             rows.append({"overshoot_pct": over, "settling_time": ts, "mse": float(np.mean(ej**2)),
                          "mae": float(np.mean(np.abs(ej))), "e0": float(e0), "max_abs": float(np.max(np.abs(ej))),
-                         "mae_after_2s": float(np.mean(np.abs(ej[res.t - res.t[0] >= 2.0])))})
+                         # None when the run ends before 2 s (a smoke preset): no sample to average
+                         "mae_after_2s": (float(np.mean(np.abs(ej[late]))) if np.any(late := res.t - res.t[0] >= 2.0)
+                                          else None), "duration": float(res.t[-1] - res.t[0])})
         rec["transient"] = rows
         rec["unit"] = "deg" if scale != 1.0 else "rad"
         rec["funnel_violations"] = getattr(ctrl, "funnel_violations", None)
@@ -477,9 +479,14 @@ def main(argv=None):
                                          "mixed": "q0 deg; funnel, metrics rad"}[rd],
                              "controller": label, "joint": str(j + 1), "e(0)": f"{t['e0']:.4g}",
                              "overshoot % (ours)": f"{t['overshoot_pct']:.2f}", "overshoot % (thesis)": f"{th[0]:.2f}",
-                             "2 % settling s (ours)": f"{t['settling_time']:.2f}", "settling s (thesis)": f"{th[1]:.2f}",
+                             # settling_time is inf when the error never stays inside the band before the end
+                             "2 % settling s (ours)": (f"{t['settling_time']:.2f}" if np.isfinite(t["settling_time"])
+                                                       else f"not settled within the run (t = {t.get('duration', 0.0):.3g} s)"),
+                             "settling s (thesis)": f"{th[1]:.2f}",
                              "MSE (ours)": t["mse"], "MSE (thesis)": th[2], "MAE (ours)": t["mae"], "MAE (thesis)": th[3],
-                             "MAE after 2 s (ours)": t["mae_after_2s"], "MSE/MAE (ours)": t["mse"] / t["mae"],
+                             "MAE after 2 s (ours)": (t["mae_after_2s"] if t.get("mae_after_2s") is not None else
+                                                      f"not run: the run ends at t = {t.get('duration', 0.0):.3g} s"),
+                             "MSE/MAE (ours)": t["mse"] / t["mae"],
                              "MSE/MAE (thesis)": th[2] / th[3]})
     pp = done["pp@q0-rad"]
     rows = [dict({c: None for c in max(rows, key=len)}, **r) for r in rows]  # same columns for infeasible rows

@@ -36,6 +36,21 @@ def pytest_configure(config):
     os.environ["SYMCTL_CACHE"] = config._symctl_cache
 
 
+#: xdist groups in the order they are handed out, longest first (seconds of a cold run, 2 cores):
+#: with the groups at the end of the collection (test_studies.py sorts late), one worker would run
+#: the last long group while the other idles; started first, the short tests fill the other worker.
+GROUP_ORDER = ["study-puma", "study-chapter2", "study-mico", "torch", "study-planar"]
+
+
+def pytest_collection_modifyitems(session, config, items):
+    def rank(item):
+        mark = item.get_closest_marker("xdist_group")
+        name = (mark.args[0] if mark.args else mark.kwargs.get("name")) if mark else None
+        return GROUP_ORDER.index(name) if name in GROUP_ORDER else len(GROUP_ORDER)
+
+    items.sort(key=rank)  # stable: the order inside a group and among the other tests is kept
+
+
 def pytest_unconfigure(config):
     d = getattr(config, "_symctl_cache", None)
     if d:

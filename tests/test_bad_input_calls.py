@@ -8,7 +8,6 @@ from conftest import robot
 
 from symctl import errors
 
-torch = pytest.importorskip("torch")  # torch is the optional extra symctl[nn]
 
 N = 5
 
@@ -74,12 +73,16 @@ def test_complex_input_is_refused(arm):
         arm.mass_matrix(np.zeros(6) + 1e-3j)
 
 
+@pytest.mark.xdist_group("torch")  # one xdist worker imports torch (~2 s), see test_nn_and_nnmpc.py
 def test_torch_tensor_requiring_grad_is_refused(arm):
+    torch = pytest.importorskip("torch")  # torch is the optional extra symctl[nn]
     with pytest.raises(errors.InputError, match=r"mass_matrix\(q\).*detach"):
         arm.mass_matrix(torch.zeros(6, requires_grad=True))
 
 
+@pytest.mark.xdist_group("torch")
 def test_plain_torch_tensor_is_accepted(arm):
+    torch = pytest.importorskip("torch")
     q = np.linspace(-1, 1, 6)
     assert np.allclose(np.array(arm.mass_matrix(torch.tensor(q))), np.array(arm.mass_matrix(q)), rtol=0, atol=0)
 

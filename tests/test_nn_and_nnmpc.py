@@ -13,6 +13,9 @@ from symctl.sim import simulate
 from symctl.study.solver_compare import compare_solvers
 from symctl.traj import multi_step
 
+# the tests that train or call torch share one xdist worker, so only that worker imports torch
+pytestmark = pytest.mark.xdist_group("torch")
+
 
 @pytest.fixture(scope="module")
 def dataset():

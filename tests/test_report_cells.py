@@ -7,7 +7,8 @@ from symctl import errors
 from symctl.study.report import diverged_cell, metric_cell, write_table
 
 
-@pytest.mark.parametrize("bad", [float("nan"), float("inf"), np.float32("nan"), np.float64("-inf")])
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), np.float32("nan"), np.float64("-inf"),
+                                 f"{float('inf'):.2f}", " NaN ", "-inf"])  # formatted too early, too
 def test_write_table_refuses_a_non_finite_number_naming_row_and_column(tmp_path, bad):
     rows = [{"a": 1.0, "b": "x"}, {"a": bad, "b": "y"}]
     with pytest.raises(errors.NonFiniteError, match=r"t\.md row 1 column 'a'"):

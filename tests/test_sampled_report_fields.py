@@ -4,7 +4,6 @@ linearisation, Ad, Bd equal scipy's ZOH of them, the closed loop's poles are Acl
 import numpy as np
 import pytest
 from conftest import robot
-from scipy.signal import cont2discrete
 
 from symctl.stability import check_sampled_ctc, check_sampled_pid
 from symctl.symbolic.linearize import linearize_at
@@ -17,6 +16,8 @@ def test_report_matrices_are_the_linearisation_and_its_zoh(kind):
     rep = (check_sampled_pid(r, [40.0, 50.0], [12.0, 20.0], [0.03, 0.01], Ts, q=q) if kind == "pid"
            else check_sampled_ctc(r, [600.0, 500.0], [50.0, 40.0], Ts, q=q))
     A, B, _ = linearize_at(r, q)
+    from scipy.signal import cont2discrete  # (here: scipy.signal costs ~1 s to import at collection)
+
     Ad, Bd, *_ = cont2discrete((A, B, np.eye(4), np.zeros((4, 2))), Ts, method="zoh")
     ev = np.linalg.eigvals(rep.Acl)
     assert (np.allclose(rep.A, A, atol=1e-12), np.allclose(rep.B, B, atol=1e-12), np.allclose(rep.Ad, Ad, atol=1e-10),

@@ -71,7 +71,7 @@ THESIS_COLUMNS = {
                                        "settling s": ("settling s (thesis)", "2 % settling s (ours)"),
                                        "MSE": ("MSE (thesis)", "MSE (ours)"), "MAE": ("MAE (thesis)", "MAE (ours)")})],
 }
-EXPLAINED = re.compile(r"^(diverged at sample \d+|\d+ of \d+ runs diverged|infeasible|not run: )")
+EXPLAINED = re.compile(r"^(diverged at sample \d+|\d+ of \d+ runs diverged|infeasible|not run: |not settled within the run)")
 
 
 def run_study(script, argv):

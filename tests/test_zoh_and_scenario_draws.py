@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-from scipy.signal import cont2discrete
 
 from symctl.sim import MeasurementNoise, ParameterUncertainty, PayloadChange, Scenario
 from symctl.symbolic.linearize import zoh
@@ -15,6 +14,8 @@ def test_zoh_equals_scipy_cont2discrete(seed):
     A, B = rng.normal(size=(nx, nx)), rng.normal(size=(nx, nu))
     Ts = float(rng.uniform(1e-3, 0.2))
     Ad, Bd = zoh(A, B, Ts)
+    from scipy.signal import cont2discrete  # (here: scipy.signal costs ~1 s to import at collection)
+
     Ad_ref, Bd_ref, *_ = cont2discrete((A, B, np.eye(nx), np.zeros((nx, nu))), Ts, method="zoh")
     assert np.allclose(Ad, Ad_ref, rtol=1e-12, atol=1e-13) and np.allclose(Bd, Bd_ref, rtol=1e-12, atol=1e-13)
 

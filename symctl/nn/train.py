@@ -74,10 +74,9 @@ def _regressors(U, Y, n_u, n_y):
 def train_mlp(X, T, Xv, Tv, hidden, method="lm", epochs=200, patience=20, seed=0, lr=1e-2, progress=False,
               desc="train"):
     """Train one MLP on (X, T) with validation (Xv, Tv); returns (MLP weights dict, history)."""
-    torch = require_torch()
-
-    if method not in ("lm", "adam", "lbfgs"):
+    if method not in ("lm", "adam", "lbfgs"):  # before torch: a wrong argument is named even without torch
         raise InputError("method", method, "'lm', 'adam' or 'lbfgs'")
+    torch = require_torch()
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
     x_mean, x_std = X.mean(0), X.std(0)

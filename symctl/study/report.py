@@ -45,16 +45,22 @@ def metric_cell(value, diverged=None, Ts: float | None = None):
     raise NonFiniteError("metric", value, "a finite number (no run diverged, so nothing explains it)")
 
 
+_NONFINITE_TEXT = {"nan", "+nan", "-nan", "inf", "+inf", "-inf", "infinity", "+infinity", "-infinity"}
+
+
 def write_table(rows: list[dict], columns: list[str], md_path, csv_path=None, title: str = "", notes: str = ""):
     """Write rows (dicts) as a Markdown table (and a CSV with the same columns).
 
-    A NaN / inf cell is refused (NonFiniteError naming the table, row and column): a study says
-    why a number is missing (:func:`metric_cell`, e.g. "diverged at sample 22") instead.
+    A NaN / inf cell is refused (NonFiniteError naming the table, row and column), also as text
+    ("nan", "inf", "-inf": a number formatted too early): a study says why a number is missing
+    (:func:`metric_cell`, e.g. "diverged at sample 22") instead.
     """
     for i, r in enumerate(rows):
         for c in columns:
             v = r.get(c)
-            if isinstance(v, numbers.Real) and not isinstance(v, bool) and not math.isfinite(v):
+            # a number formatted before it got here (f"{inf:.2f}" == "inf") is refused as well
+            text_nonfinite = isinstance(v, str) and v.strip().lower() in _NONFINITE_TEXT
+            if text_nonfinite or (isinstance(v, numbers.Real) and not isinstance(v, bool) and not math.isfinite(v)):
                 raise NonFiniteError(f"{Path(md_path).name} row {i} column {c!r}", v,
                                      "a finite number, or a string saying why there is none (metric_cell)")
     md = [f"## {title}", ""] if title else []
