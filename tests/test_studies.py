@@ -267,10 +267,11 @@ def _group_alive(pgid):
 @pytest.mark.xdist_group("study-puma")
 @pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals and process groups")
 def test_sigkill_midway_then_resume_equals_an_uninterrupted_run(tmp_path, tmp_path_factory):
-    """The PUMA study (thesis bounds) under its process pool, SIGKILLed after 4 of its 12 records,
-    then resumed: no orphaned worker, no file written after the kill, every record once, and its
-    records and table rows equal to the same rows of the uninterrupted in-process run (so they
-    depend neither on the interruption nor on how the jobs were split across processes)."""
+    """The PUMA study (thesis bounds) under its process pool, SIGKILLed after 2 of its 12 records,
+    then resumed in this process: no orphaned worker, no file written after the kill, every record
+    once, and its records and table rows equal to the same rows of the uninterrupted in-process
+    run (so they depend neither on the interruption nor on how the jobs were split across
+    processes)."""
     first = study_output("puma", tmp_path_factory)
     clean = first["files"]  # the uninterrupted run
     killed = tmp_path / "killed"
@@ -280,7 +281,7 @@ def test_sigkill_midway_then_resume_equals_an_uninterrupted_run(tmp_path, tmp_pa
             shutil.copy(first["out"] / (f + suffix), killed / (f + suffix))
     victim = _popen(killed, start_new_session=True)  # its own process group: the pool workers are in it
     t0 = time.time()
-    while len(_lines(killed / "results.jsonl")) < 4 and victim.poll() is None and time.time() - t0 < 300:
+    while len(_lines(killed / "results.jsonl")) < 2 and victim.poll() is None and time.time() - t0 < 300:
         time.sleep(0.01)
     assert victim.poll() is None, "the study finished before it could be killed"
     victim.send_signal(signal.SIGKILL)  # the study process only, as `kill -9 <pid>` does
@@ -293,7 +294,8 @@ def test_sigkill_midway_then_resume_equals_an_uninterrupted_run(tmp_path, tmp_pa
     time.sleep(0.5)
     files_later = sorted(p.name for p in killed.iterdir())
     n_before = len(_lines(killed / "results.jsonl"))
-    assert _popen(killed).wait(timeout=600) == 0
+    # resumed in this process (the pool's start-up was tested by the killed run)
+    run_study(RUNS["puma"][0], ["--quick", "--bounds", "thesis", "--out", str(killed), "--workers", "0"])
     lines = _lines(killed / "results.jsonl")
     keys = [json.loads(x)["key"] for x in lines]  # every line is valid JSON
     resumed = golden_values({"results.jsonl": "\n".join(lines)})

@@ -2,9 +2,10 @@
 
 CasADi 3.8's Python layer converts numpy arrays to ``DM`` (and back) at roughly 0.1 us per
 element, which for a batch of 1000 runs costs more than evaluating the dynamics.  For hot loops
-(simulation, tuning) we generate C for ``f.map(B)``, compile it once (cached by the hash of the C
+(simulation, tuning) we generate C for the single-run ``f`` plus a loop over the runs whose count
+is an argument, compile it once per function whatever the batch size (cached by the hash of the C
 source, verified before loading: :mod:`symctl.codegen.cache`) and call it through :mod:`ctypes`
-on numpy buffers directly.
+on numpy buffers directly.  An input shared by all runs is passed once (stride 0), not copied.
 
 Layout: a batch argument is a C-contiguous numpy array of shape ``(B, rows)`` (or ``(B, rows,
 cols)`` in column-major inner order, see :func:`BatchFunction.__call__`).  Its memory is exactly
@@ -43,14 +44,33 @@ def native_available() -> bool:
     return any(shutil.which(c) for c in ("cc", "gcc", "clang"))
 
 
-def _compile_cached(f: ca.Function, flags) -> Path:
+#: Appended to the generated single-run function NAME: evaluates runs b = 0..B-1, run b's input k
+#: at ``base_arg[k] + b * arg_stride[k]`` (stride 0: one input shared by every run, never copied)
+#: and its output k at ``base_res[k] + b * res_stride[k]``.  B is an argument, so one library
+#: serves every batch size (a ``f.map(B)`` library is compiled again for each B).
+_BATCH_WRAPPER = """
+CASADI_SYMBOL_EXPORT int NAME_batch(const casadi_real** base_arg, casadi_real** base_res,
+                                    const casadi_int* arg_stride, const casadi_int* res_stride, casadi_int B,
+                                    const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w) {
+  casadi_int b, k;
+  for (b = 0; b < B; ++b) {
+    for (k = 0; k < N_IN; ++k) arg[k] = base_arg[k] + b * arg_stride[k];
+    for (k = 0; k < N_OUT; ++k) res[k] = base_res[k] + b * res_stride[k];
+    if (NAME(arg, res, iw, w, 0)) return 1;
+  }
+  return 0;
+}
+"""
+
+
+def _compile_cached(f: ca.Function, flags, extra: str = "") -> Path:
     name = f.name()
     with tempfile.TemporaryDirectory() as tmp:
         cwd = os.getcwd()
         os.chdir(tmp)
         try:
             f.generate(f"{name}.c", {"with_header": False})
-            src = Path(f"{name}.c").read_text()
+            src = Path(f"{name}.c").read_text() + extra
         finally:
             os.chdir(cwd)
     if len(src) > LARGE_SOURCE:
@@ -106,28 +126,55 @@ class BatchFunction:
             self._setup_native(flags)
 
     def _setup_native(self, flags):
-        name = f"sym_{self.f.name()}_b{self.batch}"
-        mx = self._mapped.mx_in()
-        g = ca.Function(name, mx, self._mapped.call(mx))
-        so = _compile_cached(g, tuple(flags))
+        # C for the single-run function plus the batch loop (_BATCH_WRAPPER): compiled once per
+        # function, whatever the batch size
+        name = f"sym_{self.f.name()}"
+        mx = self.f.mx_in()
+        g = ca.Function(name, mx, [ca.densify(o) for o in self.f.call(mx)])
+        n_in, n_out = g.n_in(), g.n_out()
+        wrapper = _BATCH_WRAPPER.replace("NAME", name).replace("N_IN", str(n_in)).replace("N_OUT", str(n_out))
+        so = _compile_cached(g, tuple(flags), wrapper)
         self._lib = ctypes.CDLL(str(so))
         work = getattr(self._lib, f"{name}_work")
         work.argtypes = [ctypes.POINTER(ctypes.c_longlong)] * 4
         sz = [ctypes.c_longlong() for _ in range(4)]
         work(*[ctypes.byref(s) for s in sz])
         n_arg, n_res, n_iw, n_w = (s.value for s in sz)
-        self._fn = getattr(self._lib, name)
+        self._fn = getattr(self._lib, f"{name}_batch")
         self._fn.restype = ctypes.c_int
-        # The pointer tables and work arrays live as long as this object; every call only writes
-        # the data addresses (plain ints) of its arrays into the tables: converting each array with
+        # The pointer tables, strides and work arrays live as long as this object; every call only
+        # writes the data addresses (plain ints) of its arrays: converting each array with
         # ``ndarray.ctypes.data_as`` cost ~3 us per argument and dominated short calls.
-        self._arg = (ctypes.c_void_p * max(n_arg, 1))()
-        self._res = (ctypes.c_void_p * max(n_res, 1))()
+        self._arg = (ctypes.c_void_p * max(n_in, 1))()
+        self._res = (ctypes.c_void_p * max(n_out, 1))()
+        self._arg_stride = (ctypes.c_longlong * max(n_in, 1))()
+        self._res_stride = (ctypes.c_longlong * max(n_out, 1))()
+        for k, (r, c) in enumerate(self.out_shapes):
+            self._res_stride[k] = r * c
         self._iw = np.zeros(max(n_iw, 1), dtype=np.int64)
         self._w = np.zeros(max(n_w, 1), dtype=np.float64)
-        self._fn.argtypes = [ctypes.c_void_p] * 4 + [ctypes.c_int]
-        self._call_args = (ctypes.addressof(self._arg), ctypes.addressof(self._res), self._iw.ctypes.data,
-                           self._w.ctypes.data, 0)
+        self._scratch_arg = (ctypes.c_void_p * max(n_arg, 1))()  # the function's own arg / res tables
+        self._scratch_res = (ctypes.c_void_p * max(n_res, 1))()
+        self._fn.argtypes = [ctypes.c_void_p] * 4 + [ctypes.c_longlong] + [ctypes.c_void_p] * 4
+        self._call_args = (ctypes.addressof(self._arg), ctypes.addressof(self._res), ctypes.addressof(self._arg_stride),
+                           ctypes.addressof(self._res_stride), self.batch, ctypes.addressof(self._scratch_arg),
+                           ctypes.addressof(self._scratch_res), self._iw.ctypes.data, self._w.ctypes.data)
+
+    def _native_input(self, k, a):
+        """(array, stride): a (B, size) batch (stride size) or one (size,) input shared by all runs
+        (stride 0: passed as is, not broadcast into a copy)."""
+        rows, cols = self.in_shapes[k]
+        n = rows * cols
+        if type(a) is np.ndarray and a.dtype == np.float64 and a.flags.c_contiguous:
+            if a.shape == (self.batch, n):
+                return a, n
+            if a.shape == (n,):
+                return a, 0
+        a = np.asarray(a, dtype=np.float64)
+        if a.ndim <= 1 or (a.ndim == 2 and a.shape[0] != self.batch and a.size == n):
+            if a.size == n:
+                return np.ascontiguousarray(a.reshape(-1)), 0
+        return self._as_batch(k, a), n
 
     def _as_batch(self, k, a):
         rows, cols = self.in_shapes[k]
@@ -150,7 +197,15 @@ class BatchFunction:
         column-major order (use :func:`as_matrices` for matrix outputs)."""
         if len(args) != len(self.in_shapes):
             raise ShapeError(f"{self.f.name()} arguments", len(args), f"{len(self.in_shapes)} inputs")
-        arrays = [self._as_batch(k, a) for k, a in enumerate(args)]
+        if self.backend == "native":
+            arrays = []
+            for k, a in enumerate(args):
+                a, stride = self._native_input(k, a)
+                arrays.append(a)  # (kept alive until the call returns)
+                self._arg[k] = a.ctypes.data
+                self._arg_stride[k] = stride
+        else:
+            arrays = [self._as_batch(k, a) for k, a in enumerate(args)]
         if out is None:
             out = [np.empty((self.batch, r * c)) for r, c in self.out_shapes]
         else:  # written through raw pointers: anything but the exact layout would be corrupted
@@ -163,8 +218,6 @@ class BatchFunction:
                     raise ShapeError(f"{self.f.name()} out[{k}]", getattr(o, "shape", type(o).__name__),
                                      f"a writeable C-contiguous float64 array of shape ({self.batch}, {r * c})")
         if self.backend == "native":
-            for k, a in enumerate(arrays):
-                self._arg[k] = a.ctypes.data
             for k, o in enumerate(out):
                 self._res[k] = o.ctypes.data
             if self._fn(*self._call_args):
