@@ -1,6 +1,7 @@
 """The compiled-code cache is private and verified; damaged libraries are rebuilt (issue 9)."""
 
 import os
+import shutil
 import stat
 import subprocess
 import sys
@@ -30,10 +31,20 @@ def _run(cache):
                           timeout=300)
 
 
+@pytest.fixture(scope="module")
+def built_cache(tmp_path_factory):
+    """A cache holding the probe's verified library, built once by a separate process."""
+    cache = tmp_path_factory.mktemp("built") / "cache"
+    proc = _run(cache)
+    assert (proc.returncode, proc.stdout.strip()) == (0, "ok"), proc.stderr
+    return cache
+
+
 @pytest.mark.parametrize("damage", ["truncate", "garbage", "drop record"])
-def test_damaged_library_is_rebuilt_not_loaded(tmp_path, damage):
+def test_damaged_library_is_rebuilt_not_loaded(tmp_path, built_cache, damage):
     cache = tmp_path / "cache"
-    assert _run(cache).stdout.strip() == "ok"
+    shutil.copytree(built_cache, cache)
+    cache.chmod(0o700)
     (so,) = cache.glob("sym_cache_probe*.so")
     if damage == "truncate":
         so.write_bytes(so.read_bytes()[:4096])

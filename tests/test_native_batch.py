@@ -59,3 +59,17 @@ def test_an_output_of_the_wrong_layout_is_refused(two_outputs, bad):
         out[1] = [[0.0, 0.0]] * 4
     with pytest.raises(errors.ShapeError, match="out"):
         two_outputs(np.zeros((4, 3)), np.zeros((4, 2)), out=out)
+
+
+def test_one_library_serves_every_batch_size(tmp_path, monkeypatch):
+    """The batch size is an argument of the compiled loop: B = 1, 3 and 7 load the same library."""
+    monkeypatch.setenv("SYMCTL_CACHE", str(tmp_path / "cache"))
+    x = ca.SX.sym("x", 2)
+    f = ca.Function("native_sizes", [x], [ca.vertcat(ca.exp(x[0]) * x[1], x[0] - x[1])])
+    rng = np.random.default_rng(2)
+    worst = 0.0
+    for B in (1, 3, 7):
+        X = rng.normal(size=(B, 2))
+        out = BatchFunction(f, B, "native")(X)
+        worst = max(worst, np.abs(out - np.stack([np.exp(X[:, 0]) * X[:, 1], X[:, 0] - X[:, 1]], axis=1)).max())
+    assert (len(list((tmp_path / "cache").glob("sym_native_sizes*.so"))), worst < 1e-15) == (1, True)
