@@ -245,6 +245,8 @@ def main(argv=None):
                          "'per-joint' (D = N_u = 1 per joint, the other torque held at its previous value); several "
                          "are run and reported side by side")
     ap.add_argument("--recompute", action="store_true", help="ignore results.jsonl of earlier runs")
+    ap.add_argument("--no-figures", action="store_true",
+                    help="write the tables, records and report only, no PNG figures (headless runs, repeats)")
     args = ap.parse_args(argv)
     if args.workers < 0:
         ap.error(f"--workers: expected a count of worker processes >= 1, or 0 to run every job in this process; got {args.workers}")
@@ -412,7 +414,7 @@ def main(argv=None):
                     "problem per joint; the gaps of both joints' problems are pooled."))
     from symctl.sim import SimResult
 
-    if have("2.6/"):
+    if have("2.6/") and not args.no_figures:
         for r in refs:
             sims = {lab(c, d): SimResult.load(out / done[f"2.6/{r}/{c}{suffix(d)}"]["sim_file"])
                     for d in readings for c in MPC}

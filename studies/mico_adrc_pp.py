@@ -321,6 +321,8 @@ def main(argv=None):
     ap.add_argument("--preset", choices=sorted(PRESETS), default="quick")
     ap.add_argument("--workers", type=int, default=2, help="worker processes (0: every job in this process, in order)")
     ap.add_argument("--recompute", action="store_true", help="ignore results.jsonl of earlier runs")
+    ap.add_argument("--no-figures", action="store_true",
+                    help="write the tables, records and report only, no PNG figures (headless runs, repeats)")
     args = ap.parse_args(argv)
     if args.workers < 0:
         ap.error(f"--workers: expected a count of worker processes >= 1, or 0 to run every job in this process; got {args.workers}")
@@ -520,9 +522,10 @@ def main(argv=None):
 
     sims = {"NNMPC": SimResult.load(out / done["mpc/step"]["sim_file"]),
             "NNMPC-ADRC (model b0)": SimResult.load(out / done["adrc/step/model"]["sim_file"])}
-    plot_joint_tracking(sims, [0, 1, 2], out / "circle_step_joints.png", "MICO, circle with a step disturbance")
-    _plot_funnel(SimResult.load(out / pp["sim_file"]), SimResult.load(out / done["pp-baseline@q0-rad"]["sim_file"]),
-                 out / "pp_funnel.png")
+    if not args.no_figures:
+        plot_joint_tracking(sims, [0, 1, 2], out / "circle_step_joints.png", "MICO, circle with a step disturbance")
+        _plot_funnel(SimResult.load(out / pp["sim_file"]), SimResult.load(out / done["pp-baseline@q0-rad"]["sim_file"]),
+                     out / "pp_funnel.png")
     text = "\n".join((out / f).read_text() for f in ("table_3_4_4_1.md", "tables_3_6_3_11.md", "adrc_bias_diagnostic.md",
                                                      "table_4_2.md"))
     from symctl.study.report import report_header
@@ -552,7 +555,7 @@ def main(argv=None):
                            runs=f"{PRESETS[args.preset]['runs']} per stochastic row (the thesis: one experiment per row)",
                            seeds="network data seed 0, training seed 0, AOA seed 0, w0 tuning seed 0",
                            wall_seconds=time.perf_counter() - t_start, reuse=reuse_summary(done_all),
-                           differences=diffs, figures=["circle_step_joints.png", "pp_funnel.png"])
+                           differences=diffs, figures=[] if args.no_figures else ["circle_step_joints.png", "pp_funnel.png"])
     (out / "REPORT.md").write_text(header + text + "\n## symctl check\n\n```\n" + rep + "```\n")
     print(reuse_summary(done_all))
     print(text)

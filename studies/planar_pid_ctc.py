@@ -178,6 +178,8 @@ def main(argv=None):
     ap.add_argument("--tune-budget", type=int, nargs=2, metavar=("POPULATION", "ITERATIONS"),
                     help="PSO budget of the PID tuning (default 20 30; --quick 6 3)")
     ap.add_argument("--recompute", action="store_true", help="ignore results.jsonl of earlier runs")
+    ap.add_argument("--no-figures", action="store_true",
+                    help="write the tables, records and report only, no PNG figures (headless runs, repeats)")
     args = ap.parse_args(argv)
     import time
 
@@ -233,8 +235,9 @@ def main(argv=None):
                          "thesis row check": "—" if th[3] is None else (f"**flagged: {th[3]}**" if th[3] else "ok"),
                          "linearised loop (Ts = 10 ms)": stability_mark(rec["stability"]),
                          "gains": fmt_gains(rec["gains"], PID_BOUNDS if cname in tuned else None)})
-        plot_joint_tracking(sims[rname], [0, 1], out / f"{rname}_joints.png", f"2-DoF arm, {rname} (run 0)")
-        plot_torques(sims[rname], [0, 1], out / f"{rname}_torques.png", f"2-DoF arm, {rname}: torques")
+        if not args.no_figures:
+            plot_joint_tracking(sims[rname], [0, 1], out / f"{rname}_joints.png", f"2-DoF arm, {rname} (run 0)")
+            plot_torques(sims[rname], [0, 1], out / f"{rname}_torques.png", f"2-DoF arm, {rname}: torques")
     ts_note = "; ".join(f"{r}: Ts <= {1e3 * v:.1f} ms" for r, v in max_ts.items())
     write_table(rows, list(rows[0]), out / "table_2_6.md", out / "table_2_6.csv",
                 title="2-DoF arm: PID and CTC rows of thesis Table 2.6",
@@ -261,7 +264,7 @@ def main(argv=None):
                                + ", ".join(f"{r}: {THESIS[(r, 'CTC')][0] / done[f'{r}/CTC/{args.runs}/{args.noise}/{pop}x{its}']['mae']:.0f}x"
                                            for r in references(args.quick)) + " ours (unexplained by the text)"),
              ("references", "ours are assumptions (Figures 2.6 / 2.7 are missing): orders of magnitude compare")]
-    figs = [f"{r}_{kind}.png" for r in references(args.quick) for kind in ("joints", "torques")]
+    figs = [] if args.no_figures else [f"{r}_{kind}.png" for r in references(args.quick) for kind in ("joints", "torques")]
     header = report_header("2-DoF arm: PID and CTC (thesis Table 2.6 rows)", preset="quick" if args.quick else "default",
                            runs=f"{args.runs} (thesis: 1000; the nominal loop is deterministic)",
                            seeds="scenario seed 0, PSO tuning seed 0", wall_seconds=time.perf_counter() - t_start,

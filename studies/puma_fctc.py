@@ -188,6 +188,8 @@ def main(argv=None):
     ap.add_argument("--budget", type=int, nargs=2, metavar=("POPULATION", "ITERATIONS"),
                     help="AOA tuning budget of the 'wide' runs (default: the thesis's P_s = 20, s_max = 15)")
     ap.add_argument("--recompute", action="store_true", help="ignore results.jsonl of earlier runs")
+    ap.add_argument("--no-figures", action="store_true",
+                    help="write the tables, records and report only, no PNG figures (headless runs, repeats)")
     args = ap.parse_args(argv)
     if args.workers < 0:
         ap.error(f"--workers: expected a count of worker processes >= 1, or 0 to run every job in this process; got {args.workers}")
@@ -241,7 +243,7 @@ def main(argv=None):
     robot = puma()
     from symctl.sim import SimResult
 
-    for k in kinds:
+    for k in kinds if not args.no_figures else ():
         sims = {c + ("" if b == "thesis" else f" ({b} bounds)"): SimResult.load(out / done[f"eval/{k}/{c}{sfx(b)}"]["sim_file"])
                 for b in args.bounds for c in ctrls}
         plot_joint_tracking(sims, MOVING, out / f"{k}_joints.png", f"PUMA 560, {k}: joint tracking (run 0)")
@@ -271,7 +273,7 @@ def main(argv=None):
              ("Tables 4.6 / 4.7 magnitude", "our CTC / FCTC errors are 20-50x smaller than the thesis's (exact model up "
                                             "to +-10 % inertia, 1 kHz; the thesis's scenario is not stated)"),
              ("gains", "gains on a search bound are marked '(at bound)'")]
-    figs = [f"{k}_{kind}.png" for k in kinds for kind in ("joints", "task", "torques")]
+    figs = [] if args.no_figures else [f"{k}_{kind}.png" for k in kinds for kind in ("joints", "task", "torques")]
     header = report_header("PUMA 560: PID, CTC, fuzzy CTC (thesis Tables 4.6 / 4.7)",
                            preset="quick" if args.quick else "default", runs=f"{cfg['runs']} (thesis: 100)",
                            seeds="tuning seed 2024, evaluation scenario seed 0", wall_seconds=time.perf_counter() - t_start,

@@ -202,13 +202,21 @@ def test_no_table_cell_is_nan_or_empty_without_a_reason(name, tmp_path_factory):
     assert bad == []
 
 
+@pytest.mark.parametrize("name", STUDY_PARAMS)
+def test_every_figure_the_report_names_is_a_png_image(name, tmp_path_factory):
+    run = study_output(name, tmp_path_factory)
+    names = re.findall(r"^- \[([^\]]+\.png)\]\(", run["files"]["REPORT.md"], flags=re.M)
+    heads = [(run["out"] / f).read_bytes()[:8] if (run["out"] / f).is_file() else b"" for f in names]
+    assert (len(names) >= 2, all(h == b"\x89PNG\r\n\x1a\n" for h in heads)) == (True, True)
+
+
 @pytest.mark.study
 @pytest.mark.xdist_group("study-chapter2")
 def test_chapter2_second_reading_reuses_the_first_and_sits_beside_it(tmp_path_factory):
     first = study_output("chapter2", tmp_path_factory)
     out = first["out"]
     run_study("chapter2_nnmpc.py", ["--out", str(out), "--preset", "smoke", "--only", "2.6", "compare",
-                                    "--decomposition", "coupled", "per-joint", "--workers", "0"])
+                                    "--decomposition", "coupled", "per-joint", "--workers", "0", "--no-figures"])
     files = snapshot(out)
     rows = records(files)
     table = files["table_2_6_2_7.md"]
@@ -295,7 +303,7 @@ def test_sigkill_midway_then_resume_equals_an_uninterrupted_run(tmp_path, tmp_pa
     files_later = sorted(p.name for p in killed.iterdir())
     n_before = len(_lines(killed / "results.jsonl"))
     # resumed in this process (the pool's start-up was tested by the killed run)
-    run_study(RUNS["puma"][0], ["--quick", "--bounds", "thesis", "--out", str(killed), "--workers", "0"])
+    run_study(RUNS["puma"][0], ["--quick", "--bounds", "thesis", "--out", str(killed), "--workers", "0", "--no-figures"])
     lines = _lines(killed / "results.jsonl")
     keys = [json.loads(x)["key"] for x in lines]  # every line is valid JSON
     resumed = golden_values({"results.jsonl": "\n".join(lines)})
@@ -303,5 +311,5 @@ def test_sigkill_midway_then_resume_equals_an_uninterrupted_run(tmp_path, tmp_pa
     rows = list(csv.DictReader((killed / "table_4_6_4_7.csv").read_text().splitlines()))
     ref_rows = [r for r in csv_rows(clean, "table_4_6_4_7.csv") if r["bounds"] == "thesis"]
     assert (orphans, files_after_kill == files_later, 0 < n_before < len(lines), len(keys) == len(set(keys)),
-            len(keys), resumed == reference, len(rows), rows == ref_rows) == \
-        (False, True, True, True, 12, True, 6, True)
+            len(keys), resumed == reference, len(rows), rows == ref_rows, sorted(killed.glob("*.png"))) == \
+        (False, True, True, True, 12, True, 6, True, [])  # (resumed with --no-figures)
