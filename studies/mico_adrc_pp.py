@@ -60,7 +60,7 @@ Q0_READINGS = ("rad", "deg", "mixed")
 #: compiled_aoa: AOA compiled to C ("auto": when a compiler exists) or numpy.  The smoke preset (the
 #: test-suite's) uses numpy: every network and batch size is a new C compile of ~5-10 s, and the
 #: two implementations' equality is a test of its own (tests/test_nn_and_nnmpc.py).
-PRESETS = {"smoke": {"data": (3, 20.0), "epochs": 4, "duration": 1.2, "P": 8, "S": 4, "runs": 1,
+PRESETS = {"smoke": {"data": (3, 20.0), "epochs": 4, "duration": 1.2, "P": 4, "S": 3, "runs": 1,
                      "compiled_aoa": False},  # tests: seconds
            "quick": {"data": (12, 120.0), "epochs": 60, "duration": 60.0, "P": 40, "S": 15, "runs": 1,
                      "compiled_aoa": "auto"},
