@@ -221,7 +221,12 @@ def main(argv=None) -> int:
     if not args.report_only:
         # one compile cache for every mutant's pytest session (tests/conftest.py would otherwise
         # give each session an empty one, and recompiling the native code would dominate the run)
-        env = dict(os.environ, SYMCTL_TEST_CACHE=str(ROOT / "mutants" / ".symctl-cache"))
+        # OMP / MKL single-threaded: mutmut forks each mutant's test run from a process that has run
+        # the whole suite (its stats pass); had torch started its OpenMP thread pool there, a forked
+        # child that trains a network would block forever on the pool's inherited lock (every such
+        # mutant a bogus "timeout")
+        env = dict(os.environ, SYMCTL_TEST_CACHE=str(ROOT / "mutants" / ".symctl-cache"), OMP_NUM_THREADS="1",
+                   MKL_NUM_THREADS="1")
         wanted = ({"survived"} if args.survivors else set()) | ({"not checked", "no tests"} if args.not_run else set())
         last = results() if wanted else {}
         for pkg in args.packages:
