@@ -20,7 +20,9 @@ GOLDEN = Path(__file__).with_name("golden") / "errors.json"
 def _cases():
     from conftest import robot
 
-    from symctl.control import CTC, PID
+    from symctl.control import CTC, PID, FuzzyCTC
+    from symctl.control.fuzzy import Mamdani
+    from symctl.control.nnmpc import NNMPC
     from symctl.control.adrc import ADRC, PDAcceleration
     from symctl.control.mpc_problem import MPCProblem, MPCSettings
     from symctl.control.mpc_solvers import GradientSolver, make_solver
@@ -221,6 +223,16 @@ def _cases():
         "ADRC joints": lambda: ADRC(PDAcceleration(3, 1.0, 1.0), LinearESO([1.0, 1.0], [1.0, 1.0], 0.01)),
         "ADRC model_disturbance": lambda: ADRC(PDAcceleration(2, 1.0, 1.0), LinearESO([1.0, 1.0], [1.0, 1.0], 0.01),
                                                model_disturbance=3),
+        "CTC kp NaN": lambda: CTC(arm, [np.nan, 1.0], 20.0).reset(1),
+        "FuzzyCTC gu NaN": lambda: FuzzyCTC(arm, 1.0, 1.0, ge=1.0, gde=1.0, gu=np.nan).reset(1),
+        "Mamdani triangle": lambda: Mamdani(input_mf={"N": (1.0, 0.0, -1.0), "Z": (-1.0, 0.0, 1.0), "P": (0.0, 1.0, 2.0)}),
+        "TD h0": lambda: TrackingDifferentiator([1.0], 0.01, h0=-1.0),
+        "MPCSettings Q length": lambda: MPCProblem(pred(), MPCSettings(Q=[1.0, 2.0, 3.0]), u_min=[-1, -1], u_max=[1, 1]),
+        "NNMPC prescribed without ppf": lambda: NNMPC(pred(), MPCSettings(prescribed=True), "aoa", u_min=[-1, -1],
+                                                      u_max=[1, 1]),
+        "NNMPC ppf joints": lambda: NNMPC(pred(), MPCSettings(prescribed=True), "aoa", u_min=[-1, -1], u_max=[1, 1],
+                                          ppf=PPF([1.0], [0.1], [1.0])),
+        "NNMPC measurement shape": lambda: _nnmpc_step(pred(), ref),
         # nn
         "generate_dataset runs 2": lambda: generate_dataset(arm, 0.01, 1.0, 2),
         "generate_dataset split": lambda: generate_dataset(arm, 0.01, 1.0, 3, split=(0.5, 0.5, 0.5)),
@@ -229,6 +241,15 @@ def _cases():
         "train_mlp method": lambda: train_mlp(np.zeros((10, 2)), np.zeros((10, 1)), np.zeros((4, 2)), np.zeros((4, 1)),
                                               hidden=2, method="sgd"),
     }
+
+
+def _nnmpc_step(predictor, ref):
+    from symctl.control.mpc_problem import MPCSettings
+    from symctl.control.nnmpc import NNMPC
+
+    c = NNMPC(predictor, MPCSettings(), "aoa", u_min=[-1, -1], u_max=[1, 1], compiled=False)
+    c.reset(1)
+    return c.step(0, np.zeros((1, 3)), np.zeros((1, 2)), ref)
 
 
 def _changed(component, arm, ref):

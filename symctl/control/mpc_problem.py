@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from symctl.errors import InputError
+from symctl.errors import InputError, ShapeError
 
 __all__ = ["MPCSettings", "MPCProblem"]
 
@@ -73,11 +73,11 @@ class MPCSettings:
 
     def validate(self, n: int) -> "MPCSettings":
         """Check every field, the per-joint ones (Q, R, du_max, eps) against ``n`` joints."""
-        self._check_scalars()
+        self._check_scalars()  # (the values of Q, R, du_max, eps were checked there; here their length)
         for name in ("Q", "R", "du_max", "eps"):
-            a = np.broadcast_to(np.asarray(getattr(self, name), float), (n,))
-            if np.any(np.isnan(a)) or np.any(a < 0) or (name == "du_max" and np.any(a == 0)):
-                raise InputError(f"MPCSettings.{name}", getattr(self, name), "non-negative values (du_max > 0)")
+            shape = np.shape(getattr(self, name))
+            if shape not in ((), (1,), (n,)):
+                raise ShapeError(f"MPCSettings.{name}", shape, f"a scalar or {n} values (one per joint)")
         return self
 
     def _check_scalars(self):

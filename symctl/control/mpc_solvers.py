@@ -153,11 +153,17 @@ class GradientSolver:
         t0 = time.perf_counter()
         for b in range(B):
             sol = S(x0=x0[b], p=p[b], lbx=lo[b], ubx=hi[b], lbg=lbg, ubg=ubg)
-            st = S.stats()
+            try:
+                st = S.stats()
+            except RuntimeError:  # CasADi 3.8's sqpmethod with constraints g fails to report its stats
+                st = {"return_status": "solver stats unavailable (CasADi)"}
             x = np.asarray(sol["x"]).ravel()
             iters[b] = st.get("iter_count", 0)
             ok = bool(st.get("success", False)) and np.all(np.isfinite(x))
-            inside = np.all(x >= lo[b] - 1e-9) and np.all(x <= hi[b] + 1e-9)
+            # IPOPT relaxes every bound by bound_relax_factor = 1e-8 (times max(1, |bound|)): an iterate
+            # that close to the box is a success, clipped onto it
+            inside = (np.all(x >= lo[b] - 1e-8 * np.maximum(1.0, np.abs(lo[b])) - 1e-12)
+                      and np.all(x <= hi[b] + 1e-8 * np.maximum(1.0, np.abs(hi[b])) + 1e-12))
             if ok and inside:
                 X[b] = np.clip(x, lo[b], hi[b])
                 status.append("ok")

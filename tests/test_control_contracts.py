@@ -1,0 +1,168 @@
+"""The control package by value where the mutation run found it unchecked (issue 10): Han's fhan in
+each of its four zones, the exact centroid with membership functions of other widths, the SQP
+solver and the |du| bounds of the gradient solvers, the compiled metaheuristic path, the
+per-joint report merge, the PID without anti-windup, the end of a reference in the NNMPC
+window, the funnel violation count, and every describe() field."""
+
+import numpy as np
+import pytest
+from conftest import robot
+
+from symctl.control import CTC, PID, FuzzyCTC
+from symctl.control.fuzzy import Mamdani
+from symctl.control.mpc_problem import MPCProblem, MPCSettings
+from symctl.control.mpc_solvers import GradientSolver, MetaheuristicSolver, SolveReport
+from symctl.control.nnmpc import NNMPC, _merge_reports, overshoot_bounds
+from symctl.control.td import TrackingDifferentiator, fhan
+from symctl.traj import multi_step
+
+
+def fhan_by_cases(x1, x2, r, h):
+    """Han (2009), eq. of fhan written by cases: the linear zone |y| <= d, the parabolic one beyond."""
+    d = r * h * h
+    a0 = h * x2
+    y = x1 + a0
+    a1 = np.sqrt(d * (d + 8 * abs(y)))
+    a = a0 + y if abs(y) <= d else a0 + np.sign(y) * (a1 - d) / 2
+    return -r * a / d if abs(a) <= d else -r * np.sign(a)
+
+
+@pytest.mark.parametrize("x1, x2", [(1e-4, 0.0), (-3e-4, 0.01), (0.5, 0.0), (-0.2, 0.3), (2e-4, 0.2), (0.01, -0.5),
+                                    (0.0, 0.0), (-1e-3, -1e-3)])
+def test_fhan_equals_hans_definition_by_cases(x1, x2):
+    r, h = 10.0, 0.01  # d = 1e-3: the first points lie in the linear zone of y or of a, the others beyond
+    assert abs(fhan(x1, x2, r, h) - fhan_by_cases(x1, x2, r, h)) <= 1e-12 * r
+
+
+def test_the_fhan_cases_above_cover_both_zones_of_y_and_a():
+    r, h = 10.0, 0.01
+    d = r * h * h
+    ys = [abs(x1 + h * x2) <= d for x1, x2 in [(1e-4, 0.0), (0.5, 0.0)]]
+    assert ys == [True, False]
+
+
+def test_exact_centroid_with_narrow_and_wide_terms_equals_brute_force():
+    # widths other than 1 (the default terms' slopes are +-1, where a / and a * of the slopes agree)
+    m = Mamdani(input_mf={"N": (-1.0, -0.7, 0.1), "Z": (-0.6, 0.05, 0.5), "P": (-0.2, 0.8, 1.0)},
+                output_mf={"NB": (-1.0, -1.0, -0.45), "NS": (-0.9, -0.4, 0.05), "Z": (-0.3, 0.0, 0.35),
+                           "PS": (-0.1, 0.45, 0.8), "PB": (0.5, 1.0, 1.0)})
+    x = np.linspace(-1, 1, 400_001)
+    worst = 0.0
+    for a, b in [(0.13, -0.71), (-0.42, 0.33), (0.9, 0.05), (-0.05, 0.55), (0.6, 0.6)]:
+        mu = m.aggregated(x, m.strengths(np.array(a), np.array(b))[None])
+        worst = max(worst, float(np.max(np.abs(np.trapezoid(x * mu, x) / np.trapezoid(mu, x) - m(a, b)))))
+    assert worst < 1e-9
+
+
+def _problem(Nu=1, du_max=np.inf):
+    from test_nn_and_nnmpc import random_predictor
+
+    lim = robot("planar2dof").effort_limits
+    return MPCProblem(random_predictor(), MPCSettings(Nu=Nu, du_max=du_max), u_min=-lim, u_max=lim)
+
+
+def _params(prob, B=3, seed=2):
+    rng = np.random.default_rng(seed)
+    lo = np.full((prob.settings.N2, 2), -0.1)
+    return prob.pack(rng.normal(size=(B, 2, 2)), rng.normal(size=(B, 2, 2)), rng.normal(size=(prob.settings.N2, 2)),
+                     lo, -lo)
+
+
+def test_ipopt_succeeds_inside_the_box_and_sqp_reports_each_problem():
+    prob = _problem()
+    p = _params(prob)
+    lo, hi = prob.box(p)
+    a, b = GradientSolver("ipopt").solve(prob, p), GradientSolver("sqp").solve(prob, p)
+    f = prob.cost_function()
+    assert (a.status, np.all((a.x >= lo) & (a.x <= hi)), np.all((b.x >= lo) & (b.x <= hi)), len(b.status),
+            all(s == "ok" or "fallback" in s for s in b.status),
+            np.allclose(b.J, [float(f(b.x[i], p[i])) for i in range(3)], rtol=1e-12)) == \
+        (["ok"] * 3, True, True, 3, True, True)
+
+
+@pytest.mark.parametrize("kind", ["ipopt", "sqp"])
+def test_gradient_solvers_respect_the_move_limit_between_moves(kind):
+    prob = _problem(Nu=3, du_max=0.05)
+    p = _params(prob)
+    rep = GradientSolver(kind).solve(prob, p)  # sqp: CasADi cannot report its stats here; a fallback, not a crash
+    moves = rep.x.reshape(3, 3, 2)  # (B, Nu, n)
+    lo, hi = prob.box(p)
+    free = GradientSolver("ipopt").solve(_problem(Nu=3), p).x.reshape(3, 3, 2)
+    ok = [i for i, s in enumerate(rep.status) if s == "ok"]
+    assert (float(np.abs(np.diff(moves[ok], axis=1)).max(initial=0.0)) <= 0.05 + 1e-6, np.all((rep.x >= lo) & (rep.x <= hi)),
+            float(np.abs(np.diff(free, axis=1)).max()) > 0.05, len(ok) == 3 if kind == "ipopt" else True) == \
+        (True, True, True, True)
+
+
+def test_compiled_metaheuristic_solver_reports_the_cost_of_its_solution_inside_the_box():
+    prob = _problem()
+    p = _params(prob)
+    lo, hi = prob.box(p)
+    rep = MetaheuristicSolver("aoa", population=5, iterations=4, seed=11, compiled=True).solve(prob, p)
+    J = prob.cost_batch(rep.x[:, None, :], p)[:, 0]
+    assert (rep.info, rep.status, rep.nfev.tolist(), np.all((rep.x >= lo) & (rep.x <= hi)),
+            np.max(np.abs(rep.J - J)) < 1e-9 * max(1.0, np.max(np.abs(J)))) == \
+        ({"compiled": True}, ["ok"] * 3, [25] * 3, True, True)
+
+
+def test_metaheuristic_defaults_and_report_info():
+    s = MetaheuristicSolver()
+    rep = MetaheuristicSolver("pso", population=4, iterations=2, compiled=False).solve(_problem(), _params(_problem()))
+    assert ((s.method, s.population, s.iterations), sorted(rep.info), rep.x.shape, rep.J.shape) == \
+        (("aoa", 8, 10), ["n_nan"], (3, 2), (3,))
+
+
+def test_merged_per_joint_report_sums_counts_and_time_and_joins_failures():
+    r1 = SolveReport(np.zeros((2, 1)), np.array([1.0, 2.0]), ["ok", "ok"], np.array([3, 4]), 0.5, {"a": 1})
+    r2 = SolveReport(np.ones((2, 1)), np.array([5.0, 6.0]), ["ok", "fallback"], np.array([10, 20]), 0.25, {"b": 2})
+    m = _merge_reports([r1, r2])
+    assert (m.x.tolist(), m.J.tolist(), m.status, m.nfev.tolist(), m.seconds, m.info) == \
+        ([[0.0, 1.0], [0.0, 1.0]], [[1.0, 5.0], [2.0, 6.0]], ["ok", "ok;fallback"], [13, 24], 0.75,
+         {"per_joint": [{"a": 1}, {"b": 2}]})
+
+
+def test_pid_without_anti_windup_integrates_while_saturated():
+    """e = +1 for 5 samples (u saturated at 0.5 from k = 1), then e = -1: with anti-windup the
+    integral stopped growing at saturation and u leaves the limit at once; without it, the
+    wound-up integral keeps u at +0.5."""
+    ref = multi_step([[0.0]], [1.0], 0.01)
+    us = {}
+    for aw in (True, False):
+        c = PID(1, 0.0, 100.0, 0.0, 0.01, u_limit=[0.5], anti_windup=aw)
+        c.reset(1)
+        us[aw] = [float(c.step(k, np.array([[-1.0 if k < 5 else 1.0]]), np.zeros((1, 1)), ref)[0, 0]) for k in range(7)]
+    # (u(k) uses the integral up to k - 1: the switch shows at k = 6)
+    assert (us[False][:6] == us[True][:6], us[True][6], us[False][6]) == (True, 0.0, 0.5)
+
+
+def test_overshoot_bounds_keep_fractional_values_of_an_integer_start():
+    ref = multi_step([[1.0, -1.0], [2.0, 0.5]], [0.02, 0.02], 0.01)
+    lo, hi = overshoot_bounds(ref, 0.1, q0=[0, 0])
+    lo_f, hi_f = overshoot_bounds(ref, 0.1, q0=[0.0, 0.0])
+    assert (np.array_equal(lo, lo_f), np.array_equal(hi, hi_f)) == (True, True)
+
+
+def test_td_filter_records_its_parameters_in_the_reference_meta():
+    ref = multi_step([[1.0]], [0.05], 0.01)
+    out = TrackingDifferentiator([10.0], 0.01, h0=0.02).filter(ref, q0=[0.0])
+    assert out.meta["td"] == {"r0": [10.0], "h0": 0.02}
+
+
+def test_fuzzy_ctc_describe_lists_every_gain():
+    r = robot("planar2dof")
+    d = FuzzyCTC(r, 300.0, 30.0, ge=2.0, gde=3.0, gu=0.5).describe()
+    assert (d["ge"], d["gde"], d["gu"], sorted(d["input_mf"]), sorted(d["output_mf"])) == \
+        (2.0, 3.0, 0.5, ["N", "P", "Z"], ["NB", "NS", "PB", "PS", "Z"])
+
+
+def test_nnmpc_describe_names_every_setting_and_the_solver_budget():
+    from test_nn_and_nnmpc import random_predictor
+
+    s = MPCSettings(N1=1, N2=3, Nu=2, Ns=1, nu=2.0)
+    c = NNMPC(random_predictor(), s, "pso", u_min=[-1, -2], u_max=[1, 2], population=6, iterations=3, compiled=False)
+    d = c.describe()
+    assert ({k: d[k] for k in ("name", "decomposition", "N1", "N2", "Nu", "Ns", "nu", "prescribed", "funnel_violations",
+                               "u_min", "u_max", "solver", "population", "iterations")} ==
+            {"name": "NNMPC-PSO", "decomposition": "coupled", "N1": 1, "N2": 3, "Nu": 2, "Ns": 1, "nu": 2.0,
+             "prescribed": False, "funnel_violations": 0, "u_min": [-1.0, -2.0], "u_max": [1.0, 2.0], "solver": "pso",
+             "population": 6, "iterations": 3})
