@@ -166,3 +166,15 @@ def test_nnmpc_describe_names_every_setting_and_the_solver_budget():
             {"name": "NNMPC-PSO", "decomposition": "coupled", "N1": 1, "N2": 3, "Nu": 2, "Ns": 1, "nu": 2.0,
              "prescribed": False, "funnel_violations": 0, "u_min": [-1.0, -2.0], "u_max": [1.0, 2.0], "solver": "pso",
              "population": 6, "iterations": 3})
+
+
+def test_solver_defaults_and_auto_compilation_follow_the_compiler(monkeypatch):
+    import symctl.codegen.native as native
+
+    g = GradientSolver()
+    monkeypatch.setattr(native, "native_available", lambda: False)
+    without = MetaheuristicSolver()
+    monkeypatch.setattr(native, "native_available", lambda: True)
+    with_cc = MetaheuristicSolver()
+    assert ((g.kind, g.max_iter, g.tol, g.name), without.compiled, with_cc.compiled,
+            MetaheuristicSolver("pso").compiled) == (("ipopt", 100, 1e-8, "NNMPC-IPOPT"), False, True, False)

@@ -110,3 +110,45 @@ def test_armature_false_removes_rotor_inertia_from_puma_mass_matrix():
     q = np.array([0.3, -0.5, 0.9, 0.1, -0.2, 0.4])
     diff = np.array(r_arm.mass_matrix(q)) - np.array(r_rigid.mass_matrix(q))
     assert np.allclose(diff, np.diag(r_arm.armature), rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["ur5", "kinova"])
+def test_end_effector_payload_mass_matrix_equals_pinocchio_appended_body(name):
+    """The payload's rotational inertia about the joint (parallel axis, -m [c]x [c]x) as well as its
+    mass and lever: the gravity test above sees only m c."""
+    r = robot(name)
+    model = r.pin_model.copy()
+    fr = model.frames[model.getFrameId(r.ee_frame)]
+    model.appendBodyToJoint(fr.parentJoint, pin.Inertia(M_L, np.zeros(3), np.zeros((3, 3))), fr.placement)
+    p = r.nominal_parameters.copy()
+    p[0] = M_L
+    assert _worst(r, model, lambda q: r.parametric.mass_matrix(q, p), "M") < 1e-9
+
+
+def _pin_with_armature(r):
+    model = r.pin_model.copy()
+    model.armature = np.asarray(r.armature, float)
+    return model
+
+
+@pytest.mark.parametrize("fn", ["mass_matrix", "parametric mass_matrix", "rnea", "parametric rnea"])
+def test_rotor_inertia_equals_pinocchio_armature(fn):
+    """PUMA 560 with its armature against Pinocchio's model.armature (crba and rnea add it), the
+    plain and the parametric functions (each its own reference: they share the builder)."""
+    r = robot("puma560")
+    model = _pin_with_armature(r)
+    d = model.createData()
+    Q, DQ, DDQ, _ = states(r, 20, seed=4)
+    p = r.nominal_parameters
+    worst = 0.0
+    for q, dq, ddq in zip(Q, DQ, DDQ):
+        qp = r.pin_q(q)
+        if fn.endswith("mass_matrix"):
+            M = pin.crba(model, d, qp)
+            ref = np.triu(M) + np.triu(M, 1).T
+            ours = r.parametric.mass_matrix(q, p) if fn.startswith("parametric") else r.mass_matrix(q)
+        else:
+            ref = pin.rnea(model, d, qp, dq, ddq)
+            ours = r.parametric.rnea(q, dq, ddq, p) if fn.startswith("parametric") else r.rnea(q, dq, ddq)
+        worst = max(worst, rel_err(ours, ref))
+    assert (float(np.min(r.armature)) > 0, worst < 1e-12) == (True, True)

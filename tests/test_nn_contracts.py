@@ -1,0 +1,110 @@
+"""The nn package by value where the mutation run found it unchecked (issue 10): h-step metrics
+on data the predictor generates itself (exact), the dataset's split, defaults, seed and
+metadata, the excitation law, the per-output / joint networks and their metadata, the training
+history's epochs, the SX / MX exports and the private dataset file."""
+
+import os
+import stat
+
+import casadi as ca
+import numpy as np
+import pytest
+from conftest import robot
+
+from symctl.nn import generate_dataset, h_step_metrics
+from symctl.nn.data import Excitation
+
+pytestmark = pytest.mark.xdist_group("torch")
+
+
+def _self_generated(pred, runs=2, K=60, seed=4):
+    """(U, Y) where y(k+1) = pred(chi(k)) exactly: the predictor is the plant."""
+    rng = np.random.default_rng(seed)
+    U = rng.uniform(-1, 1, (runs, K, pred.n))
+    Y = np.zeros((runs, K, pred.n))
+    Y[:, :2] = rng.normal(scale=0.1, size=(runs, 2, pred.n))
+    for r in range(runs):
+        for k in range(1, K - 1):
+            uh = np.stack([U[r, k], U[r, k - 1]], axis=-1)
+            yh = np.stack([Y[r, k], Y[r, k - 1]], axis=-1)
+            Y[r, k + 1] = pred.predict(pred.regressor(uh, yh))
+    return U, Y
+
+
+def test_h_step_predictions_of_the_generating_predictor_are_exact():
+    from test_nn_and_nnmpc import random_predictor
+
+    pred = random_predictor(seed=3)
+    U, Y = _self_generated(pred)
+    m = h_step_metrics(pred, U, Y, horizons=(1, 3, 8))
+    assert (sorted(m), sorted(m[3]), max(float(np.max(m[h]["rmse"])) for h in m) < 1e-12,
+            min(float(np.min(m[h]["r2"])) for h in m) > 1 - 1e-12) == ([1, 3, 8], ["r2", "rmse"], True, True)
+
+
+def test_h_step_metrics_of_a_wrong_input_sequence_are_not_exact():
+    from test_nn_and_nnmpc import random_predictor
+
+    pred = random_predictor(seed=3)
+    U, Y = _self_generated(pred)
+    m = h_step_metrics(pred, U[:, ::-1].copy(), Y, horizons=(1, 3))
+    assert float(np.min(m[3]["rmse"])) > 1e-6
+
+
+@pytest.fixture(scope="module")
+def small():
+    return generate_dataset(robot("planar2dof"), 0.01, 0.5, 10, seed=7, split=(0.6, 0.2, 0.2))
+
+
+def test_dataset_split_metadata_and_defaults(small):
+    m = small.meta
+    assert ((m["robot"], m["runs"], m["seed"], m["duration"], m["split_runs"], m["q_low"], m["q_high"]),
+            small.train_u.shape[0], small.val_u.shape[0], small.test_u.shape[0]) == \
+        (("planar2dof", 10, 7, 0.5, [6, 2, 2], [-1.0, -1.0], [1.0, 1.0]), 6, 2, 2)
+
+
+def test_dataset_is_a_function_of_its_seed(small):
+    again = generate_dataset(robot("planar2dof"), 0.01, 0.5, 10, seed=7, split=(0.6, 0.2, 0.2))
+    other = generate_dataset(robot("planar2dof"), 0.01, 0.5, 10, seed=8, split=(0.6, 0.2, 0.2))
+    assert (np.array_equal(again.train_y, small.train_y), np.array_equal(other.train_y, small.train_y)) == (True, False)
+
+
+def test_dataset_file_is_private(small, tmp_path):
+    path = small.save(tmp_path / "d.npz")
+    assert stat.S_IMODE(os.stat(path).st_mode) == 0o600
+
+
+def test_excitation_is_pd_to_the_setpoint_plus_the_random_input():
+    # integer gains and amplitudes: the law must work in floats
+    exc = Excitation(2, 0.01, 20, [-1, -1], [1, 1], [1, 2], [3, 4], [1, 2], seed=5)
+    exc.reset(1)
+    y, dy = np.array([[0.2, -0.1]]), np.array([[0.5, 1.0]])
+    u = exc.step(3, y, dy, None)
+    expect = np.array([3.0, 4.0]) * (exc.sp[:, 3] - y) - np.array([1.0, 2.0]) * dy + exc.ua[:, 3]
+    assert (np.allclose(u, expect, rtol=0, atol=1e-14), exc.kp.dtype, exc.kd.dtype, exc.u_amp.dtype,
+            bool(np.all(np.abs(exc.ua) <= [1, 2]))) == (True, np.float64, np.float64, np.float64, True)
+
+
+def test_per_output_and_joint_networks_and_their_metadata(small):
+    from symctl.nn import train_predictor
+
+    a = train_predictor(small, hidden=3, epochs=3, patience=5, seed=0)
+    b = train_predictor(small, hidden=3, epochs=3, patience=5, seed=0, per_output=False)
+    assert ([n.outputs for n in a.predictor.nets], [n.outputs for n in b.predictor.nets], a.predictor.nets[0].meta,
+            [h[0][0] for h in a.history], [len(h) for h in a.history] <= [4, 4]) == \
+        ([(0,), (1,)], [(0, 1)], {"method": "lm", "epochs": len(a.history[0]) - 1, "hidden": 3}, [0, 0], True)
+
+
+def test_the_lm_history_counts_every_epoch_when_it_keeps_improving(small):
+    from symctl.nn import train_predictor
+
+    r = train_predictor(small, hidden=4, epochs=6, patience=50, seed=1)
+    assert [[e for e, *_ in h] for h in r.history] == [list(range(7))] * 2 or \
+        all(h[-1][0] < 6 for h in r.history)  # (stops early only when a step is refused)
+
+
+@pytest.mark.parametrize("kind, cls", [("SX", "SXFunction"), ("MX", "MXFunction")])
+def test_casadi_step_is_built_from_the_requested_symbols(kind, cls):
+    from test_nn_and_nnmpc import random_predictor
+
+    f = random_predictor().casadi_step(kind)
+    assert f.class_name() == cls
