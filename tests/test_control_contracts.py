@@ -132,6 +132,8 @@ def test_pid_without_anti_windup_integrates_while_saturated():
         c.reset(1)
         us[aw] = [float(c.step(k, np.array([[-1.0 if k < 5 else 1.0]]), np.zeros((1, 1)), ref)[0, 0]) for k in range(7)]
     # (u(k) uses the integral up to k - 1: the switch shows at k = 6)
+        assert (c.integral.dtype, np.asarray(c.step(7, np.array([[0.3]]), np.zeros((1, 1)), ref)).dtype) == \
+            (np.float64, np.float64)  # (an object array of ones would give the same values)
     assert (us[False][:6] == us[True][:6], us[True][6], us[False][6]) == (True, 0.0, 0.5)
 
 
@@ -178,3 +180,10 @@ def test_solver_defaults_and_auto_compilation_follow_the_compiler(monkeypatch):
     with_cc = MetaheuristicSolver()
     assert ((g.kind, g.max_iter, g.tol, g.name), without.compiled, with_cc.compiled,
             MetaheuristicSolver("pso").compiled) == (("ipopt", 100, 1e-8, "NNMPC-IPOPT"), False, True, False)
+
+
+def test_pid_first_command_is_a_float_array_with_the_derivative_term_zero():
+    c = PID(2, [2.0, 3.0], 0.0, [5.0, 7.0], 0.01)
+    c.reset(1)
+    u = c.step(0, np.array([[0.1, -0.2]]), np.zeros((1, 2)), multi_step([[0.0, 0.0]], [1.0], 0.01))
+    assert (u.dtype, u.tolist()) == (np.float64, [[-0.2, 0.6000000000000001]])

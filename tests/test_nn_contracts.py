@@ -38,7 +38,7 @@ def test_h_step_predictions_of_the_generating_predictor_are_exact():
     U, Y = _self_generated(pred)
     m = h_step_metrics(pred, U, Y, horizons=(1, 3, 8))
     assert (sorted(m), sorted(m[3]), max(float(np.max(m[h]["rmse"])) for h in m) < 1e-12,
-            min(float(np.min(m[h]["r2"])) for h in m) > 1 - 1e-12) == ([1, 3, 8], ["r2", "rmse"], True, True)
+            max(float(np.max(np.abs(m[h]["r2"] - 1.0))) for h in m) < 1e-12) == ([1, 3, 8], ["r2", "rmse"], True, True)
 
 
 def test_h_step_metrics_of_a_wrong_input_sequence_are_not_exact():
@@ -55,7 +55,9 @@ def small():
     return generate_dataset(robot("planar2dof"), 0.01, 0.5, 10, seed=7, split=(0.6, 0.2, 0.2))
 
 
-def test_dataset_split_metadata_and_defaults(small):
+def test_dataset_split_metadata_and_defaults():
+    # built here, not taken from the module fixture: mutmut maps a function to the tests that call it
+    small = generate_dataset(robot("planar2dof"), 0.01, 0.5, 10, seed=7, split=(0.6, 0.2, 0.2))
     m = small.meta
     assert ((m["robot"], m["runs"], m["seed"], m["duration"], m["split_runs"], m["q_low"], m["q_high"]),
             small.train_u.shape[0], small.val_u.shape[0], small.test_u.shape[0]) == \

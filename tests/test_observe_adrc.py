@@ -246,3 +246,23 @@ def test_nonlinear_eso_with_per_run_bandwidths_matches_single_runs():
         xa = a.update(np.array([[y], [y]]), np.array([[u], [u]]))
         xs = [s.update(np.array([[y]]), np.array([[u]]))[0] for s in singles]
     assert np.allclose(xa, np.stack(xs), rtol=1e-14)
+
+
+def test_adrc_clips_its_command_at_the_limit_and_feeds_the_clipped_one_to_the_eso():
+    b0 = np.array([0.5, 4.0])
+    eso, free_eso = LinearESO([20.0, 30.0], b0, 0.01), LinearESO([20.0, 30.0], b0, 0.01)
+    lim = np.array([1.0, 0.1])
+    adrc = ADRC(_ConstTorque(2, [1.5, -0.7]), eso, inner_output="torque", velocity="measured", u_limit=lim)
+    free = ADRC(_ConstTorque(2, [1.5, -0.7]), free_eso, inner_output="torque", velocity="measured")
+    ref = point_to_point([0.0, 0.0], [0.1, 0.1], 0.2, 0.01)
+    adrc.reset(1)
+    free.reset(1)
+    y = np.zeros((1, 2))
+    u, uf = adrc.step(0, y, y, ref), free.step(0, y, y, ref)
+    # the free command is (1.5, -0.7) (x3 = 0 at the start); the limited one is clipped to (1.0, -0.1),
+    # and the ESO was updated with what the plant applies
+    ref_eso = LinearESO([20.0, 30.0], b0, 0.01)
+    ref_eso.reset(1, y)
+    ref_eso.update(y, np.clip(uf, -lim, lim))
+    assert (uf.tolist(), u.tolist(), np.allclose(eso.x_hat, ref_eso.x_hat, rtol=0, atol=0)) == \
+        ([[1.5, -0.7]], [[1.0, -0.1]], True)
