@@ -116,7 +116,9 @@ def test_armature_false_removes_rotor_inertia_from_puma_mass_matrix():
 def test_end_effector_payload_mass_matrix_equals_pinocchio_appended_body(name):
     """The payload's rotational inertia about the joint (parallel axis, -m [c]x [c]x) as well as its
     mass and lever: the gravity test above sees only m c."""
-    r = robot(name)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = symctl.load_robot(name)  # a fresh robot: its functions are built inside this test (mutation runs map them)
     model = r.pin_model.copy()
     fr = model.frames[model.getFrameId(r.ee_frame)]
     model.appendBodyToJoint(fr.parentJoint, pin.Inertia(M_L, np.zeros(3), np.zeros((3, 3))), fr.placement)
@@ -135,7 +137,7 @@ def _pin_with_armature(r):
 def test_rotor_inertia_equals_pinocchio_armature(fn):
     """PUMA 560 with its armature against Pinocchio's model.armature (crba and rnea add it), the
     plain and the parametric functions (each its own reference: they share the builder)."""
-    r = robot("puma560")
+    r = symctl.load_robot("puma560")  # fresh: the functions are built inside this test
     model = _pin_with_armature(r)
     d = model.createData()
     Q, DQ, DDQ, _ = states(r, 20, seed=4)
