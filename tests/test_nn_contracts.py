@@ -110,3 +110,50 @@ def test_casadi_step_is_built_from_the_requested_symbols(kind, cls):
 
     f = random_predictor().casadi_step(kind)
     assert f.class_name() == cls
+
+
+def _toy(seed=0, N=80, constant_column=False):
+    rng = np.random.default_rng(seed)
+    X = rng.uniform(-1, 1, (N, 3))
+    if constant_column:
+        X[:, 1] = 0.7  # a regressor that never varies (std 0)
+    T = np.tanh(X @ np.array([[0.8], [-0.5], [0.3]])) + 0.1
+    return X[:60], T[:60], X[60:], T[60:]
+
+
+def test_lm_runs_every_epoch_while_it_improves_and_its_weights_reproduce_the_recorded_loss():
+    from symctl.nn import MLP
+    from symctl.nn.train import train_mlp
+
+    X, T, Xv, Tv = _toy()
+    w, hist = train_mlp(X, T, Xv, Tv, hidden=4, method="lm", epochs=5, patience=100, seed=0)
+    net = MLP(**w, outputs=(0,))
+    mse_norm = float(np.mean(((net(X) - w["y_mean"]) / w["y_std"] - (T - w["y_mean"]) / w["y_std"]) ** 2))
+    best = min(range(len(hist)), key=lambda i: hist[i][2])  # the weights kept are those of the best validation
+    assert ([h[0] for h in hist], abs(mse_norm - hist[best][1]) < 1e-10 * max(1.0, hist[best][1])) == \
+        (list(range(6)), True)
+
+
+def test_a_constant_regressor_is_left_unscaled_not_divided_by_zero():
+    from symctl.nn.train import train_mlp
+
+    X, T, Xv, Tv = _toy(constant_column=True)
+    w, hist = train_mlp(X, T, Xv, Tv, hidden=3, method="lm", epochs=3, patience=10, seed=0)
+    assert (w["x_std"][1], bool(np.all(np.isfinite(np.array(hist)))), bool(np.all(np.isfinite(w["W1"])))) == \
+        (1.0, True, True)
+
+
+def test_training_progress_is_shown_when_asked(capsys):
+    from symctl.nn import train_predictor
+
+    small = generate_dataset(robot("planar2dof"), 0.01, 0.3, 3, seed=1)
+    train_predictor(small, hidden=2, epochs=2, patience=5, seed=0, progress=True)
+    assert "lm net for y[0]" in capsys.readouterr().err
+
+
+def test_default_excitation_gains_are_the_documented_fractions_of_the_effort_limit():
+    r = robot("planar2dof")
+    lim = np.asarray(r.effort_limits, float)
+    a = generate_dataset(r, 0.01, 0.3, 3, seed=2)
+    b = generate_dataset(r, 0.01, 0.3, 3, seed=2, kd=0.05 * lim)
+    assert np.array_equal(a.train_y, b.train_y)

@@ -79,10 +79,12 @@ def train_mlp(X, T, Xv, Tv, hidden, method="lm", epochs=200, patience=20, seed=0
     torch = require_torch()
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
+    # a column that does not vary is left unscaled: its computed std is rounding noise (4e-16 for a
+    # constant 0.7), which would amplify that noise to O(1) inputs
     x_mean, x_std = X.mean(0), X.std(0)
-    x_std = np.where(x_std > 0, x_std, 1.0)
+    x_std = np.where(x_std > 1e-12 * np.maximum(1.0, np.abs(x_mean)), x_std, 1.0)
     y_mean, y_std = T.mean(0), T.std(0)
-    y_std = np.where(y_std > 0, y_std, 1.0)
+    y_std = np.where(y_std > 1e-12 * np.maximum(1.0, np.abs(y_mean)), y_std, 1.0)
     to = lambda a: torch.as_tensor(a, dtype=torch.float64)  # noqa: E731
     Xn, Tn = to((X - x_mean) / x_std), to((T - y_mean) / y_std)
     Xvn, Tvn = to((Xv - x_mean) / x_std), to((Tv - y_mean) / y_std)
