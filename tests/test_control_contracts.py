@@ -187,3 +187,28 @@ def test_pid_first_command_is_a_float_array_with_the_derivative_term_zero():
     c.reset(1)
     u = c.step(0, np.array([[0.1, -0.2]]), np.zeros((1, 2)), multi_step([[0.0, 0.0]], [1.0], 0.01))
     assert (u.dtype, u.tolist()) == (np.float64, [[-0.2, 0.6000000000000001]])
+
+
+def test_a_failed_gradient_solve_keeps_the_cheaper_of_warm_start_and_clipped_iterate_and_says_which():
+    prob = _problem(Nu=3, du_max=0.05)  # sqp: CasADi reports no stats here, so every problem falls back
+    p = _params(prob)
+    lo, hi = prob.box(p)
+    x0 = 0.5 * (lo + hi)
+    rep = GradientSolver("sqp").solve(prob, p)
+    f = prob.cost_function()
+    checks = []
+    for b, st in enumerate(rep.status):
+        warm = bool(np.array_equal(rep.x[b], x0[b]))
+        checks.append(("fallback" in st, ("warm start" in st) == warm, rep.J[b] <= float(f(x0[b], p[b])) + 1e-12))
+    assert checks == [(True, True, True)] * 3
+
+
+def test_prepare_compiles_the_batch_it_is_told_and_small_batches_take_the_compiled_path():
+    prob = _problem()
+    p = _params(prob)
+    s = MetaheuristicSolver("aoa", population=5, iterations=4, seed=11, compiled=True, compiled_max_batch=3)
+    s.prepare(prob, 3)
+    prepared = sorted(B for (_, B) in s._native)
+    small = s.solve(prob, p)  # 3 problems <= compiled_max_batch, whatever the parameter vector's length
+    big = MetaheuristicSolver("aoa", population=5, iterations=4, seed=11, compiled=True, compiled_max_batch=2).solve(prob, p)
+    assert (prepared, small.info, sorted(big.info), prob.n_p > 3) == ([3], {"compiled": True}, ["n_nan"], True)
