@@ -178,6 +178,7 @@ def test_nnmpc_closed_loop_logs_replayable_problems(trained):
 def test_compiled_aoa_reproduces_the_numpy_aoa_exactly():
     from symctl.codegen.native import BatchFunction
     from symctl.optim import minimize_many
+    from symctl.optim import AOA
     from symctl.optim.aoa_compiled import aoa_solve_function, pack_draws
 
     prob = _problem()
@@ -186,7 +187,8 @@ def test_compiled_aoa_reproduces_the_numpy_aoa_exactly():
     # (P, s_max) = (5, 4): the generated C, hence gcc's time (~1.5 s here), grows with P s_max
     ref = minimize_many(lambda X: prob.cost_batch(X, p), lo, hi, problems=3, method="aoa", population=5,
                         iterations=4, seed=11)
-    f = BatchFunction(aoa_solve_function(prob.cost_function(), 5, 4), 3, "native")
+    # the unguarded cost at -O3, as MetaheuristicSolver compiles it: one library for both tests
+    f = BatchFunction(aoa_solve_function(prob.cost_function(guarded=False), 5, 4, AOA()), 3, "native", flags=("-O3",))
     x, J = f(p, lo, hi, pack_draws(np.random.default_rng(11), 3, 5, prob.D, 4))
     assert np.abs(x - ref.x).max() < 1e-10 and np.abs(J.ravel() - ref.fun).max() < 1e-10
 
