@@ -43,7 +43,7 @@ def test_verify_passes_for_a_shipped_robot(capsys):
 @pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None, reason="no C compiler")
 def test_exported_c_library_equals_symbolic_functions(tmp_path):
     r = robot("kinova")
-    export_robot(r, tmp_path)
+    export_robot(r, tmp_path, flags=("-O1",))  # (equality, not speed: -O3 costs gcc twice the time)
     fs = load_compiled(tmp_path)
     rng = np.random.default_rng(3)
     q, dq, tau = rng.normal(size=(3, r.nq))
