@@ -238,9 +238,25 @@ def _cases():
         "generate_dataset split": lambda: generate_dataset(arm, 0.01, 1.0, 3, split=(0.5, 0.5, 0.5)),
         "MLP shapes": lambda: MLP(np.zeros((3, 2)), np.zeros(2), np.zeros((1, 3)), np.zeros(1), np.zeros(2),
                                   np.ones(2), np.zeros(1), np.ones(1), (0,)),
+        "MLP outputs count": lambda: MLP(np.zeros((3, 2)), np.zeros(3), np.zeros((1, 3)), np.zeros(1), np.zeros(2),
+                                         np.ones(2), np.zeros(1), np.ones(1), (0, 1)),
+        "MLP x_std 0": lambda: MLP(np.zeros((3, 2)), np.zeros(3), np.zeros((1, 3)), np.zeros(1), np.zeros(2),
+                                   np.array([1.0, 0.0]), np.zeros(1), np.ones(1), (0,)),
+        "MLP y_std negative": lambda: MLP(np.zeros((3, 2)), np.zeros(3), np.zeros((1, 3)), np.zeros(1), np.zeros(2),
+                                          np.ones(2), np.zeros(1), -np.ones(1), (0,)),
+        "NARXPredictor outputs twice": lambda: _narx_twice(),
         "train_mlp method": lambda: train_mlp(np.zeros((10, 2)), np.zeros((10, 1)), np.zeros((4, 2)), np.zeros((4, 1)),
                                               hidden=2, method="sgd"),
     }
+
+
+def _narx_twice():
+    """Two networks that both predict output 0 of a 2-output plant."""
+    from symctl.nn.narx import MLP, NARXPredictor
+
+    net = MLP(np.zeros((3, 8)), np.zeros(3), np.zeros((1, 3)), np.zeros(1), np.zeros(8), np.ones(8), np.zeros(1),
+              np.ones(1), (0,))
+    return NARXPredictor([net, net], 2, 1, 1, 0.01)
 
 
 def _nnmpc_step(predictor, ref):
