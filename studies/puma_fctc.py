@@ -215,10 +215,8 @@ def main(argv=None):
     # one pool for both phases: each worker builds the PUMA's functions once (puma()), not once per phase
     pool = worker_pool(args.workers) if args.workers else contextlib.nullcontext()
     with pool as ex:
-        done = _run_phases(args, out, jobs, sfx, ctrls, kinds, ctx, ex)
-    tuned, done = done
-    keys = [j[0] for j in jobs]
-    keys += [k for k in done]
+        tuned, done = _run_phases(args, out, jobs, sfx, ctrls, kinds, ctx, ex)
+    keys = list(tuned) + list(done)
 
     rows = []
     for b in args.bounds:

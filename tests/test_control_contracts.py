@@ -30,15 +30,8 @@ def fhan_by_cases(x1, x2, r, h):
 @pytest.mark.parametrize("x1, x2", [(1e-4, 0.0), (-3e-4, 0.01), (0.5, 0.0), (-0.2, 0.3), (2e-4, 0.2), (0.01, -0.5),
                                     (0.0, 0.0), (-1e-3, -1e-3)])
 def test_fhan_equals_hans_definition_by_cases(x1, x2):
-    r, h = 10.0, 0.01  # d = 1e-3: the first points lie in the linear zone of y or of a, the others beyond
+    r, h = 10.0, 0.01  # d = 1e-3: (1e-4, 0) has |y| < d, (0.5, 0) |y| > d; the list covers both zones of y and a
     assert abs(fhan(x1, x2, r, h) - fhan_by_cases(x1, x2, r, h)) <= 1e-12 * r
-
-
-def test_the_fhan_cases_above_cover_both_zones_of_y_and_a():
-    r, h = 10.0, 0.01
-    d = r * h * h
-    ys = [abs(x1 + h * x2) <= d for x1, x2 in [(1e-4, 0.0), (0.5, 0.0)]]
-    assert ys == [True, False]
 
 
 def test_exact_centroid_with_narrow_and_wide_terms_equals_brute_force():

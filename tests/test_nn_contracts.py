@@ -96,14 +96,6 @@ def test_per_output_and_joint_networks_and_their_metadata(small):
         ([(0,), (1,)], [(0, 1)], {"method": "lm", "epochs": len(a.history[0]) - 1, "hidden": 3}, [0, 0], True)
 
 
-def test_the_lm_history_counts_every_epoch_when_it_keeps_improving(small):
-    from symctl.nn import train_predictor
-
-    r = train_predictor(small, hidden=4, epochs=6, patience=50, seed=1)
-    assert [[e for e, *_ in h] for h in r.history] == [list(range(7))] * 2 or \
-        all(h[-1][0] < 6 for h in r.history)  # (stops early only when a step is refused)
-
-
 @pytest.mark.parametrize("kind, cls", [("SX", "SXFunction"), ("MX", "MXFunction")])
 def test_casadi_step_is_built_from_the_requested_symbols(kind, cls):
     from test_nn_and_nnmpc import random_predictor

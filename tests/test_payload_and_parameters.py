@@ -63,15 +63,22 @@ def test_planar_nominal_payload_is_table_2_1_value():
     assert robot("planar2dof").payload == 0.2 and robot("planar2dof").nominal_parameters[0] == 0.2
 
 
-@pytest.mark.parametrize("name", ["ur5", "kinova"])
-def test_payload_at_end_effector_equals_pinocchio_appended_body(name):
-    """Robots without a payload link carry the payload at the end-effector frame origin."""
-    r = robot(name)
+def _with_end_effector_payload(r):
+    """(Pinocchio model with a point mass M_L appended at the end-effector frame, our parameters
+    with payload M_L)."""
     model = r.pin_model.copy()
     fr = model.frames[model.getFrameId(r.ee_frame)]
     model.appendBodyToJoint(fr.parentJoint, pin.Inertia(M_L, np.zeros(3), np.zeros((3, 3))), fr.placement)
     p = r.nominal_parameters.copy()
     p[0] = M_L
+    return model, p
+
+
+@pytest.mark.parametrize("name", ["ur5", "kinova"])
+def test_payload_at_end_effector_equals_pinocchio_appended_body(name):
+    """Robots without a payload link carry the payload at the end-effector frame origin."""
+    r = robot(name)
+    model, p = _with_end_effector_payload(r)
     assert _worst(r, model, lambda q: r.parametric.gravity(q, p), "G") < 1e-9
 
 
@@ -119,11 +126,7 @@ def test_end_effector_payload_mass_matrix_equals_pinocchio_appended_body(name):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         r = symctl.load_robot(name)  # a fresh robot: its functions are built inside this test (mutation runs map them)
-    model = r.pin_model.copy()
-    fr = model.frames[model.getFrameId(r.ee_frame)]
-    model.appendBodyToJoint(fr.parentJoint, pin.Inertia(M_L, np.zeros(3), np.zeros((3, 3))), fr.placement)
-    p = r.nominal_parameters.copy()
-    p[0] = M_L
+    model, p = _with_end_effector_payload(r)
     assert _worst(r, model, lambda q: r.parametric.mass_matrix(q, p), "M") < 1e-9
 
 

@@ -36,7 +36,6 @@ def as_matrices(arr: np.ndarray, rows: int, cols: int) -> np.ndarray:
     """(B, rows*cols) column-major rows -> (B, rows, cols) matrices."""
     return arr.reshape(arr.shape[0], cols, rows).transpose(0, 2, 1)
 
-_c_double_p = ctypes.POINTER(ctypes.c_double)
 LARGE_SOURCE = 400_000  # bytes of generated C above which -O1 replaces -O2 / -O3
 
 
@@ -116,14 +115,15 @@ class BatchFunction:
         for i in range(f.n_in()):
             if not f.sparsity_in(i).is_dense():
                 raise CodegenError(f"{f.name()}: input {i} is sparse; BatchFunction needs dense inputs")
-        ins = f.mx_in()
-        dense = ca.Function(f.name() + "_dense", ins, [ca.densify(o) for o in f.call(ins)])
-        self._mapped = dense.map(self.batch)
         if backend == "auto":
             backend = "native" if native_available() else "vm"
         self.backend = backend
         if backend == "native":
             self._setup_native(flags)
+        else:  # the CasADi VM evaluates f.map(B); the native path needs no mapped graph
+            ins = f.mx_in()
+            dense = ca.Function(f.name() + "_dense", ins, [ca.densify(o) for o in f.call(ins)])
+            self._mapped = dense.map(self.batch)
 
     def _setup_native(self, flags):
         # C for the single-run function plus the batch loop (_BATCH_WRAPPER): compiled once per
@@ -171,9 +171,8 @@ class BatchFunction:
             if a.shape == (n,):
                 return a, 0
         a = np.asarray(a, dtype=np.float64)
-        if a.ndim <= 1 or (a.ndim == 2 and a.shape[0] != self.batch and a.size == n):
-            if a.size == n:
-                return np.ascontiguousarray(a.reshape(-1)), 0
+        if a.size == n and (a.ndim <= 1 or (a.ndim == 2 and a.shape[0] != self.batch)):
+            return np.ascontiguousarray(a.reshape(-1)), 0
         return self._as_batch(k, a), n
 
     def _as_batch(self, k, a):
