@@ -35,7 +35,7 @@ from symctl.study.thesis import check_tables, load_tables, thesis_row
 from symctl.study.artifacts import cached_artifact
 from symctl.study.runner import reuse_summary
 from symctl.study.plots import plot_joint_tracking
-from symctl.study.solver_compare import compare_solvers, merge_comparisons, plot_comparison
+from symctl.study.solver_compare import SolverComparison, compare_solvers, merge_comparisons, plot_comparison
 
 HERE = Path(__file__).resolve().parent
 import sys  # noqa: E402
@@ -51,11 +51,12 @@ PRESETS = {
     # a test of its own (tests/test_nn_and_nnmpc.py).  mpc_budget: the metaheuristics' (population,
     # iterations); the thesis's P_s = 8, s_max = 10 except in the smoke preset
     "smoke": {"data": (4, 10.0), "epochs": 4, "runs": 2, "runs_extra": 1, "ref_scale": 0.05, "compare_every": 10,
-              "pid_budget": (4, 2), "compiled_aoa": False, "mpc_budget": (4, 3)},
+              "compare_grid": 21, "pid_budget": (4, 2), "compiled_aoa": False, "mpc_budget": (4, 3)},
     "quick": {"data": (12, 40.0), "epochs": 40, "runs": 5, "runs_extra": 3, "ref_scale": 1.0, "compare_every": 4,
-              "pid_budget": (20, 30), "compiled_aoa": "auto", "mpc_budget": (8, 10)},
+              "compare_grid": 101, "pid_budget": (20, 30), "compiled_aoa": "auto", "mpc_budget": (8, 10)},
     "full": {"data": (20, 60.0), "epochs": 100, "runs": 1000, "runs_extra": 100, "ref_scale": 1.0,
-             "compare_every": 1, "pid_budget": (20, 30), "compiled_aoa": "auto", "mpc_budget": (8, 10)},
+             "compare_every": 1, "compare_grid": 101, "pid_budget": (20, 30), "compiled_aoa": "auto",
+             "mpc_budget": (8, 10)},
 }
 SOLVERS = ("aoa", "tlbo", "pso", "ipopt")
 # the thesis's columns come from studies/data/thesis_tables.toml (symctl.study.thesis); a row the
@@ -219,14 +220,28 @@ def compare_job(out, preset, problems_files, every, decomposition="coupled"):
     cmps, o = [], 0
     for prob in ctrl.problems:
         cmps.append(compare_solvers(prob, p, x0[:, o:o + prob.D], solvers=("aoa", "pso", "tlbo", "ipopt", "sqp"),
-                                    solver_options=opts))
+                                    solver_options=opts, grid=PRESETS[preset]["compare_grid"]))
         o += prob.D
     cmp = cmps[0] if len(cmps) == 1 else merge_comparisons(cmps)
     n_prob = len(p) * len(ctrl.problems)
-    plot_comparison(cmp, out / f"solver_comparison{suffix(decomposition).replace('@', '_')}.png",
-                    f"NNMPC problems of the closed loop, {decomposition} ({n_prob} problems): cost gap and time")
+    # the per-problem gaps go to a file (thousands of problems in a full run), the figure is drawn by main()
+    gaps_file = f"solver_gaps{suffix(decomposition).replace('@', '_')}.npz"
+    save_npz_atomic(out / gaps_file, True, **{f"gap_{i}": g for i, g in enumerate(cmp.gaps.values())})
     quant = {name: np.quantile(g, [0.1, 0.25, 0.5, 0.75, 0.9]).tolist() for name, g in cmp.gaps.items()}
-    return {"problems": int(n_prob), "rows": cmp.rows, "decomposition": decomposition, "gap_quantiles": quant}
+    return {"problems": int(n_prob), "rows": cmp.rows, "decomposition": decomposition, "gap_quantiles": quant,
+            "gaps_file": gaps_file}
+
+
+def plot_compare_record(out, rec):
+    """The solver-comparison figure of a compare job's record (its gaps file); returns the PNG name."""
+    names = [r["solver"] for r in rec["rows"]]
+    z, _ = read_npz(Path(out) / rec["gaps_file"], {f"gap_{i}": ArraySpec(1, allow_nonfinite=True) for i in range(len(names))},
+                    what="solver comparison gaps", require_meta=False)
+    cmp = SolverComparison(None, rec["rows"], {n: z[f"gap_{i}"] for i, n in enumerate(names)})
+    png = rec["gaps_file"].replace("solver_gaps", "solver_comparison").replace(".npz", ".png")
+    plot_comparison(cmp, Path(out) / png, f"NNMPC problems of the closed loop, {rec['decomposition']} "
+                                          f"({rec['problems']} problems): cost gap and time")
+    return png
 
 
 def main(argv=None):
@@ -405,9 +420,11 @@ def main(argv=None):
                              "evaluations / iterations": f"{r['mean_evaluations_or_iterations']:.1f}",
                              "ms per solve": f"{r['time_per_solve_ms']:.3f}",
                              "failures (fallback used)": str(r["failures"])})
-            figures.append(f"solver_comparison{suffix(d).replace('@', '_')}.png")
+            if not args.no_figures:
+                figures.append(plot_compare_record(out, cmp))
         emit("solver_comparison", "Metaheuristics vs gradient on the logged NNMPC problems (same CasADi cost)", crow,
-             notes=("gap = (J - J*) / J*, J* = best of an IPOPT multistart and a 101-point-per-dimension grid "
+             notes=("gap = (J - J*) / J*, J* = best of an IPOPT multistart and a "
+                    f"{cfg['compare_grid']}-point-per-dimension grid "
                     f"polished by IPOPT; metaheuristics: P = {cfg['mpc_budget'][0]}, {cfg['mpc_budget'][1]} iterations, all "
                     "problems solved in one batch; "
                     "gradient solvers warm-started as in the closed loop. Per-joint reading: each sample has one "

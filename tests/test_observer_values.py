@@ -23,6 +23,31 @@ def test_kalman_gain_is_the_dare_steady_state_gain_of_the_zoh_model(b0, Ts, q, r
             float(np.abs(obs.K[0] - K).max() / np.abs(K).max()) < 1e-8) == (True, True, True)
 
 
+@pytest.mark.parametrize("b0, Ts, q, r", [(2.0, 0.01, (1e-8, 1e-6, 1.0), 1e-6), (0.5, 0.02, (0.0, 1e-4, 10.0), 1e-4)])
+def test_kalman_gain_is_where_filterpys_recursion_converges(b0, Ts, q, r):
+    """The Kalman filter's own recursion (filterpy's predict / update), iterated to convergence."""
+    from filterpy.kalman import KalmanFilter
+
+    obs = KalmanDisturbanceObserver([b0], Ts, q_process=q, r_meas=r)
+    kf = KalmanFilter(dim_x=3, dim_z=1, dim_u=1)
+    kf.F = np.array([[1, Ts, Ts**2 / 2], [0, 1, Ts], [0, 0, 1.0]])
+    kf.B = np.array([[b0 * Ts**2 / 2], [b0 * Ts], [0.0]])
+    kf.H, kf.Q, kf.R = np.array([[1.0, 0, 0]]), np.diag(q) * Ts, np.array([[r]])
+    for _ in range(3000):
+        kf.predict(u=np.zeros((1, 1)))
+        kf.update(np.zeros((1, 1)))
+    assert float(np.abs(obs.K[0] - kf.K[:, 0]).max() / np.abs(kf.K).max()) < 1e-8
+
+
+@pytest.mark.parametrize("q", [(1.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 1.0, 0.0)])
+def test_kalman_refuses_noise_that_never_corrects_the_disturbance(q):
+    """Without noise on the disturbance state its steady-state gain is 0: f would never be estimated."""
+    from symctl.errors import InputError
+
+    with pytest.raises(InputError, match=r"q_process: .*spectral radius 1\b"):
+        KalmanDisturbanceObserver([1.0], 0.01, q_process=q)
+
+
 def test_kalman_reset_puts_the_measurement_in_the_position_and_zeros_elsewhere():
     obs = KalmanDisturbanceObserver([1.0, 2.0], 0.01)
     obs.reset(3, np.array([0.5, -0.25]))

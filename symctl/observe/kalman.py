@@ -1,9 +1,10 @@
-"""Kalman-filter disturbance observer (baseline against the ESO), built with filterpy.
+"""Kalman-filter disturbance observer (baseline against the ESO).
 
 Per joint the augmented model of eq. 3.16 (x = [q, dq, f], f a random walk) is discretised by
-ZOH at Ts; filterpy's ``KalmanFilter`` is iterated to its steady state to obtain the gain, which
-is then applied to the whole batch of runs at once (a fixed-gain, vectorised filter: the
-steady-state Kalman filter).
+ZOH at Ts; the steady-state gain comes from the discrete algebraic Riccati equation (the limit
+the Kalman recursion converges to; the tests check it against filterpy's ``KalmanFilter``
+iterated to convergence) and is applied to the whole batch of runs at once (a fixed-gain,
+vectorised filter: the steady-state Kalman filter).
 """
 
 from __future__ import annotations
@@ -16,9 +17,8 @@ __all__ = ["KalmanDisturbanceObserver"]
 
 
 class KalmanDisturbanceObserver:
-    def __init__(self, b0, Ts, q_process=(1e-8, 1e-6, 1.0), r_meas=1e-6, n_iter=2000):
-        from filterpy.kalman import KalmanFilter
-        from scipy.linalg import expm
+    def __init__(self, b0, Ts, q_process=(1e-8, 1e-6, 1.0), r_meas=1e-6):
+        from scipy.linalg import expm, solve_discrete_are
 
         self.b0 = np.atleast_1d(np.asarray(b0, float))
         self.n = self.b0.size
@@ -26,7 +26,13 @@ class KalmanDisturbanceObserver:
             raise InputError("b0", self.b0.tolist(), "positive input gains")
         if not (np.isfinite(Ts) and Ts > 0):
             raise InputError("Ts", Ts, "a positive sampling time")
-        if r_meas <= 0 or np.any(np.asarray(q_process) < 0):
+        try:
+            q_arr, r_val = np.asarray(q_process, float), float(r_meas)
+        except (TypeError, ValueError):
+            raise InputError("noise covariances", (q_process, r_meas), "r > 0 and q >= 0 (numbers)") from None
+        if q_arr.shape != (3,):
+            raise InputError("q_process", q_process, "3 variances (position, velocity, disturbance random walk)")
+        if not (np.isfinite(r_val) and r_val > 0 and np.all(np.isfinite(q_arr)) and np.all(q_arr >= 0)):
             raise InputError("noise covariances", (q_process, r_meas), "r > 0 and q >= 0")
         self.Ts = float(Ts)
         self.F, self.G, self.K = [], [], []
@@ -36,18 +42,25 @@ class KalmanDisturbanceObserver:
             M = np.zeros((4, 4))
             M[:3, :3], M[:3, 3:] = A, B
             E = expm(M * self.Ts)
-            kf = KalmanFilter(dim_x=3, dim_z=1, dim_u=1)
-            kf.F, kf.B = E[:3, :3], E[:3, 3:]
-            kf.H = np.array([[1.0, 0, 0]])
-            kf.Q = np.diag(q_process) * self.Ts
-            kf.R = np.array([[r_meas]])
-            kf.P *= 1.0
-            for _ in range(n_iter):  # converge the Riccati recursion
-                kf.predict(u=np.zeros((1, 1)))
-                kf.update(np.zeros((1, 1)))
-            self.F.append(kf.F.copy())
-            self.G.append(kf.B[:, 0].copy())
-            self.K.append(kf.K[:, 0].copy())
+            F, G, H = E[:3, :3], E[:3, 3], np.array([[1.0, 0, 0]])
+            Q, R = np.diag(q_arr) * self.Ts, np.array([[r_val]])
+            try:  # P: the steady-state prior covariance; K = P H' (H P H' + R)^-1
+                P = solve_discrete_are(F.T, H.T, Q, R)
+            except (np.linalg.LinAlgError, ValueError) as exc:
+                P, why = None, str(exc)
+            K = None if P is None else (P @ H.T / (H @ P @ H.T + R)).ravel()
+            if K is not None:
+                # the estimation error e(k+1) = F (I - K H) e(k) must decay; with no noise on the
+                # disturbance state its gain is 0 and f is never corrected (spectral radius 1)
+                rho = float(np.max(np.abs(np.linalg.eigvals(F @ (np.eye(3) - np.outer(K, H))))))
+                why = f"the steady-state filter's error dynamics have spectral radius {rho:.6g}"
+            if K is None or not np.all(np.isfinite(K)) or not rho < 1.0 - 1e-12:
+                raise InputError("q_process", q_arr.tolist(),
+                                 "process noise that makes the steady-state filter converge, e.g. a positive "
+                                 f"variance of the disturbance random walk ({why})")
+            self.F.append(F)
+            self.G.append(G)
+            self.K.append(K)
         self.F, self.G, self.K = (np.array(a) for a in (self.F, self.G, self.K))
 
     def reset(self, runs, y0):
