@@ -18,13 +18,28 @@ def _plt():
     return plt
 
 
+def _fixed_layout(fig, right=1.0, left_in=0.85, bottom_in=0.55, top_in=0.5, wspace_in=0.85, hspace_in=0.45):
+    """Subplot margins and gaps fixed in inches (room for tick labels, axis labels and the title).
+
+    Why not ``tight_layout``: it measures every tick label, which costs one extra draw of the
+    whole figure (half of a figure's time with 6 x 3 axes); these figures' label sizes are known."""
+    w, h = fig.get_size_inches()
+    grid = fig.axes[0].get_subplotspec().get_gridspec() if fig.axes and fig.axes[0].get_subplotspec() else None
+    nrows, ncols = grid.get_geometry() if grid is not None else (1, 1)
+    left, bottom, top = left_in / w, bottom_in / h, 1.0 - top_in / h
+    ax_w = ((right - 0.01 - left) * w - (ncols - 1) * wspace_in) / ncols  # one axes' size (inches)
+    ax_h = ((top - bottom) * h - (nrows - 1) * hspace_in) / nrows
+    fig.subplots_adjust(left=left, right=right - 0.01, bottom=bottom, top=top,
+                        wspace=wspace_in / max(ax_w, 1e-3), hspace=hspace_in / max(ax_h, 1e-3))
+
+
 def _finish(plt, fig, path, title, legend_ax=None):
     """Title, layout and save; with ``legend_ax`` one legend for the figure, outside the data
     (to the right of the axes), so no curve is hidden by it."""
     fig.suptitle(title)
     if legend_ax is not None:
         handles, labels = legend_ax.get_legend_handles_labels()
-        fig.tight_layout(rect=(0, 0, 0.8, 1))
+        _fixed_layout(fig, right=0.8)
         fig.legend(handles, labels, loc="center left", bbox_to_anchor=(0.8, 0.5), fontsize=8, frameon=False)
     else:
         fig.tight_layout()
