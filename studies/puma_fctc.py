@@ -18,6 +18,15 @@ Results are written incrementally (results.jsonl); re-running resumes.
 
 from __future__ import annotations
 
+import os
+
+# One BLAS / OpenMP thread per job: the parallelism is across jobs (--workers), and the tables must
+# not depend on the machine's core count (IPOPT's MUMPS runs on CasADi's OpenMP OpenBLAS, whose
+# last bits change with OMP_NUM_THREADS; a diverging run amplifies them).  Set before numpy loads;
+# an explicit setting in the environment wins.
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
 import argparse
 import contextlib
 import functools

@@ -4,14 +4,22 @@ from __future__ import annotations
 
 import functools
 import os
-import shutil
-import tempfile
-import warnings
 
-import numpy as np
-import pytest
+# One BLAS / OpenMP thread per test worker, set before numpy, CasADi or torch load (the xdist
+# workers inherit it): xdist already keeps every core busy (more threads only oversubscribe:
+# 75 -> 67 s per worker measured), and the golden study values must not depend on the machine's
+# core count (IPOPT's MUMPS on CasADi's OpenMP OpenBLAS changes its last bits with the threads).
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_var] = "1"
 
-import symctl
+import shutil  # noqa: E402
+import tempfile  # noqa: E402
+import warnings  # noqa: E402
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+import symctl  # noqa: E402
 
 THESIS = ["planar2dof", "scara3dof", "mico4dof", "puma560"]
 # >= 6 example-robot-data arms: panda has prismatic joints, kinova continuous ones.
