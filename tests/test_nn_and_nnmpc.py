@@ -111,7 +111,7 @@ def _params(prob, B=4, seed=2):
                      lo, -lo)
 
 
-@pytest.mark.parametrize("eps, Nu, du_max", [(0.0, 1, np.inf), (100.0, 1, np.inf), (10.0, 3, 2.0)])
+@pytest.mark.parametrize("eps, Nu, du_max", [(0.0, 1, np.inf), (100.0, 1, np.inf), (10.0, 3, 2.0), ((0.0, 50.0), 2, np.inf)])
 def test_numpy_cost_equals_casadi_cost(eps, Nu, du_max):
     prob = _problem(eps, Nu, du_max)
     p = _params(prob)

@@ -273,15 +273,16 @@ class MPCProblem:
     # -- numpy twin -----------------------------------------------------------------------
     def cost_batch(self, X: np.ndarray, p: np.ndarray) -> np.ndarray:
         """J for candidates X (M, P, D) of problems p (M, n_p) -> (M, P), vectorised."""
-        s, n = self.settings, self.n
+        s = self.settings
         M, P, _ = X.shape
-        uh, yh, ref, lo, hi, eta = self.unpack(p)
-        uh = np.broadcast_to(uh[:, None], (M, P) + uh.shape[1:]).copy()
-        yh = np.broadcast_to(yh[:, None], (M, P) + yh.shape[1:]).copy()
+        uh0, yh, ref, lo, hi, eta = self.unpack(p)
+        uh = np.broadcast_to(uh0[:, None], (M, P) + uh0.shape[1:])
+        yh = np.broadcast_to(yh[:, None], (M, P) + yh.shape[1:])
         U = self.full_inputs(X, p[:, None, :])
         # basic slices (views, no copies in this hot loop): all joints, or the decided one
         jj = slice(None) if self.joint is None else slice(self.joint, self.joint + 1)
         Qj, Rj, epsj = self.Q[jj], self.R[jj], self.eps[jj]
+        soft = bool(np.any(epsj != 0))  # eps = 0: Gamma = Q (the CasADi graph drops the term too)
         J = np.zeros((M, P))
         lim = 1.0 - s.pp_margin
         for i in range(self.Nh):
@@ -296,12 +297,14 @@ class MPCProblem:
                 x = (rj - yj) / eta[:, None, i][..., jj]
                 J += np.sum(Qj * np.arctanh(np.clip(x, -lim, lim)) ** 2
                             + s.pp_penalty * np.maximum(np.abs(x) - lim, 0.0) ** 2, axis=-1)
-            elif i + 1 >= s.N1:
+            elif i + 1 >= s.N1 and soft:
                 l, h = lo[:, None, i][..., jj], hi[:, None, i][..., jj]
                 gam = Qj * (1 + epsj * (np.where(yj < l, (yj - l) ** 2, 0.0)
                                         + np.where(yj > h, (yj - h) ** 2, 0.0)))
                 J += np.sum(gam * (rj - yj) ** 2, axis=-1)
-        prev = self.unpack(p)[0][:, None, jj, 0]
+            elif i + 1 >= s.N1:
+                J += np.sum(Qj * (rj - yj) ** 2, axis=-1)
+        prev = uh0[:, None, jj, 0]
         dmax = np.where(np.isfinite(self.du_max[jj]), self.du_max[jj], BIG)
         for i in range(s.Nu):
             du = U[:, :, i][..., jj] - prev
