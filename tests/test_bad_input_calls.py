@@ -116,3 +116,17 @@ def test_parametric_domain_is_checked_per_sample_when_batched(arm):
     P[3, 0] = -1.0
     with pytest.raises(errors.InputError, match="payload_mass"):
         arm.parametric.gravity.map(N)(np.zeros((N, 6)), P)
+
+
+@pytest.mark.parametrize("backend", ["native", "vm"])
+@pytest.mark.parametrize("bad", [None, "ab", 3.0, [[1.0, 2.0]]], ids=["None", "text", "scalar for a vector", "wrong shape"])
+def test_a_batch_function_refuses_what_is_not_its_input(backend, bad):
+    """None used to become NaN broadcast to every run (np.asarray(None, float)), a scalar a broadcast."""
+    import casadi as ca
+
+    from symctl.codegen.native import BatchFunction
+
+    x, y = ca.SX.sym("x", 3), ca.SX.sym("y", 1)
+    bf = BatchFunction(ca.Function("f", [x, y], [x * y]), 2, backend)
+    with pytest.raises((errors.InputError, errors.ShapeError), match=r"^f input i0: got "):
+        bf(bad, 1.0)

@@ -24,7 +24,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from symctl.errors import CodegenError, ShapeError
+from symctl.errors import CodegenError, InputError, ShapeError
 
 from .cache import cache_dir, cached_library
 from .export import compile_c
@@ -170,17 +170,31 @@ class BatchFunction:
                 return a, n
             if a.shape == (n,):
                 return a, 0
-        a = np.asarray(a, dtype=np.float64)
+        a = self._real(k, a)
         if a.size == n and (a.ndim <= 1 or (a.ndim == 2 and a.shape[0] != self.batch)):
             return np.ascontiguousarray(a.reshape(-1)), 0
         return self._as_batch(k, a), n
+
+    def _real(self, k, a):
+        """a as float64, refusing what is not an array of real numbers (None would become NaN)."""
+        try:
+            arr = np.asarray(a)
+        except (TypeError, ValueError):
+            arr = None
+        if arr is None or arr.dtype.kind not in "biuf":
+            raise InputError(f"{self.f.name()} input {self.f.name_in(k)}", a if arr is None or arr.size < 8 else type(a).__name__,
+                             "an array of real numbers")
+        return arr.astype(np.float64, copy=False)
 
     def _as_batch(self, k, a):
         rows, cols = self.in_shapes[k]
         if (type(a) is np.ndarray and a.dtype == np.float64 and a.shape == (self.batch, rows * cols)
                 and a.flags.c_contiguous):
             return a  # the common case of the simulators' hot loops, without a copy or a view
-        a = np.asarray(a, dtype=np.float64)
+        a = self._real(k, a)
+        if a.ndim == 0 and rows * cols != 1:  # a scalar for a vector input is a slip, not a broadcast
+            raise ShapeError(f"{self.f.name()} input {self.f.name_in(k)}", a.shape,
+                             f"({self.batch}, {rows * cols}) or a single ({rows * cols},) shared by all runs")
         if a.ndim <= 1 or (a.ndim == 2 and a.shape[0] != self.batch and a.size == rows * cols):
             a = np.broadcast_to(a.reshape(1, -1), (self.batch, rows * cols))  # same for all runs
         a = a.reshape(self.batch, -1) if a.shape[0] == self.batch else a

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from symctl.errors import InputError, ShapeError
+from symctl.errors import ShapeError
 from symctl.validate import check_int, real_array
 
 __all__ = ["Controller", "batch_gain"]
@@ -26,10 +26,7 @@ def batch_gain(name: str, value, runs: int, n: int) -> np.ndarray:
     a = real_array(name, value, "gains")
     if a.ndim > 2 or (a.ndim == 2 and a.shape[0] not in (1, runs)) or (a.ndim >= 1 and a.shape[-1] not in (1, n)):
         raise ShapeError(name, a.shape, f"a scalar, ({n},), ({runs}, 1), (1, {n}) or ({runs}, {n})")
-    out = np.broadcast_to(a, (runs, n)).copy()
-    if not np.all(np.isfinite(out)):
-        raise InputError(name, value, "finite gains")
-    return out
+    return np.broadcast_to(a, (runs, n)).copy()  # (finite: real_array refuses NaN / inf)
 
 
 class Controller:
