@@ -140,3 +140,14 @@ def test_a_penalty_below_one_and_a_funnel_start_just_above_its_end_are_accepted(
 def test_a_non_finite_gain_names_its_field():
     with pytest.raises(errors.InputError, match=r"^kp: got \[nan, 1\.0\], expected finite gains"):
         PID(2, [np.nan, 1.0], 0.0, 0.0, 0.01).reset(1)
+
+
+def test_ipopt_with_one_joint_move_limited_leaves_the_other_free():
+    """du_max = (0.2, inf): joint 1's moves are bounded, joint 2's constraint row is a 1e20 no-op."""
+    lim = robot("planar2dof").effort_limits
+    prob = MPCProblem(random_predictor(), MPCSettings(Nu=2, du_max=(0.2, np.inf)), u_min=-lim, u_max=lim)
+    p = _params(prob, B=3)
+    rep = GradientSolver("ipopt", max_iter=200).solve(prob, p)
+    du = np.diff(rep.x.reshape(3, 2, 2), axis=1)[:, 0]  # (B, joint)
+    assert (rep.status == ["ok"] * 3, bool(np.all(np.abs(du[:, 0]) <= 0.2 + 1e-7)),
+            bool(np.any(np.abs(du[:, 1]) > 0.2 + 1e-3))) == (True, True, True)

@@ -217,3 +217,103 @@ def test_a_bad_worker_count_is_named(tmp_path, bad):
 
     with pytest.raises(InputError, match="max_workers"):
         run_jobs([("a", square, {"x": 2})], tmp_path / "r.jsonl", max_workers=bad, progress=False)
+
+
+# -- the second mutation run's survivors ------------------------------------------------------
+
+@pytest.mark.parametrize("bad", [-1, 2.5])
+def test_a_bad_worker_count_message_is_exact(tmp_path, bad):
+    from symctl.errors import InputError
+
+    with pytest.raises(InputError) as exc:
+        run_jobs([("a", square, {"x": 2})], tmp_path / "r.jsonl", max_workers=bad, progress=False)
+    assert str(exc.value) == f"max_workers: got {bad}, expected a count of worker processes >= 1, or 0 to run in this process"
+
+
+def _gone(pid):
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rsplit(")", 1)[-1].split()[0] == "Z"
+    except FileNotFoundError:
+        return True
+
+
+def worker_pid(x):
+    return {"pid": os.getpid(), "x": x}
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="/proc")
+def test_the_default_runs_jobs_in_a_pool_of_its_own_that_is_shut_down(tmp_path):
+    out = run_jobs([("a", worker_pid, {"x": 1})], tmp_path / "r.jsonl", progress=False)
+    pid = out["a"]["pid"]
+    assert (pid != os.getpid(), _gone(pid)) == (True, True)
+
+
+def test_the_worker_count_reaches_the_pool(tmp_path, monkeypatch):
+    asked = []
+
+    def fake_pool(n=None):
+        asked.append(n)
+        return ThreadPoolExecutor(1)
+
+    monkeypatch.setattr(runner, "worker_pool", fake_pool)
+    run_jobs([("a", square, {"x": 1})], tmp_path / "r.jsonl", max_workers=3, progress=False)
+    assert asked == [3]
+
+
+@pytest.mark.parametrize("cores, workers", [(8, 2), (None, 1), (1, 1)])
+def test_the_default_pool_size_is_two_workers_at_most_and_one_when_the_cores_are_unknown(monkeypatch, cores, workers):
+    monkeypatch.setattr(runner.os, "cpu_count", lambda: cores)
+    pool = runner.worker_pool()
+    try:
+        assert pool._max_workers == workers
+    finally:
+        pool.shutdown()
+
+
+def test_the_progress_bar_names_the_records_already_done(tmp_path, capsys):
+    path = tmp_path / "r.jsonl"
+    run_jobs([("a", square, {"x": 1})], path, max_workers=0, progress=False)
+    run_jobs([("a", square, {"x": 1}), ("b", square, {"x": 2})], path, max_workers=0)
+    assert "jobs (1 already done)" in capsys.readouterr().err
+
+
+def cube(x):
+    return {"y": x ** 3}
+
+
+def test_another_job_function_makes_a_record_stale(tmp_path):
+    path = tmp_path / "r.jsonl"
+    run_jobs([("a", square, {"x": 2})], path, max_workers=0, progress=False)
+    out = run_jobs([("a", cube, {"x": 2})], path, max_workers=0, progress=False)
+    assert (out["a"]["y"], out["a"]["reused"] if "reused" in out["a"] else False) == (8, False)
+
+
+def test_six_stale_records_are_listed_with_an_ellipsis(tmp_path, capsys):
+    path = tmp_path / "r.jsonl"
+    run_jobs([(f"a{i}", square, {"x": i}) for i in range(6)], path, max_workers=0, progress=False)
+    capsys.readouterr()
+    run_jobs([(f"a{i}", square, {"x": i + 1}) for i in range(6)], path, max_workers=0)
+    lines = [x for x in capsys.readouterr().out.splitlines() if "another configuration" in x]
+    assert lines == [f"{path}: 6 earlier records have another configuration and are recomputed: a0, a1, a2, a3, a4 ..."]
+
+
+def test_result_log_recompute_ignores_a_record_of_the_same_configuration(tmp_path):
+    path = tmp_path / "two" / "levels" / "r.jsonl"  # missing parents are created
+    calls = []
+
+    def make():
+        calls.append(1)
+        return {"v": len(calls)}
+
+    ResultLog(path).record("k", make, {"c": 1})
+    fresh = ResultLog(path, recompute=True).record("k", make, {"c": 1})
+    assert ((fresh["v"], fresh["reused"]), len(calls)) == ((2, False), 2)
+
+
+def test_result_log_fingerprints_a_record_as_job_hash_does(tmp_path):
+    def make():
+        return {"v": 1}
+
+    rec = ResultLog(tmp_path / "r.jsonl").record("k", make, {"c": 1})
+    assert rec["job_hash"] == job_hash(make, {}, {"c": 1})

@@ -27,6 +27,7 @@ from __future__ import annotations
 import argparse
 import ast
 import difflib
+import json
 import os
 import re
 import subprocess
@@ -43,6 +44,12 @@ PACKAGES = {"symbolic": "symctl.symbolic.*", "metrics": "symctl.metrics.*", "sta
             "sim": "symctl.sim.*", "traj": "symctl.traj.*", "nn": "symctl.nn.*",
             "study.runner": "symctl.study.runner.*"}
 LINE = re.compile(r"^\s*(symctl\.[\w.ǁ]+__mutmut_\d+): (.+)$")
+#: functions that run only in child processes (pool-worker initialisers): mutmut's coverage pass
+#: records the tests of the pytest process only, so it never runs the tests that exercise them.
+#: Their survivors are re-run here against the named tests, the mutant selected through mutmut's
+#: own MUTANT_UNDER_TEST variable, which the children inherit (results in CHILD_RESULTS).
+CHILD_PROCESS_TESTS = {"symctl.study.runner.x__die_with_parent": ["tests/test_worker_death.py"]}
+CHILD_RESULTS = ROOT / "mutants" / "child-process-results.json"
 
 
 def equivalent() -> dict[str, str]:
@@ -54,6 +61,22 @@ def results() -> dict[str, str]:
     out = subprocess.run([str(BIN / "mutmut"), "results", "--all", "true"], cwd=ROOT, capture_output=True,
                          text=True).stdout
     return {m.group(1): m.group(2).strip() for m in map(LINE.match, out.splitlines()) if m}
+
+
+def child_process_results() -> dict[str, str]:
+    return json.loads(CHILD_RESULTS.read_text()) if CHILD_RESULTS.is_file() else {}
+
+
+def run_child_process_tests(names, env) -> None:
+    """Run each mutant of CHILD_PROCESS_TESTS against its tests in mutants/ (killed = a test fails)."""
+    done = child_process_results()
+    for name in names:
+        tests = CHILD_PROCESS_TESTS[name.rsplit("__mutmut_", 1)[0]]
+        r = subprocess.run([str(BIN / "python"), "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider",
+                            *[str(ROOT / t) for t in tests]], cwd=ROOT / "mutants", capture_output=True,
+                           env=dict(env, MUTANT_UNDER_TEST=name, PYTEST_DISABLE_PLUGIN_AUTOLOAD="1"), timeout=600)
+        done[name] = "killed" if r.returncode == 1 else ("survived" if r.returncode == 0 else f"error {r.returncode}")
+    CHILD_RESULTS.write_text(json.dumps(done, indent=1, sort_keys=True) + "\n")
 
 
 def package_of(name: str) -> str | None:
@@ -163,7 +186,10 @@ def summarise(pkgs) -> int:
     by = defaultdict(Counter)
     survivors = defaultdict(list)
     by_rule = defaultdict(list)
+    child = child_process_results()
     for name, status in results().items():
+        if status == "survived" and child.get(name) == "killed":
+            status = "killed"  # by a test that runs the mutant in a child process (CHILD_PROCESS_TESTS)
         pkg = package_of(name)
         if pkg not in pkgs or (pkg in samples and name not in samples[pkg]):
             continue
@@ -240,6 +266,13 @@ def main(argv=None) -> int:
                 subprocess.run([str(BIN / "mutmut"), "run", "--max-children", str(args.max_children), *names],
                                cwd=ROOT, stdout=subprocess.DEVNULL, env=env)
             print(f"{pkg}: {time.time() - t0:.0f} s", flush=True)
+        now = results()
+        child = [n for n, st in now.items() if st == "survived" and package_of(n) in args.packages
+                 and n.rsplit("__mutmut_", 1)[0] in CHILD_PROCESS_TESTS]
+        if child:
+            t0 = time.time()
+            run_child_process_tests(child, env)
+            print(f"child-process tests of {len(child)} mutants: {time.time() - t0:.0f} s", flush=True)
     return summarise(args.packages)
 
 
