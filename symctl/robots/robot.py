@@ -145,6 +145,79 @@ class Robot:
         return self._fns.forward_dynamics()
 
     @cached_property
+    def forward_dynamics_derivatives(self):
+        """``(q, dq, tau) -> (d ddq/dq, d ddq/d dq, d ddq/d tau = M^-1)`` (friction excluded, as in
+        ``forward_dynamics``; :meth:`linearize` adds it)."""
+        self._regular()
+        return self._fns.forward_dynamics_derivatives()
+
+    @cached_property
+    def rnea_derivatives(self):
+        """``(q, dq, ddq) -> (d tau/dq, d tau/d dq, d tau/d ddq = M)``."""
+        return self._fns.rnea_derivatives()
+
+    @cached_property
+    def regressor(self):
+        """``(q, dq, ddq) -> Y`` (n, 10 n): ``rnea = Y @ inertial_parameters() + armature * ddq``
+        (Pinocchio's parameter order per body, docs/conventions.md)."""
+        return self._fns.regressor()
+
+    def inertial_parameters(self) -> np.ndarray:
+        """The nominal model's 10 inertial parameters per body (payload merged into its body),
+        in the order of :attr:`regressor`'s columns (``inertial_parameter_names``)."""
+        return self._fns.inertial_parameters()
+
+    @property
+    def inertial_parameter_names(self) -> list[str]:
+        from symctl.symbolic.regressor import PARAMETERS_PER_BODY
+
+        return [f"{k}[{j}]" for j in self.joint_names for k in PARAMETERS_PER_BODY]
+
+    def base_parameters(self, samples: int = 200, seed: int = 0, tol: float = 1e-8):
+        """The identifiable (base) parameters: QR with column pivoting of the regressor stacked
+        at ``samples`` seeded random states (:class:`symctl.symbolic.base_parameters.BaseParameters`)."""
+        from symctl.symbolic.base_parameters import base_parameters
+
+        return base_parameters(self, samples=samples, seed=seed, tol=tol)
+
+    @cached_property
+    def com(self):
+        """``q -> com`` (3,): centre of mass of the moving bodies (payload included), world axes."""
+        return self._fns.com()
+
+    @cached_property
+    def com_jacobian(self):
+        """``q -> J_com`` (3, n)."""
+        return self._fns.com_jacobian()
+
+    @cached_property
+    def kinetic_energy(self):
+        """``(q, dq) -> T``: the bodies' kinetic energy plus the rotors' (armature)."""
+        return self._fns.kinetic_energy()
+
+    @cached_property
+    def potential_energy(self):
+        """``q -> V = -g . sum_i m_i c_i`` (zero at the base origin)."""
+        return self._fns.potential_energy()
+
+    def frame_classical_acceleration(self, q, dq, ddq, frame: str | None = None):
+        """Classical acceleration (linear of the origin, angular) (6,) of ``frame`` (default: the
+        end-effector) in world axes; at ``ddq = 0`` the ``dJ/dt dq`` term of task-space control.
+        Numeric or symbolic arguments; ``frame_classical_acceleration_function(frame)`` is the
+        ``casadi.Function``."""
+        return self.frame_classical_acceleration_function(frame)(q, dq, ddq)
+
+    def frame_classical_acceleration_function(self, frame: str | None = None):
+        return self._fns.classical_acceleration(frame)
+
+    def linearize(self, q, dq, tau, Ts=None, method: str = "zoh", as_statespace: bool = False):
+        """The plant ``x = (q, dq)`` with friction, linearised at ``(q, dq, tau)``
+        (:func:`symctl.symbolic.linearize.linearize`)."""
+        from symctl.symbolic.linearize import linearize
+
+        return linearize(self, q, dq, tau, Ts=Ts, method=method, as_statespace=as_statespace)
+
+    @cached_property
     def friction(self):
         return self._fns.friction()
 
@@ -188,10 +261,21 @@ class _Parametric:
     nle = cached_property(lambda self: self._robot._fns.nle(True))
     coriolis = cached_property(lambda self: self._robot._fns.coriolis(True))
 
+    rnea_derivatives = cached_property(lambda self: self._robot._fns.rnea_derivatives(True))
+    com = cached_property(lambda self: self._robot._fns.com(True))
+    com_jacobian = cached_property(lambda self: self._robot._fns.com_jacobian(True))
+    kinetic_energy = cached_property(lambda self: self._robot._fns.kinetic_energy(True))
+    potential_energy = cached_property(lambda self: self._robot._fns.potential_energy(True))
+
     @cached_property
     def forward_dynamics(self):
         self._robot._regular()
         return self._robot._fns.forward_dynamics(True)
+
+    @cached_property
+    def forward_dynamics_derivatives(self):
+        self._robot._regular()
+        return self._robot._fns.forward_dynamics_derivatives(True)
 
 
 def _cross_check_masses(root: ET.Element, model: "pin.Model", path) -> None:

@@ -23,8 +23,11 @@ from . import spatial as sp
 from .aba import aba
 from .checked import CheckedFunction
 from .crba import crba
+from .derivatives import aba_derivatives, rnea_derivatives
+from .energy import center_of_mass, kinetic_energy, potential_energy
 from .friction import _check_smooth, friction_torque
-from .kinematics import frame_jacobian, frame_pose, homogeneous
+from .kinematics import frame_classical_acceleration, frame_jacobian, frame_pose, homogeneous
+from .regressor import parameter_vector, regressor
 from .rnea import rnea
 
 __all__ = ["PayloadSpec", "RobotFunctions", "build_functions", "christoffel_coriolis"]
@@ -60,6 +63,18 @@ def _bodies(tree, base, payload: PayloadSpec, p=None, payload_mass: float = 0.0)
     m = p[0] if p is not None else payload_mass
     if p is not None or payload_mass != 0.0:
         out[payload.body] = sp.inertia_add(out[payload.body], _payload_inertia(payload, m))
+    return out
+
+
+def _numeric_bodies(base, payload: PayloadSpec, payload_mass: float):
+    """BodyInertia per body with the payload merged into its body (numeric)."""
+    from symctl.robots.tree import BodyInertia
+
+    out = list(base)
+    if payload_mass != 0.0:
+        m, h, I = _payload_inertia(payload, payload_mass)
+        out[payload.body] = out[payload.body] + BodyInertia(float(m), np.array(ca.DM(h)).ravel(),
+                                                            np.array(ca.DM(I)))
     return out
 
 
@@ -113,9 +128,11 @@ class RobotFunctions:
             ins = list(inputs) + ([self.p] if parametric else [])
             in_names = [self._name_of(s) for s in ins]
             out = build(self.bodies(parametric))
+            outs = list(out) if isinstance(out, tuple) else [out]
+            names = _OUT_NAMES[name] if isinstance(_OUT_NAMES[name], tuple) else (_OUT_NAMES[name],)
             fname = name + ("_p" if parametric else "")
             # dense outputs: a fixed column-major layout for generated C and numpy users
-            f = ca.Function(fname, ins, [ca.densify(out)], in_names, [_OUT_NAMES[name]], _OPTS)
+            f = ca.Function(fname, ins, [ca.densify(o) for o in outs], in_names, list(names), _OPTS)
             self._cache[key] = CheckedFunction(f, {"p": self._check_parameters} if parametric else None)
         return self._cache[key]
 
@@ -165,6 +182,49 @@ class RobotFunctions:
         return self._fn("forward_dynamics", parametric, [self.q, self.dq, self.tau],
                         lambda B: aba(self.tree, B, self.q, self.dq, self.tau, self._gravity, self._armature))
 
+    def forward_dynamics_derivatives(self, parametric=False):
+        return self._fn("forward_dynamics_derivatives", parametric, [self.q, self.dq, self.tau],
+                        lambda B: aba_derivatives(self.tree, B, self.q, self.dq, self.tau, self._gravity,
+                                                  self._armature))
+
+    def rnea_derivatives(self, parametric=False):
+        return self._fn("rnea_derivatives", parametric, [self.q, self.dq, self.ddq],
+                        lambda B: rnea_derivatives(self.tree, B, self.q, self.dq, self.ddq, self._gravity,
+                                                   self._armature))
+
+    def regressor(self):
+        """Y(q, dq, ddq) (n, 10 n): tau = Y pi + armature ddq (no body inertia enters Y)."""
+        return self._fn("regressor", False, [self.q, self.dq, self.ddq],
+                        lambda B: regressor(self.tree, self.q, self.dq, self.ddq, self._gravity))
+
+    def inertial_parameters(self) -> np.ndarray:
+        """pi (10 n,) of the nominal model (payload merged into its body), the regressor's order."""
+        return parameter_vector(_numeric_bodies(self._base, self._payload, self._payload_mass))
+
+    def com(self, parametric=False):
+        return self._fn("com", parametric, [self.q], lambda B: center_of_mass(self.tree, B, self.q))
+
+    def com_jacobian(self, parametric=False):
+        return self._fn("com_jacobian", parametric, [self.q],
+                        lambda B: ca.jacobian(center_of_mass(self.tree, B, self.q), self.q))
+
+    def kinetic_energy(self, parametric=False):
+        return self._fn("kinetic_energy", parametric, [self.q, self.dq],
+                        lambda B: kinetic_energy(self.tree, B, self.q, self.dq, self._armature))
+
+    def potential_energy(self, parametric=False):
+        return self._fn("potential_energy", parametric, [self.q],
+                        lambda B: potential_energy(self.tree, B, self.q, self._gravity))
+
+    def classical_acceleration(self, frame=None):
+        fr = self._ee if frame is None else self.tree.frame(frame)
+        key = ("classical_acceleration", fr.name)
+        if key not in self._cache:
+            a = frame_classical_acceleration(self.tree, self.q, self.dq, self.ddq, fr)
+            self._cache[key] = CheckedFunction(ca.Function("frame_classical_acceleration", [self.q, self.dq, self.ddq],
+                                                           [ca.densify(a)], ["q", "dq", "ddq"], ["a"], _OPTS))
+        return self._cache[key]
+
     def friction(self, smooth: float | None = None):
         _check_smooth(smooth)
         key = ("friction", smooth)
@@ -198,6 +258,13 @@ _OUT_NAMES = {
     "nle": "h",
     "coriolis": "C",
     "forward_dynamics": "ddq",
+    "forward_dynamics_derivatives": ("d_ddq_dq", "d_ddq_ddq", "d_ddq_dtau"),
+    "rnea_derivatives": ("d_tau_dq", "d_tau_ddq", "d_tau_dddq"),
+    "regressor": "Y",
+    "com": "com",
+    "com_jacobian": "J_com",
+    "kinetic_energy": "T",
+    "potential_energy": "V",
 }
 
 

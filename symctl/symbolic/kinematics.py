@@ -11,7 +11,7 @@ import casadi as ca
 
 from . import spatial as sp
 
-__all__ = ["joint_world_poses", "frame_pose", "frame_jacobian", "homogeneous"]
+__all__ = ["joint_world_poses", "frame_pose", "frame_jacobian", "frame_classical_acceleration", "homogeneous"]
 
 
 def joint_world_poses(tree, q):
@@ -62,3 +62,15 @@ def frame_jacobian(tree, q, frame):
         else:
             J[0:3, j] = a
     return J
+
+
+def frame_classical_acceleration(tree, q, dq, ddq, frame):
+    """(linear, angular) classical acceleration (6,) of ``frame``'s origin, world axes.
+
+    ``d/dt (J(q) dq) = J ddq + (dJ/dt) dq`` with ``dJ/dt dq`` the directional derivative of
+    ``J dq`` along ``dq`` (AD): the second time derivative of the origin's world position and the
+    time derivative of the angular velocity (Pinocchio's ``getFrameClassicalAcceleration`` in
+    LOCAL_WORLD_ALIGNED).  At ``ddq = 0`` it is the drift term of task-space control.
+    """
+    J = frame_jacobian(tree, q, frame)
+    return ca.mtimes(J, ddq) + ca.jtimes(ca.mtimes(J, dq), q, dq)

@@ -16,7 +16,7 @@ from scipy.linalg import expm
 from symctl.errors import ShapeError
 from symctl.validate import real_array
 
-__all__ = ["linearize_at", "zoh"]
+__all__ = ["linearize", "linearize_at", "zoh"]
 
 
 def _vector(name, value, n):
@@ -62,3 +62,55 @@ def zoh(A, B, Ts):
     Maug[:nx, :nx], Maug[:nx, nx:] = A, B
     E = expm(Maug * Ts)
     return E[:nx, :nx], E[:nx, nx:]
+
+
+def _friction_jacobian(robot) -> ca.Function:
+    """``dq -> dF/d dq`` (viscous damping; Coulomb's sign(dq) has derivative 0), once per robot."""
+    fn = robot.__dict__.get("_friction_jacobian")
+    if fn is None:
+        dqs = ca.SX.sym("dq", robot.nq)
+        fn = ca.Function("dF", [dqs], [ca.jacobian(robot.friction(dqs), dqs)])
+        robot.__dict__["_friction_jacobian"] = fn
+    return fn
+
+
+def linearize(robot, q, dq, tau, Ts=None, method: str = "zoh", as_statespace: bool = False):
+    """Linearisation of ``ddq = FD(q, dq, tau - F(dq))`` at an arbitrary point (q, dq, tau).
+
+    Returns the continuous ``(A, B)`` of ``x = (q, dq)``, ``u = tau``::
+
+        A = [[0, I], [d ddq/dq, d ddq/d dq - M^-1 dF/d dq]],   B = [[0], [M^-1]],
+
+    the derivatives evaluated at the friction-reduced torque ``tau - F(dq)`` (Coulomb friction
+    ``sign(dq)`` contributes no linear term; at ``dq = 0`` its torque is 0).  With ``Ts``: the
+    discrete pair, by ``method="zoh"`` (exact, :func:`zoh`) or ``"euler"`` (``I + Ts A``,
+    ``Ts B``).  ``as_statespace=True`` returns a python-control ``StateSpace`` with the whole
+    state as output (``dt = Ts``, or continuous).  Unlike :func:`linearize_at`, (q, dq, tau)
+    need not be an equilibrium: the drift ``ddq(q, dq, tau)`` is not part of the pair.
+    """
+    from symctl.validate import check_float, vector
+
+    n = robot.nq
+    q, dq, tau = (vector(name, v, n, scalar_ok=False) for name, v in (("q", q), ("dq", dq), ("tau", tau)))
+    if method not in ("zoh", "euler"):
+        from symctl.errors import InputError
+
+        raise InputError("method", method, "'zoh' or 'euler'")
+    if Ts is not None:
+        Ts = check_float("Ts", Ts, 0.0, np.inf, lo_open=True, hi_open=True)
+    tau_eff = tau - np.asarray(robot.friction(dq)).ravel()
+    d_q, d_dq, minv = (np.asarray(v) for v in robot.forward_dynamics_derivatives(q, dq, tau_eff))
+    dF = np.asarray(_friction_jacobian(robot)(dq))
+    A = np.zeros((2 * n, 2 * n))
+    A[:n, n:] = np.eye(n)
+    A[n:, :n] = d_q
+    A[n:, n:] = d_dq - minv @ dF
+    B = np.zeros((2 * n, n))
+    B[n:] = minv
+    if Ts is not None:
+        A, B = zoh(A, B, Ts) if method == "zoh" else (np.eye(2 * n) + Ts * A, Ts * B)
+    if as_statespace:
+        import control
+
+        return control.ss(A, B, np.eye(2 * n), np.zeros((2 * n, n)), 0 if Ts is None else Ts)
+    return A, B
