@@ -55,6 +55,7 @@ def model_summary(robot, q=None) -> dict:
         "q": q.tolist(),
         "M": np.asarray(robot.mass_matrix(q)).tolist(),
         "G": np.asarray(robot.gravity(q)).ravel().tolist(),
+        "com": np.asarray(robot.com(q)).ravel().tolist(),
     }
 
 
@@ -71,6 +72,7 @@ def _print_model(s: dict):
     print(f"  at q = {np.array(s['q'])}")
     print("  M(q) =\n" + "\n".join("    " + line for line in str(np.array(s["M"])).splitlines()))
     print(f"  G(q) = {np.array(s['G'])}")
+    print(f"  centre of mass (moving bodies and payload, base frame) = {np.array(s['com'])} m")
 
 
 def cmd_model(args):
@@ -98,7 +100,7 @@ def cmd_compare(args):
 def _print_verify(robot, rows, samples):
     print(f"{robot.name}: {samples} seeded random states vs Pinocchio {__import__('pinocchio').__version__}")
     for r in rows:
-        print(f"  {r.function:<18} vs {r.reference:<40} max abs {r.max_abs_error:9.2e}  "
+        print(f"  {r.function:<22} vs {r.reference:<40} max abs {r.max_abs_error:9.2e}  "
               f"rel {r.max_rel_error:9.2e}  {'ok' if r.passed else 'FAIL'}")
 
 

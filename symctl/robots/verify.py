@@ -62,6 +62,8 @@ def verify_robot(robot, samples: int = 50, seed: int = 0, rtol: float = 1e-9) ->
         a[1] = max(a[1], err)
         a[2] = max(a[2], err / scale)
 
+    pi_pin = np.concatenate([model.inertias[i].toDynamicParameters() for i in range(1, model.njoints)])
+    add("inertial_parameters", "Inertia.toDynamicParameters", robot.inertial_parameters(), pi_pin)
     for q, dq, ddq, tau in zip(Q, DQ, DDQ, TAU):
         qp = robot.pin_q(q)
         add("mass_matrix", "crba", robot.mass_matrix(q), _sym(pin.crba(model, data, qp)))
@@ -78,4 +80,25 @@ def verify_robot(robot, samples: int = 50, seed: int = 0, rtol: float = 1e-9) ->
             pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED))
         F = model.damping * dq + model.friction * np.sign(dq)
         add("friction", "damping dq + friction sign(dq)", robot.friction(dq), F)
+        pin.computeABADerivatives(model, data, qp, dq, tau)
+        for name, ours, theirs in zip(("d ddq/dq", "d ddq/d dq", "d ddq/d tau"), robot.forward_dynamics_derivatives(q, dq, tau),
+                                      (data.ddq_dq, data.ddq_dv, _sym(data.Minv))):
+            add(name, "computeABADerivatives", ours, theirs)
+        pin.computeRNEADerivatives(model, data, qp, dq, ddq)
+        for name, ours, theirs in zip(("d tau/dq", "d tau/d dq", "d tau/d ddq"), robot.rnea_derivatives(q, dq, ddq),
+                                      (data.dtau_dq, data.dtau_dv, _sym(data.M))):
+            add(name, "computeRNEADerivatives", ours, theirs)
+        add("regressor", "computeJointTorqueRegressor", robot.regressor(q, dq, ddq),
+            pin.computeJointTorqueRegressor(model, data, qp, dq, ddq))
+        add("com", "centerOfMass", robot.com(q), pin.centerOfMass(model, data, qp))
+        add("com_jacobian", "jacobianCenterOfMass", robot.com_jacobian(q), pin.jacobianCenterOfMass(model, data, qp))
+        add("kinetic_energy", "computeKineticEnergy", robot.kinetic_energy(q, dq),
+            pin.computeKineticEnergy(model, data, qp, dq))
+        add("potential_energy", "computePotentialEnergy", robot.potential_energy(q),
+            pin.computePotentialEnergy(model, data, qp))
+        pin.forwardKinematics(model, data, qp, dq, ddq)
+        pin.updateFramePlacements(model, data)
+        add("classical acceleration", "getFrameClassicalAcceleration(LWA)",
+            robot.frame_classical_acceleration(q, dq, ddq),
+            pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED).vector)
     return [VerifyRow(k, v[0], v[1], v[2], v[2] <= rtol) for k, v in acc.items()]
