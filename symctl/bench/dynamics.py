@@ -1,7 +1,10 @@
 """``symctl bench dynamics``: graph size and evaluation time of our functions vs Pinocchio.
 
-For each robot and each of ``mass_matrix``, ``rnea``, ``forward_dynamics`` we measure, in the
-same process and interleaved so machine noise hits all columns alike:
+For each robot and each of ``mass_matrix``, ``rnea``, ``forward_dynamics``, the derivatives
+(``forward_dynamics_derivatives``, ``rnea_derivatives``; and, for comparison, the derivatives of
+forward dynamics by direct AD through the ABA graph, the variant we did not ship) and the
+``regressor``, we measure, in the same process and interleaved so machine noise hits all columns
+alike:
 
 * SX node count of the graph (``Function.n_nodes``);
 * Python call time: one numeric call of the plain ``casadi.Function`` (VM) from Python;
@@ -10,7 +13,8 @@ same process and interleaved so machine noise hits all columns alike:
   once over N states (``casadi.external``), divided by N; inputs are pre-converted to
   ``casadi.DM`` because CasADi 3.8 converts numpy arrays at about 1 us per column, which would
   swamp the evaluation -- that conversion cost is reported in its own column;
-* Pinocchio time per state: a Python loop calling the C++ algorithm (crba / rnea / aba) over
+* Pinocchio time per state: a Python loop calling the C++ algorithm (crba / rnea / aba /
+  computeABADerivatives / computeRNEADerivatives / computeJointTorqueRegressor) over
   the same N states, divided by N (this includes Python's call overhead, which is what a
   Python user pays);
 * ratios ours / Pinocchio for the batched VM and generated C columns.
@@ -33,7 +37,32 @@ from symctl.codegen.export import compile_c
 
 __all__ = ["run_dynamics_bench", "bench_robot"]
 
-FUNCTIONS = ("mass_matrix", "rnea", "forward_dynamics")
+FUNCTIONS = ("mass_matrix", "rnea", "forward_dynamics", "forward_dynamics_derivatives", "rnea_derivatives",
+             "forward_dynamics_derivatives (AD through ABA)", "regressor")
+_INPUTS = {"mass_matrix": "q", "rnea": "ddq", "forward_dynamics": "tau", "forward_dynamics_derivatives": "tau",
+           "rnea_derivatives": "ddq", "forward_dynamics_derivatives (AD through ABA)": "tau", "regressor": "ddq"}
+_PINOCCHIO = {"mass_matrix": lambda m, d, qp, dq, x: pin.crba(m, d, qp),
+              "rnea": lambda m, d, qp, dq, x: pin.rnea(m, d, qp, dq, x),
+              "forward_dynamics": lambda m, d, qp, dq, x: pin.aba(m, d, qp, dq, x),
+              "forward_dynamics_derivatives": lambda m, d, qp, dq, x: pin.computeABADerivatives(m, d, qp, dq, x),
+              "rnea_derivatives": lambda m, d, qp, dq, x: pin.computeRNEADerivatives(m, d, qp, dq, x),
+              "forward_dynamics_derivatives (AD through ABA)":
+                  lambda m, d, qp, dq, x: pin.computeABADerivatives(m, d, qp, dq, x),
+              "regressor": lambda m, d, qp, dq, x: pin.computeJointTorqueRegressor(m, d, qp, dq, x)}
+
+
+def _function(robot, fname) -> ca.Function:
+    """The plain casadi.Function (no input checks) measured in a row."""
+    if fname == "forward_dynamics_derivatives (AD through ABA)":
+        from symctl.symbolic.aba import aba
+
+        F = robot._fns
+        ddq = aba(F.tree, F.bodies(False), F.q, F.dq, F.tau, F._gravity, F._armature)
+        J = ca.jacobian(ddq, ca.vertcat(F.q, F.dq, F.tau))
+        n = robot.nq
+        return ca.Function("fd_derivatives_ad", [F.q, F.dq, F.tau], [J[:, :n], J[:, n:2 * n], J[:, 2 * n:]],
+                           {"cse": True})
+    return ca.Function(getattr(robot, fname))
 
 
 def _best(fn, repeats):
@@ -72,8 +101,9 @@ def bench_robot(name: str, n_states: int = 1000, repeats: int = 5, seed: int = 0
     with tempfile.TemporaryDirectory() as tmpd:
         tmp = Path(tmpd)
         for fname in FUNCTIONS:
-            f = ca.Function(getattr(robot, fname))  # plain casadi.Function, no input checks
-            args_b = {"mass_matrix": (Q.T,), "rnea": (Q.T, DQ.T, DDQ.T), "forward_dynamics": (Q.T, DQ.T, TAU.T)}[fname]
+            f = _function(robot, fname)
+            last = {"q": None, "ddq": DDQ, "tau": TAU}[_INPUTS[fname]]
+            args_b = (Q.T,) if last is None else (Q.T, DQ.T, last.T)
             args_1 = tuple(ca.DM(a[:, 0]) for a in args_b)
             # CasADi 3.8 converts numpy arrays to DM at ~1 us per column, which would swamp
             # the evaluation itself: time with pre-converted DM inputs (as a simulation loop
@@ -82,22 +112,16 @@ def bench_robot(name: str, n_states: int = 1000, repeats: int = 5, seed: int = 0
             args_b = tuple(ca.DM(a) for a in args_b)
             fm = f.map(n_states)
             fc = _compiled_map(f, n_states, tmp)
-            if fname == "mass_matrix":
-                def ref():
-                    for qp in QP:
-                        pin.crba(model, data, qp)
-            elif fname == "rnea":
-                def ref():
-                    for qp, dq, ddq in zip(QP, DQ, DDQ):
-                        pin.rnea(model, data, qp, dq, ddq)
-            else:
-                def ref():
-                    for qp, dq, tau in zip(QP, DQ, TAU):
-                        pin.aba(model, data, qp, dq, tau)
-            # correctness of the compiled map before timing it
-            out_c = np.asarray(fc(*args_b)[0] if fc.n_out() > 1 else fc(*args_b))
-            out_v = np.asarray(fm(*args_b))
-            if not np.allclose(out_c, out_v, rtol=1e-10, atol=1e-10):
+            call = _PINOCCHIO[fname]
+            X = Q if last is None else last
+
+            def ref():
+                for qp, dq, x in zip(QP, DQ, X):
+                    call(model, data, qp, dq, x)
+            # correctness of the compiled map before timing it (every output)
+            out_c, out_v = fc(*args_b), fm(*args_b)
+            out_c, out_v = (o if isinstance(o, (tuple, list)) else (o,) for o in (out_c, out_v))
+            if not all(np.allclose(np.asarray(a), np.asarray(b), rtol=1e-10, atol=1e-10) for a, b in zip(out_c, out_v)):
                 raise RuntimeError(f"{name}.{fname}: compiled map differs from the VM")
             t_call, t_vm, t_c, t_pin, t_cnp = (np.inf,) * 5
             for _ in range(repeats):  # interleave the columns
@@ -141,4 +165,32 @@ def run_dynamics_bench(robots, n_states=1000, repeats=5, markdown=False, seed=0)
         print("  ".join(f"{h:>14}" for h in heads))
         for r in rows:
             print("  ".join(f"{fmt(r, c):>14}" for c in cols))
+    sizes = graph_sizes(robots)
+    print("\n# SX graph sizes (nodes) of every function")
+    names = list(next(iter(sizes.values())))
+    if markdown:
+        print("| robot | " + " | ".join(names) + " |")
+        print("|" + "---|" * (len(names) + 1))
+        for rob, sz in sizes.items():
+            print(f"| {rob} | " + " | ".join(str(sz[k]) for k in names) + " |")
+    else:
+        for rob, sz in sizes.items():
+            print(f"{rob}: " + ", ".join(f"{k} {v}" for k, v in sz.items()))
     return rows
+
+
+#: every function of a robot whose graph size ``graph_sizes`` reports (M and ABA for scale)
+SIZED = ("mass_matrix", "forward_dynamics", "forward_dynamics_derivatives", "rnea_derivatives", "regressor", "com",
+         "com_jacobian", "kinetic_energy", "potential_energy", "frame_classical_acceleration")
+
+
+def graph_sizes(robots) -> dict:
+    """{robot: {function: SX nodes}} (``Function.n_nodes``)."""
+    from symctl.robots import load_robot
+
+    out = {}
+    for name in robots:
+        r = load_robot(name)
+        out[name] = {k: (r.frame_classical_acceleration_function() if k == "frame_classical_acceleration"
+                         else getattr(r, k)).n_nodes() for k in SIZED}
+    return out
