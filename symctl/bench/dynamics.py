@@ -88,19 +88,31 @@ def _compiled_map(f: ca.Function, n: int, tmp: Path) -> ca.Function:
     return ca.external(name, str(so))
 
 
+def _floating_states(robot, n, rng):
+    quat = rng.normal(size=(n, 4))
+    quat /= np.linalg.norm(quat, axis=1, keepdims=True)
+    Q = np.hstack([rng.normal(size=(n, 3)), quat, rng.uniform(-1.4, 1.4, (n, robot.n))])
+    DQ, DDQ, TAU = (rng.normal(scale=s, size=(n, robot.nv)) for s in (2.0, 2.0, 5.0))
+    return Q, DQ, DDQ, TAU
+
+
 def bench_robot(name: str, n_states: int = 1000, repeats: int = 5, seed: int = 0) -> list[dict]:
-    from symctl.robots import load_robot
+    """Rows of one robot; example-robot-data's legged robots and humanoids (``ERD_FLOATING``) are
+    measured with their floating base (M, RNEA and ABA only)."""
+    from symctl.robots import ERD_FLOATING, load_robot
     from symctl.robots.verify import random_states
 
-    robot = load_robot(name)
+    floating = name in ERD_FLOATING
+    robot = load_robot(name, floating_base=floating)
     model, data = robot.pin_model, robot.pin_model.createData()
     rng = np.random.default_rng(seed)
-    Q, DQ, DDQ, TAU = random_states(robot, n_states, rng)
+    Q, DQ, DDQ, TAU = (_floating_states if floating else random_states)(robot, n_states, rng)
     QP = np.array([robot.pin_q(q) for q in Q])
     rows = []
+    functions = ("mass_matrix", "rnea", "forward_dynamics") if floating else FUNCTIONS
     with tempfile.TemporaryDirectory() as tmpd:
         tmp = Path(tmpd)
-        for fname in FUNCTIONS:
+        for fname in functions:
             f = _function(robot, fname)
             last = {"q": None, "ddq": DDQ, "tau": TAU}[_INPUTS[fname]]
             args_b = (Q.T,) if last is None else (Q.T, DQ.T, last.T)
@@ -130,7 +142,8 @@ def bench_robot(name: str, n_states: int = 1000, repeats: int = 5, seed: int = 0
                 t_c = min(t_c, _best(lambda: fc(*args_b), 1) / n_states)
                 t_pin = min(t_pin, _best(ref, 1) / n_states)
                 t_cnp = min(t_cnp, _best(lambda: fc(*args_np), 1) / n_states)
-            rows.append({"robot": name, "nq": robot.nq, "function": fname, "sx_nodes": f.n_nodes(),
+            rows.append({"robot": name + (" (floating)" if floating else ""), "nq": robot.nq, "function": fname,
+                         "sx_nodes": f.n_nodes(),
                          "python_call_us": t_call * 1e6, "vm_batched_us": t_vm * 1e6, "c_batched_us": t_c * 1e6, "c_numpy_us": t_cnp * 1e6,
                          "pinocchio_us": t_pin * 1e6, "vm_ratio": t_vm / t_pin, "c_ratio": t_c / t_pin})
     return rows
@@ -188,9 +201,15 @@ def graph_sizes(robots) -> dict:
     """{robot: {function: SX nodes}} (``Function.n_nodes``)."""
     from symctl.robots import load_robot
 
+    from symctl.robots import ERD_FLOATING
+
     out = {}
     for name in robots:
-        r = load_robot(name)
+        if name in ERD_FLOATING:  # the fixed-base functions of a legged robot (its floating ones: the timing rows)
+            r = load_robot(name)
+            name = f"{name} (fixed base)"
+        else:
+            r = load_robot(name)
         out[name] = {k: (r.frame_classical_acceleration_function() if k == "frame_classical_acceleration"
                          else getattr(r, k)).n_nodes() for k in SIZED}
     return out

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from symctl.errors import RobotNotFoundError
 
-__all__ = ["SHIPPED", "ERD_ARMS", "urdf_dir", "erd_dir", "resolve"]
+__all__ = ["SHIPPED", "ERD_ARMS", "ERD_FLOATING", "urdf_dir", "erd_dir", "resolve"]
 
 #: Robots shipped in ``urdf/`` (thesis robots).
 SHIPPED = ("planar2dof", "scara3dof", "mico4dof", "puma560")
@@ -26,6 +26,15 @@ ERD_ARMS = {
     "z1": ("z1_description/urdf/z1.urdf", "link06"),
     "so101": ("so_arm_description/urdf/so101.urdf", "gripper_frame_link"),
     "double_pendulum": ("double_pendulum_description/urdf/double_pendulum.urdf", None),
+}
+
+#: example-robot-data legged robots and humanoids (``load_robot(name, floating_base=True)``):
+#: name -> (path below robots/, a foot / hand frame as the default frame).
+ERD_FLOATING = {
+    "solo12": ("solo_description/robots/solo12.urdf", "FL_FOOT"),
+    "anymal": ("anymal_b_simple_description/robots/anymal.urdf", "LF_FOOT"),
+    "go2": ("go2_description/urdf/go2.urdf", "FL_foot"),
+    "talos": ("talos_data/robots/talos_reduced.urdf", "left_sole_link"),
 }
 
 
@@ -59,13 +68,13 @@ def resolve(name_or_path) -> tuple[str, Path, dict]:
         meta_path = urdf_dir() / f"{key}.json"
         meta = json.loads(meta_path.read_text()) if meta_path.is_file() else {}
         return key, path, meta
-    if key in ERD_ARMS:
+    if key in ERD_ARMS or key in ERD_FLOATING:
         d = erd_dir()
         if d is None:
             raise RobotNotFoundError(
                 f"robot '{key}': example-robot-data is not installed (pip install example-robot-data)"
             )
-        rel, ee = ERD_ARMS[key]
+        rel, ee = ERD_ARMS[key] if key in ERD_ARMS else ERD_FLOATING[key]
         return key, d / rel, ({"ee_frame": ee} if ee else {})
     path = Path(key).expanduser()
     if path.suffix.lower() in (".urdf", ".xml") or path.exists():
@@ -73,6 +82,6 @@ def resolve(name_or_path) -> tuple[str, Path, dict]:
         meta = json.loads(meta_path.read_text()) if meta_path.is_file() else {}
         return path.stem, path, meta
     raise RobotNotFoundError(
-        f"robot '{key}': not a shipped robot {list(SHIPPED)}, not an example-robot-data arm "
-        f"{sorted(ERD_ARMS)}, and not a path to a URDF file"
+        f"robot '{key}': not a shipped robot {list(SHIPPED)}, not an example-robot-data robot "
+        f"{sorted(ERD_ARMS) + sorted(ERD_FLOATING)}, and not a path to a URDF file"
     )

@@ -330,7 +330,7 @@ def _singular_joints(model: "pin.Model", seed: int = 0) -> list[str] | None:
 
 
 def load_robot(name_or_path, *, payload=None, armature=None, gravity=None, ee_frame=None,
-               inertia_check="warn") -> Robot:
+               inertia_check="warn", floating_base=False) -> Robot:
     """Load a robot and build its symbolic dynamics.
 
     Parameters
@@ -358,6 +358,11 @@ def load_robot(name_or_path, *, payload=None, armature=None, gravity=None, ee_fr
         :class:`~symctl.errors.InertiaError`; ``"off"`` checks nothing.  With a singular mass
         matrix under "warn", ``forward_dynamics`` raises an InertiaError naming the joints
         whose subtree has no inertia (kinematics and inverse dynamics work).
+    floating_base : bool
+        ``True``: the URDF's root link floats (Pinocchio's ``JointModelFreeFlyer``): returns a
+        :class:`~symctl.robots.floating.FloatingBaseRobot` (configuration base position,
+        quaternion x y z w, joints; velocity in the base frame).  The URDF's root must not
+        already carry a floating joint.
 
     Raises
     ------
@@ -365,8 +370,10 @@ def load_robot(name_or_path, *, payload=None, armature=None, gravity=None, ee_fr
     """
     if inertia_check not in INERTIA_CHECKS:
         raise InputError("inertia_check", inertia_check, f"one of {INERTIA_CHECKS}")
+    if not isinstance(floating_base, bool):
+        raise InputError("floating_base", floating_base, "True or False")
     name, path, meta = resolve(name_or_path)
-    root = check_urdf(path, inertia_check)
+    root = check_urdf(path, inertia_check, floating_base)
     try:
         model = pin.buildModelFromUrdf(str(path))
     except (RuntimeError, ValueError) as exc:
@@ -444,4 +451,24 @@ def load_robot(name_or_path, *, payload=None, armature=None, gravity=None, ee_fr
             warnings.warn(why + "; forward_dynamics will raise, kinematics and inverse dynamics work",
                           InertiaWarning, stacklevel=2)
             robot.singular_reason = why
+    if floating_base:
+        return _floating(robot, path, body, mass, point, unit, m0 if payload_link is not None else 0.0, arm, g)
     return robot
+
+
+def _floating(robot, path, body, mass, point, unit, urdf_payload_mass, arm, g):
+    """The floating-base robot on top of the fixed-base one (same tree, payload, armature,
+    gravity); its Pinocchio reference has a free-flyer root (joint k + 1 of the fixed model is
+    joint k + 2 here)."""
+    from .floating import FloatingBaseRobot
+    from .from_pinocchio import _body
+
+    ff = pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer())
+    if urdf_payload_mass > 0:
+        ff.inertias[body + 1] = ff.inertias[body + 1] - pin_inertia(
+            BodyInertia.from_com(urdf_payload_mass, point, unit * urdf_payload_mass))
+    if mass > 0:
+        ff.inertias[body + 1] = ff.inertias[body + 1] + pin_inertia(BodyInertia.from_com(mass, point, unit * mass))
+    ff.armature = np.concatenate([np.zeros(6), arm])
+    ff.gravity = pin.Motion(g, np.zeros(3))
+    return FloatingBaseRobot(robot, ff, _body(ff.inertias[1]))

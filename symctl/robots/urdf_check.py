@@ -140,7 +140,7 @@ def xml_link_masses(root: ET.Element) -> dict[str, float]:
     return out
 
 
-def check_urdf(path: str | Path, inertia_check: str = "warn") -> ET.Element:
+def check_urdf(path: str | Path, inertia_check: str = "warn", floating_base: bool = False) -> ET.Element:
     """Validate a URDF file and return its parsed XML root.
 
     ``inertia_check`` ("warn", "error", "off") says what a non-physical inertia tensor does
@@ -175,6 +175,13 @@ def check_urdf(path: str | Path, inertia_check: str = "warn") -> ET.Element:
     for joint in root.findall("joint"):
         name = joint.get("name", "?")
         jtype = joint.get("type")
+        if jtype == "floating":  # the free-flyer root is symctl's to add (load_robot(floating_base=True))
+            if floating_base:
+                from symctl.errors import InputError
+
+                raise InputError("floating_base", True, f"a URDF whose root is not already floating: joint '{name}' "
+                                 f"of '{path}' is a floating joint; remove it (floating_base=True adds the free-flyer root)")
+            raise UnsupportedJointError(f"joint '{name}' is a floating joint: remove it and load with floating_base=True")
         if jtype in _UNSUPPORTED or jtype not in SUPPORTED_JOINT_TYPES:
             raise UnsupportedJointError(
                 f"joint '{name}': type '{jtype}' is not supported, expected one of "

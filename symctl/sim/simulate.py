@@ -55,8 +55,15 @@ def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario 
     B = check_int("runs", runs, 1)
     check_float("max_speed", max_speed, 0.0, np.inf, lo_open=True, hi_open=False)
     seed = check_int("seed", seed, 0)
+    from symctl.robots.floating import FloatingBaseRobot
     from symctl.robots.robot import Robot
 
+    if isinstance(robot, FloatingBaseRobot):
+        from symctl.errors import UnsupportedJointError
+
+        raise UnsupportedJointError(
+            f"robot '{robot.name}' has a floating base: the simulator is fixed-base for now (contacts are not "
+            "modelled); simulate robot.fixed_base, the same robot with its root welded to the world")
     if not isinstance(robot, Robot):
         raise InputError("robot", type(robot).__name__, "a symctl Robot (symctl.load_robot(...))")
     if not (callable(getattr(controller, "step", None)) and callable(getattr(controller, "reset", None))):

@@ -11,7 +11,7 @@ import casadi as ca
 
 from . import spatial as sp
 
-__all__ = ["aba"]
+__all__ = ["aba", "aba_accelerations", "aba_passes"]
 
 
 def _from_params(I):
@@ -71,6 +71,15 @@ def aba(tree, bodies, q, dq, tau, gravity, armature=None):
 
     Parameters are as in :func:`symctl.symbolic.rnea.rnea` with ``tau`` (n, 1) in place of ``ddq``.
     """
+    zero = ca.SX(3, 1)
+    st = aba_passes(tree, bodies, q, dq, tau, (zero, zero), armature)
+    return ca.vertcat(*aba_accelerations(tree, st, (-sp._dm(gravity), zero)))
+
+
+def aba_passes(tree, bodies, q, dq, tau, v_root, armature=None):
+    """Passes 1 and 2 below a root body moving with ``v_root``: per-joint quantities and the
+    articulated inertia / bias force the root's children add to the root (its frame), which a
+    floating base adds to its own (:mod:`symctl.symbolic.floating`)."""
     n = tree.n
     zero = ca.SX(3, 1)
     poses = [sp.joint_pose(tree.joints[i], q[i]) for i in range(n)]
@@ -78,12 +87,14 @@ def aba(tree, bodies, q, dq, tau, gravity, armature=None):
     for i, joint in enumerate(tree.joints):
         S = sp.subspace(joint)
         vj = sp.scale_motion(S, dq[i])
-        vp = (zero, zero) if joint.parent < 0 else v[joint.parent]
+        vp = v_root if joint.parent < 0 else v[joint.parent]
         v[i] = sp.add(sp.motion_to_child(poses[i], vp), vj)
         c[i] = sp.cross_motion(v[i], vj)
         IA[i] = _from_params(bodies[i])
         pA[i] = sp.cross_force(v[i], sp.inertia_apply(bodies[i], v[i]))
     U, Dinv, u = [None] * n, [None] * n, [None] * n
+    IA_root = (ca.SX(3, 3), ca.SX(3, 3), ca.SX(3, 3))
+    pA_root = (zero, zero)
     for i in range(n - 1, -1, -1):
         joint = tree.joints[i]
         S = sp.subspace(joint)
@@ -93,23 +104,34 @@ def aba(tree, bodies, q, dq, tau, gravity, armature=None):
             Di = Di + armature[i]
         Dinv[i] = 1.0 / Di
         u[i] = tau[i] - sp.project(joint, pA[i])
+        Ia = _rank1_update(IA[i], U[i], Dinv[i])
+        Ic = _apply(Ia, c[i])
+        pa = (
+            pA[i][0] + Ic[0] + U[i][0] * (u[i] * Dinv[i]),
+            pA[i][1] + Ic[1] + U[i][1] * (u[i] * Dinv[i]),
+        )
+        T = _to_parent(poses[i], Ia)
+        pp = sp.force_to_parent(poses[i], pa)
         if joint.parent >= 0:
-            Ia = _rank1_update(IA[i], U[i], Dinv[i])
-            Ic = _apply(Ia, c[i])
-            pa = (
-                pA[i][0] + Ic[0] + U[i][0] * (u[i] * Dinv[i]),
-                pA[i][1] + Ic[1] + U[i][1] * (u[i] * Dinv[i]),
-            )
             par = joint.parent
-            T = _to_parent(poses[i], Ia)
             IA[par] = tuple(IA[par][k] + T[k] for k in range(3))
-            pA[par] = sp.add(pA[par], sp.force_to_parent(poses[i], pa))
+            pA[par] = sp.add(pA[par], pp)
+        else:
+            IA_root = tuple(IA_root[k] + T[k] for k in range(3))
+            pA_root = sp.add(pA_root, pp)
+    return {"poses": poses, "c": c, "U": U, "Dinv": Dinv, "u": u, "IA_root": IA_root, "pA_root": pA_root}
+
+
+def aba_accelerations(tree, st, a_root):
+    """Pass 3: joint accelerations below a root accelerating with ``a_root`` (its frame,
+    fictitious gravity included)."""
+    n = tree.n
     a = [None] * n
     ddq = [None] * n
-    a0 = (-sp._dm(gravity), zero)
+    poses, c, U, Dinv, u = st["poses"], st["c"], st["U"], st["Dinv"], st["u"]
     for i, joint in enumerate(tree.joints):
-        ap = a0 if joint.parent < 0 else a[joint.parent]
+        ap = a_root if joint.parent < 0 else a[joint.parent]
         ai = sp.add(sp.motion_to_child(poses[i], ap), c[i])
         ddq[i] = (u[i] - (ca.dot(U[i][0], ai[0]) + ca.dot(U[i][1], ai[1]))) * Dinv[i]
         a[i] = sp.add(ai, sp.scale_motion(sp.subspace(joint), ddq[i]))
-    return ca.vertcat(*ddq)
+    return ddq

@@ -12,7 +12,7 @@ import casadi as ca
 
 from . import spatial as sp
 
-__all__ = ["crba"]
+__all__ = ["crba", "crba_pass"]
 
 
 def crba(tree, bodies, q, armature=None):
@@ -29,10 +29,19 @@ def crba(tree, bodies, q, armature=None):
     -------
     SX (n, n)
     """
+    return crba_pass(tree, bodies, q, armature)[0]
+
+
+def crba_pass(tree, bodies, q, armature=None):
+    """(M (n, n), the force column of each joint in the root frame (a list of (f, n)), the
+    composite inertia of the root's children in the root frame): the floating base's blocks
+    (:mod:`symctl.symbolic.floating`)."""
     n = tree.n
     poses = [sp.joint_pose(tree.joints[i], q[i]) for i in range(n)]
     Ic = list(bodies)
     M = ca.SX(n, n)
+    F_root = [None] * n
+    Ic_root = (ca.SX(0), ca.SX(3, 1), ca.SX(3, 3))
     for i in range(n - 1, -1, -1):
         joint = tree.joints[i]
         F = sp.inertia_apply(Ic[i], sp.subspace(joint))
@@ -47,6 +56,9 @@ def crba(tree, bodies, q, armature=None):
             mij = sp.project(tree.joints[j], F)
             M[i, j] = mij
             M[j, i] = mij
+        F_root[i] = sp.force_to_parent(poses[j], F)
         if joint.parent >= 0:
             Ic[joint.parent] = sp.inertia_add(Ic[joint.parent], sp.inertia_to_parent(poses[i], Ic[i]))
-    return M
+        else:
+            Ic_root = sp.inertia_add(Ic_root, sp.inertia_to_parent(poses[i], Ic[i]))
+    return M, F_root, Ic_root

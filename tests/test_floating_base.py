@@ -1,0 +1,194 @@
+"""Floating-base robots (issue 11): every function against Pinocchio with a JointModelFreeFlyer root
+on example-robot-data's solo12, anymal, go2, talos and a seeded random branching tree, at 50
+seeded states (one assertion per robot and function); the random tree fixed-base too; the
+configuration conventions and the bad inputs."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from conftest import TOL, rel_err
+
+import symctl
+from symctl import errors
+
+NAMES = ["solo12", "anymal", "go2", "talos", "random tree"]
+_CACHE = {}
+
+
+def random_tree_urdf(seed=3, links=9) -> str:
+    """A branching tree (each link's parent drawn among the earlier ones) of revolute (axis-aligned
+    and not), continuous and prismatic joints, random placements and physical inertias."""
+    rng = np.random.default_rng(seed)
+    parts = ['<?xml version="1.0"?><robot name="random_tree">',
+             '<link name="l0"><inertial><origin xyz="0.01 -0.02 0.03" rpy="0.1 0 0.2"/><mass value="3.0"/>'
+             '<inertia ixx="0.05" ixy="0.001" ixz="0" iyy="0.06" iyz="0.002" izz="0.07"/></inertial></link>']
+    for k in range(1, links + 1):
+        m = rng.uniform(0.3, 2.0)
+        a, b, c = rng.uniform(0.05, 0.3, 3)  # a box: principal moments that satisfy the triangle inequality
+        I = m / 12 * np.array([b * b + c * c, a * a + c * c, a * a + b * b])
+        xyz, rpy = rng.uniform(-0.2, 0.2, 3), rng.uniform(-1, 1, 3)
+        parts.append(f'<link name="l{k}"><inertial><origin xyz="{" ".join(map(str, rng.uniform(-0.1, 0.1, 3)))}" '
+                     f'rpy="{" ".join(map(str, rng.uniform(-1, 1, 3)))}"/><mass value="{m}"/><inertia ixx="{I[0]}" '
+                     f'ixy="0" ixz="0" iyy="{I[1]}" iyz="0" izz="{I[2]}"/></inertial></link>')
+        kind = ["revolute", "revolute", "continuous", "prismatic"][k % 4]
+        axis = np.eye(3)[k % 3] if k % 2 else rng.normal(size=3)
+        axis = axis / np.linalg.norm(axis)
+        lim = '<limit effort="50" velocity="5"/>' if kind == "continuous" else \
+            '<limit lower="-1.5" upper="1.5" effort="50" velocity="5"/>'
+        parts.append(f'<joint name="j{k}" type="{kind}"><parent link="l{int(rng.integers(0, k))}"/><child link="l{k}"/>'
+                     f'<origin xyz="{" ".join(map(str, xyz))}" rpy="{" ".join(map(str, rpy))}"/>'
+                     f'<axis xyz="{" ".join(map(str, axis))}"/>{lim}</joint>')
+    parts.append("</robot>")
+    return "".join(parts)
+
+
+def load(name, tmp_path_factory=None, floating=True):
+    key = (name, floating)
+    if key not in _CACHE:
+        if name == "random tree":
+            p = tmp_path_factory.mktemp("tree") / "random_tree.urdf"
+            p.write_text(random_tree_urdf())
+            _CACHE[key] = symctl.load_robot(p, floating_base=floating)
+        else:
+            _CACHE[key] = symctl.load_robot(name, floating_base=floating)
+    return _CACHE[key]
+
+
+def floating_states(r, n=50, seed=0):
+    rng = np.random.default_rng(seed)
+    for _ in range(n):
+        quat = rng.normal(size=4)
+        q = np.concatenate([rng.normal(size=3), quat / np.linalg.norm(quat), rng.uniform(-1.4, 1.4, r.n)])
+        v, a, tau = rng.normal(scale=2.0, size=(3, r.nv))
+        yield q, v, a, tau
+
+
+def worst(r, fn, n=50):
+    m = r.pin_model
+    d = m.createData()
+    return max(fn(r, m, d, q, r.pin_q(q), v, a, tau) for q, v, a, tau in floating_states(r, n))
+
+
+def _sym(M):
+    return np.triu(M) + np.triu(M, 1).T
+
+
+CASES = {
+    "mass_matrix": lambda r, m, d, q, qp, v, a, tau: rel_err(r.mass_matrix(q), _sym(pin.crba(m, d, qp))),
+    "rnea": lambda r, m, d, q, qp, v, a, tau: rel_err(r.rnea(q, v, a), pin.rnea(m, d, qp, v, a)),
+    "gravity": lambda r, m, d, q, qp, v, a, tau: rel_err(r.gravity(q), pin.computeGeneralizedGravity(m, d, qp)),
+    "nle": lambda r, m, d, q, qp, v, a, tau: rel_err(r.nle(q, v), pin.nonLinearEffects(m, d, qp, v)),
+    "forward_dynamics": lambda r, m, d, q, qp, v, a, tau: rel_err(r.forward_dynamics(q, v, tau), pin.aba(m, d, qp, v, tau)),
+    "com": lambda r, m, d, q, qp, v, a, tau: rel_err(r.com(q), pin.centerOfMass(m, d, qp)),
+    "com_jacobian": lambda r, m, d, q, qp, v, a, tau: rel_err(r.com_jacobian(q), pin.jacobianCenterOfMass(m, d, qp)),
+    "integrate": lambda r, m, d, q, qp, v, a, tau: _integrate_err(r, m, q, qp, v),
+}
+
+
+def _integrate_err(r, m, q, qp, v):
+    ours = np.asarray(r.integrate(q, v, 0.05)).ravel()
+    ref = pin.integrate(m, qp, 0.05 * v)
+    sign = 1.0 if ours[6] * ref[6] >= 0 else -1.0  # q and -q are the same orientation
+    return max(rel_err(ours[:3], ref[:3]), rel_err(sign * ours[3:7], ref[3:7]), rel_err(r.pin_q(ours)[7:], ref[7:]))
+
+
+def _frame_cases(r, m, d, q, qp, v, a, tau):
+    pin.computeJointJacobians(m, d, qp)
+    pin.updateFramePlacements(m, d)
+    fid = m.getFrameId(r.ee_frame)
+    return max(rel_err(r.fk_frame()(q), d.oMf[fid].homogeneous),
+               rel_err(r.jacobian_frame()(q), pin.getFrameJacobian(m, d, fid, pin.LOCAL_WORLD_ALIGNED)))
+
+
+@pytest.mark.parametrize("function", sorted(CASES) + ["fk_frame / jacobian_frame"])
+@pytest.mark.parametrize("name", NAMES)
+def test_floating_base_function_equals_pinocchio_with_a_free_flyer(name, function, tmp_path_factory):
+    r = load(name, tmp_path_factory)
+    assert worst(r, CASES.get(function, _frame_cases)) < TOL
+
+
+@pytest.mark.parametrize("function", ["mass_matrix", "rnea", "forward_dynamics", "com", "jacobian"])
+def test_the_random_branching_tree_fixed_base_equals_pinocchio(function, tmp_path_factory):
+    from conftest import states
+
+    r = load("random tree", tmp_path_factory, floating=False)
+    m = r.pin_model
+    d = m.createData()
+    errs = []
+    for q, dq, ddq, tau in zip(*states(r)):
+        qp = r.pin_q(q)
+        if function == "mass_matrix":
+            errs.append(rel_err(r.mass_matrix(q), _sym(pin.crba(m, d, qp))))
+        elif function == "rnea":
+            errs.append(rel_err(r.rnea(q, dq, ddq), pin.rnea(m, d, qp, dq, ddq)))
+        elif function == "forward_dynamics":
+            errs.append(rel_err(r.forward_dynamics(q, dq, tau), pin.aba(m, d, qp, dq, tau)))
+        elif function == "com":
+            errs.append(rel_err(r.com(q), pin.centerOfMass(m, d, qp)))
+        else:
+            pin.computeJointJacobians(m, d, qp)
+            pin.updateFramePlacements(m, d)
+            errs.append(rel_err(r.jacobian(q), pin.getFrameJacobian(m, d, m.getFrameId(r.ee_frame), pin.LOCAL_WORLD_ALIGNED)))
+    assert (r.nq, len({j.parent for j in r.tree.joints}) > 2, max(errs) < TOL) == (9, True, True)
+
+
+def test_the_com_jacobian_maps_the_velocity_to_the_com_rate_through_integrate():
+    r = load("solo12")
+    q, v, _, _ = next(floating_states(r, seed=4))
+    h = 1e-6
+    fd = (np.asarray(r.com(np.asarray(r.integrate(q, v, h)).ravel())) -
+          np.asarray(r.com(np.asarray(r.integrate(q, v, -h)).ravel()))).ravel() / (2 * h)
+    assert rel_err(np.asarray(r.com_jacobian(q)) @ v, fd) < 1e-8
+
+
+def test_conventions_sizes_and_neutral_configuration():
+    r = load("solo12")
+    q0 = r.neutral()
+    T = np.asarray(r.fk_frame("base_link")(q0)) if r.pin_model.existFrame("base_link") else np.eye(4)
+    assert (r.nq, r.nv, r.n, q0[3:7].tolist(), np.allclose(T, np.eye(4)), r.mass_matrix(q0).shape,
+            abs(r.total_mass - pin.computeTotalMass(r.pin_model)) < 1e-12) == (19, 18, 12, [0, 0, 0, 1.0], True, (18, 18), True)
+
+
+def test_a_standing_robot_needs_exactly_its_weight_on_the_base():
+    """gravity(q) at rest: the base wrench holds the weight m g (world z) and its moment about the base."""
+    r = load("go2")
+    q = r.neutral()
+    G = np.asarray(r.gravity(q)).ravel()
+    assert abs(G[2] - r.total_mass * 9.81) < 1e-9 * r.total_mass * 9.81
+
+
+# -- bad input -----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("scale", [0.5, 0.0, 1.0 + 1e-4])
+def test_a_quaternion_that_is_not_unit_is_refused(scale):
+    r = load("solo12")
+    q = r.neutral()
+    q[3:7] *= scale
+    with pytest.raises(errors.InputError, match=r"^mass_matrix\(q\) base quaternion \(x, y, z, w\): got "):
+        r.mass_matrix(q)
+
+
+def test_floating_base_on_a_urdf_that_already_floats_is_refused(tmp_path):
+    p = tmp_path / "f.urdf"
+    p.write_text('<?xml version="1.0"?><robot name="f"><link name="world"/><link name="b"><inertial><mass value="1"/>'
+                 '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>'
+                 '<joint name="float" type="floating"><parent link="world"/><child link="b"/></joint></robot>')
+    with pytest.raises(errors.InputError, match=r"^floating_base: got True, .*joint 'float'"):
+        symctl.load_robot(p, floating_base=True)
+    with pytest.raises(errors.UnsupportedJointError, match=r"floating joint: remove it and load with floating_base=True"):
+        symctl.load_robot(p)
+
+
+def test_a_floating_base_flag_that_is_not_a_bool_is_refused():
+    with pytest.raises(errors.InputError, match=r"^floating_base: got 'yes', expected True or False"):
+        symctl.load_robot("solo12", floating_base="yes")
+
+
+def test_the_simulator_refuses_a_floating_base_and_says_what_to_do():
+    from symctl.control import PID
+    from symctl.sim import simulate
+    from symctl.traj import multi_step
+
+    r = load("solo12")
+    with pytest.raises(errors.UnsupportedJointError, match=r"floating base: the simulator is fixed-base .*fixed_base"):
+        simulate(r, PID(12, 1.0, 0.0, 0.0, 0.01), multi_step([[0.0] * 12], [0.1], 0.01))
