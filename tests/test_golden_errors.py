@@ -122,6 +122,9 @@ def _cases():
         "Kalman r": lambda: KalmanDisturbanceObserver([1.0], 0.01, r_meas=0.0),
         "Kalman Ts 0": lambda: KalmanDisturbanceObserver([1.0], 0.0),
         "Kalman q < 0": lambda: KalmanDisturbanceObserver([1.0], 0.01, q_process=(1e-8, -1e-6, 1.0)),
+        "Kalman q text": lambda: KalmanDisturbanceObserver([1.0], 0.01, q_process="ab"),
+        "Kalman q length": lambda: KalmanDisturbanceObserver([1.0], 0.01, q_process=(1e-8, 1.0)),
+        "Kalman q never corrects f": lambda: KalmanDisturbanceObserver([1.0], 0.01, q_process=(1.0, 0.0, 0.0)),
         # optim
         "minimize cost not callable": lambda: minimize(3, [0], [1], "aoa"),
         "minimize bounds empty": lambda: minimize(lambda X: X.sum(-1), [], [], "aoa"),

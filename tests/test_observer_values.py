@@ -48,6 +48,22 @@ def test_kalman_refuses_noise_that_never_corrects_the_disturbance(q):
         KalmanDisturbanceObserver([1.0], 0.01, q_process=q)
 
 
+@pytest.mark.parametrize("dare, why", [("raise", r"\(no solution here\)"), ("nan", r"\(the Riccati solution is not finite\)")])
+def test_kalman_names_a_riccati_equation_without_a_usable_solution(monkeypatch, dare, why):
+    import scipy.linalg
+
+    from symctl.errors import InputError
+
+    def fake(*args):
+        if dare == "raise":
+            raise np.linalg.LinAlgError("no solution here")
+        return np.full((3, 3), np.nan)
+
+    monkeypatch.setattr(scipy.linalg, "solve_discrete_are", fake)
+    with pytest.raises(InputError, match=r"^q_process: got \[1e-08, 1e-06, 1\.0\], expected process noise .*" + why):
+        KalmanDisturbanceObserver([1.0], 0.01)
+
+
 def test_kalman_reset_puts_the_measurement_in_the_position_and_zeros_elsewhere():
     obs = KalmanDisturbanceObserver([1.0, 2.0], 0.01)
     obs.reset(3, np.array([0.5, -0.25]))

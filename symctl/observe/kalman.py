@@ -49,12 +49,15 @@ class KalmanDisturbanceObserver:
             except (np.linalg.LinAlgError, ValueError) as exc:
                 P, why = None, str(exc)
             K = None if P is None else (P @ H.T / (H @ P @ H.T + R)).ravel()
+            if K is not None and not np.all(np.isfinite(K)):
+                K, why = None, "the Riccati solution is not finite"
             if K is not None:
                 # the estimation error e(k+1) = F (I - K H) e(k) must decay; with no noise on the
                 # disturbance state its gain is 0 and f is never corrected (spectral radius 1)
                 rho = float(np.max(np.abs(np.linalg.eigvals(F @ (np.eye(3) - np.outer(K, H))))))
                 why = f"the steady-state filter's error dynamics have spectral radius {rho:.6g}"
-            if K is None or not np.all(np.isfinite(K)) or not rho < 1.0 - 1e-12:
+                K = K if rho < 1.0 - 1e-12 else None
+            if K is None:
                 raise InputError("q_process", q_arr.tolist(),
                                  "process noise that makes the steady-state filter converge, e.g. a positive "
                                  f"variance of the disturbance random walk ({why})")
