@@ -175,7 +175,7 @@ def test_floating_base_on_a_urdf_that_already_floats_is_refused(tmp_path):
                  '<joint name="float" type="floating"><parent link="world"/><child link="b"/></joint></robot>')
     with pytest.raises(errors.InputError, match=r"^floating_base: got True, .*joint 'float'"):
         symctl.load_robot(p, floating_base=True)
-    with pytest.raises(errors.UnsupportedJointError, match=r"floating joint: remove it and load with floating_base=True"):
+    with pytest.raises(errors.UnsupportedJointError, match=r"^joint 'float': type 'floating' is not supported in a URDF: remove it and load with floating_base=True"):
         symctl.load_robot(p)
 
 

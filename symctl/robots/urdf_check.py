@@ -181,7 +181,8 @@ def check_urdf(path: str | Path, inertia_check: str = "warn", floating_base: boo
 
                 raise InputError("floating_base", True, f"a URDF whose root is not already floating: joint '{name}' "
                                  f"of '{path}' is a floating joint; remove it (floating_base=True adds the free-flyer root)")
-            raise UnsupportedJointError(f"joint '{name}' is a floating joint: remove it and load with floating_base=True")
+            raise UnsupportedJointError(f"joint '{name}': type 'floating' is not supported in a URDF: remove it and "
+                                        "load with floating_base=True (symctl adds the free-flyer root itself)")
         if jtype in _UNSUPPORTED or jtype not in SUPPORTED_JOINT_TYPES:
             raise UnsupportedJointError(
                 f"joint '{name}': type '{jtype}' is not supported, expected one of "
