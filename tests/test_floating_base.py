@@ -192,3 +192,11 @@ def test_the_simulator_refuses_a_floating_base_and_says_what_to_do():
     r = load("solo12")
     with pytest.raises(errors.UnsupportedJointError, match=r"floating base: the simulator is fixed-base .*fixed_base"):
         simulate(r, PID(12, 1.0, 0.0, 0.0, 0.01), multi_step([[0.0] * 12], [0.1], 0.01))
+
+
+def test_symctl_verify_checks_a_legged_robot_fixed_and_floating(capsys):
+    from symctl.cli.main import main
+
+    code = main(["verify", "solo12", "--samples", "3"])
+    out = capsys.readouterr().out
+    assert (code, "floating base (free-flyer root):" in out, out.count(" ok"), "FAIL" in out) == (0, True, 31, False)

@@ -256,3 +256,22 @@ def test_an_unknown_frame_is_named():
 
     with pytest.raises(InputError, match=r"^frame: got 'no_such_frame', expected one of \["):
         robot("planar2dof").frame_classical_acceleration([0, 0], [0, 0], [0, 0], "no_such_frame")
+
+
+def test_derivatives_of_a_robot_with_a_singular_mass_matrix_are_refused(tmp_path):
+    """A massless link: M is singular, so forward dynamics and its derivatives are undefined."""
+    import warnings
+
+    import symctl
+    from symctl import errors
+
+    p = tmp_path / "s.urdf"
+    p.write_text('<?xml version="1.0"?><robot name="s"><link name="base"/><link name="a"/>'
+                 '<joint name="j" type="revolute"><parent link="base"/><child link="a"/><axis xyz="0 0 1"/>'
+                 '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>')
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = symctl.load_robot(p)
+    with pytest.raises(errors.InertiaError, match=r"mass matrix is singular"):
+        r.forward_dynamics_derivatives([0.1], [0.0], [0.0])
+    assert np.asarray(r.rnea_derivatives([0.1], [0.0], [0.0])[2]).tolist() == [[0.0]]

@@ -180,12 +180,11 @@ def run_dynamics_bench(robots, n_states=1000, repeats=5, markdown=False, seed=0)
             print("  ".join(f"{fmt(r, c):>14}" for c in cols))
     sizes = graph_sizes(robots)
     print("\n# SX graph sizes (nodes) of every function")
-    names = list(next(iter(sizes.values())))
     if markdown:
-        print("| robot | " + " | ".join(names) + " |")
-        print("|" + "---|" * (len(names) + 1))
         for rob, sz in sizes.items():
-            print(f"| {rob} | " + " | ".join(str(sz[k]) for k in names) + " |")
+            print(f"\n| {rob} | " + " | ".join(sz) + " |")
+            print("|" + "---|" * (len(sz) + 1))
+            print("| SX nodes | " + " | ".join(str(v) for v in sz.values()) + " |")
     else:
         for rob, sz in sizes.items():
             print(f"{rob}: " + ", ".join(f"{k} {v}" for k, v in sz.items()))
@@ -197,19 +196,23 @@ SIZED = ("mass_matrix", "forward_dynamics", "forward_dynamics_derivatives", "rne
          "com_jacobian", "kinetic_energy", "potential_energy", "frame_classical_acceleration")
 
 
-def graph_sizes(robots) -> dict:
-    """{robot: {function: SX nodes}} (``Function.n_nodes``)."""
-    from symctl.robots import load_robot
+#: the floating-base robots' functions (``FloatingBaseRobot``)
+SIZED_FLOATING = ("mass_matrix", "rnea", "forward_dynamics", "com", "com_jacobian", "jacobian_frame", "integrate")
 
-    from symctl.robots import ERD_FLOATING
+
+def graph_sizes(robots) -> dict:
+    """{robot: {function: SX nodes}} (``Function.n_nodes``); a legged robot / humanoid
+    (``ERD_FLOATING``) appears twice: fixed base (every manipulator function) and floating."""
+    from symctl.robots import ERD_FLOATING, load_robot
 
     out = {}
     for name in robots:
-        if name in ERD_FLOATING:  # the fixed-base functions of a legged robot (its floating ones: the timing rows)
-            r = load_robot(name)
-            name = f"{name} (fixed base)"
-        else:
-            r = load_robot(name)
-        out[name] = {k: (r.frame_classical_acceleration_function() if k == "frame_classical_acceleration"
-                         else getattr(r, k)).n_nodes() for k in SIZED}
+        r = load_robot(name)
+        label = f"{name} (fixed base)" if name in ERD_FLOATING else name
+        out[label] = {k: (r.frame_classical_acceleration_function() if k == "frame_classical_acceleration"
+                          else getattr(r, k)).n_nodes() for k in SIZED}
+        if name in ERD_FLOATING:
+            f = load_robot(name, floating_base=True)
+            out[f"{name} (floating)"] = {k: (f.jacobian_frame() if k == "jacobian_frame" else getattr(f, k)).n_nodes()
+                                         for k in SIZED_FLOATING}
     return out

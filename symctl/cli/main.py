@@ -108,12 +108,21 @@ def cmd_verify(args):
     from symctl.robots import SHIPPED, load_robot
     from symctl.robots.verify import verify_robot
 
+    from symctl.robots import ERD_FLOATING
+    from symctl.robots.verify import verify_floating_robot
+
     names = args.robots or list(SHIPPED)
     bad = 0
     for name in names:
         robot = load_robot(name, inertia_check=args.inertia_check)
         rows = verify_robot(robot, samples=args.samples, seed=args.seed)
         _print_verify(robot, rows, args.samples)
+        if name in ERD_FLOATING:  # a legged robot / humanoid: its floating-base functions too
+            fb = load_robot(name, inertia_check=args.inertia_check, floating_base=True)
+            frows = verify_floating_robot(fb, samples=args.samples, seed=args.seed)
+            print("  floating base (free-flyer root):")
+            _print_verify(fb, frows, args.samples)
+            rows = rows + frows
         bad += sum(not r.passed for r in rows)
     return 1 if bad else 0
 

@@ -12,7 +12,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-__all__ = ["VerifyRow", "verify_robot", "random_states"]
+__all__ = ["VerifyRow", "verify_robot", "verify_floating_robot", "random_states", "random_floating_states"]
 
 
 @dataclass(frozen=True)
@@ -101,4 +101,49 @@ def verify_robot(robot, samples: int = 50, seed: int = 0, rtol: float = 1e-9) ->
         add("classical acceleration", "getFrameClassicalAcceleration(LWA)",
             robot.frame_classical_acceleration(q, dq, ddq),
             pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED).vector)
+    return [VerifyRow(k, v[0], v[1], v[2], v[2] <= rtol) for k, v in acc.items()]
+
+
+def random_floating_states(robot, samples: int, rng: np.random.Generator):
+    """(q, v, a, tau) of a floating-base robot: q with a random unit quaternion, joints in [-1.4, 1.4]."""
+    quat = rng.normal(size=(samples, 4))
+    quat /= np.linalg.norm(quat, axis=1, keepdims=True)
+    q = np.hstack([rng.normal(size=(samples, 3)), quat, rng.uniform(-1.4, 1.4, (samples, robot.n))])
+    v, a, tau = (rng.normal(scale=2.0, size=(samples, robot.nv)) for _ in range(3))
+    return q, v, a, tau
+
+
+def verify_floating_robot(robot, samples: int = 50, seed: int = 0, rtol: float = 1e-9) -> list[VerifyRow]:
+    """Every function of a :class:`~symctl.robots.floating.FloatingBaseRobot` against Pinocchio
+    with a free-flyer root, at ``samples`` seeded states (errors as in :func:`verify_robot`)."""
+    model = robot.pin_model
+    data = model.createData()
+    fid = model.getFrameId(robot.ee_frame)
+    acc = {}
+
+    def add(name, ref, ours, theirs):
+        ours = np.asarray(ours, dtype=float).reshape(np.shape(theirs))
+        err = float(np.max(np.abs(ours - theirs)))
+        a = acc.setdefault(name, [ref, 0.0, 0.0])
+        a[1] = max(a[1], err)
+        a[2] = max(a[2], err / max(1.0, float(np.max(np.abs(theirs)))))
+
+    for q, v, a, tau in zip(*random_floating_states(robot, samples, np.random.default_rng(seed))):
+        qp = robot.pin_q(q)
+        add("mass_matrix", "crba", robot.mass_matrix(q), _sym(pin.crba(model, data, qp)))
+        add("rnea", "rnea", robot.rnea(q, v, a), pin.rnea(model, data, qp, v, a))
+        add("gravity", "computeGeneralizedGravity", robot.gravity(q), pin.computeGeneralizedGravity(model, data, qp))
+        add("nle", "nonLinearEffects", robot.nle(q, v), pin.nonLinearEffects(model, data, qp, v))
+        add("forward_dynamics", "aba", robot.forward_dynamics(q, v, tau), pin.aba(model, data, qp, v, tau))
+        add("com", "centerOfMass", robot.com(q), pin.centerOfMass(model, data, qp))
+        add("com_jacobian", "jacobianCenterOfMass", robot.com_jacobian(q), pin.jacobianCenterOfMass(model, data, qp))
+        pin.computeJointJacobians(model, data, qp)
+        pin.updateFramePlacements(model, data)
+        add("fk", "updateFramePlacements", robot.fk_frame()(q), data.oMf[fid].homogeneous)
+        add("jacobian", "getFrameJacobian(LOCAL_WORLD_ALIGNED)", robot.jacobian_frame()(q),
+            pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED))
+        ours = np.asarray(robot.integrate(q, v, 0.05)).ravel()
+        ref = pin.integrate(model, qp, 0.05 * v)
+        ours[3:7] *= 1.0 if ours[6] * ref[6] >= 0 else -1.0  # q and -q are the same orientation
+        add("integrate", "integrate", np.concatenate([ours[:7], robot.pin_q(ours)[7:]]), ref)
     return [VerifyRow(k, v[0], v[1], v[2], v[2] <= rtol) for k, v in acc.items()]
