@@ -42,15 +42,24 @@ def test_verify_passes_for_a_shipped_robot(capsys):
 
 @pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None, reason="no C compiler")
 def test_exported_c_library_equals_symbolic_functions(tmp_path):
-    r = robot("kinova")
+    """Every exported function, every output, at a random state (the 2-DoF arm: gcc's time grows
+    with the graphs, and equality does not depend on the robot)."""
+    from symctl.codegen.export import EXPORTED
+
+    r = robot("planar2dof")
     export_robot(r, tmp_path, flags=("-O1",))  # (equality, not speed: -O3 costs gcc twice the time)
     fs = load_compiled(tmp_path)
     rng = np.random.default_rng(3)
-    q, dq, tau = rng.normal(size=(3, r.nq))
-    worst = max(float(np.max(np.abs(np.array(fs["forward_dynamics"](q, dq, tau)) - np.array(r.forward_dynamics(q, dq, tau))))),
-                float(np.max(np.abs(np.array(fs["mass_matrix"](q)) - np.array(r.mass_matrix(q))))),
-                float(np.max(np.abs(np.array(fs["jacobian"](q)) - np.array(r.jacobian(q))))))
-    assert worst < 1e-12
+    x = {"q": rng.normal(size=r.nq), "dq": rng.normal(size=r.nq), "ddq": rng.normal(size=r.nq),
+         "tau": rng.normal(size=r.nq)}
+    worst = 0.0
+    for name in EXPORTED:
+        f = getattr(r, name)
+        args = [x[k] for k in f.name_in()]
+        ours, theirs = f(*args), fs[name](*args)
+        ours, theirs = (o if isinstance(o, tuple) else (o,) for o in (ours, theirs))
+        worst = max([worst] + [float(np.max(np.abs(np.array(a) - np.array(b)))) for a, b in zip(ours, theirs)])
+    assert (sorted(fs), worst < 1e-12) == (sorted(EXPORTED), True)
 
 
 def test_bench_smoke(capsys):

@@ -19,7 +19,9 @@ from symctl.errors import CodegenError, InputError
 
 __all__ = ["EXPORTED", "export_robot", "compile_c", "load_compiled"]
 
-EXPORTED = ("mass_matrix", "rnea", "gravity", "nle", "coriolis", "forward_dynamics", "friction", "fk", "jacobian")
+EXPORTED = ("mass_matrix", "rnea", "gravity", "nle", "coriolis", "forward_dynamics", "friction", "fk", "jacobian",
+            "forward_dynamics_derivatives", "rnea_derivatives", "regressor", "com", "com_jacobian", "kinetic_energy",
+            "potential_energy")
 
 
 def compile_c(c_file: Path, so_file: Path, flags=("-O3",)) -> Path:

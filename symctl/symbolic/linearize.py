@@ -1,7 +1,8 @@
 """Linearisation of the robot plant with friction, and exact zero-order-hold discretisation.
 
-``ddq = FD(q, dq, tau - F(dq))`` is differentiated by AD at (q0, dq0, tau0 = nle(q0, dq0) +
-F(dq0)); with x = (q, dq): A = [[0, I], [d ddq/dq, d ddq/d dq]], B = [[0], [M(q0)^-1]].  Gravity
+``ddq = FD(q, dq, tau - F(dq))`` is differentiated at (q0, dq0, tau0) with the robot's
+``forward_dynamics_derivatives`` (:mod:`symctl.symbolic.derivatives`) and the friction's AD
+Jacobian; with x = (q, dq): A = [[0, I], [d ddq/dq, d ddq/d dq]], B = [[0], [M(q0)^-1]].  Gravity
 enters through -M^-1 dG/dq, viscous friction through d ddq / d dq; Coulomb friction (sign(dq))
 adds no linear term.  Used by the sampled-loop stability checks and by the plant's choice of RK4
 substeps.
@@ -27,31 +28,14 @@ def _vector(name, value, n):
     return np.broadcast_to(a, (n,)).astype(float)
 
 
-def _jacobian_function(robot) -> ca.Function:
-    """``(q, dq, tau) -> (d ddq / d(q, dq), d ddq / d tau)``, built once per robot object (the AD
-    graph costs ~10 ms; the plant's substep choice linearises at 17 states per simulation)."""
-    fn = robot.__dict__.get("_linearization_jacobians")
-    if fn is None:
-        n = robot.nq
-        qs, dqs, taus = ca.SX.sym("q", n), ca.SX.sym("dq", n), ca.SX.sym("tau", n)
-        ddq = robot.forward_dynamics(qs, dqs, taus - robot.friction(dqs))
-        fn = ca.Function("lin", [qs, dqs, taus], [ca.jacobian(ddq, ca.vertcat(qs, dqs)), ca.jacobian(ddq, taus)])
-        robot.__dict__["_linearization_jacobians"] = fn
-    return fn
-
-
 def linearize_at(robot, q=None, dq=None):
-    """Continuous (A, B, tau0) of ``x = (q, dq)`` at (q, dq), friction included (see module doc)."""
+    """Continuous (A, B, tau0) of ``x = (q, dq)`` at (q, dq) with the torque that holds it,
+    ``tau0 = nle(q, dq) + F(dq)`` (:func:`linearize` at that torque; see the module doc)."""
     n = robot.nq
     q0 = np.zeros(n) if q is None else _vector("q", q, n)
     dq0 = np.zeros(n) if dq is None else _vector("dq", dq, n)
     tau0 = np.asarray(robot.nle(q0, dq0)).ravel() + np.asarray(robot.friction(dq0)).ravel()
-    Jx, Ju = (np.asarray(v) for v in _jacobian_function(robot)(q0, dq0, tau0))
-    A = np.zeros((2 * n, 2 * n))
-    A[:n, n:] = np.eye(n)
-    A[n:] = Jx
-    B = np.zeros((2 * n, n))
-    B[n:] = Ju
+    A, B = linearize(robot, q0, dq0, tau0)
     return A, B, tau0
 
 
