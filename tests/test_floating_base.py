@@ -82,6 +82,8 @@ CASES = {
     "com": lambda r, m, d, q, qp, v, a, tau: rel_err(r.com(q), pin.centerOfMass(m, d, qp)),
     "com_jacobian": lambda r, m, d, q, qp, v, a, tau: rel_err(r.com_jacobian(q), pin.jacobianCenterOfMass(m, d, qp)),
     "integrate": lambda r, m, d, q, qp, v, a, tau: _integrate_err(r, m, q, qp, v),
+    "kinetic_energy": lambda r, m, d, q, qp, v, a, tau: rel_err(r.kinetic_energy(q, v), pin.computeKineticEnergy(m, d, qp, v)),
+    "potential_energy": lambda r, m, d, q, qp, v, a, tau: rel_err(r.potential_energy(q), pin.computePotentialEnergy(m, d, qp)),
 }
 
 
@@ -139,6 +141,16 @@ def test_the_com_jacobian_maps_the_velocity_to_the_com_rate_through_integrate():
     fd = (np.asarray(r.com(np.asarray(r.integrate(q, v, h)).ravel())) -
           np.asarray(r.com(np.asarray(r.integrate(q, v, -h)).ravel()))).ravel() / (2 * h)
     assert rel_err(np.asarray(r.com_jacobian(q)) @ v, fd) < 1e-8
+
+
+@pytest.mark.parametrize("name", ["solo12", "random tree"])
+def test_the_floating_mass_matrix_is_the_hessian_of_kinetic_energy(name, tmp_path_factory):
+    import casadi as ca
+
+    r = load(name, tmp_path_factory)
+    q, v = ca.SX.sym("q", r.nq), ca.SX.sym("v", r.nv)
+    H = ca.Function("H", [q, v], [ca.hessian(r.kinetic_energy(q, v), v)[0]])
+    assert max(rel_err(H(q_, v_), np.asarray(r.mass_matrix(q_))) for q_, v_, _, _ in floating_states(r, 10)) < TOL
 
 
 def test_conventions_sizes_and_neutral_configuration():
@@ -199,4 +211,4 @@ def test_symctl_verify_checks_a_legged_robot_fixed_and_floating(capsys):
 
     code = main(["verify", "solo12", "--samples", "3"])
     out = capsys.readouterr().out
-    assert (code, "floating base (free-flyer root):" in out, out.count(" ok"), "FAIL" in out) == (0, True, 31, False)
+    assert (code, "floating base (free-flyer root):" in out, out.count(" ok"), "FAIL" in out) == (0, True, 33, False)

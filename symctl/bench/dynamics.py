@@ -197,7 +197,8 @@ SIZED = ("mass_matrix", "forward_dynamics", "forward_dynamics_derivatives", "rne
 
 
 #: the floating-base robots' functions (``FloatingBaseRobot``)
-SIZED_FLOATING = ("mass_matrix", "rnea", "forward_dynamics", "com", "com_jacobian", "jacobian_frame", "integrate")
+SIZED_FLOATING = ("mass_matrix", "rnea", "forward_dynamics", "com", "com_jacobian", "kinetic_energy", "potential_energy",
+                  "jacobian_frame", "integrate")
 
 
 def graph_sizes(robots) -> dict:

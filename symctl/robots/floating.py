@@ -35,7 +35,8 @@ class FloatingBaseRobot:
     Attributes
     ----------
     name, urdf_path, n (actuated joints), nq = n + 7, nv = n + 6, joint_names, tree, base_inertia
-    mass_matrix, rnea, gravity, nle, forward_dynamics, com, com_jacobian, integrate
+    mass_matrix, rnea, gravity, nle, forward_dynamics, com, com_jacobian, kinetic_energy, potential_energy,
+    integrate
         ``casadi.Function`` objects (see the module docstring for the conventions).
     fixed_base
         The same robot with its root welded to the world (the manipulator functions).
@@ -126,6 +127,18 @@ class FloatingBaseRobot:
     def com_jacobian(self):
         return self._function("com_jacobian", [self.q],
                               [fl.com_jacobian_floating(self.tree, self._base, self._bodies, self.q)], ["q"], ["J_com"])
+
+    @cached_property
+    def kinetic_energy(self):
+        """``(q, v) -> T``: the base's and the bodies' kinetic energy plus the rotors' (armature)."""
+        return self._function("kinetic_energy", [self.q, self.v], [fl.kinetic_energy_floating(
+            self.tree, self._base, self._bodies, self.q, self.v, self.armature)], ["q", "v"], ["T"])
+
+    @cached_property
+    def potential_energy(self):
+        """``q -> V = -g . sum_i m_i c_i`` (base included; zero at the world origin)."""
+        return self._function("potential_energy", [self.q], [fl.potential_energy_floating(
+            self.tree, self._base, self._bodies, self.q, self.gravity_vector)], ["q"], ["V"])
 
     @cached_property
     def integrate(self):

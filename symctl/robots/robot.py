@@ -80,6 +80,11 @@ class Robot:
         return (f"Robot({self.name!r}, nq={self.nq}, ee_frame={self.ee_frame!r}, "
                 f"payload={self.payload} kg, total_mass={self.total_mass:.4g} kg)")
 
+    @property
+    def nv(self) -> int:
+        """Velocity dimension (= nq: one angle per joint, continuous joints too)."""
+        return self.nq
+
     # limits -----------------------------------------------------------------------------
     @property
     def effort_limits(self) -> np.ndarray:

@@ -137,6 +137,10 @@ def verify_floating_robot(robot, samples: int = 50, seed: int = 0, rtol: float =
         add("forward_dynamics", "aba", robot.forward_dynamics(q, v, tau), pin.aba(model, data, qp, v, tau))
         add("com", "centerOfMass", robot.com(q), pin.centerOfMass(model, data, qp))
         add("com_jacobian", "jacobianCenterOfMass", robot.com_jacobian(q), pin.jacobianCenterOfMass(model, data, qp))
+        add("kinetic_energy", "computeKineticEnergy", robot.kinetic_energy(q, v),
+            pin.computeKineticEnergy(model, data, qp, v))
+        add("potential_energy", "computePotentialEnergy", robot.potential_energy(q),
+            pin.computePotentialEnergy(model, data, qp))
         pin.computeJointJacobians(model, data, qp)
         pin.updateFramePlacements(model, data)
         add("fk", "updateFramePlacements", robot.fk_frame()(q), data.oMf[fid].homogeneous)

@@ -46,15 +46,17 @@ def potential_energy(tree, bodies, q, gravity) -> ca.SX:
     return -ca.dot(sp._dm(gravity), moment)
 
 
-def kinetic_energy(tree, bodies, q, dq, armature=None) -> ca.SX:
+def kinetic_energy(tree, bodies, q, dq, armature=None, v_root=None) -> ca.SX:
+    """T of the bodies below a root moving with ``v_root`` (its frame; default: fixed)."""
     v = [None] * tree.n
     T = 0
     for i, joint in enumerate(tree.joints):
         vj = sp.scale_motion(sp.subspace(joint), dq[i])
-        if joint.parent < 0:
+        vp = v_root if joint.parent < 0 else v[joint.parent]
+        if vp is None:
             v[i] = vj
         else:
-            v[i] = sp.add(sp.motion_to_child(sp.joint_pose(joint, q[i]), v[joint.parent]), vj)
+            v[i] = sp.add(sp.motion_to_child(sp.joint_pose(joint, q[i]), vp), vj)
         f = sp.inertia_apply(bodies[i], v[i])
         T = T + 0.5 * (ca.dot(v[i][0], f[0]) + ca.dot(v[i][1], f[1]))
         if armature is not None and armature[i] != 0.0:

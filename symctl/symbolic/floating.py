@@ -30,7 +30,7 @@ from .rnea import rnea_pass
 
 __all__ = ["quat_to_rotation", "rnea_floating", "crba_floating", "aba_floating", "world_poses_floating",
            "frame_pose_floating", "frame_jacobian_floating", "com_floating", "com_jacobian_floating",
-           "integrate_floating", "homogeneous"]
+           "integrate_floating", "kinetic_energy_floating", "potential_energy_floating", "homogeneous"]
 
 
 def quat_to_rotation(quat) -> ca.SX:
@@ -172,6 +172,22 @@ def _first_moment(tree, base_body, bodies, base, poses):
 def com_floating(tree, base_body, bodies, q) -> ca.SX:
     moment, mass = _first_moment(tree, base_body, bodies, *world_poses_floating(tree, q))
     return moment / mass
+
+
+def potential_energy_floating(tree, base_body, bodies, q, gravity) -> ca.SX:
+    """V = -g . sum_i m_i c_i over the base and every body (world frame)."""
+    moment, _ = _first_moment(tree, base_body, bodies, *world_poses_floating(tree, q))
+    return -ca.dot(sp._dm(gravity), moment)
+
+
+def kinetic_energy_floating(tree, base_body, bodies, q, v, armature=None) -> ca.SX:
+    """T = sum_i 1/2 v_i' I_i v_i (+ the rotors'), the bodies' spatial velocities from the base's."""
+    from .energy import kinetic_energy
+
+    v0 = (v[0:3], v[3:6])
+    f0 = sp.inertia_apply(base_body, v0)
+    T0 = 0.5 * (ca.dot(v0[0], f0[0]) + ca.dot(v0[1], f0[1]))
+    return T0 + kinetic_energy(tree, bodies, q[7:7 + tree.n], v[6:6 + tree.n], armature, v_root=v0)
 
 
 def com_jacobian_floating(tree, base_body, bodies, q) -> ca.SX:
