@@ -33,7 +33,7 @@ def _cases():
     from symctl.nn.narx import MLP
     from symctl.nn.train import train_mlp
     from symctl.observe import KalmanDisturbanceObserver, LinearESO, NonlinearESO
-    from symctl.optim import minimize
+    from symctl.optim import AOA, PSO, minimize
     from symctl.sim import (InputDisturbance, MeasurementNoise, OutputDisturbance, ParameterUncertainty, PayloadChange,
                             Scenario, simulate)
     from symctl.sim.plant import Plant
@@ -127,6 +127,12 @@ def _cases():
         "Kalman q never corrects f": lambda: KalmanDisturbanceObserver([1.0], 0.01, q_process=(1.0, 0.0, 0.0)),
         # optim
         "minimize cost not callable": lambda: minimize(3, [0], [1], "aoa"),
+        "Optimizer.solve cost not callable": lambda: AOA().solve(3, [0.0], [1.0], problems=1, population=4, iterations=2,
+                                                                 seed=0),
+        "minimize options with an instance": lambda: minimize(lambda X: X.sum(-1), [0], [1], AOA(), options={"c1": 2}),
+        "AOA tf_switch above 1": lambda: AOA(tf_switch=1.5),
+        "AOA acc_low below 0": lambda: AOA(acc_low=-0.1),
+        "PSO v_clamp 0": lambda: PSO(v_clamp=0.0),
         "minimize bounds empty": lambda: minimize(lambda X: X.sum(-1), [], [], "aoa"),
         "minimize bounds shapes": lambda: minimize(lambda X: X.sum(-1), [0, 0], [1], "aoa"),
         "minimize bounds inf": lambda: minimize(lambda X: X.sum(-1), [0, -np.inf], [1, 1], "aoa"),
@@ -150,6 +156,11 @@ def _cases():
         "simulate runs 0": lambda: simulate(arm, PID(2, 1, 0, 0, 0.01), ref, runs=0),
         "simulate max_speed 0": lambda: simulate(arm, PID(2, 1, 0, 0, 0.01), ref, max_speed=0.0),
         "simulate robot": lambda: simulate("planar2dof", PID(2, 1, 0, 0, 0.01), ref),
+        "simulate reference of 1 sample": lambda: simulate(arm, PID(2, 1, 0, 0, 0.01), Reference(
+            np.array([0.0]), np.zeros((1, 2)), np.zeros((1, 2)), np.zeros((1, 2)))),
+        "simulate plant Ts": lambda: simulate(arm, PID(2, 1, 0, 0, 0.01), ref, plant=Plant(arm, 0.02)),
+        "multi_step setpoints text": lambda: multi_step("ab", [0.1], 0.01),
+        "multi_step setpoints 3-D": lambda: multi_step(np.zeros((2, 1, 2)), [0.1, 0.1], 0.01),
         "simulate controller": lambda: simulate(arm, object(), ref),
         "simulate reference": lambda: simulate(arm, PID(2, 1, 0, 0, 0.01), [0.1, 0.2]),
         "simulate scenario": lambda: simulate(arm, PID(2, 1, 0, 0, 0.01), ref, scenario=[PayloadChange(0.1)]),

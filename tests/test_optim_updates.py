@@ -218,3 +218,23 @@ def test_cost_must_be_callable_message():
         minimize(3.0, LO[0], HI[0])
     with pytest.raises(errors.InputError, match=r"^on_failure: got 'x', expected one of"):
         minimize(lambda X: np.ones(len(X)), LO[0], HI[0], on_failure="x")
+
+
+def test_minimize_many_defaults_to_eight_members_and_ten_iterations():
+    from symctl.optim import minimize_many
+
+    res = minimize_many(lambda X: (X ** 2).sum(-1), [-1.0], [1.0], problems=2)
+    assert (res.nit, res.nfev, res.history.shape) == (10, 8 * 11, (11, 2))
+
+
+def test_the_failure_message_lists_ten_problems_and_says_there_are_more():
+    import warnings
+
+    from symctl.optim import minimize_many
+
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        res = minimize_many(lambda X: np.full(X.shape[:2], np.nan), [-1.0], [1.0], problems=12, population=2,
+                            iterations=1)
+    assert res.message.startswith("AOA: no candidate had a finite cost in problems [0, 1, 2, 3, 4, 5, 6, 7, 8, 9] "
+                                  "... of 12 (48 NaN / inf costs in 48 evaluations)") and len(w) == 1

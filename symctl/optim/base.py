@@ -116,8 +116,7 @@ def _bounds(lower, upper, M):
         lo, hi = np.tile(lo, (M, 1)), np.tile(hi, (M, 1))
     if lo.shape[0] != M or lo.ndim != 2:
         raise ShapeError("bounds", lo.shape, f"(D,) or ({M}, D)")
-    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
-        raise InputError("bounds", "non-finite", "finite lower and upper bounds")
+    # (finite: real_array refuses NaN / inf)
     bad = np.argwhere(lo > hi)
     if bad.size:
         m, d = bad[0]

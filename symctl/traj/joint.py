@@ -30,7 +30,7 @@ def multi_step(setpoints, durations, Ts, name="multi-step") -> Reference:
     sp = np.atleast_2d(real_array("setpoints", setpoints, "set-points (one row of n joint values each)"))
     dur = real_array("durations", durations, "durations in s").reshape(-1)
     if sp.ndim != 2:
-        raise InputError("setpoints", setpoints, "a list of set-points, each with one value per joint")
+        raise InputError("setpoints", f"an array of shape {sp.shape}", "a list of set-points, each with one value per joint")
     if sp.shape[0] != dur.size:
         raise InputError("durations", durations, f"one duration per set-point ({sp.shape[0]})")
     if np.any(dur <= 0):
