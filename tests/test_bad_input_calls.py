@@ -76,8 +76,10 @@ def test_complex_input_is_refused(arm):
 @pytest.mark.xdist_group("torch")  # one xdist worker imports torch (~2 s), see test_nn_and_nnmpc.py
 def test_torch_tensor_requiring_grad_is_refused(arm):
     torch = pytest.importorskip("torch")  # torch is the optional extra symctl[nn]
-    with pytest.raises(errors.InputError, match=r"mass_matrix\(q\).*detach"):
+    with pytest.raises(errors.InputError) as exc:
         arm.mass_matrix(torch.zeros(6, requires_grad=True))
+    assert str(exc.value).startswith("mass_matrix(q): got 'a torch tensor with requires_grad=True', expected numbers "
+                                     "in an array of shape (6, 1) (call .detach() first")
 
 
 @pytest.mark.xdist_group("torch")

@@ -125,6 +125,12 @@ def _cases():
         "Kalman q text": lambda: KalmanDisturbanceObserver([1.0], 0.01, q_process="ab"),
         "Kalman q length": lambda: KalmanDisturbanceObserver([1.0], 0.01, q_process=(1e-8, 1.0)),
         "Kalman q never corrects f": lambda: KalmanDisturbanceObserver([1.0], 0.01, q_process=(1.0, 0.0, 0.0)),
+        # symbolic
+        "mass_matrix q as a 2x3 matrix": lambda: robot("ur5").mass_matrix(np.zeros((2, 3))),
+        "mass_matrix q NaN": lambda: robot("ur5").mass_matrix([np.nan] * 6),
+        "mapped mass_matrix symbolic of another size": lambda: robot("ur5").mass_matrix.map(3)(__import__("casadi").SX.sym("q", 5, 1)),
+        "base_parameters tol 0.5": lambda: arm.base_parameters(tol=0.5),
+        "linearize scalar q": lambda: arm.linearize(0.1, [0.0, 0.0], [0.0, 0.0]),
         # optim
         "minimize cost not callable": lambda: minimize(3, [0], [1], "aoa"),
         "Optimizer.solve cost not callable": lambda: AOA().solve(3, [0.0], [1.0], problems=1, population=4, iterations=2,
