@@ -39,16 +39,18 @@ def test_a_floating_branching_tree_with_prismatic_joints_equals_pinocchio(tmp_pa
     r = symctl.load_robot(p, floating_base=True)
     m, d = r.pin_model, r.pin_model.createData()
     errs = []
+    prismatic = [k for k, j in enumerate(r.tree.joints) if j.kind == "prismatic"]
+    below = f"l{prismatic[0] + 1}"  # the body frame of the first prismatic joint's child link
     for q, v, a, tau in floating_states(r, 3, seed=2):
         qp = r.pin_q(q)
         pin.computeJointJacobians(m, d, qp)
         pin.updateFramePlacements(m, d)
-        fid = m.getFrameId(r.ee_frame)
         errs += [rel_err(r.mass_matrix(q), _sym(pin.crba(m, d, qp))),
                  rel_err(r.forward_dynamics(q, v, tau), pin.aba(m, d, qp, v, tau)),
-                 rel_err(r.kinetic_energy(q, v), pin.computeKineticEnergy(m, d, qp, v)),
-                 rel_err(r.jacobian_frame()(q), pin.getFrameJacobian(m, d, fid, pin.LOCAL_WORLD_ALIGNED))]
-    assert ("prismatic" in [j.kind for j in r.tree.joints], max(errs) < TOL) == (True, True)
+                 rel_err(r.kinetic_energy(q, v), pin.computeKineticEnergy(m, d, qp, v))]
+        errs += [rel_err(r.jacobian_frame(f)(q), pin.getFrameJacobian(m, d, m.getFrameId(f), pin.LOCAL_WORLD_ALIGNED))
+                 for f in (r.ee_frame, below)]
+    assert (len(prismatic) > 0, max(errs) < TOL) == (True, True)
 
 
 def test_each_frame_has_its_own_classical_acceleration():
@@ -77,8 +79,8 @@ def test_every_function_names_its_inputs_and_outputs():
 
 
 def test_axis_aligned_joints_keep_the_graphs_small():
-    """A coordinate-axis joint rotation is built with its structural zeros (not Rodrigues' full
-    matrix): the UR5 mass matrix has 278 SX nodes (docs/benchmarks.md), ABA 1270."""
+    """A coordinate-axis joint rotation keeps its structural zeros and ones (Rodrigues on sparse
+    constants folds to them): the UR5 mass matrix has 278 SX nodes (docs/benchmarks.md), ABA 1270."""
     r = symctl.load_robot("ur5")
     assert (r.mass_matrix.n_nodes(), r.forward_dynamics.n_nodes()) == (278, 1270)
 

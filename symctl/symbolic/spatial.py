@@ -56,24 +56,12 @@ def skew(v) -> ca.SX:
 
 
 def _axis_rotation(axis: np.ndarray, q) -> ca.SX:
-    """Rotation matrix about a unit axis by angle q (structured when the axis is a coordinate axis)."""
+    """Rotation matrix about a unit axis by angle q: Rodrigues, R = c I + s [a]x + (1 - c) a a^T.
+
+    With the axis as structurally sparse constants, SX simplification leaves a coordinate axis
+    with exactly the structured matrix (e.g. z: [[c, -s, 0], [s, c, 0], [0, 0, 1]], since
+    c + (1 - c) folds to 1), so one formula serves every axis at no graph cost."""
     c, s = ca.cos(q), ca.sin(q)
-    R = ca.SX(3, 3)
-    k = None
-    for idx in range(3):
-        e = np.zeros(3)
-        e[idx] = 1.0
-        if np.array_equal(axis, e):
-            k = idx
-    if k is not None:
-        i, j = (k + 1) % 3, (k + 2) % 3
-        R[k, k] = 1
-        R[i, i] = c
-        R[j, j] = c
-        R[i, j] = -s
-        R[j, i] = s
-        return R
-    # Rodrigues: R = c I + s [a]x + (1 - c) a a^T
     A = _dm(np.outer(axis, axis))
     return c * ca.SX.eye(3) + s * _dm(_skew_np(axis)) + (1 - c) * A
 
