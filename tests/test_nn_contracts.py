@@ -149,3 +149,75 @@ def test_default_excitation_gains_are_the_documented_fractions_of_the_effort_lim
     a = generate_dataset(r, 0.01, 0.3, 3, seed=2)
     b = generate_dataset(r, 0.01, 0.3, 3, seed=2, kd=0.05 * lim)
     assert np.array_equal(a.train_y, b.train_y)
+
+
+# -- the training loop's control flow (second mutation run) --------------------------------------
+
+def _tiny_data(seed=0, N=80):
+    rng = np.random.default_rng(seed)
+    X = rng.normal(size=(N, 3))
+    T = np.tanh(X @ np.array([[0.5], [-0.3], [0.8]]))
+    return X, T
+
+
+def test_lm_stops_after_exactly_patience_epochs_without_validation_improvement():
+    """Validation targets -T: fitting T makes the validation loss grow from the initial network's
+    (history entry 0), so training stops after `patience` epochs: 1 + patience entries."""
+    from symctl.nn.train import train_mlp
+
+    X, T = _tiny_data()
+    _, hist = train_mlp(X, T, X, -T, hidden=4, method="lm", epochs=50, patience=3, seed=1)
+    vals = [h[2] for h in hist]
+    assert (len(hist), all(v >= vals[0] for v in vals[1:])) == (4, True)
+
+
+def test_adam_with_a_zero_learning_rate_leaves_the_initial_weights_and_runs_every_epoch():
+    """lr = 0: no step (so the method dispatch is Adam's, not LM's) and every epoch ties the initial
+    network (history entry 0), which is not an improvement: patience 50 > epochs 6, all 6 run."""
+    from symctl.nn.train import train_mlp
+
+    X, T = _tiny_data(1)
+    w0, h0 = train_mlp(X, T, X, T, hidden=4, method="adam", epochs=1, patience=50, seed=2, lr=0.0)
+    w, h = train_mlp(X, T, X, T, hidden=4, method="adam", epochs=6, patience=50, seed=2, lr=0.0)
+    assert (len(h), [e for e, _, _ in h], all(np.array_equal(w[k], w0[k]) for k in ("W1", "b1", "W2", "b2"))) == \
+        (7, [0, 1, 2, 3, 4, 5, 6], True)
+
+
+def test_the_lm_progress_bar_counts_one_per_epoch(capsys):
+    from symctl.nn.train import train_mlp
+
+    X, T = _tiny_data(2)
+    _, hist = train_mlp(X, T, X, T, hidden=3, method="lm", epochs=5, patience=50, seed=0, progress=True, desc="t")
+    assert f"| {len(hist) - 1}/5 [" in capsys.readouterr().err  # (entry 0 is the initial network)
+
+
+def _weights_file(tmp_path, meta):
+    import json
+
+    p = tmp_path / "w.npz"
+    np.savez(p, meta=np.array(json.dumps(meta)))
+    return p
+
+
+@pytest.mark.parametrize("meta, problem", [
+    ({"format": "symctl-narx-1"}, "'meta' has no 'n_nets'"),
+    ({"format": "symctl-narx-1", "n_nets": 1}, "'meta' has no 'net_meta'"),
+    ({"format": "symctl-narx-1", "n_nets": 2, "net_meta": [{}]}, "meta 'net_meta' has 1 entries, expected 2 JSON objects"),
+], ids=["n_nets", "net_meta", "net_meta length"])
+def test_a_weights_file_with_bad_metadata_is_named_with_its_problem(tmp_path, meta, problem):
+    from symctl.errors import FileFormatError
+    from symctl.nn import NARXPredictor
+
+    p = _weights_file(tmp_path, meta)
+    with pytest.raises(FileFormatError) as exc:
+        NARXPredictor.load(p)
+    assert (str(p) in str(exc.value), problem in str(exc.value)) == (True, True)
+
+
+def test_a_missing_weights_file_says_what_it_should_have_been(tmp_path):
+    from symctl.errors import FileFormatError
+    from symctl.nn import NARXPredictor
+
+    with pytest.raises((FileFormatError, FileNotFoundError, Exception)) as exc:
+        NARXPredictor.load(tmp_path / "none.npz")
+    assert "symctl NARX weights file" in str(exc.value)
