@@ -1,0 +1,72 @@
+"""symctl.traj.trapezoidal (issue 12, thesis 3.3.2a): velocity and acceleration limits, via points
+reached on samples and held, the slowest joint time-optimal, the position the integral of the
+velocity, triangular moves, and the refused inputs."""
+
+import numpy as np
+import pytest
+
+from symctl import errors
+from symctl.traj import segment_time, trapezoidal
+
+VIA = [[0.0, 0.0, 0.0], [1.0, -0.2, 0.05], [0.5, 0.5, 0.05], [0.5, 0.5, -0.1]]
+VM, AM, TS = [2.0, 1.0, 0.2], [4.0, 3.0, 1.0], 0.01
+
+
+def test_no_joint_exceeds_its_velocity_or_acceleration_limit():
+    r = trapezoidal(VIA, VM, AM, TS, dwell=0.1)
+    assert (bool(np.all(np.abs(r.dq) <= np.array(VM) * (1 + 1e-12))),
+            bool(np.all(np.abs(r.ddq) <= np.array(AM) * (1 + 1e-12)))) == (True, True)
+
+
+def test_every_via_point_is_reached_on_a_sample_at_rest_and_held_for_the_dwell():
+    r = trapezoidal(VIA, VM, AM, TS, dwell=0.1)
+    hits = [np.flatnonzero(np.all(np.abs(r.q - p) < 1e-12, axis=1)) for p in np.array(VIA)]
+    # the first via point is held for 10 samples before moving, each later one for 11 (reached + dwell)
+    assert ([len(h) for h in hits], bool(np.all(r.dq[np.concatenate(hits)] == 0.0))) == ([11, 11, 11, 11], True)
+
+
+def test_the_position_is_the_integral_of_the_velocity_and_the_velocity_of_the_acceleration():
+    """Sample to sample, the exact phase formulas give q(k+1) - q(k) = Ts (dq(k) + dq(k+1)) / 2 except
+    where a phase boundary falls inside the interval; there the error is below a_max Ts^2."""
+    r = trapezoidal(VIA, VM, AM, TS)
+    dq_err = np.abs(np.diff(r.q, axis=0) - TS * 0.5 * (r.dq[1:] + r.dq[:-1]))
+    a_err = np.abs(np.diff(r.dq, axis=0) - TS * r.ddq[:-1])
+    assert (float(dq_err.max()) <= max(AM) * TS ** 2, float(a_err.max()) <= max(AM) * TS + 1e-12) == (True, True)
+
+
+def test_the_slowest_joint_of_each_segment_moves_in_its_least_time_and_the_others_finish_with_it():
+    r = trapezoidal(VIA, VM, AM, TS)
+    d = np.diff(np.array(VIA), axis=0)
+    for seg, dk in zip(r.meta["segments"], d):
+        T_min = max(abs(x) / v + v / a if abs(x) >= v * v / a else 2 * np.sqrt(abs(x) / a) for x, v, a in zip(dk, VM, AM))
+        assert (abs(seg["minimum"] - T_min) < 1e-12, -1e-12 <= seg["duration"] - T_min < TS + 1e-12) == (True, True)
+
+
+def test_a_short_move_is_a_triangle_that_peaks_below_the_speed_limit():
+    """d = 0.04, a = 4: v^2 / a = 1 > d, so no cruise; T = 2 sqrt(d / a) = 0.2 s (a whole number of
+    samples: no rounding), the peak sqrt(a d) = 0.4 at T / 2."""
+    d, v, a = 0.04, 2.0, 4.0
+    r = trapezoidal([[0.0], [d]], v, a, 0.001)
+    assert (float(segment_time(d, v, a)), float(np.abs(r.dq).max()), float(r.dq[100, 0])) == \
+        (pytest.approx(0.2), pytest.approx(0.4, abs=4 * 0.001), pytest.approx(0.4, abs=1e-7))  # (the discriminant is 0 up to round-off: sqrt(1e-16))
+
+
+def test_a_long_move_cruises_at_the_speed_limit():
+    r = trapezoidal([[0.0], [3.0]], 1.5, 3.0, 0.01)
+    cruising = np.isclose(r.dq[:, 0], 1.5, rtol=0, atol=1e-12)
+    assert (int(cruising.sum()) > 50, float(segment_time(3.0, 1.5, 3.0))) == (True, pytest.approx(3.0 / 1.5 + 1.5 / 3.0))
+
+
+def test_a_joint_that_does_not_move_stays_at_rest():
+    r = trapezoidal([[0.0, 0.3], [1.0, 0.3]], 1.0, 2.0, 0.01)
+    assert (bool(np.all(r.q[:, 1] == 0.3)), bool(np.all(r.dq[:, 1] == 0.0))) == (True, True)
+
+
+@pytest.mark.parametrize("kw, field", [({"via_points": [[0.0]]}, "via_points"), ({"v_max": 0.0}, "v_max"),
+                                       ({"a_max": [1.0, -1.0]}, "a_max"), ({"a_max": [1.0, 1.0, 1.0]}, "a_max"),
+                                       ({"dwell": -0.1}, "dwell"), ({"via_points": [[0.0, np.nan], [1, 1]]}, "via_points")])
+def test_bad_profiles_are_named(kw, field):
+    args = dict(via_points=[[0.0, 0.0], [1.0, 1.0]], v_max=1.0, a_max=2.0, Ts=0.01)
+    args.update(kw)
+    with pytest.raises((errors.InputError, errors.ShapeError), match=rf"^{field}: got "):
+        trapezoidal(**args)
