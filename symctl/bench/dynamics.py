@@ -13,6 +13,11 @@ alike:
   once over N states (``casadi.external``), divided by N; inputs are pre-converted to
   ``casadi.DM`` because CasADi 3.8 converts numpy arrays at about 1 us per column, which would
   swamp the evaluation -- that conversion cost is reported in its own column;
+* native batch time per state: :class:`symctl.codegen.native.BatchFunction` (the generated C
+  with a C loop over the states, symctl's own hot-loop path) writing into preallocated numpy
+  outputs: the kernel without CasADi's allocation of a fresh output matrix per call, which costs
+  more than the evaluation for functions with many outputs (the regressor: 810 per state on
+  the panda);
 * Pinocchio time per state: a Python loop calling the C++ algorithm (crba / rnea / aba /
   computeABADerivatives / computeRNEADerivatives / computeJointTorqueRegressor) over
   the same N states, divided by N (this includes Python's call overhead, which is what a
@@ -135,17 +140,25 @@ def bench_robot(name: str, n_states: int = 1000, repeats: int = 5, seed: int = 0
             out_c, out_v = (o if isinstance(o, (tuple, list)) else (o,) for o in (out_c, out_v))
             if not all(np.allclose(np.asarray(a), np.asarray(b), rtol=1e-10, atol=1e-10) for a, b in zip(out_c, out_v)):
                 raise RuntimeError(f"{name}.{fname}: compiled map differs from the VM")
-            t_call, t_vm, t_c, t_pin, t_cnp = (np.inf,) * 5
+            from symctl.codegen.native import BatchFunction
+
+            bf = BatchFunction(f, n_states, "native")
+            args_rows = tuple(np.ascontiguousarray(a.T) for a in args_np)  # (N, size) rows
+            outs = [np.empty((n_states, f.size1_out(k) * f.size2_out(k))) for k in range(f.n_out())]
+            out_arg = outs if len(outs) > 1 else outs[0]
+            t_call, t_vm, t_c, t_pin, t_cnp, t_nat = (np.inf,) * 6
             for _ in range(repeats):  # interleave the columns
                 t_call = min(t_call, _best(lambda: [f(*args_1) for _ in range(200)], 1) / 200)
                 t_vm = min(t_vm, _best(lambda: fm(*args_b), 1) / n_states)
                 t_c = min(t_c, _best(lambda: fc(*args_b), 1) / n_states)
                 t_pin = min(t_pin, _best(ref, 1) / n_states)
                 t_cnp = min(t_cnp, _best(lambda: fc(*args_np), 1) / n_states)
+                t_nat = min(t_nat, _best(lambda: bf(*args_rows, out=out_arg), 1) / n_states)
             rows.append({"robot": name + (" (floating)" if floating else ""), "nq": robot.nq, "function": fname,
                          "sx_nodes": f.n_nodes(),
                          "python_call_us": t_call * 1e6, "vm_batched_us": t_vm * 1e6, "c_batched_us": t_c * 1e6, "c_numpy_us": t_cnp * 1e6,
-                         "pinocchio_us": t_pin * 1e6, "vm_ratio": t_vm / t_pin, "c_ratio": t_c / t_pin})
+                         "native_us": t_nat * 1e6, "pinocchio_us": t_pin * 1e6, "vm_ratio": t_vm / t_pin,
+                         "c_ratio": t_c / t_pin, "native_ratio": t_nat / t_pin})
     return rows
 
 
@@ -160,10 +173,10 @@ def run_dynamics_bench(robots, n_states=1000, repeats=5, markdown=False, seed=0)
     for name in tqdm(list(robots), desc="bench dynamics", unit="robot"):
         rows += bench_robot(name, n_states, repeats, seed)
     cols = ["robot", "function", "sx_nodes", "python_call_us", "vm_batched_us", "c_batched_us", "c_numpy_us",
-            "pinocchio_us", "vm_ratio", "c_ratio"]
+            "native_us", "pinocchio_us", "vm_ratio", "c_ratio", "native_ratio"]
     heads = ["robot", "function", "SX nodes", "Python call (us)", "batched VM (us/state)",
-             "generated C (us/state)", "generated C, numpy in (us/state)", "Pinocchio (us/state)",
-             "VM / Pin", "C / Pin"]
+             "generated C (us/state)", "generated C, numpy in (us/state)", "native batch, out= (us/state)",
+             "Pinocchio (us/state)", "VM / Pin", "C / Pin", "native / Pin"]
     print(f"# symctl bench dynamics: {n_states} states, min of {repeats} runs, casadi {ca.__version__}, "
           f"pinocchio {pin.__version__}, {platform.processor() or platform.machine()}")
     def fmt(r, c):
