@@ -11,7 +11,8 @@ Forward dynamics ``ddq = ABA(q, dq, tau)``: differentiating the identity
 
 with ``M^-1`` the Jacobian of the ABA graph in ``tau`` (ABA is linear in tau, so this is M^-1
 itself).  This graph is about half the size of the direct AD of ABA in (q, dq) (measured in
-``symctl bench dynamics``: UR5 6936 against 14504 SX instructions) and evaluates the same values
+``symctl bench dynamics``: UR5 6835 against 14402 SX nodes, its generated C 2.6x faster) and
+evaluates the same values
 (to 1e-14).  Armature is included as in :func:`~symctl.symbolic.rnea.rnea` and
 :func:`~symctl.symbolic.aba.aba`; friction is not (add ``-M^-1 dF/d dq`` for it, as
 :func:`symctl.symbolic.linearize.linearize` does).
