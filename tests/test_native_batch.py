@@ -73,3 +73,15 @@ def test_one_library_serves_every_batch_size(tmp_path, monkeypatch):
         out = BatchFunction(f, B, "native")(X)
         worst = max(worst, np.abs(out - np.stack([np.exp(X[:, 0]) * X[:, 1], X[:, 0] - X[:, 1]], axis=1)).max())
     assert (len(list((tmp_path / "cache").glob("sym_native_sizes*.so"))), worst < 1e-15) == (1, True)
+
+
+@pytest.mark.parametrize("backend", ["native", "vm"])
+def test_an_input_and_an_output_of_size_zero_are_carried(backend):
+    """A plant without motor currents has a 0-size state: both backends take and give it."""
+    import casadi as ca
+
+    x, e = ca.SX.sym("x", 2), ca.SX.sym("e", 0)
+    f = ca.Function("f", [x, e], [2 * x, e])
+    bf = BatchFunction(f, 3, backend)
+    y, z = bf(np.arange(6.0).reshape(3, 2), np.zeros((3, 0)))
+    assert (y.tolist(), z.shape) == ((2 * np.arange(6.0).reshape(3, 2)).tolist(), (3, 0))

@@ -237,9 +237,12 @@ class BatchFunction:
                 raise CodegenError(f"{self.f.name()}: native evaluation failed")
         else:
             # (B, rows*cols) C-order is the column-major rows x (cols*B) matrix of the map
-            res = self._mapped(*[ca.DM(a.reshape(-1).reshape((self.in_shapes[k][0], -1), order="F"))
+            # (an input or output of size 0, e.g. no motor currents, has no layout to convert)
+            res = self._mapped(*[ca.DM(a.reshape(-1).reshape((self.in_shapes[k][0], -1), order="F")) if a.size
+                                 else ca.DM(self.in_shapes[k][0], self.in_shapes[k][1] * self.batch)
                                  for k, a in enumerate(arrays)])
             res = res if isinstance(res, (list, tuple)) else [res]
             for k, r in enumerate(res):
-                out[k][:] = np.asarray(r.full()).reshape(-1, order="F").reshape(self.batch, -1)
+                if out[k].size:
+                    out[k][:] = np.asarray(r.full()).reshape(-1, order="F").reshape(self.batch, -1)
         return out[0] if len(out) == 1 else tuple(out)

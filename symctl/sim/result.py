@@ -12,7 +12,8 @@ from symctl.errors import FileFormatError
 
 __all__ = ["SimResult"]
 
-_ARRAYS = ("t", "q", "dq", "y", "u", "u_cmd", "q_ref", "dq_ref", "ddq_ref", "x_ref", "compute_time")
+_ARRAYS = ("t", "q", "dq", "y", "u", "u_cmd", "q_ref", "dq_ref", "ddq_ref", "x_ref", "compute_time", "current",
+           "voltage")
 
 
 @dataclass
@@ -29,6 +30,8 @@ class SimResult:
     q_ref, dq_ref, ddq_ref : (K, n) the reference; x_ref (K, 3) task-space reference or None
     compute_time : (K-1,) wall time of the controller's step for the whole batch (s)
     meta : dict (robot, controller, scenario, Ts, seed, ...), JSON-serialisable
+    current : (B, K, n_L) armature currents of the motors with an inductance, or None (no actuators)
+    voltage : (B, K-1, n) applied armature voltages, or None
     """
 
     t: np.ndarray
@@ -43,6 +46,8 @@ class SimResult:
     x_ref: np.ndarray | None = None
     compute_time: np.ndarray | None = None
     meta: dict = field(default_factory=dict)
+    current: np.ndarray | None = None
+    voltage: np.ndarray | None = None
 
     @property
     def runs(self) -> int:
@@ -78,11 +83,15 @@ class SimResult:
         traj = ArraySpec(3, allow_nonfinite=True)
         required = {"t": ArraySpec(1), "q": traj, "dq": traj, "y": traj, "u": traj, "u_cmd": traj,
                     "q_ref": ArraySpec(2), "dq_ref": ArraySpec(2), "ddq_ref": ArraySpec(2)}
-        kw, meta = read_npz(path, required, {"x_ref": ArraySpec(2), "compute_time": ArraySpec(1, allow_nonfinite=True)},
+        kw, meta = read_npz(path, required, {"x_ref": ArraySpec(2), "compute_time": ArraySpec(1, allow_nonfinite=True),
+                                             "current": traj, "voltage": traj},
                             what="symctl simulation result")
         B, K, n = kw["q"].shape
         expect = {"t": (K,), "dq": (B, K, n), "y": (B, K, n), "u": (B, K - 1, n), "u_cmd": (B, K - 1, n),
-                  "q_ref": (K, n), "dq_ref": (K, n), "ddq_ref": (K, n), "compute_time": (K - 1,)}
+                  "q_ref": (K, n), "dq_ref": (K, n), "ddq_ref": (K, n), "compute_time": (K - 1,),
+                  "voltage": (B, K - 1, n)}
+        if "current" in kw and kw["current"].shape[:2] != (B, K):
+            raise FileFormatError(path, f"array 'current' has shape {kw['current'].shape}, expected ({B}, {K}, n_L)")
         for k, shape in expect.items():
             if k in kw and kw[k].shape != shape:
                 raise FileFormatError(path, f"array '{k}' has shape {kw[k].shape}, expected {shape} (q is {(B, K, n)})")

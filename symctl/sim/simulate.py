@@ -27,7 +27,8 @@ def controller_ts(controller) -> float | None:
 def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario | None = None, seed: int = 0,
              substeps: int | str = "auto", integrator: str = "rk4", q0=None, dq0=None, plant: Plant | None = None,
              backend: str = "auto", velocity: str = "true", progress: bool = False,
-             diverged: str = "raise", max_speed: float = 1e4) -> SimResult:
+             diverged: str = "raise", max_speed: float = 1e4, actuators=None, drives=None,
+             command: str = "duty") -> SimResult:
     """Simulate ``controller`` tracking ``reference`` on ``robot`` for ``runs`` runs.
 
     At every sample k: the measurement ``y = q + output disturbance + noise``; the controller
@@ -49,6 +50,14 @@ def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario 
         ``result.meta["diverged"]`` lists the sample index of divergence per run (-1: none).
         Once every run has diverged the simulation stops: the remaining samples, commands and
         ``compute_time`` entries are NaN (use ``np.nanmean`` for timing statistics).
+    actuators, drives, command : DC motors (one :class:`~symctl.actuators.DCMotor` per joint)
+        between the controller and the joints (:class:`~symctl.sim.actuated.ActuatedPlant`): the
+        controller then commands duty cycles through ``drives`` (an
+        :class:`~symctl.actuators.HBridgePWM`, or one per joint) or, with ``command="voltage"``,
+        armature voltages; an input disturbance adds to that command. The result's ``u`` is the
+        joint torque at the start of each sample, ``voltage`` the applied voltages and
+        ``current`` the armature currents of the motors with an inductance (the others' current
+        is static).
     """
     check_choice("diverged", diverged, ("raise", "nan"))
     check_choice("velocity", velocity, ("true", "difference"))
@@ -83,7 +92,16 @@ def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario 
     if K < 2:
         raise InputError("reference", f"{K} samples", "at least 2 samples")
     Ts = reference.Ts
-    if plant is None:  # the robot's plant for these options, built once (Plant.cached checks them)
+    act = None
+    if actuators is not None:
+        from .actuated import ActuatedPlant
+
+        if plant is not None:
+            raise InputError("plant", type(plant).__name__, "None with actuators (the actuated plant is built from them)")
+        if integrator != "rk4":
+            raise InputError("integrator", integrator, "'rk4' with actuators")
+        plant = act = ActuatedPlant.cached(robot, Ts, actuators, drives, command, substeps, backend)
+    elif plant is None:  # the robot's plant for these options, built once (Plant.cached checks them)
         plant = Plant.cached(robot, Ts, substeps=substeps, integrator=integrator, backend=backend)
     if abs(plant.Ts - Ts) > 1e-12 * Ts:
         raise InputError("plant.Ts", plant.Ts, f"the reference's sampling time {Ts}")
@@ -103,6 +121,10 @@ def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario 
     UC = np.empty((B, K - 1, n))
     CT = np.empty(K - 1)
     Q[:, 0], DQ[:, 0] = q, dq
+    if act is not None:
+        cur = np.zeros((B, act.n_current))
+        CUR = np.zeros((B, K, act.n_current))
+        VOLT = np.empty((B, K - 1, n))
     controller.reset(B)
     y_prev = None
     steps = range(K - 1)
@@ -137,7 +159,11 @@ def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario 
                                  "finite torques")
             u = np.where(finite[:, None], u, 0.0)
         UC[:, k] = u
-        q_new, dq_new, ua = batch(q, dq, u + scenario.input(k, t, q), P)
+        if act is None:
+            q_new, dq_new, ua = batch(q, dq, u + scenario.input(k, t, q), P)
+        else:
+            VOLT[:, k] = volts = act.voltage(u + scenario.input(k, t, q))
+            q_new, dq_new, cur_new, ua = batch(q, dq, cur, volts, P)
         # fast path: a sum is finite iff no entry is NaN / inf (barring overflow of huge finite
         # values, which the exact per-run test below then sorts out)
         if diverged == "raise" and not np.isfinite(q_new.sum() + dq_new.sum()):
@@ -152,10 +178,16 @@ def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario 
             alive &= ok
             q = np.where(alive[:, None], q_new, q)
             dq = np.where(alive[:, None], dq_new, 0.0 * dq)
+            if act is not None:
+                cur = np.where(alive[:, None], cur_new, cur)
         else:
             q, dq = q_new, dq_new
+            if act is not None:
+                cur = cur_new
         U[:, k] = ua
         Q[:, k + 1], DQ[:, k + 1] = q, dq
+        if act is not None:
+            CUR[:, k + 1] = cur
         if diverged == "nan" and not alive.any():  # every run diverged: nothing is left to simulate
             UC[:, k + 1:] = np.nan
             CT[k + 1:] = np.nan
@@ -171,8 +203,16 @@ def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario 
             "reference_meta": reference.meta, "scenario": scenario.describe(),
             "controller": controller.describe() if hasattr(controller, "describe") else type(controller).__name__,
             "backend": batch.backend, "diverged": div_at.tolist()}
+    if act is not None:
+        meta["actuators"] = act.describe()
     from .result import _jsonable
 
     meta = json.loads(json.dumps(meta, default=_jsonable))  # exactly what save/load round-trips
-    return SimResult(reference.t.copy(), Q, DQ, Y, U, UC, reference.q.copy(), reference.dq.copy(),
-                     reference.ddq.copy(), None if reference.x is None else reference.x.copy(), CT, meta)
+    res = SimResult(reference.t.copy(), Q, DQ, Y, U, UC, reference.q.copy(), reference.dq.copy(),
+                    reference.ddq.copy(), None if reference.x is None else reference.x.copy(), CT, meta)
+    if act is not None:
+        for b in np.flatnonzero(div_at >= 0):
+            CUR[b, div_at[b]:] = np.nan
+            VOLT[b, div_at[b] - 1:] = np.nan
+        res.current, res.voltage = CUR, VOLT
+    return res

@@ -1,0 +1,189 @@
+"""The plant driven through DC motors (issue 12): the commanded duty cycle (or voltage) is held
+over a sample, the motors turn it into joint torques, and the armature currents of the motors
+with an inductance are part of the state.
+
+Per sample: ``V = drive.voltage(u)`` (an :class:`~symctl.actuators.HBridgePWM` per joint; duty
+cycles in [-1, 1]) or ``V = motor.voltage(u)`` (``command="voltage"``: volts, clipped to V_max),
+held constant; then RK4 substeps of
+
+    di/dt = (V - R i - Kb gear dq) / L                   (motors with L > 0; else i static)
+    ddq   = FD(q, dq, gear eff Kt i - gear^2 b_r dq - F(dq))   with M + diag(gear^2 J_r)
+
+(:mod:`symctl.actuators.dc_motor`).  The rotor inertias enter the mass matrix as extra armature
+(the forward dynamics is rebuilt with it), so the model's own ``robot.forward_dynamics`` is not
+the plant's.  ``substeps="auto"`` bounds |lambda| h by 0.5 over the stiffest linearised mode of
+this whole ODE (mechanical, electrical R / L and the motors' back-EMF damping), estimated at the
+same states as :func:`symctl.sim.plant.stiffest_mode`.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from symctl.codegen.native import BatchFunction
+from symctl.errors import InputError, ShapeError
+
+from .plant import AUTO_LAMBDA_H, AUTO_MAX_SUBSTEPS
+
+__all__ = ["ActuatedPlant"]
+
+
+class ActuatedPlant:
+    """Discrete-time plant ``(q, dq, i, V, p) -> (q+, dq+, i+, tau)`` over a batch of runs.
+
+    Parameters
+    ----------
+    robot : symctl.Robot
+    Ts : float
+    motors : list of DCMotor
+        One per joint (``LinearDCDrive`` for a prismatic joint).
+    drives : HBridgePWM or list of HBridgePWM, optional
+        The bridges turning duty cycles into voltages (one for all joints or one per joint);
+        None with ``command="voltage"``.
+    command : {"duty", "voltage"}
+        What the controller commands.
+    substeps : int or "auto"
+    backend : {"auto", "native", "vm"}
+
+    ``tau`` is the joint torque at the start of the sample (the motors' torque varies within it).
+    Friction, payload and parameter scales are the robot's (``p`` as for :class:`Plant`).
+    """
+
+    def __init__(self, robot, Ts, motors, drives=None, command="duty", substeps="auto", backend="auto"):
+        from symctl.actuators import DCMotor, HBridgePWM
+        from symctl.symbolic.aba import aba
+        from symctl.symbolic.functions import _bodies
+        from symctl.traj.reference import check_ts
+
+        n = robot.nq
+        self.robot, self.Ts, self.n = robot, check_ts(Ts), n
+        motors = list(motors) if isinstance(motors, (list, tuple)) else None
+        if motors is None or len(motors) != n:
+            raise ShapeError("actuators", "not a list" if motors is None else f"{len(motors)} motors",
+                             f"one DCMotor per joint ({n} for {robot.name})")
+        for k, m in enumerate(motors):
+            if not isinstance(m, DCMotor):
+                raise InputError(f"actuators[{k}]", type(m).__name__, "a symctl.actuators.DCMotor")
+        if command not in ("duty", "voltage"):
+            raise InputError("command", command, "'duty' (through the H-bridges) or 'voltage'")
+        if command == "duty":
+            drives = [drives] * n if isinstance(drives, HBridgePWM) else (list(drives) if drives is not None else None)
+            if drives is None or len(drives) != n or not all(isinstance(d, HBridgePWM) for d in drives):
+                raise InputError("drives", drives, f"an HBridgePWM, or one per joint ({n}), for duty-cycle commands")
+        self.motors, self.drives, self.command = motors, drives, command
+        if backend not in ("native", "vm", "auto"):
+            raise InputError("backend", backend, "'native', 'vm' or 'auto'")
+        self.backend = backend
+        self.inductive = [k for k, m in enumerate(motors) if m.L > 0]
+        ne = len(self.inductive)
+        self.n_current = ne
+        F = robot._fns
+        arm = np.asarray(robot.armature, float) + np.array([m.armature for m in motors])
+        q, dq, V = ca.SX.sym("q", n), ca.SX.sym("dq", n), ca.SX.sym("V", n)
+        i = ca.SX.sym("i", ne)
+        p = ca.SX.sym("p", len(robot.parameter_names))
+        bodies = _bodies(F.tree, F._base, F._payload, p=p)
+        fric = robot.friction_function(None)
+        gear = np.array([m.gear for m in motors])
+        k_tau = np.array([m.gear * m.efficiency * m.Kt for m in motors])
+        b_j = np.array([m.joint_damping for m in motors])
+
+        def currents(ii, vv):
+            """Every motor's current: the state for inductive motors, static for the others."""
+            out = []
+            e = 0
+            for k, m in enumerate(motors):
+                if m.L > 0:
+                    out.append(ii[e])
+                    e += 1
+                else:
+                    out.append((V[k] - m.Kb * m.gear * vv[k]) / m.R)
+            return ca.vertcat(*out)
+
+        def f(qq, vv, ii):
+            cur = currents(ii, vv)
+            tau = k_tau * cur - b_j * vv
+            ddq = aba(F.tree, bodies, qq, vv, tau - fric(vv), F._gravity, arm)
+            di = ca.vertcat(*[(V[k] - motors[k].R * ii[e] - motors[k].Kb * gear[k] * vv[k]) / motors[k].L
+                              for e, k in enumerate(self.inductive)]) if ne else ca.SX(0, 1)
+            return vv, ddq, di
+
+        self._rhs = ca.Function("actuated_rhs", [q, dq, i, V, p], list(f(q, dq, i)))
+        self.stiffest = None
+        if isinstance(substeps, str):
+            if substeps != "auto":
+                raise InputError("substeps", substeps, "a positive integer or 'auto'")
+            self.stiffest = self._stiffest(q, dq, i, V, p, f)
+            substeps = min(AUTO_MAX_SUBSTEPS, max(1, int(np.ceil(self.stiffest * self.Ts / AUTO_LAMBDA_H - 1e-9))))
+        if isinstance(substeps, bool) or int(substeps) != substeps or int(substeps) < 1:
+            raise InputError("substeps", substeps, "a positive integer or 'auto'")
+        self.substeps = int(substeps)
+        self.integrator = "rk4"
+        h = self.Ts / self.substeps
+        qk, vk, ik = q, dq, i
+        for _ in range(self.substeps):
+            k1 = f(qk, vk, ik)
+            k2 = f(qk + h / 2 * k1[0], vk + h / 2 * k1[1], ik + h / 2 * k1[2])
+            k3 = f(qk + h / 2 * k2[0], vk + h / 2 * k2[1], ik + h / 2 * k2[2])
+            k4 = f(qk + h * k3[0], vk + h * k3[1], ik + h * k3[2])
+            qk = qk + h / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
+            vk = vk + h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
+            ik = ik + h / 6 * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2])
+        tau0 = k_tau * currents(i, dq) - b_j * dq
+        self.step_function = ca.Function("actuated_step", [q, dq, i, V, p], [qk, vk, ik, tau0],
+                                         ["q", "dq", "i", "V", "p"], ["q_next", "dq_next", "i_next", "tau"],
+                                         {"cse": True})
+        self._batch = {}
+
+    def _stiffest(self, q, dq, i, V, p, f, states=16, seed=0):
+        """Largest |eigenvalue| of the linearised actuated ODE over seeded states at V = 0."""
+        x = ca.vertcat(q, dq, i)
+        rhs = ca.vertcat(*f(q, dq, i))
+        J = ca.Function("J", [q, dq, i, V, p], [ca.jacobian(rhs, x)])
+        n = self.n
+        rng = np.random.default_rng(seed)
+        lim = np.asarray(self.robot.position_limits, float)
+        lo = np.where(np.isfinite(lim[:, 0]), lim[:, 0], -np.pi)
+        hi = np.where(np.isfinite(lim[:, 1]), lim[:, 1], np.pi)
+        p0 = self.robot.nominal_parameters
+        pts = [(np.zeros(n), np.zeros(n))] + [(lo + rng.random(n) * (hi - lo), rng.uniform(-1, 1, n) * (k % 2))
+                                              for k in range(states)]
+        return max(float(np.max(np.abs(np.linalg.eigvals(np.asarray(J(qq, vv, np.zeros(self.n_current), np.zeros(n), p0))))))
+                   for qq, vv in pts)
+
+    @classmethod
+    def cached(cls, robot, Ts, motors, drives=None, command="duty", substeps="auto", backend="auto"):
+        """The actuated plant of ``robot`` for these motors and options, built once per robot
+        object (keyed by the motors' and drives' parameters)."""
+        import json
+
+        from symctl.actuators import HBridgePWM
+
+        ds = [drives] if isinstance(drives, HBridgePWM) else (list(drives) if isinstance(drives, (list, tuple)) else drives)
+        key = json.dumps({"Ts": float(Ts), "motors": [m.describe() if hasattr(m, "describe") else repr(m)
+                                                      for m in (motors if isinstance(motors, (list, tuple)) else [motors])],
+                          "drives": None if ds is None else [repr(d) for d in ds], "command": command,
+                          "substeps": substeps if isinstance(substeps, str) else repr(substeps), "backend": backend},
+                         sort_keys=True, default=repr)
+        plants = robot.__dict__.setdefault("_actuated_plants", {})
+        if key not in plants:
+            plants[key] = cls(robot, Ts, motors, drives, command, substeps, backend)
+        return plants[key]
+
+    def voltage(self, u) -> np.ndarray:
+        """The voltages (B, n) of commands u (B, n): through the bridges, or clipped to V_max."""
+        u = np.asarray(u, float)
+        if self.command == "duty":
+            return np.stack([self.drives[k].voltage(u[:, k]) for k in range(self.n)], axis=1)
+        return np.stack([self.motors[k].voltage(u[:, k]) for k in range(self.n)], axis=1)
+
+    def batch(self, runs: int) -> BatchFunction:
+        if runs not in self._batch:
+            self._batch[runs] = BatchFunction(self.step_function, runs, self.backend)
+        return self._batch[runs]
+
+    def describe(self) -> dict:
+        return {"command": self.command, "motors": [m.describe() for m in self.motors],
+                "drives": None if self.drives is None else [{"V_supply": d.V_supply, "resolution": d.resolution,
+                                                             "deadband": d.deadband} for d in self.drives]}

@@ -1,0 +1,115 @@
+"""simulate(..., actuators=...) (issue 12): a DC motor on a rotor against the same ODE written out
+here and integrated by scipy (static and inductive current, reflected rotor inertia and damping),
+the no-load speed and the stall torque from simulation against their closed forms, the L -> 0
+limit, the result's currents and voltages, and the refused inputs."""
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+import symctl
+from symctl import errors
+from symctl.actuators import DCMotor, HBridgePWM
+from symctl.control import Controller
+from symctl.sim import SimResult, simulate
+from symctl.traj import multi_step
+
+ROTOR = """<?xml version="1.0"?><robot name="rotor"><link name="base"/>
+<link name="disc"><inertial><origin xyz="0 0 0"/><mass value="1.0"/>
+<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="{izz}"/></inertial></link>
+<joint name="j" type="continuous"><parent link="base"/><child link="disc"/><axis xyz="0 0 1"/>
+<limit effort="100" velocity="100"/></joint></robot>"""
+
+MOTOR = dict(R=2.0, Kt=0.05, Kb=0.05, gear=20.0, V_max=24.0, efficiency=0.9, rotor_inertia=1e-6, rotor_damping=1e-5)
+
+
+def rotor(tmp_path, izz=0.01):
+    p = tmp_path / f"rotor_{izz:g}.urdf"
+    p.write_text(ROTOR.format(izz=izz))
+    return symctl.load_robot(p)
+
+
+class Constant(Controller):
+    name = "constant"
+
+    def __init__(self, n, value):
+        super().__init__(n)
+        self.value = value
+
+    def step(self, k, y, dy, reference):
+        return np.full((self.runs, self.n), self.value)
+
+
+def _reference_ode(m, V, J, T, izz_only=True):
+    """The rotor ODE written out: J_tot w' = g eff Kt i - g^2 b w, with i static or L di/dt = V - R i - Kb g w."""
+    J_tot = J + m.gear ** 2 * m.rotor_inertia
+
+    def f(t, x):
+        w, i = x[0], (x[1] if m.L > 0 else (V - m.Kb * m.gear * x[0]) / m.R)
+        dw = (m.gear * m.efficiency * m.Kt * i - m.gear ** 2 * m.rotor_damping * w) / J_tot
+        return [dw] + ([(V - m.R * x[1] - m.Kb * m.gear * w) / m.L] if m.L > 0 else [])
+    x0 = [0.0, 0.0] if m.L > 0 else [0.0]
+    return solve_ivp(f, (0, T), x0, method="LSODA", rtol=1e-11, atol=1e-13, dense_output=True)
+
+
+@pytest.mark.parametrize("L", [0.0, 1e-3], ids=["static current", "inductive"])
+def test_the_simulated_rotor_follows_the_motor_ode_and_settles_at_the_no_load_speed(tmp_path, L):
+    r = rotor(tmp_path)
+    m = DCMotor(L=L, **MOTOR)
+    ref = multi_step([[0.0]], [0.4], 0.01)
+    # 40 RK4 substeps per sample: the model is what is compared, not the "auto" accuracy (5e-4 per step)
+    res = simulate(r, Constant(1, 0.5), ref, actuators=[m], drives=HBridgePWM(24.0), substeps=40, backend="vm")
+    sol = _reference_ode(m, 12.0, 0.01, 0.4)
+    w_ref = sol.sol(res.t)[0]
+    assert (float(np.max(np.abs(res.dq[0, :, 0] - w_ref))) < 1e-7 * m.no_load_speed(12.0),
+            abs(res.dq[0, -1, 0] - m.no_load_speed(12.0)) < 1e-6 * m.no_load_speed(12.0)) == (True, True)
+
+
+def test_a_rotor_too_heavy_to_move_sees_the_stall_torque(tmp_path):
+    r = rotor(tmp_path, izz=1e6)
+    m = DCMotor(L=1e-3, **MOTOR)
+    res = simulate(r, Constant(1, 12.0), multi_step([[0.0]], [0.05], 0.01), actuators=[m], command="voltage", backend="vm")
+    assert abs(res.u[0, -1, 0] - m.stall_torque(12.0)) < 1e-6 * m.stall_torque(12.0)
+
+
+def test_a_vanishing_inductance_converges_to_the_static_motor(tmp_path):
+    r = rotor(tmp_path)
+    ref = multi_step([[0.0]], [0.2], 0.01)
+    kw = dict(drives=HBridgePWM(24.0), backend="vm")  # (the arm test below runs the generated C)
+    static = simulate(r, Constant(1, 0.7), ref, actuators=[DCMotor(L=0.0, **MOTOR)], **kw)
+    errs = [float(np.max(np.abs(simulate(r, Constant(1, 0.7), ref, actuators=[DCMotor(L=L, **MOTOR)], **kw).q
+                                - static.q))) for L in (1e-2, 3e-3, 1e-3)]
+    assert errs[0] > errs[1] > errs[2]
+
+
+def test_an_arm_driven_through_h_bridges_keeps_its_currents_and_voltages(tmp_path):
+    from symctl.control import PID
+
+    arm = symctl.load_robot("planar2dof")
+    motors = [DCMotor(L=2e-3, **MOTOR), DCMotor(L=0.0, **dict(MOTOR, gear=10.0))]
+    ref = multi_step([[0.2, -0.1]], [0.1], 0.01)
+    res = simulate(arm, PID(2, 2.0, 0.0, 0.1, 0.01), ref, runs=2, actuators=motors, drives=HBridgePWM(24.0, resolution=1000),
+                   backend="native")
+    path = res.save(tmp_path / "r.npz")
+    back = SimResult.load(path)
+    assert (res.current.shape, res.voltage.shape, bool(np.all(np.abs(res.voltage) <= 24.0)),
+            np.array_equal(back.current, res.current), np.array_equal(back.voltage, res.voltage),
+            res.meta["actuators"]["command"]) == ((2, 11, 1), (2, 10, 2), True, True, True, "duty")
+
+
+def test_actuator_inputs_are_checked(tmp_path):
+    r = rotor(tmp_path)
+    ref = multi_step([[0.0]], [0.05], 0.01)
+    c = Constant(1, 0.5)
+    m = DCMotor(L=0.0, **MOTOR)
+    cases = [(dict(actuators=[m, m]), errors.ShapeError, r"^actuators: got '2 motors', expected one DCMotor per joint \(1"),
+             (dict(actuators=["motor"]), errors.InputError, r"^actuators\[0\]: got 'str', expected a symctl\.actuators\.DCMotor"),
+             (dict(actuators=[m]), errors.InputError, r"^drives: got None, expected an HBridgePWM"),
+             (dict(actuators=[m], command="current"), errors.InputError, r"^command: got 'current'"),
+             (dict(actuators=[m], drives=HBridgePWM(12.0), integrator="cvodes"), errors.InputError, r"^integrator: got")]
+    got = []
+    for kw, err, pattern in cases:
+        with pytest.raises(err, match=pattern):
+            simulate(r, c, ref, **kw)
+        got.append(True)
+    assert got == [True] * len(cases)
