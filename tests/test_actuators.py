@@ -118,3 +118,14 @@ def test_h_bridge_settings_out_of_range_are_named(kw, field):
 def test_a_lead_that_is_not_positive_is_named():
     with pytest.raises(errors.InputError, match=r"^LinearDCDrive\.lead: got 0"):
         LinearDCDrive(R=1.0, L=0.0, Kt=0.02, Kb=0.02, lead=0.0, V_max=12.0)
+
+
+def test_the_scara_drives_reach_the_thesis_ratings_as_no_load_speeds():
+    """24 V -> 12 RPM at joints 1-2; 12 V -> 170 RPM of the screw, i.e. 170 / 60 * 8 mm/s at joint 3."""
+    from symctl.actuators import scara_drives, scara_motors
+
+    m = scara_motors()
+    rpm = 2 * np.pi / 60
+    got = [m[0].no_load_speed(24.0) / rpm, m[1].no_load_speed(24.0) / rpm, m[2].no_load_speed(12.0)]
+    assert (got, [d.V_supply for d in scara_drives()]) == \
+        (pytest.approx([12.0, 12.0, 170.0 / 60.0 * 0.008], rel=1e-12), [24.0, 24.0, 12.0])

@@ -8,5 +8,6 @@ closed forms: docs/actuators.md.
 
 from .dc_motor import DCMotor, LinearDCDrive
 from .hbridge import HBridgePWM
+from .scara import scara_drives, scara_motors
 
-__all__ = ["DCMotor", "LinearDCDrive", "HBridgePWM"]
+__all__ = ["DCMotor", "LinearDCDrive", "HBridgePWM", "scara_motors", "scara_drives"]
