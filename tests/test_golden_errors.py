@@ -39,7 +39,8 @@ def _cases():
     from symctl.sim.plant import Plant
     from symctl.stability import (check_b0_mismatch, check_eso, check_sampled_ctc, check_sampled_pid,
                                   check_terminal_constraint)
-    from symctl.traj import Reference, circle, mico_ik, multi_step, scara_ik, sinusoid, spiral_to_circle, square
+    from symctl.traj import (Reference, circle, mico_ik, multi_step, scara_ik, sinusoid, spiral_to_circle, square,
+                             trapezoidal)
     from symctl.traj.ik import NumericalIK
     from symctl.traj.joint import cubic_coefficients, point_to_point, quintic_coefficients, time_grid
     from symctl.traj.reference import check_ts
@@ -166,6 +167,13 @@ def _cases():
             np.array([0.0]), np.zeros((1, 2)), np.zeros((1, 2)), np.zeros((1, 2)))),
         "simulate plant Ts": lambda: simulate(arm, PID(2, 1, 0, 0, 0.01), ref, plant=Plant(arm, 0.02)),
         "multi_step setpoints text": lambda: multi_step("ab", [0.1], 0.01),
+        "trapezoidal one via point": lambda: trapezoidal([[0.0, 0.0]], 1.0, 1.0, 0.01),
+        "trapezoidal via points text": lambda: trapezoidal("ab", 1.0, 1.0, 0.01),
+        "trapezoidal v_max 0": lambda: trapezoidal([[0.0], [1.0]], 0.0, 1.0, 0.01),
+        "trapezoidal v_max 2-D": lambda: trapezoidal([[0.0], [1.0]], [[1.0]], 1.0, 0.01),
+        "trapezoidal a_max of 2 for 3 joints": lambda: trapezoidal([[0.0] * 3, [1.0] * 3], 1.0, [1.0, 2.0], 0.01),
+        "trapezoidal a_max text": lambda: trapezoidal([[0.0], [1.0]], 1.0, "fast", 0.01),
+        "trapezoidal dwell inf": lambda: trapezoidal([[0.0], [1.0]], 1.0, 1.0, 0.01, dwell=np.inf),
         "multi_step setpoints 3-D": lambda: multi_step(np.zeros((2, 1, 2)), [0.1, 0.1], 0.01),
         "simulate controller": lambda: simulate(arm, object(), ref),
         "simulate reference": lambda: simulate(arm, PID(2, 1, 0, 0, 0.01), [0.1, 0.2]),

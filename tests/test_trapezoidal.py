@@ -26,12 +26,40 @@ def test_every_via_point_is_reached_on_a_sample_at_rest_and_held_for_the_dwell()
 
 
 def test_the_position_is_the_integral_of_the_velocity_and_the_velocity_of_the_acceleration():
-    """Sample to sample, the exact phase formulas give q(k+1) - q(k) = Ts (dq(k) + dq(k+1)) / 2 except
-    where a phase boundary falls inside the interval; there the error is below a_max Ts^2."""
+    """Sample to sample, the exact phase formulas give q(k+1) - q(k) = Ts (dq(k) + dq(k+1)) / 2 and
+    dq(k+1) - dq(k) = Ts ddq(k) exactly, except in the intervals a phase boundary falls inside (at
+    most two per joint and segment); there the position error is below a_max Ts^2."""
     r = trapezoidal(VIA, VM, AM, TS)
     dq_err = np.abs(np.diff(r.q, axis=0) - TS * 0.5 * (r.dq[1:] + r.dq[:-1]))
     a_err = np.abs(np.diff(r.dq, axis=0) - TS * r.ddq[:-1])
-    assert (float(dq_err.max()) <= max(AM) * TS ** 2, float(a_err.max()) <= max(AM) * TS + 1e-12) == (True, True)
+    segments = len(VIA) - 1
+    assert (float(dq_err.max()) <= max(AM) * TS ** 2, int(np.sum(a_err > 1e-9, axis=0).max()) <= 2 * segments,
+            int(np.sum(dq_err > 1e-12, axis=0).max()) <= 2 * segments) == (True, True, True)
+
+
+def test_the_time_grid_name_and_metadata():
+    r = trapezoidal(VIA, VM, AM, TS, dwell=0.05)
+    assert (r.t[:3].tolist(), r.name, sorted(r.meta), r.meta["kind"], r.meta["dwell"], len(r.meta["segments"]),
+            sorted(r.meta["segments"][0])) == \
+        ([0.0, TS, 2 * TS], "trapezoidal", ["a_max", "dwell", "kind", "segments", "v_max", "via_points"], "trapezoidal",
+         0.05, 3, ["cruise", "duration", "minimum"])
+
+
+def test_deceleration_starts_on_the_sample_where_its_phase_begins():
+    """d = 3, v = 1.5, a = 3: accelerate 0.5 s, cruise 1.5 s, decelerate from t = 2.0 s (sample 200)."""
+    r = trapezoidal([[0.0], [3.0]], 1.5, 3.0, 0.01)
+    assert (r.ddq[49, 0], r.ddq[50, 0], r.ddq[199, 0], r.ddq[200, 0]) == (3.0, 0.0, 0.0, -3.0)
+
+
+def test_the_cruise_threshold_is_v_squared_over_a():
+    """v = 2, a = 2: v^2 / a = 2 <= d = 3 cruises (T = d / v + v / a = 2.5), d = 1 is a triangle."""
+    assert (float(segment_time(3.0, 2.0, 2.0)), float(segment_time(1.0, 2.0, 2.0))) == \
+        (pytest.approx(2.5), pytest.approx(2 * np.sqrt(0.5)))
+
+
+def test_a_move_shorter_than_a_sample_takes_one_sample():
+    r = trapezoidal([[0.0], [1e-6]], 1.0, 1.0, 0.01)
+    assert (r.meta["segments"][0]["duration"], len(r.t), float(r.q[1, 0])) == (0.01, 2, 1e-6)
 
 
 def test_the_slowest_joint_of_each_segment_moves_in_its_least_time_and_the_others_finish_with_it():
