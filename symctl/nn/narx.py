@@ -25,13 +25,25 @@ import numpy as np
 
 from symctl.errors import FileFormatError, InputError, NonFiniteError, ShapeError
 
-__all__ = ["MLP", "NARXPredictor", "regressor_size", "build_regressors"]
+__all__ = ["MLP", "NARXPredictor", "regressor_size", "build_regressors", "regressor_indices"]
 
 _KEYS = ("W1", "b1", "W2", "b2", "x_mean", "x_std", "y_mean", "y_std")
 
 
 def regressor_size(n: int, n_u: int, n_y: int) -> int:
     return n * (n_u + 1) + n * (n_y + 1)
+
+
+def regressor_indices(n: int, n_u: int, n_y: int, joints) -> tuple:
+    """Indices into the regressor (eq. 2.25 order) of the input and output lags of ``joints``:
+    a network that sees only these joints (the thesis's SCARA: a q1 / q2 network on joints 1-2,
+    a z network on joint 3)."""
+    joints = sorted(int(j) for j in joints)
+    if not joints or joints[0] < 0 or joints[-1] >= n:
+        raise InputError("joints", joints, f"joint indices in [0, {n - 1}]")
+    u = [j * (n_u + 1) + d for j in joints for d in range(n_u + 1)]
+    y = [n * (n_u + 1) + j * (n_y + 1) + d for j in joints for d in range(n_y + 1)]
+    return tuple(u + y)
 
 
 def build_regressors(u: np.ndarray, y: np.ndarray, n_u: int, n_y: int):
@@ -63,6 +75,8 @@ class MLP:
     y_std: np.ndarray  #: (O,)
     outputs: tuple = (0,)  #: indices of the plant outputs this network predicts
     meta: dict = field(default_factory=dict)
+    #: indices of the regressor entries the network reads (None: all; see :func:`regressor_indices`)
+    inputs: tuple | None = None
 
     def __post_init__(self):
         for k in _KEYS:
@@ -81,6 +95,14 @@ class MLP:
         if np.any(self.x_std <= 0) or np.any(self.y_std <= 0):
             raise InputError("MLP normalisation", "non-positive std", "positive scales")
         self.outputs = tuple(int(o) for o in self.outputs)
+        if self.inputs is not None:
+            idx = np.asarray(self.inputs)
+            if (idx.ndim != 1 or idx.dtype.kind not in "iu" or len(set(idx.tolist())) != idx.size
+                    or np.any(idx < 0)):
+                raise InputError("MLP.inputs", self.inputs, "distinct non-negative regressor indices")
+            if idx.size != I:
+                raise ShapeError("MLP.inputs", idx.size, f"{I} indices (W1 is {self.W1.shape})")
+            self.inputs = tuple(int(i) for i in idx)
 
     @property
     def n_inputs(self) -> int:
@@ -91,7 +113,8 @@ class MLP:
         return self.W1.shape[0]
 
     def __call__(self, chi: np.ndarray) -> np.ndarray:
-        """Numpy forward pass, chi (..., I) -> (..., O)."""
+        """Numpy forward pass, chi (..., I) -> (..., O) (the ``inputs`` entries of a full regressor)."""
+        chi = chi if self.inputs is None else chi[..., list(self.inputs)]
         xn = (chi - self.x_mean) / self.x_std
         h = 1.0 / (1.0 + np.exp(-(xn @ self.W1.T + self.b1)))
         return self.y_mean + self.y_std * (h @ self.W2.T + self.b2)
@@ -105,6 +128,8 @@ class MLP:
         derivative finite.  Derivative-free users (the compiled AOA) take ``guarded=False``: libm's
         fmin / fmax are calls, and the clip made the compiled solve 1.7x slower.
         """
+        if self.inputs is not None:
+            chi = ca.vertcat(*[chi[i] for i in self.inputs])
         xn = (chi - ca.DM(self.x_mean)) / ca.DM(self.x_std)
         z = ca.mtimes(ca.DM(self.W1), xn) + ca.DM(self.b1)
         if guarded:
@@ -128,11 +153,19 @@ class NARXPredictor:
         if covered != list(range(self.n)):
             raise ShapeError("NARXPredictor outputs", covered, f"each of the {self.n} outputs exactly once")
         for k, net in enumerate(self.nets):
-            if net.n_inputs != I:
+            if net.inputs is None and net.n_inputs != I:
                 raise ShapeError(f"network {k} input size", net.n_inputs,
                                  f"{I} = n (n_u + 1) + n (n_y + 1) with n = {self.n}, n_u = {self.n_u}, n_y = {self.n_y}")
-        # stacked form for fast batched evaluation: all nets share the regressor
-        self._W1 = np.vstack([net.W1 / net.x_std for net in self.nets])
+            if net.inputs is not None and max(net.inputs) >= I:
+                raise ShapeError(f"network {k} inputs", list(net.inputs), f"regressor indices below {I}")
+        # stacked form for fast batched evaluation: all nets share the regressor (a network that
+        # reads a subset has zero weights on the other entries)
+        blocks = []
+        for net in self.nets:
+            W = np.zeros((net.n_hidden, I))
+            W[:, list(range(I)) if net.inputs is None else list(net.inputs)] = net.W1 / net.x_std
+            blocks.append(W)
+        self._W1 = np.vstack(blocks)
         self._b1 = np.concatenate([net.b1 - (net.W1 / net.x_std) @ net.x_mean for net in self.nets])
         H = np.cumsum([0] + [net.n_hidden for net in self.nets])
         self._W2 = np.zeros((self.n, H[-1]))
@@ -200,6 +233,8 @@ class NARXPredictor:
         for k, net in enumerate(self.nets):
             arrays.update(net.arrays(f"net{k}_"))
             arrays[f"net{k}_outputs"] = np.array(net.outputs, dtype=np.int64)
+            if net.inputs is not None:
+                arrays[f"net{k}_inputs"] = np.array(net.inputs, dtype=np.int64)
         meta = {"format": "symctl-narx-1", "n": self.n, "n_u": self.n_u, "n_y": self.n_y, "Ts": self.Ts,
                 "n_nets": len(self.nets), "meta": self.meta, "net_meta": [net.meta for net in self.nets]}
         from symctl.fileio import save_npz_atomic
@@ -227,10 +262,13 @@ class NARXPredictor:
         ranks = {"W1": 2, "b1": 1, "W2": 2, "b2": 1, "x_mean": 1, "x_std": 1, "y_mean": 1, "y_std": 1}
         spec = {f"net{k}_{key}": ArraySpec(ranks[key]) for k in range(n_nets) for key in _KEYS}
         spec.update({f"net{k}_outputs": ArraySpec(1, integer=True) for k in range(n_nets)})
-        arrays, _ = read_npz(path, spec, what="symctl NARX weights file")
+        optional = {f"net{k}_inputs": ArraySpec(1, integer=True) for k in range(n_nets)}
+        arrays, _ = read_npz(path, spec, optional, what="symctl NARX weights file")
         try:
             nets = [MLP(**{key: arrays[f"net{k}_{key}"] for key in _KEYS},
-                        outputs=tuple(arrays[f"net{k}_outputs"].tolist()), meta=net_meta[k]) for k in range(n_nets)]
+                        outputs=tuple(arrays[f"net{k}_outputs"].tolist()), meta=net_meta[k],
+                        inputs=tuple(arrays[f"net{k}_inputs"].tolist()) if f"net{k}_inputs" in arrays else None)
+                    for k in range(n_nets)]
             return cls(nets, n, n_u, n_y, Ts, meta.get("meta"))
         except InputError as exc:  # shapes that do not fit together, non-positive scales, ...
             raise FileFormatError(path, str(exc)) from None

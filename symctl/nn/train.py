@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from symctl.errors import InputError, OptionalDependencyError
+from symctl.errors import InputError, OptionalDependencyError, ShapeError
 
 from .narx import MLP, NARXPredictor, build_regressors
 
@@ -179,17 +179,33 @@ def train_mlp(X, T, Xv, Tv, hidden, method="lm", epochs=200, patience=20, seed=0
 
 
 def train_predictor(dataset, n_u=1, n_y=1, hidden=20, per_output=True, method="lm", epochs=200, patience=20,
-                    seed=0, progress=False, **kw) -> TrainResult:
-    """Train the predictor of all outputs (one network per output by default)."""
+                    seed=0, progress=False, inputs=None, **kw) -> TrainResult:
+    """Train the predictor of all outputs (one network per output by default).
+
+    ``hidden``: neurons per network, one number or one per network. ``inputs``: None (every
+    network reads the whole regressor) or one tuple of regressor indices per network (e.g.
+    :func:`symctl.nn.narx.regressor_indices` of the joints it sees: the thesis's SCARA q1 / q2
+    networks read joints 1-2 only, its z network joint 3 only)."""
     X, T = _regressors(dataset.train_u, dataset.train_y, n_u, n_y)
     Xv, Tv = _regressors(dataset.val_u, dataset.val_y, n_u, n_y)
     n = T.shape[1]
     groups = [[j] for j in range(n)] if per_output else [list(range(n))]
+    hiddens = list(hidden) if isinstance(hidden, (list, tuple)) else [hidden] * len(groups)
+    if len(hiddens) != len(groups):
+        raise ShapeError("hidden", len(hiddens), f"one number, or one per network ({len(groups)})")
+    if inputs is not None and (not isinstance(inputs, (list, tuple)) or len(inputs) != len(groups)):
+        raise ShapeError("inputs", inputs if not isinstance(inputs, (list, tuple)) else len(inputs),
+                         f"None or one tuple of regressor indices per network ({len(groups)})")
     nets, hist = [], []
     for gi, outs in enumerate(groups):
-        w, h = train_mlp(X, T[:, outs], Xv, Tv[:, outs], hidden, method, epochs, patience, seed + gi,
-                         progress=progress, desc=f"{method} net for y{outs}", **kw)
-        nets.append(MLP(**w, outputs=tuple(outs), meta={"method": method, "epochs": len(h) - 1, "hidden": hidden}))
+        idx = None if inputs is None else tuple(int(i) for i in inputs[gi])
+        if idx is not None and (not idx or min(idx) < 0 or max(idx) >= X.shape[1]):
+            raise InputError(f"inputs[{gi}]", list(idx), f"regressor indices in [0, {X.shape[1] - 1}]")
+        cols = slice(None) if idx is None else list(idx)
+        w, h = train_mlp(X[:, cols], T[:, outs], Xv[:, cols], Tv[:, outs], hiddens[gi], method, epochs, patience,
+                         seed + gi, progress=progress, desc=f"{method} net for y{outs}", **kw)
+        nets.append(MLP(**w, outputs=tuple(outs), inputs=idx,
+                        meta={"method": method, "epochs": len(h) - 1, "hidden": hiddens[gi]}))
         hist.append(h)
     pred = NARXPredictor(nets, n, n_u, n_y, dataset.Ts, {"dataset": dataset.meta, "seed": seed})
     return TrainResult(pred, hist)

@@ -1,0 +1,88 @@
+"""Networks that read a subset of the regressor (issue 12: the thesis's SCARA has a q1 and a q2
+network on joints 1-2 and a z network on joint 3, section 2.5.2): the indices, the stacked numpy
+path against each network's own pass and the CasADi graph, independence of the other entries,
+persistence, training, and the refused layouts."""
+
+import numpy as np
+import pytest
+
+from symctl import errors
+from symctl.nn import NARXPredictor, regressor_indices
+from symctl.nn.narx import MLP
+
+Q12, Z = regressor_indices(3, 1, 1, (0, 1)), regressor_indices(3, 1, 1, (2,))
+
+
+def _net(rng, inputs, outputs, hidden):
+    I = len(inputs)
+    return MLP(rng.normal(size=(hidden, I)), rng.normal(size=hidden), rng.normal(size=(1, hidden)), rng.normal(size=1),
+               rng.normal(size=I), rng.uniform(0.5, 2, I), rng.normal(size=1), rng.uniform(0.5, 2, 1), outputs=outputs,
+               inputs=inputs)
+
+
+def _scara_like(seed=0):
+    rng = np.random.default_rng(seed)
+    return NARXPredictor([_net(rng, Q12, (0,), 7), _net(rng, Q12, (1,), 7), _net(rng, Z, (2,), 4)], 3, 1, 1, 0.02)
+
+
+def test_the_indices_are_the_lags_of_the_joints_in_the_regressor_order():
+    """chi = [u1(k), u1(k-1), u2.., u3.., q1(k), q1(k-1), q2.., z..] (eq. 2.25)."""
+    assert (Q12, Z) == ((0, 1, 2, 3, 6, 7, 8, 9), (4, 5, 10, 11))
+
+
+def test_the_stacked_prediction_equals_each_networks_pass_and_the_casadi_graph():
+    pred = _scara_like()
+    chi = np.random.default_rng(1).normal(size=(20, 12))
+    f = pred.casadi_step()
+    cas = np.array([np.asarray(f(c)).ravel() for c in chi])
+    assert (float(np.abs(pred.predict(chi) - pred.predict_nets(chi)).max()) < 1e-13,
+            float(np.abs(pred.predict(chi) - cas).max()) < 1e-13) == (True, True)
+
+
+def test_a_network_does_not_see_the_entries_outside_its_inputs():
+    pred = _scara_like()
+    chi = np.random.default_rng(2).normal(size=(5, 12))
+    moved = chi.copy()
+    moved[:, list(Z)] += 3.0  # joint 3's entries: the q1 / q2 networks must not change
+    a, b = pred.predict(chi), pred.predict(moved)
+    assert (float(np.abs(a[:, :2] - b[:, :2]).max()), bool(np.all(np.abs(a[:, 2] - b[:, 2]) > 0))) == (0.0, True)
+
+
+def test_the_input_subsets_survive_save_and_load(tmp_path):
+    pred = _scara_like()
+    back = NARXPredictor.load(pred.save(tmp_path / "p.npz"))
+    chi = np.random.default_rng(3).normal(size=(4, 12))
+    assert ([n.inputs for n in back.nets], np.array_equal(back.predict(chi), pred.predict(chi))) == ([Q12, Q12, Z], True)
+
+
+@pytest.mark.xdist_group("torch")
+def test_training_with_input_subsets_and_a_hidden_size_per_network():
+    from symctl.nn import NARXDataset
+    from symctl.nn.train import train_predictor
+
+    rng = np.random.default_rng(4)
+    U = rng.uniform(-1, 1, (3, 120, 3))
+    Y = np.cumsum(0.05 * U, axis=1)
+    ds = NARXDataset(U[:2], Y[:2], U[2:], Y[2:], U[2:], Y[2:], 0.02, {})
+    tr = train_predictor(ds, hidden=[7, 7, 4], epochs=3, seed=0, inputs=[Q12, Q12, Z])
+    assert ([n.inputs for n in tr.predictor.nets], [n.n_hidden for n in tr.predictor.nets]) == ([Q12, Q12, Z], [7, 7, 4])
+
+
+@pytest.mark.parametrize("kw, err, pattern", [
+    ({"inputs": (0, 0, 1, 2, 3, 4, 5, 6)}, errors.InputError, r"^MLP\.inputs: got \(0, 0,"),
+    ({"inputs": (0, 1)}, errors.ShapeError, r"^MLP\.inputs: got 2, expected 8 indices"),
+    ({"inputs": (0, 1, 2, 3, 4, 5, 6, -1)}, errors.InputError, r"^MLP\.inputs: got"),
+])
+def test_a_bad_input_subset_is_named(kw, err, pattern):
+    rng = np.random.default_rng(5)
+    I = 8
+    with pytest.raises(err, match=pattern):
+        MLP(rng.normal(size=(3, I)), np.zeros(3), np.ones((1, 3)), np.zeros(1), np.zeros(I), np.ones(I), np.zeros(1),
+            np.ones(1), outputs=(0,), **kw)
+
+
+def test_a_subset_beyond_the_regressor_is_named():
+    rng = np.random.default_rng(6)
+    net = _net(rng, (0, 1, 2, 3, 4, 5, 6, 20), (0,), 3)
+    with pytest.raises(errors.ShapeError, match=r"^network 0 inputs: got \[0, 1, 2, 3, 4, 5, 6, 20\], expected regressor indices below 12"):
+        NARXPredictor([net, _net(rng, Q12, (1,), 2), _net(rng, Z, (2,), 2)], 3, 1, 1, 0.02)
