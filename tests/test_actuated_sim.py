@@ -113,3 +113,17 @@ def test_actuator_inputs_are_checked(tmp_path):
             simulate(r, c, ref, **kw)
         got.append(True)
     assert got == [True] * len(cases)
+
+
+def test_identification_data_through_the_scara_drives_records_the_applied_duty_cycles():
+    """The SCARA (issue 12): APRBS duty cycles through its H-bridges at Ts = 20 ms; the recorded
+    input is the bridges' applied duty (clipped to [-1, 1], on the 1/1000 grid)."""
+    from symctl.actuators import scara_drives, scara_motors
+    from symctl.nn import generate_dataset
+
+    r = symctl.load_robot("scara3dof")
+    ds = generate_dataset(r, 0.02, 2.0, 3, seed=0, q_low=[-1.0, -1.0, 0.02], q_high=[1.0, 1.0, 0.14],
+                          actuators=scara_motors(), drives=scara_drives())
+    u = np.concatenate([ds.train_u, ds.val_u, ds.test_u])
+    assert (ds.meta["input"], float(np.abs(u).max()) <= 1.0, bool(np.allclose(u * 1000, np.round(u * 1000), atol=1e-9)),
+            ds.train_u.shape, len(ds.meta["actuators"]["motors"])) == ("duty cycle", True, True, (1, 101, 3), 3)

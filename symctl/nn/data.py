@@ -101,8 +101,15 @@ class NARXDataset:
 
 
 def generate_dataset(robot, Ts, duration, runs, seed=0, q_low=None, q_high=None, u_amplitude=None, kp=None,
-                     kd=None, split=(0.7, 0.15, 0.15), hold=(0.05, 0.5), setpoint_hold=(0.3, 1.5)) -> NARXDataset:
-    """Simulate ``runs`` excited runs of ``duration`` s and split them by run."""
+                     kd=None, split=(0.7, 0.15, 0.15), hold=(0.05, 0.5), setpoint_hold=(0.3, 1.5), actuators=None,
+                     drives=None) -> NARXDataset:
+    """Simulate ``runs`` excited runs of ``duration`` s and split them by run.
+
+    With ``actuators`` (one DCMotor per joint) and ``drives`` (H-bridges), the excitation is a
+    duty-cycle command (APRBS of amplitude ``u_amplitude``, default 0.6, plus a PD of gains ``kp``,
+    ``kd`` in duty per rad and per rad/s, default 1.0 and 0.1) and the recorded input is the
+    duty cycle the bridges applied (clipped, quantised: the voltage over the supply voltage), as on
+    the thesis's SCARA (section 2.5.2)."""
     from symctl.sim import simulate
     from symctl.traj.joint import time_grid
     from symctl.traj.reference import Reference
@@ -112,18 +119,23 @@ def generate_dataset(robot, Ts, duration, runs, seed=0, q_low=None, q_high=None,
         raise InputError("runs", runs, "at least 3 runs (train, validation, test)")
     if len(split) != 3 or abs(sum(split) - 1) > 1e-9 or min(split) <= 0:
         raise InputError("split", split, "three positive fractions summing to 1")
-    lim = robot.effort_limits
+    lim = robot.effort_limits if actuators is None else np.ones(n)  # torques, or duty cycles in [-1, 1]
     q_low = -np.ones(n) if q_low is None else np.asarray(q_low, float)
     q_high = np.ones(n) if q_high is None else np.asarray(q_high, float)
-    u_amplitude = 0.3 * lim if u_amplitude is None else u_amplitude
-    kp = 0.5 * lim if kp is None else kp
-    kd = 0.05 * lim if kd is None else kd
+    u_amplitude = (0.3 * lim if actuators is None else 0.6 * lim) if u_amplitude is None else u_amplitude
+    kp = (0.5 * lim if actuators is None else 1.0 * lim) if kp is None else kp
+    kd = (0.05 * lim if actuators is None else 0.1 * lim) if kd is None else kd
     t = time_grid(duration, Ts)
     z = np.zeros((len(t), n))
     ref = Reference(t, z, z, z, name="excitation")
     exc = Excitation(n, Ts, len(t), q_low, q_high, u_amplitude, kp, kd, hold, setpoint_hold, seed)
-    res = simulate(robot, exc, ref, runs=runs, q0=(q_low + q_high) / 2, seed=seed)
-    u = np.concatenate([res.u, res.u[:, -1:]], axis=1)  # u(K-1) is never applied; pad
+    res = simulate(robot, exc, ref, runs=runs, q0=(q_low + q_high) / 2, seed=seed, actuators=actuators, drives=drives)
+    if actuators is None:
+        applied = res.u
+    else:  # the applied duty cycle: the bridge's voltage over its supply
+        supply = np.array([d.V_supply for d in (drives if isinstance(drives, (list, tuple)) else [drives] * n)])
+        applied = res.voltage / supply
+    u = np.concatenate([applied, applied[:, -1:]], axis=1)  # u(K-1) is never applied; pad
     y = res.y
     n_va = max(1, int(round(split[1] * runs)))
     n_te = max(1, int(round(split[2] * runs)))
@@ -135,5 +147,8 @@ def generate_dataset(robot, Ts, duration, runs, seed=0, q_low=None, q_high=None,
     meta = {"robot": robot.name, "duration": duration, "runs": runs, "seed": seed, "q_low": q_low.tolist(),
             "q_high": q_high.tolist(), "u_amplitude": np.asarray(u_amplitude).tolist(),
             "kp": np.asarray(kp).tolist(), "kd": np.asarray(kd).tolist(), "hold": list(hold),
-            "setpoint_hold": list(setpoint_hold), "split_runs": [len(tr), len(va), len(te)]}
+            "setpoint_hold": list(setpoint_hold), "split_runs": [len(tr), len(va), len(te)],
+            "input": "torque" if actuators is None else "duty cycle"}
+    if actuators is not None:
+        meta["actuators"] = res.meta["actuators"]
     return NARXDataset(u[tr], y[tr], u[va], y[va], u[te], y[te], Ts, meta)

@@ -121,19 +121,29 @@ class ActuatedPlant:
         self.substeps = int(substeps)
         self.integrator = "rk4"
         h = self.Ts / self.substeps
-        qk, vk, ik = q, dq, i
-        for _ in range(self.substeps):
-            k1 = f(qk, vk, ik)
-            k2 = f(qk + h / 2 * k1[0], vk + h / 2 * k1[1], ik + h / 2 * k1[2])
-            k3 = f(qk + h / 2 * k2[0], vk + h / 2 * k2[1], ik + h / 2 * k2[2])
-            k4 = f(qk + h * k3[0], vk + h * k3[1], ik + h * k3[2])
-            qk = qk + h / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
-            vk = vk + h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
-            ik = ik + h / 6 * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2])
-        tau0 = k_tau * currents(i, dq) - b_j * dq
-        self.step_function = ca.Function("actuated_step", [q, dq, i, V, p], [qk, vk, ik, tau0],
-                                         ["q", "dq", "i", "V", "p"], ["q_next", "dq_next", "i_next", "tau"],
-                                         {"cse": True})
+        # one RK4 substep as a function folded over the substeps: the generated C has one body and a
+        # loop, so its size and gcc's time do not grow with the substeps (an inductive motor needs
+        # |lambda| h <= 0.5 with lambda = R / L: 96 substeps for the SCARA's joint 3 at Ts = 20 ms)
+        x = ca.vertcat(q, dq, i)
+        par = ca.vertcat(V, p)
+        k1 = f(q, dq, i)
+        k2 = f(q + h / 2 * k1[0], dq + h / 2 * k1[1], i + h / 2 * k1[2])
+        k3 = f(q + h / 2 * k2[0], dq + h / 2 * k2[1], i + h / 2 * k2[2])
+        k4 = f(q + h * k3[0], dq + h * k3[1], i + h * k3[2])
+        x_next = ca.vertcat(*[s0 + h / 6 * (a + 2 * b + 2 * c + d) for s0, a, b, c, d in
+                              zip((q, dq, i), (k1[0], k1[1], k1[2]), (k2[0], k2[1], k2[2]), (k3[0], k3[1], k3[2]),
+                                  (k4[0], k4[1], k4[2]))])
+        substep = ca.Function("actuated_substep", [x, par], [x_next], {"cse": True})
+        X = ca.MX.sym("x", x.shape[0])
+        Pm = ca.MX.sym("par", par.shape[0])
+        XN = substep.fold(self.substeps)(X, ca.repmat(Pm, 1, self.substeps))
+        tau_f = ca.Function("tau0", [q, dq, i, V], [k_tau * currents(i, dq) - b_j * dq])
+        Qm, DQm, Im, Vm, PPm = (ca.MX.sym(nm, sz) for nm, sz in (("q", n), ("dq", n), ("i", ne), ("V", n),
+                                                                 ("p", p.shape[0])))
+        xn = ca.Function("fold", [X, Pm], [XN])(ca.vertcat(Qm, DQm, Im), ca.vertcat(Vm, PPm))
+        self.step_function = ca.Function("actuated_step", [Qm, DQm, Im, Vm, PPm],
+                                         [xn[:n], xn[n:2 * n], xn[2 * n:], tau_f(Qm, DQm, Im, Vm)],
+                                         ["q", "dq", "i", "V", "p"], ["q_next", "dq_next", "i_next", "tau"])
         self._batch = {}
 
     def _stiffest(self, q, dq, i, V, p, f, states=16, seed=0):
