@@ -129,3 +129,29 @@ def test_the_scara_drives_reach_the_thesis_ratings_as_no_load_speeds():
     got = [m[0].no_load_speed(24.0) / rpm, m[1].no_load_speed(24.0) / rpm, m[2].no_load_speed(12.0)]
     assert (got, [d.V_supply for d in scara_drives()]) == \
         (pytest.approx([12.0, 12.0, 170.0 / 60.0 * 0.008], rel=1e-12), [24.0, 24.0, 12.0])
+
+
+def test_the_scara_motor_parameters_are_the_ones_urdf_readme_lists():
+    """urdf/README.md, "scara3dof drives": every value written out here."""
+    from symctl.actuators import scara_motors
+
+    m12, _, m3 = scara_motors()
+    rpm = 2 * np.pi / 60
+    got = [(m.R, m.L, m.Kt, m.Kb, m.gear, m.V_max, m.efficiency, m.rotor_inertia, m.rotor_damping) for m in (m12, m3)]
+    assert got == [pytest.approx((8.0, 2e-3, 24 / (3600 * rpm), 24 / (3600 * rpm), 300.0, 24.0, 0.7, 5e-6, 0.0), rel=1e-14),
+                   pytest.approx((2.4, 1e-3, 12 / (6000 * rpm), 12 / (6000 * rpm), 6000 / 170 * 2 * np.pi / 0.008, 12.0, 0.5,
+                                  2e-6, 0.0), rel=1e-14)]
+
+
+def test_a_lead_screw_drive_passes_its_rotor_through_and_defaults_to_no_gearbox():
+    d = LinearDCDrive(R=1.0, L=0.0, Kt=0.02, Kb=0.02, lead=0.004, V_max=12.0, rotor_inertia=3e-6, rotor_damping=2e-5)
+    g = 2 * np.pi / 0.004
+    assert (d.gear, d.armature, d.joint_damping, d.efficiency) == pytest.approx((g, g * g * 3e-6, g * g * 2e-5, 1.0), rel=1e-14)
+
+
+@pytest.mark.parametrize("kw, field", [({"lead": np.inf}, "lead"), ({"gear": 0.0}, "gear"), ({"gear": np.inf}, "gear")])
+def test_lead_screw_settings_out_of_range_are_named(kw, field):
+    args = dict(R=1.0, L=0.0, Kt=0.02, Kb=0.02, lead=0.004, V_max=12.0)
+    args.update(kw)
+    with pytest.raises(errors.InputError, match=rf"^LinearDCDrive\.{field}: got "):
+        LinearDCDrive(**args)

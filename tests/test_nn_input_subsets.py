@@ -86,3 +86,55 @@ def test_a_subset_beyond_the_regressor_is_named():
     net = _net(rng, (0, 1, 2, 3, 4, 5, 6, 20), (0,), 3)
     with pytest.raises(errors.ShapeError, match=r"^network 0 inputs: got \[0, 1, 2, 3, 4, 5, 6, 20\], expected regressor indices below 12"):
         NARXPredictor([net, _net(rng, Q12, (1,), 2), _net(rng, Z, (2,), 2)], 3, 1, 1, 0.02)
+
+
+def test_an_input_index_equal_to_the_regressor_size_is_beyond_it():
+    rng = np.random.default_rng(7)
+    net = _net(rng, (0, 1, 2, 3, 4, 5, 6, 12), (0,), 3)
+    with pytest.raises(errors.ShapeError, match=r"^network 0 inputs: got .*12\], expected regressor indices below 12"):
+        NARXPredictor([net, _net(rng, Q12, (1,), 2), _net(rng, Z, (2,), 2)], 3, 1, 1, 0.02)
+
+
+def test_a_full_width_network_of_the_wrong_size_is_named():
+    rng = np.random.default_rng(8)
+    I = 10
+    net = MLP(rng.normal(size=(3, I)), np.zeros(3), np.ones((1, 3)), np.zeros(1), np.zeros(I), np.ones(I), np.zeros(1),
+              np.ones(1), outputs=(0,))
+    with pytest.raises(errors.ShapeError) as exc:
+        NARXPredictor([net, _net(rng, Q12, (1,), 2), _net(rng, Z, (2,), 2)], 3, 1, 1, 0.02)
+    assert str(exc.value) == "network 0 input size: got 10, expected 12 = n (n_u + 1) + n (n_y + 1) with n = 3, n_u = 1, n_y = 1"
+
+
+def test_the_mlp_arrays_and_its_default_guarded_graph():
+    """arrays() keys carry no prefix by default; casadi(chi) clips the sigmoid's argument by default,
+    so its derivative stays finite (0) for a saturated neuron."""
+    import casadi as ca
+
+    rng = np.random.default_rng(9)
+    net = _net(rng, tuple(range(4)), (0,), 2)
+    chi = ca.SX.sym("chi", 4)
+    g = ca.Function("g", [chi], [ca.jacobian(net.casadi(chi), chi)])
+    big = np.full(4, 1e3) * np.sign(net.W1.sum(0) + 1e-9)
+    assert (sorted(net.arrays()), bool(np.all(np.isfinite(np.asarray(g(big)))) and np.all(np.isfinite(np.asarray(g(-big)))))) == \
+        (sorted(["W1", "b1", "W2", "b2", "x_mean", "x_std", "y_mean", "y_std"]), True)
+
+
+@pytest.mark.xdist_group("torch")
+def test_train_predictor_defaults_metadata_seeds_and_options(capsys):
+    from symctl.nn import NARXDataset
+    from symctl.nn.train import train_mlp, train_predictor
+
+    rng = np.random.default_rng(10)
+    U = rng.uniform(-1, 1, (3, 80, 2))
+    Y = np.cumsum(0.05 * U, axis=1)
+    ds = NARXDataset(U[:1], Y[:1], U[1:2], Y[1:2], U[2:], Y[2:], 0.01, {"made": "here"})
+    tr = train_predictor(ds, hidden=3, epochs=2, seed=3, method="adam", lr=0.0)
+    quiet = capsys.readouterr().err
+    # network 1 is trained with seed 3 + 1 and, at lr = 0, keeps its initial weights
+    from symctl.nn.train import _regressors
+
+    X, T = _regressors(ds.train_u, ds.train_y, 1, 1)
+    Xv, Tv = _regressors(ds.val_u, ds.val_y, 1, 1)
+    w1, _ = train_mlp(X, T[:, [1]], Xv, Tv[:, [1]], 3, "adam", 1, 20, 4, lr=0.0)
+    assert ((tr.predictor.n_u, tr.predictor.n_y), tr.predictor.meta, quiet,
+            np.array_equal(tr.predictor.nets[1].W1, w1["W1"])) == ((1, 1), {"dataset": {"made": "here"}, "seed": 3}, "", True)
