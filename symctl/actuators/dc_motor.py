@@ -91,13 +91,15 @@ class DCMotor:
         """The applied voltage: the command clipped to [-V_max, V_max]."""
         return np.clip(V, -self.V_max, self.V_max)
 
+    # (the applied voltage V, see :meth:`voltage`; numbers, arrays or CasADi expressions: the
+    # simulator's plant is built from these three methods)
     def current_rate(self, i, V, dq):
-        """di/dt = (V - R i - Kb gear dq) / L (L > 0)."""
-        return (self.voltage(V) - self.R * i - self.Kb * self.gear * dq) / self.L
+        """di/dt = (V - R i - Kb gear dq) / L (L > 0) at the applied voltage V."""
+        return (V - self.R * i - self.Kb * self.gear * dq) / self.L
 
     def static_current(self, V, dq):
-        """The current of the L = 0 model, (V - Kb gear dq) / R."""
-        return (self.voltage(V) - self.Kb * self.gear * dq) / self.R
+        """The current of the L = 0 model, (V - Kb gear dq) / R, at the applied voltage V."""
+        return (V - self.Kb * self.gear * dq) / self.R
 
     def torque(self, i, dq):
         """Joint torque ``gear efficiency Kt i - gear^2 b_r dq``."""

@@ -85,28 +85,25 @@ class ActuatedPlant:
         p = ca.SX.sym("p", len(robot.parameter_names))
         bodies = _bodies(F.tree, F._base, F._payload, p=p)
         fric = robot.friction_function(None)
-        gear = np.array([m.gear for m in motors])
-        k_tau = np.array([m.gear * m.efficiency * m.Kt for m in motors])
-        b_j = np.array([m.joint_damping for m in motors])
-
         def currents(ii, vv):
             """Every motor's current: the state for inductive motors, static for the others."""
-            out = []
-            e = 0
+            out, e = [], 0
             for k, m in enumerate(motors):
                 if m.L > 0:
                     out.append(ii[e])
                     e += 1
                 else:
-                    out.append((V[k] - m.Kb * m.gear * vv[k]) / m.R)
-            return ca.vertcat(*out)
+                    out.append(m.static_current(V[k], vv[k]))
+            return out
+
+        def torques(ii, vv):
+            cur = currents(ii, vv)
+            return ca.vertcat(*[m.torque(cur[k], vv[k]) for k, m in enumerate(motors)])
 
         def f(qq, vv, ii):
-            cur = currents(ii, vv)
-            tau = k_tau * cur - b_j * vv
-            ddq = aba(F.tree, bodies, qq, vv, tau - fric(vv), F._gravity, arm)
-            di = ca.vertcat(*[(V[k] - motors[k].R * ii[e] - motors[k].Kb * gear[k] * vv[k]) / motors[k].L
-                              for e, k in enumerate(self.inductive)]) if ne else ca.SX(0, 1)
+            ddq = aba(F.tree, bodies, qq, vv, torques(ii, vv) - fric(vv), F._gravity, arm)
+            di = ca.vertcat(*[motors[k].current_rate(ii[e], V[k], vv[k]) for e, k in enumerate(self.inductive)]) \
+                if ne else ca.SX(0, 1)
             return vv, ddq, di
 
         self._rhs = ca.Function("actuated_rhs", [q, dq, i, V, p], list(f(q, dq, i)))
@@ -137,7 +134,7 @@ class ActuatedPlant:
         X = ca.MX.sym("x", x.shape[0])
         Pm = ca.MX.sym("par", par.shape[0])
         XN = substep.fold(self.substeps)(X, ca.repmat(Pm, 1, self.substeps))
-        tau_f = ca.Function("tau0", [q, dq, i, V], [k_tau * currents(i, dq) - b_j * dq])
+        tau_f = ca.Function("tau0", [q, dq, i, V], [torques(i, dq)])
         Qm, DQm, Im, Vm, PPm = (ca.MX.sym(nm, sz) for nm, sz in (("q", n), ("dq", n), ("i", ne), ("V", n),
                                                                  ("p", p.shape[0])))
         xn = ca.Function("fold", [X, Pm], [XN])(ca.vertcat(Qm, DQm, Im), ca.vertcat(Vm, PPm))
