@@ -85,6 +85,7 @@ class ActuatedPlant:
         p = ca.SX.sym("p", len(robot.parameter_names))
         bodies = _bodies(F.tree, F._base, F._payload, p=p)
         fric = robot.friction_function(None)
+
         def currents(ii, vv):
             """Every motor's current: the state for inductive motors, static for the others."""
             out, e = [], 0
@@ -106,7 +107,6 @@ class ActuatedPlant:
                 if ne else ca.SX(0, 1)
             return vv, ddq, di
 
-        self._rhs = ca.Function("actuated_rhs", [q, dq, i, V, p], list(f(q, dq, i)))
         self.stiffest = None
         if isinstance(substeps, str):
             if substeps != "auto":
@@ -127,9 +127,7 @@ class ActuatedPlant:
         k2 = f(q + h / 2 * k1[0], dq + h / 2 * k1[1], i + h / 2 * k1[2])
         k3 = f(q + h / 2 * k2[0], dq + h / 2 * k2[1], i + h / 2 * k2[2])
         k4 = f(q + h * k3[0], dq + h * k3[1], i + h * k3[2])
-        x_next = ca.vertcat(*[s0 + h / 6 * (a + 2 * b + 2 * c + d) for s0, a, b, c, d in
-                              zip((q, dq, i), (k1[0], k1[1], k1[2]), (k2[0], k2[1], k2[2]), (k3[0], k3[1], k3[2]),
-                                  (k4[0], k4[1], k4[2]))])
+        x_next = ca.vertcat(*[s0 + h / 6 * (k1[j] + 2 * k2[j] + 2 * k3[j] + k4[j]) for j, s0 in enumerate((q, dq, i))])
         substep = ca.Function("actuated_substep", [x, par], [x_next], {"cse": True})
         X = ca.MX.sym("x", x.shape[0])
         Pm = ca.MX.sym("par", par.shape[0])
