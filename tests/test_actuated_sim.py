@@ -127,3 +127,75 @@ def test_identification_data_through_the_scara_drives_records_the_applied_duty_c
     u = np.concatenate([ds.train_u, ds.val_u, ds.test_u])
     assert (ds.meta["input"], float(np.abs(u).max()) <= 1.0, bool(np.allclose(u * 1000, np.round(u * 1000), atol=1e-9)),
             ds.train_u.shape, len(ds.meta["actuators"]["motors"])) == ("duty cycle", True, True, (1, 101, 3), 3)
+
+
+def _rotor_A(m, J):
+    """The linear rotor ODE's matrix: x = (q, w, i) (inductive) or (q, w) (static current)."""
+    Jt = J + m.gear ** 2 * m.rotor_inertia
+    if m.L > 0:
+        return np.array([[0, 1, 0], [0, -m.gear ** 2 * m.rotor_damping / Jt, m.gear * m.efficiency * m.Kt / Jt],
+                         [0, -m.Kb * m.gear / m.L, -m.R / m.L]])
+    return np.array([[0, 1], [0, -(m.gear ** 2 * m.rotor_damping + m.gear ** 2 * m.efficiency * m.Kt * m.Kb / m.R) / Jt]])
+
+
+@pytest.mark.parametrize("L", [0.0, 1e-3], ids=["static", "inductive"])
+def test_the_auto_substeps_follow_the_rotor_odes_eigenvalues(tmp_path, L):
+    """The rotor is linear: the stiffest mode is the largest |eigenvalue| of its matrix, written out."""
+    from symctl.sim.actuated import ActuatedPlant
+
+    r = rotor(tmp_path)
+    m = DCMotor(L=L, **MOTOR)
+    plant = ActuatedPlant(r, 0.01, [m], HBridgePWM(24.0), backend="vm")
+    lam = float(np.max(np.abs(np.linalg.eigvals(_rotor_A(m, 0.01)))))
+    assert (abs(plant.stiffest - lam) < 1e-9 * lam, plant.substeps, plant.n_current) == \
+        (True, max(1, int(np.ceil(lam * 0.01 / 0.5 - 1e-9))), 1 if L else 0)
+
+
+def test_the_plant_of_a_configuration_is_built_once_and_another_gets_its_own(tmp_path):
+    from symctl.sim.actuated import ActuatedPlant
+
+    r = rotor(tmp_path)
+    a = ActuatedPlant.cached(r, 0.01, [DCMotor(L=0.0, **MOTOR)], HBridgePWM(24.0), backend="vm")
+    b = ActuatedPlant.cached(r, 0.01, [DCMotor(L=0.0, **MOTOR)], HBridgePWM(24.0), backend="vm")
+    c = ActuatedPlant.cached(r, 0.01, [DCMotor(L=0.0, **dict(MOTOR, gear=30.0))], HBridgePWM(24.0), backend="vm")
+    d = ActuatedPlant.cached(r, 0.01, [DCMotor(L=0.0, **MOTOR)], HBridgePWM(12.0), backend="vm")
+    e = ActuatedPlant.cached(r, 0.02, [DCMotor(L=0.0, **MOTOR)], HBridgePWM(24.0), backend="vm")
+    f = ActuatedPlant.cached(r, 0.01, [DCMotor(L=0.0, **MOTOR)], None, command="voltage", backend="vm")
+    assert (a is b, len({id(x) for x in (a, c, d, e, f)})) == (True, 5)
+
+
+def test_per_joint_bridges_and_voltage_commands_reach_each_motor():
+    from symctl.sim.actuated import ActuatedPlant
+
+    arm = symctl.load_robot("planar2dof")
+    motors = [DCMotor(L=0.0, **MOTOR), DCMotor(L=0.0, **dict(MOTOR, V_max=6.0))]
+    duty = ActuatedPlant(arm, 0.01, motors, [HBridgePWM(24.0), HBridgePWM(12.0, deadband=0.1)], backend="vm")
+    volts = ActuatedPlant(arm, 0.01, motors, command="voltage", backend="vm")
+    u = np.array([[0.5, 0.05], [-2.0, 0.5]])
+    assert (duty.voltage(u).tolist(), volts.voltage(np.array([[30.0, 10.0], [-1.0, -7.0]])).tolist(),
+            duty.describe()["drives"][1], volts.describe()["drives"], volts.describe()["command"]) == \
+        ([[12.0, 0.0], [-24.0, 6.0]], [[24.0, 6.0], [-1.0, -6.0]], {"V_supply": 12.0, "resolution": None, "deadband": 0.1},
+         None, "voltage")
+
+
+@pytest.mark.parametrize("kw, err, pattern", [
+    (dict(backend="gpu"), errors.InputError, r"^backend: got 'gpu', expected 'native', 'vm' or 'auto'"),
+    (dict(substeps="fast"), errors.InputError, r"^substeps: got 'fast', expected a positive integer or 'auto'"),
+    (dict(substeps=0), errors.InputError, r"^substeps: got 0, expected a positive integer or 'auto'"),
+    (dict(drives=[HBridgePWM(24.0)] * 2), errors.InputError, r"^drives: got \[.*expected an HBridgePWM, or one per joint \(1\)"),
+    (dict(drives="bridge"), errors.InputError, r"^drives: got 'bridge', expected an HBridgePWM"),
+])
+def test_actuated_plant_options_are_checked(tmp_path, kw, err, pattern):
+    from symctl.sim.actuated import ActuatedPlant
+
+    args = dict(drives=HBridgePWM(24.0), backend="vm")
+    args.update(kw)
+    with pytest.raises(err, match=pattern):
+        ActuatedPlant(rotor(tmp_path), 0.01, [DCMotor(L=0.0, **MOTOR)], **args)
+
+
+def test_a_single_motor_not_in_a_list_is_named(tmp_path):
+    from symctl.sim.actuated import ActuatedPlant
+
+    with pytest.raises(errors.ShapeError, match=r"^actuators: got 'not a list', expected one DCMotor per joint \(1 for rotor"):
+        ActuatedPlant(rotor(tmp_path), 0.01, DCMotor(L=0.0, **MOTOR), HBridgePWM(24.0))

@@ -138,3 +138,14 @@ def test_train_predictor_defaults_metadata_seeds_and_options(capsys):
     w1, _ = train_mlp(X, T[:, [1]], Xv, Tv[:, [1]], 3, "adam", 1, 20, 4, lr=0.0)
     assert ((tr.predictor.n_u, tr.predictor.n_y), tr.predictor.meta, quiet,
             np.array_equal(tr.predictor.nets[1].W1, w1["W1"])) == ((1, 1), {"dataset": {"made": "here"}, "seed": 3}, "", True)
+
+
+@pytest.mark.parametrize("joints", [(3,), (), (-1,)], ids=["beyond", "none", "negative"])
+def test_regressor_indices_of_joints_that_do_not_exist_are_named(joints):
+    with pytest.raises(errors.InputError, match=r"^joints: got \[.*\], expected joint indices in \[0, 2\]"):
+        regressor_indices(3, 1, 1, joints)
+
+
+def test_regressor_indices_with_other_lags():
+    """n = 2, n_u = 2, n_y = 0: chi = [u1(k), u1(k-1), u1(k-2), u2 x 3, y1(k), y2(k)]."""
+    assert (regressor_indices(2, 2, 0, (1,)), regressor_indices(2, 2, 0, (0, 1))) == ((3, 4, 5, 7), (0, 1, 2, 3, 4, 5, 6, 7))

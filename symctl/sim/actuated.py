@@ -68,8 +68,9 @@ class ActuatedPlant:
         if command not in ("duty", "voltage"):
             raise InputError("command", command, "'duty' (through the H-bridges) or 'voltage'")
         if command == "duty":
-            drives = [drives] * n if isinstance(drives, HBridgePWM) else (list(drives) if drives is not None else None)
-            if drives is None or len(drives) != n or not all(isinstance(d, HBridgePWM) for d in drives):
+            drives = [drives] * n if isinstance(drives, HBridgePWM) else (list(drives) if isinstance(drives, (list, tuple))
+                                                                          else drives)
+            if not isinstance(drives, list) or len(drives) != n or not all(isinstance(d, HBridgePWM) for d in drives):
                 raise InputError("drives", drives, f"an HBridgePWM, or one per joint ({n}), for duty-cycle commands")
         self.motors, self.drives, self.command = motors, drives, command
         if backend not in ("native", "vm", "auto"):
