@@ -155,3 +155,28 @@ def test_lead_screw_settings_out_of_range_are_named(kw, field):
     args.update(kw)
     with pytest.raises(errors.InputError, match=rf"^LinearDCDrive\.{field}: got "):
         LinearDCDrive(**args)
+
+
+
+def test_integer_parameters_are_stored_as_floats_and_described_with_the_type():
+    m = DCMotor(R=2, L=0, Kt=1, Kb=1, gear=10, V_max=24, efficiency=1, rotor_inertia=0, rotor_damping=0)
+    d = m.describe()
+    hb = HBridgePWM(12, resolution=1, deadband=0)
+    assert (d["type"], {type(v) for k, v in d.items() if k != "type"}, type(hb.V_supply), hb.resolution,
+            type(hb.deadband)) == ("DCMotor", {float}, float, 1, float)
+
+
+def test_a_low_supply_voltage_and_a_one_count_resolution_are_accepted():
+    hb = HBridgePWM(0.5, resolution=1)
+    assert hb.voltage([0.4, 0.6, -0.6]).tolist() == [0.0, 0.5, -0.5]
+
+
+def test_a_duty_cycle_that_is_text_is_named_with_what_was_expected():
+    with pytest.raises(errors.InputError) as exc:
+        HBridgePWM(12.0).voltage("ab")
+    assert str(exc.value) == "duty cycle: got 'ab', expected real duty cycles"
+
+
+def test_a_lead_screw_drive_has_no_rotor_by_default():
+    d = LinearDCDrive(R=1.0, L=0.0, Kt=0.02, Kb=0.02, lead=0.004, V_max=12.0)
+    assert (d.armature, d.joint_damping) == (0.0, 0.0)

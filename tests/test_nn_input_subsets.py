@@ -26,8 +26,10 @@ def _scara_like(seed=0):
 
 
 def test_the_indices_are_the_lags_of_the_joints_in_the_regressor_order():
-    """chi = [u1(k), u1(k-1), u2.., u3.., q1(k), q1(k-1), q2.., z..] (eq. 2.25)."""
-    assert (Q12, Z) == ((0, 1, 2, 3, 6, 7, 8, 9), (4, 5, 10, 11))
+    """chi = [u1(k), u1(k-1), u2.., u3.., q1(k), q1(k-1), q2.., z..] (eq. 2.25); computed here, in
+    the test (the module constants are evaluated at collection, outside any test)."""
+    assert (regressor_indices(3, 1, 1, (0, 1)), regressor_indices(3, 1, 1, [2]), regressor_indices(3, 1, 1, (1, 0))) == \
+        ((0, 1, 2, 3, 6, 7, 8, 9), (4, 5, 10, 11), (0, 1, 2, 3, 6, 7, 8, 9))
 
 
 def test_the_stacked_prediction_equals_each_networks_pass_and_the_casadi_graph():
@@ -69,7 +71,9 @@ def test_training_with_input_subsets_and_a_hidden_size_per_network():
 
 
 @pytest.mark.parametrize("kw, err, pattern", [
-    ({"inputs": (0, 0, 1, 2, 3, 4, 5, 6)}, errors.InputError, r"^MLP\.inputs: got \(0, 0,"),
+    ({"inputs": (0, 0, 1, 2, 3, 4, 5, 6)}, errors.InputError,
+     r"^MLP\.inputs: got \(0, 0, 1, 2, 3, 4, 5, 6\), expected distinct non-negative regressor indices$"),
+    ({"inputs": (0.0, 1, 2, 3, 4, 5, 6, 7)}, errors.InputError, r"^MLP\.inputs: got \(0\.0, 1,"),
     ({"inputs": (0, 1)}, errors.ShapeError, r"^MLP\.inputs: got 2, expected 8 indices"),
     ({"inputs": (0, 1, 2, 3, 4, 5, 6, -1)}, errors.InputError, r"^MLP\.inputs: got"),
 ])
@@ -140,12 +144,44 @@ def test_train_predictor_defaults_metadata_seeds_and_options(capsys):
             np.array_equal(tr.predictor.nets[1].W1, w1["W1"])) == ((1, 1), {"dataset": {"made": "here"}, "seed": 3}, "", True)
 
 
-@pytest.mark.parametrize("joints", [(3,), (), (-1,)], ids=["beyond", "none", "negative"])
-def test_regressor_indices_of_joints_that_do_not_exist_are_named(joints):
-    with pytest.raises(errors.InputError, match=r"^joints: got \[.*\], expected joint indices in \[0, 2\]"):
+@pytest.mark.parametrize("joints, shown", [((3,), "[3]"), ((), "[]"), ((-1,), "[-1]"), ((0, 3), "[0, 3]")],
+                         ids=["beyond", "none", "negative", "last beyond"])
+def test_regressor_indices_of_joints_that_do_not_exist_are_named(joints, shown):
+    with pytest.raises(errors.InputError) as exc:
         regressor_indices(3, 1, 1, joints)
+    assert str(exc.value) == f"joints: got {shown}, expected joint indices in [0, 2]"
 
 
 def test_regressor_indices_with_other_lags():
     """n = 2, n_u = 2, n_y = 0: chi = [u1(k), u1(k-1), u1(k-2), u2 x 3, y1(k), y2(k)]."""
     assert (regressor_indices(2, 2, 0, (1,)), regressor_indices(2, 2, 0, (0, 1))) == ((3, 4, 5, 7), (0, 1, 2, 3, 4, 5, 6, 7))
+
+
+def test_integer_weights_become_floats_and_a_zero_output_scale_is_refused():
+    I = 2
+    net = MLP([[1, 2], [3, 4]], [0, 0], [[1, 1]], [0], [0, 0], [1, 1], [0], [1], outputs=(0,))
+    with pytest.raises(errors.InputError, match=r"^MLP normalisation: got 'non-positive std', expected positive scales"):
+        MLP(np.ones((2, I)), np.zeros(2), np.ones((1, 2)), np.zeros(1), np.zeros(I), np.ones(I), np.zeros(1), np.zeros(1),
+            outputs=(0,))
+    assert (net.W1.dtype, net.y_std.dtype) == (np.dtype(float), np.dtype(float))
+
+
+def test_non_finite_weights_name_the_array():
+    I = 2
+    W1 = np.ones((2, I))
+    W1[0, 1] = np.nan
+    with pytest.raises(errors.NonFiniteError) as exc:
+        MLP(W1, np.zeros(2), np.ones((1, 2)), np.zeros(1), np.zeros(I), np.ones(I), np.zeros(1), np.ones(1), outputs=(0,))
+    assert str(exc.value).startswith("MLP.W1: got 'NaN / inf values', expected finite weights")
+
+
+@pytest.mark.xdist_group("torch")
+def test_train_predictor_defaults_to_twenty_hidden_neurons():
+    from symctl.nn import NARXDataset
+    from symctl.nn.train import train_predictor
+
+    rng = np.random.default_rng(11)
+    U = rng.uniform(-1, 1, (3, 60, 1))
+    Y = np.cumsum(0.05 * U, axis=1)
+    tr = train_predictor(NARXDataset(U[:1], Y[:1], U[1:2], Y[1:2], U[2:], Y[2:], 0.01, {}), epochs=1)
+    assert tr.predictor.nets[0].n_hidden == 20
