@@ -185,3 +185,28 @@ def test_train_predictor_defaults_to_twenty_hidden_neurons():
     Y = np.cumsum(0.05 * U, axis=1)
     tr = train_predictor(NARXDataset(U[:1], Y[:1], U[1:2], Y[1:2], U[2:], Y[2:], 0.01, {}), epochs=1)
     assert tr.predictor.nets[0].n_hidden == 20
+
+
+def _tiny_dataset():
+    from symctl.nn import NARXDataset
+
+    rng = np.random.default_rng(12)
+    U = rng.uniform(-1, 1, (3, 20, 2))
+    Y = np.cumsum(0.05 * U, axis=1)
+    return NARXDataset(U[:1], Y[:1], U[1:2], Y[1:2], U[2:], Y[2:], 0.01, {})
+
+
+@pytest.mark.parametrize("kw, err, text", [
+    ({"hidden": [3, 3, 3]}, errors.ShapeError, "hidden: got 3, expected one number, or one per network (2)"),
+    ({"inputs": [(0, 1)]}, errors.ShapeError, "inputs: got 1, expected None or one tuple of regressor indices per network (2)"),
+    ({"inputs": 5}, errors.ShapeError, "inputs: got 5, expected None or one tuple of regressor indices per network (2)"),
+    ({"inputs": [(0, 8), (0, 1)]}, errors.InputError, "inputs[0]: got [0, 8], expected regressor indices in [0, 7]"),
+    ({"inputs": [(0, 1), (-1, 1)]}, errors.InputError, "inputs[1]: got [-1, 1], expected regressor indices in [0, 7]"),
+    ({"inputs": [(), (0, 1)]}, errors.InputError, "inputs[0]: got [], expected regressor indices in [0, 7]"),
+], ids=["hidden count", "inputs count", "inputs not a list", "index beyond", "negative index", "empty"])
+def test_train_predictor_names_a_bad_network_layout_before_training(kw, err, text):
+    from symctl.nn.train import train_predictor
+
+    with pytest.raises(err) as exc:
+        train_predictor(_tiny_dataset(), epochs=1, **kw)
+    assert str(exc.value) == text
