@@ -79,6 +79,15 @@ def states(r, n=N_STATES, seed=0):
     return random_states(r, n, np.random.default_rng(seed))
 
 
+def worst(name, fn, n=N_STATES):
+    """max over n seeded states of fn(robot, pin model, pin data, q, pin q, dq, ddq, tau)."""
+    r = robot(name)
+    m = r.pin_model
+    d = m.createData()
+    Q, DQ, DDQ, TAU = states(r, n)
+    return max(fn(r, m, d, q, r.pin_q(q), dq, ddq, tau) for q, dq, ddq, tau in zip(Q, DQ, DDQ, TAU))
+
+
 def rel_err(ours, ref) -> float:
     """max |ours - ref| / max(1, max |ref|): absolute when small, relative when large."""
     ours = np.asarray(ours, dtype=float).reshape(np.shape(ref))

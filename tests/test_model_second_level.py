@@ -7,19 +7,11 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import ALL_ROBOTS, TOL, rel_err, robot, states
+from conftest import ALL_ROBOTS, TOL, rel_err, robot, worst
 
 
 def _sym(M):
     return np.triu(M) + np.triu(M, 1).T
-
-
-def worst(name, fn, n=50):
-    r = robot(name)
-    m = r.pin_model
-    d = m.createData()
-    Q, DQ, DDQ, TAU = states(r, n)
-    return max(fn(r, m, d, q, r.pin_q(q), dq, ddq, tau) for q, dq, ddq, tau in zip(Q, DQ, DDQ, TAU))
 
 
 @pytest.mark.parametrize("name", ALL_ROBOTS)

@@ -93,25 +93,17 @@ def _compiled_map(f: ca.Function, n: int, tmp: Path) -> ca.Function:
     return ca.external(name, str(so))
 
 
-def _floating_states(robot, n, rng):
-    quat = rng.normal(size=(n, 4))
-    quat /= np.linalg.norm(quat, axis=1, keepdims=True)
-    Q = np.hstack([rng.normal(size=(n, 3)), quat, rng.uniform(-1.4, 1.4, (n, robot.n))])
-    DQ, DDQ, TAU = (rng.normal(scale=s, size=(n, robot.nv)) for s in (2.0, 2.0, 5.0))
-    return Q, DQ, DDQ, TAU
-
-
 def bench_robot(name: str, n_states: int = 1000, repeats: int = 5, seed: int = 0) -> list[dict]:
     """Rows of one robot; example-robot-data's legged robots and humanoids (``ERD_FLOATING``) are
     measured with their floating base (M, RNEA and ABA only)."""
     from symctl.robots import ERD_FLOATING, load_robot
-    from symctl.robots.verify import random_states
+    from symctl.robots.verify import random_floating_states, random_states
 
     floating = name in ERD_FLOATING
     robot = load_robot(name, floating_base=floating)
     model, data = robot.pin_model, robot.pin_model.createData()
     rng = np.random.default_rng(seed)
-    Q, DQ, DDQ, TAU = (_floating_states if floating else random_states)(robot, n_states, rng)
+    Q, DQ, DDQ, TAU = (random_floating_states if floating else random_states)(robot, n_states, rng)
     QP = np.array([robot.pin_q(q) for q in Q])
     rows = []
     functions = ("mass_matrix", "rnea", "forward_dynamics") if floating else FUNCTIONS

@@ -41,6 +41,23 @@ def _sym(M):
     return np.triu(M) + np.triu(M, 1).T
 
 
+class _Errors:
+    """Worst absolute and relative (``/ max(1, max |reference|)``) error per function."""
+
+    def __init__(self):
+        self.acc = {}
+
+    def add(self, name, ref, ours, theirs):
+        ours = np.asarray(ours, dtype=float).reshape(np.shape(theirs))
+        err = float(np.max(np.abs(ours - theirs)))
+        a = self.acc.setdefault(name, [ref, 0.0, 0.0])
+        a[1] = max(a[1], err)
+        a[2] = max(a[2], err / max(1.0, float(np.max(np.abs(theirs)))))
+
+    def rows(self, rtol) -> list[VerifyRow]:
+        return [VerifyRow(k, v[0], v[1], v[2], v[2] <= rtol) for k, v in self.acc.items()]
+
+
 def verify_robot(robot, samples: int = 50, seed: int = 0, rtol: float = 1e-9) -> list[VerifyRow]:
     """Compare every function with Pinocchio at ``samples`` seeded random states.
 
@@ -52,15 +69,8 @@ def verify_robot(robot, samples: int = 50, seed: int = 0, rtol: float = 1e-9) ->
     data = model.createData()
     fid = model.getFrameId(robot.ee_frame)
     Q, DQ, DDQ, TAU = random_states(robot, samples, rng)
-    acc = {}
-
-    def add(name, ref, ours, theirs):
-        ours = np.asarray(ours, dtype=float).reshape(np.shape(theirs))
-        err = float(np.max(np.abs(ours - theirs)))
-        scale = max(1.0, float(np.max(np.abs(theirs))))
-        a = acc.setdefault(name, [ref, 0.0, 0.0])
-        a[1] = max(a[1], err)
-        a[2] = max(a[2], err / scale)
+    errors = _Errors()
+    add = errors.add
 
     pi_pin = np.concatenate([model.inertias[i].toDynamicParameters() for i in range(1, model.njoints)])
     add("inertial_parameters", "Inertia.toDynamicParameters", robot.inertial_parameters(), pi_pin)
@@ -101,7 +111,7 @@ def verify_robot(robot, samples: int = 50, seed: int = 0, rtol: float = 1e-9) ->
         add("classical acceleration", "getFrameClassicalAcceleration(LWA)",
             robot.frame_classical_acceleration(q, dq, ddq),
             pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED).vector)
-    return [VerifyRow(k, v[0], v[1], v[2], v[2] <= rtol) for k, v in acc.items()]
+    return errors.rows(rtol)
 
 
 def random_floating_states(robot, samples: int, rng: np.random.Generator):
@@ -119,14 +129,8 @@ def verify_floating_robot(robot, samples: int = 50, seed: int = 0, rtol: float =
     model = robot.pin_model
     data = model.createData()
     fid = model.getFrameId(robot.ee_frame)
-    acc = {}
-
-    def add(name, ref, ours, theirs):
-        ours = np.asarray(ours, dtype=float).reshape(np.shape(theirs))
-        err = float(np.max(np.abs(ours - theirs)))
-        a = acc.setdefault(name, [ref, 0.0, 0.0])
-        a[1] = max(a[1], err)
-        a[2] = max(a[2], err / max(1.0, float(np.max(np.abs(theirs)))))
+    errors = _Errors()
+    add = errors.add
 
     for q, v, a, tau in zip(*random_floating_states(robot, samples, np.random.default_rng(seed))):
         qp = robot.pin_q(q)
@@ -150,4 +154,4 @@ def verify_floating_robot(robot, samples: int = 50, seed: int = 0, rtol: float =
         ref = pin.integrate(model, qp, 0.05 * v)
         ours[3:7] *= 1.0 if ours[6] * ref[6] >= 0 else -1.0  # q and -q are the same orientation
         add("integrate", "integrate", np.concatenate([ours[:7], robot.pin_q(ours)[7:]]), ref)
-    return [VerifyRow(k, v[0], v[1], v[2], v[2] <= rtol) for k, v in acc.items()]
+    return errors.rows(rtol)

@@ -24,7 +24,7 @@ import numpy as np
 from symctl.codegen.native import BatchFunction
 from symctl.errors import InputError, ShapeError
 
-from .plant import AUTO_LAMBDA_H, AUTO_MAX_SUBSTEPS
+from .plant import AUTO_LAMBDA_H, AUTO_MAX_SUBSTEPS, probe_states
 
 __all__ = ["ActuatedPlant"]
 
@@ -142,21 +142,13 @@ class ActuatedPlant:
                                          ["q", "dq", "i", "V", "p"], ["q_next", "dq_next", "i_next", "tau"])
         self._batch = {}
 
-    def _stiffest(self, q, dq, i, V, p, f, states=16, seed=0):
-        """Largest |eigenvalue| of the linearised actuated ODE over seeded states at V = 0."""
-        x = ca.vertcat(q, dq, i)
-        rhs = ca.vertcat(*f(q, dq, i))
-        J = ca.Function("J", [q, dq, i, V, p], [ca.jacobian(rhs, x)])
-        n = self.n
-        rng = np.random.default_rng(seed)
-        lim = np.asarray(self.robot.position_limits, float)
-        lo = np.where(np.isfinite(lim[:, 0]), lim[:, 0], -np.pi)
-        hi = np.where(np.isfinite(lim[:, 1]), lim[:, 1], np.pi)
-        p0 = self.robot.nominal_parameters
-        pts = [(np.zeros(n), np.zeros(n))] + [(lo + rng.random(n) * (hi - lo), rng.uniform(-1, 1, n) * (k % 2))
-                                              for k in range(states)]
-        return max(float(np.max(np.abs(np.linalg.eigvals(np.asarray(J(qq, vv, np.zeros(self.n_current), np.zeros(n), p0))))))
-                   for qq, vv in pts)
+    def _stiffest(self, q, dq, i, V, p, f):
+        """Largest |eigenvalue| of the linearised actuated ODE at V = 0 and zero currents, over the
+        states of :func:`symctl.sim.plant.probe_states`."""
+        J = ca.Function("J", [q, dq, i, V, p], [ca.jacobian(ca.vertcat(*f(q, dq, i)), ca.vertcat(q, dq, i))])
+        z_i, z_v, p0 = np.zeros(self.n_current), np.zeros(self.n), self.robot.nominal_parameters
+        return max(float(np.max(np.abs(np.linalg.eigvals(np.asarray(J(qq, vv, z_i, z_v, p0))))))
+                   for qq, vv in probe_states(self.robot))
 
     @classmethod
     def cached(cls, robot, Ts, motors, drives=None, command="duty", substeps="auto", backend="auto"):

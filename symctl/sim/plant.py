@@ -15,10 +15,23 @@ import numpy as np
 from symctl.codegen.native import BatchFunction
 from symctl.errors import InputError
 
-__all__ = ["Plant", "stiffest_mode"]
+__all__ = ["Plant", "probe_states", "stiffest_mode"]
 
 AUTO_LAMBDA_H = 0.5  #: |lambda| h bound of substeps="auto"
 AUTO_MAX_SUBSTEPS = 200
+
+
+def probe_states(robot, states: int = 16, seed: int = 0) -> list:
+    """(q, dq) at which the plant's stiffness is estimated: q = 0 at rest, then ``states`` seeded
+    configurations inside the position limits (+-pi where unlimited), every other one moving
+    with velocities up to 1 rad/s."""
+    n = robot.nq
+    rng = np.random.default_rng(seed)
+    lim = np.asarray(robot.position_limits, float)  # (n, 2)
+    lo = np.where(np.isfinite(lim[:, 0]), lim[:, 0], -np.pi)
+    hi = np.where(np.isfinite(lim[:, 1]), lim[:, 1], np.pi)
+    return [(np.zeros(n), np.zeros(n))] + [(lo + rng.random(n) * (hi - lo), rng.uniform(-1, 1, n) * (k % 2))
+                                           for k in range(states)]
 
 
 def stiffest_mode(robot, states: int = 16, seed: int = 0) -> float:
@@ -30,16 +43,8 @@ def stiffest_mode(robot, states: int = 16, seed: int = 0) -> float:
     cache = robot.__dict__.setdefault("_stiffest_mode_cache", {})  # one estimate per robot object
     if (states, seed) in cache:
         return cache[(states, seed)]
-    n = robot.nq
-    rng = np.random.default_rng(seed)
-    lim = np.asarray(robot.position_limits, float)  # (n, 2)
-    lo, hi = lim[:, 0], lim[:, 1]
-    lo = np.where(np.isfinite(lo), lo, -np.pi)
-    hi = np.where(np.isfinite(hi), hi, np.pi)
-    pts = [(np.zeros(n), np.zeros(n))] + [(lo + rng.random(n) * (hi - lo), rng.uniform(-1, 1, n) * (k % 2))
-                                          for k in range(states)]
     worst = 0.0
-    for q, dq in pts:
+    for q, dq in probe_states(robot, states, seed):
         A, _, _ = linearize_at(robot, q, dq)
         worst = max(worst, float(np.max(np.abs(np.linalg.eigvals(A)))))
     cache[(states, seed)] = worst
