@@ -12,6 +12,7 @@ __all__ = [
     "InputError",
     "ShapeError",
     "NonFiniteError",
+    "IKError",
     "RobotNotFoundError",
     "URDFError",
     "UnsupportedJointError",
@@ -105,6 +106,11 @@ class FileFormatError(SymctlError, ValueError):
 
 class OptimizationError(SymctlError, RuntimeError):
     """An optimizer could not produce a usable result (e.g. the cost is NaN everywhere)."""
+
+
+class IKError(SymctlError, ValueError):
+    """A task-space point cannot be reached (inverse kinematics without a solution); the message
+    names the point, its coordinates and the reachable range."""
 
 
 class SimulationDiverged(SymctlError, RuntimeError):

@@ -23,21 +23,29 @@ __all__ = ["NNMPC", "overshoot_bounds"]
 def overshoot_bounds(reference, percent: float, q0=None):
     """Soft output bounds limiting the overshoot of every set-point change to ``percent`` %.
 
-    For a step r0 -> r1 the bound on the overshoot side is r1 + percent/100 (r1 - r0); the other
-    side is unbounded.  ``q0`` is the initial output (the first step starts from it).
-    Returns (y_lo, y_hi), each (K, n).
+    A *move* of joint j is a maximal run of consecutive samples where its reference changes (one
+    sample for a step, the whole ramp of a trapezoidal or polynomial segment); for a move r0 ->
+    r1 (r0 the value before it, r1 the value it ends at) the bound on the overshoot side is
+    ``r1 + percent/100 (r1 - r0)`` from the move's first sample until the next move, the other
+    side unbounded.  ``q0`` is the initial output (the reference's first sample is a step from
+    it).  Returns (y_lo, y_hi), each (K, n).
     """
-    q = reference.q
+    q = np.asarray(reference.q, float)
     K, n = q.shape
     lo = np.full((K, n), -np.inf)
     hi = np.full((K, n), np.inf)
     prev = np.asarray(q[0] if q0 is None else q0, float).copy()
+    changed = np.zeros((K, n), dtype=bool)
+    changed[1:] = q[1:] != q[:-1]
     for j in range(n):
-        r0 = prev[j]
+        r0, r1 = prev[j], q[0, j]
         for k in range(K):
-            if k > 0 and q[k, j] != q[k - 1, j]:
+            if changed[k, j] and not changed[k - 1, j]:  # a move starts: find where it ends
                 r0 = q[k - 1, j]
-            r1 = q[k, j]
+                e = k
+                while e + 1 < K and changed[e + 1, j]:
+                    e += 1
+                r1 = q[e, j]
             if r1 > r0:
                 hi[k, j] = r1 + percent / 100 * (r1 - r0)
             elif r1 < r0:

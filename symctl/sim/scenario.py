@@ -76,23 +76,63 @@ class Component:
 
 @dataclass
 class PayloadChange(Component):
-    """Plant payload mass (kg), scalar or one per run; the controller keeps its nominal model."""
+    """Plant payload mass (kg), scalar or one per run; the controller keeps its nominal model.
+
+    ``during``: ``None`` (the whole run) or a list of ``(t_on, t_off)`` intervals in s, sorted and
+    not overlapping (an electromagnet that grips a load at ``t_on`` and releases it at
+    ``t_off``): the plant's payload is ``mass`` over every sample period that starts at
+    ``t_on <= t_k < t_off`` and, outside them, the payload set before (the robot's nominal one or
+    an untimed PayloadChange).  Timed changes of several components must not overlap in time
+    (one load on the gripper at a time).
+    """
 
     mass: float | np.ndarray = 0.0
+    during: list | None = None
 
-    def parameters(self, p):
+    def _masses(self, runs):
         m = real_array("PayloadChange.mass", self.mass, "masses in kg")
-        if m.ndim > 1 or (m.ndim == 1 and m.shape[0] != p.shape[0]):
-            raise ShapeError("PayloadChange.mass", m.shape, f"a scalar or ({p.shape[0]},) (one per run)")
-        m = np.broadcast_to(m, (p.shape[0],))
+        if m.ndim > 1 or (m.ndim == 1 and m.shape[0] != runs):
+            raise ShapeError("PayloadChange.mass", m.shape, f"a scalar or ({runs},) (one per run)")
+        m = np.broadcast_to(m, (runs,))
         if np.any(m < 0):
             raise InputError("PayloadChange.mass", self.mass, "non-negative masses in kg")
+        return m
+
+    def intervals(self) -> np.ndarray:
+        """The ``during`` intervals as a checked (I, 2) array (empty for an untimed change)."""
+        if self.during is None:
+            return np.zeros((0, 2))
+        expected = "a list of (t_on, t_off) intervals in s, t_off >= t_on, sorted and not overlapping"
+        try:
+            iv = np.array(self.during, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError("PayloadChange.during", self.during, expected) from None
+        if iv.ndim != 2 or iv.shape[1] != 2 or iv.shape[0] == 0:
+            raise InputError("PayloadChange.during", self.during, expected)
+        if not np.all(np.isfinite(iv)) or np.any(iv[:, 1] < iv[:, 0]) or np.any(iv[1:, 0] < iv[:-1, 1]):
+            raise InputError("PayloadChange.during", self.during, expected)
+        return iv
+
+    def parameters(self, p):
+        m = self._masses(p.shape[0])
+        if self.during is not None:  # timed: applied per sample by Scenario.plant_parameters
+            self._iv = self.intervals()
+            self._m = np.array(m)
+            return p
         p = p.copy()
         p[:, 0] = m
         return p
 
+    def active(self, t) -> bool:
+        """Whether a timed change holds the payload over the sample period starting at ``t``."""
+        iv = self._iv
+        return bool(np.any((iv[:, 0] <= t) & (t < iv[:, 1])))
+
     def describe(self):
-        return {"type": "PayloadChange", "mass": np.asarray(self.mass).tolist()}
+        out = {"type": "PayloadChange", "mass": np.asarray(self.mass).tolist()}
+        if self.during is not None:
+            out["during"] = np.asarray(self.during, dtype=float).tolist()
+        return out
 
 
 @dataclass
@@ -265,7 +305,30 @@ class Scenario:
         p = np.tile(np.asarray(nominal_parameters, float), (runs, 1))
         for c in self.components:
             p = c.parameters(p)
+        self._timed = [c for c in self.components if isinstance(c, PayloadChange) and c.during is not None]
+        spans = sorted((a, b, i) for i, c in enumerate(self._timed) for a, b in c._iv)
+        for (a0, b0, i0), (a1, b1, i1) in zip(spans, spans[1:]):
+            if i0 != i1 and a1 < b0:
+                raise InputError("PayloadChange.during", [[a0, b0], [a1, b1]],
+                                 "intervals of different timed payload changes that do not overlap "
+                                 "(one load on the gripper at a time)")
+        self._static, self._active, self._p = p, None, p
         return p
+
+    def plant_parameters(self, k, t, p):
+        """The plant parameters over the sample period starting at ``t``: ``p`` (from
+        :meth:`prepare`) with the payload of the timed PayloadChange holding at ``t``, if any."""
+        timed = getattr(self, "_timed", None)
+        if not timed:
+            return p
+        active = next((c for c in timed if c.active(t)), None)
+        if active is not self._active or self._static is not p:
+            self._active, self._static = active, p
+            self._p = p
+            if active is not None:
+                self._p = p.copy()
+                self._p[:, 0] = active._m
+        return self._p
 
     def _sum(self, parts, shape):
         out = None

@@ -160,10 +160,10 @@ def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario 
             u = np.where(finite[:, None], u, 0.0)
         UC[:, k] = u
         if act is None:
-            q_new, dq_new, ua = batch(q, dq, u + scenario.input(k, t, q), P)
+            q_new, dq_new, ua = batch(q, dq, u + scenario.input(k, t, q), scenario.plant_parameters(k, t, P))
         else:
             VOLT[:, k] = volts = act.voltage(u + scenario.input(k, t, q))
-            q_new, dq_new, cur_new, ua = batch(q, dq, cur, volts, P)
+            q_new, dq_new, cur_new, ua = batch(q, dq, cur, volts, scenario.plant_parameters(k, t, P))
         # fast path: a sum is finite iff no entry is NaN / inf (barring overflow of huge finite
         # values, which the exact per-run test below then sorts out)
         if diverged == "raise" and not np.isfinite(q_new.sum() + dq_new.sum()):

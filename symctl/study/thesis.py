@@ -16,6 +16,11 @@ Checks per row (tolerance: the printed precision, ``10**(1 - digits)`` relative)
   or MAE = RMSE in one row.
 * Implication (not a violation): ``MSE / MAE <= max|e|``, so the table implies a peak error of at
   least MSE / MAE; reported so a reader can compare it with the experiment's initial error.
+* Prediction tables (RMSE and R^2 of the same test outputs): ``R^2 = 1 - RMSE^2 / var(y)``, so
+  a row implies the test outputs' standard deviation ``RMSE / sqrt(1 - R^2)``, reported as the
+  range the printed R^2 leaves when it was rounded and when it was truncated (a lower bound only
+  where the printed value leaves 1 - R^2 = 0 possible).  This is what fixes the unstated units of the SCARA tables 2.12 /
+  2.13: a spread of ~48 for a revolute joint is possible in degrees, not in radians.
 """
 
 from __future__ import annotations
@@ -144,6 +149,8 @@ def check_tables(tables: dict | None = None) -> list[Finding]:
                 out.append(Finding(t.id, g, name, "duplicated cells", True,
                                    f"MAE = RMSE = {mae:.4g} exactly in one row: equal only for a constant |e|, "
                                    "which the row's MSE contradicts under the same reading; a copied cell"))
+        if t.convention == "prediction":
+            out.extend(_implied_spread(t))
         # duplicated cells: two consecutive values of one row equal to two consecutive values of another
         seen = {}
         for r in t.rows:
@@ -162,6 +169,43 @@ def check_tables(tables: dict | None = None) -> list[Finding]:
                                            f"both {a[0]}/{a[1]} and {here[0]}/{here[1]}: a copy of another row"))
                 else:
                     seen.setdefault(key, here)
+    return out
+
+
+def _decimals(x: float) -> int:
+    """Decimal places of a value as transcribed (its shortest repr)."""
+    r = repr(float(x))
+    if "e" in r:
+        mant, exp = r.split("e")
+        return max(0, len(mant.split(".")[1]) if "." in mant else 0) - int(exp)
+    return len(r.split(".")[1]) if "." in r else 0
+
+
+def _implied_spread(t) -> list:
+    """std(y) = RMSE / sqrt(1 - R^2) per (RMSE*, R2*) column pair of a prediction table row."""
+    out = []
+    for r in t.rows:
+        for c in t.columns:
+            if not c.startswith("RMSE") or ("R2" + c[4:]) not in t.columns:
+                continue
+            rmse, r2 = _col(t, r, c), _col(t, r, "R2" + c[4:])
+            if rmse is None or r2 is None or not (math.isfinite(rmse) and math.isfinite(r2)):
+                continue
+            ulp = 10.0 ** (-_decimals(r2))
+            parts = []
+            # R^2 as printed is either rounded (true value within half a unit of the last digit) or
+            # truncated (within one unit above it); the two readings can disagree (Table 2.13)
+            for reading, (r2_lo, r2_hi) in (("rounded", (r2 - 0.5 * ulp, r2 + 0.5 * ulp)), ("truncated", (r2, r2 + ulp))):
+                lo_gap, hi_gap = 1.0 - r2_hi, 1.0 - r2_lo
+                if hi_gap <= 0:
+                    continue
+                lo = rmse / math.sqrt(hi_gap)
+                parts.append(f"R^2 {reading}: [{lo:.4g}, {rmse / math.sqrt(lo_gap):.4g}]" if lo_gap > 0
+                             else f"R^2 {reading}: >= {lo:.4g}")
+            if not parts:
+                continue
+            what = f"{c}: std of the test outputs = RMSE / sqrt(1 - R^2) ({t.units}): " + "; ".join(parts)
+            out.append(Finding(t.id, str(r["group"]), str(r["row"]), "implied output spread", False, what))
     return out
 
 

@@ -6,15 +6,11 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from symctl.errors import InputError, SymctlError
+from symctl.errors import IKError, InputError
 
 from .reference import Reference
 
 __all__ = ["IKError", "scara_ik", "mico_ik", "NumericalIK", "task_to_joint"]
-
-
-class IKError(SymctlError, ValueError):
-    """A task-space point cannot be reached."""
 
 
 def scara_ik(x, y, l1, l2, elbow: int = 1):

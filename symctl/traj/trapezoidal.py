@@ -48,6 +48,8 @@ def trapezoidal(via_points, v_max, a_max, Ts, dwell: float = 0.0, name: str = "t
     Returns a :class:`Reference` sampled at ``Ts``: position, velocity and the piecewise
     constant acceleration (the value of the phase a sample starts).  ``dwell`` (s, >= 0) holds
     each via point after it is reached (and the first one before the first move).
+    ``meta["arrival"]``: the time each via point is reached (0 for the first; sample times);
+    ``meta["segments"][k]["start"]``: when move k leaves via point k.
     """
     Ts = check_ts(Ts)
     P = np.atleast_2d(real_array("via_points", via_points, "via points (one row of n joint values each)"))
@@ -60,6 +62,7 @@ def trapezoidal(via_points, v_max, a_max, Ts, dwell: float = 0.0, name: str = "t
     # per segment: (its samples, per-joint acceleration and cruise speed, signs)
     pieces_q, pieces_dq, pieces_ddq = [np.tile(P[0], (n_dwell, 1))], [np.zeros((n_dwell, n))], [np.zeros((n_dwell, n))]
     segments = []
+    arrival, start = [0.0], n_dwell * Ts  # when each via point is reached; when the current move starts
     for k in range(P.shape[0] - 1):
         d = P[k + 1] - P[k]
         T_min = float(np.max(segment_time(d, vm, am)))
@@ -87,7 +90,9 @@ def trapezoidal(via_points, v_max, a_max, Ts, dwell: float = 0.0, name: str = "t
             pieces_q.append(np.tile(P[k + 1], (n_dwell, 1)))
             pieces_dq.append(np.zeros((n_dwell, n)))
             pieces_ddq.append(np.zeros((n_dwell, n)))
-        segments.append({"duration": T, "minimum": T_min, "cruise": v.tolist()})
+        segments.append({"duration": T, "minimum": T_min, "cruise": v.tolist(), "start": start})
+        arrival.append(start + T)
+        start = start + T + n_dwell * Ts
     last = n_dwell + 1  # the final via point, held for the dwell
     pieces_q.append(np.tile(P[-1], (last, 1)))
     pieces_dq.append(np.zeros((last, n)))
@@ -96,4 +101,4 @@ def trapezoidal(via_points, v_max, a_max, Ts, dwell: float = 0.0, name: str = "t
     t = np.arange(q.shape[0]) * Ts
     return Reference(t, q, dq, ddq, name=name,
                      meta={"kind": "trapezoidal", "via_points": P.tolist(), "v_max": vm.tolist(), "a_max": am.tolist(),
-                           "dwell": dwell, "segments": segments})
+                           "dwell": dwell, "segments": segments, "arrival": arrival})
