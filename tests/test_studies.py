@@ -44,6 +44,7 @@ RUNS = {
     "puma": ("puma_fctc.py", ["--quick", "--bounds", "thesis", "wide", "--budget", "4", "2"]),
     "chapter2": ("chapter2_nnmpc.py", ["--preset", "smoke"]),
     "mico": ("mico_adrc_pp.py", ["--preset", "smoke"]),
+    "scara": ("scara_nnmpc.py", ["--preset", "smoke"]),
 }
 
 #: (thesis table, our CSV, {thesis column: (our thesis column, our column)}) per study: every
@@ -71,6 +72,15 @@ THESIS_COLUMNS = {
                                        "settling s": ("settling s (thesis)", "2 % settling s (ours)"),
                                        "MSE": ("MSE (thesis)", "MSE (ours)"), "MAE": ("MAE (thesis)", "MAE (ours)")})],
 }
+_MMR = {c: (f"{c} (thesis)", f"{c} (ours)") for c in ("MAE", "MSE", "RMSE")}
+THESIS_COLUMNS["scara"] = [
+    ("2.12", "table_2_12.csv", {"RMSE": ("RMSE (thesis)", "RMSE (ours)"), "R2": ("R2 (thesis)", "R2 (ours)")}),
+    ("2.13", "table_2_13.csv", {f"{m} {o}": (f"{m} {o} (thesis)", f"{m} {o} (ours{u})")
+                                for o, unit in (("q1", "deg"), ("q2", "deg"), ("z", "mm"))
+                                for m, u in (("RMSE", f", {unit}"), ("R2", ""))}),
+    ("2.15", "table_2_15.csv", {**_MMR, "time": ("ms/step (thesis)", "ms/step (ours)")}),
+    ("2.17", "table_2_17.csv", {**_MMR, "time": ("ms/step (thesis)", "ms/step (ours)")}),
+]
 EXPLAINED = re.compile(r"^(diverged at sample \d+|\d+ of \d+ runs diverged|infeasible|not run: |not settled within the run)")
 
 
@@ -94,7 +104,8 @@ _DONE = {}
 
 #: the in-process runs execute their jobs in the test worker (``--workers 0``): pytest-xdist already
 #: keeps both cores busy, and a pool would add process start-ups (the SIGKILL test below runs a pool)
-IN_PROCESS = {"planar": [], "puma": ["--workers", "0"], "chapter2": ["--workers", "0"], "mico": ["--workers", "0"]}
+IN_PROCESS = {"planar": [], "puma": ["--workers", "0"], "chapter2": ["--workers", "0"], "mico": ["--workers", "0"],
+              "scara": ["--workers", "0"]}
 
 
 def study_output(name, tmp_path_factory) -> dict:

@@ -306,7 +306,7 @@ class Scenario:
         for c in self.components:
             p = c.parameters(p)
         self._timed = [c for c in self.components if isinstance(c, PayloadChange) and c.during is not None]
-        spans = sorted((a, b, i) for i, c in enumerate(self._timed) for a, b in c._iv)
+        spans = sorted((float(a), float(b), i) for i, c in enumerate(self._timed) for a, b in c._iv)
         for (a0, b0, i0), (a1, b1, i1) in zip(spans, spans[1:]):
             if i0 != i1 and a1 < b0:
                 raise InputError("PayloadChange.during", [[a0, b0], [a1, b1]],

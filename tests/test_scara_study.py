@@ -1,0 +1,123 @@
+"""The SCARA study's experiment definitions (studies/scara_nnmpc.py, thesis 2.5) against
+independent references: the URDF's forward kinematics for eq. (2.27)'s via points, the timing of
+the electromagnet against the reference, and the thesis-table checks that fix its units."""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import symctl
+from symctl.errors import IKError, InputError
+from symctl.metrics.tracking import task_space_positions
+from symctl.study.thesis import check_tables, load_tables
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "studies"))
+import scara_nnmpc as study  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def scara():
+    return symctl.load_robot("scara3dof")
+
+
+@pytest.mark.parametrize("reading", study.LOAD2_READINGS)
+def test_every_via_point_of_table_2_16_is_where_the_urdf_puts_the_electromagnet(scara, reading):
+    """Eq. (2.27) with Table 2.11's l1, l2 against the forward kinematics of urdf/scara3dof (its
+    joint origins): x, y, and z = q3 (the URDF's d1 + d2 = l3 reading)."""
+    pts = [(x, y, z) for _, a, b in study.load_positions(reading) for (x, y) in (a, b) for z in (0.02, 0.08)]
+    q = np.array([study.joint_point(*p) for p in pts])
+    got = task_space_positions(scara, q[None])[0]
+    assert float(np.max(np.abs(got - np.array(pts)))) <= 1e-12
+
+
+def test_load_2_readings():
+    pub, mir = study.load_positions("published"), study.load_positions("mirrored")
+    assert (pub[1][1] == pub[1][2], mir[1][2], [pub[i] == mir[i] for i in (0, 2)]) == (True, (0.2, 0.15), [True, True])
+
+
+def test_an_unknown_load_2_reading_is_named():
+    with pytest.raises(InputError, match=r"load-2 reading: got 'swapped', expected one of"):
+        study.load_positions("swapped")
+
+
+def test_a_load_out_of_the_workspace_is_a_named_ik_error():
+    with pytest.raises(IKError, match=r"point 0 \(x=0\.4, y=0\.1\) is out of reach \(\|x,y\| must lie in \[0\.0585, 0\.3345\] m\)"):
+        study.joint_point(0.4, 0.1, 0.05)
+
+
+@pytest.mark.parametrize("reading", study.LOAD2_READINGS)
+def test_the_magnet_grips_at_the_initial_and_releases_at_the_final_position(scara, reading):
+    ref, comps, via, events = study.pick_and_place("quick", reading)
+    loads = study.load_positions(reading)
+    xyz = task_space_positions(scara, ref.q[None])[0]
+    errs = []
+    for e, (mass, a, b) in zip(events, loads):
+        kg, kr = int(round(e["grip"] / ref.Ts)), int(round(e["release"] / ref.Ts))
+        errs.append(np.abs(xyz[kg] - [a[0], a[1], study.Z_PICK]).max())
+        errs.append(np.abs(xyz[kr] - [b[0], b[1], study.Z_PICK]).max())
+        errs.append(abs(mass - e["mass"]))
+    masses = [c.mass for c in comps]
+    windows = [c.intervals().tolist() for c in comps]
+    assert (max(errs) <= 1e-12, masses, windows) == (True, [0.3, 0.4, 1.4],
+                                                      [[[e["grip"], e["release"]]] for e in events])
+
+
+def test_the_arm_is_still_at_the_grip_and_lifts_right_after_it():
+    ref, _, _, events = study.pick_and_place("quick", "mirrored")
+    kg = [int(round(e["grip"] / ref.Ts)) for e in events]
+    assert ([bool(np.all(ref.dq[k - 1] == 0)) for k in kg], [bool(ref.dq[k + 1, 2] > 0) for k in kg]) == \
+        ([True] * 3, [True] * 3)
+
+
+def test_the_pick_and_place_reference_respects_half_the_no_load_speeds():
+    ref, _, _, _ = study.pick_and_place("quick", "mirrored")
+    assert bool(np.all(np.max(np.abs(ref.dq), axis=0) <= np.array([0.63, 0.63, 0.0113]) * (1 + 1e-12))) is True
+
+
+def test_the_sinusoid_experiment_of_section_2_5_4():
+    ref, (dist,) = study.sinusoid_experiment("quick")
+    assert (ref.t[-1], dist.interval, np.allclose(dist.amplitude, [-math.radians(30), -math.radians(30), 0.03]),
+            ref.Ts, dist.relative) == (40.0, (9.0, 29.0), True, 0.02, False)
+
+
+def test_metrics_are_in_degrees_and_millimetres():
+    from symctl.sim import SimResult
+
+    K = 5
+    t = np.arange(K) * 0.02
+    qref = np.zeros((K, 3))
+    q = np.tile([math.radians(2.0), math.radians(-4.0), 0.003], (1, K, 1))
+    res = SimResult(t, q, 0 * q, q, np.zeros((1, K - 1, 3)), np.zeros((1, K - 1, 3)), qref, qref, qref, None,
+                    np.zeros(K - 1), {})
+    m = study.metrics(res, "q")
+    assert (np.allclose(m["mae_joint"], [2.0, 4.0, 3.0]), math.isclose(m["mae"], 3.0), math.isclose(m["mae_sum"], 9.0),
+            math.isclose(m["mse"], (4 + 16 + 9) / 3), math.isclose(m["rmse"], math.sqrt(29.0))) == (True,) * 5
+
+
+def _spread(table, row, column=None):
+    f = [x for x in check_tables(load_tables()) if x.table == table and x.row == row and x.check == "implied output spread"]
+    return [x.message for x in f if column is None or x.message.startswith(column + ":")]
+
+
+def test_table_2_12_implies_a_spread_of_48_degrees():
+    want = 1.4366e-2 / math.sqrt(1 - 0.99999991106)
+    (msg,) = _spread("2.12", "q1 NN model")
+    assert f"[{want:.4g}, {want:.4g}]" in msg
+
+
+def test_table_2_13_r2_read_as_rounded_contradicts_table_2_12_and_as_truncated_does_not():
+    (msg,) = _spread("2.13", "1", "RMSE q1")
+    lo, hi = 0.0144 / math.sqrt(1.5e-4), 0.0144 / math.sqrt(0.5e-4)  # rounded 0.9999: R^2 in [0.99985, 0.99995]
+    assert (f"R^2 rounded: [{lo:.4g}, {hi:.4g}]" in msg, f"R^2 truncated: >= {0.0144 / math.sqrt(1e-4):.4g}" in msg,
+            hi < 48) == (True, True, True)
+
+
+def test_table_2_13_at_h_10_agrees_with_table_2_12():
+    (msg,) = _spread("2.13", "10", "RMSE q1")
+    lo, hi = 3.3354 / math.sqrt(1 - 0.99515), 3.3354 / math.sqrt(1 - 0.99525)
+    assert (f"R^2 rounded: [{lo:.4g}, {hi:.4g}]" in msg, lo <= 48.17 <= hi) == (True, True)

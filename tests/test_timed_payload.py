@@ -1,0 +1,141 @@
+"""A payload that attaches and detaches at given times (PayloadChange(during=...), issue 12's
+electromagnet), overshoot bounds of ramps, and the trapezoidal profile's arrival times."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import symctl
+from symctl.control.nnmpc import overshoot_bounds
+from symctl.errors import InputError
+from symctl.sim import PayloadChange, Plant, Scenario, simulate
+from symctl.traj import Reference, trapezoidal
+
+
+class Hold:
+    """A controller that applies a fixed torque (the payload is the only difference between runs)."""
+
+    n = 2
+
+    def reset(self, runs):
+        pass
+
+    def step(self, k, y, dy, reference):
+        return np.tile([0.3, -0.2], (y.shape[0], 1))
+
+
+@pytest.fixture(scope="module")
+def arm():
+    return symctl.load_robot("planar2dof")
+
+
+def _ref(K=60, Ts=0.01):
+    t = np.arange(K) * Ts
+    z = np.zeros((K, 2))
+    return Reference(t, z, z, z, name="rest")
+
+
+def _sim(arm, *comps):
+    return simulate(arm, Hold(), _ref(), scenario=Scenario(*comps), q0=[0.3, -0.4])
+
+
+def test_a_payload_held_over_the_whole_run_equals_the_untimed_payload(arm):
+    a = _sim(arm, PayloadChange(0.7, during=[(0.0, 10.0)]))
+    b = _sim(arm, PayloadChange(0.7))
+    assert np.array_equal(a.q, b.q)
+
+
+def test_before_the_grip_the_run_is_the_nominal_one_and_after_it_is_not(arm):
+    a = _sim(arm, PayloadChange(0.7, during=[(0.2, 0.4)]))
+    nominal = _sim(arm)
+    # the payload acts on the period starting at t = 0.2 (sample 20): q(21) is the first to differ
+    assert (np.array_equal(a.q[:, :21], nominal.q[:, :21]), bool(np.all(a.q[0, 21] != nominal.q[0, 21]))) == (True, True)
+
+
+def test_the_payload_schedule_equals_a_hand_switched_plant(arm):
+    """Sample by sample through the plant with the payload switched by hand (m on [0.2, 0.4)),
+    then back to the nominal payload: the released load no longer acts."""
+    a = _sim(arm, PayloadChange(0.7, during=[(0.2, 0.4)]), PayloadChange(1.5, during=[(0.45, 0.5)]))
+    plant = Plant.cached(arm, 0.01)
+    batch = plant.batch(1)
+    q, dq = np.array([[0.3, -0.4]]), np.zeros((1, 2))
+    out = [q]
+    for t in _ref().t[:-1]:
+        p = np.array([arm.nominal_parameters])
+        if 0.2 <= t < 0.4:
+            p[0, 0] = 0.7
+        elif 0.45 <= t < 0.5:
+            p[0, 0] = 1.5
+        q, dq, _ = batch(q, dq, np.array([[0.3, -0.2]]), p)
+        out.append(q)
+    assert np.max(np.abs(a.q[0] - np.vstack(out))) <= 1e-12
+
+
+def test_per_run_masses_of_a_timed_payload(arm):
+    res = simulate(arm, Hold(), _ref(), runs=2, q0=[0.3, -0.4],
+                   scenario=Scenario(PayloadChange([arm.payload, 0.9], during=[(0.1, 0.3)])))
+    nominal = _sim(arm)
+    assert (float(np.max(np.abs(res.q[0] - nominal.q[0]))) <= 1e-13,
+            float(np.max(np.abs(res.q[1] - nominal.q[0]))) > 1e-6) == (True, True)
+
+
+@pytest.mark.parametrize("during", [[(0.3, 0.2)], [(0.0, 0.2), (0.1, 0.3)], [(0.2, 0.3), (0.0, 0.1)], [],
+                                    [(0.0, float("nan"))], [0.1, 0.2], "soon", [(0.0, 0.1, 0.2)]])
+def test_bad_intervals_are_named(arm, during):
+    with pytest.raises(InputError, match=r"PayloadChange\.during: got .*expected a list of \(t_on, t_off\)"):
+        _sim(arm, PayloadChange(0.5, during=during))
+
+
+def test_two_loads_on_the_gripper_at_once_are_refused(arm):
+    with pytest.raises(InputError, match=r"PayloadChange\.during: got \[\[0\.0, 0\.3\], \[0\.2, 0\.4\]\].*one load"):
+        _sim(arm, PayloadChange(0.5, during=[(0.0, 0.3)]), PayloadChange(0.2, during=[(0.2, 0.4)]))
+
+
+def test_a_timed_payload_is_described_with_its_intervals():
+    assert PayloadChange(0.5, during=[(1, 2)]).describe() == {"type": "PayloadChange", "mass": 0.5,
+                                                              "during": [[1.0, 2.0]]}
+
+
+def test_negative_timed_masses_are_refused(arm):
+    with pytest.raises(InputError, match=r"PayloadChange\.mass: got -0\.5"):
+        _sim(arm, PayloadChange(-0.5, during=[(0.0, 0.1)]))
+
+
+# ---------------------------------------------------------------- overshoot bounds of ramps
+def test_overshoot_bounds_of_a_ramp_hold_the_move_target():
+    """A ramp 0 -> 1 over samples 1..4 then held, and a ramp down 1 -> 0.5 from sample 8: the bound
+    is the move's end value plus 5 % of the move, from its first sample to the next move."""
+    q = np.array([0, 0.25, 0.5, 0.75, 1, 1, 1, 1, 0.9, 0.7, 0.5, 0.5], float)[:, None]
+    t = np.arange(len(q)) * 0.1
+    ref = Reference(t, q, 0 * q, 0 * q)
+    lo, hi = overshoot_bounds(ref, 5.0, q0=[0.0])
+    want_hi = np.r_[np.inf, np.full(7, 1.05), np.full(4, np.inf)]
+    want_lo = np.r_[np.full(8, -np.inf), np.full(4, 0.5 - 0.025)]
+    assert (np.array_equal(hi[:, 0], want_hi), np.allclose(lo[:, 0], want_lo, rtol=0, atol=1e-15)) == (True, True)
+
+
+def test_overshoot_bounds_of_trapezoidal_moves_never_cut_the_reference():
+    ref = trapezoidal([[0.0, 0.0], [1.0, -0.5], [0.2, -0.5]], 0.8, 2.0, 0.01, dwell=0.2)
+    lo, hi = overshoot_bounds(ref, 5.0, q0=ref.q[0])
+    assert bool(np.all((ref.q <= hi) & (ref.q >= lo))) is True
+
+
+# ---------------------------------------------------------------- trapezoidal arrival times
+def test_arrival_times_are_the_samples_the_via_points_are_reached():
+    via = np.array([[0.0, 0.0, 0.0], [0.6, -0.3, 0.02], [0.6, -0.3, 0.0], [-0.2, 0.4, 0.0]])
+    ref = trapezoidal(via, [0.6, 0.6, 0.01], [1.0, 1.0, 0.02], 0.02, dwell=0.5)
+    ks = [int(round(a / 0.02)) for a in ref.meta["arrival"]]
+    reached = [bool(np.allclose(ref.q[k], v, rtol=0, atol=1e-12)) for k, v in zip(ks, via)]
+    before = [bool(np.any(np.abs(ref.q[k - 1] - v) > 1e-9)) for k, v in zip(ks[1:], via[1:])]
+    assert (reached, before) == ([True] * 4, [True] * 3)
+
+
+def test_each_move_starts_after_the_dwell_at_its_via_point():
+    via = np.array([[0.0], [0.5], [0.1]])
+    ref = trapezoidal(via, 0.6, 1.0, 0.02, dwell=0.3)
+    starts = [s["start"] for s in ref.meta["segments"]]
+    arr = ref.meta["arrival"]
+    held = [bool(np.all(ref.q[int(round(a / 0.02)):int(round(s / 0.02)) + 1, 0] == v[0]))
+            for a, s, v in zip(arr, starts, via)]
+    assert (np.allclose(np.array(starts) - np.array(arr[:2]), 0.3), held) == (True, [True, True])
