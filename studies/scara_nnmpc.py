@@ -73,8 +73,8 @@ PRESETS = {
     # and amplitudes (1 = the thesis's 40 s with the disturbance in [9, 29] s); loads: Table 2.16
     # rows; lift: the electromagnet's travel height above the pick / place height (m); speed: the
     # trapezoidal limits' factor (1 = half the motors' no-load speeds); dwell: hold at every via point
-    "smoke": {"data": (4, 10.0), "epochs": 4, "runs": 1, "scale": 0.05, "loads": (0,), "lift": 0.004,
-              "speed": 3.0, "dwell": 0.1},
+    "smoke": {"data": (4, 10.0), "epochs": 4, "runs": 1, "scale": 0.03, "loads": (0,), "lift": 0.004,
+              "speed": 6.0, "dwell": 0.06},
     "quick": {"data": (10, 40.0), "epochs": 60, "runs": 3, "scale": 1.0, "loads": (0, 1, 2), "lift": 0.04,
               "speed": 1.0, "dwell": 1.0},
     "full": {"data": (50, 18.6), "epochs": 100, "runs": 20, "scale": 1.0, "loads": (0, 1, 2), "lift": 0.06,

@@ -41,8 +41,8 @@ def test_the_time_grid_name_and_metadata():
     r = trapezoidal(VIA, VM, AM, TS, dwell=0.05)
     assert (r.t[:3].tolist(), r.name, sorted(r.meta), r.meta["kind"], r.meta["dwell"], len(r.meta["segments"]),
             sorted(r.meta["segments"][0])) == \
-        ([0.0, TS, 2 * TS], "trapezoidal", ["a_max", "dwell", "kind", "segments", "v_max", "via_points"], "trapezoidal",
-         0.05, 3, ["cruise", "duration", "minimum"])
+        ([0.0, TS, 2 * TS], "trapezoidal", ["a_max", "arrival", "dwell", "kind", "segments", "v_max", "via_points"],
+         "trapezoidal", 0.05, 3, ["cruise", "duration", "minimum", "start"])
 
 
 def test_deceleration_starts_on_the_sample_where_its_phase_begins():
