@@ -324,3 +324,18 @@ def test_sigkill_midway_then_resume_equals_an_uninterrupted_run(tmp_path, tmp_pa
     assert (orphans, files_after_kill == files_later, 0 < n_before < len(lines), len(keys) == len(set(keys)),
             len(keys), resumed == reference, len(rows), rows == ref_rows, sorted(killed.glob("*.png"))) == \
         (False, True, True, True, 12, True, 6, True, [])  # (resumed with --no-figures)
+
+
+@pytest.mark.study
+@pytest.mark.xdist_group("study-scara")
+def test_scara_rerun_reuses_every_job_and_writes_the_same_tables(tmp_path_factory):
+    first = study_output("scara", tmp_path_factory)
+    out = tmp_path_factory.mktemp("scara-again")
+    for f in first["out"].iterdir():  # the first run's outputs, as an interrupted user would have them
+        shutil.copy2(f, out / f.name)
+    run_study("scara_nnmpc.py", ["--out", str(out), "--preset", "smoke", "--workers", "0"])
+    again = snapshot(out)
+    tables = [f for f in first["files"] if f.startswith("table_") and f.endswith(".csv")]
+    lines = again["results.jsonl"].splitlines()
+    assert (len(tables), [again[f] == first["files"][f] for f in tables], len(lines) == len(first["files"]["results.jsonl"].splitlines())) == \
+        (4, [True] * 4, True)
