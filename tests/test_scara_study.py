@@ -121,3 +121,52 @@ def test_table_2_13_at_h_10_agrees_with_table_2_12():
     (msg,) = _spread("2.13", "10", "RMSE q1")
     lo, hi = 3.3354 / math.sqrt(1 - 0.99515), 3.3354 / math.sqrt(1 - 0.99525)
     assert (f"R^2 rounded: [{lo:.4g}, {hi:.4g}]" in msg, lo <= 48.17 <= hi) == (True, True)
+
+
+# ---------------------------------------------------------------- the implied-spread check itself
+@pytest.mark.parametrize("x, places", [(0.9999, 4), (0.99999991106, 11), (1.4366e-2, 6), (3.0, 1), (2.5e-07, 8),
+                                       (1e-05, 5), (120.5, 1), (1e20, -20), (1.25e3, 1)])
+def test_decimal_places_of_a_transcribed_value(x, places):
+    from symctl.study.thesis import _decimals
+
+    assert _decimals(x) == places
+
+
+def _table(rows, columns=("RMSE a", "R2 a", "RMSE b", "R2 b"), units="deg"):
+    from symctl.study.thesis import ThesisTable
+
+    return ThesisTable("9.9", "t", list(columns), 4, "prediction", [{"group": "g", "row": str(i), "values": v}
+                                                                      for i, v in enumerate(rows)], units=units)
+
+
+def test_implied_spread_rounded_and_truncated_ranges():
+    from symctl.study.thesis import _implied_spread
+
+    (m,) = [x.message for x in _implied_spread(_table([[0.3, 0.96]], columns=("RMSE", "R2")))]
+    r = [0.3 / math.sqrt(g) for g in (0.045, 0.035, 0.04, 0.03)]
+    assert m == (f"RMSE: std of the test outputs = RMSE / sqrt(1 - R^2) (deg): R^2 rounded: [{r[0]:.4g}, {r[1]:.4g}]; "
+                 f"R^2 truncated: [{r[2]:.4g}, {r[3]:.4g}]")
+
+
+def test_implied_spread_of_an_r2_at_the_printed_top():
+    from symctl.study.thesis import _implied_spread
+
+    (m,) = [x.message for x in _implied_spread(_table([[0.02, 0.9999]], columns=("RMSE", "R2")))]
+    assert m == (f"RMSE: std of the test outputs = RMSE / sqrt(1 - R^2) (deg): R^2 rounded: "
+                 f"[{0.02 / math.sqrt(1.5e-4):.4g}, {0.02 / math.sqrt(0.5e-4):.4g}]; R^2 truncated: >= {0.02 / math.sqrt(1e-4):.4g}")
+
+
+@pytest.mark.parametrize("row", [[0.1, 1.25], [0.1, 1.2], [float("nan"), 0.9], [0.1, float("nan")],
+                                 [float("inf"), 0.5]])
+def test_rows_without_a_finite_spread_are_skipped_and_the_next_rows_still_checked(row):
+    from symctl.study.thesis import _implied_spread
+
+    f = _implied_spread(_table([row, [0.3, 0.96]], columns=("RMSE", "R2")))
+    assert [x.row for x in f] == ["1"]
+
+
+def test_columns_without_an_r2_partner_are_skipped_and_the_rest_checked():
+    from symctl.study.thesis import _implied_spread
+
+    f = _implied_spread(_table([[0.5, 0.1, 0.96]], columns=("RMSE x", "RMSE y", "R2 y")))
+    assert [x.message.split(":")[0] for x in f] == ["RMSE y"]

@@ -330,9 +330,7 @@ def test_sigkill_midway_then_resume_equals_an_uninterrupted_run(tmp_path, tmp_pa
 @pytest.mark.xdist_group("study-scara")
 def test_scara_rerun_reuses_every_job_and_writes_the_same_tables(tmp_path_factory):
     first = study_output("scara", tmp_path_factory)
-    out = tmp_path_factory.mktemp("scara-again")
-    for f in first["out"].iterdir():  # the first run's outputs, as an interrupted user would have them
-        shutil.copy2(f, out / f.name)
+    out = first["out"]  # (job keys fingerprint the output directory: the same one)
     run_study("scara_nnmpc.py", ["--out", str(out), "--preset", "smoke", "--workers", "0"])
     again = snapshot(out)
     tables = [f for f in first["files"] if f.startswith("table_") and f.endswith(".csv")]

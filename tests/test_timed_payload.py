@@ -139,3 +139,66 @@ def test_each_move_starts_after_the_dwell_at_its_via_point():
     held = [bool(np.all(ref.q[int(round(a / 0.02)):int(round(s / 0.02)) + 1, 0] == v[0]))
             for a, s, v in zip(arr, starts, via)]
     assert (np.allclose(np.array(starts) - np.array(arr[:2]), 0.3), held) == (True, [True, True])
+
+
+# ---------------------------------------------------------------- edges of the interval rules
+def test_an_untimed_change_has_no_intervals():
+    assert PayloadChange(0.5).intervals().shape == (0, 2)
+
+
+@pytest.mark.parametrize("during", [[(0.3, 0.2)], [(0.0, 0.2), (0.1, 0.3)], [(0.0, 0.1), (0.2, 0.3), (0.25, 0.4)],
+                                    [[0.0, float("inf")]], [("a", "b")]])
+def test_the_refused_intervals_are_quoted_as_given(arm, during):
+    import re
+
+    with pytest.raises(InputError, match="^" + re.escape(f"PayloadChange.during: got {during!r}, expected a list of")):
+        _sim(arm, PayloadChange(0.5, during=during))
+
+
+def test_an_empty_interval_array_is_refused(arm):
+    with pytest.raises(InputError, match=r"^PayloadChange\.during: got array\(\[\], shape=\(0, 2\)"):
+        _sim(arm, PayloadChange(0.5, during=np.zeros((0, 2))))
+
+
+def test_an_empty_interval_holds_nothing_and_touching_intervals_join(arm):
+    nominal, joined = _sim(arm), _sim(arm, PayloadChange(0.7, during=[(0.1, 0.3)]))
+    empty = _sim(arm, PayloadChange(0.7, during=[(0.2, 0.2)]))
+    touching = _sim(arm, PayloadChange(0.7, during=[(0.1, 0.2), (0.2, 0.3)]))
+    assert (np.array_equal(empty.q, nominal.q), np.array_equal(touching.q, joined.q)) == (True, True)
+
+
+def test_one_load_released_as_the_next_is_gripped_is_allowed(arm):
+    a = _sim(arm, PayloadChange(0.7, during=[(0.1, 0.2)]), PayloadChange(1.5, during=[(0.2, 0.3)]))
+    b = _sim(arm, PayloadChange(0.7, during=[(0.1, 0.2)]), PayloadChange(1.5, during=[(0.2001, 0.3)]))
+    assert float(np.max(np.abs(a.q - b.q))) > 0  # the second load acts from its grip on (sample 20)
+
+
+def test_the_overlap_message_says_what_is_expected(arm):
+    with pytest.raises(InputError, match=r"expected intervals of different timed payload changes that do not overlap "
+                                         r"\(one load on the gripper at a time\)$"):
+        _sim(arm, PayloadChange(0.5, during=[(0.0, 0.3)]), PayloadChange(0.2, during=[(0.2, 0.4)]))
+
+
+def test_described_intervals_are_floats():
+    d = PayloadChange(0.5, during=[(1, 2)]).describe()["during"]
+    assert [type(v) for v in d[0]] == [float, float]
+
+
+def test_plant_parameters_of_an_unprepared_scenario_are_the_given_ones():
+    p = np.ones((2, 3))
+    assert Scenario(PayloadChange(0.5, during=[(0, 1)])).plant_parameters(0, 0.5, p) is p
+
+
+def test_a_user_component_sees_the_sampling_time_and_the_nominal_parameters(arm):
+    from symctl.sim.scenario import Component
+
+    seen = {}
+
+    class Probe(Component):
+        def prepare(self, ctx):
+            super().prepare(ctx)
+            seen.update(Ts=ctx.Ts, p=np.array(ctx.nominal_parameters), lim=np.array(ctx.effort_limits))
+
+    _sim(arm, Probe())
+    assert (seen["Ts"], np.array_equal(seen["p"], arm.nominal_parameters), seen["p"].dtype,
+            np.array_equal(seen["lim"], arm.effort_limits)) == (0.01, True, np.float64, True)

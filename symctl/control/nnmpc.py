@@ -32,24 +32,22 @@ def overshoot_bounds(reference, percent: float, q0=None):
     """
     q = np.asarray(reference.q, float)
     K, n = q.shape
-    lo = np.full((K, n), -np.inf)
-    hi = np.full((K, n), np.inf)
-    prev = np.asarray(q[0] if q0 is None else q0, float).copy()
-    changed = np.zeros((K, n), dtype=bool)
+    prev = np.asarray(q[0] if q0 is None else q0, float)
+    k = np.arange(K)[:, None]
+    changed = np.zeros((K, n), dtype=bool)  # sample k belongs to a move: q(k) != q(k-1)
     changed[1:] = q[1:] != q[:-1]
-    for j in range(n):
-        r0, r1 = prev[j], q[0, j]
-        for k in range(K):
-            if changed[k, j] and not changed[k - 1, j]:  # a move starts: find where it ends
-                r0 = q[k - 1, j]
-                e = k
-                while e + 1 < K and changed[e + 1, j]:
-                    e += 1
-                r1 = q[e, j]
-            if r1 > r0:
-                hi[k, j] = r1 + percent / 100 * (r1 - r0)
-            elif r1 < r0:
-                lo[k, j] = r1 - percent / 100 * (r0 - r1)
+    # r1: a move's end value (the first sample at or after k that the next does not change) on
+    # the move's samples, the held value elsewhere
+    rest = np.ones((K, n), dtype=bool)
+    rest[:-1] = ~changed[1:]
+    end = np.minimum.accumulate(np.where(rest, k, K)[::-1], axis=0)[::-1]
+    r1 = np.where(changed, np.take_along_axis(q, end, axis=0), q)
+    # r0: the value before the latest move started (q0 before the first one)
+    start = changed & ~np.vstack([np.zeros((1, n), dtype=bool), changed[:-1]])
+    last = np.maximum.accumulate(np.where(start, k, 0), axis=0)
+    r0 = np.where(last > 0, np.take_along_axis(q, last - 1, axis=0), prev)
+    hi = np.where(r1 > r0, r1 + percent / 100 * (r1 - r0), np.inf)
+    lo = np.where(r1 < r0, r1 - percent / 100 * (r0 - r1), -np.inf)
     return lo, hi
 
 

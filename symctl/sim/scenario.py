@@ -295,6 +295,7 @@ class Scenario:
                                  "separate arguments: Scenario(*components)")
         self.components = list(components)
         self.name = name or ("+".join(type(c).__name__ for c in components) or "nominal")
+        self._timed = []  # the timed PayloadChange components (set by prepare)
 
     def prepare(self, runs, n, Ts, effort_limits, nominal_parameters, seed):
         root = np.random.default_rng(seed)
@@ -318,10 +319,9 @@ class Scenario:
     def plant_parameters(self, k, t, p):
         """The plant parameters over the sample period starting at ``t``: ``p`` (from
         :meth:`prepare`) with the payload of the timed PayloadChange holding at ``t``, if any."""
-        timed = getattr(self, "_timed", None)
-        if not timed:
+        if not self._timed:
             return p
-        active = next((c for c in timed if c.active(t)), None)
+        active = next((c for c in self._timed if c.active(t)), None)
         if active is not self._active or self._static is not p:
             self._active, self._static = active, p
             self._p = p
