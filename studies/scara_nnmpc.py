@@ -404,8 +404,9 @@ def main(argv=None):
             sims = {label(done[k]["solver"], done[k]["decomposition"]): SimResult.load(out / done[k]["sim_file"]) for k in ks}
             groups = {f"NNMPC, {d}": [label(s, d) for s in solvers] for d in readings}
             plot_joint_tracking(sims, [0, 1, 2], out / fig,
-                                f"SCARA, {exp}" + (f" (load 2 {load2[-1]})" if table == "2.17" else "") + " (run 0)",
-                                groups=groups, units=["rad", "rad", "m"])
+                                f"SCARA, {exp}" + (f" (load 2 {load2[-1]})" if table == "2.17" else "")
+                                + " (run 0, measured outputs as in the table)",
+                                groups=groups, units=["rad", "rad", "m"], output="y")
             figures.append(fig)
     diffs = [("Tables 2.12 / 2.13", "simulated arm without measurement noise: our prediction errors are smaller; units "
                                     "deg / mm inferred from the thesis's RMSE and R^2 (table notes)"),

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from symctl.errors import ShapeError
+from symctl.errors import InputError, ShapeError
 
 __all__ = ["plot_joint_tracking", "plot_task_path", "plot_torques"]
 
@@ -50,15 +50,20 @@ def _finish(plt, fig, path, title, legend_ax=None):
     return Path(path)
 
 
-def plot_joint_tracking(results: dict, joints, path, title="", groups: dict | None = None, units=None):
+def plot_joint_tracking(results: dict, joints, path, title="", groups: dict | None = None, units=None,
+                        output: str = "q"):
     """results: {label: SimResult}; run 0 of each is drawn against the reference.
 
     ``groups`` ({group title: [labels]}): small multiples, one error column per group with its own
     scale, so a diverging controller does not flatten the others; every label keeps one colour.
     ``units``: the axis unit of each drawn joint (default "rad"; "m" for a prismatic joint).
+    ``output``: ``"q"`` the true positions, ``"y"`` the measured ones (output disturbance and noise
+    included: what a study's metrics on the measurement use).
     """
     plt = _plt()
     joints = list(joints)
+    if output not in ("q", "y"):
+        raise InputError("output", output, "'q' (true positions) or 'y' (measured)")
     units = ["rad"] * len(joints) if units is None else list(units)
     if len(units) != len(joints):
         raise ShapeError("units", len(units), f"one unit per drawn joint ({len(joints)})")
@@ -72,14 +77,14 @@ def plot_joint_tracking(results: dict, joints, path, title="", groups: dict | No
         ax = axes[row, 0]
         ax.plot(first.t, first.q_ref[:, j], "k-", lw=1.5, label="reference")
         for label, r in results.items():
-            ax.plot(r.t, r.q[0, :, j], "--", lw=1, color=colour[label], label=label)
+            ax.plot(r.t, getattr(r, output)[0, :, j], "--", lw=1, color=colour[label], label=label)
         ax.set_ylabel(f"q{j + 1} ({units[row]})")
         ax.grid(True, alpha=0.3)
         for c, (gname, labels) in enumerate(groups.items(), start=1):
             ex = axes[row, c]
             for label in labels:
                 r = results[label]
-                ex.plot(r.t, first.q_ref[:, j] - r.q[0, :, j], lw=1, color=colour[label], label=label)
+                ex.plot(r.t, first.q_ref[:, j] - getattr(r, output)[0, :, j], lw=1, color=colour[label], label=label)
             ex.set_ylabel(f"e{j + 1} ({units[row]})")
             ex.grid(True, alpha=0.3)
             if row == 0 and gname:
