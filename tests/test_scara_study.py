@@ -170,3 +170,18 @@ def test_columns_without_an_r2_partner_are_skipped_and_the_rest_checked():
 
     f = _implied_spread(_table([[0.5, 0.1, 0.96]], columns=("RMSE x", "RMSE y", "R2 y")))
     assert [x.message.split(":")[0] for x in f] == ["RMSE y"]
+
+
+def test_a_non_finite_pair_does_not_hide_the_next_pair_of_its_row():
+    from symctl.study.thesis import _implied_spread
+
+    f = _implied_spread(_table([[float("nan"), 0.9, 0.3, 0.96]]))
+    assert [x.message.split(":")[0] for x in f] == ["RMSE b"]
+
+
+def test_an_r2_of_one_has_a_rounded_reading_only():
+    from symctl.study.thesis import _implied_spread
+
+    (m,) = [x.message for x in _implied_spread(_table([[0.1, 1.0]], columns=("RMSE", "R2")))]
+    assert m == (f"RMSE: std of the test outputs = RMSE / sqrt(1 - R^2) (deg): R^2 rounded: >= "
+                 f"{0.1 / math.sqrt(0.05):.4g}")

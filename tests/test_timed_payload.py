@@ -202,3 +202,27 @@ def test_a_user_component_sees_the_sampling_time_and_the_nominal_parameters(arm)
     _sim(arm, Probe())
     assert (seen["Ts"], np.array_equal(seen["p"], arm.nominal_parameters), seen["p"].dtype,
             np.array_equal(seen["lim"], arm.effort_limits)) == (0.01, True, np.float64, True)
+
+
+def test_overshoot_bounds_scale_with_the_move_not_its_end_value():
+    """A ramp 0.2 -> 1.0 (a move of 0.8) from sample 1, then a step down to 0.6: bounds 1.0 + 5 % of
+    0.8 and 0.6 - 5 % of 0.4; q0 (0.0) is not the value before a move that starts at sample 1."""
+    q = np.array([0.2, 0.6, 1.0, 1.0, 0.6, 0.6])[:, None]
+    ref = Reference(np.arange(6) * 0.1, q, 0 * q, 0 * q)
+    lo, hi = overshoot_bounds(ref, 5.0, q0=[0.0])
+    assert (np.allclose(hi[:4, 0], [0.2 + 0.05 * 0.2, 1.04, 1.04, 1.04], rtol=0, atol=1e-15),
+            np.allclose(lo[4:, 0], 0.6 - 0.05 * 0.4, rtol=0, atol=1e-15),
+            bool(np.all(np.isinf(lo[:4, 0])) and np.all(np.isinf(hi[4:, 0])))) == (True, True, True)
+
+
+def test_overshoot_bounds_without_q0_start_unbounded_until_the_first_move():
+    q = np.array([0.0, 0.5, 1.0, 1.0])[:, None]
+    lo, hi = overshoot_bounds(Reference(np.arange(4) * 0.1, q, 0 * q, 0 * q), 5.0)
+    assert (float(hi[0, 0]), float(lo[0, 0]), float(hi[1, 0])) == (np.inf, -np.inf, 1.05)
+
+
+def test_scenario_names():
+    from symctl.sim import InputDisturbance
+
+    assert (Scenario().name, Scenario(PayloadChange(1.0), InputDisturbance(0.1)).name,
+            Scenario(PayloadChange(1.0), name="lab").name) == ("nominal", "PayloadChange+InputDisturbance", "lab")

@@ -9,7 +9,7 @@ Sub-commands::
     symctl export NAME --out DIR                  C code of all functions, compiled
     symctl check --N2 5 --Ns 2 --lambda 0.0018 --w0 30 50 --Ts 0.02   stability conditions
     symctl bench dynamics [--robots ...]          timing and graph-size benchmark
-    symctl bench sim | plant | optim | mpc        batch simulation / plant substeps / optimizer overhead / NNMPC solves
+    symctl bench sim | plant | optim | mpc | cost batch simulation / plant substeps / optimizer overhead / NNMPC solves / cost kernel
 """
 
 from __future__ import annotations
@@ -248,6 +248,11 @@ def cmd_bench(args):
         from symctl.bench.sim import run_plant_bench
 
         run_plant_bench(tuple(args.robots), batch=args.batch, markdown=args.markdown)
+    elif args.bench == "cost":
+        from symctl.bench.cost import run_cost_bench
+
+        run_cost_bench(markdown=args.markdown, batch=args.batch, population=args.population, repeats=args.repeats,
+                       problems_dir=args.problems, as_json=args.json)
     elif args.bench == "mpc":
         from symctl.bench.mpc import run_mpc_bench
 
@@ -410,6 +415,15 @@ def build_parser() -> argparse.ArgumentParser:
     bp.add_argument("--batch", type=POS_INT, default=1000, help="batch size B")
     bp.add_argument("--markdown", action="store_true", help=md)
     bp.set_defaults(func=cmd_bench)
+    bc = badd("cost", help="NNMPC cost of many candidates: numpy twin vs the compiled kernel, and its roofline")
+    bc.add_argument("--batch", type=POS_INT, default=1000, help="problems per call")
+    bc.add_argument("--population", type=POS_INT, default=8, help="candidates per problem")
+    bc.add_argument("--repeats", type=POS_INT, default=10, help="repetitions (the best is kept)")
+    bc.add_argument("--problems", default="results/chapter2_quick",
+                    help="study directory with predictor.npz and logged problems ('' for synthetic)")
+    bc.add_argument("--json", action="store_true", help="print the rows and the roofline as JSON")
+    bc.add_argument("--markdown", action="store_true", help=md)
+    bc.set_defaults(func=cmd_bench)
     bm = badd("mpc", help="NNMPC time per solve: metaheuristics, IPOPT, SQP")
     bm.add_argument("--batch", type=POS_INT, default=1000, help="problems solved per batched call")
     bm.add_argument("--problems", default="results/chapter2_quick",

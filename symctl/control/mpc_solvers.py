@@ -43,10 +43,15 @@ class MetaheuristicSolver:
     (:mod:`symctl.optim.aoa_compiled`, same equations, one call per batch) when the batch has at
     most ``compiled_max_batch`` problems; larger batches use the numpy implementation, whose
     vectorised cost evaluation is faster there.  ``"auto"``: when a C compiler exists.
+
+    ``cost``: how the numpy implementation evaluates its populations: ``"native"`` the compiled
+    kernel (:class:`~symctl.control.native_cost.NativeCost`, equal to the numpy twin to ~1e-15
+    relative), ``"numpy"`` the twin (:meth:`MPCProblem.cost_batch`), ``"auto"`` native when a C
+    compiler exists.
     """
 
     def __init__(self, method="aoa", population=8, iterations=10, options=None, seed=0, compiled="auto",
-                 compiled_max_batch=64):
+                 compiled_max_batch=64, cost="auto"):
         self.method, self.population, self.iterations = method, population, iterations
         self.options = options or {}
         self.rng = np.random.default_rng(seed)
@@ -57,12 +62,33 @@ class MetaheuristicSolver:
             compiled = native_available()
         self.compiled = bool(compiled) and method == "aoa"
         self.compiled_max_batch = compiled_max_batch
+        if cost not in ("auto", "numpy", "native"):
+            raise InputError("cost", cost, "'auto', 'numpy' (MPCProblem.cost_batch) or 'native' (the compiled kernel)")
+        if cost == "auto":
+            from symctl.codegen.native import native_available
+
+            cost = "native" if native_available() else "numpy"
+        self.cost = cost
         self._native = {}
+        self._costs = {}
+
+    def cost_of(self, problem):
+        """The batched cost ``(X (M, P, D), p (M, n_p)) -> (M, P)`` this solver evaluates."""
+        if self.cost == "numpy":
+            return problem.cost_batch
+        key = id(problem)
+        if key not in self._costs:
+            from .native_cost import NativeCost
+
+            self._costs[key] = (problem, NativeCost(problem))  # (the problem kept alive: its id stays unique)
+        return self._costs[key][1]
 
     def prepare(self, problem, runs: int):
         """Compile / build everything a batch of ``runs`` problems needs (outside timed steps)."""
         if self.compiled and runs <= self.compiled_max_batch:
             self._native_for(problem, runs)
+        else:
+            self.cost_of(problem)
 
     def _native_for(self, problem, B):
         from symctl.codegen.native import BatchFunction
@@ -94,7 +120,8 @@ class MetaheuristicSolver:
             nfev = self.population * (self.iterations + 1)
             return SolveReport(x, J, ["ok"] * p.shape[0], np.full(p.shape[0], nfev), el, {"compiled": True})
         t0 = time.perf_counter()
-        res = minimize_many(lambda X: problem.cost_batch(X, p), lo, hi, problems=p.shape[0], method=self.method,
+        cost = self.cost_of(problem)
+        res = minimize_many(lambda X: cost(X, p), lo, hi, problems=p.shape[0], method=self.method,
                             population=self.population, iterations=self.iterations,
                             seed=int(self.rng.integers(2**63)), options=self.options, on_failure="ignore")
         el = time.perf_counter() - t0

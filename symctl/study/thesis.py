@@ -174,11 +174,11 @@ def check_tables(tables: dict | None = None) -> list[Finding]:
 
 def _decimals(x: float) -> int:
     """Decimal places of a value as transcribed (its shortest repr)."""
-    r = repr(float(x))
+    r = repr(float(x))  # a finite float's repr has a "." or an exponent
     if "e" in r:
         mant, exp = r.split("e")
-        return max(0, len(mant.split(".")[1]) if "." in mant else 0) - int(exp)
-    return len(r.split(".")[1]) if "." in r else 0
+        return (len(mant.split(".")[1]) if "." in mant else 0) - int(exp)
+    return len(r.split(".")[1])
 
 
 def _implied_spread(t) -> list:
@@ -189,7 +189,7 @@ def _implied_spread(t) -> list:
             if not c.startswith("RMSE") or ("R2" + c[4:]) not in t.columns:
                 continue
             rmse, r2 = _col(t, r, c), _col(t, r, "R2" + c[4:])
-            if rmse is None or r2 is None or not (math.isfinite(rmse) and math.isfinite(r2)):
+            if not (math.isfinite(rmse) and math.isfinite(r2)):
                 continue
             ulp = 10.0 ** (-_decimals(r2))
             parts = []

@@ -1,0 +1,165 @@
+"""The NNMPC cost in compiled C for many candidates of many problems (issue 13).
+
+:class:`NativeCost` evaluates :meth:`MPCProblem.cost_batch` (the numpy twin of the CasADi cost)
+with one hand-written C kernel, ``kernels/nnmpc_cost.c``, whose problem description (network
+weights, horizons, weights, bounds) is passed as *data* at call time: the library is compiled
+once per machine (a few hundred milliseconds; cached and verified like every symctl library, see
+:mod:`symctl.codegen.cache`) and serves every predictor, horizon and population, so compile time
+and code size do not grow with P, the network or the horizon.
+
+Candidates are evaluated in blocks of 32 lanes stored [feature][lane], so the compiler vectorises
+across lanes (``-O3 -march=native``) without reassociating any sum (``-ffp-contract=off``, no
+fast-math): a lane's value is the same whatever the vector width.  ``exp="poly"`` (default) uses
+the kernel's vectorisable exponential (Cody-Waite reduction and a degree-13 polynomial, error
+measured in tests/test_native_cost.py); ``exp="libm"`` calls libm's ``exp`` per lane (not
+vectorised), the reference.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from symctl.errors import InputError, NonFiniteError, ShapeError
+
+from .mpc_problem import BIG
+
+__all__ = ["NativeCost", "native_cost_library", "kernel_exp", "operation_counts", "roofline", "FLAGS"]
+
+#: compiler flags of the kernel: vectorised for this CPU, no FMA contraction and no fast-math, so
+#: every lane computes exactly the C source's operations in its order
+FLAGS = ("-O3", "-march=native", "-ffp-contract=off")
+MAXF = 512  #: the kernel's bound on regressor entries, hidden neurons and history entries
+_LIB = {}
+
+
+def _source() -> str:
+    return resources.files("symctl.control").joinpath("kernels/nnmpc_cost.c").read_text()
+
+
+def native_cost_library() -> ctypes.CDLL:
+    """The compiled kernel (built into the symctl cache on first use, verified before loading)."""
+    if "lib" not in _LIB:
+        from symctl.codegen.cache import cache_dir, cached_library
+        from symctl.codegen.export import compile_c
+
+        src = _source()
+        stem = "nnmpc_cost_" + hashlib.sha256((src + " ".join(FLAGS)).encode()).hexdigest()[:20]
+
+        def build(tmp_so: Path) -> None:
+            c_file = cache_dir() / f"{stem}.c"
+            c_file.write_text(src)
+            compile_c(c_file, tmp_so, FLAGS)
+
+        lib = ctypes.CDLL(str(cached_library(stem, build)))
+        fn = lib.nnmpc_cost
+        fn.restype = ctypes.c_int
+        fn.argtypes = [ctypes.c_void_p] * 13 + [ctypes.c_int64, ctypes.c_int64]
+        lib.nnmpc_exp.restype = None
+        lib.nnmpc_exp.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int64]
+        lib.nnmpc_probe_madd.restype = ctypes.c_double
+        lib.nnmpc_probe_madd.argtypes = [ctypes.c_void_p, ctypes.c_int64, ctypes.c_int64]
+        lib.nnmpc_probe_sigmoid.restype = None
+        lib.nnmpc_probe_sigmoid.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int64]
+        _LIB["lib"] = lib
+    return _LIB["lib"]
+
+
+def kernel_exp(x) -> np.ndarray:
+    """The kernel's polynomial exponential of ``x`` (inputs clamped to [-708, 709]), for its
+    error measurement against libm (``np.exp``)."""
+    x = np.ascontiguousarray(x, dtype=float)
+    y = np.empty_like(x)
+    native_cost_library().nnmpc_exp(x.ctypes.data, y.ctypes.data, x.size)
+    return y
+
+
+def operation_counts(problem) -> dict:
+    """Per candidate: the multiply-adds and sigmoids the kernel performs (its zero weights
+    skipped, as the kernel skips them)."""
+    pred = problem.predictor
+    macs = int(np.count_nonzero(pred._W1) + np.count_nonzero(pred._W2)) * problem.Nh
+    return {"madd": macs, "sigmoid": int(pred._W1.shape[0]) * problem.Nh}
+
+
+def roofline(repeats: int = 7) -> dict:
+    """This CPU's throughput of the kernel's two inner patterns on one core (from L1): ns per
+    multiply-add (z = fma(w, chi, z) over 32 lanes) and per sigmoid (1 / (1 + exp_poly(-x))),
+    each the best of ``repeats`` timings of ~20 ms (the machine's noise only slows a timing)."""
+    import time
+
+    lib = native_cost_library()
+    w = np.linspace(0.1, 1.0, 64)
+    x = np.linspace(-20, 20, 4096)
+    y = np.empty_like(x)
+    reps, n_rep = 20000, 1000
+    madd = sig = np.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        lib.nnmpc_probe_madd(w.ctypes.data, 64, reps)
+        madd = min(madd, (time.perf_counter() - t0) / (reps * 64 * 32) * 1e9)
+        t0 = time.perf_counter()
+        for _ in range(n_rep // 100):
+            lib.nnmpc_probe_sigmoid(x.ctypes.data, y.ctypes.data, x.size)
+        sig = min(sig, (time.perf_counter() - t0) / (n_rep // 100 * x.size) * 1e9)
+    return {"ns_per_madd": madd, "ns_per_sigmoid": sig}
+
+
+class NativeCost:
+    """``J = cost(X, p)``: candidates X (M, P, D) of problems p (M, n_p) -> (M, P), in C.
+
+    Parameters
+    ----------
+    problem : MPCProblem
+        The problem whose cost this is (coupled or per-joint, any horizons, soft bounds,
+        prescribed-performance funnels).
+    exp : {"poly", "libm"}
+        The kernel's vectorised exponential, or libm's (the reference).
+    """
+
+    def __init__(self, problem, exp: str = "poly"):
+        if exp not in ("poly", "libm"):
+            raise InputError("exp", exp, "'poly' (vectorised) or 'libm' (libm's exp per lane)")
+        pred, s = problem.predictor, problem.settings
+        n, nu, ny = problem.n, problem.nu, problem.ny
+        I, H = pred._W1.shape[1], pred._W1.shape[0]
+        for name, size in (("regressor entries", I), ("hidden neurons", H), ("input-history entries", n * (nu + 1)),
+                           ("output-history entries", n * (ny + 1)), ("inputs per move", n * s.Nu)):
+            if size > MAXF:
+                raise ShapeError(f"NativeCost {name}", size, f"at most {MAXF} (the kernel's buffers)")
+        jj = problem.joints
+        soft = bool(np.any(problem.eps[jj] != 0))
+        self.problem, self.exp, self.D, self.n_p = problem, exp, problem.D, problem.n_p
+        self._iv = np.array([n, nu, ny, I, H, problem.Nh, s.N1, s.N2, s.Nu, problem.m,
+                             -1 if problem.joint is None else problem.joint, int(soft), int(bool(s.prescribed)),
+                             problem.n_p, 1 if exp == "poly" else 0], dtype=np.int64)
+        self._dv = np.array([s.nu, s.rho, 1.0 - s.pp_margin, s.pp_penalty], dtype=float)
+        self._arrays = [np.ascontiguousarray(a, dtype=float) for a in
+                        (pred._W1, pred._b1, pred._W2, pred._b2, problem.Q, problem.R, problem.eps,
+                         np.where(np.isfinite(problem.du_max), problem.du_max, BIG))]
+        self._fn = native_cost_library().nnmpc_cost
+
+    def __call__(self, X: np.ndarray, p: np.ndarray) -> np.ndarray:
+        X = np.ascontiguousarray(X, dtype=float)
+        p = np.ascontiguousarray(p, dtype=float)
+        if X.ndim != 3 or X.shape[2] != self.D:
+            raise ShapeError("X", X.shape, f"(M, P, {self.D}) candidates")
+        if p.shape != (X.shape[0], self.n_p):
+            raise ShapeError("p", p.shape, f"({X.shape[0]}, {self.n_p}): one parameter row per problem of X")
+        if not np.all(np.isfinite(p)):
+            bad = int(np.flatnonzero(~np.all(np.isfinite(p), axis=1))[0])
+            raise NonFiniteError(f"p[{bad}]", "NaN / inf entries", "finite problem parameters (an absent bound is "
+                                 f"{BIG:g}, not inf: MPCProblem.pack)")
+        M, P = X.shape[:2]
+        J = np.empty((M, P))
+        if M * P == 0:
+            return J
+        ptrs = [self._iv.ctypes.data, self._dv.ctypes.data, *(a.ctypes.data for a in self._arrays),
+                p.ctypes.data, X.ctypes.data, J.ctypes.data]
+        if self._fn(*ptrs, M, P):
+            raise ShapeError("NativeCost problem size", int(self._iv[3]), f"at most {MAXF} entries per buffer")
+        return J

@@ -1,0 +1,140 @@
+"""The compiled NNMPC cost kernel (symctl.control.native_cost, issue 13) against the CasADi graph
+(the problem's single definition, an independent code path: SX graph, per-network normalisation)
+at random candidates and problems, for every kind of problem the controllers build."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from symctl.control.mpc_problem import MPCProblem, MPCSettings
+from symctl.control.native_cost import NativeCost, kernel_exp
+from symctl.errors import InputError, NonFiniteError, ShapeError
+from symctl.nn import MLP, NARXPredictor
+from symctl.nn.narx import regressor_indices, regressor_size
+
+pytestmark = pytest.mark.skipif(not __import__("shutil").which("cc") and not __import__("shutil").which("gcc"),
+                                reason="no C compiler")
+
+
+def predictor(seed=0, n=2, hidden=6, n_u=1, n_y=1, subsets=None):
+    """Random networks, one per output (``subsets``: the regressor entries each reads)."""
+    rng = np.random.default_rng(seed)
+    I = regressor_size(n, n_u, n_y)
+    nets = []
+    for j in range(n):
+        idx = None if subsets is None else subsets[j]
+        k = I if idx is None else len(idx)
+        h = hidden if np.isscalar(hidden) else hidden[j]
+        nets.append(MLP(rng.normal(size=(h, k)), rng.normal(size=h), rng.normal(size=(1, h)), rng.normal(size=1),
+                        rng.normal(size=k), rng.uniform(0.5, 2, k), rng.normal(size=1), rng.uniform(0.5, 2, 1),
+                        outputs=(j,), inputs=idx))
+    return NARXPredictor(nets, n, n_u, n_y, 0.01)
+
+
+def params(prob, B, seed, bounds=True):
+    rng = np.random.default_rng(seed)
+    n, s = prob.n, prob.settings
+    lo = rng.normal(scale=0.3, size=(B, s.N2, n)) - 0.2 if bounds else None
+    hi = lo + 0.4 if bounds else None
+    eta = rng.uniform(1.5, 4.0, (B, s.N2, n)) if s.prescribed else None
+    return prob.pack(rng.normal(size=(B, n, prob.nu + 1)), rng.normal(size=(B, n, prob.ny + 1)),
+                     rng.normal(size=(B, prob.Nh, n)), lo, hi, eta)
+
+
+CASES = {
+    "chapter-2 coupled": dict(pred=dict(n=2, hidden=20), s=dict(N1=1, N2=4, Nu=1, R=4e-4)),
+    "chapter-2 per-joint, joint 1": dict(pred=dict(n=2, hidden=20), s=dict(N2=4, R=4e-4, decomposition="per-joint"),
+                                         joint=1),
+    "soft output bounds, eps = 100": dict(pred=dict(n=2), s=dict(N2=4, eps=100.0)),
+    "Nu = 3 with |du| limits": dict(pred=dict(n=2), s=dict(N2=5, Nu=3, R=0.1, eps=10.0, du_max=2.0)),
+    "terminal horizon (MICO, eq. 3.34)": dict(pred=dict(n=4, hidden=5), s=dict(N2=5, Ns=2, nu=1.0, R=0.0018)),
+    "prescribed performance (eq. 4.8)": dict(pred=dict(n=4, hidden=5), s=dict(N2=5, prescribed=True, R=2e-6)),
+    "SCARA subsets, per-joint z": dict(pred=dict(n=3, hidden=[7, 7, 4], subsets="scara"),
+                                       s=dict(N2=3, R=0.0, eps=100.0, decomposition="per-joint"), joint=2),
+    "lags n_u = n_y = 2": dict(pred=dict(n=2, n_u=2, n_y=2), s=dict(N2=4, Nu=2)),
+}
+
+
+def build(case):
+    c = CASES[case]
+    kw = dict(c["pred"])
+    if kw.get("subsets") == "scara":
+        q12, z = regressor_indices(3, 1, 1, [0, 1]), regressor_indices(3, 1, 1, [2])
+        kw["subsets"] = [q12, q12, z]
+    pred = predictor(**kw)
+    s = MPCSettings(**c["s"])
+    n = pred.n
+    return MPCProblem(pred, s, u_min=-np.full(n, 3.0), u_max=np.full(n, 3.0), joint=c.get("joint"))
+
+
+def casadi_costs(prob, X, p):
+    f = prob.cost_function()
+    return np.array([[float(f(X[m, k], p[m])) for k in range(X.shape[1])] for m in range(X.shape[0])])
+
+
+@pytest.mark.parametrize("case", list(CASES))
+@pytest.mark.parametrize("exp", ["poly", "libm"])
+def test_kernel_equals_the_casadi_cost(case, exp):
+    prob = build(case)
+    p = params(prob, 9, seed=len(case))
+    X = np.random.default_rng(1).uniform(-3, 3, (9, 5, prob.D))  # 45 lanes: one full block and a partial one
+    Jc = casadi_costs(prob, X, p)
+    J = NativeCost(prob, exp=exp)(X, p)
+    assert float(np.max(np.abs(J - Jc) / np.maximum(np.abs(Jc), 1e-300))) <= 1e-12
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_kernel_equals_the_numpy_twin_on_a_large_batch(case):
+    prob = build(case)
+    p = params(prob, 200, seed=3)
+    X = np.random.default_rng(2).uniform(-3, 3, (200, 8, prob.D))
+    J, Jn = NativeCost(prob)(X, p), prob.cost_batch(X, p)
+    assert float(np.max(np.abs(J - Jn) / np.abs(Jn))) <= 1e-12
+
+
+def test_the_kernel_exponential_is_within_two_ulp_of_libm():
+    x = np.concatenate([np.linspace(-708, 709, 200_001), np.random.default_rng(0).uniform(-40, 40, 100_000)])
+    rel = np.abs(kernel_exp(x) - np.exp(x)) / np.exp(x)
+    assert float(rel.max()) <= 2 * np.finfo(float).eps
+
+
+def test_the_kernel_exponential_clamps_outside_the_normal_range():
+    y = kernel_exp(np.array([-800.0, 800.0, -708.0, 709.0]))
+    assert (y[0] == kernel_exp(np.array([-708.0]))[0], y[1] == kernel_exp(np.array([709.0]))[0],
+            bool(np.all(np.isfinite(y)) and np.all(y > 0))) == (True, True, True)
+
+
+def test_one_lane_per_problem_and_lanes_independent_of_their_block():
+    """A candidate's cost does not depend on which block (or which other candidates) it is
+    evaluated with: the same candidate alone and inside a batch of 1000 give the same bits."""
+    prob = build("chapter-2 coupled")
+    p = params(prob, 1000, seed=5)
+    X = np.random.default_rng(4).uniform(-3, 3, (1000, 3, prob.D))
+    nc = NativeCost(prob)
+    J = nc(X, p)
+    alone = np.array([nc(X[m:m + 1, k:k + 1], p[m:m + 1])[0, 0] for m, k in ((0, 0), (517, 2), (999, 1))])
+    assert np.array_equal(alone, J[[0, 517, 999], [0, 2, 1]])
+
+
+def test_bad_shapes_and_values_are_named():
+    prob = build("chapter-2 coupled")
+    nc = NativeCost(prob)
+    p = params(prob, 2, seed=0)
+    errs = []
+    for X, pp in ((np.zeros((2, 3)), p), (np.zeros((2, 3, 5)), p), (np.zeros((2, 3, 2)), p[:1])):
+        with pytest.raises(ShapeError) as e:
+            nc(X, pp)
+        errs.append(e.value.field)
+    bad = p.copy()
+    bad[1, 3] = np.nan
+    with pytest.raises(NonFiniteError, match=r"^p\[1\]: got 'NaN / inf entries', expected finite problem parameters"):
+        nc(np.zeros((2, 3, 2)), bad)
+    with pytest.raises(InputError, match=r"^exp: got 'fast', expected 'poly'"):
+        NativeCost(prob, exp="fast")
+    assert errs == ["X", "X", "p"]
+
+
+def test_an_empty_batch_costs_nothing():
+    prob = build("chapter-2 coupled")
+    assert NativeCost(prob)(np.zeros((0, 4, 2)), np.zeros((0, prob.n_p))).shape == (0, 4)
