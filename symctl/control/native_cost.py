@@ -64,7 +64,7 @@ def native_cost_library() -> ctypes.CDLL:
         lib.nnmpc_probe_madd.restype = ctypes.c_double
         lib.nnmpc_probe_madd.argtypes = [ctypes.c_void_p, ctypes.c_int64, ctypes.c_int64]
         lib.nnmpc_probe_sigmoid.restype = None
-        lib.nnmpc_probe_sigmoid.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int64]
+        lib.nnmpc_probe_sigmoid.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int64, ctypes.c_int64]
         _LIB["lib"] = lib
     return _LIB["lib"]
 
@@ -94,18 +94,17 @@ def roofline(repeats: int = 7) -> dict:
 
     lib = native_cost_library()
     w = np.linspace(0.1, 1.0, 64)
-    x = np.linspace(-20, 20, 4096)
+    x = np.linspace(-20, 20, 512)  # 8 KB in and out: in L1, as the kernel's 32-lane blocks are
     y = np.empty_like(x)
-    reps, n_rep = 20000, 1000
+    reps, n_rep = 20000, 8000
     madd = sig = np.inf
     for _ in range(repeats):
         t0 = time.perf_counter()
         lib.nnmpc_probe_madd(w.ctypes.data, 64, reps)
         madd = min(madd, (time.perf_counter() - t0) / (reps * 64 * 32) * 1e9)
         t0 = time.perf_counter()
-        for _ in range(n_rep // 100):
-            lib.nnmpc_probe_sigmoid(x.ctypes.data, y.ctypes.data, x.size)
-        sig = min(sig, (time.perf_counter() - t0) / (n_rep // 100 * x.size) * 1e9)
+        lib.nnmpc_probe_sigmoid(x.ctypes.data, y.ctypes.data, x.size, n_rep)
+        sig = min(sig, (time.perf_counter() - t0) / (n_rep * x.size) * 1e9)
     return {"ns_per_madd": madd, "ns_per_sigmoid": sig}
 
 

@@ -201,7 +201,8 @@ void nnmpc_exp(const double* x, double* y, int64_t count) {
 
 /* Roofline probes (symctl bench cost): the kernel's two inner patterns alone, from L1.
  * nnmpc_probe_madd: z[l] += w[f] * chi[f][l] over F x LANES, `reps` times: returns the sum (so
- * nothing is optimised away); nnmpc_probe_sigmoid: y = 1 / (1 + exp_poly(-x)) over `count`. */
+ * nothing is optimised away); nnmpc_probe_sigmoid: y = 1 / (1 + exp_poly(-x)) over `count`, `reps`
+ * times (the repetitions inside: a Python call per block would time ctypes, not the sigmoid). */
 double nnmpc_probe_madd(const double* w, int64_t F, int64_t reps) {
   static __thread double chi[MAXF][LANES];
   double z[LANES];
@@ -218,6 +219,7 @@ double nnmpc_probe_madd(const double* w, int64_t F, int64_t reps) {
   return s;
 }
 
-void nnmpc_probe_sigmoid(const double* x, double* y, int64_t count) {
-  for (int64_t i = 0; i < count; ++i) y[i] = 1.0 / (1.0 + exp_poly(-x[i]));
+void nnmpc_probe_sigmoid(const double* x, double* y, int64_t count, int64_t reps) {
+  for (int64_t r = 0; r < reps; ++r)
+    for (int64_t i = 0; i < count; ++i) y[i] = 1.0 / (1.0 + exp_poly(-x[i] - 1e-300 * (double)r));
 }
