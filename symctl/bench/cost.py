@@ -54,13 +54,17 @@ def run_cost_bench(markdown=False, batch=1000, population=8, repeats=10, problem
     roof = roofline()
     bound = ops["madd"] * roof["ns_per_madd"] + ops["sigmoid"] * roof["ns_per_sigmoid"]
     err = float(np.max(np.abs(poly(X, p) - prob.cost_batch(X, p)) / np.abs(prob.cost_batch(X, p))))
+    from symctl.control.native_cost import compile_seconds
+
+    t_compile = compile_seconds()  # the one library of the cost and the three solvers, any P / network / horizon
     rows = [{"cost": "numpy twin (MPCProblem.cost_batch)", "ns_per_candidate": 1e9 * t_np / lanes, "ratio": 1.0},
             {"cost": "kernel, libm exp", "ns_per_candidate": 1e9 * t_libm / lanes, "ratio": t_libm / t_np},
             {"cost": "kernel, polynomial exp", "ns_per_candidate": 1e9 * t_poly / lanes, "ratio": t_poly / t_np},
             {"cost": "roofline bound (one core)", "ns_per_candidate": bound, "ratio": bound * lanes * 1e-9 / t_np}]
     info = {"problem": f"{source}; D = {prob.D}, N2 = {prob.settings.N2}, networks {prob.predictor._W1.shape}",
             "lanes": lanes, "ops_per_candidate": ops, "roofline": roof,
-            "kernel_over_bound": 1e9 * t_poly / lanes / bound, "max_relative_difference_to_numpy": err}
+            "kernel_over_bound": 1e9 * t_poly / lanes / bound, "max_relative_difference_to_numpy": err,
+            "compile_seconds": t_compile}
     if as_json:
         print(json.dumps({"rows": rows, **info}, indent=1))
         return rows, info
@@ -70,5 +74,6 @@ def run_cost_bench(markdown=False, batch=1000, population=8, repeats=10, problem
     _print(["cost", "ns / candidate", "time / numpy twin"],
            [[r["cost"], f"{r['ns_per_candidate']:.1f}", f"{r['ratio']:.3f}"] for r in rows], markdown)
     print(f"kernel (polynomial exp) = {info['kernel_over_bound']:.2f} x the roofline bound; "
-          f"largest relative difference to the numpy twin {err:.2g}")
+          f"largest relative difference to the numpy twin {err:.2g}; the library (cost + AOA / PSO / TLBO, any "
+          f"population, network and horizon) compiles in {t_compile:.2f} s")
     return rows, info

@@ -92,16 +92,20 @@ def run_mpc_bench(markdown=False, batch=1000, repeats=200, problems_dir="results
         single = (time.perf_counter() - t0) / repeats
         pb = np.repeat(P[:1], batch, axis=0)
         batched = {}
-        for cost in ("numpy", "native"):  # the populations' cost: numpy twin vs compiled kernel
-            bs = MetaheuristicSolver(m, population=8, iterations=10, seed=0, cost=cost)
+        # numpy loops with the numpy / the compiled cost; the whole solve in C on 1 and 2 threads
+        for key, kw in (("numpy", dict(cost="numpy", backend="numpy")), ("cost", dict(cost="native", backend="numpy")),
+                        ("c1", dict(cost="native", backend="native", threads=1)),
+                        ("c2", dict(cost="native", backend="native", threads=2))):
+            bs = MetaheuristicSolver(m, population=8, iterations=10, seed=0, **kw)
             for pr in probs:
                 bs.solve(pr, pb[:2])  # warm-up (and compile)
             t0 = time.perf_counter()
             for pr in probs:
                 bs.solve(pr, pb)
-            batched[cost] = (time.perf_counter() - t0) / batch
+            batched[key] = (time.perf_counter() - t0) / batch
         rows.append([f"NNMPC-{m.upper()}", f"{single * 1e3:.3f}", f"{batched['numpy'] * 1e3:.4f}",
-                     f"{batched['native'] * 1e3:.4f}", f"{batched['native'] / single:.3f}"])
+                     f"{batched['cost'] * 1e3:.4f}", f"{batched['c1'] * 1e3:.4f}", f"{batched['c2'] * 1e3:.4f}",
+                     f"{batched['c2'] / single:.3f}"])
     for kind, warm in (("ipopt", False), ("ipopt", True), ("sqp", True)):
         sol = GradientSolver(kind)
         for pr in probs:
@@ -112,12 +116,13 @@ def run_mpc_bench(markdown=False, batch=1000, repeats=200, problems_dir="results
             for i, pr in enumerate(probs):
                 xs[i] = sol.solve(pr, P[k][None], xs[i] if warm else None).x
         el = (time.perf_counter() - t0) / len(P)
-        rows.append([f"NNMPC-{kind.upper()} {'warm' if warm else 'cold'}", f"{el * 1e3:.3f}", "—", "—", "—"])
+        rows.append([f"NNMPC-{kind.upper()} {'warm' if warm else 'cold'}", f"{el * 1e3:.3f}", "—", "—", "—", "—", "—"])
     print(f"# symctl bench mpc: 2-DoF NNMPC (N2 = 4, Nu = 1, two 8-20-1 nets), {decomposition} "
           f"({len(probs)} problem(s) of D = {probs[0].D} per sample), P_s = 8, s_max = 10; "
           f"{repeats} single samples, batch of {batch} runs; {source}")
     from .sim import _print
 
-    _print(["solver", "single-run (ms / sample)", f"batched, numpy cost (ms / run-step, {batch} runs)",
-            "batched, compiled cost (ms / run-step)", "batched compiled / single-run"], rows, markdown)
+    _print(["solver", "single-run (ms / sample)", f"batched, numpy (ms / run-step, {batch} runs)",
+            "batched, numpy loops + C cost", "batched, C solve, 1 thread", "batched, C solve, 2 threads",
+            "C solve 2 threads / single-run"], rows, markdown)
     return rows

@@ -48,10 +48,16 @@ class MetaheuristicSolver:
     kernel (:class:`~symctl.control.native_cost.NativeCost`, equal to the numpy twin to ~1e-15
     relative), ``"numpy"`` the twin (:meth:`MPCProblem.cost_batch`), ``"auto"`` native when a C
     compiler exists.
+
+    ``backend``: where the solver's loops run when the compiled AOA is not used: ``"native"`` the
+    whole solve in C (:func:`~symctl.control.native_solvers.solve_native`: the same random
+    numbers and arithmetic as the numpy loops with the native cost, so the same decisions bit for
+    bit, on ``threads`` OpenMP threads), ``"numpy"`` the numpy loops, ``"auto"`` native when the
+    cost is native.
     """
 
     def __init__(self, method="aoa", population=8, iterations=10, options=None, seed=0, compiled="auto",
-                 compiled_max_batch=64, cost="auto"):
+                 compiled_max_batch=64, cost="auto", backend="auto", threads=1):
         self.method, self.population, self.iterations = method, population, iterations
         self.options = options or {}
         self.rng = np.random.default_rng(seed)
@@ -69,6 +75,14 @@ class MetaheuristicSolver:
 
             cost = "native" if native_available() else "numpy"
         self.cost = cost
+        if backend not in ("auto", "numpy", "native"):
+            raise InputError("backend", backend, "'auto', 'numpy' (numpy loops) or 'native' (the solve in C)")
+        if backend == "native" and cost != "native":
+            raise InputError("backend", backend, "'numpy' with cost='numpy' (the native solve uses the native cost)")
+        self.backend = ("native" if cost == "native" else "numpy") if backend == "auto" else backend
+        if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
+            raise InputError("threads", threads, "a positive number of threads")
+        self.threads = int(threads)
         self._native = {}
         self._costs = {}
 
@@ -121,6 +135,15 @@ class MetaheuristicSolver:
             return SolveReport(x, J, ["ok"] * p.shape[0], np.full(p.shape[0], nfev), el, {"compiled": True})
         t0 = time.perf_counter()
         cost = self.cost_of(problem)
+        if self.backend == "native":
+            from .native_solvers import solve_native
+
+            x, fun, n_nan, nfev = solve_native(self.method, cost, p, lo, hi, population=self.population,
+                                               iterations=self.iterations, seed=int(self.rng.integers(2**63)),
+                                               options=self.options, threads=self.threads)
+            el = time.perf_counter() - t0
+            status = ["no-finite-cost" if not np.isfinite(J) else "ok" for J in fun]
+            return SolveReport(x, fun, status, np.full(p.shape[0], nfev), el, {"n_nan": n_nan})
         res = minimize_many(lambda X: cost(X, p), lo, hi, problems=p.shape[0], method=self.method,
                             population=self.population, iterations=self.iterations,
                             seed=int(self.rng.integers(2**63)), options=self.options, on_failure="ignore")

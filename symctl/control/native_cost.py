@@ -28,17 +28,19 @@ from symctl.errors import InputError, NonFiniteError, ShapeError
 
 from .mpc_problem import BIG
 
-__all__ = ["NativeCost", "native_cost_library", "kernel_exp", "operation_counts", "roofline", "FLAGS"]
+__all__ = ["NativeCost", "native_cost_library", "kernel_exp", "operation_counts", "roofline", "compile_seconds", "FLAGS"]
 
 #: compiler flags of the kernel: vectorised for this CPU, no FMA contraction and no fast-math, so
 #: every lane computes exactly the C source's operations in its order
-FLAGS = ("-O3", "-march=native", "-ffp-contract=off")
+FLAGS = ("-O3", "-march=native", "-ffp-contract=off", "-fopenmp")
 MAXF = 512  #: the kernel's bound on regressor entries, hidden neurons and history entries
 _LIB = {}
 
 
 def _source() -> str:
-    return resources.files("symctl.control").joinpath("kernels/nnmpc_cost.c").read_text()
+    """The library's C: the cost kernel, then the metaheuristics that call it (one library)."""
+    k = resources.files("symctl.control").joinpath("kernels")
+    return k.joinpath("nnmpc_cost.c").read_text() + "\n" + k.joinpath("metaheuristics.c").read_text()
 
 
 def native_cost_library() -> ctypes.CDLL:
@@ -63,10 +65,28 @@ def native_cost_library() -> ctypes.CDLL:
         lib.nnmpc_exp.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int64]
         lib.nnmpc_probe_madd.restype = ctypes.c_double
         lib.nnmpc_probe_madd.argtypes = [ctypes.c_void_p, ctypes.c_int64, ctypes.c_int64]
+        ms = lib.metaheuristic_solve
+        ms.restype = ctypes.c_int
+        ms.argtypes = [ctypes.c_int64] + [ctypes.c_void_p] * 20 + [ctypes.c_int64] * 5 + [ctypes.c_void_p] * 3
         lib.nnmpc_probe_sigmoid.restype = None
         lib.nnmpc_probe_sigmoid.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int64, ctypes.c_int64]
         _LIB["lib"] = lib
     return _LIB["lib"]
+
+
+def compile_seconds() -> float:
+    """Wall time of one compilation of the library (in a temporary directory, not the cache)."""
+    import tempfile
+    import time
+
+    from symctl.codegen.export import compile_c
+
+    with tempfile.TemporaryDirectory() as tmp:
+        c_file = Path(tmp) / "nnmpc.c"
+        c_file.write_text(_source())
+        t0 = time.perf_counter()
+        compile_c(c_file, Path(tmp) / "nnmpc.so", FLAGS)
+        return time.perf_counter() - t0
 
 
 def kernel_exp(x) -> np.ndarray:
@@ -142,6 +162,22 @@ class NativeCost:
                          np.where(np.isfinite(problem.du_max), problem.du_max, BIG))]
         self._fn = native_cost_library().nnmpc_cost
 
+    def pointers(self) -> list:
+        """The kernel's problem description (10 addresses: iv, dv, W1, b1, W2, b2, Q, R, eps, dmax),
+        valid while this object lives."""
+        return [self._iv.ctypes.data, self._dv.ctypes.data, *(a.ctypes.data for a in self._arrays)]
+
+    def check_parameters(self, p: np.ndarray) -> np.ndarray:
+        """p as a C-contiguous (M, n_p) float array, refusing non-finite entries (named)."""
+        p = np.ascontiguousarray(p, dtype=float)
+        if p.ndim != 2 or p.shape[1] != self.n_p:
+            raise ShapeError("p", p.shape, f"(M, {self.n_p}): one parameter row per problem")
+        if not np.all(np.isfinite(p)):
+            bad = int(np.flatnonzero(~np.all(np.isfinite(p), axis=1))[0])
+            raise NonFiniteError(f"p[{bad}]", "NaN / inf entries", "finite problem parameters (an absent bound is "
+                                 f"{BIG:g}, not inf: MPCProblem.pack)")
+        return p
+
     def __call__(self, X: np.ndarray, p: np.ndarray) -> np.ndarray:
         X = np.ascontiguousarray(X, dtype=float)
         p = np.ascontiguousarray(p, dtype=float)
@@ -149,16 +185,12 @@ class NativeCost:
             raise ShapeError("X", X.shape, f"(M, P, {self.D}) candidates")
         if p.shape != (X.shape[0], self.n_p):
             raise ShapeError("p", p.shape, f"({X.shape[0]}, {self.n_p}): one parameter row per problem of X")
-        if not np.all(np.isfinite(p)):
-            bad = int(np.flatnonzero(~np.all(np.isfinite(p), axis=1))[0])
-            raise NonFiniteError(f"p[{bad}]", "NaN / inf entries", "finite problem parameters (an absent bound is "
-                                 f"{BIG:g}, not inf: MPCProblem.pack)")
+        p = self.check_parameters(p)
         M, P = X.shape[:2]
         J = np.empty((M, P))
         if M * P == 0:
             return J
-        ptrs = [self._iv.ctypes.data, self._dv.ctypes.data, *(a.ctypes.data for a in self._arrays),
-                p.ctypes.data, X.ctypes.data, J.ctypes.data]
+        ptrs = [*self.pointers(), p.ctypes.data, X.ctypes.data, J.ctypes.data]
         if self._fn(*ptrs, M, P):
             raise ShapeError("NativeCost problem size", int(self._iv[3]), f"at most {MAXF} entries per buffer")
         return J

@@ -1,0 +1,140 @@
+"""AOA, PSO and TLBO solved in C (symctl.control.native_solvers, issue 13) against the numpy
+solvers of symctl.optim on the same problems and seeds: the same decisions bit for bit when both
+evaluate with the compiled cost, within 1e-12 of the numpy solvers evaluating the numpy twin,
+whatever the thread count."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from symctl.control.mpc_problem import MPCProblem, MPCSettings
+from symctl.control.mpc_solvers import MetaheuristicSolver
+from symctl.control.native_cost import NativeCost
+from symctl.control.native_solvers import evaluations, solve_native
+from symctl.errors import InputError, NonFiniteError
+from symctl.optim import minimize_many
+
+from test_native_cost import params, predictor
+
+pytestmark = pytest.mark.skipif(not __import__("shutil").which("cc") and not __import__("shutil").which("gcc"),
+                                reason="no C compiler")
+
+METHODS = ["aoa", "pso", "tlbo"]
+
+
+def chapter2():
+    return MPCProblem(predictor(n=2, hidden=20), MPCSettings(N2=4, R=4e-4), u_min=-np.array([15.0, 7.0]),
+                      u_max=np.array([15.0, 7.0]))
+
+
+def mico_prescribed():
+    return MPCProblem(predictor(n=4, hidden=5, seed=3), MPCSettings(N2=5, R=2e-6, prescribed=True),
+                      u_min=-np.full(4, 2.0), u_max=np.full(4, 2.0))
+
+
+def mico_terminal():
+    return MPCProblem(predictor(n=4, hidden=5, seed=4), MPCSettings(N2=5, Ns=2, nu=1.0, R=0.0018, Nu=2, du_max=0.5),
+                      u_min=-np.full(4, 2.0), u_max=np.full(4, 2.0))
+
+
+PROBLEMS = {"chapter 2, P = 8": (chapter2, 8, 10), "MICO prescribed, P = 40": (mico_prescribed, 40, 15),
+            "MICO terminal, Nu = 2": (mico_terminal, 12, 6)}
+
+
+def _setup(name, M=37):
+    make, P, S = PROBLEMS[name]
+    prob = make()
+    p = params(prob, M, seed=9, bounds=False)
+    lo, hi = prob.box(p)
+    return prob, p, lo, hi, P, S
+
+
+@pytest.mark.parametrize("name", list(PROBLEMS))
+@pytest.mark.parametrize("method", METHODS)
+def test_the_c_solve_is_the_numpy_solve_with_the_same_cost_bit_for_bit(name, method):
+    prob, p, lo, hi, P, S = _setup(name)
+    nc = NativeCost(prob)
+    ref = minimize_many(lambda X: nc(X, p), lo, hi, problems=len(p), method=method, population=P, iterations=S,
+                        seed=5, on_failure="ignore")
+    x, f, n_nan, nfev = solve_native(method, nc, p, lo, hi, population=P, iterations=S, seed=5)
+    assert (np.array_equal(x, ref.x), np.array_equal(f, ref.fun), n_nan, nfev) == (True, True, ref.n_nan, ref.nfev)
+
+
+@pytest.mark.parametrize("name", list(PROBLEMS))
+@pytest.mark.parametrize("method", METHODS)
+def test_the_c_solve_reproduces_the_numpy_solvers_decisions(name, method):
+    prob, p, lo, hi, P, S = _setup(name)
+    ref = minimize_many(lambda X: prob.cost_batch(X, p), lo, hi, problems=len(p), method=method, population=P,
+                        iterations=S, seed=6, on_failure="ignore")
+    x, f, _, _ = solve_native(method, NativeCost(prob), p, lo, hi, population=P, iterations=S, seed=6)
+    scale = np.maximum(np.abs(ref.x), 1.0)
+    assert (float(np.max(np.abs(x - ref.x) / scale)) <= 1e-12,
+            float(np.max(np.abs(f - ref.fun) / np.abs(ref.fun))) <= 1e-12) == (True, True)
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_the_result_does_not_depend_on_the_thread_count(method):
+    prob, p, lo, hi, P, S = _setup("chapter 2, P = 8", M=101)
+    nc = NativeCost(prob)
+    runs = [solve_native(method, nc, p, lo, hi, population=P, iterations=S, seed=2, threads=t) for t in (1, 2, 3, 200)]
+    assert all(np.array_equal(r[0], runs[0][0]) and np.array_equal(r[1], runs[0][1]) for r in runs[1:])
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_the_mpc_solver_backends_agree(method):
+    prob, p, _, _, P, S = _setup("chapter 2, P = 8", M=20)
+    got = [MetaheuristicSolver(method, P, S, seed=4, compiled=False, cost=c, backend=b).solve(prob, p)
+           for c, b in (("native", "native"), ("native", "numpy"), ("numpy", "numpy"))]
+    assert (np.array_equal(got[0].x, got[1].x), float(np.max(np.abs(got[0].x - got[2].x))) <= 1e-12,
+            got[0].nfev.tolist() == got[2].nfev.tolist(), got[0].status == got[2].status) == (True,) * 4
+
+
+def test_unreachable_references_give_no_finite_cost_in_both_backends():
+    prob, p, _, _, P, S = _setup("chapter 2, P = 8", M=4)
+    p = p.copy()
+    p[2, prob.sizes["u_hist"] + prob.sizes["y_hist"]] = 1e200  # (1e200 - y)^2 overflows: every cost is inf
+    a = MetaheuristicSolver("pso", P, S, compiled=False, backend="native").solve(prob, p)
+    with np.errstate(over="ignore"):  # (the numpy twin overflows as it should)
+        b = MetaheuristicSolver("pso", P, S, compiled=False, cost="numpy", backend="numpy").solve(prob, p)
+    assert (a.status, a.info["n_nan"]) == (b.status, b.info["n_nan"]) == \
+        (["ok", "ok", "no-finite-cost", "ok"], evaluations("pso", P, S))
+
+
+def test_evaluation_counts():
+    assert (evaluations("aoa", 8, 10), evaluations("pso", 8, 10), evaluations("tlbo", 8, 10)) == (88, 88, 168)
+
+
+@pytest.mark.parametrize("kw, field", [(dict(population=1), "population"), (dict(iterations=0), "iterations"),
+                                       (dict(threads=0), "threads"), (dict(seed=-1), "seed")])
+def test_bad_solver_settings_are_named(kw, field):
+    prob, p, lo, hi, P, S = _setup("chapter 2, P = 8", M=3)
+    args = dict(population=P, iterations=S, seed=0) | kw
+    with pytest.raises(InputError) as e:
+        solve_native("aoa", NativeCost(prob), p, lo, hi, **args)
+    assert e.value.field == field
+
+
+def test_bad_problems_are_named():
+    prob, p, lo, hi, P, S = _setup("chapter 2, P = 8", M=3)
+    nc = NativeCost(prob)
+    bad = p.copy()
+    bad[2, 0] = np.inf
+    with pytest.raises(NonFiniteError, match=r"^p\[2\]"):
+        solve_native("pso", nc, bad, lo, hi, population=P, iterations=S, seed=0)
+    fields = []
+    for args in (("ga", nc, p, lo, hi), ("pso", prob.cost_batch, p, lo, hi), ("pso", nc, p, lo[:2], hi),
+                 ("pso", nc, p, hi, lo - 1.0)):
+        with pytest.raises(InputError) as e:
+            solve_native(*args, population=P, iterations=S, seed=0)
+        fields.append(e.value.field)
+    assert fields == ["method", "cost", "bounds", "bounds"]
+
+
+@pytest.mark.parametrize("kw, field", [(dict(backend="gpu"), "backend"), (dict(cost="numpy", backend="native"), "backend"),
+                                       (dict(threads=0), "threads"), (dict(threads=True), "threads"),
+                                       (dict(cost="fast"), "cost")])
+def test_bad_mpc_solver_options_are_named(kw, field):
+    with pytest.raises(InputError) as e:
+        MetaheuristicSolver("aoa", **kw)
+    assert e.value.field == field
