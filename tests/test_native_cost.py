@@ -138,3 +138,17 @@ def test_bad_shapes_and_values_are_named():
 def test_an_empty_batch_costs_nothing():
     prob = build("chapter-2 coupled")
     assert NativeCost(prob)(np.zeros((0, 4, 2)), np.zeros((0, prob.n_p))).shape == (0, 4)
+
+
+def test_bench_cost_reports_the_kernel_beside_its_baseline_and_roofline(capsys):
+    import json
+
+    from symctl.cli.main import main
+
+    assert main(["bench", "cost", "--problems", "", "--batch", "20", "--population", "4", "--repeats", "2",
+                 "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    names = [r["cost"] for r in out["rows"]]
+    assert (names[0].startswith("numpy twin"), out["rows"][0]["ratio"], len(names), out["lanes"],
+            out["ops_per_candidate"], out["max_relative_difference_to_numpy"] <= 1e-12, out["compile_seconds"] > 0) == \
+        (True, 1.0, 4, 80, {"madd": 1440, "sigmoid": 160}, True, True)

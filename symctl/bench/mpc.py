@@ -63,9 +63,13 @@ def logged_problem(directory):
 
 
 def run_mpc_bench(markdown=False, batch=1000, repeats=200, problems_dir="results/chapter2_quick",
-                  decomposition="coupled"):
+                  decomposition="coupled", as_json=False):
     """``decomposition="per-joint"``: every sample is the two D = 1 problems of the per-joint reading
-    (same parameters p), and the times are per sample (both problems)."""
+    (same parameters p), and the times are per sample (both problems).  ``as_json``: print
+    ``{"rows": [{"solver", "single_ms", "batched_ms", "threads", "backend"}], "roofline": ...,
+    "lower_bound_ms_per_run_step": {solver: ms}}`` instead of the table: the lower bound is the
+    solve's cost evaluations per run-step times the cost kernel's roofline bound per candidate
+    (``symctl bench cost``), shared by two cores."""
     from dataclasses import replace
 
     from symctl.control.mpc_problem import MPCProblem
@@ -80,7 +84,7 @@ def run_mpc_bench(markdown=False, batch=1000, repeats=200, problems_dir="results
         probs = [MPCProblem(prob.predictor, s, u_min=prob.u_min, u_max=prob.u_max, joint=j) for j in range(prob.n)]
     else:
         probs = [prob]
-    rows = []
+    rows, jrows = [], []
     for m in ("aoa", "pso", "tlbo"):
         sol = MetaheuristicSolver(m, population=8, iterations=10, seed=0)
         for pr in probs:
@@ -103,6 +107,9 @@ def run_mpc_bench(markdown=False, batch=1000, repeats=200, problems_dir="results
             for pr in probs:
                 bs.solve(pr, pb)
             batched[key] = (time.perf_counter() - t0) / batch
+        for key, th, be in (("numpy", 1, "numpy"), ("cost", 1, "numpy loops, C cost"), ("c1", 1, "C"), ("c2", 2, "C")):
+            jrows.append({"solver": f"NNMPC-{m.upper()}", "single_ms": single * 1e3, "batched_ms": batched[key] * 1e3,
+                          "threads": th, "backend": be})
         rows.append([f"NNMPC-{m.upper()}", f"{single * 1e3:.3f}", f"{batched['numpy'] * 1e3:.4f}",
                      f"{batched['cost'] * 1e3:.4f}", f"{batched['c1'] * 1e3:.4f}", f"{batched['c2'] * 1e3:.4f}",
                      f"{batched['c2'] / single:.3f}"])
@@ -117,6 +124,21 @@ def run_mpc_bench(markdown=False, batch=1000, repeats=200, problems_dir="results
                 xs[i] = sol.solve(pr, P[k][None], xs[i] if warm else None).x
         el = (time.perf_counter() - t0) / len(P)
         rows.append([f"NNMPC-{kind.upper()} {'warm' if warm else 'cold'}", f"{el * 1e3:.3f}", "—", "—", "—", "—", "—"])
+        jrows.append({"solver": f"NNMPC-{kind.upper()} {'warm' if warm else 'cold'}", "single_ms": el * 1e3,
+                      "batched_ms": None, "threads": 1, "backend": "CasADi nlpsol"})
+    if as_json:
+        import json
+
+        from symctl.control.native_cost import operation_counts, roofline
+        from symctl.control.native_solvers import evaluations
+
+        roof = roofline()
+        per_candidate = sum(operation_counts(pr)["madd"] * roof["ns_per_madd"]
+                            + operation_counts(pr)["sigmoid"] * roof["ns_per_sigmoid"] for pr in probs)
+        bound = {f"NNMPC-{m.upper()}": evaluations(m, 8, 10) * per_candidate * 1e-6 / 2 for m in ("aoa", "pso", "tlbo")}
+        print(json.dumps({"problem": source, "decomposition": decomposition, "batch": batch, "rows": jrows,
+                          "roofline": roof, "lower_bound_ms_per_run_step": bound}, indent=1))
+        return jrows
     print(f"# symctl bench mpc: 2-DoF NNMPC (N2 = 4, Nu = 1, two 8-20-1 nets), {decomposition} "
           f"({len(probs)} problem(s) of D = {probs[0].D} per sample), P_s = 8, s_max = 10; "
           f"{repeats} single samples, batch of {batch} runs; {source}")

@@ -256,7 +256,7 @@ def cmd_bench(args):
     elif args.bench == "mpc":
         from symctl.bench.mpc import run_mpc_bench
 
-        run_mpc_bench(markdown=args.markdown, batch=args.batch, problems_dir=args.problems,
+        run_mpc_bench(markdown=args.markdown, batch=args.batch, problems_dir=args.problems, as_json=args.json,
                       decomposition=args.decomposition)
     else:
         from symctl.bench.sim import run_optim_bench
@@ -430,6 +430,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="study directory with predictor.npz and logged problems ('' for synthetic)")
     bm.add_argument("--decomposition", choices=["coupled", "per-joint"], default="coupled",
                     help="the NNMPC reading: one D = 2 problem or two D = 1 problems per sample")
+    bm.add_argument("--json", action="store_true",
+                    help="print rows {solver, single_ms, batched_ms, threads, backend}, the roofline and the lower bound")
     bm.add_argument("--markdown", action="store_true", help=md)
     bm.set_defaults(func=cmd_bench)
     return p

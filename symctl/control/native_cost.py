@@ -108,7 +108,8 @@ def operation_counts(problem) -> dict:
 
 def roofline(repeats: int = 7) -> dict:
     """This CPU's throughput of the kernel's two inner patterns on one core (from L1): ns per
-    multiply-add (z = fma(w, chi, z) over 32 lanes) and per sigmoid (1 / (1 + exp_poly(-x))),
+    multiply-add (the hidden layer's pass: two neurons' z = fma(w, chi, z) over 32 lanes) and per
+    sigmoid (1 / (1 + exp_poly(-x))),
     each the best of ``repeats`` timings of ~20 ms (the machine's noise only slows a timing)."""
     import time
 
@@ -121,7 +122,7 @@ def roofline(repeats: int = 7) -> dict:
     for _ in range(repeats):
         t0 = time.perf_counter()
         lib.nnmpc_probe_madd(w.ctypes.data, 64, reps)
-        madd = min(madd, (time.perf_counter() - t0) / (reps * 64 * 32) * 1e9)
+        madd = min(madd, (time.perf_counter() - t0) / (reps * 64 * 32 * 2) * 1e9)
         t0 = time.perf_counter()
         lib.nnmpc_probe_sigmoid(x.ctypes.data, y.ctypes.data, x.size, n_rep)
         sig = min(sig, (time.perf_counter() - t0) / (n_rep * x.size) * 1e9)

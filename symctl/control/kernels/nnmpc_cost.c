@@ -107,20 +107,34 @@ int nnmpc_cost(const int64_t* iv, const double* dv, const double* W1, const doub
           for (l = 0; l < LANES; ++l) chi[j * nuh + d][l] = chi[j * nuh + d - 1][l];
         for (l = 0; l < LANES; ++l) chi[j * nuh][l] = U[iu * n + j][l];
       }
-      /* hidden layer: sigmoid(W1 chi + b1) */
-      for (int64_t h = 0; h < H; ++h) {
-        double z[LANES];
-        for (l = 0; l < LANES; ++l) z[l] = 0.0;
-        const double* w = W1 + h * I;
+      /* hidden layer: sigmoid(W1 chi + b1), two neurons per pass (two independent chains of
+       * fma per lane vector: the latency of one chain would halve the throughput) */
+      for (int64_t h = 0; h < H; h += 2) {
+        const int64_t h1 = h + 1 < H ? h + 1 : h; /* an odd last neuron pairs with itself */
+        double z0[LANES], z1[LANES];
+        for (l = 0; l < LANES; ++l) z0[l] = z1[l] = 0.0;
+        const double* w0 = W1 + h * I;
+        const double* w1 = W1 + h1 * I;
         for (int64_t f = 0; f < I; ++f) {
-          const double wf = w[f];
-          if (wf == 0.0) continue; /* an entry this network does not read (an exact zero term) */
-          for (l = 0; l < LANES; ++l) z[l] = fma(wf, chi[f][l], z[l]);
+          const double a = w0[f], b = w1[f];
+          /* an entry a network does not read has an exact zero weight: skipped, not multiplied */
+          if (a != 0.0 && b != 0.0) {
+            for (l = 0; l < LANES; ++l) {
+              z0[l] = fma(a, chi[f][l], z0[l]);
+              z1[l] = fma(b, chi[f][l], z1[l]);
+            }
+          } else if (a != 0.0) {
+            for (l = 0; l < LANES; ++l) z0[l] = fma(a, chi[f][l], z0[l]);
+          } else if (b != 0.0) {
+            for (l = 0; l < LANES; ++l) z1[l] = fma(b, chi[f][l], z1[l]);
+          }
         }
         if (exp_kind == 0) {
-          for (l = 0; l < LANES; ++l) hid[h][l] = 1.0 / (1.0 + exp(-(z[l] + b1[h])));
+          for (l = 0; l < LANES; ++l) hid[h][l] = 1.0 / (1.0 + exp(-(z0[l] + b1[h])));
+          for (l = 0; l < LANES; ++l) hid[h1][l] = 1.0 / (1.0 + exp(-(z1[l] + b1[h1])));
         } else {
-          for (l = 0; l < LANES; ++l) hid[h][l] = 1.0 / (1.0 + exp_poly(-(z[l] + b1[h])));
+          for (l = 0; l < LANES; ++l) hid[h][l] = 1.0 / (1.0 + exp_poly(-(z0[l] + b1[h])));
+          for (l = 0; l < LANES; ++l) hid[h1][l] = 1.0 / (1.0 + exp_poly(-(z1[l] + b1[h1])));
         }
       }
       /* outputs: W2 hid + b2 */
@@ -205,17 +219,20 @@ void nnmpc_exp(const double* x, double* y, int64_t count) {
  * times (the repetitions inside: a Python call per block would time ctypes, not the sigmoid). */
 double nnmpc_probe_madd(const double* w, int64_t F, int64_t reps) {
   static __thread double chi[MAXF][LANES];
-  double z[LANES];
+  double z0[LANES], z1[LANES];
   for (int64_t f = 0; f < F; ++f)
     for (int64_t l = 0; l < LANES; ++l) chi[f][l] = 1e-3 * (double)(f + l);
-  for (int64_t l = 0; l < LANES; ++l) z[l] = 0.0;
+  for (int64_t l = 0; l < LANES; ++l) z0[l] = z1[l] = 0.0;
   for (int64_t r = 0; r < reps; ++r)
-    for (int64_t f = 0; f < F; ++f) {
-      const double wf = w[f];
-      for (int64_t l = 0; l < LANES; ++l) z[l] = fma(wf, chi[f][l], z[l]);
+    for (int64_t f = 0; f < F; ++f) { /* the hidden layer's pass: two neurons, two fma chains */
+      const double a = w[f], b = w[F - 1 - f];
+      for (int64_t l = 0; l < LANES; ++l) {
+        z0[l] = fma(a, chi[f][l], z0[l]);
+        z1[l] = fma(b, chi[f][l], z1[l]);
+      }
     }
   double s = 0.0;
-  for (int64_t l = 0; l < LANES; ++l) s += z[l];
+  for (int64_t l = 0; l < LANES; ++l) s += z0[l] + z1[l];
   return s;
 }
 
