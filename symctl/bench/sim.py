@@ -65,7 +65,34 @@ def run_sim_bench(batches=(1, 100, 1000), steps=1000, loop_runs=5, markdown=Fals
                       f"{r['run_steps_per_s'] / loop_rate:.1f}", f"{1e6 / r['run_steps_per_s']:.1f}"])
     _print(head, lines, markdown)
     _simulate_overhead(markdown)
+    _controller_costs(markdown)
     return rows, loop_rate
+
+
+def _controller_costs(markdown, batch=1000, steps=200):
+    """Controller time per run-step inside ``simulate`` (its timed ``step`` calls) on the PUMA 560
+    at B = ``batch``: CTC (the baseline of the ratios), the fuzzy CTC with the numpy inference and
+    with the compiled one (:class:`~symctl.control.native_fuzzy.NativeMamdani`), in one run."""
+    from symctl.control import CTC, FuzzyCTC
+    from symctl.robots import load_robot
+    from symctl.sim import simulate
+    from symctl.traj import sinusoid
+
+    robot = load_robot("puma560")
+    Ts = 1e-3
+    ref = sinusoid(0.3, 0.5, steps * Ts, Ts, offset=[0.0, 0.4, -0.3, 0.0, 0.0, 0.0])
+    ctrls = {"CTC": lambda: CTC(robot, 1000.0, 112.5),
+             "FCTC, numpy inference": lambda: FuzzyCTC(robot, 1000.0, 107.0, ge=5.0, gde=50.0, gu=20.0, native=False),
+             "FCTC, compiled inference": lambda: FuzzyCTC(robot, 1000.0, 107.0, ge=5.0, gde=50.0, gu=20.0, native=True)}
+    per = {}
+    for name, make in ctrls.items():
+        simulate(robot, make(), ref, runs=batch)  # warm-up
+        res = simulate(robot, make(), ref, runs=batch)
+        per[name] = float(np.nansum(res.compute_time)) / (batch * (len(ref) - 1))
+    print(f"# controller time per run-step in simulate (puma560, B = {batch}, {steps} steps), ratio to CTC")
+    _print(["controller", "us / run-step", "ratio to CTC"],
+           [[k, f"{v * 1e6:.2f}", f"{v / per['CTC']:.2f}"] for k, v in per.items()], markdown)
+    return per
 
 
 def _simulate_overhead(markdown, calls=20):

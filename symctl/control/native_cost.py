@@ -38,9 +38,9 @@ _LIB = {}
 
 
 def _source() -> str:
-    """The library's C: the cost kernel, then the metaheuristics that call it (one library)."""
+    """The library's C: the cost kernel, the metaheuristics that call it, the Mamdani inference."""
     k = resources.files("symctl.control").joinpath("kernels")
-    return k.joinpath("nnmpc_cost.c").read_text() + "\n" + k.joinpath("metaheuristics.c").read_text()
+    return "\n".join(k.joinpath(f).read_text() for f in ("nnmpc_cost.c", "metaheuristics.c", "mamdani.c"))
 
 
 def native_cost_library() -> ctypes.CDLL:
@@ -68,6 +68,10 @@ def native_cost_library() -> ctypes.CDLL:
         ms = lib.metaheuristic_solve
         ms.restype = ctypes.c_int
         ms.argtypes = [ctypes.c_int64] + [ctypes.c_void_p] * 20 + [ctypes.c_int64] * 5 + [ctypes.c_void_p] * 3
+        me = lib.mamdani_eval
+        me.restype = ctypes.c_int
+        me.argtypes = [ctypes.c_void_p] * 4 + [ctypes.c_int64, ctypes.c_void_p, ctypes.c_int64] + \
+            [ctypes.c_void_p] * 3 + [ctypes.c_int64, ctypes.c_void_p, ctypes.c_int64]
         lib.nnmpc_probe_sigmoid.restype = None
         lib.nnmpc_probe_sigmoid.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int64, ctypes.c_int64]
         _LIB["lib"] = lib

@@ -1,0 +1,67 @@
+"""The Mamdani inference of :class:`~symctl.control.fuzzy.Mamdani` in compiled C (issue 13).
+
+:class:`NativeMamdani` evaluates ``fis(e, de)`` with ``kernels/mamdani.c`` (in the library of
+:mod:`symctl.control.native_cost`): the same memberships, rule strengths, cut points, sorting
+and numpy's pairwise summation of the trapezoids, so its output equals the numpy inference bit for
+bit (tests/test_native_fuzzy.py), for every membership shape and rule table ``Mamdani`` accepts.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from symctl.errors import ShapeError
+
+from .fuzzy import INPUT_TERMS, OUTPUT_TERMS, Mamdani
+from .native_cost import native_cost_library
+
+__all__ = ["NativeMamdani", "sorting_network"]
+
+
+def sorting_network(n: int) -> np.ndarray:
+    """Comparators (i, j), i < j, of Batcher's odd-even merge sort for n values (the network for
+    the next power of two with the comparators that touch its +inf padding dropped, which leaves
+    the first n values sorted), (ncomp, 2) int64."""
+    N = 1
+    while N < n:
+        N *= 2
+    comps = []
+    p = 1
+    while p < N:
+        k = p
+        while k >= 1:
+            for j in range(k % p, N - k, 2 * k):
+                for i in range(min(k, N - j - k)):
+                    if (i + j) // (2 * p) == (i + j + k) // (2 * p):
+                        comps.append((i + j, i + j + k))
+            k //= 2
+        p *= 2
+    return np.array([c for c in comps if c[1] < n], dtype=np.int64).reshape(-1, 2)
+
+
+class NativeMamdani:
+    """``fis(e, de)`` of a :class:`Mamdani` system (any equal shapes), in C."""
+
+    def __init__(self, fis: Mamdani):
+        self.fis = fis
+        self._mf_in = np.array([fis.input_mf[t] for t in INPUT_TERMS], dtype=float)
+        self._mf_out = np.array([fis.output_mf[t] for t in OUTPUT_TERMS], dtype=float)
+        self._rules = np.ascontiguousarray(fis._rule_out, dtype=np.int64)
+        self._edges = np.ascontiguousarray(fis._edges, dtype=float)
+        self._fixed = np.ascontiguousarray(fis._fixed, dtype=float)
+        self._net = sorting_network(len(self._fixed) + 5 * len(self._edges))
+        self._fn = native_cost_library().mamdani_eval
+
+    def __call__(self, e, de) -> np.ndarray:
+        e, de = np.asarray(e, dtype=float), np.asarray(de, dtype=float)
+        if e.shape != de.shape:
+            raise ShapeError("de", de.shape, f"the shape of e, {e.shape}")
+        shape = e.shape
+        e, de = np.ascontiguousarray(e.ravel()), np.ascontiguousarray(de.ravel())
+        out = np.empty(e.shape)
+        if e.size and self._fn(self._mf_in.ctypes.data, self._mf_out.ctypes.data, self._rules.ctypes.data,
+                               self._edges.ctypes.data, len(self._edges), self._fixed.ctypes.data,
+                               len(self._fixed), e.ctypes.data, de.ctypes.data, out.ctypes.data, e.size,
+                               self._net.ctypes.data, len(self._net)):
+            raise ShapeError("Mamdani cut points", len(self._fixed) + 5 * len(self._edges), "at most 256")
+        return out.reshape(shape)

@@ -1,0 +1,74 @@
+"""The compiled Mamdani inference (symctl.control.native_fuzzy, issue 13) against the numpy
+inference of symctl.control.fuzzy (itself checked against scikit-fuzzy in test_fuzzy*.py): equal
+bit for bit, for every membership shape and rule table, and inside the fuzzy CTC's closed loop."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import symctl
+from symctl.control import FuzzyCTC
+from symctl.control.fuzzy import Mamdani
+from symctl.control.native_fuzzy import NativeMamdani
+from symctl.errors import InputError, ShapeError
+from symctl.sim import simulate
+from symctl.traj import sinusoid
+
+pytestmark = pytest.mark.skipif(not __import__("shutil").which("cc") and not __import__("shutil").which("gcc"),
+                                reason="no C compiler")
+
+SYSTEMS = {
+    "thesis defaults": {},
+    "terms past the universe": dict(output_mf={"NB": (-1.2, -1.0, -0.4), "NS": (-0.9, -0.45, 0.1),
+                                               "Z": (-0.3, 0.05, 0.4), "PS": (0.0, 0.6, 1.1), "PB": (0.5, 1.3, 1.6)}),
+    "narrow inputs, shoulders": dict(input_mf={"N": (-1.0, -1.0, -0.2), "Z": (-0.4, 0.0, 0.3), "P": (0.1, 1.0, 1.0)}),
+    "another rule table": dict(rules=(("NB", "NS", "Z"), ("NS", "Z", "PS"), ("Z", "PS", "PB"))),
+    "flat-topped outputs": dict(output_mf={"NB": (-1.0, -1.0, -0.6), "NS": (-0.8, -0.8, -0.1),
+                                           "Z": (-0.2, 0.0, 0.2), "PS": (0.1, 0.8, 0.8), "PB": (0.6, 1.0, 1.0)}),
+}
+
+
+def inputs(seed=0, N=20000):
+    rng = np.random.default_rng(seed)
+    e, de = rng.uniform(-1.5, 1.5, N), rng.uniform(-1.5, 1.5, N)
+    grid = np.linspace(-1, 1, 41)  # breakpoints, vertices and the universe's ends
+    E, DE = np.meshgrid(grid, grid)
+    return np.r_[e, E.ravel(), 0.0, 1.0, -1.0, 2.0], np.r_[de, DE.ravel(), 0.0, -1.0, 1.0, -3.0]
+
+
+@pytest.mark.parametrize("name", list(SYSTEMS))
+def test_the_compiled_inference_is_the_numpy_one_bit_for_bit(name):
+    fis = Mamdani(**SYSTEMS[name])
+    e, de = inputs()
+    assert np.array_equal(NativeMamdani(fis)(e, de), fis(e, de))
+
+
+def test_any_batch_shape():
+    fis = Mamdani()
+    e, de = inputs(1, 60)
+    e, de = e[:60].reshape(3, 4, 5), de[:60].reshape(3, 4, 5)
+    out = NativeMamdani(fis)(e, de)
+    assert (out.shape, np.array_equal(out, fis(e, de)), NativeMamdani(fis)(0.3, -0.2).shape) == ((3, 4, 5), True, ())
+
+
+def test_mismatched_shapes_are_named():
+    with pytest.raises(ShapeError, match=r"^de: got \(3,\), expected the shape of e, \(2,\)"):
+        NativeMamdani(Mamdani())(np.zeros(2), np.zeros(3))
+
+
+def test_the_fuzzy_ctc_closed_loop_is_the_same_with_either_inference():
+    robot = symctl.load_robot("planar2dof")
+    ref = sinusoid([0.4, 0.3], 0.5, 0.6, 0.01)
+    runs = []
+    for native in (True, False):
+        ctrl = FuzzyCTC(robot, 100.0, 20.0, ge=[2.0, 3.0], gde=[20.0, 30.0], gu=[1.5, 0.8], native=native)
+        runs.append(simulate(robot, ctrl, ref, runs=3, q0=[0.1, -0.1]))
+    ctc_only = simulate(robot, FuzzyCTC(robot, 100.0, 20.0, gu=0.0), ref, runs=3, q0=[0.1, -0.1])
+    assert (np.array_equal(runs[0].u_cmd, runs[1].u_cmd), np.array_equal(runs[0].q, runs[1].q),
+            bool(np.any(runs[0].u_cmd != ctc_only.u_cmd))) == (True, True, True)  # (the fuzzy term acts)
+
+
+def test_a_bad_native_choice_is_named():
+    with pytest.raises(InputError, match=r"^native: got 'yes', expected 'auto', True"):
+        FuzzyCTC(symctl.load_robot("planar2dof"), 100.0, 20.0, native="yes")
