@@ -199,9 +199,26 @@ def test_a_failed_gradient_solve_keeps_the_cheaper_of_warm_start_and_clipped_ite
 def test_prepare_compiles_the_batch_it_is_told_and_small_batches_take_the_compiled_path():
     prob = _problem()
     p = _params(prob)
-    s = MetaheuristicSolver("aoa", population=5, iterations=4, seed=11, compiled=True, compiled_max_batch=3)
+    s = MetaheuristicSolver("aoa", population=5, iterations=4, seed=11, compiled=True, compiled_max_batch=3,
+                            backend="numpy")  # the CasADi-compiled AOA
     s.prepare(prob, 3)
     prepared = sorted(B for (_, B) in s._native)
     small = s.solve(prob, p)  # 3 problems <= compiled_max_batch, whatever the parameter vector's length
-    big = MetaheuristicSolver("aoa", population=5, iterations=4, seed=11, compiled=True, compiled_max_batch=2).solve(prob, p)
+    big = MetaheuristicSolver("aoa", population=5, iterations=4, seed=11, compiled=True, compiled_max_batch=2,
+                              backend="numpy").solve(prob, p)
     assert (prepared, small.info, sorted(big.info), prob.n_p > 3) == ([3], {"compiled": True}, ["n_nan"], True)
+
+
+def test_the_c_solve_on_the_compiled_stream_replaces_the_casadi_compiled_aoa():
+    """Small batches with the native backend: the compiled AOA's random numbers, solved in C with no
+    per-problem compilation; the same decisions as the CasADi graph to the cost's rounding."""
+    prob = _problem()
+    p = _params(prob)
+    casadi_aoa = MetaheuristicSolver("aoa", population=6, iterations=5, seed=8, compiled=True, backend="numpy")
+    c_aoa = MetaheuristicSolver("aoa", population=6, iterations=5, seed=8, compiled=True, backend="native")
+    c_aoa.prepare(prob, 3)
+    a, b = casadi_aoa.solve(prob, p), c_aoa.solve(prob, p)
+    a2, b2 = casadi_aoa.solve(prob, p), c_aoa.solve(prob, p)  # the generators advance alike
+    assert (c_aoa._native, float(np.max(np.abs(a.x - b.x))) <= 1e-12, float(np.max(np.abs(a2.x - b2.x))) <= 1e-12,
+            float(np.max(np.abs(a.J - b.J) / np.abs(a.J))) <= 1e-12, b.info, b.nfev.tolist()) == \
+        ({}, True, True, True, {"compiled": True}, [36, 36, 36])

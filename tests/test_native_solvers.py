@@ -138,3 +138,26 @@ def test_bad_mpc_solver_options_are_named(kw, field):
     with pytest.raises(InputError) as e:
         MetaheuristicSolver("aoa", **kw)
     assert e.value.field == field
+
+
+@pytest.mark.parametrize("method, draws, rng", [("pso", "compiled", np.random.default_rng(0)), ("aoa", "compiled", None),
+                                                ("aoa", "mersenne", None)])
+def test_bad_draw_choices_are_named(method, draws, rng):
+    prob, p, lo, hi, P, S = _setup("chapter 2, P = 8", M=2)
+    with pytest.raises(InputError, match=r"^draws: got '" + draws):
+        solve_native(method, NativeCost(prob), p, lo, hi, population=P, iterations=S, draws=draws, rng=rng)
+
+
+def test_the_compiled_stream_is_the_compiled_aoas():
+    """The compiled AOA's random numbers (pack_draws_fast) mapped to the C solve's layout: the C
+    solve equals the CasADi graph's solve on them."""
+    from symctl.optim import AOA
+    from symctl.optim.aoa_compiled import aoa_solve_function, pack_draws_fast
+
+    prob, p, lo, hi, _, _ = _setup("chapter 2, P = 8", M=3)
+    f = aoa_solve_function(prob.cost_function(guarded=False), 5, 4, AOA())
+    rand = pack_draws_fast(np.random.default_rng(21), 3, 5, prob.D, 4)
+    ref = np.array([np.asarray(f(p[m], lo[m], hi[m], rand[m])[0]).ravel() for m in range(3)])
+    x, _, _, _ = solve_native("aoa", NativeCost(prob), p, lo, hi, population=5, iterations=4, draws="compiled",
+                              rng=np.random.default_rng(21))
+    assert float(np.max(np.abs(x - ref))) <= 1e-12

@@ -39,10 +39,13 @@ class SolveReport:
 class MetaheuristicSolver:
     """AOA / PSO / TLBO on a batch of MPC problems.
 
-    ``compiled``: for AOA, solve with the whole algorithm compiled to C
-    (:mod:`symctl.optim.aoa_compiled`, same equations, one call per batch) when the batch has at
-    most ``compiled_max_batch`` problems; larger batches use the numpy implementation, whose
-    vectorised cost evaluation is faster there.  ``"auto"``: when a C compiler exists.
+    ``compiled``: for AOA, solve batches of at most ``compiled_max_batch`` problems with the
+    compiled AOA's random stream (``symctl.optim.aoa_compiled.pack_draws_fast``, drawn from this
+    solver's generator): with ``backend="native"`` by the C solve (no per-problem compilation),
+    with ``backend="numpy"`` by the CasADi graph of :mod:`symctl.optim.aoa_compiled` compiled per
+    problem, population and batch size (the same random numbers and equations: the two agree to the
+    cost's rounding, tested).  Larger batches use the numpy solvers' stream.  ``"auto"``: when a C
+    compiler exists.
 
     ``cost``: how the numpy implementation evaluates its populations: ``"native"`` the compiled
     kernel (:class:`~symctl.control.native_cost.NativeCost`, equal to the numpy twin to ~1e-15
@@ -99,7 +102,7 @@ class MetaheuristicSolver:
 
     def prepare(self, problem, runs: int):
         """Compile / build everything a batch of ``runs`` problems needs (outside timed steps)."""
-        if self.compiled and runs <= self.compiled_max_batch:
+        if self.compiled and runs <= self.compiled_max_batch and self.backend == "numpy":
             self._native_for(problem, runs)
         else:
             self.cost_of(problem)
@@ -118,6 +121,13 @@ class MetaheuristicSolver:
         return self._native[key]
 
     def _compiled_solve(self, problem, p, lo, hi):
+        if self.backend == "native":  # the C solve on the compiled AOA's stream: no per-problem compilation
+            from .native_solvers import solve_native
+
+            x, J, _, _ = solve_native("aoa", self.cost_of(problem), p, lo, hi, population=self.population,
+                                      iterations=self.iterations, options=self.options, threads=self.threads,
+                                      draws="compiled", rng=self.rng)
+            return x, J
         from symctl.optim.aoa_compiled import pack_draws_fast
 
         B = p.shape[0]

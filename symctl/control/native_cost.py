@@ -170,7 +170,9 @@ class NativeCost:
     def pointers(self) -> list:
         """The kernel's problem description (10 addresses: iv, dv, W1, b1, W2, b2, Q, R, eps, dmax),
         valid while this object lives."""
-        return [self._iv.ctypes.data, self._dv.ctypes.data, *(a.ctypes.data for a in self._arrays)]
+        if not hasattr(self, "_ptrs"):
+            self._ptrs = [self._iv.ctypes.data, self._dv.ctypes.data, *(a.ctypes.data for a in self._arrays)]
+        return self._ptrs
 
     def check_parameters(self, p: np.ndarray) -> np.ndarray:
         """p as a C-contiguous (M, n_p) float array, refusing non-finite entries (named)."""

@@ -43,17 +43,14 @@ def _draws(method, opt, rng, M, P, D, S):
         riter = np.empty((S, 3, M, P, D))
         iiter = np.empty((S, 2, M, P), dtype=np.int64)
         fiter = np.empty((S, M, P))
-        tf, dd = np.empty(S), np.empty(S)
         for s in range(1, S + 1):
             r = AOA.draw_iter(rng, M, P, D)
             riter[s - 1] = (r["r_den"], r["r_vol"], r["r_pos"])
             iiter[s - 1] = (r["mr"], r["pr"])
             fiter[s - 1] = r["r_F"][..., 0]
-            tf[s - 1] = np.exp((s - S) / S)                 # eq. 2.16, as AOA.evolve computes it
-            dd[s - 1] = np.exp((S - s) / S) - s / S         # eq. 2.17
-        explore = (tf <= opt.tf_switch).astype(np.int64)
+        sched, explore = _aoa_schedule(S, opt.tf_switch)
         hyper = np.array([opt.c1, opt.c2, opt.c3, opt.c4, opt.acc_low, opt.acc_high])
-        return rinit, riter, iiter, fiter, np.concatenate([tf, dd]), explore, hyper
+        return rinit, riter, iiter, fiter, sched, explore, hyper
     if method == "pso":
         rinit = rng.random((M, P, D))
         riter = np.empty((S, 2, M, P, D))
@@ -75,10 +72,63 @@ def _draws(method, opt, rng, M, P, D, S):
     return rinit, riter, iiter, z, z, zi, z
 
 
-def solve_native(method: str, cost: NativeCost, p, lower, upper, *, population: int, iterations: int, seed: int,
-                 options: dict | None = None, threads: int = 1):
+_SCHEDULES = {}
+_OPTIMIZERS = {}
+
+
+def _optimizer(key, options):
+    """The method's checked hyperparameters (symctl.optim's validation), cached per options."""
+    if not options:
+        if key not in _OPTIMIZERS:
+            _OPTIMIZERS[key] = _method(key, None)
+        return _OPTIMIZERS[key]
+    return _method(key, options)
+
+
+def _aoa_schedule(S, tf_switch):
+    """TF, d (eq. 2.16 / 2.17) and the phase per iteration, computed as AOA.evolve computes them
+    (scalar numpy exp of Python floats), once per (S, tf_switch)."""
+    key = (S, tf_switch)
+    if key not in _SCHEDULES:
+        tf = np.array([np.exp((s - S) / S) for s in range(1, S + 1)])
+        dd = np.array([np.exp((S - s) / S) - s / S for s in range(1, S + 1)])
+        _SCHEDULES[key] = (np.concatenate([tf, dd]), (tf <= tf_switch).astype(np.int64))
+    return _SCHEDULES[key]
+
+
+def _compiled_stream_draws(rng, opt, M, P, D, S):
+    """The AOA draws of the CasADi-compiled AOA's stream (``aoa_compiled.pack_draws_fast``: one
+    uniform block per problem, the random partners from uniforms), in this module's layout."""
+    PD = P * D
+    n_it = 3 * PD + 3 * P
+    U = rng.random((M, 4 * PD + S * n_it))
+    rinit = np.ascontiguousarray(U[:, :4 * PD].reshape(M, 4, P, D).transpose(1, 0, 2, 3))
+    it = U[:, 4 * PD:].reshape(M, S, n_it)
+
+    def block(a, b):  # (M, S, P*D) columns [a, b) -> (S, M, P, D)
+        return it[..., a:b].reshape(M, S, P, -1).transpose(1, 0, 2, 3)
+
+    def other(u):  # uniform (M, S, P) -> a random index != j, as pack_draws_fast's one-hot encodes it
+        r = np.minimum((u * (P - 1)).astype(np.int64), P - 2)
+        return (r + (r >= np.arange(P))).transpose(1, 0, 2)
+
+    riter = np.ascontiguousarray(np.stack([block(0, PD), block(PD, 2 * PD), block(2 * PD + P, 3 * PD + P)], axis=1))
+    iiter = np.ascontiguousarray(np.stack([other(it[..., 2 * PD:2 * PD + P]),
+                                           other(it[..., 3 * PD + P:3 * PD + 2 * P])], axis=1))
+    fiter = np.ascontiguousarray(it[..., 3 * PD + 2 * P:].transpose(1, 0, 2))
+    sched, explore = _aoa_schedule(S, opt.tf_switch)
+    hyper = np.array([opt.c1, opt.c2, opt.c3, opt.c4, opt.acc_low, opt.acc_high])
+    return rinit, riter, iiter, fiter, sched, explore, hyper
+
+
+def solve_native(method: str, cost: NativeCost, p, lower, upper, *, population: int, iterations: int, seed: int = 0,
+                 options: dict | None = None, threads: int = 1, draws: str = "numpy", rng=None):
     """Solve the M problems ``p`` (M, n_p) of ``cost``'s problem in the box [lower, upper] (M, D).
 
+    ``draws="numpy"``: the numpy solvers' stream from ``default_rng(seed)`` (the decisions of
+    ``minimize_many(..., seed=seed)``); ``"compiled"`` (AOA only): the CasADi-compiled AOA's stream,
+    drawn from the generator ``rng`` (``seed`` unused), so this solve replaces that AOA (same
+    random numbers, the cost to ~1e-15) without its per-problem compilation.
     Returns ``(x (M, D), f (M,), n_nan, nfev)`` as ``minimize_many`` would (``nfev`` per problem).
     """
     key = str(method).lower()
@@ -90,7 +140,7 @@ def solve_native(method: str, cost: NativeCost, p, lower, upper, *, population: 
     S = check_int("iterations", iterations, 1)
     seed = check_int("seed", seed, 0)
     threads = check_int("threads", threads, 1)
-    opt = _method(key, options)
+    opt = _optimizer(key, options)
     p = cost.check_parameters(p)
     lo = np.ascontiguousarray(lower, dtype=float)
     hi = np.ascontiguousarray(upper, dtype=float)
@@ -99,9 +149,15 @@ def solve_native(method: str, cost: NativeCost, p, lower, upper, *, population: 
         raise InputError("bounds", (lo.shape, hi.shape), f"({M}, {D}) lower and upper bounds, one row per problem")
     if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))) or np.any(lo > hi):
         raise InputError("bounds", "non-finite or lower > upper", "finite bounds with lower <= upper")
-    rng = np.random.default_rng(seed)
-    rinit, riter, iiter, fiter, sched, explore, hyper = (np.ascontiguousarray(a) for a in
-                                                         _draws(key, opt, rng, M, P, D, S))
+    if draws == "compiled":
+        if key != "aoa" or not isinstance(rng, np.random.Generator):
+            raise InputError("draws", draws, "'compiled' for AOA with a numpy Generator rng (the compiled AOA's stream)")
+        arrays = _compiled_stream_draws(rng, opt, M, P, D, S)
+    elif draws == "numpy":
+        arrays = _draws(key, opt, np.random.default_rng(seed), M, P, D, S)
+    else:
+        raise InputError("draws", draws, "'numpy' (the numpy solvers' stream) or 'compiled' (the compiled AOA's)")
+    rinit, riter, iiter, fiter, sched, explore, hyper = (np.ascontiguousarray(a) for a in arrays)
     bx, bf = np.empty((M, D)), np.empty(M)
     nn = np.zeros(max(1, min(threads, M)), dtype=np.int64)
     lib = native_cost_library()

@@ -349,7 +349,7 @@ int metaheuristic_solve(int64_t method, const int64_t* iv, const double* dv, con
   int rc_all = 0;
   if (threads < 1) threads = 1;
   if (threads > M) threads = M;
-#pragma omp parallel for num_threads(threads) schedule(static, 1) reduction(max : rc_all)
+#pragma omp parallel for if (threads > 1) num_threads(threads) schedule(static, 1) reduction(max : rc_all)
   for (int64_t t = 0; t < threads; ++t) {
     const int64_t m0 = M * t / threads, m1 = M * (t + 1) / threads;
     int64_t nn = 0;

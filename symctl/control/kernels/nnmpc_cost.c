@@ -80,21 +80,24 @@ int nnmpc_cost(const int64_t* iv, const double* dv, const double* W1, const doub
   const int64_t total = M * P;
   for (int64_t c0 = 0; c0 < total; c0 += LANES) {
     const int64_t nl = total - c0 < LANES ? total - c0 : LANES;
+    /* lanes computed: nl rounded up to a multiple of 8 (one AVX-512 vector), so a small batch
+     * (one problem's population) does not pay for a whole block */
+    const int64_t nv = (nl + 7) / 8 * 8 < LANES ? (nl + 7) / 8 * 8 : LANES;
     int64_t l;
-    for (l = 0; l < LANES; ++l) {
+    for (l = 0; l < nv; ++l) {
       int64_t c = c0 + (l < nl ? l : nl - 1); /* pad a partial block with its last lane */
       prow[l] = p + (c / P) * n_p;
       acc[l] = 0.0;
     }
     /* regressor state: chi = [u history (n x nuh), y history (n x nyh)], lag 0 first */
     for (int64_t f = 0; f < n * nuh + n * nyh; ++f)
-      for (l = 0; l < LANES; ++l) chi[f][l] = prow[l][f];
+      for (l = 0; l < nv; ++l) chi[f][l] = prow[l][f];
     for (int64_t j = 0; j < n; ++j)
-      for (l = 0; l < LANES; ++l) uprev[j][l] = prow[l][j * nuh];
+      for (l = 0; l < nv; ++l) uprev[j][l] = prow[l][j * nuh];
     /* the input moves U[i * n + j] of every lane */
     for (int64_t i = 0; i < Nu; ++i)
       for (int64_t j = 0; j < n; ++j)
-        for (l = 0; l < LANES; ++l) {
+        for (l = 0; l < nv; ++l) {
           int64_t c = c0 + (l < nl ? l : nl - 1);
           const double* x = X + c * D;
           U[i * n + j][l] = joint < 0 ? x[i * m + j] : (j == joint ? x[i] : uprev[j][l]);
@@ -104,64 +107,64 @@ int nnmpc_cost(const int64_t* iv, const double* dv, const double* W1, const doub
       /* shift the input history: lag d <- lag d-1, lag 0 <- u(k+i) */
       for (int64_t j = 0; j < n; ++j) {
         for (int64_t d = nuh - 1; d > 0; --d)
-          for (l = 0; l < LANES; ++l) chi[j * nuh + d][l] = chi[j * nuh + d - 1][l];
-        for (l = 0; l < LANES; ++l) chi[j * nuh][l] = U[iu * n + j][l];
+          for (l = 0; l < nv; ++l) chi[j * nuh + d][l] = chi[j * nuh + d - 1][l];
+        for (l = 0; l < nv; ++l) chi[j * nuh][l] = U[iu * n + j][l];
       }
       /* hidden layer: sigmoid(W1 chi + b1), two neurons per pass (two independent chains of
        * fma per lane vector: the latency of one chain would halve the throughput) */
       for (int64_t h = 0; h < H; h += 2) {
         const int64_t h1 = h + 1 < H ? h + 1 : h; /* an odd last neuron pairs with itself */
         double z0[LANES], z1[LANES];
-        for (l = 0; l < LANES; ++l) z0[l] = z1[l] = 0.0;
+        for (l = 0; l < nv; ++l) z0[l] = z1[l] = 0.0;
         const double* w0 = W1 + h * I;
         const double* w1 = W1 + h1 * I;
         for (int64_t f = 0; f < I; ++f) {
           const double a = w0[f], b = w1[f];
           /* an entry a network does not read has an exact zero weight: skipped, not multiplied */
           if (a != 0.0 && b != 0.0) {
-            for (l = 0; l < LANES; ++l) {
+            for (l = 0; l < nv; ++l) {
               z0[l] = fma(a, chi[f][l], z0[l]);
               z1[l] = fma(b, chi[f][l], z1[l]);
             }
           } else if (a != 0.0) {
-            for (l = 0; l < LANES; ++l) z0[l] = fma(a, chi[f][l], z0[l]);
+            for (l = 0; l < nv; ++l) z0[l] = fma(a, chi[f][l], z0[l]);
           } else if (b != 0.0) {
-            for (l = 0; l < LANES; ++l) z1[l] = fma(b, chi[f][l], z1[l]);
+            for (l = 0; l < nv; ++l) z1[l] = fma(b, chi[f][l], z1[l]);
           }
         }
         if (exp_kind == 0) {
-          for (l = 0; l < LANES; ++l) hid[h][l] = 1.0 / (1.0 + exp(-(z0[l] + b1[h])));
-          for (l = 0; l < LANES; ++l) hid[h1][l] = 1.0 / (1.0 + exp(-(z1[l] + b1[h1])));
+          for (l = 0; l < nv; ++l) hid[h][l] = 1.0 / (1.0 + exp(-(z0[l] + b1[h])));
+          for (l = 0; l < nv; ++l) hid[h1][l] = 1.0 / (1.0 + exp(-(z1[l] + b1[h1])));
         } else {
-          for (l = 0; l < LANES; ++l) hid[h][l] = 1.0 / (1.0 + exp_poly(-(z0[l] + b1[h])));
-          for (l = 0; l < LANES; ++l) hid[h1][l] = 1.0 / (1.0 + exp_poly(-(z1[l] + b1[h1])));
+          for (l = 0; l < nv; ++l) hid[h][l] = 1.0 / (1.0 + exp_poly(-(z0[l] + b1[h])));
+          for (l = 0; l < nv; ++l) hid[h1][l] = 1.0 / (1.0 + exp_poly(-(z1[l] + b1[h1])));
         }
       }
       /* outputs: W2 hid + b2 */
       for (int64_t o = 0; o < n; ++o) {
         double y[LANES];
-        for (l = 0; l < LANES; ++l) y[l] = 0.0;
+        for (l = 0; l < nv; ++l) y[l] = 0.0;
         const double* w = W2 + o * H;
         for (int64_t h = 0; h < H; ++h) {
           const double wh = w[h];
           if (wh == 0.0) continue; /* another network's neuron */
-          for (l = 0; l < LANES; ++l) y[l] = fma(wh, hid[h][l], y[l]);
+          for (l = 0; l < nv; ++l) y[l] = fma(wh, hid[h][l], y[l]);
         }
-        for (l = 0; l < LANES; ++l) yhat[o][l] = y[l] + b2[o];
+        for (l = 0; l < nv; ++l) yhat[o][l] = y[l] + b2[o];
       }
       /* shift the output history */
       for (int64_t j = 0; j < n; ++j) {
         double* base = &chi[n * nuh + j * nyh][0];
         for (int64_t d = nyh - 1; d > 0; --d)
-          for (l = 0; l < LANES; ++l) chi[n * nuh + j * nyh + d][l] = chi[n * nuh + j * nyh + d - 1][l];
-        for (l = 0; l < LANES; ++l) base[l] = yhat[j][l];
+          for (l = 0; l < nv; ++l) chi[n * nuh + j * nyh + d][l] = chi[n * nuh + j * nyh + d - 1][l];
+        for (l = 0; l < nv; ++l) base[l] = yhat[j][l];
       }
       /* the stage's cost terms, decided joints only: summed over the joints, then added (the
        * order of MPCProblem.cost_batch) */
       double st[LANES];
-      for (l = 0; l < LANES; ++l) st[l] = 0.0;
+      for (l = 0; l < nv; ++l) st[l] = 0.0;
       for (int64_t j = j0; j < j1; ++j) {
-        for (l = 0; l < LANES; ++l) {
+        for (l = 0; l < nv; ++l) {
           const double y = yhat[j][l], r = prow[l][o_ref + i * n + j], e = r - y;
           double term = 0.0;
           if (i + 1 > N2) {
@@ -182,26 +185,26 @@ int nnmpc_cost(const int64_t* iv, const double* dv, const double* W1, const doub
         }
       }
       if (i + 1 > N2) {
-        for (l = 0; l < LANES; ++l) acc[l] += nu_term * st[l];
+        for (l = 0; l < nv; ++l) acc[l] += nu_term * st[l];
       } else {
-        for (l = 0; l < LANES; ++l) acc[l] += st[l];
+        for (l = 0; l < nv; ++l) acc[l] += st[l];
       }
     }
     /* input moves: R du^2, and the exact penalty of |du| beyond its limit for the later moves */
     for (int64_t i = 0; i < Nu; ++i) {
       double sr[LANES], sv[LANES];
-      for (l = 0; l < LANES; ++l) sr[l] = sv[l] = 0.0;
+      for (l = 0; l < nv; ++l) sr[l] = sv[l] = 0.0;
       for (int64_t j = j0; j < j1; ++j)
-        for (l = 0; l < LANES; ++l) {
+        for (l = 0; l < nv; ++l) {
           const double prev = i == 0 ? uprev[j][l] : U[(i - 1) * n + j][l];
           const double du = U[i * n + j][l] - prev;
           const double v = fabs(du) - dmax[j] > 0.0 ? fabs(du) - dmax[j] : 0.0;
           sr[l] += R[j] * (du * du);
           sv[l] += v * v;
         }
-      for (l = 0; l < LANES; ++l) acc[l] += sr[l];
+      for (l = 0; l < nv; ++l) acc[l] += sr[l];
       if (i > 0)
-        for (l = 0; l < LANES; ++l) acc[l] += rho * sv[l];
+        for (l = 0; l < nv; ++l) acc[l] += rho * sv[l];
     }
     for (l = 0; l < nl; ++l) J[c0 + l] = acc[l];
   }
