@@ -62,9 +62,13 @@ static inline double exp_poly(double x) {
  * dv: nu_term, rho, pp_lim, pp_penalty
  * W1 (H, I) row-major with the input normalisation folded in, b1 (H), W2 (n, H), b2 (n),
  * Q, R, eps, dmax (n) (dmax: inf replaced by a large number), p (M, n_p), X (M, P, D), J (M, P). */
-int nnmpc_cost(const int64_t* iv, const double* dv, const double* W1, const double* b1, const double* W2,
-               const double* b2, const double* Q, const double* R, const double* eps, const double* dmax,
-               const double* p, const double* X, double* J, int64_t M, int64_t P) {
+/* lanes c in [c_begin, c_end) in blocks of NVB (a compile-time constant at both call sites, so the
+ * per-block accumulators live in registers: with a variable lane count they were spilled and every
+ * fma waited for a store) */
+static inline __attribute__((always_inline)) int cost_range(
+    const int64_t* iv, const double* dv, const double* W1, const double* b1, const double* W2, const double* b2,
+    const double* Q, const double* R, const double* eps, const double* dmax, const double* p, const double* X,
+    double* J, int64_t P, int64_t c_begin, int64_t c_end, const int64_t NVB) {
   const int64_t n = iv[0], nu = iv[1], ny = iv[2], I = iv[3], H = iv[4], Nh = iv[5], N1 = iv[6], N2 = iv[7];
   const int64_t Nu = iv[8], m = iv[9], joint = iv[10], soft = iv[11], prescribed = iv[12], n_p = iv[13];
   const int64_t exp_kind = iv[14];
@@ -77,12 +81,9 @@ int nnmpc_cost(const int64_t* iv, const double* dv, const double* W1, const doub
   static __thread double chi[MAXF][LANES], hid[MAXF][LANES], yhat[MAXF][LANES], U[MAXF][LANES];
   static __thread double uprev[MAXF][LANES], acc[LANES];
   static __thread const double* prow[LANES];
-  const int64_t total = M * P;
-  for (int64_t c0 = 0; c0 < total; c0 += LANES) {
-    const int64_t nl = total - c0 < LANES ? total - c0 : LANES;
-    /* lanes computed: nl rounded up to a multiple of 8 (one AVX-512 vector), so a small batch
-     * (one problem's population) does not pay for a whole block */
-    const int64_t nv = (nl + 7) / 8 * 8 < LANES ? (nl + 7) / 8 * 8 : LANES;
+  for (int64_t c0 = c_begin; c0 < c_end; c0 += NVB) {
+    const int64_t nl = c_end - c0 < NVB ? c_end - c0 : NVB;
+    const int64_t nv = NVB;
     int64_t l;
     for (l = 0; l < nv; ++l) {
       int64_t c = c0 + (l < nl ? l : nl - 1); /* pad a partial block with its last lane */
@@ -209,6 +210,16 @@ int nnmpc_cost(const int64_t* iv, const double* dv, const double* W1, const doub
     for (l = 0; l < nl; ++l) J[c0 + l] = acc[l];
   }
   return 0;
+}
+
+int nnmpc_cost(const int64_t* iv, const double* dv, const double* W1, const double* b1, const double* W2,
+               const double* b2, const double* Q, const double* R, const double* eps, const double* dmax,
+               const double* p, const double* X, double* J, int64_t M, int64_t P) {
+  /* full blocks of 32 lanes, then the rest in blocks of 8 (one AVX-512 vector: a small batch, such
+   * as one problem's population, does not pay for a whole block) */
+  const int64_t total = M * P, full = total / LANES * LANES;
+  if (cost_range(iv, dv, W1, b1, W2, b2, Q, R, eps, dmax, p, X, J, P, 0, full, LANES)) return 1;
+  return cost_range(iv, dv, W1, b1, W2, b2, Q, R, eps, dmax, p, X, J, P, full, total, 8);
 }
 
 /* y = exp_poly(x) elementwise (the kernel's exponential, exposed for its error measurement). */
