@@ -152,3 +152,43 @@ def test_bench_cost_reports_the_kernel_beside_its_baseline_and_roofline(capsys):
     assert (names[0].startswith("numpy twin"), out["rows"][0]["ratio"], len(names), out["lanes"],
             out["ops_per_candidate"], out["max_relative_difference_to_numpy"] <= 1e-12, out["compile_seconds"] > 0) == \
         (True, 1.0, 4, 80, {"madd": 1440, "sigmoid": 160}, True, True)
+
+
+# ---------------------------------------------------------------- against the survivors of mutation testing
+def test_integer_candidates_and_parameters_are_read_as_numbers():
+    prob = build("chapter-2 coupled")
+    p = np.round(params(prob, 3, seed=1) * 3)
+    X = np.random.default_rng(0).integers(-3, 4, (3, 4, prob.D))
+    nc = NativeCost(prob)
+    assert np.array_equal(nc(X, p.astype(np.int64)), nc(X.astype(float), p))
+
+
+def test_the_kernel_exponential_of_integers():
+    assert np.array_equal(kernel_exp(np.array([0, 1, -3])), kernel_exp(np.array([0.0, 1.0, -3.0])))
+
+
+def test_the_shape_errors_say_what_was_expected():
+    prob = build("chapter-2 coupled")
+    nc = NativeCost(prob)
+    p = params(prob, 2, seed=0)
+    msgs = []
+    for X, pp in ((np.zeros((2, 3)), p), (np.zeros((2, 3, 2)), p[:1])):
+        with pytest.raises(ShapeError) as e:
+            nc(X, pp)
+        msgs.append(str(e.value))
+    assert msgs == ["X: got (2, 3), expected (M, P, 2) candidates",
+                    f"p: got (1, {prob.n_p}), expected (2, {prob.n_p}): one parameter row per problem of X"]
+
+
+def test_one_candidate_per_problem_and_one_problem():
+    prob = build("soft output bounds, eps = 100")
+    p = params(prob, 5, seed=2)
+    X = np.random.default_rng(1).uniform(-3, 3, (5, 1, prob.D))
+    J1, Jc = NativeCost(prob)(X, p), casadi_costs(prob, X, p)
+    J2 = NativeCost(prob)(X[:1].repeat(7, axis=1), p[:1])
+    assert (float(np.max(np.abs(J1 - Jc) / Jc)) <= 1e-12, bool(np.all(J2 == J2[0, 0])), J2.shape) == (True, True, (1, 7))
+
+
+def test_no_candidates_cost_nothing():
+    prob = build("chapter-2 coupled")
+    assert NativeCost(prob)(np.zeros((2, 0, 2)), params(prob, 2, seed=0)).shape == (2, 0)

@@ -72,3 +72,79 @@ def test_the_fuzzy_ctc_closed_loop_is_the_same_with_either_inference():
 def test_a_bad_native_choice_is_named():
     with pytest.raises(InputError, match=r"^native: got 'yes', expected 'auto', True"):
         FuzzyCTC(symctl.load_robot("planar2dof"), 100.0, 20.0, native="yes")
+
+
+# ---------------------------------------------------------------- against the survivors of mutation testing
+def test_integer_inputs_are_read_as_numbers():
+    fis = Mamdani()
+    e, de = np.array([[0, 1], [-1, 0]]), np.array([[1, 0], [0, -1]])
+    assert np.array_equal(NativeMamdani(fis)(e, de), fis(e.astype(float), de.astype(float)))
+
+
+def test_an_integer_valued_system_is_read_as_numbers():
+    fis = Mamdani(input_mf={"N": (-1, -1, 0), "Z": (-1, 0, 1), "P": (0, 1, 1)})
+    e, de = inputs(3, 500)
+    assert np.array_equal(NativeMamdani(fis)(e, de), fis(e, de))
+
+
+@pytest.mark.parametrize("n, count", [(2, 1), (4, 5), (8, 19), (16, 63), (64, 543), (49, 394)])
+def test_sorting_networks_have_batchers_comparator_counts(n, count):
+    from symctl.control.native_fuzzy import sorting_network
+
+    net = sorting_network(n)
+    assert (len(net), net.dtype, net.shape[1], bool(np.all(net[:, 0] < net[:, 1])), int(net.max()) < n) == \
+        (count, np.int64, 2, True, True)
+
+
+@pytest.mark.parametrize("n", [1, 3, 5, 9, 17, 33, 49, 50, 65])
+def test_sorting_networks_sort(n):
+    from symctl.control.native_fuzzy import sorting_network
+
+    rng = np.random.default_rng(n)
+    net = sorting_network(n)
+    ok = []
+    for _ in range(300):
+        x = rng.normal(size=n)
+        x[rng.random(n) < 0.3] = -1.0
+        for i, j in net:
+            if x[j] < x[i]:
+                x[i], x[j] = x[j], x[i]
+        ok.append(bool(np.all(np.diff(x) >= 0)))
+    assert all(ok)
+
+
+def test_the_native_choice_is_recorded_and_kept():
+    from symctl.codegen.native import native_available
+
+    robot = symctl.load_robot("planar2dof")
+    c = {v: FuzzyCTC(robot, 100.0, 20.0, native=v) for v in (True, False, "auto")}
+    assert ((c[True].native, type(c[True]._infer).__name__), (c[False].native, type(c[False]._infer).__name__),
+            c["auto"].native) == ((True, "NativeMamdani"), (False, "Mamdani"), native_available())
+
+
+def test_ctc_options_reach_the_computed_torque_part():
+    robot = symctl.load_robot("planar2dof")
+    d = FuzzyCTC(robot, 100.0, 20.0, friction=False, ge=[1.0, 2.0], gde=3.0, gu=[4.0, 5.0]).describe()
+    assert (d["friction"], d["name"], d["ge"], d["gde"], d["gu"], d["rules"][0]) == \
+        (False, "FCTC", [1.0, 2.0], 3.0, [4.0, 5.0], ["NS", "NS", "NB"])
+
+
+def test_the_first_step_uses_a_zero_error_change():
+    robot = symctl.load_robot("planar2dof")
+    ref = sinusoid([0.4, 0.3], 0.5, 0.1, 0.01)
+    f = FuzzyCTC(robot, 100.0, 20.0, ge=2.0, gde=20.0, gu=1.5)
+    c = FuzzyCTC(robot, 100.0, 20.0, gu=0.0)
+    f.reset(2), c.reset(2)
+    y, dy = np.array([[0.1, -0.1], [0.0, 0.2]]), np.zeros((2, 2))
+    u = f.step(0, y, dy, ref)
+    want = c.step(0, y, dy, ref) + 1.5 * Mamdani()(2.0 * (ref.q[0] - y), np.zeros((2, 2)))
+    assert np.array_equal(u, want)
+
+
+@pytest.mark.parametrize("gain", ["ge", "gde", "gu"])
+def test_a_bad_gain_shape_is_named_by_its_gain(gain):
+    robot = symctl.load_robot("planar2dof")
+    ctrl = FuzzyCTC(robot, 100.0, 20.0, **{gain: np.ones(3)})
+    with pytest.raises(ShapeError) as e:
+        ctrl.reset(2)
+    assert e.value.field.startswith(gain)

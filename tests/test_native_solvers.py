@@ -12,7 +12,7 @@ from symctl.control.mpc_problem import MPCProblem, MPCSettings
 from symctl.control.mpc_solvers import MetaheuristicSolver
 from symctl.control.native_cost import NativeCost
 from symctl.control.native_solvers import evaluations, solve_native
-from symctl.errors import InputError, NonFiniteError
+from symctl.errors import InputError, NonFiniteError, ShapeError
 from symctl.optim import minimize_many
 
 from test_native_cost import params, predictor
@@ -161,3 +161,31 @@ def test_the_compiled_stream_is_the_compiled_aoas():
     x, _, _, _ = solve_native("aoa", NativeCost(prob), p, lo, hi, population=5, iterations=4, draws="compiled",
                               rng=np.random.default_rng(21))
     assert float(np.max(np.abs(x - ref))) <= 1e-12
+
+
+@pytest.mark.parametrize("method, slot", [("aoa", 0), ("aoa", 2), ("aoa", 4), ("pso", 1), ("pso", 6), ("tlbo", 2)])
+def test_a_wrong_draw_layout_is_refused_before_the_c_code_reads_it(monkeypatch, method, slot):
+    import symctl.control.native_solvers as ns
+
+    real = ns._draws
+
+    def bad(*args):
+        arrays = list(real(*args))
+        arrays[slot] = arrays[slot][..., :-1] if arrays[slot].ndim > 1 else arrays[slot][:-1]
+        return tuple(arrays)
+
+    monkeypatch.setattr(ns, "_draws", bad)
+    prob, p, lo, hi, P, S = _setup("chapter 2, P = 8", M=3)
+    with pytest.raises(ShapeError, match=rf"^{method} draws"):
+        solve_native(method, NativeCost(prob), p, lo, hi, population=P, iterations=S, seed=0)
+
+
+def test_integer_draws_must_be_int64(monkeypatch):
+    import symctl.control.native_solvers as ns
+
+    real = ns._draws
+    monkeypatch.setattr(ns, "_draws", lambda *a: tuple(x.astype(np.int32) if i == 2 else x
+                                                        for i, x in enumerate(real(*a))))
+    prob, p, lo, hi, P, S = _setup("chapter 2, P = 8", M=3)
+    with pytest.raises(ShapeError, match=r"^tlbo integer draws"):
+        solve_native("tlbo", NativeCost(prob), p, lo, hi, population=P, iterations=S, seed=0)

@@ -6,7 +6,7 @@ candidates per call, as a metaheuristic's batched iteration evaluates them.  Row
 (``MPCProblem.cost_batch``, the baseline of the ratios), the kernel with its polynomial
 exponential and with libm's; every one timed in the same run (best of ``repeats``).  The roofline:
 this core's measured time per multiply-add and per sigmoid in the kernel's own inner loops
-(:func:`symctl.control.native_cost.roofline`) times the kernel's operation counts per candidate
+(:func:`symctl.bench.roofline.roofline`) times the kernel's operation counts per candidate
 (:func:`~symctl.control.native_cost.operation_counts`) is the lower bound the kernel row is
 compared with.
 """
@@ -32,7 +32,9 @@ def _best(fn, repeats):
 
 def run_cost_bench(markdown=False, batch=1000, population=8, repeats=10, problems_dir="results/chapter2_quick",
                    as_json=False, seed=0):
-    from symctl.control.native_cost import NativeCost, operation_counts, roofline
+    from symctl.control.native_cost import NativeCost, operation_counts
+
+    from .roofline import roofline
 
     from .mpc import bench_problem, logged_problem
     from .sim import _print
@@ -54,7 +56,7 @@ def run_cost_bench(markdown=False, batch=1000, population=8, repeats=10, problem
     roof = roofline()
     bound = ops["madd"] * roof["ns_per_madd"] + ops["sigmoid"] * roof["ns_per_sigmoid"]
     err = float(np.max(np.abs(poly(X, p) - prob.cost_batch(X, p)) / np.abs(prob.cost_batch(X, p))))
-    from symctl.control.native_cost import compile_seconds
+    from .roofline import compile_seconds
 
     t_compile = compile_seconds()  # the one library of the cost and the three solvers, any P / network / horizon
     rows = [{"cost": "numpy twin (MPCProblem.cost_batch)", "ns_per_candidate": 1e9 * t_np / lanes, "ratio": 1.0},

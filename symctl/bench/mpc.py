@@ -129,7 +129,9 @@ def run_mpc_bench(markdown=False, batch=1000, repeats=200, problems_dir="results
     if as_json:
         import json
 
-        from symctl.control.native_cost import operation_counts, roofline
+        from symctl.control.native_cost import operation_counts
+
+        from .roofline import roofline
         from symctl.control.native_solvers import evaluations
 
         roof = roofline()

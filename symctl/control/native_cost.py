@@ -24,16 +24,17 @@ from pathlib import Path
 
 import numpy as np
 
-from symctl.errors import InputError, NonFiniteError, ShapeError
+from symctl.errors import CodegenError, InputError, NonFiniteError, ShapeError
 
 from .mpc_problem import BIG
 
-__all__ = ["NativeCost", "native_cost_library", "kernel_exp", "operation_counts", "roofline", "compile_seconds", "FLAGS"]
+__all__ = ["NativeCost", "native_cost_library", "kernel_exp", "operation_counts", "FLAGS"]
 
 #: compiler flags of the kernel: vectorised for this CPU, no FMA contraction and no fast-math, so
 #: every lane computes exactly the C source's operations in its order
 FLAGS = ("-O3", "-march=native", "-ffp-contract=off", "-fopenmp")
 MAXF = 512  #: the kernel's bound on regressor entries, hidden neurons and history entries
+KERNEL_BOUND = "a compiled kernel refused its sizes (a buffer bound the Python side should have checked)"
 _LIB = {}
 
 
@@ -78,21 +79,6 @@ def native_cost_library() -> ctypes.CDLL:
     return _LIB["lib"]
 
 
-def compile_seconds() -> float:
-    """Wall time of one compilation of the library (in a temporary directory, not the cache)."""
-    import tempfile
-    import time
-
-    from symctl.codegen.export import compile_c
-
-    with tempfile.TemporaryDirectory() as tmp:
-        c_file = Path(tmp) / "nnmpc.c"
-        c_file.write_text(_source())
-        t0 = time.perf_counter()
-        compile_c(c_file, Path(tmp) / "nnmpc.so", FLAGS)
-        return time.perf_counter() - t0
-
-
 def kernel_exp(x) -> np.ndarray:
     """The kernel's polynomial exponential of ``x`` (inputs clamped to [-708, 709]), for its
     error measurement against libm (``np.exp``)."""
@@ -108,29 +94,6 @@ def operation_counts(problem) -> dict:
     pred = problem.predictor
     macs = int(np.count_nonzero(pred._W1) + np.count_nonzero(pred._W2)) * problem.Nh
     return {"madd": macs, "sigmoid": int(pred._W1.shape[0]) * problem.Nh}
-
-
-def roofline(repeats: int = 7) -> dict:
-    """This CPU's throughput of the kernel's two inner patterns on one core (from L1): ns per
-    multiply-add (the hidden layer's pass: two neurons' z = fma(w, chi, z) over 32 lanes) and per
-    sigmoid (1 / (1 + exp_poly(-x))),
-    each the best of ``repeats`` timings of ~20 ms (the machine's noise only slows a timing)."""
-    import time
-
-    lib = native_cost_library()
-    w = np.linspace(0.1, 1.0, 64)
-    x = np.linspace(-20, 20, 512)  # 8 KB in and out: in L1, as the kernel's 32-lane blocks are
-    y = np.empty_like(x)
-    reps, n_rep = 20000, 8000
-    madd = sig = np.inf
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        lib.nnmpc_probe_madd(w.ctypes.data, 64, reps)
-        madd = min(madd, (time.perf_counter() - t0) / (reps * 64 * 32 * 2) * 1e9)
-        t0 = time.perf_counter()
-        lib.nnmpc_probe_sigmoid(x.ctypes.data, y.ctypes.data, x.size, n_rep)
-        sig = min(sig, (time.perf_counter() - t0) / (n_rep * x.size) * 1e9)
-    return {"ns_per_madd": madd, "ns_per_sigmoid": sig}
 
 
 class NativeCost:
@@ -198,6 +161,6 @@ class NativeCost:
         if M * P == 0:
             return J
         ptrs = [*self.pointers(), p.ctypes.data, X.ctypes.data, J.ctypes.data]
-        if self._fn(*ptrs, M, P):
-            raise ShapeError("NativeCost problem size", int(self._iv[3]), f"at most {MAXF} entries per buffer")
+        if self._fn(*ptrs, M, P):  # (unreachable: __init__ checked every buffer bound)
+            raise CodegenError(KERNEL_BOUND)
         return J

@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from symctl.errors import ShapeError
+from symctl.errors import CodegenError, ShapeError
 
 from .fuzzy import INPUT_TERMS, OUTPUT_TERMS, Mamdani
-from .native_cost import native_cost_library
+from .native_cost import KERNEL_BOUND, native_cost_library
 
 __all__ = ["NativeMamdani", "sorting_network"]
 
@@ -49,7 +49,10 @@ class NativeMamdani:
         self._rules = np.ascontiguousarray(fis._rule_out, dtype=np.int64)
         self._edges = np.ascontiguousarray(fis._edges, dtype=float)
         self._fixed = np.ascontiguousarray(fis._fixed, dtype=float)
-        self._net = sorting_network(len(self._fixed) + 5 * len(self._edges))
+        n_points = len(self._fixed) + 5 * len(self._edges)
+        if n_points > 256:
+            raise ShapeError("Mamdani cut points", n_points, "at most 256 (the kernel's buffers)")
+        self._net = sorting_network(n_points)
         self._fn = native_cost_library().mamdani_eval
 
     def __call__(self, e, de) -> np.ndarray:
@@ -63,5 +66,5 @@ class NativeMamdani:
                                self._edges.ctypes.data, len(self._edges), self._fixed.ctypes.data,
                                len(self._fixed), e.ctypes.data, de.ctypes.data, out.ctypes.data, e.size,
                                self._net.ctypes.data, len(self._net)):
-            raise ShapeError("Mamdani cut points", len(self._fixed) + 5 * len(self._edges), "at most 256")
+            raise CodegenError(KERNEL_BOUND)  # (unreachable: __init__ checked the point count)
         return out.reshape(shape)

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from symctl.errors import InputError
+from symctl.errors import InputError, ShapeError
 from symctl.optim.aoa import AOA, _other_index
 from symctl.optim.base import _method
 from symctl.validate import check_int
@@ -158,6 +158,16 @@ def solve_native(method: str, cost: NativeCost, p, lower, upper, *, population: 
     else:
         raise InputError("draws", draws, "'numpy' (the numpy solvers' stream) or 'compiled' (the compiled AOA's)")
     rinit, riter, iiter, fiter, sched, explore, hyper = (np.ascontiguousarray(a) for a in arrays)
+    # the C code reads these sizes blindly: a wrong draw layout must fail here, not read past a buffer
+    want = {"aoa": ((4, M, P, D), (S, 3, M, P, D), (S, 2, M, P), (S, M, P), (2 * S,), (S,), (6,)),
+            "pso": ((M, P, D), (S, 2, M, P, D), None, None, (S,), None, (3,)),
+            "tlbo": ((M, P, D), (S, 2, M, P, D), (S, 2, M, P), None, None, None, None)}[key]
+    for name, a, shape in zip(("rinit", "riter", "iiter", "fiter", "sched", "explore", "hyper"),
+                              (rinit, riter, iiter, fiter, sched, explore, hyper), want):
+        if shape is not None and a.shape != shape:
+            raise ShapeError(f"{key} draws {name}", a.shape, f"{shape}")
+    if iiter.dtype != np.int64 or explore.dtype != np.int64:
+        raise ShapeError(f"{key} integer draws", (iiter.dtype, explore.dtype), "int64 arrays")
     bx, bf = np.empty((M, D)), np.empty(M)
     nn = np.zeros(max(1, min(threads, M)), dtype=np.int64)
     lib = native_cost_library()
