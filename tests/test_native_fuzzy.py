@@ -148,3 +148,8 @@ def test_a_bad_gain_shape_is_named_by_its_gain(gain):
     with pytest.raises(ShapeError) as e:
         ctrl.reset(2)
     assert e.value.field.startswith(gain)
+
+
+def test_default_gains_are_one():
+    d = FuzzyCTC(symctl.load_robot("planar2dof"), 100.0, 20.0).describe()
+    assert (d["ge"], d["gde"], d["gu"]) == (1.0, 1.0, 1.0)

@@ -185,3 +185,11 @@ def test_an_r2_of_one_has_a_rounded_reading_only():
     (m,) = [x.message for x in _implied_spread(_table([[0.1, 1.0]], columns=("RMSE", "R2")))]
     assert m == (f"RMSE: std of the test outputs = RMSE / sqrt(1 - R^2) (deg): R^2 rounded: >= "
                  f"{0.1 / math.sqrt(0.05):.4g}")
+
+
+def test_an_r2_above_one_does_not_hide_the_next_column_and_findings_name_their_row():
+    from symctl.study.thesis import _implied_spread
+
+    f = _implied_spread(_table([[0.1, 1.2, 0.3, 0.96]]))
+    assert [(x.message.split(":")[0], x.table, x.group, x.row, x.check, x.violation) for x in f] == \
+        [("RMSE b", "9.9", "g", "0", "implied output spread", False)]
