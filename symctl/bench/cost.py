@@ -14,20 +14,10 @@ compared with.
 from __future__ import annotations
 
 import json
-import time
 
 import numpy as np
 
 __all__ = ["run_cost_bench"]
-
-
-def _best(fn, repeats):
-    best = np.inf
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
 
 
 def run_cost_bench(markdown=False, batch=1000, population=8, repeats=10, problems_dir="results/chapter2_quick",
@@ -36,6 +26,7 @@ def run_cost_bench(markdown=False, batch=1000, population=8, repeats=10, problem
 
     from .roofline import roofline
 
+    from .dynamics import _best
     from .mpc import bench_problem, logged_problem
     from .sim import _print
 

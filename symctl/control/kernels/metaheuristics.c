@@ -48,6 +48,43 @@ static int64_t argmin_first(const double* f, int64_t P) { /* np.argmin: the firs
   return j;
 }
 
+/* bf[b], bx[b] <- the best of f[b, :] (positions xs) when it beats bf[b], for every problem b */
+static void keep_best(const double* f, const double* xs, double* bf, double* bx, int64_t B, int64_t P, int64_t D) {
+  for (int64_t b = 0; b < B; ++b) {
+    const int64_t j = argmin_first(f + b * P, P);
+    if (f[b * P + j] < bf[b]) {
+      bf[b] = f[b * P + j];
+      for (int64_t d = 0; d < D; ++d) bx[b * D + d] = xs[b * P * D + j * D + d];
+    }
+  }
+}
+
+/* AOA's best object (AOA._best): position, density, volume and acceleration of the population's
+ * best when it beats the best so far */
+static void aoa_keep_best(const double* f, const double* x, const double* den, const double* vol, const double* acc,
+                          double* bf, double* bx, double* bden, double* bvol, double* bacc, int64_t B, int64_t P,
+                          int64_t D) {
+  for (int64_t b = 0; b < B; ++b) {
+    const int64_t j = argmin_first(f + b * P, P), o = b * P * D + j * D;
+    if (f[b * P + j] < bf[b]) {
+      bf[b] = f[b * P + j];
+      for (int64_t d = 0; d < D; ++d) {
+        bx[b * D + d] = x[o + d]; bden[b * D + d] = den[o + d];
+        bvol[b * D + d] = vol[o + d]; bacc[b * D + d] = acc[o + d];
+      }
+    }
+  }
+}
+
+/* the block's bests into the (M, D) / (M,) outputs */
+static void write_out(const double* bf, const double* bx, double* bf_out, double* bx_out, int64_t m0, int64_t B,
+                      int64_t D) {
+  for (int64_t b = 0; b < B; ++b) {
+    bf_out[m0 + b] = bf[b];
+    for (int64_t d = 0; d < D; ++d) bx_out[(m0 + b) * D + d] = bx[b * D + d];
+  }
+}
+
 #define ALLOC(ptr, count)                                        \
   do {                                                           \
     ptr = (double*)malloc(sizeof(double) * (size_t)(count) + 8); \
@@ -90,15 +127,8 @@ static int aoa_block(const cost_ctx* c, const double* p, const double* lo, const
       bx[b * D + d] = x[b * PD + d]; bden[b * D + d] = den[b * PD + d];
       bvol[b * D + d] = vol[b * PD + d]; bacc[b * D + d] = acc[b * PD + d];
     }
-    const int64_t j = argmin_first(f + b * P, P);
-    if (f[b * P + j] < bf[b]) {
-      bf[b] = f[b * P + j];
-      for (int64_t d = 0; d < D; ++d) {
-        bx[b * D + d] = x[b * PD + j * D + d]; bden[b * D + d] = den[b * PD + j * D + d];
-        bvol[b * D + d] = vol[b * PD + j * D + d]; bacc[b * D + d] = acc[b * PD + j * D + d];
-      }
-    }
   }
+  aoa_keep_best(f, x, den, vol, acc, bf, bx, bden, bvol, bacc, B, P, D);
   for (int64_t s = 0; s < S; ++s) {
     const double tf = TF[s], dl = dd[s];
     const double* rd = riter + (s * 3) * MPD;
@@ -160,21 +190,9 @@ static int aoa_block(const cost_ctx* c, const double* p, const double* lo, const
     t = vol; vol = vn; vn = t;
     t = acc; acc = an; an = t;
     if ((rc = evaluate(c, p + m0 * c->n_p, x, f, B, P, n_nan))) goto done;
-    for (int64_t b = 0; b < B; ++b) {
-      const int64_t j = argmin_first(f + b * P, P);
-      if (f[b * P + j] < bf[b]) {
-        bf[b] = f[b * P + j];
-        for (int64_t d = 0; d < D; ++d) {
-          bx[b * D + d] = x[b * PD + j * D + d]; bden[b * D + d] = den[b * PD + j * D + d];
-          bvol[b * D + d] = vol[b * PD + j * D + d]; bacc[b * D + d] = acc[b * PD + j * D + d];
-        }
-      }
-    }
+    aoa_keep_best(f, x, den, vol, acc, bf, bx, bden, bvol, bacc, B, P, D);
   }
-  for (int64_t b = 0; b < B; ++b) {
-    bf_out[m0 + b] = bf[b];
-    for (int64_t d = 0; d < D; ++d) bx_out[(m0 + b) * D + d] = bx[b * D + d];
-  }
+  write_out(bf, bx, bf_out, bx_out, m0, B, D);
 done:
   free(x); free(den); free(vol); free(acc); free(f); free(xn); free(dn); free(vn); free(an);
   free(bden); free(bvol); free(bacc); free(bx); free(bf);
@@ -232,17 +250,10 @@ static int pso_block(const cost_ctx* c, const double* p, const double* lo, const
           pbf[b * P + j] = f[b * P + j];
           for (int64_t d = 0; d < D; ++d) pbx[b * PD + j * D + d] = x[b * PD + j * D + d];
         }
-      const int64_t j = argmin_first(pbf + b * P, P);
-      if (pbf[b * P + j] < bf[b]) {
-        bf[b] = pbf[b * P + j];
-        for (int64_t d = 0; d < D; ++d) bx[b * D + d] = pbx[b * PD + j * D + d];
-      }
     }
+    keep_best(pbf, pbx, bf, bx, B, P, D);
   }
-  for (int64_t b = 0; b < B; ++b) {
-    bf_out[m0 + b] = bf[b];
-    for (int64_t d = 0; d < D; ++d) bx_out[(m0 + b) * D + d] = bx[b * D + d];
-  }
+  write_out(bf, bx, bf_out, bx_out, m0, B, D);
 done:
   free(x); free(v); free(pbx); free(pbf); free(f); free(bx); free(bf);
   return rc;
@@ -268,15 +279,11 @@ static int tlbo_block(const cost_ctx* c, const double* p, const double* lo, cons
         x[b * PD + j * D + d] = l + rinit[m * PD + j * D + d] * (h - l);
       }
   if ((rc = evaluate(c, p + m0 * c->n_p, x, f, B, P, n_nan))) goto done;
-  for (int64_t b = 0; b < B; ++b) {
+  for (int64_t b = 0; b < B; ++b) { /* best = object 0, then the best of the population */
     bf[b] = INFINITY;
     for (int64_t d = 0; d < D; ++d) bx[b * D + d] = x[b * PD + d];
-    const int64_t j = argmin_first(f + b * P, P);
-    if (f[b * P + j] < bf[b]) {
-      bf[b] = f[b * P + j];
-      for (int64_t d = 0; d < D; ++d) bx[b * D + d] = x[b * PD + j * D + d];
-    }
   }
+  keep_best(f, x, bf, bx, B, P, D);
   for (int64_t s = 0; s < S; ++s) {
     const double* rt = riter + (s * 2) * MPD;
     const double* rl = riter + (s * 2 + 1) * MPD;
@@ -320,18 +327,9 @@ static int tlbo_block(const cost_ctx* c, const double* p, const double* lo, cons
         f[i] = fn[i];
         for (int64_t d = 0; d < D; ++d) x[i * D + d] = xn[i * D + d];
       }
-    for (int64_t b = 0; b < B; ++b) {
-      const int64_t j = argmin_first(f + b * P, P);
-      if (f[b * P + j] < bf[b]) {
-        bf[b] = f[b * P + j];
-        for (int64_t d = 0; d < D; ++d) bx[b * D + d] = x[b * PD + j * D + d];
-      }
-    }
+    keep_best(f, x, bf, bx, B, P, D);
   }
-  for (int64_t b = 0; b < B; ++b) {
-    bf_out[m0 + b] = bf[b];
-    for (int64_t d = 0; d < D; ++d) bx_out[(m0 + b) * D + d] = bx[b * D + d];
-  }
+  write_out(bf, bx, bf_out, bx_out, m0, B, D);
 done:
   free(x); free(f); free(xn); free(fn); free(bx); free(bf); free(mean);
   return rc;
