@@ -12,6 +12,7 @@
  */
 #include <math.h>
 #include <stdint.h>
+#include <string.h>
 
 #define MAXP 256
 
@@ -106,13 +107,19 @@ int mamdani_eval(const double* mf_in, const double* mf_out, const int64_t* rule_
         }
       }
     for (int64_t c = 0; c < ncomp; ++c) {
-      double* restrict a = pts[net[2 * c]]; /* i < j: never the same row */
-      double* restrict b = pts[net[2 * c + 1]];
+      /* through local copies: the compiler cannot prove the two rows apart and would not
+       * vectorise the exchange in place (4x slower) */
+      double* a = pts[net[2 * c]];
+      double* b = pts[net[2 * c + 1]];
+      double u[ML], v[ML], lo[ML], hi[ML];
+      memcpy(u, a, sizeof u);
+      memcpy(v, b, sizeof v);
       for (l = 0; l < ML; ++l) {
-        const double u = a[l], v = b[l];
-        a[l] = v < u ? v : u;
-        b[l] = v < u ? u : v;
+        lo[l] = v[l] < u[l] ? v[l] : u[l];
+        hi[l] = v[l] < u[l] ? u[l] : v[l];
       }
+      memcpy(a, lo, sizeof lo);
+      memcpy(b, hi, sizeof hi);
     }
     /* aggregated membership: max over terms of min(strength, term) */
     for (int64_t p = 0; p < NP; ++p)
