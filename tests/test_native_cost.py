@@ -192,3 +192,28 @@ def test_one_candidate_per_problem_and_one_problem():
 def test_no_candidates_cost_nothing():
     prob = build("chapter-2 coupled")
     assert NativeCost(prob)(np.zeros((2, 0, 2)), params(prob, 2, seed=0)).shape == (2, 0)
+
+
+def test_the_library_is_keyed_by_the_cpu(monkeypatch):
+    """-march=native code must not be loaded on another CPU sharing the cache: the library's name
+    changes with the CPU's flags (and with the source)."""
+    import symctl.control.native_cost as nc
+
+    names = []
+    for flags in ("fpu sse2 avx2", "fpu sse2 avx2 avx512f", "fpu sse2 avx2"):
+        monkeypatch.setattr(nc, "_cpu_tag", lambda f=flags: f)
+        names.append(nc.library_stem("int x;"))
+    assert (names[0] != names[1], names[0] == names[2], nc.library_stem("int y;") != names[2]) == (True, True, True)
+
+
+def test_the_cpu_tag_is_the_flags_line_of_proc_cpuinfo():
+    import re
+    from pathlib import Path
+
+    import symctl.control.native_cost as nc
+
+    info = Path("/proc/cpuinfo")
+    if not info.is_file():
+        pytest.skip("no /proc/cpuinfo")
+    m = re.search(r"^(?:flags|Features)\s*:\s*(.*)$", info.read_text(), flags=re.M)
+    assert nc._cpu_tag() == m.group(1).strip()

@@ -3,13 +3,15 @@
 :class:`NativeCost` evaluates :meth:`MPCProblem.cost_batch` (the numpy twin of the CasADi cost)
 with one hand-written C kernel, ``kernels/nnmpc_cost.c``, whose problem description (network
 weights, horizons, weights, bounds) is passed as *data* at call time: the library is compiled
-once per machine (a few hundred milliseconds; cached and verified like every symctl library, see
-:mod:`symctl.codegen.cache`) and serves every predictor, horizon and population, so compile time
-and code size do not grow with P, the network or the horizon.
+once per machine (about two seconds; cached and verified like every symctl library, see
+:mod:`symctl.codegen.cache`, and keyed by the CPU's instruction-set flags, since ``-march=native``
+code may not run on another CPU sharing the cache) and serves every predictor, horizon and
+population, so compile time and code size do not grow with P, the network or the horizon.
 
-Candidates are evaluated in blocks of 32 lanes stored [feature][lane], so the compiler vectorises
-across lanes (``-O3 -march=native``) without reassociating any sum (``-ffp-contract=off``, no
-fast-math): a lane's value is the same whatever the vector width.  ``exp="poly"`` (default) uses
+Candidates are evaluated in blocks of 32 lanes (the rest in blocks of 8) stored [feature][lane],
+so the compiler vectorises across lanes (``-O3 -march=native``) without reassociating any sum
+(``-ffp-contract=off``, no fast-math; multiply-adds are explicit ``fma()``): a lane's value is the
+same whatever the vector width.  ``exp="poly"`` (default) uses
 the kernel's vectorisable exponential (Cody-Waite reduction and a degree-13 polynomial, error
 measured in tests/test_native_cost.py); ``exp="libm"`` calls libm's ``exp`` per lane (not
 vectorised), the reference.
@@ -44,6 +46,25 @@ def _source() -> str:
     return "\n".join(k.joinpath(f).read_text() for f in ("nnmpc_cost.c", "metaheuristics.c", "mamdani.c"))
 
 
+def _cpu_tag() -> str:
+    """This CPU's instruction-set flags (``-march=native`` code is only valid where they match)."""
+    import platform
+
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith(("flags", "Features")):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return f"{platform.machine()} {platform.processor()}"
+
+
+def library_stem(src: str) -> str:
+    """The cached library's name: a hash of the source, the flags and the CPU's flags."""
+    return "nnmpc_cost_" + hashlib.sha256((src + " ".join(FLAGS) + _cpu_tag()).encode()).hexdigest()[:20]
+
+
 def native_cost_library() -> ctypes.CDLL:
     """The compiled kernel (built into the symctl cache on first use, verified before loading)."""
     if "lib" not in _LIB:
@@ -51,7 +72,7 @@ def native_cost_library() -> ctypes.CDLL:
         from symctl.codegen.export import compile_c
 
         src = _source()
-        stem = "nnmpc_cost_" + hashlib.sha256((src + " ".join(FLAGS)).encode()).hexdigest()[:20]
+        stem = library_stem(src)
 
         def build(tmp_so: Path) -> None:
             c_file = cache_dir() / f"{stem}.c"
