@@ -317,10 +317,17 @@ def main(argv=None):
                      "hidden": str(pred.nets[j].W1.shape[0]), "unit": UNIT_NAMES[j], "RMSE (ours)": float(hm[1]["rmse"][j] * UNITS[j]),
                      "RMSE (thesis)": th["RMSE"], "R2 (ours)": f"{hm[1]['r2'][j]:.11f}", "R2 (thesis)": f"{th['R2']:.11f}",
                      "std of the test outputs (ours)": f"{spread[j]:.4g}", "thesis row check": check})
+    # the spreads the thesis's own numbers imply (R^2 = 1 - RMSE^2 / var: std = RMSE / sqrt(1 - R^2))
+    t12, t13 = _TABLES["2.12"], _TABLES["2.13"]
+    implied = [t12.value("one-step", net, "RMSE") / np.sqrt(1 - t12.value("one-step", net, "R2"))
+               for net in ("q1 NN model", "q2 NN model", "z NN model")]
+    r1, r10, q10 = t13.value("h", "1", "RMSE q1"), t13.value("h", "10", "RMSE q1"), t13.value("h", "10", "R2 q1")
+    rounded_h1 = (r1 / np.sqrt(1.5e-4), r1 / np.sqrt(0.5e-4))  # R^2 = 0.9999 rounded: 1 - R^2 in [0.5e-4, 1.5e-4]
     emit("table_2_12", "Table 2.12: one-step-ahead prediction of the three networks (test runs)", rows,
          notes=(f"Samples: {n_train} training + validation, {n_test} test (thesis: 37153 / 9288). "
-                "Units: the thesis's RMSE and R^2 imply a test-output spread RMSE / sqrt(1 - R^2) of 48.2 / 48.5 "
-                "for q1 / q2 and 39.0 for z (studies/thesis_consistency.py --all): possible in degrees and "
+                "Units: the thesis's RMSE and R^2 imply a test-output spread RMSE / sqrt(1 - R^2) of "
+                f"{implied[0]:.1f} / {implied[1]:.1f} for q1 / q2 and {implied[2]:.1f} for z "
+                "(studies/thesis_consistency.py --all): possible in degrees and "
                 "millimetres, impossible in radians (a joint in [-pi, pi] has a spread below pi), so ours are "
                 "converted to deg and mm. Our arm is simulated without measurement noise, friction or backlash, "
                 "so ours are smaller than the experiment's."))
@@ -337,9 +344,10 @@ def main(argv=None):
         rows.append(row)
     emit("table_2_13", "Table 2.13: h-step-ahead prediction (predictions fed back), test runs", rows,
          notes=("The thesis's h = 1 row repeats Table 2.12 with R^2 printed as 0.9999: read as rounded, that R^2 "
-                "implies a test-output spread of 1.2-2.0 (q1), contradicting Table 2.12's 48.2; read as truncated "
-                "(R^2 >= 0.9999) it is consistent, as is h = 10 (3.3354, 0.9952: spread 48.1). So Table 2.13's R^2 "
-                "are truncated, and below h = 8 they carry no information."))
+                f"implies a test-output spread of {rounded_h1[0]:.1f}-{rounded_h1[1]:.1f} (q1), contradicting Table "
+                f"2.12's {implied[0]:.1f}; read as truncated (R^2 >= 0.9999) it is consistent, as is h = 10 ({r10}, "
+                f"{q10}: spread {r10 / np.sqrt(1 - q10):.1f}). So Table 2.13's R^2 are truncated, and below h = 8 "
+                "they carry no information."))
     if not args.no_figures:
         figures.append(plot_validation(pred, ds, out / "figure_2_15_networks.png").name)
 

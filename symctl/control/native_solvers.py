@@ -17,8 +17,11 @@ from __future__ import annotations
 import numpy as np
 
 from symctl.errors import InputError, ShapeError
-from symctl.optim.aoa import AOA, _other_index
+from symctl.optim.aoa import AOA
+from symctl.optim.aoa_compiled import other_index_from_uniform
 from symctl.optim.base import _method
+from symctl.optim.pso import PSO
+from symctl.optim.tlbo import TLBO
 from symctl.validate import check_int
 
 from .native_cost import NativeCost, native_cost_library
@@ -52,23 +55,21 @@ def _draws(method, opt, rng, M, P, D, S):
         hyper = np.array([opt.c1, opt.c2, opt.c3, opt.c4, opt.acc_low, opt.acc_high])
         return rinit, riter, iiter, fiter, sched, explore, hyper
     if method == "pso":
-        rinit = rng.random((M, P, D))
+        rinit = PSO.draw_init(rng, M, P, D)
         riter = np.empty((S, 2, M, P, D))
         w, ws = np.empty(S), opt.w
         for s in range(S):
-            riter[s, 0] = rng.random((M, P, D))
-            riter[s, 1] = rng.random((M, P, D))
+            riter[s] = PSO.draw_iter(rng, M, P, D)
             w[s] = ws
             ws = ws * opt.w_damping                         # (PSO.evolve's st["w"] update)
         return rinit, riter, zi, z, w, zi, np.array([opt.c1, opt.c2, opt.v_clamp])
-    rinit = rng.random((M, P, D))
+    rinit = TLBO.draw_init(rng, M, P, D)
     riter = np.empty((S, 2, M, P, D))
     iiter = np.empty((S, 2, M, P), dtype=np.int64)
     for s in range(S):
-        iiter[s, 0] = rng.integers(1, 3, size=(M, P, 1))[..., 0]   # T_F
-        riter[s, 0] = rng.random((M, P, D))
-        iiter[s, 1] = _other_index(rng, M, P)
-        riter[s, 1] = rng.random((M, P, D))
+        r = TLBO.draw_iter(rng, M, P, D)
+        iiter[s] = (r["TF"][..., 0], r["partner"])
+        riter[s] = (r["r_teacher"], r["r_learner"])
     return rinit, riter, iiter, z, z, zi, z
 
 
@@ -90,8 +91,7 @@ def _aoa_schedule(S, tf_switch):
     (scalar numpy exp of Python floats), once per (S, tf_switch)."""
     key = (S, tf_switch)
     if key not in _SCHEDULES:
-        tf = np.array([np.exp((s - S) / S) for s in range(1, S + 1)])
-        dd = np.array([np.exp((S - s) / S) - s / S for s in range(1, S + 1)])
+        tf, dd = (np.array(v) for v in zip(*(AOA.phase_constants(s, S) for s in range(1, S + 1))))
         _SCHEDULES[key] = (np.concatenate([tf, dd]), (tf <= tf_switch).astype(np.int64))
     return _SCHEDULES[key]
 
@@ -108,9 +108,8 @@ def _compiled_stream_draws(rng, opt, M, P, D, S):
     def block(a, b):  # (M, S, P*D) columns [a, b) -> (S, M, P, D)
         return it[..., a:b].reshape(M, S, P, -1).transpose(1, 0, 2, 3)
 
-    def other(u):  # uniform (M, S, P) -> a random index != j, as pack_draws_fast's one-hot encodes it
-        r = np.minimum((u * (P - 1)).astype(np.int64), P - 2)
-        return (r + (r >= np.arange(P))).transpose(1, 0, 2)
+    def other(u):  # uniform (M, S, P) -> (S, M, P) random indices != j, as pack_draws_fast draws them
+        return other_index_from_uniform(u, P).transpose(1, 0, 2)
 
     riter = np.ascontiguousarray(np.stack([block(0, PD), block(PD, 2 * PD), block(2 * PD + P, 3 * PD + P)], axis=1))
     iiter = np.ascontiguousarray(np.stack([other(it[..., 2 * PD:2 * PD + P]),

@@ -54,6 +54,12 @@ class AOA(Optimizer):
         st["best_f"][better] = st["f"][m, j][better]
 
     @staticmethod
+    def phase_constants(s, s_max) -> tuple:
+        """(TF, d) of iteration s: the transfer operator (eq. 2.16) and the density decreasing factor
+        (eq. 2.17), as every AOA implementation here computes them."""
+        return np.exp((s - s_max) / s_max), np.exp((s_max - s) / s_max) - s / s_max
+
+    @staticmethod
     def draw_init(rng, M, P, D) -> dict:
         """Every random number of the initialisation (eq. 2.14), in a fixed order."""
         return {"r_x": rng.random((M, P, D)), "den": rng.random((M, P, D)), "vol": rng.random((M, P, D)),
@@ -84,8 +90,7 @@ class AOA(Optimizer):
     def evolve(self, st, s, s_max, rng, lower, upper, evaluate, draws=None):
         M, P, D = st["x"].shape
         r = draws or self.draw_iter(rng, M, P, D)
-        TF = np.exp((s - s_max) / s_max)                                    # eq. 2.16
-        d = np.exp((s_max - s) / s_max) - s / s_max                         # eq. 2.17
+        TF, d = self.phase_constants(s, s_max)                              # eq. 2.16, 2.17
         bden, bvol, bacc, bx = (st[k][:, None, :] for k in ("best_den", "best_vol", "best_acc", "best_x"))
         den = st["den"] + r["r_den"] * (bden - st["den"])                   # eq. 2.15
         vol = st["vol"] + r["r_vol"] * (bvol - st["vol"])                   # eq. 2.15

@@ -16,7 +16,7 @@ import numpy as np
 
 from .aoa import AOA
 
-__all__ = ["aoa_solve_function", "pack_draws", "n_random"]
+__all__ = ["aoa_solve_function", "pack_draws", "pack_draws_fast", "other_index_from_uniform", "n_random"]
 
 
 def n_random(P: int, D: int, S: int) -> int:
@@ -94,8 +94,7 @@ def aoa_solve_function(cost: ca.Function, P: int, S: int, aoa: AOA | None = None
         r_pos = take(D, P)
         Spr = take(P, P)
         r_F = take(1, P)
-        TF = np.exp((s - S) / S)                           # eq. 2.16
-        d = np.exp((S - s) / S) - s / S                    # eq. 2.17
+        TF, d = AOA.phase_constants(s, S)                  # eq. 2.16, 2.17
         bf, bx, bden, bvol, bacc = best
         BX, BDEN, BVOL, BACC = (ca.repmat(v, 1, P) for v in (bx, bden, bvol, bacc))
         den_new = den + r_den * (BDEN - den)               # eq. 2.15
@@ -121,6 +120,12 @@ def aoa_solve_function(cost: ca.Function, P: int, S: int, aoa: AOA | None = None
     return ca.Function("aoa_solve", [p, lo, hi, rand], [best[1], best[0]], ["p", "lo", "hi", "rand"], ["x", "f"])
 
 
+def other_index_from_uniform(u: np.ndarray, P: int) -> np.ndarray:
+    """A random index != j (the last axis is j) from uniforms u in [0, 1): the fast stream's partner."""
+    r = np.minimum((u * (P - 1)).astype(np.int64), P - 2)
+    return r + (r >= np.arange(P))
+
+
 def pack_draws_fast(rng: np.random.Generator, M: int, P: int, D: int, S: int) -> np.ndarray:
     """Same layout and distributions as :func:`pack_draws` from one vectorised draw (a different
     stream: use :func:`pack_draws` to reproduce ``minimize_many`` exactly)."""
@@ -134,8 +139,7 @@ def pack_draws_fast(rng: np.random.Generator, M: int, P: int, D: int, S: int) ->
     cols = np.arange(P)
 
     def onehot(u):  # u (M, S, P) uniform -> one-hot of a random other index, (M, S, P*P) column-major
-        r = np.minimum((u * (P - 1)).astype(np.int64), P - 2)
-        idx = r + (r >= cols)
+        idx = other_index_from_uniform(u, P)
         oh = (idx[..., None, :] == cols[:, None]).astype(float)  # (M, S, i, j)
         return oh.transpose(0, 1, 3, 2).reshape(M, S, P * P)
 

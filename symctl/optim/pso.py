@@ -26,9 +26,19 @@ class PSO(Optimizer):
         self.w_damping = check_float("w_damping", w_damping, 0.0, 1.0, lo_open=True)
         self.v_clamp = check_float("v_clamp", v_clamp, 0.0, 1.0, lo_open=True)
 
+    @staticmethod
+    def draw_init(rng, M, P, D) -> np.ndarray:
+        """The initialisation's random numbers (positions)."""
+        return rng.random((M, P, D))
+
+    @staticmethod
+    def draw_iter(rng, M, P, D) -> tuple:
+        """One iteration's random numbers, in order: r1, r2 (a compiled solver takes them as input)."""
+        return rng.random((M, P, D)), rng.random((M, P, D))
+
     def init(self, rng, lower, upper, M, P, D, evaluate):
         lo, hi = lower[:, None, :], upper[:, None, :]
-        x = lo + rng.random((M, P, D)) * (hi - lo)
+        x = lo + self.draw_init(rng, M, P, D) * (hi - lo)
         f = evaluate(x)
         j = np.argmin(f, axis=1)
         m = np.arange(M)
@@ -38,7 +48,7 @@ class PSO(Optimizer):
     def evolve(self, st, it, iterations, rng, lower, upper, evaluate):
         M, P, D = st["x"].shape
         vmax = (self.v_clamp * (upper - lower))[:, None, :]
-        r1, r2 = rng.random((M, P, D)), rng.random((M, P, D))
+        r1, r2 = self.draw_iter(rng, M, P, D)
         v = st["w"] * st["v"] + self.c1 * r1 * (st["pb_x"] - st["x"]) + self.c2 * r2 * (st["best_x"][:, None] - st["x"])
         v = np.clip(v, -vmax, vmax)
         x = np.clip(st["x"] + v, lower[:, None, :], upper[:, None, :])

@@ -18,9 +18,22 @@ __all__ = ["TLBO"]
 class TLBO(Optimizer):
     name = "TLBO"
 
+    @staticmethod
+    def draw_init(rng, M, P, D) -> np.ndarray:
+        """The initialisation's random numbers (positions)."""
+        return rng.random((M, P, D))
+
+    @staticmethod
+    def draw_iter(rng, M, P, D) -> dict:
+        """One iteration's random numbers, in order (the evaluations between them draw none, so
+        drawing them first gives the same stream): the teaching factors T_F in {1, 2} (M, P, 1),
+        the teacher phase's r, the learners' partners, the learner phase's r."""
+        return {"TF": rng.integers(1, 3, size=(M, P, 1)), "r_teacher": rng.random((M, P, D)),
+                "partner": _other_index(rng, M, P), "r_learner": rng.random((M, P, D))}
+
     def init(self, rng, lower, upper, M, P, D, evaluate):
         lo, hi = lower[:, None, :], upper[:, None, :]
-        x = lo + rng.random((M, P, D)) * (hi - lo)
+        x = lo + self.draw_init(rng, M, P, D) * (hi - lo)
         f = evaluate(x)
         st = {"x": x, "f": f, "best_x": x[:, 0].copy(), "best_f": np.full(M, np.inf)}
         self._best(st)
@@ -41,19 +54,19 @@ class TLBO(Optimizer):
 
     def evolve(self, st, it, iterations, rng, lower, upper, evaluate):
         M, P, D = st["x"].shape
+        r = self.draw_iter(rng, M, P, D)
         lo, hi = lower[:, None, :], upper[:, None, :]
         x = st["x"]
         m = np.arange(M)
         teacher = x[m, np.argmin(st["f"], axis=1)][:, None, :]
         mean = x.mean(axis=1, keepdims=True)
-        TF = rng.integers(1, 3, size=(M, P, 1))
-        x_new = np.clip(x + rng.random((M, P, D)) * (teacher - TF * mean), lo, hi)     # teacher phase
+        x_new = np.clip(x + r["r_teacher"] * (teacher - r["TF"] * mean), lo, hi)         # teacher phase
         self._accept(st, x_new, evaluate(x_new))
         x, f = st["x"], st["f"]
-        partner = _other_index(rng, M, P)
+        partner = r["partner"]
         xp, fp = x[m[:, None], partner], f[m[:, None], partner]
         direction = np.where((f < fp)[..., None], x - xp, xp - x)
-        x_new = np.clip(x + rng.random((M, P, D)) * direction, lo, hi)                   # learner phase
+        x_new = np.clip(x + r["r_learner"] * direction, lo, hi)                          # learner phase
         self._accept(st, x_new, evaluate(x_new))
         self._best(st)
         return st

@@ -100,18 +100,22 @@ def verify_robot(robot, samples: int = 50, seed: int = 0, rtol: float = 1e-9) ->
             add(name, "computeRNEADerivatives", ours, theirs)
         add("regressor", "computeJointTorqueRegressor", robot.regressor(q, dq, ddq),
             pin.computeJointTorqueRegressor(model, data, qp, dq, ddq))
-        add("com", "centerOfMass", robot.com(q), pin.centerOfMass(model, data, qp))
-        add("com_jacobian", "jacobianCenterOfMass", robot.com_jacobian(q), pin.jacobianCenterOfMass(model, data, qp))
-        add("kinetic_energy", "computeKineticEnergy", robot.kinetic_energy(q, dq),
-            pin.computeKineticEnergy(model, data, qp, dq))
-        add("potential_energy", "computePotentialEnergy", robot.potential_energy(q),
-            pin.computePotentialEnergy(model, data, qp))
+        _add_com_and_energies(add, robot, model, data, q, qp, dq)
         pin.forwardKinematics(model, data, qp, dq, ddq)
         pin.updateFramePlacements(model, data)
         add("classical acceleration", "getFrameClassicalAcceleration(LWA)",
             robot.frame_classical_acceleration(q, dq, ddq),
             pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED).vector)
     return errors.rows(rtol)
+
+
+def _add_com_and_energies(add, robot, model, data, q, qp, v):
+    """Centre of mass, its Jacobian and the two energies against Pinocchio (fixed and floating base)."""
+    add("com", "centerOfMass", robot.com(q), pin.centerOfMass(model, data, qp))
+    add("com_jacobian", "jacobianCenterOfMass", robot.com_jacobian(q), pin.jacobianCenterOfMass(model, data, qp))
+    add("kinetic_energy", "computeKineticEnergy", robot.kinetic_energy(q, v), pin.computeKineticEnergy(model, data, qp, v))
+    add("potential_energy", "computePotentialEnergy", robot.potential_energy(q),
+        pin.computePotentialEnergy(model, data, qp))
 
 
 def random_floating_states(robot, samples: int, rng: np.random.Generator):
@@ -139,12 +143,7 @@ def verify_floating_robot(robot, samples: int = 50, seed: int = 0, rtol: float =
         add("gravity", "computeGeneralizedGravity", robot.gravity(q), pin.computeGeneralizedGravity(model, data, qp))
         add("nle", "nonLinearEffects", robot.nle(q, v), pin.nonLinearEffects(model, data, qp, v))
         add("forward_dynamics", "aba", robot.forward_dynamics(q, v, tau), pin.aba(model, data, qp, v, tau))
-        add("com", "centerOfMass", robot.com(q), pin.centerOfMass(model, data, qp))
-        add("com_jacobian", "jacobianCenterOfMass", robot.com_jacobian(q), pin.jacobianCenterOfMass(model, data, qp))
-        add("kinetic_energy", "computeKineticEnergy", robot.kinetic_energy(q, v),
-            pin.computeKineticEnergy(model, data, qp, v))
-        add("potential_energy", "computePotentialEnergy", robot.potential_energy(q),
-            pin.computePotentialEnergy(model, data, qp))
+        _add_com_and_energies(add, robot, model, data, q, qp, v)
         pin.computeJointJacobians(model, data, qp)
         pin.updateFramePlacements(model, data)
         add("fk", "updateFramePlacements", robot.fk_frame()(q), data.oMf[fid].homogeneous)
