@@ -16,11 +16,14 @@
 
 #define MAXP 256
 
+/* trimf's clip(min(up, down), 0, 1) with one division: min(up, down) is up left of the peak b
+ * (down >= 1 >= up there: rounding is monotone) and down right of it, the same value */
 static inline double trimf1(double x, const double* abc) {
   const double a = abc[0], b = abc[1], c = abc[2];
-  const double up = b > a ? (x - a) / (b - a) : (x >= a ? 1.0 : 0.0);
-  const double down = c > b ? (c - x) / (c - b) : (x <= c ? 1.0 : 0.0);
-  double m = up < down ? up : down; /* np.minimum (no NaN here: finite x) */
+  const int left = x < b;
+  const double ramp = left ? (x - a) / (b > a ? b - a : 1.0) : (c - x) / (c > b ? c - b : 1.0);
+  const double flat = left ? (x >= a ? 1.0 : 0.0) : (x <= c ? 1.0 : 0.0);
+  double m = (left ? b > a : c > b) ? ramp : flat;
   m = m < 0.0 ? 0.0 : m;
   return m > 1.0 ? 1.0 : m;
 }
@@ -129,21 +132,10 @@ int mamdani_eval(const double* mf_in, const double* mf_out, const int64_t* rule_
       int fires = 0;
       for (l = 0; l < ML; ++l) fires |= s[t][l] > 0.0;
       if (!fires) continue;
-      const double a = mf_out[3 * t], b = mf_out[3 * t + 1], c = mf_out[3 * t + 2];
-      const double ua = b > a ? b - a : 1.0, dc = c > b ? c - b : 1.0;
-      const int rise = b > a, fall = c > b;
+      const double* abc = mf_out + 3 * t;
       for (int64_t p = 0; p < NP; ++p)
         for (l = 0; l < ML; ++l) {
-          /* trimf's min(up, down) is up left of the peak (down >= 1 >= up there, rounding is
-           * monotone) and down right of it: one division instead of two, the same value */
-          const double x = pts[p][l];
-          const int left = x < b;
-          const double num = left ? x - a : c - x, den = left ? ua : dc;
-          const double ramp = num / den;
-          const double flat = left ? (x >= a ? 1.0 : 0.0) : (x <= c ? 1.0 : 0.0);
-          double tm = (left ? rise : fall) ? ramp : flat;
-          tm = tm < 0.0 ? 0.0 : tm;
-          tm = tm > 1.0 ? 1.0 : tm;
+          const double tm = trimf1(pts[p][l], abc);
           const double cl = s[t][l] < tm ? s[t][l] : tm;
           mu[p][l] = mu[p][l] > cl ? mu[p][l] : cl;
         }
