@@ -122,3 +122,35 @@ def test_guarded_and_unguarded_cost_graphs_agree_and_the_guarded_gradient_is_fin
     big = np.array([1e5, -1e5])  # far outside the torque box: saturates neurons
     grads = [np.asarray(ca.Function("g", [x], [ca.gradient(f(x, p[0]), x)])(big)) for f in (fg, fu)]
     assert same and np.all(np.isfinite(grads[0])) and not np.all(np.isfinite(grads[1]))
+
+
+def _box_by_definition(prob, uh, Nu, du_max):
+    """The box written out entry by entry: decision entry i * m + k is joint joints[k]'s move i,
+    inside [u_min, u_max]; the first move also within du_max (if finite) of u(k-1); an empty
+    interval collapses onto its lower end."""
+    B, joints = uh.shape[0], prob.joints
+    lo, hi = np.empty((B, Nu * len(joints))), np.empty((B, Nu * len(joints)))
+    for b in range(B):
+        for i in range(Nu):
+            for k, j in enumerate(joints):
+                low, high = -LIM[j], LIM[j]
+                if i == 0 and np.isfinite(du_max[j]):
+                    low, high = max(low, uh[b, j, 0] - du_max[j]), min(high, uh[b, j, 0] + du_max[j])
+                lo[b, i * len(joints) + k], hi[b, i * len(joints) + k] = low, max(high, low)
+    return lo, hi
+
+
+@pytest.mark.parametrize("joint", [None, 0, 1])
+@pytest.mark.parametrize("du_max", [(np.inf, np.inf), (1.5, np.inf), (np.inf, 0.4), (0.2, 0.05)])
+@pytest.mark.parametrize("Nu", [1, 3])
+def test_the_box_equals_its_definition_entry_by_entry(joint, du_max, Nu):
+    pred = random_predictor(3)
+    s = MPCSettings(Nu=Nu, N2=max(Nu, 2), du_max=du_max,
+                    decomposition="coupled" if joint is None else "per-joint")
+    prob = MPCProblem(pred, s, u_min=-LIM, u_max=LIM, joint=joint)
+    rng = np.random.default_rng(11)
+    uh = rng.normal(scale=8.0, size=(5, 2, 2))  # some previous inputs outside the bounds: boxes collapse
+    p = prob.pack(uh, rng.normal(size=(5, 2, 2)), np.zeros((prob.Nh, 2)))
+    lo, hi = prob.box(p)
+    elo, ehi = _box_by_definition(prob, uh, Nu, np.array(du_max, float))
+    assert np.array_equal(lo, elo) and np.array_equal(hi, ehi)

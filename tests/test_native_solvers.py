@@ -189,3 +189,57 @@ def test_integer_draws_must_be_int64(monkeypatch):
     prob, p, lo, hi, P, S = _setup("chapter 2, P = 8", M=3)
     with pytest.raises(ShapeError, match=r"^tlbo integer draws"):
         solve_native("tlbo", NativeCost(prob), p, lo, hi, population=P, iterations=S, seed=0)
+
+
+def _stream_layout_by_numpy(U, M, P, D, S):
+    """pack_draws_fast's uniforms (M, 4 P D + S (3 P D + 3 P)) in the C solve's AOA layout, by
+    slicing: per problem r_x, den, vol, r_acc, then per iteration r_den, r_vol, the random
+    object's uniforms, r_pos, the partner's uniforms, r_F (aoa_compiled.pack_draws_fast)."""
+    from symctl.optim.aoa_compiled import other_index_from_uniform
+
+    PD, n_it = P * D, 3 * P * D + 3 * P
+    rinit = U[:, :4 * PD].reshape(M, 4, P, D).transpose(1, 0, 2, 3)
+    it = U[:, 4 * PD:].reshape(M, S, n_it).transpose(1, 0, 2)       # (S, M, n_it)
+    riter = np.stack([it[..., :PD], it[..., PD:2 * PD], it[..., 2 * PD + P:3 * PD + P]], axis=1).reshape(S, 3, M, P, D)
+    iiter = np.stack([other_index_from_uniform(it[..., 2 * PD:2 * PD + P], P),
+                      other_index_from_uniform(it[..., 3 * PD + P:3 * PD + 2 * P], P)], axis=1)
+    return rinit, riter, iiter, it[..., 3 * PD + 2 * P:]
+
+
+@pytest.mark.parametrize("M, P, D, S", [(1, 8, 2, 10), (3, 5, 4, 2), (2, 2, 1, 1), (4, 40, 4, 5)])
+def test_the_c_layout_of_the_compiled_stream_is_pack_draws_fasts(M, P, D, S):
+    from symctl.control.native_cost import native_cost_library
+
+    U = np.random.default_rng(M + P).random((M, 4 * P * D + S * (3 * P * D + 3 * P)))
+    U[0, 4 * P * D + 2 * P * D] = 1.0 - 2.0**-53  # the largest uniform: the index clamp at P - 2
+    out = (np.empty((4, M, P, D)), np.empty((S, 3, M, P, D)), np.empty((S, 2, M, P), dtype=np.int64), np.empty((S, M, P)))
+    native_cost_library().aoa_stream_layout(U.ctypes.data, M, P, D, S, *(a.ctypes.data for a in out))
+    ref = _stream_layout_by_numpy(U, M, P, D, S)
+    assert all(np.array_equal(a, r) for a, r in zip(out, ref))
+
+
+def test_compiled_stream_solves_return_their_own_arrays_whatever_the_sizes_in_between():
+    """The C solve's buffers are reused per size: a result must not change when later solves run
+    (other sizes, thread counts, hyperparameters)."""
+    prob, p, lo, hi, _, _ = _setup("chapter 2, P = 8", M=3)
+    cost = NativeCost(prob)
+    first = solve_native("aoa", cost, p[:1], lo[:1], hi[:1], population=8, iterations=5, draws="compiled",
+                         rng=np.random.default_rng(3))
+    keep = first[0].copy(), first[1].copy()
+    for M, th, opts in ((3, 2, None), (1, 1, {"tf_switch": 0.2}), (2, 1, None)):
+        solve_native("aoa", cost, p[:M], lo[:M], hi[:M], population=8, iterations=5, draws="compiled",
+                     rng=np.random.default_rng(9), threads=th, options=opts)
+    again = solve_native("aoa", cost, p[:1], lo[:1], hi[:1], population=8, iterations=5, draws="compiled",
+                         rng=np.random.default_rng(3))
+    assert (np.array_equal(first[0], keep[0]) and np.array_equal(first[1], keep[1])
+            and np.array_equal(again[0], keep[0]) and np.array_equal(again[1], keep[1]))
+
+
+def test_compiled_stream_hyperparameters_reach_the_c_solve():
+    """Different AOA options on the same stream: a different decision (the options' constants are
+    not stale from an earlier call with the same sizes)."""
+    prob, p, lo, hi, _, _ = _setup("chapter 2, P = 8", M=2)
+    cost = NativeCost(prob)
+    xs = [solve_native("aoa", cost, p, lo, hi, population=8, iterations=6, draws="compiled",
+                       rng=np.random.default_rng(5), options=o)[0] for o in (None, {"c2": 2.0}, None)]
+    assert not np.array_equal(xs[0], xs[1]) and np.array_equal(xs[0], xs[2])

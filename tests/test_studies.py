@@ -160,6 +160,14 @@ def _number(text):
         return None
 
 
+#: Rows whose numbers depend on rounding outside symctl, compared at a looser relative tolerance.
+#: MICO's ADRC with IPOPT (step disturbance): IPOPT's MUMPS factorisations run on CasADi's OpenBLAS, and
+#: the closed loop amplifies their last-bit differences: the row moved with the BLAS thread count
+#: (commit d10722a) and moves between CPUs (an AVX-512 machine's golden against an AVX2 machine: mean
+#: error 0.3148 vs 0.3094, x3 compensation 10.96 vs 11.01, 0.5-1.7 %; its no-gravity twin by 2e-6 between
+#: two runs on one machine; every row solved by a metaheuristic equal to 1e-6).
+ROUNDING_SENSITIVE = {"mico": {"adrc/step/model/ipopt": 5e-2, "adrc/step/model/ipopt/no-gravity": 5e-2}}
+
 STUDY_PARAMS = [pytest.param(n, marks=[pytest.mark.study, pytest.mark.xdist_group(f"study-{n}")]) for n in RUNS]
 
 
@@ -172,8 +180,9 @@ def test_every_number_equals_the_golden_run(name, tmp_path_factory):
         GOLDEN.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
         pytest.skip(f"regenerated the golden values of {name}")
     want = json.loads(GOLDEN.read_text())[name]
+    rtol = ROUNDING_SENSITIVE.get(name, {})
     wrong = [f"{k}.{f}: {got[k].get(f)} != {v}" for k, fields in want.items() if k in got for f, v in fields.items()
-             if f not in got[k] or not _close(got[k][f], v)]
+             if f not in got[k] or not _close(got[k][f], v, rtol=rtol.get(k, 1e-6))]
     assert (sorted(got) == sorted(want), [f for k in got if k in want for f in got[k] if f not in want[k]], wrong) == \
         (True, [], [])
 

@@ -175,16 +175,22 @@ class MPCProblem:
 
     def box(self, p) -> tuple[np.ndarray, np.ndarray]:
         """Box bounds (B, D) on x: input bounds, and |u(k) - u(k-1)| <= du_max for the first move."""
-        J_ = self.joints
-        m = self.m
-        u_prev = self.unpack(p)[0][..., J_, 0]
-        lo = np.tile(self.u_min[J_], self.settings.Nu) * np.ones(p.shape[:-1] + (1,))
-        hi = np.tile(self.u_max[J_], self.settings.Nu) * np.ones(p.shape[:-1] + (1,))
-        fin = np.isfinite(self.du_max[J_])
-        dmx = self.du_max[J_]
-        lo[..., :m] = np.where(fin, np.maximum(lo[..., :m], u_prev - dmx), lo[..., :m])
-        hi[..., :m] = np.where(fin, np.minimum(hi[..., :m], u_prev + dmx), hi[..., :m])
-        hi = np.maximum(hi, lo)  # an infeasible previous input: the box collapses to the nearest bound
+        # (called once per solve: a one-problem solve in C takes ~0.1 ms, so this avoids numpy's
+        # slower helpers; the same values as the plain formulation, tests/test_mpc_problem.py)
+        p = np.asarray(p)
+        cols = np.tile(self.joints, self.settings.Nu)  # the joint of every decision entry
+        lo = np.empty(p.shape[:-1] + (self.D,))
+        hi = np.empty_like(lo)
+        lo[...] = self.u_min[cols]
+        hi[...] = self.u_max[cols]
+        dmx = self.du_max[self.joints]
+        fin = np.isfinite(dmx)
+        if fin.any():  # the first move's rate bound around the previous input u_hist[j, 0]
+            m = self.m
+            u_prev = p[..., np.asarray(self.joints) * (self.nu + 1)]
+            lo[..., :m] = np.where(fin, np.maximum(lo[..., :m], u_prev - dmx), lo[..., :m])
+            hi[..., :m] = np.where(fin, np.minimum(hi[..., :m], u_prev + dmx), hi[..., :m])
+        np.maximum(hi, lo, out=hi)  # an infeasible previous input: the box collapses to the nearest bound
         return lo, hi
 
     # -- CasADi cost ----------------------------------------------------------------------

@@ -96,6 +96,8 @@ def native_cost_library() -> ctypes.CDLL:
             [ctypes.c_void_p] * 3 + [ctypes.c_int64, ctypes.c_void_p, ctypes.c_int64]
         lib.nnmpc_probe_sigmoid.restype = None
         lib.nnmpc_probe_sigmoid.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int64, ctypes.c_int64]
+        lib.aoa_stream_layout.restype = None
+        lib.aoa_stream_layout.argtypes = [ctypes.c_void_p] + [ctypes.c_int64] * 4 + [ctypes.c_void_p] * 4
         _LIB["lib"] = lib
     return _LIB["lib"]
 

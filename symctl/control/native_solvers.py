@@ -14,11 +14,12 @@ into contiguous blocks, one OpenMP thread each; the result does not depend on th
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 
 from symctl.errors import InputError, ShapeError
 from symctl.optim.aoa import AOA
-from symctl.optim.aoa_compiled import other_index_from_uniform
 from symctl.optim.base import _method
 from symctl.optim.pso import PSO
 from symctl.optim.tlbo import TLBO
@@ -52,8 +53,7 @@ def _draws(method, opt, rng, M, P, D, S):
             iiter[s - 1] = (r["mr"], r["pr"])
             fiter[s - 1] = r["r_F"][..., 0]
         sched, explore = _aoa_schedule(S, opt.tf_switch)
-        hyper = np.array([opt.c1, opt.c2, opt.c3, opt.c4, opt.acc_low, opt.acc_high])
-        return rinit, riter, iiter, fiter, sched, explore, hyper
+        return rinit, riter, iiter, fiter, sched, explore, _aoa_hyper(opt)
     if method == "pso":
         rinit = PSO.draw_init(rng, M, P, D)
         riter = np.empty((S, 2, M, P, D))
@@ -96,28 +96,59 @@ def _aoa_schedule(S, tf_switch):
     return _SCHEDULES[key]
 
 
-def _compiled_stream_draws(rng, opt, M, P, D, S):
-    """The AOA draws of the CasADi-compiled AOA's stream (``aoa_compiled.pack_draws_fast``: one
-    uniform block per problem, the random partners from uniforms), in this module's layout."""
-    PD = P * D
-    n_it = 3 * PD + 3 * P
-    U = rng.random((M, 4 * PD + S * n_it))
-    rinit = np.ascontiguousarray(U[:, :4 * PD].reshape(M, 4, P, D).transpose(1, 0, 2, 3))
-    it = U[:, 4 * PD:].reshape(M, S, n_it)
+def _aoa_hyper(opt):
+    """AOA's hyperparameters in metaheuristic_solve's order."""
+    return np.array([opt.c1, opt.c2, opt.c3, opt.c4, opt.acc_low, opt.acc_high])
 
-    def block(a, b):  # (M, S, P*D) columns [a, b) -> (S, M, P, D)
-        return it[..., a:b].reshape(M, S, P, -1).transpose(1, 0, 2, 3)
 
-    def other(u):  # uniform (M, S, P) -> (S, M, P) random indices != j, as pack_draws_fast draws them
-        return other_index_from_uniform(u, P).transpose(1, 0, 2)
+class _StreamWorkspace:
+    """The buffers of compiled-stream AOA solves of one size (M, P, D, S) and their addresses.
 
-    riter = np.ascontiguousarray(np.stack([block(0, PD), block(PD, 2 * PD), block(2 * PD + P, 3 * PD + P)], axis=1))
-    iiter = np.ascontiguousarray(np.stack([other(it[..., 2 * PD:2 * PD + P]),
-                                           other(it[..., 3 * PD + P:3 * PD + 2 * P])], axis=1))
-    fiter = np.ascontiguousarray(it[..., 3 * PD + 2 * P:].transpose(1, 0, 2))
-    sched, explore = _aoa_schedule(S, opt.tf_switch)
-    hyper = np.array([opt.c1, opt.c2, opt.c3, opt.c4, opt.acc_low, opt.acc_high])
-    return rinit, riter, iiter, fiter, sched, explore, hyper
+    A solve of one problem is ~90 us of C: numpy's per-array overhead (an address costs ~2.5 us,
+    the stream's layout in numpy ~40 us) would double it, so the uniforms are drawn into a fixed
+    buffer, laid out by C (``aoa_stream_layout``, tested against a numpy layout of
+    ``pack_draws_fast``'s uniforms) and the call's arguments are built once.  One workspace per thread (``threading.local``)."""
+
+    def __init__(self, lib, M, P, D, S):
+        PD = P * D
+        self.U = np.empty((M, 4 * PD + S * (3 * PD + 3 * P)))
+        self.rinit, self.riter = np.empty((4, M, P, D)), np.empty((S, 3, M, P, D))
+        self.iiter, self.fiter = np.empty((S, 2, M, P), dtype=np.int64), np.empty((S, M, P))
+        self.p, self.lo, self.hi = None, np.empty((M, D)), np.empty((M, D))
+        self.bx, self.bf, self.nn = np.empty((M, D)), np.empty(M), None
+        a = lambda x: x.ctypes.data  # noqa: E731
+        self.layout_args = (a(self.U), M, P, D, S, a(self.rinit), a(self.riter), a(self.iiter), a(self.fiter))
+        self.addr = {k: a(getattr(self, k)) for k in ("lo", "hi", "rinit", "riter", "iiter", "fiter", "bx", "bf")}
+        self.sizes = (M, P, D, S)
+        self._constants = {}
+
+    def constants(self, opt):
+        """Addresses of the schedule (TF, d), the phases and the hyperparameters for ``opt``."""
+        key = (opt.tf_switch, opt.c1, opt.c2, opt.c3, opt.c4, opt.acc_low, opt.acc_high)
+        if key not in self._constants:
+            sched, explore = _aoa_schedule(self.sizes[3], opt.tf_switch)
+            arrays = (sched, explore, _aoa_hyper(opt))
+            self._constants[key] = (arrays, tuple(x.ctypes.data for x in arrays))  # (arrays kept alive)
+        return self._constants[key][1]
+
+
+_WORKSPACES = threading.local()
+
+
+def _workspace(lib, M, P, D, S, n_p, threads):
+    cache = getattr(_WORKSPACES, "by_size", None)
+    if cache is None:
+        cache = _WORKSPACES.by_size = {}
+    key = (M, P, D, S, n_p, threads)
+    ws = cache.get(key)
+    if ws is None:
+        if len(cache) > 32:  # (sizes of a study are few; a sweep over many must not grow this forever)
+            cache.clear()
+        ws = cache[key] = _StreamWorkspace(lib, M, P, D, S)
+        ws.p = np.empty((M, n_p))
+        ws.nn = np.zeros(max(1, min(threads, M)), dtype=np.int64)
+        ws.addr.update(p=ws.p.ctypes.data, nn=ws.nn.ctypes.data)
+    return ws
 
 
 def solve_native(method: str, cost: NativeCost, p, lower, upper, *, population: int, iterations: int, seed: int = 0,
@@ -148,11 +179,24 @@ def solve_native(method: str, cost: NativeCost, p, lower, upper, *, population: 
         raise InputError("bounds", (lo.shape, hi.shape), f"({M}, {D}) lower and upper bounds, one row per problem")
     if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))) or np.any(lo > hi):
         raise InputError("bounds", "non-finite or lower > upper", "finite bounds with lower <= upper")
+    lib = native_cost_library()
     if draws == "compiled":
         if key != "aoa" or not isinstance(rng, np.random.Generator):
             raise InputError("draws", draws, "'compiled' for AOA with a numpy Generator rng (the compiled AOA's stream)")
-        arrays = _compiled_stream_draws(rng, opt, M, P, D, S)
-    elif draws == "numpy":
+        ws = _workspace(lib, M, P, D, S, cost.n_p, threads)
+        rng.random(out=ws.U)
+        lib.aoa_stream_layout(*ws.layout_args)
+        np.copyto(ws.p, p)
+        np.copyto(ws.lo, lo)
+        np.copyto(ws.hi, hi)
+        consts = ws.constants(opt)
+        ws.nn[:] = 0
+        a = ws.addr
+        rc = lib.metaheuristic_solve(0, *cost.pointers(), a["p"], a["lo"], a["hi"], a["rinit"], a["riter"],
+                                     a["iiter"], a["fiter"], *consts, M, P, D, S, threads, a["bx"], a["bf"], a["nn"])
+        _check_rc(rc)
+        return ws.bx.copy(), ws.bf.copy(), int(ws.nn.sum()), evaluations(key, P, S)
+    if draws == "numpy":
         arrays = _draws(key, opt, np.random.default_rng(seed), M, P, D, S)
     else:
         raise InputError("draws", draws, "'numpy' (the numpy solvers' stream) or 'compiled' (the compiled AOA's)")
@@ -169,15 +213,17 @@ def solve_native(method: str, cost: NativeCost, p, lower, upper, *, population: 
         raise ShapeError(f"{key} integer draws", (iiter.dtype, explore.dtype), "int64 arrays")
     bx, bf = np.empty((M, D)), np.empty(M)
     nn = np.zeros(max(1, min(threads, M)), dtype=np.int64)
-    lib = native_cost_library()
     rc = lib.metaheuristic_solve(_METHODS[key], *cost.pointers(), p.ctypes.data, lo.ctypes.data, hi.ctypes.data,
                                  rinit.ctypes.data, riter.ctypes.data, iiter.ctypes.data, fiter.ctypes.data,
                                  sched.ctypes.data, explore.ctypes.data, hyper.ctypes.data, M, P, D, S, threads,
                                  bx.ctypes.data, bf.ctypes.data, nn.ctypes.data)
+    _check_rc(rc)
+    return bx, bf, int(nn.sum()), evaluations(key, P, S)
+
+
+def _check_rc(rc):
     if rc == 2:
         raise InputError("cost(X) result", "-inf", "costs bounded below (a -inf cost makes every candidate "
                          "comparison meaningless; clip it to a finite value)")
     if rc:
         raise MemoryError(f"metaheuristic_solve: return code {rc} (1: kernel buffer bound, 3: out of memory)")
-    return bx, bf, int(nn.sum()), evaluations(key, P, S)
-

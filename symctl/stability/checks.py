@@ -16,6 +16,7 @@ import numpy as np
 from symctl.errors import InputError, ShapeError
 from symctl.validate import real_array, vector
 
+from .eigen import eigen_clusters, resolved_eigenvalues
 from .routh import is_hurwitz_routh, routh_first_column
 
 __all__ = ["Verdict", "ESOReport", "required_ns", "check_terminal_constraint", "check_eso",
@@ -213,10 +214,15 @@ def check_eso(order: int, w0=None, gains=None, Ts=None, discretization: str = "e
     import control
 
     A = eso_error_matrix(gains)
-    poles = list(control.ss(A, np.zeros((order, 1)), np.eye(order)[:1], 0).poles())
+    computed = control.ss(A, np.zeros((order, 1)), np.eye(order)[:1], 0).poles()
+    # a k-fold pole (the bandwidth family's (s + w0)^n) is computed as k values scattered by
+    # ~(eps ||A||)^(1/k): their digits are the CPU's BLAS, not the observer's; the cluster's
+    # centroid is what double precision knows (symctl.stability.eigen)
+    poles = list(resolved_eigenvalues(A, computed))
     hur_poles = bool(np.all(np.real(poles) < 0))
     verdicts.append(Verdict("(c) poles (python-control)", hur_poles,
-                            f"poles {[complex(round(p.real, 6), round(p.imag, 6)) for p in poles]}"))
+                            f"poles {[complex(round(p.real, 6), round(p.imag, 6)) for p in poles]}"
+                            + _cluster_note(A, computed)))
     discrete_stable, w0max = None, None
     if Ts is not None:
         Ts = float(Ts)
@@ -228,7 +234,7 @@ def check_eso(order: int, w0=None, gains=None, Ts=None, discretization: str = "e
             from scipy.linalg import expm
 
             Phi = expm(A * Ts)
-        rho = float(np.max(np.abs(np.linalg.eigvals(Phi))))
+        rho = float(np.max(np.abs(resolved_eigenvalues(Phi))))  # (a k-fold eigenvalue: its cluster's centroid)
         discrete_stable = rho < 1.0
         w0max = 2.0 / Ts if discretization == "euler" else float("inf")
         reason = (f"spectral radius of the {discretization}-discretised error dynamics at Ts = {Ts:g} s is "
@@ -243,6 +249,16 @@ def check_eso(order: int, w0=None, gains=None, Ts=None, discretization: str = "e
         verdicts.append(Verdict("(d) discretised observer stable", discrete_stable, reason, {"spectral_radius": rho}))
     return ESOReport(order, gains, w0, bool(hur and hur_poles), poles, discrete_stable, w0max, discretization, Ts,
                      verdicts)
+
+
+def _cluster_note(A, computed) -> str:
+    """The report's statement of the unresolved clusters among the computed eigenvalues."""
+    parts = [f"{c.multiplicity}-fold at {complex(round(c.value.real, 6), round(c.value.imag, 6))}"
+             for c in eigen_clusters(A, computed) if c.multiplicity > 1]
+    if not parts:
+        return ""
+    return ("; poles closer than their error estimates eps ||A|| cond are one multiple pole, reported by the "
+            "centroid of its computed values (their own digits are rounding): " + ", ".join(parts))
 
 
 def check_b0_mismatch(b, b0) -> Verdict:

@@ -103,8 +103,12 @@ def _check_ts(Ts):
 
 
 def _poles(Acl):
-    """Closed-loop eigenvalues sorted by decreasing modulus (the first one decides stability)."""
-    poles = np.linalg.eigvals(Acl)
+    """Closed-loop eigenvalues sorted by decreasing modulus (the first one decides stability); a
+    cluster of a multiple eigenvalue by its centroid (symctl.stability.eigen: its members' digits
+    are the CPU's rounding)."""
+    from .eigen import resolved_eigenvalues
+
+    poles = resolved_eigenvalues(Acl)
     return poles[np.argsort(-np.abs(poles), kind="stable")]
 
 

@@ -366,3 +366,36 @@ int metaheuristic_solve(int64_t method, const int64_t* iv, const double* dv, con
   }
   return rc_all;
 }
+
+/* The compiled AOA's random stream (symctl.optim.aoa_compiled.pack_draws_fast) in aoa_block's
+ * layout, from its uniforms U (M, 4 P D + S (3 P D + 3 P)): per problem, r_x, den, vol, r_acc
+ * (P, D) each, then per iteration r_den, r_vol (P, D), the uniforms of the random object (P),
+ * r_pos (P, D), the uniforms of the random partner (P), r_F (P).  A random index != j from a
+ * uniform u is r + (r >= j) with r = min(trunc(u (P - 1)), P - 2) (other_index_from_uniform). */
+void aoa_stream_layout(const double* U, int64_t M, int64_t P, int64_t D, int64_t S, double* rinit, double* riter,
+                       int64_t* iiter, double* fiter) {
+  const int64_t PD = P * D, n_it = 3 * PD + 3 * P, row = 4 * PD + S * n_it, MPD = M * PD;
+  for (int64_t m = 0; m < M; ++m) {
+    const double* u = U + m * row;
+    for (int64_t k = 0; k < 4; ++k)
+      for (int64_t i = 0; i < PD; ++i) rinit[k * MPD + m * PD + i] = u[k * PD + i];
+    for (int64_t s = 0; s < S; ++s) {
+      const double* it = u + 4 * PD + s * n_it;
+      double* rd = riter + (s * 3) * MPD + m * PD;
+      for (int64_t i = 0; i < PD; ++i) {
+        rd[i] = it[i];
+        rd[MPD + i] = it[PD + i];
+        rd[2 * MPD + i] = it[2 * PD + P + i];
+      }
+      int64_t* mr = iiter + (s * 2) * M * P + m * P;
+      for (int64_t j = 0; j < P; ++j) {
+        int64_t a = (int64_t)(it[2 * PD + j] * (double)(P - 1)), b = (int64_t)(it[3 * PD + P + j] * (double)(P - 1));
+        a = a < P - 2 ? a : P - 2;
+        b = b < P - 2 ? b : P - 2;
+        mr[j] = a + (a >= j);
+        mr[M * P + j] = b + (b >= j);
+        fiter[s * M * P + m * P + j] = it[3 * PD + 2 * P + j];
+      }
+    }
+  }
+}

@@ -22,7 +22,11 @@
 #include <string.h>
 
 #define LANES 32
-#define MAXF 512 /* regressor entries, hidden neurons, outputs x lags: checked by the Python side */
+#define MAXF 512
+/* a loop over lanes gcc must vectorise (a block of 8 lanes, a constant trip count it would fully
+ * unroll into scalar code); never on a loop that calls libm (a vector libm's exp is not the scalar
+ * one's bits) */
+#define LANE_SIMD _Pragma("omp simd") /* regressor entries, hidden neurons, outputs x lags: checked by the Python side */
 
 /* exp(x) for x in [-708, 709] (clamped outside: the sigmoid needs no more), Cody-Waite reduction
  * x = k ln2 + r, |r| <= ln2 / 2, and the degree-13 Taylor polynomial of exp(r) (truncation
@@ -111,34 +115,63 @@ static inline __attribute__((always_inline)) int cost_range(
           for (l = 0; l < nv; ++l) chi[j * nuh + d][l] = chi[j * nuh + d - 1][l];
         for (l = 0; l < nv; ++l) chi[j * nuh][l] = U[iu * n + j][l];
       }
-      /* hidden layer: sigmoid(W1 chi + b1), two neurons per pass (two independent chains of
-       * fma per lane vector: the latency of one chain would halve the throughput) */
-      for (int64_t h = 0; h < H; h += 2) {
-        const int64_t h1 = h + 1 < H ? h + 1 : h; /* an odd last neuron pairs with itself */
-        double z0[LANES], z1[LANES];
-        for (l = 0; l < nv; ++l) z0[l] = z1[l] = 0.0;
-        const double* w0 = W1 + h * I;
-        const double* w1 = W1 + h1 * I;
-        for (int64_t f = 0; f < I; ++f) {
-          const double a = w0[f], b = w1[f];
-          /* an entry a network does not read has an exact zero weight: skipped, not multiplied */
-          if (a != 0.0 && b != 0.0) {
-            for (l = 0; l < nv; ++l) {
-              z0[l] = fma(a, chi[f][l], z0[l]);
-              z1[l] = fma(b, chi[f][l], z1[l]);
+      /* hidden layer: pre-activations W1 chi + b1 of every neuron first, then the sigmoids of all
+       * of them in one pass (H x NVB independent evaluations the out-of-order core overlaps; one
+       * neuron's sigmoid right after its sums was latency-bound).  Every neuron's sum runs over
+       * the entries f in order, whichever loop order: the same bits. */
+      if (NVB > 8) {
+        /* two neurons per pass, the lane vectors' accumulators in registers: two independent fma
+         * chains per vector (one chain's latency would halve the throughput) */
+        for (int64_t h = 0; h < H; h += 2) {
+          const int64_t h1 = h + 1 < H ? h + 1 : h; /* an odd last neuron pairs with itself */
+          double z0[LANES], z1[LANES];
+          for (l = 0; l < nv; ++l) z0[l] = z1[l] = 0.0;
+          const double* w0 = W1 + h * I;
+          const double* w1 = W1 + h1 * I;
+          for (int64_t f = 0; f < I; ++f) {
+            const double a = w0[f], b = w1[f];
+            /* an entry a network does not read has an exact zero weight: skipped, not multiplied */
+            if (a != 0.0 && b != 0.0) {
+              for (l = 0; l < nv; ++l) {
+                z0[l] = fma(a, chi[f][l], z0[l]);
+                z1[l] = fma(b, chi[f][l], z1[l]);
+              }
+            } else if (a != 0.0) {
+              for (l = 0; l < nv; ++l) z0[l] = fma(a, chi[f][l], z0[l]);
+            } else if (b != 0.0) {
+              for (l = 0; l < nv; ++l) z1[l] = fma(b, chi[f][l], z1[l]);
             }
-          } else if (a != 0.0) {
-            for (l = 0; l < nv; ++l) z0[l] = fma(a, chi[f][l], z0[l]);
-          } else if (b != 0.0) {
-            for (l = 0; l < nv; ++l) z1[l] = fma(b, chi[f][l], z1[l]);
           }
+          for (l = 0; l < nv; ++l) hid[h][l] = z0[l] + b1[h];
+          for (l = 0; l < nv; ++l) hid[h1][l] = z1[l] + b1[h1];
         }
-        if (exp_kind == 0) {
-          for (l = 0; l < nv; ++l) hid[h][l] = 1.0 / (1.0 + exp(-(z0[l] + b1[h])));
-          for (l = 0; l < nv; ++l) hid[h1][l] = 1.0 / (1.0 + exp(-(z1[l] + b1[h1])));
-        } else {
-          for (l = 0; l < nv; ++l) hid[h][l] = 1.0 / (1.0 + exp_poly(-(z0[l] + b1[h])));
-          for (l = 0; l < nv; ++l) hid[h1][l] = 1.0 / (1.0 + exp_poly(-(z1[l] + b1[h1])));
+      } else {
+        /* a small block (one problem's population): its few lane vectors would make two neurons'
+         * chains latency-bound, so all H neurons advance together, entry by entry (H independent
+         * chains per vector, accumulated in hid) */
+        for (int64_t h = 0; h < H; ++h) {
+          LANE_SIMD
+          for (l = 0; l < nv; ++l) hid[h][l] = 0.0;
+        }
+        for (int64_t f = 0; f < I; ++f)
+          for (int64_t h = 0; h < H; ++h) {
+            const double a = W1[h * I + f];
+            if (a == 0.0) continue; /* (as above) */
+            LANE_SIMD
+            for (l = 0; l < nv; ++l) hid[h][l] = fma(a, chi[f][l], hid[h][l]);
+          }
+        for (int64_t h = 0; h < H; ++h) {
+          LANE_SIMD
+          for (l = 0; l < nv; ++l) hid[h][l] = hid[h][l] + b1[h];
+        }
+      }
+      if (exp_kind == 0) {
+        for (int64_t h = 0; h < H; ++h)
+          for (l = 0; l < nv; ++l) hid[h][l] = 1.0 / (1.0 + exp(-hid[h][l]));
+      } else {
+        for (int64_t h = 0; h < H; ++h) {
+          LANE_SIMD
+          for (l = 0; l < nv; ++l) hid[h][l] = 1.0 / (1.0 + exp_poly(-hid[h][l]));
         }
       }
       /* outputs: W2 hid + b2 */
