@@ -16,7 +16,7 @@ $(VENV)/.installed: pyproject.toml constraints.txt
 	$(BIN)/pip install --quiet --upgrade pip
 	# CPU build of torch first, pinned (a bare 'torch' would pull a multi-GB CUDA build)
 	$(BIN)/pip install --quiet torch==2.13.0 $(if $(TORCH_INDEX),--index-url $(TORCH_INDEX))
-	$(BIN)/pip install --quiet -c constraints.txt -e ".[nn,test]"
+	$(BIN)/pip install --quiet -c constraints.txt -e ".[nn,test,cluster]"
 	# write the ~1 GB just installed to disk now: its background write-back otherwise slows the
 	# first test run by ~10 s (measured on the 2-core project machine)
 	sync

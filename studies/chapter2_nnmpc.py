@@ -24,6 +24,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse
+import time
 import functools
 import json
 from pathlib import Path
@@ -38,10 +39,11 @@ from symctl.control.nnmpc import NNMPC, overshoot_bounds
 from symctl.metrics import error_stats
 from symctl.nn import NARXDataset, NARXPredictor, generate_dataset, h_step_metrics, train_predictor
 from symctl.sim import InputDisturbance, MeasurementNoise, OutputDisturbance, PayloadChange, Scenario, simulate
-from symctl.study import run_jobs, write_table
+from symctl.study import write_table
 from symctl.study.report import report_header
 from symctl.study.thesis import check_tables, load_tables, thesis_row
 from symctl.study.artifacts import cached_artifact
+from symctl.study.cluster import add_cluster_arguments, study_runner
 from symctl.study.runner import reuse_summary
 from symctl.study.plots import plot_joint_tracking
 from symctl.study.solver_compare import SolverComparison, compare_solvers, merge_comparisons, plot_comparison
@@ -253,6 +255,11 @@ def plot_compare_record(out, rec):
     return png
 
 
+def _shipped(kwargs):
+    """The files of ``out`` a job reads (sent as bytes to workers without this filesystem)."""
+    return ["predictor.npz", "predictor.npz.config.json", *kwargs.get("problems_files", [])]
+
+
 def main(argv=None):
     import time
 
@@ -271,9 +278,16 @@ def main(argv=None):
     ap.add_argument("--recompute", action="store_true", help="ignore results.jsonl of earlier runs")
     ap.add_argument("--no-figures", action="store_true",
                     help="write the tables, records and report only, no PNG figures (headless runs, repeats)")
+    add_cluster_arguments(ap)
     args = ap.parse_args(argv)
     if args.workers < 0:
         ap.error(f"--workers: expected a count of worker processes >= 1, or 0 to run every job in this process; got {args.workers}")
+
+    with study_runner(args, ship=_shipped) as runner:
+        return _run(args, runner, t_start)
+
+
+def _run(args, runner, t_start):
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     cfg = dict(PRESETS[args.preset])
@@ -327,7 +341,7 @@ def main(argv=None):
     if args.only and "compare" in args.only and "2.6/" not in only:
         only = only + ("2.6/",)
     jobs = [j for j in jobs if j[0].startswith(only)]
-    done = run_jobs(jobs, out / "results.jsonl", max_workers=args.workers, recompute=args.recompute,
+    done = runner.run_jobs(jobs, out / "results.jsonl", recompute=args.recompute,
                     context={"preset": PRESETS[args.preset]})
     keys = [j[0] for j in jobs]
     want_compare = not args.only or "compare" in args.only
@@ -335,7 +349,7 @@ def main(argv=None):
         cjobs = [(f"compare{suffix(d)}", compare_job,
                   dict(base, problems_files=[done[f"2.6/{r}/aoa{suffix(d)}"]["problems_file"] for r in refs],
                        every=cfg["compare_every"], decomposition=d)) for d in readings]
-        cdone = run_jobs(cjobs, out / "results.jsonl", max_workers=min(1, args.workers), recompute=args.recompute,
+        cdone = runner.run_jobs(cjobs, out / "results.jsonl", max_workers=min(1, args.workers), recompute=args.recompute,
                          context={"preset": PRESETS[args.preset]})
         done.update({k: cdone[k] for k, _, _ in cjobs})  # (the other records were loaded back as "reused")
         keys += [j[0] for j in cjobs]
@@ -483,4 +497,14 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    main()
+    # run the importable module's main, not this __main__'s: job functions are then pickled as
+    # chapter2_nnmpc.<name>, which any worker with studies/ on its path resolves (a Dask worker's __main__
+    # is not this script)
+    import sys as _sys
+
+    _here = str(Path(__file__).resolve().parent)
+    if _here not in _sys.path:  # (run through runpy, e.g. by the tests)
+        _sys.path.insert(0, _here)
+    import chapter2_nnmpc
+
+    chapter2_nnmpc.main()

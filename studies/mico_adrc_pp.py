@@ -39,7 +39,8 @@ from symctl.observe import LinearESO
 from symctl.robots import thesis
 from symctl.sim import InputDisturbance, Scenario, simulate
 from symctl.errors import InputError
-from symctl.study import run_jobs, write_table
+from symctl.study import write_table
+from symctl.study.cluster import add_cluster_arguments, study_runner
 from symctl.study.report import diverged_cell, fmt, metric_cell
 from symctl.study.artifacts import cached_artifact
 from symctl.study.thesis import check_tables, load_tables, thesis_row
@@ -324,6 +325,11 @@ def job(out, preset, kind, scenario, b0_name=None, solver="aoa", lam=0.0018, q0=
     return rec
 
 
+def _shipped(kwargs):
+    """The files of ``out`` a job reads (sent as bytes to workers without this filesystem)."""
+    return ["predictor.npz", "predictor.npz.config.json", *([kwargs["sim_file"]] if "sim_file" in kwargs else [])]
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", default="results/mico_quick")
@@ -332,9 +338,16 @@ def main(argv=None):
     ap.add_argument("--recompute", action="store_true", help="ignore results.jsonl of earlier runs")
     ap.add_argument("--no-figures", action="store_true",
                     help="write the tables, records and report only, no PNG figures (headless runs, repeats)")
+    add_cluster_arguments(ap)
     args = ap.parse_args(argv)
     if args.workers < 0:
         ap.error(f"--workers: expected a count of worker processes >= 1, or 0 to run every job in this process; got {args.workers}")
+
+    with study_runner(args, ship=_shipped) as runner:
+        return _run(args, runner)
+
+
+def _run(args, runner):
     import time
 
     t_start = time.perf_counter()
@@ -370,11 +383,11 @@ def main(argv=None):
                                                                exclude_gravity=True)))
     jobs.append(("adrc/step/model/kalman", job, dict(out=str(out), preset=args.preset, kind="ADRC", scenario="step",
                                                      b0_name="model", observer="kalman")))
-    done = run_jobs(jobs, out / "results.jsonl", max_workers=args.workers, recompute=args.recompute,
+    done = runner.run_jobs(jobs, out / "results.jsonl", recompute=args.recompute,
                     context={"preset": PRESETS[args.preset], "armature": ARMATURE})
     done_all = {k: done[k] for k, _, _ in jobs}
     b_model = (1 / np.diag(np.array(robot().mass_matrix(reference(args.preset).q[0])))).tolist()
-    d2 = run_jobs([("tune_w0", tune_w0, dict(out=str(out), preset=args.preset,
+    d2 = runner.run_jobs([("tune_w0", tune_w0, dict(out=str(out), preset=args.preset,
                                               sim_file=done["adrc/step/model"]["sim_file"], b0=b_model))],
                   out / "results.jsonl", max_workers=min(1, args.workers), recompute=args.recompute,
                   context={"preset": PRESETS[args.preset], "armature": ARMATURE})
@@ -383,7 +396,7 @@ def main(argv=None):
     if "skipped" in tw:  # nothing to tune on: the row says why instead of a run with made-up gains
         done_all["adrc/step/model/tuned"] = {"skipped": tw["skipped"]}
     else:
-        d3 = run_jobs([("adrc/step/model/tuned", job, dict(out=str(out), preset=args.preset, kind="ADRC",
+        d3 = runner.run_jobs([("adrc/step/model/tuned", job, dict(out=str(out), preset=args.preset, kind="ADRC",
                                                            scenario="step", b0_name="model", w0=tw["w0"]))],
                       out / "results.jsonl", max_workers=min(1, args.workers), recompute=args.recompute,
                       context={"preset": PRESETS[args.preset], "armature": ARMATURE})
@@ -592,4 +605,14 @@ def _plot_funnel(pp, base, path):
 
 
 if __name__ == "__main__":
-    main()
+    # run the importable module's main, not this __main__'s: job functions are then pickled as
+    # mico_adrc_pp.<name>, which any worker with studies/ on its path resolves (a Dask worker's __main__
+    # is not this script)
+    import sys as _sys
+
+    _here = str(Path(__file__).resolve().parent)
+    if _here not in _sys.path:  # (run through runpy, e.g. by the tests)
+        _sys.path.insert(0, _here)
+    import mico_adrc_pp
+
+    mico_adrc_pp.main()

@@ -42,6 +42,7 @@ from symctl.control import CTC, PID, FuzzyCTC
 from symctl.metrics import error_stats, task_space_positions
 from symctl.sim import MeasurementNoise, ParameterUncertainty, Scenario, simulate
 from symctl.study import run_jobs, tune_gains, write_table
+from symctl.study.cluster import add_cluster_arguments, study_executor
 from symctl.study.runner import worker_pool
 from symctl.study.artifacts import cached_artifact
 from symctl.study.plots import plot_joint_tracking, plot_task_path, plot_torques
@@ -174,16 +175,16 @@ def eval_job(kind, controller, gains, quick, out, tag=""):
             "sim_file": res_path.name}
 
 
-def _run_phases(args, out, jobs, sfx, ctrls, kinds, ctx, executor):
+def _run_phases(args, out, jobs, sfx, ctrls, kinds, ctx, executor, ship=None):
     """Tune every (bounds, trajectory, controller), then evaluate the tuned gains; records by key."""
     tuned = run_jobs(jobs, out / "results.jsonl", executor=executor, max_workers=args.workers,
-                     recompute=args.recompute, context=ctx)
+                     recompute=args.recompute, context=ctx, ship=ship)
     tuned = {k: tuned[k] for k, _, _ in jobs}
     evals = [(f"eval/{k}/{c}{sfx(b)}", eval_job, {"kind": k, "controller": c, "gains": tuned[f"tune/{k}/{c}{sfx(b)}"]["gains"],
                                                   "quick": args.quick, "out": str(out), "tag": sfx(b).replace("@", "_")})
              for b in args.bounds for k in kinds for c in ctrls]
     done = run_jobs(evals, out / "results.jsonl", executor=executor, max_workers=args.workers,
-                    recompute=args.recompute, context=ctx)
+                    recompute=args.recompute, context=ctx, ship=ship)
     return tuned, {k: done[k] for k, _, _ in evals}
 
 
@@ -199,6 +200,7 @@ def main(argv=None):
     ap.add_argument("--recompute", action="store_true", help="ignore results.jsonl of earlier runs")
     ap.add_argument("--no-figures", action="store_true",
                     help="write the tables, records and report only, no PNG figures (headless runs, repeats)")
+    add_cluster_arguments(ap)
     args = ap.parse_args(argv)
     if args.workers < 0:
         ap.error(f"--workers: expected a count of worker processes >= 1, or 0 to run every job in this process; got {args.workers}")
@@ -222,9 +224,13 @@ def main(argv=None):
             for b in args.bounds for k in kinds for c in ctrls]
     ctx = {"config": config(args.quick)}  # what the jobs read through config(quick)
     # one pool for both phases: each worker builds the PUMA's functions once (puma()), not once per phase
-    pool = worker_pool(args.workers) if args.workers else contextlib.nullcontext()
-    with pool as ex:
-        tuned, done = _run_phases(args, out, jobs, sfx, ctrls, kinds, ctx, ex)
+    with study_executor(args.scheduler, args.workers, args.scheduler_timeout) as (dask_ex, remote):
+        pool = (worker_pool(args.workers) if args.workers else contextlib.nullcontext()) if dask_ex is None \
+            else contextlib.nullcontext(dask_ex)
+        # workers without this filesystem get the cached references (IK) as bytes
+        ship = [f"reference_{k}.npz{x}" for k in kinds for x in ("", ".config.json")] if remote else None
+        with pool as ex:
+            tuned, done = _run_phases(args, out, jobs, sfx, ctrls, kinds, ctx, ex, ship)
     keys = list(tuned) + list(done)
 
     rows = []
@@ -292,4 +298,14 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    main()
+    # run the importable module's main, not this __main__'s: job functions are then pickled as
+    # puma_fctc.<name>, which any worker with studies/ on its path resolves (a Dask worker's __main__
+    # is not this script)
+    import sys as _sys
+
+    _here = str(Path(__file__).resolve().parent)
+    if _here not in _sys.path:  # (run through runpy, e.g. by the tests)
+        _sys.path.insert(0, _here)
+    import puma_fctc
+
+    puma_fctc.main()

@@ -39,10 +39,11 @@ from symctl.metrics import error_stats
 from symctl.nn import NARXDataset, NARXPredictor, generate_dataset, h_step_metrics, train_predictor
 from symctl.nn.narx import regressor_indices
 from symctl.sim import OutputDisturbance, PayloadChange, Scenario, SimResult, simulate
-from symctl.study import run_jobs, write_table
+from symctl.study import write_table
 from symctl.study.artifacts import cached_artifact
 from symctl.study.plots import plot_joint_tracking
 from symctl.study.report import report_header
+from symctl.study.cluster import add_cluster_arguments, study_runner
 from symctl.study.runner import reuse_summary
 from symctl.study.thesis import check_tables, load_tables, thesis_row
 from symctl.traj import scara_ik, sinusoid, trapezoidal
@@ -289,9 +290,16 @@ def main(argv=None):
                     help="reading(s) of Table 2.16's load 2, whose printed final position equals its initial one")
     ap.add_argument("--recompute", action="store_true", help="ignore results.jsonl of earlier runs")
     ap.add_argument("--no-figures", action="store_true", help="tables, records and report only, no PNG figures")
+    add_cluster_arguments(ap)
     args = ap.parse_args(argv)
     if args.workers < 0:
         ap.error(f"--workers: expected a count of worker processes >= 1, or 0 to run every job in this process; got {args.workers}")
+
+    with study_runner(args, ship=("predictor.npz", "predictor.npz.config.json")) as runner:
+        return _run(args, runner, t_start)
+
+
+def _run(args, runner, t_start):
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     cfg = PRESETS[args.preset]
@@ -362,7 +370,7 @@ def main(argv=None):
                              dict(base, experiment="pick-and-place", solver=s, decomposition=d, reading=r)))
     if args.only:
         jobs = [j for j in jobs if j[0].split("/")[0] in args.only]
-    done = run_jobs(jobs, out / "results.jsonl", max_workers=args.workers, recompute=args.recompute,
+    done = runner.run_jobs(jobs, out / "results.jsonl", recompute=args.recompute,
                     context={"preset": {k: list(v) if isinstance(v, tuple) else v for k, v in cfg.items()},
                              "z_pick": Z_PICK})
     keys = [j[0] for j in jobs]
@@ -450,4 +458,14 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    main()
+    # run the importable module's main, not this __main__'s: job functions are then pickled as
+    # scara_nnmpc.<name>, which any worker with studies/ on its path resolves (a Dask worker's __main__
+    # is not this script)
+    import sys as _sys
+
+    _here = str(Path(__file__).resolve().parent)
+    if _here not in _sys.path:  # (run through runpy, e.g. by the tests)
+        _sys.path.insert(0, _here)
+    import scara_nnmpc
+
+    scara_nnmpc.main()

@@ -13,6 +13,7 @@ __all__ = [
     "ShapeError",
     "NonFiniteError",
     "IKError",
+    "SchedulerError",
     "RobotNotFoundError",
     "URDFError",
     "UnsupportedJointError",
@@ -79,6 +80,10 @@ class CompareSpecError(SymctlError, ValueError):
 
 class CodegenError(SymctlError, RuntimeError):
     """C code generation or compilation failed."""
+
+
+class SchedulerError(InputError):
+    """A study's ``--scheduler`` cannot be used (unreachable address, no worker within the timeout)."""
 
 
 class OptionalDependencyError(SymctlError, ImportError):

@@ -14,6 +14,14 @@ The default executor is a local process pool whose workers die with the parent: 
 the kernel for SIGKILL when its parent dies (Linux ``PR_SET_PDEATHSIG``) and, everywhere, a
 watchdog thread exits the worker once its parent is gone, so a ``kill -9`` of a study leaves no
 worker running or writing files.  Pass any ``Executor`` (e.g. a distributed one) instead.
+
+Workers that do not share the client's filesystem (a Dask cluster, :mod:`symctl.study.cluster`):
+``ship=[names]`` runs every job through :func:`run_shipped`: the client reads the named files of
+the job's directory argument (``ship_arg``, default ``out``) once and sends their bytes with the
+task; the worker runs the job in a private temporary directory holding them and returns the
+record with every file the job wrote there; the client writes those files into its directory
+(atomically, names confined to it) and then appends the record.  Only the client writes, so a
+task that is retried after its worker died writes nothing twice.
 """
 
 from __future__ import annotations
@@ -27,9 +35,9 @@ import sys
 import threading
 import time
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 
-__all__ = ["run_jobs", "load_results", "job_hash", "reuse_summary", "worker_pool", "ResultLog"]
+__all__ = ["run_jobs", "load_results", "job_hash", "reuse_summary", "worker_pool", "ResultLog", "run_shipped"]
 
 
 def job_hash(fn, kwargs: dict, context=None) -> str:
@@ -150,8 +158,75 @@ class ResultLog:
         return self.records[key]
 
 
+def _call(fn, kwargs):
+    """``fn(**kwargs)`` (a top-level function: picklable for every executor)."""
+    return fn(**kwargs)
+
+
+def _safe_name(name: str) -> str:
+    """A file name relative to a results directory, never leaving it (no absolute path, no ..)."""
+    from symctl.errors import InputError
+
+    pure = PurePosixPath(str(name).replace("\\", "/"))
+    if not str(name) or pure.is_absolute() or ".." in pure.parts or pure.as_posix() == ".":
+        raise InputError("shipped file name", name, "a relative path inside the results directory")
+    return pure.as_posix()
+
+
+def run_shipped(fn, kwargs: dict, arg: str, files: dict) -> dict:
+    """Run ``fn(**kwargs)`` with ``kwargs[arg]`` replaced by a fresh private directory holding
+    ``files`` ({relative name: bytes}); return ``{"record": ..., "files": {name: bytes}}`` with
+    every file the job wrote or changed there (the directory is removed)."""
+    import shutil
+    import tempfile
+
+    tmp = Path(tempfile.mkdtemp(prefix="symctl-job-"))
+    try:
+        for name, data in files.items():
+            target = tmp / _safe_name(name)
+            target.parent.mkdir(parents=True, exist_ok=True)
+            target.write_bytes(data)
+        record = fn(**dict(kwargs, **{arg: str(tmp)}))
+        written = {}
+        for path in sorted(tmp.rglob("*")):
+            if path.is_file():
+                rel = path.relative_to(tmp).as_posix()
+                data = path.read_bytes()
+                if files.get(rel) != data:
+                    written[rel] = data
+        return {"record": record, "files": written}
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _write_shipped(directory: Path, files: dict) -> None:
+    """The files a shipped job wrote, into the client's directory (each atomically)."""
+    for name, data in files.items():
+        target = directory / _safe_name(name)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        part = target.with_name(f".{target.name}.{os.getpid()}.part")
+        part.write_bytes(data)
+        os.replace(part, target)
+
+
+def _shipped_inputs(kw: dict, arg: str, names, cache: dict) -> dict:
+    """{name: bytes} of the named files present in the job's directory (read once per path)."""
+    from symctl.errors import InputError
+
+    if arg not in kw:
+        raise InputError("ship_arg", arg, f"a keyword argument of every job (this job has {sorted(kw)})")
+    out = {}
+    for name in names:
+        path = Path(kw[arg]) / _safe_name(name)
+        if path not in cache:
+            cache[path] = path.read_bytes() if path.is_file() else None
+        if cache[path] is not None:
+            out[_safe_name(name)] = cache[path]
+    return out
+
+
 def run_jobs(jobs, results_path, executor: Executor | None = None, max_workers: int | None = None,
-             progress: bool = True, recompute: bool = False, context=None) -> dict:
+             progress: bool = True, recompute: bool = False, context=None, ship=None, ship_arg: str = "out") -> dict:
     """Run the jobs not yet in ``results_path`` with the same configuration; returns the records
     by key (those of earlier runs with ``reused=True``).  ``context``: JSON-able values every job
     depends on without receiving them (preset definitions, study-level options), fingerprinted
@@ -202,18 +277,29 @@ def run_jobs(jobs, results_path, executor: Executor | None = None, max_workers: 
     _repair_torn_tail(path)
     try:
         with path.open("a") as fh:
-            if inline:
-                for key, fn, kw in todo:
-                    done[key] = _append(fh, fn(**kw), key, hashes[key])
-                    if bar:
-                        bar.update(1)
-                return done
-            futures = {ex.submit(fn, **kw): k for k, fn, kw in todo}
-            for fut in as_completed(futures):
-                key = futures[fut]
-                done[key] = _append(fh, fut.result(), key, hashes[key])
+            kws = {k: kw for k, _, kw in todo}
+            if ship is not None:  # every job through run_shipped: its files travel as bytes
+                cache = {}
+                todo = [(k, run_shipped, dict(fn=fn, kwargs=kw, arg=ship_arg,
+                                              files=_shipped_inputs(kw, ship_arg, ship, cache))) for k, fn, kw in todo]
+
+            def finish(key, result):
+                if ship is not None:
+                    _write_shipped(Path(kws[key][ship_arg]), result["files"])
+                    result = result["record"]
+                done[key] = _append(fh, result, key, hashes[key])
                 if bar:
                     bar.update(1)
+
+            if inline:
+                for key, fn, kw in todo:
+                    finish(key, fn(**kw))
+                return done
+            # positional: an executor's own submit keywords (Dask's key, workers, retries, ...) never
+            # collide with a job's
+            futures = {ex.submit(_call, fn, kw): k for k, fn, kw in todo}
+            for fut in as_completed(futures):
+                finish(futures[fut], fut.result())
     finally:
         if bar:
             bar.close()

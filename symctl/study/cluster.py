@@ -1,0 +1,154 @@
+"""Study execution on a Dask cluster (``dask.distributed``), optional extra ``symctl[cluster]``.
+
+Every study script takes ``--scheduler none|local|ADDRESS``:
+
+* ``none`` (default): the local process pool of :func:`symctl.study.runner.worker_pool`;
+* ``local``: a :class:`distributed.LocalCluster` of ``--workers`` processes, one thread each;
+* an address (``tcp://host:8786``): an existing scheduler (``dask scheduler`` and ``dask worker
+  ADDRESS`` on the machines, docs/scaling.md), reached within ``timeout`` seconds or a
+  :class:`~symctl.errors.SchedulerError` naming it.
+
+:func:`study_executor` yields a ``concurrent.futures``-compatible executor (the client's
+``get_executor``, tasks retried on another worker when theirs dies) and whether workers may not
+share the client's filesystem; :func:`symctl.study.runner.run_jobs` then ships each job's input
+files to it as bytes and takes back the files it wrote, so only the client writes the results
+directory.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+
+from symctl.errors import OptionalDependencyError, SchedulerError
+
+__all__ = ["add_cluster_arguments", "study_executor", "study_runner", "StudyRunner", "check_workers_import", "RETRIES"]
+
+#: times Dask resubmits a task whose worker died (its own ``allowed-failures`` bounds deaths too)
+RETRIES = 2
+
+
+def add_cluster_arguments(ap) -> None:
+    """``--scheduler`` (and its help) on a study's argument parser."""
+    ap.add_argument("--scheduler", default="none", metavar="none|local|ADDRESS",
+                    help="where jobs run: 'none' this machine's process pool (default), 'local' a Dask LocalCluster "
+                         "of --workers processes, or a Dask scheduler's address such as tcp://host:8786")
+    ap.add_argument("--scheduler-timeout", type=float, default=10.0, metavar="SECONDS",
+                    help="seconds to reach the scheduler and its first worker (default 10)")
+
+
+def _distributed():
+    try:
+        import distributed
+    except ImportError:
+        raise OptionalDependencyError("--scheduler needs dask.distributed: pip install 'symctl[cluster]'") from None
+    return distributed
+
+
+@contextlib.contextmanager
+def study_executor(scheduler: str = "none", workers: int = 2, timeout: float = 10.0, env: dict | None = None,
+                   announce=print):
+    """``(executor, remote)``: ``(None, False)`` for ``"none"`` (run_jobs' own process pool), else the
+    Dask client's executor and ``True``.  ``env``: environment variables of LocalCluster workers
+    (e.g. their own ``SYMCTL_CACHE``).  The cluster / client is closed on exit."""
+    if not isinstance(scheduler, str) or not scheduler:
+        raise SchedulerError("--scheduler", scheduler, "'none', 'local' or a scheduler address such as tcp://host:8786")
+    if scheduler == "none":
+        yield None, False
+        return
+    if isinstance(timeout, bool) or not isinstance(timeout, (int, float)) or not timeout > 0:
+        raise SchedulerError("--scheduler-timeout", timeout, "a positive number of seconds")
+    distributed = _distributed()
+    cluster = None
+    if scheduler == "local":
+        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+            raise SchedulerError("--workers", workers, "at least one LocalCluster worker process")
+        cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                           dashboard_address=":0", silence_logs=logging.ERROR,
+                                           **({"env": env} if env else {}))
+        target = cluster
+    else:
+        if "://" not in scheduler:
+            raise SchedulerError("--scheduler", scheduler, "'none', 'local' or an address with its protocol, such as "
+                                 "tcp://host:8786")
+        target = scheduler
+    try:
+        try:
+            client = distributed.Client(target, timeout=f"{timeout}s", set_as_default=False)
+        except (OSError, TimeoutError) as e:
+            raise SchedulerError("--scheduler", scheduler, f"a Dask scheduler reachable within {timeout:g} s ({e})") \
+                from None
+        try:
+            try:
+                client.wait_for_workers(1, timeout=timeout)
+            except (TimeoutError, OSError):
+                raise SchedulerError("--scheduler", scheduler, f"a scheduler with at least one worker within {timeout:g} s") \
+                    from None
+            if announce is not None:
+                link = getattr(client, "dashboard_link", None)
+                n = len(client.scheduler_info().get("workers", {}))
+                announce(f"Dask scheduler {client.scheduler.address}: {n} worker(s)"
+                         + (f", dashboard {link}" if link else ""), flush=True)
+            yield client.get_executor(retries=RETRIES, pure=False), True
+        finally:
+            client.close()
+    finally:
+        if cluster is not None:
+            cluster.close()
+
+
+class StudyRunner:
+    """``run_jobs`` with a study's execution choice filled in (see :func:`study_runner`)."""
+
+    def __init__(self, executor, remote: bool, workers: int, ship):
+        self.executor, self.remote, self.workers, self._ship = executor, remote, workers, ship
+
+    def ship(self, kwargs: dict) -> list:
+        """The files a job with these keyword arguments reads from its directory."""
+        return list(self._ship(kwargs)) if callable(self._ship) else list(self._ship)
+
+    def run_jobs(self, jobs, results_path, max_workers=None, **kw) -> dict:
+        """:func:`symctl.study.runner.run_jobs` on this runner's executor; ``max_workers`` only
+        for the local process pool (default ``--workers``)."""
+        from .runner import run_jobs
+
+        if self.executor is None:
+            return run_jobs(jobs, results_path, max_workers=self.workers if max_workers is None else max_workers, **kw)
+        if not self.remote:
+            return run_jobs(jobs, results_path, executor=self.executor, **kw)
+        check_workers_import(self.executor, {fn for _, fn, _ in jobs})
+        names = sorted({n for _, _, kwargs in jobs for n in self.ship(kwargs)})
+        return run_jobs(jobs, results_path, executor=self.executor, ship=names, **kw)
+
+
+def _import(name):
+    import importlib
+
+    importlib.import_module(name)
+    return True
+
+
+def check_workers_import(executor, functions) -> None:
+    """Every worker of a Dask executor imports the modules of ``functions``, or a
+    :class:`~symctl.errors.SchedulerError` naming the module: a task whose function a worker cannot
+    unpickle never fails its future (the worker drops the connection, the client waits forever)."""
+    client = getattr(executor, "_client", None)
+    if client is None:
+        return
+    for mod in sorted({getattr(f, "__module__", None) for f in functions} - {None}):
+        if mod == "__main__":
+            raise SchedulerError("job function module", mod, "functions of an importable module (a study run as a "
+                                 "script hands its jobs to its importable twin; see docs/scaling.md)")
+        try:
+            client.run(_import, mod)
+        except ImportError as e:
+            raise SchedulerError("job function module", mod, f"importable on every worker ({e}): put the checkout's "
+                                 "studies/ directory on the workers' PYTHONPATH (docs/scaling.md)") from None
+
+
+@contextlib.contextmanager
+def study_runner(args, ship=()):
+    """The study's :class:`StudyRunner` from its parsed ``--scheduler`` / ``--scheduler-timeout`` /
+    ``--workers``; ``ship``: the file names (or ``kwargs -> names``) its jobs read from ``out``."""
+    with study_executor(args.scheduler, args.workers, args.scheduler_timeout) as (ex, remote):
+        yield StudyRunner(ex, remote, args.workers, ship)

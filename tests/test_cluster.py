@@ -1,0 +1,148 @@
+"""Studies on Dask (symctl.study.cluster, issue 14): a LocalCluster executor, files shipped to
+workers that share no filesystem with the client, a worker killed mid-task, an unreachable
+scheduler, and a study's records under a cluster equal to the process pool's."""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+from symctl.errors import InputError, SchedulerError
+from symctl.study.cluster import study_executor
+from symctl.study.runner import _safe_name, run_jobs, run_shipped, worker_pool
+
+import cluster_jobs
+
+distributed = pytest.importorskip("distributed")
+pytestmark = pytest.mark.xdist_group("dask")
+TESTS = Path(__file__).resolve().parent
+STUDIES = TESTS.parent / "studies"
+
+
+def _lines(path):
+    return [json.loads(x) for x in Path(path).read_text().splitlines()]
+
+
+def test_run_shipped_runs_in_a_private_directory_and_returns_what_the_job_wrote(tmp_path):
+    res = run_shipped(cluster_jobs.read_and_write, {"out": str(tmp_path), "name": "a.txt", "value": 3}, "out",
+                      {"input.txt": b"in"})
+    ran = Path(res["record"]["ran_in"])
+    assert (ran != tmp_path, ran.exists(), res["files"], list(tmp_path.iterdir())) == \
+        (True, False, {"a.txt": b"in:3", "sub/a.txt.log": b"log"}, [])
+
+
+@pytest.mark.parametrize("name", ["../x", "/etc/passwd", "", ".", "a/../../b"])
+def test_shipped_file_names_never_leave_the_results_directory(name):
+    with pytest.raises(InputError, match="^shipped file name"):
+        _safe_name(name)
+
+
+def test_shipping_through_a_process_pool_writes_the_files_on_the_client(tmp_path):
+    (tmp_path / "input.txt").write_text("hello")
+    jobs = [(f"j{i}", cluster_jobs.read_and_write, {"out": str(tmp_path), "name": f"f{i}.txt", "value": i})
+            for i in range(3)]
+    with worker_pool(2) as pool:
+        done = run_jobs(jobs, tmp_path / "results.jsonl", executor=pool, ship=["input.txt"], progress=False)
+    assert ([(tmp_path / f"f{i}.txt").read_text() for i in range(3)], (tmp_path / "sub" / "f2.txt.log").read_text(),
+            sorted(done), len(_lines(tmp_path / "results.jsonl")), {done[k]["ran_in"] == str(tmp_path) for k in done}) \
+        == (["hello:0", "hello:1", "hello:2"], "log", ["j0", "j1", "j2"], 3, {False})
+
+
+@pytest.fixture(scope="module")
+def cluster(tmp_path_factory):
+    """Two worker processes whose SYMCTL_CACHE and working directory differ from the client's and
+    which find the study scripts on their path, as a checkout's workers would."""
+    cache = tmp_path_factory.mktemp("worker-cache")
+    elsewhere = tmp_path_factory.mktemp("worker-cwd")
+    env = {"SYMCTL_CACHE": str(cache)}
+    # spawned workers start with this process's sys.path (a worker on another machine: PYTHONPATH)
+    sys.path.insert(0, str(STUDIES))
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
+                                  env=env) as lc, distributed.Client(lc, set_as_default=False) as client:
+        client.run(os.chdir, str(elsewhere))
+        yield {"address": lc.scheduler_address, "cache": cache, "cwd": elsewhere}
+    sys.path.remove(str(STUDIES))
+
+
+def test_jobs_on_the_cluster_run_with_the_workers_own_cache_and_directory(cluster, tmp_path):
+    (tmp_path / "input.txt").write_text("x")
+    jobs = [(f"j{i}", cluster_jobs.read_and_write, {"out": str(tmp_path), "name": f"f{i}.txt", "value": i})
+            for i in range(4)]
+    with study_executor(cluster["address"], timeout=20, announce=None) as (ex, remote):
+        done = run_jobs(jobs, tmp_path / "results.jsonl", executor=ex, ship=["input.txt"], progress=False)
+    assert (remote, {done[k]["cache"] for k in done}, {done[k]["cwd"] for k in done},
+            sorted(p.name for p in tmp_path.glob("f*.txt"))) == \
+        (True, {str(cluster["cache"])}, {str(cluster["cwd"])}, ["f0.txt", "f1.txt", "f2.txt", "f3.txt"])
+
+
+def test_a_worker_killed_mid_task_is_replaced_and_nothing_is_written_twice(tmp_path):
+    marker = tmp_path / "marker"
+    jobs = [("dies", cluster_jobs.die_once, {"out": str(tmp_path), "marker": str(marker), "value": 1}),
+            *((f"ok{i}", cluster_jobs.die_once, {"out": str(tmp_path), "marker": str(tmp_path), "value": i})
+              for i in range(3))]
+    with study_executor("local", workers=2, timeout=30, announce=None) as (ex, _):
+        done = run_jobs(jobs, tmp_path / "results.jsonl", executor=ex, progress=False)
+    lines = _lines(tmp_path / "results.jsonl")
+    assert (marker.read_text(), sorted(r["key"] for r in lines), done["dies"]["value"]) == \
+        ("killed", ["dies", "ok0", "ok1", "ok2"], 1)
+
+
+def test_an_unreachable_scheduler_is_a_named_error_and_nothing_is_written(tmp_path):
+    out = tmp_path / "study"
+    sys.path.insert(0, str(STUDIES))
+    try:
+        import chapter2_nnmpc
+    finally:
+        sys.path.remove(str(STUDIES))
+    with pytest.raises(SchedulerError, match=r"^--scheduler: got 'tcp://127\.0\.0\.1:9'"):
+        chapter2_nnmpc.main(["--preset", "smoke", "--out", str(out), "--scheduler", "tcp://127.0.0.1:9",
+                             "--scheduler-timeout", "1"])
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("scheduler, workers, field", [("", 2, "--scheduler"), ("host:8786", 2, "--scheduler"),
+                                                       ("local", 0, "--workers"), ("local", True, "--workers")])
+def test_bad_scheduler_choices_are_named(scheduler, workers, field):
+    with pytest.raises(SchedulerError, match=f"^{field}"):
+        with study_executor(scheduler, workers, timeout=1, announce=None):
+            pass
+
+
+def test_a_bad_timeout_is_named():
+    with pytest.raises(SchedulerError, match="^--scheduler-timeout"):
+        with study_executor("local", 1, timeout=0, announce=None):
+            pass
+
+
+def test_a_study_on_the_cluster_gives_the_process_pools_records_exactly(cluster, tmp_path_factory):
+    """The Chapter 2 smoke preset with its jobs on two Dask workers (own cache, own working
+    directory, the predictor sent as bytes, the logged problems and simulations sent back) and in
+    this process: every number of every record equal, timing excluded."""
+    from test_studies import golden_values, records, run_study, snapshot, study_output
+
+    here = study_output("chapter2", tmp_path_factory)["files"]
+    out = tmp_path_factory.mktemp("chapter2-dask")
+    run_study("chapter2_nnmpc.py", ["--out", str(out), "--preset", "smoke", "--scheduler", cluster["address"],
+                                    "--no-figures"])
+    there = snapshot(out)
+    files = sorted(p.name for p in out.iterdir() if p.name.startswith(("sim_", "problems_")))
+    listed = sorted({r[f] for r in records(there).values() for f in ("sim_file", "problems_file") if f in r})
+    assert (golden_values(there) == golden_values(here), files == listed, any(cluster["cache"].iterdir())) == \
+        (True, True, True)
+
+
+def test_a_job_module_the_workers_cannot_import_is_a_named_error_not_a_hang(tmp_path):
+    """(A worker that cannot unpickle a task drops it silently: the client would wait forever.)"""
+    import types
+
+    from symctl.study.cluster import check_workers_import
+
+    mod = types.ModuleType("symctl_no_such_study")
+    exec("def job(out):\n    return {}", mod.__dict__)
+    with study_executor("local", workers=1, timeout=30, announce=None) as (ex, _):
+        with pytest.raises(SchedulerError, match="^job function module: got 'symctl_no_such_study'"):
+            check_workers_import(ex, [mod.job])
