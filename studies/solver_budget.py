@@ -225,8 +225,9 @@ def plot_sweep(cells, grads, path, title):
                   alpha=0.3)
         if front:
             b.plot(*zip(*front), "-", color=colors[m], label=f"{m.upper()} Pareto front (90 % gap)")
-    for g in grads:
-        b.scatter([g["ms_per_solve"]], [max(g["p90_gap"], 1e-16)], marker="*", s=120, label=g["solver"])
+    for g, mk in zip(grads, ("*", "P", "X", "D")):  # black: not one of the metaheuristics' colours
+        b.scatter([g["ms_per_solve"]], [max(g["p90_gap"], 1e-16)], marker=mk, s=90, color="k", alpha=0.7,
+                  label=g["solver"])
     b.set_xscale("log")
     b.set_yscale("log")
     b.set_xlabel("time per solve (ms; metaheuristics batched, gradient one by one)")
