@@ -81,3 +81,38 @@ def test_error_estimates_are_eps_norm_times_the_condition_number():
 
 def test_an_empty_matrix_has_no_clusters():
     assert eigen_clusters(np.zeros((0, 0))) == [] and resolved_eigenvalues(np.zeros((0, 0))).size == 0
+
+
+def test_given_eigenvalues_are_the_ones_clustered():
+    """A cluster's centroid is the mean of the values given, not of numpy's own."""
+    A = rotated(jordan(0.5, 3), 4)
+    lam = np.linalg.eigvals(A) + 1e-9
+    (c,) = eigen_clusters(A, lam)
+    assert c.value == complex(np.mean(lam).real, 0.0)
+
+
+def test_the_spread_is_the_largest_distance_between_two_members():
+    A = rotated(jordan(0.5, 3), 4)
+    lam = np.array([0.5 + 2e-6, 0.5 - 1e-6, 0.5 + 0.5e-6])
+    cl = eigen_clusters(A, lam)
+    single = eigen_clusters(np.diag([1.0, 3.0]))
+    assert (len(cl), cl[0].spread, [c.spread for c in single]) == (1, pytest.approx(3e-6, rel=1e-9), [0.0, 0.0])
+
+
+def test_a_cluster_across_the_real_axis_is_real_whatever_the_order_of_its_members():
+    """Members on both sides of the real axis given interleaved (as another library may order
+    them): their imaginary parts no longer cancel exactly in the sum (2e-21 here), the centroid is
+    still real."""
+    A = rotated(jordan(-1.3, 4), 6)
+    lam = np.linalg.eigvals(A)
+    lam = lam[np.argsort(lam.imag)][[0, 3, 1, 2]] + np.array([1e-7j, 3e-7j, -1e-7j, -3e-7j])
+    (c,) = eigen_clusters(A, lam)
+    assert c.value.imag == 0.0 and np.all(resolved_eigenvalues(A, lam).imag == 0.0)
+
+
+def test_a_multiple_complex_pair_keeps_its_imaginary_part():
+    """Two 2-fold eigenvalues -1 +- 2i (a real matrix): two clusters, centroids -1 +- 2i."""
+    J = np.array([[-1.0, 2.0, 1.0, 0.0], [-2.0, -1.0, 0.0, 1.0], [0.0, 0.0, -1.0, 2.0], [0.0, 0.0, -2.0, -1.0]])
+    cl = eigen_clusters(rotated(J, 8))
+    got = sorted((c.multiplicity, round(c.value.real, 8), round(c.value.imag, 8)) for c in cl)
+    assert got == [(2, -1.0, -2.0), (2, -1.0, 2.0)]

@@ -74,10 +74,15 @@ def _matched(A, eigenvalues):
     return lam, err[near]
 
 
+def _spread(members: np.ndarray) -> float:
+    return float(np.max(np.abs(members[:, None] - members[None, :])))
+
+
 def _centroid(members: np.ndarray) -> complex:
+    """The cluster's mean; real when the cluster straddles the real axis (a real matrix's conjugate
+    members: their imaginary parts cancel up to the rounding of the summation order)."""
     c = complex(np.mean(members))
-    # the conjugate members of a real eigenvalue average to a real one up to rounding
-    return complex(c.real, 0.0) if abs(c.imag) <= 8 * np.finfo(float).eps * max(abs(c.real), 1.0) * members.size else c
+    return complex(c.real, 0.0) if abs(c.imag) <= 0.5 * _spread(members) else c
 
 
 def eigen_clusters(A: np.ndarray, eigenvalues=None) -> list[EigenCluster]:
@@ -89,7 +94,7 @@ def eigen_clusters(A: np.ndarray, eigenvalues=None) -> list[EigenCluster]:
     out = []
     for root in dict.fromkeys(label.tolist()):
         m = lam[label == root]
-        out.append(EigenCluster(_centroid(m), int(m.size), float(np.max(np.abs(m[:, None] - m[None, :])))))
+        out.append(EigenCluster(_centroid(m), int(m.size), _spread(m)))
     return out
 
 
