@@ -39,11 +39,11 @@ from symctl.study.runner import reuse_summary  # noqa: E402
 METHODS = ("aoa", "pso", "tlbo")
 #: grid per preset: populations, iterations, seeds, every k-th logged problem, best-known grid points
 PRESETS = {
-    "smoke": {"P": (4, 8), "S": (2, 4), "seeds": 2, "every": 20, "grid": 21, "multistart": 2},
+    "smoke": {"P": (4, 8), "S": (2, 4), "seeds": 2, "every": 20, "grid": 21, "multistart": 2, "cl_runs": 1},
     "quick": {"P": (4, 8, 16, 32, 64), "S": (5, 10, 20, 40, 80), "seeds": 5, "every": 4, "grid": 101,
-              "multistart": 4},
+              "multistart": 4, "cl_runs": 5},
     "full": {"P": (4, 8, 16, 32, 64), "S": (5, 10, 20, 40, 80), "seeds": 20, "every": 1, "grid": 101,
-             "multistart": 4},
+             "multistart": 4, "cl_runs": 100},
 }
 THESIS_BUDGET = (8, 10)  #: P_s = 8, s_max = 10 (thesis section 2.4.3)
 #: the source run's predictor and logged problems, copied into the results directory: the jobs read
@@ -178,6 +178,47 @@ def gradient_job(out, preset, decomposition, logged, kind, warm):
             "ms_per_solve": 1e3 * seconds / len(p), "iterations": float(np.mean(np.concatenate(iters)))}
 
 
+def closed_loop_job(out, preset, decomposition, logged, source_preset, method, population, iterations):
+    """Table 2.6's sinusoidal row of ``method`` (NNMPC on the source run's predictor) at one budget;
+    ``population = 0``: IPOPT instead (the reference row)."""
+    import chapter2_nnmpc as ch2
+    from symctl.metrics import error_stats
+    from symctl.nn import NARXPredictor
+    from symctl.sim import simulate
+
+    pred = NARXPredictor.load(Path(out) / SOURCE / "predictor.npz")
+    ref, q0 = ch2._refs(source_preset)["sinusoidal"]
+    robot = ch2.arm()
+    name = "ipopt" if population == 0 else method
+    ctrl = ch2.make_controller(name, robot, pred, decomposition=decomposition, compiled=False,
+                               budget=(population, iterations))
+    runs = 1 if name == "ipopt" else PRESETS[preset]["cl_runs"]
+    res = simulate(robot, ctrl, ref, runs=runs, seed=0, q0=q0)
+    st = error_stats(res.q_ref[None] - res.q)
+    return {"method": name, "population": population, "iterations": iterations, "runs": runs,
+            "mae": float(st["mae"].mean()), "rmse": float(st["rmse_thesis"].mean()),
+            "ms_per_step_per_run": 1e3 * float(np.nanmean(res.compute_time)) / runs}
+
+
+def budgets_to_try(cells, best, grads):
+    """Per metaheuristic: the thesis's budget, its 95 % budget (fewest evaluations), and the cell
+    whose batched time per solve is closest to warm IPOPT's one-problem time."""
+    ip = next(g for g in grads if g["solver"] == "IPOPT warm")["ms_per_solve"]
+    out = {}
+    for m in METHODS:
+        cand = {"thesis (8 x 10)": THESIS_BUDGET}
+        if best[m] is not None:
+            b = best[m]["by_evaluations"]
+            cand["95 % within 1 %"] = (b["population"], b["iterations"])
+        mine = [(abs(np.log(c["ms_per_solve"] / ip)), P, c["iterations"]) for (mm, P), rec in cells.items() if mm == m
+                for c in rec["rows"]]
+        if mine:
+            _, P, S = min(mine)
+            cand["IPOPT's time per solve"] = (P, S)
+        out[m] = cand
+    return out
+
+
 def smallest_budget(cells, target=0.95, gap="within_1pct"):
     """Per method: the cell of fewest evaluations (ties: least time) reaching ``target``, and the
     cell of least time reaching it; None when no cell does."""
@@ -253,6 +294,8 @@ def main(argv=None):
     ap.add_argument("--out", default="results/solver_budget")
     ap.add_argument("--preset", choices=sorted(PRESETS), default="quick")
     ap.add_argument("--decomposition", choices=("coupled", "per-joint"), default="coupled")
+    ap.add_argument("--source-preset", choices=("smoke", "quick", "full"), default="quick",
+                    help="the preset of the Chapter 2 run in --source (its reference scale for the closed loops)")
     ap.add_argument("--populations", type=int, nargs="+", help="P_s grid (preset default)")
     ap.add_argument("--iterations", type=int, nargs="+", help="s_max grid (preset default)")
     ap.add_argument("--seeds", type=int, help="seeds per cell (preset default)")
@@ -313,6 +356,29 @@ def _run(args, runner, cfg, Ps, Ss, seeds, source, t_start):
                       "within x %: fraction of (problem, seed) solves with gap <= x %; metaheuristics batched in C "
                       "(time per solve = the batch's time / its problems), gradient solvers one problem at a time.")
     best = smallest_budget(cells)
+    tries = budgets_to_try(cells, best, grads)
+    cl_base = dict(base, source_preset=args.source_preset)
+    cl_jobs = {}
+    for m, cand in tries.items():
+        for label, (P, S) in cand.items():
+            key = f"closed-loop/{d}/{m}/P{P}xS{S}"
+            cl_jobs.setdefault(key, (key, closed_loop_job, dict(cl_base, method=m, population=P, iterations=S)))
+    cl_jobs[f"closed-loop/{d}/ipopt"] = (f"closed-loop/{d}/ipopt", closed_loop_job,
+                                         dict(cl_base, method="ipopt", population=0, iterations=0))
+    cl = runner.run_jobs(list(cl_jobs.values()), out / "results.jsonl", recompute=args.recompute, context=ctx)
+    crows = [{"method": m.upper(), "budget": label, "P_s x s_max": f"{P} x {S}",
+              "MAE (sinusoidal, ours)": cl[f"closed-loop/{d}/{m}/P{P}xS{S}"]["mae"],
+              "RMSE": cl[f"closed-loop/{d}/{m}/P{P}xS{S}"]["rmse"],
+              "runs": str(cl[f"closed-loop/{d}/{m}/P{P}xS{S}"]["runs"])}
+             for m, cand in tries.items() for label, (P, S) in cand.items()]
+    ipr = cl[f"closed-loop/{d}/ipopt"]
+    crows.append({"method": "IPOPT", "budget": "—", "P_s x s_max": "—", "MAE (sinusoidal, ours)": ipr["mae"],
+                  "RMSE": ipr["rmse"], "runs": str(ipr["runs"])})
+    write_table(crows, list(crows[0]), out / "budget_closed_loop.md", out / "budget_closed_loop.csv",
+                title=f"Table 2.6's sinusoidal row at three budgets per metaheuristic ({d} reading)",
+                notes="the thesis's budget; the fewest evaluations with 95 % of the logged problems within 1 %; the "
+                      "cell whose batched time per solve is closest to warm IPOPT's one-problem time (a batched time "
+                      "against a single-problem one: the metaheuristics' per-call overhead is shared in the sweep)")
     srows = []
     for m in METHODS:
         b = best[m]
@@ -337,7 +403,8 @@ def _run(args, runner, cfg, Ps, Ss, seeds, source, t_start):
         f"# Solver budget sweep ({args.preset})\n\n- source: {source} ({', '.join(ctx['source_files'])})\n"
         f"- grid: P_s {list(Ps)} x s_max {list(Ss)}, {seeds} seeds\n- {reuse_summary(done)}\n"
         f"- wall time of this invocation: {time.perf_counter() - t_start:.1f} s\n\n"
-        + (out / "budget_answer.md").read_text() + "\n" + (out / "budget_grid.md").read_text())
+        + (out / "budget_answer.md").read_text() + "\n" + (out / "budget_closed_loop.md").read_text() + "\n"
+        + (out / "budget_grid.md").read_text())
     print(f"report: {out / 'REPORT.md'}")
     return done
 

@@ -116,3 +116,11 @@ def test_a_multiple_complex_pair_keeps_its_imaginary_part():
     cl = eigen_clusters(rotated(J, 8))
     got = sorted((c.multiplicity, round(c.value.real, 8), round(c.value.imag, 8)) for c in cl)
     assert got == [(2, -1.0, -2.0), (2, -1.0, 2.0)]
+
+
+def test_a_cluster_on_one_side_of_the_real_axis_stays_complex():
+    """Members 1 + 1e-9 i and 1 + 3e-9 i (unresolved: the defective block's estimates are ~1e-8):
+    the centroid 1 + 2e-9 i is not on the axis the members do not straddle."""
+    A = rotated(jordan(1.0, 2), 3)
+    (c,) = eigen_clusters(A, np.array([1 + 1e-9j, 1 + 3e-9j]))
+    assert c.value == pytest.approx(1 + 2e-9j, rel=0, abs=1e-15) and c.value.imag > 0

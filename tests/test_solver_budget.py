@@ -34,7 +34,7 @@ def sweep(tmp_path_factory):
     src = study_output("chapter2", tmp_path_factory)["out"]
     out = tmp_path_factory.mktemp("budget")
     _module().main(["--source", str(src), "--out", str(out), "--preset", "smoke", "--workers", "0",
-                    "--iterations", "2", "4", "7", "--no-figures"])
+                    "--iterations", "2", "4", "7", "--no-figures", "--source-preset", "smoke"])
     recs = {r["key"]: r for r in map(json.loads, (out / "results.jsonl").read_text().splitlines())}
     return out, recs
 
@@ -103,3 +103,15 @@ def test_a_source_without_logged_problems_is_named(tmp_path):
     with pytest.raises(InputError, match="^--source"):
         _module().main(["--source", str(tmp_path), "--out", str(tmp_path / "o"), "--preset", "smoke"])
     assert not (tmp_path / "o").exists()
+
+
+def test_the_closed_loop_rows_are_run_at_each_methods_budgets(sweep):
+    """Table 2.6's sinusoidal row per metaheuristic at the thesis's budget and at the cell closest
+    to IPOPT's time (the smoke grid has no 95 % cell), plus the IPOPT row, with finite errors."""
+    out, recs = sweep
+    cl = {k: r for k, r in recs.items() if k.startswith("closed-loop/")}
+    rows = list(csv.DictReader((out / "budget_closed_loop.csv").read_text().splitlines()))
+    assert ({"aoa", "pso", "tlbo", "ipopt"} == {r["method"] for r in cl.values()},
+            any(r["population"] == 8 and r["iterations"] == 10 for r in cl.values() if r["method"] == "aoa"),
+            all(np.isfinite(r["mae"]) and r["mae"] > 0 for r in cl.values()),
+            {r["budget"] for r in rows} >= {"thesis (8 x 10)", "IPOPT's time per solve", "—"}) == (True, True, True, True)
