@@ -39,6 +39,7 @@ from symctl.observe import LinearESO
 from symctl.robots import thesis
 from symctl.sim import InputDisturbance, Scenario, simulate
 from symctl.errors import InputError
+from symctl.fileio import save_npz_atomic
 from symctl.study import write_table
 from symctl.study.cluster import add_cluster_arguments, study_runner
 from symctl.study.report import diverged_cell, fmt, metric_cell
@@ -199,14 +200,14 @@ def gravity_acceleration(b0):
 
 
 def controller(kind, pred, preset, b0=None, lam=0.0018, solver="aoa", w0=None, observer="eso", ppf=THESIS_4_10,
-               law="torque", exclude_gravity=False):
+               law="torque", exclude_gravity=False, log=False):
     cfg = PRESETS[preset]
     lim = robot().effort_limits
     prescribed = kind == "PP"
     s = MPCSettings(N1=1, N2=5, Nu=1, R=lam, Ns=2, nu=1.0, prescribed=prescribed)  # Table 3.3, eq. 3.34
     kw = ({"population": cfg["P"], "iterations": cfg["S"], "seed": 0, "compiled": cfg["compiled_aoa"]}
           if solver == "aoa" else {})
-    mpc = NNMPC(pred, s, solver, u_min=-lim, u_max=lim, ppf=ppf if prescribed else None, **kw)
+    mpc = NNMPC(pred, s, solver, u_min=-lim, u_max=lim, ppf=ppf if prescribed else None, log=log, **kw)
     if kind == "ADRC":
         if observer == "kalman":
             from symctl.observe import KalmanDisturbanceObserver
@@ -259,8 +260,10 @@ def job(out, preset, kind, scenario, b0_name=None, solver="aoa", lam=0.0018, q0=
     b0 = None
     if kind == "ADRC":
         b0, law = b0_reading(b0_name, r, ref)
+    # the undisturbed NNMPC run logs its MPC problems (studies/solver_budget.py --source-kind mico)
+    log = kind == "NNMPC" and scenario == "none" and q0_reading_name is None and solver == "aoa"
     ctrl = controller(kind, pred, preset, b0, lam, solver, w0, observer, ppf, law if kind == "ADRC" else "torque",
-                      exclude_gravity)
+                      exclude_gravity, log=log)
     T = ref.t[-1]
     scen = {"none": Scenario(),
             "step": Scenario(InputDisturbance(2.0, "step", (0.25 * T, 0.75 * T))),  # [15, 45] s of 60 s
@@ -322,6 +325,11 @@ def job(out, preset, kind, scenario, b0_name=None, solver="aoa", lam=0.0018, q0=
            f"{'' if q0_reading_name is None else '_q0' + q0_reading_name}{'_nog' if exclude_gravity else ''}")
     res.save(out / f"sim_{tag}.npz")
     rec["sim_file"] = f"sim_{tag}.npz"
+    if log:
+        L = ctrl.problem_log()
+        save_npz_atomic(out / f"problems_{tag}.npz", True, p=L["p"][:, 0], x0=L["x0"][:, 0], x=L["x"][:, 0],
+                        J=L["J"][:, 0])
+        rec["problems_file"] = f"problems_{tag}.npz"
     return rec
 
 

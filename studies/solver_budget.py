@@ -62,26 +62,42 @@ def _positive_ints(name, values):
     return tuple(out)
 
 
-def source_files(source: Path, decomposition: str) -> list:
-    """The logged problem files of ``decomposition`` in a Chapter 2 results directory (named
-    ``problems_<reference>_aoa_eps0.0_mNone_0[_per-joint].npz`` by chapter2_nnmpc.closed_loop_job)."""
-    files = sorted(f.name for f in Path(source).glob("problems_*_aoa_*.npz")
+#: the logged problem files of each source study (chapter2_nnmpc.closed_loop_job: its Table 2.6
+#: AOA rows, ``problems_<reference>_aoa_eps0.0_mNone_0[_per-joint].npz``; mico_adrc_pp.job: its
+#: undisturbed NNMPC run, ``problems_NNMPC_none_...npz``)
+SOURCE_GLOB = {"chapter2": "problems_*_aoa_*.npz", "mico": "problems_NNMPC_none_*.npz"}
+
+
+def source_files(source: Path, decomposition: str, kind: str = "chapter2") -> list:
+    """The logged problem files of ``decomposition`` in a results directory of study ``kind``."""
+    if kind not in SOURCE_GLOB:
+        raise InputError("--source-kind", kind, f"one of {sorted(SOURCE_GLOB)}")
+    if kind == "mico" and decomposition != "coupled":
+        raise InputError("--decomposition", decomposition, "'coupled' for the MICO problems (its NNMPC is coupled)")
+    files = sorted(f.name for f in Path(source).glob(SOURCE_GLOB[kind])
                    if f.stem.endswith("_per-joint") == (decomposition == "per-joint"))
     if not (Path(source) / "predictor.npz").is_file() or not files:
-        raise InputError("--source", str(source), f"a Chapter 2 results directory with predictor.npz and "
-                         f"problems_*_aoa_*.npz of the {decomposition} reading (python studies/chapter2_nnmpc.py "
-                         f"--decomposition {decomposition} --out {source})")
+        script = "chapter2_nnmpc.py" if kind == "chapter2" else "mico_adrc_pp.py"
+        raise InputError("--source", str(source), f"a {kind} results directory with predictor.npz and "
+                         f"{SOURCE_GLOB[kind]} of the {decomposition} reading (python studies/{script} --out "
+                         f"{source})")
     return files
 
 
-def problems(source: Path, decomposition: str):
-    """The Chapter 2 run's MPC problems (one per decided joint set) and the logged (p, x0)."""
-    import chapter2_nnmpc as ch2
+def problems(source: Path, decomposition: str, kind: str = "chapter2", preset: str = "quick"):
+    """The source run's MPC problems (one per decided joint set) and the logged (p, x0)."""
     from symctl.nn import NARXPredictor
 
-    files = source_files(source, decomposition)
-    ctrl = ch2.make_controller("aoa", ch2.arm(), NARXPredictor.load(Path(source) / "predictor.npz"),
-                               decomposition=decomposition)
+    files = source_files(source, decomposition, kind)
+    pred = NARXPredictor.load(Path(source) / "predictor.npz")
+    if kind == "chapter2":
+        import chapter2_nnmpc as ch2
+
+        ctrl = ch2.make_controller("aoa", ch2.arm(), pred, decomposition=decomposition)
+    else:
+        import mico_adrc_pp as mico
+
+        ctrl = mico.controller("NNMPC", pred, preset)
     P, X0 = [], []
     for f in files:
         z, _ = read_npz(Path(source) / f, {"p": ArraySpec(2), "x0": ArraySpec(2)}, what="logged MPC problems",
@@ -99,12 +115,12 @@ def _gap(J, Jb):
     return (J - Jb) / np.maximum(Jb, 1e-12)
 
 
-def best_known_job(out, preset, decomposition, logged):
+def best_known_job(out, preset, decomposition, logged, source_kind, source_preset):
     """J* of every selected problem (written to ``best_known<reading>.npz``)."""
     from symctl.study.solver_compare import best_known
 
     cfg = PRESETS[preset]
-    probs, p, x0, _ = problems(Path(out) / SOURCE, decomposition)
+    probs, p, x0, _ = problems(Path(out) / SOURCE, decomposition, source_kind, source_preset)
     p, x0 = _select(p, x0, cfg["every"])
     t0 = time.perf_counter()
     arrays, o = {}, 0
@@ -123,12 +139,12 @@ def _load_best(out, decomposition, n):
     return [z[f"J_{j}"] for j in range(n)]
 
 
-def cell_job(out, preset, decomposition, logged, method, population, iterations_grid, seeds):
+def cell_job(out, preset, decomposition, logged, source_kind, source_preset, method, population, iterations_grid, seeds):
     """Every (iterations, seed) of one (method, population): gap statistics per iterations."""
     from symctl.control.mpc_solvers import MetaheuristicSolver
 
     cfg = PRESETS[preset]
-    probs, p, x0, _ = problems(Path(out) / SOURCE, decomposition)
+    probs, p, x0, _ = problems(Path(out) / SOURCE, decomposition, source_kind, source_preset)
     p, _ = _select(p, x0, cfg["every"])
     best = _load_best(out, decomposition, len(probs))
     rows = []
@@ -154,12 +170,12 @@ def cell_job(out, preset, decomposition, logged, method, population, iterations_
     return {"method": method, "population": population, "decomposition": decomposition, "rows": rows}
 
 
-def gradient_job(out, preset, decomposition, logged, kind, warm):
+def gradient_job(out, preset, decomposition, logged, source_kind, source_preset, kind, warm):
     """IPOPT / SQP from the logged warm start or the box centre: the reference points."""
     from symctl.control.mpc_solvers import GradientSolver
 
     cfg = PRESETS[preset]
-    probs, p, x0, _ = problems(Path(out) / SOURCE, decomposition)
+    probs, p, x0, _ = problems(Path(out) / SOURCE, decomposition, source_kind, source_preset)
     p, x0 = _select(p, x0, cfg["every"])
     best = _load_best(out, decomposition, len(probs))
     sol = GradientSolver(kind)
@@ -178,7 +194,7 @@ def gradient_job(out, preset, decomposition, logged, kind, warm):
             "ms_per_solve": 1e3 * seconds / len(p), "iterations": float(np.mean(np.concatenate(iters)))}
 
 
-def closed_loop_job(out, preset, decomposition, logged, source_preset, method, population, iterations):
+def closed_loop_job(out, preset, decomposition, logged, source_kind, source_preset, method, population, iterations):
     """Table 2.6's sinusoidal row of ``method`` (NNMPC on the source run's predictor) at one budget;
     ``population = 0``: IPOPT instead (the reference row)."""
     import chapter2_nnmpc as ch2
@@ -294,8 +310,11 @@ def main(argv=None):
     ap.add_argument("--out", default="results/solver_budget")
     ap.add_argument("--preset", choices=sorted(PRESETS), default="quick")
     ap.add_argument("--decomposition", choices=("coupled", "per-joint"), default="coupled")
+    ap.add_argument("--source-kind", choices=sorted(SOURCE_GLOB), default="chapter2",
+                    help="the study that wrote --source: chapter2 (2-DoF, Table 2.6 problems) or mico (4-DoF)")
     ap.add_argument("--source-preset", choices=("smoke", "quick", "full"), default="quick",
-                    help="the preset of the Chapter 2 run in --source (its reference scale for the closed loops)")
+                    help="the preset of the run in --source (the Chapter 2 reference scale of the closed loops; the "
+                         "MICO problem's settings)")
     ap.add_argument("--populations", type=int, nargs="+", help="P_s grid (preset default)")
     ap.add_argument("--iterations", type=int, nargs="+", help="s_max grid (preset default)")
     ap.add_argument("--seeds", type=int, help="seeds per cell (preset default)")
@@ -314,7 +333,7 @@ def main(argv=None):
     if min(Ps) < 2:
         raise InputError("--populations", list(Ps), "populations of at least 2 (every algorithm's minimum)")
     source = Path(args.source).resolve()
-    source_files(source, args.decomposition)  # a missing or wrong source fails here, before anything is written
+    source_files(source, args.decomposition, args.source_kind)  # a wrong source fails here, before anything is written
     with study_runner(args, ship=_shipped) as runner:
         return _run(args, runner, cfg, Ps, Ss, seeds, source, t_start)
 
@@ -323,13 +342,14 @@ def _run(args, runner, cfg, Ps, Ss, seeds, source, t_start):
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     d = args.decomposition
-    files = source_files(source, d)
+    files = source_files(source, d, args.source_kind)
     (out / SOURCE).mkdir(exist_ok=True)
     for f in ["predictor.npz", *files]:
         if source.resolve() != (out / SOURCE).resolve():
             shutil.copyfile(source / f, out / SOURCE / f)
-    base = dict(out=str(out.resolve()), preset=args.preset, decomposition=d, logged=files)
-    ctx = {"preset": cfg, "source_files": _source_fingerprint(out / SOURCE, d)}
+    base = dict(out=str(out.resolve()), preset=args.preset, decomposition=d, logged=files, source_kind=args.source_kind,
+                source_preset=args.source_preset)
+    ctx = {"preset": cfg, "source_files": _source_fingerprint(out / SOURCE, d, args.source_kind)}
     bk = runner.run_jobs([(f"best/{d}", best_known_job, base)], out / "results.jsonl", recompute=args.recompute,
                          context=ctx)
     jobs = [(f"cell/{d}/{m}/P{P}", cell_job, dict(base, method=m, population=P, iterations_grid=list(Ss), seeds=seeds))
@@ -356,24 +376,29 @@ def _run(args, runner, cfg, Ps, Ss, seeds, source, t_start):
                       "within x %: fraction of (problem, seed) solves with gap <= x %; metaheuristics batched in C "
                       "(time per solve = the batch's time / its problems), gradient solvers one problem at a time.")
     best = smallest_budget(cells)
-    tries = budgets_to_try(cells, best, grads)
-    cl_base = dict(base, source_preset=args.source_preset)
+    tries = budgets_to_try(cells, best, grads) if args.source_kind == "chapter2" else {}
+    cl_base = base
     cl_jobs = {}
     for m, cand in tries.items():
         for label, (P, S) in cand.items():
             key = f"closed-loop/{d}/{m}/P{P}xS{S}"
             cl_jobs.setdefault(key, (key, closed_loop_job, dict(cl_base, method=m, population=P, iterations=S)))
-    cl_jobs[f"closed-loop/{d}/ipopt"] = (f"closed-loop/{d}/ipopt", closed_loop_job,
-                                         dict(cl_base, method="ipopt", population=0, iterations=0))
+    if tries:
+        cl_jobs[f"closed-loop/{d}/ipopt"] = (f"closed-loop/{d}/ipopt", closed_loop_job,
+                                             dict(cl_base, method="ipopt", population=0, iterations=0))
     cl = runner.run_jobs(list(cl_jobs.values()), out / "results.jsonl", recompute=args.recompute, context=ctx)
     crows = [{"method": m.upper(), "budget": label, "P_s x s_max": f"{P} x {S}",
               "MAE (sinusoidal, ours)": cl[f"closed-loop/{d}/{m}/P{P}xS{S}"]["mae"],
               "RMSE": cl[f"closed-loop/{d}/{m}/P{P}xS{S}"]["rmse"],
               "runs": str(cl[f"closed-loop/{d}/{m}/P{P}xS{S}"]["runs"])}
              for m, cand in tries.items() for label, (P, S) in cand.items()]
-    ipr = cl[f"closed-loop/{d}/ipopt"]
-    crows.append({"method": "IPOPT", "budget": "—", "P_s x s_max": "—", "MAE (sinusoidal, ours)": ipr["mae"],
-                  "RMSE": ipr["rmse"], "runs": str(ipr["runs"])})
+    if tries:
+        ipr = cl[f"closed-loop/{d}/ipopt"]
+        crows.append({"method": "IPOPT", "budget": "—", "P_s x s_max": "—", "MAE (sinusoidal, ours)": ipr["mae"],
+                      "RMSE": ipr["rmse"], "runs": str(ipr["runs"])})
+    else:
+        crows.append({"method": "—", "budget": "not run", "P_s x s_max": "—", "MAE (sinusoidal, ours)": "—",
+                      "RMSE": "—", "runs": "not run: the closed loops are Table 2.6's (--source-kind chapter2)"})
     write_table(crows, list(crows[0]), out / "budget_closed_loop.md", out / "budget_closed_loop.csv",
                 title=f"Table 2.6's sinusoidal row at three budgets per metaheuristic ({d} reading)",
                 notes="the thesis's budget; the fewest evaluations with 95 % of the logged problems within 1 %; the "
@@ -409,11 +434,11 @@ def _run(args, runner, cfg, Ps, Ss, seeds, source, t_start):
     return done
 
 
-def _source_fingerprint(source: Path, decomposition: str) -> dict:
+def _source_fingerprint(source: Path, decomposition: str, kind: str) -> dict:
     """{file: sha256} of the problems and predictor a sweep reads (a changed source is a new configuration)."""
     import hashlib
 
-    files = source_files(source, decomposition)
+    files = source_files(source, decomposition, kind)
     return {f: hashlib.sha256((source / f).read_bytes()).hexdigest()[:16] for f in ["predictor.npz", *files]}
 
 
