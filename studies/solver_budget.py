@@ -46,6 +46,8 @@ PRESETS = {
              "multistart": 4, "cl_runs": 100},
 }
 THESIS_BUDGET = (8, 10)  #: P_s = 8, s_max = 10 (thesis section 2.4.3)
+#: the budget each source study solves with (Chapter 2: the thesis's; MICO: its presets' 40 x 15)
+STUDY_BUDGET = {"chapter2": THESIS_BUDGET, "mico": (40, 15)}
 #: the source run's predictor and logged problems, copied into the results directory: the jobs read
 #: them there, so they travel to workers that do not share this filesystem (run_jobs' ship)
 SOURCE = "source"
@@ -407,8 +409,8 @@ def _run(args, runner, cfg, Ps, Ss, seeds, source, t_start):
     srows = []
     for m in METHODS:
         b = best[m]
-        thesis = next((c for c in cells.get((m, THESIS_BUDGET[0]), {"rows": []})["rows"]
-                       if c["iterations"] == THESIS_BUDGET[1]), None)
+        SP, SS = STUDY_BUDGET[args.source_kind]
+        thesis = next((c for c in cells.get((m, SP), {"rows": []})["rows"] if c["iterations"] == SS), None)
         srows.append({"method": m.upper(),
                       "95 % within 1 %: fewest evaluations": "no cell of the grid" if b is None else
                       f"{b['by_evaluations']['evaluations']} (P_s = {b['by_evaluations']['population']}, "
@@ -416,8 +418,8 @@ def _run(args, runner, cfg, Ps, Ss, seeds, source, t_start):
                       "95 % within 1 %: least time (ms)": "no cell of the grid" if b is None else
                       f"{b['by_time']['ms_per_solve']:.4f} (P_s = {b['by_time']['population']}, "
                       f"s_max = {b['by_time']['iterations']})",
-                      "thesis budget (8 x 10): within 1 %": "not in the grid" if thesis is None else
-                      f"{100 * thesis['within_1pct']:.1f} %"})
+                      f"the {args.source_kind} study's budget ({SP} x {SS}): within 1 %": "not in the grid"
+                      if thesis is None else f"{100 * thesis['within_1pct']:.1f} %"})
     write_table(srows, list(srows[0]), out / "budget_answer.md", out / "budget_answer.csv",
                 title="Smallest budget within 1 % of the best known cost on 95 % of the solves",
                 notes="; ".join(f"{g['solver']}: {100 * g['within_1pct']:.1f} % within 1 %, {g['ms_per_solve']:.3f} ms"
