@@ -23,3 +23,16 @@ def die_once(out, marker, value):
         m.write_text("killed")
         os.kill(os.getpid(), signal.SIGKILL)
     return {"value": value}
+
+
+def read_nested(out):
+    """Reads a shipped input two directories deep."""
+    return {"text": (Path(out) / "a" / "b" / "input.txt").read_text()}
+
+
+def remove_own_directory(out):
+    """Cleans up after itself: its directory is gone when run_shipped collects the outputs."""
+    import shutil
+
+    shutil.rmtree(out)
+    return {"value": 1}

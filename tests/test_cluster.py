@@ -35,6 +35,16 @@ def test_run_shipped_runs_in_a_private_directory_and_returns_what_the_job_wrote(
         (True, False, {"a.txt": b"in:3", "sub/a.txt.log": b"log"}, [])
 
 
+def test_shipped_inputs_may_lie_several_directories_deep(tmp_path):
+    res = run_shipped(cluster_jobs.read_nested, {"out": str(tmp_path)}, "out", {"a/b/input.txt": b"deep"})
+    assert (res["record"], res["files"]) == ({"text": "deep"}, {})
+
+
+def test_a_job_that_removes_its_own_directory_still_returns_its_record(tmp_path):
+    res = run_shipped(cluster_jobs.remove_own_directory, {"out": str(tmp_path)}, "out", {"x.txt": b"1"})
+    assert (res["record"], res["files"]) == ({"value": 1}, {})
+
+
 @pytest.mark.parametrize("name", ["../x", "/etc/passwd", "", ".", "a/../../b"])
 def test_shipped_file_names_never_leave_the_results_directory(name):
     with pytest.raises(InputError, match="^shipped file name"):
