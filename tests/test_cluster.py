@@ -156,3 +156,15 @@ def test_a_job_module_the_workers_cannot_import_is_a_named_error_not_a_hang(tmp_
     with study_executor("local", workers=1, timeout=30, announce=None) as (ex, _):
         with pytest.raises(SchedulerError, match="^job function module: got 'symctl_no_such_study'"):
             check_workers_import(ex, [mod.job])
+
+
+def test_run_jobs_on_a_dask_executor_refuses_a_job_module_the_workers_cannot_import(tmp_path):
+    """The check runs inside run_jobs, whoever built the executor."""
+    import types
+
+    mod = types.ModuleType("symctl_no_such_study_2")
+    exec("def job(out):\n    return {}", mod.__dict__)
+    with study_executor("local", workers=1, timeout=30, announce=None) as (ex, _):
+        with pytest.raises(SchedulerError, match="^job function module: got 'symctl_no_such_study_2'"):
+            run_jobs([("j", mod.job, {"out": str(tmp_path)})], tmp_path / "results.jsonl", executor=ex, progress=False)
+    assert not (tmp_path / "results.jsonl").read_text()

@@ -116,7 +116,6 @@ class StudyRunner:
             return run_jobs(jobs, results_path, max_workers=self.workers if max_workers is None else max_workers, **kw)
         if not self.remote:
             return run_jobs(jobs, results_path, executor=self.executor, **kw)
-        check_workers_import(self.executor, {fn for _, fn, _ in jobs})
         names = sorted({n for _, _, kwargs in jobs for n in self.ship(kwargs)})
         return run_jobs(jobs, results_path, executor=self.executor, ship=names, **kw)
 
@@ -131,7 +130,8 @@ def _import(name):
 def check_workers_import(executor, functions) -> None:
     """Every worker of a Dask executor imports the modules of ``functions``, or a
     :class:`~symctl.errors.SchedulerError` naming the module: a task whose function a worker cannot
-    unpickle never fails its future (the worker drops the connection, the client waits forever)."""
+    unpickle never fails its future (the worker drops the connection, the client waits forever).
+    :func:`symctl.study.runner.run_jobs` calls it before submitting to a Dask executor."""
     client = getattr(executor, "_client", None)
     if client is None:
         return

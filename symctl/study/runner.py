@@ -295,6 +295,10 @@ def run_jobs(jobs, results_path, executor: Executor | None = None, max_workers: 
                 for key, fn, kw in todo:
                     finish(key, fn(**kw))
                 return done
+            if hasattr(ex, "_client"):  # a Dask executor: a task no worker can unpickle would never finish
+                from .cluster import check_workers_import
+
+                check_workers_import(ex, {fn for _, fn, _ in todo} | {_call})
             # positional: an executor's own submit keywords (Dask's key, workers, retries, ...) never
             # collide with a job's
             futures = {ex.submit(_call, fn, kw): k for k, fn, kw in todo}
