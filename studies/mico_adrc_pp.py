@@ -613,14 +613,6 @@ def _plot_funnel(pp, base, path):
 
 
 if __name__ == "__main__":
-    # run the importable module's main, not this __main__'s: job functions are then pickled as
-    # mico_adrc_pp.<name>, which any worker with studies/ on its path resolves (a Dask worker's __main__
-    # is not this script)
-    import sys as _sys
+    from symctl.study.cluster import run_script_as_module
 
-    _here = str(Path(__file__).resolve().parent)
-    if _here not in _sys.path:  # (run through runpy, e.g. by the tests)
-        _sys.path.insert(0, _here)
-    import mico_adrc_pp
-
-    mico_adrc_pp.main()
+    run_script_as_module(__file__)

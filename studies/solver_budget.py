@@ -445,9 +445,6 @@ def _source_fingerprint(source: Path, decomposition: str, kind: str) -> dict:
 
 
 if __name__ == "__main__":
-    _here = str(Path(__file__).resolve().parent)
-    if _here not in sys.path:
-        sys.path.insert(0, _here)
-    import solver_budget
+    from symctl.study.cluster import run_script_as_module
 
-    solver_budget.main()
+    run_script_as_module(__file__)

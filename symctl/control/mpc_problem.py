@@ -176,7 +176,7 @@ class MPCProblem:
     def box(self, p) -> tuple[np.ndarray, np.ndarray]:
         """Box bounds (B, D) on x: input bounds, and |u(k) - u(k-1)| <= du_max for the first move."""
         # (called once per solve: a one-problem solve in C takes ~0.1 ms, so this avoids numpy's
-        # slower helpers; the same values as the plain formulation, tests/test_mpc_problem.py)
+        # slower helpers; equal to the box's entry-by-entry definition, tests/test_mpc_decomposition.py)
         p = np.asarray(p)
         cols = np.tile(self.joints, self.settings.Nu)  # the joint of every decision entry
         lo = np.empty(p.shape[:-1] + (self.D,))

@@ -102,31 +102,34 @@ def _aoa_hyper(opt):
 
 
 class _StreamWorkspace:
-    """The buffers of compiled-stream AOA solves of one size (M, P, D, S) and their addresses.
+    """The buffers of compiled-stream AOA solves of one size and their addresses.
 
     A solve of one problem is ~90 us of C: numpy's per-array overhead (an address costs ~2.5 us,
     the stream's layout in numpy ~40 us) would double it, so the uniforms are drawn into a fixed
     buffer, laid out by C (``aoa_stream_layout``, tested against a numpy layout of
-    ``pack_draws_fast``'s uniforms) and the call's arguments are built once.  One workspace per thread (``threading.local``)."""
+    ``pack_draws_fast``'s uniforms) and the call's arguments are built once.  One workspace per
+    thread and size (:func:`_workspace`)."""
 
-    def __init__(self, lib, M, P, D, S):
+    def __init__(self, M, P, D, S, n_p, threads):
         PD = P * D
         self.U = np.empty((M, 4 * PD + S * (3 * PD + 3 * P)))
         self.rinit, self.riter = np.empty((4, M, P, D)), np.empty((S, 3, M, P, D))
         self.iiter, self.fiter = np.empty((S, 2, M, P), dtype=np.int64), np.empty((S, M, P))
-        self.p, self.lo, self.hi = None, np.empty((M, D)), np.empty((M, D))
-        self.bx, self.bf, self.nn = np.empty((M, D)), np.empty(M), None
+        self.p, self.lo, self.hi = np.empty((M, n_p)), np.empty((M, D)), np.empty((M, D))
+        self.bx, self.bf = np.empty((M, D)), np.empty(M)
+        self.nn = np.zeros(max(1, min(threads, M)), dtype=np.int64)
         a = lambda x: x.ctypes.data  # noqa: E731
         self.layout_args = (a(self.U), M, P, D, S, a(self.rinit), a(self.riter), a(self.iiter), a(self.fiter))
-        self.addr = {k: a(getattr(self, k)) for k in ("lo", "hi", "rinit", "riter", "iiter", "fiter", "bx", "bf")}
-        self.sizes = (M, P, D, S)
+        self.addr = {k: a(getattr(self, k)) for k in ("p", "lo", "hi", "rinit", "riter", "iiter", "fiter", "bx", "bf",
+                                                      "nn")}
+        self.S = S
         self._constants = {}
 
     def constants(self, opt):
         """Addresses of the schedule (TF, d), the phases and the hyperparameters for ``opt``."""
         key = (opt.tf_switch, opt.c1, opt.c2, opt.c3, opt.c4, opt.acc_low, opt.acc_high)
         if key not in self._constants:
-            sched, explore = _aoa_schedule(self.sizes[3], opt.tf_switch)
+            sched, explore = _aoa_schedule(self.S, opt.tf_switch)
             arrays = (sched, explore, _aoa_hyper(opt))
             self._constants[key] = (arrays, tuple(x.ctypes.data for x in arrays))  # (arrays kept alive)
         return self._constants[key][1]
@@ -135,20 +138,16 @@ class _StreamWorkspace:
 _WORKSPACES = threading.local()
 
 
-def _workspace(lib, M, P, D, S, n_p, threads):
+def _workspace(M, P, D, S, n_p, threads):
     cache = getattr(_WORKSPACES, "by_size", None)
     if cache is None:
         cache = _WORKSPACES.by_size = {}
     key = (M, P, D, S, n_p, threads)
-    ws = cache.get(key)
-    if ws is None:
+    if key not in cache:
         if len(cache) > 32:  # (sizes of a study are few; a sweep over many must not grow this forever)
             cache.clear()
-        ws = cache[key] = _StreamWorkspace(lib, M, P, D, S)
-        ws.p = np.empty((M, n_p))
-        ws.nn = np.zeros(max(1, min(threads, M)), dtype=np.int64)
-        ws.addr.update(p=ws.p.ctypes.data, nn=ws.nn.ctypes.data)
-    return ws
+        cache[key] = _StreamWorkspace(*key)
+    return cache[key]
 
 
 def solve_native(method: str, cost: NativeCost, p, lower, upper, *, population: int, iterations: int, seed: int = 0,
@@ -183,7 +182,7 @@ def solve_native(method: str, cost: NativeCost, p, lower, upper, *, population: 
     if draws == "compiled":
         if key != "aoa" or not isinstance(rng, np.random.Generator):
             raise InputError("draws", draws, "'compiled' for AOA with a numpy Generator rng (the compiled AOA's stream)")
-        ws = _workspace(lib, M, P, D, S, cost.n_p, threads)
+        ws = _workspace(M, P, D, S, cost.n_p, threads)
         rng.random(out=ws.U)
         lib.aoa_stream_layout(*ws.layout_args)
         np.copyto(ws.p, p)

@@ -16,7 +16,7 @@ import numpy as np
 from symctl.errors import InputError, ShapeError
 from symctl.validate import real_array, vector
 
-from .eigen import eigen_clusters, resolved_eigenvalues
+from .eigen import resolve, resolved_eigenvalues
 from .routh import is_hurwitz_routh, routh_first_column
 
 __all__ = ["Verdict", "ESOReport", "required_ns", "check_terminal_constraint", "check_eso",
@@ -218,11 +218,12 @@ def check_eso(order: int, w0=None, gains=None, Ts=None, discretization: str = "e
     # a k-fold pole (the bandwidth family's (s + w0)^n) is computed as k values scattered by
     # ~(eps ||A||)^(1/k): their digits are the CPU's BLAS, not the observer's; the cluster's
     # centroid is what double precision knows (symctl.stability.eigen)
-    poles = list(resolved_eigenvalues(A, computed))
+    resolved, clusters = resolve(A, computed)
+    poles = list(resolved)
     hur_poles = bool(np.all(np.real(poles) < 0))
     verdicts.append(Verdict("(c) poles (python-control)", hur_poles,
                             f"poles {[complex(round(p.real, 6), round(p.imag, 6)) for p in poles]}"
-                            + _cluster_note(A, computed)))
+                            + _cluster_note(clusters)))
     discrete_stable, w0max = None, None
     if Ts is not None:
         Ts = float(Ts)
@@ -251,10 +252,10 @@ def check_eso(order: int, w0=None, gains=None, Ts=None, discretization: str = "e
                      verdicts)
 
 
-def _cluster_note(A, computed) -> str:
+def _cluster_note(clusters) -> str:
     """The report's statement of the unresolved clusters among the computed eigenvalues."""
     parts = [f"{c.multiplicity}-fold at {complex(round(c.value.real, 6), round(c.value.imag, 6))}"
-             for c in eigen_clusters(A, computed) if c.multiplicity > 1]
+             for c in clusters if c.multiplicity > 1]
     if not parts:
         return ""
     return ("; poles closer than their error estimates eps ||A|| cond are one multiple pole, reported by the "

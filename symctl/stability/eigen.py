@@ -8,8 +8,9 @@ and is noise.  Each computed eigenvalue's first-order error estimate is eps ||A|
 defective eigenvalue this estimate and the scatter of the computed members are both of the order
 (eps ||A||)^(1/k), within a small factor: two computed eigenvalues closer than 10 times the
 geometric mean of their estimates are not resolved and belong to one cluster (simple eigenvalues
-have estimates near eps ||A||, so only values equal to ~14 digits merge).  The centroid of a cluster is accurate to about eps ||A|| (the trace of an invariant
-subspace), so a report states the centroid with the cluster's multiplicity.
+have estimates near eps ||A||, so only values equal to ~14 digits merge).  The centroid of a
+cluster is accurate to about eps ||A|| (the trace of an invariant subspace), so a report states the
+centroid with the cluster's multiplicity.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["EigenCluster", "eigen_clusters", "resolved_eigenvalues", "error_estimates", "LINK"]
+__all__ = ["EigenCluster", "eigen_clusters", "resolved_eigenvalues", "resolve", "error_estimates", "LINK"]
 
 #: two computed eigenvalues are one cluster when closer than LINK x the geometric mean of their
 #: first-order error estimates (the estimate and a defective cluster's scatter agree to a small factor)
@@ -85,27 +86,30 @@ def _centroid(members: np.ndarray) -> complex:
     return complex(c.real, 0.0) if abs(c.imag) <= 0.5 * _spread(members) else c
 
 
+def resolve(A: np.ndarray, eigenvalues=None) -> tuple[np.ndarray, list[EigenCluster]]:
+    """``(resolved, clusters)`` from one clustering: :func:`resolved_eigenvalues` and
+    :func:`eigen_clusters` of the same computed values (one LAPACK call with eigenvectors)."""
+    lam, err = _matched(np.asarray(A), eigenvalues)
+    label = _labels(lam, err)
+    resolved, clusters = lam.copy(), []
+    for root in dict.fromkeys(label.tolist()):
+        sel = label == root
+        m = lam[sel]
+        c = _centroid(m)
+        if m.size > 1:
+            resolved[sel] = c
+        clusters.append(EigenCluster(c, int(m.size), _spread(m)))
+    return resolved, clusters
+
+
 def eigen_clusters(A: np.ndarray, eigenvalues=None) -> list[EigenCluster]:
     """The eigenvalues of ``A`` grouped into clusters of unresolved values, in the order of their
     first member.  ``eigenvalues``: values already computed (e.g. by python-control), clustered
     instead of numpy's."""
-    lam, err = _matched(np.asarray(A), eigenvalues)
-    label = _labels(lam, err)
-    out = []
-    for root in dict.fromkeys(label.tolist()):
-        m = lam[label == root]
-        out.append(EigenCluster(_centroid(m), int(m.size), _spread(m)))
-    return out
+    return resolve(A, eigenvalues)[1]
 
 
 def resolved_eigenvalues(A: np.ndarray, eigenvalues=None) -> np.ndarray:
     """The eigenvalues of ``A``, each member of a cluster replaced by the cluster's centroid
     (complex array, n entries, in the order computed; ``eigenvalues`` as in :func:`eigen_clusters`)."""
-    lam, err = _matched(np.asarray(A), eigenvalues)
-    label = _labels(lam, err)
-    out = lam.copy()
-    for root in set(label.tolist()):
-        sel = label == root
-        if sel.sum() > 1:
-            out[sel] = _centroid(lam[sel])
-    return out
+    return resolve(A, eigenvalues)[0]

@@ -22,7 +22,8 @@ import logging
 
 from symctl.errors import OptionalDependencyError, SchedulerError
 
-__all__ = ["add_cluster_arguments", "study_executor", "study_runner", "StudyRunner", "check_workers_import", "RETRIES"]
+__all__ = ["add_cluster_arguments", "study_executor", "study_runner", "StudyRunner", "check_workers_import",
+           "run_script_as_module", "RETRIES"]
 
 #: times Dask resubmits a task whose worker died (its own ``allowed-failures`` bounds deaths too)
 RETRIES = 2
@@ -152,3 +153,18 @@ def study_runner(args, ship=()):
     ``--workers``; ``ship``: the file names (or ``kwargs -> names``) its jobs read from ``out``."""
     with study_executor(args.scheduler, args.workers, args.scheduler_timeout) as (ex, remote):
         yield StudyRunner(ex, remote, args.workers, ship)
+
+
+def run_script_as_module(path) -> None:
+    """A study script's ``__main__`` block: run the importable module's ``main()`` (its directory put
+    on ``sys.path``), not this ``__main__``'s, so job functions are pickled as ``<module>.<name>``,
+    which any worker with studies/ on its path resolves (a Dask worker's ``__main__`` is not the
+    script)."""
+    import importlib
+    import sys
+    from pathlib import Path
+
+    script = Path(path).resolve()
+    if str(script.parent) not in sys.path:  # (run through runpy, e.g. by the tests)
+        sys.path.insert(0, str(script.parent))
+    importlib.import_module(script.stem).main()

@@ -22,11 +22,11 @@
 #include <string.h>
 
 #define LANES 32
-#define MAXF 512
+#define MAXF 512 /* regressor entries, hidden neurons, outputs x lags: checked by the Python side */
 /* a loop over lanes gcc must vectorise (a block of 8 lanes, a constant trip count it would fully
  * unroll into scalar code); never on a loop that calls libm (a vector libm's exp is not the scalar
  * one's bits) */
-#define LANE_SIMD _Pragma("omp simd") /* regressor entries, hidden neurons, outputs x lags: checked by the Python side */
+#define LANE_SIMD _Pragma("omp simd")
 
 /* exp(x) for x in [-708, 709] (clamped outside: the sigmoid needs no more), Cody-Waite reduction
  * x = k ln2 + r, |r| <= ln2 / 2, and the degree-13 Taylor polynomial of exp(r) (truncation
