@@ -43,6 +43,7 @@ from symctl.study import write_table
 from symctl.study.report import report_header
 from symctl.study.thesis import check_tables, load_tables, thesis_row
 from symctl.study.artifacts import cached_artifact
+from symctl.study.chunks import chunked, merge_chunk_records, per_run_stats
 from symctl.study.cluster import add_cluster_arguments, study_runner
 from symctl.study.runner import reuse_summary
 from symctl.study.plots import plot_joint_tracking
@@ -161,15 +162,41 @@ def pid_tuned_job(out, preset, ref_name, stable_only=False):
     ref, q0 = _refs(preset)[ref_name]
     pop, its = PRESETS[preset]["pid_budget"]
     g = tune_pid(robot, ref, np.zeros(2) if q0 is None else q0, pop, its, seed=0, stable_only=stable_only)
-    rec = closed_loop_job(out, preset, ref_name, "PID", 1, gains=g,
-                          tag_extra="_pso_stable" if stable_only else "_pso")
+    rec = merge_closed_loop([closed_loop_job(out, preset, ref_name, "PID", 1, gains=g,
+                                             tag_extra="_pso_stable" if stable_only else "_pso")])
     rec.update(gains={k: g[k] for k in ("kp", "ki", "kd")}, found=g["found"], tuning_budget=[pop, its])
     return rec
 
 
+def row_runs(controller, runs, scenario=None):
+    """A row's runs: one for a deterministic controller on a scenario without random draws (its
+    runs would be identical), else ``runs``."""
+    deterministic = controller in ("PID", "CTC", "ipopt") and not any(isinstance(c, MeasurementNoise)
+                                                                      for c in scenario or [])
+    return 1 if deterministic else runs
+
+
+def summarise_runs(per):
+    """Table fields from per-run arrays (every mean over runs of the per-run statistics)."""
+    return {"mae": float(per["mae"].mean()), "mse": float(per["mse"].mean()), "rmse": float(per["rmse"].mean()),
+            "mae_measured": float(per["mae_measured"].mean()), "rmse_std": float(per["rmse"].std())}
+
+
+def merge_closed_loop(chunks):
+    return merge_chunk_records(chunks, summarise_runs, timing=("ms_per_step_per_run", "ms_per_step_batch"))
+
+
+def _run_stats(q_ref, q, y):
+    st, sty = error_stats(q_ref - q), error_stats(q_ref - y)
+    return {"mae": st["mae"], "mse": st["mse"], "rmse": st["rmse_thesis"], "mae_measured": sty["mae"]}
+
+
+@chunked(merge_closed_loop)
 def closed_loop_job(out, preset, ref_name, controller, runs, scenario=None, eps=0.0, payload=None, log=False,
-                    seed=0, decomposition="coupled", gains=None, tag_extra=""):
-    """Simulate one configuration; metrics averaged over runs; returns a JSON record."""
+                    seed=0, decomposition="coupled", gains=None, tag_extra="", first_run=0):
+    """Simulate runs ``first_run .. first_run + runs - 1`` of one configuration; returns a JSON
+    record with their per-run statistics (merged into the row's by :func:`merge_closed_loop`).
+    Run 0's chunk saves run 0's simulation (and, with ``log``, its MPC problems)."""
     out = Path(out)
     robot = arm()
     pred = predictor(out, preset)
@@ -180,34 +207,29 @@ def closed_loop_job(out, preset, ref_name, controller, runs, scenario=None, eps=
     comps = list(scenario or [])
     if payload is not None:
         comps.append(PayloadChange(payload))
-    deterministic = controller in ("PID", "CTC", "ipopt") and not any(isinstance(c, MeasurementNoise) for c in comps)
-    n_runs = 1 if deterministic else runs
-    res = simulate(robot, ctrl, ref, runs=n_runs, scenario=Scenario(*comps), seed=seed, q0=q0)
-    st = error_stats(res.q_ref[None] - res.q)
-    sty = error_stats(res.q_ref[None] - res.y)
-    rec = {"reference": ref_name, "controller": controller, "runs": n_runs, "decomposition": decomposition, "mae": float(st["mae"].mean()),
-           "mse": float(st["mse"].mean()), "rmse": float(st["rmse_thesis"].mean()),
-           "mae_measured": float(sty["mae"].mean()), "rmse_std": float(st["rmse_thesis"].std()),
-           "ms_per_step_per_run": 1e3 * float(np.nanmean(res.compute_time)) / n_runs,
+    res = simulate(robot, ctrl, ref, runs=runs, first_run=first_run, scenario=Scenario(*comps), seed=seed, q0=q0)
+    rec = {"reference": ref_name, "controller": controller, "decomposition": decomposition, "runs": runs,
+           "first_run": first_run, "per_run": {k: v.tolist() for k, v in per_run_stats(_run_stats, np.broadcast_to(
+               res.q_ref, res.q.shape), res.q, res.y).items()},
+           "ms_per_step_per_run": 1e3 * float(np.nanmean(res.compute_time)) / runs,
            "ms_per_step_batch": 1e3 * float(np.nanmean(res.compute_time))}
     if controller in ("PID", "CTC") and not comps and eps == 0:
         g = gains or TABLE_2_5
         rec["stability"] = stability(robot, controller, g if controller == "PID" else CTC_GAINS, ref)
     tag = (f"{ref_name}_{controller}_eps{eps}_m{payload}_{len(comps)}{suffix(decomposition).replace('@', '_')}"
            f"{tag_extra}")
-    res_small = res
-    if res.runs > 1:
+    if first_run == 0:  # run 0's trajectory (the figures) and problems (the solver replay), once per row
         from symctl.sim import SimResult
 
         res_small = SimResult(res.t, res.q[:1], res.dq[:1], res.y[:1], res.u[:1], res.u_cmd[:1], res.q_ref, res.dq_ref,
                               res.ddq_ref, res.x_ref, res.compute_time, res.meta)
-    res_small.save(out / f"sim_{tag}.npz")
-    rec["sim_file"] = f"sim_{tag}.npz"
-    if log and hasattr(ctrl, "problem_log"):
-        L = ctrl.problem_log()
-        save_npz_atomic(out / f"problems_{tag}.npz", True, p=L["p"][:, 0], x0=L["x0"][:, 0], x=L["x"][:, 0],
-                        J=L["J"][:, 0])
-        rec["problems_file"] = f"problems_{tag}.npz"
+        res_small.save(out / f"sim_{tag}.npz")
+        rec["sim_file"] = f"sim_{tag}.npz"
+        if log and hasattr(ctrl, "problem_log"):
+            L = ctrl.problem_log()
+            save_npz_atomic(out / f"problems_{tag}.npz", True, p=L["p"][:, 0], x0=L["x0"][:, 0], x=L["x"][:, 0],
+                            J=L["J"][:, 0])
+            rec["problems_file"] = f"problems_{tag}.npz"
     return rec
 
 
@@ -313,15 +335,16 @@ def _run(args, runner, t_start):
         for d in readings:
             for c in MPC:
                 jobs.append((f"2.6/{r}/{c}{suffix(d)}", closed_loop_job,
-                             dict(base, ref_name=r, controller=c, runs=runs, log=(c == "aoa"), decomposition=d)))
+                             dict(base, ref_name=r, controller=c, runs=row_runs(c, runs), log=(c == "aoa"),
+                                  decomposition=d)))
         for c in ("PID", "CTC"):
-            jobs.append((f"2.6/{r}/{c}", closed_loop_job, dict(base, ref_name=r, controller=c, runs=runs)))
+            jobs.append((f"2.6/{r}/{c}", closed_loop_job, dict(base, ref_name=r, controller=c, runs=row_runs(c, runs))))
         jobs.append((f"2.6/{r}/PID-PSO", pid_tuned_job, dict(base, ref_name=r)))
         jobs.append((f"2.6/{r}/PID-PSO-stable", pid_tuned_job, dict(base, ref_name=r, stable_only=True)))
     for d in readings:
         for c in MPC:
-            jobs.append((f"2.8/{c}{suffix(d)}", closed_loop_job, dict(base, ref_name="multi-step", controller=c, runs=runs,
-                                                                    eps=100.0, decomposition=d)))
+            jobs.append((f"2.8/{c}{suffix(d)}", closed_loop_job, dict(base, ref_name="multi-step", controller=c,
+                                                                    runs=row_runs(c, runs), eps=100.0, decomposition=d)))
     for r in refs:
         for d in readings:
             for m in (0.0, 0.15, 0.3, 0.43, 0.567):

@@ -41,6 +41,7 @@ from symctl.sim import InputDisturbance, Scenario, simulate
 from symctl.errors import InputError
 from symctl.fileio import save_npz_atomic
 from symctl.study import write_table
+from symctl.study.chunks import chunked, merge_chunk_records, per_run_stats
 from symctl.study.cluster import add_cluster_arguments, study_runner
 from symctl.study.report import diverged_cell, fmt, metric_cell
 from symctl.study.artifacts import cached_artifact
@@ -248,8 +249,48 @@ def b0_reading(name, r, ref):
     raise InputError("b0 reading", name, f"one of {B0_READINGS}")
 
 
-def job(out, preset, kind, scenario, b0_name=None, solver="aoa", lam=0.0018, q0=None, w0=None, observer="eso",
-        q0_reading_name=None, exclude_gravity=False):
+def _nanmean_runs(a):
+    """Mean over runs of per-run values, runs whose value is NaN (diverged) left out; NaN if all are."""
+    a = np.asarray(a, float)
+    ok = np.isfinite(a)
+    n = ok.sum(axis=0)
+    s = np.where(ok, a, 0.0).sum(axis=0)
+    return np.where(n > 0, s / np.maximum(n, 1), np.nan)
+
+
+def _summarise(per):
+    out = {k: _nanmean_runs(per[k]).tolist() for k in ("mae", "mse", "rmse", "eso_mae", "eso_mse", "eso_rmse")
+           if k in per}
+    out["diverged"] = per["diverged"].astype(int).tolist()
+    if "funnel_violations" in per:
+        out["funnel_violations"] = int(per["funnel_violations"].sum())
+    cnt = per["error_count"].sum(axis=0)  # mean error over every finite sample of every run
+    out["mean_error"] = np.where(cnt > 0, per["error_sum"].sum(axis=0) / np.maximum(cnt, 1), np.nan).tolist()
+    return out
+
+
+def merge_rows(chunks):
+    """A row's record from its chunks: infeasible rows as they are, funnel violations summed."""
+    if chunks[0].get("infeasible"):
+        return {k: v for k, v in chunks[0].items() if k not in ("first_run", "key", "job_hash", "reused")}
+    return merge_chunk_records(chunks, _summarise, timing=("ms_per_step",))
+
+
+def _joint_stats(e):
+    st = error_stats(e)
+    return {"mae": st["mae_joint"], "mse": st["mse_joint"], "rmse": st["rmse_joint"]}
+
+
+def _error_sums(e):
+    ok = np.isfinite(e)
+    return {"error_sum": np.where(ok, e, 0.0).sum(axis=0), "error_count": ok.sum(axis=0)}
+
+
+@chunked(merge_rows)
+def job(out, preset, kind, scenario, runs, b0_name=None, solver="aoa", lam=0.0018, q0=None, w0=None, observer="eso",
+        q0_reading_name=None, exclude_gravity=False, first_run=0):
+    """Runs ``first_run .. first_run + runs - 1`` of one row (per-run statistics, merged by
+    :func:`merge_rows`); run 0's chunk writes the row's run-0 diagnostics and files."""
     out = Path(out)
     r = robot()
     ppf, scale = THESIS_4_10, 1.0
@@ -272,32 +313,39 @@ def job(out, preset, kind, scenario, b0_name=None, solver="aoa", lam=0.0018, q0=
         e0 = ref.q[0] - np.asarray(q0, float)
         eta0 = ppf(np.zeros(1))[0]
         if np.any(np.abs(e0) >= eta0):
-            return {"kind": kind, "scenario": scenario, "infeasible": True,
+            return {"kind": kind, "scenario": scenario, "infeasible": True, "runs": runs, "first_run": first_run,
                     "reason": (f"|e(0)| = {np.round(np.abs(e0) * scale, 4).tolist()} >= eta(0) = "
                                f"{np.round(eta0 * scale, 4).tolist()} ({'deg' if scale != 1 else 'rad'}): the initial "
                                "error lies outside the prescribed funnel, eq. 4.8 is undefined at k = 0")}
-    res = simulate(r, ctrl, ref, runs=PRESETS[preset]["runs"], scenario=scen, seed=0, q0=q0, diverged="nan")
+    res = simulate(r, ctrl, ref, runs=runs, first_run=first_run, scenario=scen, seed=0, q0=q0, diverged="nan")
     e = res.q_ref[None] - res.q
-    st = error_stats(e[..., :3])
-    rec = {"kind": kind, "scenario": scenario, "b0": b0, "solver": solver,
-           "mae": np.nanmean(st["mae_joint"], axis=0).tolist(), "mse": np.nanmean(st["mse_joint"], axis=0).tolist(),
-           "rmse": np.nanmean(st["rmse_joint"], axis=0).tolist(), "diverged": res.meta["diverged"],
-           "ms_per_step": 1e3 * float(np.nanmean(res.compute_time)) / res.runs,
-           "mean_error": np.nanmean(e[:, :, :3], axis=(0, 1)).tolist()}
+    per = {**per_run_stats(_joint_stats, e[..., :3]), **per_run_stats(_error_sums, e[..., :3]),
+           "diverged": np.asarray(res.meta["diverged"])}
+    rec = {"kind": kind, "scenario": scenario, "b0": b0, "solver": solver, "runs": runs, "first_run": first_run,
+           "ms_per_step": 1e3 * float(np.nanmean(res.compute_time)) / res.runs}
     if kind == "ADRC":
         est = np.full((len(res.t) - 1, res.runs, r.nq, 3), np.nan)  # (K-1, B, n, 3); NaN where the
         est[:len(ctrl.estimates)] = np.array(ctrl.estimates)        # simulation stopped (all diverged)
-        ee = error_stats(res.q[:, :-1, :3] - est[..., :3, 0].transpose(1, 0, 2))
-        rec["eso_mae"] = np.nanmean(ee["mae_joint"], axis=0).tolist()
-        rec["eso_mse"] = np.nanmean(ee["mse_joint"], axis=0).tolist()
-        rec["eso_rmse"] = np.nanmean(ee["rmse_joint"], axis=0).tolist()
+        ee = per_run_stats(_joint_stats, res.q[:, :-1, :3] - est[..., :3, 0].transpose(1, 0, 2))
+        per.update({f"eso_{k}": v for k, v in ee.items()})
+    rec["per_run"] = {k: np.asarray(v).tolist() for k, v in per.items()}
+    transient = kind in ("PP", "NNMPC-PP-baseline") or q0 is not None
+    if kind == "PP":  # measured |e| >= eta per run, up to its divergence (the controller's own count
+        # goes on over a diverged run's frozen output while the batch's others run: batch-dependent)
+        eta = ppf(res.t[:-1] - res.t[0])
+        rec["per_run"]["funnel_violations"] = [int(np.sum(np.abs(res.q_ref[:-1] - y[:-1]) >= eta)) for y in res.y]
+    elif transient:
+        rec["funnel_violations"] = getattr(ctrl, "funnel_violations", None)  # 0 or None: nothing to count
+    if first_run != 0:  # run 0's diagnostics and files come from the row's first chunk
+        return rec
+    if kind == "ADRC":
         # joint-2 bias diagnostic: how much of the compensation x3 / b0 is gravity (run 0)
         comp = est[:, 0, :, 2] / np.asarray(ctrl.observer.b0)  # (K-1, n) torque units
         G = np.stack([np.asarray(r.gravity(q)).ravel() if np.all(np.isfinite(q)) else np.full(r.nq, np.nan)
                       for q in res.q[0, :-1]])  # NaN after a divergence
         rec["x3_vs_gravity"] = {"mean_comp": np.nanmean(comp, axis=0).tolist(),
                                 "mean_gravity": np.nanmean(G, axis=0).tolist()}
-    if kind in ("PP", "NNMPC-PP-baseline") or q0 is not None:
+    if transient:
         from symctl.metrics import settling_time
 
         rows = []
@@ -317,7 +365,6 @@ def job(out, preset, kind, scenario, b0_name=None, solver="aoa", lam=0.0018, q0=
                                           else None), "duration": float(res.t[-1] - res.t[0])})
         rec["transient"] = rows
         rec["unit"] = "deg" if scale != 1.0 else "rad"
-        rec["funnel_violations"] = getattr(ctrl, "funnel_violations", None)
         if kind == "PP":
             eta = ppf(res.t - res.t[0])
             rec["outside_funnel_samples"] = int(np.sum(np.abs(e[0]) >= eta))
@@ -391,6 +438,7 @@ def _run(args, runner):
                                                                exclude_gravity=True)))
     jobs.append(("adrc/step/model/kalman", job, dict(out=str(out), preset=args.preset, kind="ADRC", scenario="step",
                                                      b0_name="model", observer="kalman")))
+    jobs = [(k, fn, dict(kw, runs=PRESETS[args.preset]["runs"])) for k, fn, kw in jobs]
     done = runner.run_jobs(jobs, out / "results.jsonl", recompute=args.recompute,
                     context={"preset": PRESETS[args.preset], "armature": ARMATURE})
     done_all = {k: done[k] for k, _, _ in jobs}
@@ -405,7 +453,8 @@ def _run(args, runner):
         done_all["adrc/step/model/tuned"] = {"skipped": tw["skipped"]}
     else:
         d3 = runner.run_jobs([("adrc/step/model/tuned", job, dict(out=str(out), preset=args.preset, kind="ADRC",
-                                                           scenario="step", b0_name="model", w0=tw["w0"]))],
+                                                           scenario="step", b0_name="model", w0=tw["w0"],
+                                                           runs=PRESETS[args.preset]["runs"]))],
                       out / "results.jsonl", max_workers=min(1, args.workers), recompute=args.recompute,
                       context={"preset": PRESETS[args.preset], "armature": ARMATURE})
         done_all["adrc/step/model/tuned"] = d3["adrc/step/model/tuned"]

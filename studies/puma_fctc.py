@@ -42,6 +42,7 @@ from symctl.control import CTC, PID, FuzzyCTC
 from symctl.metrics import error_stats, task_space_positions
 from symctl.sim import MeasurementNoise, ParameterUncertainty, Scenario, simulate
 from symctl.study import run_jobs, tune_gains, write_table
+from symctl.study.chunks import check_chunk_runs, chunked, merge_chunk_records, per_run_stats
 from symctl.study.cluster import add_cluster_arguments, study_executor
 from symctl.study.runner import worker_pool
 from symctl.study.artifacts import cached_artifact
@@ -157,20 +158,38 @@ def tune_job(kind, controller, quick, out, bounds="thesis", budget=None):
             "history": res.optimizer.history.tolist()}
 
 
-def eval_job(kind, controller, gains, quick, out, tag=""):
+def _eval_stats(q_ref, q, x_ref, x):
+    return {"rmse_angles": error_stats(q_ref - q)["rmse_thesis"], "rmse_positions": error_stats(x_ref - x)["rmse_thesis"]}
+
+
+def _summarise_eval(per):
+    return {k: float(np.mean(per[k])) for k in ("rmse_angles", "rmse_positions")} | \
+        {f"{k}_std": float(np.std(per[k])) for k in ("rmse_angles", "rmse_positions")}
+
+
+def merge_eval(chunks):
+    rec = merge_chunk_records(chunks, _summarise_eval, timing=("compute_time_per_run_step_us",))
+    rec["sim_files"] = [c["sim_file"] for c in chunks]  # every evaluated run, chunk by chunk
+    return rec
+
+
+@chunked(merge_eval)
+def eval_job(kind, controller, gains, quick, out, runs, tag="", first_run=0):
+    """Runs ``first_run .. first_run + runs - 1`` of the tuned gains' evaluation (merged by
+    :func:`merge_eval`); each chunk saves its runs (``sim_file``: the row's first chunk, run 0 first)."""
     cfg = config(quick)
     robot = puma()
     ref = build_reference(kind, cfg, Path(out))
     ctrl = make(controller, robot, np.asarray(gains), cfg["Ts"])
-    res = simulate(robot, ctrl, ref, runs=cfg["runs"], scenario=scenario(), seed=0)
-    joint = error_stats(res.q_ref[None][..., MOVING] - res.q[..., MOVING])
+    res = simulate(robot, ctrl, ref, runs=runs, first_run=first_run, scenario=scenario(), seed=0)
     x = task_space_positions(robot, res.q)
-    task = error_stats(ref.x[None] - x)
-    res_path = Path(out) / f"sim_{kind}_{controller}{tag}.npz"
-    res.save(res_path)  # every evaluated run (the plots show run 0)
-    return {"kind": kind, "controller": controller, "rmse_angles": float(np.mean(joint["rmse_thesis"])),
-            "rmse_angles_std": float(np.std(joint["rmse_thesis"])), "rmse_positions": float(np.mean(task["rmse_thesis"])),
-            "rmse_positions_std": float(np.std(task["rmse_thesis"])), "runs": cfg["runs"],
+    per = per_run_stats(_eval_stats, np.broadcast_to(res.q_ref[..., MOVING], res.q[..., MOVING].shape),
+                        res.q[..., MOVING], np.broadcast_to(ref.x, x.shape), x)
+    span = "" if first_run == 0 and runs == cfg["runs"] else f"_runs{first_run}-{first_run + runs}"
+    res_path = Path(out) / f"sim_{kind}_{controller}{tag}{span}.npz"
+    res.save(res_path)  # every evaluated run of this chunk (the plots show run 0)
+    return {"kind": kind, "controller": controller, "runs": runs, "first_run": first_run,
+            "per_run": {k: v.tolist() for k, v in per.items()},
             "compute_time_per_run_step_us": float(np.nanmean(res.compute_time) / res.runs * 1e6),
             "sim_file": res_path.name}
 
@@ -181,10 +200,11 @@ def _run_phases(args, out, jobs, sfx, ctrls, kinds, ctx, executor, ship=None):
                      recompute=args.recompute, context=ctx, ship=ship)
     tuned = {k: tuned[k] for k, _, _ in jobs}
     evals = [(f"eval/{k}/{c}{sfx(b)}", eval_job, {"kind": k, "controller": c, "gains": tuned[f"tune/{k}/{c}{sfx(b)}"]["gains"],
-                                                  "quick": args.quick, "out": str(out), "tag": sfx(b).replace("@", "_")})
+                                                  "quick": args.quick, "out": str(out), "tag": sfx(b).replace("@", "_"),
+                                                  "runs": config(args.quick)["runs"]})
              for b in args.bounds for k in kinds for c in ctrls]
     done = run_jobs(evals, out / "results.jsonl", executor=executor, max_workers=args.workers,
-                    recompute=args.recompute, context=ctx, ship=ship)
+                    recompute=args.recompute, context=ctx, ship=ship, chunk_runs=args.chunk_runs)
     return tuned, {k: done[k] for k, _, _ in evals}
 
 
@@ -204,6 +224,7 @@ def main(argv=None):
     args = ap.parse_args(argv)
     if args.workers < 0:
         ap.error(f"--workers: expected a count of worker processes >= 1, or 0 to run every job in this process; got {args.workers}")
+    check_chunk_runs(args.chunk_runs)  # before anything is written
     import time
 
     t_start = time.perf_counter()

@@ -43,6 +43,7 @@ from symctl.study import write_table
 from symctl.study.artifacts import cached_artifact
 from symctl.study.plots import plot_joint_tracking
 from symctl.study.report import report_header
+from symctl.study.chunks import chunked, merge_chunk_records, per_run_stats
 from symctl.study.cluster import add_cluster_arguments, study_runner
 from symctl.study.runner import reuse_summary
 from symctl.study.thesis import check_tables, load_tables, thesis_row
@@ -204,18 +205,47 @@ def make_controller(solver, pred, decomposition, bounds, eps, seed, budget=(4, 5
     return NNMPC(pred, s, solver, u_min=-np.ones(3), u_max=np.ones(3), output_bounds=bounds, **kw)
 
 
-def metrics(res: SimResult, which: str) -> dict:
-    """Thesis-unit metrics (deg, deg, mm) of run-batched results: errors of the measured (``y``)
-    or the true (``q``) outputs, averaged over runs."""
+def _run_metrics(e):
+    """One run's thesis-unit statistics of its errors e (K, n)."""
+    st = error_stats(e)
+    return {"mae": st["mae"], "mae_sum": st["mae_joint"].sum(-1), "mse": st["mse"], "rmse": st["rmse_thesis"],
+            "mae_joint": st["mae_joint"]}
+
+
+def per_run_metrics(res: SimResult, which: str) -> dict:
+    """Per-run thesis-unit metrics (deg, deg, mm) of the measured (``y``) or true (``q``) outputs."""
     x = res.y if which == "y" else res.q
-    st = error_stats((res.q_ref[None] - x) * UNITS)
-    return {"mae": float(st["mae"].mean()), "mae_sum": float(st["mae_joint"].sum(-1).mean()),
-            "mse": float(st["mse"].mean()), "rmse": float(st["rmse_thesis"].mean()),
-            "mae_joint": st["mae_joint"].mean(0).tolist(), "rmse_std": float(st["rmse_thesis"].std())}
+    return {k: v.tolist() for k, v in per_run_stats(_run_metrics, (res.q_ref[None] - x) * UNITS).items()}
 
 
-def closed_loop_job(out, preset, experiment, solver, decomposition, reading="published"):
-    """One table row: simulate the experiment under one solver and decision-vector reading."""
+def metrics(res: SimResult, which: str) -> dict:
+    """Thesis-unit metrics of run-batched results, averaged over runs (the table's fields)."""
+    return summarise_metrics({k: np.asarray(v, float) for k, v in per_run_metrics(res, which).items()})
+
+
+def summarise_metrics(per) -> dict:
+    """The table's metrics, averaged over runs, from per-run arrays (of :func:`per_run_metrics`)."""
+    return {"mae": float(per["mae"].mean()), "mae_sum": float(per["mae_sum"].mean()), "mse": float(per["mse"].mean()),
+            "rmse": float(per["rmse"].mean()), "mae_joint": per["mae_joint"].mean(0).tolist(),
+            "rmse_std": float(per["rmse"].std())}
+
+
+def _summarise(per):
+    out = {w: summarise_metrics({k[len(w) + 1:]: v for k, v in per.items() if k.startswith(w + ":")})
+           for w in ("measured", "true")}
+    if "bound_excess" in per:
+        out["bound_excess"] = float(per["bound_excess"].max())
+    return out
+
+
+def merge_closed_loop(chunks):
+    return merge_chunk_records(chunks, _summarise, timing=("ms_per_step_per_run",))
+
+
+@chunked(merge_closed_loop)
+def closed_loop_job(out, preset, experiment, solver, decomposition, runs, reading="published", first_run=0):
+    """One table row's runs ``first_run .. first_run + runs - 1``: the experiment under one solver
+    and decision-vector reading (per-run statistics, merged by :func:`merge_closed_loop`)."""
     out = Path(out)
     robot = arm()
     pred = predictor(out, preset)
@@ -227,21 +257,23 @@ def closed_loop_job(out, preset, experiment, solver, decomposition, reading="pub
         bounds, eps = overshoot_bounds(ref, 5.0, q0=ref.q[0]), 100.0  # 5 % overshoot, eq. (2.11)
     else:
         raise InputError("experiment", experiment, "'sinusoid' or 'pick-and-place'")
-    runs = 1 if solver == "ipopt" else PRESETS[preset]["runs"]
     ctrl = make_controller(solver, pred, decomposition, bounds, eps, seed=0)
-    res = simulate(robot, ctrl, ref, runs=runs, scenario=Scenario(*comps), seed=0, q0=ref.q[0],
+    res = simulate(robot, ctrl, ref, runs=runs, first_run=first_run, scenario=Scenario(*comps), seed=0, q0=ref.q[0],
                    actuators=scara_motors(), drives=scara_drives())
+    per = {f"{w}:{k}": v for w, which in (("measured", "y"), ("true", "q"))
+           for k, v in per_run_metrics(res, which).items()}
     rec = {"experiment": experiment, "solver": solver, "decomposition": decomposition, "reading": reading,
-           "runs": runs, "measured": metrics(res, "y"), "true": metrics(res, "q"),
+           "runs": runs, "first_run": first_run, "per_run": per,
            "ms_per_step_per_run": 1e3 * float(np.nanmean(res.compute_time)) / runs, "events": events}
     if bounds is not None:  # overshoot beyond the 5 % bounds (thesis units), worst over runs and samples
         lo, hi = bounds
         over = np.maximum(res.q - hi[None], lo[None] - res.q) * UNITS
-        rec["bound_excess"] = float(np.max(np.where(np.isfinite(over), over, -np.inf)))
-    tag = f"{experiment}_{solver}_{decomposition}" + (f"_{reading}" if experiment == "pick-and-place" else "")
-    SimResult(res.t, res.q[:1], res.dq[:1], res.y[:1], res.u[:1], res.u_cmd[:1], res.q_ref, res.dq_ref, res.ddq_ref,
-              None, res.compute_time, res.meta).save(out / f"sim_{tag}.npz")
-    rec["sim_file"] = f"sim_{tag}.npz"
+        per["bound_excess"] = [float(np.max(np.where(np.isfinite(o), o, -np.inf))) for o in over]
+    if first_run == 0:
+        tag = f"{experiment}_{solver}_{decomposition}" + (f"_{reading}" if experiment == "pick-and-place" else "")
+        SimResult(res.t, res.q[:1], res.dq[:1], res.y[:1], res.u[:1], res.u_cmd[:1], res.q_ref, res.dq_ref,
+                  res.ddq_ref, None, res.compute_time, res.meta).save(out / f"sim_{tag}.npz")
+        rec["sim_file"] = f"sim_{tag}.npz"
     return rec
 
 
@@ -363,11 +395,12 @@ def _run(args, runner, t_start):
     jobs = []
     for d in readings:
         for s in solvers:
+            runs = 1 if s == "ipopt" else cfg["runs"]  # IPOPT is deterministic
             jobs.append((f"2.15/{s}{suffix(d)}", closed_loop_job, dict(base, experiment="sinusoid", solver=s,
-                                                                       decomposition=d)))
+                                                                       decomposition=d, runs=runs)))
             for r in load2:
                 jobs.append((f"2.17/{r}/{s}{suffix(d)}", closed_loop_job,
-                             dict(base, experiment="pick-and-place", solver=s, decomposition=d, reading=r)))
+                             dict(base, experiment="pick-and-place", solver=s, decomposition=d, reading=r, runs=runs)))
     if args.only:
         jobs = [j for j in jobs if j[0].split("/")[0] in args.only]
     done = runner.run_jobs(jobs, out / "results.jsonl", recompute=args.recompute,

@@ -32,7 +32,9 @@ if str(HERE) not in sys.path:
 
 from symctl.errors import InputError  # noqa: E402
 from symctl.fileio import ArraySpec, read_npz, save_npz_atomic  # noqa: E402
+from symctl.metrics import error_stats  # noqa: E402
 from symctl.study import write_table  # noqa: E402
+from symctl.study.chunks import chunked, merge_chunk_records, per_run_stats  # noqa: E402
 from symctl.study.cluster import add_cluster_arguments, study_runner  # noqa: E402
 from symctl.study.runner import reuse_summary  # noqa: E402
 
@@ -196,11 +198,25 @@ def gradient_job(out, preset, decomposition, logged, source_kind, source_preset,
             "ms_per_solve": 1e3 * seconds / len(p), "iterations": float(np.mean(np.concatenate(iters)))}
 
 
-def closed_loop_job(out, preset, decomposition, logged, source_kind, source_preset, method, population, iterations):
-    """Table 2.6's sinusoidal row of ``method`` (NNMPC on the source run's predictor) at one budget;
-    ``population = 0``: IPOPT instead (the reference row)."""
+def _summarise_closed_loop(per):
+    return {"mae": float(per["mae"].mean()), "rmse": float(per["rmse"].mean())}
+
+
+def merge_closed_loop(chunks):
+    return merge_chunk_records(chunks, _summarise_closed_loop, timing=("ms_per_step_per_run",))
+
+
+def _run_errors(q_ref, q):
+    st = error_stats(q_ref - q)
+    return {"mae": st["mae"], "rmse": st["rmse_thesis"]}
+
+
+@chunked(merge_closed_loop)
+def closed_loop_job(out, preset, decomposition, logged, source_kind, source_preset, method, population, iterations,
+                    runs, first_run=0):
+    """Runs ``first_run ..`` of Table 2.6's sinusoidal row of ``method`` (NNMPC on the source run's
+    predictor) at one budget; ``population = 0``: IPOPT instead (the reference row)."""
     import chapter2_nnmpc as ch2
-    from symctl.metrics import error_stats
     from symctl.nn import NARXPredictor
     from symctl.sim import simulate
 
@@ -210,11 +226,10 @@ def closed_loop_job(out, preset, decomposition, logged, source_kind, source_pres
     name = "ipopt" if population == 0 else method
     ctrl = ch2.make_controller(name, robot, pred, decomposition=decomposition, compiled=False,
                                budget=(population, iterations))
-    runs = 1 if name == "ipopt" else PRESETS[preset]["cl_runs"]
-    res = simulate(robot, ctrl, ref, runs=runs, seed=0, q0=q0)
-    st = error_stats(res.q_ref[None] - res.q)
-    return {"method": name, "population": population, "iterations": iterations, "runs": runs,
-            "mae": float(st["mae"].mean()), "rmse": float(st["rmse_thesis"].mean()),
+    res = simulate(robot, ctrl, ref, runs=runs, first_run=first_run, seed=0, q0=q0)
+    per = per_run_stats(_run_errors, np.broadcast_to(res.q_ref, res.q.shape), res.q)
+    return {"method": name, "population": population, "iterations": iterations, "runs": runs, "first_run": first_run,
+            "per_run": {k: v.tolist() for k, v in per.items()},
             "ms_per_step_per_run": 1e3 * float(np.nanmean(res.compute_time)) / runs}
 
 
@@ -384,10 +399,11 @@ def _run(args, runner, cfg, Ps, Ss, seeds, source, t_start):
     for m, cand in tries.items():
         for label, (P, S) in cand.items():
             key = f"closed-loop/{d}/{m}/P{P}xS{S}"
-            cl_jobs.setdefault(key, (key, closed_loop_job, dict(cl_base, method=m, population=P, iterations=S)))
+            cl_jobs.setdefault(key, (key, closed_loop_job, dict(cl_base, method=m, population=P, iterations=S,
+                                                                runs=PRESETS[args.preset]["cl_runs"])))
     if tries:
         cl_jobs[f"closed-loop/{d}/ipopt"] = (f"closed-loop/{d}/ipopt", closed_loop_job,
-                                             dict(cl_base, method="ipopt", population=0, iterations=0))
+                                             dict(cl_base, method="ipopt", population=0, iterations=0, runs=1))
     cl = runner.run_jobs(list(cl_jobs.values()), out / "results.jsonl", recompute=args.recompute, context=ctx)
     crows = [{"method": m.upper(), "budget": label, "P_s x s_max": f"{P} x {S}",
               "MAE (sinusoidal, ours)": cl[f"closed-loop/{d}/{m}/P{P}xS{S}"]["mae"],

@@ -34,7 +34,7 @@ import numpy as np
 
 from symctl.errors import InputError, ShapeError
 
-from .base import Controller
+from .base import Controller, reset_controller
 
 __all__ = ["ADRC", "PDAcceleration"]
 
@@ -73,9 +73,9 @@ class ADRC(Controller):
         self.model_disturbance = model_disturbance
         self.name = f"{getattr(inner, 'name', 'inner')}-ADRC"
 
-    def reset(self, runs):
-        super().reset(runs)
-        self.inner.reset(runs)
+    def reset(self, runs, first_run=0):
+        super().reset(runs, first_run)
+        reset_controller(self.inner, runs, first_run)  # (an inner MPC draws from run r's own streams)
         self._started = False
         self.estimates = []
 

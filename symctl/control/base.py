@@ -1,6 +1,7 @@
 """The controller interface shared by every controller (and observer-based schemes later).
 
-``reset(runs)`` then, at every sample, ``u = step(k, y, dy, reference)`` with
+``reset(runs)`` (or ``reset(runs, first_run=r0)``: the batch is runs r0 .. r0 + runs - 1 of a
+study) then, at every sample, ``u = step(k, y, dy, reference)`` with
 
 * ``k``: sample index, ``y`` (B, n): measured positions, ``dy`` (B, n): velocities (true or
   differenced, see :func:`symctl.sim.simulate`), ``reference``: the whole
@@ -18,7 +19,23 @@ import numpy as np
 from symctl.errors import ShapeError
 from symctl.validate import check_int, real_array
 
-__all__ = ["Controller", "batch_gain"]
+__all__ = ["Controller", "batch_gain", "reset_controller"]
+
+
+def reset_controller(controller, runs: int, first_run: int = 0) -> None:
+    """``controller.reset(runs, first_run=...)`` when its reset takes the batch's first run index
+    (every symctl controller does; those with random draws need it), else ``reset(runs)`` (a
+    duck-typed controller without random draws).  Composite controllers reset their parts with it."""
+    import inspect
+
+    try:
+        params = inspect.signature(controller.reset).parameters
+    except (TypeError, ValueError):
+        params = {}
+    if "first_run" in params or any(p.kind is p.VAR_KEYWORD for p in params.values()):
+        controller.reset(runs, first_run=first_run)
+    else:
+        controller.reset(runs)
 
 
 def batch_gain(name: str, value, runs: int, n: int) -> np.ndarray:
@@ -38,8 +55,12 @@ class Controller:
         self.n = check_int("n (joints)", n, 1)
         self.runs = None
 
-    def reset(self, runs: int) -> None:
+    def reset(self, runs: int, first_run: int = 0) -> None:
+        """Start a batch of ``runs`` runs, indices ``first_run .. first_run + runs - 1`` of the study
+        (a controller with random draws takes each run's numbers from its own stream keyed by the
+        run index, :class:`symctl.streams.RunStreams`, so a run does not depend on its batch)."""
         self.runs = int(runs)
+        self.first_run = int(first_run)
 
     def step(self, k: int, y: np.ndarray, dy: np.ndarray, reference) -> np.ndarray:  # pragma: no cover
         raise NotImplementedError

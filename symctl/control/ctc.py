@@ -52,8 +52,8 @@ class CTC(Controller):
         self._law = ctc_law_function(model, friction)
         self._batch = {}
 
-    def reset(self, runs):
-        super().reset(runs)
+    def reset(self, runs, first_run=0):
+        super().reset(runs, first_run)
         self.kp = batch_gain("kp", self._kp, runs, self.n)
         self.kv = batch_gain("kv", self._kv, runs, self.n)
         if runs not in self._batch:

@@ -42,8 +42,8 @@ class FuzzyCTC(CTC):
 
             self._infer = NativeMamdani(self.fis)
 
-    def reset(self, runs):
-        super().reset(runs)
+    def reset(self, runs, first_run=0):
+        super().reset(runs, first_run)
         self.ge, self.gde, self.gu = (batch_gain(nm, g, runs, self.n)
                                       for nm, g in zip(("ge", "gde", "gu"), (self._ge, self._gde, self._gu)))
         self.e_prev = None

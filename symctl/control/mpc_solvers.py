@@ -63,6 +63,7 @@ class MetaheuristicSolver:
                  compiled_max_batch=64, cost="auto", backend="auto", threads=1):
         self.method, self.population, self.iterations = method, population, iterations
         self.options = options or {}
+        self.seed = seed
         self.rng = np.random.default_rng(seed)
         self.name = f"NNMPC-{method.upper()}"
         if compiled == "auto":
@@ -89,6 +90,21 @@ class MetaheuristicSolver:
         self._native = {}
         self._costs = {}
 
+    def bind_runs(self, run_ids):
+        """Draw from per-run streams from now on: row b of a batch is run ``run_ids[b]``, whose
+        numbers come from ``RunStreams(seed, ...)`` whatever the batch (the closed loop of
+        :func:`symctl.sim.simulate` calls this through ``NNMPC.reset``).  Every solve must then
+        be of ``len(run_ids)`` problems, and the random stream is chosen by the options alone
+        (the compiled AOA's whenever ``compiled``), never by the batch size."""
+        from symctl.streams import FAMILY_SOLVER, RunStreams
+
+        self.rng = RunStreams(self.seed, run_ids, (FAMILY_SOLVER,))
+
+    def _per_run(self) -> bool:
+        from symctl.streams import RunStreams
+
+        return isinstance(self.rng, RunStreams)
+
     def cost_of(self, problem):
         """The batched cost ``(X (M, P, D), p (M, n_p)) -> (M, P)`` this solver evaluates."""
         if self.cost == "numpy":
@@ -102,7 +118,7 @@ class MetaheuristicSolver:
 
     def prepare(self, problem, runs: int):
         """Compile / build everything a batch of ``runs`` problems needs (outside timed steps)."""
-        if self.compiled and runs <= self.compiled_max_batch and self.backend == "numpy":
+        if self.compiled and (runs <= self.compiled_max_batch or self._per_run()) and self.backend == "numpy":
             self._native_for(problem, runs)
         else:
             self.cost_of(problem)
@@ -137,7 +153,7 @@ class MetaheuristicSolver:
 
     def solve(self, problem, p, x0=None) -> SolveReport:
         lo, hi = problem.box(p)
-        if self.compiled and p.shape[0] <= self.compiled_max_batch:
+        if self.compiled and (p.shape[0] <= self.compiled_max_batch or self._per_run()):
             t0 = time.perf_counter()
             x, J = self._compiled_solve(problem, p, lo, hi)
             el = time.perf_counter() - t0
@@ -148,15 +164,17 @@ class MetaheuristicSolver:
         if self.backend == "native":
             from .native_solvers import solve_native
 
+            kw = {"rng": self.rng} if self._per_run() else {"seed": int(self.rng.integers(2**63))}
             x, fun, n_nan, nfev = solve_native(self.method, cost, p, lo, hi, population=self.population,
-                                               iterations=self.iterations, seed=int(self.rng.integers(2**63)),
-                                               options=self.options, threads=self.threads)
+                                               iterations=self.iterations, options=self.options,
+                                               threads=self.threads, **kw)
             el = time.perf_counter() - t0
             status = ["no-finite-cost" if not np.isfinite(J) else "ok" for J in fun]
             return SolveReport(x, fun, status, np.full(p.shape[0], nfev), el, {"n_nan": n_nan})
+        kw = {"rng": self.rng} if self._per_run() else {"seed": int(self.rng.integers(2**63))}
         res = minimize_many(lambda X: cost(X, p), lo, hi, problems=p.shape[0], method=self.method,
-                            population=self.population, iterations=self.iterations,
-                            seed=int(self.rng.integers(2**63)), options=self.options, on_failure="ignore")
+                            population=self.population, iterations=self.iterations, options=self.options,
+                            on_failure="ignore", **kw)
         el = time.perf_counter() - t0
         status = ["no-finite-cost" if not np.isfinite(J) else "ok" for J in res.fun]
         return SolveReport(res.x, res.fun, status, np.full(p.shape[0], res.nfev), el, {"n_nan": res.n_nan})

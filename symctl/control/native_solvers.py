@@ -23,6 +23,7 @@ from symctl.optim.aoa import AOA
 from symctl.optim.base import _method
 from symctl.optim.pso import PSO
 from symctl.optim.tlbo import TLBO
+from symctl.streams import RunStreams
 from symctl.validate import check_int
 
 from .native_cost import NativeCost, native_cost_library
@@ -154,10 +155,12 @@ def solve_native(method: str, cost: NativeCost, p, lower, upper, *, population: 
                  options: dict | None = None, threads: int = 1, draws: str = "numpy", rng=None):
     """Solve the M problems ``p`` (M, n_p) of ``cost``'s problem in the box [lower, upper] (M, D).
 
-    ``draws="numpy"``: the numpy solvers' stream from ``default_rng(seed)`` (the decisions of
-    ``minimize_many(..., seed=seed)``); ``"compiled"`` (AOA only): the CasADi-compiled AOA's stream,
-    drawn from the generator ``rng`` (``seed`` unused), so this solve replaces that AOA (same
-    random numbers, the cost to ~1e-15) without its per-problem compilation.
+    ``draws="numpy"``: the numpy solvers' stream from ``default_rng(seed)``, or from ``rng`` when
+    given (the decisions of ``minimize_many(..., seed=seed)`` / ``(..., rng=rng)``); ``"compiled"``
+    (AOA only): the CasADi-compiled AOA's stream, drawn from the generator ``rng`` (``seed``
+    unused), so this solve replaces that AOA (same random numbers, the cost to ~1e-15) without its
+    per-problem compilation.  ``rng`` may be a :class:`symctl.streams.RunStreams` of M streams
+    (problem m's numbers from stream m).
     Returns ``(x (M, D), f (M,), n_nan, nfev)`` as ``minimize_many`` would (``nfev`` per problem).
     """
     key = str(method).lower()
@@ -179,9 +182,14 @@ def solve_native(method: str, cost: NativeCost, p, lower, upper, *, population: 
     if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))) or np.any(lo > hi):
         raise InputError("bounds", "non-finite or lower > upper", "finite bounds with lower <= upper")
     lib = native_cost_library()
+    if rng is not None and not isinstance(rng, (np.random.Generator, RunStreams)):
+        raise InputError("rng", type(rng).__name__, "None, a numpy Generator or a symctl.streams.RunStreams")
+    if isinstance(rng, RunStreams) and rng.runs != M:
+        raise ShapeError("rng", f"RunStreams of {rng.runs} runs", f"one stream per problem ({M})")
     if draws == "compiled":
-        if key != "aoa" or not isinstance(rng, np.random.Generator):
-            raise InputError("draws", draws, "'compiled' for AOA with a numpy Generator rng (the compiled AOA's stream)")
+        if key != "aoa" or rng is None:
+            raise InputError("draws", draws, "'compiled' for AOA with a numpy Generator or RunStreams rng (the "
+                             "compiled AOA's stream)")
         ws = _workspace(M, P, D, S, cost.n_p, threads)
         rng.random(out=ws.U)
         lib.aoa_stream_layout(*ws.layout_args)
@@ -196,7 +204,7 @@ def solve_native(method: str, cost: NativeCost, p, lower, upper, *, population: 
         _check_rc(rc)
         return ws.bx.copy(), ws.bf.copy(), int(ws.nn.sum()), evaluations(key, P, S)
     if draws == "numpy":
-        arrays = _draws(key, opt, np.random.default_rng(seed), M, P, D, S)
+        arrays = _draws(key, opt, np.random.default_rng(seed) if rng is None else rng, M, P, D, S)
     else:
         raise InputError("draws", draws, "'numpy' (the numpy solvers' stream) or 'compiled' (the compiled AOA's)")
     rinit, riter, iiter, fiter, sched, explore, hyper = (np.ascontiguousarray(a) for a in arrays)

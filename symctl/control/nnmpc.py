@@ -77,9 +77,11 @@ class NNMPC(Controller):
                 raise ShapeError("ppf", f"{ppf.n} joints", f"{predictor.n} joints")
             self.name = "PP-" + self.name
 
-    def reset(self, runs):
-        super().reset(runs)
+    def reset(self, runs, first_run=0):
+        super().reset(runs, first_run)
         n = self.n
+        if hasattr(self.solver, "bind_runs"):  # a metaheuristic: run r's draws from run r's own stream
+            self.solver.bind_runs(range(self.first_run, self.first_run + self.runs))
         self.u_hist = np.zeros((runs, n, self.predictor.n_u + 1))
         self.y_hist = None
         self.x_prev = None

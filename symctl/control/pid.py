@@ -28,8 +28,8 @@ class PID(Controller):
         self.u_limit = None if u_limit is None else np.broadcast_to(np.asarray(u_limit, float), (n,))
         self.anti_windup = anti_windup
 
-    def reset(self, runs):
-        super().reset(runs)
+    def reset(self, runs, first_run=0):
+        super().reset(runs, first_run)
         self.kp, self.ki, self.kd = (batch_gain(nm, g, runs, self.n) for nm, g in zip(("kp", "ki", "kd"), self._gains))
         self.integral = np.zeros((runs, self.n))
         self.e_prev = None

@@ -58,7 +58,9 @@ class Optimizer:
     def evolve(self, state, it, iterations, rng, lower, upper, evaluate):  # pragma: no cover
         raise NotImplementedError
 
-    def solve(self, cost, lower, upper, *, problems, population, iterations, seed):
+    def solve(self, cost, lower, upper, *, problems, population, iterations, seed, rng=None):
+        """``rng``: draw from this generator instead of ``default_rng(seed)`` (e.g. a
+        :class:`symctl.streams.RunStreams`, one stream per problem; ``seed`` is then only recorded)."""
         P = check_int("population", population, 2)
         S = check_int("iterations", iterations, 1)
         M = check_int("problems", problems, 1)
@@ -67,7 +69,7 @@ class Optimizer:
             raise InputError("cost", type(cost).__name__, "a callable cost(X) -> one value per member")
         lower, upper = _bounds(lower, upper, M)
         D = lower.shape[1]
-        rng = np.random.default_rng(seed)
+        rng = _generator(rng, seed, M)
         counter = {"nfev": 0, "nan": 0}
 
         def evaluate(X):
@@ -103,6 +105,21 @@ class Optimizer:
         return OptimizeResult(x=state["best_x"], fun=state["best_f"], nfev=counter["nfev"], nit=S,
                               history=np.array(hist), n_nan=counter["nan"], method=self.name, seed=seed,
                               info=info, success=not failed.size, message=message)
+
+
+def _generator(rng, seed, M):
+    """``default_rng(seed)``, or the given numpy Generator / RunStreams of M streams."""
+    if rng is None:
+        return np.random.default_rng(seed)
+    from symctl.streams import RunStreams
+
+    if isinstance(rng, RunStreams):
+        if rng.runs != M:
+            raise ShapeError("rng", f"RunStreams of {rng.runs} runs", f"one stream per problem ({M})")
+        return rng
+    if not isinstance(rng, np.random.Generator):
+        raise InputError("rng", type(rng).__name__, "None, a numpy Generator or a symctl.streams.RunStreams")
+    return rng
 
 
 def _bounds(lower, upper, M):
@@ -180,9 +197,14 @@ def minimize(cost, lower, upper, method="aoa", population=8, iterations=10, seed
 
 
 def minimize_many(cost, lower, upper, problems, method="aoa", population=8, iterations=10, seed=0,
-                  options=None, on_failure="warn"):
-    """Minimise M independent problems in lockstep; ``cost(X (M, P, D)) -> (M, P)`` (see :func:`minimize`)."""
+                  options=None, on_failure="warn", rng=None):
+    """Minimise M independent problems in lockstep; ``cost(X (M, P, D)) -> (M, P)`` (see :func:`minimize`).
+
+    ``rng``: the random draws' source instead of ``default_rng(seed)``: a numpy Generator, or a
+    :class:`symctl.streams.RunStreams` of M streams (problem m's numbers from stream m, whatever
+    the other problems of the batch)."""
     check_choice("on_failure", on_failure, FAILURE_POLICIES)
     opt = _method(method, options)
-    res = opt.solve(cost, lower, upper, problems=problems, population=population, iterations=iterations, seed=seed)
+    res = opt.solve(cost, lower, upper, problems=problems, population=population, iterations=iterations, seed=seed,
+                    rng=rng)
     return _on_failure(res, on_failure)

@@ -3,8 +3,9 @@
 A :class:`Scenario` is a list of components.  Each component may set per-run plant parameters
 (payload, parameter uncertainty) and contribute, at every sample k, an additive input
 disturbance, an additive output disturbance and measurement noise, all of shape (B, n).  Every
-random draw comes from a generator spawned from the simulation seed, one per component, so a
-scenario is reproducible and adding a component does not change the draws of the others.
+random draw comes from run streams (:class:`symctl.streams.RunStreams`) keyed by the simulation
+seed, the component's index and the run index, so a scenario is reproducible, adding a component
+does not change the draws of the others, and run r draws the same numbers in any batch.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from symctl.errors import InputError, ShapeError
+from symctl.streams import FAMILY_SCENARIO, RunStreams
 from symctl.validate import check_choice, check_float, joint_indices, real_array, vector
 
 __all__ = ["Scenario", "PayloadChange", "ParameterUncertainty", "InputDisturbance", "OutputDisturbance",
@@ -27,7 +29,7 @@ class ScenarioContext:
     Ts: float
     effort_limits: np.ndarray
     nominal_parameters: np.ndarray
-    rng: np.random.Generator
+    rng: RunStreams  # draws (runs, ...) arrays, row b from run b's own stream
 
 
 def _joint_mask(owner, joints, n):
@@ -297,10 +299,10 @@ class Scenario:
         self.name = name or ("+".join(type(c).__name__ for c in components) or "nominal")
         self._timed = []  # the timed PayloadChange components (set by prepare)
 
-    def prepare(self, runs, n, Ts, effort_limits, nominal_parameters, seed):
-        root = np.random.default_rng(seed)
-        children = root.spawn(len(self.components) + 1)
-        for c, g in zip(self.components, children[1:]):
+    def prepare(self, runs, n, Ts, effort_limits, nominal_parameters, seed, first_run=0):
+        ids = range(first_run, first_run + runs)
+        children = [RunStreams(seed, ids, (FAMILY_SCENARIO, i)) for i in range(len(self.components))]
+        for c, g in zip(self.components, children):
             c.prepare(ScenarioContext(runs, n, Ts, np.asarray(effort_limits, float),
                                       np.asarray(nominal_parameters, float), g))
         p = np.tile(np.asarray(nominal_parameters, float), (runs, 1))

@@ -7,6 +7,7 @@ import time
 
 import numpy as np
 
+from symctl.control.base import reset_controller
 from symctl.errors import InputError, ShapeError, SimulationDiverged
 from symctl.traj.reference import Reference
 from symctl.validate import check_choice, check_float, check_int, per_run
@@ -25,7 +26,7 @@ def controller_ts(controller) -> float | None:
 
 
 def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario | None = None, seed: int = 0,
-             substeps: int | str = "auto", integrator: str = "rk4", q0=None, dq0=None, plant: Plant | None = None,
+             first_run: int = 0, substeps: int | str = "auto", integrator: str = "rk4", q0=None, dq0=None, plant: Plant | None = None,
              backend: str = "auto", velocity: str = "true", progress: bool = False,
              diverged: str = "raise", max_speed: float = 1e4, actuators=None, drives=None,
              command: str = "duty") -> SimResult:
@@ -40,6 +41,11 @@ def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario 
     runs : number of independent runs B (Monte Carlo draws of the scenario)
     scenario : payload, disturbances, noise, parameter uncertainty (default nominal)
     seed : seeds every random draw of the scenario
+    first_run : index of the batch's first run in a larger study: the batch is runs
+        ``first_run .. first_run + runs - 1``.  Every run draws its scenario (and a controller
+        with random draws, e.g. a metaheuristic MPC, its solver's numbers) from its own stream
+        keyed by (seed, run index) (:class:`symctl.streams.RunStreams`), so run r's trajectory is
+        bit for bit the same whether it is simulated alone, in one batch or in any chunk.
     q0, dq0 : initial state (n,) or (B, n); default the reference's first sample, at rest
     velocity : ``"true"`` (controllers see the plant velocity) or ``"difference"`` (backward
         difference of the measured output)
@@ -64,6 +70,7 @@ def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario 
     B = check_int("runs", runs, 1)
     check_float("max_speed", max_speed, 0.0, np.inf, lo_open=True, hi_open=False)
     seed = check_int("seed", seed, 0)
+    first_run = check_int("first_run", first_run, 0)
     from symctl.robots.floating import FloatingBaseRobot
     from symctl.robots.robot import Robot
 
@@ -110,7 +117,7 @@ def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario 
         raise InputError(f"{type(controller).__name__} sampling time", cts,
                          f"the reference's sampling time {Ts} s (build the controller with Ts={Ts})")
     scenario = scenario or Scenario()
-    P = scenario.prepare(B, n, Ts, robot.effort_limits, robot.nominal_parameters, seed)
+    P = scenario.prepare(B, n, Ts, robot.effort_limits, robot.nominal_parameters, seed, first_run)
 
     q = per_run("q0", reference.q[0] if q0 is None else q0, B, n)
     dq = per_run("dq0", np.zeros(n) if dq0 is None else dq0, B, n)
@@ -125,7 +132,7 @@ def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario 
         cur = np.zeros((B, act.n_current))
         CUR = np.zeros((B, K, act.n_current))
         VOLT = np.empty((B, K - 1, n))
-    controller.reset(B)
+    reset_controller(controller, B, first_run)
     y_prev = None
     steps = range(K - 1)
     if progress:
@@ -198,7 +205,7 @@ def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario 
         DQ[b, div_at[b]:] = np.nan
         Y[b, div_at[b]:] = np.nan
         U[b, div_at[b] - 1:] = np.nan
-    meta = {"robot": robot.name, "Ts": Ts, "runs": B, "seed": seed, "substeps": plant.substeps,
+    meta = {"robot": robot.name, "Ts": Ts, "runs": B, "first_run": first_run, "seed": seed, "substeps": plant.substeps,
             "integrator": plant.integrator, "velocity": velocity, "reference": reference.name,
             "reference_meta": reference.meta, "scenario": scenario.describe(),
             "controller": controller.describe() if hasattr(controller, "describe") else type(controller).__name__,

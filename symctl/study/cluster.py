@@ -22,6 +22,8 @@ import logging
 
 from symctl.errors import OptionalDependencyError, SchedulerError
 
+from .chunks import DEFAULT_CHUNK_RUNS, check_chunk_runs
+
 __all__ = ["add_cluster_arguments", "study_executor", "study_runner", "StudyRunner", "check_workers_import",
            "run_script_as_module", "RETRIES"]
 
@@ -30,12 +32,15 @@ RETRIES = 2
 
 
 def add_cluster_arguments(ap) -> None:
-    """``--scheduler`` (and its help) on a study's argument parser."""
+    """``--scheduler``, ``--scheduler-timeout`` and ``--chunk-runs`` on a study's argument parser."""
     ap.add_argument("--scheduler", default="none", metavar="none|local|ADDRESS",
                     help="where jobs run: 'none' this machine's process pool (default), 'local' a Dask LocalCluster "
                          "of --workers processes, or a Dask scheduler's address such as tcp://host:8786")
     ap.add_argument("--scheduler-timeout", type=float, default=10.0, metavar="SECONDS",
                     help="seconds to reach the scheduler and its first worker (default 10)")
+    ap.add_argument("--chunk-runs", type=int, default=DEFAULT_CHUNK_RUNS, metavar="N",
+                    help=f"Monte Carlo runs per task: a row of R runs becomes ceil(R / N) tasks, merged into one "
+                         f"record identical for every N (default {DEFAULT_CHUNK_RUNS})")
 
 
 def _distributed():
@@ -101,8 +106,9 @@ def study_executor(scheduler: str = "none", workers: int = 2, timeout: float = 1
 class StudyRunner:
     """``run_jobs`` with a study's execution choice filled in (see :func:`study_runner`)."""
 
-    def __init__(self, executor, remote: bool, workers: int, ship):
+    def __init__(self, executor, remote: bool, workers: int, ship, chunk_runs: int | None = None):
         self.executor, self.remote, self.workers, self._ship = executor, remote, workers, ship
+        self.chunk_runs = chunk_runs
 
     def ship(self, kwargs: dict) -> list:
         """The files a job with these keyword arguments reads from its directory."""
@@ -113,6 +119,7 @@ class StudyRunner:
         for the local process pool (default ``--workers``)."""
         from .runner import run_jobs
 
+        kw.setdefault("chunk_runs", self.chunk_runs)
         if self.executor is None:
             return run_jobs(jobs, results_path, max_workers=self.workers if max_workers is None else max_workers, **kw)
         if not self.remote:
@@ -150,9 +157,11 @@ def check_workers_import(executor, functions) -> None:
 @contextlib.contextmanager
 def study_runner(args, ship=()):
     """The study's :class:`StudyRunner` from its parsed ``--scheduler`` / ``--scheduler-timeout`` /
-    ``--workers``; ``ship``: the file names (or ``kwargs -> names``) its jobs read from ``out``."""
+    ``--workers`` / ``--chunk-runs``; ``ship``: the file names (or ``kwargs -> names``) its jobs read
+    from ``out``.  A bad ``--chunk-runs`` is an InputError before anything is started or written."""
+    chunk_runs = check_chunk_runs(getattr(args, "chunk_runs", DEFAULT_CHUNK_RUNS))
     with study_executor(args.scheduler, args.workers, args.scheduler_timeout) as (ex, remote):
-        yield StudyRunner(ex, remote, args.workers, ship)
+        yield StudyRunner(ex, remote, args.workers, ship, chunk_runs)
 
 
 def run_script_as_module(path) -> None:

@@ -26,6 +26,7 @@ task that is retried after its worker died writes nothing twice.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import hashlib
 import json
@@ -37,7 +38,8 @@ import time
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from pathlib import Path, PurePosixPath
 
-__all__ = ["run_jobs", "load_results", "job_hash", "reuse_summary", "worker_pool", "ResultLog", "run_shipped"]
+__all__ = ["run_jobs", "load_results", "job_hash", "reuse_summary", "worker_pool", "ResultLog", "run_shipped",
+           "chunks_file"]
 
 
 def job_hash(fn, kwargs: dict, context=None) -> str:
@@ -225,8 +227,34 @@ def _shipped_inputs(kw: dict, arg: str, names, cache: dict) -> dict:
     return out
 
 
+def chunks_file(results_path) -> Path:
+    """Where :func:`run_jobs` keeps the chunk records of ``results_path``'s chunked rows."""
+    p = Path(results_path)
+    return p.with_name(p.name[:-len(p.suffix)] + ".chunks" + p.suffix if p.suffix else p.name + ".chunks")
+
+
+def _expand(todo, chunk_runs, context):
+    """Tasks of the rows still to compute: a chunked row (:mod:`symctl.study.chunks`) one task per
+    span of runs, keyed ``"{row}#runs{first}-{stop}"``; any other job one task under its own key.
+    Returns ``[(task key, fn, kwargs, row key)]`` and each task's hash."""
+    from .chunks import chunk_spans
+
+    tasks, hashes = [], {}
+    for k, fn, kw in todo:
+        runs = kw.get("runs")
+        if callable(getattr(fn, "merge_chunks", None)) and isinstance(runs, int) and not isinstance(runs, bool):
+            for a, b in chunk_spans(runs, chunk_runs):
+                ck, ckw = f"{k}#runs{a}-{b}", dict(kw, runs=b - a, first_run=a)
+                tasks.append((ck, fn, ckw, k))
+                hashes[ck] = job_hash(fn, ckw, context)
+        else:
+            tasks.append((k, fn, kw, k))
+    return tasks, hashes
+
+
 def run_jobs(jobs, results_path, executor: Executor | None = None, max_workers: int | None = None,
-             progress: bool = True, recompute: bool = False, context=None, ship=None, ship_arg: str = "out") -> dict:
+             progress: bool = True, recompute: bool = False, context=None, ship=None, ship_arg: str = "out",
+             chunk_runs: int | None = None) -> dict:
     """Run the jobs not yet in ``results_path`` with the same configuration; returns the records
     by key (those of earlier runs with ``reused=True``).  ``context``: JSON-able values every job
     depends on without receiving them (preset definitions, study-level options), fingerprinted
@@ -236,7 +264,17 @@ def run_jobs(jobs, results_path, executor: Executor | None = None, max_workers: 
     ``max_workers`` (default: min(2, cores)) whose workers die with this process.
     ``max_workers=0`` runs the jobs in this process, one after the other in the given order (for
     debugging and profiling, and where the caller already runs in parallel, e.g. a test worker): no
-    process start-up, each record appended as its job finishes, as with a pool."""
+    process start-up, each record appended as its job finishes, as with a pool.
+
+    ``chunk_runs``: a job whose function is :func:`~symctl.study.chunks.chunked` (a row of
+    ``runs`` Monte Carlo runs) becomes tasks of at most this many runs (``None``: one task per
+    row), each recorded as it finishes under ``"{key}#runs{first}-{stop}"`` in the sibling file
+    ``<results>.chunks.jsonl`` (an interrupted row resumes from its finished chunks), and the row's
+    record, merged from its chunks, is appended to ``results_path`` when the last one is in."""
+    from .chunks import check_chunk_runs
+
+    if chunk_runs is not None:
+        check_chunk_runs(chunk_runs, "chunk_runs")
     path = Path(results_path)
     path.parent.mkdir(parents=True, exist_ok=True)
     hashes = {k: job_hash(fn, kw, context) for k, fn, kw in jobs}
@@ -245,13 +283,27 @@ def run_jobs(jobs, results_path, executor: Executor | None = None, max_workers: 
 
         keys = [k for k, _, _ in jobs]
         raise InputError("jobs", sorted({k for k in keys if keys.count(k) > 1}), "distinct job keys")
-    done = {} if recompute else {k: r for k, r in load_results(path).items() if k in hashes}
+    chunk_path = chunks_file(path)
+    earlier = {} if recompute else load_results(path)
+    done = {k: r for k, r in earlier.items() if k in hashes}
     stale = [k for k in hashes if k in done and done[k].get("job_hash") != hashes[k]]
     for k in stale:
         del done[k]
     for k in done:
         done[k]["reused"] = True
-    todo = [(k, fn, kw) for k, fn, kw in jobs if k not in done]
+    rows = {k: (fn, kw) for k, fn, kw in jobs if k not in done}
+    tasks, chunk_hashes = _expand([(k, fn, kw) for k, (fn, kw) in rows.items()], chunk_runs, context)
+    hashes.update(chunk_hashes)
+    chunks = {}  # row key -> {task key: record} of its finished chunks
+    earlier_chunks = {} if recompute or not chunk_hashes else load_results(chunk_path)
+    for ck, _, _, row in tasks:
+        if ck != row:
+            chunks.setdefault(row, {})
+            old = earlier_chunks.get(ck)
+            if old is not None and old.get("job_hash") == hashes[ck]:
+                chunks[row][ck] = dict(old, reused=True)
+    n_chunks = {row: sum(1 for _, _, _, r in tasks if r == row) for row in chunks}
+    todo = [(ck, fn, kw, row) for ck, fn, kw, row in tasks if ck not in chunks.get(row, {})]
     if progress:
         mine = [k for k in hashes if k in done]
         if mine:
@@ -259,7 +311,10 @@ def run_jobs(jobs, results_path, executor: Executor | None = None, max_workers: 
         if stale:
             print(f"{path}: {len(stale)} earlier records have another configuration and are recomputed: "
                   f"{', '.join(stale[:5])}{' ...' if len(stale) > 5 else ''}", flush=True)
-    if not todo:
+        partial = sum(len(v) for v in chunks.values())
+        if partial:
+            print(f"{path}: {partial} chunks of unfinished rows reused from an earlier run", flush=True)
+    if not rows:
         return done
     if max_workers is not None and (not isinstance(max_workers, int) or isinstance(max_workers, bool)
                                     or max_workers < 0):
@@ -267,41 +322,67 @@ def run_jobs(jobs, results_path, executor: Executor | None = None, max_workers: 
 
         raise InputError("max_workers", max_workers, "a count of worker processes >= 1, or 0 to run in this process")
     inline = executor is None and max_workers == 0
-    own = executor is None and not inline
-    ex = None if inline else (executor or worker_pool(max_workers))
+    own = executor is None and not inline and bool(todo)
+    ex = None if inline or not todo else (executor or worker_pool(max_workers))
     bar = None
-    if progress:
+    if progress and todo:
         from tqdm import tqdm
 
-        bar = tqdm(total=len(todo), desc=f"jobs ({len(done)} already done)", unit="job")
+        bar = tqdm(total=len(todo), desc=f"jobs ({len(done)} already done)", unit="task")
     _repair_torn_tail(path)
+    if chunks:
+        _repair_torn_tail(chunk_path)
     try:
-        with path.open("a") as fh:
-            kws = {k: kw for k, _, kw in todo}
+        with path.open("a") as fh, (chunk_path.open("a") if chunks else contextlib.nullcontext()) as cfh:
+            kws = {ck: kw for ck, _, kw, _ in todo}
+            row_of = {ck: row for ck, _, _, row in tasks}
+
+            def merge_if_complete(row):
+                got = chunks[row]
+                if len(got) < n_chunks[row]:
+                    return
+                fn, _ = rows[row]
+                parts = sorted(got.values(), key=lambda r: int(r["first_run"]))
+                rec = _append(fh, fn.merge_chunks(parts), row, hashes[row])
+                if all(p.get("reused") for p in parts):
+                    rec["reused"] = True
+                done[row] = rec
+
+            for row in list(chunks):  # rows whose every chunk an earlier run finished
+                merge_if_complete(row)
+            submit = [(ck, fn, kw) for ck, fn, kw, _ in todo]
             if ship is not None:  # every job through run_shipped: its files travel as bytes
                 cache = {}
-                todo = [(k, run_shipped, dict(fn=fn, kwargs=kw, arg=ship_arg,
-                                              files=_shipped_inputs(kw, ship_arg, ship, cache))) for k, fn, kw in todo]
+                submit = [(k, run_shipped, dict(fn=fn, kwargs=kw, arg=ship_arg,
+                                                files=_shipped_inputs(kw, ship_arg, ship, cache)))
+                          for k, fn, kw in submit]
 
             def finish(key, result):
                 if ship is not None:
                     _write_shipped(Path(kws[key][ship_arg]), result["files"])
                     result = result["record"]
-                done[key] = _append(fh, result, key, hashes[key])
+                row = row_of[key]
+                if row == key:
+                    done[key] = _append(fh, result, key, hashes[key])
+                else:
+                    chunks[row][key] = _append(cfh, result, key, hashes[key])
+                    merge_if_complete(row)
                 if bar:
                     bar.update(1)
 
             if inline:
-                for key, fn, kw in todo:
+                for key, fn, kw in submit:
                     finish(key, fn(**kw))
+                return done
+            if not submit:
                 return done
             if hasattr(ex, "_client"):  # a Dask executor: a task no worker can unpickle would never finish
                 from .cluster import check_workers_import
 
-                check_workers_import(ex, {fn for _, fn, _ in todo} | {_call})
+                check_workers_import(ex, {fn for _, fn, _, _ in todo} | {fn for _, fn, _ in submit} | {_call})
             # positional: an executor's own submit keywords (Dask's key, workers, retries, ...) never
             # collide with a job's
-            futures = {ex.submit(_call, fn, kw): k for k, fn, kw in todo}
+            futures = {ex.submit(_call, fn, kw): k for k, fn, kw in submit}
             for fut in as_completed(futures):
                 finish(futures[fut], fut.result())
     finally:

@@ -1,0 +1,170 @@
+"""Random streams keyed by run: a batch of runs draws what each run would draw alone.
+
+A Monte Carlo study of R runs may be computed as one batch or split into chunks on several
+machines (``--chunk-runs``).  Its numbers can only be independent of that split if run r's random
+numbers are: :class:`RunStreams` gives every run of a batch its own generator, seeded from
+``numpy.random.SeedSequence(seed, spawn_key=(*family, r))`` (the r-th child of the family's
+sequence: ``SeedSequence(seed).spawn`` semantics), and serves draws whose first axis is the batch:
+``random((B, ...))`` row b is run ``runs[b]``'s next numbers.  So the runs 200..299 of a
+study drawn as one chunk of 100 are bit for bit those of the same runs inside a batch of 1000.
+
+It duck-types the part of ``numpy.random.Generator`` the simulator, the scenario components and
+the batched metaheuristics use (``random``, ``uniform``, ``standard_normal``, ``integers``,
+``spawn``).  Each run's generator is only ever asked for fixed-size blocks (``BLOCK`` doubles of
+one kind at a time), and every run of a batch consumes the same count in lockstep, so which
+numbers run r gets depends only on r and on the sequence of draws, never on the batch.
+
+``integers(low, high)`` is ``low + floor(u (high - low))`` of a uniform ``u`` (clamped below
+``high``): uniform up to 2^-53 relative bias, and it keeps the stream a sequence of doubles.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from symctl.errors import InputError, ShapeError
+
+__all__ = ["RunStreams", "BLOCK", "FAMILY_SCENARIO", "FAMILY_SOLVER"]
+
+BLOCK = 4096  # doubles drawn from a run's generator at a time (of one kind: uniform or normal)
+# first family key of the simulator's streams: a scenario's component i is (FAMILY_SCENARIO, i), a
+# controller's solver (FAMILY_SOLVER,): independent even when the simulation and the solver share a seed
+FAMILY_SCENARIO, FAMILY_SOLVER = 0, 1
+
+
+def _run_ids(runs) -> np.ndarray:
+    if isinstance(runs, (bool, np.bool_)):
+        raise InputError("runs", runs, "a number of runs or a sequence of run indices")
+    if isinstance(runs, (int, np.integer)):
+        if runs < 1:
+            raise InputError("runs", runs, "at least 1 run")
+        return np.arange(int(runs))
+    if not isinstance(runs, (Sequence, range, np.ndarray)):
+        raise InputError("runs", type(runs).__name__, "a number of runs or a sequence of run indices")
+    ids = np.asarray(runs)
+    if ids.ndim != 1 or ids.size == 0 or not np.issubdtype(ids.dtype, np.integer):
+        raise InputError("runs", np.asarray(runs).tolist() if ids.size < 20 else f"{ids.size} values",
+                         "a non-empty 1-D sequence of integer run indices")
+    if np.any(ids < 0) or np.unique(ids).size != ids.size:
+        raise InputError("runs", ids.tolist() if ids.size < 20 else f"{ids.size} values",
+                         "distinct non-negative run indices")
+    return ids.astype(np.int64)
+
+
+def _check_seed(seed) -> int:
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise InputError("seed", seed, "a non-negative integer")
+    return int(seed)
+
+
+class _Buffer:
+    """Lockstep buffer of one kind of draw: ``(B, L)`` values and one cursor for every run."""
+
+    def __init__(self, B):
+        self.data = np.empty((B, 0))
+        self.pos = 0
+
+    def take(self, gens, kind, m):
+        avail = self.data.shape[1] - self.pos
+        if avail < m:  # refill: every run's generator draws whole blocks, the same count for all
+            blocks = -(-(m - avail) // BLOCK)
+            fresh = np.empty((len(gens), avail + blocks * BLOCK))
+            fresh[:, :avail] = self.data[:, self.pos:]
+            for b, g in enumerate(gens):
+                for j in range(blocks):
+                    s = avail + j * BLOCK
+                    fresh[b, s:s + BLOCK] = g.random(BLOCK) if kind == "uniform" else g.standard_normal(BLOCK)
+            self.data, self.pos = fresh, 0
+        out = self.data[:, self.pos:self.pos + m]
+        self.pos += m
+        return out
+
+
+class RunStreams:
+    """One random stream per run of a batch (see the module docstring).
+
+    Parameters
+    ----------
+    seed : non-negative integer seed of the study (or of the component)
+    runs : the batch's run indices (a sequence, e.g. ``range(200, 300)``), or a count B meaning
+        runs 0..B-1
+    family : integers naming the stream family (e.g. a scenario component's index): streams of
+        different families are independent, those of one family and run identical wherever built
+    """
+
+    def __init__(self, seed, runs, family=()):
+        self.seed = _check_seed(seed)
+        self.run_ids = _run_ids(runs)
+        fam = tuple(family)
+        if any(isinstance(f, (bool, np.bool_)) or not isinstance(f, (int, np.integer)) or f < 0 for f in fam):
+            raise InputError("family", list(fam), "non-negative integers")
+        self.family = tuple(int(f) for f in fam)
+        self._gens = [np.random.Generator(np.random.PCG64(np.random.SeedSequence(self.seed,
+                                                                                 spawn_key=(*self.family, int(r)))))
+                      for r in self.run_ids]
+        self._buf = {"uniform": _Buffer(len(self._gens)), "normal": _Buffer(len(self._gens))}
+
+    @property
+    def runs(self) -> int:
+        """Batch size B (the first axis of every draw)."""
+        return len(self._gens)
+
+    def __repr__(self):
+        r = self.run_ids
+        span = f"{r[0]}..{r[-1]}" if r.size > 1 and np.all(np.diff(r) == 1) else str(r.tolist())
+        return f"RunStreams(seed={self.seed}, runs {span}, family={self.family})"
+
+    def spawn(self, n_children: int) -> list:
+        """``n_children`` independent families for the same runs (as ``Generator.spawn``)."""
+        if isinstance(n_children, bool) or not isinstance(n_children, (int, np.integer)) or n_children < 0:
+            raise InputError("n_children", n_children, "a non-negative integer")
+        return [RunStreams(self.seed, self.run_ids, (*self.family, i)) for i in range(int(n_children))]
+
+    def _shape(self, size, what):
+        if size is None:
+            raise InputError(f"{what} size", None,
+                             f"a shape whose first axis is the batch of {self.runs} runs (RunStreams draws per run)")
+        shape = (int(size),) if isinstance(size, (int, np.integer)) else tuple(int(s) for s in size)
+        if len(shape) == 0 or shape[0] != self.runs:
+            raise ShapeError(f"{what} size", shape, f"a shape ({self.runs}, ...): the first axis is the batch of runs")
+        return shape
+
+    def _draw(self, kind, shape):
+        m = int(np.prod(shape[1:], dtype=np.int64))
+        return self._buf[kind].take(self._gens, kind, m).reshape(shape)
+
+    def random(self, size=None, dtype=np.float64, out=None):
+        """Uniform doubles in [0, 1) (``out``: an (B, ...) float64 array filled in place)."""
+        if dtype is not np.float64 and np.dtype(dtype) != np.float64:
+            raise InputError("dtype", dtype, "float64")
+        if out is not None:
+            if not isinstance(out, np.ndarray) or out.dtype != np.float64:
+                raise InputError("out", type(out).__name__, "a float64 numpy array")
+            out[...] = self._draw("uniform", self._shape(out.shape, "random"))
+            return out
+        return self._draw("uniform", self._shape(size, "random"))
+
+    def uniform(self, low=0.0, high=1.0, size=None):
+        """``low + (high - low) u``, u uniform in [0, 1)."""
+        u = self._draw("uniform", self._shape(size, "uniform"))
+        return low + (np.asarray(high, float) - low) * u
+
+    def standard_normal(self, size=None):
+        """Standard normal draws (numpy's ziggurat, on each run's generator)."""
+        return self._draw("normal", self._shape(size, "standard_normal"))
+
+    def normal(self, loc=0.0, scale=1.0, size=None):
+        return loc + np.asarray(scale, float) * self.standard_normal(size)
+
+    def integers(self, low, high=None, size=None):
+        """Integers uniform in [low, high) (``high=None``: [0, low)), int64, from uniforms."""
+        if high is None:
+            low, high = 0, low
+        lo, hi = np.asarray(low, np.int64), np.asarray(high, np.int64)
+        if np.any(hi <= lo):
+            raise InputError("integers(low, high)", (np.asarray(low).tolist(), np.asarray(high).tolist()), "low < high")
+        u = self._draw("uniform", self._shape(size, "integers"))
+        v = lo + np.floor(u * (hi - lo).astype(float)).astype(np.int64)
+        return np.minimum(v, hi - 1)  # u (high - low) may round up to high - low

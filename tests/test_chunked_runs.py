@@ -1,0 +1,254 @@
+"""A Monte Carlo run is the same bits whatever batch it is simulated in (issue 14, --chunk-runs):
+simulate(first_run=...) with every solver path of the metaheuristic MPC, the per-joint reading,
+an ADRC around an MPC, measurement noise and parameter uncertainty; and the chunked job runner
+(symctl.study.chunks) merging rows identically for every chunk size and executor."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from conftest import robot
+
+from symctl.control import PID
+from symctl.control.adrc import ADRC
+from symctl.control.mpc_problem import MPCSettings
+from symctl.control.nnmpc import NNMPC
+from symctl.errors import InputError
+from symctl.nn import MLP, NARXPredictor
+from symctl.observe import LinearESO
+from symctl.sim import MeasurementNoise, ParameterUncertainty, Scenario, simulate
+from symctl.study.chunks import chunk_spans, check_chunk_runs, chunked, merge_chunk_records, per_run_stats
+from symctl.study.runner import chunks_file, load_results, run_jobs, worker_pool
+from symctl.traj import sinusoid
+
+
+def _predictor(seed=0, n=2, hidden=6):
+    rng = np.random.default_rng(seed)
+    I = 4 * n
+    nets = [MLP(rng.normal(size=(hidden, I)), rng.normal(size=hidden), rng.normal(size=(1, hidden)), rng.normal(size=1),
+                rng.normal(size=I), rng.uniform(0.5, 2, I), rng.normal(size=1), rng.uniform(0.5, 2, 1), outputs=(j,))
+            for j in range(n)]
+    return NARXPredictor(nets, n, 1, 1, 0.01)
+
+
+ARM = robot("planar2dof")
+PRED = _predictor()
+REF = sinusoid([0.3, 0.2], 0.5, 0.25, 0.01)
+
+
+def _scenario():
+    return Scenario(MeasurementNoise(variance=1e-5), ParameterUncertainty(0.1))
+
+
+def _mpc(**kw):
+    return NNMPC(PRED, kw.pop("settings", None), u_min=-ARM.effort_limits, u_max=ARM.effort_limits, population=4,
+                 iterations=3, **kw)
+
+
+CONTROLLERS = {
+    "aoa compiled stream, C solve": lambda: _mpc(solver="aoa"),
+    "aoa numpy stream, C solve": lambda: _mpc(solver="aoa", compiled=False),
+    "aoa compiled stream, CasADi graph": lambda: _mpc(solver="aoa", cost="numpy"),
+    "pso, C solve": lambda: _mpc(solver="pso"),
+    "tlbo, C solve": lambda: _mpc(solver="tlbo"),
+    "pso, numpy loops": lambda: _mpc(solver="pso", cost="numpy"),
+    "tlbo, numpy loops, native cost": lambda: _mpc(solver="tlbo", backend="numpy"),
+    "aoa per-joint": lambda: _mpc(solver="aoa", settings=MPCSettings(decomposition="per-joint")),
+    "pso per-joint": lambda: _mpc(solver="pso", settings=MPCSettings(decomposition="per-joint")),
+    "ADRC around an AOA MPC": lambda: ADRC(_mpc(solver="aoa"), LinearESO([40.0, 40.0], [1.0, 1.0], 0.01),
+                                           inner_output="torque"),
+    "PID (deterministic)": lambda: PID(2, [40.0, 30.0], [1.0, 1.0], [2.0, 2.0], 0.01),
+}
+
+
+def _q(make, runs, first_run):
+    return simulate(ARM, make(), REF, runs=runs, first_run=first_run, scenario=_scenario(), seed=3).q
+
+
+@pytest.mark.parametrize("name", sorted(CONTROLLERS))
+def test_runs_are_the_same_in_one_batch_in_chunks_and_alone(name):
+    make = CONTROLLERS[name]
+    whole = _q(make, 5, 0)
+    chunks = np.concatenate([_q(make, 2, 0), _q(make, 3, 2)])
+    alone = _q(make, 1, 3)
+    assert (np.array_equal(whole, chunks), np.array_equal(whole[3], alone[0]), bool(np.all(np.isfinite(whole)))) == \
+        (True, True, True)
+
+
+def test_runs_of_a_noisy_batch_differ_from_each_other():
+    q = _q(CONTROLLERS["aoa compiled stream, C solve"], 3, 0)
+    assert not np.allclose(q[0], q[1]) and not np.allclose(q[1], q[2])
+
+
+def test_the_result_names_its_first_run():
+    res = simulate(ARM, CONTROLLERS["PID (deterministic)"](), REF, runs=2, first_run=7)
+    assert (res.meta["first_run"], res.meta["runs"]) == (7, 2)
+
+
+@pytest.mark.parametrize("bad", [-1, 1.5, True, "0"])
+def test_a_bad_first_run_is_named(bad):
+    with pytest.raises(InputError, match="^first_run"):
+        simulate(ARM, CONTROLLERS["PID (deterministic)"](), REF, runs=2, first_run=bad)
+
+
+class _DuckPD:
+    """A controller with only reset(runs): no random draws, so it needs no run index."""
+
+    n = 2
+
+    def reset(self, runs):
+        self.runs = runs
+
+    def step(self, k, y, dy, reference):
+        return 30.0 * (reference.q[k] - y) - 2.0 * dy
+
+
+def test_a_duck_typed_controller_without_first_run_still_simulates():
+    res = simulate(ARM, _DuckPD(), REF, runs=2, first_run=4)
+    assert res.q.shape == (2, len(REF), 2) and bool(np.all(np.isfinite(res.q)))
+
+
+def test_a_solver_bound_to_runs_refuses_a_batch_of_another_size():
+    from symctl.control.mpc_solvers import MetaheuristicSolver
+    from symctl.errors import ShapeError
+
+    ctrl = _mpc(solver="pso")
+    ctrl.reset(3, first_run=0)
+    p = np.zeros((2, ctrl.problem.n_p))
+    with pytest.raises(ShapeError, match="^rng"):
+        MetaheuristicSolver.solve(ctrl.solver, ctrl.problem, p)
+
+
+# ------------------------------------------------------------------ the chunked job runner
+def _merge(chunks):
+    return merge_chunk_records(chunks, lambda per: {"mean": float(per["x"].mean()), "sq": per["x2"].sum(0).tolist()},
+                               timing=("seconds",))
+
+
+@chunked(_merge)
+def toy_row(seed, runs, first_run=0, label="a"):
+    """Per-run values from the runs' own streams (a stand-in for a closed-loop row)."""
+    from symctl.streams import RunStreams
+
+    x = RunStreams(seed, range(first_run, first_run + runs)).standard_normal((runs, 50))
+    per = per_run_stats(lambda v: {"x": v.mean(), "x2": np.array([np.sum(v**2), np.max(v)])}, x)
+    return {"label": label, "runs": runs, "first_run": first_run, "seconds": 0.1 * runs,
+            "per_run": {k: v.tolist() for k, v in per.items()}}
+
+
+def plain_job(x):
+    return {"x": x}
+
+
+JOBS = [("row/a", toy_row, {"seed": 1, "runs": 7}), ("row/b", toy_row, {"seed": 2, "runs": 3, "label": "b"}),
+        ("plain", plain_job, {"x": 3})]
+
+
+def _rows(path):
+    return {k: {f: v for f, v in r.items() if f not in ("job_hash", "key", "reused", "seconds")}
+            for k, r in load_results(path).items()}
+
+
+@pytest.mark.parametrize("chunk", [None, 1, 2, 3, 7, 100])
+def test_a_row_s_record_is_the_same_for_every_chunk_size(tmp_path, chunk):
+    ref = tmp_path / "ref.jsonl"
+    run_jobs(JOBS, ref, max_workers=0, progress=False)
+    got = tmp_path / "got.jsonl"
+    run_jobs(JOBS, got, max_workers=0, progress=False, chunk_runs=chunk)
+    assert (_rows(got) == _rows(ref), sorted(load_results(got))) == (True, ["plain", "row/a", "row/b"])
+
+
+def test_the_chunks_of_a_row_are_recorded_beside_the_results(tmp_path):
+    path = tmp_path / "results.jsonl"
+    run_jobs(JOBS, path, max_workers=0, progress=False, chunk_runs=3)
+    assert sorted(load_results(chunks_file(path))) == ["row/a#runs0-3", "row/a#runs3-6", "row/a#runs6-7",
+                                                       "row/b#runs0-3"]
+
+
+def test_the_merged_record_has_the_total_runs_and_the_run_weighted_timing(tmp_path):
+    # chunks of 3, 3 and 1 runs whose "seconds" are 0.1 x their runs: weighted by runs
+    path = tmp_path / "results.jsonl"
+    rec = run_jobs(JOBS, path, max_workers=0, progress=False, chunk_runs=3)["row/a"]
+    assert (rec["runs"], rec["seconds"], "per_run" in rec, "first_run" in rec) == (7, pytest.approx(0.1 * (3 * 3 + 3 * 3 + 1 * 1) / 7), False, False)
+
+
+def test_chunks_on_a_process_pool_merge_to_the_in_process_records(tmp_path):
+    ref = tmp_path / "ref.jsonl"
+    run_jobs(JOBS, ref, max_workers=0, progress=False)
+    with worker_pool(2) as pool:
+        run_jobs(JOBS, tmp_path / "pool.jsonl", executor=pool, progress=False, chunk_runs=2)
+    assert _rows(tmp_path / "pool.jsonl") == _rows(ref)
+
+
+def test_an_interrupted_row_resumes_from_its_finished_chunks(tmp_path):
+    path = tmp_path / "results.jsonl"
+    run_jobs(JOBS, path, max_workers=0, progress=False, chunk_runs=3)
+    lines = chunks_file(path).read_text().splitlines()
+    chunks_file(path).write_text("\n".join(lines[:2]) + "\n" + lines[2][:10])  # two chunks kept, one torn
+    path.write_text("")  # no row record survived
+    calls = []
+
+    def counting(**kw):
+        calls.append((kw.get("first_run"), kw.get("runs")))
+        return toy_row(**kw)
+
+    counting.merge_chunks = toy_row.merge_chunks
+    counting.__qualname__ = toy_row.__qualname__  # (the same job: the same hash as the recorded chunks)
+    counting.__module__ = toy_row.__module__
+    again = run_jobs([("row/a", counting, {"seed": 1, "runs": 7})], path, max_workers=0, progress=False, chunk_runs=3)
+    ref = run_jobs([("row/a", toy_row, {"seed": 1, "runs": 7})], tmp_path / "ref.jsonl", max_workers=0,
+                   progress=False)
+    strip = lambda r: {k: v for k, v in r.items() if k not in ("reused", "seconds")}  # noqa: E731
+    assert (calls, strip(again["row/a"]) == strip(ref["row/a"]),
+            [json.loads(x)["key"] for x in path.read_text().splitlines()]) == ([(6, 1)], True, ["row/a"])
+
+
+def test_a_finished_row_is_reused_without_running_a_chunk(tmp_path):
+    path = tmp_path / "results.jsonl"
+    run_jobs(JOBS, path, max_workers=0, progress=False, chunk_runs=3)
+    again = run_jobs(JOBS, path, max_workers=0, progress=False, chunk_runs=2)
+    assert ({k: r["reused"] for k, r in again.items()}, len(path.read_text().splitlines())) == \
+        ({"plain": True, "row/a": True, "row/b": True}, 3)
+
+
+@pytest.mark.parametrize("bad", [0, -3, True, 2.5, "10"])
+def test_a_bad_chunk_size_is_named_and_nothing_is_written(tmp_path, bad):
+    with pytest.raises(InputError, match="^chunk_runs"):
+        run_jobs(JOBS, tmp_path / "r" / "results.jsonl", max_workers=0, progress=False, chunk_runs=bad)
+    assert not (tmp_path / "r").exists()
+
+
+@pytest.mark.parametrize("runs, chunk, spans", [(7, 3, [(0, 3), (3, 6), (6, 7)]), (3, None, [(0, 3)]),
+                                                (1, 5, [(0, 1)]), (4, 4, [(0, 4)]), (4, 1, [(0, 1), (1, 2), (2, 3), (3, 4)])])
+def test_chunk_spans_cover_the_runs_in_order(runs, chunk, spans):
+    assert chunk_spans(runs, chunk) == spans
+
+
+def test_check_chunk_runs_names_the_option():
+    with pytest.raises(InputError, match="^--chunk-runs: got 0"):
+        check_chunk_runs(0)
+
+
+def test_chunks_that_do_not_tile_the_runs_are_refused():
+    a = {"first_run": 0, "runs": 2, "per_run": {"x": [1.0, 2.0]}}
+    c = {"first_run": 3, "runs": 1, "per_run": {"x": [3.0]}}
+    with pytest.raises(InputError, match="^chunks"):
+        merge_chunk_records([a, c], lambda per: {})
+
+
+def test_a_study_refuses_a_bad_chunk_size_before_writing(tmp_path):
+    import runpy
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parent.parent / "studies" / "chapter2_nnmpc.py"
+    argv = sys.argv
+    sys.argv = [str(script), "--preset", "smoke", "--out", str(tmp_path / "o"), "--chunk-runs", "0"]
+    try:
+        with pytest.raises(InputError, match="^--chunk-runs: got 0"):
+            runpy.run_path(str(script), run_name="__main__")
+    finally:
+        sys.argv = argv
+    assert not (tmp_path / "o").exists()

@@ -1,0 +1,146 @@
+"""symctl.streams.RunStreams: one random stream per run, against numpy's own SeedSequence.spawn
+(the reference: run r of family f is the r-th child of the f-th child of the seed's sequence), and
+a run's draws independent of the batch it is drawn in."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from symctl.errors import InputError, ShapeError
+from symctl.streams import BLOCK, RunStreams
+
+
+def reference_generator(seed, family, run):
+    """Run ``run``'s generator of ``family`` through numpy's public spawn API only."""
+    ss = np.random.SeedSequence(seed)
+    for f in (*family, run):
+        ss = ss.spawn(f + 1)[f]
+    return np.random.Generator(np.random.PCG64(ss))
+
+
+@pytest.mark.parametrize("seed, family, runs", [(0, (), [0, 1, 2]), (7, (0, 3), [5, 9]), (2**40, (1,), [0]),
+                                                (3, (2, 0, 1), [4, 2, 7])])
+def test_row_b_is_run_b_s_reference_stream(seed, family, runs):
+    s = RunStreams(seed, runs, family)
+    got = np.concatenate([s.random((len(runs), 5)), s.random((len(runs), 2, 3)).reshape(len(runs), -1)], axis=1)
+    want = np.stack([reference_generator(seed, family, r).random(11) for r in runs])
+    assert np.array_equal(got, want)
+
+
+def test_draws_crossing_blocks_continue_the_run_s_sequence():
+    s = RunStreams(1, range(3))
+    sizes = [BLOCK - 3, 7, 2 * BLOCK + 1, 5]
+    got = np.concatenate([s.random((3, m)) for m in sizes], axis=1)
+    want = np.stack([reference_generator(1, (), r).random(sum(sizes)) for r in range(3)])
+    assert np.array_equal(got, want)
+
+
+def test_out_is_filled_with_the_same_numbers_as_a_returned_draw():
+    a, b = RunStreams(4, [1, 2]), RunStreams(4, [1, 2])
+    out = np.empty((2, 3, 4))
+    assert a.random(out=out) is out and np.array_equal(out, b.random((2, 3, 4)))
+
+
+def test_normals_are_the_run_s_generator_s_normals():
+    s = RunStreams(5, [0, 3])
+    got = s.standard_normal((2, 6))
+    want = np.stack([reference_generator(5, (), r).standard_normal(BLOCK)[:6] for r in (0, 3)])
+    assert np.array_equal(got, want)
+
+
+def test_uniform_and_normal_scale_the_standard_draws():
+    a, b = RunStreams(6, range(2)), RunStreams(6, range(2))
+    u = a.uniform(-2.0, 3.0, size=(2, 4))
+    n = a.normal(1.0, 0.5, size=(2, 3))
+    assert (np.allclose(u, -2.0 + 5.0 * b.random((2, 4)), rtol=0, atol=1e-15),
+            np.allclose(n, 1.0 + 0.5 * b.standard_normal((2, 3)), rtol=0, atol=1e-15)) == (True, True)
+
+
+def test_integers_are_the_floor_of_scaled_uniforms_inside_their_range():
+    a, b = RunStreams(8, range(4)), RunStreams(8, range(4))
+    k = a.integers(1, 3, size=(4, 2000))
+    u = b.random((4, 2000))
+    counts = np.bincount(k.ravel(), minlength=3)
+    assert (k.dtype, np.array_equal(k, 1 + np.floor(2 * u).astype(np.int64)), k.min(), k.max(),
+            abs(counts[1] / k.size - 0.5) < 0.02) == (np.int64, True, 1, 2, True)
+
+
+def test_integers_with_one_bound_start_at_zero_and_never_reach_high():
+    k = RunStreams(9, range(2)).integers(7, size=(2, 5000))
+    assert (k.min(), k.max(), len(np.unique(k))) == (0, 6, 7)
+
+
+def _mixed_draws(s):
+    B = s.runs
+    return np.concatenate([s.random((B, 3)), s.standard_normal((B, 2)), s.integers(0, 5, size=(B, 4)).astype(float),
+                           s.uniform(0, 2, size=(B, BLOCK + 2)), s.standard_normal((B, BLOCK)),
+                           s.random((B, 1))], axis=1)
+
+
+def test_a_run_draws_the_same_numbers_alone_in_a_chunk_or_in_the_whole_batch():
+    whole = _mixed_draws(RunStreams(11, range(6), (0, 2)))
+    chunks = np.concatenate([_mixed_draws(RunStreams(11, range(0, 4), (0, 2))),
+                             _mixed_draws(RunStreams(11, range(4, 6), (0, 2)))])
+    alone = _mixed_draws(RunStreams(11, [3], (0, 2)))
+    assert (np.array_equal(whole, chunks), np.array_equal(whole[3], alone[0])) == (True, True)
+
+
+def test_the_order_of_the_runs_in_the_batch_does_not_matter():
+    a = _mixed_draws(RunStreams(12, [0, 1, 2]))
+    b = _mixed_draws(RunStreams(12, [2, 0, 1]))
+    assert np.array_equal(a[[2, 0, 1]], b)
+
+
+def test_spawned_families_are_the_named_families_and_differ_from_each_other():
+    kids = RunStreams(13, [0, 1], (4,)).spawn(2)
+    same = RunStreams(13, [0, 1], (4, 1))
+    x0, x1 = kids[0].random((2, 5)), kids[1].random((2, 5))
+    assert ([k.family for k in kids], np.array_equal(x1, same.random((2, 5))), np.allclose(x0, x1)) == \
+        ([(4, 0), (4, 1)], True, False)
+
+
+def test_different_seeds_runs_and_families_give_different_numbers():
+    base = RunStreams(0, [0]).random((1, 8))
+    assert (np.allclose(base, RunStreams(1, [0]).random((1, 8))), np.allclose(base, RunStreams(0, [1]).random((1, 8))),
+            np.allclose(base, RunStreams(0, [0], (0,)).random((1, 8)))) == (False, False, False)
+
+
+def test_a_count_means_runs_zero_to_count_minus_one():
+    assert np.array_equal(RunStreams(3, 4).random((4, 3)), RunStreams(3, range(4)).random((4, 3)))
+
+
+@pytest.mark.parametrize("size", [None, (3, 2), 3, ()])
+def test_a_draw_whose_first_axis_is_not_the_batch_is_refused(size):
+    s = RunStreams(0, [0, 1])
+    with pytest.raises((InputError, ShapeError), match="^random size"):
+        s.random(size)
+
+
+@pytest.mark.parametrize("runs", [0, -1, True, 1.5, [], [1, 1], [-1, 2], [[0, 1]], "ab", [0.5, 1.0]])
+def test_bad_runs_are_named(runs):
+    with pytest.raises(InputError, match="^runs"):
+        RunStreams(0, runs)
+
+
+@pytest.mark.parametrize("seed", [-1, 1.0, True, "0", None])
+def test_bad_seeds_are_named(seed):
+    with pytest.raises(InputError, match="^seed"):
+        RunStreams(seed, 2)
+
+
+@pytest.mark.parametrize("family", [(-1,), (True,), (1.0,), ("a",)])
+def test_bad_families_are_named(family):
+    with pytest.raises(InputError, match="^family"):
+        RunStreams(0, 2, family)
+
+
+def test_bad_draw_arguments_are_named():
+    s = RunStreams(0, 2)
+    errors = []
+    for call in (lambda: s.integers(3, 3, size=(2, 1)), lambda: s.random((2, 1), dtype=np.float32),
+                 lambda: s.random(out=np.empty((2, 2), dtype=np.float32)), lambda: s.spawn(-1)):
+        with pytest.raises(InputError) as e:
+            call()
+        errors.append(str(e.value).split(":")[0])
+    assert errors == ["integers(low, high)", "dtype", "out", "n_children"]
