@@ -506,8 +506,8 @@ def _run(args, runner, t_start):
     header = report_header(f"Chapter 2 study ({args.preset})", preset=args.preset,
                            runs=f"{runs} (metaheuristic rows of Tables 2.6-2.8; thesis: 1000), {cfg['runs_extra']} "
                                 f"(Tables 2.9 / 2.10; thesis: 1000); deterministic rows (IPOPT, PID, CTC) 1",
-                           seeds="network data seed 0, training seed 0, closed-loop / solver seed 0 (run r of a batch "
-                                 "draws from the solver's stream), replay solvers seed 1, PID tuning seed 0",
+                           seeds="network data seed 0, training seed 0, closed-loop / solver seed 0 (run r draws "
+                                 "from its own streams, keyed by the seed and r, in any chunk), replay solvers seed 1, PID tuning seed 0",
                            wall_seconds=wall, reuse=reuse_summary(done, keys), differences=diffs, figures=figures,
                            options=f"decomposition {', '.join(readings)}")
     (out / "REPORT.md").write_text(header + "\n".join((out / f).read_text() for f in ["table_2_2.md"] + tables))

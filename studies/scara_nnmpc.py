@@ -476,8 +476,8 @@ def _run(args, runner, t_start):
     header = report_header(f"SCARA study ({args.preset})", preset=args.preset,
                            runs=f"{cfg['runs']} per metaheuristic row (solver seeds, batched); IPOPT 1 (deterministic); "
                                 "thesis: one experiment per row",
-                           seeds="data seed 0, training seed 0, solver seed 0 (run r of a batch draws from the "
-                                 "solver's stream)",
+                           seeds="data seed 0, training seed 0, solver seed 0 (run r draws from its own "
+                                 "streams, keyed by the seed and r, in any chunk)",
                            wall_seconds=time.perf_counter() - t_start, reuse=reuse_summary(done, keys),
                            differences=diffs, figures=figures,
                            options=f"decomposition {', '.join(readings)}; load 2 {', '.join(load2)}; solvers "

@@ -13,7 +13,7 @@ import pytest
 
 from symctl.errors import InputError, SchedulerError
 from symctl.study.cluster import study_executor
-from symctl.study.runner import _safe_name, run_jobs, run_shipped, worker_pool
+from symctl.study.runner import _safe_name, load_results, run_jobs, run_shipped, worker_pool
 
 import cluster_jobs
 
@@ -128,21 +128,39 @@ def test_a_bad_timeout_is_named():
             pass
 
 
-def test_a_study_on_the_cluster_gives_the_process_pools_records_exactly(cluster, tmp_path_factory):
+#: the tables' columns that are measured times (they differ between any two runs)
+TIMING_COLUMNS = ("ms/step (ours)", "ms per solve")
+
+
+def _tables(files):
+    """Every CSV table of a study's output, timing columns left out."""
+    import csv
+
+    return {name: [{k: v for k, v in row.items() if k not in TIMING_COLUMNS}
+                   for row in csv.DictReader(text.splitlines())]
+            for name, text in files.items() if name.endswith(".csv")}
+
+
+def test_a_study_on_the_cluster_in_chunks_gives_the_in_process_records_and_tables_exactly(cluster,
+                                                                                             tmp_path_factory):
     """The Chapter 2 smoke preset with its jobs on two Dask workers (own cache, own working
-    directory, the predictor sent as bytes, the logged problems and simulations sent back) and in
-    this process: every number of every record equal, timing excluded."""
+    directory, the predictor sent as bytes, the logged problems and simulations sent back), each
+    2-run row split into tasks of one run, against the same preset on the process pool with one
+    task per row: every number of every record and every table cell equal, timing excluded."""
     from test_studies import golden_values, records, run_study, snapshot, study_output
 
     here = study_output("chapter2", tmp_path_factory)["files"]
     out = tmp_path_factory.mktemp("chapter2-dask")
     run_study("chapter2_nnmpc.py", ["--out", str(out), "--preset", "smoke", "--scheduler", cluster["address"],
-                                    "--no-figures"])
+                                    "--no-figures", "--chunk-runs", "1"])
     there = snapshot(out)
     files = sorted(p.name for p in out.iterdir() if p.name.startswith(("sim_", "problems_")))
     listed = sorted({r[f] for r in records(there).values() for f in ("sim_file", "problems_file") if f in r})
-    assert (golden_values(there) == golden_values(here), files == listed, any(cluster["cache"].iterdir())) == \
-        (True, True, True)
+    split = [k for k in load_results(out / "results.chunks.jsonl") if k.startswith("2.6/multi-step/aoa#")]
+    tables = _tables(there)
+    assert (golden_values(there) == golden_values(here), tables == _tables(here), len(tables) >= 5, files == listed,
+            sorted(split), any(cluster["cache"].iterdir())) == \
+        (True, True, True, True, ["2.6/multi-step/aoa#runs0-1", "2.6/multi-step/aoa#runs1-2"], True)
 
 
 def test_a_job_module_the_workers_cannot_import_is_a_named_error_not_a_hang(tmp_path):
@@ -168,3 +186,16 @@ def test_run_jobs_on_a_dask_executor_refuses_a_job_module_the_workers_cannot_imp
         with pytest.raises(SchedulerError, match="^job function module: got 'symctl_no_such_study_2'"):
             run_jobs([("j", mod.job, {"out": str(tmp_path)})], tmp_path / "results.jsonl", executor=ex, progress=False)
     assert not (tmp_path / "results.jsonl").read_text()
+
+
+def test_a_study_on_the_process_pool_in_chunks_gives_the_in_process_records_and_tables(tmp_path_factory):
+    """The same preset on the local process pool (two workers), rows in one-run tasks: the
+    in-process run's numbers and table cells exactly (timing excluded)."""
+    from test_studies import golden_values, run_study, snapshot, study_output
+
+    here = study_output("chapter2", tmp_path_factory)["files"]
+    out = tmp_path_factory.mktemp("chapter2-pool")
+    run_study("chapter2_nnmpc.py", ["--out", str(out), "--preset", "smoke", "--workers", "2", "--no-figures",
+                                    "--chunk-runs", "1"])
+    there = snapshot(out)
+    assert (golden_values(there) == golden_values(here), _tables(there) == _tables(here)) == (True, True)
