@@ -43,6 +43,7 @@ import symctl
 from symctl.control import CTC, PID
 from symctl.metrics import error_stats
 from symctl.sim import MeasurementNoise, Scenario, simulate
+from symctl.study.chunks import DEFAULT_CHUNK_RUNS, check_chunk_runs, chunk_spans, per_run_stats
 from symctl.stability import check_sampled_ctc, check_sampled_pid, max_stable_ts
 from symctl.study import tune_gains, write_table
 from symctl.study.plots import plot_joint_tracking, plot_torques
@@ -178,11 +179,33 @@ def fmt_gains(g, bounds=None):
     return ", ".join(out)
 
 
+def _run_stats(q_ref, q, u_cmd, limits):
+    st = error_stats(q_ref - q)
+    return {"mae": st["mae"], "mse": st["mse"], "rmse": st["rmse_thesis"], "rmse_overall": st["rmse_overall"],
+            "saturated": np.count_nonzero(np.abs(u_cmd) >= limits * (1 - 1e-12))}
+
+
+def simulate_in_chunks(robot, ctrl, ref, runs, scen, q0, chunk_runs):
+    """Runs 0 .. runs-1 simulated in batches of at most ``chunk_runs`` (each run's own random
+    streams: the same trajectories for every chunk size); returns the first batch's result (the
+    figures show run 0) and every run's statistics, computed run by run."""
+    first, parts = None, []
+    for a, b in chunk_spans(runs, chunk_runs):
+        res = simulate(robot, ctrl, ref, runs=b - a, first_run=a, scenario=scen, seed=0, q0=q0)
+        first = first or res
+        parts.append(per_run_stats(_run_stats, np.broadcast_to(res.q_ref, res.q.shape), res.q, res.u_cmd,
+                                   np.broadcast_to(robot.effort_limits, (b - a, robot.nq))))
+    return first, {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", default="results/planar_pid_ctc")
     ap.add_argument("--runs", type=int, default=1)
     ap.add_argument("--noise", action="store_true", help="add section 2.4.4's measurement noise")
+    ap.add_argument("--chunk-runs", type=int, default=DEFAULT_CHUNK_RUNS, metavar="N",
+                    help=f"simulate the runs in batches of at most N (in this process; every number is the same "
+                         f"for every N; default {DEFAULT_CHUNK_RUNS})")
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--tune-budget", type=int, nargs=2, metavar=("POPULATION", "ITERATIONS"),
                     help="PSO budget of the PID tuning (default 20 30; --quick 6 3)")
@@ -190,6 +213,7 @@ def main(argv=None):
     ap.add_argument("--no-figures", action="store_true",
                     help="write the tables, records and report only, no PNG figures (headless runs, repeats)")
     args = ap.parse_args(argv)
+    check_chunk_runs(args.chunk_runs)  # before anything is written
     import time
 
     t_start = time.perf_counter()
@@ -218,15 +242,14 @@ def main(argv=None):
                                           lambda: tune_pid(robot, ref, q0v, pop, its, seed=0, stable_only=True))}
         max_ts[rname] = table_2_5_max_ts(robot, ref)
         for cname, ctrl in controllers(robot, tuned).items():
-            res = simulate(robot, ctrl, ref, runs=args.runs, scenario=scen, seed=0, q0=q0)
+            res, per = simulate_in_chunks(robot, ctrl, ref, args.runs, scen, q0, args.chunk_runs)
             sims[rname][cname] = res
             g = gains_of(cname, tuned)
 
             def make():
-                st = error_stats(res.q_ref[None] - res.q)
-                return {"mae": float(st["mae"].mean()), "mse": float(st["mse"].mean()),
-                        "rmse": float(st["rmse_thesis"].mean()), "rmse_overall": float(st["rmse_overall"].mean()),
-                        "saturated_fraction": float(np.mean(np.abs(res.u_cmd) >= robot.effort_limits * (1 - 1e-12))),
+                return {"mae": float(per["mae"].mean()), "mse": float(per["mse"].mean()),
+                        "rmse": float(per["rmse"].mean()), "rmse_overall": float(per["rmse_overall"].mean()),
+                        "saturated_fraction": float(per["saturated"].sum() / (args.runs * res.u_cmd[0].size)),
                         "stability": stability(robot, "CTC" if cname == "CTC" else "PID", g, ref),
                         "gains": {k: np.asarray(v, float).tolist() for k, v in g.items() if k in ("kp", "ki", "kd", "kv")}}
             rec = record(f"{rname}/{cname}/{args.runs}/{args.noise}/{pop}x{its}", make,

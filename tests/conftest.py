@@ -72,6 +72,18 @@ def robot(name: str, **kw):
         return symctl.load_robot(name, **kw)
 
 
+def random_predictor(seed=0, n=2, hidden=6):
+    """A NARX predictor (n_u = n_y = 1) with seeded random weights: the MPC tests' network."""
+    from symctl.nn import MLP, NARXPredictor
+
+    rng = np.random.default_rng(seed)
+    I = 4 * n
+    nets = [MLP(rng.normal(size=(hidden, I)), rng.normal(size=hidden), rng.normal(size=(1, hidden)), rng.normal(size=1),
+                rng.normal(size=I), rng.uniform(0.5, 2, I), rng.normal(size=1), rng.uniform(0.5, 2, 1), outputs=(j,))
+            for j in range(n)]
+    return NARXPredictor(nets, n, 1, 1, 0.01)
+
+
 def states(r, n=N_STATES, seed=0):
     """Seeded (q, dq, ddq, tau) arrays of shape (n, nq)."""
     from symctl.robots.verify import random_states

@@ -9,14 +9,13 @@ import json
 
 import numpy as np
 import pytest
-from conftest import robot
+from conftest import random_predictor, robot
 
 from symctl.control import PID
 from symctl.control.adrc import ADRC
 from symctl.control.mpc_problem import MPCSettings
 from symctl.control.nnmpc import NNMPC
 from symctl.errors import InputError
-from symctl.nn import MLP, NARXPredictor
 from symctl.observe import LinearESO
 from symctl.sim import MeasurementNoise, ParameterUncertainty, Scenario, simulate
 from symctl.study.chunks import chunk_spans, check_chunk_runs, chunked, merge_chunk_records, per_run_stats
@@ -24,17 +23,8 @@ from symctl.study.runner import chunks_file, load_results, run_jobs, worker_pool
 from symctl.traj import sinusoid
 
 
-def _predictor(seed=0, n=2, hidden=6):
-    rng = np.random.default_rng(seed)
-    I = 4 * n
-    nets = [MLP(rng.normal(size=(hidden, I)), rng.normal(size=hidden), rng.normal(size=(1, hidden)), rng.normal(size=1),
-                rng.normal(size=I), rng.uniform(0.5, 2, I), rng.normal(size=1), rng.uniform(0.5, 2, 1), outputs=(j,))
-            for j in range(n)]
-    return NARXPredictor(nets, n, 1, 1, 0.01)
-
-
 ARM = robot("planar2dof")
-PRED = _predictor()
+PRED = random_predictor()
 REF = sinusoid([0.3, 0.2], 0.5, 0.25, 0.01)
 
 
@@ -252,3 +242,23 @@ def test_a_study_refuses_a_bad_chunk_size_before_writing(tmp_path):
     finally:
         sys.argv = argv
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.study
+def test_the_in_process_planar_study_gives_the_same_table_for_every_chunk_size(tmp_path):
+    """planar_pid_ctc.py simulates its noisy runs in batches of --chunk-runs in its own process."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "studies"))
+    try:
+        import planar_pid_ctc
+    finally:
+        sys.path.pop(0)
+    tables = []
+    for chunk in (1, 3):
+        out = tmp_path / f"c{chunk}"
+        planar_pid_ctc.main(["--quick", "--runs", "3", "--noise", "--no-figures", "--out", str(out),
+                             "--chunk-runs", str(chunk), "--tune-budget", "4", "2"])
+        tables.append((out / "table_2_6.csv").read_text())
+    assert tables[0] == tables[1] and "PID" in tables[0]

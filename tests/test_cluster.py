@@ -19,6 +19,8 @@ import cluster_jobs
 
 distributed = pytest.importorskip("distributed")
 pytestmark = pytest.mark.xdist_group("dask")
+#: the tests that start Dask workers or clients (excluded from mutation runs, pyproject [tool.mutmut])
+dask_workers = pytest.mark.cluster
 TESTS = Path(__file__).resolve().parent
 STUDIES = TESTS.parent / "studies"
 
@@ -78,6 +80,7 @@ def cluster(tmp_path_factory):
     sys.path.remove(str(STUDIES))
 
 
+@dask_workers
 def test_jobs_on_the_cluster_run_with_the_workers_own_cache_and_directory(cluster, tmp_path):
     (tmp_path / "input.txt").write_text("x")
     jobs = [(f"j{i}", cluster_jobs.read_and_write, {"out": str(tmp_path), "name": f"f{i}.txt", "value": i})
@@ -89,6 +92,7 @@ def test_jobs_on_the_cluster_run_with_the_workers_own_cache_and_directory(cluste
         (True, {str(cluster["cache"])}, {str(cluster["cwd"])}, ["f0.txt", "f1.txt", "f2.txt", "f3.txt"])
 
 
+@dask_workers
 def test_a_worker_killed_mid_task_is_replaced_and_nothing_is_written_twice(tmp_path):
     marker = tmp_path / "marker"
     jobs = [("dies", cluster_jobs.die_once, {"out": str(tmp_path), "marker": str(marker), "value": 1}),
@@ -101,6 +105,7 @@ def test_a_worker_killed_mid_task_is_replaced_and_nothing_is_written_twice(tmp_p
         ("killed", ["dies", "ok0", "ok1", "ok2"], 1)
 
 
+@dask_workers
 def test_an_unreachable_scheduler_is_a_named_error_and_nothing_is_written(tmp_path):
     out = tmp_path / "study"
     sys.path.insert(0, str(STUDIES))
@@ -141,6 +146,7 @@ def _tables(files):
             for name, text in files.items() if name.endswith(".csv")}
 
 
+@dask_workers
 def test_a_study_on_the_cluster_in_chunks_gives_the_in_process_records_and_tables_exactly(cluster,
                                                                                              tmp_path_factory):
     """The Chapter 2 smoke preset with its jobs on two Dask workers (own cache, own working
@@ -163,6 +169,7 @@ def test_a_study_on_the_cluster_in_chunks_gives_the_in_process_records_and_table
         (True, True, True, True, ["2.6/multi-step/aoa#runs0-1", "2.6/multi-step/aoa#runs1-2"], True)
 
 
+@dask_workers
 def test_a_job_module_the_workers_cannot_import_is_a_named_error_not_a_hang(tmp_path):
     """(A worker that cannot unpickle a task drops it silently: the client would wait forever.)"""
     import types
@@ -176,6 +183,7 @@ def test_a_job_module_the_workers_cannot_import_is_a_named_error_not_a_hang(tmp_
             check_workers_import(ex, [mod.job])
 
 
+@dask_workers
 def test_run_jobs_on_a_dask_executor_refuses_a_job_module_the_workers_cannot_import(tmp_path):
     """The check runs inside run_jobs, whoever built the executor."""
     import types
@@ -188,6 +196,7 @@ def test_run_jobs_on_a_dask_executor_refuses_a_job_module_the_workers_cannot_imp
     assert not (tmp_path / "results.jsonl").read_text()
 
 
+@pytest.mark.study
 def test_a_study_on_the_process_pool_in_chunks_gives_the_in_process_records_and_tables(tmp_path_factory):
     """The same preset on the local process pool (two workers), rows in one-run tasks: the
     in-process run's numbers and table cells exactly (timing excluded)."""

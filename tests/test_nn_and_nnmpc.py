@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from conftest import robot
+from conftest import random_predictor, robot
 
 from symctl import errors
 from symctl.control.mpc_problem import MPCProblem, MPCSettings
@@ -25,15 +25,6 @@ def dataset():
 @pytest.fixture(scope="module")
 def trained(dataset):
     return train_predictor(dataset, hidden=10, method="lm", epochs=15, patience=5, seed=0)
-
-
-def random_predictor(seed=0, n=2, hidden=6):
-    rng = np.random.default_rng(seed)
-    I = 4 * n
-    nets = [MLP(rng.normal(size=(hidden, I)), rng.normal(size=hidden), rng.normal(size=(1, hidden)), rng.normal(size=1),
-                rng.normal(size=I), rng.uniform(0.5, 2, I), rng.normal(size=1), rng.uniform(0.5, 2, 1), outputs=(j,))
-            for j in range(n)]
-    return NARXPredictor(nets, n, 1, 1, 0.01)
 
 
 def test_regressor_order_is_eq_2_25():

@@ -42,7 +42,8 @@ BIN = Path(sys.executable).parent
 PACKAGES = {"symbolic": "symctl.symbolic.*", "metrics": "symctl.metrics.*", "stability": "symctl.stability.*",
             "optim": "symctl.optim.*", "control": "symctl.control.*", "observe": "symctl.observe.*",
             "sim": "symctl.sim.*", "traj": "symctl.traj.*", "nn": "symctl.nn.*",
-            "study.runner": "symctl.study.runner.*"}
+            "study.runner": "symctl.study.runner.*", "streams": "symctl.streams.*",
+            "study.chunks": "symctl.study.chunks.*", "study.cluster": "symctl.study.cluster.*"}
 LINE = re.compile(r"^\s*(symctl\.[\w.ǁ]+__mutmut_\d+): (.+)$")
 #: functions that run only in child processes (pool-worker initialisers): mutmut's coverage pass
 #: records the tests of the pytest process only, so it never runs the tests that exercise them.
