@@ -272,7 +272,7 @@ def _summarise(per):
 def merge_rows(chunks):
     """A row's record from its chunks: infeasible rows as they are, funnel violations summed."""
     if chunks[0].get("infeasible"):
-        return {k: v for k, v in chunks[0].items() if k not in ("first_run", "key", "job_hash", "reused")}
+        return {k: v for k, v in chunks[0].items() if k != "first_run"}
     return merge_chunk_records(chunks, _summarise, timing=("ms_per_step",))
 
 

@@ -156,15 +156,18 @@ class RunStreams:
         return self._draw("normal", self._shape(size, "standard_normal"))
 
     def normal(self, loc=0.0, scale=1.0, size=None):
-        return loc + np.asarray(scale, float) * self.standard_normal(size)
+        return loc + scale * self.standard_normal(size)
 
     def integers(self, low, high=None, size=None):
         """Integers uniform in [low, high) (``high=None``: [0, low)), int64, from uniforms."""
         if high is None:
             low, high = 0, low
-        lo, hi = np.asarray(low, np.int64), np.asarray(high, np.int64)
+        lo, hi = np.asarray(low), np.asarray(high)
+        if not (np.issubdtype(lo.dtype, np.integer) and np.issubdtype(hi.dtype, np.integer)):
+            raise InputError("integers(low, high)", (lo.tolist(), hi.tolist()), "integer bounds")
         if np.any(hi <= lo):
-            raise InputError("integers(low, high)", (np.asarray(low).tolist(), np.asarray(high).tolist()), "low < high")
+            raise InputError("integers(low, high)", (lo.tolist(), hi.tolist()), "low < high")
+        lo, hi = lo.astype(np.int64), hi.astype(np.int64)
         u = self._draw("uniform", self._shape(size, "integers"))
         v = lo + np.floor(u * (hi - lo).astype(float)).astype(np.int64)
         return np.minimum(v, hi - 1)  # u (high - low) may round up to high - low

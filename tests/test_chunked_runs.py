@@ -117,11 +117,15 @@ def _merge(chunks):
                                timing=("seconds",))
 
 
+CALLS = []  # (seed, first_run, runs) of every toy_row run in this process
+
+
 @chunked(_merge)
 def toy_row(seed, runs, first_run=0, label="a"):
     """Per-run values from the runs' own streams (a stand-in for a closed-loop row)."""
     from symctl.streams import RunStreams
 
+    CALLS.append((seed, first_run, runs))
     x = RunStreams(seed, range(first_run, first_run + runs)).standard_normal((runs, 50))
     per = per_run_stats(lambda v: {"x": v.mean(), "x2": np.array([np.sum(v**2), np.max(v)])}, x)
     return {"label": label, "runs": runs, "first_run": first_run, "seconds": 0.1 * runs,
@@ -172,27 +176,76 @@ def test_chunks_on_a_process_pool_merge_to_the_in_process_records(tmp_path):
     assert _rows(tmp_path / "pool.jsonl") == _rows(ref)
 
 
+def _interrupt(path, keep):
+    """Keep the first ``keep`` chunk records (and tear the next one), drop every row record."""
+    lines = chunks_file(path).read_text().splitlines()
+    chunks_file(path).write_text("".join(x + "\n" for x in lines[:keep]) + (lines[keep][:10] if keep < len(lines) else ""))
+    path.write_text("")
+
+
 def test_an_interrupted_row_resumes_from_its_finished_chunks(tmp_path):
     path = tmp_path / "results.jsonl"
-    run_jobs(JOBS, path, max_workers=0, progress=False, chunk_runs=3)
-    lines = chunks_file(path).read_text().splitlines()
-    chunks_file(path).write_text("\n".join(lines[:2]) + "\n" + lines[2][:10])  # two chunks kept, one torn
-    path.write_text("")  # no row record survived
-    calls = []
-
-    def counting(**kw):
-        calls.append((kw.get("first_run"), kw.get("runs")))
-        return toy_row(**kw)
-
-    counting.merge_chunks = toy_row.merge_chunks
-    counting.__qualname__ = toy_row.__qualname__  # (the same job: the same hash as the recorded chunks)
-    counting.__module__ = toy_row.__module__
-    again = run_jobs([("row/a", counting, {"seed": 1, "runs": 7})], path, max_workers=0, progress=False, chunk_runs=3)
-    ref = run_jobs([("row/a", toy_row, {"seed": 1, "runs": 7})], tmp_path / "ref.jsonl", max_workers=0,
-                   progress=False)
+    job = [("row/a", toy_row, {"seed": 1, "runs": 7})]
+    run_jobs(job, path, max_workers=0, progress=False, chunk_runs=3)
+    _interrupt(path, 2)  # two chunks kept, the third torn
+    CALLS.clear()
+    again = run_jobs(job, path, max_workers=0, progress=False, chunk_runs=3)
+    ref = run_jobs(job, tmp_path / "ref.jsonl", max_workers=0, progress=False)
     strip = lambda r: {k: v for k, v in r.items() if k not in ("reused", "seconds")}  # noqa: E731
-    assert (calls, strip(again["row/a"]) == strip(ref["row/a"]),
-            [json.loads(x)["key"] for x in path.read_text().splitlines()]) == ([(6, 1)], True, ["row/a"])
+    assert (CALLS[:1], strip(again["row/a"]) == strip(ref["row/a"]), again["row/a"]["reused"],
+            [json.loads(x)["key"] for x in path.read_text().splitlines()]) == ([(1, 6, 1)], True, False, ["row/a"])
+
+
+def test_a_row_whose_every_chunk_is_recorded_is_merged_without_running_anything(tmp_path, capsys):
+    path = tmp_path / "results.jsonl"
+    job = [("row/a", toy_row, {"seed": 1, "runs": 7})]
+    first = run_jobs(job, path, max_workers=0, progress=False, chunk_runs=3)
+    _interrupt(path, 3)
+    CALLS.clear()
+    again = run_jobs(job, path, max_workers=2, chunk_runs=3)  # (a pool that is never used)
+    out = capsys.readouterr().out
+    assert (CALLS, again["row/a"]["reused"], again["row/a"]["mean"] == first["row/a"]["mean"],
+            "3 chunks of unfinished rows reused from an earlier run" in out) == ([], True, True, True)
+
+
+def test_recompute_recomputes_the_chunks_too(tmp_path):
+    path = tmp_path / "results.jsonl"
+    job = [("row/a", toy_row, {"seed": 1, "runs": 4})]
+    run_jobs(job, path, max_workers=0, progress=False, chunk_runs=2)
+    _interrupt(path, 2)
+    CALLS.clear()
+    run_jobs(job, path, max_workers=0, progress=False, chunk_runs=2, recompute=True)
+    assert CALLS == [(1, 0, 2), (1, 2, 2)]
+
+
+@pytest.mark.parametrize("change", ["kwargs", "context"])
+def test_chunks_of_another_configuration_are_never_reused(tmp_path, change):
+    path = tmp_path / "results.jsonl"
+    run_jobs([("row/a", toy_row, {"seed": 1, "runs": 4})], path, max_workers=0, progress=False, chunk_runs=2,
+             context={"c": 1})
+    _interrupt(path, 2)
+    CALLS.clear()
+    kw = {"seed": 2 if change == "kwargs" else 1, "runs": 4}
+    rec = run_jobs([("row/a", toy_row, kw)], path, max_workers=0, progress=False, chunk_runs=2,
+                   context={"c": 2 if change == "context" else 1})["row/a"]
+    ref = run_jobs([("row/a", toy_row, kw)], tmp_path / "ref.jsonl", max_workers=0, progress=False)["row/a"]
+    assert (len(CALLS) - 1, rec["mean"] == ref["mean"]) == (2, True)  # (the reference run is one call)
+
+
+def runs_but_not_chunked(runs):
+    return {"runs": runs}
+
+
+def test_a_job_that_is_not_chunked_stays_one_task_whatever_its_runs(tmp_path):
+    path = tmp_path / "results.jsonl"
+    done = run_jobs([("j", runs_but_not_chunked, {"runs": 5})], path, max_workers=0, progress=False, chunk_runs=2)
+    assert (done["j"]["runs"], load_results(chunks_file(path))) == (5, {})
+
+
+def test_no_progress_means_no_output(tmp_path, capsys):
+    run_jobs(JOBS, tmp_path / "r.jsonl", max_workers=0, progress=False, chunk_runs=2)
+    run_jobs(JOBS, tmp_path / "r.jsonl", max_workers=0, progress=False, chunk_runs=2)
+    assert capsys.readouterr() == ("", "")
 
 
 def test_a_finished_row_is_reused_without_running_a_chunk(tmp_path):
@@ -262,3 +315,11 @@ def test_the_in_process_planar_study_gives_the_same_table_for_every_chunk_size(t
                              "--chunk-runs", str(chunk), "--tune-budget", "4", "2"])
         tables.append((out / "table_2_6.csv").read_text())
     assert tables[0] == tables[1] and "PID" in tables[0]
+
+
+@pytest.mark.parametrize("results, chunks", [("a/results.jsonl", "a/results.chunks.jsonl"), ("a/r", "a/r.chunks"),
+                                             ("x.tar.gz", "x.tar.chunks.gz")])
+def test_the_chunk_file_sits_beside_the_results_file(results, chunks):
+    from pathlib import Path
+
+    assert chunks_file(results) == Path(chunks)

@@ -275,7 +275,58 @@ def _cases():
         "NARXPredictor outputs twice": lambda: _narx_twice(),
         "train_mlp method": lambda: train_mlp(np.zeros((10, 2)), np.zeros((10, 1)), np.zeros((4, 2)), np.zeros((4, 1)),
                                               hidden=2, method="sgd"),
+        # run streams and chunked rows (issue 14)
+        **_chunk_cases(arm, ref),
     }
+
+
+def _chunk_cases(arm, ref):
+    import tempfile
+
+    from symctl.control import PID
+    from symctl.control.mpc_solvers import MetaheuristicSolver
+    from symctl.sim import simulate
+    from symctl.streams import RunStreams
+    from symctl.study.chunks import check_chunk_runs, chunk_spans, concat_runs, merge_chunk_records
+    from symctl.study.runner import run_jobs
+
+    s = RunStreams(0, 2)
+    a = {"first_run": 0, "runs": 2, "per_run": {"x": [1.0, 2.0]}}
+    pid = PID(2, 1.0, 0.0, 0.0, 0.01)
+    return {
+        "RunStreams runs 0": lambda: RunStreams(0, 0),
+        "RunStreams runs repeated": lambda: RunStreams(0, [1, 1]),
+        "RunStreams runs float": lambda: RunStreams(0, [0.5]),
+        "RunStreams seed negative": lambda: RunStreams(-1, 2),
+        "RunStreams family negative": lambda: RunStreams(0, 2, (-1,)),
+        "RunStreams size None": lambda: s.random(),
+        "RunStreams size first axis": lambda: s.standard_normal((3, 2)),
+        "RunStreams integers empty range": lambda: s.integers(3, 3, size=(2, 1)),
+        "RunStreams integers float bound": lambda: s.integers(0.5, 3, size=(2, 1)),
+        "RunStreams spawn negative": lambda: s.spawn(-1),
+        "RunStreams dtype": lambda: s.random((2, 1), dtype=np.float32),
+        "simulate first_run negative": lambda: simulate(arm, pid, ref, runs=2, first_run=-1),
+        "solver rng of another batch": lambda: _solve_with_streams(MetaheuristicSolver),
+        "chunk_spans runs 0": lambda: chunk_spans(0, 5),
+        "chunk_spans chunk 0": lambda: chunk_spans(5, 0),
+        "check_chunk_runs bool": lambda: check_chunk_runs(True),
+        "merge_chunk_records gap": lambda: merge_chunk_records([a, dict(a, first_run=3)], lambda per: {}),
+        "merge_chunk_records not from 0": lambda: merge_chunk_records([dict(a, first_run=1)], lambda per: {}),
+        "concat_runs other fields": lambda: concat_runs([a, {"first_run": 2, "runs": 1, "per_run": {"y": [1.0]}}]),
+        "run_jobs chunk_runs 0": lambda: run_jobs([], Path(tempfile.gettempdir()) / "symctl-never-written" / "r.jsonl",
+                                                 chunk_runs=0, progress=False),
+    }
+
+
+def _solve_with_streams(cls):
+    from test_nn_and_nnmpc import random_predictor
+
+    from symctl.control.mpc_problem import MPCProblem, MPCSettings
+
+    prob = MPCProblem(random_predictor(), MPCSettings(), u_min=-np.ones(2), u_max=np.ones(2))
+    sol = cls("pso", population=4, iterations=2)
+    sol.bind_runs(range(3))
+    return sol.solve(prob, np.zeros((2, prob.n_p)))
 
 
 def _narx_twice():

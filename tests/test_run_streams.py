@@ -144,3 +144,26 @@ def test_bad_draw_arguments_are_named():
             call()
         errors.append(str(e.value).split(":")[0])
     assert errors == ["integers(low, high)", "dtype", "out", "n_children"]
+
+
+def test_spawning_no_child_gives_an_empty_list():
+    assert RunStreams(0, 2).spawn(0) == []
+
+
+def test_normal_scales_per_entry_broadcast():
+    a, b = RunStreams(14, range(2)), RunStreams(14, range(2))
+    n = a.normal(0.0, np.array([1.0, 10.0]), size=(2, 2))
+    assert np.array_equal(n, np.array([1.0, 10.0]) * b.standard_normal((2, 2)))
+
+
+def test_integer_bounds_may_be_numpy_integers_and_arrays():
+    a, b = RunStreams(15, range(2)), RunStreams(15, range(2))
+    k = a.integers(np.int32(2), np.array([5, 9]), size=(2, 2))
+    u = b.random((2, 2))
+    assert np.array_equal(k, 2 + np.floor(u * np.array([3.0, 7.0])).astype(np.int64))
+
+
+@pytest.mark.parametrize("n", [1.5, True, "2", -1])
+def test_a_bad_number_of_children_is_named(n):
+    with pytest.raises(InputError, match="^n_children"):
+        RunStreams(0, 2).spawn(n)

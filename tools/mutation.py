@@ -127,8 +127,16 @@ def _cast_on_assign(line: str) -> str:
     return _ASARRAY.sub(r"np.asarray(\1)", line) if _SUBSCRIPT_ASSIGN.match(line) else line
 
 
+def _without_flush(line: str) -> str:
+    """A line without a ``flush=`` keyword argument (of a console print; a trailing ', )' closed up)."""
+    out = re.sub(r",?\s*flush=(?:True|False|None)\s*", "", line)
+    return re.sub(r",\s*\)", ")", out)
+
+
 #: equivalence rules applied to survivors (each: why the mutant cannot change any result)
 RULES = {
+    "print-flush": ("a console print's flush argument changed or dropped: the same text is printed (only when "
+                    "it reaches a pipe differs)", _without_flush),
     "cast-on-assign": ("np.asarray(x, float) -> dtype None in a value assigned into a slice of a float "
                        "array: the assignment casts to float either way", _cast_on_assign),
     "casadi-name": ("the name of a CasADi symbol or function labels the graph (and a cache file name); "

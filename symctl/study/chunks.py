@@ -59,7 +59,7 @@ def per_run_stats(fn, *arrays) -> dict:
     are the same bits whatever batch it was simulated in."""
     B = arrays[0].shape[0]
     rows = [fn(*(np.ascontiguousarray(a[b]) for a in arrays)) for b in range(B)]
-    return {k: np.stack([np.asarray(r[k], float) for r in rows]) for k in rows[0]}
+    return {k: np.stack([np.asarray(r[k]) for r in rows]) for k in rows[0]}
 
 
 def concat_runs(chunks) -> dict:
@@ -68,17 +68,17 @@ def concat_runs(chunks) -> dict:
     for c in chunks[1:]:
         if list(c["per_run"]) != names:
             raise InputError("chunk per_run fields", list(c["per_run"]), f"{names} (the first chunk's)")
-    return {k: np.concatenate([np.asarray(c["per_run"][k], float) for c in chunks]) for k in names}
+    return {k: np.concatenate([np.asarray(c["per_run"][k]) for c in chunks]) for k in names}
 
 
 def merge_chunk_records(chunks, summarise, timing=()) -> dict:
     """The row record of ``chunks`` (records sorted by ``first_run``, contiguous from run 0):
-    the first chunk's fields, ``runs`` the total, ``summarise(per_run arrays)``'s fields, and each
+    the first chunk's fields (its key and hash are replaced when run_jobs appends the row), ``runs`` the total, ``summarise(per_run arrays)``'s fields, and each
     ``timing`` field the run-weighted mean of the chunks' values (timing differs anyway)."""
     spans = [(int(c["first_run"]), int(c["first_run"]) + int(c["runs"])) for c in chunks]
     if spans[0][0] != 0 or any(a1 != b0 for (_, b0), (a1, _) in zip(spans, spans[1:])):
         raise InputError("chunks", spans, "contiguous run spans starting at run 0")
-    rec = {k: v for k, v in chunks[0].items() if k not in ("per_run", "first_run", "key", "job_hash", "reused")}
+    rec = {k: v for k, v in chunks[0].items() if k not in ("per_run", "first_run")}
     R = spans[-1][1]
     rec["runs"] = R  # (not the chunk count: a row's record must not depend on how it was split)
     rec.update(summarise(concat_runs(chunks)))

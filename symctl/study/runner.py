@@ -295,7 +295,7 @@ def run_jobs(jobs, results_path, executor: Executor | None = None, max_workers: 
     tasks, chunk_hashes = _expand([(k, fn, kw) for k, (fn, kw) in rows.items()], chunk_runs, context)
     hashes.update(chunk_hashes)
     chunks = {}  # row key -> {task key: record} of its finished chunks
-    earlier_chunks = {} if recompute or not chunk_hashes else load_results(chunk_path)
+    earlier_chunks = {} if recompute else load_results(chunk_path)
     for ck, _, _, row in tasks:
         if ck != row:
             chunks.setdefault(row, {})
@@ -322,10 +322,10 @@ def run_jobs(jobs, results_path, executor: Executor | None = None, max_workers: 
 
         raise InputError("max_workers", max_workers, "a count of worker processes >= 1, or 0 to run in this process")
     inline = executor is None and max_workers == 0
-    own = executor is None and not inline and bool(todo)
-    ex = None if inline or not todo else (executor or worker_pool(max_workers))
+    own = executor is None and not inline
+    ex = None if inline else (executor or worker_pool(max_workers))  # (a pool starts its workers on submit)
     bar = None
-    if progress and todo:
+    if progress:
         from tqdm import tqdm
 
         bar = tqdm(total=len(todo), desc=f"jobs ({len(done)} already done)", unit="task")
@@ -373,8 +373,6 @@ def run_jobs(jobs, results_path, executor: Executor | None = None, max_workers: 
             if inline:
                 for key, fn, kw in submit:
                     finish(key, fn(**kw))
-                return done
-            if not submit:
                 return done
             if hasattr(ex, "_client"):  # a Dask executor: a task no worker can unpickle would never finish
                 from .cluster import check_workers_import
