@@ -167,3 +167,10 @@ def test_integer_bounds_may_be_numpy_integers_and_arrays():
 def test_a_bad_number_of_children_is_named(n):
     with pytest.raises(InputError, match="^n_children"):
         RunStreams(0, 2).spawn(n)
+
+
+@pytest.mark.parametrize("runs, text", [(range(3, 7), "RunStreams(seed=5, runs 3..6, family=(1,))"),
+                                        ([4, 2], "RunStreams(seed=5, runs [4, 2], family=(1,))"),
+                                        ([9], "RunStreams(seed=5, runs [9], family=(1,))")])
+def test_the_repr_names_the_seed_the_runs_and_the_family(runs, text):
+    assert repr(RunStreams(5, runs, (1,))) == text
