@@ -149,7 +149,7 @@ class RunStreams:
     def uniform(self, low=0.0, high=1.0, size=None):
         """``low + (high - low) u``, u uniform in [0, 1)."""
         u = self._draw("uniform", self._shape(size, "uniform"))
-        return low + (np.asarray(high, float) - low) * u
+        return low + (high - low) * u
 
     def standard_normal(self, size=None):
         """Standard normal draws (numpy's ziggurat, on each run's generator)."""
@@ -169,5 +169,5 @@ class RunStreams:
             raise InputError("integers(low, high)", (lo.tolist(), hi.tolist()), "low < high")
         lo, hi = lo.astype(np.int64), hi.astype(np.int64)
         u = self._draw("uniform", self._shape(size, "integers"))
-        v = lo + np.floor(u * (hi - lo).astype(float)).astype(np.int64)
+        v = lo + np.floor(u * (hi - lo)).astype(np.int64)
         return np.minimum(v, hi - 1)  # u (high - low) may round up to high - low

@@ -121,8 +121,9 @@ CALLS = []  # (seed, first_run, runs) of every toy_row run in this process
 
 
 @chunked(_merge)
-def toy_row(seed, runs, first_run=0, label="a"):
-    """Per-run values from the runs' own streams (a stand-in for a closed-loop row)."""
+def toy_row(seed, runs, first_run=0, label="a", out=None):
+    """Per-run values from the runs' own streams (a stand-in for a closed-loop row; ``out``: the
+    directory a shipped job receives, unused)."""
     from symctl.streams import RunStreams
 
     CALLS.append((seed, first_run, runs))
@@ -230,6 +231,24 @@ def test_chunks_of_another_configuration_are_never_reused(tmp_path, change):
                    context={"c": 2 if change == "context" else 1})["row/a"]
     ref = run_jobs([("row/a", toy_row, kw)], tmp_path / "ref.jsonl", max_workers=0, progress=False)["row/a"]
     assert (len(CALLS) - 1, rec["mean"] == ref["mean"]) == (2, True)  # (the reference run is one call)
+
+
+@chunked(_merge)
+def toy_row_2(seed, runs, first_run=0, label="a"):
+    """Another chunked job with toy_row's arguments (its chunks must never be taken for toy_row's)."""
+    rec = toy_row(seed + 100, runs, first_run, label)
+    return rec
+
+
+def test_chunks_of_another_function_under_the_same_key_are_never_reused(tmp_path):
+    path = tmp_path / "results.jsonl"
+    run_jobs([("row/a", toy_row, {"seed": 1, "runs": 4})], path, max_workers=0, progress=False, chunk_runs=2)
+    _interrupt(path, 2)
+    want = _merge([toy_row(101, 4)])["mean"]
+    CALLS.clear()
+    rec = run_jobs([("row/a", toy_row_2, {"seed": 1, "runs": 4})], path, max_workers=0, progress=False,
+                   chunk_runs=2)["row/a"]
+    assert (CALLS, rec["mean"] == want) == ([(101, 0, 2), (101, 2, 2)], True)
 
 
 def runs_but_not_chunked(runs):

@@ -41,7 +41,8 @@ def test_every_option_is_documented_in_the_help():
     cluster.add_cluster_arguments(ap)
     text = " ".join(ap.format_help().split())
     assert all(s in text for s in ("--scheduler none|local|ADDRESS", "--scheduler-timeout SECONDS",
-                                   "--chunk-runs N", "LocalCluster", "tcp://host:8786", "ceil(R / N)", "default 100"))
+                                   "--chunk-runs N", "LocalCluster", "tcp://host:8786", "ceil(R / N)", "default 100",
+                                   "seconds to reach the scheduler and its first worker (default 10)"))
 
 
 def _args(**kw):
@@ -64,23 +65,56 @@ def test_the_runner_of_no_scheduler_runs_in_process_with_its_chunk_size(tmp_path
         (None, False, 0, 2, 5, ["r#runs0-2", "r#runs2-4", "r#runs4-5"])
 
 
+class _CountingPool:
+    """A process pool that counts what is submitted to it (the runner must use the given executor)."""
+
+    def __init__(self):
+        self.pool, self.submitted = worker_pool(1), 0
+
+    def submit(self, *a, **kw):
+        self.submitted += 1
+        return self.pool.submit(*a, **kw)
+
+    def shutdown(self, *a, **kw):
+        self.pool.shutdown(*a, **kw)
+
+
 def test_a_remote_runner_ships_the_files_its_jobs_name(tmp_path):
     (tmp_path / "input.txt").write_text("hi")
-    with worker_pool(1) as pool:
-        runner = cluster.StudyRunner(pool, True, 1, lambda kw: ["input.txt"])
+    pool = _CountingPool()
+    try:
+        runner = cluster.StudyRunner(pool, True, 1, lambda kw: [kw["name"].replace("o.txt", "input.txt")])
         done = runner.run_jobs([("j", cluster_jobs.read_and_write, {"out": str(tmp_path), "name": "o.txt", "value": 1})],
                                tmp_path / "results.jsonl", progress=False)
-    assert ((tmp_path / "o.txt").read_text(), done["j"]["ran_in"] != str(tmp_path), runner.ship({})) == \
-        ("hi:1", True, ["input.txt"])
+    finally:
+        pool.shutdown()
+    assert ((tmp_path / "o.txt").read_text(), done["j"]["ran_in"] != str(tmp_path), runner.ship({"name": "o.txt"}),
+            pool.submitted) == ("hi:1", True, ["input.txt"], 1)
+
+
+@pytest.mark.parametrize("remote", [False, True])
+def test_a_runner_passes_its_chunk_size_and_options_to_run_jobs(tmp_path, remote, capsys):
+    pool = _CountingPool()
+    try:
+        runner = cluster.StudyRunner(pool, remote, 1, [], chunk_runs=2)
+        runner.run_jobs([("r", toy_row, {"seed": 3, "runs": 3, "out": str(tmp_path)})], tmp_path / "results.jsonl",
+                        progress=False)
+    finally:
+        pool.shutdown()
+    assert (sorted(load_results(tmp_path / "results.chunks.jsonl")), pool.submitted, capsys.readouterr().out) == \
+        (["r#runs0-2", "r#runs2-3"], 2, "")
 
 
 def test_a_local_executor_runner_does_not_ship(tmp_path):
     (tmp_path / "input.txt").write_text("hi")
-    with worker_pool(1) as pool:
+    pool = _CountingPool()
+    try:
         runner = cluster.StudyRunner(pool, False, 1, ["input.txt"])
         done = runner.run_jobs([("j", cluster_jobs.read_and_write, {"out": str(tmp_path), "name": "o.txt", "value": 2})],
                                tmp_path / "results.jsonl", progress=False)
-    assert (done["j"]["ran_in"], runner.ship({"x": 1})) == (str(tmp_path), ["input.txt"])
+    finally:
+        pool.shutdown()
+    assert (done["j"]["ran_in"], runner.ship({"x": 1}), pool.submitted) == (str(tmp_path), ["input.txt"], 1)
 
 
 def test_the_runner_s_pool_size_is_its_workers_unless_given(tmp_path, monkeypatch):
@@ -127,9 +161,10 @@ def test_a_job_defined_in_main_is_refused_by_the_import_check():
         return {}
 
     job.__module__ = "__main__"
-    with pytest.raises(SchedulerError, match="^job function module: got '__main__', expected functions of an "
-                                             "importable module"):
+    with pytest.raises(SchedulerError) as e:
         cluster.check_workers_import(_Executor(_Client()), [job])
+    assert str(e.value) == ("job function module: got '__main__', expected functions of an importable module (a study "
+                            "run as a script hands its jobs to its importable twin; see docs/scaling.md)")
 
 
 def test_an_executor_without_a_client_needs_no_import_check():

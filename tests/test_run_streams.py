@@ -170,7 +170,21 @@ def test_a_bad_number_of_children_is_named(n):
 
 
 @pytest.mark.parametrize("runs, text", [(range(3, 7), "RunStreams(seed=5, runs 3..6, family=(1,))"),
+                                        (range(4, 6), "RunStreams(seed=5, runs 4..5, family=(1,))"),
                                         ([4, 2], "RunStreams(seed=5, runs [4, 2], family=(1,))"),
                                         ([9], "RunStreams(seed=5, runs [9], family=(1,))")])
 def test_the_repr_names_the_seed_the_runs_and_the_family(runs, text):
     assert repr(RunStreams(5, runs, (1,))) == text
+
+
+def test_the_float64_dtype_may_be_named_in_any_spelling():
+    a, b = RunStreams(16, 2), RunStreams(16, 2)
+    assert (np.array_equal(a.random((2, 3), dtype="float64"), b.random((2, 3))),
+            np.array_equal(a.random((2, 1), dtype=np.dtype("f8")), b.random((2, 1)))) == (True, True)
+
+
+def test_integers_never_reach_high_even_for_the_largest_uniform(monkeypatch):
+    s = RunStreams(0, 1)
+    monkeypatch.setattr(s, "_draw", lambda kind, shape: np.full(shape, 1.0 - 2.0**-53))
+    assert [int(s.integers(0, m, size=(1, 1))[0, 0]) for m in (1, 2, 3, 4, 7, 2**20 + 1)] == \
+        [0, 1, 2, 3, 6, 2**20]

@@ -128,11 +128,11 @@ class StudyRunner:
         return run_jobs(jobs, results_path, executor=self.executor, ship=names, **kw)
 
 
-def _import(name):
+def _import(name) -> None:
+    """Run on every worker: import the module (an ImportError reaches the client)."""
     import importlib
 
     importlib.import_module(name)
-    return True
 
 
 def check_workers_import(executor, functions) -> None:
