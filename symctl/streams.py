@@ -20,6 +20,7 @@ numbers run r gets depends only on r and on the sequence of draws, never on the 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -132,7 +133,7 @@ class RunStreams:
         return shape
 
     def _draw(self, kind, shape):
-        m = int(np.prod(shape[1:], dtype=np.int64))
+        m = math.prod(shape[1:])
         return self._buf[kind].take(self._gens, kind, m).reshape(shape)
 
     def random(self, size=None, dtype=np.float64, out=None):

@@ -295,6 +295,8 @@ def _chunk_cases(arm, ref):
     pid = PID(2, 1.0, 0.0, 0.0, 0.01)
     return {
         "RunStreams runs 0": lambda: RunStreams(0, 0),
+        "RunStreams runs bool": lambda: RunStreams(0, True),
+        "RunStreams runs dict": lambda: RunStreams(0, {"a": 1}),
         "RunStreams runs repeated": lambda: RunStreams(0, [1, 1]),
         "RunStreams runs float": lambda: RunStreams(0, [0.5]),
         "RunStreams seed negative": lambda: RunStreams(-1, 2),

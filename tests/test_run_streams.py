@@ -188,3 +188,26 @@ def test_integers_never_reach_high_even_for_the_largest_uniform(monkeypatch):
     monkeypatch.setattr(s, "_draw", lambda kind, shape: np.full(shape, 1.0 - 2.0**-53))
     assert [int(s.integers(0, m, size=(1, 1))[0, 0]) for m in (1, 2, 3, 4, 7, 2**20 + 1)] == \
         [0, 1, 2, 3, 6, 2**20]
+
+
+def test_a_draw_that_empties_the_buffer_exactly_draws_no_block_early():
+    """The generator's uniform and normal blocks interleave in the order they are needed."""
+    s = RunStreams(17, [2])
+    u = np.concatenate([s.random((1, 5)), s.random((1, BLOCK - 5))], axis=1)
+    n = s.standard_normal((1, 3))
+    g = reference_generator(17, (), 2)
+    assert (np.array_equal(u[0], g.random(BLOCK)), np.array_equal(n[0], g.standard_normal(BLOCK)[:3])) == (True, True)
+
+
+def test_a_refill_draws_only_the_blocks_it_needs():
+    s = RunStreams(18, [0])
+    u = np.concatenate([s.random((1, 5)), s.random((1, BLOCK))], axis=1)
+    n = s.standard_normal((1, 2))
+    g = reference_generator(18, (), 0)
+    assert (np.array_equal(u[0], g.random(2 * BLOCK)[:BLOCK + 5]), np.array_equal(n[0], g.standard_normal(BLOCK)[:2])) \
+        == (True, True)
+
+
+def test_a_single_run_and_a_one_element_draw_work():
+    s, g = RunStreams(19, 1), reference_generator(19, (), 0)
+    assert np.array_equal(s.random((1,)), g.random(1))
