@@ -211,3 +211,9 @@ def test_a_refill_draws_only_the_blocks_it_needs():
 def test_a_single_run_and_a_one_element_draw_work():
     s, g = RunStreams(19, 1), reference_generator(19, (), 0)
     assert np.array_equal(s.random((1,)), g.random(1))
+
+
+def test_uniform_and_normal_default_to_the_unit_interval_and_the_standard_normal():
+    a, b = RunStreams(20, 2), RunStreams(20, 2)
+    assert (np.array_equal(a.uniform(size=(2, 3)), b.random((2, 3))),
+            np.array_equal(a.normal(size=(2, 3)), b.standard_normal((2, 3)))) == (True, True)
