@@ -192,7 +192,8 @@ def simulate_in_chunks(robot, ctrl, ref, runs, scen, q0, chunk_runs):
     first, parts = None, []
     for a, b in chunk_spans(runs, chunk_runs):
         res = simulate(robot, ctrl, ref, runs=b - a, first_run=a, scenario=scen, seed=0, q0=q0)
-        first = first or res
+        if first is None:
+            first = res
         parts.append(per_run_stats(_run_stats, np.broadcast_to(res.q_ref, res.q.shape), res.q, res.u_cmd,
                                    np.broadcast_to(robot.effort_limits, (b - a, robot.nq))))
     return first, {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}

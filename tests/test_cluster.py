@@ -169,30 +169,33 @@ def test_a_study_on_the_cluster_in_chunks_gives_the_in_process_records_and_table
         (True, True, True, True, ["2.6/multi-step/aoa#runs0-1", "2.6/multi-step/aoa#runs1-2"], True)
 
 
+def _unimportable_job(module_name):
+    """A job function whose module exists only in this process (no worker can import it)."""
+    import types
+
+    mod = types.ModuleType(module_name)
+    exec("def job(out):\n    return {}", mod.__dict__)
+    return mod.job
+
+
 @dask_workers
 def test_a_job_module_the_workers_cannot_import_is_a_named_error_not_a_hang(tmp_path):
     """(A worker that cannot unpickle a task drops it silently: the client would wait forever.)"""
-    import types
-
     from symctl.study.cluster import check_workers_import
 
-    mod = types.ModuleType("symctl_no_such_study")
-    exec("def job(out):\n    return {}", mod.__dict__)
+    job = _unimportable_job("symctl_no_such_study")
     with study_executor("local", workers=1, timeout=30, announce=None) as (ex, _):
         with pytest.raises(SchedulerError, match="^job function module: got 'symctl_no_such_study'"):
-            check_workers_import(ex, [mod.job])
+            check_workers_import(ex, [job])
 
 
 @dask_workers
 def test_run_jobs_on_a_dask_executor_refuses_a_job_module_the_workers_cannot_import(tmp_path):
     """The check runs inside run_jobs, whoever built the executor."""
-    import types
-
-    mod = types.ModuleType("symctl_no_such_study_2")
-    exec("def job(out):\n    return {}", mod.__dict__)
+    job = _unimportable_job("symctl_no_such_study_2")
     with study_executor("local", workers=1, timeout=30, announce=None) as (ex, _):
         with pytest.raises(SchedulerError, match="^job function module: got 'symctl_no_such_study_2'"):
-            run_jobs([("j", mod.job, {"out": str(tmp_path)})], tmp_path / "results.jsonl", executor=ex, progress=False)
+            run_jobs([("j", job, {"out": str(tmp_path)})], tmp_path / "results.jsonl", executor=ex, progress=False)
     assert not (tmp_path / "results.jsonl").read_text()
 
 

@@ -22,6 +22,7 @@ import numpy as np
 
 from symctl.errors import InputError
 from symctl.optim import minimize_many
+from symctl.streams import FAMILY_SOLVER, RunStreams
 
 __all__ = ["SolveReport", "MetaheuristicSolver", "GradientSolver", "make_solver"]
 
@@ -96,13 +97,9 @@ class MetaheuristicSolver:
         :func:`symctl.sim.simulate` calls this through ``NNMPC.reset``).  Every solve must then
         be of ``len(run_ids)`` problems, and the random stream is chosen by the options alone
         (the compiled AOA's whenever ``compiled``), never by the batch size."""
-        from symctl.streams import FAMILY_SOLVER, RunStreams
-
         self.rng = RunStreams(self.seed, run_ids, (FAMILY_SOLVER,))
 
     def _per_run(self) -> bool:
-        from symctl.streams import RunStreams
-
         return isinstance(self.rng, RunStreams)
 
     def cost_of(self, problem):
