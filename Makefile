@@ -9,7 +9,7 @@ BIN    := $(VENV)/bin
 #     make test TORCH_INDEX=https://download.pytorch.org/whl/cpu
 TORCH_INDEX ?=
 
-.PHONY: report test bench mutation clean-venv
+.PHONY: report test bench mutation docs clean-venv
 
 $(VENV)/.installed: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -40,6 +40,15 @@ mutation: $(VENV)/.installed
 	$(BIN)/pip install --quiet "mutmut==3.8.1"
 	rm -rf mutants
 	$(BIN)/python tools/mutation.py $(MUTATE)
+
+# the documentation site into site/: --strict makes a broken link, a page missing from the nav or a
+# docstring mkdocstrings cannot render an error (mkdocs.yml; CI runs it after the tests)
+$(VENV)/.docs-installed: $(VENV)/.installed
+	$(BIN)/pip install --quiet -c constraints.txt -e ".[nn,test,cluster,docs]"
+	touch $@
+
+docs: $(VENV)/.docs-installed   ## the documentation site (site/index.html)
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --site-dir site
 
 bench: $(VENV)/.installed
 	$(BIN)/symctl bench dynamics --markdown

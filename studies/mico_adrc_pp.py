@@ -635,7 +635,7 @@ def _run(args, runner):
                            seeds="network data seed 0, training seed 0, AOA seed 0, w0 tuning seed 0",
                            wall_seconds=time.perf_counter() - t_start, reuse=reuse_summary(done_all),
                            differences=diffs, figures=[] if args.no_figures else ["circle_step_joints.png", "pp_funnel.png"])
-    (out / "REPORT.md").write_text(header + text + "\n## symctl check\n\n```\n" + rep + "```\n")
+    (out / "REPORT.md").write_text(header + text + "\n## symctl check\n\n```text\n" + rep + "```\n")
     print(reuse_summary(done_all))
     print(text)
 

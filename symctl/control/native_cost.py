@@ -8,7 +8,7 @@ once per machine (about two seconds; cached and verified like every symctl libra
 code may not run on another CPU sharing the cache) and serves every predictor, horizon and
 population, so compile time and code size do not grow with P, the network or the horizon.
 
-Candidates are evaluated in blocks of 32 lanes (the rest in blocks of 8) stored [feature][lane],
+Candidates are evaluated in blocks of 32 lanes (the rest in blocks of 8) stored ``[feature][lane]``,
 so the compiler vectorises across lanes (``-O3 -march=native``) without reassociating any sum
 (``-ffp-contract=off``, no fast-math; multiply-adds are explicit ``fma()``): a lane's value is the
 same whatever the vector width.  ``exp="poly"`` (default) uses

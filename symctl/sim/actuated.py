@@ -46,6 +46,8 @@ class ActuatedPlant:
     substeps : int or "auto"
     backend : {"auto", "native", "vm"}
 
+    Notes
+    -----
     ``tau`` is the joint torque at the start of the sample (the motors' torque varies within it).
     Friction, payload and parameter scales are the robot's (``p`` as for :class:`Plant`).
     """

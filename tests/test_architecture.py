@@ -1,0 +1,52 @@
+"""The package layering of docs/architecture.md, read from the import statements of the sources."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+PACKAGE = Path(__file__).resolve().parents[1] / "symctl"
+
+#: package -> the symctl packages it may import (docs/architecture.md); the utility modules
+#: errors / validate / fileio / streams are open to every package
+ALLOWED = {
+    "robots": {"symbolic"},
+    "symbolic": {"robots"},          # the tree types and the Pinocchio-free kinematic description
+    "codegen": set(),
+    "compare": {"robots", "symbolic"},  # a spec is compared with a loaded robot's functions
+    "actuators": set(),
+    "traj": set(),                   # IK takes a robot object, it does not import the package
+    "optim": set(),
+    "observe": set(),
+    "metrics": set(),
+}
+UTILITIES = {"errors", "validate", "fileio", "streams"}
+
+
+def _imported_packages(package: str) -> set[str]:
+    found = set()
+    for path in (PACKAGE / package).rglob("*.py"):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom):
+                if node.level == 0 and node.module and node.module.startswith("symctl."):
+                    found.add(node.module.split(".")[1])
+                elif node.level >= 2 and node.module:  # from ..sim import x inside symctl/<package>/
+                    found.add(node.module.split(".")[0])
+                elif node.level >= 2:
+                    found.update(alias.name for alias in node.names)
+            elif isinstance(node, ast.Import):
+                found.update(a.name.split(".")[1] for a in node.names if a.name.startswith("symctl."))
+    return found - {package} - UTILITIES
+
+
+@pytest.mark.parametrize("package", sorted(ALLOWED))
+def test_package_imports_only_its_layer(package):
+    assert _imported_packages(package) - ALLOWED[package] == set()
+
+
+def test_the_import_reader_sees_upward_imports():
+    """The reader is not blind: symctl.sim imports the controllers' base and the codegen."""
+    assert {"control", "codegen", "robots"} <= _imported_packages("sim")

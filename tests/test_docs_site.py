@@ -1,0 +1,111 @@
+"""The documentation site's hooks (tools/docs_site.py) and its nav: nothing left out, links right.
+
+`make docs` (CI, after the tests) builds the site with --strict; these tests check the parts of
+the hooks a build would not make obvious, without MkDocs installed.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+_spec = importlib.util.spec_from_file_location("docs_site", ROOT / "tools" / "docs_site.py")
+docs_site = importlib.util.module_from_spec(_spec)
+sys.modules["docs_site"] = docs_site
+_spec.loader.exec_module(docs_site)
+
+SITE_FILES = {"scaling.md", "errors.md", "studies.md", "studies/mico_full/REPORT.md", "tutorials/urdf_to_c.md",
+              "index.md", "urdf.md", "developers.md"}
+
+
+def _rewrite(markdown, origin, page):
+    return docs_site.rewrite_links(markdown, origin, page, SITE_FILES)
+
+
+def test_readme_links_to_docs_become_site_links():
+    assert _rewrite("see [scaling](docs/scaling.md).", "README.md", "index.md") == "see [scaling](scaling.md)."
+
+
+def test_a_docs_page_link_to_a_repository_page_becomes_its_site_page():
+    assert _rewrite("[urdf](../urdf/README.md)", "docs/robots.md", "robots.md") == "[urdf](urdf.md)"
+
+
+def test_links_from_a_nested_page_are_relative_to_it():
+    out = _rewrite("[dev](../../DEVELOPERS.md) [s](../studies.md)", "docs/tutorials/x.md", "tutorials/x.md")
+    assert out == "[dev](../developers.md) [s](../studies.md)"
+
+
+def test_anchors_survive_the_rewrite():
+    assert _rewrite("[e](docs/errors.md#models)", "README.md", "index.md") == "[e](errors.md#models)"
+
+
+def test_images_are_rewritten_like_links():
+    assert _rewrite("![r](docs/studies/mico_full/REPORT.md)", "README.md", "index.md") == "![r](studies/mico_full/REPORT.md)"
+
+
+def test_code_is_never_rewritten():
+    inline = 'call `fs["x"](docs/scaling.md)` here'
+    fenced = "```python\nf[0](docs/scaling.md)\n```"
+    assert (_rewrite(inline, "README.md", "index.md"), _rewrite(fenced, "README.md", "index.md")) == (inline, fenced)
+
+
+def test_an_unknown_target_is_left_for_the_strict_build_to_report():
+    assert _rewrite("[x](docs/missing.md)", "README.md", "index.md") == "[x](docs/missing.md)"
+
+
+def test_external_links_and_anchors_are_untouched():
+    text = "[a](https://example.org/docs/scaling.md) [b](#here) [c](mailto:x@y)"
+    assert _rewrite(text, "README.md", "index.md") == text
+
+
+def test_the_api_reference_covers_every_subpackage_and_module():
+    import symctl
+
+    pages = docs_site.api_pages()
+    missing = [name for name in (*symctl.SUBPACKAGES, *docs_site.API_MODULES) if f"api/{name}.md" not in pages]
+    modules = [f"symctl.{p.parent.name}.{p.stem}" for p in (ROOT / "symctl").glob("*/*.py")
+               if p.stem != "__init__" and not p.stem.startswith("_")]
+    unrendered = [m for m in modules if f"::: {m}\n" not in pages[f"api/{m.split('.')[1]}.md"]]
+    assert (missing, unrendered) == ([], [])
+
+
+def test_every_subpackage_and_top_level_module_is_reachable_and_has_a_page():
+    """``symctl.<name>`` after a bare ``import symctl`` (SUBPACKAGES), and an API page for it."""
+    import symctl
+
+    names = {p.stem for p in (ROOT / "symctl").glob("*.py") if p.stem != "__init__"}
+    names |= {p.parent.name for p in (ROOT / "symctl").glob("*/__init__.py")}
+    assert names - set(symctl.SUBPACKAGES) - set(docs_site.API_MODULES) == set()
+
+
+def test_the_studies_index_lists_every_published_run():
+    text = docs_site.studies_index()
+    runs = sorted(p.parent.name for p in (ROOT / "docs" / "studies").glob("*/REPORT.md"))
+    assert runs and all(f"({run}/REPORT.md)" in text for run in runs)
+
+
+def _nav_pages(nav) -> list[str]:
+    out = []
+    for item in nav:
+        value = next(iter(item.values())) if isinstance(item, dict) else item
+        out += _nav_pages(value) if isinstance(value, list) else [value]
+    return out
+
+
+def test_every_guide_page_is_in_the_nav():
+    config = yaml.safe_load((ROOT / "mkdocs.yml").read_text(encoding="utf-8"))
+    nav = set(_nav_pages(config["nav"]))
+    pages = {str(p.relative_to(ROOT / "docs")) for p in (ROOT / "docs").rglob("*.md")
+             if p.parent.parent != ROOT / "docs" / "studies"}  # published runs: the studies index
+    generated = set(docs_site.EXTERNAL_PAGES.values()) | {"studies/index.md"}
+    assert (pages - nav, nav - pages - generated) == (set(), set())
+
+
+@pytest.mark.parametrize("origin", sorted(docs_site.EXTERNAL_PAGES))
+def test_every_external_page_exists(origin):
+    assert (ROOT / origin).is_file()
