@@ -88,10 +88,13 @@ class RunStreams:
 
     Parameters
     ----------
-    seed : non-negative integer seed of the study (or of the component)
-    runs : the batch's run indices (a sequence, e.g. ``range(200, 300)``), or a count B meaning
+    seed
+        non-negative integer seed of the study (or of the component)
+    runs
+        the batch's run indices (a sequence, e.g. ``range(200, 300)``), or a count B meaning
         runs 0..B-1
-    family : integers naming the stream family (e.g. a scenario component's index): streams of
+    family
+        integers naming the stream family (e.g. a scenario component's index): streams of
         different families are independent, those of one family and run identical wherever built
     """
 

@@ -37,10 +37,28 @@ def _id(path: Path) -> str:
     return str(path.relative_to(ROOT))
 
 
-@pytest.mark.parametrize("page", PAGES_WITH_CODE, ids=_id)
+def _page_param(page: Path):
+    # a page that trains a network imports torch: on the torch tests' worker (tests/conftest.py)
+    text = page.read_text(encoding="utf-8")
+    uses_torch = "train_predictor(" in text or "import torch" in text
+    return pytest.param(page, id=_id(page), marks=[pytest.mark.xdist_group("torch")] if uses_torch else [])
+
+
+@pytest.mark.parametrize("page", [_page_param(p) for p in PAGES_WITH_CODE])
 def test_page_blocks_run(page, tmp_path):
     result = docs_examples.run_page(page, tmp_path)
-    assert result.executed or result.skipped
+    # a tutorial's figures are the ones its code writes (committed beside it at full size)
+    figures = re.findall(r"!\[[^\]]*\]\(([\w.-]+\.png)\)", page.read_text(encoding="utf-8")) if "tutorials" in page.parts else []
+    assert (bool(result.executed or result.skipped), [f for f in figures if not (tmp_path / f).is_file()]) == (True, [])
+
+
+TUTORIALS = sorted((ROOT / "docs" / "tutorials").glob("*.md"))
+
+
+def test_three_tutorials_with_their_figures():
+    figures = {t.name: re.findall(r"!\[[^\]]*\]\(([\w.-]+\.png)\)", t.read_text(encoding="utf-8")) for t in TUTORIALS}
+    missing = [f for fs in figures.values() for f in fs if not (ROOT / "docs" / "tutorials" / f).is_file()]
+    assert (len(TUTORIALS), all(figures.values()), missing) == (3, True, [])
 
 
 @pytest.mark.parametrize("page", PAGES, ids=_id)
@@ -64,14 +82,20 @@ _API_NAME = re.compile(r"^(symctl(?:\.[A-Za-z_]\w*)+)")
 
 
 def _inline_spans(page: Path) -> list[str]:
-    spans, fence = [], False
-    for line in page.read_text(encoding="utf-8").split("\n"):
+    """Inline code spans outside fences; a span may continue over a line break (one paragraph)."""
+    spans, fence, paragraph = [], False, []
+    for line in page.read_text(encoding="utf-8").split("\n") + [""]:
         if line.lstrip().startswith(("```", "~~~")):
             fence = not fence
             continue
-        if not fence:
-            spans += _INLINE.findall(line)
-    return spans
+        if fence:
+            continue
+        if line.strip():
+            paragraph.append(line.strip())
+            continue
+        spans += _INLINE.findall(" ".join(paragraph).replace("``", "\0"))
+        paragraph = []
+    return [s for s in spans if "\0" not in s]
 
 
 def _inline_api_names() -> list[tuple[str, str]]:
@@ -122,6 +146,24 @@ def _inline_commands() -> list[tuple[str, str]]:
             if re.match(r"^symctl [a-z]", span):
                 found.add((_id(page), span))
     return sorted(found)
+
+
+def _inline_scripts() -> list[tuple[str, str]]:
+    found = set()
+    for page in PAGES:
+        for span in _inline_spans(page):
+            if re.match(r"^(\.venv/bin/)?python3? (studies|tools)/\w+\.py", span.strip()):
+                found.add((_id(page), span.strip()))
+    return sorted(found)
+
+
+INLINE_SCRIPTS = _inline_scripts()
+
+
+@pytest.mark.parametrize(("page", "command"), INLINE_SCRIPTS, ids=[f"{p}:{c}" for p, c in INLINE_SCRIPTS])
+def test_inline_script_command_parses(page, command, tmp_path):
+    cmd = docs_examples.parse_commands(docs_examples.Block(ROOT / page, 0, "bash", command + "\n"))[0]
+    docs_examples.check_command(cmd, tmp_path)
 
 
 INLINE_COMMANDS = _inline_commands()

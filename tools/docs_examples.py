@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import functools
 import io
 import os
 import re
@@ -244,24 +245,23 @@ runpy.run_path(sys.argv[0], run_name="__main__")
 
 
 def check_command(command: Command, cwd: Path) -> None:
-    """Check a command without running it (its arguments parse; make's target exists)."""
+    """Check a command without running it: its arguments parse, and its ``--help`` prints
+    (argparse formats a help text only when asked: a bad one fails there and nowhere else);
+    make's target exists."""
     kind, args = _program(command.argv)
     if kind == "symctl":
-        from symctl.cli.main import build_parser
-
-        err = io.StringIO()
-        try:
-            with contextlib.redirect_stderr(err):
-                build_parser().parse_args(args)
-        except SystemExit as exc:
-            if exc.code not in (0, None):
-                raise DocsExampleError(f"`{command.text}`: symctl does not accept these arguments:\n{err.getvalue()}") from None
+        _symctl_parse(command, args)
+        path = [a for a in args if not a.startswith("-")][:1]
+        if path == ["bench"] and len(args) > 1:
+            path.append(args[1])
+        _symctl_parse(command, [*path, "--help"])
         return
     if kind == "script":
         script = ROOT / args[0]
         if not script.is_file():
             raise DocsExampleError(f"`{command.text}`: no script {args[0]} in the repository")
         _subprocess(command, [sys.executable, "-c", _PARSE_ONLY, str(script), *args[1:]], cwd, expect=0)
+        _script_help(str(script))
         return
     if kind == "dask":
         dask = Path(sys.executable).parent / "dask"
@@ -272,6 +272,28 @@ def check_command(command: Command, cwd: Path) -> None:
         variables = [a for a in args if "=" in a]
         _subprocess(command, ["make", "-n", "-C", str(ROOT), *targets, *variables], cwd, expect=0)
         return
+
+
+def _symctl_parse(command: Command, args: list[str]) -> None:
+    from symctl.cli.main import build_parser
+
+    out, err = io.StringIO(), io.StringIO()
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            build_parser().parse_args(args)
+    except SystemExit as exc:
+        if exc.code not in (0, None):
+            raise DocsExampleError(f"`{command.text}`: symctl does not accept {args}:\n{err.getvalue()}") from None
+    if "--help" in args and "usage: symctl" not in out.getvalue():
+        raise DocsExampleError(f"`{command.text}`: `symctl {' '.join(args)}` printed no usage")
+
+
+@functools.lru_cache(maxsize=None)
+def _script_help(script: str) -> None:
+    """``python SCRIPT --help`` exits 0 with a usage (once per script and process)."""
+    out = _subprocess(Command([script, "--help"], f"python {script} --help"), [sys.executable, script, "--help"], ROOT, 0)
+    if "usage:" not in out:
+        raise DocsExampleError(f"`python {script} --help` printed no usage")
 
 
 def check_inline_command(text: str) -> None:

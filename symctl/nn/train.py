@@ -45,12 +45,15 @@ def residual_jacobian(W1, b1, W2, b2, X):
 
     Parameters
     ----------
-    W1, b1, W2, b2 : torch tensors of shapes (H, I), (H,), (O, H), (O,)
-    X : torch tensor (N, I) of inputs
+    W1, b1, W2, b2
+        torch tensors of shapes (H, I), (H,), (O, H), (O,)
+    X
+        torch tensor (N, I) of inputs
 
     Returns
     -------
-    J : (N * O, H I + H + O H + O) tensor; row n O + o is the gradient of r[n, o] with respect to
+    J
+        (N * O, H I + H + O H + O) tensor; row n O + o is the gradient of r[n, o] with respect to
         theta = (W1 row-major, b1, W2 row-major, b2), the order of ``train_mlp``'s parameter vector.
     """
     import torch

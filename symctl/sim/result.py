@@ -23,15 +23,24 @@ class SimResult:
     Attributes
     ----------
     t : (K,) time (s)
-    q, dq : (B, K, n) true joint positions and velocities
-    y : (B, K, n) measured output seen by the controller (noise and output disturbances added)
-    u : (B, K-1, n) torque applied to the plant (after input disturbance and saturation)
-    u_cmd : (B, K-1, n) torque the controller commanded
-    q_ref, dq_ref, ddq_ref : (K, n) the reference; x_ref (K, 3) task-space reference or None
-    compute_time : (K-1,) wall time of the controller's step for the whole batch (s)
-    meta : dict (robot, controller, scenario, Ts, seed, ...), JSON-serialisable
-    current : (B, K, n_L) armature currents of the motors with an inductance, or None (no actuators)
-    voltage : (B, K-1, n) applied armature voltages, or None
+    q, dq
+        (B, K, n) true joint positions and velocities
+    y
+        (B, K, n) measured output seen by the controller (noise and output disturbances added)
+    u
+        (B, K-1, n) torque applied to the plant (after input disturbance and saturation)
+    u_cmd
+        (B, K-1, n) torque the controller commanded
+    q_ref, dq_ref, ddq_ref
+        (K, n) the reference; x_ref (K, 3) task-space reference or None
+    compute_time
+        (K-1,) wall time of the controller's step for the whole batch (s)
+    meta
+        dict (robot, controller, scenario, Ts, seed, ...), JSON-serialisable
+    current
+        (B, K, n_L) armature currents of the motors with an inductance, or None (no actuators)
+    voltage
+        (B, K-1, n) applied armature voltages, or None
     """
 
     t: np.ndarray

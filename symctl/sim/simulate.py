@@ -38,25 +38,33 @@ def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario 
 
     Parameters
     ----------
-    runs : number of independent runs B (Monte Carlo draws of the scenario)
-    scenario : payload, disturbances, noise, parameter uncertainty (default nominal)
-    seed : seeds every random draw of the scenario
-    first_run : index of the batch's first run in a larger study: the batch is runs
+    runs
+        number of independent runs B (Monte Carlo draws of the scenario)
+    scenario
+        payload, disturbances, noise, parameter uncertainty (default nominal)
+    seed
+        seeds every random draw of the scenario
+    first_run
+        index of the batch's first run in a larger study: the batch is runs
         ``first_run .. first_run + runs - 1``.  Every run draws its scenario (and a controller
         with random draws, e.g. a metaheuristic MPC, its solver's numbers) from its own stream
         keyed by (seed, run index) (:class:`symctl.streams.RunStreams`), so run r's trajectory is
         bit for bit the same whether it is simulated alone, in one batch or in any chunk.
-    q0, dq0 : initial state (n,) or (B, n); default the reference's first sample, at rest
-    velocity : ``"true"`` (controllers see the plant velocity) or ``"difference"`` (backward
+    q0, dq0
+        initial state (n,) or (B, n); default the reference's first sample, at rest
+    velocity
+        ``"true"`` (controllers see the plant velocity) or ``"difference"`` (backward
         difference of the measured output)
-    diverged : ``"raise"``: a non-finite torque (InputError) or plant state
+    diverged
+        ``"raise"``: a non-finite torque (InputError) or plant state
         (:class:`~symctl.errors.SimulationDiverged`) is an error naming the sample; ``"nan"``: runs
         whose torque or state becomes non-finite (or |dq| > max_speed) are frozen and reported
         as NaN from that sample on (used by gain tuning, where unstable candidates are expected).
         ``result.meta["diverged"]`` lists the sample index of divergence per run (-1: none).
         Once every run has diverged the simulation stops: the remaining samples, commands and
         ``compute_time`` entries are NaN (use ``np.nanmean`` for timing statistics).
-    actuators, drives, command : DC motors (one :class:`~symctl.actuators.DCMotor` per joint)
+    actuators, drives, command
+        DC motors (one :class:`~symctl.actuators.DCMotor` per joint)
         between the controller and the joints (:class:`~symctl.sim.actuated.ActuatedPlant`): the
         controller then commands duty cycles through ``drives`` (an
         :class:`~symctl.actuators.HBridgePWM`, or one per joint) or, with ``command="voltage"``,

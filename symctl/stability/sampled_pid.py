@@ -118,9 +118,11 @@ def check_sampled_pid(robot, kp, ki, kd, Ts, q=None, dq=None) -> SampledLoopRepo
     Parameters
     ----------
     robot : symctl.Robot
-    kp, ki, kd : scalar or (n,) gains, as given to ``PID``
+    kp, ki, kd
+        scalar or (n,) gains, as given to ``PID``
     Ts : sampling time (s)
-    q, dq : operating point (default 0, at rest; tau0 = G(q))
+    q, dq
+        operating point (default 0, at rest; tau0 = G(q))
     """
     n = robot.nq
     _check_ts(Ts)

@@ -28,10 +28,13 @@ class Reference:
     Attributes
     ----------
     t : (K,) time in s
-    q, dq, ddq : (K, n) position, velocity, acceleration (CTC needs all three)
-    x : (K, 3) or None, task-space position the joint reference was computed from
+    q, dq, ddq
+        (K, n) position, velocity, acceleration (CTC needs all three)
+    x
+        (K, 3) or None, task-space position the joint reference was computed from
     name : str
-    meta : dict, how the reference was built (for the result files)
+    meta
+        dict, how the reference was built (for the result files)
     """
 
     t: np.ndarray

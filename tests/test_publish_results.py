@@ -1,0 +1,65 @@
+"""tools/publish_results.py: a study run's documentation files into docs/studies/<run>/."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+_spec = importlib.util.spec_from_file_location("publish_results", ROOT / "tools" / "publish_results.py")
+publish_results = importlib.util.module_from_spec(_spec)
+sys.modules["publish_results"] = publish_results
+_spec.loader.exec_module(publish_results)
+
+
+def _run(tmp_path: Path, repo: Path) -> Path:
+    run = repo / "results" / "my_run"
+    run.mkdir(parents=True)
+    (run / "REPORT.md").write_text(f"# R\n- source: {repo}/results/src (x.npz)\n- [fig](fig.png)\n")
+    (run / "table.md").write_text("| a |\n|---|\n| 1 |\n")
+    (run / "check.txt").write_text("ok\n")
+    (run / "fig.png").write_bytes(b"\x89PNG\r\n\x1a\n" + bytes(range(256)))
+    (run / "results.jsonl").write_text("{}\n")
+    (run / "data.npz").write_bytes(b"PK")
+    (run / "table.csv").write_text("a\n1\n")
+    return run
+
+
+def test_documentation_files_are_copied_and_records_are_not(tmp_path):
+    repo = tmp_path / "repo"
+    run = _run(tmp_path, repo)
+    written = publish_results.publish(run, tmp_path / "docs", repo_root=repo)
+    assert sorted(p.name for p in written) == ["REPORT.md", "check.txt", "fig.png", "table.md"]
+
+
+def test_figures_are_byte_identical(tmp_path):
+    repo = tmp_path / "repo"
+    run = _run(tmp_path, repo)
+    publish_results.publish(run, tmp_path / "docs", repo_root=repo)
+    assert (tmp_path / "docs" / "my_run" / "fig.png").read_bytes() == (run / "fig.png").read_bytes()
+
+
+def test_the_machines_repository_path_becomes_relative(tmp_path):
+    repo = tmp_path / "repo"
+    run = _run(tmp_path, repo)
+    publish_results.publish(run, tmp_path / "docs", repo_root=repo)
+    text = (tmp_path / "docs" / "my_run" / "REPORT.md").read_text()
+    assert "- source: results/src (x.npz)" in text and str(repo) not in text
+
+
+def test_a_new_copy_replaces_the_old_one_entirely(tmp_path):
+    repo = tmp_path / "repo"
+    run = _run(tmp_path, repo)
+    publish_results.publish(run, tmp_path / "docs", repo_root=repo)
+    (run / "check.txt").unlink()
+    publish_results.publish(run, tmp_path / "docs", repo_root=repo)
+    assert not (tmp_path / "docs" / "my_run" / "check.txt").exists()
+
+
+def test_a_directory_without_a_report_is_refused(tmp_path):
+    (tmp_path / "half").mkdir()
+    with pytest.raises(SystemExit, match="no REPORT.md"):
+        publish_results.publish(tmp_path / "half", tmp_path / "docs")
