@@ -110,5 +110,6 @@ def report_header(title: str, *, preset: str, runs: str, seeds: str, wall_second
              "## Where and why ours differ (details: docs/studies.md)", ""]
     lines += [f"- **{t}**: {d}" for t, d in differences]
     if figures:
-        lines += ["", "## Figures", ""] + [f"- [{f}]({f})" for f in figures]
+        # embedded, so the report shows them (on GitHub and on the site's result pages)
+        lines += ["", "## Figures"] + [line for f in figures for line in ("", f"![{f}]({f})")]
     return "\n".join(lines) + "\n\n"
