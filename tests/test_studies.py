@@ -225,7 +225,7 @@ def test_no_table_cell_is_nan_or_empty_without_a_reason(name, tmp_path_factory):
 @pytest.mark.parametrize("name", STUDY_PARAMS)
 def test_every_figure_the_report_names_is_a_png_image(name, tmp_path_factory):
     run = study_output(name, tmp_path_factory)
-    names = re.findall(r"^- \[([^\]]+\.png)\]\(", run["files"]["REPORT.md"], flags=re.M)
+    names = re.findall(r"^!\[[^\]]*\]\(([^)]+\.png)\)$", run["files"]["REPORT.md"], flags=re.M)
     heads = [(run["out"] / f).read_bytes()[:8] if (run["out"] / f).is_file() else b"" for f in names]
     assert (len(names) >= 2, all(h == b"\x89PNG\r\n\x1a\n" for h in heads)) == (True, True)
 
