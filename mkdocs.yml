@@ -51,6 +51,9 @@ plugins:
         python:
           paths: [.]
           options:
+            # Sphinx roles (:class:`~symctl.x.Y`) in the docstrings -> cross-references / code
+            extensions:
+              - tools/griffe_roles.py:SphinxRoles
             docstring_style: numpy
             filters: public
             members_order: source

@@ -109,3 +109,26 @@ def test_every_guide_page_is_in_the_nav():
 @pytest.mark.parametrize("origin", sorted(docs_site.EXTERNAL_PAGES))
 def test_every_external_page_exists(origin):
     assert (ROOT / origin).is_file()
+
+
+_roles_spec = importlib.util.spec_from_file_location("griffe_roles", ROOT / "tools" / "griffe_roles.py")
+griffe_roles = importlib.util.module_from_spec(_roles_spec)
+_roles_spec.loader.exec_module(griffe_roles)
+
+
+@pytest.mark.parametrize(("role", "markdown"), [
+    (":class:`~symctl.streams.RunStreams`", "[`RunStreams`][symctl.streams.RunStreams]"),
+    (":func:`symctl.sim.simulate`", "[`symctl.sim.simulate`][symctl.sim.simulate]"),
+    (":meth:`save`", "`save`"),
+    (":meth:`MPCProblem.cost_batch`", "`MPCProblem.cost_batch`"),
+    (":mod:`ctypes`", "`ctypes`"),
+    (":func:`~symctl.optim.minimize()`", "[`minimize()`][symctl.optim.minimize]"),
+    (":py:class:`symctl.control.PID`", "[`symctl.control.PID`][symctl.control.PID]"),
+])
+def test_sphinx_roles_become_markdown(role, markdown):
+    assert griffe_roles.convert_roles(f"see {role}.") == f"see {markdown}."
+
+
+def test_text_without_roles_is_unchanged():
+    text = "a ratio: b / b0 in (0, 2); ``code``: and `x`"
+    assert griffe_roles.convert_roles(text) == text

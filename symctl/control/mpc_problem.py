@@ -198,7 +198,7 @@ class MPCProblem:
         """J(x, p) as an SX CasADi Function (with its derivatives available to IPOPT).
 
         ``guarded=False``: the same expression without the clip of the sigmoid's argument
-        (:meth:`symctl.nn.MLP.casadi`; values equal to < 4.3e-18 per neuron), for solvers that
+        (:meth:`symctl.nn.narx.MLP.casadi`; values equal to < 4.3e-18 per neuron), for solvers that
         never differentiate (the compiled AOA)."""
         if guarded in self._cost_fns:
             return self._cost_fns[guarded]
