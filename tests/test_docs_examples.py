@@ -15,6 +15,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.docs
+
 ROOT = Path(__file__).resolve().parents[1]
 _spec = importlib.util.spec_from_file_location("docs_examples", ROOT / "tools" / "docs_examples.py")
 docs_examples = importlib.util.module_from_spec(_spec)
