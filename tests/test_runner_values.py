@@ -317,3 +317,79 @@ def test_result_log_fingerprints_a_record_as_job_hash_does(tmp_path):
 
     rec = ResultLog(tmp_path / "r.jsonl").record("k", make, {"c": 1})
     assert rec["job_hash"] == job_hash(make, {}, {"c": 1})
+
+
+# -- the last run_jobs mutants of issue 14 (run by hand, docs/testing.md) -------------------------
+
+
+def test_the_reuse_line_counts_this_calls_jobs_only(tmp_path, capsys):
+    """Records of other jobs in the same file are not this call's: 1 of 1 reused, not 1 of 3."""
+    path = tmp_path / "r.jsonl"
+    run_jobs([("a", square, {"x": 1}), ("b", square, {"x": 2}), ("c", square, {"x": 3})], path, max_workers=0,
+             progress=False)
+    run_jobs([("a", square, {"x": 1})], path, max_workers=0)
+    lines = [x for x in capsys.readouterr().out.splitlines() if "reused" in x]
+    assert lines == [f"{path}: 1 of 1 jobs reused from an earlier run's results.jsonl (same configuration); "
+                     "pass --recompute to recompute them"]
+
+
+def test_in_process_jobs_start_no_pool(tmp_path, monkeypatch):
+    def no_pool(*a, **k):
+        raise AssertionError("max_workers=0 must not create a process pool")
+
+    monkeypatch.setattr(runner, "worker_pool", no_pool)
+    assert run_jobs([("a", square, {"x": 3})], tmp_path / "r.jsonl", max_workers=0, progress=False)["a"]["y"] == 9
+
+
+def test_a_run_without_chunked_rows_writes_no_chunk_file(tmp_path):
+    path = tmp_path / "r.jsonl"
+    run_jobs([("a", square, {"x": 3})], path, max_workers=0, progress=False, chunk_runs=2)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.jsonl"]
+
+
+def test_the_progress_bar_counts_tasks_one_by_one(tmp_path, capsys):
+    run_jobs([(k, square, {"x": i}) for i, k in enumerate("abc")], tmp_path / "r.jsonl", max_workers=0)
+    err = capsys.readouterr().err
+    assert ("3/3" in err, "4/3" not in err and "6/3" not in err, "task/s" in err) == (True, True, True)
+
+
+class _StandInDaskExecutor(ThreadPoolExecutor):
+    """An executor that looks like Dask's (has ``_client``): run_jobs must check its workers first."""
+
+    _client = object()
+
+
+def test_a_dask_executor_has_its_workers_import_check_with_every_function(tmp_path, monkeypatch):
+    from symctl.study import cluster
+
+    calls = []
+    monkeypatch.setattr(cluster, "check_workers_import", lambda ex, fns: calls.append((ex, set(fns))))
+    with _StandInDaskExecutor(1) as ex:
+        run_jobs([("a", square, {"x": 2}), ("b", cube, {"x": 2})], tmp_path / "r.jsonl", executor=ex, progress=False)
+    assert calls == [(ex, {square, cube, runner._call})]
+
+
+def test_a_plain_executor_skips_the_workers_import_check(tmp_path, monkeypatch):
+    from symctl.study import cluster
+
+    calls = []
+    monkeypatch.setattr(cluster, "check_workers_import", lambda ex, fns: calls.append(ex))
+    with ThreadPoolExecutor(1) as ex:
+        run_jobs([("a", square, {"x": 2})], tmp_path / "r.jsonl", executor=ex, progress=False)
+    assert calls == []
+
+
+def write_square(out, x):
+    return {"y": x * x}
+
+
+def test_a_shipped_run_on_dask_checks_the_job_functions_and_the_shipping_wrapper(tmp_path, monkeypatch):
+    """Shipped jobs are submitted as run_shipped(fn=...): the workers need both importable."""
+    from symctl.study import cluster
+
+    calls = []
+    monkeypatch.setattr(cluster, "check_workers_import", lambda ex, fns: calls.append(set(fns)))
+    with _StandInDaskExecutor(1) as ex:
+        run_jobs([("a", write_square, {"out": str(tmp_path), "x": 2})], tmp_path / "r.jsonl", executor=ex,
+                 progress=False, ship=())
+    assert calls == [{write_square, runner.run_shipped, runner._call}]

@@ -305,9 +305,8 @@ def run_jobs(jobs, results_path, executor: Executor | None = None, max_workers: 
     n_chunks = {row: sum(1 for _, _, _, r in tasks if r == row) for row in chunks}
     todo = [(ck, fn, kw, row) for ck, fn, kw, row in tasks if ck not in chunks.get(row, {})]
     if progress:
-        mine = [k for k in hashes if k in done]
-        if mine:
-            print(f"{path}: {reuse_summary(done, mine)}", flush=True)
+        if done:  # (only this call's jobs: the other records of the file were left out of done)
+            print(f"{path}: {reuse_summary(done)}", flush=True)
         if stale:
             print(f"{path}: {len(stale)} earlier records have another configuration and are recomputed: "
                   f"{', '.join(stale[:5])}{' ...' if len(stale) > 5 else ''}", flush=True)
@@ -367,7 +366,7 @@ def run_jobs(jobs, results_path, executor: Executor | None = None, max_workers: 
                 else:
                     chunks[row][key] = _append(cfh, result, key, hashes[key])
                     merge_if_complete(row)
-                if bar:
+                if bar is not None:
                     bar.update(1)
 
             if inline:
@@ -384,7 +383,7 @@ def run_jobs(jobs, results_path, executor: Executor | None = None, max_workers: 
             for fut in as_completed(futures):
                 finish(futures[fut], fut.result())
     finally:
-        if bar:
+        if bar is not None:
             bar.close()
         if own:
             ex.shutdown()
