@@ -109,3 +109,17 @@ def rel_err(ours, ref) -> float:
 @pytest.fixture(params=ALL_ROBOTS)
 def any_robot(request):
     return robot(request.param)
+
+
+@functools.lru_cache(maxsize=None)
+def load_tool(name: str):
+    """The module ``tools/<name>.py`` (tools/ is not a package: the docs and publishing helpers)."""
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location(name, Path(__file__).resolve().parents[1] / "tools" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module  # (dataclasses resolve their module through sys.modules)
+    spec.loader.exec_module(module)
+    return module

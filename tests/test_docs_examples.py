@@ -8,20 +8,16 @@ commands must parse: prose cannot drift from the code either.
 
 from __future__ import annotations
 
-import importlib.util
 import re
-import sys
 from pathlib import Path
 
 import pytest
+from conftest import load_tool
 
 pytestmark = pytest.mark.docs
 
 ROOT = Path(__file__).resolve().parents[1]
-_spec = importlib.util.spec_from_file_location("docs_examples", ROOT / "tools" / "docs_examples.py")
-docs_examples = importlib.util.module_from_spec(_spec)
-sys.modules["docs_examples"] = docs_examples
-_spec.loader.exec_module(docs_examples)
+docs_examples = load_tool("docs_examples")
 
 DocsExampleError = docs_examples.DocsExampleError
 

@@ -6,18 +6,15 @@ the hooks a build would not make obvious, without MkDocs installed.
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from pathlib import Path
 
 import pytest
 import yaml
+from conftest import load_tool
 
 ROOT = Path(__file__).resolve().parents[1]
-_spec = importlib.util.spec_from_file_location("docs_site", ROOT / "tools" / "docs_site.py")
-docs_site = importlib.util.module_from_spec(_spec)
-sys.modules["docs_site"] = docs_site
-_spec.loader.exec_module(docs_site)
+docs_site = load_tool("docs_site")
+griffe_roles = load_tool("griffe_roles")
 
 SITE_FILES = {"scaling.md", "errors.md", "studies.md", "studies/mico_full/REPORT.md", "tutorials/urdf_to_c.md",
               "index.md", "urdf.md", "developers.md"}
@@ -109,11 +106,6 @@ def test_every_guide_page_is_in_the_nav():
 @pytest.mark.parametrize("origin", sorted(docs_site.EXTERNAL_PAGES))
 def test_every_external_page_exists(origin):
     assert (ROOT / origin).is_file()
-
-
-_roles_spec = importlib.util.spec_from_file_location("griffe_roles", ROOT / "tools" / "griffe_roles.py")
-griffe_roles = importlib.util.module_from_spec(_roles_spec)
-_roles_spec.loader.exec_module(griffe_roles)
 
 
 @pytest.mark.parametrize(("role", "markdown"), [

@@ -2,17 +2,13 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from pathlib import Path
 
 import pytest
+from conftest import load_tool
 
 ROOT = Path(__file__).resolve().parents[1]
-_spec = importlib.util.spec_from_file_location("publish_results", ROOT / "tools" / "publish_results.py")
-publish_results = importlib.util.module_from_spec(_spec)
-sys.modules["publish_results"] = publish_results
-_spec.loader.exec_module(publish_results)
+publish_results = load_tool("publish_results")
 
 
 def _run(tmp_path: Path, repo: Path) -> Path:

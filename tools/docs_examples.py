@@ -251,9 +251,7 @@ def check_command(command: Command, cwd: Path) -> None:
     kind, args = _program(command.argv)
     if kind == "symctl":
         _symctl_parse(command, args)
-        path = [a for a in args if not a.startswith("-")][:1]
-        if path == ["bench"] and len(args) > 1:
-            path.append(args[1])
+        _, path = _symctl_subcommand(args, command.text)
         _symctl_parse(command, [*path, "--help"])
         return
     if kind == "script":
@@ -299,27 +297,34 @@ def _script_help(script: str) -> None:
 def check_inline_command(text: str) -> None:
     """A command named in prose (`symctl check --eso-order`, `symctl bench dynamics / sim`): its
     sub-command path exists and every ``--option`` it names belongs to that sub-command."""
+    tokens = text.split()
+    if not tokens or tokens[0] != "symctl":
+        raise DocsExampleError(f"`{text}`: not a symctl command")
+    parser, path = _symctl_subcommand(tokens[1:], text)
+    options = {s for a in parser._actions for s in a.option_strings}
+    unknown = [t.split("=")[0] for t in tokens if t.startswith("--") and t.split("=")[0] not in options]
+    if unknown:
+        raise DocsExampleError(f"`{text}`: symctl {' '.join(path)} has no option(s) {unknown}")
+
+
+def _symctl_subcommand(args: list[str], text: str):
+    """(parser, sub-command path) of symctl arguments: the leading words that name sub-commands
+    (``check``, ``bench dynamics``), walked through symctl's own parser."""
     import argparse
 
     from symctl.cli.main import build_parser
 
-    tokens = text.split()
-    if not tokens or tokens[0] != "symctl":
-        raise DocsExampleError(f"`{text}`: not a symctl command")
-    parser, path = build_parser(), ["symctl"]
-    for token in tokens[1:]:
+    parser, path = build_parser(), []
+    for token in args:
         subparsers = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
-        if not subparsers or token.startswith("-") or not re.fullmatch(r"[a-z][a-z0-9-]*", token):
+        if not subparsers or not re.fullmatch(r"[a-z][a-z0-9-]*", token):
             break
         if token not in subparsers[0].choices:
-            raise DocsExampleError(f"`{text}`: {' '.join(path)} has no sub-command {token!r} "
+            raise DocsExampleError(f"`{text}`: symctl {' '.join(path)} has no sub-command {token!r} "
                                    f"({', '.join(subparsers[0].choices)})")
         parser = subparsers[0].choices[token]
         path.append(token)
-    options = {s for a in parser._actions for s in a.option_strings}
-    unknown = [t.split("=")[0] for t in tokens if t.startswith("--") and t.split("=")[0] not in options]
-    if unknown:
-        raise DocsExampleError(f"`{text}`: {' '.join(path)} has no option(s) {unknown}")
+    return parser, path
 
 
 def run_command(command: Command, cwd: Path) -> str:

@@ -50,7 +50,7 @@ def api_pages() -> dict[str, str]:
     for name in symctl.SUBPACKAGES:
         pages[f"api/{name}.md"] = _package_page(name)
     for name in API_MODULES:
-        pages[f"api/{name}.md"] = f"# `symctl.{name}`\n\n::: symctl.{name}\n    options:\n      show_root_heading: false\n"
+        pages[f"api/{name}.md"] = _package_page(name)
     return pages
 
 
@@ -63,11 +63,12 @@ def _package_modules(name: str) -> list[str]:
 
 
 def _package_page(name: str) -> str:
-    lines = [f"# `symctl.{name}`", "", f"::: symctl.{name}", "    options:", "      show_root_heading: false",
-             "      members: false", ""]
+    """A module's page (its ``__all__``), or a package's: its docstring, then each of its modules."""
     modules = _package_modules(name)
-    if not modules:  # a plain module listed in SUBPACKAGES (symctl.validate, symctl.fileio)
-        return "\n".join(lines[:3]) + "\n    options:\n      show_root_heading: false\n"
+    lines = [f"# `symctl.{name}`", "", f"::: symctl.{name}", "    options:", "      show_root_heading: false"]
+    if modules:
+        lines.append("      members: false")
+    lines.append("")
     for module in modules:
         lines += [f"::: symctl.{name}.{module}", ""]
     return "\n".join(lines)
