@@ -10,6 +10,9 @@ Sub-commands::
     symctl check --N2 5 --Ns 2 --lambda 0.0018 --w0 30 50 --Ts 0.02   stability conditions
     symctl bench dynamics [--robots ...]          timing and graph-size benchmark
     symctl bench sim | plant | optim | mpc | cost batch simulation / plant substeps / optimizer overhead / NNMPC solves / cost kernel
+    symctl study init --robot NAME|URDF [--controllers ...] [--runs N] > spec.toml   a commented comparison spec
+    symctl study show SPEC.toml                   the validated spec, every default filled in, and its jobs
+    symctl study run SPEC.toml --out DIR          run a comparison: tables with CIs and paired tests
 """
 
 from __future__ import annotations
@@ -294,6 +297,55 @@ def _number(kind):
 POS_INT, NONNEG_INT, FINITE, POSITIVE, NONNEG = (_number(k) for k in ("int+", "int0", "float", "float+", "float0"))
 
 
+def cmd_study(args):
+    from symctl.study import Study, describe, run
+    from symctl.study.template import template
+
+    if args.study == "init":
+        sys.stdout.write(template(args.robot, args.controllers, args.runs))
+        return 0
+    spec = Study.from_toml(args.spec)
+    if args.study == "show":
+        sys.stdout.write(describe(spec, runs=args.runs, only=args.only))
+        return 0
+    res = run(spec, args.out, workers=args.workers, scheduler=args.scheduler, chunk_runs=args.chunk_runs,
+              recompute=args.recompute, only=args.only, runs=args.runs, figures=not args.no_figures,
+              scheduler_timeout=args.scheduler_timeout)
+    for t in res.tables.values():
+        print(t.sentence)
+    print(f"wrote {res.out / 'REPORT.md'} ({res.wall_seconds:.1f} s)")
+    return 0
+
+
+def _add_study_parser(add):
+    from symctl.study.template import CONTROLLER_CHOICES
+
+    st = add("study", help="controller comparisons from a spec file: init, show, run")
+    ssub = st.add_subparsers(dest="study", required=True, metavar="ACTION")
+    sadd = lambda name, **kw: ssub.add_parser(name, formatter_class=_Formatter, **kw)  # noqa: E731
+    si = sadd("init", help="print a commented, runnable spec for a robot")
+    si.add_argument("--robot", required=True, help="shipped name, example-robot-data arm or URDF path")
+    si.add_argument("--controllers", nargs="+", default=["pid", "ctc", "nnmpc-aoa", "nnmpc-ipopt"],
+                    metavar="NAME", help=f"from {', '.join(CONTROLLER_CHOICES)}")
+    si.add_argument("--runs", type=POS_INT, default=8, help="Monte Carlo runs per row")
+    ss = sadd("show", help="the validated spec with every default filled in, and its job list")
+    sr = sadd("run", help="run the comparison: runs.csv, tables with CIs and paired tests, REPORT.md")
+    for p in (ss, sr):
+        p.add_argument("spec", help="the study spec (TOML)")
+        p.add_argument("--runs", type=POS_INT, help="runs per row (default: the spec's)")
+        p.add_argument("--only", nargs="+", metavar="NAME", help="only these controllers (and what they wrap)")
+    sr.add_argument("--out", required=True, help="results directory (created; a re-run resumes)")
+    sr.add_argument("--workers", type=NONNEG_INT, default=2, help="worker processes (0: every job in this process)")
+    sr.add_argument("--scheduler", default="none", metavar="none|local|ADDRESS",
+                    help="'none' a process pool, 'local' a Dask LocalCluster, or a scheduler address")
+    sr.add_argument("--scheduler-timeout", type=POSITIVE, default=10.0, help="seconds to reach the scheduler")
+    sr.add_argument("--chunk-runs", type=POS_INT, help="runs per task (default: the spec's)")
+    sr.add_argument("--recompute", action="store_true", help="ignore the records of earlier runs")
+    sr.add_argument("--no-figures", action="store_true", help="no PNG figures")
+    for p in (si, ss, sr):
+        p.set_defaults(func=cmd_study)
+
+
 class _Formatter(argparse.HelpFormatter):
     """Appends each option's default to its help, unless the help already says it or there is
     none to show (flags, options whose absence means 'not given')."""
@@ -434,6 +486,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="print rows {solver, single_ms, batched_ms, threads, backend}, the roofline and the lower bound")
     bm.add_argument("--markdown", action="store_true", help=md)
     bm.set_defaults(func=cmd_bench)
+    _add_study_parser(add)
     return p
 
 

@@ -334,8 +334,22 @@ def _singular_joints(model: "pin.Model", seed: int = 0) -> list[str] | None:
     return [model.names[int(j) + 1] for j in np.flatnonzero(zero)]
 
 
+def _friction_override(friction, n):
+    """(viscous, coulomb) arrays (n,) replacing the URDF's friction, or (None, None) to keep it."""
+    if friction is None:
+        return None, None
+    if friction is False:
+        return np.zeros(n), np.zeros(n)
+    if not isinstance(friction, (tuple, list)) or len(friction) != 2:
+        raise InputError("friction", friction, "None (the URDF's), False (none) or (viscous, coulomb)")
+    viscous, coulomb = vector("friction viscous", friction[0], n), vector("friction coulomb", friction[1], n)
+    if np.any(viscous < 0) or np.any(coulomb < 0):
+        raise InputError("friction", friction, "non-negative viscous and Coulomb coefficients")
+    return viscous, coulomb
+
+
 def load_robot(name_or_path, *, payload=None, armature=None, gravity=None, ee_frame=None,
-               inertia_check="warn", floating_base=False) -> Robot:
+               inertia_check="warn", floating_base=False, friction=None) -> Robot:
     """Load a robot and build its symbolic dynamics.
 
     Parameters
@@ -363,6 +377,11 @@ def load_robot(name_or_path, *, payload=None, armature=None, gravity=None, ee_fr
         :class:`~symctl.errors.InertiaError`; ``"off"`` checks nothing.  With a singular mass
         matrix under "warn", ``forward_dynamics`` raises an InertiaError naming the joints
         whose subtree has no inertia (kinematics and inverse dynamics work).
+    friction : None, False or (viscous, coulomb)
+        Joint friction ``F = viscous dq + coulomb sign(dq)``: ``None`` (default) the URDF's
+        ``<dynamics damping friction>``, ``False`` none, or a pair of non-negative coefficients
+        (each a scalar or one per joint) replacing them; the Pinocchio reference model carries
+        the same values.
     floating_base : bool
         ``True``: the URDF's root link floats (Pinocchio's ``JointModelFreeFlyer``): returns a
         :class:`~symctl.robots.floating.FloatingBaseRobot` (configuration base position,
@@ -431,6 +450,9 @@ def load_robot(name_or_path, *, payload=None, armature=None, gravity=None, ee_fr
     else:
         g = vector("gravity", gravity, 3, scalar_ok=False)
 
+    viscous, coulomb = _friction_override(friction, n)
+    if viscous is not None:
+        model.damping, model.friction = viscous, coulomb
     base_tree = tree_from_pinocchio(model, name)
     base_bodies = base_tree.inertias
     tree = KinematicTree(base_tree.name, base_tree.joints, base_bodies, base_tree.frames, g, arm)

@@ -8,7 +8,7 @@ import numpy as np
 
 from symctl.errors import InputError, ShapeError
 
-__all__ = ["plot_joint_tracking", "plot_task_path", "plot_torques"]
+__all__ = ["plot_joint_tracking", "plot_task_path", "plot_torques", "plot_paired_runs"]
 
 
 def _plt():
@@ -121,3 +121,26 @@ def plot_torques(results: dict, joints, path, title=""):
         ax.grid(True, alpha=0.3)
     axes[-1, 0].set_xlabel("t (s)")
     return _finish(plt, fig, path, title, legend_ax=axes[0, 0])
+
+
+def plot_paired_runs(per_run: dict, metric: str, path, title="", best: str | None = None):
+    """Per-run values of one metric, one column per controller, run r's points joined across the
+    columns (the runs are paired: every controller saw run r's draws); means as bars."""
+    import numpy as np
+
+    plt = _plt()
+    names = list(per_run)
+    fig, ax = plt.subplots(figsize=(max(4.0, 1.3 * len(names) + 1.5), 3.6))
+    V = np.array([np.asarray(per_run[c], float) for c in names])  # (controllers, runs)
+    x = np.arange(len(names))
+    if V.shape[1] > 1:
+        ax.plot(x, V, color="0.75", lw=0.6, zorder=1)
+    for i, c in enumerate(names):
+        ax.scatter(np.full(V.shape[1], i), V[i], s=12, zorder=2, color="C0" if c != best else "C2")
+        ax.hlines(np.nanmean(V[i]), i - 0.3, i + 0.3, color="k", lw=2, zorder=3)
+    ax.set_xticks(x, [c + (" (best)" if c == best else "") for c in names], rotation=20, ha="right")
+    ax.set_ylabel(metric)
+    finite = V[np.isfinite(V)]
+    if finite.size and finite.min() > 0 and finite.max() / finite.min() > 30:
+        ax.set_yscale("log")
+    return _finish(plt, fig, path, title)

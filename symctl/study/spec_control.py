@@ -1,0 +1,280 @@
+"""The compared controllers and the NN predictor of a study (spec classes).
+
+A controller is named in the spec and has a ``kind``: ``pid``, ``ctc``, ``fctc`` (fixed gains or a
+``tune`` table that finds them), ``nnmpc`` (a ``solver``: aoa / pso / tlbo / ipopt / sqp, its
+``budget`` and ``mpc`` settings; a ``ppf`` table makes it prescribed-performance, ``mpc.Ns`` > 0
+terminal-constrained) or ``adrc`` (an extended state observer around another, ``inner``,
+controller of the spec).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from symctl.errors import InputError
+
+from .spec_fields import (check_fields, choice, count, flag, from_dict, here, nested, optional, pair, real, reals,
+                          spec_field, text)
+
+__all__ = ["DataSpec", "NetworkSpec", "PredictorSpec", "PIDGains", "CTCGains", "FCTCGains", "TuneSpec", "MPCSpec",
+           "BudgetSpec", "PPFSpec", "ObserverSpec", "ControllerSpec", "CONTROLLER_KINDS", "SOLVERS", "METAHEURISTICS",
+           "controller_from_dict"]
+
+SOLVERS = ("aoa", "pso", "tlbo", "ipopt", "sqp")
+METAHEURISTICS = ("aoa", "pso", "tlbo")
+CONTROLLER_KINDS = ("pid", "ctc", "fctc", "nnmpc", "adrc")
+_POS = real(0.0, lo_open=True)
+_NONNEG = real(0.0)
+
+
+@dataclass(frozen=True)
+class DataSpec:
+    """The identification data set: ``runs`` excited runs of ``duration`` s
+    (:func:`symctl.nn.generate_dataset`; an APRBS torque plus a PD towards random set-points)."""
+
+    WHERE = "predictor.data"
+    runs: int = spec_field(12, count(3), "excited runs (split by run into train / validation / test)")
+    duration: float = spec_field(40.0, _POS, "s per run")
+    seed: int = spec_field(0, count(0), "seed of the excitation")
+    q_low: float | tuple | None = spec_field(None, optional(reals()), "lowest set-point per joint (absent: -1)")
+    q_high: float | tuple | None = spec_field(None, optional(reals()), "highest set-point per joint (absent: +1)")
+    u_amplitude: float | tuple | None = spec_field(None, optional(reals(0.0)), "APRBS amplitude (absent: 0.3 x effort)")
+    split: tuple = spec_field((0.7, 0.15, 0.15), reals(0.0, lo_open=True), "train / validation / test fractions")
+
+    def __post_init__(self):
+        check_fields(self)
+        if not isinstance(self.split, tuple) or len(self.split) != 3 or abs(sum(self.split) - 1) > 1e-9:
+            raise InputError(f"{here(self)}.split", self.split, "three positive fractions summing to 1")
+
+
+@dataclass(frozen=True)
+class NetworkSpec:
+    """The NARX networks (:func:`symctl.nn.train_predictor`)."""
+
+    WHERE = "predictor.network"
+    n_u: int = spec_field(1, count(0, 10), "input lags")
+    n_y: int = spec_field(1, count(0, 10), "output lags")
+    hidden: int | tuple = spec_field(20, lambda v, p: count(1)(v, p) if not isinstance(v, (list, tuple))
+                                     else tuple(count(1)(x, p) for x in v), "neurons per network (one or per network)")
+    per_output: bool = spec_field(True, flag, "one network per joint")
+    method: str = spec_field("lm", choice("lm", "adam", "lbfgs"), "training method")
+    epochs: int = spec_field(40, count(1), "largest number of epochs")
+    patience: int = spec_field(15, count(1), "early-stopping patience (epochs)")
+    seed: int = spec_field(0, count(0), "seed of the initial weights")
+
+    def __post_init__(self):
+        check_fields(self)
+
+
+@dataclass(frozen=True)
+class PredictorSpec:
+    """Data set and networks: together, the cache key of the trained predictor *and* the
+    arguments of the training calls (:func:`symctl.study.build.predictor_calls`)."""
+
+    WHERE = "predictor"
+    data: DataSpec = spec_field(DataSpec(), nested(DataSpec), "the identification data set")
+    network: NetworkSpec = spec_field(NetworkSpec(), nested(NetworkSpec), "the networks and their training")
+
+    def __post_init__(self):
+        check_fields(self)
+
+
+_GAIN = reals()
+
+
+@dataclass(frozen=True)
+class PIDGains:
+    """``u = kp e + ki int e + kd de/dt`` (parallel form), scalars or one per joint."""
+
+    kp: float | tuple = spec_field(..., _GAIN, "proportional gain(s)")
+    ki: float | tuple = spec_field(0.0, _GAIN, "integral gain(s)")
+    kd: float | tuple = spec_field(0.0, _GAIN, "derivative gain(s)")
+
+    def __post_init__(self):
+        _required(self, "kp")
+
+
+@dataclass(frozen=True)
+class CTCGains:
+    """``tau = M(q) (ddq_r + kv de + kp e) + C dq + G + F``."""
+
+    kp: float | tuple = spec_field(..., _GAIN, "position gain(s), 1/s^2")
+    kv: float | tuple = spec_field(..., _GAIN, "velocity gain(s), 1/s")
+
+    def __post_init__(self):
+        _required(self, "kp", "kv")
+
+
+@dataclass(frozen=True)
+class FCTCGains:
+    """CTC plus a Mamdani correction ``gu * fis(ge e, gde de)``."""
+
+    kp: float | tuple = spec_field(..., _GAIN, "position gain(s)")
+    kv: float | tuple = spec_field(..., _GAIN, "velocity gain(s)")
+    ge: float | tuple = spec_field(1.0, _GAIN, "error scaling")
+    gde: float | tuple = spec_field(1.0, _GAIN, "error-change scaling")
+    gu: float | tuple = spec_field(1.0, _GAIN, "output scaling, N m")
+
+    def __post_init__(self):
+        _required(self, "kp", "kv")
+
+
+GAINS = {"pid": PIDGains, "ctc": CTCGains, "fctc": FCTCGains}
+
+
+def _required(obj, *keys):
+    for k in keys:
+        if getattr(obj, k) is ...:
+            raise InputError(f"{here(obj)}.{k}", "nothing", f"a value for the required key '{k}'")
+    check_fields(obj)
+
+
+def _bounds(v, path):
+    if not isinstance(v, dict) or not v:
+        raise InputError(path, v, "a table {gain = [low, high]} (or one [low, high] per joint)")
+    out = {}
+    for k, b in v.items():
+        if isinstance(b, (list, tuple)) and b and isinstance(b[0], (list, tuple)):
+            out[k] = tuple(pair(x, f"{path}.{k}[{i}]") for i, x in enumerate(b))
+        else:
+            out[k] = pair(b, f"{path}.{k}")
+    return out
+
+
+@dataclass(frozen=True)
+class TuneSpec:
+    """Gains found by a metaheuristic on batched simulations (:func:`symctl.study.tune_gains`)."""
+
+    bounds: dict = spec_field(..., _bounds, "{gain = [low, high]} or one [low, high] per joint")
+    optimizer: str = spec_field("pso", choice(*METAHEURISTICS), "aoa, pso or tlbo")
+    population: int = spec_field(20, count(2), "candidates per iteration")
+    iterations: int = spec_field(30, count(1), "iterations")
+    cost: str = spec_field("rmse", choice("rmse", "mae", "mse"), "tuning cost on the nominal run")
+    reference: str | None = spec_field(None, optional(text), "reference tuned on (absent: the first)")
+    scenario: str = spec_field("nominal", text, "scenario tuned on")
+    seed: int = spec_field(0, count(0), "seed of the optimizer and the scenario")
+
+    def __post_init__(self):
+        _required(self, "bounds")
+
+
+@dataclass(frozen=True)
+class MPCSpec:
+    """NNMPC settings (:class:`symctl.control.mpc_problem.MPCSettings`; thesis section 2.4.3's by default)."""
+
+    N1: int = spec_field(1, count(1), "first predicted sample in the cost")
+    N2: int = spec_field(4, count(1), "prediction horizon")
+    Nu: int = spec_field(1, count(1), "control horizon")
+    Q: float | tuple = spec_field(1.0, reals(0.0), "tracking weight(s)")
+    R: float | tuple = spec_field(4e-4, reals(0.0), "input-increment weight(s)")
+    eps: float | tuple = spec_field(0.0, reals(0.0), "soft output-constraint factor(s) (0: none)")
+    overshoot: float = spec_field(1.0, _NONNEG, "with eps > 0: the overshoot bound of every move, %")
+    Ns: int = spec_field(0, count(0), "terminal-constraint horizon (0: none)")
+    nu: float = spec_field(1.0, _NONNEG, "terminal penalty weight")
+    decomposition: str = spec_field("coupled", choice("coupled", "per-joint"), "one problem, or one per joint")
+
+    def __post_init__(self):
+        check_fields(self)
+        if self.N1 > self.N2 or self.Nu > self.N2:
+            raise InputError(f"{here(self)}.N2", self.N2, f"N2 >= N1 = {self.N1} and N2 >= Nu = {self.Nu}")
+
+
+@dataclass(frozen=True)
+class BudgetSpec:
+    """A metaheuristic's budget per MPC solve."""
+
+    population: int = spec_field(8, count(2), "candidates (P_s)")
+    iterations: int = spec_field(10, count(1), "iterations (s_max)")
+
+    def __post_init__(self):
+        check_fields(self)
+
+
+@dataclass(frozen=True)
+class PPFSpec:
+    """Prescribed-performance funnel ``eta(t) = (eta0 - eta_inf) exp(-gamma t) + eta_inf`` (eq. 4.1)."""
+
+    eta0: float | tuple = spec_field(..., reals(0.0, lo_open=True), "initial bound(s)")
+    eta_inf: float | tuple = spec_field(..., reals(0.0, lo_open=True), "steady bound(s)")
+    gamma: float | tuple = spec_field(..., reals(0.0, lo_open=True), "convergence rate(s), 1/s")
+
+    def __post_init__(self):
+        _required(self, "eta0", "eta_inf", "gamma")
+
+
+@dataclass(frozen=True)
+class ObserverSpec:
+    """The ESO of an ADRC controller (:class:`symctl.observe.LinearESO`)."""
+
+    w0: float | tuple = spec_field(..., reals(0.0, lo_open=True), "observer bandwidth(s), rad/s")
+    b0: float | tuple | str = spec_field("model", lambda v, p: v if v == "model" else reals(0.0, lo_open=True)(v, p),
+                                         "input gain(s), or 'model': 1 / M_jj at the reference's start")
+    discretization: str = spec_field("euler", choice("euler", "zoh"), "how the observer is discretised")
+    inner_output: str = spec_field("acceleration", choice("acceleration", "torque"), "what the inner law outputs")
+
+    def __post_init__(self):
+        _required(self, "w0")
+
+
+def _gains(v, path):  # converted by ControllerSpec once its kind is known
+    return v
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """One compared controller (see the module docstring for the kinds and their tables)."""
+
+    WHERE = "controllers"
+    kind: str = spec_field(..., choice(*CONTROLLER_KINDS), "pid, ctc, fctc, nnmpc or adrc")
+    gains: object = spec_field(None, _gains, "fixed gains (pid / ctc / fctc)")
+    tune: TuneSpec | None = spec_field(None, optional(nested(TuneSpec)), "gains found by an optimizer instead")
+    solver: str | None = spec_field(None, optional(choice(*SOLVERS)), "nnmpc: aoa, pso, tlbo, ipopt or sqp")
+    budget: BudgetSpec | None = spec_field(None, optional(nested(BudgetSpec)), "nnmpc metaheuristic budget")
+    mpc: MPCSpec | None = spec_field(None, optional(nested(MPCSpec)), "nnmpc settings")
+    ppf: PPFSpec | None = spec_field(None, optional(nested(PPFSpec)), "nnmpc: prescribed-performance funnel")
+    inner: str | None = spec_field(None, optional(text), "adrc: the name of the wrapped controller")
+    observer: ObserverSpec | None = spec_field(None, optional(nested(ObserverSpec)), "adrc: the ESO")
+    seed: int = spec_field(0, count(0), "seed of the controller's own draws (metaheuristic MPC)")
+
+    def __post_init__(self):
+        if self.kind is ...:
+            raise InputError(f"{here(self)}.kind", "nothing", f"a controller kind: one of {list(CONTROLLER_KINDS)}")
+        check_fields(self)
+        base = here(self)
+        self._check_tables(base)
+        if self.kind in GAINS and self.gains is not None:
+            object.__setattr__(self, "gains", from_dict(GAINS[self.kind], self.gains, f"{base}.gains"))
+        if self.kind == "nnmpc":
+            self._nnmpc_defaults(base)
+
+    def _check_tables(self, base):
+        allowed = {"pid": {"gains", "tune"}, "ctc": {"gains", "tune"}, "fctc": {"gains", "tune"},
+                   "nnmpc": {"solver", "budget", "mpc", "ppf"}, "adrc": {"inner", "observer"}}[self.kind]
+        for name in ("gains", "tune", "solver", "budget", "mpc", "ppf", "inner", "observer"):
+            if getattr(self, name) is not None and name not in allowed:
+                raise InputError(f"{base}.{name}", "a value", f"no '{name}' for a {self.kind} controller "
+                                                              f"(its keys: {sorted(allowed | {'kind', 'seed'})})")
+        if self.kind in GAINS and (self.gains is None) == (self.tune is None):
+            raise InputError(f"{base}.gains", self.gains, "either fixed gains or a tune table (one of the two)")
+        if self.kind == "nnmpc" and self.solver is None:
+            raise InputError(f"{base}.solver", None, f"an MPC solver: one of {list(SOLVERS)}")
+        if self.kind == "adrc" and (self.inner is None or self.observer is None):
+            raise InputError(f"{base}.{'inner' if self.inner is None else 'observer'}", None,
+                             "an inner controller's name and an observer table for an adrc controller")
+        if self.budget is not None and self.solver not in METAHEURISTICS:
+            raise InputError(f"{base}.budget", "a budget", f"no budget for the gradient solver '{self.solver}'")
+
+    def _nnmpc_defaults(self, base):
+        if self.mpc is None:
+            object.__setattr__(self, "mpc", MPCSpec())
+        if self.budget is None and self.solver in METAHEURISTICS:
+            object.__setattr__(self, "budget", BudgetSpec())
+
+    @property
+    def random(self) -> bool:
+        """Whether the controller draws random numbers itself (a metaheuristic MPC)."""
+        return self.kind == "nnmpc" and self.solver in METAHEURISTICS
+
+
+def controller_from_dict(v, path):
+    return from_dict(ControllerSpec, v, path)

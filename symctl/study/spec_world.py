@@ -1,0 +1,387 @@
+"""What a study's controllers face: the robot, the references, the scenarios (spec classes).
+
+Each class is a frozen dataclass validated at construction (:mod:`symctl.study.spec_fields`);
+robot-dependent checks (lengths per joint, reachability) are made by
+:func:`symctl.study.build.check_study` once the robot is loaded.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from symctl.errors import InputError
+
+from .spec_fields import (check_fields, choice, count, flag, from_dict, here, interval, nested, optional, pair, real,
+                          real_rows, reals, spec_field, text)
+
+__all__ = ["FrictionSpec", "MotorSpec", "DriveSpec", "ActuatorSpec", "RobotSpec", "REFERENCE_KINDS",
+           "reference_from_dict", "MultiStep", "Sinusoid", "PointToPoint", "Trapezoidal", "Circle", "Spiral", "Square",
+           "COMPONENT_TYPES", "component_from_dict", "Noise", "InputDisturbanceSpec", "OutputDisturbanceSpec",
+           "PayloadSpec", "UncertaintySpec", "scenario_from_list"]
+
+_POS = real(0.0, lo_open=True)
+_NONNEG = real(0.0)
+
+
+@dataclass(frozen=True)
+class FrictionSpec:
+    """Joint friction replacing the URDF's ``<dynamics>``: ``viscous * dq + coulomb * sign(dq)``."""
+
+    WHERE = "robot.friction"
+    viscous: float | tuple = spec_field(0.0, reals(0.0), "viscous coefficient(s), N m s / rad (one or per joint)")
+    coulomb: float | tuple = spec_field(0.0, reals(0.0), "Coulomb friction torque(s), N m (one or per joint)")
+
+    def __post_init__(self):
+        check_fields(self)
+
+
+def _friction(v, path):
+    if isinstance(v, str):
+        return choice("urdf", "none")(v, path)
+    return from_dict(FrictionSpec, v, path)
+
+
+@dataclass(frozen=True)
+class MotorSpec:
+    """A brushed DC motor with a gearbox (:class:`symctl.actuators.DCMotor`, SI units)."""
+
+    WHERE = "robot.actuators.motors"
+    R: float = spec_field(..., _POS, "armature resistance, ohm")
+    L: float = spec_field(0.0, _NONNEG, "armature inductance, H")
+    Kt: float = spec_field(..., _POS, "torque constant, N m / A")
+    Kb: float = spec_field(..., _POS, "back-EMF constant, V s / rad")
+    gear: float = spec_field(1.0, _POS, "reduction, motor rad per joint rad")
+    V_max: float = spec_field(..., _POS, "largest armature voltage, V")
+    efficiency: float = spec_field(1.0, real(0.0, 1.0, lo_open=True), "gearbox efficiency in (0, 1]")
+    rotor_inertia: float = spec_field(0.0, _NONNEG, "rotor inertia, kg m^2 (motor side)")
+    rotor_damping: float = spec_field(0.0, _NONNEG, "rotor viscous damping, N m s / rad (motor side)")
+
+    def __post_init__(self):
+        for name in ("R", "Kt", "Kb", "V_max"):
+            if getattr(self, name) is ...:
+                raise InputError(f"{here(self)}.{name}", "nothing", f"a value for the required key '{name}'")
+        check_fields(self)
+
+
+@dataclass(frozen=True)
+class DriveSpec:
+    """A PWM H-bridge (:class:`symctl.actuators.HBridgePWM`): the controllers command duty cycles."""
+
+    WHERE = "robot.actuators.drive"
+    V_supply: float = spec_field(..., _POS, "supply voltage, V")
+    resolution: int | None = spec_field(None, optional(count(1)), "PWM counts per unit duty (absent: continuous)")
+    deadband: float = spec_field(0.0, real(0.0, 0.999999), "dead zone of the duty cycle in [0, 1)")
+
+    def __post_init__(self):
+        if self.V_supply is ...:
+            raise InputError(f"{here(self)}.V_supply", "nothing", "a value for the required key 'V_supply'")
+        check_fields(self)
+
+
+def _motors(v, path):
+    if not isinstance(v, (list, tuple)) or not v:
+        raise InputError(path, v, "a list of motor tables, one per joint")
+    return tuple(from_dict(MotorSpec, m, f"{path}[{i}]") for i, m in enumerate(v))
+
+
+@dataclass(frozen=True)
+class ActuatorSpec:
+    """DC motors between the controllers and the joints, driven through one kind of H-bridge."""
+
+    WHERE = "robot.actuators"
+    motors: tuple = spec_field((), _motors, "one motor per joint")
+    drive: DriveSpec = spec_field(..., nested(DriveSpec), "the H-bridge of every motor")
+
+    def __post_init__(self):
+        if self.drive is ...:
+            raise InputError(f"{here(self)}.drive", "nothing", "a value for the required key 'drive'")
+        check_fields(self)
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """The robot: a shipped name (planar2dof, scara3dof, mico4dof, puma560), an example-robot-data
+    arm (ur5, panda, ...) or a URDF path, and how it is loaded (:func:`symctl.load_robot`)."""
+
+    WHERE = "robot"
+    name: str = spec_field(..., text, "shipped name, example-robot-data name or URDF path")
+    payload: float | None = spec_field(None, optional(_NONNEG), "tip payload in kg (absent: the URDF's)")
+    armature: bool | tuple = spec_field(True, lambda v, p: flag(v, p) if isinstance(v, bool) else reals(0.0)(v, p),
+                                        "true: the robot's rotor inertias, false: none, or values per joint")
+    gravity: float | tuple = spec_field(9.81, reals(), "g in m/s^2 (along -z), or the gravity vector [gx, gy, gz]")
+    inertia_check: str = spec_field("warn", choice("warn", "error", "off"), "non-physical link inertias")
+    friction: str | FrictionSpec = spec_field("urdf", _friction, "'urdf', 'none' or {viscous, coulomb}")
+    ee_frame: str | None = spec_field(None, optional(text), "end-effector frame (absent: the robot's)")
+    actuators: ActuatorSpec | None = spec_field(None, optional(nested(ActuatorSpec)), "DC motors and drives")
+
+    def __post_init__(self):
+        if self.name is ...:
+            raise InputError(f"{here(self)}.name", "nothing", "a value for the required key 'name'")
+        check_fields(self)
+        if isinstance(self.gravity, tuple) and len(self.gravity) != 3:
+            raise InputError(f"{here(self)}.gravity", list(self.gravity), "a number g or a vector of 3 numbers")
+
+
+# -- references ----------------------------------------------------------------------------------
+
+_Q0 = spec_field(None, optional(reals()), "initial plant position (absent: the reference's first sample)")
+
+
+def _check_required(obj, *names):
+    kinds, tag = (COMPONENT_TYPES, "type") if hasattr(obj, "type") else (REFERENCE_KINDS, "kind")
+    mine = [k for k, cls in kinds.items() if cls is type(obj)]
+    if getattr(obj, tag) not in mine:
+        raise InputError(f"{here(obj)}.{tag}", getattr(obj, tag), f"one of {mine}")
+    for name in names:
+        if getattr(obj, name) is ...:
+            raise InputError(f"{here(obj)}.{name}", "nothing", f"a value for the required key '{name}'")
+    check_fields(obj)
+
+
+@dataclass(frozen=True)
+class MultiStep:
+    """Set-points held in turn (:func:`symctl.traj.multi_step`)."""
+
+    kind: str = "multistep"
+    setpoints: tuple = spec_field(..., real_rows, "set-points, one row of joint values each (rad or m)")
+    durations: float | tuple = spec_field(..., reals(0.0, lo_open=True), "hold time(s) in s, one or per set-point")
+    q0: tuple | None = _Q0
+
+    def __post_init__(self):
+        _check_required(self, "setpoints", "durations")
+        if isinstance(self.durations, tuple) and len(self.durations) != len(self.setpoints):
+            raise InputError(f"{here(self)}.durations", list(self.durations),
+                             f"one duration or {len(self.setpoints)} (one per set-point)")
+
+
+@dataclass(frozen=True)
+class Sinusoid:
+    """``offset + amplitude sin(2 pi frequency t + phase)`` per joint (:func:`symctl.traj.sinusoid`)."""
+
+    kind: str = "sinusoid"
+    amplitude: float | tuple = spec_field(..., reals(), "amplitude(s), rad or m")
+    frequency: float | tuple = spec_field(..., reals(0.0, lo_open=True), "frequency(ies), Hz")
+    duration: float = spec_field(..., _POS, "s")
+    offset: float | tuple = spec_field(0.0, reals(), "offset(s)")
+    phase: float | tuple = spec_field(0.0, reals(), "phase(s), rad")
+    q0: tuple | None = _Q0
+
+    def __post_init__(self):
+        _check_required(self, "amplitude", "frequency", "duration")
+
+
+@dataclass(frozen=True)
+class PointToPoint:
+    """Rest-to-rest cubic or quintic move from ``start`` to ``goal`` (:func:`symctl.traj.point_to_point`)."""
+
+    kind: str = "quintic"
+    start: tuple = spec_field(..., reals(), "start position per joint")
+    goal: tuple = spec_field(..., reals(), "goal position per joint")
+    duration: float = spec_field(..., _POS, "duration of the move, s")
+    hold: float = spec_field(0.0, _NONNEG, "time held at the goal afterwards, s")
+    q0: tuple | None = _Q0
+
+    def __post_init__(self):
+        _check_required(self, "start", "goal", "duration")
+
+
+@dataclass(frozen=True)
+class Trapezoidal:
+    """Trapezoidal-velocity segments through via points (:func:`symctl.traj.trapezoidal`)."""
+
+    kind: str = "trapezoidal"
+    via_points: tuple = spec_field(..., real_rows, "via points, one row of joint values each")
+    v_max: float | tuple = spec_field(..., reals(0.0, lo_open=True), "velocity limit(s) per joint")
+    a_max: float | tuple = spec_field(..., reals(0.0, lo_open=True), "acceleration limit(s) per joint")
+    dwell: float = spec_field(0.0, _NONNEG, "rest at every via point, s")
+    q0: tuple | None = _Q0
+
+    def __post_init__(self):
+        _check_required(self, "via_points", "v_max", "a_max")
+
+
+_TASK_DOC = "joint guess for the IK of the first point (absent: zeros)"
+
+
+@dataclass(frozen=True)
+class Circle:
+    """A circle of the end effector in task space, followed through numerical IK."""
+
+    kind: str = "circle"
+    center: tuple = spec_field(..., reals(), "centre [x, y, z] in m (base frame)")
+    radius: float = spec_field(..., _POS, "m")
+    duration: float = spec_field(..., _POS, "s")
+    turns: float = spec_field(1.0, _POS, "revolutions")
+    normal: tuple = spec_field((0.0, 0.0, 1.0), reals(), "plane normal")
+    timing: str = spec_field("linear", choice("linear", "cubic", "quintic"), "time law along the path")
+    q_guess: tuple | None = spec_field(None, optional(reals()), _TASK_DOC)
+    q0: tuple | None = _Q0
+
+    def __post_init__(self):
+        _check_required(self, "center", "radius", "duration")
+
+
+@dataclass(frozen=True)
+class Spiral:
+    """A spiral growing to a circle in task space (:func:`symctl.traj.spiral_to_circle`), through IK."""
+
+    kind: str = "spiral"
+    center: tuple = spec_field(..., reals(), "centre [x, y, z] in m")
+    r_start: float = spec_field(..., _NONNEG, "starting radius, m")
+    radius: float = spec_field(..., _POS, "final radius, m")
+    spiral_time: float = spec_field(..., _POS, "s")
+    circle_time: float = spec_field(..., _NONNEG, "s")
+    turns_per_second: float = spec_field(0.25, _POS, "angular rate, turns / s")
+    normal: tuple = spec_field((0.0, 0.0, 1.0), reals(), "plane normal")
+    q_guess: tuple | None = spec_field(None, optional(reals()), _TASK_DOC)
+    q0: tuple | None = _Q0
+
+    def __post_init__(self):
+        _check_required(self, "center", "r_start", "radius", "spiral_time", "circle_time")
+
+
+@dataclass(frozen=True)
+class Square:
+    """A square of the end effector in task space (:func:`symctl.traj.square`), through IK."""
+
+    kind: str = "square"
+    center: tuple = spec_field(..., reals(), "centre [x, y, z] in m")
+    side: float = spec_field(..., _POS, "side length, m")
+    side_time: float = spec_field(..., _POS, "time per side, s")
+    normal: tuple = spec_field((0.0, 0.0, 1.0), reals(), "plane normal")
+    timing: str = spec_field("quintic", choice("linear", "cubic", "quintic"), "time law per side")
+    q_guess: tuple | None = spec_field(None, optional(reals()), _TASK_DOC)
+    q0: tuple | None = _Q0
+
+    def __post_init__(self):
+        _check_required(self, "center", "side", "side_time")
+
+
+REFERENCE_KINDS = {"multistep": MultiStep, "sinusoid": Sinusoid, "cubic": PointToPoint, "quintic": PointToPoint,
+                   "trapezoidal": Trapezoidal, "circle": Circle, "spiral": Spiral, "square": Square}
+
+
+def reference_from_dict(v, path):
+    """A reference spec of the kind its ``kind`` key names."""
+    if not isinstance(v, dict) or "kind" not in v:
+        raise InputError(f"{path}.kind", v.get("kind") if isinstance(v, dict) else v,
+                         f"a reference table with a kind: one of {sorted(REFERENCE_KINDS)}")
+    kind = choice(*REFERENCE_KINDS)(v["kind"], f"{path}.kind")
+    return from_dict(REFERENCE_KINDS[kind], v, path)
+
+
+# -- scenarios -----------------------------------------------------------------------------------
+
+_JOINTS = spec_field(None, optional(lambda v, p: tuple(count(0)(j, p) for j in (v if isinstance(v, (list, tuple)) else [v]))),
+                     "joint indices (0-based) it acts on (absent: all)")
+
+
+@dataclass(frozen=True)
+class Noise:
+    """Gaussian measurement noise on the positions (:class:`symctl.sim.MeasurementNoise`)."""
+
+    type: str = "noise"
+    mean: float | tuple = spec_field(0.0, reals(), "mean(s), rad or m")
+    variance: float | tuple = spec_field(..., reals(0.0), "variance(s), rad^2 or m^2")
+    clip: float | None = spec_field(None, optional(_POS), "bound of |noise - mean| (absent: none)")
+    joints: tuple | None = _JOINTS
+
+    def __post_init__(self):
+        _check_required(self, "variance")
+
+    @property
+    def random(self) -> bool:
+        return any(v > 0 for v in (self.variance if isinstance(self.variance, tuple) else (self.variance,)))
+
+
+@dataclass(frozen=True)
+class InputDisturbanceSpec:
+    """Additive torque disturbance (:class:`symctl.sim.InputDisturbance`)."""
+
+    type: str = "input"
+    amplitude: float | tuple = spec_field(..., reals(), "N m, or a fraction of the effort limit with relative")
+    kind: str = spec_field("step", choice("constant", "step", "sine"), "time profile")
+    interval: tuple | None = spec_field(None, optional(interval), "[t_start, t_end] in s (absent: always)")
+    frequency: float = spec_field(1.0, real(), "rad/s (sine)")
+    phase: float = spec_field(0.0, real(), "rad (sine)")
+    relative: bool = spec_field(False, flag, "amplitude as a fraction of each joint's effort limit")
+    joints: tuple | None = _JOINTS
+    random = False
+
+    def __post_init__(self):
+        _check_required(self, "amplitude")
+
+
+@dataclass(frozen=True)
+class OutputDisturbanceSpec:
+    """Additive disturbance on the measured output (:class:`symctl.sim.OutputDisturbance`)."""
+
+    type: str = "output"
+    amplitude: float | tuple = spec_field(..., reals(), "rad or m, or a fraction of the output with relative")
+    interval: tuple | None = spec_field(None, optional(interval), "[t_start, t_end] in s (absent: always)")
+    relative: bool = spec_field(False, flag, "amplitude as a fraction of the current output")
+    joints: tuple | None = _JOINTS
+    random = False
+
+    def __post_init__(self):
+        _check_required(self, "amplitude")
+
+
+def _during(v, path):
+    if not isinstance(v, (list, tuple)) or not v:
+        raise InputError(path, v, "a list of [t_on, t_off] intervals in s")
+    iv = tuple(pair(x, f"{path}[{i}]") for i, x in enumerate(v))
+    if any(b[0] < a[1] for a, b in zip(iv, iv[1:])):
+        raise InputError(path, v, "sorted intervals that do not overlap")
+    return iv
+
+
+@dataclass(frozen=True)
+class PayloadSpec:
+    """The plant's payload (kg), for the whole run or during intervals (:class:`symctl.sim.PayloadChange`)."""
+
+    type: str = "payload"
+    mass: float = spec_field(..., _NONNEG, "kg")
+    during: tuple | None = spec_field(None, optional(_during), "[[t_on, t_off], ...] in s (absent: the whole run)")
+    random = False
+
+    def __post_init__(self):
+        _check_required(self, "mass")
+
+
+@dataclass(frozen=True)
+class UncertaintySpec:
+    """Every link's inertial parameters scaled by U[1 - spread, 1 + spread] per run
+    (:class:`symctl.sim.ParameterUncertainty`)."""
+
+    type: str = "uncertainty"
+    spread: float = spec_field(0.1, real(0.0, 0.999999), "relative spread in [0, 1)")
+
+    def __post_init__(self):
+        check_fields(self)
+
+    @property
+    def random(self) -> bool:
+        return self.spread > 0
+
+
+COMPONENT_TYPES = {"noise": Noise, "input": InputDisturbanceSpec, "output": OutputDisturbanceSpec,
+                   "payload": PayloadSpec, "uncertainty": UncertaintySpec}
+
+
+def component_from_dict(v, path):
+    if not isinstance(v, dict) or "type" not in v:
+        raise InputError(f"{path}.type", v.get("type") if isinstance(v, dict) else v,
+                         f"a component table with a type: one of {sorted(COMPONENT_TYPES)}")
+    kind = choice(*COMPONENT_TYPES)(v["type"], f"{path}.type")
+    return from_dict(COMPONENT_TYPES[kind], v, path)
+
+
+def scenario_from_list(v, path):
+    """A scenario: a (possibly empty) list of components."""
+    if isinstance(v, tuple) and all(type(c) in COMPONENT_TYPES.values() for c in v):
+        return v
+    if not isinstance(v, (list, tuple)):
+        raise InputError(path, v, f"a list of components (tables with a type: {sorted(COMPONENT_TYPES)}); [] is nominal")
+    return tuple(c if type(c) in COMPONENT_TYPES.values() else component_from_dict(c, f"{path}[{i}]")
+                 for i, c in enumerate(v))
