@@ -72,6 +72,7 @@ nav:
       - From a URDF to verified CasADi functions and C: tutorials/urdf_to_c.md
       - A metaheuristic MPC against IPOPT on your problem: tutorials/mpc_vs_ipopt.md
       - Check an ESO / PID design before running it: tutorials/check_design.md
+      - Your own comparison in one file: tutorials/own_comparison.md
   - User guide:
       - Architecture: architecture.md
       - Conventions: conventions.md
@@ -90,6 +91,7 @@ nav:
       - Errors: errors.md
       - Scaling on a cluster: scaling.md
   - Studies:
+      - Comparison studies as spec files: study_specs.md
       - Results and differences with the thesis: studies.md
       - Result pages: studies/index.md
   - Development:

@@ -302,7 +302,17 @@ def cmd_study(args):
     from symctl.study.template import template
 
     if args.study == "init":
-        sys.stdout.write(template(args.robot, args.controllers, args.runs))
+        text = template(args.robot, args.controllers, args.runs)
+        if args.output is None:
+            sys.stdout.write(text)
+            return 0
+        from symctl.errors import InputError
+        from symctl.fileio import write_text_atomic
+
+        if Path(args.output).exists() and not args.force:
+            raise InputError("--output", args.output, "a file that does not exist yet (or --force to replace it)")
+        write_text_atomic(args.output, text)
+        print(f"wrote {args.output}: run it with  symctl study run {args.output} --out results/NAME")
         return 0
     spec = Study.from_toml(args.spec)
     if args.study == "show":
@@ -328,6 +338,8 @@ def _add_study_parser(add):
     si.add_argument("--controllers", nargs="+", default=["pid", "ctc", "nnmpc-aoa", "nnmpc-ipopt"],
                     metavar="NAME", help=f"from {', '.join(CONTROLLER_CHOICES)}")
     si.add_argument("--runs", type=POS_INT, default=8, help="Monte Carlo runs per row")
+    si.add_argument("-o", "--output", metavar="FILE", help="write the spec to FILE instead of printing it")
+    si.add_argument("--force", action="store_true", help="with --output: replace an existing file")
     ss = sadd("show", help="the validated spec with every default filled in, and its job list")
     sr = sadd("run", help="run the comparison: runs.csv, tables with CIs and paired tests, REPORT.md")
     for p in (ss, sr):

@@ -167,7 +167,8 @@ def predictor_calls(study, robot) -> tuple[dict, dict]:
     n = robot.nq
     vec = lambda v, k: None if v is None else _vec(v, n, f"predictor.data.{k}", robot).tolist()  # noqa: E731
     data = {"Ts": study.Ts, "duration": d.duration, "runs": d.runs, "seed": d.seed, "q_low": vec(d.q_low, "q_low"),
-            "q_high": vec(d.q_high, "q_high"), "u_amplitude": vec(d.u_amplitude, "u_amplitude"), "split": list(d.split)}
+            "q_high": vec(d.q_high, "q_high"), "u_amplitude": vec(d.u_amplitude, "u_amplitude"),
+            "kp": vec(d.kp, "kp"), "kd": vec(d.kd, "kd"), "split": list(d.split)}
     hidden = list(w.hidden) if isinstance(w.hidden, tuple) else w.hidden
     net = {"n_u": w.n_u, "n_y": w.n_y, "hidden": hidden, "per_output": w.per_output, "method": w.method,
            "epochs": w.epochs, "patience": w.patience, "seed": w.seed}
@@ -201,7 +202,14 @@ def trained_predictor(study, robot, out, log=print):
     motors, drives = actuators(study.robot, robot)
 
     def dataset():
-        return generate_dataset(robot, actuators=motors, drives=drives, **data)
+        from symctl.errors import SimulationDiverged
+
+        try:
+            return generate_dataset(robot, actuators=motors, drives=drives, **data)
+        except SimulationDiverged as exc:
+            raise InputError("predictor.data", {k: data[k] for k in ("u_amplitude", "kp", "kd")},
+                             f"an excitation robot '{robot.name}' survives (the data set's simulation diverged: "
+                             f"{exc}); give smaller u_amplitude / kp / kd, scaled to the joints' inertias") from None
 
     def train():
         ds = cached_artifact(out / "dataset.npz", {"robot": key["robot"], "data": data}, dataset, NARXDataset.load,

@@ -36,14 +36,23 @@ def _make(kind, robot, study, g, lim):
     return FuzzyCTC(robot, g["kp"], g["kv"], ge=g["ge"], gde=g["gde"], gu=g["gu"])
 
 
+def _input_bound(spec, name, robot, lim):
+    if spec.u_max is None:
+        return lim
+    u = _vec(spec.u_max, robot.nq, f"controllers.{name}.u_max", robot)
+    return np.minimum(u, lim)
+
+
 def _nnmpc(spec, name, robot, study, predictor, ref, q0, lim):
     from symctl.control.ppf import PPF
     from symctl.control.mpc_problem import MPCSettings
     from symctl.control.nnmpc import NNMPC, overshoot_bounds
 
+    lim = _input_bound(spec, name, robot, lim)
     if not np.all(np.isfinite(lim)):
         raise InputError(f"controllers.{name}", "an NNMPC controller",
-                         f"finite effort limits for its input bounds (robot '{robot.name}' has {lim.tolist()})")
+                         f"finite effort limits for its input bounds (robot '{robot.name}' has {lim.tolist()}): "
+                         "give u_max")
     m = spec.mpc
     vec = lambda v: v if isinstance(v, float) else list(v)  # noqa: E731
     s = MPCSettings(N1=m.N1, N2=m.N2, Nu=m.Nu, Q=vec(m.Q), R=vec(m.R), eps=vec(m.eps), Ns=m.Ns, nu=m.nu,
@@ -185,10 +194,11 @@ def check_controller(study, name: str, robot) -> None:
         if spec.ppf is not None:
             for k in ("eta0", "eta_inf", "gamma"):
                 _vec(getattr(spec.ppf, k), robot.nq, f"controllers.{name}.ppf.{k}", robot)
-        lim = effort_limits(study.robot, robot)
+        lim = _input_bound(spec, name, robot, effort_limits(study.robot, robot))
         if not np.all(np.isfinite(lim)):
             raise InputError(f"controllers.{name}", "an NNMPC controller",
-                             f"finite effort limits for its input bounds (robot '{robot.name}' has {lim.tolist()})")
+                             f"finite effort limits for its input bounds (robot '{robot.name}' has {lim.tolist()}): "
+                             "give u_max")
     else:
         o = spec.observer
         _vec(o.w0, robot.nq, f"controllers.{name}.observer.w0", robot)

@@ -80,9 +80,15 @@ def _controller_specs(study, controller) -> dict:
 def row_config(study: Study, controller: str, reference: str, scenario: str) -> dict:
     """The part of the spec a row depends on (its job's arguments, hence its fingerprint)."""
     d = study.to_dict()
+    refs, scens = [reference], [scenario]
+    for c in (controller, study.controllers[controller].inner):
+        t = study.controllers[c].tune if c is not None else None
+        if t is not None:  # (the spec must stay valid: a tune table names its reference and scenario)
+            refs.append(t.reference or next(iter(study.references)))
+            scens.append(t.scenario)
     cfg = {"name": d["name"], "robot": d["robot"], "Ts": d["Ts"], "seed": d["seed"], "runs": d["runs"],
-           "references": {reference: d["references"][reference]},
-           "scenarios": {scenario: d["scenarios"][scenario]},
+           "references": {r: d["references"][r] for r in dict.fromkeys(refs)},
+           "scenarios": {s: d["scenarios"][s] for s in dict.fromkeys(scens)},
            "controllers": _controller_specs(study, controller)}
     if study.uses_predictor(controller):
         cfg["predictor"] = d["predictor"]

@@ -39,6 +39,9 @@ class DataSpec:
     q_low: float | tuple | None = spec_field(None, optional(reals()), "lowest set-point per joint (absent: -1)")
     q_high: float | tuple | None = spec_field(None, optional(reals()), "highest set-point per joint (absent: +1)")
     u_amplitude: float | tuple | None = spec_field(None, optional(reals(0.0)), "APRBS amplitude (absent: 0.3 x effort)")
+    kp: float | tuple | None = spec_field(None, optional(reals(0.0)), "excitation PD gain, N m / rad (absent: 0.5 x effort)")
+    kd: float | tuple | None = spec_field(None, optional(reals(0.0)),
+                                          "excitation PD gain, N m s / rad (absent: 0.05 x effort)")
     split: tuple = spec_field((0.7, 0.15, 0.15), reals(0.0, lo_open=True), "train / validation / test fractions")
 
     def __post_init__(self):
@@ -232,6 +235,8 @@ class ControllerSpec:
     budget: BudgetSpec | None = spec_field(None, optional(nested(BudgetSpec)), "nnmpc metaheuristic budget")
     mpc: MPCSpec | None = spec_field(None, optional(nested(MPCSpec)), "nnmpc settings")
     ppf: PPFSpec | None = spec_field(None, optional(nested(PPFSpec)), "nnmpc: prescribed-performance funnel")
+    u_max: float | tuple | None = spec_field(None, optional(reals(0.0, lo_open=True)),
+                                             "nnmpc: input bound(s) |u| <= u_max (absent: the effort limits)")
     inner: str | None = spec_field(None, optional(text), "adrc: the name of the wrapped controller")
     observer: ObserverSpec | None = spec_field(None, optional(nested(ObserverSpec)), "adrc: the ESO")
     seed: int = spec_field(0, count(0), "seed of the controller's own draws (metaheuristic MPC)")
@@ -249,8 +254,8 @@ class ControllerSpec:
 
     def _check_tables(self, base):
         allowed = {"pid": {"gains", "tune"}, "ctc": {"gains", "tune"}, "fctc": {"gains", "tune"},
-                   "nnmpc": {"solver", "budget", "mpc", "ppf"}, "adrc": {"inner", "observer"}}[self.kind]
-        for name in ("gains", "tune", "solver", "budget", "mpc", "ppf", "inner", "observer"):
+                   "nnmpc": {"solver", "budget", "mpc", "ppf", "u_max"}, "adrc": {"inner", "observer"}}[self.kind]
+        for name in ("gains", "tune", "solver", "budget", "mpc", "ppf", "u_max", "inner", "observer"):
             if getattr(self, name) is not None and name not in allowed:
                 raise InputError(f"{base}.{name}", "a value", f"no '{name}' for a {self.kind} controller "
                                                               f"(its keys: {sorted(allowed | {'kind', 'seed'})})")

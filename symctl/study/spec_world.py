@@ -263,6 +263,8 @@ REFERENCE_KINDS = {"multistep": MultiStep, "sinusoid": Sinusoid, "cubic": PointT
 
 def reference_from_dict(v, path):
     """A reference spec of the kind its ``kind`` key names."""
+    if type(v) in REFERENCE_KINDS.values():
+        return v
     if not isinstance(v, dict) or "kind" not in v:
         raise InputError(f"{path}.kind", v.get("kind") if isinstance(v, dict) else v,
                          f"a reference table with a kind: one of {sorted(REFERENCE_KINDS)}")
@@ -370,6 +372,8 @@ COMPONENT_TYPES = {"noise": Noise, "input": InputDisturbanceSpec, "output": Outp
 
 
 def component_from_dict(v, path):
+    if type(v) in COMPONENT_TYPES.values():
+        return v
     if not isinstance(v, dict) or "type" not in v:
         raise InputError(f"{path}.type", v.get("type") if isinstance(v, dict) else v,
                          f"a component table with a type: one of {sorted(COMPONENT_TYPES)}")

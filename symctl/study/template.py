@@ -19,6 +19,7 @@ __all__ = ["template", "CONTROLLER_CHOICES"]
 #: the controllers ``symctl study init --controllers`` knows
 CONTROLLER_CHOICES = ("pid", "pid-tuned", "ctc", "fctc", *(f"nnmpc-{s}" for s in SOLVERS))
 WN = 10.0  #: natural frequency of the template's gains, rad/s
+A_MAX = 50.0  #: acceleration scale of the NNMPC input box and of the excitation, rad/s^2
 
 
 def _round(v):
@@ -36,8 +37,19 @@ def _fmt(v):
     return "[" + ", ".join(repr(x) for x in _round(v)) + "]"
 
 
+def _inertia(robot, mid):
+    return np.diag(np.asarray(robot.mass_matrix(mid), float))
+
+
+def _nnmpc_bound(robot, mid):
+    """|G_j| + M_jj A_MAX at the centre (within the effort limits): an input box the predictor's
+    data covers, instead of effort limits that can be hundreds of times a light joint's needs."""
+    G = np.abs(np.asarray(robot.gravity(mid), float).ravel())
+    return np.minimum(G + _inertia(robot, mid) * A_MAX, robot.effort_limits)
+
+
 def _controller_block(token, robot, mid):
-    M = np.diag(np.asarray(robot.mass_matrix(mid), float))
+    M = _inertia(robot, mid)
     if token in ("pid", "pid-tuned"):
         kp, kd = M * WN**2, 2 * M * WN
         if token == "pid":
@@ -55,15 +67,22 @@ def _controller_block(token, robot, mid):
     solver = token.split("-", 1)[1]
     budget = ("\n# the metaheuristic's budget per solve (the thesis's P_s = 8, s_max = 10)\n"
               f"[controllers.{token}.budget]\npopulation = 8\niterations = 10\n") if solver in ("aoa", "pso", "tlbo") else ""
-    return (f'[controllers.{token}]\nkind = "nnmpc"\nsolver = "{solver}"\n# horizons and weights: thesis '
-            f"section 2.4.3's defaults\n[controllers.{token}.mpc]\nN2 = 4\nNu = 1\nR = 4e-4\n{budget}")
+    box = _nnmpc_bound(robot, mid)
+    return (f'[controllers.{token}]\nkind = "nnmpc"\nsolver = "{solver}"\n# input box |u_j| <= |G_j| + M_jj * '
+            f"{A_MAX:g} rad/s^2 at the centre (the effort limits are far beyond what the data covers)\n"
+            f"u_max = {_fmt(box)}\n# horizons: thesis section 2.4.3's; R_j = (0.3 / u_max_j)^2: a move of 1/15 of the "
+            "box costs as much as a 20 mrad error,\n# the thesis's R = 4e-4 for its 15 N m arm (a fixed R would "
+            f"freeze a heavy arm's torques)\n[controllers.{token}.mpc]\nN2 = 4\nNu = 1\nR = {_fmt((0.3 / box) ** 2)}\n"
+            f"{budget}")
 
 
-def _predictor_block(mid, amp):
-    return ("# the NARX predictor of the NNMPC controllers: data set and networks together are its cache key\n"
-            f"[predictor.data]\nruns = 6\nduration = 20.0\nseed = 0\nq_low = {_fmt(mid - 1.5 * amp)}\n"
-            f"q_high = {_fmt(mid + 1.5 * amp)}\n\n[predictor.network]\nhidden = 10\nmethod = \"lm\"\nepochs = 30\n"
-            "seed = 0\n")
+def _predictor_block(robot, mid, amp):
+    M = _inertia(robot, mid)
+    return ("# the NARX predictor of the NNMPC controllers: data set and networks together are its cache key;\n"
+            f"# excitation scaled to the joints' inertias (PD at wn = {WN:g} rad/s, APRBS of M_jj * {A_MAX / 2:g} rad/s^2)\n"
+            f"[predictor.data]\nruns = 8\nduration = 20.0\nseed = 0\nq_low = {_fmt(mid - 1.5 * amp)}\n"
+            f"q_high = {_fmt(mid + 1.5 * amp)}\nu_amplitude = {_fmt(M * A_MAX / 2)}\nkp = {_fmt(M * WN**2)}\n"
+            f"kd = {_fmt(2 * M * WN)}\n\n[predictor.network]\nhidden = 10\nmethod = \"lm\"\nepochs = 40\nseed = 0\n")
 
 
 def template(robot_name: str, controllers=("pid", "ctc", "nnmpc-aoa", "nnmpc-ipopt"), runs: int = 8) -> str:
@@ -95,7 +114,7 @@ def template(robot_name: str, controllers=("pid", "ctc", "nnmpc-aoa", "nnmpc-ipo
     scen = ("# run r of every controller sees the same draws (common random numbers)\n[scenarios]\nnominal = []\n\n"
             '[[scenarios.noise]]\ntype = "noise"\nvariance = 1e-6   # rad^2 (1 mrad standard deviation)\n\n')
     body = "\n".join(_controller_block(t, robot, mid) for t in tokens)
-    pred = _predictor_block(mid, amp) if any(t.startswith("nnmpc") for t in tokens) else ""
+    pred = _predictor_block(robot, mid, amp) if any(t.startswith("nnmpc") for t in tokens) else ""
     text = head + ref + scen + body + ("\n" + pred if pred else "")
     Study.from_toml_text(text, "template")  # what init prints always parses
     return text

@@ -1,0 +1,172 @@
+"""symctl.study.stats against scipy and closed forms on constructed data (known differences, ties,
+identical controllers, one run, deterministic rows), and the table sentence built from them."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import stats as ss
+
+from symctl.errors import InputError
+from symctl.study.stats import (holm, mean_interval, median_difference, paired_p_value, smallest_p,
+                                table_statistics)
+from symctl.study.tables import summary_sentence, table_rows
+
+RNG = np.random.default_rng(7)
+X = RNG.normal(1.0, 0.2, 12)
+
+
+def test_t_interval_is_the_textbook_one():
+    half = ss.t.ppf(0.975, X.size - 1) * X.std(ddof=1) / np.sqrt(X.size)
+    iv = mean_interval(X, "t", 0.95)
+    assert (iv.low, iv.high) == pytest.approx((X.mean() - half, X.mean() + half), rel=1e-12)
+
+
+def test_bootstrap_interval_is_scipys_bca_with_the_seed():
+    ref = ss.bootstrap((X,), np.mean, n_resamples=500, method="BCa", random_state=np.random.default_rng(3))
+    iv = mean_interval(X, "bootstrap", 0.95, seed=3, resamples=500)
+    assert (iv.low, iv.high) == (ref.confidence_interval.low, ref.confidence_interval.high)
+
+
+def test_bootstrap_interval_is_reproducible_and_seed_dependent():
+    a, b, c = (mean_interval(X, "bootstrap", seed=s, resamples=300) for s in (1, 1, 2))
+    assert a == b and a != c
+
+
+def test_a_wider_confidence_gives_a_wider_interval():
+    a, b = mean_interval(X, "t", 0.9), mean_interval(X, "t", 0.99)
+    assert b.low < a.low and b.high > a.high
+
+
+@pytest.mark.parametrize("values", [[3.0], [2.0, 2.0, 2.0]])
+def test_no_interval_for_one_or_identical_values(values):
+    iv = mean_interval(values)
+    assert (iv.value, iv.low, iv.high, iv.n) == (values[0], None, None, len(values))
+
+
+def test_unknown_interval_method_is_named():
+    with pytest.raises(InputError) as e:
+        mean_interval(X, "wald")
+    assert e.value.field == "ci"
+
+
+def test_wilcoxon_matches_scipy_with_ties():
+    y = X + np.array([0.1, 0.1, 0.2, -0.05, 0.1, 0.3, 0.2, 0.1, -0.1, 0.2, 0.1, 0.05])
+    assert paired_p_value(y, X) == ss.wilcoxon(y, X).pvalue
+
+
+def test_identical_controllers_give_p_one():
+    assert paired_p_value(X, X.copy()) == 1.0
+
+
+def test_one_pair_gives_no_p():
+    assert paired_p_value([1.0], [2.0]) is None
+
+
+def test_a_known_shift_is_detected():
+    assert paired_p_value(X + 0.5, X) == pytest.approx(smallest_p(X.size))
+
+
+def test_unpaired_lengths_are_refused():
+    with pytest.raises(InputError) as e:
+        paired_p_value([1.0, 2.0], [1.0])
+    assert e.value.field == "paired samples"
+
+
+def test_holm_by_hand():
+    # sorted p: 0.01 (x3 = 0.03), 0.02 (x2 = 0.04), 0.04 (x1 = 0.04, monotone), None kept
+    out = holm([0.04, None, 0.01, 0.02])
+    assert (out[1], [out[0], out[2], out[3]]) == (None, pytest.approx([0.04, 0.03, 0.04], rel=1e-12))
+
+
+def test_holm_caps_at_one():
+    assert holm([0.6, 0.9]) == [1.0, 1.0]
+
+
+def test_median_difference_interval_is_scipys_percentile_bootstrap():
+    d = RNG.normal(0.3, 0.1, 10)
+    ref = ss.bootstrap((d,), np.median, n_resamples=400, method="percentile", random_state=np.random.default_rng(5))
+    iv = median_difference(d, seed=5, resamples=400)
+    assert (iv.value, iv.low, iv.high) == (np.median(d), *ref.confidence_interval)
+
+
+def test_smallest_p_is_the_exact_tail():
+    assert smallest_p(6) == ss.wilcoxon(np.arange(1, 7) + 0.5, np.zeros(6)).pvalue
+
+
+def _table(per, random=None, **kw):
+    random = random or {c: True for c in per}
+    return table_statistics("T", {c: {"rmse": np.asarray(v, float), "mae": np.asarray(v, float) / 2}
+                                  for c, v in per.items()}, ("rmse", "mae"), random, **kw)
+
+
+def test_best_row_is_the_lowest_mean_and_others_are_tested_against_it():
+    t = _table({"a": X + 1.0, "b": X})
+    a = t.row("a")
+    assert (t.best, a.p_value, a.ratio, a.difference.value) == ("b", ss.wilcoxon(X + 1.0, X).pvalue,
+                                                               pytest.approx((X + 1).mean() / X.mean()), 1.0)
+
+
+def test_holm_applies_within_the_table():
+    noise = np.array([0.02, -0.01, 0.03, 0.01, -0.02, 0.04, 0.02, 0.01, 0.03, -0.01, 0.02, 0.05])
+    t = _table({"a": X + 1.0, "b": X, "c": X + noise})
+    pa, pc = ss.wilcoxon(X + 1.0, X).pvalue, ss.wilcoxon(X + noise, X).pvalue
+    assert [t.row("a").p_holm, t.row("c").p_holm] == pytest.approx(holm([pa, pc]))
+
+
+def test_the_best_row_has_no_test():
+    t = _table({"a": X + 1.0, "b": X})
+    r = t.row("b")
+    assert (r.p_value, r.p_holm, r.difference, r.ratio) == (None, None, None, 1.0)
+
+
+def test_identical_rows_are_not_distinguishable():
+    t = _table({"a": X, "b": X.copy()})
+    assert t.row("b" if t.best == "a" else "a").p_holm == 1.0
+
+
+def test_one_run_table_has_no_interval_and_no_p():
+    t = _table({"a": [1.0], "b": [2.0]})
+    r = t.row("b")
+    assert (t.kind, r.metrics["rmse"].low, r.p_value, r.difference.low) == ("one run", None, None, None)
+
+
+def test_deterministic_table_says_so():
+    t = _table({"a": [1.0] * 5, "b": [2.0] * 5}, random={"a": False, "b": False})
+    assert (t.kind, t.row("b").p_value, bool(t.notes)) == ("deterministic", None, True)
+
+
+def test_two_deterministic_rows_in_a_random_table_are_not_tested():
+    t = _table({"a": [1.0] * 12, "b": [2.0] * 12, "c": X + 2}, random={"a": False, "b": False, "c": True})
+    assert (t.row("b").p_value, t.row("c").p_value) == (None, ss.wilcoxon(X + 2, np.ones(12)).pvalue)
+
+
+def test_a_deterministic_row_has_no_interval_in_a_random_table():
+    t = _table({"a": [1.0] * 12, "c": X + 2}, random={"a": False, "c": True})
+    assert (t.row("a").metrics["rmse"].low, t.row("a").metrics["rmse"].n) == (None, 1)
+
+
+def test_diverged_runs_are_counted_and_left_out_of_the_ranking():
+    bad = X.copy()
+    bad[3] = np.nan
+    t = _table({"a": bad - 1.0, "b": X})
+    assert (t.best, t.row("a").diverged, t.row("a").p_value) == ("b", 1, None)
+
+
+def test_table_rows_carry_every_column():
+    t = _table({"a": X + 1.0, "b": X})
+    row = table_rows(t)[0]
+    assert {"rmse_mean", "rmse_ci_low", "rmse_ci_high", "rmse_n_runs", "mae_mean", "p_value", "median_diff",
+            "median_diff_ci_low", "median_diff_ci_high"} <= set(row)
+
+
+def test_sentence_names_best_indistinguishable_and_worse():
+    noise = np.array([0.02, -0.01, 0.03, 0.01, -0.02, 0.04, -0.02, 0.01, -0.03, -0.01, 0.02, 0.05])
+    t = _table({"far": X + 1.0, "best": X, "close": X + noise})
+    s = summary_sentence(t, "ref", "scen")
+    assert ("best by rmse is best" in s, "close (" in s.split("worse")[0], "worse: far by" in s) == (True, True, True)
+
+
+def test_sentence_warns_when_runs_are_too_few_for_significance():
+    t = _table({"a": X[:4] + 1.0, "b": X[:4]})
+    assert "add runs" in summary_sentence(t, "r", "s")
