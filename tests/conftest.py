@@ -23,7 +23,7 @@ import symctl  # noqa: E402
 
 THESIS = ["planar2dof", "scara3dof", "mico4dof", "puma560"]
 # >= 6 example-robot-data arms: panda has prismatic joints, kinova continuous ones.
-ERD = ["ur5", "ur10", "panda", "kinova", "xarm7", "z1", "so101"]
+ERD = ["ur5", "ur10", "panda", "kinova", "xarm7", "z1", "so101", "asr_twodof"]
 ALL_ROBOTS = THESIS + ERD
 N_STATES = 50
 TOL = 1e-9

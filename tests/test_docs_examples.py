@@ -38,7 +38,7 @@ def _id(path: Path) -> str:
 def _page_param(page: Path):
     # a page that trains a network imports torch: on the torch tests' worker (tests/conftest.py)
     text = page.read_text(encoding="utf-8")
-    uses_torch = "train_predictor(" in text or "import torch" in text
+    uses_torch = "train_predictor(" in text or "import torch" in text or "symctl study run" in text
     return pytest.param(page, id=_id(page), marks=[pytest.mark.xdist_group("torch")] if uses_torch else [])
 
 
@@ -53,10 +53,10 @@ def test_page_blocks_run(page, tmp_path):
 TUTORIALS = sorted((ROOT / "docs" / "tutorials").glob("*.md"))
 
 
-def test_three_tutorials_with_their_figures():
+def test_four_tutorials_with_their_figures():
     figures = {t.name: re.findall(r"!\[[^\]]*\]\(([\w.-]+\.png)\)", t.read_text(encoding="utf-8")) for t in TUTORIALS}
     missing = [f for fs in figures.values() for f in fs if not (ROOT / "docs" / "tutorials" / f).is_file()]
-    assert (len(TUTORIALS), all(figures.values()), missing) == (3, True, [])
+    assert (len(TUTORIALS), all(figures.values()), missing) == (4, True, [])
 
 
 @pytest.mark.parametrize("page", PAGES, ids=_id)

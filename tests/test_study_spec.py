@@ -227,3 +227,15 @@ def test_writer_refuses_objects():
     with pytest.raises(InputError) as e:
         toml_io.dumps({"a": object()})
     assert e.value.field == "a"
+
+
+def test_the_reference_page_spec_is_a_valid_study():
+    """docs/study_specs.md's annotated spec (a data block, never executed) parses and validates."""
+    import re
+    from pathlib import Path
+
+    page = (Path(__file__).resolve().parents[1] / "docs" / "study_specs.md").read_text(encoding="utf-8")
+    block = re.search(r"```toml\n(.*?)```", page, re.S).group(1)
+    s = Study.from_toml_text(block, "docs/study_specs.md")
+    assert (sorted(s.controllers), [t.name for t in s.resolved_tables()]) == (
+        ["adrc", "aoa", "ctc", "pid", "pid-tuned"], ["steps-noisy"])

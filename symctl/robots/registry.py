@@ -26,6 +26,7 @@ ERD_ARMS = {
     "z1": ("z1_description/urdf/z1.urdf", "link06"),
     "so101": ("so_arm_description/urdf/so101.urdf", "gripper_frame_link"),
     "double_pendulum": ("double_pendulum_description/urdf/double_pendulum.urdf", None),
+    "asr_twodof": ("asr_twodof_description/urdf/TwoDofs.urdf", "Tip"),
 }
 
 #: example-robot-data legged robots and humanoids (``load_robot(name, floating_base=True)``):

@@ -70,10 +70,8 @@ def _controller_block(token, robot, mid):
     box = _nnmpc_bound(robot, mid)
     return (f'[controllers.{token}]\nkind = "nnmpc"\nsolver = "{solver}"\n# input box |u_j| <= |G_j| + M_jj * '
             f"{A_MAX:g} rad/s^2 at the centre (the effort limits are far beyond what the data covers)\n"
-            f"u_max = {_fmt(box)}\n# horizons: thesis section 2.4.3's; R_j = (0.3 / u_max_j)^2: a move of 1/15 of the "
-            "box costs as much as a 20 mrad error,\n# the thesis's R = 4e-4 for its 15 N m arm (a fixed R would "
-            f"freeze a heavy arm's torques)\n[controllers.{token}.mpc]\nN2 = 4\nNu = 1\nR = {_fmt((0.3 / box) ** 2)}\n"
-            f"{budget}")
+            f"u_max = {_fmt(box)}\n# horizons and weights: thesis section 2.4.3's\n"
+            f"[controllers.{token}.mpc]\nN2 = 4\nNu = 1\nR = 4e-4\n{budget}")
 
 
 def _predictor_block(robot, mid, amp):
