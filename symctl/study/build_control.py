@@ -137,10 +137,10 @@ def _population_gains(layout, G, n):
 
 
 def tuning_cost(kind: str):
-    """Per-run cost of a tuning simulation: RMSE (sqrt of the mean squared error), MAE or MSE."""
+    """Per-run cost of a tuning simulation: ``rmse`` sqrt(MSE), ``rmse_sum`` sqrt(sum_j MSE_j), MAE or MSE."""
     from symctl.metrics import error_stats
 
-    key = {"rmse": "rmse_overall", "mae": "mae", "mse": "mse"}[kind]
+    key = {"rmse": "rmse_overall", "rmse_sum": "rmse_thesis", "mae": "mae", "mse": "mse"}[kind]
     return lambda res: error_stats(res.q_ref[None] - res.q)[key]
 
 
@@ -155,6 +155,8 @@ def tune(study, name: str, robot) -> dict:
     layout = _decision_layout(spec, name, robot)
     ref_name = t.reference or next(iter(study.references))
     ref, q0 = reference(study.references[ref_name], robot, study.Ts, ref_name)
+    if t.q0 is not None:
+        q0 = _vec(t.q0, robot.nq, f"controllers.{name}.tune.q0", robot)
     lim = effort_limits(study.robot, robot)
     fixed = {g: _DEFAULTS[g] for g in GAIN_NAMES[spec.kind] if g in _DEFAULTS}
 

@@ -152,10 +152,13 @@ class TuneSpec:
     optimizer: str = spec_field("pso", choice(*METAHEURISTICS), "aoa, pso or tlbo")
     population: int = spec_field(20, count(2), "candidates per iteration")
     iterations: int = spec_field(30, count(1), "iterations")
-    cost: str = spec_field("rmse", choice("rmse", "mae", "mse"), "tuning cost on the nominal run")
+    cost: str = spec_field("rmse", choice("rmse", "rmse_sum", "mae", "mse"),
+                           "tuning cost of the simulated run (metric names of the tables)")
     reference: str | None = spec_field(None, optional(text), "reference tuned on (absent: the first)")
     scenario: str = spec_field("nominal", text, "scenario tuned on")
     seed: int = spec_field(0, count(0), "seed of the optimizer and the scenario")
+    q0: float | tuple | None = spec_field(None, optional(reals()),
+                                          "initial plant position of the tuning runs (absent: the reference's)")
 
     def __post_init__(self):
         _required(self, "bounds")
