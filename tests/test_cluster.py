@@ -211,3 +211,21 @@ def test_a_study_on_the_process_pool_in_chunks_gives_the_in_process_records_and_
                                     "--chunk-runs", "1"])
     there = snapshot(out)
     assert (golden_values(there) == golden_values(here), _tables(there) == _tables(here)) == (True, True)
+
+
+@dask_workers
+def test_a_spec_study_on_the_cluster_gives_the_in_process_records(cluster, tmp_path):
+    """symctl.study.run on a scheduler: the predictor travels to the workers as bytes, run 0's
+    trajectories come back, and every record equals the in-process run's for any chunk size."""
+    from test_study_run import PLANAR
+
+    from symctl.study import Study, run
+
+    d = dict(PLANAR, controllers={**PLANAR["controllers"], "ip": {"kind": "nnmpc", "solver": "ipopt"}},
+             predictor={"data": {"runs": 3, "duration": 2.0}, "network": {"hidden": 3, "epochs": 2}})
+    s = Study.from_dict(d)
+    a = run(s, tmp_path / "a", workers=0, progress=False, figures=False)
+    b = run(s, tmp_path / "b", scheduler=cluster["address"], progress=False, figures=False, chunk_runs=2,
+            scheduler_timeout=20)
+    sims = sorted(p.name for p in (tmp_path / "b" / "sims").glob("*.npz"))
+    assert ([k for k in a.records if a.records[k]["per_run"] != b.records[k]["per_run"]], len(sims)) == ([], 6)
