@@ -43,7 +43,8 @@ PACKAGES = {"symbolic": "symctl.symbolic.*", "metrics": "symctl.metrics.*", "sta
             "optim": "symctl.optim.*", "control": "symctl.control.*", "observe": "symctl.observe.*",
             "sim": "symctl.sim.*", "traj": "symctl.traj.*", "nn": "symctl.nn.*",
             "study.runner": "symctl.study.runner.*", "streams": "symctl.streams.*",
-            "study.chunks": "symctl.study.chunks.*", "study.cluster": "symctl.study.cluster.*"}
+            "study.chunks": "symctl.study.chunks.*", "study.cluster": "symctl.study.cluster.*",
+            "study.stats": "symctl.study.stats.*", "study.spec_fields": "symctl.study.spec_fields.*"}
 LINE = re.compile(r"^\s*(symctl\.[\w.ǁ]+__mutmut_\d+): (.+)$")
 #: functions that run only in child processes (pool-worker initialisers): mutmut's coverage pass
 #: records the tests of the pytest process only, so it never runs the tests that exercise them.
@@ -185,6 +186,7 @@ def draw_sample(pkg: str, n: int, seed: int) -> list[str]:
     eq = equivalent()
     pool = sorted(m for m in results() if package_of(m) == pkg and m not in eq and not rule_of(m))
     chosen = sorted(random.Random(f"{seed}:{pkg}").sample(pool, min(n, len(pool))))
+    path.parent.mkdir(parents=True, exist_ok=True)  # (a first run: `make mutation` removed mutants/)
     path.write_text("\n".join(chosen) + "\n")
     return chosen
 
