@@ -106,7 +106,7 @@ def tune_config(study: Study, controller: str) -> dict:
 
 
 def run_metrics(q_ref, q, u, u_cmd, limits, Ts, x_ref=None, x=None) -> dict:
-    """Every metric of :data:`symctl.study.spec.METRICS` of one run (arrays without a run axis)."""
+    """Every metric of ``METRICS`` of :mod:`symctl.study.spec` of one run (arrays without a run axis)."""
     from symctl.metrics import error_stats
 
     st = error_stats(q_ref - q)

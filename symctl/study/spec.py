@@ -7,7 +7,7 @@ dataclass validated at construction (every error names its key path, e.g.
 ``study.to_toml()`` writes it back with every default filled in, so that
 ``Study.from_toml_text(study.to_toml()) == study``.  Checks that need the robot (lengths per joint,
 references inside the joint limits, reachable task-space paths) are made by
-:func:`symctl.study.build.check_study` before anything is run or written.
+:func:`symctl.study.build_control.check_study` before anything is run or written.
 """
 
 from __future__ import annotations

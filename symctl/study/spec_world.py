@@ -2,7 +2,7 @@
 
 Each class is a frozen dataclass validated at construction (:mod:`symctl.study.spec_fields`);
 robot-dependent checks (lengths per joint, reachability) are made by
-:func:`symctl.study.build.check_study` once the robot is loaded.
+:func:`symctl.study.build_control.check_study` once the robot is loaded.
 """
 
 from __future__ import annotations
