@@ -170,3 +170,101 @@ def test_sentence_names_best_indistinguishable_and_worse():
 def test_sentence_warns_when_runs_are_too_few_for_significance():
     t = _table({"a": X[:4] + 1.0, "b": X[:4]})
     assert "add runs" in summary_sentence(t, "r", "s")
+
+
+def test_an_unknown_row_is_named():
+    t = _table({"a": X, "b": X + 1})
+    with pytest.raises(InputError) as e:
+        t.row("lqr")
+    assert (e.value.field, e.value.value, "['a', 'b']" in e.value.expected) == ("controller", "lqr", True)
+
+
+def test_two_runs_are_enough_for_intervals():
+    t = _table({"a": [1.0, 1.2], "b": [2.0, 2.5]})
+    assert (t.kind, t.row("a").metrics["rmse"].low is not None) == ("monte carlo", True)
+
+
+@pytest.mark.parametrize("n, p", [(0, 1.0), (1, 1.0), (2, 0.5), (5, 0.0625)])
+def test_smallest_p_is_capped_at_one(n, p):
+    assert smallest_p(n) == p
+
+
+def test_table_intervals_use_the_tables_method_seed_resamples_and_level():
+    t = _table({"a": X, "b": X + 1}, ci="bootstrap", confidence=0.9, seed=4, resamples=300)
+    assert t.row("b").metrics["mae"] == mean_interval((X + 1) / 2, "bootstrap", 0.9, 4, 300)
+
+
+def test_table_bootstrap_defaults_are_seed_0_and_2000_resamples():
+    t = _table({"a": X, "b": X + 1}, ci="bootstrap")
+    assert t.row("a").metrics["rmse"] == mean_interval(X, "bootstrap", 0.95, 0, 2000)
+
+
+def test_the_paired_median_uses_the_tables_seed_resamples_and_level():
+    y = X + RNG.normal(1, 0.1, X.size)
+    t = _table({"a": X, "b": y}, seed=9, resamples=150, confidence=0.8)
+    assert t.row("b").difference == median_difference(y - X, 0.8, 9, 150)
+
+
+def test_a_row_whose_every_run_diverged_has_no_value():
+    t = _table({"a": [np.nan] * 4, "b": [1.0, 2.0, 1.5, 1.2]})
+    iv = t.row("a").metrics["rmse"]
+    assert (np.isnan(iv.value), iv.low, iv.high, iv.n, t.row("a").diverged, t.best) == (True, None, None, 0, 4, "b")
+
+
+def test_other_metrics_leave_out_the_runs_the_first_metric_diverged_in():
+    rmse = np.array([1.0, np.nan, 1.2, 1.1, 1.3])
+    per = {"a": {"rmse": rmse, "mae": np.array([5.0, 100.0, 6.0, 5.5, 6.5])},
+           "b": {"rmse": rmse + 1, "mae": np.array([1.0, 1.0, 1.0, 1.0, 1.0])}}
+    t = table_statistics("T", per, ("rmse", "mae"), {"a": True, "b": True})
+    assert (t.row("a").metrics["mae"].value, t.row("a").metrics["mae"].n) == (5.75, 4)
+
+
+def test_the_first_metric_ranks_and_counts_divergence():
+    per = {"a": {"mae": np.array([1.0, 1.0, np.nan]), "rmse": np.array([5.0, 5.0, 5.0])},
+           "b": {"mae": np.array([2.0, 2.0, 2.0]), "rmse": np.array([1.0, 1.0, 1.0])}}
+    t = table_statistics("T", per, ("mae", "rmse"), {"a": True, "b": True})
+    assert (t.best, t.row("a").diverged) == ("b", 1)
+
+
+# -- the report's sentences, word for word ---------------------------------------------------------
+
+R8 = np.array([1.0, 1.1, 0.9, 1.05, 0.95, 1.02, 0.98, 1.01])
+
+
+def test_sentence_of_a_monte_carlo_table():
+    t = _table({"best": R8, "close": R8 + np.array([0.01, -0.02, 0.01, 0.02, -0.01, 0.01, -0.01, 0.015]),
+                "far": R8 + 1.0, "fixed": [3.0] * 8, "bad": np.r_[R8[:7], np.nan]},
+               random={"best": True, "close": True, "far": True, "fixed": False, "bad": True})
+    b = t.row("best").metrics["rmse"]
+    far = t.row("far")
+    assert summary_sentence(t, "ref", "scen") == (
+        f"Table T (ref, scenario scen): best by rmse is best (1.001 [{b.low:.4g}, {b.high:.4g}]); "
+        f"not distinguishable from it at 5 % (Wilcoxon signed-rank, Holm): close ({t.row('close').ratio:.4g}x); "
+        f"worse: far by {far.ratio:.4g}x, median paired difference 1 [1, 1]; fixed by {t.row('fixed').ratio:.4g}x, "
+        f"median paired difference {t.row('fixed').difference.value:.4g} [{t.row('fixed').difference.low:.4g}, "
+        f"{t.row('fixed').difference.high:.4g}]; diverged in some runs: bad.")
+
+
+def test_sentence_of_a_deterministic_table():
+    t = _table({"a": [1.0] * 3, "b": [2.0] * 3}, random={"a": False, "b": False})
+    assert summary_sentence(t, "r", "s") == ("Table T (r, scenario s): best by rmse is a (1); deterministic, so no "
+                                             "interval or test; the others' rmse relative to it: b 2x.")
+
+
+def test_sentence_of_a_one_run_table_without_others():
+    t = _table({"a": [1.5]})
+    assert summary_sentence(t, "r", "s") == ("Table T (r, scenario s): best by rmse is a (1.5); one run, so no "
+                                             "interval or test; the others' rmse relative to it: none.")
+
+
+def test_sentence_when_every_row_diverged():
+    t = _table({"a": [np.nan, 1.0], "b": [1.0, np.nan]})
+    assert summary_sentence(t, "r", "s") == "Table T (r, scenario s): every controller diverged in some run; no ranking."
+
+
+def test_sentence_with_exact_differences_and_too_few_runs():
+    t = _table({"a": [1.0] * 4, "b": [2.0] * 4, "c": R8[:4] + 1.0}, random={"a": False, "b": False, "c": True})
+    assert summary_sentence(t, "r", "s") == (
+        f"Table T (r, scenario s): best by rmse is a (1); not distinguishable from it at 5 % (Wilcoxon signed-rank, "
+        f"Holm): c ({t.row('c').ratio:.4g}x); without randomness, exactly: b by 2x, median paired difference 1 "
+        "(with 4 runs no two-sided Wilcoxon p can fall below 0.125: add runs).")

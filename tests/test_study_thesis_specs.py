@@ -54,3 +54,68 @@ def test_planar_spec_tuning_finds_the_scripts_gains(planar, reference):
     got = {f"{g}.{j}": rec["gains"][g][j] for g in ("kp", "ki", "kd") for j in (0, 1)}
     assert (got, rec["evaluations"], rec["cost"]) == (pytest.approx({k: want[k] for k in got}, rel=1e-12),
                                                       want["evaluations"], pytest.approx(want["tuning_rmse"], rel=1e-12))
+
+
+# -- Chapter 2: studies/specs/chapter2_nnmpc.toml and chapter2_disturbances.toml at the smoke preset
+
+SMOKE = {"data": (4, 10.0), "epochs": 4, "runs": 2, "runs_extra": 1, "ref_scale": 0.05, "pid_budget": (4, 2),
+         "mpc_budget": (4, 3)}  # studies/chapter2_nnmpc.py's PRESETS["smoke"] (compiled_aoa False)
+
+
+def _smoke(name: str, runs: int) -> Study:
+    d = Study.from_toml(ROOT / "studies" / "specs" / name).to_dict()
+    scale = SMOKE["ref_scale"]
+    d["runs"] = runs
+    d["references"]["multi-step"]["durations"] = 2 * scale
+    d["references"]["sinusoidal"]["duration"] = 10 * scale
+    d["predictor"]["data"].update(runs=SMOKE["data"][0], duration=SMOKE["data"][1])
+    d["predictor"]["network"]["epochs"] = SMOKE["epochs"]
+    for c in d["controllers"].values():
+        if "budget" in c:
+            c["budget"].update(population=SMOKE["mpc_budget"][0], iterations=SMOKE["mpc_budget"][1])
+            if c["solver"] == "aoa":
+                c["budget"]["compiled"] = False
+        if "tune" in c:
+            c["tune"].update(population=SMOKE["pid_budget"][0], iterations=SMOKE["pid_budget"][1])
+    for comps in d["scenarios"].values():
+        for comp in comps:
+            if "interval" in comp:
+                comp["interval"] = [v * scale for v in comp["interval"]]
+    return Study.from_dict(d)
+
+
+@pytest.fixture(scope="module")
+def chapter2(tmp_path_factory):
+    a = run(_smoke("chapter2_nnmpc.toml", SMOKE["runs"]), tmp_path_factory.mktemp("ch2"), workers=0, progress=False,
+            figures=False)
+    b = run(_smoke("chapter2_disturbances.toml", SMOKE["runs_extra"]), tmp_path_factory.mktemp("ch2d"), workers=0,
+            progress=False, figures=False)
+    return {**a.records, **{f"dist:{k}": v for k, v in b.records.items()}}
+
+
+def _fields(per):
+    import numpy as np
+
+    rmse = np.asarray(per["rmse_sum"], float)
+    return {"mae": float(np.mean(per["mae"])), "mse": float(np.mean(per["mse"])), "rmse": float(rmse.mean()),
+            "mae_measured": float(np.mean(per["mae_measured"])), "rmse_std": float(rmse.std()), "runs": len(rmse)}
+
+
+CH2_ROWS = ([(f"row/nnmpc-{c}/{r}/nominal", f"2.6/{r}/{c}") for r in ("multi-step", "sinusoidal")
+             for c in ("aoa", "tlbo", "pso", "ipopt")]
+            + [(f"row/pid-table-2-5/{r}/nominal", f"2.6/{r}/PID") for r in ("multi-step", "sinusoidal")]
+            + [(f"row/ctc/{r}/nominal", f"2.6/{r}/CTC") for r in ("multi-step", "sinusoidal")]
+            + [(f"row/pid-pso-{r}/{r}/nominal", f"2.6/{r}/PID-PSO") for r in ("multi-step", "sinusoidal")]
+            + [(f"row/nnmpc-{c}-eps/multi-step/nominal", f"2.8/{c}") for c in ("aoa", "tlbo", "pso", "ipopt")]
+            + [(f"dist:row/nnmpc-aoa/{r}/payload-{m}", f"2.9/{r}/{m}") for r in ("multi-step", "sinusoidal")
+               for m in ("0.0", "0.15", "0.3", "0.43", "0.567")]
+            + [(f"dist:row/nnmpc-aoa/{r}/{tag}-{r}", f"2.10/{r}/{name}") for r in ("multi-step", "sinusoidal")
+               for tag, name in (("input-20", "-20% input"), ("input-50", "-50% input"), ("output-50", "+50% output"))]
+            + [(f"dist:row/nnmpc-aoa/{r}/noise", f"2.10/{r}/noise") for r in ("multi-step", "sinusoidal")])
+
+
+@pytest.mark.parametrize("ours, golden", CH2_ROWS, ids=[g for _, g in CH2_ROWS])
+def test_chapter2_spec_rows_equal_the_scripts_golden_numbers(chapter2, ours, golden):
+    want = GOLDEN["chapter2"][golden]
+    got = _fields(chapter2[ours]["per_run"])
+    assert got == pytest.approx({k: want[k] for k in got}, rel=1e-9, abs=0)

@@ -67,6 +67,8 @@ def _nnmpc(spec, name, robot, study, predictor, ref, q0, lim):
     kw = {}
     if spec.budget is not None:
         kw = {"population": spec.budget.population, "iterations": spec.budget.iterations, "seed": spec.seed}
+        if spec.solver == "aoa":
+            kw["compiled"] = spec.budget.compiled
     return NNMPC(predictor, s, spec.solver, u_min=-lim, u_max=lim, output_bounds=bounds, ppf=ppf, **kw)
 
 

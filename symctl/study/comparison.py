@@ -105,13 +105,13 @@ def tune_config(study: Study, controller: str) -> dict:
 # -- per-run metrics -----------------------------------------------------------------------------
 
 
-def run_metrics(q_ref, q, u, u_cmd, limits, Ts, x_ref=None, x=None) -> dict:
+def run_metrics(q_ref, q, y, u, u_cmd, limits, Ts, x_ref=None, x=None) -> dict:
     """Every metric of ``METRICS`` of :mod:`symctl.study.spec` of one run (arrays without a run axis)."""
     from symctl.metrics import error_stats
 
     st = error_stats(q_ref - q)
     out = {"mae": st["mae"], "mse": st["mse"], "rmse": st["rmse_overall"], "rmse_sum": st["rmse_thesis"],
-           "max_abs": st["max_abs"], "energy": np.sum(u**2) * Ts,
+           "max_abs": st["max_abs"], "mae_measured": error_stats(q_ref - y)["mae"], "energy": np.sum(u**2) * Ts,
            "saturation": np.count_nonzero(np.abs(u_cmd) >= limits * (1 - 1e-12)) / u_cmd.size}
     if x is not None:
         ts = error_stats(x_ref - x)
@@ -124,14 +124,14 @@ def _per_run(robot, res, limits, Ts, task: bool) -> dict:
     from symctl.metrics import task_space_positions
 
     B = res.q.shape[0]
-    arrays = [np.broadcast_to(res.q_ref, res.q.shape), res.q, res.u, res.u_cmd, np.broadcast_to(limits, (B, robot.nq))]
+    arrays = [np.broadcast_to(res.q_ref, res.q.shape), res.q, res.y, res.u, res.u_cmd,
+              np.broadcast_to(limits, (B, robot.nq))]
     if not task:
-        per = per_run_stats(lambda a, b, c, d, e: run_metrics(a, b, c, d, e, Ts), *arrays)
+        per = per_run_stats(lambda *a: run_metrics(*a, Ts), *arrays)
     else:
         xr = res.x_ref if res.x_ref is not None else task_space_positions(robot, res.q_ref)
         x = task_space_positions(robot, res.q)
-        per = per_run_stats(lambda a, b, c, d, e, f, g: run_metrics(a, b, c, d, e, Ts, f, g),
-                            *arrays, np.broadcast_to(xr, x.shape), x)
+        per = per_run_stats(lambda *a: run_metrics(*a[:6], Ts, *a[6:]), *arrays, np.broadcast_to(xr, x.shape), x)
     return {k: np.asarray(v, float).tolist() for k, v in per.items()}
 
 

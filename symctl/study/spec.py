@@ -31,6 +31,7 @@ METRICS = {
     "rmse": "sqrt(MSE) (the standard overall RMSE)",
     "rmse_sum": "sqrt(sum_j mse_j): the RMS of the error vector's norm (the thesis's Table 2.6 convention)",
     "max_abs": "largest |e_kj|",
+    "mae_measured": "MAE of the measured output y (noise and output disturbances included) against the reference",
     "energy": "sum_j sum_k u_kj^2 Ts (N^2 m^2 s)",
     "saturation": "fraction of torque samples at an effort limit",
     "task_mae": "mean |x_ref - x| of the end-effector position, per axis then averaged (m)",

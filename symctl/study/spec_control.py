@@ -191,6 +191,9 @@ class BudgetSpec:
 
     population: int = spec_field(8, count(2), "candidates (P_s)")
     iterations: int = spec_field(10, count(1), "iterations (s_max)")
+    compiled: bool | str = spec_field("auto", lambda v, p: v if v == "auto" else flag(v, p),
+                                      "AOA only: its compiled solver and random stream ('auto': with a C compiler), "
+                                      "or the numpy one (false)")
 
     def __post_init__(self):
         check_fields(self)
