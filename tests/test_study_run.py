@@ -351,3 +351,19 @@ def test_cli_bad_spec_exits_2_and_writes_nothing(tmp_path, capsys):
     out = tmp_path / "out"
     code = main(["study", "run", str(p), "--out", str(out), "--workers", "0"])
     assert (code, out.exists(), "runs: got -1" in capsys.readouterr().err) == (2, False, True)
+
+
+@pytest.mark.parametrize("limits, warns", [("warn", True), ("off", False)])
+def test_limits_warn_or_off_runs_a_reference_beyond_the_limits(arm3, tmp_path, limits, warns):
+    import warnings
+
+    from symctl.errors import SymctlWarning
+
+    d = {"name": "x", "robot": str(arm3), "limits": limits, "runs": 1,
+         "references": {"r": {"kind": "sinusoid", "amplitude": [1.0, 0.1, 0.1], "frequency": 2.0, "duration": 0.2}},
+         "controllers": {"c": {"kind": "ctc", "gains": {"kp": 100, "kv": 20}}}}
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        res = run(Study.from_dict(d), tmp_path, workers=0, progress=False, figures=False)
+    hit = [x for x in w if issubclass(x.category, SymctlWarning) and "references.r" in str(x.message)]
+    assert (bool(hit), "row/c/r/nominal" in res.records) == (warns, True)

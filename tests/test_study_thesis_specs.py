@@ -119,3 +119,46 @@ def test_chapter2_spec_rows_equal_the_scripts_golden_numbers(chapter2, ours, gol
     want = GOLDEN["chapter2"][golden]
     got = _fields(chapter2[ours]["per_run"])
     assert got == pytest.approx({k: want[k] for k in got}, rel=1e-9, abs=0)
+
+
+# -- PUMA 560: studies/specs/puma_fctc.toml at the script's --quick sizes ------------------------------
+
+
+def _quick_puma() -> Study:
+    d = Study.from_toml(ROOT / "studies" / "specs" / "puma_fctc.toml").to_dict()
+    d.update(Ts=0.002, runs=2, limits="warn")  # (a 0.2 m side in 0.05 s: beyond joint 1's 8 rad/s)
+    d["references"]["spiral"].update(spiral_time=0.1, circle_time=0.1)
+    d["references"]["square"]["side_time"] = 0.05
+    for c in d["controllers"].values():
+        c["tune"].update(population=4, iterations=2)
+    return Study.from_dict(d)
+
+
+@pytest.fixture(scope="module")
+def puma(tmp_path_factory):
+    return run(_quick_puma(), tmp_path_factory.mktemp("puma_spec"), workers=0, progress=False, figures=False)
+
+
+PUMA_ROWS = [(f"{c.lower()}-{k}{'' if b == 'thesis' else '-wide'}", k, f"{c}{'' if b == 'thesis' else '@wide-4x2'}")
+             for b in ("thesis", "wide") for k in ("spiral", "square") for c in ("PID", "CTC", "FCTC")]
+PUMA_GAINS = {"pid": ("kp", "ki", "kd"), "ctc": ("kp", "kv"), "fctc": ("kp", "kv", "ge", "gde", "gu")}
+
+
+@pytest.mark.parametrize("ours, kind, golden", PUMA_ROWS, ids=[f"{k}/{g}" for _, k, g in PUMA_ROWS])
+def test_puma_spec_rows_equal_the_scripts_golden_numbers(puma, ours, kind, golden):
+    import numpy as np
+
+    want = GOLDEN["puma"][f"eval/{kind}/{golden}"]
+    per = puma.records[f"row/{ours}/{kind}/noise-uncertainty"]["per_run"]
+    a, p = np.asarray(per["rmse_sum"]), np.asarray(per["task_rmse_sum"])
+    got = {"rmse_angles": a.mean(), "rmse_angles_std": a.std(), "rmse_positions": p.mean(),
+           "rmse_positions_std": p.std(), "runs": len(a)}
+    assert got == pytest.approx({k: want[k] for k in got}, rel=1e-9, abs=0)
+
+
+@pytest.mark.parametrize("ours, kind, golden", PUMA_ROWS, ids=[f"{k}/{g}" for _, k, g in PUMA_ROWS])
+def test_puma_spec_tuning_finds_the_scripts_gains(puma, ours, kind, golden):
+    want = GOLDEN["puma"][f"tune/{kind}/{golden}"]
+    g = puma.records[f"tune/{ours}"]["gains"]
+    names = PUMA_GAINS[ours.split("-")[0]]
+    assert [g[n][0] for n in names] == pytest.approx([want[f"gains.{i}"] for i in range(len(names))], rel=1e-12)

@@ -92,11 +92,14 @@ def _through_ik(spec, robot, Ts, name, path):
         raise ShapeError(f"{path}.center", f"{len(spec.center)} values", "[x, y, z] (3 values, m)")
     task = _task_path(spec, Ts)
     guess = np.zeros(robot.nq) if spec.q_guess is None else _vec(spec.q_guess, robot.nq, f"{path}.q_guess", robot)
+    joints = None if spec.joints is None else list(spec.joints)
+    if joints is not None and (max(joints) >= robot.nq or len(set(joints)) != len(joints)):
+        raise InputError(f"{path}.joints", list(spec.joints), f"distinct joint indices in [0, {robot.nq - 1}]")
     try:
-        q = NumericalIK(robot, q_fixed=guess, method="newton").solve(task.x, q_start=guess)
+        q = NumericalIK(robot, joints=joints, q_fixed=guess, method="newton").solve(task.x, q_start=guess)
     except IKError as exc:
         raise InputError(f"{path}", name, f"a path robot '{robot.name}' can reach ({exc})") from None
-    return task_to_joint(robot, task, q, name=name)
+    return task_to_joint(robot, task, q, joints=joints, name=name)
 
 
 def _joint_reference(spec, robot, Ts, name, path):

@@ -169,7 +169,7 @@ def tune(study, name: str, robot) -> dict:
 
     lo, hi = [x[2] for x in layout], [x[3] for x in layout]
     res = tune_gains(robot, ref, make, lo, hi, method=t.optimizer, population=t.population, iterations=t.iterations,
-                     seed=t.seed, scenario=scenario(study.scenarios[t.scenario], robot, t.scenario),
+                     seed=t.seed, scenario=scenario(study.scenarios[t.scenario], robot, t.scenario), options=t.options,
                      cost=tuning_cost(t.cost), sim_kwargs={"q0": q0})
     best = _population_gains(layout, res.gains[None], robot.nq)
     gains = {**{k: [float(v)] * robot.nq for k, v in fixed.items()}, **{k: v[0].tolist() for k, v in best.items()}}
@@ -239,10 +239,23 @@ def check_study(study, robot) -> dict:
     from .build import actuators, reference, scenario
 
     actuators(study.robot, robot)
+    if study.metric_joints is not None and max(study.metric_joints) >= robot.nq:
+        raise InputError("metric_joints", list(study.metric_joints),
+                         f"joint indices in [0, {robot.nq - 1}] (robot '{robot.name}' has {robot.nq} joints)")
     refs = {}
     for name, spec in study.references.items():
         refs[name] = reference(spec, robot, study.Ts, name)
-        _check_followable(*refs[name], robot, name)
+        if study.limits != "off":
+            try:
+                _check_followable(*refs[name], robot, name)
+            except InputError as exc:
+                if study.limits == "error":
+                    raise
+                import warnings
+
+                from symctl.errors import SymctlWarning
+
+                warnings.warn(f"{exc} (limits = 'warn': run anyway)", SymctlWarning, stacklevel=2)
     for name, comps in study.scenarios.items():
         scen = scenario(comps, robot, name)
         scen.prepare(1, robot.nq, study.Ts, effort_limits(study.robot, robot), robot.nominal_parameters, 0)

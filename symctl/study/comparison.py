@@ -87,6 +87,7 @@ def row_config(study: Study, controller: str, reference: str, scenario: str) -> 
             refs.append(t.reference or next(iter(study.references)))
             scens.append(t.scenario)
     cfg = {"name": d["name"], "robot": d["robot"], "Ts": d["Ts"], "seed": d["seed"], "runs": d["runs"],
+           **({"metric_joints": d["metric_joints"]} if "metric_joints" in d else {}),
            "references": {r: d["references"][r] for r in dict.fromkeys(refs)},
            "scenarios": {s: d["scenarios"][s] for s in dict.fromkeys(scens)},
            "controllers": _controller_specs(study, controller)}
@@ -120,11 +121,12 @@ def run_metrics(q_ref, q, y, u, u_cmd, limits, Ts, x_ref=None, x=None) -> dict:
     return out
 
 
-def _per_run(robot, res, limits, Ts, task: bool) -> dict:
+def _per_run(robot, res, limits, Ts, task: bool, joints=None) -> dict:
     from symctl.metrics import task_space_positions
 
     B = res.q.shape[0]
-    arrays = [np.broadcast_to(res.q_ref, res.q.shape), res.q, res.y, res.u, res.u_cmd,
+    J = slice(None) if joints is None else list(joints)
+    arrays = [np.broadcast_to(res.q_ref[..., J], res.q[..., J].shape), res.q[..., J], res.y[..., J], res.u, res.u_cmd,
               np.broadcast_to(limits, (B, robot.nq))]
     if not task:
         per = per_run_stats(lambda *a: run_metrics(*a, Ts), *arrays)
@@ -180,7 +182,8 @@ def row_job(config: dict, controller: str, reference: str, scenario: str, runs: 
     res = simulate(robot, ctrl, ref, runs=runs, first_run=first_run, scenario=scen, seed=study.seed, q0=q0,
                    diverged="nan", actuators=motors, drives=drives)
     rec = {"controller": controller, "reference": reference, "scenario": scenario, "runs": runs,
-           "first_run": first_run, "per_run": _per_run(robot, res, effort_limits(study.robot, robot), study.Ts, task),
+           "first_run": first_run, "per_run": _per_run(robot, res, effort_limits(study.robot, robot), study.Ts, task,
+                                                  study.metric_joints),
            "diverged": [int(d) for d in res.meta.get("diverged", [-1] * runs)],
            "ms_per_step": 1e3 * float(np.nanmean(res.compute_time)) / runs}
     if first_run == 0:

@@ -42,6 +42,15 @@ METRICS = {
 TASK_METRICS = tuple(m for m in METRICS if m.startswith("task_"))
 
 
+def _joint_list(v, path):
+    if not isinstance(v, (list, tuple)) or not v:
+        raise InputError(path, v, "a non-empty list of joint indices")
+    out = tuple(count(0)(j, path) for j in v)
+    if len(set(out)) != len(out):
+        raise InputError(path, list(v), "distinct joint indices")
+    return out
+
+
 def _metric_list(v, path):
     out = names(v, path)
     for m in out:
@@ -112,6 +121,10 @@ class Study:
     seed: int = spec_field(0, count(0), "seed of every scenario draw (and of the controllers' own streams)")
     chunk_runs: int = spec_field(100, count(1), "runs per task (the records are the same for every value)")
     metrics: tuple = spec_field(("rmse", "mae", "max_abs"), _metric_list, "table columns; the first ranks")
+    metric_joints: tuple | None = spec_field(None, optional(_joint_list),
+                                             "joints (0-based) of the joint-space error metrics (absent: all)")
+    limits: str = spec_field("error", choice("error", "warn", "off"),
+                             "a reference outside the joint position / speed limits: refused, warned about, or not checked")
     ci: str = spec_field("t", choice("t", "bootstrap"), "95 % interval of the mean: Student t or a seeded bootstrap")
     confidence: float = spec_field(0.95, real(0.5, 0.999), "confidence level of the intervals")
     alpha: float = spec_field(0.05, real(0.0, 0.5, lo_open=True), "level of the paired tests (Holm-corrected)")

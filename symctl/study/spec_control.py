@@ -144,6 +144,12 @@ def _bounds(v, path):
     return out
 
 
+def _options(v, path):
+    if not isinstance(v, dict):
+        raise InputError(path, v, "a table of numbers {name = value}")
+    return {k: real()(x, f"{path}.{k}") for k, x in v.items()}
+
+
 @dataclass(frozen=True)
 class TuneSpec:
     """Gains found by a metaheuristic on batched simulations (:func:`symctl.study.tune_gains`)."""
@@ -159,6 +165,7 @@ class TuneSpec:
     seed: int = spec_field(0, count(0), "seed of the optimizer and the scenario")
     q0: float | tuple | None = spec_field(None, optional(reals()),
                                           "initial plant position of the tuning runs (absent: the reference's)")
+    options: dict | None = spec_field(None, optional(_options), "the optimizer's hyperparameters, e.g. AOA's c1..c4")
 
     def __post_init__(self):
         _required(self, "bounds")

@@ -200,7 +200,9 @@ class Trapezoidal:
         _check_required(self, "via_points", "v_max", "a_max")
 
 
-_TASK_DOC = "joint guess for the IK of the first point (absent: zeros)"
+_TASK_DOC = "joint guess for the IK of the first point, and the held joints' positions (absent: zeros)"
+_MOVING = spec_field(None, optional(lambda v, p: tuple(count(0)(j, p) for j in (v if isinstance(v, (list, tuple)) else [v]))),
+                     "the joints the IK moves (absent: all; the others stay at q_guess)")
 
 
 @dataclass(frozen=True)
@@ -215,6 +217,7 @@ class Circle:
     normal: tuple = spec_field((0.0, 0.0, 1.0), reals(), "plane normal")
     timing: str = spec_field("linear", choice("linear", "cubic", "quintic"), "time law along the path")
     q_guess: tuple | None = spec_field(None, optional(reals()), _TASK_DOC)
+    joints: tuple | None = _MOVING
     q0: tuple | None = _Q0
 
     def __post_init__(self):
@@ -234,6 +237,7 @@ class Spiral:
     turns_per_second: float = spec_field(0.25, _POS, "angular rate, turns / s")
     normal: tuple = spec_field((0.0, 0.0, 1.0), reals(), "plane normal")
     q_guess: tuple | None = spec_field(None, optional(reals()), _TASK_DOC)
+    joints: tuple | None = _MOVING
     q0: tuple | None = _Q0
 
     def __post_init__(self):
@@ -251,6 +255,7 @@ class Square:
     normal: tuple = spec_field((0.0, 0.0, 1.0), reals(), "plane normal")
     timing: str = spec_field("quintic", choice("linear", "cubic", "quintic"), "time law per side")
     q_guess: tuple | None = spec_field(None, optional(reals()), _TASK_DOC)
+    joints: tuple | None = _MOVING
     q0: tuple | None = _Q0
 
     def __post_init__(self):
