@@ -367,3 +367,18 @@ def test_limits_warn_or_off_runs_a_reference_beyond_the_limits(arm3, tmp_path, l
         res = run(Study.from_dict(d), tmp_path, workers=0, progress=False, figures=False)
     hit = [x for x in w if issubclass(x.category, SymctlWarning) and "references.r" in str(x.message)]
     assert (bool(hit), "row/c/r/nominal" in res.records) == (warns, True)
+
+
+def test_several_specs_run_into_their_own_directories(tmp_path, capsys):
+    for name in ("a", "b"):
+        (tmp_path / f"{name}.toml").write_text(Study.from_dict(dict(PLANAR, name=name, runs=2)).to_toml())
+    code = main(["study", "run", str(tmp_path / "a.toml"), str(tmp_path / "b.toml"), "--out", str(tmp_path / "out"),
+                 "--workers", "0", "--no-figures"])
+    assert (code, [Study.from_toml(tmp_path / "out" / n / "spec.toml").name for n in ("a", "b")]) == (0, ["a", "b"])
+
+
+def test_a_bad_second_spec_stops_before_the_first_runs(tmp_path):
+    (tmp_path / "a.toml").write_text(Study.from_dict(PLANAR).to_toml())
+    (tmp_path / "b.toml").write_text('name = "b"\nrobot = "planar2dof"\nrunz = 3\n')
+    code = main(["study", "run", str(tmp_path / "a.toml"), str(tmp_path / "b.toml"), "--out", str(tmp_path / "out")])
+    assert (code, (tmp_path / "out").exists()) == (2, False)

@@ -314,16 +314,23 @@ def cmd_study(args):
         write_text_atomic(args.output, text)
         print(f"wrote {args.output}: run it with  symctl study run {args.output} --out results/NAME")
         return 0
-    spec = Study.from_toml(args.spec)
+    specs = [Study.from_toml(p) for p in args.spec]  # every file read and validated before any runs
     if args.study == "show":
-        sys.stdout.write(describe(spec, runs=args.runs, only=args.only))
+        for spec in specs:
+            sys.stdout.write(describe(spec, runs=args.runs, only=args.only))
         return 0
-    res = run(spec, args.out, workers=args.workers, scheduler=args.scheduler, chunk_runs=args.chunk_runs,
-              recompute=args.recompute, only=args.only, runs=args.runs, figures=not args.no_figures,
-              scheduler_timeout=args.scheduler_timeout)
-    for t in res.tables.values():
-        print(t.sentence)
-    print(f"wrote {res.out / 'REPORT.md'} ({res.wall_seconds:.1f} s)")
+    outs = [Path(args.out)] if len(specs) == 1 else [Path(args.out) / Path(p).stem for p in args.spec]
+    if len(set(outs)) != len(outs):
+        from symctl.errors import InputError
+
+        raise InputError("spec", args.spec, "spec files of distinct names (each runs into --out/<name>)")
+    for spec, out in zip(specs, outs):
+        res = run(spec, out, workers=args.workers, scheduler=args.scheduler, chunk_runs=args.chunk_runs,
+                  recompute=args.recompute, only=args.only, runs=args.runs, figures=not args.no_figures,
+                  scheduler_timeout=args.scheduler_timeout)
+        for t in res.tables.values():
+            print(t.sentence)
+        print(f"wrote {res.out / 'REPORT.md'} ({res.wall_seconds:.1f} s)")
     return 0
 
 
@@ -343,7 +350,8 @@ def _add_study_parser(add):
     ss = sadd("show", help="the validated spec with every default filled in, and its job list")
     sr = sadd("run", help="run the comparison: runs.csv, tables with CIs and paired tests, REPORT.md")
     for p in (ss, sr):
-        p.add_argument("spec", help="the study spec (TOML)")
+        p.add_argument("spec", nargs="+", help="study spec file(s) (TOML); several run one after the other, "
+                                               "each into --out/<file name without .toml>")
         p.add_argument("--runs", type=POS_INT, help="runs per row (default: the spec's)")
         p.add_argument("--only", nargs="+", metavar="NAME", help="only these controllers (and what they wrap)")
     sr.add_argument("--out", required=True, help="results directory (created; a re-run resumes)")
