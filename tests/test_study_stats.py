@@ -268,3 +268,33 @@ def test_sentence_with_exact_differences_and_too_few_runs():
         f"Table T (r, scenario s): best by rmse is a (1); not distinguishable from it at 5 % (Wilcoxon signed-rank, "
         f"Holm): c ({t.row('c').ratio:.4g}x); without randomness, exactly: b by 2x, median paired difference 1 "
         "(with 4 runs no two-sided Wilcoxon p can fall below 0.125: add runs).")
+
+
+def test_interval_defaults_are_t_at_95_percent():
+    assert mean_interval(X) == mean_interval(X, "t", 0.95)
+
+
+def test_bootstrap_defaults_are_seed_0_and_2000_resamples():
+    assert mean_interval(X, "bootstrap") == mean_interval(X, "bootstrap", 0.95, 0, 2000)
+
+
+def test_bootstrap_interval_at_another_level_is_scipys():
+    ref = ss.bootstrap((X,), np.mean, confidence_level=0.8, n_resamples=300, method="BCa",
+                       random_state=np.random.default_rng(2))
+    iv = mean_interval(X, "bootstrap", 0.8, seed=2, resamples=300)
+    assert (iv.low, iv.high) == (ref.confidence_interval.low, ref.confidence_interval.high)
+
+
+def test_median_difference_defaults_and_level():
+    d = RNG.normal(0.3, 0.1, 10)
+    ref = ss.bootstrap((d,), np.median, confidence_level=0.8, n_resamples=2000, method="percentile",
+                       random_state=np.random.default_rng(0))
+    assert (median_difference(d) == median_difference(d, 0.95, 0, 2000),
+            (median_difference(d, 0.8).low, median_difference(d, 0.8).high) == tuple(ref.confidence_interval)) == \
+        (True, True)
+
+
+def test_unknown_interval_method_names_value_and_choices():
+    with pytest.raises(InputError) as e:
+        mean_interval(X, "wald")
+    assert (e.value.value, "'t' or 'bootstrap'" in e.value.expected) == ("wald", True)
