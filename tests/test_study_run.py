@@ -382,3 +382,38 @@ def test_a_bad_second_spec_stops_before_the_first_runs(tmp_path):
     (tmp_path / "b.toml").write_text('name = "b"\nrobot = "planar2dof"\nrunz = 3\n')
     code = main(["study", "run", str(tmp_path / "a.toml"), str(tmp_path / "b.toml"), "--out", str(tmp_path / "out")])
     assert (code, (tmp_path / "out").exists()) == (2, False)
+
+
+def test_a_killed_run_resumes_and_equals_an_uninterrupted_one(tmp_path):
+    """SIGKILL mid-run (once two chunks of runs are recorded), resume from the kept chunks: every
+    record equals an uninterrupted run's."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    d = copy.deepcopy(PLANAR)
+    d["runs"] = 40
+    d["chunk_runs"] = 4
+    d["references"]["s"]["duration"] = 2.0
+    spec = tmp_path / "s.toml"
+    spec.write_text(Study.from_dict(d).to_toml())
+    out = tmp_path / "killed"
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    proc = subprocess.Popen([sys.executable, "-m", "symctl.cli.main", "study", "run", str(spec), "--out", str(out),
+                             "--workers", "0", "--no-figures"], env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    chunks = out / "results.chunks.jsonl"
+    deadline = time.time() + 120
+    while time.time() < deadline and proc.poll() is None:
+        if chunks.is_file() and len(chunks.read_text().splitlines()) >= 2:
+            break
+        time.sleep(0.05)
+    killed = proc.poll() is None
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    resumed = run(Study.from_dict(d), out, workers=0, progress=False, figures=False)
+    fresh = run(Study.from_dict(d), tmp_path / "fresh", workers=0, progress=False, figures=False)
+    assert (killed, all(resumed.records[k]["per_run"] == fresh.records[k]["per_run"] for k in fresh.records)) == \
+        (True, True)
