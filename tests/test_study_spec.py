@@ -109,7 +109,7 @@ def test_python_construction_equals_the_parsed_spec():
 def test_defaults_are_filled_in():
     d = Study.from_dict(spec(controllers={"a": {"kind": "nnmpc", "solver": "pso"}}, predictor={})).to_dict()
     assert (d["runs"], d["controllers"]["a"]["budget"], d["controllers"]["a"]["mpc"]["N2"],
-            d["predictor"]["network"]["method"]) == (8, {"population": 8, "iterations": 10}, 4, "lm")
+            d["predictor"]["network"]["method"]) == (8, {"population": 8, "iterations": 10, "compiled": "auto"}, 4, "lm")
 
 
 def test_default_tables_are_one_per_reference_and_scenario():

@@ -298,3 +298,21 @@ def test_unknown_interval_method_names_value_and_choices():
     with pytest.raises(InputError) as e:
         mean_interval(X, "wald")
     assert (e.value.value, "'t' or 'bootstrap'" in e.value.expected) == ("wald", True)
+
+
+def test_unpaired_lengths_name_the_shapes():
+    with pytest.raises(InputError) as e:
+        paired_p_value([1.0, 2.0], [1.0])
+    assert (e.value.value, "same runs" in e.value.expected) == (((2,), (1,)), True)
+
+
+def test_two_pairs_are_tested():
+    assert paired_p_value([1.0, 2.0], [0.0, 0.5]) == ss.wilcoxon([1.0, 2.0], [0.0, 0.5]).pvalue
+
+
+def test_identical_rows_raise_no_numpy_warning():
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert paired_p_value(X, X.copy()) == 1.0

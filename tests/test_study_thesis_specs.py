@@ -162,3 +162,46 @@ def test_puma_spec_tuning_finds_the_scripts_gains(puma, ours, kind, golden):
     g = puma.records[f"tune/{ours}"]["gains"]
     names = PUMA_GAINS[ours.split("-")[0]]
     assert [g[n][0] for n in names] == pytest.approx([want[f"gains.{i}"] for i in range(len(names))], rel=1e-12)
+
+
+# -- SCARA: studies/scara_spec.py's spec at the script's smoke preset ----------------------------------
+
+
+@pytest.fixture(scope="module")
+def scara(tmp_path_factory):
+    import sys
+
+    sys.path.insert(0, str(ROOT / "studies"))  # (the generator reads the study script's definitions)
+    try:
+        import scara_spec
+    finally:
+        sys.path.remove(str(ROOT / "studies"))
+    d = dict(scara_spec.spec_dict("smoke"), limits="warn")  # (the smoke preset moves 6x faster: beyond 1.3 rad/s)
+    return run(Study.from_dict(d), tmp_path_factory.mktemp("scara_spec"), workers=0, progress=False, figures=False)
+
+
+SCARA_ROWS = [(f"nnmpc-{s}{'-per-joint' if d == 'per-joint' else ''}{'-pp' if pick else ''}", pick,
+               f"{'2.17/published' if pick else '2.15'}/{s}{'@per-joint' if d == 'per-joint' else ''}")
+              for pick in (False, True) for d in ("coupled", "per-joint") for s in ("aoa", "tlbo", "pso", "ipopt")]
+
+
+@pytest.mark.parametrize("ours, pick, golden", SCARA_ROWS, ids=[g for _, _, g in SCARA_ROWS])
+def test_scara_spec_rows_equal_the_scripts_golden_numbers(scara, ours, pick, golden):
+    import numpy as np
+
+    want = GOLDEN["scara"][golden]
+    key = f"row/{ours}/{'pick-and-place/electromagnet' if pick else 'sinusoid/output-disturbance'}"
+    per = scara.records[key]["per_run"]
+    got = {}
+    for side, sfx in (("true", ""), ("measured", "_measured")):
+        r = np.asarray(per[f"rmse_sum{sfx}"])
+        got.update({f"{side}.mae": np.mean(per[f"mae{sfx}"]), f"{side}.mae_sum": np.mean(per[f"mae_sum{sfx}"]),
+                    f"{side}.mse": np.mean(per[f"mse{sfx}"]), f"{side}.rmse": r.mean(), f"{side}.rmse_std": r.std()})
+    got["runs"] = len(per["mae"])
+    assert got == pytest.approx({k: want[k] for k in got}, rel=1e-9, abs=0)
+
+
+def test_the_committed_scara_spec_is_what_its_generator_writes(scara):
+    import scara_spec  # (imported by the fixture)
+
+    assert Study.from_toml(ROOT / "studies" / "specs" / "scara_nnmpc.toml") == Study.from_dict(scara_spec.spec_dict("full"))

@@ -49,10 +49,15 @@ def actuators(spec, robot):
     """``(motors, drives)`` of the robot spec's actuators, or ``(None, None)``."""
     if spec.actuators is None:
         return None, None
-    from symctl.actuators import DCMotor, HBridgePWM
+    from symctl.actuators import DCMotor, HBridgePWM, scara_drives, scara_motors
 
     a = spec.actuators
-    if len(a.motors) != robot.nq:
+    if a.preset == "scara":
+        if robot.nq != 3:
+            raise ShapeError("robot.actuators.preset", f"robot '{robot.name}' with {robot.nq} joints",
+                             "the 3-joint SCARA the 'scara' drives were written for")
+        return scara_motors(), scara_drives()
+    if len(a.motors) != robot.nq:  # (a spec without a preset has motors and a drive)
         raise ShapeError("robot.actuators.motors", len(a.motors), f"{robot.nq} motors (robot '{robot.name}' has "
                                                                   f"{robot.nq} joints)")
     motors = [DCMotor(**to_dict(m)) for m in a.motors]
@@ -171,10 +176,18 @@ def predictor_calls(study, robot) -> tuple[dict, dict]:
     vec = lambda v, k: None if v is None else _vec(v, n, f"predictor.data.{k}", robot).tolist()  # noqa: E731
     data = {"Ts": study.Ts, "duration": d.duration, "runs": d.runs, "seed": d.seed, "q_low": vec(d.q_low, "q_low"),
             "q_high": vec(d.q_high, "q_high"), "u_amplitude": vec(d.u_amplitude, "u_amplitude"),
-            "kp": vec(d.kp, "kp"), "kd": vec(d.kd, "kd"), "split": list(d.split)}
+            "kp": vec(d.kp, "kp"), "kd": vec(d.kd, "kd"), "split": list(d.split), "hold": list(d.hold),
+            "setpoint_hold": list(d.setpoint_hold)}
     hidden = list(w.hidden) if isinstance(w.hidden, tuple) else w.hidden
     net = {"n_u": w.n_u, "n_y": w.n_y, "hidden": hidden, "per_output": w.per_output, "method": w.method,
            "epochs": w.epochs, "patience": w.patience, "seed": w.seed}
+    if w.inputs is not None:  # the joints each network sees, as regressor indices (the training call's form)
+        from symctl.nn.narx import regressor_indices
+
+        for i, js in enumerate(w.inputs):
+            if max(js) >= n:
+                raise InputError(f"predictor.network.inputs[{i}]", list(js), f"joint indices in [0, {n - 1}]")
+        net["inputs"] = [list(regressor_indices(n, w.n_u, w.n_y, js)) for js in w.inputs]
     return data, net
 
 

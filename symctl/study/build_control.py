@@ -242,6 +242,10 @@ def check_study(study, robot) -> dict:
     if study.metric_joints is not None and max(study.metric_joints) >= robot.nq:
         raise InputError("metric_joints", list(study.metric_joints),
                          f"joint indices in [0, {robot.nq - 1}] (robot '{robot.name}' has {robot.nq} joints)")
+    if isinstance(study.metric_scale, tuple):
+        k = len(study.metric_joints) if study.metric_joints is not None else robot.nq
+        if len(study.metric_scale) != k:
+            raise ShapeError("metric_scale", f"{len(study.metric_scale)} values", f"one or {k} (one per metric joint)")
     refs = {}
     for name, spec in study.references.items():
         refs[name] = reference(spec, robot, study.Ts, name)

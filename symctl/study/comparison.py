@@ -87,7 +87,7 @@ def row_config(study: Study, controller: str, reference: str, scenario: str) -> 
             refs.append(t.reference or next(iter(study.references)))
             scens.append(t.scenario)
     cfg = {"name": d["name"], "robot": d["robot"], "Ts": d["Ts"], "seed": d["seed"], "runs": d["runs"],
-           **({"metric_joints": d["metric_joints"]} if "metric_joints" in d else {}),
+           **{k: d[k] for k in ("metric_joints", "metric_scale") if k in d},
            "references": {r: d["references"][r] for r in dict.fromkeys(refs)},
            "scenarios": {s: d["scenarios"][s] for s in dict.fromkeys(scens)},
            "controllers": _controller_specs(study, controller)}
@@ -106,14 +106,20 @@ def tune_config(study: Study, controller: str) -> dict:
 # -- per-run metrics -----------------------------------------------------------------------------
 
 
-def run_metrics(q_ref, q, y, u, u_cmd, limits, Ts, x_ref=None, x=None) -> dict:
-    """Every metric of ``METRICS`` of :mod:`symctl.study.spec` of one run (arrays without a run axis)."""
+def _errors(st, suffix=""):
+    return {f"mae{suffix}": st["mae"], f"mse{suffix}": st["mse"], f"rmse{suffix}": st["rmse_overall"],
+            f"rmse_sum{suffix}": st["rmse_thesis"], f"mae_sum{suffix}": st["mae_joint"].sum(-1),
+            f"max_abs{suffix}": st["max_abs"]}
+
+
+def run_metrics(q_ref, q, y, u, u_cmd, limits, Ts, x_ref=None, x=None, scale=None) -> dict:
+    """Every metric of ``METRICS`` of :mod:`symctl.study.spec` of one run (arrays without a run axis);
+    ``scale``: factors on each joint's error (units) before the joint-space metrics."""
     from symctl.metrics import error_stats
 
-    st = error_stats(q_ref - q)
-    out = {"mae": st["mae"], "mse": st["mse"], "rmse": st["rmse_overall"], "rmse_sum": st["rmse_thesis"],
-           "max_abs": st["max_abs"], "mae_measured": error_stats(q_ref - y)["mae"], "energy": np.sum(u**2) * Ts,
-           "saturation": np.count_nonzero(np.abs(u_cmd) >= limits * (1 - 1e-12)) / u_cmd.size}
+    f = 1.0 if scale is None else scale
+    out = {**_errors(error_stats((q_ref - q) * f)), **_errors(error_stats((q_ref - y) * f), "_measured"),
+           "energy": np.sum(u**2) * Ts, "saturation": np.count_nonzero(np.abs(u_cmd) >= limits * (1 - 1e-12)) / u_cmd.size}
     if x is not None:
         ts = error_stats(x_ref - x)
         out.update(task_mae=ts["mae"], task_rmse=ts["rmse_overall"], task_rmse_sum=ts["rmse_thesis"],
@@ -121,19 +127,21 @@ def run_metrics(q_ref, q, y, u, u_cmd, limits, Ts, x_ref=None, x=None) -> dict:
     return out
 
 
-def _per_run(robot, res, limits, Ts, task: bool, joints=None) -> dict:
+def _per_run(robot, res, limits, Ts, task: bool, joints=None, scale=None) -> dict:
     from symctl.metrics import task_space_positions
 
     B = res.q.shape[0]
     J = slice(None) if joints is None else list(joints)
     arrays = [np.broadcast_to(res.q_ref[..., J], res.q[..., J].shape), res.q[..., J], res.y[..., J], res.u, res.u_cmd,
               np.broadcast_to(limits, (B, robot.nq))]
+    f = None if scale is None else np.asarray(scale, float)
     if not task:
-        per = per_run_stats(lambda *a: run_metrics(*a, Ts), *arrays)
+        per = per_run_stats(lambda *a: run_metrics(*a, Ts, scale=f), *arrays)
     else:
         xr = res.x_ref if res.x_ref is not None else task_space_positions(robot, res.q_ref)
         x = task_space_positions(robot, res.q)
-        per = per_run_stats(lambda *a: run_metrics(*a[:6], Ts, *a[6:]), *arrays, np.broadcast_to(xr, x.shape), x)
+        per = per_run_stats(lambda *a: run_metrics(*a[:6], Ts, *a[6:], scale=f), *arrays,
+                            np.broadcast_to(xr, x.shape), x)
     return {k: np.asarray(v, float).tolist() for k, v in per.items()}
 
 
@@ -183,7 +191,7 @@ def row_job(config: dict, controller: str, reference: str, scenario: str, runs: 
                    diverged="nan", actuators=motors, drives=drives)
     rec = {"controller": controller, "reference": reference, "scenario": scenario, "runs": runs,
            "first_run": first_run, "per_run": _per_run(robot, res, effort_limits(study.robot, robot), study.Ts, task,
-                                                  study.metric_joints),
+                                                  study.metric_joints, study.metric_scale),
            "diverged": [int(d) for d in res.meta.get("diverged", [-1] * runs)],
            "ms_per_step": 1e3 * float(np.nanmean(res.compute_time)) / runs}
     if first_run == 0:

@@ -18,8 +18,8 @@ from symctl.errors import InputError
 
 from . import toml_io
 from .spec_control import ControllerSpec, PredictorSpec, controller_from_dict
-from .spec_fields import (check_fields, choice, count, from_dict, here, join, names, optional, real, spec_field,
-                          text, to_dict)
+from .spec_fields import (check_fields, choice, count, from_dict, here, join, names, optional, real, reals,
+                          spec_field, text, to_dict)
 from .spec_world import RobotSpec, reference_from_dict, scenario_from_list
 
 __all__ = ["Study", "TableSpec", "METRICS", "TASK_METRICS"]
@@ -31,7 +31,7 @@ METRICS = {
     "rmse": "sqrt(MSE) (the standard overall RMSE)",
     "rmse_sum": "sqrt(sum_j mse_j): the RMS of the error vector's norm (the thesis's Table 2.6 convention)",
     "max_abs": "largest |e_kj|",
-    "mae_measured": "MAE of the measured output y (noise and output disturbances included) against the reference",
+    "mae_sum": "sum over joints of mean_k |e_kj| (the thesis's MAE convention of Table 2.6 / 2.15)",
     "energy": "sum_j sum_k u_kj^2 Ts (N^2 m^2 s)",
     "saturation": "fraction of torque samples at an effort limit",
     "task_mae": "mean |x_ref - x| of the end-effector position, per axis then averaged (m)",
@@ -39,6 +39,9 @@ METRICS = {
     "task_rmse_sum": "RMS of the end-effector position error's norm (m)",
     "task_max_abs": "largest |x_ref - x| over the axes (m)",
 }
+#: the same errors of the *measured* output y (noise and output disturbances included)
+METRICS.update({f"{m}_measured": f"{METRICS[m]}, of the measured output y" for m in
+                ("mae", "mse", "rmse", "rmse_sum", "mae_sum", "max_abs")})
 TASK_METRICS = tuple(m for m in METRICS if m.startswith("task_"))
 
 
@@ -123,6 +126,9 @@ class Study:
     metrics: tuple = spec_field(("rmse", "mae", "max_abs"), _metric_list, "table columns; the first ranks")
     metric_joints: tuple | None = spec_field(None, optional(_joint_list),
                                              "joints (0-based) of the joint-space error metrics (absent: all)")
+    metric_scale: float | tuple | None = spec_field(None, optional(reals(0.0, lo_open=True)),
+                                                    "factor(s) on each joint's error before the joint-space metrics "
+                                                    "(e.g. 57.2958 for degrees), one or one per metric joint")
     limits: str = spec_field("error", choice("error", "warn", "off"),
                              "a reference outside the joint position / speed limits: refused, warned about, or not checked")
     ci: str = spec_field("t", choice("t", "bootstrap"), "95 % interval of the mean: Student t or a seeded bootstrap")

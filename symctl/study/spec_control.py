@@ -43,11 +43,19 @@ class DataSpec:
     kd: float | tuple | None = spec_field(None, optional(reals(0.0)),
                                           "excitation PD gain, N m s / rad (absent: 0.05 x effort)")
     split: tuple = spec_field((0.7, 0.15, 0.15), reals(0.0, lo_open=True), "train / validation / test fractions")
+    hold: tuple = spec_field((0.05, 0.5), pair, "APRBS hold times [shortest, longest], s")
+    setpoint_hold: tuple = spec_field((0.3, 1.5), pair, "set-point hold times [shortest, longest], s")
 
     def __post_init__(self):
         check_fields(self)
         if not isinstance(self.split, tuple) or len(self.split) != 3 or abs(sum(self.split) - 1) > 1e-9:
             raise InputError(f"{here(self)}.split", self.split, "three positive fractions summing to 1")
+
+
+def _joint_sets(v, path):
+    if not isinstance(v, (list, tuple)) or not v or not all(isinstance(js, (list, tuple)) and js for js in v):
+        raise InputError(path, v, "one non-empty list of joint indices per network")
+    return tuple(tuple(count(0)(j, f"{path}[{i}]") for j in js) for i, js in enumerate(v))
 
 
 @dataclass(frozen=True)
@@ -64,6 +72,8 @@ class NetworkSpec:
     epochs: int = spec_field(40, count(1), "largest number of epochs")
     patience: int = spec_field(15, count(1), "early-stopping patience (epochs)")
     seed: int = spec_field(0, count(0), "seed of the initial weights")
+    inputs: tuple | None = spec_field(None, optional(_joint_sets),
+                                      "the joints each network sees, e.g. [[0, 1], [0, 1], [2]] (absent: all)")
 
     def __post_init__(self):
         check_fields(self)

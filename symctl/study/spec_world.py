@@ -89,13 +89,18 @@ class ActuatorSpec:
     """DC motors between the controllers and the joints, driven through one kind of H-bridge."""
 
     WHERE = "robot.actuators"
-    motors: tuple = spec_field((), _motors, "one motor per joint")
-    drive: DriveSpec = spec_field(..., nested(DriveSpec), "the H-bridge of every motor")
+    motors: tuple | None = spec_field(None, optional(_motors), "one motor per joint")
+    drive: DriveSpec | None = spec_field(None, optional(nested(DriveSpec)), "the H-bridge of every motor")
+    preset: str | None = spec_field(None, optional(choice("scara")),
+                                    "'scara': the thesis SCARA's motors, lead screw and bridges (symctl.actuators)")
 
     def __post_init__(self):
-        if self.drive is ...:
-            raise InputError(f"{here(self)}.drive", "nothing", "a value for the required key 'drive'")
         check_fields(self)
+        if (self.preset is None) == (self.drive is None and self.motors is None):
+            raise InputError(f"{here(self)}.preset" if self.preset else f"{here(self)}.drive", self.preset,
+                             "either a preset or motors and a drive (one of the two)")
+        if self.preset is None and (self.drive is None or self.motors is None):
+            raise InputError(f"{here(self)}.drive", self.drive, "motors and a drive")
 
 
 @dataclass(frozen=True)
