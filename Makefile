@@ -9,7 +9,7 @@ BIN    := $(VENV)/bin
 #     make test TORCH_INDEX=https://download.pytorch.org/whl/cpu
 TORCH_INDEX ?=
 
-.PHONY: report test bench mutation docs clean-venv
+.PHONY: report test bench mutation docs thesis clean-venv
 
 $(VENV)/.installed: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -25,6 +25,16 @@ $(VENV)/.installed: pyproject.toml constraints.txt
 report: $(VENV)/.installed   ## main job: model verification + quick Chapter 2 NNMPC study (~2.5 min)
 	$(BIN)/symctl report
 	$(BIN)/python studies/chapter2_nnmpc.py --preset quick --out results/chapter2_quick
+
+# every thesis study at its full preset: the spec files (studies/specs/) and the MICO script, resumable
+# (a re-run reuses every finished record); SCHEDULER=local|tcp://host:8786 runs them on Dask
+WORKERS ?= 2
+SCHEDULER ?= none
+THESIS_OUT ?= results/thesis
+thesis: $(VENV)/.installed   ## the whole thesis, full presets (measured wall time in the README)
+	$(BIN)/symctl study run studies/specs/*.toml --out $(THESIS_OUT) --workers $(WORKERS) --scheduler $(SCHEDULER)
+	$(BIN)/python studies/mico_adrc_pp.py --preset full --out $(THESIS_OUT)/mico_adrc_pp --workers $(WORKERS) \
+		--scheduler $(SCHEDULER)
 
 # PYTEST_DISABLE_PLUGIN_AUTOLOAD + explicit -p: pytest marks every module of an auto-loaded plugin's
 # distribution for assertion rewriting, i.e. all of hypothesis (80 modules, ~1 s per xdist worker);

@@ -316,3 +316,24 @@ def test_identical_rows_raise_no_numpy_warning():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert paired_p_value(X, X.copy()) == 1.0
+
+
+def test_notes_say_why_there_is_no_statistic():
+    det = _table({"a": [1.0] * 3, "b": [2.0] * 3}, random={"a": False, "b": False})
+    one = _table({"a": [1.0], "b": [2.0]})
+    mc = _table({"a": X, "b": X + 1})
+    assert (det.notes, one.notes, mc.notes) == (
+        ["deterministic: no confidence interval or p-value (every run of every row is identical)"],
+        ["one run: no confidence interval or p-value"], [])
+
+
+def test_the_first_metric_alone_picks_the_best_row():
+    per = {"a": {"rmse": np.array([1.0, 1.1, 0.9]), "mae": np.array([5.0, 5.1, 4.9])},
+           "b": {"rmse": np.array([2.0, 2.1, 1.9]), "mae": np.array([1.0, 1.1, 0.9])}}
+    assert table_statistics("T", per, ("rmse", "mae"), {"a": True, "b": True}).best == "a"
+
+
+@pytest.mark.parametrize("d, has_interval", [([0.1, 0.3], True), ([0.2] * 5, False), ([0.4], False)])
+def test_median_difference_interval_needs_two_distinct_values(d, has_interval):
+    iv = median_difference(d, resamples=200)
+    assert (iv.value, iv.n, iv.low is not None) == (np.median(d), len(d), has_interval)
