@@ -253,8 +253,14 @@ def test_sentence_of_a_deterministic_table():
 
 def test_sentence_of_a_one_run_table_without_others():
     t = _table({"a": [1.5]})
-    assert summary_sentence(t, "r", "s") == ("Table T (r, scenario s): best by rmse is a (1.5); one run, so no "
-                                             "interval or test; the others' rmse relative to it: none.")
+    assert summary_sentence(t, "r", "s") == "Table T (r, scenario s): best by rmse is a (1.5), the table's only row."
+
+
+def test_sentence_of_a_single_comparable_row():
+    t = _table({"a": X, "b": np.r_[X[:-1], np.nan]})
+    b = t.row("a").metrics["rmse"]
+    assert summary_sentence(t, "r", "s") == (f"Table T (r, scenario s): best by rmse is a ({b.value:.4g} [{b.low:.4g}, "
+                                             f"{b.high:.4g}]), the table's only comparable row; diverged in some runs: b.")
 
 
 def test_sentence_when_every_row_diverged():

@@ -163,6 +163,8 @@ def summary_sentence(s: TableStatistics, reference: str, scenario: str) -> str:
     others = [r for r in s.rows if r.controller != s.best and not r.diverged]
     diverged = [r.controller for r in s.rows if r.diverged]
     tail = f"; diverged in some runs: {', '.join(diverged)}" if diverged else ""
+    if not others:
+        return f"{text}, the table's only {'comparable ' if diverged else ''}row{tail}."
     if s.kind != "monte carlo":
         worse = ", ".join(f"{r.controller} {_fmt(r.ratio)}x" for r in others) or "none"
         return f"{text}; {s.kind}, so no interval or test; the others' {m} relative to it: {worse}{tail}."
