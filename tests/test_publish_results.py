@@ -59,3 +59,20 @@ def test_a_directory_without_a_report_is_refused(tmp_path):
     (tmp_path / "half").mkdir()
     with pytest.raises(SystemExit, match="no REPORT.md"):
         publish_results.publish(tmp_path / "half", tmp_path / "docs")
+
+
+def test_tables_and_figures_in_subdirectories_are_copied(tmp_path):
+    """A spec run (symctl study run) keeps its tables in tables/ and its figures in figures/."""
+    publish = publish_results.publish
+    run = tmp_path / "results" / "spec_run"
+    (run / "tables").mkdir(parents=True)
+    (run / "figures").mkdir()
+    (run / "sims").mkdir()
+    (run / "REPORT.md").write_text("[t](tables/a.md) ![f](figures/a.png)\n")
+    (run / "tables" / "a.md").write_text("| x |\n")
+    (run / "tables" / "a.csv").write_text("x\n")
+    (run / "figures" / "a.png").write_bytes(b"\x89PNG")
+    (run / "sims" / "a.npz").write_bytes(b"0")
+    out = publish(run, tmp_path / "docs")
+    assert sorted(p.relative_to(tmp_path / "docs" / "spec_run").as_posix() for p in out) == \
+        ["REPORT.md", "figures/a.png", "tables/a.md"]

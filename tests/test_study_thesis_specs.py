@@ -205,3 +205,39 @@ def test_the_committed_scara_spec_is_what_its_generator_writes(scara):
     import scara_spec  # (imported by the fixture)
 
     assert Study.from_toml(ROOT / "studies" / "specs" / "scara_nnmpc.toml") == Study.from_dict(scara_spec.spec_dict("full"))
+
+
+# -- what the README and docs/study_specs.md say of the make thesis run, read from its published files
+
+
+def _wall_times() -> dict:
+    import re
+
+    text = (ROOT / "docs" / "studies" / "thesis_wall_time.txt").read_text()
+    runs = {m.group(1): float(m.group(2)) for m in re.finditer(r"^  (\w+): ([\d.]+) s$", text, re.M)}
+    mm, ss = re.search(r"Elapsed \(wall clock\) time \(h:mm:ss or m:ss\): (\d+):([\d.]+)", text).groups()
+    rss = int(re.search(r"Maximum resident set size \(kbytes\): (\d+)", text).group(1))
+    return {"runs": runs, "elapsed": 60 * int(mm) + float(ss), "rss_gb": rss / 1e6}
+
+
+def test_the_readme_quotes_the_published_thesis_wall_times():
+    w = _wall_times()
+    r = w["runs"]
+    quoted = (f"{w['elapsed']:.0f} s wall", f"{sum(r.values()):.0f} s in the six runs",
+              f"chapter 2 {r['chapter2_nnmpc'] + r['chapter2_disturbances']:.0f} s", f"PUMA {r['puma_fctc']:.0f} s",
+              f"SCARA {r['scara_nnmpc']:.0f} s", f"planar {r['planar_pid_ctc']:.0f} s", f"MICO {r['mico_adrc_pp']:.0f} s",
+              f"RSS {w['rss_gb']:.1f} GB", f"({w['elapsed'] / 60:.0f} min on 2 cores)")
+    readme = " ".join((ROOT / "README.md").read_text().split())
+    assert [q for q in quoted if q not in readme] == []
+
+
+def test_the_docs_quote_the_published_spec_vs_script_comparison():
+    import re
+
+    lines = (ROOT / "docs" / "studies" / "thesis_specs_vs_scripts.txt").read_text().splitlines()
+    n, bad = map(int, re.match(r"(\d+) published numbers compared, (\d+) differ", lines[0]).groups())
+    ours, published = re.search(r"spec ([\d.e+-]+) vs published ([\d.e+-]+)", lines[1]).groups()
+    readme = " ".join((ROOT / "README.md").read_text().split())
+    specs = " ".join((ROOT / "docs" / "study_specs.md").read_text().split())
+    assert (f"{n - bad} of {n} cells" in readme, bad == 1, f"{float(ours):.4e} against {published}" in specs) == \
+        (True, True, True)

@@ -39,10 +39,11 @@ def publish(run_dir: Path, dest_root: Path = DOCS_STUDIES, repo_root: Path = ROO
     dest.mkdir(parents=True)
     written = []
     prefixes = sorted({str(repo_root) + "/", str(repo_root.resolve()) + "/"}, key=len, reverse=True)
-    for path in sorted(run_dir.iterdir()):
+    for path in sorted(run_dir.rglob("*")):  # (a spec run keeps its tables and figures in subdirectories)
         if not path.is_file() or path.suffix not in PUBLISHED_SUFFIXES:
             continue
-        target = dest / path.name
+        target = dest / path.relative_to(run_dir)
+        target.parent.mkdir(parents=True, exist_ok=True)
         if path.suffix == ".png":
             shutil.copyfile(path, target)
         else:

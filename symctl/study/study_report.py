@@ -57,7 +57,7 @@ def _header(result, robot, reuse: str) -> list:
             "- versions: " + ", ".join(f"{k} {val}" for k, val in v.items()),
             f"- wall time of this invocation: {result.wall_seconds:.1f} s",
             f"- results reuse: {reuse}",
-            "- the spec these results come from: [spec.toml](spec.toml); every run: [runs.csv](runs.csv)", ""]
+            "- the spec these results come from: `spec.toml`; every run's metrics: `runs.csv` (beside this report)", ""]
 
 
 def write_report(result, robot, tuned: dict, figures: dict) -> Path:
@@ -69,7 +69,7 @@ def write_report(result, robot, tuned: dict, figures: dict) -> Path:
     lines += ["## Summary", ""] + [f"- {t.sentence}" for t in result.tables.values()] + [""]
     for name, t in result.tables.items():
         lines += [(out / "tables" / f"{name}.md").read_text().rstrip(), "",
-                  f"Files: [tables/{name}.csv](tables/{name}.csv), [tables/{name}.md](tables/{name}.md)", ""]
+                  f"Files: [tables/{name}.md](tables/{name}.md), `tables/{name}.csv`", ""]
         lines += [f"![{f}]({f})" for f in figures.get(name, [])] + [""]
     if tuned:
         lines += ["## Tuned gains", ""]
