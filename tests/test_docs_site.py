@@ -98,7 +98,8 @@ def test_every_guide_page_is_in_the_nav():
     config = yaml.safe_load((ROOT / "mkdocs.yml").read_text(encoding="utf-8"))
     nav = set(_nav_pages(config["nav"]))
     pages = {str(p.relative_to(ROOT / "docs")) for p in (ROOT / "docs").rglob("*.md")
-             if p.parent.parent != ROOT / "docs" / "studies"}  # published runs: the studies index
+             if (ROOT / "docs" / "studies") not in p.parents or p.parent == ROOT / "docs" / "studies"}
+    # (published runs, their tables/ included: reached from the studies index)
     generated = set(docs_site.EXTERNAL_PAGES.values()) | {"studies/index.md"}
     assert (pages - nav, nav - pages - generated) == (set(), set())
 

@@ -241,3 +241,12 @@ def test_the_docs_quote_the_published_spec_vs_script_comparison():
     specs = " ".join((ROOT / "docs" / "study_specs.md").read_text().split())
     assert (f"{n - bad} of {n} cells" in readme, bad == 1, f"{float(ours):.4e} against {published}" in specs) == \
         (True, True, True)
+
+
+def test_the_thread_check_shows_the_cause_of_the_one_difference():
+    lines = (ROOT / "docs" / "studies" / "thesis_threads_check.txt").read_text().splitlines()
+    rows = [line.split() for line in lines if line.startswith(("multi-step ", "sinusoidal "))]
+    tlbo = next(r for r in rows if r[:2] == ["multi-step", "tlbo"])
+    specs = " ".join((ROOT / "docs" / "study_specs.md").read_text().split())
+    assert (all(r[-1] == "True" for r in rows), {r[1] for r in rows} >= {"tlbo", "pso", "ipopt"},
+            f"{float(tlbo[3]):.4e}" == "9.9747e-03", "equal the script's bit for bit" in specs) == (True, True, True, True)

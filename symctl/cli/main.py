@@ -510,8 +510,33 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+#: one BLAS / OpenMP thread per process for study runs (see :func:`_single_threaded_blas`)
+THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def _single_threaded_blas(argv) -> None:
+    """A study's numbers must not depend on the machine's core count: IPOPT's MUMPS runs on
+    CasADi's OpenMP OpenBLAS, whose last bits change with the thread count, and a closed loop
+    amplifies them (measured: NNMPC-TLBO's 1000-run MAE 9.97471e-03 with the default threads,
+    9.97477e-03 with one).  The parallelism is across jobs (--workers).  The console command
+    ``symctl study run`` therefore re-executes itself once with one thread per process unless the
+    environment already sets all three variables; the libraries read them when they load, so setting
+    them later would not do."""
+    import os
+
+    if all(v in os.environ for v in THREAD_VARIABLES):
+        return
+    env = dict(os.environ)
+    for v in THREAD_VARIABLES:
+        env.setdefault(v, "1")
+    sys.stdout.flush()
+    os.execve(sys.executable, [sys.executable, "-m", "symctl.cli.main", *argv], env)
+
+
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
+    if argv is None and args.cmd == "study" and args.study == "run":  # (the console command, not a caller's)
+        _single_threaded_blas(sys.argv[1:])
     try:
         code = args.func(args)
         sys.stdout.flush()  # inside the try: a reader that left surfaces here, not at exit

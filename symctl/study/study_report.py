@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from symctl.fileio import write_text_atomic
@@ -55,6 +56,8 @@ def _header(result, robot, reuse: str) -> list:
             f"- runs per row: {s.runs} (rows without randomness are simulated once); scenario seed {s.seed}",
             f"- controllers: {', '.join(_label(n, c) for n, c in s.controllers.items())}",
             "- versions: " + ", ".join(f"{k} {val}" for k, val in v.items()),
+            "- BLAS / OpenMP threads per process: " + ", ".join(f"{k}={os.environ.get(k, 'unset')}" for k in
+                                                           ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")),
             f"- wall time of this invocation: {result.wall_seconds:.1f} s",
             f"- results reuse: {reuse}",
             "- the spec these results come from: `spec.toml`; every run's metrics: `runs.csv` (beside this report)", ""]
