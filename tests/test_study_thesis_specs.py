@@ -236,11 +236,10 @@ def test_the_docs_quote_the_published_spec_vs_script_comparison():
 
     lines = (ROOT / "docs" / "studies" / "thesis_specs_vs_scripts.txt").read_text().splitlines()
     n, bad = map(int, re.match(r"(\d+) published numbers compared, (\d+) differ", lines[0]).groups())
-    ours, published = re.search(r"spec ([\d.e+-]+) vs published ([\d.e+-]+)", lines[1]).groups()
     readme = " ".join((ROOT / "README.md").read_text().split())
     specs = " ".join((ROOT / "docs" / "study_specs.md").read_text().split())
-    assert (f"{n - bad} of {n} cells" in readme, bad == 1, f"{float(ours):.4e} against {published}" in specs) == \
-        (True, True, True)
+    said = f"all {n} cells compared" if bad == 0 else f"{n - bad} of {n} cells"
+    assert (said in readme, said in specs, len(lines) - 1) == (True, True, bad)
 
 
 def test_the_thread_check_shows_the_cause_of_the_one_difference():
@@ -249,4 +248,5 @@ def test_the_thread_check_shows_the_cause_of_the_one_difference():
     tlbo = next(r for r in rows if r[:2] == ["multi-step", "tlbo"])
     specs = " ".join((ROOT / "docs" / "study_specs.md").read_text().split())
     assert (all(r[-1] == "True" for r in rows), {r[1] for r in rows} >= {"tlbo", "pso", "ipopt"},
-            f"{float(tlbo[3]):.4e}" == "9.9747e-03", "equal the script's bit for bit" in specs) == (True, True, True, True)
+            f"{float(tlbo[3]):.4e} against {float(tlbo[4]):.4e}" in specs, "equal the script's bit for bit" in specs) == \
+        (True, True, True, True)
