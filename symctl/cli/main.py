@@ -388,6 +388,55 @@ def _add_robot_options(parser, payload=True):
                              "refuse, or do not check")
 
 
+def _add_bench_parser(add):
+    """``symctl bench dynamics | sim | optim | plant | cost | mpc``."""
+    b = add("bench", help="benchmarks")
+    bsub = b.add_subparsers(dest="bench", required=True, metavar="BENCH")
+    badd = lambda name, **kw: bsub.add_parser(name, formatter_class=_Formatter, **kw)  # noqa: E731
+    md = "print a markdown table (for docs/benchmarks.md)"
+    bd = badd("dynamics", help="mass_matrix / rnea / forward_dynamics timing vs Pinocchio")
+    bd.add_argument("--robots", nargs="+", default=["ur5", "panda", "puma560"], help="robots to time")
+    bd.add_argument("--states", type=POS_INT, default=1000, help="seeded random states per call")
+    bd.add_argument("--repeats", type=POS_INT, default=5, help="repetitions (the best is kept)")
+    bd.add_argument("--seed", type=NONNEG_INT, default=0, help="seed of the random states")
+    bd.add_argument("--markdown", action="store_true", help=md)
+    bd.set_defaults(func=cmd_bench)
+    bs = badd("sim", help="batched closed-loop CTC on puma560 vs a per-run loop")
+    bs.add_argument("--batches", type=POS_INT, nargs="+", default=[1, 100, 1000], help="batch sizes B")
+    bs.add_argument("--steps", type=POS_INT, default=1000, help="simulated samples per run")
+    bs.add_argument("--loop-runs", type=POS_INT, default=5, help="runs of the per-run Python loop baseline")
+    bs.add_argument("--markdown", action="store_true", help=md)
+    bs.set_defaults(func=cmd_bench)
+    bo = badd("optim", help="optimizer overhead: P = 8, 10 iterations, D = 2")
+    bo.add_argument("--repeats", type=POS_INT, default=200, help="solves timed per optimizer")
+    bo.add_argument("--markdown", action="store_true", help=md)
+    bo.set_defaults(func=cmd_bench)
+    bp = badd("plant", help="RK4 plant step: substeps='auto' vs one step (time and accuracy)")
+    bp.add_argument("--robots", nargs="+", default=["planar2dof", "puma560"], help="robots to time")
+    bp.add_argument("--batch", type=POS_INT, default=1000, help="batch size B")
+    bp.add_argument("--markdown", action="store_true", help=md)
+    bp.set_defaults(func=cmd_bench)
+    bc = badd("cost", help="NNMPC cost of many candidates: numpy twin vs the compiled kernel, and its roofline")
+    bc.add_argument("--batch", type=POS_INT, default=1000, help="problems per call")
+    bc.add_argument("--population", type=POS_INT, default=8, help="candidates per problem")
+    bc.add_argument("--repeats", type=POS_INT, default=10, help="repetitions (the best is kept)")
+    bc.add_argument("--problems", default="results/chapter2_quick",
+                    help="study directory with predictor.npz and logged problems ('' for synthetic)")
+    bc.add_argument("--json", action="store_true", help="print the rows and the roofline as JSON")
+    bc.add_argument("--markdown", action="store_true", help=md)
+    bc.set_defaults(func=cmd_bench)
+    bm = badd("mpc", help="NNMPC time per solve: metaheuristics, IPOPT, SQP")
+    bm.add_argument("--batch", type=POS_INT, default=1000, help="problems solved per batched call")
+    bm.add_argument("--problems", default="results/chapter2_quick",
+                    help="study directory with predictor.npz and logged problems ('' for synthetic)")
+    bm.add_argument("--decomposition", choices=["coupled", "per-joint"], default="coupled",
+                    help="the NNMPC reading: one D = 2 problem or two D = 1 problems per sample")
+    bm.add_argument("--json", action="store_true",
+                    help="print rows {solver, single_ms, batched_ms, threads, backend}, the roofline and the lower bound")
+    bm.add_argument("--markdown", action="store_true", help=md)
+    bm.set_defaults(func=cmd_bench)
+
+
 def build_parser() -> argparse.ArgumentParser:
     from symctl import __version__
     from symctl.stability.checks import MAX_ESO_ORDER
@@ -461,51 +510,7 @@ def build_parser() -> argparse.ArgumentParser:
     ck.add_argument("--strict", action="store_true", help="exit 1 if a condition is violated")
     ck.set_defaults(func=cmd_check)
 
-    b = add("bench", help="benchmarks")
-    bsub = b.add_subparsers(dest="bench", required=True, metavar="BENCH")
-    badd = lambda name, **kw: bsub.add_parser(name, formatter_class=_Formatter, **kw)  # noqa: E731
-    md = "print a markdown table (for docs/benchmarks.md)"
-    bd = badd("dynamics", help="mass_matrix / rnea / forward_dynamics timing vs Pinocchio")
-    bd.add_argument("--robots", nargs="+", default=["ur5", "panda", "puma560"], help="robots to time")
-    bd.add_argument("--states", type=POS_INT, default=1000, help="seeded random states per call")
-    bd.add_argument("--repeats", type=POS_INT, default=5, help="repetitions (the best is kept)")
-    bd.add_argument("--seed", type=NONNEG_INT, default=0, help="seed of the random states")
-    bd.add_argument("--markdown", action="store_true", help=md)
-    bd.set_defaults(func=cmd_bench)
-    bs = badd("sim", help="batched closed-loop CTC on puma560 vs a per-run loop")
-    bs.add_argument("--batches", type=POS_INT, nargs="+", default=[1, 100, 1000], help="batch sizes B")
-    bs.add_argument("--steps", type=POS_INT, default=1000, help="simulated samples per run")
-    bs.add_argument("--loop-runs", type=POS_INT, default=5, help="runs of the per-run Python loop baseline")
-    bs.add_argument("--markdown", action="store_true", help=md)
-    bs.set_defaults(func=cmd_bench)
-    bo = badd("optim", help="optimizer overhead: P = 8, 10 iterations, D = 2")
-    bo.add_argument("--repeats", type=POS_INT, default=200, help="solves timed per optimizer")
-    bo.add_argument("--markdown", action="store_true", help=md)
-    bo.set_defaults(func=cmd_bench)
-    bp = badd("plant", help="RK4 plant step: substeps='auto' vs one step (time and accuracy)")
-    bp.add_argument("--robots", nargs="+", default=["planar2dof", "puma560"], help="robots to time")
-    bp.add_argument("--batch", type=POS_INT, default=1000, help="batch size B")
-    bp.add_argument("--markdown", action="store_true", help=md)
-    bp.set_defaults(func=cmd_bench)
-    bc = badd("cost", help="NNMPC cost of many candidates: numpy twin vs the compiled kernel, and its roofline")
-    bc.add_argument("--batch", type=POS_INT, default=1000, help="problems per call")
-    bc.add_argument("--population", type=POS_INT, default=8, help="candidates per problem")
-    bc.add_argument("--repeats", type=POS_INT, default=10, help="repetitions (the best is kept)")
-    bc.add_argument("--problems", default="results/chapter2_quick",
-                    help="study directory with predictor.npz and logged problems ('' for synthetic)")
-    bc.add_argument("--json", action="store_true", help="print the rows and the roofline as JSON")
-    bc.add_argument("--markdown", action="store_true", help=md)
-    bc.set_defaults(func=cmd_bench)
-    bm = badd("mpc", help="NNMPC time per solve: metaheuristics, IPOPT, SQP")
-    bm.add_argument("--batch", type=POS_INT, default=1000, help="problems solved per batched call")
-    bm.add_argument("--problems", default="results/chapter2_quick",
-                    help="study directory with predictor.npz and logged problems ('' for synthetic)")
-    bm.add_argument("--decomposition", choices=["coupled", "per-joint"], default="coupled",
-                    help="the NNMPC reading: one D = 2 problem or two D = 1 problems per sample")
-    bm.add_argument("--json", action="store_true",
-                    help="print rows {solver, single_ms, batched_ms, threads, backend}, the roofline and the lower bound")
-    bm.add_argument("--markdown", action="store_true", help=md)
-    bm.set_defaults(func=cmd_bench)
+    _add_bench_parser(add)
     _add_study_parser(add)
     return p
 

@@ -18,8 +18,8 @@ from symctl.errors import InputError
 
 from . import toml_io
 from .spec_control import ControllerSpec, PredictorSpec, controller_from_dict
-from .spec_fields import (check_fields, choice, count, from_dict, here, join, names, optional, real, reals,
-                          spec_field, text, to_dict)
+from .spec_fields import (choice, count, from_dict, here, join, names, optional, real, reals,
+                          require, spec_field, text, to_dict)
 from .spec_world import RobotSpec, reference_from_dict, scenario_from_list
 
 __all__ = ["Study", "TableSpec", "METRICS", "TASK_METRICS"]
@@ -76,10 +76,7 @@ class TableSpec:
     metrics: tuple | None = spec_field(None, optional(_metric_list), "the columns (absent: the study's)")
 
     def __post_init__(self):
-        for k in ("name", "reference"):
-            if getattr(self, k) is ...:
-                raise InputError(f"{here(self)}.{k}", "nothing", f"a value for the required key '{k}'")
-        check_fields(self)
+        require(self, "name", "reference")
         if not all(c.isalnum() or c in "-_." for c in self.name) or self.name.startswith("."):
             raise InputError(f"{here(self)}.name", self.name, "a file name of letters, digits, '-', '_' and '.'")
 
@@ -139,10 +136,7 @@ class Study:
 
     def __post_init__(self):
         base = here(self)
-        for k in ("name", "robot", "references", "controllers"):
-            if getattr(self, k) is ...:
-                raise InputError(_p(base, k), "nothing", f"a value for the required key '{k}'")
-        check_fields(self)
+        require(self, "name", "robot", "references", "controllers")
         scen = dict(self.scenarios) if isinstance(self.scenarios, tuple) else self.scenarios
         object.__setattr__(self, "scenarios", _named(scenario_from_list, "scenarios")(scen, _p(base, "scenarios")))
         if self.predictor is not None:

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from symctl.errors import InputError
 
 from .spec_fields import (check_fields, choice, count, flag, from_dict, here, nested, optional, pair, real, reals,
-                          spec_field, text)
+                          require, spec_field, text)
 
 __all__ = ["DataSpec", "NetworkSpec", "PredictorSpec", "PIDGains", "CTCGains", "FCTCGains", "TuneSpec", "MPCSpec",
            "BudgetSpec", "PPFSpec", "ObserverSpec", "ControllerSpec", "CONTROLLER_KINDS", "SOLVERS", "METAHEURISTICS",
@@ -104,7 +104,7 @@ class PIDGains:
     kd: float | tuple = spec_field(0.0, _GAIN, "derivative gain(s)")
 
     def __post_init__(self):
-        _required(self, "kp")
+        require(self, "kp")
 
 
 @dataclass(frozen=True)
@@ -115,7 +115,7 @@ class CTCGains:
     kv: float | tuple = spec_field(..., _GAIN, "velocity gain(s), 1/s")
 
     def __post_init__(self):
-        _required(self, "kp", "kv")
+        require(self, "kp", "kv")
 
 
 @dataclass(frozen=True)
@@ -129,17 +129,10 @@ class FCTCGains:
     gu: float | tuple = spec_field(1.0, _GAIN, "output scaling, N m")
 
     def __post_init__(self):
-        _required(self, "kp", "kv")
+        require(self, "kp", "kv")
 
 
 GAINS = {"pid": PIDGains, "ctc": CTCGains, "fctc": FCTCGains}
-
-
-def _required(obj, *keys):
-    for k in keys:
-        if getattr(obj, k) is ...:
-            raise InputError(f"{here(obj)}.{k}", "nothing", f"a value for the required key '{k}'")
-    check_fields(obj)
 
 
 def _bounds(v, path):
@@ -178,7 +171,7 @@ class TuneSpec:
     options: dict | None = spec_field(None, optional(_options), "the optimizer's hyperparameters, e.g. AOA's c1..c4")
 
     def __post_init__(self):
-        _required(self, "bounds")
+        require(self, "bounds")
 
 
 @dataclass(frozen=True)
@@ -225,7 +218,7 @@ class PPFSpec:
     gamma: float | tuple = spec_field(..., reals(0.0, lo_open=True), "convergence rate(s), 1/s")
 
     def __post_init__(self):
-        _required(self, "eta0", "eta_inf", "gamma")
+        require(self, "eta0", "eta_inf", "gamma")
 
 
 @dataclass(frozen=True)
@@ -239,7 +232,7 @@ class ObserverSpec:
     inner_output: str = spec_field("acceleration", choice("acceleration", "torque"), "what the inner law outputs")
 
     def __post_init__(self):
-        _required(self, "w0")
+        require(self, "w0")
 
 
 def _gains(v, path):  # converted by ControllerSpec once its kind is known

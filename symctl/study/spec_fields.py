@@ -19,7 +19,7 @@ from dataclasses import MISSING, field, fields
 
 from symctl.errors import InputError
 
-__all__ = ["spec_field", "from_dict", "to_dict", "check_fields", "here", "join", "at", "text", "choice", "count", "real",
+__all__ = ["spec_field", "from_dict", "to_dict", "require", "check_fields", "here", "join", "at", "text", "choice", "count", "real",
            "flag", "reals", "real_rows", "optional", "names", "interval", "nested", "pair"]
 
 _PATH = contextvars.ContextVar("symctl_spec_path", default=None)
@@ -52,6 +52,15 @@ def here(obj) -> str:
 def join(base: str, name: str) -> str:
     """``base.name`` (``name`` alone at the top level, whose path is empty)."""
     return f"{base}.{name}" if base else name
+
+
+def require(obj, *names) -> None:
+    """The required fields (default ``...``) are given, then every field is converted
+    (:func:`check_fields`): what every spec class's ``__post_init__`` starts with."""
+    for name in names:
+        if getattr(obj, name) is ...:
+            raise InputError(join(here(obj), name), "nothing", f"a value for the required key '{name}'")
+    check_fields(obj)
 
 
 def check_fields(obj) -> None:

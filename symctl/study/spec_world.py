@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from symctl.errors import InputError
 
 from .spec_fields import (check_fields, choice, count, flag, from_dict, here, interval, nested, optional, pair, real,
-                          real_rows, reals, spec_field, text)
+                          real_rows, reals, require, spec_field, text)
 
 __all__ = ["FrictionSpec", "MotorSpec", "DriveSpec", "ActuatorSpec", "RobotSpec", "REFERENCE_KINDS",
            "reference_from_dict", "MultiStep", "Sinusoid", "PointToPoint", "Trapezoidal", "Circle", "Spiral", "Square",
@@ -57,10 +57,7 @@ class MotorSpec:
     rotor_damping: float = spec_field(0.0, _NONNEG, "rotor viscous damping, N m s / rad (motor side)")
 
     def __post_init__(self):
-        for name in ("R", "Kt", "Kb", "V_max"):
-            if getattr(self, name) is ...:
-                raise InputError(f"{here(self)}.{name}", "nothing", f"a value for the required key '{name}'")
-        check_fields(self)
+        require(self, "R", "Kt", "Kb", "V_max")
 
 
 @dataclass(frozen=True)
@@ -73,9 +70,7 @@ class DriveSpec:
     deadband: float = spec_field(0.0, real(0.0, 0.999999), "dead zone of the duty cycle in [0, 1)")
 
     def __post_init__(self):
-        if self.V_supply is ...:
-            raise InputError(f"{here(self)}.V_supply", "nothing", "a value for the required key 'V_supply'")
-        check_fields(self)
+        require(self, "V_supply")
 
 
 def _motors(v, path):
@@ -120,9 +115,7 @@ class RobotSpec:
     actuators: ActuatorSpec | None = spec_field(None, optional(nested(ActuatorSpec)), "DC motors and drives")
 
     def __post_init__(self):
-        if self.name is ...:
-            raise InputError(f"{here(self)}.name", "nothing", "a value for the required key 'name'")
-        check_fields(self)
+        require(self, "name")
         if isinstance(self.gravity, tuple) and len(self.gravity) != 3:
             raise InputError(f"{here(self)}.gravity", list(self.gravity), "a number g or a vector of 3 numbers")
 
@@ -137,10 +130,7 @@ def _check_required(obj, *names):
     mine = [k for k, cls in kinds.items() if cls is type(obj)]
     if getattr(obj, tag) not in mine:
         raise InputError(f"{here(obj)}.{tag}", getattr(obj, tag), f"one of {mine}")
-    for name in names:
-        if getattr(obj, name) is ...:
-            raise InputError(f"{here(obj)}.{name}", "nothing", f"a value for the required key '{name}'")
-    check_fields(obj)
+    require(obj, *names)
 
 
 @dataclass(frozen=True)
