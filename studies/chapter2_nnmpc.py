@@ -23,7 +23,6 @@ import os
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
-import argparse
 import time
 import functools
 import json
@@ -44,16 +43,14 @@ from symctl.study.report import report_header
 from symctl.study.thesis import check_tables, load_tables, thesis_row
 from symctl.study.artifacts import cached_artifact
 from symctl.study.chunks import chunked, merge_chunk_records, per_run_stats
-from symctl.study.cluster import add_cluster_arguments, study_runner
+from symctl.study.cluster import study_runner
 from symctl.study.runner import reuse_summary
 from symctl.study.plots import plot_joint_tracking
 from symctl.study.solver_compare import SolverComparison, compare_solvers, merge_comparisons, plot_comparison
 
-HERE = Path(__file__).resolve().parent
-import sys  # noqa: E402
-
-sys.path.insert(0, str(HERE))
-from planar_pid_ctc import (CTC_GAINS, LABEL_PSO, LABEL_PSO_STABLE, LABEL_T25, PID_BOUNDS, TABLE_2_5, fmt_gains,  # noqa: E402
+# (studies/ is on the path: Python puts a script's directory first, run_script_as_module does the same
+# for an imported study, and worker processes inherit it; Dask workers elsewhere: docs/scaling.md)
+from planar_pid_ctc import (CTC_GAINS, LABEL_PSO, LABEL_PSO_STABLE, LABEL_T25, PID_BOUNDS, TABLE_2_5, fmt_gains,
                             references, stability, stability_mark, table_2_5_max_ts, tune_pid)
 
 PRESETS = {
@@ -282,31 +279,114 @@ def _shipped(kwargs):
     return ["predictor.npz", "predictor.npz.config.json", *kwargs.get("problems_files", [])]
 
 
-def main(argv=None):
-    import time
+REFS = ("multi-step", "sinusoidal")
+MPC = ("aoa", "tlbo", "pso", "ipopt")
+MASSES = (0.0, 0.15, 0.3, 0.43, 0.567)
+SCENARIOS_2_10 = ("-20% input", "-50% input", "+50% output", "noise")
+LABEL = {"aoa": "NNMPC-AOA", "tlbo": "NNMPC-TLBO", "pso": "NNMPC-PSO", "ipopt": "NNMPC-IPOPT", "PID": LABEL_T25,
+         "PID-PSO": LABEL_PSO, "PID-PSO-stable": LABEL_PSO_STABLE, "CTC": "CTC"}
+TH_KEY = {"aoa": "AOA", "tlbo": "TLBO", "pso": "PSO", "PID": "PID", "CTC": "CTC"}
+THESIS_2_2 = {1: (0.0009728, 0.0007442), 2: (0.0025035, 0.0016849), 3: (0.0043639, 0.0028137),
+              4: (0.0063865, 0.0041306), 6: (0.0106713, 0.0071915), 8: (0.0151694, 0.0106399),
+              10: (0.0198856, 0.0144571), 15: (0.0324679, 0.0239938)}
 
-    t_start = time.perf_counter()
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--out", default="results/chapter2_quick")
-    ap.add_argument("--preset", choices=sorted(PRESETS), default="quick")
-    ap.add_argument("--runs", type=int, help="runs for Tables 2.6-2.8 (preset default)")
-    ap.add_argument("--workers", type=int, default=2, help="worker processes (0: every job in this process, in order)")
+
+def key(*parts, decomposition="coupled") -> str:
+    """The results.jsonl key of a job (the only place keys are spelled): its table and row parts
+    joined by '/', then the decomposition's suffix."""
+    return "/".join(str(p) for p in parts) + suffix(decomposition)
+
+
+def parse_args(argv=None):
+    from symctl.study.script import check_out_dir, positive_int, study_parser
+
+    ap = study_parser(__doc__, "results/chapter2_quick", presets=PRESETS)
+    ap.add_argument("--runs", type=positive_int, help="runs for Tables 2.6-2.8 (preset default)")
     ap.add_argument("--only", nargs="+", choices=["2.6", "2.8", "2.9", "2.10", "compare"],
                     help="run only these tables (default: all)")
     ap.add_argument("--decomposition", nargs="+", choices=DECOMPOSITIONS, default=["coupled"],
                     help="NNMPC decision vector reading(s) of section 2.4.3: 'coupled' (both torques, D = 2) and/or "
                          "'per-joint' (D = N_u = 1 per joint, the other torque held at its previous value); several "
                          "are run and reported side by side")
-    ap.add_argument("--recompute", action="store_true", help="ignore results.jsonl of earlier runs")
-    ap.add_argument("--no-figures", action="store_true",
-                    help="write the tables, records and report only, no PNG figures (headless runs, repeats)")
-    add_cluster_arguments(ap)
     args = ap.parse_args(argv)
-    if args.workers < 0:
-        ap.error(f"--workers: expected a count of worker processes >= 1, or 0 to run every job in this process; got {args.workers}")
+    check_out_dir(args.out)
+    return args
 
+
+def main(argv=None):
+    t_start = time.perf_counter()
+    args = parse_args(argv)
     with study_runner(args, ship=_shipped) as runner:
         return _run(args, runner, t_start)
+
+
+def _prediction_table(out, pred):
+    """Table 2.2 (h-step prediction RMSE and R2 of the networks on the test runs) beside the thesis's."""
+    ds = NARXDataset.load(out / "dataset.npz")
+    hm = h_step_metrics(pred, ds.test_u, ds.test_y)
+    rows = [{"h": str(h), "RMSE q1 (ours)": float(v["rmse"][0]), "RMSE q1 (thesis)": THESIS_2_2[h][0],
+             "R2 q1 (ours)": f"{v['r2'][0]:.7f}", "RMSE q2 (ours)": float(v["rmse"][1]),
+             "RMSE q2 (thesis)": THESIS_2_2[h][1], "R2 q2 (ours)": f"{v['r2'][1]:.7f}"} for h, v in hm.items()]
+    write_table(rows, list(rows[0]), out / "table_2_2.md", out / "table_2_2.csv",
+                title="Table 2.2: h-step-ahead prediction of the two 8-20-1 networks (test runs)")
+
+
+def _disturbances(r, scale):
+    """Section 2.4.4's scenarios of Table 2.10 on reference ``r`` (intervals scaled with it)."""
+    iv = (1.5, 2.5) if r == "multi-step" else (3.5, 6.5)
+    iv = tuple(v * scale for v in iv)
+    return {"-20% input": [InputDisturbance(-0.2, "step", iv, relative=True)],
+            "-50% input": [InputDisturbance(-0.5, "step", iv, relative=True)],
+            "+50% output": [OutputDisturbance(0.5, iv, relative=True)],
+            "noise": [MeasurementNoise(8.93e-4, 0.0026, clip=0.0873)]}
+
+
+def _jobs_2_6(base, runs, readings):
+    jobs = []
+    for r in REFS:
+        for d in readings:
+            jobs += [(key("2.6", r, c, decomposition=d), closed_loop_job,
+                      dict(base, ref_name=r, controller=c, runs=row_runs(c, runs), log=(c == "aoa"), decomposition=d))
+                     for c in MPC]
+        jobs += [(key("2.6", r, c), closed_loop_job, dict(base, ref_name=r, controller=c, runs=row_runs(c, runs)))
+                 for c in ("PID", "CTC")]
+        jobs.append((key("2.6", r, "PID-PSO"), pid_tuned_job, dict(base, ref_name=r)))
+        jobs.append((key("2.6", r, "PID-PSO-stable"), pid_tuned_job, dict(base, ref_name=r, stable_only=True)))
+    return jobs
+
+
+def _jobs_2_8_to_2_10(base, runs, readings, cfg):
+    jobs = [(key("2.8", c, decomposition=d), closed_loop_job,
+             dict(base, ref_name="multi-step", controller=c, runs=row_runs(c, runs), eps=100.0, decomposition=d))
+            for d in readings for c in MPC]
+    for r in REFS:
+        for d in readings:
+            jobs += [(key("2.9", r, m, decomposition=d), closed_loop_job,
+                      dict(base, ref_name=r, controller="aoa", runs=cfg["runs_extra"], payload=m, decomposition=d))
+                     for m in MASSES]
+            jobs += [(key("2.10", r, name, decomposition=d), closed_loop_job,
+                      dict(base, ref_name=r, controller="aoa", runs=cfg["runs_extra"], scenario=comps, decomposition=d))
+                     for name, comps in _disturbances(r, cfg["ref_scale"]).items()]
+    return jobs
+
+
+def _selected(jobs, only):
+    """The jobs of the tables ``--only`` names (the solver comparison needs Table 2.6's AOA rows)."""
+    prefixes = tuple(f"{t}/" for t in (only or ("2.6", "2.8", "2.9", "2.10")) if t != "compare")
+    if only and "compare" in only and "2.6/" not in prefixes:
+        prefixes = prefixes + ("2.6/",)
+    return [j for j in jobs if j[0].startswith(prefixes)]
+
+
+def _run_compare(args, runner, base, cfg, readings, done, keys):
+    """The solver comparison on run 0's logged problems (after the closed loops that log them)."""
+    cjobs = [(key("compare", decomposition=d), compare_job,
+              dict(base, problems_files=[done[key("2.6", r, "aoa", decomposition=d)]["problems_file"] for r in REFS],
+                   every=cfg["compare_every"], decomposition=d)) for d in readings]
+    cdone = runner.run_jobs(cjobs, Path(args.out) / "results.jsonl", max_workers=min(1, args.workers),
+                            recompute=args.recompute, context={"preset": PRESETS[args.preset]})
+    done.update({k: cdone[k] for k, _, _ in cjobs})  # (the other records were loaded back as "reused")
+    keys += [j[0] for j in cjobs]
 
 
 def _run(args, runner, t_start):
@@ -316,184 +396,164 @@ def _run(args, runner, t_start):
     runs = args.runs or cfg["runs"]
     readings = list(dict.fromkeys(args.decomposition))
     pred = predictor(out, args.preset)  # train once, before the workers start
-    ds = NARXDataset.load(out / "dataset.npz")
-    hm = h_step_metrics(pred, ds.test_u, ds.test_y)
-    thesis_2_2 = {1: (0.0009728, 0.0007442), 2: (0.0025035, 0.0016849), 3: (0.0043639, 0.0028137),
-                  4: (0.0063865, 0.0041306), 6: (0.0106713, 0.0071915), 8: (0.0151694, 0.0106399),
-                  10: (0.0198856, 0.0144571), 15: (0.0324679, 0.0239938)}
-    rows22 = [{"h": str(h), "RMSE q1 (ours)": float(v["rmse"][0]), "RMSE q1 (thesis)": thesis_2_2[h][0],
-               "R2 q1 (ours)": f"{v['r2'][0]:.7f}", "RMSE q2 (ours)": float(v["rmse"][1]),
-               "RMSE q2 (thesis)": thesis_2_2[h][1], "R2 q2 (ours)": f"{v['r2'][1]:.7f}"} for h, v in hm.items()]
-    write_table(rows22, list(rows22[0]), out / "table_2_2.md", out / "table_2_2.csv",
-                title="Table 2.2: h-step-ahead prediction of the two 8-20-1 networks (test runs)")
-
-    refs = ("multi-step", "sinusoidal")
-    MPC = ("aoa", "tlbo", "pso", "ipopt")
+    _prediction_table(out, pred)
     base = dict(out=str(out), preset=args.preset)
-    jobs = []
-    for r in refs:
-        for d in readings:
-            for c in MPC:
-                jobs.append((f"2.6/{r}/{c}{suffix(d)}", closed_loop_job,
-                             dict(base, ref_name=r, controller=c, runs=row_runs(c, runs), log=(c == "aoa"),
-                                  decomposition=d)))
-        for c in ("PID", "CTC"):
-            jobs.append((f"2.6/{r}/{c}", closed_loop_job, dict(base, ref_name=r, controller=c, runs=row_runs(c, runs))))
-        jobs.append((f"2.6/{r}/PID-PSO", pid_tuned_job, dict(base, ref_name=r)))
-        jobs.append((f"2.6/{r}/PID-PSO-stable", pid_tuned_job, dict(base, ref_name=r, stable_only=True)))
-    for d in readings:
-        for c in MPC:
-            jobs.append((f"2.8/{c}{suffix(d)}", closed_loop_job, dict(base, ref_name="multi-step", controller=c,
-                                                                    runs=row_runs(c, runs), eps=100.0, decomposition=d)))
-    for r in refs:
-        for d in readings:
-            for m in (0.0, 0.15, 0.3, 0.43, 0.567):
-                jobs.append((f"2.9/{r}/{m}{suffix(d)}", closed_loop_job,
-                             dict(base, ref_name=r, controller="aoa", runs=cfg["runs_extra"], payload=m, decomposition=d)))
-            iv = (1.5, 2.5) if r == "multi-step" else (3.5, 6.5)
-            iv = tuple(v * cfg["ref_scale"] for v in iv)
-            scen = {"-20% input": [InputDisturbance(-0.2, "step", iv, relative=True)],
-                    "-50% input": [InputDisturbance(-0.5, "step", iv, relative=True)],
-                    "+50% output": [OutputDisturbance(0.5, iv, relative=True)],
-                    "noise": [MeasurementNoise(8.93e-4, 0.0026, clip=0.0873)]}
-            for name, comps in scen.items():
-                jobs.append((f"2.10/{r}/{name}{suffix(d)}", closed_loop_job,
-                             dict(base, ref_name=r, controller="aoa", runs=cfg["runs_extra"], scenario=comps,
-                                  decomposition=d)))
-    only = tuple(f"{t}/" for t in (args.only or ("2.6", "2.8", "2.9", "2.10")) if t != "compare")
-    if args.only and "compare" in args.only and "2.6/" not in only:
-        only = only + ("2.6/",)
-    jobs = [j for j in jobs if j[0].startswith(only)]
+    jobs = _selected(_jobs_2_6(base, runs, readings) + _jobs_2_8_to_2_10(base, runs, readings, cfg), args.only)
     done = runner.run_jobs(jobs, out / "results.jsonl", recompute=args.recompute,
-                    context={"preset": PRESETS[args.preset]})
+                           context={"preset": PRESETS[args.preset]})
     keys = [j[0] for j in jobs]
     want_compare = not args.only or "compare" in args.only
     if want_compare:
-        cjobs = [(f"compare{suffix(d)}", compare_job,
-                  dict(base, problems_files=[done[f"2.6/{r}/aoa{suffix(d)}"]["problems_file"] for r in refs],
-                       every=cfg["compare_every"], decomposition=d)) for d in readings]
-        cdone = runner.run_jobs(cjobs, out / "results.jsonl", max_workers=min(1, args.workers), recompute=args.recompute,
-                         context={"preset": PRESETS[args.preset]})
-        done.update({k: cdone[k] for k, _, _ in cjobs})  # (the other records were loaded back as "reused")
-        keys += [j[0] for j in cjobs]
-    have = lambda prefix: any(k.startswith(prefix) for k in done)  # noqa: E731
-    multi = len(readings) > 1
-
-    tables = []
-
-    def emit(name, title, rows, notes=""):  # write a table if its jobs ran (--only) and list it in the report
-        if rows:
-            tables.append(f"{name}.md")
-            write_table(rows, list(rows[0]), out / f"{name}.md", out / f"{name}.csv", title=title, notes=notes)
-
-    label = {"aoa": "NNMPC-AOA", "tlbo": "NNMPC-TLBO", "pso": "NNMPC-PSO", "ipopt": "NNMPC-IPOPT", "PID": LABEL_T25,
-             "PID-PSO": LABEL_PSO, "PID-PSO-stable": LABEL_PSO_STABLE, "CTC": "CTC"}
-    th_key = {"aoa": "AOA", "tlbo": "TLBO", "pso": "PSO", "PID": "PID", "CTC": "CTC"}
-
-    def lab(c, d):
-        return label[c] + (f" [{d}]" if (multi or d != "coupled") and c in MPC else "")
-
-    rows = []
-    for r in refs:
-        entries = [(c, d) for d in readings for c in MPC] + [(c, "coupled") for c in ("PID", "PID-PSO", "PID-PSO-stable", "CTC")]
-        for c, d in entries:
-            e = done[f"2.6/{r}/{c}{suffix(d) if c in MPC else ''}"]
-            th = THESIS_2_6.get((r, th_key.get(c)), (None, None, None))
-            name = lab(c, d) + ("" if e.get("found", True) else " (no stable candidate found)")
-            rows.append({"reference": r, "controller": name, "runs": str(e["runs"]), "MAE (ours)": e["mae"],
-                         "MAE sum_j (ours)": 2 * e["mae"], "MAE (thesis)": th[0], "MSE (ours)": e["mse"], "MSE (thesis)": th[1], "RMSE (ours)": e["rmse"],
-                         "RMSE (thesis)": th[2], "ms/step (ours)": f"{e['ms_per_step_per_run']:.3f}",
-                         "ms/step (thesis, Table 2.7)": (f"{THESIS_2_7[(r, th_key[c])]:.3f}"
-                                                         if (r, th_key.get(c)) in THESIS_2_7 else "—"),
-                         "thesis row check": thesis_check("2.6", r, _NAME.get(th_key.get(c), "")),
-                         "linearised loop": stability_mark(e.get("stability")),
-                         "gains": fmt_gains(e.get("gains", TABLE_2_5 if c == "PID" else None),
-                                            PID_BOUNDS if c.startswith("PID-PSO") else None)})
-    robot = arm()
-    ts_note = "; ".join(f"{r}: Ts <= {1e3 * table_2_5_max_ts(robot, _refs(args.preset)[r][0]):.1f} ms" for r in refs)
-    emit("table_2_6_2_7", "Tables 2.6 / 2.7: MAE, MSE, RMSE (rad, thesis RMSE convention) and compute time", rows,
-         notes=("ms/step (ours): controller wall time per sample and run (batched runs share one call). "
-                "Linearised loop: worst spectral radius of the ZOH-sampled loop at the reference's set-points / "
-                "8 sinusoid points (symctl.stability); NNMPC rows: not applicable (nonlinear MPC). "
-                "MAE sum_j: the sum of the joints' MAEs, the only reading of the MAE under which every row of the "
-                "thesis's Table 2.6 is possible (studies/thesis_consistency.py). "
-                f"The Table 2.5 gains are stable for {ts_note}. Decomposition readings: coupled = both torques "
-                "in one problem (D = 2); per-joint = one problem per joint (D = N_u = 1), the other torque held "
-                "at its previous applied value."))
-    rows = []
-    for d in (readings if have("2.8/") else ()):
-        for c in MPC:
-            e = done[f"2.8/{c}{suffix(d)}"]
-            th = THESIS_2_8.get(th_key.get(c), (None,) * 4)
-            rows.append({"controller": lab(c, d), "MAE (ours)": e["mae"], "MAE (thesis)": th[0], "MSE (ours)": e["mse"],
-                         "MSE (thesis)": th[1], "RMSE (ours)": e["rmse"], "RMSE (thesis)": th[2],
-                         "ms/step (ours)": f"{e['ms_per_step_per_run']:.3f}",
-                         "ms/step (thesis)": "—" if th[3] is None else f"{th[3]:.3f}",
-                         "thesis row check": thesis_check("2.8", "multi-step", _NAME.get(th_key.get(c), ""))})
-    emit("table_2_8", "Table 2.8: multi-step with the 1 % overshoot soft constraint (eq. 2.11, epsilon = 100)", rows)
-    rows = []
-    for r in (refs if have("2.9/") else ()):
-        for d in readings:
-            for m in (0.0, 0.15, 0.3, 0.43, 0.567):
-                e = done[f"2.9/{r}/{m}{suffix(d)}"]
-                th = THESIS_2_9[(r, m)]
-                rows.append({"reference": r, "reading": d, "m_L (kg)": f"{m:.3f}", "MAE (ours)": e["mae"],
-                             "MAE (thesis)": th[0], "MSE (ours)": e["mse"], "MSE (thesis)": th[1],
-                             "RMSE (ours)": e["rmse"], "RMSE (thesis)": th[2],
-                             "thesis row check": thesis_check("2.9", r, m)})
-    emit("table_2_9", "Table 2.9: NNMPC-AOA with plant loads different from the model's (0.2 kg)", rows)
-    rows = []
-    for r in (refs if have("2.10/") else ()):
-        for d in readings:
-            for name in ("-20% input", "-50% input", "+50% output", "noise"):
-                e = done[f"2.10/{r}/{name}{suffix(d)}"]
-                th = THESIS_2_10[(r, name)]
-                rows.append({"reference": r, "reading": d, "scenario": name, "MAE (ours)": e["mae"],
-                             "MAE measured y (ours)": e["mae_measured"], "MAE (thesis)": th[0], "MSE (ours)": e["mse"],
-                             "MSE (thesis)": th[1], "RMSE (ours)": e["rmse"], "RMSE (thesis)": th[2],
-                             "thesis row check": thesis_check("2.10", r, name)})
-    emit("table_2_10", "Table 2.10: NNMPC-AOA under disturbances and measurement noise (section 2.4.4)", rows)
-    figures = []
+        _run_compare(args, runner, base, cfg, readings, done, keys)
+    tables = Tables(out, done, readings)
+    ts_note = "; ".join(f"{r}: Ts <= {1e3 * table_2_5_max_ts(arm(), _refs(args.preset)[r][0]):.1f} ms" for r in REFS)
+    tables.closed_loop_tables(ts_note)
     if want_compare:
-        crow = []
-        for d in readings:
-            cmp = done[f"compare{suffix(d)}"]
+        tables.solver_table(cfg, args.no_figures)
+    if tables.have("2.6/") and not args.no_figures:
+        tables.tracking_figures()
+    _write_report(args, tables, keys, runs, cfg, ts_note, time_since=t_start)
+    print(reuse_summary(done, keys))
+    print((out / "table_2_6_2_7.md").read_text() if (out / "table_2_6_2_7.md").is_file() else "")
+    if want_compare:
+        print((out / "solver_comparison.md").read_text())
+    print(f"report: {out / 'REPORT.md'}")
+    return None
+
+
+class Tables:
+    """The study's tables and figures from its records (``done``): each written if its jobs ran."""
+
+    def __init__(self, out, done, readings):
+        self.out, self.done, self.readings = out, done, readings
+        self.multi = len(readings) > 1
+        self.written, self.figures = [], []
+
+    def have(self, prefix) -> bool:
+        return any(k.startswith(prefix) for k in self.done)
+
+    def label(self, c, d) -> str:
+        return LABEL[c] + (f" [{d}]" if (self.multi or d != "coupled") and c in MPC else "")
+
+    def emit(self, name, title, rows, notes=""):  # write a table if its jobs ran (--only) and list it in the report
+        if rows:
+            self.written.append(f"{name}.md")
+            write_table(rows, list(rows[0]), self.out / f"{name}.md", self.out / f"{name}.csv", title=title,
+                        notes=notes)
+
+    def closed_loop_tables(self, ts_note):
+        self.emit("table_2_6_2_7", "Tables 2.6 / 2.7: MAE, MSE, RMSE (rad, thesis RMSE convention) and compute time",
+                  [self._row_2_6(r, c, d) for r in REFS for c, d in self._entries_2_6()] if self.have("2.6/") else [],
+                  notes=_NOTES_2_6.format(ts_note=ts_note))
+        self.emit("table_2_8", "Table 2.8: multi-step with the 1 % overshoot soft constraint (eq. 2.11, epsilon = 100)",
+                  [self._row_2_8(c, d) for d in (self.readings if self.have("2.8/") else ()) for c in MPC])
+        self.emit("table_2_9", "Table 2.9: NNMPC-AOA with plant loads different from the model's (0.2 kg)",
+                  [self._row_2_9(r, d, m) for r in (REFS if self.have("2.9/") else ()) for d in self.readings
+                   for m in MASSES])
+        self.emit("table_2_10", "Table 2.10: NNMPC-AOA under disturbances and measurement noise (section 2.4.4)",
+                  [self._row_2_10(r, d, n) for r in (REFS if self.have("2.10/") else ()) for d in self.readings
+                   for n in SCENARIOS_2_10])
+
+    def _entries_2_6(self):
+        return [(c, d) for d in self.readings for c in MPC] + [(c, "coupled") for c in ("PID", "PID-PSO", "PID-PSO-stable",
+                                                                                         "CTC")]
+
+    def _row_2_6(self, r, c, d):
+        e = self.done[key("2.6", r, c, decomposition=d if c in MPC else "coupled")]
+        th = THESIS_2_6.get((r, TH_KEY.get(c)), (None, None, None))
+        name = self.label(c, d) + ("" if e.get("found", True) else " (no stable candidate found)")
+        return {"reference": r, "controller": name, "runs": str(e["runs"]), "MAE (ours)": e["mae"],
+                "MAE sum_j (ours)": 2 * e["mae"], "MAE (thesis)": th[0], "MSE (ours)": e["mse"],
+                "MSE (thesis)": th[1], "RMSE (ours)": e["rmse"],
+                "RMSE (thesis)": th[2], "ms/step (ours)": f"{e['ms_per_step_per_run']:.3f}",
+                "ms/step (thesis, Table 2.7)": (f"{THESIS_2_7[(r, TH_KEY[c])]:.3f}"
+                                                if (r, TH_KEY.get(c)) in THESIS_2_7 else "—"),
+                "thesis row check": thesis_check("2.6", r, _NAME.get(TH_KEY.get(c), "")),
+                "linearised loop": stability_mark(e.get("stability")),
+                "gains": fmt_gains(e.get("gains", TABLE_2_5 if c == "PID" else None),
+                                   PID_BOUNDS if c.startswith("PID-PSO") else None)}
+
+    def _row_2_8(self, c, d):
+        e = self.done[key("2.8", c, decomposition=d)]
+        th = THESIS_2_8.get(TH_KEY.get(c), (None,) * 4)
+        return {"controller": self.label(c, d), "MAE (ours)": e["mae"], "MAE (thesis)": th[0], "MSE (ours)": e["mse"],
+                "MSE (thesis)": th[1], "RMSE (ours)": e["rmse"], "RMSE (thesis)": th[2],
+                "ms/step (ours)": f"{e['ms_per_step_per_run']:.3f}",
+                "ms/step (thesis)": "—" if th[3] is None else f"{th[3]:.3f}",
+                "thesis row check": thesis_check("2.8", "multi-step", _NAME.get(TH_KEY.get(c), ""))}
+
+    def _row_2_9(self, r, d, m):
+        e, th = self.done[key("2.9", r, m, decomposition=d)], THESIS_2_9[(r, m)]
+        return {"reference": r, "reading": d, "m_L (kg)": f"{m:.3f}", "MAE (ours)": e["mae"],
+                "MAE (thesis)": th[0], "MSE (ours)": e["mse"], "MSE (thesis)": th[1],
+                "RMSE (ours)": e["rmse"], "RMSE (thesis)": th[2], "thesis row check": thesis_check("2.9", r, m)}
+
+    def _row_2_10(self, r, d, name):
+        e, th = self.done[key("2.10", r, name, decomposition=d)], THESIS_2_10[(r, name)]
+        return {"reference": r, "reading": d, "scenario": name, "MAE (ours)": e["mae"],
+                "MAE measured y (ours)": e["mae_measured"], "MAE (thesis)": th[0], "MSE (ours)": e["mse"],
+                "MSE (thesis)": th[1], "RMSE (ours)": e["rmse"], "RMSE (thesis)": th[2],
+                "thesis row check": thesis_check("2.10", r, name)}
+
+    def solver_table(self, cfg, no_figures):
+        rows = []
+        for d in self.readings:
+            cmp = self.done[key("compare", decomposition=d)]
             for r in cmp["rows"]:
                 q = cmp.get("gap_quantiles", {}).get(r["solver"])
-                crow.append({"reading": d, "problems": str(cmp["problems"]), "solver": r["solver"],
+                rows.append({"reading": d, "problems": str(cmp["problems"]), "solver": r["solver"],
                              "median gap": r["median_gap"], "90 % gap": q[4] if q else None, "95 % gap": r["p95_gap"],
                              "within 1 %": f"{100 * r['within_1pct']:.1f} %", "bound violation": r["bound_violation"],
                              "evaluations / iterations": f"{r['mean_evaluations_or_iterations']:.1f}",
                              "ms per solve": f"{r['time_per_solve_ms']:.3f}",
                              "failures (fallback used)": str(r["failures"])})
-            if not args.no_figures:
-                figures.append(plot_compare_record(out, cmp))
-        emit("solver_comparison", "Metaheuristics vs gradient on the logged NNMPC problems (same CasADi cost)", crow,
-             notes=("gap = (J - J*) / J*, J* = best of an IPOPT multistart and a "
-                    f"{cfg['compare_grid']}-point-per-dimension grid "
-                    f"polished by IPOPT; metaheuristics: P = {cfg['mpc_budget'][0]}, {cfg['mpc_budget'][1]} iterations, all "
-                    "problems solved in one batch; "
-                    "gradient solvers warm-started as in the closed loop. Per-joint reading: each sample has one "
-                    "problem per joint; the gaps of both joints' problems are pooled."))
-    from symctl.sim import SimResult
+            if not no_figures:
+                self.figures.append(plot_compare_record(self.out, cmp))
+        self.emit("solver_comparison", "Metaheuristics vs gradient on the logged NNMPC problems (same CasADi cost)",
+                  rows, notes=_NOTES_COMPARE.format(grid=cfg["compare_grid"], P=cfg["mpc_budget"][0],
+                                                    S=cfg["mpc_budget"][1]))
 
-    if have("2.6/") and not args.no_figures:
-        for r in refs:
-            sims = {lab(c, d): SimResult.load(out / done[f"2.6/{r}/{c}{suffix(d)}"]["sim_file"])
-                    for d in readings for c in MPC}
+    def tracking_figures(self):
+        from symctl.sim import SimResult
+
+        for r in REFS:
+            sims = {self.label(c, d): SimResult.load(self.out / self.done[key("2.6", r, c, decomposition=d)]["sim_file"])
+                    for d in self.readings for c in MPC}
             for c in ("PID", "PID-PSO-stable", "CTC"):
-                sims[label[c]] = SimResult.load(out / done[f"2.6/{r}/{c}"]["sim_file"])
-            groups = {f"NNMPC, {d}": [lab(c, d) for c in MPC] for d in readings}
-            groups["PID / CTC"] = [label[c] for c in ("PID", "PID-PSO-stable", "CTC")]
-            plot_joint_tracking(sims, [0, 1], out / f"{r}_joints.png", f"2-DoF arm, {r} (run 0)", groups=groups)
-            figures.append(f"{r}_joints.png")
-    rank = {}
-    for d in readings:
-        for r in refs:
-            if f"2.6/{r}/aoa{suffix(d)}" in done:
-                order = sorted(("aoa", "tlbo", "pso"), key=lambda c: done[f"2.6/{r}/{c}{suffix(d)}"]["mae"])
-                rank[(d, r)] = " < ".join(label[c] for c in order)
+                sims[LABEL[c]] = SimResult.load(self.out / self.done[key("2.6", r, c)]["sim_file"])
+            groups = {f"NNMPC, {d}": [self.label(c, d) for c in MPC] for d in self.readings}
+            groups["PID / CTC"] = [LABEL[c] for c in ("PID", "PID-PSO-stable", "CTC")]
+            plot_joint_tracking(sims, [0, 1], self.out / f"{r}_joints.png", f"2-DoF arm, {r} (run 0)", groups=groups)
+            self.figures.append(f"{r}_joints.png")
+
+    def ranking(self) -> dict:
+        """{(reading, reference): 'A < B < C'} of the metaheuristic rows of Table 2.6 by MAE."""
+        rank = {}
+        for d in self.readings:
+            for r in REFS:
+                if key("2.6", r, "aoa", decomposition=d) in self.done:
+                    order = sorted(("aoa", "tlbo", "pso"), key=lambda c: self.done[key("2.6", r, c, decomposition=d)]["mae"])
+                    rank[(d, r)] = " < ".join(LABEL[c] for c in order)
+        return rank
+
+
+_NOTES_2_6 = ("ms/step (ours): controller wall time per sample and run (batched runs share one call). "
+              "Linearised loop: worst spectral radius of the ZOH-sampled loop at the reference's set-points / "
+              "8 sinusoid points (symctl.stability); NNMPC rows: not applicable (nonlinear MPC). "
+              "MAE sum_j: the sum of the joints' MAEs, the only reading of the MAE under which every row of the "
+              "thesis's Table 2.6 is possible (studies/thesis_consistency.py). "
+              "The Table 2.5 gains are stable for {ts_note}. Decomposition readings: coupled = both torques "
+              "in one problem (D = 2); per-joint = one problem per joint (D = N_u = 1), the other torque held "
+              "at its previous applied value.")
+_NOTES_COMPARE = ("gap = (J - J*) / J*, J* = best of an IPOPT multistart and a {grid}-point-per-dimension grid "
+                  "polished by IPOPT; metaheuristics: P = {P}, {S} iterations, all problems solved in one batch; "
+                  "gradient solvers warm-started as in the closed loop. Per-joint reading: each sample has one "
+                  "problem per joint; the gaps of both joints' problems are pooled.")
+
+
+def _differences(tables, ts_note):
     diffs = [("Table 2.2", "prediction RMSE within a small factor of the thesis's (our data and training, docs/nnmpc.md)")]
+    rank = tables.ranking()
     if rank:
         diffs.append(("Table 2.6 (ranking by MAE)", "; ".join(f"{d}, {r}: {v}" for (d, r), v in rank.items())
                       + " (thesis: AOA < TLBO < PSO); the solver-comparison table gives the cause (cost left on the "
@@ -502,21 +562,20 @@ def _run(args, runner, t_start):
                                    f"(stable for {ts_note}), see the 'linearised loop' column"))
     diffs.append(("Tables 2.6-2.10", "our references are assumptions (the thesis's Figures 2.6 / 2.7 are missing); "
                                      "only orderings and orders of magnitude compare"))
-    wall = time.perf_counter() - t_start
+    return diffs
+
+
+def _write_report(args, tables, keys, runs, cfg, ts_note, time_since):
+    out = tables.out
     header = report_header(f"Chapter 2 study ({args.preset})", preset=args.preset,
                            runs=f"{runs} (metaheuristic rows of Tables 2.6-2.8; thesis: 1000), {cfg['runs_extra']} "
                                 f"(Tables 2.9 / 2.10; thesis: 1000); deterministic rows (IPOPT, PID, CTC) 1",
                            seeds="network data seed 0, training seed 0, closed-loop / solver seed 0 (run r draws "
                                  "from its own streams, keyed by the seed and r, in any chunk), replay solvers seed 1, PID tuning seed 0",
-                           wall_seconds=wall, reuse=reuse_summary(done, keys), differences=diffs, figures=figures,
-                           options=f"decomposition {', '.join(readings)}")
-    (out / "REPORT.md").write_text(header + "\n".join((out / f).read_text() for f in ["table_2_2.md"] + tables))
-    print(reuse_summary(done, keys))
-    print((out / "table_2_6_2_7.md").read_text() if (out / "table_2_6_2_7.md").is_file() else "")
-    if want_compare:
-        print((out / "solver_comparison.md").read_text())
-    print(f"report: {out / 'REPORT.md'}")
-    return None
+                           wall_seconds=time.perf_counter() - time_since, reuse=reuse_summary(tables.done, keys),
+                           differences=_differences(tables, ts_note), figures=tables.figures,
+                           options=f"decomposition {', '.join(tables.readings)}")
+    (out / "REPORT.md").write_text(header + "\n".join((out / f).read_text() for f in ["table_2_2.md"] + tables.written))
 
 
 if __name__ == "__main__":

@@ -34,7 +34,6 @@ import os
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
-import argparse
 from pathlib import Path
 
 import numpy as np
@@ -199,108 +198,111 @@ def simulate_in_chunks(robot, ctrl, ref, runs, scen, q0, chunk_runs):
     return first, {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
 
 
-def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--out", default="results/planar_pid_ctc")
-    ap.add_argument("--runs", type=int, default=1)
+def row_key(rname, cname, runs, noise, budget) -> str:
+    """The results.jsonl key of one (reference, controller) row (the only place it is spelled)."""
+    return f"{rname}/{cname}/{runs}/{noise}/{budget[0]}x{budget[1]}"
+
+
+def tune_key(rname, budget, quick, stable_only=False) -> str:
+    """The results.jsonl key of one PSO tuning of the PID."""
+    return f"tune{'-stable' if stable_only else ''}/{rname}/{budget[0]}x{budget[1]}/{quick}"
+
+
+def parse_args(argv=None):
+    from symctl.study.script import check_out_dir, positive_int, study_parser
+
+    ap = study_parser(__doc__, "results/planar_pid_ctc", cluster=False, workers=False)
+    ap.add_argument("--runs", type=positive_int, default=1)
     ap.add_argument("--noise", action="store_true", help="add section 2.4.4's measurement noise")
-    ap.add_argument("--chunk-runs", type=int, default=DEFAULT_CHUNK_RUNS, metavar="N",
+    ap.add_argument("--chunk-runs", type=positive_int, default=DEFAULT_CHUNK_RUNS, metavar="N",
                     help=f"simulate the runs in batches of at most N (in this process; every number is the same "
                          f"for every N; default {DEFAULT_CHUNK_RUNS})")
     ap.add_argument("--quick", action="store_true")
-    ap.add_argument("--tune-budget", type=int, nargs=2, metavar=("POPULATION", "ITERATIONS"),
+    ap.add_argument("--tune-budget", type=positive_int, nargs=2, metavar=("POPULATION", "ITERATIONS"),
                     help="PSO budget of the PID tuning (default 20 30; --quick 6 3)")
-    ap.add_argument("--recompute", action="store_true", help="ignore results.jsonl of earlier runs")
-    ap.add_argument("--no-figures", action="store_true",
-                    help="write the tables, records and report only, no PNG figures (headless runs, repeats)")
     args = ap.parse_args(argv)
     check_chunk_runs(args.chunk_runs)  # before anything is written
-    import time
+    check_out_dir(args.out)
+    args.budget = tuple(args.tune_budget or ((6, 3) if args.quick else (20, 30)))
+    return args
 
-    t_start = time.perf_counter()
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    robot = symctl.load_robot("planar2dof")
-    scen = (Scenario(MeasurementNoise(mean=8.93e-4, variance=0.0026, clip=0.0873), name="noise")
-            if args.noise else Scenario())
-    pop, its = args.tune_budget or ((6, 3) if args.quick else (20, 30))
+
+def _gain_lists(g) -> dict:
+    return {k: np.asarray(v, float).tolist() for k, v in g.items() if k in ("kp", "ki", "kd", "kv")}
+
+
+def _table_row(rname, cname, rec, tuned) -> dict:
+    """One row of table_2_6: our record beside the thesis's row (where it has one)."""
+    th = THESIS[(rname, "CTC" if cname == "CTC" else "PID")] if cname in ("CTC", LABEL_T25) else (None,) * 4
+    shown = cname + " (no stable candidate found)" if cname in tuned and not tuned[cname]["found"] else cname
+    return {"reference": rname, "controller": shown, "MAE (ours)": rec["mae"],
+            "MAE sum_j (ours)": 2 * rec["mae"], "MAE (thesis)": th[0],
+            "MSE (ours)": rec["mse"], "MSE (thesis)": th[1], "RMSE (ours)": rec["rmse"],
+            "RMSE (thesis)": th[2], "saturated samples": f"{100 * rec['saturated_fraction']:.1f} %",
+            "thesis row check": "—" if th[3] is None else (f"**flagged: {th[3]}**" if th[3] else "ok"),
+            "linearised loop (Ts = 10 ms)": stability_mark(rec["stability"]),
+            "gains": fmt_gains(rec["gains"], PID_BOUNDS if cname in tuned else None)}
+
+
+def _reference_rows(robot, rname, ref, q0, args, scen, record):
+    """Tune the PIDs on one reference, simulate every controller; (table rows, {label: SimResult})."""
+    q0v = np.zeros(2) if q0 is None else q0
+    pop, its = args.budget
+    tuned = {LABEL_PSO: record(tune_key(rname, args.budget, args.quick),
+                               lambda: tune_pid(robot, ref, q0v, pop, its, seed=0)),
+             LABEL_PSO_STABLE: record(tune_key(rname, args.budget, args.quick, stable_only=True),
+                                      lambda: tune_pid(robot, ref, q0v, pop, its, seed=0, stable_only=True))}
     rows, sims = [], {}
-    log = ResultLog(out / "results.jsonl", recompute=args.recompute)
-    done, used = log.records, []
-    study_cfg = {"quick": args.quick, "runs": args.runs, "noise": args.noise, "budget": [pop, its]}
+    for cname, ctrl in controllers(robot, tuned).items():
+        res, per = simulate_in_chunks(robot, ctrl, ref, args.runs, scen, q0, args.chunk_runs)
+        sims[cname] = res
+        g = gains_of(cname, tuned)
 
-    def record(key, make, **config):  # append-only, resumable, reused only under the same configuration
-        used.append(key)
-        return log.record(key, make, {**study_cfg, **config})
+        def make():
+            return {"mae": float(per["mae"].mean()), "mse": float(per["mse"].mean()),
+                    "rmse": float(per["rmse"].mean()), "rmse_overall": float(per["rmse_overall"].mean()),
+                    "saturated_fraction": float(per["saturated"].sum() / (args.runs * res.u_cmd[0].size)),
+                    "stability": stability(robot, "CTC" if cname == "CTC" else "PID", g, ref),
+                    "gains": _gain_lists(g)}
+        rec = record(row_key(rname, cname, args.runs, args.noise, args.budget), make, gains=_gain_lists(g))
+        rows.append(_table_row(rname, cname, rec, tuned))
+    return rows, sims
 
-    max_ts = {}
-    for rname, (ref, q0) in references(args.quick).items():
-        sims[rname] = {}
-        q0v = np.zeros(2) if q0 is None else q0
-        tuned = {LABEL_PSO: record(f"tune/{rname}/{pop}x{its}/{args.quick}",
-                                   lambda: tune_pid(robot, ref, q0v, pop, its, seed=0)),
-                 LABEL_PSO_STABLE: record(f"tune-stable/{rname}/{pop}x{its}/{args.quick}",
-                                          lambda: tune_pid(robot, ref, q0v, pop, its, seed=0, stable_only=True))}
-        max_ts[rname] = table_2_5_max_ts(robot, ref)
-        for cname, ctrl in controllers(robot, tuned).items():
-            res, per = simulate_in_chunks(robot, ctrl, ref, args.runs, scen, q0, args.chunk_runs)
-            sims[rname][cname] = res
-            g = gains_of(cname, tuned)
 
-            def make():
-                return {"mae": float(per["mae"].mean()), "mse": float(per["mse"].mean()),
-                        "rmse": float(per["rmse"].mean()), "rmse_overall": float(per["rmse_overall"].mean()),
-                        "saturated_fraction": float(per["saturated"].sum() / (args.runs * res.u_cmd[0].size)),
-                        "stability": stability(robot, "CTC" if cname == "CTC" else "PID", g, ref),
-                        "gains": {k: np.asarray(v, float).tolist() for k, v in g.items() if k in ("kp", "ki", "kd", "kv")}}
-            rec = record(f"{rname}/{cname}/{args.runs}/{args.noise}/{pop}x{its}", make,
-                         gains={k: np.asarray(v, float).tolist() for k, v in g.items()
-                                if k in ("kp", "ki", "kd", "kv")})
-            th = THESIS[(rname, "CTC" if cname == "CTC" else "PID")] if cname in ("CTC", LABEL_T25) else (None,) * 4
-            if cname in tuned and not tuned[cname]["found"]:
-                cname_shown = cname + " (no stable candidate found)"
-            else:
-                cname_shown = cname
-            rows.append({"reference": rname, "controller": cname_shown, "MAE (ours)": rec["mae"],
-                         "MAE sum_j (ours)": 2 * rec["mae"], "MAE (thesis)": th[0],
-                         "MSE (ours)": rec["mse"], "MSE (thesis)": th[1], "RMSE (ours)": rec["rmse"],
-                         "RMSE (thesis)": th[2], "saturated samples": f"{100 * rec['saturated_fraction']:.1f} %",
-                         "thesis row check": "—" if th[3] is None else (f"**flagged: {th[3]}**" if th[3] else "ok"),
-                         "linearised loop (Ts = 10 ms)": stability_mark(rec["stability"]),
-                         "gains": fmt_gains(rec["gains"], PID_BOUNDS if cname in tuned else None)})
-        if not args.no_figures:
-            plot_joint_tracking(sims[rname], [0, 1], out / f"{rname}_joints.png", f"2-DoF arm, {rname} (run 0)")
-            plot_torques(sims[rname], [0, 1], out / f"{rname}_torques.png", f"2-DoF arm, {rname}: torques")
-    ts_note = "; ".join(f"{r}: Ts <= {1e3 * v:.1f} ms" for r, v in max_ts.items())
-    write_table(rows, list(rows[0]), out / "table_2_6.md", out / "table_2_6.csv",
-                title="2-DoF arm: PID and CTC rows of thesis Table 2.6",
-                notes=("RMSE = sqrt(sum_j MSE_j) (thesis convention, docs/metrics.md); MAE sum_j = the sum of the "
-                       "joints' MAEs, the only reading under which every row of Table 2.6 is possible "
-                       "(studies/thesis_consistency.py); errors in rad over all "
-                       f"samples; {args.runs} run(s){' with measurement noise' if args.noise else ', nominal'}. "
-                       "Linearised loop: worst spectral radius of the ZOH-sampled loop linearised at the reference's "
-                       "set-points / 8 sinusoid points (symctl.stability.check_sampled_pid / check_sampled_ctc). "
-                       f"The Table 2.5 gains give a stable linearised loop for {ts_note} (0.5 ms grid). "
-                       f"PSO-tuned PID: Table 2.3 PSO, {pop} particles x {its} iterations on the RMSE, bounds "
-                       "kp, ki in [0, 500], kd in [0, 0.5]; the 'stable' variant rejects candidates whose "
-                       "linearised loop is unstable."))
+def _table_notes(args, ts_note) -> str:
+    pop, its = args.budget
+    return ("RMSE = sqrt(sum_j MSE_j) (thesis convention, docs/metrics.md); MAE sum_j = the sum of the "
+            "joints' MAEs, the only reading under which every row of Table 2.6 is possible "
+            "(studies/thesis_consistency.py); errors in rad over all "
+            f"samples; {args.runs} run(s){' with measurement noise' if args.noise else ', nominal'}. "
+            "Linearised loop: worst spectral radius of the ZOH-sampled loop linearised at the reference's "
+            "set-points / 8 sinusoid points (symctl.stability.check_sampled_pid / check_sampled_ctc). "
+            f"The Table 2.5 gains give a stable linearised loop for {ts_note} (0.5 ms grid). "
+            f"PSO-tuned PID: Table 2.3 PSO, {pop} particles x {its} iterations on the RMSE, bounds "
+            "kp, ki in [0, 500], kd in [0, 0.5]; the 'stable' variant rejects candidates whose "
+            "linearised loop is unstable.")
+
+
+def _write_report(out, args, done, used, ts_note, wall_seconds):
     from symctl.study.report import report_header
 
+    pop, its = args.budget
     n_re = sum(bool(done[k].get("reused")) for k in used)
     reuse = (f"{n_re} of {len(used)} records reused from an earlier run's results.jsonl (keys carry runs, noise, "
              "tuning budget); pass --recompute to recompute them" if n_re else f"all {len(used)} records computed")
+    ratios = ", ".join(f"{r}: {THESIS[(r, 'CTC')][0] / done[row_key(r, 'CTC', args.runs, args.noise, args.budget)]['mae']:.0f}x"
+                       for r in references(args.quick))
     diffs = [("Table 2.6 PID (Table 2.5 gains)", "unstable sampled loop at Ts = 10 ms (linearised loop column), "
                                                   f"stable for {ts_note}: the growing 5 Hz oscillation of the figures"),
              ("Table 2.6 PID (PSO-tuned)", "the thesis tuned its PID by PSO on the RMSE; on our plant the same "
                                            "procedure gives a stable PID that tracks better than the thesis's"),
-             ("Table 2.6 CTC", "our CTC's model equals the plant; the thesis's CTC MAE is "
-                               + ", ".join(f"{r}: {THESIS[(r, 'CTC')][0] / done[f'{r}/CTC/{args.runs}/{args.noise}/{pop}x{its}']['mae']:.0f}x"
-                                           for r in references(args.quick)) + " ours (unexplained by the text)"),
+             ("Table 2.6 CTC", "our CTC's model equals the plant; the thesis's CTC MAE is " + ratios
+                               + " ours (unexplained by the text)"),
              ("references", "ours are assumptions (Figures 2.6 / 2.7 are missing): orders of magnitude compare")]
     figs = [] if args.no_figures else [f"{r}_{kind}.png" for r in references(args.quick) for kind in ("joints", "torques")]
     header = report_header("2-DoF arm: PID and CTC (thesis Table 2.6 rows)", preset="quick" if args.quick else "default",
                            runs=f"{args.runs} (thesis: 1000; the nominal loop is deterministic)",
-                           seeds="scenario seed 0, PSO tuning seed 0", wall_seconds=time.perf_counter() - t_start,
+                           seeds="scenario seed 0, PSO tuning seed 0", wall_seconds=wall_seconds,
                            reuse=reuse, differences=diffs, figures=figs,
                            options=f"noise {args.noise}, tuning budget {pop} x {its}")
     print(reuse)
@@ -308,5 +310,39 @@ def main(argv=None):
     print((out / "table_2_6.md").read_text())
 
 
+def main(argv=None):
+    import time
+
+    args = parse_args(argv)
+    t_start = time.perf_counter()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    robot = symctl.load_robot("planar2dof")
+    scen = (Scenario(MeasurementNoise(mean=8.93e-4, variance=0.0026, clip=0.0873), name="noise")
+            if args.noise else Scenario())
+    log = ResultLog(out / "results.jsonl", recompute=args.recompute)
+    used = []
+    study_cfg = {"quick": args.quick, "runs": args.runs, "noise": args.noise, "budget": list(args.budget)}
+
+    def record(key, make, **config):  # append-only, resumable, reused only under the same configuration
+        used.append(key)
+        return log.record(key, make, {**study_cfg, **config})
+
+    rows, max_ts = [], {}
+    for rname, (ref, q0) in references(args.quick).items():
+        ref_rows, sims = _reference_rows(robot, rname, ref, q0, args, scen, record)
+        rows += ref_rows
+        max_ts[rname] = table_2_5_max_ts(robot, ref)
+        if not args.no_figures:
+            plot_joint_tracking(sims, [0, 1], out / f"{rname}_joints.png", f"2-DoF arm, {rname} (run 0)")
+            plot_torques(sims, [0, 1], out / f"{rname}_torques.png", f"2-DoF arm, {rname}: torques")
+    ts_note = "; ".join(f"{r}: Ts <= {1e3 * v:.1f} ms" for r, v in max_ts.items())
+    write_table(rows, list(rows[0]), out / "table_2_6.md", out / "table_2_6.csv",
+                title="2-DoF arm: PID and CTC rows of thesis Table 2.6", notes=_table_notes(args, ts_note))
+    _write_report(out, args, log.records, used, ts_note, time.perf_counter() - t_start)
+
+
 if __name__ == "__main__":
-    main()
+    from symctl.study.script import run_study_script
+
+    run_study_script(main)

@@ -300,7 +300,7 @@ def test_chunks_that_do_not_tile_the_runs_are_refused():
         merge_chunk_records([a, c], lambda per: {})
 
 
-def test_a_study_refuses_a_bad_chunk_size_before_writing(tmp_path):
+def test_a_study_refuses_a_bad_chunk_size_before_writing(tmp_path, capsys):
     import runpy
     import sys
     from pathlib import Path
@@ -308,11 +308,15 @@ def test_a_study_refuses_a_bad_chunk_size_before_writing(tmp_path):
     script = Path(__file__).resolve().parent.parent / "studies" / "chapter2_nnmpc.py"
     argv = sys.argv
     sys.argv = [str(script), "--preset", "smoke", "--out", str(tmp_path / "o"), "--chunk-runs", "0"]
+    old_path = list(sys.path)
+    sys.path.insert(0, str(script.parent))  # as `python SCRIPT` does
     try:
-        with pytest.raises(InputError, match="^--chunk-runs: got 0"):
+        with pytest.raises(SystemExit) as exit_info:
             runpy.run_path(str(script), run_name="__main__")
     finally:
-        sys.argv = argv
+        sys.argv, sys.path[:] = argv, old_path
+    assert exit_info.value.code == 2
+    assert "error: --chunk-runs: got 0" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
 
 

@@ -85,13 +85,15 @@ EXPLAINED = re.compile(r"^(diverged at sample \d+|\d+ of \d+ runs diverged|infea
 
 
 def run_study(script, argv):
-    """Run a study script as ``python studies/SCRIPT ARGV`` does, in this process."""
-    old = sys.argv
+    """Run a study script as ``python studies/SCRIPT ARGV`` does, in this process (the interpreter
+    puts the script's directory first on ``sys.path``: runpy does not)."""
+    old, old_path = sys.argv, list(sys.path)
     sys.argv = [script, *argv]
+    sys.path.insert(0, str(STUDIES))
     try:
         runpy.run_path(str(STUDIES / script), run_name="__main__")
     finally:
-        sys.argv = old
+        sys.argv, sys.path[:] = old, old_path
 
 
 def snapshot(out: Path) -> dict:

@@ -240,6 +240,8 @@ def _parse_then_stop(self, *a, **k):
     raise SystemExit(0)
 argparse.ArgumentParser.parse_args = _parse_then_stop
 sys.argv = sys.argv[1:]
+import os
+sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0])))  # as `python SCRIPT` puts it first
 runpy.run_path(sys.argv[0], run_name="__main__")
 """
 

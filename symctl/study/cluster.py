@@ -168,7 +168,8 @@ def run_script_as_module(path) -> None:
     """A study script's ``__main__`` block: run the importable module's ``main()`` (its directory put
     on ``sys.path``), not this ``__main__``'s, so job functions are pickled as ``<module>.<name>``,
     which any worker with studies/ on its path resolves (a Dask worker's ``__main__`` is not the
-    script)."""
+    script).  Through :func:`symctl.study.script.run_study_script`: a symctl error exits 2 with one
+    line on stderr."""
     import importlib
     import sys
     from pathlib import Path
@@ -176,4 +177,6 @@ def run_script_as_module(path) -> None:
     script = Path(path).resolve()
     if str(script.parent) not in sys.path:  # (run through runpy, e.g. by the tests)
         sys.path.insert(0, str(script.parent))
-    importlib.import_module(script.stem).main()
+    from .script import run_study_script
+
+    run_study_script(importlib.import_module(script.stem).main)
