@@ -27,7 +27,6 @@ import os
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
-import argparse
 import contextlib
 import functools
 import json
@@ -43,7 +42,7 @@ from symctl.metrics import error_stats, task_space_positions
 from symctl.sim import MeasurementNoise, ParameterUncertainty, Scenario, simulate
 from symctl.study import run_jobs, tune_gains, write_table
 from symctl.study.chunks import check_chunk_runs, chunked, merge_chunk_records, per_run_stats
-from symctl.study.cluster import add_cluster_arguments, study_executor
+from symctl.study.cluster import study_executor
 from symctl.study.runner import worker_pool
 from symctl.study.artifacts import cached_artifact
 from symctl.study.plots import plot_joint_tracking, plot_task_path, plot_torques
@@ -194,71 +193,90 @@ def eval_job(kind, controller, gains, quick, out, runs, tag="", first_run=0):
             "sim_file": res_path.name}
 
 
-def _run_phases(args, out, jobs, sfx, ctrls, kinds, ctx, executor, ship=None):
+def bounds_suffix(bounds, budget=None) -> str:
+    """Key / file suffix of a bounds reading: '' for the thesis's, else its name and the budget."""
+    return "" if bounds == "thesis" else f"@{bounds}" + (f"-{budget[0]}x{budget[1]}" if budget else "")
+
+
+def key(phase, kind, controller, bounds="thesis", budget=None) -> str:
+    """The results.jsonl key of a tuning ('tune') or evaluation ('eval') job (the only place it is spelled)."""
+    return f"{phase}/{kind}/{controller}{bounds_suffix(bounds, budget)}"
+
+
+CONTROLLERS = ("PID", "CTC", "FCTC")
+KINDS = ("spiral", "square")
+
+
+def _run_phases(args, out, ctx, executor, ship=None):
     """Tune every (bounds, trajectory, controller), then evaluate the tuned gains; records by key."""
+    jobs = [(key("tune", k, c, b, args.budget), tune_job,
+             {"kind": k, "controller": c, "quick": args.quick, "out": str(out), "bounds": b,
+              "budget": args.budget if b != "thesis" else None})
+            for b in args.bounds for k in KINDS for c in CONTROLLERS]
     tuned = run_jobs(jobs, out / "results.jsonl", executor=executor, max_workers=args.workers,
                      recompute=args.recompute, context=ctx, ship=ship)
     tuned = {k: tuned[k] for k, _, _ in jobs}
-    evals = [(f"eval/{k}/{c}{sfx(b)}", eval_job, {"kind": k, "controller": c, "gains": tuned[f"tune/{k}/{c}{sfx(b)}"]["gains"],
-                                                  "quick": args.quick, "out": str(out), "tag": sfx(b).replace("@", "_"),
-                                                  "runs": config(args.quick)["runs"]})
-             for b in args.bounds for k in kinds for c in ctrls]
+    evals = [(key("eval", k, c, b, args.budget), eval_job,
+              {"kind": k, "controller": c, "gains": tuned[key("tune", k, c, b, args.budget)]["gains"],
+               "quick": args.quick, "out": str(out), "runs": config(args.quick)["runs"],
+               "tag": bounds_suffix(b, args.budget).replace("@", "_")})
+             for b in args.bounds for k in KINDS for c in CONTROLLERS]
     done = run_jobs(evals, out / "results.jsonl", executor=executor, max_workers=args.workers,
                     recompute=args.recompute, context=ctx, ship=ship, chunk_runs=args.chunk_runs)
     return tuned, {k: done[k] for k, _, _ in evals}
 
 
-def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--out", default="results/puma_fctc")
+def parse_args(argv=None):
+    from symctl.study.script import check_out_dir, positive_int, study_parser
+
+    ap = study_parser(__doc__, "results/puma_fctc")
     ap.add_argument("--quick", action="store_true", help="tiny horizons and budgets (smoke test)")
-    ap.add_argument("--workers", type=int, default=2, help="worker processes (0: every job in this process, in order)")
     ap.add_argument("--bounds", nargs="+", choices=sorted(BOUND_SETS), default=["thesis"],
                     help="gain search bounds: 'thesis' ([0, 1000]-class) and/or 'wide' (x5); run side by side")
-    ap.add_argument("--budget", type=int, nargs=2, metavar=("POPULATION", "ITERATIONS"),
+    ap.add_argument("--budget", type=positive_int, nargs=2, metavar=("POPULATION", "ITERATIONS"),
                     help="AOA tuning budget of the 'wide' runs (default: the thesis's P_s = 20, s_max = 15)")
-    ap.add_argument("--recompute", action="store_true", help="ignore results.jsonl of earlier runs")
-    ap.add_argument("--no-figures", action="store_true",
-                    help="write the tables, records and report only, no PNG figures (headless runs, repeats)")
-    add_cluster_arguments(ap)
     args = ap.parse_args(argv)
-    if args.workers < 0:
-        ap.error(f"--workers: expected a count of worker processes >= 1, or 0 to run every job in this process; got {args.workers}")
     check_chunk_runs(args.chunk_runs)  # before anything is written
+    check_out_dir(args.out)
+    return args
+
+
+def main(argv=None):
     import time
 
+    args = parse_args(argv)
     t_start = time.perf_counter()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     cfg = config(args.quick)
-    for kind in ("spiral", "square"):  # IK once, cached, before the workers start
+    for kind in KINDS:  # IK once, cached, before the workers start
         build_reference(kind, cfg, out)
-    ctrls = ("PID", "CTC", "FCTC")
-    kinds = ("spiral", "square")
-    def sfx(b):  # job-key suffix of a bounds reading ('' for the thesis's, as before)
-        if b == "thesis":
-            return ""
-        return f"@{b}" + (f"-{args.budget[0]}x{args.budget[1]}" if args.budget else "")
-
-    jobs = [(f"tune/{k}/{c}{sfx(b)}", tune_job, {"kind": k, "controller": c, "quick": args.quick, "out": str(out),
-                                                 "bounds": b, "budget": args.budget if b != "thesis" else None})
-            for b in args.bounds for k in kinds for c in ctrls]
     ctx = {"config": config(args.quick)}  # what the jobs read through config(quick)
     # one pool for both phases: each worker builds the PUMA's functions once (puma()), not once per phase
     with study_executor(args.scheduler, args.workers, args.scheduler_timeout) as (dask_ex, remote):
         pool = (worker_pool(args.workers) if args.workers else contextlib.nullcontext()) if dask_ex is None \
             else contextlib.nullcontext(dask_ex)
         # workers without this filesystem get the cached references (IK) as bytes
-        ship = [f"reference_{k}.npz{x}" for k in kinds for x in ("", ".config.json")] if remote else None
+        ship = [f"reference_{k}.npz{x}" for k in KINDS for x in ("", ".config.json")] if remote else None
         with pool as ex:
-            tuned, done = _run_phases(args, out, jobs, sfx, ctrls, kinds, ctx, ex, ship)
-    keys = list(tuned) + list(done)
+            tuned, done = _run_phases(args, out, ctx, ex, ship)
+    rows = _table_rows(args, cfg, tuned, done)
+    write_table(rows, list(rows[0]), out / "table_4_6_4_7.md", out / "table_4_6_4_7.csv",
+                title="PUMA 560: mean RMSE over runs (thesis Tables 4.6 spiral, 4.7 square)",
+                notes=(f"Ours: mean over {cfg['runs']} seeded runs, Ts = {cfg['Ts']} s; RMSE = sqrt(sum over the "
+                       "moving joints / the 3 coordinates of the mean squared error) (thesis convention, see "
+                       "docs/metrics.md). Assumptions: see docs/studies.md."))
+    if not args.no_figures:
+        _figures(args, out, done)
+    _write_report(args, out, cfg, tuned, done, time.perf_counter() - t_start)
 
+
+def _table_rows(args, cfg, tuned, done):
     rows = []
     for b in args.bounds:
-        for k in kinds:
-            for c in ctrls:
-                e, t = done[f"eval/{k}/{c}{sfx(b)}"], tuned[f"tune/{k}/{c}{sfx(b)}"]
+        for k in KINDS:
+            for c in CONTROLLERS:
+                e, t = done[key("eval", k, c, b, args.budget)], tuned[key("tune", k, c, b, args.budget)]
                 th = THESIS[(k, c)]
                 flagged = set(t.get("at_bound", []))
                 rows.append({"bounds": b, "budget (P x s_max)": "x".join(map(str, t.get("budget", [cfg["population"],
@@ -269,48 +287,57 @@ def main(argv=None):
                              "tuned gains (ours)": ", ".join(f"{n} = {g:.4g}" + (" (at bound)" if n in flagged else "")
                                                              for n, g in zip(t["names"], t["gains"])),
                              "gains (thesis)": THESIS_GAINS[c]})
-    write_table(rows, list(rows[0]), out / "table_4_6_4_7.md", out / "table_4_6_4_7.csv",
-                title="PUMA 560: mean RMSE over runs (thesis Tables 4.6 spiral, 4.7 square)",
-                notes=(f"Ours: mean over {cfg['runs']} seeded runs, Ts = {cfg['Ts']} s; RMSE = sqrt(sum over the "
-                       "moving joints / the 3 coordinates of the mean squared error) (thesis convention, see "
-                       "docs/metrics.md). Assumptions: see docs/studies.md."))
-    robot = puma()
+    return rows
+
+
+def _figures(args, out, done):
     from symctl.sim import SimResult
 
-    for k in kinds if not args.no_figures else ():
-        sims = {c + ("" if b == "thesis" else f" ({b} bounds)"): SimResult.load(out / done[f"eval/{k}/{c}{sfx(b)}"]["sim_file"])
-                for b in args.bounds for c in ctrls}
+    robot = puma()
+    for k in KINDS:
+        sims = {c + ("" if b == "thesis" else f" ({b} bounds)"):
+                SimResult.load(out / done[key("eval", k, c, b, args.budget)]["sim_file"])
+                for b in args.bounds for c in CONTROLLERS}
         plot_joint_tracking(sims, MOVING, out / f"{k}_joints.png", f"PUMA 560, {k}: joint tracking (run 0)")
         plot_task_path(next(iter(sims.values())).x_ref, {c: task_space_positions(robot, s.q[0]) for c, s in sims.items()},
                        out / f"{k}_task.png", f"PUMA 560, {k}: end-effector path")
         plot_torques(sims, MOVING, out / f"{k}_torques.png", f"PUMA 560, {k}: joint torques (run 0)")
-    from symctl.study.report import report_header
-    from symctl.study.runner import reuse_summary
 
-    allrec = dict(tuned, **done)
-    better = {b: [k for k in kinds if done[f"eval/{k}/FCTC{sfx(b)}"]["rmse_angles"] < done[f"eval/{k}/CTC{sfx(b)}"]["rmse_angles"]]
-              for b in args.bounds}
+
+def _ordering(args, tuned, done) -> str:
+    """FCTC against CTC per bounds reading and trajectory (with the tuned fuzzy output gain), and the thesis's."""
     def gu(b, k):
-        t = tuned[f"tune/{k}/FCTC{sfx(b)}"]
+        t = tuned[key("tune", k, "FCTC", b, args.budget)]
         return t["gains"][t["names"].index("Gu")]
 
     def gain_pct(b, k):
-        c, f = done[f"eval/{k}/CTC{sfx(b)}"]["rmse_angles"], done[f"eval/{k}/FCTC{sfx(b)}"]["rmse_angles"]
+        c = done[key("eval", k, "CTC", b, args.budget)]["rmse_angles"]
+        f = done[key("eval", k, "FCTC", b, args.budget)]["rmse_angles"]
         return 100 * (c - f) / c
 
-    diffs = [("Tables 4.6 / 4.7 ordering", "; ".join(
+    ours = "; ".join(
         f"{b} bounds: " + ", ".join(f"{k}: FCTC {gain_pct(b, k):+.1f} % vs CTC (fuzzy output gain Gu = {gu(b, k):.3g}"
                                     f"{', so the fuzzy term is off and FCTC is a CTC with other gains' if gu(b, k) == 0 else ''})"
-                                    for k in kinds) for b in better)
-        + " (thesis: " + ", ".join(f"FCTC {100 * (THESIS[(k, 'CTC')][0] - THESIS[(k, 'FCTC')][0]) / THESIS[(k, 'CTC')][0]:+.1f} % {k}"
-                                   for k in kinds) + ")"),
+                                    for k in KINDS) for b in args.bounds)
+    return ours + " (thesis: " + ", ".join(
+        f"FCTC {100 * (THESIS[(k, 'CTC')][0] - THESIS[(k, 'FCTC')][0]) / THESIS[(k, 'CTC')][0]:+.1f} % {k}"
+        for k in KINDS) + ")"
+
+
+def _write_report(args, out, cfg, tuned, done, wall_seconds):
+    from symctl.study.report import report_header
+    from symctl.study.runner import reuse_summary
+
+    keys = list(tuned) + list(done)
+    allrec = dict(tuned, **done)
+    diffs = [("Tables 4.6 / 4.7 ordering", _ordering(args, tuned, done)),
              ("Tables 4.6 / 4.7 magnitude", "our CTC / FCTC errors are 20-50x smaller than the thesis's (exact model up "
                                             "to +-10 % inertia, 1 kHz; the thesis's scenario is not stated)"),
              ("gains", "gains on a search bound are marked '(at bound)'")]
-    figs = [] if args.no_figures else [f"{k}_{kind}.png" for k in kinds for kind in ("joints", "task", "torques")]
+    figs = [] if args.no_figures else [f"{k}_{kind}.png" for k in KINDS for kind in ("joints", "task", "torques")]
     header = report_header("PUMA 560: PID, CTC, fuzzy CTC (thesis Tables 4.6 / 4.7)",
                            preset="quick" if args.quick else "default", runs=f"{cfg['runs']} (thesis: 100)",
-                           seeds="tuning seed 2024, evaluation scenario seed 0", wall_seconds=time.perf_counter() - t_start,
+                           seeds="tuning seed 2024, evaluation scenario seed 0", wall_seconds=wall_seconds,
                            reuse=reuse_summary(allrec, keys), differences=diffs, figures=figs,
                            options=f"bounds {', '.join(args.bounds)}; budget {args.budget or 'thesis'}")
     (out / "REPORT.md").write_text(header + (out / "table_4_6_4_7.md").read_text())

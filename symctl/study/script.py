@@ -99,7 +99,7 @@ def run_study_script(main, argv=None) -> int:
     stderr and exit status 2 (no traceback), anything else propagates with its traceback."""
     prog = Path(sys.argv[0]).name if argv is None else "study"
     try:
-        main(argv)
+        main() if argv is None else main(argv)
     except SymctlError as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         raise SystemExit(2) from None
