@@ -23,7 +23,6 @@ import os
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
-import argparse
 import functools
 import time
 from pathlib import Path
@@ -44,7 +43,7 @@ from symctl.study.artifacts import cached_artifact
 from symctl.study.plots import plot_joint_tracking
 from symctl.study.report import report_header
 from symctl.study.chunks import chunked, merge_chunk_records, per_run_stats
-from symctl.study.cluster import add_cluster_arguments, study_runner
+from symctl.study.cluster import study_runner
 from symctl.study.runner import reuse_summary
 from symctl.study.thesis import check_tables, load_tables, thesis_row
 from symctl.traj import scara_ik, sinusoid, trapezoidal
@@ -306,12 +305,16 @@ def plot_validation(pred, ds, path):
     return _finish(plt, fig, path, "Figure 2.15: the three networks on test run 0", legend_ax=axes[0, 0])
 
 
-def main(argv=None):
-    t_start = time.perf_counter()
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--out", default="results/scara_quick")
-    ap.add_argument("--preset", choices=sorted(PRESETS), default="quick")
-    ap.add_argument("--workers", type=int, default=2, help="worker processes (0: every job in this process, in order)")
+def key(table, solver, decomposition="coupled", reading=None) -> str:
+    """The results.jsonl key of a closed-loop job (the only place it is spelled): Table 2.15's
+    '2.15/SOLVER', Table 2.17's '2.17/LOAD2-READING/SOLVER', then the decomposition's suffix."""
+    return "/".join([table] + ([reading] if reading is not None else []) + [solver]) + suffix(decomposition)
+
+
+def parse_args(argv=None):
+    from symctl.study.script import check_out_dir, study_parser
+
+    ap = study_parser(__doc__, "results/scara_quick", presets=PRESETS)
     ap.add_argument("--only", nargs="+", choices=["2.15", "2.17"], help="run only these closed-loop tables")
     ap.add_argument("--solvers", nargs="+", choices=SOLVERS, default=list(SOLVERS))
     ap.add_argument("--decomposition", nargs="+", choices=DECOMPOSITIONS, default=list(DECOMPOSITIONS),
@@ -320,36 +323,35 @@ def main(argv=None):
                          "network per output); all given are run and reported side by side")
     ap.add_argument("--load2", nargs="+", choices=LOAD2_READINGS, default=list(LOAD2_READINGS),
                     help="reading(s) of Table 2.16's load 2, whose printed final position equals its initial one")
-    ap.add_argument("--recompute", action="store_true", help="ignore results.jsonl of earlier runs")
-    ap.add_argument("--no-figures", action="store_true", help="tables, records and report only, no PNG figures")
-    add_cluster_arguments(ap)
     args = ap.parse_args(argv)
-    if args.workers < 0:
-        ap.error(f"--workers: expected a count of worker processes >= 1, or 0 to run every job in this process; got {args.workers}")
+    check_out_dir(args.out)
+    return args
 
+
+def main(argv=None):
+    t_start = time.perf_counter()
+    args = parse_args(argv)
     with study_runner(args, ship=("predictor.npz", "predictor.npz.config.json")) as runner:
         return _run(args, runner, t_start)
 
 
-def _run(args, runner, t_start):
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    cfg = PRESETS[args.preset]
-    solvers, readings = list(dict.fromkeys(args.solvers)), list(dict.fromkeys(args.decomposition))
-    load2 = list(dict.fromkeys(args.load2)) if 1 in cfg["loads"] else ["published"]  # without load 2 they agree
+class _Emitter:
+    """Writes the tables that have rows and lists them (and the figures) for the report."""
 
-    pred = predictor(out, args.preset)  # data and training once, before the workers start
-    ds = NARXDataset.load(out / "dataset.npz")
+    def __init__(self, out):
+        self.out, self.tables, self.figures = out, [], []
+
+    def __call__(self, name, title, rows, notes=""):
+        if rows:
+            self.tables.append(f"{name}.md")
+            write_table(rows, list(rows[0]), self.out / f"{name}.md", self.out / f"{name}.csv", title=title, notes=notes)
+
+
+def _prediction_tables(emit, pred, ds):
+    """Tables 2.12 (one step) and 2.13 (h steps) beside the thesis's, with the spreads its numbers imply."""
     n_train, n_test = samples(ds.train_u) + samples(ds.val_u), samples(ds.test_u)
     hm = h_step_metrics(pred, ds.test_u, ds.test_y, horizons=(1, 2, 3, 4, 6, 8, 10))
     spread = (ds.test_y.reshape(-1, 3).std(0) * UNITS).tolist()
-    tables, figures = [], []
-
-    def emit(name, title, rows, notes=""):
-        if rows:
-            tables.append(f"{name}.md")
-            write_table(rows, list(rows[0]), out / f"{name}.md", out / f"{name}.csv", title=title, notes=notes)
-
     rows = []
     for j, net in enumerate(("q1 NN model", "q2 NN model", "z NN model")):
         th, check = published("2.12", net, "one-step")
@@ -371,105 +373,139 @@ def _run(args, runner, t_start):
                 "millimetres, impossible in radians (a joint in [-pi, pi] has a spread below pi), so ours are "
                 "converted to deg and mm. Our arm is simulated without measurement noise, friction or backlash, "
                 "so ours are smaller than the experiment's."))
-    rows = []
-    for h in (1, 2, 3, 4, 6, 8, 10):
-        th, check = published("2.13", str(h), "h")
-        row = {"h": str(h)}
-        for j, name in enumerate(("q1", "q2", "z")):
-            row[f"RMSE {name} (ours, {UNIT_NAMES[j]})"] = float(hm[h]["rmse"][j] * UNITS[j])
-            row[f"RMSE {name} (thesis)"] = th[f"RMSE {name}"]
-            row[f"R2 {name} (ours)"] = f"{hm[h]['r2'][j]:.10f}"
-            row[f"R2 {name} (thesis)"] = f"{th[f'R2 {name}']:.4f}"
-        row["thesis row check"] = check
-        rows.append(row)
-    emit("table_2_13", "Table 2.13: h-step-ahead prediction (predictions fed back), test runs", rows,
+    emit("table_2_13", "Table 2.13: h-step-ahead prediction (predictions fed back), test runs",
+         [_row_2_13(h, hm) for h in (1, 2, 3, 4, 6, 8, 10)],
          notes=("The thesis's h = 1 row repeats Table 2.12 with R^2 printed as 0.9999: read as rounded, that R^2 "
                 f"implies a test-output spread of {rounded_h1[0]:.1f}-{rounded_h1[1]:.1f} (q1), contradicting Table "
                 f"2.12's {implied[0]:.1f}; read as truncated (R^2 >= 0.9999) it is consistent, as is h = 10 ({r10}, "
                 f"{q10}: spread {r10 / np.sqrt(1 - q10):.1f}). So Table 2.13's R^2 are truncated, and below h = 8 "
                 "they carry no information."))
-    if not args.no_figures:
-        figures.append(plot_validation(pred, ds, out / "figure_2_15_networks.png").name)
 
-    base = dict(out=str(out), preset=args.preset)
+
+def _row_2_13(h, hm):
+    th, check = published("2.13", str(h), "h")
+    row = {"h": str(h)}
+    for j, name in enumerate(("q1", "q2", "z")):
+        row[f"RMSE {name} (ours, {UNIT_NAMES[j]})"] = float(hm[h]["rmse"][j] * UNITS[j])
+        row[f"RMSE {name} (thesis)"] = th[f"RMSE {name}"]
+        row[f"R2 {name} (ours)"] = f"{hm[h]['r2'][j]:.10f}"
+        row[f"R2 {name} (thesis)"] = f"{th[f'R2 {name}']:.4f}"
+    row["thesis row check"] = check
+    return row
+
+
+def _jobs(base, cfg, solvers, readings, load2, only):
     jobs = []
     for d in readings:
         for s in solvers:
             runs = 1 if s == "ipopt" else cfg["runs"]  # IPOPT is deterministic
-            jobs.append((f"2.15/{s}{suffix(d)}", closed_loop_job, dict(base, experiment="sinusoid", solver=s,
-                                                                       decomposition=d, runs=runs)))
-            for r in load2:
-                jobs.append((f"2.17/{r}/{s}{suffix(d)}", closed_loop_job,
-                             dict(base, experiment="pick-and-place", solver=s, decomposition=d, reading=r, runs=runs)))
-    if args.only:
-        jobs = [j for j in jobs if j[0].split("/")[0] in args.only]
+            jobs.append((key("2.15", s, d), closed_loop_job, dict(base, experiment="sinusoid", solver=s,
+                                                                  decomposition=d, runs=runs)))
+            jobs += [(key("2.17", s, d, r), closed_loop_job,
+                      dict(base, experiment="pick-and-place", solver=s, decomposition=d, reading=r, runs=runs))
+                     for r in load2]
+    return [j for j in jobs if j[0].split("/")[0] in only] if only else jobs
+
+
+def _run(args, runner, t_start):
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    cfg = PRESETS[args.preset]
+    solvers, readings = list(dict.fromkeys(args.solvers)), list(dict.fromkeys(args.decomposition))
+    load2 = list(dict.fromkeys(args.load2)) if 1 in cfg["loads"] else ["published"]  # without load 2 they agree
+    pred = predictor(out, args.preset)  # data and training once, before the workers start
+    ds = NARXDataset.load(out / "dataset.npz")
+    emit = _Emitter(out)
+    _prediction_tables(emit, pred, ds)
+    if not args.no_figures:
+        emit.figures.append(plot_validation(pred, ds, out / "figure_2_15_networks.png").name)
+    jobs = _jobs(dict(out=str(out), preset=args.preset), cfg, solvers, readings, load2, args.only)
     done = runner.run_jobs(jobs, out / "results.jsonl", recompute=args.recompute,
-                    context={"preset": {k: list(v) if isinstance(v, tuple) else v for k, v in cfg.items()},
-                             "z_pick": Z_PICK})
+                           context={"preset": {k: list(v) if isinstance(v, tuple) else v for k, v in cfg.items()},
+                                    "z_pick": Z_PICK})
     keys = [j[0] for j in jobs]
-    multi = len(readings) > 1
+    recs = {t: [done[k] for k in keys if k.startswith(t + "/")] for t in ("2.15", "2.17")}
+    label = functools.partial(_label, len(readings) > 1)
+    _closed_loop_tables(emit, recs, label)
+    if not args.no_figures:
+        _tracking_figures(emit, out, recs, label, solvers, readings, load2)
+    _write_report(args, emit, done, keys, recs, cfg, readings, load2, solvers, time.perf_counter() - t_start)
+    print(reuse_summary(done, keys))
+    for f in ("table_2_15.md", "table_2_17.md"):
+        if (out / f).is_file():
+            print((out / f).read_text())
+    print(f"report: {out / 'REPORT.md'}")
 
-    def label(s, d):
-        return _NAME[s] + (f" [{d}]" if multi or d != "coupled" else "")
 
-    def row_of(e, table, group):
-        th, check = published(table, _NAME[e["solver"]], group) if e["solver"] != "ipopt" else ({}, "—")
-        m, tq = e["measured"], e["true"]
-        return {"controller": label(e["solver"], e["decomposition"]), "runs": str(e["runs"]),
-                "MAE (ours)": m["mae"], "MAE sum_j (ours)": m["mae_sum"], "MAE (thesis)": th.get("MAE"),
-                "MSE (ours)": m["mse"], "MSE (thesis)": th.get("MSE"), "RMSE (ours)": m["rmse"],
-                "RMSE (thesis)": th.get("RMSE"),
-                "MAE q1 / q2 / z (ours)": " / ".join(f"{v:.3g}" for v in m["mae_joint"]),
-                "MAE true outputs (ours)": tq["mae"], "ms/step (ours)": f"{e['ms_per_step_per_run']:.3f}",
-                "ms/step (thesis)": "—" if th.get("time") is None else f"{th['time']:.3f}", "thesis row check": check}
+def _label(multi, s, d):
+    return _NAME[s] + (f" [{d}]" if multi or d != "coupled" else "")
 
-    rows = [row_of(done[k], "2.15", "sinusoidal") for k in keys if k.startswith("2.15/")]
-    emit("table_2_15", "Table 2.15: sinusoidal references, output disturbance in [9, 29] s (deg, deg, mm)", rows,
+
+def _row_of(label, e, table, group):
+    th, check = published(table, _NAME[e["solver"]], group) if e["solver"] != "ipopt" else ({}, "—")
+    m, tq = e["measured"], e["true"]
+    return {"controller": label(e["solver"], e["decomposition"]), "runs": str(e["runs"]),
+            "MAE (ours)": m["mae"], "MAE sum_j (ours)": m["mae_sum"], "MAE (thesis)": th.get("MAE"),
+            "MSE (ours)": m["mse"], "MSE (thesis)": th.get("MSE"), "RMSE (ours)": m["rmse"],
+            "RMSE (thesis)": th.get("RMSE"),
+            "MAE q1 / q2 / z (ours)": " / ".join(f"{v:.3g}" for v in m["mae_joint"]),
+            "MAE true outputs (ours)": tq["mae"], "ms/step (ours)": f"{e['ms_per_step_per_run']:.3f}",
+            "ms/step (thesis)": "—" if th.get("time") is None else f"{th['time']:.3f}", "thesis row check": check}
+
+
+def _closed_loop_tables(emit, recs, label):
+    emit("table_2_15", "Table 2.15: sinusoidal references, output disturbance in [9, 29] s (deg, deg, mm)",
+         [_row_of(label, e, "2.15", "sinusoidal") for e in recs["2.15"]],
          notes=("Errors of the measured outputs (what the experiment's encoders gave, disturbance included) in "
                 "the thesis's units: MAE and MSE are means over the three outputs, MAE sum_j their sum, RMSE = "
                 "sqrt(sum_j MSE_j) (the readings under which the thesis's rows are possible, "
                 "studies/thesis_consistency.py); 'MAE true outputs' uses the arm's true positions. Mixing degrees "
                 "and millimetres in one number is the thesis's convention, kept for comparison. ms/step: controller "
                 "wall time per sample and run (numpy solvers on a PC; the thesis's are a DSP's)."))
-    rows = []
-    for k in keys:
-        if k.startswith("2.17/"):
-            e = done[k]
-            r = row_of(e, "2.17", "pick-and-place")
-            r = {"load 2 reading": e["reading"], **r, "overshoot beyond 5 % (ours)": e.get("bound_excess")}
-            rows.append(r)
+    rows = [{"load 2 reading": e["reading"], **_row_of(label, e, "2.17", "pick-and-place"),
+             "overshoot beyond 5 % (ours)": e.get("bound_excess")} for e in recs["2.17"]]
     emit("table_2_17", "Table 2.17: picking up the loads of Table 2.16, overshoot limited to 5 % (eq. 2.11, eps = 100)",
          rows, notes=("Loads not in the networks (the electromagnet's payload is a timed PayloadChange of the plant). "
                       "'overshoot beyond 5 %': the largest excess of the true outputs over the soft bounds of eq. "
                       "(2.11) (deg / mm; <= 0: never beyond). Load 2 readings: 'published' = Table 2.16 as printed "
                       "(its initial and final positions are equal: the arm lifts it and puts it back); 'mirrored' = "
                       "final (0.2, 0.15), the pattern of loads 1 and 3."))
-    if not args.no_figures:
-        for table, exp, fig in (("2.15", "sinusoid", "figure_2_16_sinusoid.png"),
-                                ("2.17", "pick-and-place", "figure_2_17_pick_and_place.png")):
-            ks = [k for k in keys if k.startswith(table + "/") and (table == "2.15" or k.split("/")[1] == load2[-1])]
-            if not ks:
-                continue
-            sims = {label(done[k]["solver"], done[k]["decomposition"]): SimResult.load(out / done[k]["sim_file"]) for k in ks}
-            groups = {f"NNMPC, {d}": [label(s, d) for s in solvers] for d in readings}
-            plot_joint_tracking(sims, [0, 1, 2], out / fig,
-                                f"SCARA, {exp}" + (f" (load 2 {load2[-1]})" if table == "2.17" else "")
-                                + " (run 0, measured outputs as in the table)",
-                                groups=groups, units=["rad", "rad", "m"], output="y")
-            figures.append(fig)
+
+
+def _tracking_figures(emit, out, recs, label, solvers, readings, load2):
+    for table, exp, fig in (("2.15", "sinusoid", "figure_2_16_sinusoid.png"),
+                            ("2.17", "pick-and-place", "figure_2_17_pick_and_place.png")):
+        es = [e for e in recs[table] if table == "2.15" or e["reading"] == load2[-1]]
+        if not es:
+            continue
+        sims = {label(e["solver"], e["decomposition"]): SimResult.load(out / e["sim_file"]) for e in es}
+        groups = {f"NNMPC, {d}": [label(s, d) for s in solvers] for d in readings}
+        plot_joint_tracking(sims, [0, 1, 2], out / fig,
+                            f"SCARA, {exp}" + (f" (load 2 {load2[-1]})" if table == "2.17" else "")
+                            + " (run 0, measured outputs as in the table)",
+                            groups=groups, units=["rad", "rad", "m"], output="y")
+        emit.figures.append(fig)
+
+
+def _ranking(recs, readings, load2) -> dict:
+    """{(table, reading): 'A < B < C'} of the solvers by measured MAE."""
+    rank = {}
+    for d in readings:
+        for table in ("2.15", "2.17"):
+            es = [e for e in recs[table] if e["decomposition"] == d
+                  and e["reading"] == (load2[-1] if table == "2.17" else "published")]
+            if es:
+                rank[(table, d)] = " < ".join(_NAME[e["solver"]] for e in sorted(es, key=lambda e: e["measured"]["mae"]))
+    return rank
+
+
+def _write_report(args, emit, done, keys, recs, cfg, readings, load2, solvers, wall_seconds):
     diffs = [("Tables 2.12 / 2.13", "simulated arm without measurement noise: our prediction errors are smaller; units "
                                     "deg / mm inferred from the thesis's RMSE and R^2 (table notes)"),
              ("Tables 2.15 / 2.17", "our references, heights and speeds are assumptions (Figures 2.16 / 2.17 are "
                                     "missing); the experiment's friction, backlash and sensor noise are not simulated"),
              ("Table 2.16", "load 2's printed initial and final positions are equal; both readings are run")]
-    rank = {}
-    for d in readings:
-        for table in ("2.15", "2.17"):
-            ks = [k for k in keys if k.startswith(table + "/") and done[k]["decomposition"] == d
-                  and done[k]["reading"] == (load2[-1] if table == "2.17" else "published")]
-            if ks:
-                order = sorted(ks, key=lambda k: done[k]["measured"]["mae"])
-                rank[(table, d)] = " < ".join(_NAME[done[k]["solver"]] for k in order)
+    rank = _ranking(recs, readings, load2)
     if rank:
         diffs.append(("ranking by MAE", "; ".join(f"Table {t}, {d}: {v}" for (t, d), v in rank.items())
                       + " (thesis: AOA < TLBO < PSO in both)"))
@@ -478,16 +514,11 @@ def _run(args, runner, t_start):
                                 "thesis: one experiment per row",
                            seeds="data seed 0, training seed 0, solver seed 0 (run r draws from its own "
                                  "streams, keyed by the seed and r, in any chunk)",
-                           wall_seconds=time.perf_counter() - t_start, reuse=reuse_summary(done, keys),
-                           differences=diffs, figures=figures,
+                           wall_seconds=wall_seconds, reuse=reuse_summary(done, keys),
+                           differences=diffs, figures=emit.figures,
                            options=f"decomposition {', '.join(readings)}; load 2 {', '.join(load2)}; solvers "
                                    f"{', '.join(solvers)}")
-    (out / "REPORT.md").write_text(header + "\n".join((out / f).read_text() for f in tables))
-    print(reuse_summary(done, keys))
-    for f in ("table_2_15.md", "table_2_17.md"):
-        if (out / f).is_file():
-            print((out / f).read_text())
-    print(f"report: {out / 'REPORT.md'}")
+    (emit.out / "REPORT.md").write_text(header + "\n".join((emit.out / f).read_text() for f in emit.tables))
 
 
 if __name__ == "__main__":
