@@ -20,7 +20,6 @@ import os
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
-import argparse
 import contextlib
 import functools
 import io
@@ -42,8 +41,9 @@ from symctl.errors import InputError
 from symctl.fileio import save_npz_atomic
 from symctl.study import write_table
 from symctl.study.chunks import chunked, merge_chunk_records, per_run_stats
-from symctl.study.cluster import add_cluster_arguments, study_runner
+from symctl.study.cluster import study_runner
 from symctl.study.report import diverged_cell, fmt, metric_cell
+from symctl.study.runner import reuse_summary
 from symctl.study.artifacts import cached_artifact
 from symctl.study.thesis import check_tables, load_tables, thesis_row
 from symctl.study.plots import plot_joint_tracking
@@ -286,6 +286,43 @@ def _error_sums(e):
     return {"error_sum": np.where(ok, e, 0.0).sum(axis=0), "error_count": ok.sum(axis=0)}
 
 
+def mpc_key(scenario) -> str:
+    """Key of an NNMPC row of Tables 3.6-3.11 (each key's spelling lives in one of these functions)."""
+    return f"mpc/{scenario}"
+
+
+def adrc_key(scenario, b0="model", *variants) -> str:
+    """Key of an NNMPC-ADRC row: its scenario, b0 reading and variants (ipopt, no-gravity, kalman, tuned)."""
+    return "/".join(("adrc", scenario, b0, *variants))
+
+
+def pp_key(reading, baseline=False) -> str:
+    """Key of a Table 4.2 row: PP-NNMPC or its NNMPC baseline under a q0 units reading (the first
+    reading, mixed, without a suffix)."""
+    return ("pp-baseline" if baseline else "pp") + ("" if reading == "mixed" else f"@q0-{reading}")
+
+
+TUNE_W0 = "tune_w0"
+_SCENARIOS = {"step": lambda T: Scenario(InputDisturbance(2.0, "step", (0.25 * T, 0.75 * T))),
+              "sine": lambda T: Scenario(InputDisturbance(2.0, "sine", frequency=1.0))}
+
+
+def _scenario(name, T):
+    """The disturbance of a row: none, a 2 N m step over the middle half of the run, or a 1 rad/s sine."""
+    return Scenario() if name == "none" else _SCENARIOS[name](T)
+
+
+def _pp_infeasible(ppf, ref, q0, scale):
+    """Why a PP reading cannot run (its funnel does not contain e(0)), or None."""
+    e0 = ref.q[0] - np.asarray(q0, float)
+    eta0 = ppf(np.zeros(1))[0]
+    if not np.any(np.abs(e0) >= eta0):
+        return None
+    return (f"|e(0)| = {np.round(np.abs(e0) * scale, 4).tolist()} >= eta(0) = "
+            f"{np.round(eta0 * scale, 4).tolist()} ({'deg' if scale != 1 else 'rad'}): the initial "
+            "error lies outside the prescribed funnel, eq. 4.8 is undefined at k = 0")
+
+
 @chunked(merge_rows)
 def job(out, preset, kind, scenario, runs, b0_name=None, solver="aoa", lam=0.0018, q0=None, w0=None, observer="eso",
         q0_reading_name=None, exclude_gravity=False, first_run=0):
@@ -296,36 +333,25 @@ def job(out, preset, kind, scenario, runs, b0_name=None, solver="aoa", lam=0.001
     ppf, scale = THESIS_4_10, 1.0
     if q0_reading_name is not None:
         q0, ppf, scale = q0_reading(q0_reading_name)
-    pred = predictor(out, preset)
     ref = reference(preset)
-    b0 = None
-    if kind == "ADRC":
-        b0, law = b0_reading(b0_name, r, ref)
+    b0, law = b0_reading(b0_name, r, ref) if kind == "ADRC" else (None, "torque")
     # the undisturbed NNMPC run logs its MPC problems (studies/solver_budget.py --source-kind mico)
     log = kind == "NNMPC" and scenario == "none" and q0_reading_name is None and solver == "aoa"
-    ctrl = controller(kind, pred, preset, b0, lam, solver, w0, observer, ppf, law if kind == "ADRC" else "torque",
-                      exclude_gravity, log=log)
-    T = ref.t[-1]
-    scen = {"none": Scenario(),
-            "step": Scenario(InputDisturbance(2.0, "step", (0.25 * T, 0.75 * T))),  # [15, 45] s of 60 s
-            "sine": Scenario(InputDisturbance(2.0, "sine", frequency=1.0))}[scenario]
-    if kind == "PP":  # a reading whose funnel cannot contain e(0) is a result, not a crash
-        e0 = ref.q[0] - np.asarray(q0, float)
-        eta0 = ppf(np.zeros(1))[0]
-        if np.any(np.abs(e0) >= eta0):
-            return {"kind": kind, "scenario": scenario, "infeasible": True, "runs": runs, "first_run": first_run,
-                    "reason": (f"|e(0)| = {np.round(np.abs(e0) * scale, 4).tolist()} >= eta(0) = "
-                               f"{np.round(eta0 * scale, 4).tolist()} ({'deg' if scale != 1 else 'rad'}): the initial "
-                               "error lies outside the prescribed funnel, eq. 4.8 is undefined at k = 0")}
-    res = simulate(r, ctrl, ref, runs=runs, first_run=first_run, scenario=scen, seed=0, q0=q0, diverged="nan")
+    ctrl = controller(kind, predictor(out, preset), preset, b0, lam, solver, w0, observer, ppf, law, exclude_gravity,
+                      log=log)
+    why = _pp_infeasible(ppf, ref, q0, scale) if kind == "PP" else None
+    if why is not None:  # a reading whose funnel cannot contain e(0) is a result, not a crash
+        return {"kind": kind, "scenario": scenario, "infeasible": True, "runs": runs, "first_run": first_run,
+                "reason": why}
+    res = simulate(r, ctrl, ref, runs=runs, first_run=first_run, scenario=_scenario(scenario, ref.t[-1]), seed=0,
+                   q0=q0, diverged="nan")
     e = res.q_ref[None] - res.q
     per = {**per_run_stats(_joint_stats, e[..., :3]), **per_run_stats(_error_sums, e[..., :3]),
            "diverged": np.asarray(res.meta["diverged"])}
     rec = {"kind": kind, "scenario": scenario, "b0": b0, "solver": solver, "runs": runs, "first_run": first_run,
            "ms_per_step": 1e3 * float(np.nanmean(res.compute_time)) / res.runs}
-    if kind == "ADRC":
-        est = np.full((len(res.t) - 1, res.runs, r.nq, 3), np.nan)  # (K-1, B, n, 3); NaN where the
-        est[:len(ctrl.estimates)] = np.array(ctrl.estimates)        # simulation stopped (all diverged)
+    est = _eso_estimates(ctrl, res, r.nq) if kind == "ADRC" else None
+    if est is not None:
         ee = per_run_stats(_joint_stats, res.q[:, :-1, :3] - est[..., :3, 0].transpose(1, 0, 2))
         per.update({f"eso_{k}": v for k, v in ee.items()})
     rec["per_run"] = {k: np.asarray(v).tolist() for k, v in per.items()}
@@ -338,46 +364,65 @@ def job(out, preset, kind, scenario, runs, b0_name=None, solver="aoa", lam=0.001
         rec["funnel_violations"] = getattr(ctrl, "funnel_violations", None)  # 0 or None: nothing to count
     if first_run != 0:  # run 0's diagnostics and files come from the row's first chunk
         return rec
-    if kind == "ADRC":
-        # joint-2 bias diagnostic: how much of the compensation x3 / b0 is gravity (run 0)
-        comp = est[:, 0, :, 2] / np.asarray(ctrl.observer.b0)  # (K-1, n) torque units
-        G = np.stack([np.asarray(r.gravity(q)).ravel() if np.all(np.isfinite(q)) else np.full(r.nq, np.nan)
-                      for q in res.q[0, :-1]])  # NaN after a divergence
-        rec["x3_vs_gravity"] = {"mean_comp": np.nanmean(comp, axis=0).tolist(),
-                                "mean_gravity": np.nanmean(G, axis=0).tolist()}
+    if est is not None:
+        rec["x3_vs_gravity"] = _x3_vs_gravity(r, ctrl, res, est)
     if transient:
-        from symctl.metrics import settling_time
-
-        rows = []
-        k_div = int(res.meta["diverged"][0])
-        for j in range(4):
-            ej = e[0, :, j] * scale  # in the reading's metric unit
-            if k_div >= 0:  # run 0 diverged: no transient metric is defined (NaN samples after k_div)
-                rows.append({"e0": float(ej[0]), "diverged_at": k_div})
-                continue
-            e0 = ej[0]
-            over = 100 * max(0.0, float(np.max(-np.sign(e0) * ej))) / abs(e0) if e0 != 0 else 0.0
-            ts = settling_time(res.t, ej, e0, 0.0) if e0 != 0 else 0.0
-            rows.append({"overshoot_pct": over, "settling_time": ts, "mse": float(np.mean(ej**2)),
-                         "mae": float(np.mean(np.abs(ej))), "e0": float(e0), "max_abs": float(np.max(np.abs(ej))),
-                         # None when the run ends before 2 s (a smoke preset): no sample to average
-                         "mae_after_2s": (float(np.mean(np.abs(ej[late]))) if np.any(late := res.t - res.t[0] >= 2.0)
-                                          else None), "duration": float(res.t[-1] - res.t[0])})
-        rec["transient"] = rows
-        rec["unit"] = "deg" if scale != 1.0 else "rad"
+        rec.update(transient=_transient(res, e, scale), unit="deg" if scale != 1.0 else "rad")
         if kind == "PP":
-            eta = ppf(res.t - res.t[0])
-            rec["outside_funnel_samples"] = int(np.sum(np.abs(e[0]) >= eta))
+            rec["outside_funnel_samples"] = int(np.sum(np.abs(e[0]) >= ppf(res.t - res.t[0])))
     tag = (f"{kind}_{scenario}_{b0_name}_{solver}_{lam}_{q0 is not None}_{observer}_{w0 is not None}"
            f"{'' if q0_reading_name is None else '_q0' + q0_reading_name}{'_nog' if exclude_gravity else ''}")
+    _save_run0(out, tag, res, ctrl if log else None, rec)
+    return rec
+
+
+def _eso_estimates(ctrl, res, nq):
+    """The observer's state estimates, (K-1, B, n, 3); NaN where the simulation stopped (all diverged)."""
+    est = np.full((len(res.t) - 1, res.runs, nq, 3), np.nan)
+    est[:len(ctrl.estimates)] = np.array(ctrl.estimates)
+    return est
+
+
+def _x3_vs_gravity(r, ctrl, res, est):
+    """Joint-2 bias diagnostic of run 0: how much of the compensation x3 / b0 is gravity."""
+    comp = est[:, 0, :, 2] / np.asarray(ctrl.observer.b0)  # (K-1, n) torque units
+    G = np.stack([np.asarray(r.gravity(q)).ravel() if np.all(np.isfinite(q)) else np.full(r.nq, np.nan)
+                  for q in res.q[0, :-1]])  # NaN after a divergence
+    return {"mean_comp": np.nanmean(comp, axis=0).tolist(), "mean_gravity": np.nanmean(G, axis=0).tolist()}
+
+
+def _transient(res, e, scale):
+    """Run 0's transient metrics per joint, in the reading's unit (``scale``)."""
+    from symctl.metrics import settling_time
+
+    rows = []
+    k_div = int(res.meta["diverged"][0])
+    for j in range(4):
+        ej = e[0, :, j] * scale  # in the reading's metric unit
+        if k_div >= 0:  # run 0 diverged: no transient metric is defined (NaN samples after k_div)
+            rows.append({"e0": float(ej[0]), "diverged_at": k_div})
+            continue
+        e0 = ej[0]
+        over = 100 * max(0.0, float(np.max(-np.sign(e0) * ej))) / abs(e0) if e0 != 0 else 0.0
+        ts = settling_time(res.t, ej, e0, 0.0) if e0 != 0 else 0.0
+        late = res.t - res.t[0] >= 2.0
+        rows.append({"overshoot_pct": over, "settling_time": ts, "mse": float(np.mean(ej**2)),
+                     "mae": float(np.mean(np.abs(ej))), "e0": float(e0), "max_abs": float(np.max(np.abs(ej))),
+                     # None when the run ends before 2 s (a smoke preset): no sample to average
+                     "mae_after_2s": float(np.mean(np.abs(ej[late]))) if np.any(late) else None,
+                     "duration": float(res.t[-1] - res.t[0])})
+    return rows
+
+
+def _save_run0(out, tag, res, logging_ctrl, rec):
+    """Run 0's simulation (the figures, the w0 tuning) and, for the logging row, its MPC problems."""
     res.save(out / f"sim_{tag}.npz")
     rec["sim_file"] = f"sim_{tag}.npz"
-    if log:
-        L = ctrl.problem_log()
+    if logging_ctrl is not None:
+        L = logging_ctrl.problem_log()
         save_npz_atomic(out / f"problems_{tag}.npz", True, p=L["p"][:, 0], x0=L["x0"][:, 0], x=L["x"][:, 0],
                         J=L["J"][:, 0])
         rec["problems_file"] = f"problems_{tag}.npz"
-    return rec
 
 
 def _shipped(kwargs):
@@ -385,21 +430,70 @@ def _shipped(kwargs):
     return ["predictor.npz", "predictor.npz.config.json", *([kwargs["sim_file"]] if "sim_file" in kwargs else [])]
 
 
-def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--out", default="results/mico_quick")
-    ap.add_argument("--preset", choices=sorted(PRESETS), default="quick")
-    ap.add_argument("--workers", type=int, default=2, help="worker processes (0: every job in this process, in order)")
-    ap.add_argument("--recompute", action="store_true", help="ignore results.jsonl of earlier runs")
-    ap.add_argument("--no-figures", action="store_true",
-                    help="write the tables, records and report only, no PNG figures (headless runs, repeats)")
-    add_cluster_arguments(ap)
-    args = ap.parse_args(argv)
-    if args.workers < 0:
-        ap.error(f"--workers: expected a count of worker processes >= 1, or 0 to run every job in this process; got {args.workers}")
+def parse_args(argv=None):
+    from symctl.study.script import check_out_dir, study_parser
 
+    args = study_parser(__doc__, "results/mico_quick", presets=PRESETS).parse_args(argv)
+    check_out_dir(args.out)
+    return args
+
+
+def main(argv=None):
+    args = parse_args(argv)
     with study_runner(args, ship=_shipped) as runner:
         return _run(args, runner)
+
+
+#: rows of Tables 3.6-3.11 per scenario: (key, label)
+def _main_rows(sc):
+    return ((mpc_key(sc), "NNMPC"), (adrc_key(sc, "thesis"), "NNMPC-ADRC (thesis b0, u = tau0 - x3/b0)"),
+            (adrc_key(sc, "thesis-literal"), "NNMPC-ADRC (thesis b0, eq. 3.18 literal)"),
+            (adrc_key(sc, "thesis-inertia"), "NNMPC-ADRC (thesis b0 as inertia, u = tau0 - b0 x3)"),
+            (adrc_key(sc, "model"), "NNMPC-ADRC (model b0)"))
+
+
+#: the variants beside Tables 3.6-3.11: (key, scenario, label)
+_VARIANT_ROWS = (
+    (adrc_key("none", "model", "no-gravity"), "none", "NNMPC-ADRC (model b0, gravity left to the network)"),
+    (adrc_key("step", "model", "no-gravity"), "step", "NNMPC-ADRC (model b0, gravity left to the network)"),
+    (adrc_key("step", "model", "kalman"), "step", "NNMPC-ADRC (model b0, Kalman observer)"),
+    (adrc_key("step", "model", "tuned"), "step", "NNMPC-ADRC (model b0, tuned w0)"),
+    (adrc_key("step", "model", "ipopt"), "step", "NNMPC-ADRC (model b0, IPOPT)"),
+    (adrc_key("step", "model", "ipopt", "no-gravity"), "step",
+     "NNMPC-ADRC (model b0, IPOPT, gravity left to the network)"))
+
+
+def _prediction_table(out, pred):
+    ds = NARXDataset.load(out / "dataset.npz")
+    hm = h_step_metrics(pred, ds.test_u, ds.test_y, horizons=(1, 2, 3, 4, 5, 7, 10, 15))
+    rows = [{"h": str(h), **{f"RMSE q{j + 1}": float(v["rmse"][j]) for j in range(4)},
+             **{f"R2 q{j + 1}": f"{v['r2'][j]:.6f}" for j in range(4)}} for h, v in hm.items()]
+    write_table(rows, list(rows[0]), out / "table_3_4_4_1.md", out / "table_3_4_4_1.csv",
+                title="Tables 3.4 / 4.1: h-step prediction of the 16-5-4 network (simulated test runs)",
+                notes="Thesis Table 3.4 (experimental, q1..q3): RMSE h=1 6.3e-4 / 5.2e-4 / 6.2e-4, h=15 4.0e-2 / 2.9e-2 / 3.6e-2.")
+
+
+def _jobs(out, preset):
+    """Every closed-loop row but the tuned-w0 one (which needs the w0 tuning's result)."""
+    base = dict(out=str(out), preset=preset)
+    jobs = []
+    for sc in ("none", "step", "sine"):
+        jobs.append((mpc_key(sc), job, dict(base, kind="NNMPC", scenario=sc)))
+        jobs += [(adrc_key(sc, b0n), job, dict(base, kind="ADRC", scenario=sc, b0_name=b0n)) for b0n in B0_READINGS]
+    jobs.append((adrc_key("step", "model", "ipopt"), job, dict(base, kind="ADRC", scenario="step", b0_name="model",
+                                                               solver="ipopt")))
+    for rd in Q0_READINGS:
+        jobs.append((pp_key(rd), job, dict(base, kind="PP", scenario="none", lam=2e-6, q0_reading_name=rd)))
+        jobs.append((pp_key(rd, baseline=True), job, dict(base, kind="NNMPC", scenario="none", lam=2e-6,
+                                                          q0_reading_name=rd)))
+    for sc in ("none", "step"):  # joint-2 bias: the ESO's gravity part left to the network
+        jobs.append((adrc_key(sc, "model", "no-gravity"), job, dict(base, kind="ADRC", scenario=sc, b0_name="model",
+                                                                    exclude_gravity=True)))
+    jobs.append((adrc_key("step", "model", "ipopt", "no-gravity"), job,
+                 dict(base, kind="ADRC", scenario="step", b0_name="model", solver="ipopt", exclude_gravity=True)))
+    jobs.append((adrc_key("step", "model", "kalman"), job, dict(base, kind="ADRC", scenario="step", b0_name="model",
+                                                                observer="kalman")))
+    return [(k, fn, dict(kw, runs=PRESETS[preset]["runs"])) for k, fn, kw in jobs]
 
 
 def _run(args, runner):
@@ -408,92 +502,80 @@ def _run(args, runner):
     t_start = time.perf_counter()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    pred = predictor(out, args.preset)
-    ds = NARXDataset.load(out / "dataset.npz")
-    hm = h_step_metrics(pred, ds.test_u, ds.test_y, horizons=(1, 2, 3, 4, 5, 7, 10, 15))
-    rows = [{"h": str(h), **{f"RMSE q{j + 1}": float(v["rmse"][j]) for j in range(4)},
-             **{f"R2 q{j + 1}": f"{v['r2'][j]:.6f}" for j in range(4)}} for h, v in hm.items()]
-    write_table(rows, list(rows[0]), out / "table_3_4_4_1.md", out / "table_3_4_4_1.csv",
-                title="Tables 3.4 / 4.1: h-step prediction of the 16-5-4 network (simulated test runs)",
-                notes="Thesis Table 3.4 (experimental, q1..q3): RMSE h=1 6.3e-4 / 5.2e-4 / 6.2e-4, h=15 4.0e-2 / 2.9e-2 / 3.6e-2.")
-    jobs = []
-    for sc in ("none", "step", "sine"):
-        jobs.append((f"mpc/{sc}", job, dict(out=str(out), preset=args.preset, kind="NNMPC", scenario=sc)))
-        for b0n in B0_READINGS:
-            jobs.append((f"adrc/{sc}/{b0n}", job, dict(out=str(out), preset=args.preset, kind="ADRC", scenario=sc,
-                                                      b0_name=b0n)))
-    jobs.append(("adrc/step/model/ipopt", job, dict(out=str(out), preset=args.preset, kind="ADRC", scenario="step",
-                                                    b0_name="model", solver="ipopt")))
-    for rd in Q0_READINGS:
-        sfx = "" if rd == "mixed" else f"@q0-{rd}"  # "pp" / "pp-baseline": the first (mixed) reading
-        jobs.append((f"pp{sfx}", job, dict(out=str(out), preset=args.preset, kind="PP", scenario="none", lam=2e-6,
-                                           q0_reading_name=rd)))
-        jobs.append((f"pp-baseline{sfx}", job, dict(out=str(out), preset=args.preset, kind="NNMPC", scenario="none",
-                                                    lam=2e-6, q0_reading_name=rd)))
-    for sc in ("none", "step"):  # joint-2 bias: the ESO's gravity part left to the network
-        jobs.append((f"adrc/{sc}/model/no-gravity", job, dict(out=str(out), preset=args.preset, kind="ADRC", scenario=sc,
-                                                              b0_name="model", exclude_gravity=True)))
-    jobs.append(("adrc/step/model/ipopt/no-gravity", job, dict(out=str(out), preset=args.preset, kind="ADRC",
-                                                               scenario="step", b0_name="model", solver="ipopt",
-                                                               exclude_gravity=True)))
-    jobs.append(("adrc/step/model/kalman", job, dict(out=str(out), preset=args.preset, kind="ADRC", scenario="step",
-                                                     b0_name="model", observer="kalman")))
-    jobs = [(k, fn, dict(kw, runs=PRESETS[args.preset]["runs"])) for k, fn, kw in jobs]
-    done = runner.run_jobs(jobs, out / "results.jsonl", recompute=args.recompute,
-                    context={"preset": PRESETS[args.preset], "armature": ARMATURE})
-    done_all = {k: done[k] for k, _, _ in jobs}
+    _prediction_table(out, predictor(out, args.preset))
+    ctx = {"preset": PRESETS[args.preset], "armature": ARMATURE}
+    jobs = _jobs(out, args.preset)
+    done = runner.run_jobs(jobs, out / "results.jsonl", recompute=args.recompute, context=ctx)
+    done = {k: done[k] for k, _, _ in jobs}
     b_model = (1 / np.diag(np.array(robot().mass_matrix(reference(args.preset).q[0])))).tolist()
-    d2 = runner.run_jobs([("tune_w0", tune_w0, dict(out=str(out), preset=args.preset,
-                                              sim_file=done["adrc/step/model"]["sim_file"], b0=b_model))],
-                  out / "results.jsonl", max_workers=min(1, args.workers), recompute=args.recompute,
-                  context={"preset": PRESETS[args.preset], "armature": ARMATURE})
-    done_all["tune_w0"] = d2["tune_w0"]
-    tw = d2["tune_w0"]
+    _run_tuned_w0(args, runner, out, done, b_model, ctx)
+    _table_3_6_3_11(out, done)
+    _bias_diagnostic(out, done)
+    _table_4_2(out, done)
+    rep, rep_json = _stability_report(done[TUNE_W0], b_model)
+    (out / "stability_check.txt").write_text(rep)
+    (out / "stability_check.json").write_text(rep_json)
+    if not args.no_figures:
+        _figures(out, done)
+    text = "\n".join((out / f).read_text() for f in ("table_3_4_4_1.md", "tables_3_6_3_11.md", "adrc_bias_diagnostic.md",
+                                                     "table_4_2.md"))
+    _write_report(args, out, done, text, rep, time.perf_counter() - t_start)
+    print(reuse_summary(done))
+    print(text)
+
+
+def _run_tuned_w0(args, runner, out, done, b_model, ctx):
+    """Tune w0 on the logged step run (model b0), then run that row with it (or say why not)."""
+    tuning = runner.run_jobs([(TUNE_W0, tune_w0, dict(out=str(out), preset=args.preset,
+                                                      sim_file=done[adrc_key("step", "model")]["sim_file"],
+                                                      b0=b_model))],
+                             out / "results.jsonl", max_workers=min(1, args.workers), recompute=args.recompute,
+                             context=ctx)
+    tw = done[TUNE_W0] = tuning[TUNE_W0]
+    tuned = adrc_key("step", "model", "tuned")
     if "skipped" in tw:  # nothing to tune on: the row says why instead of a run with made-up gains
-        done_all["adrc/step/model/tuned"] = {"skipped": tw["skipped"]}
-    else:
-        d3 = runner.run_jobs([("adrc/step/model/tuned", job, dict(out=str(out), preset=args.preset, kind="ADRC",
-                                                           scenario="step", b0_name="model", w0=tw["w0"],
-                                                           runs=PRESETS[args.preset]["runs"]))],
-                      out / "results.jsonl", max_workers=min(1, args.workers), recompute=args.recompute,
-                      context={"preset": PRESETS[args.preset], "armature": ARMATURE})
-        done_all["adrc/step/model/tuned"] = d3["adrc/step/model/tuned"]
-    done = done_all
-    rows = []
-    for sc in ("none", "step", "sine"):
-        for key, label in ((f"mpc/{sc}", "NNMPC"), (f"adrc/{sc}/thesis", "NNMPC-ADRC (thesis b0, u = tau0 - x3/b0)"),
-                           (f"adrc/{sc}/thesis-literal", "NNMPC-ADRC (thesis b0, eq. 3.18 literal)"),
-                           (f"adrc/{sc}/thesis-inertia", "NNMPC-ADRC (thesis b0 as inertia, u = tau0 - b0 x3)"),
-                           (f"adrc/{sc}/model", "NNMPC-ADRC (model b0)")):
-            e = done[key]
-            for j in range(3):
-                th, flag = thesis_cells(sc, "NNMPC" if label == "NNMPC" else "ADRC", j)
-                eso = eso_cells(sc, j) if label != "NNMPC" else ((None,) * 3, None)
-                rows.append({"disturbance": sc, "controller": label, "joint": f"q{j + 1}", "MAE (ours)": cell(e, "mae", j),
-                             "MAE (thesis)": th[0], "MSE (ours)": cell(e, "mse", j), "MSE (thesis)": th[1],
-                             "RMSE (ours)": cell(e, "rmse", j), "RMSE (thesis)": th[2],
-                             "thesis row check": f"**flagged: {flag}**" if flag else "ok",
-                             "ESO MAE (ours)": cell(e, "eso_mae", j), "ESO MAE (thesis)": eso[0][0],
-                             "ESO RMSE (ours)": cell(e, "eso_rmse", j), "ESO RMSE (thesis)": eso[0][2],
-                             "ESO row check": "—" if eso[0][0] is None else (f"**flagged: {eso[1]}**" if eso[1] else "ok"),
-                             "diverged runs": str(sum(d >= 0 for d in e["diverged"]))})
-    for key, label in (("adrc/none/model/no-gravity", "NNMPC-ADRC (model b0, gravity left to the network)"),
-                       ("adrc/step/model/no-gravity", "NNMPC-ADRC (model b0, gravity left to the network)"),
-                       ("adrc/step/model/kalman", "NNMPC-ADRC (model b0, Kalman observer)"),
-                       ("adrc/step/model/tuned", "NNMPC-ADRC (model b0, tuned w0)"),
-                       ("adrc/step/model/ipopt", "NNMPC-ADRC (model b0, IPOPT)"),
-                       ("adrc/step/model/ipopt/no-gravity", "NNMPC-ADRC (model b0, IPOPT, gravity left to the network)")):
-        e = done[key]
-        for j in range(3):
-            if "skipped" in e:
-                rows.append({"disturbance": key.split("/")[1], "controller": label, "joint": f"q{j + 1}",
-                             "MAE (ours)": "not run: " + e["skipped"], "thesis row check": "—"})
-                continue
-            rows.append({"disturbance": key.split("/")[1], "controller": label, "joint": f"q{j + 1}",
-                         "MAE (ours)": cell(e, "mae", j), "MAE (thesis)": None, "MSE (ours)": cell(e, "mse", j),
-                         "RMSE (ours)": cell(e, "rmse", j), "RMSE (thesis)": None, "thesis row check": "—",
-                         "ESO MAE (ours)": cell(e, "eso_mae", j), "ESO RMSE (ours)": cell(e, "eso_rmse", j),
-                         "diverged runs": str(sum(d >= 0 for d in e["diverged"]))})
+        done[tuned] = {"skipped": tw["skipped"]}
+        return
+    row = runner.run_jobs([(tuned, job, dict(out=str(out), preset=args.preset, kind="ADRC", scenario="step",
+                                             b0_name="model", w0=tw["w0"], runs=PRESETS[args.preset]["runs"]))],
+                          out / "results.jsonl", max_workers=min(1, args.workers), recompute=args.recompute,
+                          context=ctx)
+    done[tuned] = row[tuned]
+
+
+def _n_diverged(e) -> str:
+    return str(sum(d >= 0 for d in e["diverged"]))
+
+
+def _row_3_6(sc, label, e, j):
+    th, flag = thesis_cells(sc, "NNMPC" if label == "NNMPC" else "ADRC", j)
+    eso = eso_cells(sc, j) if label != "NNMPC" else ((None,) * 3, None)
+    return {"disturbance": sc, "controller": label, "joint": f"q{j + 1}", "MAE (ours)": cell(e, "mae", j),
+            "MAE (thesis)": th[0], "MSE (ours)": cell(e, "mse", j), "MSE (thesis)": th[1],
+            "RMSE (ours)": cell(e, "rmse", j), "RMSE (thesis)": th[2],
+            "thesis row check": f"**flagged: {flag}**" if flag else "ok",
+            "ESO MAE (ours)": cell(e, "eso_mae", j), "ESO MAE (thesis)": eso[0][0],
+            "ESO RMSE (ours)": cell(e, "eso_rmse", j), "ESO RMSE (thesis)": eso[0][2],
+            "ESO row check": "—" if eso[0][0] is None else (f"**flagged: {eso[1]}**" if eso[1] else "ok"),
+            "diverged runs": _n_diverged(e)}
+
+
+def _variant_row(sc, label, e, j):
+    if "skipped" in e:
+        return {"disturbance": sc, "controller": label, "joint": f"q{j + 1}", "MAE (ours)": "not run: " + e["skipped"],
+                "thesis row check": "—"}
+    return {"disturbance": sc, "controller": label, "joint": f"q{j + 1}",
+            "MAE (ours)": cell(e, "mae", j), "MAE (thesis)": None, "MSE (ours)": cell(e, "mse", j),
+            "RMSE (ours)": cell(e, "rmse", j), "RMSE (thesis)": None, "thesis row check": "—",
+            "ESO MAE (ours)": cell(e, "eso_mae", j), "ESO RMSE (ours)": cell(e, "eso_rmse", j),
+            "diverged runs": _n_diverged(e)}
+
+
+def _table_3_6_3_11(out, done):
+    rows = [_row_3_6(sc, label, done[k], j) for sc in ("none", "step", "sine") for k, label in _main_rows(sc)
+            for j in range(3)]
+    rows += [_variant_row(sc, label, done[k], j) for k, sc, label in _VARIANT_ROWS for j in range(3)]
+    tw = done[TUNE_W0]
     tuned = ("the step run diverged before w0 could be tuned on it" if "skipped" in tw else
              f"{np.round(tw['w0'], 2).tolist()}, disturbance-estimate RMS {tw['cost']:.4g} N m vs "
              f"{tw['cost_thesis_w0']:.4g} with the thesis's w0")
@@ -503,24 +585,27 @@ def _run(args, runner):
                        f"w0 = {W0_THESIS}. Step: 2 N m on every joint over the middle half of the run; sine: 2 N m, "
                        "1 rad/s throughout. ESO MAE: |q - x1_hat|. Tuned w0 (AOA on the logged step run, noise "
                        f"1 mrad, within the Euler bound {0.95 * 2 / TS:.1f}): {tuned}."))
-    diag = []
-    for key, label in (("adrc/none/model", "NNMPC-ADRC (model b0)"),
-                       ("adrc/none/model/no-gravity", "NNMPC-ADRC (model b0, gravity left to the network)"),
-                       ("mpc/none", "NNMPC")):
-        e = done[key]
-        xg = e.get("x3_vs_gravity")
-        for j in range(3):
-            if any(d >= 0 for d in e["diverged"]):  # means over a run cut short would not compare
-                why = diverged_cell(e["diverged"], TS)
-                diag.append({"controller": label, "joint": f"q{j + 1}", "mean error (bias, rad)": why, "MAE": why,
-                             "mean x3/b0 (N m)": why if xg else None, "mean G (N m)": why if xg else None,
-                             "mean x3/b0 + mean G (N m)": why if xg else None})
-                continue
-            diag.append({"controller": label, "joint": f"q{j + 1}", "mean error (bias, rad)": e["mean_error"][j]
-                         if "mean_error" in e else None, "MAE": e["mae"][j],
-                         "mean x3/b0 (N m)": xg["mean_comp"][j] if xg else None,
-                         "mean G (N m)": xg["mean_gravity"][j] if xg else None,
-                         "mean x3/b0 + mean G (N m)": (xg["mean_comp"][j] + xg["mean_gravity"][j]) if xg else None})
+
+
+def _bias_row(label, e, j):
+    xg = e.get("x3_vs_gravity")
+    if any(d >= 0 for d in e["diverged"]):  # means over a run cut short would not compare
+        why = diverged_cell(e["diverged"], TS)
+        return {"controller": label, "joint": f"q{j + 1}", "mean error (bias, rad)": why, "MAE": why,
+                "mean x3/b0 (N m)": why if xg else None, "mean G (N m)": why if xg else None,
+                "mean x3/b0 + mean G (N m)": why if xg else None}
+    return {"controller": label, "joint": f"q{j + 1}", "mean error (bias, rad)": e["mean_error"][j]
+            if "mean_error" in e else None, "MAE": e["mae"][j],
+            "mean x3/b0 (N m)": xg["mean_comp"][j] if xg else None,
+            "mean G (N m)": xg["mean_gravity"][j] if xg else None,
+            "mean x3/b0 + mean G (N m)": (xg["mean_comp"][j] + xg["mean_gravity"][j]) if xg else None}
+
+
+def _bias_diagnostic(out, done):
+    diag = [_bias_row(label, done[k], j) for k, label in (
+        (adrc_key("none", "model"), "NNMPC-ADRC (model b0)"),
+        (adrc_key("none", "model", "no-gravity"), "NNMPC-ADRC (model b0, gravity left to the network)"),
+        (mpc_key("none"), "NNMPC")) for j in range(3)]
     write_table(diag, list(diag[0]), out / "adrc_bias_diagnostic.md", out / "adrc_bias_diagnostic.csv",
                 title="NNMPC-ADRC without disturbance: is the ESO compensating gravity the network already predicts?",
                 notes=("x3/b0: the ESO's total-disturbance estimate in torque units (the compensation u = tau0 - x3/b0); "
@@ -529,47 +614,43 @@ def _run(args, runner):
                        "cancels gravity, which the network (trained on the plant with gravity) also compensates through "
                        "tau0: a double compensation. 'Gravity left to the network' removes -b0 G(y) from x3 before "
                        "compensating."))
-    ip = done["adrc/step/model/ipopt"]
+
+
+_READING_TEXT = {"rad": "q0, funnel, metrics in rad", "deg": "q0, funnel, metrics in deg",
+                 "mixed": "q0 deg; funnel, metrics rad"}
+
+
+def _row_4_2(rd, label, rec, j, th):
+    """One joint's Table 4.2 row of a reading: infeasible, diverged or its transient metrics."""
+    head = {"reading": _READING_TEXT[rd], "controller": label, "joint": str(j + 1)}
+    thesis = {"overshoot % (thesis)": f"{th[0]:.2f}", "settling s (thesis)": f"{th[1]:.2f}", "MSE (thesis)": th[2],
+              "MAE (thesis)": th[3], "MSE/MAE (thesis)": th[2] / th[3]}
+    if rec.get("infeasible"):
+        return {**head, "e(0)": "infeasible: " + rec["reason"] if j == 0 else "infeasible", **thesis}
+    t = rec["transient"][j]
+    if "diverged_at" in t:
+        why = diverged_cell([t["diverged_at"]], TS)
+        return {**head, "e(0)": f"{t['e0']:.4g}", "overshoot % (ours)": why, "overshoot % (thesis)": thesis[
+                "overshoot % (thesis)"], "2 % settling s (ours)": why, "settling s (thesis)": thesis["settling s (thesis)"],
+                "MSE (ours)": why, "MSE (thesis)": th[2], "MAE (ours)": why, "MAE (thesis)": th[3],
+                "MAE after 2 s (ours)": why, "MSE/MAE (ours)": why, "MSE/MAE (thesis)": th[2] / th[3]}
+    return {**head, "e(0)": f"{t['e0']:.4g}",
+            "overshoot % (ours)": f"{t['overshoot_pct']:.2f}", "overshoot % (thesis)": f"{th[0]:.2f}",
+            # settling_time is inf when the error never stays inside the band before the end
+            "2 % settling s (ours)": (f"{t['settling_time']:.2f}" if np.isfinite(t["settling_time"])
+                                      else f"not settled within the run (t = {t.get('duration', 0.0):.3g} s)"),
+            "settling s (thesis)": f"{th[1]:.2f}",
+            "MSE (ours)": t["mse"], "MSE (thesis)": th[2], "MAE (ours)": t["mae"], "MAE (thesis)": th[3],
+            "MAE after 2 s (ours)": (t["mae_after_2s"] if t.get("mae_after_2s") is not None else
+                                     f"not run: the run ends at t = {t.get('duration', 0.0):.3g} s"),
+            "MSE/MAE (ours)": t["mse"] / t["mae"], "MSE/MAE (thesis)": th[2] / th[3]}
+
+
+def _table_4_2(out, done):
     t42 = {(r["group"], r["row"]): r["values"] for r in load_tables()["4.2"].rows}
-    rows = []
-    for rd in Q0_READINGS:
-        sfx = "" if rd == "mixed" else f"@q0-{rd}"
-        for label, key, thname in (("PP-NNMPC", f"pp{sfx}", "PP-NNMPC"), ("NNMPC", f"pp-baseline{sfx}", "NNMPC")):
-            rec = done[key]
-            for j in range(4):
-                th = t42[(str(j + 1), thname)]
-                if rec.get("infeasible"):
-                    rows.append({"reading": {"rad": "q0, funnel, metrics in rad", "deg": "q0, funnel, metrics in deg",
-                                             "mixed": "q0 deg; funnel, metrics rad"}[rd], "controller": label,
-                                 "joint": str(j + 1), "e(0)": "infeasible: " + rec["reason"] if j == 0 else "infeasible",
-                                 "overshoot % (thesis)": f"{th[0]:.2f}", "settling s (thesis)": f"{th[1]:.2f}",
-                                 "MSE (thesis)": th[2], "MAE (thesis)": th[3], "MSE/MAE (thesis)": th[2] / th[3]})
-                    continue
-                t = rec["transient"][j]
-                if "diverged_at" in t:
-                    why = diverged_cell([t["diverged_at"]], TS)
-                    rows.append({"reading": {"rad": "q0, funnel, metrics in rad", "deg": "q0, funnel, metrics in deg",
-                                             "mixed": "q0 deg; funnel, metrics rad"}[rd],
-                                 "controller": label, "joint": str(j + 1), "e(0)": f"{t['e0']:.4g}",
-                                 "overshoot % (ours)": why, "overshoot % (thesis)": f"{th[0]:.2f}",
-                                 "2 % settling s (ours)": why, "settling s (thesis)": f"{th[1]:.2f}",
-                                 "MSE (ours)": why, "MSE (thesis)": th[2], "MAE (ours)": why, "MAE (thesis)": th[3],
-                                 "MAE after 2 s (ours)": why, "MSE/MAE (ours)": why, "MSE/MAE (thesis)": th[2] / th[3]})
-                    continue
-                rows.append({"reading": {"rad": "q0, funnel, metrics in rad", "deg": "q0, funnel, metrics in deg",
-                                         "mixed": "q0 deg; funnel, metrics rad"}[rd],
-                             "controller": label, "joint": str(j + 1), "e(0)": f"{t['e0']:.4g}",
-                             "overshoot % (ours)": f"{t['overshoot_pct']:.2f}", "overshoot % (thesis)": f"{th[0]:.2f}",
-                             # settling_time is inf when the error never stays inside the band before the end
-                             "2 % settling s (ours)": (f"{t['settling_time']:.2f}" if np.isfinite(t["settling_time"])
-                                                       else f"not settled within the run (t = {t.get('duration', 0.0):.3g} s)"),
-                             "settling s (thesis)": f"{th[1]:.2f}",
-                             "MSE (ours)": t["mse"], "MSE (thesis)": th[2], "MAE (ours)": t["mae"], "MAE (thesis)": th[3],
-                             "MAE after 2 s (ours)": (t["mae_after_2s"] if t.get("mae_after_2s") is not None else
-                                                      f"not run: the run ends at t = {t.get('duration', 0.0):.3g} s"),
-                             "MSE/MAE (ours)": t["mse"] / t["mae"],
-                             "MSE/MAE (thesis)": th[2] / th[3]})
-    pp = done["pp@q0-rad"]
+    rows = [_row_4_2(rd, label, done[pp_key(rd, baseline)], j, t42[(str(j + 1), label)])
+            for rd in Q0_READINGS for label, baseline in (("PP-NNMPC", False), ("NNMPC", True)) for j in range(4)]
+    pp, ip = done[pp_key("rad")], done[adrc_key("step", "model", "ipopt")]
     rows = [dict({c: None for c in max(rows, key=len)}, **r) for r in rows]  # same columns for infeasible rows
     write_table(rows, list(rows[0]), out / "table_4_2.md", out / "table_4_2.csv",
                 title="Table 4.2: PP-NNMPC vs NNMPC from q0 = [-0.53, -0.46, -0.26, -0.5] under each units reading "
@@ -584,7 +665,10 @@ def _run(args, runner):
                           if pp.get("diverged") and pp["diverged"][0] >= 0 else "")
                        + ". NNMPC-ADRC (model b0) solved by IPOPT, step case: "
                        f"MAE {[fmt(cell(ip, 'mae', j)) for j in range(3)]}."))
-    # stability report of every configuration used
+
+
+def _stability_report(tw, b_model):
+    """``symctl check`` of every configuration used: (text with the commands, JSON of the first)."""
     chk = ["check", "--N2", "5", "--Nu", "1", "--Ns", "2", "--lambda", "0.0018", "--w0", *map(str, W0_THESIS),
            "--Ts", str(TS)]
     rep = "$ symctl " + " ".join(chk) + "\n" + symctl_check(chk[1:])
@@ -595,21 +679,20 @@ def _run(args, runner):
              ["check", "--b", *map(str, b_model), "--b0", *map(str, b_model)]]
     for cmd in extra:
         rep += "\n$ symctl " + " ".join(cmd) + "\n" + symctl_check(cmd[1:])
-    (out / "stability_check.txt").write_text(rep)
-    (out / "stability_check.json").write_text(rep_json)
+    return rep, rep_json
+
+
+def _figures(out, done):
     from symctl.sim import SimResult
 
-    sims = {"NNMPC": SimResult.load(out / done["mpc/step"]["sim_file"]),
-            "NNMPC-ADRC (model b0)": SimResult.load(out / done["adrc/step/model"]["sim_file"])}
-    if not args.no_figures:
-        plot_joint_tracking(sims, [0, 1, 2], out / "circle_step_joints.png", "MICO, circle with a step disturbance")
-        _plot_funnel(SimResult.load(out / pp["sim_file"]), SimResult.load(out / done["pp-baseline@q0-rad"]["sim_file"]),
-                     out / "pp_funnel.png")
-    text = "\n".join((out / f).read_text() for f in ("table_3_4_4_1.md", "tables_3_6_3_11.md", "adrc_bias_diagnostic.md",
-                                                     "table_4_2.md"))
-    from symctl.study.report import report_header
-    from symctl.study.runner import reuse_summary
+    sims = {"NNMPC": SimResult.load(out / done[mpc_key("step")]["sim_file"]),
+            "NNMPC-ADRC (model b0)": SimResult.load(out / done[adrc_key("step", "model")]["sim_file"])}
+    plot_joint_tracking(sims, [0, 1, 2], out / "circle_step_joints.png", "MICO, circle with a step disturbance")
+    _plot_funnel(SimResult.load(out / done[pp_key("rad")]["sim_file"]),
+                 SimResult.load(out / done[pp_key("rad", baseline=True)]["sim_file"]), out / "pp_funnel.png")
 
+
+def _differences(done):
     def row_mae(key, j):
         v = cell(done[key], "mae", j)
         return v if isinstance(v, str) else f"{v:.3g}"
@@ -618,26 +701,31 @@ def _run(args, runner):
         return sum(d >= 0 for d in done[key]["diverged"])
 
     th_q1 = thesis_cells("step", "ADRC", 0)[0][0]
-    diffs = [("Tables 3.6-3.11 magnitude", "simulated arm with assumed actuators and circle vs the thesis's experiments; "
-                                           f"step case q1 MAE: AOA-solved NNMPC-ADRC (model b0) {row_mae('adrc/step/model', 0)}, "
-                                           f"IPOPT-solved {row_mae('adrc/step/model/ipopt', 0)}, thesis {th_q1:.3g}"),
-             ("Tables 3.6-3.11 b0 readings", "; ".join(
-                 f"{b}: {n_div(f'adrc/step/{b}')} of {len(done[f'adrc/step/{b}']['diverged'])} step runs diverge, "
-                 f"q1 MAE {row_mae(f'adrc/step/{b}', 0)}" for b in B0_READINGS)),
-             ("Table 3.6 joint-2 bias", f"NNMPC-ADRC (model b0) q2 MAE {row_mae('adrc/none/model', 1)} vs NNMPC "
-                                        f"{row_mae('mpc/none', 1)}; with the gravity part left to the network "
-                                        f"{row_mae('adrc/none/model/no-gravity', 1)} (adrc_bias_diagnostic.md)"),
-             ("Table 3.10", "q2 NNMPC and q3 NNMPC-ADRC share their MSE and RMSE: flagged by the consistency checker"),
-             ("Table 4.2", "run under the rad / deg / mixed readings of q0; the deg reading's funnel cannot contain our "
-                           "initial error (reported, not run)")]
+    step_model = adrc_key("step", "model")
+    return [("Tables 3.6-3.11 magnitude", "simulated arm with assumed actuators and circle vs the thesis's experiments; "
+                                          f"step case q1 MAE: AOA-solved NNMPC-ADRC (model b0) {row_mae(step_model, 0)}, "
+                                          f"IPOPT-solved {row_mae(adrc_key('step', 'model', 'ipopt'), 0)}, thesis {th_q1:.3g}"),
+            ("Tables 3.6-3.11 b0 readings", "; ".join(
+                f"{b}: {n_div(adrc_key('step', b))} of {len(done[adrc_key('step', b)]['diverged'])} step runs diverge, "
+                f"q1 MAE {row_mae(adrc_key('step', b), 0)}" for b in B0_READINGS)),
+            ("Table 3.6 joint-2 bias", f"NNMPC-ADRC (model b0) q2 MAE {row_mae(adrc_key('none', 'model'), 1)} vs NNMPC "
+                                       f"{row_mae(mpc_key('none'), 1)}; with the gravity part left to the network "
+                                       f"{row_mae(adrc_key('none', 'model', 'no-gravity'), 1)} (adrc_bias_diagnostic.md)"),
+            ("Table 3.10", "q2 NNMPC and q3 NNMPC-ADRC share their MSE and RMSE: flagged by the consistency checker"),
+            ("Table 4.2", "run under the rad / deg / mixed readings of q0; the deg reading's funnel cannot contain our "
+                          "initial error (reported, not run)")]
+
+
+def _write_report(args, out, done, text, rep, wall_seconds):
+    from symctl.study.report import report_header
+
     header = report_header(f"MICO study ({args.preset})", preset=args.preset,
                            runs=f"{PRESETS[args.preset]['runs']} per stochastic row (the thesis: one experiment per row)",
                            seeds="network data seed 0, training seed 0, AOA seed 0, w0 tuning seed 0",
-                           wall_seconds=time.perf_counter() - t_start, reuse=reuse_summary(done_all),
-                           differences=diffs, figures=[] if args.no_figures else ["circle_step_joints.png", "pp_funnel.png"])
+                           wall_seconds=wall_seconds, reuse=reuse_summary(done),
+                           differences=_differences(done),
+                           figures=[] if args.no_figures else ["circle_step_joints.png", "pp_funnel.png"])
     (out / "REPORT.md").write_text(header + text + "\n## symctl check\n\n```text\n" + rep + "```\n")
-    print(reuse_summary(done_all))
-    print(text)
 
 
 def _plot_funnel(pp, base, path):
