@@ -247,13 +247,14 @@ def main(argv=None):
     args = parse_args(argv)
     t_start = time.perf_counter()
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     cfg = config(args.quick)
-    for kind in KINDS:  # IK once, cached, before the workers start
-        build_reference(kind, cfg, out)
     ctx = {"config": config(args.quick)}  # what the jobs read through config(quick)
-    # one pool for both phases: each worker builds the PUMA's functions once (puma()), not once per phase
+    # one pool for both phases: each worker builds the PUMA's functions once (puma()), not once per phase;
+    # the scheduler is reached before anything is written
     with study_executor(args.scheduler, args.workers, args.scheduler_timeout) as (dask_ex, remote):
+        out.mkdir(parents=True, exist_ok=True)
+        for kind in KINDS:  # IK once, cached, before the workers start
+            build_reference(kind, cfg, out)
         pool = (worker_pool(args.workers) if args.workers else contextlib.nullcontext()) if dask_ex is None \
             else contextlib.nullcontext(dask_ex)
         # workers without this filesystem get the cached references (IK) as bytes

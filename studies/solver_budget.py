@@ -18,25 +18,20 @@ reaches it.  Jobs run through symctl.study.run_jobs (``--scheduler`` for a Dask 
 
 from __future__ import annotations
 
-import argparse
 import shutil
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-HERE = Path(__file__).resolve().parent
-if str(HERE) not in sys.path:
-    sys.path.insert(0, str(HERE))
 
-from symctl.errors import InputError  # noqa: E402
-from symctl.fileio import ArraySpec, read_npz, save_npz_atomic  # noqa: E402
-from symctl.metrics import error_stats  # noqa: E402
-from symctl.study import write_table  # noqa: E402
-from symctl.study.chunks import chunked, merge_chunk_records, per_run_stats  # noqa: E402
-from symctl.study.cluster import add_cluster_arguments, study_runner  # noqa: E402
-from symctl.study.runner import reuse_summary  # noqa: E402
+from symctl.errors import InputError
+from symctl.fileio import ArraySpec, read_npz, save_npz_atomic
+from symctl.metrics import error_stats
+from symctl.study import write_table
+from symctl.study.chunks import chunked, merge_chunk_records, per_run_stats
+from symctl.study.cluster import study_runner
+from symctl.study.runner import reuse_summary
 
 METHODS = ("aoa", "pso", "tlbo")
 #: grid per preset: populations, iterations, seeds, every k-th logged problem, best-known grid points
@@ -320,12 +315,17 @@ def _shipped(kwargs):
     return names + ([f"best_known_{d}.npz"] if "method" in kwargs or "kind" in kwargs else [])
 
 
-def main(argv=None):
-    t_start = time.perf_counter()
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+def key(kind, decomposition, *parts) -> str:
+    """The results.jsonl key of a job (the only place keys are spelled): best / cell / gradient /
+    closed-loop, the decomposition reading, then the job's own parts."""
+    return "/".join((kind, decomposition, *map(str, parts)))
+
+
+def parse_args(argv=None):
+    from symctl.study.script import check_out_dir, study_parser
+
+    ap = study_parser(__doc__, "results/solver_budget", presets=PRESETS)
     ap.add_argument("--source", default="results/chapter2_quick", help="a Chapter 2 results directory")
-    ap.add_argument("--out", default="results/solver_budget")
-    ap.add_argument("--preset", choices=sorted(PRESETS), default="quick")
     ap.add_argument("--decomposition", choices=("coupled", "per-joint"), default="coupled")
     ap.add_argument("--source-kind", choices=sorted(SOURCE_GLOB), default="chapter2",
                     help="the study that wrote --source: chapter2 (2-DoF, Table 2.6 problems) or mico (4-DoF)")
@@ -335,14 +335,14 @@ def main(argv=None):
     ap.add_argument("--populations", type=int, nargs="+", help="P_s grid (preset default)")
     ap.add_argument("--iterations", type=int, nargs="+", help="s_max grid (preset default)")
     ap.add_argument("--seeds", type=int, help="seeds per cell (preset default)")
-    ap.add_argument("--workers", type=int, default=2, help="worker processes (0: every job in this process, in order)")
-    ap.add_argument("--recompute", action="store_true", help="ignore results.jsonl of earlier runs")
-    ap.add_argument("--no-figures", action="store_true", help="tables, records and report only, no PNG figures")
-    add_cluster_arguments(ap)
     args = ap.parse_args(argv)
-    if args.workers < 0:
-        ap.error(f"--workers: expected a count of worker processes >= 1, or 0 to run every job in this process; "
-                 f"got {args.workers}")
+    check_out_dir(args.out)
+    return args
+
+
+def main(argv=None):
+    t_start = time.perf_counter()
+    args = parse_args(argv)
     cfg = PRESETS[args.preset]
     Ps = _positive_ints("--populations", args.populations or cfg["P"])
     Ss = _positive_ints("--iterations", args.iterations or cfg["S"])
@@ -355,93 +355,42 @@ def main(argv=None):
         return _run(args, runner, cfg, Ps, Ss, seeds, source, t_start)
 
 
+def _copy_source(source, out, files):
+    """The source run's predictor and logged problems into ``out/source`` (the jobs read them there)."""
+    (out / SOURCE).mkdir(exist_ok=True)
+    for f in ["predictor.npz", *files]:
+        if source.resolve() != (out / SOURCE).resolve():
+            shutil.copyfile(source / f, out / SOURCE / f)
+
+
 def _run(args, runner, cfg, Ps, Ss, seeds, source, t_start):
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     d = args.decomposition
     files = source_files(source, d, args.source_kind)
-    (out / SOURCE).mkdir(exist_ok=True)
-    for f in ["predictor.npz", *files]:
-        if source.resolve() != (out / SOURCE).resolve():
-            shutil.copyfile(source / f, out / SOURCE / f)
+    _copy_source(source, out, files)
     base = dict(out=str(out.resolve()), preset=args.preset, decomposition=d, logged=files, source_kind=args.source_kind,
                 source_preset=args.source_preset)
     ctx = {"preset": cfg, "source_files": _source_fingerprint(out / SOURCE, d, args.source_kind)}
-    bk = runner.run_jobs([(f"best/{d}", best_known_job, base)], out / "results.jsonl", recompute=args.recompute,
-                         context=ctx)
-    jobs = [(f"cell/{d}/{m}/P{P}", cell_job, dict(base, method=m, population=P, iterations_grid=list(Ss), seeds=seeds))
-            for m in METHODS for P in Ps]
-    jobs += [(f"gradient/{d}/{k}/{'warm' if w else 'cold'}", gradient_job, dict(base, kind=k, warm=w))
+    bk = runner.run_jobs([(key("best", d), best_known_job, base)], out / "results.jsonl", recompute=args.recompute,
+                         context=ctx)[key("best", d)]
+    jobs = [(key("cell", d, m, f"P{P}"), cell_job, dict(base, method=m, population=P, iterations_grid=list(Ss),
+                                                         seeds=seeds)) for m in METHODS for P in Ps]
+    jobs += [(key("gradient", d, k, "warm" if w else "cold"), gradient_job, dict(base, kind=k, warm=w))
              for k in ("ipopt", "sqp") for w in (True, False)]
     # the best-known costs are part of every later job's configuration
-    ctx = dict(ctx, best_known=bk[f"best/{d}"]["job_hash"])
+    ctx = dict(ctx, best_known=bk["job_hash"])
     done = runner.run_jobs(jobs, out / "results.jsonl", recompute=args.recompute, context=ctx)
-    cells = {(done[k]["method"], done[k]["population"]): done[k] for k, *_ in jobs if k.startswith("cell/")}
-    grads = [done[k] for k, *_ in jobs if k.startswith("gradient/")]
-    rows = [{"method": m.upper(), "P_s": str(P), "s_max": str(c["iterations"]), "evaluations": str(c["evaluations"]),
-             "median gap": c["median_gap"], "90 % gap": c["p90_gap"], "within 1 %": f"{100 * c['within_1pct']:.1f} %",
-             "within 10 %": f"{100 * c['within_10pct']:.1f} %", "ms per solve": f"{c['ms_per_solve']:.4f}"}
-            for (m, P), rec in sorted(cells.items()) for c in rec["rows"]]
-    rows += [{"method": g["solver"], "P_s": "—", "s_max": "—", "evaluations": f"{g['iterations']:.1f} iterations",
-              "median gap": g["median_gap"], "90 % gap": g["p90_gap"], "within 1 %": f"{100 * g['within_1pct']:.1f} %",
-              "within 10 %": f"{100 * g['within_10pct']:.1f} %", "ms per solve": f"{g['ms_per_solve']:.4f}"}
-             for g in grads]
-    n = bk[f"best/{d}"]["problems"]
-    write_table(rows, list(rows[0]), out / "budget_grid.md", out / "budget_grid.csv",
-                title=f"Budget sweep, {d} reading: {n} logged closed-loop problems x {seeds} seeds per cell",
-                notes="gap = (J - J*) / J*, J* the best of an IPOPT multistart and a grid polished by IPOPT; "
-                      "within x %: fraction of (problem, seed) solves with gap <= x %; metaheuristics batched in C "
-                      "(time per solve = the batch's time / its problems), gradient solvers one problem at a time.")
+    cells = {(done[k]["method"], done[k]["population"]): done[k] for k, fn, _ in jobs if fn is cell_job}
+    grads = [done[k] for k, fn, _ in jobs if fn is gradient_job]
+    _grid_table(out, d, cells, grads, bk["problems"], seeds)
     best = smallest_budget(cells)
     tries = budgets_to_try(cells, best, grads) if args.source_kind == "chapter2" else {}
-    cl_base = base
-    cl_jobs = {}
-    for m, cand in tries.items():
-        for label, (P, S) in cand.items():
-            key = f"closed-loop/{d}/{m}/P{P}xS{S}"
-            cl_jobs.setdefault(key, (key, closed_loop_job, dict(cl_base, method=m, population=P, iterations=S,
-                                                                runs=PRESETS[args.preset]["cl_runs"])))
-    if tries:
-        cl_jobs[f"closed-loop/{d}/ipopt"] = (f"closed-loop/{d}/ipopt", closed_loop_job,
-                                             dict(cl_base, method="ipopt", population=0, iterations=0, runs=1))
-    cl = runner.run_jobs(list(cl_jobs.values()), out / "results.jsonl", recompute=args.recompute, context=ctx)
-    crows = [{"method": m.upper(), "budget": label, "P_s x s_max": f"{P} x {S}",
-              "MAE (sinusoidal, ours)": cl[f"closed-loop/{d}/{m}/P{P}xS{S}"]["mae"],
-              "RMSE": cl[f"closed-loop/{d}/{m}/P{P}xS{S}"]["rmse"],
-              "runs": str(cl[f"closed-loop/{d}/{m}/P{P}xS{S}"]["runs"])}
-             for m, cand in tries.items() for label, (P, S) in cand.items()]
-    if tries:
-        ipr = cl[f"closed-loop/{d}/ipopt"]
-        crows.append({"method": "IPOPT", "budget": "—", "P_s x s_max": "—", "MAE (sinusoidal, ours)": ipr["mae"],
-                      "RMSE": ipr["rmse"], "runs": str(ipr["runs"])})
-    else:
-        crows.append({"method": "—", "budget": "not run", "P_s x s_max": "—", "MAE (sinusoidal, ours)": "—",
-                      "RMSE": "—", "runs": "not run: the closed loops are Table 2.6's (--source-kind chapter2)"})
-    write_table(crows, list(crows[0]), out / "budget_closed_loop.md", out / "budget_closed_loop.csv",
-                title=f"Table 2.6's sinusoidal row at three budgets per metaheuristic ({d} reading)",
-                notes="the thesis's budget; the fewest evaluations with 95 % of the logged problems within 1 %; the "
-                      "cell whose batched time per solve is closest to warm IPOPT's one-problem time (a batched time "
-                      "against a single-problem one: the metaheuristics' per-call overhead is shared in the sweep)")
-    srows = []
-    for m in METHODS:
-        b = best[m]
-        SP, SS = STUDY_BUDGET[args.source_kind]
-        thesis = next((c for c in cells.get((m, SP), {"rows": []})["rows"] if c["iterations"] == SS), None)
-        srows.append({"method": m.upper(),
-                      "95 % within 1 %: fewest evaluations": "no cell of the grid" if b is None else
-                      f"{b['by_evaluations']['evaluations']} (P_s = {b['by_evaluations']['population']}, "
-                      f"s_max = {b['by_evaluations']['iterations']})",
-                      "95 % within 1 %: least time (ms)": "no cell of the grid" if b is None else
-                      f"{b['by_time']['ms_per_solve']:.4f} (P_s = {b['by_time']['population']}, "
-                      f"s_max = {b['by_time']['iterations']})",
-                      f"the {args.source_kind} study's budget ({SP} x {SS}): within 1 %": "not in the grid"
-                      if thesis is None else f"{100 * thesis['within_1pct']:.1f} %"})
-    write_table(srows, list(srows[0]), out / "budget_answer.md", out / "budget_answer.csv",
-                title="Smallest budget within 1 % of the best known cost on 95 % of the solves",
-                notes="; ".join(f"{g['solver']}: {100 * g['within_1pct']:.1f} % within 1 %, {g['ms_per_solve']:.3f} ms"
-                                for g in grads))
+    _closed_loop_table(args, runner, out, base, ctx, tries)
+    _answer_table(args, out, cells, grads, best)
     if not args.no_figures:
-        plot_sweep(cells, grads, out / "budget_sweep.png", f"Metaheuristic budget vs gap, {d} reading ({n} problems)")
+        plot_sweep(cells, grads, out / "budget_sweep.png",
+                   f"Metaheuristic budget vs gap, {d} reading ({bk['problems']} problems)")
     (out / "REPORT.md").write_text(
         f"# Solver budget sweep ({args.preset})\n\n- source: {source} ({', '.join(ctx['source_files'])})\n"
         f"- grid: P_s {list(Ps)} x s_max {list(Ss)}, {seeds} seeds\n- {reuse_summary(done)}\n"
@@ -450,6 +399,76 @@ def _run(args, runner, cfg, Ps, Ss, seeds, source, t_start):
         + (out / "budget_grid.md").read_text())
     print(f"report: {out / 'REPORT.md'}")
     return done
+
+
+def _grid_table(out, d, cells, grads, n, seeds):
+    rows = [{"method": m.upper(), "P_s": str(P), "s_max": str(c["iterations"]), "evaluations": str(c["evaluations"]),
+             "median gap": c["median_gap"], "90 % gap": c["p90_gap"], "within 1 %": f"{100 * c['within_1pct']:.1f} %",
+             "within 10 %": f"{100 * c['within_10pct']:.1f} %", "ms per solve": f"{c['ms_per_solve']:.4f}"}
+            for (m, P), rec in sorted(cells.items()) for c in rec["rows"]]
+    rows += [{"method": g["solver"], "P_s": "—", "s_max": "—", "evaluations": f"{g['iterations']:.1f} iterations",
+              "median gap": g["median_gap"], "90 % gap": g["p90_gap"], "within 1 %": f"{100 * g['within_1pct']:.1f} %",
+              "within 10 %": f"{100 * g['within_10pct']:.1f} %", "ms per solve": f"{g['ms_per_solve']:.4f}"}
+             for g in grads]
+    write_table(rows, list(rows[0]), out / "budget_grid.md", out / "budget_grid.csv",
+                title=f"Budget sweep, {d} reading: {n} logged closed-loop problems x {seeds} seeds per cell",
+                notes="gap = (J - J*) / J*, J* the best of an IPOPT multistart and a grid polished by IPOPT; "
+                      "within x %: fraction of (problem, seed) solves with gap <= x %; metaheuristics batched in C "
+                      "(time per solve = the batch's time / its problems), gradient solvers one problem at a time.")
+
+
+def _closed_loop_table(args, runner, out, base, ctx, tries):
+    """Table 2.6's sinusoidal row re-run at each metaheuristic's candidate budgets, beside IPOPT."""
+    d = args.decomposition
+    cl_jobs = {}
+    for m, cand in tries.items():
+        for P, S in cand.values():
+            k = key("closed-loop", d, m, f"P{P}xS{S}")
+            cl_jobs.setdefault(k, (k, closed_loop_job, dict(base, method=m, population=P, iterations=S,
+                                                            runs=PRESETS[args.preset]["cl_runs"])))
+    if tries:
+        k = key("closed-loop", d, "ipopt")
+        cl_jobs[k] = (k, closed_loop_job, dict(base, method="ipopt", population=0, iterations=0, runs=1))
+    cl = runner.run_jobs(list(cl_jobs.values()), out / "results.jsonl", recompute=args.recompute, context=ctx)
+    rows = []
+    for m, cand in tries.items():
+        for label, (P, S) in cand.items():
+            r = cl[key("closed-loop", d, m, f"P{P}xS{S}")]
+            rows.append({"method": m.upper(), "budget": label, "P_s x s_max": f"{P} x {S}",
+                         "MAE (sinusoidal, ours)": r["mae"], "RMSE": r["rmse"], "runs": str(r["runs"])})
+    if tries:
+        ipr = cl[key("closed-loop", d, "ipopt")]
+        rows.append({"method": "IPOPT", "budget": "—", "P_s x s_max": "—", "MAE (sinusoidal, ours)": ipr["mae"],
+                     "RMSE": ipr["rmse"], "runs": str(ipr["runs"])})
+    else:
+        rows.append({"method": "—", "budget": "not run", "P_s x s_max": "—", "MAE (sinusoidal, ours)": "—",
+                     "RMSE": "—", "runs": "not run: the closed loops are Table 2.6's (--source-kind chapter2)"})
+    write_table(rows, list(rows[0]), out / "budget_closed_loop.md", out / "budget_closed_loop.csv",
+                title=f"Table 2.6's sinusoidal row at three budgets per metaheuristic ({d} reading)",
+                notes="the thesis's budget; the fewest evaluations with 95 % of the logged problems within 1 %; the "
+                      "cell whose batched time per solve is closest to warm IPOPT's one-problem time (a batched time "
+                      "against a single-problem one: the metaheuristics' per-call overhead is shared in the sweep)")
+
+
+def _answer_table(args, out, cells, grads, best):
+    rows = []
+    SP, SS = STUDY_BUDGET[args.source_kind]
+    for m in METHODS:
+        b = best[m]
+        thesis = next((c for c in cells.get((m, SP), {"rows": []})["rows"] if c["iterations"] == SS), None)
+        rows.append({"method": m.upper(),
+                     "95 % within 1 %: fewest evaluations": "no cell of the grid" if b is None else
+                     f"{b['by_evaluations']['evaluations']} (P_s = {b['by_evaluations']['population']}, "
+                     f"s_max = {b['by_evaluations']['iterations']})",
+                     "95 % within 1 %: least time (ms)": "no cell of the grid" if b is None else
+                     f"{b['by_time']['ms_per_solve']:.4f} (P_s = {b['by_time']['population']}, "
+                     f"s_max = {b['by_time']['iterations']})",
+                     f"the {args.source_kind} study's budget ({SP} x {SS}): within 1 %": "not in the grid"
+                     if thesis is None else f"{100 * thesis['within_1pct']:.1f} %"})
+    write_table(rows, list(rows[0]), out / "budget_answer.md", out / "budget_answer.csv",
+                title="Smallest budget within 1 % of the best known cost on 95 % of the solves",
+                notes="; ".join(f"{g['solver']}: {100 * g['within_1pct']:.1f} % within 1 %, {g['ms_per_solve']:.3f} ms"
+                                for g in grads))
 
 
 def _source_fingerprint(source: Path, decomposition: str, kind: str) -> dict:

@@ -1,0 +1,142 @@
+"""symctl.study.script: the study scripts' shared command line (options, their checks, the entry
+point that turns a symctl error into one line and exit status 2), and every script using it."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from symctl.errors import InputError, SchedulerError
+from symctl.study import script
+
+ROOT = Path(__file__).resolve().parents[1]
+STUDIES = ROOT / "studies"
+#: every study script that runs jobs, with the arguments of its smallest preset
+SCRIPTS = {"planar_pid_ctc.py": ["--quick"], "puma_fctc.py": ["--quick"], "chapter2_nnmpc.py": ["--preset", "smoke"],
+           "mico_adrc_pp.py": ["--preset", "smoke"], "scara_nnmpc.py": ["--preset", "smoke"],
+           "solver_budget.py": ["--preset", "smoke"]}
+
+
+@pytest.mark.parametrize("text, value", [("1", 1), ("7", 7)])
+def test_positive_int_accepts_counts(text, value):
+    assert script.positive_int(text) == value
+
+
+@pytest.mark.parametrize("text", ["0", "-2", "x", "1.5"])
+def test_positive_int_refuses_non_counts(text):
+    with pytest.raises(Exception) as info:
+        script.positive_int(text)
+    assert type(info.value).__name__ == "ArgumentTypeError"
+
+
+def test_non_negative_int_accepts_zero_and_refuses_negative():
+    assert script.non_negative_int("0") == 0
+    with pytest.raises(Exception, match="expected an integer >= 0"):
+        script.non_negative_int("-1")
+
+
+def test_study_parser_has_the_shared_options():
+    args = script.study_parser("Doc line.\nmore", "results/x", presets=["smoke", "quick"]).parse_args([])
+    assert (args.out, args.preset, args.workers, args.recompute, args.no_figures, args.scheduler) == \
+        ("results/x", "quick", 2, False, False, "none")
+
+
+def test_study_parser_without_cluster_has_no_scheduler():
+    args = script.study_parser("Doc.", "o", cluster=False, workers=False).parse_args([])
+    assert not hasattr(args, "scheduler") and not hasattr(args, "workers")
+
+
+def test_study_parser_refuses_negative_workers(capsys):
+    with pytest.raises(SystemExit) as info:
+        script.study_parser("Doc.", "o").parse_args(["--workers", "-1"])
+    assert info.value.code == 2
+    assert "--workers" in capsys.readouterr().err
+
+
+def test_check_out_dir_accepts_a_new_directory(tmp_path):
+    assert script.check_out_dir(tmp_path / "a" / "b") == tmp_path / "a" / "b"
+
+
+def test_check_out_dir_refuses_an_existing_file(tmp_path):
+    f = tmp_path / "file"
+    f.write_text("x")
+    with pytest.raises(InputError) as info:
+        script.check_out_dir(f)
+    assert (info.value.field, info.value.value) == ("--out", str(f))
+
+
+def test_check_out_dir_refuses_a_results_file_that_is_a_directory(tmp_path):
+    (tmp_path / "results.jsonl").mkdir()
+    with pytest.raises(InputError) as info:
+        script.check_out_dir(tmp_path)
+    assert "results.jsonl" in info.value.expected
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes any directory")
+def test_check_out_dir_refuses_an_unwritable_directory(tmp_path):
+    d = tmp_path / "ro"
+    d.mkdir()
+    d.chmod(0o500)
+    try:
+        with pytest.raises(InputError) as info:
+            script.check_out_dir(d / "out")
+    finally:
+        d.chmod(0o700)
+    assert info.value.field == "--out"
+
+
+def test_run_study_script_turns_a_symctl_error_into_exit_2(capsys):
+    def main(argv):
+        raise SchedulerError("--scheduler", "x", "an address")
+
+    with pytest.raises(SystemExit) as info:
+        script.run_study_script(main, [])
+    err = capsys.readouterr().err
+    assert info.value.code == 2
+    assert err == "study: error: --scheduler: got 'x', expected an address\n"
+
+
+def test_run_study_script_lets_a_bug_keep_its_traceback():
+    def main(argv):
+        raise ZeroDivisionError("bug")
+
+    with pytest.raises(ZeroDivisionError):
+        script.run_study_script(main, [])
+
+
+def test_run_study_script_returns_0_after_main():
+    assert script.run_study_script(lambda argv: None, []) == 0
+
+
+def _run(name, *argv, cwd):
+    return subprocess.run([sys.executable, str(STUDIES / name), *argv], capture_output=True, text=True, cwd=cwd,
+                          timeout=120, env={**os.environ, "MPLBACKEND": "Agg"})
+
+
+@pytest.mark.parametrize("name", sorted(SCRIPTS))
+def test_every_script_refuses_an_out_that_is_a_file_before_any_work(tmp_path, name):
+    out = tmp_path / "taken"
+    out.write_text("x")
+    r = _run(name, *SCRIPTS[name], "--out", str(out), cwd=tmp_path)
+    assert (r.returncode, r.stderr.splitlines()[-1].startswith(f"{name}: error: --out: got"), sorted(os.listdir(tmp_path))) \
+        == (2, True, ["taken"]), r.stderr
+
+
+@pytest.mark.parametrize("name", sorted(n for n in SCRIPTS if n != "solver_budget.py"))
+def test_every_script_refuses_a_bad_count_before_any_work(tmp_path, name):
+    r = _run(name, *SCRIPTS[name], "--out", str(tmp_path / "o"), "--workers", "-1", cwd=tmp_path) \
+        if name != "planar_pid_ctc.py" else _run(name, "--runs", "0", "--out", str(tmp_path / "o"), cwd=tmp_path)
+    assert (r.returncode, "Traceback" in r.stderr, (tmp_path / "o").exists()) == (2, False, False), r.stderr
+
+
+@pytest.mark.parametrize("name", ["chapter2_nnmpc.py", "mico_adrc_pp.py", "scara_nnmpc.py", "puma_fctc.py"])
+def test_an_unreachable_scheduler_is_one_line_and_exit_2(tmp_path, name):
+    pytest.importorskip("distributed")
+    r = _run(name, *SCRIPTS[name], "--out", str(tmp_path / "o"), "--scheduler", "tcp://127.0.0.1:9",
+             "--scheduler-timeout", "1", cwd=tmp_path)
+    assert (r.returncode, r.stderr.count("\n"), "error: --scheduler: got 'tcp://127.0.0.1:9'" in r.stderr,
+            (tmp_path / "o").exists()) == (2, 1, True, False), r.stderr
