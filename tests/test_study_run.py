@@ -316,6 +316,10 @@ def _bad(tmp_path, **changes):
     ({"controllers__ctc__kind": "lqr"}, "controllers.ctc.kind"),
     ({"runs": -2}, "runs"),
     ({"controllers__pid__spin": 1}, "controllers.pid.spin"),
+    ({"metrics": ["mae_q3"]}, "metrics"),
+    ({"metrics": ["mae_q2"], "metric_joints": [0]}, "metrics"),
+    ({"references": {"c": {"kind": "circle", "center": [0.3, 0.0, 0.0], "radius": 0.05, "duration": 1.0,
+                           "ik": "mico"}}}, "references.c.ik"),
 ])
 def test_bad_specs_are_named_and_write_nothing(tmp_path, changes, field):
     out = tmp_path / "out"
@@ -417,3 +421,50 @@ def test_a_killed_run_resumes_and_equals_an_uninterrupted_one(tmp_path):
     fresh = run(Study.from_dict(d), tmp_path / "fresh", workers=0, progress=False, figures=False)
     assert (killed, all(resumed.records[k]["per_run"] == fresh.records[k]["per_run"] for k in fresh.records)) == \
         (True, True)
+
+
+def test_per_joint_metrics_equal_numpy_on_the_saved_run(tmp_path):
+    import numpy as np
+
+    from symctl.sim import SimResult
+
+    d = dict(copy.deepcopy(PLANAR), metrics=["mae_q2", "mse_q1", "rmse_q2", "mae"])
+    r = run(Study.from_dict(d), tmp_path / "o", workers=0, progress=False, figures=False)
+    rec = r.records["row/pid/s/nominal"]
+    e = SimResult.load(tmp_path / "o" / rec["sim_file"]).error[0]
+    want = {"mae_q2": np.mean(np.abs(e[:, 1])), "mse_q1": np.mean(e[:, 0] ** 2), "rmse_q2": np.sqrt(np.mean(e[:, 1] ** 2))}
+    assert {m: rec["per_run"][m][0] for m in want} == pytest.approx(want, rel=1e-12)
+
+
+def test_per_joint_metrics_follow_metric_joints_and_scale(tmp_path):
+    import numpy as np
+
+    from symctl.sim import SimResult
+
+    d = dict(copy.deepcopy(PLANAR), metrics=["mae_q2"], metric_joints=[1], metric_scale=[2.0])
+    r = run(Study.from_dict(d), tmp_path / "o", workers=0, progress=False, figures=False)
+    rec = r.records["row/ctc/s/nominal"]
+    e = SimResult.load(tmp_path / "o" / rec["sim_file"]).error[0]
+    assert rec["per_run"]["mae_q2"][0] == pytest.approx(2.0 * np.mean(np.abs(e[:, 1])), rel=1e-12)
+
+
+def test_the_mico_closed_form_ik_puts_pinocchio_s_end_effector_on_the_circle():
+    import numpy as np
+    import pinocchio as pin
+
+    import symctl
+    from symctl.study.build import reference
+    from symctl.study.spec_world import reference_from_dict
+
+    robot = symctl.load_robot("mico4dof")
+    spec = reference_from_dict({"kind": "circle", "center": [0.25, 0.0, 0.3], "radius": 0.05, "duration": 2.0,
+                                "joints": [0, 1, 2], "ik": "mico"}, "references.c")
+    ref, _ = reference(spec, robot, 0.02, "c")
+    model = pin.buildModelFromUrdf(str(robot.urdf_path))
+    data = model.createData()
+    frame = model.getFrameId(robot.ee_frame) if model.existFrame(robot.ee_frame) else model.nframes - 1
+    gaps = []
+    for q, x in zip(ref.q[::10], ref.x[::10]):
+        pin.framesForwardKinematics(model, data, q)
+        gaps.append(np.linalg.norm(data.oMf[frame].translation - x))
+    assert max(gaps) < 1e-9

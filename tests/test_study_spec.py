@@ -158,6 +158,9 @@ def test_unknown_keys_are_named(path, value, field):
     ("robot__gravity", [0, 9.81], "robot.gravity"),
     ("name", KeyError, "name"),
     ("robot", KeyError, "robot"),
+    ("metrics", ["mae_q0"], "metrics"), ("metrics", ["mae_x1"], "metrics"), ("metrics", ["max_abs_q1"], "metrics"),
+    ("references__steps", {"kind": "circle", "center": [0.3, 0, 0], "radius": 0.1, "duration": 1, "ik": "ur"},
+     "references.steps.ik"),
 ])
 def test_bad_values_are_named(path, value, field):
     assert error_of(spec(**{path: value})).field == field
@@ -239,3 +242,39 @@ def test_the_reference_page_spec_is_a_valid_study():
     s = Study.from_toml_text(block, "docs/study_specs.md")
     assert (sorted(s.controllers), [t.name for t in s.resolved_tables()]) == (
         ["adrc", "aoa", "ctc", "pid", "pid-tuned"], ["steps-noisy"])
+
+
+@pytest.mark.parametrize("name, joint", [("mae_q1", 0), ("mse_q2", 1), ("rmse_q12", 11), ("mae", None), ("rmse_sum", None)])
+def test_metric_joint_reads_the_1_based_joint_of_per_joint_metrics(name, joint):
+    from symctl.study.spec import metric_joint
+
+    assert metric_joint(name) == joint
+
+
+def test_per_joint_metrics_are_table_columns():
+    s = Study.from_dict(spec(metrics=["mae_q2", "rmse"]))
+    assert s.resolved_tables()[0].metrics == ("mae_q2", "rmse")
+
+
+def test_per_joint_metrics_are_described_in_the_report():
+    from symctl.study.spec import metric_description
+
+    assert metric_description("mse_q3") == "mean_k e_kj^2 of joint j = 3 (1-based)"
+
+
+def test_the_literal_eq_3_18_inner_output_is_an_adrc_reading():
+    d = spec(controllers__adrc={"kind": "adrc", "inner": "pid", "observer": {"w0": 30.0, "inner_output": "torque-literal"}})
+    assert Study.from_dict(d).controllers["adrc"].observer.inner_output == "torque-literal"
+
+
+def test_an_unknown_inner_output_is_named():
+    d = spec(controllers__adrc={"kind": "adrc", "inner": "pid", "observer": {"w0": 30.0, "inner_output": "voltage"}})
+    assert error_of(d).field == "controllers.adrc.observer.inner_output"
+
+
+def test_row_fingerprints_carry_per_joint_metrics_only_when_a_table_shows_one():
+    from symctl.study.comparison import row_config
+
+    plain = row_config(Study.from_dict(spec()), "pid", "steps", "nominal")
+    joint = row_config(Study.from_dict(spec(metrics=["rmse", "mae_q1"])), "pid", "steps", "nominal")
+    assert ("metrics" in plain, joint.get("metrics")) == (False, ["mae_q1"])

@@ -207,6 +207,54 @@ def test_the_committed_scara_spec_is_what_its_generator_writes(scara):
     assert Study.from_toml(ROOT / "studies" / "specs" / "scara_nnmpc.toml") == Study.from_dict(scara_spec.spec_dict("full"))
 
 
+# -- MICO: studies/mico_spec.py's spec at the script's smoke preset ----------------------------------
+
+
+@pytest.fixture(scope="module")
+def mico(tmp_path_factory):
+    import sys
+
+    sys.path.insert(0, str(ROOT / "studies"))  # (the generator reads the study script's definitions)
+    try:
+        import mico_spec
+    finally:
+        sys.path.remove(str(ROOT / "studies"))
+    d = dict(mico_spec.spec_dict("smoke"), limits="warn")  # (the 1.2 s circle is beyond joint 3's speed limit)
+    return run(Study.from_dict(d), tmp_path_factory.mktemp("mico_spec"), workers=0, progress=False, figures=False)
+
+
+MICO_ROWS = ([(f"row/{c}/circle/{s}", f"mpc/{sc}" if k == "mpc" else f"adrc/{sc}/{k.split('/')[1]}")
+              for sc, s in (("none", "nominal"), ("step", "step"), ("sine", "sine"))
+              for k, c in (("mpc", "nnmpc"), ("adrc/thesis", "adrc-thesis"), ("adrc/thesis-literal", "adrc-thesis-literal"),
+                           ("adrc/thesis-inertia", "adrc-thesis-inertia"), ("adrc/model", "adrc-model"))]
+             + [("row/adrc-model-ipopt/circle/step", "adrc/step/model/ipopt")]
+             + [(f"row/{c}/circle-from-q0-{rd}/nominal", k + ("" if rd == "mixed" else f"@q0-{rd}"))
+                for rd in ("rad", "mixed") for k, c in (("pp", "pp-nnmpc"), ("pp-baseline", "nnmpc-lambda-2e-6"))])
+
+
+def _finite_mean(values):
+    """The script's mean over runs: diverged (NaN) runs left out, 'nan' when every run diverged."""
+    import numpy as np
+
+    v = np.asarray(values, float)
+    return float(v[np.isfinite(v)].mean()) if np.isfinite(v).any() else "nan"
+
+
+@pytest.mark.parametrize("ours, golden", MICO_ROWS, ids=[g for _, g in MICO_ROWS])
+def test_mico_spec_rows_equal_the_scripts_golden_numbers(mico, ours, golden):
+    want = GOLDEN["mico"][golden]
+    rec = mico.records[ours]
+    got = {f"{m}.{j}": _finite_mean(rec["per_run"][f"{m}_q{j + 1}"]) for m in ("mae", "mse", "rmse") for j in range(3)}
+    got.update({f"diverged.{i}": d for i, d in enumerate(rec["diverged"])}, runs=len(rec["diverged"]))
+    assert got == {k: pytest.approx(want[k], rel=1e-12, abs=0) if isinstance(want[k], float) else want[k] for k in got}
+
+
+def test_the_committed_mico_spec_is_what_its_generator_writes(mico):
+    import mico_spec  # (imported by the fixture)
+
+    assert Study.from_toml(ROOT / "studies" / "specs" / "mico_adrc_pp.toml") == Study.from_dict(mico_spec.spec_dict("full"))
+
+
 # -- what the README and docs/study_specs.md say of the make thesis run, read from its published files
 
 

@@ -101,10 +101,39 @@ def _through_ik(spec, robot, Ts, name, path):
     if joints is not None and (max(joints) >= robot.nq or len(set(joints)) != len(joints)):
         raise InputError(f"{path}.joints", list(spec.joints), f"distinct joint indices in [0, {robot.nq - 1}]")
     try:
-        q = NumericalIK(robot, joints=joints, q_fixed=guess, method="newton").solve(task.x, q_start=guess)
+        if spec.ik == "mico":
+            q = _mico_ik(robot, task, guess, joints, path)
+        else:
+            q = NumericalIK(robot, joints=joints, q_fixed=guess, method="newton").solve(task.x, q_start=guess)
     except IKError as exc:
         raise InputError(f"{path}", name, f"a path robot '{robot.name}' can reach ({exc})") from None
     return task_to_joint(robot, task, q, joints=joints, name=name)
+
+
+#: largest end-effector distance (m) between a closed-form IK solution's FK and the path
+IK_TOLERANCE = 1e-6
+
+
+def _mico_ik(robot, task, guess, joints, path):
+    """The thesis's closed-form MICO IK (eq. 3.5-3.6) of q1..q3, the other joints held at ``guess``;
+    refused unless the robot's own FK puts the end effector on the path (a silently different
+    model would otherwise follow another trajectory)."""
+    from symctl.metrics import task_space_positions
+    from symctl.robots import thesis
+    from symctl.traj import mico_ik
+
+    if robot.nq != 4 or joints != [0, 1, 2]:
+        raise InputError(f"{path}.ik", "mico", f"a 4-joint MICO with joints = [0, 1, 2] (robot '{robot.name}' has "
+                                               f"{robot.nq} joints, joints = {joints})")
+    p = thesis.MICO
+    q = np.tile(guess, (len(task.t), 1))
+    q[:, 0], q[:, 1], q[:, 2] = mico_ik(task.x[:, 0], task.x[:, 1], task.x[:, 2], p["l1"], p["l2"], p["l3"], p["l4"])
+    every = max(1, len(q) // 50)  # 50 points along the path suffice to see another model
+    gap = float(np.max(np.linalg.norm(task_space_positions(robot, q[::every]) - task.x[::every], axis=1)))
+    if gap > IK_TOLERANCE:
+        raise InputError(f"{path}.ik", "mico", f"a robot whose FK matches the thesis's MICO link lengths (the "
+                                               f"closed-form solution is {gap:.3g} m off the path on robot '{robot.name}')")
+    return q
 
 
 def _joint_reference(spec, robot, Ts, name, path):

@@ -232,6 +232,21 @@ def _check_followable(ref, q0, robot, name):
                          f"velocity limit {vmax[j]:.6g}")
 
 
+def _check_joint_metrics(study, robot) -> None:
+    """A per-joint metric (``mae_q2``) names a joint of the robot, and one of ``metric_joints``."""
+    from .spec import metric_joint
+
+    allowed = range(robot.nq) if study.metric_joints is None else study.metric_joints
+    for t in study.resolved_tables():
+        for m in t.metrics:
+            j = metric_joint(m)
+            if j is not None and j not in allowed:
+                where = f"tables.{t.name}.metrics" if study.tables else "metrics"
+                raise InputError(where, m, f"a joint of {[f'q{i + 1}' for i in allowed]} (robot '{robot.name}' has "
+                                           f"{robot.nq} joints; metric_joints = "
+                                           f"{None if study.metric_joints is None else list(study.metric_joints)})")
+
+
 def check_study(study, robot) -> dict:
     """Every robot-dependent check of a study (sizes per joint, references the robot can follow,
     scenario components, controllers, actuators); returns the built references
@@ -242,6 +257,7 @@ def check_study(study, robot) -> dict:
     if study.metric_joints is not None and max(study.metric_joints) >= robot.nq:
         raise InputError("metric_joints", list(study.metric_joints),
                          f"joint indices in [0, {robot.nq - 1}] (robot '{robot.name}' has {robot.nq} joints)")
+    _check_joint_metrics(study, robot)
     if isinstance(study.metric_scale, tuple):
         k = len(study.metric_joints) if study.metric_joints is not None else robot.nq
         if len(study.metric_scale) != k:

@@ -24,7 +24,7 @@ import numpy as np
 from symctl.errors import InputError
 
 from .chunks import chunked, merge_chunk_records, per_run_stats
-from .spec import TASK_METRICS, Study
+from .spec import TASK_METRICS, Study, metric_joint
 
 __all__ = ["Job", "plan", "row_job", "tune_job", "row_config", "run_metrics", "PREDICTOR_FILE", "sim_file"]
 
@@ -93,7 +93,14 @@ def row_config(study: Study, controller: str, reference: str, scenario: str) -> 
            "controllers": _controller_specs(study, controller)}
     if study.uses_predictor(controller):
         cfg["predictor"] = d["predictor"]
+    if joint_metrics(study):  # (only then: the rows of studies without them keep their fingerprints)
+        cfg["metrics"] = list(joint_metrics(study))
     return cfg
+
+
+def joint_metrics(study: Study) -> tuple:
+    """The per-joint metrics (``mae_q2``, ...) any table of the study shows, in a fixed order."""
+    return tuple(sorted({m for t in study.resolved_tables() for m in t.metrics if metric_joint(m) is not None}))
 
 
 def tune_config(study: Study, controller: str) -> dict:
@@ -112,14 +119,21 @@ def _errors(st, suffix=""):
             f"max_abs{suffix}": st["max_abs"]}
 
 
-def run_metrics(q_ref, q, y, u, u_cmd, limits, Ts, x_ref=None, x=None, scale=None) -> dict:
+def run_metrics(q_ref, q, y, u, u_cmd, limits, Ts, x_ref=None, x=None, scale=None, joint_metrics=(),
+                joint_ids=None) -> dict:
     """Every metric of ``METRICS`` of :mod:`symctl.study.spec` of one run (arrays without a run axis);
-    ``scale``: factors on each joint's error (units) before the joint-space metrics."""
+    ``scale``: factors on each joint's error (units) before the joint-space metrics;
+    ``joint_metrics``: per-joint metrics (``mae_q2``) to add, ``joint_ids`` the 0-based joint of each
+    column of ``q`` (absent: 0, 1, ...)."""
     from symctl.metrics import error_stats
 
     f = 1.0 if scale is None else scale
-    out = {**_errors(error_stats((q_ref - q) * f)), **_errors(error_stats((q_ref - y) * f), "_measured"),
+    st = error_stats((q_ref - q) * f)
+    out = {**_errors(st), **_errors(error_stats((q_ref - y) * f), "_measured"),
            "energy": np.sum(u**2) * Ts, "saturation": np.count_nonzero(np.abs(u_cmd) >= limits * (1 - 1e-12)) / u_cmd.size}
+    ids = list(range(q.shape[-1])) if joint_ids is None else list(joint_ids)
+    for m in joint_metrics:
+        out[m] = st[f"{m.split('_q')[0]}_joint"][ids.index(metric_joint(m))]
     if x is not None:
         ts = error_stats(x_ref - x)
         out.update(task_mae=ts["mae"], task_rmse=ts["rmse_overall"], task_rmse_sum=ts["rmse_thesis"],
@@ -127,20 +141,21 @@ def run_metrics(q_ref, q, y, u, u_cmd, limits, Ts, x_ref=None, x=None, scale=Non
     return out
 
 
-def _per_run(robot, res, limits, Ts, task: bool, joints=None, scale=None) -> dict:
+def _per_run(robot, res, limits, Ts, task: bool, joints=None, scale=None, joint_metrics=()) -> dict:
     from symctl.metrics import task_space_positions
 
     B = res.q.shape[0]
     J = slice(None) if joints is None else list(joints)
     arrays = [np.broadcast_to(res.q_ref[..., J], res.q[..., J].shape), res.q[..., J], res.y[..., J], res.u, res.u_cmd,
               np.broadcast_to(limits, (B, robot.nq))]
-    f = None if scale is None else np.asarray(scale, float)
+    kw = {"scale": None if scale is None else np.asarray(scale, float), "joint_metrics": joint_metrics,
+          "joint_ids": None if joints is None else list(joints)}
     if not task:
-        per = per_run_stats(lambda *a: run_metrics(*a, Ts, scale=f), *arrays)
+        per = per_run_stats(lambda *a: run_metrics(*a, Ts, **kw), *arrays)
     else:
         xr = res.x_ref if res.x_ref is not None else task_space_positions(robot, res.q_ref)
         x = task_space_positions(robot, res.q)
-        per = per_run_stats(lambda *a: run_metrics(*a[:6], Ts, *a[6:], scale=f), *arrays,
+        per = per_run_stats(lambda *a: run_metrics(*a[:6], Ts, *a[6:], **kw), *arrays,
                             np.broadcast_to(xr, x.shape), x)
     return {k: np.asarray(v, float).tolist() for k, v in per.items()}
 
@@ -191,7 +206,7 @@ def row_job(config: dict, controller: str, reference: str, scenario: str, runs: 
                    diverged="nan", actuators=motors, drives=drives)
     rec = {"controller": controller, "reference": reference, "scenario": scenario, "runs": runs,
            "first_run": first_run, "per_run": _per_run(robot, res, effort_limits(study.robot, robot), study.Ts, task,
-                                                  study.metric_joints, study.metric_scale),
+                                                  study.metric_joints, study.metric_scale, joint_metrics(study)),
            "diverged": [int(d) for d in res.meta.get("diverged", [-1] * runs)],
            "ms_per_step": 1e3 * float(np.nanmean(res.compute_time)) / runs}
     if first_run == 0:

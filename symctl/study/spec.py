@@ -12,6 +12,7 @@ references inside the joint limits, reachable task-space paths) are made by
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 
 from symctl.errors import InputError
@@ -22,7 +23,7 @@ from .spec_fields import (choice, count, from_dict, here, join, names, optional,
                           require, spec_field, text, to_dict)
 from .spec_world import RobotSpec, reference_from_dict, scenario_from_list
 
-__all__ = ["Study", "TableSpec", "METRICS", "TASK_METRICS"]
+__all__ = ["Study", "TableSpec", "METRICS", "TASK_METRICS", "metric_description", "metric_joint"]
 
 #: per-run metrics a table can show (errors e = reference - true position over every sample)
 METRICS = {
@@ -43,6 +44,23 @@ METRICS = {
 METRICS.update({f"{m}_measured": f"{METRICS[m]}, of the measured output y" for m in
                 ("mae", "mse", "rmse", "rmse_sum", "mae_sum", "max_abs")})
 TASK_METRICS = tuple(m for m in METRICS if m.startswith("task_"))
+#: one joint's error metric: ``mae_q2`` is joint 2's (1-based, as the thesis numbers them) mean |e|
+JOINT_METRIC = re.compile(r"^(mae|mse|rmse)_q([1-9][0-9]*)$")
+_JOINT_METRIC_TEXT = {"mae": "mean_k |e_kj|", "mse": "mean_k e_kj^2", "rmse": "sqrt(mean_k e_kj^2)"}
+
+
+def metric_description(name: str) -> str:
+    """What a metric name means (:data:`METRICS`, or a per-joint ``mae_qJ`` / ``mse_qJ`` / ``rmse_qJ``)."""
+    m = JOINT_METRIC.match(name)
+    if m:
+        return f"{_JOINT_METRIC_TEXT[m.group(1)]} of joint j = {m.group(2)} (1-based)"
+    return METRICS[name]
+
+
+def metric_joint(name: str) -> int | None:
+    """The 0-based joint of a per-joint metric name, None for the others."""
+    m = JOINT_METRIC.match(name)
+    return None if m is None else int(m.group(2)) - 1
 
 
 def _joint_list(v, path):
@@ -57,8 +75,9 @@ def _joint_list(v, path):
 def _metric_list(v, path):
     out = names(v, path)
     for m in out:
-        if m not in METRICS:
-            raise InputError(path, m, f"metric names from {list(METRICS)}")
+        if m not in METRICS and not JOINT_METRIC.match(m):
+            raise InputError(path, m, f"metric names from {list(METRICS)}, or one joint's mae_qJ / mse_qJ / rmse_qJ "
+                                      "(J = 1, 2, ...)")
     if not out:
         raise InputError(path, v, "at least one metric")
     return out

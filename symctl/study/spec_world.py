@@ -196,6 +196,10 @@ class Trapezoidal:
 
 
 _TASK_DOC = "joint guess for the IK of the first point, and the held joints' positions (absent: zeros)"
+#: closed-form IK instead of the numerical one: "mico" is the thesis's eq. (3.5)-(3.6) for the 4-DoF
+#: MICO (robot mico4dof, joints [0, 1, 2]; the result is checked against the robot's FK)
+_IK = spec_field(None, optional(choice("mico")), "closed-form IK instead of NumericalIK: 'mico' (thesis eq. "
+                 "3.5-3.6; robot mico4dof, moving joints [0, 1, 2])")
 _MOVING = spec_field(None, optional(lambda v, p: tuple(count(0)(j, p) for j in (v if isinstance(v, (list, tuple)) else [v]))),
                      "the joints the IK moves (absent: all; the others stay at q_guess)")
 
@@ -212,6 +216,7 @@ class Circle:
     normal: tuple = spec_field((0.0, 0.0, 1.0), reals(), "plane normal")
     timing: str = spec_field("linear", choice("linear", "cubic", "quintic"), "time law along the path")
     q_guess: tuple | None = spec_field(None, optional(reals()), _TASK_DOC)
+    ik: str | None = _IK
     joints: tuple | None = _MOVING
     q0: tuple | None = _Q0
 
@@ -232,6 +237,7 @@ class Spiral:
     turns_per_second: float = spec_field(0.25, _POS, "angular rate, turns / s")
     normal: tuple = spec_field((0.0, 0.0, 1.0), reals(), "plane normal")
     q_guess: tuple | None = spec_field(None, optional(reals()), _TASK_DOC)
+    ik: str | None = _IK
     joints: tuple | None = _MOVING
     q0: tuple | None = _Q0
 
@@ -250,6 +256,7 @@ class Square:
     normal: tuple = spec_field((0.0, 0.0, 1.0), reals(), "plane normal")
     timing: str = spec_field("quintic", choice("linear", "cubic", "quintic"), "time law per side")
     q_guess: tuple | None = spec_field(None, optional(reals()), _TASK_DOC)
+    ik: str | None = _IK
     joints: tuple | None = _MOVING
     q0: tuple | None = _Q0
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from symctl.fileio import write_text_atomic
 
-from .spec import METRICS
+from .spec import metric_description
 
 __all__ = ["write_figures", "write_report"]
 
@@ -82,5 +82,5 @@ def write_report(result, robot, tuned: dict, figures: dict) -> Path:
                          + (f" (cost {rec['cost']:.6g})" if "cost" in rec else ""))
         lines.append("")
     used = sorted({m for t in result.tables.values() for m in t.spec.metrics})
-    lines += ["## Metrics", ""] + [f"- `{m}`: {METRICS[m]}" for m in used]
+    lines += ["## Metrics", ""] + [f"- `{m}`: {metric_description(m)}" for m in used]
     return write_text_atomic(out / "REPORT.md", "\n".join(lines) + "\n")
