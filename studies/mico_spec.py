@@ -13,7 +13,7 @@ tuned-w0 variants, the joint-2 bias diagnostic, Table 4.2's transient metrics (o
 settling), its deg reading (whose funnel cannot contain e(0): not a run) and the ``symctl check``
 reports.
 
-    python studies/mico_spec.py --preset full > studies/specs/mico_adrc_pp.toml
+    python studies/mico_spec.py --preset full > studies/specs/mico_adrc.toml
 """
 
 from __future__ import annotations

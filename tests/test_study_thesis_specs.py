@@ -252,7 +252,7 @@ def test_mico_spec_rows_equal_the_scripts_golden_numbers(mico, ours, golden):
 def test_the_committed_mico_spec_is_what_its_generator_writes(mico):
     import mico_spec  # (imported by the fixture)
 
-    assert Study.from_toml(ROOT / "studies" / "specs" / "mico_adrc_pp.toml") == Study.from_dict(mico_spec.spec_dict("full"))
+    assert Study.from_toml(ROOT / "studies" / "specs" / "mico_adrc.toml") == Study.from_dict(mico_spec.spec_dict("full"))
 
 
 # -- what the README and docs/study_specs.md say of the make thesis run, read from its published files

@@ -79,7 +79,46 @@ def compare(results: Path) -> Comparison:
                                            + ("-per-joint" if m.group(2) == "per-joint" else "") + pp)
         _rows(results, "scara_nnmpc", f"scara_full/{table}.md", name, lambda r, c, ref=ref, scen=scen:
               f"row/{c}/{ref}/{scen}", scara, cmp, skip=lambda r: r.get("load 2 reading", "published") != "published")
+    _mico(results, cmp)
     return cmp
+
+
+#: the MICO script's row labels -> the spec's controllers (studies/mico_spec.py)
+MICO_3_6 = {"NNMPC": "nnmpc", "NNMPC-ADRC (thesis b0, u = tau0 - x3/b0)": "adrc-thesis",
+            "NNMPC-ADRC (thesis b0, eq. 3.18 literal)": "adrc-thesis-literal",
+            "NNMPC-ADRC (thesis b0 as inertia, u = tau0 - b0 x3)": "adrc-thesis-inertia",
+            "NNMPC-ADRC (model b0)": "adrc-model", "NNMPC-ADRC (model b0, IPOPT)": "adrc-model-ipopt"}
+MICO_4_2 = {"PP-NNMPC": "pp-nnmpc", "NNMPC": "nnmpc-lambda-2e-6"}
+MICO_READINGS = {"q0, funnel, metrics in rad": "rad", "q0 deg; funnel, metrics rad": "mixed"}
+
+
+def _is_number(text: str) -> bool:
+    return re.fullmatch(r"-?\d\.\d+e[+-]\d+", text) is not None
+
+
+def _mico(results: Path, cmp: Comparison) -> None:
+    """Tables 3.6-3.11 (means over the finite runs, as the script's cells) and Table 4.2 (run 0's
+    errors: the script's transient columns) of the MICO spec against the script's full run."""
+    recs = records(results, "mico_adrc")
+    scen = {"none": "nominal", "step": "step", "sine": "sine"}
+    for row in md_rows(PUBLISHED / "mico_full" / "tables_3_6_3_11.md"):
+        c = MICO_3_6.get(row["controller"])
+        if c is None:
+            continue
+        per = recs[f"row/{c}/circle/{scen[row['disturbance']]}"]["per_run"]
+        for col, m in (("MAE (ours)", "mae"), ("MSE (ours)", "mse"), ("RMSE (ours)", "rmse")):
+            if _is_number(row[col]):
+                v = np.asarray(per[f"{m}_{row['joint']}"], float)
+                cmp.check(f"mico {c} {row['disturbance']} {row['joint']} {col}", float(v[np.isfinite(v)].mean()), row[col])
+    for row in md_rows(PUBLISHED / "mico_full" / "table_4_2.md"):
+        rd = MICO_READINGS.get(row["reading"])
+        if rd is None or int(row["joint"]) > 3:  # (the deg reading is infeasible; q4 is not a metric joint)
+            continue
+        per = recs[f"row/{MICO_4_2[row['controller']]}/circle-from-q0-{rd}/nominal"]["per_run"]
+        for col, m in (("MAE (ours)", "mae"), ("MSE (ours)", "mse")):
+            if _is_number(row[col]):
+                cmp.check(f"mico {row['controller']} {rd} q{row['joint']} {col} (run 0)",
+                          float(per[f"{m}_q{row['joint']}"][0]), row[col])
 
 
 def main(argv=None) -> int:
