@@ -167,16 +167,21 @@ def test_puma_spec_tuning_finds_the_scripts_gains(puma, ours, kind, golden):
 # -- SCARA: studies/scara_spec.py's spec at the script's smoke preset ----------------------------------
 
 
-@pytest.fixture(scope="module")
-def scara(tmp_path_factory):
+def _generator(name: str):
+    """A spec generator of studies/ (it reads its study script's definitions, next to it)."""
+    import importlib
     import sys
 
-    sys.path.insert(0, str(ROOT / "studies"))  # (the generator reads the study script's definitions)
+    sys.path.insert(0, str(ROOT / "studies"))
     try:
-        import scara_spec
+        return importlib.import_module(name)
     finally:
         sys.path.remove(str(ROOT / "studies"))
-    d = dict(scara_spec.spec_dict("smoke"), limits="warn")  # (the smoke preset moves 6x faster: beyond 1.3 rad/s)
+
+
+@pytest.fixture(scope="module")
+def scara(tmp_path_factory):
+    d = dict(_generator("scara_spec").spec_dict("smoke"), limits="warn")  # (the smoke preset moves 6x faster)
     return run(Study.from_dict(d), tmp_path_factory.mktemp("scara_spec"), workers=0, progress=False, figures=False)
 
 
@@ -201,10 +206,9 @@ def test_scara_spec_rows_equal_the_scripts_golden_numbers(scara, ours, pick, gol
     assert got == pytest.approx({k: want[k] for k in got}, rel=1e-9, abs=0)
 
 
-def test_the_committed_scara_spec_is_what_its_generator_writes(scara):
-    import scara_spec  # (imported by the fixture)
-
-    assert Study.from_toml(ROOT / "studies" / "specs" / "scara_nnmpc.toml") == Study.from_dict(scara_spec.spec_dict("full"))
+def test_the_committed_scara_spec_is_what_its_generator_writes():
+    spec = _generator("scara_spec").spec_dict("full")
+    assert Study.from_toml(ROOT / "studies" / "specs" / "scara_nnmpc.toml") == Study.from_dict(spec)
 
 
 # -- MICO: studies/mico_spec.py's spec at the script's smoke preset ----------------------------------
@@ -212,14 +216,7 @@ def test_the_committed_scara_spec_is_what_its_generator_writes(scara):
 
 @pytest.fixture(scope="module")
 def mico(tmp_path_factory):
-    import sys
-
-    sys.path.insert(0, str(ROOT / "studies"))  # (the generator reads the study script's definitions)
-    try:
-        import mico_spec
-    finally:
-        sys.path.remove(str(ROOT / "studies"))
-    d = dict(mico_spec.spec_dict("smoke"), limits="warn")  # (the 1.2 s circle is beyond joint 3's speed limit)
+    d = dict(_generator("mico_spec").spec_dict("smoke"), limits="warn")  # (the 1.2 s circle is beyond joint 3's speed limit)
     return run(Study.from_dict(d), tmp_path_factory.mktemp("mico_spec"), workers=0, progress=False, figures=False)
 
 
@@ -249,10 +246,9 @@ def test_mico_spec_rows_equal_the_scripts_golden_numbers(mico, ours, golden):
     assert got == {k: pytest.approx(want[k], rel=1e-12, abs=0) if isinstance(want[k], float) else want[k] for k in got}
 
 
-def test_the_committed_mico_spec_is_what_its_generator_writes(mico):
-    import mico_spec  # (imported by the fixture)
-
-    assert Study.from_toml(ROOT / "studies" / "specs" / "mico_adrc.toml") == Study.from_dict(mico_spec.spec_dict("full"))
+def test_the_committed_mico_spec_is_what_its_generator_writes():
+    spec = _generator("mico_spec").spec_dict("full")
+    assert Study.from_toml(ROOT / "studies" / "specs" / "mico_adrc.toml") == Study.from_dict(spec)
 
 
 # -- what the README and docs/study_specs.md say of the make thesis run, read from its published files

@@ -44,7 +44,8 @@ PACKAGES = {"symbolic": "symctl.symbolic.*", "metrics": "symctl.metrics.*", "sta
             "sim": "symctl.sim.*", "traj": "symctl.traj.*", "nn": "symctl.nn.*",
             "study.runner": "symctl.study.runner.*", "streams": "symctl.streams.*",
             "study.chunks": "symctl.study.chunks.*", "study.cluster": "symctl.study.cluster.*",
-            "study.stats": "symctl.study.stats.*", "study.spec_fields": "symctl.study.spec_fields.*"}
+            "study.stats": "symctl.study.stats.*", "study.spec_fields": "symctl.study.spec_fields.*",
+            "study.script": "symctl.study.script.*"}
 LINE = re.compile(r"^\s*(symctl\.[\w.ǁ]+__mutmut_\d+): (.+)$")
 #: functions that run only in child processes (pool-worker initialisers): mutmut's coverage pass
 #: records the tests of the pytest process only, so it never runs the tests that exercise them.
