@@ -140,3 +140,27 @@ def test_an_unreachable_scheduler_is_one_line_and_exit_2(tmp_path, name):
              "--scheduler-timeout", "1", cwd=tmp_path)
     assert (r.returncode, r.stderr.count("\n"), "error: --scheduler: got 'tcp://127.0.0.1:9'" in r.stderr,
             (tmp_path / "o").exists()) == (2, 1, True, False), r.stderr
+
+
+def _functions():
+    import ast
+
+    for path in sorted(STUDIES.glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                yield f"{path.name}:{node.name}", node.end_lineno - node.lineno + 1
+
+
+def test_no_function_in_studies_is_longer_than_60_lines():
+    assert [(name, n) for name, n in _functions() if n > 60] == []
+
+
+def test_no_study_edits_sys_path():
+    assert [p.name for p in sorted(STUDIES.glob("*.py")) if "sys.path" in p.read_text()] == []
+
+
+@pytest.mark.parametrize("name", sorted(SCRIPTS))
+def test_every_job_script_builds_its_parser_from_the_shared_one(name):
+    text = (STUDIES / name).read_text()
+    assert ("study_parser(" in text, "ArgumentParser(" in text, "run_script_as_module" in text
+            or "run_study_script" in text) == (True, False, True)
