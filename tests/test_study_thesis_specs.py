@@ -267,9 +267,10 @@ def _wall_times() -> dict:
 def test_the_readme_quotes_the_published_thesis_wall_times():
     w = _wall_times()
     r = w["runs"]
-    quoted = (f"{w['elapsed']:.0f} s wall", f"{sum(r.values()):.0f} s in the six runs",
+    quoted = (f"{w['elapsed']:.0f} s wall", f"{sum(r.values()):.0f} s in the seven runs",
               f"chapter 2 {r['chapter2_nnmpc'] + r['chapter2_disturbances']:.0f} s", f"PUMA {r['puma_fctc']:.0f} s",
-              f"SCARA {r['scara_nnmpc']:.0f} s", f"planar {r['planar_pid_ctc']:.0f} s", f"MICO {r['mico_adrc_pp']:.0f} s",
+              f"SCARA {r['scara_nnmpc']:.0f} s", f"planar {r['planar_pid_ctc']:.0f} s",
+              f"MICO spec {r['mico_adrc']:.0f} s", f"MICO {r['mico_adrc_pp']:.0f} s",
               f"RSS {w['rss_gb']:.1f} GB", f"({w['elapsed'] / 60:.0f} min on 2 cores)")
     readme = " ".join((ROOT / "README.md").read_text().split())
     assert [q for q in quoted if q not in readme] == []
