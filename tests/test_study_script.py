@@ -3,6 +3,7 @@ point that turns a symctl error into one line and exit status 2), and every scri
 
 from __future__ import annotations
 
+import argparse
 import os
 import subprocess
 import sys
@@ -26,16 +27,19 @@ def test_positive_int_accepts_counts(text, value):
     assert script.positive_int(text) == value
 
 
-@pytest.mark.parametrize("text", ["0", "-2", "x", "1.5"])
-def test_positive_int_refuses_non_counts(text):
-    with pytest.raises(Exception) as info:
+@pytest.mark.parametrize("text, message", [("0", "got 0, expected an integer >= 1"),
+                                           ("-2", "got -2, expected an integer >= 1"),
+                                           ("x", "got 'x', expected an integer >= 1"),
+                                           ("1.5", "got '1.5', expected an integer >= 1")])
+def test_positive_int_refuses_non_counts(text, message):
+    with pytest.raises(argparse.ArgumentTypeError) as info:
         script.positive_int(text)
-    assert type(info.value).__name__ == "ArgumentTypeError"
+    assert str(info.value) == message
 
 
 def test_non_negative_int_accepts_zero_and_refuses_negative():
     assert script.non_negative_int("0") == 0
-    with pytest.raises(Exception, match="expected an integer >= 0"):
+    with pytest.raises(argparse.ArgumentTypeError, match="^got -1, expected an integer >= 0$"):
         script.non_negative_int("-1")
 
 
@@ -43,6 +47,20 @@ def test_study_parser_has_the_shared_options():
     args = script.study_parser("Doc line.\nmore", "results/x", presets=["smoke", "quick"]).parse_args([])
     assert (args.out, args.preset, args.workers, args.recompute, args.no_figures, args.scheduler) == \
         ("results/x", "quick", 2, False, False, "none")
+
+
+def test_study_parser_describes_its_options():
+    text = " ".join(script.study_parser("The first line.\nmore", "results/x", presets=["a"]).format_help().split())
+    wanted = ("The first line.", "results directory (default results/x)",
+              "worker processes (0: every job in this process, in order)", "ignore results.jsonl of earlier runs",
+              "write the tables, records and report only, no PNG figures (headless runs, repeats)", "{a}")
+    assert [w for w in wanted if w not in text] == []
+
+
+def test_study_parser_refuses_an_unknown_preset(capsys):
+    with pytest.raises(SystemExit):
+        script.study_parser("Doc.", "o", presets=["smoke", "quick"]).parse_args(["--preset", "full"])
+    assert "invalid choice: 'full'" in capsys.readouterr().err
 
 
 def test_study_parser_without_cluster_has_no_scheduler():
@@ -66,14 +84,26 @@ def test_check_out_dir_refuses_an_existing_file(tmp_path):
     f.write_text("x")
     with pytest.raises(InputError) as info:
         script.check_out_dir(f)
-    assert (info.value.field, info.value.value) == ("--out", str(f))
+    assert (info.value.field, info.value.value, info.value.expected) == \
+        ("--out", str(f), "a directory (this path is an existing file)")
 
 
 def test_check_out_dir_refuses_a_results_file_that_is_a_directory(tmp_path):
     (tmp_path / "results.jsonl").mkdir()
     with pytest.raises(InputError) as info:
         script.check_out_dir(tmp_path)
-    assert "results.jsonl" in info.value.expected
+    assert (info.value.field, info.value.value, info.value.expected) == \
+        ("--out", str(tmp_path), "a directory whose results.jsonl is a regular file")
+
+
+def test_check_out_dir_asks_for_write_and_search_access_on_the_nearest_existing_parent(tmp_path, monkeypatch):
+    asked = []
+    monkeypatch.setattr(script.os, "access", lambda p, mode: asked.append((Path(p), mode)) or False)
+    with pytest.raises(InputError) as info:
+        script.check_out_dir(tmp_path / "new" / "out")
+    assert (info.value.field, info.value.value, asked) == \
+        ("--out", str(tmp_path / "new" / "out"), [(tmp_path, os.W_OK | os.X_OK)])
+    assert info.value.expected == f"a directory this user can write ({tmp_path} is not writable)"
 
 
 @pytest.mark.skipif(os.geteuid() == 0, reason="root writes any directory")
@@ -108,8 +138,19 @@ def test_run_study_script_lets_a_bug_keep_its_traceback():
         script.run_study_script(main, [])
 
 
-def test_run_study_script_returns_0_after_main():
-    assert script.run_study_script(lambda argv: None, []) == 0
+def test_run_study_script_returns_0_after_main_and_passes_its_argv():
+    got = []
+    assert (script.run_study_script(got.append, ["--x"]), got) == (0, [["--x"]])
+
+
+def test_run_study_script_names_the_script_it_runs_as(capsys, monkeypatch):
+    def main():
+        raise InputError("--runs", 0, "at least one")
+
+    monkeypatch.setattr(sys, "argv", ["/somewhere/my_study.py"])
+    with pytest.raises(SystemExit):
+        script.run_study_script(main)
+    assert capsys.readouterr().err == "my_study.py: error: --runs: got 0, expected at least one\n"
 
 
 def _run(name, *argv, cwd):

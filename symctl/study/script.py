@@ -22,24 +22,24 @@ from symctl.errors import InputError, SymctlError
 __all__ = ["study_parser", "positive_int", "non_negative_int", "check_out_dir", "run_study_script"]
 
 
-def _int_at_least(lowest: int, what: str):
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"got {text!r}, expected {what}") from None
-        if value < lowest:
-            raise argparse.ArgumentTypeError(f"got {value}, expected {what}")
-        return value
-
-    parse.__name__ = what  # argparse names the type in its "invalid ... value" message
-    return parse
+def _count(text: str, lowest: int, what: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"got {text!r}, expected {what}") from None
+    if value < lowest:
+        raise argparse.ArgumentTypeError(f"got {value}, expected {what}")
+    return value
 
 
-#: argparse type: an integer >= 1 (``--runs 0`` is refused, never replaced by a preset default)
-positive_int = _int_at_least(1, "an integer >= 1")
-#: argparse type: an integer >= 0 (``--workers 0``: every job in this process)
-non_negative_int = _int_at_least(0, "an integer >= 0")
+def positive_int(text: str) -> int:
+    """argparse type: an integer >= 1 (``--runs 0`` is refused, never replaced by a preset default)."""
+    return _count(text, 1, "an integer >= 1")
+
+
+def non_negative_int(text: str) -> int:
+    """argparse type: an integer >= 0 (``--workers 0``: every job in this process)."""
+    return _count(text, 0, "an integer >= 0")
 
 
 def study_parser(doc: str, out: str, presets=None, default_preset: str = "quick", cluster: bool = True,
