@@ -50,11 +50,15 @@ def test_study_parser_has_the_shared_options():
 
 
 def test_study_parser_describes_its_options():
+    import re
+
     text = " ".join(script.study_parser("The first line.\nmore", "results/x", presets=["a"]).format_help().split())
     wanted = ("The first line.", "results directory (default results/x)",
               "worker processes (0: every job in this process, in order)", "ignore results.jsonl of earlier runs",
               "write the tables, records and report only, no PNG figures (headless runs, repeats)", "{a}")
-    assert [w for w in wanted if w not in text] == []
+    # each text as a whole word sequence (not decorated), and only the docstring's first line
+    assert [w for w in wanted if not re.search(rf"(?<![\w]){re.escape(w)}(?![\w])", text)] == []
+    assert "more" not in text
 
 
 def test_study_parser_refuses_an_unknown_preset(capsys):
