@@ -54,3 +54,71 @@ def test_pid_equals_its_equations_over_twenty_steps(lim, aw):
 def test_pid_description():
     assert PID(2, [1.0, 2.0], 0.5, [0.1, 0.2], 0.01, anti_windup=False).describe() == \
         {"name": "PID", "kp": [1.0, 2.0], "ki": 0.5, "kd": [0.1, 0.2], "Ts": 0.01, "anti_windup": False}
+
+
+# -- the laws of PIDForm, written out sample by sample (scalars, one run, one joint at a time) ----
+
+
+def _form_by_hand(kp, ki, kd, Ts, form, integrator, derivative, tf, r, y):
+    """u_k of one joint under a law, from the textbook equations (no saturation)."""
+    if form == "ideal":
+        kp, ki, kd = kp, kp * ki, kp * kd
+    elif form == "series":  # kp (1 + ki / s)(1 + kd s) = kp (1 + ki kd) + kp ki / s + kp kd s
+        kp, ki, kd = kp * (1 + ki * kd), kp * ki, kp * kd
+    I, s_prev, d_prev, out = 0.0, None, 0.0, []
+    for rk, yk in zip(r, y):
+        e = rk - yk
+        s = e if derivative == "error" else -yk
+        if s_prev is None:
+            s_prev = s
+        d = (s - s_prev) / Ts if tf == 0 else (tf * d_prev + s - s_prev) / (tf + Ts)
+        i_term = I + Ts * e if integrator == "backward" else I
+        out.append(kp * e + ki * i_term + kd * d)
+        I += Ts * e
+        s_prev, d_prev = s, d
+    return np.array(out)
+
+
+LAWS = [("parallel", "forward", "error", 0.0), ("ideal", "forward", "error", 0.0), ("series", "forward", "error", 0.0),
+        ("parallel", "backward", "error", 0.0), ("parallel", "forward", "measurement", 0.0),
+        ("parallel", "forward", "error", 0.02), ("series", "backward", "measurement", 0.05)]
+
+
+@pytest.mark.parametrize("form, integrator, derivative, tf", LAWS)
+def test_every_pid_law_equals_its_equations(form, integrator, derivative, tf):
+    rng = np.random.default_rng(5)
+    K, n, Ts = 25, 2, 0.01
+    kp, ki, kd = rng.uniform(1, 20, n), rng.uniform(0, 30, n), rng.uniform(0, 0.5, n)
+    t = np.arange(K) * Ts
+    r = np.stack([np.sin(3 * t), np.cos(2 * t)], axis=1)
+    y = r + rng.normal(scale=0.2, size=(K, n))
+    ref = Reference(t, r, np.zeros_like(r), np.zeros_like(r))
+    pid = PID(n, kp, ki, kd, Ts, form={"form": form, "integrator": integrator, "derivative": derivative, "filter": tf})
+    pid.reset(1)
+    got = np.stack([pid.step(k, y[k][None], np.zeros((1, n)), ref)[0] for k in range(K)])
+    want = np.stack([_form_by_hand(kp[j], ki[j], kd[j], Ts, form, integrator, derivative, tf, r[:, j], y[:, j])
+                     for j in range(n)], axis=1)
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12, err_msg="u_k")
+
+
+def test_the_default_law_is_the_parallel_forward_error_unfiltered_one():
+    from symctl.control import PIDForm
+
+    assert PID(1, 1.0, 1.0, 1.0, 0.01).form == PIDForm("parallel", "forward", "error", 0.0)
+
+
+@pytest.mark.parametrize("form, field", [({"form": "isa"}, "PIDForm.form"), ({"integrator": "tustin"}, "PIDForm.integrator"),
+                                         ({"derivative": "output"}, "PIDForm.derivative"),
+                                         ({"filter": -0.1}, "PIDForm.filter"), ({"filter": True}, "PIDForm.filter"),
+                                         ({"filtre": 0.1}, "form"), (3, "form")])
+def test_a_bad_pid_law_is_named(form, field):
+    from symctl.errors import InputError
+
+    with pytest.raises(InputError) as e:
+        PID(2, 1.0, 0.0, 0.0, 0.01, form=form)
+    assert e.value.field == field
+
+
+def test_a_non_default_law_is_in_the_description():
+    d = PID(1, 1.0, 0.5, 0.1, 0.01, form="ideal").describe()
+    assert d["form"] == {"form": "ideal", "integrator": "forward", "derivative": "error", "filter": 0.0}

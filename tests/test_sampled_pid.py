@@ -111,3 +111,69 @@ def test_ctc_on_a_pure_inertia_is_the_sampled_double_integrator_loop(tmp_path, k
     rep = check_sampled_ctc(_one_dof(tmp_path, izz=0.15), kp, kv, Ts)
     expect = np.array([[1 - Ts**2 * kp / 2, Ts - Ts**2 * kv / 2], [-Ts * kp, 1 - Ts * kv]])
     assert np.allclose(rep.Acl, expect, atol=1e-9) and rep.stable == bool(np.max(np.abs(np.linalg.eigvals(expect))) < 1)
+
+
+# -- every PID law: the check's closed loop against the law written out on the linear plant --------
+
+
+def _by_hand_linear_loop(Ad, Bd, n, kp, ki, kd, Ts, law, x0, K):
+    """Deviations from a constant reference on the ZOH plant, the law written out (no saturation)."""
+    form, integrator, derivative, tf = law
+    if form == "ideal":
+        kp, ki, kd = kp, kp * ki, kp * kd
+    elif form == "series":
+        kp, ki, kd = kp * (1 + ki * kd), kp * ki, kp * kd
+    x, I, d_prev = x0.copy(), np.zeros(n), np.zeros(n)
+    s_prev, out = None, []
+    for _ in range(K):
+        e, y = -x[:n], x[:n]
+        s = e if derivative == "error" else -y
+        s_prev = s if s_prev is None else s_prev
+        d = (s - s_prev) / Ts if tf == 0 else (tf * d_prev + s - s_prev) / (tf + Ts)
+        u = kp * e + ki * (I + Ts * e if integrator == "backward" else I) + kd * d
+        I, s_prev, d_prev = I + Ts * e, s, d
+        x = Ad @ x + Bd @ u
+        out.append(x.copy())
+    return np.array(out)
+
+
+PID_LAWS = [("parallel", "forward", "error", 0.0), ("ideal", "forward", "error", 0.0), ("series", "forward", "error", 0.0),
+            ("parallel", "backward", "error", 0.0), ("parallel", "forward", "measurement", 0.0),
+            ("parallel", "forward", "error", 0.004), ("series", "backward", "measurement", 0.01)]
+
+
+@pytest.mark.parametrize("law", PID_LAWS, ids=["-".join(map(str, law)) for law in PID_LAWS])
+def test_the_closed_loop_of_every_pid_law_propagates_as_the_law_written_out(law):
+    robot = symctl.load_robot("planar2dof")
+    kp, ki, kd, Ts = np.array([40.0, 50.0]), np.array([12.0, 20.0]), np.array([0.03, 0.01]), 0.002
+    form = dict(zip(("form", "integrator", "derivative", "filter"), law))
+    rep = check_sampled_pid(robot, kp, ki, kd, Ts, q=[0.3, -0.4], form=form)
+    x0 = np.array([0.01, -0.02, 0.0, 0.0])
+    want = _by_hand_linear_loop(rep.Ad, rep.Bd, 2, kp, ki, kd, Ts, law, x0, 40)
+    z = np.concatenate([x0, np.zeros(rep.Acl.shape[0] - 4)])
+    z[6:8] = -x0[:2]  # after x and both integrators: s_prev = s_0 (-q_0 in deviations, e or -y alike); d_prev = 0
+    got = []
+    for _ in range(40):
+        z = rep.Acl @ z
+        got.append(z[:4].copy())
+    np.testing.assert_allclose(np.array(got), want, rtol=1e-9, atol=1e-14, err_msg="x_k")
+
+
+def test_the_ideal_form_is_the_parallel_form_with_scaled_gains():
+    robot = symctl.load_robot("planar2dof")
+    a = check_sampled_pid(robot, [40.0, 50.0], [12.0, 20.0], [0.03, 0.01], 0.01, form="ideal")
+    b = check_sampled_pid(robot, [40.0, 50.0], [480.0, 1000.0], [1.2, 0.5], 0.01)
+    assert a.spectral_radius == pytest.approx(b.spectral_radius, rel=1e-12)
+
+
+def test_the_derivative_of_the_measurement_is_the_same_small_signal_loop():
+    robot = symctl.load_robot("planar2dof")
+    a = check_sampled_pid(robot, [40.0, 50.0], [12.0, 20.0], [0.03, 0.01], 0.01, form={"derivative": "measurement"})
+    b = check_sampled_pid(robot, [40.0, 50.0], [12.0, 20.0], [0.03, 0.01], 0.01)
+    assert a.spectral_radius == pytest.approx(b.spectral_radius, rel=1e-12)
+
+
+def test_a_derivative_filter_adds_one_state_per_derivative_joint():
+    robot = symctl.load_robot("planar2dof")
+    a = check_sampled_pid(robot, [40.0, 50.0], [12.0, 20.0], [0.03, 0.0], 0.01, form={"filter": 0.005})
+    assert a.Acl.shape == (4 + 2 + 1 + 1, 4 + 2 + 1 + 1)

@@ -4,8 +4,8 @@ from .base import Controller, batch_gain
 from .ctc import CTC, ctc_law_function
 from .fctc import FuzzyCTC
 from .fuzzy import TABLE_4_4, Mamdani
-from .pid import PID
+from .pid import PID, PIDForm
 from .td import TrackingDifferentiator, fhan
 
-__all__ = ["Controller", "batch_gain", "PID", "CTC", "ctc_law_function", "FuzzyCTC", "Mamdani", "TABLE_4_4",
+__all__ = ["Controller", "batch_gain", "PID", "PIDForm", "CTC", "ctc_law_function", "FuzzyCTC", "Mamdani", "TABLE_4_4",
            "TrackingDifferentiator", "fhan"]

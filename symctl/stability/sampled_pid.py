@@ -17,9 +17,11 @@ PID exactly as :class:`symctl.control.PID` implements it (no computation delay: 
 
     e_k = r - q_k,  u_k = Kp e_k + Ki I_k + Kd (e_k - e_{k-1}) / Ts,  I_{k+1} = I_k + Ts e_k
 
-Closed-loop state ``z = (x, I, e_prev)``; a joint with ``Ki = 0`` has no integrator state (it
-would be an uncontrollable pole at 1 that never reaches the output) and one with ``Kd = 0`` no
-``e_prev`` state.  Saturation and anti-windup are not part of the linear model.
+(the default law; every :class:`symctl.control.PIDForm` is closed the same way, its linear
+coefficients read from the controller's own :meth:`~symctl.control.PIDForm.law`).
+Closed-loop state ``z = (x, I, s_prev, d_prev)``; a joint with ``Ki = 0`` has no integrator state
+(it would be an uncontrollable pole at 1 that never reaches the output), one with ``Kd = 0`` no
+``s_prev`` state, and ``d_prev`` exists only with a derivative filter.  Saturation and anti-windup are not part of the linear model.
 """
 
 from __future__ import annotations
@@ -112,7 +114,44 @@ def _poles(Acl):
     return poles[np.argsort(-np.abs(poles), kind="stable")]
 
 
-def check_sampled_pid(robot, kp, ki, kd, Ts, q=None, dq=None) -> SampledLoopReport:
+def _law_coefficients(form, gains, Ts, n):
+    """The linear coefficients of one sample of ``form``'s law (:meth:`symctl.control.PIDForm.law`,
+    the controller's own code), per joint: {output: {input: (n,) coefficient}} for outputs u, s, d
+    and inputs I (integral), p (previous s), D (previous d), e (error), y (measurement)."""
+    zero, one = np.zeros(n), np.ones(n)
+    out = {"u": {}, "s": {}, "d": {}}
+    for name in ("I", "p", "D", "e", "y"):
+        args = {k: (one if k == name else zero) for k in ("I", "p", "D", "e", "y")}
+        u, s, d = form.law(gains, float(Ts), args["I"], args["p"], args["D"], args["e"], args["y"])
+        for key, v in (("u", u), ("s", s), ("d", d)):
+            out[key][name] = np.broadcast_to(np.asarray(v, float), (n,)).copy()
+    return out
+
+
+def _pid_closed_loop(Ad, Bd, C, c, Ts, keep):
+    """Closed-loop matrix of the plant (Ad, Bd) and the PID whose law has coefficients ``c``, for a
+    constant reference (deviations: e = -C x, y = C x); states x, I[ji], p[jp], D[jD]."""
+    n = C.shape[0]
+    ji, jp, jD = keep
+    blocks = [2 * n, len(ji), len(jp), len(jD)]
+    o = np.cumsum([0] + blocks)
+    sx, si, sp, sD = (slice(o[i], o[i + 1]) for i in range(4))
+    Acl = np.zeros((o[-1], o[-1]))
+    D = np.diag
+    Acl[sx, sx] = Ad + Bd @ D(c["u"]["y"] - c["u"]["e"]) @ C
+    Acl[sx, si] = Bd @ D(c["u"]["I"])[:, ji]
+    Acl[sx, sp] = Bd @ D(c["u"]["p"])[:, jp]
+    Acl[sx, sD] = Bd @ D(c["u"]["D"])[:, jD]
+    Acl[si, sx] = -Ts * C[ji]                      # I_{k+1} = I_k + Ts e_k
+    Acl[si, si] = np.eye(len(ji))
+    Acl[sp, sx] = D(c["s"]["y"] - c["s"]["e"])[jp] @ C  # p_{k+1} = s_k
+    Acl[sD, sx] = D(c["d"]["y"] - c["d"]["e"])[jD] @ C  # D_{k+1} = d_k
+    Acl[sD, sp] = D(c["d"]["p"])[np.ix_(jD, jp)]
+    Acl[sD, sD] = D(c["d"]["D"])[np.ix_(jD, jD)]
+    return Acl
+
+
+def check_sampled_pid(robot, kp, ki, kd, Ts, q=None, dq=None, form=None) -> SampledLoopReport:
     """Linearise, discretise (ZOH) and close the loop with :class:`symctl.control.PID`'s law.
 
     Parameters
@@ -123,46 +162,44 @@ def check_sampled_pid(robot, kp, ki, kd, Ts, q=None, dq=None) -> SampledLoopRepo
     Ts : sampling time (s)
     q, dq
         operating point (default 0, at rest; tau0 = G(q))
+    form : symctl.control.PIDForm, str or dict, optional
+        the law the gains mean, as ``PID(form=...)`` takes it (default: parallel, forward-Euler
+        integrator, derivative of the error, no filter); its coefficients are read from
+        :meth:`~symctl.control.PIDForm.law`, the controller's own code
     """
+    from symctl.control.pid import as_form
+
     n = robot.nq
     _check_ts(Ts)
     kp, ki, kd = (_vector(nm, g, n) for nm, g in (("kp", kp), ("ki", ki), ("kd", kd)))
+    law = as_form(form)
     A, B, tau0 = linearize_at(robot, q, dq)
     q0 = np.zeros(n) if q is None else _vector("q", q, n)
     dq0 = np.zeros(n) if dq is None else _vector("dq", dq, n)
     Ad, Bd = zoh(A, B, float(Ts))
     C = np.hstack([np.eye(n), np.zeros((n, n))])  # measured positions
-    ji = np.flatnonzero(ki != 0)  # joints with an integrator state
-    jd = np.flatnonzero(kd != 0)  # joints with an e_prev state
-    ni, nd = len(ji), len(jd)
-    nz = 2 * n + ni + nd
-    # u = Kp e + Ki I + Kd (e - e_prev) / Ts with e = -C x (constant reference, deviations):
-    # u = Ku_x x + Ku_i I + Ku_d e_prev
-    Ku_x = -(np.diag(kp + kd / Ts)) @ C
-    Ku_i = np.diag(ki)[:, ji]
-    Ku_d = -np.diag(kd / Ts)[:, jd]
-    Acl = np.zeros((nz, nz))
-    sx, si, sd = slice(0, 2 * n), slice(2 * n, 2 * n + ni), slice(2 * n + ni, nz)
-    Acl[sx, sx] = Ad + Bd @ Ku_x
-    Acl[sx, si] = Bd @ Ku_i
-    Acl[sx, sd] = Bd @ Ku_d
-    Acl[si, sx] = -Ts * C[ji]
-    Acl[si, si] = np.eye(ni)
-    Acl[sd, sx] = -C[jd]
+    Kp, Ki, Kd = law.parallel_gains(kp, ki, kd)
+    c = _law_coefficients(law, (Kp, Ki, Kd), Ts, n)
+    # states the law uses: an integrator where Ki != 0 (else an uncontrollable pole at 1), the
+    # previous signal where Kd != 0, the previous filtered derivative where Kd != 0 and Tf > 0
+    keep = (np.flatnonzero(Ki != 0), np.flatnonzero(Kd != 0), np.flatnonzero((Kd != 0) & (law.filter > 0)))
+    Acl = _pid_closed_loop(Ad, Bd, C, c, float(Ts), keep)
     poles = _poles(Acl)
     notes = ["linearised at tau0 = nle(q0, dq0) + F(dq0) = " + str(np.round(tau0, 6).tolist()) + " N m (gravity linearised)",
              "viscous friction (URDF damping) enters A; Coulomb friction adds no linear damping (d sign/d dq = 0 "
              "away from 0, undefined at 0) and is ignored by this small-signal check",
              "saturation and anti-windup are not modelled (small-signal loop)"]
-    if ni < n:
-        notes.append(f"joints {[int(j) + 1 for j in np.flatnonzero(ki == 0)]} have ki = 0: no integrator state")
+    if law != as_form(None):
+        notes.append(f"PID law: {law.describe()} (parallel gains Kp = {np.round(Kp, 6).tolist()}, "
+                     f"Ki = {np.round(Ki, 6).tolist()}, Kd = {np.round(Kd, 6).tolist()})")
+    if len(keep[0]) < n:
+        notes.append(f"joints {[int(j) + 1 for j in np.flatnonzero(Ki == 0)]} have ki = 0: no integrator state")
     fr = getattr(robot, "tree", None)
     coul = [j.friction for j in fr.joints] if fr is not None and hasattr(fr, "joints") else []
     if any(c != 0 for c in coul):
         notes.append(f"this robot has Coulomb friction {coul} N m: not in the linear model")
     return SampledLoopReport(robot.name, q0, dq0, float(Ts), "PID", {"kp": kp, "ki": ki, "kd": kd}, A, B, Ad, Bd, Acl,
                              poles, notes)
-
 
 
 def check_sampled_ctc(robot, kp, kv, Ts, q=None, model=None, friction: bool = True) -> SampledLoopReport:
