@@ -89,13 +89,14 @@ def operating_points(ref, points=8):
     return q[np.linspace(0, len(q) - 1, points).astype(int)]
 
 
-def stability(robot, controller, gains, ref, Ts=TS):
-    """Worst spectral radius of the linearised sampled loop over the reference's operating points."""
+def stability(robot, controller, gains, ref, Ts=TS, form=None):
+    """Worst spectral radius of the linearised sampled loop over the reference's operating points
+    (``form``: the PID law, symctl.control.PIDForm's fields)."""
     pts = operating_points(ref)
     if controller == "CTC":
         reps = [check_sampled_ctc(robot, gains["kp"], gains["kv"], Ts, q=q) for q in pts]
     else:
-        reps = [check_sampled_pid(robot, gains["kp"], gains["ki"], gains["kd"], Ts, q=q) for q in pts]
+        reps = [check_sampled_pid(robot, gains["kp"], gains["ki"], gains["kd"], Ts, q=q, form=form) for q in pts]
     worst = max(reps, key=lambda r: r.spectral_radius)
     return {"spectral_radius": worst.spectral_radius, "stable": bool(all(r.stable for r in reps)),
             "frequency_hz": worst.dominant_frequency_hz, "q_worst": worst.q.tolist(), "points": len(pts)}
@@ -108,13 +109,15 @@ def stability_mark(st) -> str:
             else f"**UNSTABLE** (rho = {st['spectral_radius']:.4f}, {st['frequency_hz']:.1f} Hz)")
 
 
-def table_2_5_max_ts(robot, ref):
-    """Largest Ts (s) at which the Table 2.5 gains give a stable linearised loop at every point."""
+def table_2_5_max_ts(robot, ref, form=None):
+    """Largest Ts (s) at which the Table 2.5 gains give a stable linearised loop at every point
+    (under the PID law ``form``; with a derivative filter Tf = Ts, the filter follows Ts)."""
     pts = operating_points(ref)
     g = TABLE_2_5
 
     def chk(T):
-        return all(check_sampled_pid(robot, g["kp"], g["ki"], g["kd"], T, q=q).stable for q in pts)
+        f = None if form is None else {k: (T if v == "Ts" else v) for k, v in form.items()}
+        return all(check_sampled_pid(robot, g["kp"], g["ki"], g["kd"], T, q=q, form=f).stable for q in pts)
 
     return max_stable_ts(chk, np.round(np.arange(0.0005, 0.0201, 0.0005), 6))
 
@@ -196,6 +199,49 @@ def simulate_in_chunks(robot, ctrl, ref, runs, scen, q0, chunk_runs):
         parts.append(per_run_stats(_run_stats, np.broadcast_to(res.q_ref, res.q.shape), res.q, res.u_cmd,
                                    np.broadcast_to(robot.effort_limits, (b - a, robot.nq))))
     return first, {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+
+
+#: the readings of the PID law behind Table 2.5's gains (the thesis gives gains, never the law):
+#: symctl.control.PIDForm's fields; "Ts" stands for the sampling time (a filter at the sample rate)
+PID_LAWS = {"parallel (ours)": {}, "ideal (ISA)": {"form": "ideal"}, "series": {"form": "series"},
+            "parallel, backward-Euler integrator": {"integrator": "backward"},
+            "parallel, derivative of the measurement": {"derivative": "measurement"},
+            "parallel, derivative filter Tf = Ts": {"filter": "Ts"},
+            "ideal, backward-Euler integrator": {"form": "ideal", "integrator": "backward"},
+            "series, backward-Euler integrator": {"form": "series", "integrator": "backward"}}
+
+
+def _law(label, Ts=TS) -> dict:
+    return {k: (Ts if v == "Ts" else v) for k, v in PID_LAWS[label].items()}
+
+
+def law_key(rname, label, runs, noise) -> str:
+    """The results.jsonl key of the Table 2.5 gains under one PID law on one reference."""
+    return f"law/{rname}/{label}/{runs}/{noise}"
+
+
+def _law_rows(robot, rname, ref, q0, args, scen, record):
+    """Table 2.5's gains under every PID law on one reference: errors, linearised loop, largest Ts."""
+    rows = []
+    for label in PID_LAWS:
+        g, form = TABLE_2_5, _law(label)
+
+        def make():
+            ctrl = PID(2, g["kp"], g["ki"], g["kd"], TS, u_limit=robot.effort_limits, form=form)
+            res, per = simulate_in_chunks(robot, ctrl, ref, args.runs, scen, q0, args.chunk_runs)
+            return {"mae": float(per["mae"].mean()), "mse": float(per["mse"].mean()), "rmse": float(per["rmse"].mean()),
+                    "saturated_fraction": float(per["saturated"].sum() / (args.runs * res.u_cmd[0].size)),
+                    "stability": stability(robot, "PID", g, ref, form=form),
+                    "max_stable_ts": table_2_5_max_ts(robot, ref, PID_LAWS[label] or None)}
+        rec = record(law_key(rname, label, args.runs, args.noise), make, law=form)
+        th = THESIS[(rname, "PID")]
+        rows.append({"reference": rname, "PID law": label, "MAE (ours)": rec["mae"], "MAE sum_j (ours)": 2 * rec["mae"],
+                     "MAE (thesis)": th[0], "MSE (ours)": rec["mse"], "MSE (thesis)": th[1], "RMSE (ours)": rec["rmse"],
+                     "RMSE (thesis)": th[2], "saturated samples": f"{100 * rec['saturated_fraction']:.1f} %",
+                     "linearised loop (Ts = 10 ms)": stability_mark(rec["stability"]),
+                     "stable for Ts <=": (f"{1e3 * rec['max_stable_ts']:.1f} ms" if rec["max_stable_ts"]
+                                          else "no Ts of the 0.5-20 ms grid")})
+    return rows
 
 
 def row_key(rname, cname, runs, noise, budget) -> str:
@@ -306,7 +352,8 @@ def _write_report(out, args, done, used, ts_note, wall_seconds):
                            reuse=reuse, differences=diffs, figures=figs,
                            options=f"noise {args.noise}, tuning budget {pop} x {its}")
     print(reuse)
-    (out / "REPORT.md").write_text(header + (out / "table_2_6.md").read_text())
+    (out / "REPORT.md").write_text(header + (out / "table_2_6.md").read_text() + "\n"
+                                   + (out / "table_2_6_pid_laws.md").read_text())
     print((out / "table_2_6.md").read_text())
 
 
@@ -328,10 +375,11 @@ def main(argv=None):
         used.append(key)
         return log.record(key, make, {**study_cfg, **config})
 
-    rows, max_ts = [], {}
+    rows, max_ts, law_rows = [], {}, []
     for rname, (ref, q0) in references(args.quick).items():
         ref_rows, sims = _reference_rows(robot, rname, ref, q0, args, scen, record)
         rows += ref_rows
+        law_rows += _law_rows(robot, rname, ref, q0, args, scen, record)
         max_ts[rname] = table_2_5_max_ts(robot, ref)
         if not args.no_figures:
             plot_joint_tracking(sims, [0, 1], out / f"{rname}_joints.png", f"2-DoF arm, {rname} (run 0)")
@@ -339,6 +387,14 @@ def main(argv=None):
     ts_note = "; ".join(f"{r}: Ts <= {1e3 * v:.1f} ms" for r, v in max_ts.items())
     write_table(rows, list(rows[0]), out / "table_2_6.md", out / "table_2_6.csv",
                 title="2-DoF arm: PID and CTC rows of thesis Table 2.6", notes=_table_notes(args, ts_note))
+    write_table(law_rows, list(law_rows[0]), out / "table_2_6_pid_laws.md", out / "table_2_6_pid_laws.csv",
+                title="2-DoF arm: Table 2.5's PID gains under each reading of the PID law (Table 2.6 rows)",
+                notes=("The thesis gives the gains, never the law (symctl.control.PIDForm): parallel kp e + ki int e + "
+                       "kd de/dt (our other tables); ideal kp (e + ki int e + kd de/dt); series kp (1 + ki/s)(1 + kd s); "
+                       "integrator by forward Euler (u_k uses the sum up to k-1) or backward Euler (up to k); the "
+                       "derivative of the error or of the measurement (the same small-signal loop for a constant "
+                       "reference); a first-order derivative filter with Tf = Ts (our choice of the one filter value "
+                       "run, not the thesis's). Linearised loop and largest stable Ts as in table_2_6.md, per law."))
     _write_report(out, args, log.records, used, ts_note, time.perf_counter() - t_start)
 
 

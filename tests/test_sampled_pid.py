@@ -177,3 +177,26 @@ def test_a_derivative_filter_adds_one_state_per_derivative_joint():
     robot = symctl.load_robot("planar2dof")
     a = check_sampled_pid(robot, [40.0, 50.0], [12.0, 20.0], [0.03, 0.0], 0.01, form={"filter": 0.005})
     assert a.Acl.shape == (4 + 2 + 1 + 1, 4 + 2 + 1 + 1)
+
+
+@pytest.mark.parametrize("extra", [["--pid-form", "ideal"], ["--integrator", "backward"], ["--derivative", "measurement"],
+                                   ["--derivative-filter", "0.004"]])
+def test_cli_check_pid_takes_the_law(capsys, extra):
+    from symctl.cli.main import main
+
+    args = ["check", "pid", "planar2dof", "--kp", "40", "50", "--ki", "12", "20", "--kd", "0.03", "0.01", "--Ts", "0.01"]
+    main(args + extra + ["--json"])
+    got = json.loads(capsys.readouterr().out)["spectral_radius"]
+    key = extra[0].lstrip("-").replace("pid-form", "form").replace("derivative-filter", "filter")
+    value = float(extra[1]) if key == "filter" else extra[1]
+    want = check_sampled_pid(symctl.load_robot("planar2dof"), [40.0, 50.0], [12.0, 20.0], [0.03, 0.01], 0.01,
+                             form={key: value}).spectral_radius
+    assert got == pytest.approx(want, rel=1e-12)
+
+
+def test_cli_check_pid_refuses_a_negative_filter(capsys):
+    from symctl.cli.main import main
+
+    rc = main(["check", "pid", "planar2dof", "--kp", "40", "--ki", "1", "--kd", "0.1", "--Ts", "0.01",
+               "--derivative-filter", "-1"])
+    assert (rc, "--derivative-filter: got -1.0" in capsys.readouterr().err) == (2, True)

@@ -278,3 +278,21 @@ def test_row_fingerprints_carry_per_joint_metrics_only_when_a_table_shows_one():
     plain = row_config(Study.from_dict(spec()), "pid", "steps", "nominal")
     joint = row_config(Study.from_dict(spec(metrics=["rmse", "mae_q1"])), "pid", "steps", "nominal")
     assert ("metrics" in plain, joint.get("metrics")) == (False, ["mae_q1"])
+
+
+def test_a_pid_law_is_read_with_its_defaults():
+    s = Study.from_dict(spec(controllers__pid__law={"form": "series"}))
+    law = s.controllers["pid"].law
+    assert (law.form, law.integrator, law.derivative, law.filter) == ("series", "forward", "error", 0.0)
+
+
+@pytest.mark.parametrize("law, field", [({"form": "isa"}, "controllers.pid.law.form"),
+                                        ({"filter": -1.0}, "controllers.pid.law.filter"),
+                                        ({"integrator": "tustin"}, "controllers.pid.law.integrator"),
+                                        ({"derivtive": "error"}, "controllers.pid.law.derivtive")])
+def test_a_bad_pid_law_is_named(law, field):
+    assert error_of(spec(controllers__pid__law=law)).field == field
+
+
+def test_a_law_is_only_for_pid_controllers():
+    assert error_of(spec(controllers__ctc__law={"form": "ideal"})).field == "controllers.ctc.law"

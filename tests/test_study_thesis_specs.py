@@ -56,6 +56,33 @@ def test_planar_spec_tuning_finds_the_scripts_gains(planar, reference):
                                                       want["evaluations"], pytest.approx(want["tuning_rmse"], rel=1e-12))
 
 
+# -- the PID laws: studies/specs/planar_pid_laws.toml at the planar script's --quick sizes ----------
+
+PID_LAWS = {"parallel": "parallel (ours)", "ideal": "ideal (ISA)", "series": "series",
+            "parallel-backward": "parallel, backward-Euler integrator",
+            "parallel-measurement": "parallel, derivative of the measurement",
+            "parallel-filter": "parallel, derivative filter Tf = Ts", "ideal-backward": "ideal, backward-Euler integrator",
+            "series-backward": "series, backward-Euler integrator"}
+
+
+@pytest.fixture(scope="module")
+def pid_laws(tmp_path_factory):
+    d = Study.from_toml(ROOT / "studies" / "specs" / "planar_pid_laws.toml").to_dict()
+    d["references"]["multi-step"]["durations"] = 0.5
+    d["references"]["sinusoidal"]["duration"] = 2.5
+    return run(Study.from_dict(d), tmp_path_factory.mktemp("pid_laws"), workers=0, progress=False, figures=False)
+
+
+@pytest.mark.parametrize("controller", sorted(PID_LAWS))
+@pytest.mark.parametrize("reference", ["multi-step", "sinusoidal"])
+def test_pid_law_spec_rows_equal_the_scripts_golden_numbers(pid_laws, controller, reference):
+    want = GOLDEN["planar"][f"law/{reference}/{PID_LAWS[controller]}/1/False"]
+    per = pid_laws.records[f"row/{controller}/{reference}/nominal"]["per_run"]
+    got = {"mae": per["mae"][0], "mse": per["mse"][0], "rmse": per["rmse_sum"][0],
+           "saturated_fraction": per["saturation"][0]}
+    assert got == pytest.approx({k: want[k] for k in got}, rel=1e-12, abs=0)
+
+
 # -- Chapter 2: studies/specs/chapter2_nnmpc.toml and chapter2_disturbances.toml at the smoke preset
 
 SMOKE = {"data": (4, 10.0), "epochs": 4, "runs": 2, "runs_extra": 1, "ref_scale": 0.05, "pid_budget": (4, 2),

@@ -184,7 +184,11 @@ def cmd_check_pid(args):
         raise InputError("symctl check pid", f"missing {' '.join(missing)}", "--kp, --ki, --kd (one value or one per joint) and --Ts")
     robot = load_robot(args.target[1])
     one = lambda v: v[0] if len(v) == 1 else v  # noqa: E731
-    rep = check_sampled_pid(robot, one(args.kp), one(args.ki), one(args.kd), args.Ts, q=args.q, dq=args.dq)
+    if args.derivative_filter < 0:
+        raise InputError("--derivative-filter", args.derivative_filter, "a time constant >= 0 s (0: no filter)")
+    form = {"form": args.pid_form, "integrator": args.integrator, "derivative": args.derivative,
+            "filter": args.derivative_filter}
+    rep = check_sampled_pid(robot, one(args.kp), one(args.ki), one(args.kd), args.Ts, q=args.q, dq=args.dq, form=form)
     print(json.dumps(rep.to_dict(), indent=2) if args.json else str(rep))
     return 1 if (args.strict and not rep.stable) else 0
 
@@ -491,6 +495,14 @@ def build_parser() -> argparse.ArgumentParser:
     ck.add_argument("--kd", type=FINITE, nargs="+", help="PID derivative gain(s), one or one per joint")
     ck.add_argument("--q", type=FINITE, nargs="+", help="operating point (default: zeros)")
     ck.add_argument("--dq", type=FINITE, nargs="+", help="operating velocity (default: zeros)")
+    ck.add_argument("--pid-form", choices=("parallel", "ideal", "series"), default="parallel",
+                    help="what the PID gains mean (symctl.control.PIDForm; default parallel)")
+    ck.add_argument("--integrator", choices=("forward", "backward"), default="forward",
+                    help="PID integrator: forward or backward Euler (default forward)")
+    ck.add_argument("--derivative", choices=("error", "measurement"), default="error",
+                    help="PID derivative of the error or of the measurement (default error)")
+    ck.add_argument("--derivative-filter", type=FINITE, default=0.0, metavar="TF",
+                    help="PID derivative filter time constant, s (default 0: none)")
     ck.add_argument("--ny", type=NONNEG_INT, default=1, help="output lags n_y of the NARX regressor")
     ck.add_argument("--nu", type=NONNEG_INT, default=1, help="input lags n_u of the NARX regressor")
     ck.add_argument("--Nu", type=POS_INT, default=1, help="control horizon N_u (<= N_2)")

@@ -26,11 +26,12 @@ def gains_of(spec, name: str, robot, tuned: dict | None = None) -> dict:
     return out
 
 
-def _make(kind, robot, study, g, lim):
+def _make(kind, robot, study, g, lim, law=None):
     from symctl.control import CTC, PID, FuzzyCTC
 
-    if kind == "pid":
-        return PID(robot.nq, g["kp"], g["ki"], g["kd"], study.Ts, u_limit=lim)
+    if kind == "pid":  # (law: the spec's PIDLawSpec, what the gains mean; absent: the parallel law)
+        form = None if law is None else {k: getattr(law, k) for k in ("form", "integrator", "derivative", "filter")}
+        return PID(robot.nq, g["kp"], g["ki"], g["kd"], study.Ts, u_limit=lim, form=form)
     if kind == "ctc":
         return CTC(robot, g["kp"], g["kv"])
     return FuzzyCTC(robot, g["kp"], g["kv"], ge=g["ge"], gde=g["gde"], gu=g["gu"])
@@ -96,7 +97,7 @@ def controller(study, name: str, robot, predictor=None, ref=None, q0=None, tuned
     if spec.kind in GAIN_NAMES:
         if spec.tune is not None and (tuned is None or name not in tuned):
             raise InputError(f"controllers.{name}.tune", "untuned", "the gains found by its tuning job")
-        return _make(spec.kind, robot, study, gains_of(spec, name, robot, (tuned or {}).get(name)), lim)
+        return _make(spec.kind, robot, study, gains_of(spec, name, robot, (tuned or {}).get(name)), lim, spec.law)
     if spec.kind == "nnmpc":
         return _nnmpc(spec, name, robot, study, predictor, ref, q0, lim)
     return _adrc(spec, name, robot, study, predictor, ref, q0, lim, tuned)
@@ -165,7 +166,7 @@ def tune(study, name: str, robot) -> dict:
     def make(G):
         g = {k: np.broadcast_to(v, (G.shape[0], robot.nq)) for k, v in fixed.items()}
         g.update(_population_gains(layout, G, robot.nq))
-        return _make(spec.kind, robot, study, g, lim)
+        return _make(spec.kind, robot, study, g, lim, spec.law)
 
     lo, hi = [x[2] for x in layout], [x[3] for x in layout]
     res = tune_gains(robot, ref, make, lo, hi, method=t.optimizer, population=t.population, iterations=t.iterations,

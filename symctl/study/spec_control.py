@@ -237,6 +237,21 @@ class ObserverSpec:
         require(self, "w0")
 
 
+@dataclass(frozen=True)
+class PIDLawSpec:
+    """What a PID's gains mean (:class:`symctl.control.PIDForm`; the thesis gives gains, never the law)."""
+
+    form: str = spec_field("parallel", choice("parallel", "ideal", "series"),
+                           "parallel kp e + ki int e + kd de/dt; ideal kp (e + ki int e + kd de/dt); series "
+                           "kp (1 + ki/s)(1 + kd s)")
+    integrator: str = spec_field("forward", choice("forward", "backward"), "Euler integrator: forward or backward")
+    derivative: str = spec_field("error", choice("error", "measurement"), "derivative of the error or the measurement")
+    filter: float = spec_field(0.0, _NONNEG, "first-order derivative filter time constant, s (0: none)")
+
+    def __post_init__(self):
+        check_fields(self)
+
+
 def _gains(v, path):  # converted by ControllerSpec once its kind is known
     return v
 
@@ -258,6 +273,7 @@ class ControllerSpec:
     inner: str | None = spec_field(None, optional(text), "adrc: the name of the wrapped controller")
     observer: ObserverSpec | None = spec_field(None, optional(nested(ObserverSpec)), "adrc: the ESO")
     seed: int = spec_field(0, count(0), "seed of the controller's own draws (metaheuristic MPC)")
+    law: PIDLawSpec | None = spec_field(None, optional(nested(PIDLawSpec)), "pid: what the gains mean (absent: parallel)")
 
     def __post_init__(self):
         if self.kind is ...:
@@ -271,9 +287,9 @@ class ControllerSpec:
             self._nnmpc_defaults(base)
 
     def _check_tables(self, base):
-        allowed = {"pid": {"gains", "tune"}, "ctc": {"gains", "tune"}, "fctc": {"gains", "tune"},
+        allowed = {"pid": {"gains", "tune", "law"}, "ctc": {"gains", "tune"}, "fctc": {"gains", "tune"},
                    "nnmpc": {"solver", "budget", "mpc", "ppf", "u_max"}, "adrc": {"inner", "observer"}}[self.kind]
-        for name in ("gains", "tune", "solver", "budget", "mpc", "ppf", "u_max", "inner", "observer"):
+        for name in ("gains", "tune", "solver", "budget", "mpc", "ppf", "u_max", "inner", "observer", "law"):
             if getattr(self, name) is not None and name not in allowed:
                 raise InputError(f"{base}.{name}", "a value", f"no '{name}' for a {self.kind} controller "
                                                               f"(its keys: {sorted(allowed | {'kind', 'seed'})})")
