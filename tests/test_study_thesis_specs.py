@@ -322,3 +322,19 @@ def test_the_thread_check_shows_the_cause_of_the_one_difference():
     assert (all(r[-1] == "True" for r in rows), {r[1] for r in rows} >= {"tlbo", "pso", "ipopt"},
             f"{float(tlbo[3]):.4e} against {float(tlbo[4]):.4e}" in specs, "equal the script's bit for bit" in specs) == \
         (True, True, True, True)
+
+
+def test_the_readme_quotes_the_published_pid_law_table():
+    import re
+
+    text = (ROOT / "docs" / "studies" / "planar_pid_ctc" / "table_2_6_pid_laws.md").read_text()
+    lines = [line for line in text.splitlines() if line.startswith("| multi-step |")]
+    row = {line.split("|")[2].strip(): [c.strip() for c in line.split("|")[1:-1]] for line in lines}
+    rho = {k: re.search(r"rho = ([\d.]+)", v[10]).group(1) for k, v in row.items()}
+    readme = " ".join((ROOT / "README.md").read_text().split())
+    quoted = (f"spectral radius {rho['parallel (ours)']}", f"ρ = {rho['ideal (ISA)']} / {rho['series']}",
+              f"{row['ideal (ISA)'][3]} / {row['series'][3]} against its {row['ideal (ISA)'][4]}")
+    unstable = [k for k, v in row.items() if "UNSTABLE" in v[10]]
+    assert ([q for q in quoted if q not in readme], sorted(unstable)) == \
+        ([], sorted(["parallel (ours)", "parallel, backward-Euler integrator", "parallel, derivative of the measurement",
+                     "parallel, derivative filter Tf = Ts", "series, backward-Euler integrator"]))
