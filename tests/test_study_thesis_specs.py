@@ -338,3 +338,19 @@ def test_the_readme_quotes_the_published_pid_law_table():
     assert ([q for q in quoted if q not in readme], sorted(unstable)) == \
         ([], sorted(["parallel (ours)", "parallel, backward-Euler integrator", "parallel, derivative of the measurement",
                      "parallel, derivative filter Tf = Ts", "series, backward-Euler integrator"]))
+
+
+def test_docs_quote_the_published_thesis_gain_puma_run():
+    import re
+
+    text = (ROOT / "docs" / "studies" / "spec_puma_thesis_gains" / "tables" / "spiral-noise-uncertainty.md").read_text()
+    mean = {line.split("|")[1].strip().split(" ")[0]: float(line.split("|")[2].split("[")[0])
+            for line in text.splitlines() if line.startswith("| ") and "(mean [" not in line}
+    doc = " ".join((ROOT / "docs" / "studies.md").read_text().split())
+    ratio = {c: mean[c] / mean["ctc"] for c in ("pid-parallel", "pid-series", "pid-ideal")}
+    claims = re.search(r"the parallel PID is (\d+)x worse than the CTC, the series one (\d+)x, the ideal one "
+                       r"\(Ki = kp ki = 1e6\) over (\d+)x", doc).groups()
+    assert (f"angles is {mean['ctc']} rad" in doc, min(mean, key=mean.get),
+            int(claims[0]) == round(ratio["pid-parallel"]), int(claims[1]) == round(ratio["pid-series"]),
+            ratio["pid-ideal"] > int(claims[2]), mean["fctc-unit-scalings"] == mean["fctc-no-fuzzy"]) == \
+        (True, "ctc", True, True, True, True)
