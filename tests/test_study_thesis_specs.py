@@ -354,3 +354,18 @@ def test_docs_quote_the_published_thesis_gain_puma_run():
             int(claims[0]) == round(ratio["pid-parallel"]), int(claims[1]) == round(ratio["pid-series"]),
             ratio["pid-ideal"] > int(claims[2]), mean["fctc-unit-scalings"] == mean["fctc-no-fuzzy"]) == \
         (True, "ctc", True, True, True, True)
+
+
+def test_the_readme_quotes_the_later_specs_wall_times():
+    import re
+
+    readme = " ".join((ROOT / "README.md").read_text().split())
+    for run, spec in (("spec_planar_pid_laws", "planar_pid_laws.toml"), ("spec_puma_thesis_gains", "puma_thesis_gains.toml")):
+        wall = re.search(r"wall time of this invocation: ([\d.]+) s",
+                         (ROOT / "docs" / "studies" / run / "REPORT.md").read_text()).group(1)
+        assert re.search(rf"`{re.escape(spec)}` \([^)]*, {re.escape(wall)} s\)", readme), (spec, wall)
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "studies" / "specs").glob("*.toml")), ids=lambda p: p.name)
+def test_every_thesis_spec_is_a_valid_study(path):
+    assert Study.from_toml(path).name
