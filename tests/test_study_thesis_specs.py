@@ -369,3 +369,14 @@ def test_the_readme_quotes_the_later_specs_wall_times():
 @pytest.mark.parametrize("path", sorted((ROOT / "studies" / "specs").glob("*.toml")), ids=lambda p: p.name)
 def test_every_thesis_spec_is_a_valid_study(path):
     assert Study.from_toml(path).name
+
+
+@pytest.mark.parametrize("reference", ["multi-step", "sinusoidal"])
+def test_docs_state_the_published_equal_evaluation_ordering(reference):
+    path = ROOT / "docs" / "studies" / "spec_chapter2_nnmpc" / "tables" / f"table_2_6-equal-evaluations-{reference}.md"
+    mean = {line.split("|")[1].strip().split(" ")[0]: float(line.split("|")[2].split("[")[0])
+            for line in path.read_text().splitlines() if line.startswith("| ") and "(mean [" not in line}
+    doc = " ".join((ROOT / "docs" / "studies.md").read_text().split())
+    order = sorted(["nnmpc-tlbo-4x10", "nnmpc-pso", "nnmpc-tlbo-8x5", "nnmpc-aoa"], key=mean.get)
+    assert (order, "TLBO 4 x 10 stays ahead of PSO and AOA" in doc, "TLBO 8 x 5 falls behind PSO but stays ahead of AOA"
+            in doc) == (["nnmpc-tlbo-4x10", "nnmpc-pso", "nnmpc-tlbo-8x5", "nnmpc-aoa"], True, True)
