@@ -360,10 +360,11 @@ def test_the_readme_quotes_the_later_specs_wall_times():
     import re
 
     readme = " ".join((ROOT / "README.md").read_text().split())
-    for run, spec in (("spec_planar_pid_laws", "planar_pid_laws.toml"), ("spec_puma_thesis_gains", "puma_thesis_gains.toml")):
+    for run, spec in (("spec_planar_pid_laws", "planar_pid_laws.toml"), ("spec_puma_thesis_gains", "puma_thesis_gains.toml"),
+                      ("spec_chapter2_nnmpc", "chapter2_nnmpc.toml")):
         wall = re.search(r"wall time of this invocation: ([\d.]+) s",
                          (ROOT / "docs" / "studies" / run / "REPORT.md").read_text()).group(1)
-        assert re.search(rf"`{re.escape(spec)}` \([^)]*, {re.escape(wall)} s\)", readme), (spec, wall)
+        assert re.search(rf"`{re.escape(spec)}` [^`]*?\b{re.escape(wall)} s", readme), (spec, wall)
 
 
 @pytest.mark.parametrize("path", sorted((ROOT / "studies" / "specs").glob("*.toml")), ids=lambda p: p.name)
