@@ -122,3 +122,41 @@ def test_a_bad_pid_law_is_named(form, field):
 def test_a_non_default_law_is_in_the_description():
     d = PID(1, 1.0, 0.5, 0.1, 0.01, form="ideal").describe()
     assert d["form"] == {"form": "ideal", "integrator": "forward", "derivative": "error", "filter": 0.0}
+
+
+@pytest.mark.parametrize("form, field, value, expected", [
+    ({"form": "isa"}, "PIDForm.form", "isa", "one of ['parallel', 'ideal', 'series']"),
+    ({"integrator": "tustin"}, "PIDForm.integrator", "tustin", "one of ['forward', 'backward']"),
+    ({"filter": -0.1}, "PIDForm.filter", -0.1, "a derivative filter time constant >= 0 s (0: no filter)"),
+    ({"filter": float("inf")}, "PIDForm.filter", float("inf"), "a derivative filter time constant >= 0 s (0: no filter)"),
+    ({"filter": "x"}, "PIDForm.filter", "x", "a derivative filter time constant >= 0 s (0: no filter)"),
+    ({"filtre": 0.1}, "form", "filtre", "keys form, integrator, derivative, filter"),
+    (3, "form", 3, "a PIDForm, a form name ('parallel', 'ideal', 'series') or a dict of its fields")])
+def test_a_bad_pid_law_names_field_value_and_expectation(form, field, value, expected):
+    from symctl.errors import InputError
+
+    with pytest.raises(InputError) as e:
+        PID(2, 1.0, 0.0, 0.0, 0.01, form=form)
+    assert (e.value.field, e.value.value, e.value.expected) == (field, value, expected)
+
+
+def test_a_filter_of_one_second_is_filtered():
+    """Tf = 1 s: d_k = (Tf d_{k-1} + s_k - s_{k-1}) / (Tf + Ts), not the plain difference."""
+    Ts = 0.01
+    t = np.arange(3) * Ts
+    r = np.zeros((3, 1))
+    ref = Reference(t, r, np.zeros_like(r), np.zeros_like(r))
+    pid = PID(1, 0.0, 0.0, 1.0, Ts, form={"filter": 1.0})
+    pid.reset(1)
+    u = [float(pid.step(k, np.array([[y]]), np.zeros((1, 1)), ref)[0, 0]) for k, y in enumerate([0.0, -1.0, -1.0])]
+    assert u == pytest.approx([0.0, 1.0 / 1.01, 1.0 / 1.01 ** 2], rel=1e-12)
+
+
+@pytest.mark.parametrize("gains, field", [((1.0, [1.0, 2.0, 3.0], 0.0), "ki"), ((1.0, 0.0, [1.0, 2.0, 3.0]), "kd")])
+def test_a_gain_of_the_wrong_size_is_named(gains, field):
+    from symctl.errors import InputError
+
+    pid = PID(2, *gains, 0.01)
+    with pytest.raises(InputError) as e:
+        pid.reset(1)
+    assert e.value.field == field

@@ -200,3 +200,21 @@ def test_cli_check_pid_refuses_a_negative_filter(capsys):
     rc = main(["check", "pid", "planar2dof", "--kp", "40", "--ki", "1", "--kd", "0.1", "--Ts", "0.01",
                "--derivative-filter", "-1"])
     assert (rc, "--derivative-filter: got -1.0" in capsys.readouterr().err) == (2, True)
+
+
+def test_the_report_names_the_law_and_its_parallel_gains():
+    robot = symctl.load_robot("planar2dof")
+    rep = check_sampled_pid(robot, [40.123456789, 50.0], [12.0, 20.0], [0.03, 0.01], 0.01, form="ideal")
+    note = next(n for n in rep.notes if n.startswith("PID law"))
+    assert note == ("PID law: {'form': 'ideal', 'integrator': 'forward', 'derivative': 'error', 'filter': 0.0} "
+                    "(parallel gains Kp = [40.123457, 50.0], Ki = [481.481481, 1000.0], Kd = [1.203704, 0.5])")
+
+
+def test_the_default_law_adds_no_note():
+    rep = check_sampled_pid(symctl.load_robot("planar2dof"), 40.0, 12.0, 0.03, 0.01)
+    assert [n for n in rep.notes if n.startswith("PID law")] == []
+
+
+def test_the_report_text_rounds_the_operating_point_to_6_digits():
+    rep = check_sampled_pid(symctl.load_robot("planar2dof"), 40.0, 12.0, 0.03, 0.01, q=[0.123456789, 0.0])
+    assert "at q = [0.123457, 0.0]" in str(rep)

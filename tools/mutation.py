@@ -45,7 +45,8 @@ PACKAGES = {"symbolic": "symctl.symbolic.*", "metrics": "symctl.metrics.*", "sta
             "study.runner": "symctl.study.runner.*", "streams": "symctl.streams.*",
             "study.chunks": "symctl.study.chunks.*", "study.cluster": "symctl.study.cluster.*",
             "study.stats": "symctl.study.stats.*", "study.spec_fields": "symctl.study.spec_fields.*",
-            "study.script": "symctl.study.script.*"}
+            "study.script": "symctl.study.script.*", "control.pid": "symctl.control.pid.*",
+            "stability.sampled_pid": "symctl.stability.sampled_pid.*"}
 LINE = re.compile(r"^\s*(symctl\.[\w.ǁ]+__mutmut_\d+): (.+)$")
 #: functions that run only in child processes (pool-worker initialisers): mutmut's coverage pass
 #: records the tests of the pytest process only, so it never runs the tests that exercise them.
@@ -83,7 +84,8 @@ def run_child_process_tests(names, env) -> None:
 
 
 def package_of(name: str) -> str | None:
-    for pkg, pattern in PACKAGES.items():
+    """The most specific package (shard) whose pattern matches the mutant (control.pid before control)."""
+    for pkg, pattern in sorted(PACKAGES.items(), key=lambda kv: -len(kv[1])):
         if name.startswith(pattern.rstrip("*")):
             return pkg
     return None
