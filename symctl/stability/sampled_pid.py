@@ -18,7 +18,7 @@ PID exactly as :class:`symctl.control.PID` implements it (no computation delay: 
     e_k = r - q_k,  u_k = Kp e_k + Ki I_k + Kd (e_k - e_{k-1}) / Ts,  I_{k+1} = I_k + Ts e_k
 
 (the default law; every :class:`symctl.control.PIDForm` is closed the same way, its linear
-coefficients read from the controller's own :meth:`~symctl.control.PIDForm.law`).
+coefficients read from the controller's own ``symctl.control.PIDForm.law``).
 Closed-loop state ``z = (x, I, s_prev, d_prev)``; a joint with ``Ki = 0`` has no integrator state
 (it would be an uncontrollable pole at 1 that never reaches the output), one with ``Kd = 0`` no
 ``s_prev`` state, and ``d_prev`` exists only with a derivative filter.  Saturation and anti-windup are not part of the linear model.
@@ -115,7 +115,7 @@ def _poles(Acl):
 
 
 def _law_coefficients(form, gains, Ts, n):
-    """The linear coefficients of one sample of ``form``'s law (:meth:`symctl.control.PIDForm.law`,
+    """The linear coefficients of one sample of ``form``'s law (``symctl.control.PIDForm.law``,
     the controller's own code), per joint: {output: {input: (n,) coefficient}} for outputs u, s, d
     and inputs I (integral), p (previous s), D (previous d), e (error), y (measurement)."""
     zero, one = np.zeros(n), np.ones(n)
@@ -165,7 +165,7 @@ def check_sampled_pid(robot, kp, ki, kd, Ts, q=None, dq=None, form=None) -> Samp
     form : symctl.control.PIDForm, str or dict, optional
         the law the gains mean, as ``PID(form=...)`` takes it (default: parallel, forward-Euler
         integrator, derivative of the error, no filter); its coefficients are read from
-        :meth:`~symctl.control.PIDForm.law`, the controller's own code
+        ``symctl.control.PIDForm.law``, the controller's own code
     """
     from symctl.control.pid import as_form
 
