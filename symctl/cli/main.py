@@ -441,6 +441,18 @@ def _add_bench_parser(add):
     bm.set_defaults(func=cmd_bench)
 
 
+def _add_pid_law_options(ck) -> None:
+    """``symctl check pid``'s reading of the PID law (symctl.control.PIDForm's fields)."""
+    ck.add_argument("--pid-form", choices=("parallel", "ideal", "series"), default="parallel",
+                    help="what the PID gains mean (symctl.control.PIDForm; default parallel)")
+    ck.add_argument("--integrator", choices=("forward", "backward"), default="forward",
+                    help="PID integrator: forward or backward Euler (default forward)")
+    ck.add_argument("--derivative", choices=("error", "measurement"), default="error",
+                    help="PID derivative of the error or of the measurement (default error)")
+    ck.add_argument("--derivative-filter", type=FINITE, default=0.0, metavar="TF",
+                    help="PID derivative filter time constant, s (default 0: none)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from symctl import __version__
     from symctl.stability.checks import MAX_ESO_ORDER
@@ -495,14 +507,7 @@ def build_parser() -> argparse.ArgumentParser:
     ck.add_argument("--kd", type=FINITE, nargs="+", help="PID derivative gain(s), one or one per joint")
     ck.add_argument("--q", type=FINITE, nargs="+", help="operating point (default: zeros)")
     ck.add_argument("--dq", type=FINITE, nargs="+", help="operating velocity (default: zeros)")
-    ck.add_argument("--pid-form", choices=("parallel", "ideal", "series"), default="parallel",
-                    help="what the PID gains mean (symctl.control.PIDForm; default parallel)")
-    ck.add_argument("--integrator", choices=("forward", "backward"), default="forward",
-                    help="PID integrator: forward or backward Euler (default forward)")
-    ck.add_argument("--derivative", choices=("error", "measurement"), default="error",
-                    help="PID derivative of the error or of the measurement (default error)")
-    ck.add_argument("--derivative-filter", type=FINITE, default=0.0, metavar="TF",
-                    help="PID derivative filter time constant, s (default 0: none)")
+    _add_pid_law_options(ck)
     ck.add_argument("--ny", type=NONNEG_INT, default=1, help="output lags n_y of the NARX regressor")
     ck.add_argument("--nu", type=NONNEG_INT, default=1, help="input lags n_u of the NARX regressor")
     ck.add_argument("--Nu", type=POS_INT, default=1, help="control horizon N_u (<= N_2)")

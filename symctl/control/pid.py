@@ -112,6 +112,7 @@ class PID(Controller):
     def reset(self, runs, first_run=0):
         super().reset(runs, first_run)
         self.kp, self.ki, self.kd = (batch_gain(nm, g, runs, self.n) for nm, g in zip(("kp", "ki", "kd"), self._gains))
+        self._parallel = self.form.parallel_gains(self.kp, self.ki, self.kd)  # once per reset, not per sample
         self.integral = np.zeros((runs, self.n))
         self.s_prev = None
         self.d_prev = np.zeros((runs, self.n))
@@ -120,8 +121,8 @@ class PID(Controller):
         e = reference.q[k] - y
         if self.s_prev is None:  # the first sample has no derivative: s_prev = s
             self.s_prev = e if self.form.derivative == "error" else -y
-        gains = self.form.parallel_gains(self.kp, self.ki, self.kd)
-        u, self.s_prev, self.d_prev = self.form.law(gains, self.Ts, self.integral, self.s_prev, self.d_prev, e, y)
+        u, self.s_prev, self.d_prev = self.form.law(self._parallel, self.Ts, self.integral, self.s_prev, self.d_prev,
+                                                    e, y)
         if self.u_limit is not None:
             sat = np.abs(u) >= self.u_limit
             u = np.clip(u, -self.u_limit, self.u_limit)
