@@ -4,9 +4,11 @@
     python studies/thesis_consistency.py --all      # every finding, information included
     python studies/thesis_consistency.py --json
 
-Checks (symctl.study.thesis): MAE <= sqrt(MSE); RMSE^2 / MSE against the per-joint and combined
-conventions (at most n joints); duplicated cells across rows; and the peak error MSE / MAE implied
-by each row.  A flagged row is marked in the study tables and never used as evidence.  Exit code 0
+Checks (symctl.study.thesis): the metric bounds under five readings of the combined tables (means,
+sqrt-of-sums, and the "every metric summed over the joints" reading), with the equalities a row that
+cannot vary between runs must satisfy; duplicated cells across rows; the peak error MSE / MAE
+implied by each row (against Table 4.2's initial error under each unit reading); the test-output
+spread each prediction row implies, and whether its errors grow with the horizon.  A flagged row is marked in the study tables and never used as evidence.  Exit code 0
 (the violations are findings about the thesis, not errors of this script).
 """
 
@@ -16,7 +18,7 @@ import argparse
 import json
 from dataclasses import asdict
 
-from symctl.study.thesis import check_tables, load_tables
+from symctl.study.thesis import check_tables, load_tables, table_readings
 
 
 def main(argv=None):
@@ -37,13 +39,16 @@ def main(argv=None):
     for f in bad:
         print(f"  VIOLATION Table {f.table} {f.group} / {f.row}: {f.check}: {f.message}")
     print("Readings of the metrics that every row of a table allows (a table has one convention):")
-    for tid in tables:
-        per_row = [set(f.message.removeprefix("possible under: ").split("; ")) for f in found
-                   if f.table == tid and f.check == "readings"]
-        n_bad = len({(f.group, f.row) for f in bad if f.table == tid and f.check == "metric bounds"})
-        if per_row or n_bad:
-            common = set.intersection(*per_row) if per_row and not n_bad else set()
-            print(f"  Table {tid}: {'; '.join(sorted(common)) if common else 'none common to all rows'}")
+    for tid, t in tables.items():
+        rows = {(f.group, f.row) for f in found if f.table == tid and f.check in ("readings", "metric bounds")}
+        if not rows:
+            continue
+        excluded = table_readings(t, found)
+        common = [k for k, v in excluded.items() if not v]
+        print(f"  Table {tid}: {'; '.join(common) if common else 'none common to all rows'}")
+        if not common:
+            for k, v in excluded.items():
+                print(f"    {k}: excluded by {', '.join(v)}")
     if args.all:
         for f in found:
             if not f.violation and f.check != "readings":

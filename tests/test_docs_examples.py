@@ -8,6 +8,7 @@ commands must parse: prose cannot drift from the code either.
 
 from __future__ import annotations
 
+import os
 import re
 from pathlib import Path
 
@@ -260,3 +261,53 @@ def test_output_directive(tmp_path):
     page = _page(tmp_path, "<!-- docs-test: output: 43 -->\n```python\nprint(6 * 7)\n```\n")
     with pytest.raises(DocsExampleError, match="does not contain '43'"):
         docs_examples.run_page(page, tmp_path)
+
+
+# -- numbers quoted in prose (tools/docs_values.py) ----------------------------------------------
+
+docs_values = load_tool("docs_values")
+
+
+@pytest.mark.parametrize("page", PAGES, ids=_id)
+def test_quoted_numbers_match_their_files(page):
+    docs_values.check_values(page)
+
+
+def test_the_studies_page_checks_its_quoted_numbers():
+    assert docs_values.check_values(ROOT / "docs" / "studies.md") >= 10
+
+
+def _value_page(tmp_path: Path, text: str) -> Path:
+    (tmp_path / "res.txt").write_text("ratio = 1.8512\nrows: 113\n")
+    page = tmp_path / "p.md"
+    page.write_text(text.replace("RES", os.path.relpath(tmp_path / "res.txt", docs_values.ROOT)))
+    return page
+
+
+def test_a_quoted_number_its_file_holds_passes(tmp_path):
+    page = _value_page(tmp_path, "<!-- docs-value: RES /ratio = ([0-9.]+)/ .3g -->\nThe ratio is 1.85 here.\n")
+    assert docs_values.check_values(page) == 1
+
+
+def test_a_quoted_number_its_file_no_longer_holds_fails(tmp_path):
+    page = _value_page(tmp_path, "<!-- docs-value: RES /rows: (\\d+)/ -->\nThe file has 102 rows.\n")
+    with pytest.raises(docs_values.DocsValueError, match="'113'"):
+        docs_values.check_values(page)
+
+
+def test_a_value_quoted_after_the_blank_line_does_not_count(tmp_path):
+    page = _value_page(tmp_path, "<!-- docs-value: RES /rows: (\\d+)/ -->\nNo number here.\n\n113 rows later.\n")
+    with pytest.raises(docs_values.DocsValueError, match="does not quote"):
+        docs_values.check_values(page)
+
+
+@pytest.mark.parametrize("text, match", [
+    ("<!-- docs-value: RES /nothing (\\d+)/ -->\nx\n", "matches nothing"),
+    ("<!-- docs-value: missing.txt /x/ -->\nx\n", "does not exist"),
+    ("<!-- docs-value: RES /rows: (\\d+)/ -->\n", "no prose after it"),
+    ("<!-- docs-value: RES -->\nx\n", "malformed"),
+    ("<!-- docs-value: RES /(ratio) = / .2f -->\nx\n", "cannot format"),
+])
+def test_a_broken_directive_names_its_problem(tmp_path, text, match):
+    with pytest.raises(docs_values.DocsValueError, match=match):
+        docs_values.check_values(_value_page(tmp_path, text))

@@ -448,6 +448,30 @@ def test_per_joint_metrics_follow_metric_joints_and_scale(tmp_path):
     assert rec["per_run"]["mae_q2"][0] == pytest.approx(2.0 * np.mean(np.abs(e[:, 1])), rel=1e-12)
 
 
+def test_summed_metrics_equal_numpy_on_the_saved_run(tmp_path):
+    import numpy as np
+
+    from symctl.sim import SimResult
+
+    d = dict(copy.deepcopy(PLANAR), metrics=["mse_sum", "rmse_sum_joints", "mse_sum_measured", "mae"])
+    r = run(Study.from_dict(d), tmp_path / "o", workers=0, progress=False, figures=False)
+    rec = r.records["row/pid/s/nominal"]
+    res = SimResult.load(tmp_path / "o" / rec["sim_file"])
+    e, e_y = res.error[0], res.q_ref - res.y[0]
+    want = {"mse_sum": np.sum(np.mean(e**2, axis=0)), "rmse_sum_joints": np.sum(np.sqrt(np.mean(e**2, axis=0))),
+            "mse_sum_measured": np.sum(np.mean(e_y**2, axis=0))}
+    assert {m: rec["per_run"][m][0] for m in want} == pytest.approx(want, rel=1e-12)
+
+
+def test_summed_metrics_enter_the_fingerprint_only_when_a_table_shows_one():
+    from symctl.study.comparison import row_config
+
+    plain = Study.from_dict(copy.deepcopy(PLANAR))
+    summed = Study.from_dict(dict(copy.deepcopy(PLANAR), metrics=["mae", "mse_sum"]))
+    assert ("metrics" not in row_config(plain, "pid", "s", "nominal"),
+            row_config(summed, "pid", "s", "nominal").get("metrics")) == (True, ["mse_sum"])
+
+
 def test_the_mico_closed_form_ik_puts_pinocchio_s_end_effector_on_the_circle():
     import numpy as np
     import pinocchio as pin

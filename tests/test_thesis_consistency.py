@@ -3,12 +3,21 @@
 import pytest
 
 from symctl import errors
-from symctl.study.thesis import ThesisTable, check_tables, load_tables, thesis_row
+from symctl.study.thesis import ThesisTable, check_tables, load_tables, table_readings, thesis_row
 
 
-def _table(rows, n=2, convention="combined", columns=("MAE", "MSE", "RMSE")):
+def _table(rows, n=2, convention="combined", columns=("MAE", "MSE", "RMSE"), single=False, extra=None, group="g"):
     return {"T": ThesisTable("T", "t", list(columns), 4, convention,
-                             [{"group": "g", "row": str(i), "values": v} for i, v in enumerate(rows)], n)}
+                             [{"group": group, "row": str(i), "values": v, **({"single_run": True} if single else {})}
+                              for i, v in enumerate(rows)], n, extra=extra or {})}
+
+
+def _excluded(found):
+    return {f.message.split(": ")[0] for f in found if f.check == "excluded reading"}
+
+
+SQRT_SUM = "RMSE = sqrt(sum_j MSE_j), MAE = sum_j MAE_j"
+ALL_SUMS = "all sums over joints (MAE, MSE = sum_j MSE_j, RMSE = sum_j RMSE_j)"
 
 
 def _violations(found):
@@ -71,4 +80,88 @@ def test_consistency_script_runs(capsys):
     sys.argv = ["thesis_consistency.py"]
     runpy.run_path(str(Path(__file__).resolve().parents[1] / "studies" / "thesis_consistency.py"), run_name="__main__")
     out = capsys.readouterr().out
-    assert "3 violations" in out and "Table 2.6: RMSE = sqrt(sum_j MSE_j), MAE = sum_j MAE_j" in out
+    assert ("3 violations" in out, "Table 2.6: none common to all rows" in out,
+            f"Table 2.15: {ALL_SUMS}" in out) == (True, True, True)
+
+
+def test_transcribed_prediction_tables_3_4_and_4_1_have_every_horizon():
+    t = load_tables()
+    assert ([r["row"] for r in t["3.4"].rows], [r["row"] for r in t["4.1"].rows],
+            t["4.1"].value("h", "10", "RMSE q4")) == (["1", "2", "4", "7", "10", "15"], ["1", "2", "3", "5", "10"], 0.168985)
+
+
+def test_a_single_run_row_must_reach_rmse2_equal_n_mse_under_the_sqrt_sum_reading():
+    # RMSE^2 / MSE = 1.5: below n = 2, possible for averaged runs, not for a row that cannot vary
+    row = [[0.02, 1e-3, 0.03873]]
+    assert (SQRT_SUM in _excluded(check_tables(_table(row, single=True))),
+            SQRT_SUM in _excluded(check_tables(_table(row)))) == (True, False)
+
+
+def test_the_summed_reading_allows_a_single_run_ratio_between_1_and_n():
+    found = check_tables(_table([[0.02, 1e-3, 0.03873]], single=True))
+    possible = next(f.message for f in found if f.check == "readings")
+    assert (ALL_SUMS in possible, SQRT_SUM in possible) == (True, False)
+
+
+def test_the_summed_reading_needs_mae_at_most_rmse():
+    # MAE = 0.0095 > RMSE = 0.0088 (Table 2.6 sinusoid NNMPC-PSO's shape): impossible when both are sums
+    assert ALL_SUMS in _excluded(check_tables(_table([[0.0095, 4.2e-5, 0.0088]])))
+
+
+def test_a_single_run_below_rmse2_equal_mse_is_impossible_under_every_reading():
+    # (sum_j r_j)^2 >= sum_j r_j^2 and every other reading needs RMSE^2 / MSE = 1 or n: 0.9 fits none
+    assert _violations(check_tables(_table([[0.01, 1e-3, 0.03]], single=True))) == {("0", "metric bounds")}
+
+
+def test_table_readings_lists_the_rows_that_exclude_each_reading():
+    tabs = _table([[0.02, 1e-3, 0.03873], [0.0095, 4.2e-5, 0.0088]])
+    tabs["T"].rows[0]["single_run"] = True
+    ex = table_readings(tabs["T"], check_tables(tabs))
+    assert (ex[SQRT_SUM], ex[ALL_SUMS]) == (["g / 0"], ["g / 1"])
+
+
+def test_a_prediction_error_that_falls_with_the_horizon_is_reported():
+    cols = ("RMSE z", "R2 z")
+    found = check_tables({"T": ThesisTable("T", "t", list(cols), 3, "prediction",
+                                           [{"group": "h", "row": "1", "values": [0.037, 0.9999]},
+                                            {"group": "h", "row": "2", "values": [0.0354, 0.9999]},
+                                            {"group": "h", "row": "3", "values": [0.0386, 0.9998]}])})
+    hits = [(f.row, f.message.split(" ")[0]) for f in found if f.check == "horizon monotonicity"]
+    assert hits == [("2", "RMSE")]
+
+
+def test_a_rising_r2_is_reported_beyond_its_printed_digit_only():
+    cols = ("RMSE z", "R2 z")
+    found = check_tables({"T": ThesisTable("T", "t", list(cols), 3, "prediction",
+                                           [{"group": "h", "row": "1", "values": [0.01, 0.9991]},
+                                            {"group": "h", "row": "2", "values": [0.02, 0.9995]}])})
+    assert [f.row for f in found if f.check == "horizon monotonicity"] == ["2"]
+
+
+def test_table_4_2_s_peak_error_is_checked_against_e0_under_each_unit_reading():
+    found = [f for f in check_tables() if f.table == "4.2" and f.check == "peak vs initial error"]
+    joint3 = next(f.message for f in found if f.group == "3" and f.row == "PP-NNMPC")
+    assert (len(found), "e(0) = +0.26 deg" in joint3, joint3.endswith("fits q0 in rad, metrics in deg")) == \
+        (8, True, True)
+
+
+def test_the_peak_check_scales_the_bound_by_the_overshoot():
+    # MSE / MAE = 0.8 > |e(0)| = 0.5, but 200 % overshoot allows a peak of 1.0
+    cols = ("overshoot %", "MSE", "MAE")
+    extra = {"initial_position": [-0.5], "initial_unit": "rad"}
+    msg = [f.message for f in check_tables(_table([[200.0, 0.08, 0.1]], n=1, convention="per-joint", columns=cols,
+                                                   extra=extra, group="1")) if f.check == "peak vs initial error"]
+    assert "fits q0 and metrics in rad" in msg[0]
+
+
+@pytest.mark.parametrize("key, value", [("initial_position", "0.5"), ("reference_start", [0.0, "x"]),
+                                        ("initial_unit", "grad")])
+def test_bad_optional_keys_name_the_table_and_key(tmp_path, key, value):
+    p = tmp_path / "t.toml"
+    v = f'"{value}"' if isinstance(value, str) else "[" + ", ".join(f'"{x}"' if isinstance(x, str) else str(x)
+                                                                     for x in value) + "]"
+    p.write_text(f'[[table]]\nid = "9"\ntitle = "x"\ncolumns = ["MAE"]\ndigits = 4\nconvention = "per-joint"\n'
+                 f'{key} = {v}\nrows = [ {{ group = "1", row = "b", values = [1.0] }} ]\n')
+    with pytest.raises(errors.InputError) as exc:
+        load_tables(p)
+    assert exc.value.field == f"thesis table 9 {key}"

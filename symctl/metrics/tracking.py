@@ -6,10 +6,11 @@ Errors are ``e = reference - output`` over the samples k = 0..K-1 of each run.
   (Table 3.6 and 4.2 report these per joint: there RMSE = sqrt(MSE) holds to the printed digits).
 * Overall: ``MAE = mean_j mae_j``, ``MSE = mean_j mse_j``.  The overall RMSE has two
   conventions: ``rmse_overall = sqrt(MSE)`` (standard) and ``rmse_thesis = sqrt(sum_j mse_j) =
-  sqrt(mean_k |e_k|^2)``, the RMS of the error-vector norm.  Table 2.6 uses the latter: its RMSE
-  equals sqrt(2 MSE) to within 1-5 % in every row (e.g. PID multi-step: sqrt(2 * 0.2698) = 0.735
-  vs 0.7066 printed; the shortfall is Jensen's inequality on a 1000-run average), while
-  sqrt(MSE) = 0.519 is far off.
+  sqrt(mean_k |e_k|^2)``, the RMS of the error-vector norm.  Table 2.6's RMSE lies 1-5 % below
+  sqrt(2 MSE) (PID multi-step: 0.7066 printed, sqrt(2 * 0.2698) = 0.735), far above sqrt(MSE) =
+  0.519.  The shortfall is not averaging over runs (that row is deterministic): it fits the
+  reading "every metric summed over the joints", RMSE = sum_j rmse_j with MSE = sum_j mse_j,
+  which symctl.study computes as ``rmse_sum_joints`` / ``mse_sum`` (docs/studies.md section 5).
 * Task space: the same statistics of the end-effector position error (m); Tables 4.6 / 4.7's
   "RMSE of positions" is ``rmse_thesis`` of the 3-D position error.
 * Overshoot (%) and 2 % settling time of a step from r0 to r1 starting at t_step.

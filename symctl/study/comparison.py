@@ -24,7 +24,7 @@ import numpy as np
 from symctl.errors import InputError
 
 from .chunks import chunked, merge_chunk_records, per_run_stats
-from .spec import TASK_METRICS, Study, metric_joint
+from .spec import TASK_METRICS, Study, metric_joint, optional_metric
 
 __all__ = ["Job", "plan", "row_job", "tune_job", "row_config", "run_metrics", "PREDICTOR_FILE", "sim_file"]
 
@@ -93,14 +93,15 @@ def row_config(study: Study, controller: str, reference: str, scenario: str) -> 
            "controllers": _controller_specs(study, controller)}
     if study.uses_predictor(controller):
         cfg["predictor"] = d["predictor"]
-    if joint_metrics(study):  # (only then: the rows of studies without them keep their fingerprints)
-        cfg["metrics"] = list(joint_metrics(study))
+    if optional_metrics(study):  # (only then: the rows of studies without them keep their fingerprints)
+        cfg["metrics"] = list(optional_metrics(study))
     return cfg
 
 
-def joint_metrics(study: Study) -> tuple:
-    """The per-joint metrics (``mae_q2``, ...) any table of the study shows, in a fixed order."""
-    return tuple(sorted({m for t in study.resolved_tables() for m in t.metrics if metric_joint(m) is not None}))
+def optional_metrics(study: Study) -> tuple:
+    """The metrics computed only on demand (per-joint ``mae_q2``, summed ``mse_sum``, ...) that any
+    table of the study shows, in a fixed order."""
+    return tuple(sorted({m for t in study.resolved_tables() for m in t.metrics if optional_metric(m)}))
 
 
 def tune_config(study: Study, controller: str) -> dict:
@@ -119,21 +120,32 @@ def _errors(st, suffix=""):
             f"max_abs{suffix}": st["max_abs"]}
 
 
+def _optional(st, st_y, name, ids):
+    """One on-demand metric (:func:`symctl.study.spec.optional_metric`) from error statistics."""
+    s = st_y if name.endswith("_measured") else st
+    base = name.removesuffix("_measured")
+    if base == "mse_sum":
+        return s["mse_joint"].sum(-1)
+    if base == "rmse_sum_joints":
+        return s["rmse_joint"].sum(-1)
+    return s[f"{base.split('_q')[0]}_joint"][ids.index(metric_joint(base))]
+
+
 def run_metrics(q_ref, q, y, u, u_cmd, limits, Ts, x_ref=None, x=None, scale=None, joint_metrics=(),
                 joint_ids=None) -> dict:
     """Every metric of ``METRICS`` of :mod:`symctl.study.spec` of one run (arrays without a run axis);
     ``scale``: factors on each joint's error (units) before the joint-space metrics;
-    ``joint_metrics``: per-joint metrics (``mae_q2``) to add, ``joint_ids`` the 0-based joint of each
-    column of ``q`` (absent: 0, 1, ...)."""
+    ``joint_metrics``: the on-demand metrics (per-joint ``mae_q2``, summed ``mse_sum``) to add,
+    ``joint_ids`` the 0-based joint of each column of ``q`` (absent: 0, 1, ...)."""
     from symctl.metrics import error_stats
 
     f = 1.0 if scale is None else scale
-    st = error_stats((q_ref - q) * f)
-    out = {**_errors(st), **_errors(error_stats((q_ref - y) * f), "_measured"),
+    st, st_y = error_stats((q_ref - q) * f), error_stats((q_ref - y) * f)
+    out = {**_errors(st), **_errors(st_y, "_measured"),
            "energy": np.sum(u**2) * Ts, "saturation": np.count_nonzero(np.abs(u_cmd) >= limits * (1 - 1e-12)) / u_cmd.size}
     ids = list(range(q.shape[-1])) if joint_ids is None else list(joint_ids)
     for m in joint_metrics:
-        out[m] = st[f"{m.split('_q')[0]}_joint"][ids.index(metric_joint(m))]
+        out[m] = _optional(st, st_y, m, ids)
     if x is not None:
         ts = error_stats(x_ref - x)
         out.update(task_mae=ts["mae"], task_rmse=ts["rmse_overall"], task_rmse_sum=ts["rmse_thesis"],
@@ -206,7 +218,7 @@ def row_job(config: dict, controller: str, reference: str, scenario: str, runs: 
                    diverged="nan", actuators=motors, drives=drives)
     rec = {"controller": controller, "reference": reference, "scenario": scenario, "runs": runs,
            "first_run": first_run, "per_run": _per_run(robot, res, effort_limits(study.robot, robot), study.Ts, task,
-                                                  study.metric_joints, study.metric_scale, joint_metrics(study)),
+                                                  study.metric_joints, study.metric_scale, optional_metrics(study)),
            "diverged": [int(d) for d in res.meta.get("diverged", [-1] * runs)],
            "ms_per_step": 1e3 * float(np.nanmean(res.compute_time)) / runs}
     if first_run == 0:

@@ -23,7 +23,8 @@ from .spec_fields import (choice, count, from_dict, here, join, names, optional,
                           require, spec_field, text, to_dict)
 from .spec_world import RobotSpec, reference_from_dict, scenario_from_list
 
-__all__ = ["Study", "TableSpec", "METRICS", "TASK_METRICS", "metric_description", "metric_joint"]
+__all__ = ["Study", "TableSpec", "METRICS", "TASK_METRICS", "metric_description", "metric_joint",
+           "optional_metric", "SUMMED_METRICS"]
 
 #: per-run metrics a table can show (errors e = reference - true position over every sample)
 METRICS = {
@@ -41,8 +42,15 @@ METRICS = {
     "task_max_abs": "largest |x_ref - x| over the axes (m)",
 }
 #: the same errors of the *measured* output y (noise and output disturbances included)
+#: the "every metric summed over the joints" reading (issue 27): computed only for a table that shows
+#: one, and only then part of a row's fingerprint (rows recorded before they existed stay valid)
+SUMMED_METRICS = {
+    "mse_sum": "sum over joints of mean_k e_kj^2 (the summed reading of the thesis's MSE)",
+    "rmse_sum_joints": "sum over joints of sqrt(mean_k e_kj^2) (the summed reading of the thesis's RMSE)",
+}
+METRICS.update(SUMMED_METRICS)
 METRICS.update({f"{m}_measured": f"{METRICS[m]}, of the measured output y" for m in
-                ("mae", "mse", "rmse", "rmse_sum", "mae_sum", "max_abs")})
+                ("mae", "mse", "rmse", "rmse_sum", "mae_sum", "max_abs", *SUMMED_METRICS)})
 TASK_METRICS = tuple(m for m in METRICS if m.startswith("task_"))
 #: one joint's error metric: ``mae_q2`` is joint 2's (1-based, as the thesis numbers them) mean |e|
 JOINT_METRIC = re.compile(r"^(mae|mse|rmse)_q([1-9][0-9]*)$")
@@ -55,6 +63,11 @@ def metric_description(name: str) -> str:
     if m:
         return f"{_JOINT_METRIC_TEXT[m.group(1)]} of joint j = {m.group(2)} (1-based)"
     return METRICS[name]
+
+
+def optional_metric(name: str) -> bool:
+    """Whether a metric is computed only for the tables that show it (per-joint and summed metrics)."""
+    return JOINT_METRIC.match(name) is not None or name.removesuffix("_measured") in SUMMED_METRICS
 
 
 def metric_joint(name: str) -> int | None:
