@@ -11,6 +11,8 @@ import json
 import numpy as np
 import pytest
 
+from symctl import errors
+
 import symctl
 from symctl.cli.main import main
 from symctl.errors import InputError
@@ -446,6 +448,25 @@ def test_per_joint_metrics_follow_metric_joints_and_scale(tmp_path):
     rec = r.records["row/ctc/s/nominal"]
     e = SimResult.load(tmp_path / "o" / rec["sim_file"]).error[0]
     assert rec["per_run"]["mae_q2"][0] == pytest.approx(2.0 * np.mean(np.abs(e[:, 1])), rel=1e-12)
+
+
+@pytest.mark.parametrize("model, value", [({"closed_form": "scara3dof"}, "scara3dof"),
+                                          ({"closed_form": "planar2dof", "parameters": {"m_L": 0.0}}, "planar2dof")])
+def test_a_closed_form_model_that_does_not_fit_is_refused_before_any_run(tmp_path, model, value):
+    d = copy.deepcopy(PLANAR)
+    d["controllers"]["ctc"]["model"] = model
+    with pytest.raises(errors.InputError) as exc:
+        run(Study.from_dict(d), tmp_path / "o", workers=0, progress=False, figures=False)
+    assert (exc.value.field, exc.value.value, (tmp_path / "o" / "results.jsonl").exists()) == \
+        ("controllers.ctc.model.closed_form", value, False)
+
+
+def test_a_ctc_whose_model_lacks_the_payload_is_a_different_row(tmp_path):
+    d = copy.deepcopy(PLANAR)
+    d["controllers"]["ctc0"] = {"kind": "ctc", "gains": {"kp": 400, "kv": 40}, "model": {"payload": 0.0}}
+    r = run(Study.from_dict(d), tmp_path / "o", workers=0, progress=False, figures=False)
+    a, b = (r.records[f"row/{c}/s/nominal"]["per_run"]["mae"][0] for c in ("ctc", "ctc0"))
+    assert b > 2 * a
 
 
 def test_summed_metrics_equal_numpy_on_the_saved_run(tmp_path):

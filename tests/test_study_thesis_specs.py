@@ -381,3 +381,42 @@ def test_docs_state_the_published_equal_evaluation_ordering(reference):
     order = sorted(["nnmpc-tlbo-4x10", "nnmpc-pso", "nnmpc-tlbo-8x5", "nnmpc-aoa"], key=mean.get)
     assert (order, "TLBO 4 x 10 stays ahead of PSO and AOA" in doc, "TLBO 8 x 5 falls behind PSO but stays ahead of AOA"
             in doc) == (["nnmpc-tlbo-4x10", "nnmpc-pso", "nnmpc-tlbo-8x5", "nnmpc-aoa"], True, True)
+
+
+# -- CTC model readings: studies/specs/planar_ctc_models.toml at the planar script's --quick sizes --
+
+@pytest.fixture(scope="module")
+def ctc_models(tmp_path_factory):
+    d = Study.from_toml(ROOT / "studies" / "specs" / "planar_ctc_models.toml").to_dict()
+    d["references"]["multi-step"]["durations"] = 0.5
+    d["references"]["sinusoidal"]["duration"] = 2.5
+    d["runs"] = 2
+    d["tables"] = [t for t in d["tables"] if t["name"] in ("table_2_6-multi-step", "table_2_6-sinusoidal",
+                                                          "table_2_9-sinusoidal-0.0")]
+    return run(Study.from_dict(d), tmp_path_factory.mktemp("ctc_models"), workers=0, progress=False, figures=False)
+
+
+@pytest.mark.parametrize("reference", ["multi-step", "sinusoidal"])
+def test_the_urdf_model_ctc_row_is_the_planar_script_s_ctc(ctc_models, reference):
+    want = GOLDEN["planar"][f"{reference}/CTC/1/False/6x3"]
+    per = ctc_models.records[f"row/ctc-urdf/{reference}/nominal"]["per_run"]
+    assert (per["mae"][0], per["rmse_sum"][0]) == pytest.approx((want["mae"], want["rmse"]), rel=1e-12)
+
+
+def test_eq_2_24_without_its_payload_is_the_urdf_model_without_it(ctc_models):
+    # with m_L = 0 eq. 2.24's G2 (m2 + mL) g r2 cos(q1 + q2) is right: the two models are one
+    a = ctc_models.records["row/ctc-eq-2-24-no-payload/sinusoidal/nominal"]["per_run"]
+    b = ctc_models.records["row/ctc-no-payload/sinusoidal/nominal"]["per_run"]
+    assert a["mae_sum"][0] == pytest.approx(b["mae_sum"][0], rel=1e-9)
+
+
+def test_eq_2_24_as_printed_is_a_different_model_from_the_urdf_one(ctc_models):
+    a = ctc_models.records["row/ctc-eq-2-24/sinusoidal/nominal"]["per_run"]["mae_sum"][0]
+    b = ctc_models.records["row/ctc-urdf/sinusoidal/nominal"]["per_run"]["mae_sum"][0]
+    assert a > 10 * b
+
+
+def test_without_a_plant_payload_the_no_payload_model_is_exact_and_best(ctc_models):
+    rows = {c: ctc_models.records[f"row/{c}/sinusoidal/payload-0.0"]["per_run"]["mae_sum"][0]
+            for c in ("ctc-urdf", "ctc-eq-2-24", "ctc-no-payload")}
+    assert min(rows, key=rows.get) == "ctc-no-payload"

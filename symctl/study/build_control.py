@@ -26,15 +26,42 @@ def gains_of(spec, name: str, robot, tuned: dict | None = None) -> dict:
     return out
 
 
-def _make(kind, robot, study, g, lim, law=None):
+def law_model(spec, name: str, study, robot):
+    """The model a CTC / FCTC's law uses: the plant's robot, or the spec's ``model`` reading (the
+    URDF model with another payload, or a published closed form)."""
+    m = spec.model
+    if m is None:
+        return robot
+    if m.closed_form is not None:
+        from symctl.compare.closed_form import closed_form_model
+        from symctl.errors import CompareSpecError
+
+        try:
+            return closed_form_model(m.closed_form, robot.nq, m.parameters)
+        except (InputError, CompareSpecError) as exc:  # (named by the spec's key path, not the library's)
+            raise InputError(f"controllers.{name}.model.closed_form", m.closed_form,
+                             f"a closed-form model for robot '{robot.name}' ({exc})") from None
+    from dataclasses import replace
+
+    from .build import load
+
+    model = load(replace(study.robot, payload=m.payload))
+    if model.nq != robot.nq:  # (cannot differ for the same URDF; a guard against a silently different model)
+        raise InputError(f"controllers.{name}.model", m.payload, f"a model with the plant's {robot.nq} joints")
+    return model
+
+
+def _make(spec, name, robot, study, g, lim):
     from symctl.control import CTC, PID, FuzzyCTC
 
-    if kind == "pid":  # (law: the spec's PIDLawSpec, what the gains mean; absent: the parallel law)
+    if spec.kind == "pid":  # (law: the spec's PIDLawSpec, what the gains mean; absent: the parallel law)
+        law = spec.law
         form = None if law is None else {k: getattr(law, k) for k in ("form", "integrator", "derivative", "filter")}
         return PID(robot.nq, g["kp"], g["ki"], g["kd"], study.Ts, u_limit=lim, form=form)
-    if kind == "ctc":
-        return CTC(robot, g["kp"], g["kv"])
-    return FuzzyCTC(robot, g["kp"], g["kv"], ge=g["ge"], gde=g["gde"], gu=g["gu"])
+    model = law_model(spec, name, study, robot)
+    if spec.kind == "ctc":
+        return CTC(model, g["kp"], g["kv"])
+    return FuzzyCTC(model, g["kp"], g["kv"], ge=g["ge"], gde=g["gde"], gu=g["gu"])
 
 
 def _input_bound(spec, name, robot, lim):
@@ -97,7 +124,7 @@ def controller(study, name: str, robot, predictor=None, ref=None, q0=None, tuned
     if spec.kind in GAIN_NAMES:
         if spec.tune is not None and (tuned is None or name not in tuned):
             raise InputError(f"controllers.{name}.tune", "untuned", "the gains found by its tuning job")
-        return _make(spec.kind, robot, study, gains_of(spec, name, robot, (tuned or {}).get(name)), lim, spec.law)
+        return _make(spec, name, robot, study, gains_of(spec, name, robot, (tuned or {}).get(name)), lim)
     if spec.kind == "nnmpc":
         return _nnmpc(spec, name, robot, study, predictor, ref, q0, lim)
     return _adrc(spec, name, robot, study, predictor, ref, q0, lim, tuned)
@@ -166,7 +193,7 @@ def tune(study, name: str, robot) -> dict:
     def make(G):
         g = {k: np.broadcast_to(v, (G.shape[0], robot.nq)) for k, v in fixed.items()}
         g.update(_population_gains(layout, G, robot.nq))
-        return _make(spec.kind, robot, study, g, lim, spec.law)
+        return _make(spec, name, robot, study, g, lim)
 
     lo, hi = [x[2] for x in layout], [x[3] for x in layout]
     res = tune_gains(robot, ref, make, lo, hi, method=t.optimizer, population=t.population, iterations=t.iterations,
@@ -188,6 +215,7 @@ def check_controller(study, name: str, robot) -> None:
             _decision_layout(spec, name, robot)
         else:
             gains_of(spec, name, robot)
+        law_model(spec, name, study, robot)  # (a closed-form model that does not fit is refused before any run)
     elif spec.kind == "nnmpc":
         m = spec.mpc
         vec = lambda v: v if isinstance(v, float) else list(v)  # noqa: E731

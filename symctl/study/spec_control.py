@@ -17,7 +17,7 @@ from .spec_fields import (check_fields, choice, count, flag, from_dict, here, ne
                           require, spec_field, text)
 
 __all__ = ["DataSpec", "NetworkSpec", "PredictorSpec", "PIDGains", "CTCGains", "FCTCGains", "TuneSpec", "MPCSpec",
-           "BudgetSpec", "PPFSpec", "ObserverSpec", "ControllerSpec", "CONTROLLER_KINDS", "SOLVERS", "METAHEURISTICS",
+           "BudgetSpec", "PPFSpec", "ObserverSpec", "ModelSpec", "ControllerSpec", "CONTROLLER_KINDS", "SOLVERS", "METAHEURISTICS",
            "controller_from_dict"]
 
 SOLVERS = ("aoa", "pso", "tlbo", "ipopt", "sqp")
@@ -252,6 +252,37 @@ class PIDLawSpec:
         check_fields(self)
 
 
+def _number_table(v, path):
+    if not isinstance(v, dict) or not v:
+        raise InputError(path, v, "a table of parameter names and numbers, e.g. {mL = 0.0}")
+    return {str(k): real()(x, f"{path}.{k}") for k, x in v.items()}
+
+
+@dataclass(frozen=True)
+class ModelSpec:
+    """The model a CTC / FCTC computes its torque with (absent: the plant's own model).
+
+    Issue 27's readings of the thesis's CTC: the URDF model with another ``payload`` (0: the CTC
+    does not know the tip load), or a published ``closed_form`` model (a :mod:`symctl.compare`
+    spec: ``planar2dof`` is eq. 2.24 as printed, its G2 included) with its ``parameters``
+    optionally overridden."""
+
+    payload: float | None = spec_field(None, optional(_NONNEG), "kg: the URDF model's tip payload (absent: the plant's)")
+    closed_form: str | None = spec_field(None, optional(text),
+                                         "a symctl.compare spec (shipped name or .toml path) whose M, V, G, F the "
+                                         "law uses instead of the URDF model")
+    parameters: dict | None = spec_field(None, optional(_number_table), "closed_form: parameters overridden")
+
+    def __post_init__(self):
+        check_fields(self)
+        base = here(self)
+        if self.closed_form is not None and self.payload is not None:
+            raise InputError(f"{base}.payload", self.payload,
+                             "no payload with a closed_form model (override its parameter instead, e.g. mL)")
+        if self.parameters is not None and self.closed_form is None:
+            raise InputError(f"{base}.parameters", self.parameters, "parameters only with a closed_form model")
+
+
 def _gains(v, path):  # converted by ControllerSpec once its kind is known
     return v
 
@@ -274,6 +305,8 @@ class ControllerSpec:
     observer: ObserverSpec | None = spec_field(None, optional(nested(ObserverSpec)), "adrc: the ESO")
     seed: int = spec_field(0, count(0), "seed of the controller's own draws (metaheuristic MPC)")
     law: PIDLawSpec | None = spec_field(None, optional(nested(PIDLawSpec)), "pid: what the gains mean (absent: parallel)")
+    model: ModelSpec | None = spec_field(None, optional(nested(ModelSpec)),
+                                         "ctc / fctc: the model of the law (absent: the plant's)")
 
     def __post_init__(self):
         if self.kind is ...:
@@ -287,9 +320,9 @@ class ControllerSpec:
             self._nnmpc_defaults(base)
 
     def _check_tables(self, base):
-        allowed = {"pid": {"gains", "tune", "law"}, "ctc": {"gains", "tune"}, "fctc": {"gains", "tune"},
+        allowed = {"pid": {"gains", "tune", "law"}, "ctc": {"gains", "tune", "model"}, "fctc": {"gains", "tune", "model"},
                    "nnmpc": {"solver", "budget", "mpc", "ppf", "u_max"}, "adrc": {"inner", "observer"}}[self.kind]
-        for name in ("gains", "tune", "solver", "budget", "mpc", "ppf", "u_max", "inner", "observer", "law"):
+        for name in ("gains", "tune", "solver", "budget", "mpc", "ppf", "u_max", "inner", "observer", "law", "model"):
             if getattr(self, name) is not None and name not in allowed:
                 raise InputError(f"{base}.{name}", "a value", f"no '{name}' for a {self.kind} controller "
                                                               f"(its keys: {sorted(allowed | {'kind', 'seed'})})")
