@@ -540,8 +540,9 @@ class Tables:
 _NOTES_2_6 = ("ms/step (ours): controller wall time per sample and run (batched runs share one call). "
               "Linearised loop: worst spectral radius of the ZOH-sampled loop at the reference's set-points / "
               "8 sinusoid points (symctl.stability); NNMPC rows: not applicable (nonlinear MPC). "
-              "MAE sum_j: the sum of the joints' MAEs, the only reading of the MAE under which every row of the "
-              "thesis's Table 2.6 is possible (studies/thesis_consistency.py). "
+              "MAE sum_j: the sum of the joints' MAEs, the thesis's MAE convention under the readings its "
+              "Table 2.6 allows (no one reading makes every row possible: studies/thesis_consistency.py, "
+              "docs/studies.md section 5). "
               "The Table 2.5 gains are stable for {ts_note}. Decomposition readings: coupled = both torques "
               "in one problem (D = 2); per-joint = one problem per joint (D = N_u = 1), the other torque held "
               "at its previous applied value.")
