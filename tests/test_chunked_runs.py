@@ -142,7 +142,7 @@ JOBS = [("row/a", toy_row, {"seed": 1, "runs": 7}), ("row/b", toy_row, {"seed": 
 
 
 def _rows(path):
-    return {k: {f: v for f, v in r.items() if f not in ("job_hash", "key", "reused", "seconds")}
+    return {k: {f: v for f, v in r.items() if f not in ("job_hash", "key", "reused", "seconds", "job_seconds")}
             for k, r in load_results(path).items()}
 
 
@@ -192,7 +192,7 @@ def test_an_interrupted_row_resumes_from_its_finished_chunks(tmp_path):
     CALLS.clear()
     again = run_jobs(job, path, max_workers=0, progress=False, chunk_runs=3)
     ref = run_jobs(job, tmp_path / "ref.jsonl", max_workers=0, progress=False)
-    strip = lambda r: {k: v for k, v in r.items() if k not in ("reused", "seconds")}  # noqa: E731
+    strip = lambda r: {k: v for k, v in r.items() if k not in ("reused", "seconds", "job_seconds")}  # noqa: E731
     assert (CALLS[:1], strip(again["row/a"]) == strip(ref["row/a"]), again["row/a"]["reused"],
             [json.loads(x)["key"] for x in path.read_text().splitlines()]) == ([(1, 6, 1)], True, False, ["row/a"])
 

@@ -50,7 +50,7 @@ def test_run_jobs_writes_exact_lines_and_reports_reuse(tmp_path, capsys):
     assert (sorted(first), [r["reused"] for r in first.values()], lines[0]["y"] + lines[1]["y"],
             {tuple(sorted(r)) for r in lines}, [again[k]["reused"] for k in "ab"],
             f"{path}: 2 of 2 jobs reused" in out) == \
-        (["a", "b"], [False, False], 13, {("job_hash", "key", "y")}, [True, True], True)
+        (["a", "b"], [False, False], 13, {("job_hash", "job_seconds", "key", "y")}, [True, True], True)
 
 
 def test_a_stale_record_is_recomputed_and_said_so(tmp_path, capsys):
@@ -393,3 +393,20 @@ def test_a_shipped_run_on_dask_checks_the_job_functions_and_the_shipping_wrapper
         run_jobs([("a", write_square, {"out": str(tmp_path), "x": 2})], tmp_path / "r.jsonl", executor=ex,
                  progress=False, ship=())
     assert calls == [{write_square, runner.run_shipped, runner._call}]
+
+
+def test_a_reused_record_keeps_its_job_s_compute_time(tmp_path):
+    from symctl.study.runner import compute_seconds
+
+    path = tmp_path / "r.jsonl"
+    first = run_jobs([("a", square, {"x": 2})], path, max_workers=0, progress=False)
+    again = run_jobs([("a", square, {"x": 2})], path, max_workers=0, progress=False)
+    secs = first["a"]["job_seconds"]
+    assert (secs >= 0, again["a"]["reused"], again["a"]["job_seconds"] == secs, compute_seconds(again)) == \
+        (True, True, True, (secs, 0))
+
+
+def test_records_without_a_job_time_are_counted_apart():
+    from symctl.study.runner import compute_seconds
+
+    assert compute_seconds({"a": {"job_seconds": 1.5}, "b": {}, "c": {"job_seconds": 2.0}}) == (3.5, 1)

@@ -7,8 +7,9 @@ import pytest
 from conftest import robot
 
 from symctl.control import PID
-from symctl.sim import (InputDisturbance, MeasurementNoise, OutputDisturbance, ParameterUncertainty, PayloadChange,
-                        Scenario, SimResult, simulate)
+from symctl import errors
+from symctl.sim import (InputDisturbance, InputLimit, MeasurementNoise, OutputDisturbance, ParameterUncertainty,
+                        PayloadChange, Scenario, SimResult, simulate)
 from symctl.traj import multi_step
 
 
@@ -52,7 +53,8 @@ def test_descriptions_name_every_setting():
         {"type": "ParameterUncertainty", "spread": 0.1, "scales": [1.0, 2.0]},
         {"type": "InputDisturbance", "amplitude": 2.0, "kind": "sine", "interval": None, "frequency": 3.0, "phase": 0.5,
          "relative": False, "joints": [1]},
-        {"type": "MeasurementNoise", "mean": 0.001, "variance": 1e-6, "clip": 0.01, "joints": None}]}
+        {"type": "MeasurementNoise", "mean": 0.001, "variance": 1e-6, "clip": 0.01, "joints": None,
+         "distribution": "gaussian"}]}
 
 
 def test_result_metadata_with_numpy_values_survives_save_and_load(arm, tmp_path):
@@ -164,3 +166,77 @@ def test_descriptions_after_a_run_hold_settings_only_and_plain_lists(arm, tmp_pa
 def test_a_constant_disturbance_ignores_its_interval(arm):
     u = _one_step_inputs(arm, InputDisturbance(1.5, "constant", (0.5, 0.6)), 0.0)
     assert u.tolist() == [[1.5, 1.5], [1.5, 1.5]]
+
+
+# -- uniform measurement noise (issue 27: section 2.4.4's "amplitude 5 degrees" read as a uniform draw) --
+
+def _noise(arm, comp, runs=4000, samples=5):
+    sc = Scenario(comp)
+    sc.prepare(runs, arm.nq, 0.01, arm.effort_limits, arm.nominal_parameters, 0)
+    return np.stack([sc.measure(k, 0.01 * k, np.zeros((runs, arm.nq))) for k in range(samples)])
+
+
+def test_uniform_noise_stays_within_its_half_width_around_the_mean(arm):
+    w = _noise(arm, MeasurementNoise(8.93e-4, clip=0.0873, distribution="uniform")) - 8.93e-4
+    assert (float(np.abs(w).max()) <= 0.0873, float(np.abs(w).max()) > 0.087) == (True, True)
+
+
+def test_uniform_noise_has_variance_half_width_squared_over_three(arm):
+    w = _noise(arm, MeasurementNoise(0.0, clip=0.0873, distribution="uniform"))
+    assert float(w.var()) == pytest.approx(0.0873**2 / 3, rel=0.02)
+
+
+def test_uniform_noise_acts_only_on_its_joints(arm):
+    w = _noise(arm, MeasurementNoise(0.0, clip=0.1, joints=[1], distribution="uniform"), runs=10)
+    assert (float(np.abs(w[..., 0]).max()), float(np.abs(w[..., 1]).max()) > 0) == (0.0, True)
+
+
+@pytest.mark.parametrize("kw, field", [({"distribution": "uniform"}, "MeasurementNoise.clip"),
+                                       ({"distribution": "uniform", "clip": 0.1, "variance": 1e-3},
+                                        "MeasurementNoise.variance"),
+                                       ({"distribution": "laplace", "variance": 1e-3}, "MeasurementNoise.distribution")])
+def test_bad_noise_distributions_are_named(kw, field):
+    with pytest.raises(errors.InputError) as exc:
+        MeasurementNoise(**kw)
+    assert exc.value.field == field
+
+
+# -- lowered torque limits (issue 27: "limited by adding -20 %" read as limits at 80 %) ------------
+
+def _drive(arm, comp, t, u):
+    sc = Scenario(comp)
+    sc.prepare(1, arm.nq, 0.01, arm.effort_limits, arm.nominal_parameters, 0)
+    return sc.drive(0, t, np.zeros((1, arm.nq)), np.atleast_2d(u))
+
+
+def test_lowered_limits_saturate_the_torque_during_their_interval(arm):
+    lim = np.asarray(arm.effort_limits, float)
+    got = _drive(arm, InputLimit(0.8, (1.5, 2.5)), 2.0, 2 * lim)
+    np.testing.assert_allclose(got[0], 0.8 * lim, rtol=1e-15)
+
+
+def test_lowered_limits_leave_the_torque_alone_outside_their_interval(arm):
+    u = 0.95 * np.asarray(arm.effort_limits, float)
+    assert np.array_equal(_drive(arm, InputLimit(0.8, (1.5, 2.5)), 2.5, u)[0], u)
+
+
+def test_lowered_limits_saturate_negative_torques_and_spare_other_joints(arm):
+    lim = np.asarray(arm.effort_limits, float)
+    got = _drive(arm, InputLimit(0.5, joints=[0]), 0.0, -0.9 * lim)
+    np.testing.assert_allclose(got[0], [-0.5 * lim[0], -0.9 * lim[1]], rtol=1e-15)
+
+
+def test_lowered_limits_in_closed_loop_bound_the_applied_torque(arm):
+    ref = multi_step([[1.0, 1.0]], [1.0], 0.01)
+    res = simulate(arm, PID(2, 400.0, 0.0, 5.0, 0.01), ref, scenario=Scenario(InputLimit(0.8, (0.2, 0.6))))
+    lim = np.asarray(arm.effort_limits, float)
+    during = (res.t[:-1] >= 0.2) & (res.t[:-1] < 0.6)
+    assert (float(np.abs(res.u[0, during]).max(axis=0)[0]) <= 0.8 * lim[0] * (1 + 1e-12),
+            float(np.abs(res.u[0, ~during]).max(axis=0)[0]) > 0.8 * lim[0]) == (True, True)
+
+
+@pytest.mark.parametrize("scale", [0.0, 1.2, -0.5, "0.8", True])
+def test_a_limit_scale_outside_0_1_is_named(scale):
+    with pytest.raises(errors.InputError) as exc:
+        InputLimit(scale)
+    assert exc.value.field == "InputLimit.scale"

@@ -2,9 +2,9 @@
 
 from .plant import Plant
 from .result import SimResult
-from .scenario import (InputDisturbance, MeasurementNoise, OutputDisturbance, ParameterUncertainty, PayloadChange,
-                       Scenario)
+from .scenario import (InputDisturbance, InputLimit, MeasurementNoise, OutputDisturbance, ParameterUncertainty,
+                       PayloadChange, Scenario)
 from .simulate import simulate
 
 __all__ = ["Plant", "SimResult", "Scenario", "PayloadChange", "ParameterUncertainty", "InputDisturbance",
-           "OutputDisturbance", "MeasurementNoise", "simulate"]
+           "InputLimit", "OutputDisturbance", "MeasurementNoise", "simulate"]

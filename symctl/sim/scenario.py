@@ -18,7 +18,7 @@ from symctl.errors import InputError, ShapeError
 from symctl.streams import FAMILY_SCENARIO, RunStreams
 from symctl.validate import check_choice, check_float, joint_indices, real_array, vector
 
-__all__ = ["Scenario", "PayloadChange", "ParameterUncertainty", "InputDisturbance", "OutputDisturbance",
+__all__ = ["Scenario", "PayloadChange", "ParameterUncertainty", "InputDisturbance", "InputLimit", "OutputDisturbance",
            "MeasurementNoise", "ScenarioContext"]
 
 
@@ -66,6 +66,10 @@ class Component:
         return None
 
     def noise(self, k, t):
+        return None
+
+    def limit(self, k, t):
+        """Per-joint torque limits (n,) holding at ``t`` below the robot's, or None."""
         return None
 
     def describe(self) -> dict:
@@ -220,6 +224,38 @@ class InputDisturbance(Component):
 
 
 @dataclass
+class InputLimit(Component):
+    """The effort limits scaled by ``scale`` during ``interval`` (absent: the whole run): the
+    commanded torque plus any input disturbance is saturated at ``scale`` times each joint's limit
+    (thesis 2.4.4, "the amplitude of the input signal is limited by adding -20 %", read as lowered
+    limits rather than a torque offset)."""
+
+    scale: float = 0.8
+    interval: tuple | None = None
+    joints: list | None = None
+
+    def __post_init__(self):
+        self._settings()
+
+    def _settings(self):
+        check_float("InputLimit.scale", self.scale, 0.0, 1.0, lo_open=True)
+        return _interval("InputLimit", self.interval) if self.interval is not None else (-np.inf, np.inf)
+
+    def prepare(self, ctx):
+        super().prepare(ctx)
+        self._t = self._settings()
+        mask = _joint_mask("InputLimit", self.joints, ctx.n) > 0
+        unlimited = mask & ~np.isfinite(ctx.effort_limits)
+        if unlimited.any():
+            raise InputError("InputLimit.joints", self.joints,
+                             f"joints with a finite effort limit (joints {np.flatnonzero(unlimited).tolist()} have none)")
+        self._lim = np.where(mask, self.scale * ctx.effort_limits, np.inf)
+
+    def limit(self, k, t):
+        return self._lim if self._t[0] <= t < self._t[1] else None
+
+
+@dataclass
 class OutputDisturbance(Component):
     """Additive disturbance on the measured output during ``interval``.
 
@@ -248,13 +284,18 @@ class OutputDisturbance(Component):
 
 @dataclass
 class MeasurementNoise(Component):
-    """White Gaussian noise of given mean and variance on the measured positions (every sample).
-    ``clip`` bounds |noise - mean| (the thesis quotes a 5 degree amplitude)."""
+    """White noise on the measured positions (every sample), of given mean.
+
+    ``distribution="gaussian"``: variance ``variance``, ``clip`` bounding |noise - mean| (the thesis
+    quotes a 5 degree amplitude); ``"uniform"``: uniform in [mean - clip, mean + clip] (variance
+    clip^2 / 3, so ``variance`` must be left at 0): section 2.4.4's "amplitude 5 degrees" read as a
+    uniform draw, whose variance 0.00254 is the printed 0.0026 to two digits."""
 
     mean: float | np.ndarray = 0.0
     variance: float | np.ndarray = 0.0
     clip: float | None = None
     joints: list | None = None
+    distribution: str = "gaussian"
 
     def __post_init__(self):
         self._settings()
@@ -266,16 +307,27 @@ class MeasurementNoise(Component):
             raise InputError("MeasurementNoise.variance", self.variance, "non-negative variances (rad^2)")
         if self.clip is not None:
             check_float("MeasurementNoise.clip", self.clip, 0.0, np.inf, hi_open=True)
+        if self.distribution not in ("gaussian", "uniform"):
+            raise InputError("MeasurementNoise.distribution", self.distribution, "'gaussian' or 'uniform'")
+        if self.distribution == "uniform" and self.clip is None:
+            raise InputError("MeasurementNoise.clip", None, "the half-width of the uniform noise (rad)")
+        if self.distribution == "uniform" and np.any(v != 0):
+            raise InputError("MeasurementNoise.variance", self.variance,
+                             "0 for uniform noise (its variance is clip^2 / 3)")
 
     def prepare(self, ctx):
         super().prepare(ctx)
         self._settings()
         var = _per_joint("MeasurementNoise.variance", self.variance, ctx.n)  # sign: _settings
         mask = _joint_mask("MeasurementNoise", self.joints, ctx.n)
+        self._mask = mask
         self._std = np.sqrt(var) * mask
         self._mean = _per_joint("MeasurementNoise.mean", self.mean, ctx.n) * mask
 
     def noise(self, k, t):
+        if self.distribution == "uniform":
+            w = self.ctx.rng.uniform(-self.clip, self.clip, (self.ctx.runs, self.ctx.n)) * self._mask
+            return w + self._mean
         w = self.ctx.rng.standard_normal((self.ctx.runs, self.ctx.n)) * self._std
         if self.clip is not None:
             w = np.clip(w, -self.clip, self.clip)
@@ -341,6 +393,21 @@ class Scenario:
 
     def input(self, k, t, y_true):
         return self._sum((c.input(k, t, y_true) for c in self.components), y_true.shape)
+
+    @property
+    def limits_input(self) -> bool:
+        """Whether a component lowers the torque limits (:class:`InputLimit`)."""
+        return any(isinstance(c, InputLimit) for c in self.components)
+
+    def drive(self, k, t, y_true, u):
+        """The torque the plant receives: ``u`` plus the input disturbances, saturated at any
+        lowered limit holding at ``t`` (the plant then clips at the robot's own limits)."""
+        v = u + self.input(k, t, y_true)
+        lims = [lim for lim in (c.limit(k, t) for c in self.components) if lim is not None]
+        if not lims:
+            return v
+        L = np.min(lims, axis=0)
+        return np.clip(v, -L, L)
 
     def measure(self, k, t, y_true):
         d = self._sum((c.output(k, t, y_true) for c in self.components), y_true.shape)

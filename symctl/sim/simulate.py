@@ -125,6 +125,9 @@ def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario 
         raise InputError(f"{type(controller).__name__} sampling time", cts,
                          f"the reference's sampling time {Ts} s (build the controller with Ts={Ts})")
     scenario = scenario or Scenario()
+    if act is not None and scenario.limits_input:
+        raise InputError("scenario", scenario.name, "no InputLimit with actuators= (the command is a voltage or a "
+                                                    "duty cycle, not a torque to saturate)")
     P = scenario.prepare(B, n, Ts, robot.effort_limits, robot.nominal_parameters, seed, first_run)
 
     q = per_run("q0", reference.q[0] if q0 is None else q0, B, n)
@@ -175,7 +178,7 @@ def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario 
             u = np.where(finite[:, None], u, 0.0)
         UC[:, k] = u
         if act is None:
-            q_new, dq_new, ua = batch(q, dq, u + scenario.input(k, t, q), scenario.plant_parameters(k, t, P))
+            q_new, dq_new, ua = batch(q, dq, scenario.drive(k, t, q, u), scenario.plant_parameters(k, t, P))
         else:
             VOLT[:, k] = volts = act.voltage(u + scenario.input(k, t, q))
             q_new, dq_new, cur_new, ua = batch(q, dq, cur, volts, scenario.plant_parameters(k, t, P))

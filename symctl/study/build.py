@@ -171,7 +171,8 @@ def reference(spec, robot, Ts: float, name: str):
 
 
 def _component(c, robot, path):
-    from symctl.sim import InputDisturbance, MeasurementNoise, OutputDisturbance, ParameterUncertainty, PayloadChange
+    from symctl.sim import (InputDisturbance, InputLimit, MeasurementNoise, OutputDisturbance, ParameterUncertainty,
+                            PayloadChange)
 
     kw = {k: (list(v) if isinstance(v, tuple) else v) for k, v in to_dict(c).items() if k != "type"}
     for key in ("mean", "variance", "amplitude"):
@@ -181,7 +182,7 @@ def _component(c, robot, path):
         if j >= robot.nq:
             raise InputError(f"{path}.joints", list(c.joints), f"joint indices in [0, {robot.nq - 1}] (robot "
                                                                f"'{robot.name}' has {robot.nq} joints)")
-    cls = {"noise": MeasurementNoise, "input": InputDisturbance, "output": OutputDisturbance,
+    cls = {"noise": MeasurementNoise, "input": InputDisturbance, "limit": InputLimit, "output": OutputDisturbance,
            "payload": PayloadChange, "uncertainty": ParameterUncertainty}[c.type]
     if c.type == "payload" and kw.get("during") is not None:
         kw["during"] = [list(x) for x in c.during]

@@ -86,4 +86,8 @@ def merge_chunk_records(chunks, summarise, timing=()) -> dict:
         vals = [c.get(name) for c in chunks]
         if all(isinstance(v, (int, float)) for v in vals):
             rec[name] = float(sum(v * c["runs"] for v, c in zip(vals, chunks)) / R)
+    secs = [c.get("job_seconds") for c in chunks]
+    rec.pop("job_seconds", None)
+    if all(isinstance(v, (int, float)) for v in secs):  # a row's compute time: its chunks' together
+        rec["job_seconds"] = float(sum(secs))
     return rec

@@ -51,6 +51,14 @@ def job_hash(fn, kwargs: dict, context=None) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+def compute_seconds(done: dict, keys=None) -> tuple[float, int]:
+    """(summed ``job_seconds`` of the records, number of records without one: written before
+    job times were kept) over ``keys`` (default: all)."""
+    keys = list(done) if keys is None else [k for k in keys if k in done]
+    secs = [done[k].get("job_seconds") for k in keys]
+    return float(sum(s for s in secs if isinstance(s, (int, float)))), sum(not isinstance(s, (int, float)) for s in secs)
+
+
 def reuse_summary(done: dict, keys=None) -> str:
     """One line for consoles and reports: how many of the records were reused from the file."""
     keys = list(done) if keys is None else [k for k in keys if k in done]
@@ -161,8 +169,12 @@ class ResultLog:
 
 
 def _call(fn, kwargs):
-    """``fn(**kwargs)`` (a top-level function: picklable for every executor)."""
-    return fn(**kwargs)
+    """``fn(**kwargs)`` (a top-level function: picklable for every executor); a dict result gets
+    ``job_seconds``, the job's own compute time, which its record keeps when a later run reuses
+    it (a resumed study still reports what its results cost)."""
+    t0 = time.perf_counter()
+    out = fn(**kwargs)
+    return dict(out, job_seconds=time.perf_counter() - t0) if isinstance(out, dict) else out
 
 
 def _safe_name(name: str) -> str:
@@ -359,7 +371,8 @@ def run_jobs(jobs, results_path, executor: Executor | None = None, max_workers: 
             def finish(key, result):
                 if ship is not None:
                     _write_shipped(Path(kws[key][ship_arg]), result["files"])
-                    result = result["record"]
+                    secs = result.get("job_seconds")
+                    result = result["record"] if secs is None else dict(result["record"], job_seconds=secs)
                 row = row_of[key]
                 if row == key:
                     done[key] = _append(fh, result, key, hashes[key])
@@ -371,7 +384,7 @@ def run_jobs(jobs, results_path, executor: Executor | None = None, max_workers: 
 
             if inline:
                 for key, fn, kw in submit:
-                    finish(key, fn(**kw))
+                    finish(key, _call(fn, kw))
                 return done
             if hasattr(ex, "_client"):  # a Dask executor: a task no worker can unpickle would never finish
                 from .cluster import check_workers_import

@@ -287,19 +287,32 @@ _JOINTS = spec_field(None, optional(lambda v, p: tuple(count(0)(j, p) for j in (
 
 @dataclass(frozen=True)
 class Noise:
-    """Gaussian measurement noise on the positions (:class:`symctl.sim.MeasurementNoise`)."""
+    """Measurement noise on the positions (:class:`symctl.sim.MeasurementNoise`): Gaussian of a
+    variance (optionally clipped), or uniform in [mean - clip, mean + clip]."""
 
     type: str = "noise"
     mean: float | tuple = spec_field(0.0, reals(), "mean(s), rad or m")
-    variance: float | tuple = spec_field(..., reals(0.0), "variance(s), rad^2 or m^2")
-    clip: float | None = spec_field(None, optional(_POS), "bound of |noise - mean| (absent: none)")
+    variance: float | tuple | None = spec_field(None, optional(reals(0.0)), "gaussian: variance(s), rad^2 or m^2")
+    clip: float | None = spec_field(None, optional(_POS), "gaussian: bound of |noise - mean| (absent: none); "
+                                                          "uniform: the half-width")
     joints: tuple | None = _JOINTS
+    # (absent = gaussian: the rows of specs written before it keep their fingerprints)
+    distribution: str | None = spec_field(None, optional(choice("gaussian", "uniform")), "gaussian (absent) or uniform")
 
     def __post_init__(self):
-        _check_required(self, "variance")
+        _check_required(self)
+        if self.distribution == "uniform" and self.clip is None:
+            raise InputError(f"{here(self)}.clip", "nothing", "the half-width of the uniform noise (rad or m)")
+        if self.distribution == "uniform" and self.variance is not None:
+            raise InputError(f"{here(self)}.variance", self.variance,
+                             "no variance for uniform noise (its variance is clip^2 / 3)")
+        if self.distribution != "uniform" and self.variance is None:
+            raise InputError(f"{here(self)}.variance", "nothing", "a value for the required key 'variance'")
 
     @property
     def random(self) -> bool:
+        if self.distribution == "uniform":
+            return True
         return any(v > 0 for v in (self.variance if isinstance(self.variance, tuple) else (self.variance,)))
 
 
@@ -319,6 +332,20 @@ class InputDisturbanceSpec:
 
     def __post_init__(self):
         _check_required(self, "amplitude")
+
+
+@dataclass(frozen=True)
+class InputLimitSpec:
+    """The effort limits lowered to ``scale`` times their value (:class:`symctl.sim.InputLimit`)."""
+
+    type: str = "limit"
+    scale: float = spec_field(..., real(0.0, 1.0, lo_open=True), "fraction of each joint's effort limit, (0, 1]")
+    interval: tuple | None = spec_field(None, optional(interval), "[t_start, t_end] in s (absent: always)")
+    joints: tuple | None = _JOINTS
+    random = False
+
+    def __post_init__(self):
+        _check_required(self, "scale")
 
 
 @dataclass(frozen=True)
@@ -374,7 +401,7 @@ class UncertaintySpec:
         return self.spread > 0
 
 
-COMPONENT_TYPES = {"noise": Noise, "input": InputDisturbanceSpec, "output": OutputDisturbanceSpec,
+COMPONENT_TYPES = {"noise": Noise, "input": InputDisturbanceSpec, "limit": InputLimitSpec, "output": OutputDisturbanceSpec,
                    "payload": PayloadSpec, "uncertainty": UncertaintySpec}
 
 

@@ -59,8 +59,18 @@ def _header(result, robot, reuse: str) -> list:
             "- BLAS / OpenMP threads per process: " + ", ".join(f"{k}={os.environ.get(k, 'unset')}" for k in
                                                            ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")),
             f"- wall time of this invocation: {result.wall_seconds:.1f} s",
+            f"- compute time of the results: {_compute_line(result)}",
             f"- results reuse: {reuse}",
             "- the spec these results come from: `spec.toml`; every run's metrics: `runs.csv` (beside this report)", ""]
+
+
+def _compute_line(result) -> str:
+    """The jobs' own compute time summed over every record (reused ones keep theirs)."""
+    from .runner import compute_seconds
+
+    secs, missing = compute_seconds(result.records)
+    tail = f"; {missing} records written before job times were kept are not counted" if missing else ""
+    return f"{secs:.1f} s summed over the {len(result.records)} jobs' records (on their workers){tail}"
 
 
 def write_report(result, robot, tuned: dict, figures: dict) -> Path:
