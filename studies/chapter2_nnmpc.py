@@ -527,13 +527,23 @@ class Tables:
             self.figures.append(f"{r}_joints.png")
 
     def ranking(self) -> dict:
-        """{(reading, reference): 'A < B < C'} of the metaheuristic rows of Table 2.6 by MAE."""
-        rank = {}
-        for d in self.readings:
-            for r in REFS:
-                if key("2.6", r, "aoa", decomposition=d) in self.done:
-                    order = sorted(("aoa", "tlbo", "pso"), key=lambda c: self.done[key("2.6", r, c, decomposition=d)]["mae"])
-                    rank[(d, r)] = " < ".join(LABEL[c] for c in order)
+        """{(reading, reference): 'A < B < ...'} of every controller of Table 2.6 by MAE (the NNMPC rows
+        of that reading, IPOPT included, with the PID and CTC rows), and {("overall", reference): best}
+        across the readings."""
+        rank, best = {}, {}
+        for r in REFS:
+            for d in self.readings:
+                rows = {LABEL[c]: self.done[key("2.6", r, c, decomposition=d)]["mae"] for c in MPC
+                        if key("2.6", r, c, decomposition=d) in self.done}
+                rows.update({LABEL[c]: self.done[key("2.6", r, c)]["mae"] for c in ("PID", "PID-PSO", "PID-PSO-stable",
+                                                                                    "CTC") if key("2.6", r, c) in self.done})
+                if rows:
+                    rank[(d, r)] = " < ".join(sorted(rows, key=rows.get))
+                    best.update({(f"{k} [{d}]" if k.startswith("NNMPC") else k): v for k, v in rows.items()})
+            if best:
+                name = min(best, key=best.get)
+                rank[("overall", r)] = f"best {name} (MAE {best[name]:.4e})"
+                best = {}
         return rank
 
 

@@ -496,6 +496,12 @@ def _ranking(recs, readings, load2) -> dict:
                   and e["reading"] == (load2[-1] if table == "2.17" else "published")]
             if es:
                 rank[(table, d)] = " < ".join(_NAME[e["solver"]] for e in sorted(es, key=lambda e: e["measured"]["mae"]))
+    for table in ("2.15", "2.17"):  # the overall best of a table across the decomposition readings
+        es = [e for e in recs.get(table, []) if e["decomposition"] in readings
+              and e["reading"] == (load2[-1] if table == "2.17" else "published")]
+        if es:
+            b = min(es, key=lambda e: e["measured"]["mae"])
+            rank[(table, "overall")] = f"best {_NAME[b['solver']]} [{b['decomposition']}] (MAE {b['measured']['mae']:.4g})"
     return rank
 
 
