@@ -152,6 +152,28 @@ def test_overshoot_bounds_of_a_multi_step_reference():
     assert (hi[0, 0], lo[0, 0], lo[-1, 0], hi[-1, 0]) == (1.01, -np.inf, 0.495, np.inf)
 
 
+def test_overshoot_bounds_as_a_percentage_of_the_set_point():
+    # 1.0 -> 0.5: 1 % of the set-point 0.5 is 0.005 (1 % of the step would be 0.005 too), 0 -> 1.0: 0.01;
+    # a move to 2.0 from 1.5: 1 % of the set-point is 0.02, of the step 0.005
+    ref = multi_step([[1.0], [0.5], [2.0], [1.5]], [0.1, 0.1, 0.1, 0.1], 0.05)
+    lo, hi = overshoot_bounds(ref, 1.0, q0=[0.0], of="setpoint")
+    step = overshoot_bounds(ref, 1.0, q0=[0.0])
+    assert (hi[0, 0], lo[2, 0], hi[4, 0], step[1][4, 0], lo[-1, 0]) == \
+        (1.01, 0.495, pytest.approx(2.02), pytest.approx(2.015), pytest.approx(1.485))
+
+
+def test_a_set_point_of_zero_leaves_no_overshoot_margin():
+    ref = multi_step([[1.0], [0.0]], [0.1, 0.1], 0.05)
+    lo, _ = overshoot_bounds(ref, 1.0, q0=[0.0], of="setpoint")
+    assert lo[-1, 0] == 0.0
+
+
+def test_an_unknown_overshoot_basis_is_named():
+    with pytest.raises(errors.InputError) as exc:
+        overshoot_bounds(multi_step([[1.0]], [0.1], 0.05), 1.0, of="range")
+    assert (exc.value.field, exc.value.value) == ("overshoot_bounds.of", "range")
+
+
 def test_nnmpc_closed_loop_logs_replayable_problems(trained):
     r = robot("planar2dof")
     ref = multi_step([[0.2, 0.1]], [0.3], 0.01)
@@ -309,3 +331,20 @@ def test_lm_residual_jacobian_equals_torch_autograd(I, H, O):
     r = resid(th)
     ref = torch.stack([torch.autograd.grad(r[i], th, retain_graph=True)[0] for i in range(r.numel())])
     assert torch.max(torch.abs(residual_jacobian(W1, b1, W2, b2, X) - ref)).item() < 1e-13
+
+
+@pytest.mark.parametrize("kw, field", [({"compiled": True}, "compiled"), ({"backend": "native", "cost": "native"},
+                                                                          "backend")])
+def test_the_literal_algorithm_1_aoa_refuses_the_compiled_and_c_solvers(kw, field):
+    from symctl.control.mpc_solvers import MetaheuristicSolver
+
+    with pytest.raises(errors.InputError) as exc:
+        MetaheuristicSolver("aoa", options={"density_updates": 2}, **kw)
+    assert exc.value.field == field
+
+
+def test_the_literal_algorithm_1_aoa_runs_on_numpy_under_auto():
+    from symctl.control.mpc_solvers import MetaheuristicSolver
+
+    s = MetaheuristicSolver("aoa", options={"density_updates": 2})
+    assert (s.compiled, s.backend) == (False, "numpy")

@@ -11,6 +11,7 @@ import math
 import numpy as np
 import pytest
 
+from symctl import errors
 from symctl.optim import AOA, PSO, TLBO, minimize
 
 LO, HI = np.array([[-2.0, -1.0, 0.0]]), np.array([[2.0, 3.0, 1.0]])
@@ -160,6 +161,41 @@ def test_aoa_one_iteration_follows_eq_2_15_to_2_23(s, s_max, phase):
     want = np.concatenate([x_new.ravel(), den.ravel(), vol.ravel(), acc.ravel()])
     assert (explore, st["trace_phase"][-1], np.allclose(got, want, rtol=1e-13, atol=1e-13)) == \
         (phase, "exploration" if phase else "exploitation", True)
+
+
+@pytest.mark.parametrize("s", [2, 9])
+def test_aoa_literal_algorithm_1_applies_eq_2_15_again_after_the_acceleration(s):
+    # Algorithm 1, lines 15 and 24: the positions come from the first update's accelerations, the
+    # second update (two fresh arrays drawn after the iteration's others) is what is kept
+    P, D = 5, 3
+    opt = AOA(density_updates=2)
+    st = opt.init(np.random.default_rng(4), LO, HI, 1, P, D, cost)
+    st0 = {k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in st.items()}
+    rng = np.random.default_rng(9)
+    draws = AOA.draw_iter(rng, 1, P, D)
+    r_den2, r_vol2 = rng.random((1, P, D)), rng.random((1, P, D))
+    x_new, den1, vol1, acc, _ = _aoa_reference(opt, st0, s, 10, draws)
+    den2 = den1 + r_den2[0] * (st0["best_den"][0] - den1)
+    vol2 = vol1 + r_vol2[0] * (st0["best_vol"][0] - vol1)
+    st = opt.evolve(st, s, 10, np.random.default_rng(9), LO, HI, cost)
+    got = np.concatenate([st["x"][0].ravel(), st["den"][0].ravel(), st["vol"][0].ravel(), st["acc"][0].ravel()])
+    np.testing.assert_allclose(got, np.concatenate([x_new.ravel(), den2.ravel(), vol2.ravel(), acc.ravel()]),
+                               rtol=1e-13, atol=1e-13)
+
+
+@pytest.mark.parametrize("value", [0, 3, True, 1.5])
+def test_aoa_density_updates_other_than_1_or_2_are_named(value):
+    with pytest.raises(errors.InputError) as exc:
+        AOA(density_updates=value)
+    assert (exc.value.field, exc.value.value) == ("density_updates", value)
+
+
+def test_the_literal_aoa_refuses_precomputed_draws():
+    opt = AOA(density_updates=2)
+    st = opt.init(np.random.default_rng(4), LO, HI, 1, 4, 3, cost)
+    with pytest.raises(errors.InputError) as exc:
+        opt.evolve(st, 1, 10, None, LO, HI, cost, draws=AOA.draw_iter(np.random.default_rng(1), 1, 4, 3))
+    assert exc.value.field == "density_updates"
 
 
 def test_aoa_initialisation_is_eq_2_14():

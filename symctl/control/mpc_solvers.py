@@ -67,11 +67,15 @@ class MetaheuristicSolver:
         self.seed = seed
         self.rng = np.random.default_rng(seed)
         self.name = f"NNMPC-{method.upper()}"
+        literal = method == "aoa" and self.options.get("density_updates", 1) != 1
+        if literal and (compiled is True or backend == "native"):
+            raise InputError("compiled" if compiled is True else "backend", True if compiled is True else backend,
+                             "the numpy AOA for density_updates = 2 (the compiled and C solvers follow the paper)")
         if compiled == "auto":
             from symctl.codegen.native import native_available
 
             compiled = native_available()
-        self.compiled = bool(compiled) and method == "aoa"
+        self.compiled = bool(compiled) and method == "aoa" and not literal
         self.compiled_max_batch = compiled_max_batch
         if cost not in ("auto", "numpy", "native"):
             raise InputError("cost", cost, "'auto', 'numpy' (MPCProblem.cost_batch) or 'native' (the compiled kernel)")
@@ -84,7 +88,7 @@ class MetaheuristicSolver:
             raise InputError("backend", backend, "'auto', 'numpy' (numpy loops) or 'native' (the solve in C)")
         if backend == "native" and cost != "native":
             raise InputError("backend", backend, "'numpy' with cost='numpy' (the native solve uses the native cost)")
-        self.backend = ("native" if cost == "native" else "numpy") if backend == "auto" else backend
+        self.backend = ("native" if cost == "native" and not literal else "numpy") if backend == "auto" else backend
         if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
             raise InputError("threads", threads, "a positive number of threads")
         self.threads = int(threads)

@@ -20,16 +20,20 @@ from .mpc_solvers import make_solver
 __all__ = ["NNMPC", "overshoot_bounds"]
 
 
-def overshoot_bounds(reference, percent: float, q0=None):
+def overshoot_bounds(reference, percent: float, q0=None, of: str = "step"):
     """Soft output bounds limiting the overshoot of every set-point change to ``percent`` %.
 
     A *move* of joint j is a maximal run of consecutive samples where its reference changes (one
     sample for a step, the whole ramp of a trapezoidal or polynomial segment); for a move r0 ->
     r1 (r0 the value before it, r1 the value it ends at) the bound on the overshoot side is
     ``r1 + percent/100 (r1 - r0)`` from the move's first sample until the next move, the other
-    side unbounded.  ``q0`` is the initial output (the reference's first sample is a step from
-    it).  Returns (y_lo, y_hi), each (K, n).
+    side unbounded.  ``of="setpoint"`` reads the percentage as one of the set-point instead of the
+    step (thesis section 2.4.3, "the overshoot is limited to 1 %", says neither): the bound is then
+    ``r1 + percent/100 |r1|`` on the same side.  ``q0`` is the initial output (the reference's first
+    sample is a step from it).  Returns (y_lo, y_hi), each (K, n).
     """
+    if of not in ("step", "setpoint"):
+        raise InputError("overshoot_bounds.of", of, "'step' (a % of r1 - r0) or 'setpoint' (a % of |r1|)")
     q = np.asarray(reference.q, float)
     K, n = q.shape
     prev = np.asarray(q[0] if q0 is None else q0, float)
@@ -46,8 +50,9 @@ def overshoot_bounds(reference, percent: float, q0=None):
     start = changed & ~np.vstack([np.zeros((1, n), dtype=bool), changed[:-1]])
     last = np.maximum.accumulate(np.where(start, k, 0), axis=0)
     r0 = np.where(last > 0, np.take_along_axis(q, last - 1, axis=0), prev)
-    hi = np.where(r1 > r0, r1 + percent / 100 * (r1 - r0), np.inf)
-    lo = np.where(r1 < r0, r1 - percent / 100 * (r0 - r1), -np.inf)
+    size = np.abs(r1 - r0) if of == "step" else np.abs(r1)
+    hi = np.where(r1 > r0, r1 + percent / 100 * size, np.inf)
+    lo = np.where(r1 < r0, r1 - percent / 100 * size, -np.inf)
     return lo, hi
 
 

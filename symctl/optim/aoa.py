@@ -13,13 +13,19 @@ values Hashim et al. suggest for engineering problems).  Faithfulness notes:
   2.19, as in Hashim et al.'s reference code; min / max in eq. 2.20 are taken over the
   population per dimension.
 * Algorithm 1 of the thesis lists eq. 2.15 twice per iteration (lines 15 and 24); the paper and
-  the thesis's flowchart update densities and volumes once, which we follow.
+  the thesis's flowchart update densities and volumes once, our default.  ``density_updates=2``
+  runs the listing literally: the second update (fresh random numbers, drawn after the
+  iteration's others) follows the acceleration's normalisation, and its densities and volumes
+  are the ones kept for the next iteration (numpy only: the compiled and C solvers follow the
+  paper).
 * New positions are clipped to the bounds.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from symctl.errors import InputError
 
 from .base import Optimizer, check_float
 
@@ -36,7 +42,7 @@ class AOA(Optimizer):
     name = "AOA"
 
     def __init__(self, c1: float = 2.0, c2: float = 6.0, c3: float = 2.0, c4: float = 0.5,
-                 acc_low: float = 0.1, acc_high: float = 0.9, tf_switch: float = 0.5):
+                 acc_low: float = 0.1, acc_high: float = 0.9, tf_switch: float = 0.5, density_updates: int = 1):
         self.c1 = check_float("c1", c1, 0.0, 10.0, lo_open=True)
         self.c2 = check_float("c2", c2, 0.0, 20.0, lo_open=True)
         self.c3 = check_float("c3", c3, 0.0, 10.0, lo_open=True)
@@ -44,6 +50,10 @@ class AOA(Optimizer):
         self.acc_low = check_float("acc_low (l)", acc_low, 0.0, 1.0)
         self.acc_high = check_float("acc_high (u)", acc_high, 0.0, 1.0, lo_open=True)
         self.tf_switch = check_float("tf_switch", tf_switch, 0.0, 1.0, lo_open=True)
+        if isinstance(density_updates, bool) or density_updates not in (1, 2):
+            raise InputError("density_updates", density_updates,
+                             "1 (eq. 2.15 once per iteration, the paper) or 2 (Algorithm 1's listing, lines 15 and 24)")
+        self.density_updates = int(density_updates)
 
     def _best(self, st):
         j = np.argmin(st["f"], axis=1)
@@ -89,6 +99,8 @@ class AOA(Optimizer):
 
     def evolve(self, st, s, s_max, rng, lower, upper, evaluate, draws=None):
         M, P, D = st["x"].shape
+        if draws is not None and self.density_updates != 1:
+            raise InputError("density_updates", self.density_updates, "1 with precomputed draws (the compiled stream)")
         r = draws or self.draw_iter(rng, M, P, D)
         TF, d = self.phase_constants(s, s_max)                              # eq. 2.16, 2.17
         bden, bvol, bacc, bx = (st[k][:, None, :] for k in ("best_den", "best_vol", "best_acc", "best_x"))
@@ -105,6 +117,9 @@ class AOA(Optimizer):
         amax = acc.max(axis=1, keepdims=True)
         span = np.where(amax > amin, amax - amin, 1.0)
         acc_n = self.acc_high * (acc - amin) / span + self.acc_low                          # eq. 2.20
+        if self.density_updates == 2:  # Algorithm 1, line 24: eq. 2.15 again, before the positions
+            den = den + rng.random((M, P, D)) * (bden - den)                                # eq. 2.15
+            vol = vol + rng.random((M, P, D)) * (bvol - vol)                                # eq. 2.15
         x = st["x"]
         if explore:
             pr = st["x"][m, r["pr"]]

@@ -86,7 +86,8 @@ def _nnmpc(spec, name, robot, study, predictor, ref, q0, lim):
     s = MPCSettings(N1=m.N1, N2=m.N2, Nu=m.Nu, Q=vec(m.Q), R=vec(m.R), eps=vec(m.eps), Ns=m.Ns, nu=m.nu,
                     decomposition=m.decomposition, prescribed=spec.ppf is not None).validate(robot.nq)
     eps_on = np.any(np.asarray(m.eps, float) > 0)
-    bounds = overshoot_bounds(ref, m.overshoot, q0=ref.q[0] if q0 is None else q0) if eps_on else None
+    bounds = (overshoot_bounds(ref, m.overshoot, q0=ref.q[0] if q0 is None else q0, of=m.overshoot_of or "step")
+              if eps_on else None)
     ppf = None
     if spec.ppf is not None:
         p = spec.ppf
@@ -97,6 +98,8 @@ def _nnmpc(spec, name, robot, study, predictor, ref, q0, lim):
         kw = {"population": spec.budget.population, "iterations": spec.budget.iterations, "seed": spec.seed}
         if spec.solver == "aoa":
             kw["compiled"] = spec.budget.compiled
+            if spec.budget.density_updates is not None:
+                kw["options"] = {"density_updates": spec.budget.density_updates}
     return NNMPC(predictor, s, spec.solver, u_min=-lim, u_max=lim, output_bounds=bounds, ppf=ppf, **kw)
 
 

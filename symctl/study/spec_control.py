@@ -185,6 +185,8 @@ class MPCSpec:
     R: float | tuple = spec_field(4e-4, reals(0.0), "input-increment weight(s)")
     eps: float | tuple = spec_field(0.0, reals(0.0), "soft output-constraint factor(s) (0: none)")
     overshoot: float = spec_field(1.0, _NONNEG, "with eps > 0: the overshoot bound of every move, %")
+    overshoot_of: str | None = spec_field(None, optional(choice("step", "setpoint")),
+                                          "what the overshoot % is of: the step r1 - r0 (absent) or the set-point r1")
     Ns: int = spec_field(0, count(0), "terminal-constraint horizon (0: none)")
     nu: float = spec_field(1.0, _NONNEG, "terminal penalty weight")
     decomposition: str = spec_field("coupled", choice("coupled", "per-joint"), "one problem, or one per joint")
@@ -204,9 +206,15 @@ class BudgetSpec:
     compiled: bool | str = spec_field("auto", lambda v, p: v if v == "auto" else flag(v, p),
                                       "AOA only: its compiled solver and random stream ('auto': with a C compiler), "
                                       "or the numpy one (false)")
+    density_updates: int | None = spec_field(None, optional(count(1, 2)),
+                                             "AOA only: eq. 2.15 once per iteration (absent: the paper, the thesis's "
+                                             "flowchart) or 2, Algorithm 1's listing (lines 15 and 24; numpy solver)")
 
     def __post_init__(self):
         check_fields(self)
+        if self.density_updates == 2 and self.compiled is True:
+            raise InputError(f"{here(self)}.compiled", True,
+                             "false or 'auto' with density_updates = 2 (the compiled AOA follows the paper)")
 
 
 @dataclass(frozen=True)
@@ -335,6 +343,9 @@ class ControllerSpec:
                              "an inner controller's name and an observer table for an adrc controller")
         if self.budget is not None and self.solver not in METAHEURISTICS:
             raise InputError(f"{base}.budget", "a budget", f"no budget for the gradient solver '{self.solver}'")
+        if self.budget is not None and self.budget.density_updates is not None and self.solver != "aoa":
+            raise InputError(f"{base}.budget.density_updates", self.budget.density_updates,
+                             f"no density_updates for {self.solver} (an AOA option)")
 
     def _nnmpc_defaults(self, base):
         if self.mpc is None:
