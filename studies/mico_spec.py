@@ -4,7 +4,8 @@ study spec.
 What is thesis-specific is taken from studies/mico_adrc_pp.py's definitions and written into the
 spec as numbers: the circle (eq. 3.5-3.6's closed-form IK, ``ik = "mico"``), the step interval
 (the middle half of the run), the b0 readings of the ADRC (thesis b0 with u = tau0 - x3/b0, eq. 3.18
-literally, b0 read as inertias, the model's 1 / M_jj), the funnel of eq. 4.10 and Table 4.2's initial
+literally, b0 read as inertias, the model's 1 / M_jj; and Algorithm 2 read literally, the ESO's
+estimate in the NNMPC's prediction with u(k) applied directly), the funnel of eq. 4.10 and Table 4.2's initial
 positions under the rad and mixed units readings.  The spec's rows are the script's NNMPC and
 NNMPC-ADRC rows of Tables 3.6-3.11 (MAE / MSE / RMSE per joint q1..q3) and the PP-NNMPC / NNMPC
 rows of Table 4.2 (their MAE / MSE / RMSE per joint); what stays in the script: the ESO's own
@@ -63,7 +64,10 @@ def _controllers(preset) -> dict:
             "adrc-thesis-literal": _adrc("nnmpc", _floats(mico.B0_THESIS), "torque-literal"),
             "adrc-thesis-inertia": _adrc("nnmpc", _floats(1 / np.asarray(mico.B0_THESIS))),
             "adrc-model": _adrc("nnmpc", "model"), "adrc-model-ipopt": _adrc("nnmpc-ipopt", "model"),
-            "pp-nnmpc": _nnmpc(preset, lam=2e-6, ppf=True), "nnmpc-lambda-2e-6": _nnmpc(preset, lam=2e-6)}
+            "pp-nnmpc": _nnmpc(preset, lam=2e-6, ppf=True), "nnmpc-lambda-2e-6": _nnmpc(preset, lam=2e-6),
+            # Algorithm 2 read literally (issue 27): u(k) applied directly, the ESO's estimate in the prediction
+            "adrc-thesis-prediction": _adrc("nnmpc", _floats(mico.B0_THESIS), "prediction"),
+            "adrc-model-prediction": _adrc("nnmpc", "model", "prediction")}
 
 
 def _references(preset) -> dict:
@@ -96,6 +100,9 @@ def _tables() -> list:
     tables = [{"name": f"table_{t}", "reference": "circle", "scenario": s,
                "controllers": rows + (["adrc-model-ipopt"] if s == "step" else [])}
               for t, s in (("3_6", "nominal"), ("3_8", "step"), ("3_10", "sine"))]
+    tables += [{"name": f"table_{t}-algorithm-2", "reference": "circle", "scenario": s,
+                "controllers": ["nnmpc", "adrc-model", "adrc-thesis-prediction", "adrc-model-prediction"]}
+               for t, s in (("3_6", "nominal"), ("3_8", "step"), ("3_10", "sine"))]
     tables += [{"name": f"table_4_2_{rd}", "reference": f"circle-from-q0-{rd}", "scenario": "nominal",
                 "controllers": list(ROWS_4_2.values())} for rd in Q0_READINGS]
     return tables

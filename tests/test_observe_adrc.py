@@ -121,6 +121,72 @@ def test_adrc_torque_laws_are_the_documented_readings(law, expect):
     assert np.any(x3 != 0) and np.allclose(u, expect(np.array([1.5, -0.7]), x3, b0), rtol=1e-14)
 
 
+class _OffsetRecorder(_ConstTorque):
+    """A torque controller that takes an NNMPC's output_offset, recording what it received."""
+
+    class problem:
+        Nh = 4
+
+    def __init__(self, n, tau):
+        super().__init__(n, tau)
+        self.output_offset, self.seen = None, []
+
+    def step(self, k, y, dy, reference):
+        self.seen.append(None if self.output_offset is None else self.output_offset.copy())
+        self.output_offset = None
+        return super().step(k, y, dy, reference)
+
+
+def test_algorithm_2_puts_the_estimate_in_the_prediction_and_applies_u_unchanged():
+    eso = LinearESO([20.0, 30.0], np.array([0.5, 4.0]), 0.01)
+    inner = _OffsetRecorder(2, [1.5, -0.7])
+    adrc = ADRC(inner, eso, inner_output="prediction", velocity="measured")
+    ref = point_to_point([0.0, 0.0], [0.1, 0.1], 0.2, 0.01)
+    adrc.reset(3)
+    for k in range(4):
+        y = np.full((3, 2), 0.01 * k)
+        adrc.step(k, y, y, ref)
+    x3 = eso.x_hat[..., 2].copy()
+    u = adrc.step(4, y, y, ref)
+    i = np.arange(1, 5) * 0.01
+    want = x3[:, None, :] * (i**2 / 2)[None, :, None]   # x3 held over the horizon: x3 (i Ts)^2 / 2
+    assert (bool(np.any(x3 != 0)), np.allclose(inner.seen[-1], want, rtol=1e-14, atol=0),
+            np.array_equal(u, np.broadcast_to([1.5, -0.7], (3, 2)))) == (True, True, True)
+
+
+def test_algorithm_2_needs_an_inner_controller_with_a_prediction():
+    with pytest.raises(errors.InputError) as exc:
+        ADRC(_ConstTorque(2, [0.0, 0.0]), LinearESO([20.0, 30.0], 1.0, 0.01), inner_output="prediction")
+    assert (exc.value.field, exc.value.value) == ("inner", "_ConstTorque")
+
+
+def test_an_nnmpc_output_offset_shifts_its_reference_window(monkeypatch):
+    """e = r - (y_hat + d): the offset d reaches the problem as the reference r - d, for one step."""
+    from symctl.control.nnmpc import NNMPC
+
+    got = []
+    nn = NNMPC.__new__(NNMPC)
+
+    class Stop(Exception):
+        pass
+
+    class P:
+        Nh = 3
+
+        def pack(self, u_hist, y_hist, ref, *a):
+            got.append(np.array(ref))
+            raise Stop
+
+    nn.settings, nn.problem, nn.n, nn.output_bounds = type("S", (), {"prescribed": False})(), P(), 2, None
+    nn.y_hist, nn.u_hist, nn.predictor = None, np.zeros((2, 2, 2)), type("Pr", (), {"n_y": 1})()
+    ref = point_to_point([0.0, 0.0], [0.1, 0.2], 0.2, 0.01)
+    d = np.arange(12, dtype=float).reshape(2, 3, 2)
+    nn.output_offset = d
+    with pytest.raises(Stop):
+        nn.step(0, np.zeros((2, 2)), np.zeros((2, 2)), ref)
+    assert (np.allclose(got[0], ref.window(0, 3)[None] - d, rtol=0, atol=0), nn.output_offset) == (True, None)
+
+
 # --- fal and the nonlinear ESO with alpha < 1 (issue 10) ---------------------------------------
 
 @pytest.mark.parametrize("e, alpha, d, expected", [

@@ -13,6 +13,10 @@ controller's output is
 * ``inner_output="torque-literal"``: eq. 3.18 read literally with u0 = the inner controller's
   torque, u_c = (tau0 - x3_hat) / b0 (the second reading of the thesis's b0; documented so it
   can be run and compared, not because it is physically consistent).
+* ``inner_output="prediction"``: Algorithm 2 read literally: step 7 applies the NNMPC's u(k)
+  itself, so the estimate of step 5 can only act through the prediction.  The disturbance
+  x3_hat (acceleration), held over the horizon, adds x3_hat (i Ts)^2 / 2 to the i-step-ahead
+  prediction (i = 1 .. N2 + Ns); the inner controller must be an NNMPC (``output_offset``).
 
 A third reading of the thesis's b0 needs no mode: b0 read as an *inertia* (kg m^2), the
 compensation u_c = tau0 - b0 x3_hat is the ``"torque"`` law with input gain 1 / b0.
@@ -60,8 +64,11 @@ class ADRC(Controller):
                  model_disturbance=None):
         if observer.n != inner.n:
             raise ShapeError("observer", f"{observer.n} joints", f"{inner.n} joints of the inner controller")
-        if inner_output not in ("acceleration", "torque", "torque-literal"):
-            raise InputError("inner_output", inner_output, "'acceleration', 'torque' or 'torque-literal'")
+        if inner_output not in ("acceleration", "torque", "torque-literal", "prediction"):
+            raise InputError("inner_output", inner_output, "'acceleration', 'torque', 'torque-literal' or 'prediction'")
+        if inner_output == "prediction" and not hasattr(inner, "output_offset"):
+            raise InputError("inner", type(inner).__name__,
+                             "an NNMPC (a controller whose prediction takes an output_offset) for 'prediction'")
         if velocity not in ("observer", "measured"):
             raise InputError("velocity", velocity, "'observer' or 'measured'")
         super().__init__(inner.n)
@@ -85,12 +92,17 @@ class ADRC(Controller):
             self._started = True
         xh = self.observer.x_hat
         v = xh[..., 1] if self.velocity == "observer" else dy
-        u0 = self.inner.step(k, y, v, reference)
         b0 = self.observer.b0
         x3 = xh[..., 2]
         if self.model_disturbance is not None:
             x3 = x3 - np.asarray(self.model_disturbance(y), float)
-        if self.inner_output in ("acceleration", "torque-literal"):
+        if self.inner_output == "prediction":  # Algorithm 2, steps 5-7: the estimate in the prediction
+            i = np.arange(1, self.inner.problem.Nh + 1) * self.observer.Ts
+            self.inner.output_offset = x3[:, None, :] * (0.5 * i**2)[None, :, None]
+        u0 = self.inner.step(k, y, v, reference)
+        if self.inner_output == "prediction":
+            u = np.array(u0, dtype=float)
+        elif self.inner_output in ("acceleration", "torque-literal"):
             u = (u0 - x3) / b0                      # eq. 3.18
         else:
             u = u0 - x3 / b0

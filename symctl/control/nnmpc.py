@@ -92,6 +92,7 @@ class NNMPC(Controller):
         self.x_prev = None
         self.records = {"p": [], "x0": [], "x": [], "J": [], "status": [], "seconds": [], "nfev": []}
         self.funnel_violations = 0  # measured |e| >= eta (samples x joints x runs)
+        self.output_offset = None  # (B, Nh, n) added to the predictions of the next step (ADRC "prediction")
         if hasattr(self.solver, "prepare"):  # compile before the timed steps
             for prob in self.problems:
                 self.solver.prepare(prob, runs)
@@ -109,6 +110,9 @@ class NNMPC(Controller):
         else:
             self.y_hist = np.concatenate([y[:, :, None], self.y_hist[:, :, :-1]], axis=2)
         ref = reference.window(k, self.problem.Nh)
+        if self.output_offset is not None:  # e = r - (y_hat + d) = (r - d) - y_hat: the offset enters the prediction
+            ref = ref[None] - self.output_offset
+            self.output_offset = None
         eta = None
         if s.prescribed:
             t = reference.t[np.minimum(np.arange(k, k + s.N2 + 1), len(reference.t) - 1)] - reference.t[0]

@@ -237,9 +237,10 @@ class ObserverSpec:
     b0: float | tuple | str = spec_field("model", lambda v, p: v if v == "model" else reals(0.0, lo_open=True)(v, p),
                                          "input gain(s), or 'model': 1 / M_jj at the reference's start")
     discretization: str = spec_field("euler", choice("euler", "zoh"), "how the observer is discretised")
-    inner_output: str = spec_field("acceleration", choice("acceleration", "torque", "torque-literal"),
+    inner_output: str = spec_field("acceleration", choice("acceleration", "torque", "torque-literal", "prediction"),
                                    "what the inner law outputs (symctl.control.adrc: 'torque-literal' is eq. 3.18 "
-                                   "read literally)")
+                                   "read literally; 'prediction': Algorithm 2, the estimate enters the NNMPC's "
+                                   "prediction and u(k) is applied directly)")
 
     def __post_init__(self):
         require(self, "w0")
