@@ -65,6 +65,7 @@ class NNMPC(Controller):
         self.predictor = predictor
         self.settings = settings or MPCSettings()
         self.problem = MPCProblem(predictor, self.settings, u_min=u_min, u_max=u_max)
+        self.output_offset = None  # (B, Nh, n) added to the next step's predictions (ADRC inner_output="prediction")
         if self.settings.decomposition == "per-joint":
             self.problems = [MPCProblem(predictor, self.settings, u_min=u_min, u_max=u_max, joint=j)
                              for j in range(predictor.n)]
