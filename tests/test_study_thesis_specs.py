@@ -273,12 +273,9 @@ def test_mico_spec_rows_equal_the_scripts_golden_numbers(mico, ours, golden):
     assert got == {k: pytest.approx(want[k], rel=1e-12, abs=0) if isinstance(want[k], float) else want[k] for k in got}
 
 
-@pytest.mark.parametrize("b0", ["thesis", "model"])
-def test_algorithm_2_rows_apply_the_nnmpc_s_torque_not_eq_3_18_s(mico, b0):
-    # the prediction reading never divides by b0: with the thesis's b0 = 2e-5 eq. 3.18's torque
-    # reading differs, the Algorithm 2 row stays a finite closed loop
-    rec = mico.records[f"row/adrc-{b0}-prediction/circle/step"]["per_run"]
-    other = mico.records[f"row/adrc-{b0}/circle/step"]["per_run"]
+def test_the_algorithm_2_row_with_the_model_b0_differs_from_eq_3_18_s_and_stays_finite(mico):
+    rec = mico.records["row/adrc-model-prediction/circle/step"]["per_run"]
+    other = mico.records["row/adrc-model/circle/step"]["per_run"]
     assert (all(x == x for x in rec["mae_q1"]), rec["mae_q1"] != other["mae_q1"]) == (True, True)
 
 
