@@ -19,7 +19,7 @@ STUDIES = ROOT / "studies"
 #: every study script that runs jobs, with the arguments of its smallest preset
 SCRIPTS = {"planar_pid_ctc.py": ["--quick"], "puma_fctc.py": ["--quick"], "chapter2_nnmpc.py": ["--preset", "smoke"],
            "mico_adrc_pp.py": ["--preset", "smoke"], "scara_nnmpc.py": ["--preset", "smoke"],
-           "solver_budget.py": ["--preset", "smoke"]}
+           "solver_budget.py": ["--preset", "smoke"], "mico_networks.py": ["--preset", "smoke"]}
 
 
 @pytest.mark.parametrize("text, value", [("1", 1), ("7", 7)])

@@ -426,3 +426,34 @@ def test_without_a_plant_payload_the_no_payload_model_is_exact_and_best(ctc_mode
     rows = {c: ctc_models.records[f"row/{c}/sinusoidal/payload-0.0"]["per_run"]["mae_sum"][0]
             for c in ("ctc-urdf", "ctc-eq-2-24", "ctc-no-payload")}
     assert min(rows, key=rows.get) == "ctc-no-payload"
+
+
+# -- Chapter 4's network: studies/mico_networks.py at its smoke preset --------------------------------
+
+@pytest.fixture(scope="module")
+def networks(tmp_path_factory):
+    mod = _generator("mico_networks")
+    out = tmp_path_factory.mktemp("mico_networks")
+    rows = []
+    findings = []
+    for reading in mod.READINGS:
+        pred, ds = mod.network(out, "smoke", reading)
+        rows += mod.spread_rows(pred, ds, reading, findings)
+        rows[-1]["_ds"] = ds
+    return mod, rows
+
+
+def test_the_reported_spread_is_the_test_outputs_standard_deviation(networks):
+    import numpy as np
+
+    _, rows = networks
+    ds = rows[3]["_ds"]
+    std = np.asarray(ds.test_y, float).reshape(-1, 4).std(axis=0)
+    assert [float(r["std of test outputs (rad)"]) for r in rows[:4]] == pytest.approx(std.tolist(), rel=1e-3)
+
+
+def test_the_wide_excitation_spreads_the_outputs_several_times_wider(networks):
+    _, rows = networks
+    narrow = [float(r["std of test outputs (rad)"]) for r in rows[:4]]
+    wide = [float(r["std of test outputs (rad)"]) for r in rows[4:]]
+    assert min(w / n for w, n in zip(wide, narrow)) > 2.0
