@@ -469,6 +469,18 @@ def test_a_ctc_whose_model_lacks_the_payload_is_a_different_row(tmp_path):
     assert b > 2 * a
 
 
+def test_notes_reach_the_report_and_no_fingerprint(tmp_path):
+    from symctl.study.comparison import row_config
+
+    d = dict(copy.deepcopy(PLANAR), notes=["the thesis ran 1000 runs per row; 5 here"])
+    r = run(Study.from_dict(d), tmp_path / "o", workers=0, progress=False, figures=False)
+    report = (tmp_path / "o" / "REPORT.md").read_text()
+    assert ("- note: the thesis ran 1000 runs per row; 5 here" in report,
+            row_config(Study.from_dict(d), "pid", "s", "nominal") == row_config(Study.from_dict(PLANAR), "pid", "s",
+                                                                                 "nominal"),
+            len(r.records) > 0) == (True, True, True)
+
+
 def test_summed_metrics_equal_numpy_on_the_saved_run(tmp_path):
     import numpy as np
 

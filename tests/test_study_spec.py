@@ -182,6 +182,7 @@ def test_unknown_keys_are_named(path, value, field):
     ("robot__inertia_check", "maybe", "robot.inertia_check"),
     ("robot__gravity", [0, 9.81], "robot.gravity"),
     ("name", KeyError, "name"),
+    ("notes", "one string", "notes"), ("notes", ["ok", ""], "notes"), ("notes", [3], "notes"),
     ("robot", KeyError, "robot"),
     ("metrics", ["mae_q0"], "metrics"), ("metrics", ["mae_x1"], "metrics"), ("metrics", ["max_abs_q1"], "metrics"),
     ("references__steps", {"kind": "circle", "center": [0.3, 0, 0], "radius": 0.1, "duration": 1, "ik": "ur"},

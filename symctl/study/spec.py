@@ -57,6 +57,12 @@ JOINT_METRIC = re.compile(r"^(mae|mse|rmse)_q([1-9][0-9]*)$")
 _JOINT_METRIC_TEXT = {"mae": "mean_k |e_kj|", "mse": "mean_k e_kj^2", "rmse": "sqrt(mean_k e_kj^2)"}
 
 
+def _note_list(v, path):
+    if not isinstance(v, (list, tuple)) or not all(isinstance(x, str) and x.strip() for x in v):
+        raise InputError(path, v, "a list of non-empty strings")
+    return tuple(v)
+
+
 def metric_description(name: str) -> str:
     """What a metric name means (:data:`METRICS`, or a per-joint ``mae_qJ`` / ``mse_qJ`` / ``rmse_qJ``)."""
     m = JOINT_METRIC.match(name)
@@ -165,6 +171,9 @@ class Study:
     alpha: float = spec_field(0.05, real(0.0, 0.5, lo_open=True), "level of the paired tests (Holm-corrected)")
     bootstrap_resamples: int = spec_field(2000, count(100), "bootstrap resamples (ci = 'bootstrap', paired medians)")
     tables: tuple = spec_field((), _tables, "tables to write (absent: one per reference x scenario)")
+    notes: tuple | None = spec_field(None, optional(_note_list),
+                                     "lines the report prints in its header (e.g. where a size differs from the "
+                                     "source's); not part of any result's fingerprint")
 
     def __post_init__(self):
         base = here(self)

@@ -61,7 +61,8 @@ def _header(result, robot, reuse: str) -> list:
             f"- wall time of this invocation: {result.wall_seconds:.1f} s",
             f"- compute time of the results: {_compute_line(result)}",
             f"- results reuse: {reuse}",
-            "- the spec these results come from: `spec.toml`; every run's metrics: `runs.csv` (beside this report)", ""]
+            "- the spec these results come from: `spec.toml`; every run's metrics: `runs.csv` (beside this report)",
+            *(f"- note: {n}" for n in (s.notes or ())), ""]
 
 
 def _compute_line(result) -> str:
