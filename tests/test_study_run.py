@@ -469,6 +469,17 @@ def test_a_ctc_whose_model_lacks_the_payload_is_a_different_row(tmp_path):
     assert b > 2 * a
 
 
+def test_a_summed_metric_table_changes_only_its_own_rows_fingerprints():
+    from symctl.study.comparison import row_config
+
+    d = copy.deepcopy(PLANAR)
+    d["tables"] = [{"name": "plain", "reference": "s", "controllers": ["pid", "ctc"]},
+                   {"name": "summed", "reference": "s", "controllers": ["ctc"], "metrics": ["mse_sum"]}]
+    plain, summed = Study.from_dict(PLANAR), Study.from_dict(d)
+    assert (row_config(summed, "pid", "s", "nominal") == row_config(plain, "pid", "s", "nominal"),
+            row_config(summed, "ctc", "s", "nominal").get("metrics")) == (True, ["mse_sum"])
+
+
 def test_notes_reach_the_report_and_no_fingerprint(tmp_path):
     from symctl.study.comparison import row_config
 

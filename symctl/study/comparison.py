@@ -93,8 +93,9 @@ def row_config(study: Study, controller: str, reference: str, scenario: str) -> 
            "controllers": _controller_specs(study, controller)}
     if study.uses_predictor(controller):
         cfg["predictor"] = d["predictor"]
-    if optional_metrics(study):  # (only then: the rows of studies without them keep their fingerprints)
-        cfg["metrics"] = list(optional_metrics(study))
+    shown = row_optional_metrics(study, controller, reference, scenario)
+    if shown:  # (only then: the rows of tables without them keep their fingerprints)
+        cfg["metrics"] = list(shown)
     return cfg
 
 
@@ -102,6 +103,13 @@ def optional_metrics(study: Study) -> tuple:
     """The metrics computed only on demand (per-joint ``mae_q2``, summed ``mse_sum``, ...) that any
     table of the study shows, in a fixed order."""
     return tuple(sorted({m for t in study.resolved_tables() for m in t.metrics if optional_metric(m)}))
+
+
+def row_optional_metrics(study: Study, controller: str, reference: str, scenario: str) -> tuple:
+    """The on-demand metrics the tables showing this row ask for (a row's record computes them, so
+    they are part of its fingerprint; another table's do not touch it)."""
+    return tuple(sorted({m for t in study.resolved_tables() if (t.reference, t.scenario) == (reference, scenario)
+                         and controller in t.controllers for m in t.metrics if optional_metric(m)}))
 
 
 def tune_config(study: Study, controller: str) -> dict:
