@@ -40,7 +40,7 @@ from symctl.nn import NARXDataset, NARXPredictor, generate_dataset, h_step_metri
 from symctl.sim import InputDisturbance, MeasurementNoise, OutputDisturbance, PayloadChange, Scenario, simulate
 from symctl.study import write_table
 from symctl.study.report import report_header
-from symctl.study.thesis import check_tables, load_tables, thesis_row
+from symctl.study.thesis import check_tables, flag_notes, load_tables, thesis_row
 from symctl.study.artifacts import cached_artifact
 from symctl.study.chunks import chunked, merge_chunk_records, per_run_stats
 from symctl.study.cluster import study_runner
@@ -90,6 +90,11 @@ THESIS_2_9 = {(g, m): _published("2.9", g, str(m)) for g in ("multi-step", "sinu
               for m in (0.0, 0.15, 0.3, 0.43, 0.567)}
 THESIS_2_10 = {(g, k): _published("2.10", g, k) for g in ("multi-step", "sinusoidal")
                for k in ("-20% input", "-50% input", "+50% output", "noise")}
+
+
+def _with_flags(notes: str, tables) -> str:
+    """A table's notes, then why each published row it marks "flagged" is flagged."""
+    return " ".join(x for x in (notes, flag_notes(tables, _FINDINGS)) if x)
 
 
 def thesis_check(table, group, row) -> str:
@@ -444,15 +449,16 @@ class Tables:
     def closed_loop_tables(self, ts_note):
         self.emit("table_2_6_2_7", "Tables 2.6 / 2.7: MAE, MSE, RMSE (rad, thesis RMSE convention) and compute time",
                   [self._row_2_6(r, c, d) for r in REFS for c, d in self._entries_2_6()] if self.have("2.6/") else [],
-                  notes=_NOTES_2_6.format(ts_note=ts_note))
+                  notes=_with_flags(_NOTES_2_6.format(ts_note=ts_note), ("2.6", "2.7")))
         self.emit("table_2_8", "Table 2.8: multi-step with the 1 % overshoot soft constraint (eq. 2.11, epsilon = 100)",
-                  [self._row_2_8(c, d) for d in (self.readings if self.have("2.8/") else ()) for c in MPC])
+                  [self._row_2_8(c, d) for d in (self.readings if self.have("2.8/") else ()) for c in MPC],
+                  notes=_with_flags("", ("2.8",)))
         self.emit("table_2_9", "Table 2.9: NNMPC-AOA with plant loads different from the model's (0.2 kg)",
                   [self._row_2_9(r, d, m) for r in (REFS if self.have("2.9/") else ()) for d in self.readings
-                   for m in MASSES])
+                   for m in MASSES], notes=_with_flags("", ("2.9",)))
         self.emit("table_2_10", "Table 2.10: NNMPC-AOA under disturbances and measurement noise (section 2.4.4)",
                   [self._row_2_10(r, d, n) for r in (REFS if self.have("2.10/") else ()) for d in self.readings
-                   for n in SCENARIOS_2_10])
+                   for n in SCENARIOS_2_10], notes=_with_flags("", ("2.10",)))
 
     def _entries_2_6(self):
         return [(c, d) for d in self.readings for c in MPC] + [(c, "coupled") for c in ("PID", "PID-PSO", "PID-PSO-stable",

@@ -45,7 +45,7 @@ from symctl.study.cluster import study_runner
 from symctl.study.report import diverged_cell, fmt, metric_cell
 from symctl.study.runner import reuse_summary
 from symctl.study.artifacts import cached_artifact
-from symctl.study.thesis import check_tables, load_tables, thesis_row
+from symctl.study.thesis import check_tables, flag_notes, load_tables, thesis_row
 from symctl.study.plots import plot_joint_tracking
 from symctl.traj import Reference, circle, mico_ik, task_to_joint
 
@@ -584,7 +584,8 @@ def _table_3_6_3_11(out, done):
                 notes=(f"thesis b0 = {B0_THESIS}; model b0 = 1 / diag M(q_ref(0)) of our URDF with armature {ARMATURE}; "
                        f"w0 = {W0_THESIS}. Step: 2 N m on every joint over the middle half of the run; sine: 2 N m, "
                        "1 rad/s throughout. ESO MAE: |q - x1_hat|. Tuned w0 (AOA on the logged step run, noise "
-                       f"1 mrad, within the Euler bound {0.95 * 2 / TS:.1f}): {tuned}."))
+                       f"1 mrad, within the Euler bound {0.95 * 2 / TS:.1f}): {tuned}. "
+                       + flag_notes(("3.6", "3.7", "3.8", "3.9", "3.10", "3.11"), _FINDINGS)))
 
 
 def _bias_row(label, e, j):

@@ -165,3 +165,12 @@ def test_bad_optional_keys_name_the_table_and_key(tmp_path, key, value):
     with pytest.raises(errors.InputError) as exc:
         load_tables(p)
     assert exc.value.field == f"thesis table 9 {key}"
+
+
+def test_flag_notes_explain_each_flagged_row_of_the_tables_asked_for():
+    from symctl.study.thesis import flag_notes
+
+    found = check_tables()
+    note = flag_notes(("2.10",), found)
+    assert ("Table 2.10 multi-step / +50% output is flagged (duplicated cells)" in note, "3.10" in note,
+            flag_notes(("2.6",), found)) == (True, False, "")

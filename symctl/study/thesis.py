@@ -32,7 +32,7 @@ from pathlib import Path
 
 from symctl.errors import InputError
 
-__all__ = ["ThesisTable", "Finding", "Reading", "table_readings", "load_tables", "check_tables", "thesis_row", "default_path"]
+__all__ = ["ThesisTable", "Finding", "Reading", "table_readings", "flag_notes", "load_tables", "check_tables", "thesis_row", "default_path"]
 
 
 def default_path() -> Path:
@@ -322,6 +322,19 @@ def table_readings(table: ThesisTable, findings: list) -> dict:
             for k in out:
                 out[k].append(f"{f.group} / {f.row}")
     return out
+
+
+def flag_notes(table_ids, findings: list) -> str:
+    """One sentence per flagged published row of ``table_ids`` (why the checker flags it), for the
+    notes of a study table that marks the row "flagged"; empty when none is."""
+    seen, parts = set(), []
+    for f in findings:
+        if f.violation and f.table in table_ids and (f.table, f.group, f.row, f.check) not in seen:
+            seen.add((f.table, f.group, f.row, f.check))
+            parts.append(f"Table {f.table} {f.group} / {f.row} is flagged ({f.check}): {f.message}.")
+    if not parts:
+        return ""
+    return ("Flagged rows (studies/thesis_consistency.py; shown, never used as evidence): " + " ".join(parts))
 
 
 def thesis_row(table: str, group, row, tables: dict | None = None, findings: list | None = None) -> dict:
