@@ -449,7 +449,8 @@ class Tables:
     def closed_loop_tables(self, ts_note):
         self.emit("table_2_6_2_7", "Tables 2.6 / 2.7: MAE, MSE, RMSE (rad, thesis RMSE convention) and compute time",
                   [self._row_2_6(r, c, d) for r in REFS for c, d in self._entries_2_6()] if self.have("2.6/") else [],
-                  notes=_with_flags(_NOTES_2_6.format(ts_note=ts_note), ("2.6", "2.7")))
+                  notes=_with_flags(_NOTES_2_6.format(ts_note=ts_note, readings="; ".join(
+                      _READING_TEXT[d] for d in self.readings)), ("2.6", "2.7")))
         self.emit("table_2_8", "Table 2.8: multi-step with the 1 % overshoot soft constraint (eq. 2.11, epsilon = 100)",
                   [self._row_2_8(c, d) for d in (self.readings if self.have("2.8/") else ()) for c in MPC],
                   notes=_with_flags("", ("2.8",)))
@@ -559,9 +560,11 @@ _NOTES_2_6 = ("ms/step (ours): controller wall time per sample and run (batched 
               "MAE sum_j: the sum of the joints' MAEs, the thesis's MAE convention under the readings its "
               "Table 2.6 allows (no one reading makes every row possible: studies/thesis_consistency.py, "
               "docs/studies.md section 5). "
-              "The Table 2.5 gains are stable for {ts_note}. Decomposition readings: coupled = both torques "
-              "in one problem (D = 2); per-joint = one problem per joint (D = N_u = 1), the other torque held "
-              "at its previous applied value.")
+              "The Table 2.5 gains are stable for {ts_note}. Decomposition readings run: {readings}.")
+#: what each decomposition reading is (a table's notes describe only the readings its run did)
+_READING_TEXT = {"coupled": "coupled = both torques in one problem (D = 2)",
+                 "per-joint": "per-joint = one problem per joint (D = N_u = 1), the other torque held at its previous "
+                              "applied value"}
 _NOTES_COMPARE = ("gap = (J - J*) / J*, J* = best of an IPOPT multistart and a {grid}-point-per-dimension grid "
                   "polished by IPOPT; metaheuristics: P = {P}, {S} iterations, all problems solved in one batch; "
                   "gradient solvers warm-started as in the closed loop. Per-joint reading: each sample has one "
