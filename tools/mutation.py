@@ -46,7 +46,8 @@ PACKAGES = {"symbolic": "symctl.symbolic.*", "metrics": "symctl.metrics.*", "sta
             "study.chunks": "symctl.study.chunks.*", "study.cluster": "symctl.study.cluster.*",
             "study.stats": "symctl.study.stats.*", "study.spec_fields": "symctl.study.spec_fields.*",
             "study.script": "symctl.study.script.*", "control.pid": "symctl.control.pid.*",
-            "stability.sampled_pid": "symctl.stability.sampled_pid.*"}
+            "stability.sampled_pid": "symctl.stability.sampled_pid.*", "study.thesis": "symctl.study.thesis.*",
+            "compare.closed_form": "symctl.compare.closed_form.*"}
 LINE = re.compile(r"^\s*(symctl\.[\w.ǁ]+__mutmut_\d+): (.+)$")
 #: functions that run only in child processes (pool-worker initialisers): mutmut's coverage pass
 #: records the tests of the pytest process only, so it never runs the tests that exercise them.
