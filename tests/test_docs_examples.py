@@ -311,3 +311,8 @@ def test_a_value_quoted_after_the_blank_line_does_not_count(tmp_path):
 def test_a_broken_directive_names_its_problem(tmp_path, text, match):
     with pytest.raises(docs_values.DocsValueError, match=match):
         docs_values.check_values(_value_page(tmp_path, text))
+
+
+def test_a_directive_quoted_inline_is_prose_not_a_directive(tmp_path):
+    page = _value_page(tmp_path, "Write `<!-- docs-value: FILE /REGEX/ -->` above a paragraph.\n")
+    assert docs_values.check_values(page) == 0

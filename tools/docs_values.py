@@ -48,16 +48,16 @@ def parse_values(page: Path) -> list[ValueCheck]:
     lines = Path(page).read_text().splitlines()
     out, pending = [], []
     for i, line in enumerate(lines):
-        m = _VALUE.search(line)
+        m = _VALUE.fullmatch(line.strip())  # (a directive is a line of its own; inline code mentioning one is prose)
         if m:
             pending.append((i + 1, m))
             continue
-        if "docs-value:" in line:
+        if line.strip().startswith("<!--") and "docs-value:" in line:
             raise DocsValueError(f"{page}:{i + 1}: malformed docs-value directive (PATH /REGEX/ [FORMAT]): {line.strip()}")
         if pending and line.strip():
             block = [line]
             for nxt in lines[i + 1:]:
-                if not nxt.strip() or _VALUE.search(nxt):
+                if not nxt.strip() or _VALUE.fullmatch(nxt.strip()):
                     break
                 block.append(nxt)
             out.extend(ValueCheck(Path(page), n, m.group(1), m.group(2), m.group(3), "\n".join(block))
