@@ -593,6 +593,7 @@ def _write_report(args, tables, keys, runs, cfg, ts_note, time_since):
                            seeds="network data seed 0, training seed 0, closed-loop / solver seed 0 (run r draws "
                                  "from its own streams, keyed by the seed and r, in any chunk), replay solvers seed 1, PID tuning seed 0",
                            wall_seconds=time.perf_counter() - time_since, reuse=reuse_summary(tables.done, keys),
+                           records={k: tables.done[k] for k in keys if k in tables.done},
                            differences=_differences(tables, ts_note), figures=tables.figures,
                            options=f"decomposition {', '.join(tables.readings)}")
     (out / "REPORT.md").write_text(header + "\n".join((out / f).read_text() for f in ["table_2_2.md"] + tables.written))

@@ -723,7 +723,7 @@ def _write_report(args, out, done, text, rep, wall_seconds):
     header = report_header(f"MICO study ({args.preset})", preset=args.preset,
                            runs=f"{PRESETS[args.preset]['runs']} per stochastic row (the thesis: one experiment per row)",
                            seeds="network data seed 0, training seed 0, AOA seed 0, w0 tuning seed 0",
-                           wall_seconds=wall_seconds, reuse=reuse_summary(done),
+                           wall_seconds=wall_seconds, reuse=reuse_summary(done), records=done,
                            differences=_differences(done),
                            figures=[] if args.no_figures else ["circle_step_joints.png", "pp_funnel.png"])
     (out / "REPORT.md").write_text(header + text + "\n## symctl check\n\n```text\n" + rep + "```\n")

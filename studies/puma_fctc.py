@@ -339,7 +339,8 @@ def _write_report(args, out, cfg, tuned, done, wall_seconds):
     header = report_header("PUMA 560: PID, CTC, fuzzy CTC (thesis Tables 4.6 / 4.7)",
                            preset="quick" if args.quick else "default", runs=f"{cfg['runs']} (thesis: 100)",
                            seeds="tuning seed 2024, evaluation scenario seed 0", wall_seconds=wall_seconds,
-                           reuse=reuse_summary(allrec, keys), differences=diffs, figures=figs,
+                           reuse=reuse_summary(allrec, keys),
+                           records={k: allrec[k] for k in keys if k in allrec}, differences=diffs, figures=figs,
                            options=f"bounds {', '.join(args.bounds)}; budget {args.budget or 'thesis'}")
     (out / "REPORT.md").write_text(header + (out / "table_4_6_4_7.md").read_text())
     print(reuse_summary(allrec, keys))

@@ -521,6 +521,7 @@ def _write_report(args, emit, done, keys, recs, cfg, readings, load2, solvers, w
                            seeds="data seed 0, training seed 0, solver seed 0 (run r draws from its own "
                                  "streams, keyed by the seed and r, in any chunk)",
                            wall_seconds=wall_seconds, reuse=reuse_summary(done, keys),
+                           records={k: done[k] for k in keys if k in done},
                            differences=diffs, figures=emit.figures,
                            options=f"decomposition {', '.join(readings)}; load 2 {', '.join(load2)}; solvers "
                                    f"{', '.join(solvers)}")

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from symctl.errors import NonFiniteError
 
-__all__ = ["write_table", "fmt", "diverged_cell", "metric_cell"]
+__all__ = ["write_table", "fmt", "diverged_cell", "metric_cell", "report_header", "compute_text"]
 
 
 def fmt(v) -> str:
@@ -93,11 +93,21 @@ def versions() -> dict:
     return out
 
 
+def compute_text(records: dict) -> str:
+    from .runner import compute_seconds
+
+    secs, missing = compute_seconds(records)
+    tail = f"; {missing} records written before job times were kept are not counted" if missing else ""
+    return f"{secs:.1f} s summed over the {len(records)} jobs' records (on their workers){tail}"
+
+
 def report_header(title: str, *, preset: str, runs: str, seeds: str, wall_seconds: float, reuse: str,
-                  differences: list, figures: list = (), options: str = "") -> str:
+                  differences: list, figures: list = (), options: str = "", records: dict | None = None) -> str:
     """The opening of a study report: what ran, with what, how long, and where ours differ.
 
-    ``differences``: (table, one line saying where and why ours differ); ``figures``: file names.
+    ``differences``: (table, one line saying where and why ours differ); ``figures``: file names;
+    ``records``: the run's job records, whose kept compute times (``job_seconds``, reused records
+    included) give the results' compute time beside this invocation's wall time.
     """
     v = versions()
     lines = [f"# {title}", "",
@@ -106,6 +116,7 @@ def report_header(title: str, *, preset: str, runs: str, seeds: str, wall_second
              f"- seeds: {seeds}",
              "- versions: " + ", ".join(f"{k} {val}" for k, val in v.items()),
              f"- wall time of this invocation: {wall_seconds:.1f} s",
+             *([f"- compute time of the results: {compute_text(records)}"] if records is not None else []),
              f"- results reuse: {reuse}", "",
              "## Where and why ours differ (details: docs/studies.md)", ""]
     lines += [f"- **{t}**: {d}" for t, d in differences]

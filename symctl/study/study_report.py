@@ -67,11 +67,9 @@ def _header(result, robot, reuse: str) -> list:
 
 def _compute_line(result) -> str:
     """The jobs' own compute time summed over every record (reused ones keep theirs)."""
-    from .runner import compute_seconds
+    from .report import compute_text
 
-    secs, missing = compute_seconds(result.records)
-    tail = f"; {missing} records written before job times were kept are not counted" if missing else ""
-    return f"{secs:.1f} s summed over the {len(result.records)} jobs' records (on their workers){tail}"
+    return compute_text(result.records)
 
 
 def write_report(result, robot, tuned: dict, figures: dict) -> Path:
