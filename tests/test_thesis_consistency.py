@@ -174,3 +174,106 @@ def test_flag_notes_explain_each_flagged_row_of_the_tables_asked_for():
     note = flag_notes(("2.10",), found)
     assert ("Table 2.10 multi-step / +50% output is flagged (duplicated cells)" in note, "3.10" in note,
             flag_notes(("2.6",), found)) == (True, False, "")
+
+
+# -- horizon monotonicity, by its structured fields -------------------------------------------------
+
+def _horizons(cols, rows, digits=3):
+    return {"T": ThesisTable("T", "t", list(cols), digits, "prediction",
+                             [{"group": "h", "row": str(h), "values": v} for h, v in rows])}
+
+
+def _mono(found):
+    return [f for f in found if f.check == "horizon monotonicity"]
+
+
+def test_a_falling_rmse_is_reported_with_its_column_horizons_and_values():
+    (f,) = _mono(check_tables(_horizons(["RMSE z"], [(1, [0.037]), (2, [0.0354]), (3, [0.0386])])))
+    assert (f.table, f.group, f.row, f.violation, f.data["column"], f.data["direction"], f.data["h"],
+            f.data["values"]) == ("T", "h", "2", False, "RMSE z", "falls", ("1", "2"), (0.037, 0.0354))
+
+
+def test_a_rising_r2_is_reported_as_rising():
+    (f,) = _mono(check_tables(_horizons(["R2 z"], [(1, [0.9981]), (2, [0.9995])])))
+    assert (f.data["direction"], f.data["tolerance"]) == ("rises", pytest.approx(1e-4))
+
+
+@pytest.mark.parametrize("cols, rows", [
+    (["RMSE z"], [(1, [1.0]), (2, [0.991])]),          # falls by 0.009 < 1.0 * 10^(1 - 3): the printed precision
+    (["RMSE z"], [(1, [3.3354]), (2, [3.3254])]),      # falls by 0.01 < 3.3354e-2 (not by the decimals' 1e-4)
+    (["R2 z"], [(1, [0.9991]), (2, [0.99918])]),       # rises by 8e-5 < one unit of the 4th decimal
+    (["R2 z"], [(1, [0.9991]), (2, [0.99916])]),       # 6e-5
+    (["RMSE z"], [(1, [0.01]), (2, [0.02])]),          # grows: as expected
+    (["R2 z"], [(1, [0.9995]), (2, [0.9990])]),        # falls: as expected
+    (["time"], [(1, [5.0]), (2, [1.0])]),              # not a prediction metric
+])
+def test_changes_within_the_printed_precision_or_in_the_expected_direction_are_not_reported(cols, rows):
+    assert _mono(check_tables(_horizons(cols, rows))) == []
+
+
+def test_a_non_metric_column_does_not_stop_the_check_of_the_next():
+    found = _mono(check_tables(_horizons(["time", "RMSE z"], [(1, [1.0, 0.037]), (2, [2.0, 0.0354])])))
+    assert [f.data["column"] for f in found] == ["RMSE z"]
+
+
+def test_a_fall_beyond_the_printed_precision_is_reported():
+    found = _mono(check_tables(_horizons(["RMSE z"], [(1, [1.0]), (2, [0.985])])))
+    assert [f.data["values"] for f in found] == [(1.0, 0.985)]
+
+
+# -- Table 4.2's peak against e(0), by its structured fields ------------------------------------------
+
+def _peak_table(unit="deg", q0=(-0.5,), ref=None, overshoot=None, mse=0.08, mae=0.2):
+    cols = (["overshoot %"] if overshoot is not None else []) + ["MSE", "MAE"]
+    vals = ([overshoot] if overshoot is not None else []) + [mse, mae]
+    extra = {"initial_position": list(q0), "initial_unit": unit, **({"reference_start": ref} if ref else {})}
+    return {"T": ThesisTable("T", "t", cols, 4, "per-joint", [{"group": "1", "row": "r", "values": vals}], 1,
+                             extra=extra)}
+
+
+def _peak(tables):
+    (f,) = [f for f in check_tables(tables) if f.check == "peak vs initial error"]
+    return f
+
+
+def test_the_peak_check_bounds_each_unit_reading_of_a_degree_q0():
+    import math
+
+    f = _peak(_peak_table())
+    assert (f.data["e0"], f.data["e0_rad"], f.data["peak"], f.data["bounds"]) == \
+        (0.5, pytest.approx(0.5 * math.pi / 180), pytest.approx(0.4),
+         pytest.approx({"q0 and metrics in one unit": 0.5, "q0 in deg, metrics in rad": 0.5 * math.pi / 180,
+                        "q0 in rad, metrics in deg": 0.5 * 180 / math.pi}))
+
+
+def test_the_peak_check_lists_the_readings_that_fit():
+    assert _peak(_peak_table()).data["fits"] == ["q0 and metrics in one unit", "q0 in rad, metrics in deg"]
+
+
+def test_the_peak_check_of_a_radian_q0_has_its_two_readings():
+    import math
+
+    f = _peak(_peak_table(unit="rad"))
+    assert (f.data["e0_rad"], f.data["bounds"]) == \
+        (pytest.approx(0.5), pytest.approx({"q0 and metrics in rad": 0.5, "metrics in deg": 0.5 * 180 / math.pi}))
+
+
+def test_the_peak_check_measures_e0_from_the_reference_start():
+    assert _peak(_peak_table(ref=[0.25])).data["e0"] == pytest.approx(0.75)
+
+
+def test_without_an_overshoot_column_the_bound_is_e0_itself():
+    assert _peak(_peak_table()).data["bounds"]["q0 and metrics in one unit"] == pytest.approx(0.5)
+
+
+def test_an_overshoot_above_100_percent_widens_the_bound_and_one_below_does_not():
+    wide = _peak(_peak_table(overshoot=150.0)).data["bounds"]["q0 and metrics in one unit"]
+    small = _peak(_peak_table(overshoot=30.0)).data["bounds"]["q0 and metrics in one unit"]
+    assert (wide, small) == (pytest.approx(0.75), pytest.approx(0.5))
+
+
+def test_a_missing_row_names_the_group_and_row_and_the_rows_there_are():
+    t = load_tables()["2.6"]
+    with pytest.raises(errors.InputError) as exc:
+        t.value("multi-step", "LQR", "MAE")
+    assert (exc.value.value, "('multi-step', 'PID')" in exc.value.expected) == (("multi-step", "LQR"), True)

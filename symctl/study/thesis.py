@@ -67,6 +67,7 @@ class Finding:
     check: str
     violation: bool  #: True: impossible data (the row is flagged); False: information
     message: str
+    data: dict = field(default_factory=dict)  #: the numbers behind the message (checks that compute some)
 
 
 def load_tables(path=None) -> dict:
@@ -274,9 +275,12 @@ def _horizon_monotonicity(t: ThesisTable) -> list:
             va, vb = _col(t, a, c), _col(t, b, c)
             ulp = 10.0 ** (-_decimals(va)) if sign < 0 else abs(va) * 10.0 ** (1 - t.digits)
             if sign * (vb - va) < -ulp:
+                way = "falls" if sign > 0 else "rises"
                 out.append(Finding(t.id, str(b["group"]), str(b["row"]), "horizon monotonicity", False,
-                                   f"{c} {'falls' if sign > 0 else 'rises'} from {va:g} at h = {a['row']} to {vb:g} "
-                                   f"at h = {b['row']}: an h-step error usually grows with h"))
+                                   f"{c} {way} from {va:g} at h = {a['row']} to {vb:g} "
+                                   f"at h = {b['row']}: an h-step error usually grows with h",
+                                   {"column": c, "direction": way, "h": (str(a["row"]), str(b["row"])),
+                                    "values": (va, vb), "tolerance": ulp}))
     return out
 
 
@@ -297,16 +301,17 @@ def _peak_vs_initial_error(t: ThesisTable) -> list:
     for r in t.rows:
         j = int(r["group"]) - 1
         mse, mae = _col(t, r, "MSE"), _col(t, r, "MAE")
-        os_pct = _col(t, r, "overshoot %") or 0.0
+        swing = max(1.0, _col(t, r, "overshoot %") / 100) if "overshoot %" in t.columns else 1.0
         e0 = q_ref[j] - q0[j]
         peak = mse / mae
-        fits = {k: abs(e0) * f * max(1.0, os_pct / 100) for k, f in readings.items()}
+        fits = {k: abs(e0) * f * swing for k, f in readings.items()}
         ok = [k for k, v in fits.items() if peak <= v * (1 + 10.0 ** (1 - t.digits))]
         bounds = ", ".join(f"{k}: {v:.4g}" for k, v in fits.items())
         out.append(Finding(t.id, str(r["group"]), str(r["row"]), "peak vs initial error", False,
                            f"e(0) = {e0:+g} {unit} ({e0 * to_rad:+.4g} rad); implied peak MSE / MAE = {peak:.4g} "
                            f"against the step transient's max(1, overshoot) |e(0)| ({bounds}): "
-                           + (f"fits {'; '.join(ok)}" if ok else "fits no unit reading")))
+                           + (f"fits {'; '.join(ok)}" if ok else "fits no unit reading"),
+                           {"e0": e0, "e0_rad": e0 * to_rad, "peak": peak, "bounds": fits, "fits": ok}))
     return out
 
 
