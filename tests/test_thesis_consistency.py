@@ -277,3 +277,91 @@ def test_a_missing_row_names_the_group_and_row_and_the_rows_there_are():
     with pytest.raises(errors.InputError) as exc:
         t.value("multi-step", "LQR", "MAE")
     assert (exc.value.value, "('multi-step', 'PID')" in exc.value.expected) == (("multi-step", "LQR"), True)
+
+
+# -- every reading's bounds at their boundaries (n = 2 joints, 4 printed digits: tol = 1e-3) ---------
+# From the docstring's inequalities: per joint mean|e| <= sqrt(mean e^2); for per-joint RMSEs r >= 0,
+# sqrt(sum r^2) <= sum r <= sqrt(n) sqrt(sum r^2).  (MAE <= a sqrt(MSE), MAE <= b RMSE,
+# lo MSE <= RMSE^2 <= hi MSE with lo only for a single run.)
+R2 = 2 ** 0.5
+BOUNDS = {"all means over joints": (1.0, 1.0, 1.0, 1.0),
+          "RMSE = sqrt(sum_j MSE_j), MAE a mean": (1.0, 1.0, 2.0, 2.0),
+          SQRT_SUM: (2.0, R2, 2.0, 2.0),
+          ALL_SUMS: (R2, 1.0, 1.0, 2.0),
+          "MAE and MSE sums over joints, RMSE = sqrt(MSE)": (R2, R2, 1.0, 1.0)}
+MSE = 1e-2
+TOL = 1e-3
+
+
+def _status(mae, rmse, single=False):
+    """{reading: True if possible} of one row (2 joints)."""
+    found = check_tables(_table([[mae, MSE, rmse]], single=single))
+    excluded = _excluded(found)
+    impossible = any(f.check == "metric bounds" for f in found)
+    return {k: not impossible and k not in excluded for k in BOUNDS}
+
+
+def _inside(a, b, lo, hi):
+    """A row on the reading's boundaries, within the printed precision: RMSE^2 = hi MSE (1 + 1.5 tol),
+    MAE = min(a sqrt(MSE), b RMSE) (1 + 0.5 tol)."""
+    rmse = (hi * MSE * (1 + 1.5 * TOL)) ** 0.5
+    return min(a * MSE ** 0.5, b * rmse) * (1 + 0.5 * TOL), rmse
+
+
+@pytest.mark.parametrize("reading", list(BOUNDS))
+def test_a_row_on_a_reading_s_boundaries_is_possible_under_it(reading):
+    assert _status(*_inside(*BOUNDS[reading]))[reading] is True
+
+
+@pytest.mark.parametrize("reading", list(BOUNDS))
+def test_a_mae_beyond_a_sqrt_mse_excludes_the_reading(reading):
+    a, b, lo, hi = BOUNDS[reading]
+    rmse = (hi * MSE) ** 0.5
+    assert _status(a * MSE ** 0.5 * (1 + 2 * TOL), rmse * 10)[reading] is False if b * rmse * 10 > a * MSE ** 0.5 \
+        else True
+
+
+@pytest.mark.parametrize("reading", [k for k, (a, b, lo, hi) in BOUNDS.items() if b * (hi * MSE) ** 0.5 < a * MSE ** 0.5])
+def test_a_mae_beyond_b_rmse_excludes_the_reading(reading):
+    a, b, lo, hi = BOUNDS[reading]
+    rmse = (hi * MSE) ** 0.5
+    assert (_status(b * rmse * (1 + 2 * TOL), rmse)[reading], _status(b * rmse * (1 + 0.5 * TOL), rmse)[reading]) == \
+        (False, True)
+
+
+@pytest.mark.parametrize("reading", list(BOUNDS))
+def test_an_rmse_beyond_hi_mse_excludes_the_reading(reading):
+    a, b, lo, hi = BOUNDS[reading]
+    rmse = (hi * MSE * (1 + 6 * TOL)) ** 0.5
+    assert _status(1e-6, rmse)[reading] is False
+
+
+@pytest.mark.parametrize("reading", list(BOUNDS))
+def test_a_single_run_below_lo_mse_excludes_the_reading_and_an_averaged_one_does_not(reading):
+    a, b, lo, hi = BOUNDS[reading]
+    below = (lo * MSE * (1 - 6 * TOL)) ** 0.5
+    near = (lo * MSE * (1 - 1.5 * TOL)) ** 0.5
+    assert (_status(1e-6, below, single=True)[reading], _status(1e-6, below)[reading],
+            _status(1e-6, near, single=True)[reading]) == (False, True, True)
+
+
+def test_rows_without_mse_or_without_both_mae_and_rmse_are_not_checked():
+    t = {"T": ThesisTable("T", "t", ["MAE", "MSE", "RMSE"], 4, "combined",
+                          [{"group": "g", "row": "0", "values": [0.1, 0.0, 0.1]},
+                           {"group": "g", "row": "1", "values": [0.2, 1e-2, 0.2]}], 2),
+         "U": ThesisTable("U", "t", ["MSE"], 4, "combined", [{"group": "g", "row": "0", "values": [1e-2]}], 2)}
+    rows = {(f.table, f.row) for f in check_tables(t) if f.check in ("readings", "metric bounds")}
+    assert rows == {("T", "1")}
+
+
+def test_a_per_joint_table_has_the_one_joint_reading_only():
+    found = check_tables(_table([[0.05, 1e-2, 0.1]], n=1, convention="per-joint"))
+    assert [f.message for f in found if f.check == "readings"] == \
+        ["possible under: one joint (MAE <= sqrt(MSE), RMSE = sqrt(MSE))"]
+
+
+def test_a_reading_s_exclusion_names_the_bound_it_breaks():
+    found = check_tables(_table([[0.2, 1e-2, 0.1]]))
+    msg = next(f.message for f in found if f.check == "metric bounds")  # (impossible under every reading)
+    assert ("all means over joints: MAE = 0.2 > sqrt(MSE) = 0.1, MAE = 0.2 > RMSE = 0.1" in msg,
+            f"{SQRT_SUM}: MAE = 0.2 > 1.41421 RMSE = 0.1414" in msg) == (True, True)
