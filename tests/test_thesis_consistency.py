@@ -365,3 +365,14 @@ def test_a_reading_s_exclusion_names_the_bound_it_breaks():
     msg = next(f.message for f in found if f.check == "metric bounds")  # (impossible under every reading)
     assert ("all means over joints: MAE = 0.2 > sqrt(MSE) = 0.1, MAE = 0.2 > RMSE = 0.1" in msg,
             f"{SQRT_SUM}: MAE = 0.2 > 1.41421 RMSE = 0.1414" in msg) == (True, True)
+
+
+def test_the_published_consistency_output_is_what_the_script_prints(capsys):
+    import runpy
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    sys.argv = ["thesis_consistency.py", "--all"]
+    runpy.run_path(str(root / "studies" / "thesis_consistency.py"), run_name="__main__")
+    assert capsys.readouterr().out == (root / "docs" / "studies" / "thesis_consistency.txt").read_text()
