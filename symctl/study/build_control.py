@@ -9,7 +9,7 @@ from symctl.errors import InputError, ShapeError
 from .build import _vec, effort_limits
 from .spec_fields import to_dict
 
-__all__ = ["controller", "tune", "gains_of", "tuning_cost", "GAIN_NAMES", "check_controller", "check_study"]
+__all__ = ["controller", "tune", "gains_of", "tuning_cost", "GAIN_NAMES", "check_controller", "check_study", "law_model"]
 
 #: the gains each tunable kind has, in the order of its constructor
 GAIN_NAMES = {"pid": ("kp", "ki", "kd"), "ctc": ("kp", "kv"), "fctc": ("kp", "kv", "ge", "gde", "gu")}

@@ -26,7 +26,8 @@ from symctl.errors import InputError
 from .chunks import chunked, merge_chunk_records, per_run_stats
 from .spec import TASK_METRICS, Study, metric_joint, optional_metric
 
-__all__ = ["Job", "plan", "row_job", "tune_job", "row_config", "run_metrics", "PREDICTOR_FILE", "sim_file"]
+__all__ = ["Job", "plan", "row_job", "tune_job", "row_config", "run_metrics", "PREDICTOR_FILE", "sim_file",
+           "optional_metrics", "row_optional_metrics"]
 
 PREDICTOR_FILE = "predictor.npz"
 
