@@ -320,14 +320,14 @@ def test_the_docs_quote_the_published_spec_vs_script_comparison():
     assert (said in readme, said in specs, len(lines) - 1) == (True, True, bad)
 
 
-def test_the_thread_check_shows_the_cause_of_the_one_difference():
-    lines = (ROOT / "docs" / "studies" / "thesis_threads_check.txt").read_text().splitlines()
-    rows = [line.split() for line in lines if line.startswith(("multi-step ", "sinusoidal "))]
+def test_the_docs_state_the_one_difference_and_that_threads_do_not_explain_it():
+    lines = (ROOT / "docs" / "studies" / "thesis_specs_vs_scripts.txt").read_text().splitlines()
+    rows = [line.split() for line in (ROOT / "docs" / "studies" / "thesis_threads_check.txt").read_text().splitlines()
+            if line.startswith(("multi-step ", "sinusoidal "))]
     tlbo = next(r for r in rows if r[:2] == ["multi-step", "tlbo"])
     specs = " ".join((ROOT / "docs" / "study_specs.md").read_text().split())
-    assert (all(r[-1] == "True" for r in rows), {r[1] for r in rows} >= {"tlbo", "pso", "ipopt"},
-            f"{float(tlbo[3]):.4e} against {float(tlbo[4]):.4e}" in specs, "equal the script's bit for bit" in specs) == \
-        (True, True, True, True)
+    differs = [line for line in lines[1:] if "nnmpc-tlbo/multi-step" in line]
+    assert (len(differs), f"{float(tlbo[3])!r}" in specs, "refute that cause" in specs) == (1, True, True)
 
 
 def test_the_readme_quotes_the_published_pid_law_table():
