@@ -199,3 +199,41 @@ def test_a_single_motor_not_in_a_list_is_named(tmp_path):
 
     with pytest.raises(errors.ShapeError, match=r"^actuators: got 'not a list', expected one DCMotor per joint \(1 for rotor"):
         ActuatedPlant(rotor(tmp_path), 0.01, DCMotor(L=0.0, **MOTOR), HBridgePWM(24.0))
+
+
+# -- combinations of actuators / drives / command (issue 28): supported or refused before the run ----
+
+@pytest.mark.parametrize("kw, field", [({"drives": "bridge"}, "actuators"), ({"command": "voltage"}, "actuators"),
+                                       ({"command": "duty"}, "actuators")])
+def test_drives_or_a_command_without_actuators_are_refused_before_the_run(tmp_path, kw, field):
+    r = rotor(tmp_path)
+    kw = {k: (HBridgePWM(24.0) if v == "bridge" else v) for k, v in kw.items()}
+    with pytest.raises(errors.InputError) as exc:
+        simulate(r, Constant(1, 0.5), multi_step([[0.0]], [0.05], 0.01), **kw)
+    assert (exc.value.field, exc.value.value) == (field, None)
+
+
+def test_drives_with_voltage_commands_are_refused(tmp_path):
+    r = rotor(tmp_path)
+    with pytest.raises(errors.InputError) as exc:
+        simulate(r, Constant(1, 0.5), multi_step([[0.0]], [0.05], 0.01), actuators=[DCMotor(L=0.0, **MOTOR)],
+                 drives=HBridgePWM(24.0), command="voltage", backend="vm")
+    assert (exc.value.field, exc.value.value) == ("drives", "HBridgePWM")
+
+
+def test_actuators_default_to_duty_commands_through_their_drives(tmp_path):
+    r = rotor(tmp_path)
+    m = DCMotor(L=0.0, **MOTOR)
+    ref = multi_step([[0.0]], [0.05], 0.01)
+    a = simulate(r, Constant(1, 0.5), ref, actuators=[m], drives=HBridgePWM(24.0), backend="vm")
+    b = simulate(r, Constant(1, 0.5), ref, actuators=[m], drives=HBridgePWM(24.0), command="duty", backend="vm")
+    assert np.array_equal(a.q, b.q)
+
+
+@pytest.mark.parametrize("command", ["torque", "pwm", 3])
+def test_an_unknown_command_with_actuators_is_named(tmp_path, command):
+    r = rotor(tmp_path)
+    with pytest.raises(errors.InputError) as exc:
+        simulate(r, Constant(1, 0.5), multi_step([[0.0]], [0.05], 0.01), actuators=[DCMotor(L=0.0, **MOTOR)],
+                 command=command, backend="vm")
+    assert (exc.value.field, exc.value.value) == ("command", command)

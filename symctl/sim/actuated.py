@@ -69,6 +69,9 @@ class ActuatedPlant:
                 raise InputError(f"actuators[{k}]", type(m).__name__, "a symctl.actuators.DCMotor")
         if command not in ("duty", "voltage"):
             raise InputError("command", command, "'duty' (through the H-bridges) or 'voltage'")
+        if command == "voltage" and drives is not None:
+            raise InputError("drives", type(drives).__name__, "None with command='voltage' (the controller commands "
+                                                              "armature voltages: no H-bridge between)")
         if command == "duty":
             drives = [drives] * n if isinstance(drives, HBridgePWM) else (list(drives) if isinstance(drives, (list, tuple))
                                                                           else drives)

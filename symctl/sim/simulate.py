@@ -29,7 +29,7 @@ def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario 
              first_run: int = 0, substeps: int | str = "auto", integrator: str = "rk4", q0=None, dq0=None, plant: Plant | None = None,
              backend: str = "auto", velocity: str = "true", progress: bool = False,
              diverged: str = "raise", max_speed: float = 1e4, actuators=None, drives=None,
-             command: str = "duty") -> SimResult:
+             command: str | None = None) -> SimResult:
     """Simulate ``controller`` tracking ``reference`` on ``robot`` for ``runs`` runs.
 
     At every sample k: the measurement ``y = q + output disturbance + noise``; the controller
@@ -71,7 +71,9 @@ def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario 
         armature voltages; an input disturbance adds to that command. The result's ``u`` is the
         joint torque at the start of each sample, ``voltage`` the applied voltages and
         ``current`` the armature currents of the motors with an inductance (the others' current
-        is static).
+        is static). ``command`` defaults to ``"duty"`` with actuators; ``drives`` or ``command``
+        without ``actuators`` is an error (the outputs would be applied as torques), and so are
+        ``drives`` with ``command="voltage"``.
     """
     check_choice("diverged", diverged, ("raise", "nan"))
     check_choice("velocity", velocity, ("true", "difference"))
@@ -108,7 +110,12 @@ def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario 
         raise InputError("reference", f"{K} samples", "at least 2 samples")
     Ts = reference.Ts
     act = None
+    if actuators is None and (drives is not None or command is not None):
+        raise InputError("actuators", None, f"DC motors (one symctl.actuators.DCMotor per joint) for "
+                                            f"{'drives=' if drives is not None else f'command={command!r}'}: without "
+                                            "them the controller's outputs are joint torques")
     if actuators is not None:
+        command = "duty" if command is None else command
         from .actuated import ActuatedPlant
 
         if plant is not None:
