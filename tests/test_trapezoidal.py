@@ -98,3 +98,37 @@ def test_bad_profiles_are_named(kw, field):
     args.update(kw)
     with pytest.raises((errors.InputError, errors.ShapeError), match=rf"^{field}: got "):
         trapezoidal(**args)
+
+
+# -- issue 28: Ts a real number; degenerate sizes named -------------------------------------------
+
+@pytest.mark.parametrize("Ts", ["0.01", True, np.bool_(True), 0.01 + 0j, b"0.01"])
+def test_a_sampling_time_that_is_not_a_real_number_is_refused(Ts):
+    with pytest.raises(errors.InputError) as exc:
+        trapezoidal([[0.0], [1.0]], 1.0, 2.0, Ts)
+    assert exc.value.field == "Ts"
+
+
+@pytest.mark.parametrize("Ts", [np.float32(0.01), np.int64(1), np.float64(0.02)])
+def test_numpy_real_sampling_times_are_accepted(Ts):
+    r = trapezoidal([[0.0], [1.0]], 1.0, 2.0, Ts)
+    assert r.t[1] == pytest.approx(float(Ts))
+
+
+def test_a_dwell_that_rounds_to_no_sample_warns():
+    with pytest.warns(errors.SymctlWarning, match="dwell"):
+        trapezoidal([[0.0], [1.0]], 1.0, 2.0, 0.01, dwell=0.004)
+
+
+def test_a_move_shorter_than_ts_warns():
+    with pytest.warns(errors.SymctlWarning, match="move 0"):
+        trapezoidal([[0.0], [0.001]], 1.0, 2.0, 0.5)
+
+
+def test_a_dwell_of_whole_samples_and_long_moves_do_not_warn():
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", errors.SymctlWarning)
+        r = trapezoidal([[0.0], [1.0]], 1.0, 2.0, 0.01, dwell=0.05)
+    assert len(r.t) > 5

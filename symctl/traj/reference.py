@@ -12,6 +12,10 @@ __all__ = ["Reference", "check_ts"]
 
 
 def check_ts(Ts) -> float:
+    """A positive, finite sampling time: any real number (numpy scalars too, np.int64 included);
+    strings, bools and complex numbers are refused rather than converted."""
+    if isinstance(Ts, (bool, np.bool_, str, bytes, complex, np.complexfloating)):
+        raise InputError("Ts", Ts, "a positive sampling time in seconds (a real number)")
     try:
         Ts = float(Ts)
     except (TypeError, ValueError):

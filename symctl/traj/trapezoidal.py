@@ -15,9 +15,11 @@ most its ``v_max``).  A ``dwell`` holds each via point (the pick and the place).
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
-from symctl.errors import InputError, ShapeError
+from symctl.errors import InputError, ShapeError, SymctlWarning
 from symctl.validate import check_float, real_array
 
 from .reference import Reference, check_ts
@@ -59,6 +61,9 @@ def trapezoidal(via_points, v_max, a_max, Ts, dwell: float = 0.0, name: str = "t
     vm, am = _limits("v_max", v_max, n), _limits("a_max", a_max, n)
     dwell = check_float("dwell", dwell, 0.0, np.inf, hi_open=True)
     n_dwell = int(round(dwell / Ts))
+    if dwell > 0 and n_dwell == 0:
+        warnings.warn(f"trapezoidal: dwell = {dwell:g} s rounds to no sample at Ts = {Ts:g} s: the reference does "
+                      "not dwell", SymctlWarning, stacklevel=2)
     # per segment: (its samples, per-joint acceleration and cruise speed, signs)
     pieces_q, pieces_dq, pieces_ddq = [np.tile(P[0], (n_dwell, 1))], [np.zeros((n_dwell, n))], [np.zeros((n_dwell, n))]
     segments = []
@@ -67,6 +72,9 @@ def trapezoidal(via_points, v_max, a_max, Ts, dwell: float = 0.0, name: str = "t
         d = P[k + 1] - P[k]
         T_min = float(np.max(segment_time(d, vm, am)))
         N = max(1, int(np.ceil(T_min / Ts - 1e-9)))  # samples of the move (the via point at sample N)
+        if T_min > 0 and T_min < Ts:
+            warnings.warn(f"trapezoidal: move {k} takes {T_min:g} s, less than Ts = {Ts:g} s: it becomes a one-sample "
+                          "step whose velocity and acceleration exceed v_max / a_max", SymctlWarning, stacklevel=2)
         T = N * Ts
         ad = np.abs(d)
         # the cruise speed that covers |d| in T with acceleration a_max: the smaller root of
