@@ -79,6 +79,8 @@ class ADRC(Controller):
             raise InputError("model_disturbance", type(model_disturbance).__name__, "None or a callable y -> (B, n)")
         self.model_disturbance = model_disturbance
         self.name = f"{getattr(inner, 'name', 'inner')}-ADRC"
+        if inner_output == "prediction":  # (i Ts)^2 / 2, i = 1 .. Nh: a constant x3 held over the horizon
+            self._held = 0.5 * (np.arange(1, inner.problem.Nh + 1) * observer.Ts) ** 2
 
     def reset(self, runs, first_run=0):
         super().reset(runs, first_run)
@@ -97,8 +99,7 @@ class ADRC(Controller):
         if self.model_disturbance is not None:
             x3 = x3 - np.asarray(self.model_disturbance(y), float)
         if self.inner_output == "prediction":  # Algorithm 2, steps 5-7: the estimate in the prediction
-            i = np.arange(1, self.inner.problem.Nh + 1) * self.observer.Ts
-            self.inner.output_offset = x3[:, None, :] * (0.5 * i**2)[None, :, None]
+            self.inner.output_offset = x3[:, None, :] * self._held[None, :, None]
         u0 = self.inner.step(k, y, v, reference)
         if self.inner_output == "prediction":
             u = np.array(u0, dtype=float)

@@ -29,6 +29,38 @@ from .plant import AUTO_LAMBDA_H, AUTO_MAX_SUBSTEPS, probe_states
 __all__ = ["ActuatedPlant"]
 
 
+def _checked_motors(motors, robot) -> list:
+    """One DCMotor per joint, as a list."""
+    from symctl.actuators import DCMotor
+
+    motors = list(motors) if isinstance(motors, (list, tuple)) else None
+    if motors is None or len(motors) != robot.nq:
+        raise ShapeError("actuators", "not a list" if motors is None else f"{len(motors)} motors",
+                         f"one DCMotor per joint ({robot.nq} for {robot.name})")
+    for k, m in enumerate(motors):
+        if not isinstance(m, DCMotor):
+            raise InputError(f"actuators[{k}]", type(m).__name__, "a symctl.actuators.DCMotor")
+    return motors
+
+
+def _checked_drives(drives, command, n):
+    """The drives of a command: one HBridgePWM per joint for duty cycles, none for voltages."""
+    from symctl.actuators import HBridgePWM
+
+    if command not in ("duty", "voltage"):
+        raise InputError("command", command, "'duty' (through the H-bridges) or 'voltage'")
+    if command == "voltage":
+        if drives is not None:
+            raise InputError("drives", type(drives).__name__, "None with command='voltage' (the controller commands "
+                                                              "armature voltages: no H-bridge between)")
+        return None
+    drives = [drives] * n if isinstance(drives, HBridgePWM) else (list(drives) if isinstance(drives, (list, tuple))
+                                                                  else drives)
+    if not isinstance(drives, list) or len(drives) != n or not all(isinstance(d, HBridgePWM) for d in drives):
+        raise InputError("drives", drives, f"an HBridgePWM, or one per joint ({n}), for duty-cycle commands")
+    return drives
+
+
 class ActuatedPlant:
     """Discrete-time plant ``(q, dq, i, V, p) -> (q+, dq+, i+, tau)`` over a batch of runs.
 
@@ -53,30 +85,14 @@ class ActuatedPlant:
     """
 
     def __init__(self, robot, Ts, motors, drives=None, command="duty", substeps="auto", backend="auto"):
-        from symctl.actuators import DCMotor, HBridgePWM
         from symctl.symbolic.aba import aba
         from symctl.symbolic.functions import _bodies
         from symctl.traj.reference import check_ts
 
         n = robot.nq
         self.robot, self.Ts, self.n = robot, check_ts(Ts), n
-        motors = list(motors) if isinstance(motors, (list, tuple)) else None
-        if motors is None or len(motors) != n:
-            raise ShapeError("actuators", "not a list" if motors is None else f"{len(motors)} motors",
-                             f"one DCMotor per joint ({n} for {robot.name})")
-        for k, m in enumerate(motors):
-            if not isinstance(m, DCMotor):
-                raise InputError(f"actuators[{k}]", type(m).__name__, "a symctl.actuators.DCMotor")
-        if command not in ("duty", "voltage"):
-            raise InputError("command", command, "'duty' (through the H-bridges) or 'voltage'")
-        if command == "voltage" and drives is not None:
-            raise InputError("drives", type(drives).__name__, "None with command='voltage' (the controller commands "
-                                                              "armature voltages: no H-bridge between)")
-        if command == "duty":
-            drives = [drives] * n if isinstance(drives, HBridgePWM) else (list(drives) if isinstance(drives, (list, tuple))
-                                                                          else drives)
-            if not isinstance(drives, list) or len(drives) != n or not all(isinstance(d, HBridgePWM) for d in drives):
-                raise InputError("drives", drives, f"an HBridgePWM, or one per joint ({n}), for duty-cycle commands")
+        motors = _checked_motors(motors, robot)
+        drives = _checked_drives(drives, command, n)
         self.motors, self.drives, self.command = motors, drives, command
         if backend not in ("native", "vm", "auto"):
             raise InputError("backend", backend, "'native', 'vm' or 'auto'")

@@ -25,6 +25,26 @@ def controller_ts(controller) -> float | None:
     return fn() if callable(fn) else None
 
 
+def _plant_of(robot, Ts, plant, actuators, drives, command, substeps, integrator, backend):
+    """(plant, actuated plant or None) of simulate's options: the given plant, the robot's, or the
+    plant driven through ``actuators`` (refusing drives / a command without them)."""
+    if actuators is None and (drives is not None or command is not None):
+        raise InputError("actuators", None, f"DC motors (one symctl.actuators.DCMotor per joint) for "
+                                            f"{'drives=' if drives is not None else f'command={command!r}'}: without "
+                                            "them the controller's outputs are joint torques")
+    if actuators is None:  # the robot's plant for these options, built once (Plant.cached checks them)
+        return (plant if plant is not None else
+                Plant.cached(robot, Ts, substeps=substeps, integrator=integrator, backend=backend)), None
+    from .actuated import ActuatedPlant
+
+    if plant is not None:
+        raise InputError("plant", type(plant).__name__, "None with actuators (the actuated plant is built from them)")
+    if integrator != "rk4":
+        raise InputError("integrator", integrator, "'rk4' with actuators")
+    act = ActuatedPlant.cached(robot, Ts, actuators, drives, "duty" if command is None else command, substeps, backend)
+    return act, act
+
+
 def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario | None = None, seed: int = 0,
              first_run: int = 0, substeps: int | str = "auto", integrator: str = "rk4", q0=None, dq0=None, plant: Plant | None = None,
              backend: str = "auto", velocity: str = "true", progress: bool = False,
@@ -109,22 +129,7 @@ def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario 
     if K < 2:
         raise InputError("reference", f"{K} samples", "at least 2 samples")
     Ts = reference.Ts
-    act = None
-    if actuators is None and (drives is not None or command is not None):
-        raise InputError("actuators", None, f"DC motors (one symctl.actuators.DCMotor per joint) for "
-                                            f"{'drives=' if drives is not None else f'command={command!r}'}: without "
-                                            "them the controller's outputs are joint torques")
-    if actuators is not None:
-        command = "duty" if command is None else command
-        from .actuated import ActuatedPlant
-
-        if plant is not None:
-            raise InputError("plant", type(plant).__name__, "None with actuators (the actuated plant is built from them)")
-        if integrator != "rk4":
-            raise InputError("integrator", integrator, "'rk4' with actuators")
-        plant = act = ActuatedPlant.cached(robot, Ts, actuators, drives, command, substeps, backend)
-    elif plant is None:  # the robot's plant for these options, built once (Plant.cached checks them)
-        plant = Plant.cached(robot, Ts, substeps=substeps, integrator=integrator, backend=backend)
+    plant, act = _plant_of(robot, Ts, plant, actuators, drives, command, substeps, integrator, backend)
     if abs(plant.Ts - Ts) > 1e-12 * Ts:
         raise InputError("plant.Ts", plant.Ts, f"the reference's sampling time {Ts}")
     cts = controller_ts(controller)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from symctl.errors import InputError, ShapeError
@@ -26,6 +28,13 @@ def gains_of(spec, name: str, robot, tuned: dict | None = None) -> dict:
     return out
 
 
+@functools.cache
+def _closed_form(spec: str, nq: int, parameters: tuple):
+    from symctl.compare.closed_form import closed_form_model
+
+    return closed_form_model(spec, nq, dict(parameters))
+
+
 def law_model(spec, name: str, study, robot):
     """The model a CTC / FCTC's law uses: the plant's robot, or the spec's ``model`` reading (the
     URDF model with another payload, or a published closed form)."""
@@ -33,11 +42,10 @@ def law_model(spec, name: str, study, robot):
     if m is None:
         return robot
     if m.closed_form is not None:
-        from symctl.compare.closed_form import closed_form_model
         from symctl.errors import CompareSpecError
 
-        try:
-            return closed_form_model(m.closed_form, robot.nq, m.parameters)
+        try:  # (one model per process and reading: a tuning builds the controller for every population)
+            return _closed_form(m.closed_form, robot.nq, tuple(sorted((m.parameters or {}).items())))
         except (InputError, CompareSpecError) as exc:  # (named by the spec's key path, not the library's)
             raise InputError(f"controllers.{name}.model.closed_form", m.closed_form,
                              f"a closed-form model for robot '{robot.name}' ({exc})") from None

@@ -47,7 +47,7 @@ def _label(name, spec) -> str:
 
 
 def _header(result, robot, reuse: str) -> list:
-    from .report import versions
+    from .report import compute_text, versions
 
     s = result.study
     v = versions()
@@ -59,17 +59,10 @@ def _header(result, robot, reuse: str) -> list:
             "- BLAS / OpenMP threads per process: " + ", ".join(f"{k}={os.environ.get(k, 'unset')}" for k in
                                                            ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")),
             f"- wall time of this invocation: {result.wall_seconds:.1f} s",
-            f"- compute time of the results: {_compute_line(result)}",
+            f"- compute time of the results: {compute_text(result.records)}",
             f"- results reuse: {reuse}",
             "- the spec these results come from: `spec.toml`; every run's metrics: `runs.csv` (beside this report)",
             *(f"- note: {n}" for n in (s.notes or ())), ""]
-
-
-def _compute_line(result) -> str:
-    """The jobs' own compute time summed over every record (reused ones keep theirs)."""
-    from .report import compute_text
-
-    return compute_text(result.records)
 
 
 def write_report(result, robot, tuned: dict, figures: dict) -> Path:
