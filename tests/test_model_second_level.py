@@ -187,6 +187,69 @@ def test_base_parameter_options_are_checked(kw, field):
         robot("planar2dof").base_parameters(**kw)
 
 
+@pytest.mark.parametrize("name", ["planar2dof", "scara3dof", "puma560"])
+def test_a_tolerance_below_round_off_is_raised_to_the_floor_with_a_warning(name):
+    from symctl.errors import SymctlWarning
+
+    r = robot(name)
+    with pytest.warns(SymctlWarning, match=r"below the round-off floor"):
+        tiny = r.base_parameters(samples=60, seed=2, tol=1e-300)
+    assert tiny.rank == r.base_parameters(samples=60, seed=2).rank
+
+
+def test_a_tolerance_above_the_floor_is_used_without_a_warning():
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert robot("planar2dof").base_parameters(samples=60, seed=2, tol=1e-10).rank == 6
+
+
+@pytest.mark.parametrize("pi, shape", [(np.ones(21), (21,)), (np.ones(19), (19,)), (np.ones((2, 20)), (2, 20)),
+                                       (1.0, ())])
+def test_base_values_of_a_wrong_length_vector_are_refused(pi, shape):
+    from symctl.errors import ShapeError
+
+    bp = robot("planar2dof").base_parameters(samples=60, seed=1)
+    with pytest.raises(ShapeError) as exc:
+        bp.values(pi)
+    assert (exc.value.field, exc.value.value) == ("pi", shape)
+
+
+def test_base_values_refuse_nan():
+    from symctl.errors import NonFiniteError
+
+    pi = np.ones(20)
+    pi[3] = np.nan
+    with pytest.raises(NonFiniteError) as exc:
+        robot("planar2dof").base_parameters(samples=60, seed=1).values(pi)
+    assert exc.value.field == "pi"
+
+
+@pytest.mark.parametrize("Y, shape", [(np.ones((2, 21)), (2, 21)), (np.ones(20), (20,)), (np.ones((3, 2, 19)), (3, 2, 19))])
+def test_a_base_regressor_of_the_wrong_shape_is_refused(Y, shape):
+    from symctl.errors import ShapeError
+
+    with pytest.raises(ShapeError) as exc:
+        robot("planar2dof").base_parameters(samples=60, seed=1).regressor(Y)
+    assert (exc.value.field, exc.value.value) == ("Y", shape)
+
+
+def test_a_base_regressor_with_inf_is_refused():
+    from symctl.errors import NonFiniteError
+
+    Y = np.ones((2, 20))
+    Y[1, 1] = np.inf
+    with pytest.raises(NonFiniteError) as exc:
+        robot("planar2dof").base_parameters(samples=60, seed=1).regressor(Y)
+    assert exc.value.field == "Y"
+
+
+def test_a_batch_of_regressors_keeps_its_leading_axes():
+    bp = robot("planar2dof").base_parameters(samples=60, seed=1)
+    assert bp.regressor(np.ones((5, 2, 20))).shape == (5, 2, 6)
+
+
 # -- linearisation -----------------------------------------------------------------------------
 
 def _fd_rhs(r, x, u):
@@ -267,3 +330,36 @@ def test_derivatives_of_a_robot_with_a_singular_mass_matrix_are_refused(tmp_path
     with pytest.raises(errors.InertiaError, match=r"mass matrix is singular"):
         r.forward_dynamics_derivatives([0.1], [0.0], [0.0])
     assert np.asarray(r.rnea_derivatives([0.1], [0.0], [0.0])[2]).tolist() == [[0.0]]
+
+
+@pytest.mark.parametrize("method, Ts", [("zoh", 1e3), ("zoh", 1e200), ("euler", 1e306)])
+def test_a_sampling_time_whose_discretisation_overflows_is_named(method, Ts):
+    """At this point the arm has an unstable real mode (+1.17 1/s): exp(A 1000) overflows."""
+    from symctl.errors import InputError
+
+    with pytest.raises(InputError) as exc:
+        robot("planar2dof").linearize([0.1, 0.2], [0.0, 0.0], [0.5, 0.1], Ts=Ts, method=method)
+    assert (exc.value.field, exc.value.value) == ("Ts", Ts)
+
+
+def test_zoh_of_an_overflowing_pair_is_named():
+    from symctl.errors import InputError
+    from symctl.symbolic.linearize import zoh
+
+    with pytest.raises(InputError) as exc:
+        zoh(np.array([[1.0]]), np.array([[1.0]]), 800.0)
+    assert exc.value.field == "Ts"
+
+
+@pytest.mark.parametrize("flag", [1, 0, "yes", "False", None, 1.0])
+def test_as_statespace_accepts_only_booleans(flag):
+    from symctl.errors import InputError
+
+    with pytest.raises(InputError) as exc:
+        robot("planar2dof").linearize([0.1, 0.2], [0.0, 0.0], [0.5, 0.1], as_statespace=flag)
+    assert (exc.value.field, exc.value.value) == ("as_statespace", flag)
+
+
+def test_as_statespace_accepts_a_numpy_bool():
+    A, B = robot("planar2dof").linearize([0.1, 0.2], [0.0, 0.0], [0.5, 0.1], as_statespace=np.False_)
+    assert A.shape == (4, 4)

@@ -160,9 +160,10 @@ def test_regressor_indices_with_other_lags():
 def test_integer_weights_become_floats_and_a_zero_output_scale_is_refused():
     I = 2
     net = MLP([[1, 2], [3, 4]], [0, 0], [[1, 1]], [0], [0, 0], [1, 1], [0], [1], outputs=(0,))
-    with pytest.raises(errors.InputError, match=r"^MLP normalisation: got 'non-positive std', expected positive scales"):
+    with pytest.raises(errors.InputError) as exc:
         MLP(np.ones((2, I)), np.zeros(2), np.ones((1, 2)), np.zeros(1), np.zeros(I), np.ones(I), np.zeros(1), np.zeros(1),
             outputs=(0,))
+    assert (exc.value.field, exc.value.value) == ("MLP.y_std", 0.0)
     assert (net.W1.dtype, net.y_std.dtype) == (np.dtype(float), np.dtype(float))
 
 
@@ -210,3 +211,45 @@ def test_train_predictor_names_a_bad_network_layout_before_training(kw, err, tex
     with pytest.raises(err) as exc:
         train_predictor(_tiny_dataset(), epochs=1, **kw)
     assert str(exc.value) == text
+
+
+def _mlp_with_scales(x_std, y_std, W1=1.0):
+    I = len(x_std)
+    return MLP(np.full((2, I), W1), np.zeros(2), np.ones((1, 2)), np.zeros(1), np.zeros(I), x_std, np.zeros(1), y_std,
+               outputs=(0,))
+
+
+@pytest.mark.parametrize("x_std, y_std, field", [
+    ([1.0, 5e-324], [1.0], "MLP.x_std"),  # the smallest denormal
+    ([1.0, 1e-310], [1.0], "MLP.x_std"),
+    ([0.0, 1.0], [1.0], "MLP.x_std"),
+    ([1.0, 1.0], [2e-308 / 1e3], "MLP.y_std"),
+    ([1.0, -1.0], [1.0], "MLP.x_std"),
+])
+def test_a_zero_denormal_or_negative_std_is_refused_by_name(x_std, y_std, field):
+    with pytest.raises(errors.InputError) as exc:
+        _mlp_with_scales(x_std, y_std)
+    assert exc.value.field == field
+
+
+def test_a_normal_std_whose_folded_weights_overflow_is_refused():
+    with pytest.raises(errors.InputError) as exc:
+        _mlp_with_scales([1.0, 1e-300], [1.0], W1=1e10)
+    assert (exc.value.field, exc.value.value) == ("MLP.x_std", 1e-300)
+
+
+def test_the_smallest_normal_std_is_accepted():
+    tiny = float(np.finfo(float).tiny)
+    assert _mlp_with_scales([1.0, tiny], [1.0], W1=1e-10).x_std[1] == tiny
+
+
+def test_a_predictor_file_with_a_denormal_std_is_refused_at_load(tmp_path):
+    pred = NARXPredictor([_mlp_with_scales([1.0] * 4, [1.0])], 1, 1, 1, 0.01)
+    path = pred.save(tmp_path / "p.npz")
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files}
+    arrays["net0_x_std"] = np.array([1.0, 1e-310, 1.0, 1.0])
+    np.savez(path, **arrays)
+    with pytest.raises(errors.FileFormatError) as exc:
+        NARXPredictor.load(path)
+    assert "MLP.x_std" in str(exc.value)

@@ -92,8 +92,7 @@ class MLP:
         for k in _KEYS:
             if not np.all(np.isfinite(getattr(self, k))):
                 raise NonFiniteError(f"MLP.{k}", "NaN / inf values", "finite weights and normalisation constants")
-        if np.any(self.x_std <= 0) or np.any(self.y_std <= 0):
-            raise InputError("MLP normalisation", "non-positive std", "positive scales")
+        self._check_scales()
         self.outputs = tuple(int(o) for o in self.outputs)
         if self.inputs is not None:
             idx = np.asarray(self.inputs)
@@ -103,6 +102,19 @@ class MLP:
             if idx.size != I:
                 raise ShapeError("MLP.inputs", idx.size, f"{I} indices (W1 is {self.W1.shape})")
             self.inputs = tuple(int(i) for i in idx)
+
+    def _check_scales(self):
+        """Standard deviations must be normal positive floats and fold into finite weights: a zero
+        or denormal std would make ``(chi - x_mean) / x_std`` (or ``W1 / x_std``) inf."""
+        tiny = float(np.finfo(float).tiny)
+        for key, weights in (("x_std", self.W1), ("y_std", self.W2.T)):
+            std = getattr(self, key)
+            if std.size and (np.any(std < tiny)):
+                raise InputError(f"MLP.{key}", float(std.min()), f"standard deviations >= {tiny:.3g} (normal positive floats)")
+            with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+                folded = weights / std if key == "x_std" else weights * std
+            if not np.all(np.isfinite(folded)):
+                raise InputError(f"MLP.{key}", float(std.min()), "scales for which the folded weights stay finite")
 
     @property
     def n_inputs(self) -> int:

@@ -15,11 +15,13 @@ with a zero column of K.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
-from symctl.validate import check_float, check_int
+from symctl.errors import ShapeError, SymctlWarning
+from symctl.validate import check_float, check_int, real_array
 
 __all__ = ["BaseParameters", "base_parameters"]
 
@@ -52,14 +54,24 @@ class BaseParameters:
         C[:, self.dependent] += self.K
         return C
 
+    @property
+    def n_parameters(self) -> int:
+        """p, the number of standard parameters (10 per link)."""
+        return int(self.independent.size + self.dependent.size)
+
     def values(self, pi) -> np.ndarray:
         """pi_b of standard parameters pi (p,) (e.g. ``robot.inertial_parameters()``)."""
-        pi = np.asarray(pi, float)
+        pi = real_array("pi", pi, "standard inertial parameters")
+        if pi.shape != (self.n_parameters,):
+            raise ShapeError("pi", pi.shape, f"({self.n_parameters},) (10 standard parameters per link)")
         return pi[self.independent] + self.K @ pi[self.dependent]
 
     def regressor(self, Y) -> np.ndarray:
         """Y_b (..., n, r) of a full regressor Y (..., n, p)."""
-        return np.asarray(Y)[..., self.independent]
+        Y = real_array("Y", Y, "regressor entries")
+        if Y.ndim < 2 or Y.shape[-1] != self.n_parameters:
+            raise ShapeError("Y", Y.shape, f"(..., n, {self.n_parameters}) (one column per standard parameter)")
+        return Y[..., self.independent]
 
 
 def _combination_names(names, independent, dependent, K, zero=1e-10):
@@ -71,6 +83,19 @@ def _combination_names(names, independent, dependent, K, zero=1e-10):
                 terms.append(f"{'+' if c > 0 else '-'} {abs(c):.6g}*{names[j]}")
         out.append(" ".join(terms))
     return out
+
+
+def _rank_tolerance(tol: float, shape) -> float:
+    """``tol`` raised to the round-off floor ``max(shape) eps`` of the stacked regressor (relative to
+    its largest pivot, as numpy's ``matrix_rank``): below it, rounding noise in R's diagonal would
+    count as rank and invent base parameters.  Raising it is said in a warning."""
+    floor = max(shape) * float(np.finfo(float).eps)
+    if tol < floor:
+        warnings.warn(f"base_parameters: tol = {tol:.3g} is below the round-off floor {floor:.3g} of the "
+                      f"{shape[0]} x {shape[1]} stacked regressor (max(shape) * eps); using {floor:.3g}",
+                      SymctlWarning, stacklevel=3)
+        return floor
+    return tol
 
 
 def base_parameters(robot, samples: int = 200, seed: int = 0, tol: float = 1e-8) -> BaseParameters:
@@ -87,6 +112,7 @@ def base_parameters(robot, samples: int = 200, seed: int = 0, tol: float = 1e-8)
     W = np.vstack([np.asarray(robot.regressor(q, dq, ddq)) for q, dq, ddq in zip(Q, DQ, DDQ)])
     _, R, piv = qr(W, mode="economic", pivoting=True)
     diag = np.abs(np.diag(R))
+    tol = _rank_tolerance(tol, W.shape)
     r = int(np.sum(diag > tol * diag[0])) if diag.size and diag[0] > 0 else 0
     K = np.linalg.solve(R[:r, :r], R[:r, r:]) if r else np.zeros((0, p))
     K[np.abs(K) < 1e-12 * max(1.0, float(np.abs(K).max(initial=0.0)))] = 0.0  # round-off of exact zeros

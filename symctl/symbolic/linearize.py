@@ -14,7 +14,7 @@ import casadi as ca
 import numpy as np
 from scipy.linalg import expm
 
-from symctl.errors import ShapeError
+from symctl.errors import InputError, ShapeError
 from symctl.validate import real_array
 
 __all__ = ["linearize", "linearize_at", "zoh"]
@@ -44,8 +44,26 @@ def zoh(A, B, Ts):
     nx, nu = B.shape
     Maug = np.zeros((nx + nu, nx + nu))
     Maug[:nx, :nx], Maug[:nx, nx:] = A, B
-    E = expm(Maug * Ts)
+    with np.errstate(over="ignore", invalid="ignore"):
+        E = expm(Maug * Ts)
+    _check_discrete(E, Ts, "zoh")
     return E[:nx, :nx], E[:nx, nx:]
+
+
+def _check_discrete(E, Ts, method):
+    """A sampling time whose discretisation overflows (exp(A Ts) beyond 1e308) is named."""
+    if not np.all(np.isfinite(E)):
+        raise InputError("Ts", Ts, f"a sampling time for which the {method} discretisation is finite "
+                                   "(exp(A Ts) overflows: the linearisation's fastest unstable mode times Ts "
+                                   "exceeds ~709)")
+
+
+def _euler(A, B, Ts):
+    """Forward Euler ``(I + Ts A, Ts B)``, its overflow named as :func:`zoh`'s."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        Ad, Bd = np.eye(A.shape[0]) + Ts * A, Ts * B
+    _check_discrete(np.concatenate([Ad, Bd], axis=1), Ts, "euler")
+    return Ad, Bd
 
 
 def _friction_jacobian(robot) -> ca.Function:
@@ -77,9 +95,9 @@ def linearize(robot, q, dq, tau, Ts=None, method: str = "zoh", as_statespace: bo
     n = robot.nq
     q, dq, tau = (vector(name, v, n, scalar_ok=False) for name, v in (("q", q), ("dq", dq), ("tau", tau)))
     if method not in ("zoh", "euler"):
-        from symctl.errors import InputError
-
         raise InputError("method", method, "'zoh' or 'euler'")
+    if not isinstance(as_statespace, (bool, np.bool_)):
+        raise InputError("as_statespace", as_statespace, "True or False")
     if Ts is not None:
         Ts = check_float("Ts", Ts, 0.0, np.inf, lo_open=True, hi_open=True)
     tau_eff = tau - np.asarray(robot.friction(dq)).ravel()
@@ -92,7 +110,7 @@ def linearize(robot, q, dq, tau, Ts=None, method: str = "zoh", as_statespace: bo
     B = np.zeros((2 * n, n))
     B[n:] = minv
     if Ts is not None:
-        A, B = zoh(A, B, Ts) if method == "zoh" else (np.eye(2 * n) + Ts * A, Ts * B)
+        A, B = zoh(A, B, Ts) if method == "zoh" else _euler(A, B, Ts)
     if as_statespace:
         import control
 
