@@ -18,6 +18,7 @@ __all__ = [
     "URDFError",
     "UnsupportedJointError",
     "InertiaError",
+    "FloatingBaseError",
     "CompareSpecError",
     "CodegenError",
     "CacheError",
@@ -72,6 +73,11 @@ class UnsupportedJointError(URDFError):
 
 class InertiaError(URDFError):
     """A link has a non-physical mass or inertia tensor."""
+
+
+class FloatingBaseError(InputError, UnsupportedJointError):
+    """A floating-base robot given to a tool that supports fixed-base robots only (``field`` names
+    the argument; ``robot.fixed_base`` is the same robot with its root welded to the world)."""
 
 
 class CompareSpecError(SymctlError, ValueError):

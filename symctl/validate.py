@@ -8,9 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from symctl.errors import InputError, NonFiniteError, ShapeError
+from symctl.errors import FloatingBaseError, InputError, NonFiniteError, ShapeError
 
-__all__ = ["check_int", "check_float", "check_choice", "to_real", "real_array", "vector", "per_run", "joint_indices"]
+__all__ = ["check_int", "check_float", "check_sampling_time", "check_choice", "refuse_floating_base", "to_real", "real_array", "vector", "per_run", "joint_indices"]
 
 
 def check_int(name, v, lo, hi=None) -> int:
@@ -22,7 +22,7 @@ def check_int(name, v, lo, hi=None) -> int:
 
 def check_float(name, v, lo, hi, lo_open=False, hi_open=False) -> float:
     """A finite real number in the interval (strings, bool and complex refused)."""
-    if isinstance(v, (bool, str, bytes, complex, np.complexfloating)):
+    if isinstance(v, (bool, np.bool_, str, bytes, complex, np.complexfloating)):
         raise InputError(name, v, "a number")
     try:
         x = float(v)
@@ -31,6 +31,20 @@ def check_float(name, v, lo, hi, lo_open=False, hi_open=False) -> float:
     ok = np.isfinite(x) and (x > lo if lo_open else x >= lo) and (x < hi if hi_open else x <= hi)
     if not ok:
         raise InputError(name, v, f"a number in {'(' if lo_open else '['}{lo}, {hi}{')' if hi_open else ']'}")
+    return x
+
+
+def check_sampling_time(Ts, name: str = "Ts") -> float:
+    """A positive, finite sampling time in seconds: any real number (numpy scalars too, np.int64
+    included); strings, bools and complex numbers are refused rather than converted."""
+    if isinstance(Ts, (bool, np.bool_, str, bytes, complex, np.complexfloating)):
+        raise InputError(name, Ts, "a positive sampling time in seconds (a real number)")
+    try:
+        x = float(Ts)
+    except (TypeError, ValueError):
+        raise InputError(name, Ts, "a positive sampling time in seconds") from None
+    if not np.isfinite(x) or x <= 0:
+        raise InputError(name, Ts, "a positive sampling time in seconds")
     return x
 
 
@@ -101,3 +115,14 @@ def joint_indices(name, joints, n) -> list[int]:
     if len(set(out)) != len(out) or not out:
         raise InputError(name, joints, f"None (all joints) or distinct joint indices in [0, {n})")
     return out
+
+
+def refuse_floating_base(robot, tool: str, field: str = "robot"):
+    """``robot`` unchanged unless it is a floating-base robot (its ``floating_base`` attribute is
+    True), then a :class:`~symctl.errors.FloatingBaseError` naming ``tool``.  Read from the
+    attribute, not the class, so that every layer can ask without importing ``symctl.robots``."""
+    if getattr(robot, "floating_base", False) is True:
+        raise FloatingBaseError(field, f"FloatingBaseRobot('{getattr(robot, 'name', '?')}')",
+                                f"a fixed-base robot: floating-base robots are not supported by {tool} (pass "
+                                f"{field}.fixed_base, the same robot with its root welded to the world)")
+    return robot

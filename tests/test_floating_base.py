@@ -202,8 +202,10 @@ def test_the_simulator_refuses_a_floating_base_and_says_what_to_do():
     from symctl.traj import multi_step
 
     r = load("solo12")
-    with pytest.raises(errors.UnsupportedJointError, match=r"floating base: the simulator is fixed-base .*fixed_base"):
+    with pytest.raises(errors.UnsupportedJointError) as exc:
         simulate(r, PID(12, 1.0, 0.0, 0.0, 0.01), multi_step([[0.0] * 12], [0.1], 0.01))
+    assert (exc.value.field, "not supported by simulate" in exc.value.expected, "robot.fixed_base" in exc.value.expected) \
+        == ("robot", True, True)
 
 
 def test_symctl_verify_checks_a_legged_robot_fixed_and_floating(capsys):
@@ -212,3 +214,121 @@ def test_symctl_verify_checks_a_legged_robot_fixed_and_floating(capsys):
     code = main(["verify", "solo12", "--samples", "3"])
     out = capsys.readouterr().out
     assert (code, "floating base (free-flyer root):" in out, out.count(" ok"), "FAIL" in out) == (0, True, 33, False)
+
+
+def _fixed_base_only_tools():
+    """Each fixed-base-only entry point, called with a floating-base robot in argument ``field``."""
+    from symctl.control import CTC, FuzzyCTC
+    from symctl.nn.data import generate_dataset
+    from symctl.stability import check_sampled_ctc, check_sampled_pid, linearize_at
+    from symctl.symbolic.base_parameters import base_parameters
+    from symctl.symbolic.linearize import linearize
+    from symctl.traj.ik import NumericalIK
+
+    fixed = symctl.load_robot("planar2dof")
+    return {
+        "check_sampled_pid": ("robot", lambda r: check_sampled_pid(r, 100.0, 1.0, 20.0, 0.001)),
+        "check_sampled_ctc": ("robot", lambda r: check_sampled_ctc(r, 100.0, 20.0, 0.001)),
+        "check_sampled_ctc model": ("model", lambda r: check_sampled_ctc(fixed, 100.0, 20.0, 0.001, model=r)),
+        "linearize_at": ("robot", lambda r: linearize_at(r)),
+        "linearize": ("robot", lambda r: linearize(r, r.neutral(), np.zeros(r.nv), np.zeros(r.nv))),
+        "base_parameters": ("robot", lambda r: base_parameters(r)),
+        "CTC": ("model", lambda r: CTC(r, 100.0, 20.0)),
+        "FuzzyCTC": ("model", lambda r: FuzzyCTC(r, 100.0, 20.0)),
+        "NumericalIK": ("robot", lambda r: NumericalIK(r)),
+        "generate_dataset": ("robot", lambda r: generate_dataset(r, 0.01, 0.1, 1)),
+    }
+
+
+@pytest.mark.parametrize("tool", sorted(_fixed_base_only_tools()))
+def test_a_fixed_base_only_tool_names_the_floating_base(tool):
+    field, call = _fixed_base_only_tools()[tool]
+    with pytest.raises(errors.FloatingBaseError) as exc:
+        call(load("solo12"))
+    assert (exc.value.field, f"floating-base robots are not supported by {tool.split()[0]}" in exc.value.expected) \
+        == (field, True)
+
+
+def test_the_floating_base_error_is_an_input_error_and_an_unsupported_joint():
+    assert issubclass(errors.FloatingBaseError, errors.InputError) and issubclass(errors.FloatingBaseError,
+                                                                                 errors.UnsupportedJointError)
+
+
+_ARM_ON_A_MASSLESS_ROOT = (
+    '<?xml version="1.0"?><robot name="arm"><link name="base"/>'
+    '<link name="l1"><inertial><origin xyz="0.2 0 0"/><mass value="1"/>'
+    '<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.03"/></inertial></link>'
+    '<joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 1 0"/>'
+    '<limit lower="-3" upper="3" effort="10" velocity="5"/></joint></robot>')
+
+
+def _write(tmp_path, text, name="arm.urdf"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def test_a_floating_arm_on_a_massless_root_warns_at_load_and_names_the_joint(tmp_path):
+    with pytest.warns(errors.InertiaWarning, match=r"floating base: the mass matrix is singular at every configuration"
+                                                   r".*joints \['j1'\]"):
+        r = symctl.load_robot(_write(tmp_path, _ARM_ON_A_MASSLESS_ROOT), floating_base=True)
+    assert "root" in r.singular_reason
+
+
+def test_the_same_arm_fixed_loads_without_a_warning(tmp_path):
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert symctl.load_robot(_write(tmp_path, _ARM_ON_A_MASSLESS_ROOT)).singular_reason is None
+
+
+def test_forward_dynamics_of_a_singular_floating_arm_raises_the_load_reason(tmp_path):
+    with pytest.warns(errors.InertiaWarning):
+        r = symctl.load_robot(_write(tmp_path, _ARM_ON_A_MASSLESS_ROOT), floating_base=True)
+    with pytest.raises(errors.InertiaError) as exc:
+        r.forward_dynamics
+    assert str(exc.value) == r.singular_reason
+
+
+def test_inertia_check_error_refuses_a_singular_floating_arm(tmp_path):
+    with pytest.raises(errors.InertiaError, match=r"singular at every configuration"):
+        symctl.load_robot(_write(tmp_path, _ARM_ON_A_MASSLESS_ROOT), floating_base=True, inertia_check="error")
+
+
+def test_inertia_check_off_skips_the_floating_check(tmp_path):
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        r = symctl.load_robot(_write(tmp_path, _ARM_ON_A_MASSLESS_ROOT), floating_base=True, inertia_check="off")
+    assert r.singular_reason is None
+
+
+@pytest.mark.parametrize("name", ["planar2dof", "scara3dof", "mico4dof"])
+def test_the_thesis_arms_given_a_free_flyer_warn(name):
+    with pytest.warns(errors.InertiaWarning, match=r"floating base: the mass matrix is singular"):
+        symctl.load_robot(name, floating_base=True)
+
+
+def test_a_root_with_inertia_makes_the_floating_arm_regular(tmp_path):
+    import warnings
+
+    heavy = _ARM_ON_A_MASSLESS_ROOT.replace('<link name="base"/>', '<link name="base"><inertial><mass value="2"/>'
+                                            '<inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/>'
+                                            '</inertial></link>')
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        r = symctl.load_robot(_write(tmp_path, heavy), floating_base=True)
+    M = np.asarray(r.mass_matrix(r.neutral()))
+    assert (r.singular_reason, bool(np.linalg.eigvalsh(M)[0] > 1e-6)) == (None, True)
+
+
+@pytest.mark.parametrize("name", ["solo12", "go2", "talos", "puma560"])
+def test_robots_with_a_massive_root_load_floating_without_the_warning(name):
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        symctl.load_robot(name, floating_base=True)
+    assert [str(w.message) for w in caught if "floating base: the mass matrix" in str(w.message)] == []

@@ -258,7 +258,7 @@ def test_bandwidths_below_one_are_valid():
 @pytest.mark.parametrize("kw, message", [
     ({"w0": -1.0}, r"^w0: got \[-1.0\], expected positive observer bandwidths \(rad/s\)$"),
     ({"b0": 0.0}, r"^b0: got \[0.0\], expected positive input gains$"),
-    ({"Ts": np.nan}, r"^Ts: got nan, expected a positive sampling time$"),
+    ({"Ts": np.nan}, r"^Ts: got nan, expected a positive sampling time in seconds$"),
     ({"discretization": "tustin"}, r"^discretization: got 'tustin', expected 'euler' or 'zoh'$"),
     ({"w0": [[10.0], [20.0]], "discretization": "zoh"},
      r"^w0: got \(2, 1\), expected \(n,\) bandwidths for the ZOH observer \(per-run gains: euler\)$"),
@@ -332,3 +332,21 @@ def test_adrc_clips_its_command_at_the_limit_and_feeds_the_clipped_one_to_the_es
     ref_eso.update(y, np.clip(uf, -lim, lim))
     assert (uf.tolist(), u.tolist(), np.allclose(eso.x_hat, ref_eso.x_hat, rtol=0, atol=0)) == \
         ([[1.5, -0.7]], [[1.0, -0.1]], True)
+
+
+_OBSERVERS = {"LinearESO": lambda Ts: LinearESO(10.0, 1.0, Ts), "NonlinearESO": lambda Ts: NonlinearESO(10.0, 1.0, Ts),
+              "Kalman": lambda Ts: KalmanDisturbanceObserver(1.0, Ts)}
+
+
+@pytest.mark.parametrize("kind", sorted(_OBSERVERS))
+@pytest.mark.parametrize("Ts", [np.int64(1), np.float32(0.01), 0.01])
+def test_an_observer_takes_any_real_sampling_time(kind, Ts):
+    assert _OBSERVERS[kind](Ts).Ts == float(Ts)
+
+
+@pytest.mark.parametrize("kind", sorted(_OBSERVERS))
+@pytest.mark.parametrize("Ts", [True, np.True_, "0.01", None, 1j])
+def test_an_observer_refuses_a_bool_string_or_none_sampling_time(kind, Ts):
+    with pytest.raises(errors.InputError) as exc:
+        _OBSERVERS[kind](Ts)
+    assert exc.value.field == "Ts"

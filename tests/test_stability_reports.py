@@ -167,5 +167,94 @@ def test_sampled_pid_arguments_name_the_field(field, kw):
 
 @pytest.mark.parametrize("Ts", [0.0, -0.01, np.nan, "0.01", True])
 def test_sampled_loop_sampling_time_is_checked(Ts):
-    with pytest.raises(errors.InputError, match=r"^Ts: got .*, expected a positive sampling time in seconds$"):
+    with pytest.raises(errors.InputError) as exc:
         check_sampled_pid(robot("planar2dof"), 10.0, 1.0, 0.1, Ts)
+    assert (exc.value.field, exc.value.expected.startswith("a positive sampling time in seconds")) == ("Ts", True)
+
+
+# -- the contracts of the sampled-loop checks ----------------------------------------------------
+
+@pytest.mark.parametrize("check", [None, 3, "check_sampled_pid"])
+def test_max_stable_ts_refuses_a_check_that_is_not_callable(check):
+    with pytest.raises(errors.InputError) as exc:
+        max_stable_ts(check, GRID)
+    assert exc.value.field == "check"
+
+
+@pytest.mark.parametrize("grid, error", [([], errors.ShapeError), ([[0.001, 0.002]], errors.ShapeError),
+                                         ([0.002, 0.001], errors.InputError), ([0.001, 0.001], errors.InputError),
+                                         ([0.0, 0.001], errors.InputError), ([0.001, np.nan], errors.NonFiniteError),
+                                         ("0.001", errors.InputError)])
+def test_max_stable_ts_refuses_a_grid_that_is_not_increasing_positive_and_1d(grid, error):
+    with pytest.raises(error) as exc:
+        max_stable_ts(lambda Ts: True, grid)
+    assert exc.value.field == "Ts_grid"
+
+
+def test_max_stable_ts_never_calls_the_check_on_a_bad_grid():
+    calls = []
+    with pytest.raises(errors.InputError):
+        max_stable_ts(lambda Ts: calls.append(Ts) or True, [0.001, 0.003, 0.002])
+    assert calls == []
+
+
+@pytest.mark.parametrize("Ts", [np.int64(1), np.float32(0.01), np.float64(0.01), 1])
+def test_the_sampled_checks_take_any_real_numpy_scalar(Ts):
+    from symctl.stability import check_sampled_ctc
+
+    pid = check_sampled_pid(robot("planar2dof"), 10.0, 1.0, 0.1, Ts)
+    ctc = check_sampled_ctc(robot("planar2dof"), 100.0, 20.0, Ts)
+    assert (pid.Ts, ctc.Ts) == (float(Ts), float(Ts))
+
+
+@pytest.mark.parametrize("Ts", [True, np.True_, "0.01", b"0.01", 0.01j, None])
+def test_the_sampled_ctc_check_refuses_bools_and_strings(Ts):
+    from symctl.stability import check_sampled_ctc
+
+    with pytest.raises(errors.InputError) as exc:
+        check_sampled_ctc(robot("planar2dof"), 100.0, 20.0, Ts)
+    assert exc.value.field == "Ts"
+
+
+def test_the_sampled_ctc_check_refuses_a_model_of_other_joints():
+    from symctl.stability import check_sampled_ctc
+
+    with pytest.raises(errors.ShapeError) as exc:
+        check_sampled_ctc(robot("planar2dof"), 100.0, 20.0, 0.001, model=robot("scara3dof"))
+    assert (exc.value.field, exc.value.value) == ("model", "a model of 3 joints")
+
+
+@pytest.mark.parametrize("model", ["planar2dof", 3, object()])
+def test_the_sampled_ctc_check_refuses_a_model_that_is_not_a_robot(model):
+    from symctl.stability import check_sampled_ctc
+
+    with pytest.raises(errors.InputError) as exc:
+        check_sampled_ctc(robot("planar2dof"), 100.0, 20.0, 0.001, model=model)
+    assert (exc.value.field, exc.value.value) == ("model", type(model).__name__)
+
+
+def test_the_sampled_ctc_check_takes_a_model_with_another_payload():
+    from symctl.stability import check_sampled_ctc
+
+    other = check_sampled_ctc(robot("planar2dof"), 100.0, 20.0, 0.001, model=robot("planar2dof", payload=2.0))
+    same = check_sampled_ctc(robot("planar2dof"), 100.0, 20.0, 0.001)
+    assert not np.allclose(other.Acl, same.Acl)
+
+
+@pytest.mark.parametrize("plant", ["planar2dof", None, 2.0])
+def test_the_sampled_checks_refuse_a_plant_that_is_not_a_robot(plant):
+    with pytest.raises(errors.InputError) as exc:
+        check_sampled_pid(plant, 10.0, 1.0, 0.1, 0.01)
+    assert (exc.value.field, exc.value.value) == ("robot", type(plant).__name__)
+
+
+@pytest.mark.parametrize("Ts", [np.int64(1), np.float32(0.01)])
+def test_check_eso_takes_numpy_scalars(Ts):
+    assert check_eso(3, w0=10.0, Ts=Ts).Ts == float(Ts)
+
+
+@pytest.mark.parametrize("Ts", [True, "0.01", np.True_])
+def test_check_eso_refuses_a_bool_or_string_sampling_time(Ts):
+    with pytest.raises(errors.InputError) as exc:
+        check_eso(3, w0=10.0, Ts=Ts)
+    assert exc.value.field == "Ts"

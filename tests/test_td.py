@@ -38,3 +38,21 @@ def test_bad_parameters_are_named():
         TrackingDifferentiator(1.0, 0.01, h0=-1)
     with pytest.raises(errors.InputError, match="reset"):
         TrackingDifferentiator(1.0, 0.01).step(1.0)
+
+
+@pytest.mark.parametrize("Ts", [True, "0.01", None])
+def test_the_differentiator_refuses_a_bool_or_string_sampling_time(Ts):
+    with pytest.raises(errors.InputError) as exc:
+        TrackingDifferentiator([1.0], Ts)
+    assert exc.value.field == "Ts"
+
+
+@pytest.mark.parametrize("h0", [True, "0.01", -1.0, 0.0, np.inf])
+def test_the_differentiator_refuses_a_bad_filter_factor(h0):
+    with pytest.raises(errors.InputError) as exc:
+        TrackingDifferentiator([1.0], 0.01, h0)
+    assert exc.value.field == "h0"
+
+
+def test_the_differentiator_takes_a_numpy_integer_sampling_time():
+    assert TrackingDifferentiator([1.0], np.int64(1)).h0 == 1.0

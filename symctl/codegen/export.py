@@ -16,6 +16,7 @@ from pathlib import Path
 import casadi as ca
 
 from symctl.errors import CodegenError, InputError
+from symctl.validate import refuse_floating_base
 
 __all__ = ["EXPORTED", "export_robot", "compile_c", "load_compiled"]
 
@@ -37,6 +38,7 @@ def compile_c(c_file: Path, so_file: Path, flags=("-O3",)) -> Path:
 
 def export_robot(robot, out_dir, *, compile: bool = True, flags=("-O3",)) -> dict:
     """Generate (and compile) C code for every function in :data:`EXPORTED`."""
+    refuse_floating_base(robot, "export_robot")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     base = f"{robot.name}_dynamics"

@@ -35,6 +35,7 @@ import casadi as ca
 import numpy as np
 
 from symctl.errors import CompareSpecError, InputError
+from symctl.validate import refuse_floating_base
 
 from .expr import to_casadi
 
@@ -137,7 +138,7 @@ def compare_model(spec, robot=None, *, samples: int = 200, seed: int = 0, rtol: 
         spec = load_spec(spec)
     if int(samples) < 1:
         raise InputError("samples", samples, "a positive number of random states")
-    robot = robot if robot is not None else load_robot(spec["robot"])
+    robot = refuse_floating_base(robot, "compare_model") if robot is not None else load_robot(spec["robot"])
     n = robot.nq
     q = ca.SX.sym("q", n)
     dq = ca.SX.sym("dq", n)

@@ -14,11 +14,29 @@ import casadi as ca
 import numpy as np
 
 from symctl.codegen.native import BatchFunction
-from symctl.errors import ShapeError
+from symctl.errors import InputError, ShapeError
+from symctl.validate import refuse_floating_base
 
 from .base import Controller, batch_gain
 
-__all__ = ["CTC", "ctc_law_function"]
+__all__ = ["CTC", "ctc_law_function", "check_ctc_model"]
+
+
+#: what a CTC model offers (a symctl Robot, or a closed-form model of symctl.compare.closed_form)
+_MODEL_ATTRIBUTES = ("nq", "parameter_names", "nominal_parameters", "parametric", "friction")
+
+
+def check_ctc_model(model, field: str = "model", tool: str = "CTC", nq: int | None = None):
+    """``model`` if it offers what the CTC law needs (:data:`_MODEL_ATTRIBUTES`) for ``nq`` joints
+    (when given): a fixed-base robot or a closed-form model; else a named error before any graph."""
+    refuse_floating_base(model, tool, field)
+    missing = [a for a in _MODEL_ATTRIBUTES if not hasattr(model, a)]
+    if missing:
+        raise InputError(field, type(model).__name__, f"a robot model for {tool} (symctl.load_robot(...) or "
+                                                      f"symctl.compare.closed_form_model(...)); it lacks {missing}")
+    if nq is not None and model.nq != nq:
+        raise ShapeError(field, f"a model of {model.nq} joints", f"a model of the plant's {nq} joints")
+    return model
 
 
 def ctc_law_function(model, friction: bool = True) -> ca.Function:
@@ -40,6 +58,7 @@ class CTC(Controller):
     name = "CTC"
 
     def __init__(self, model, kp, kv, *, friction: bool = True, model_parameters=None, backend: str = "auto"):
+        check_ctc_model(model, tool=type(self).__name__)
         super().__init__(model.nq)
         self.model = model
         self._kp, self._kv = kp, kv

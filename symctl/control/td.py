@@ -23,6 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from symctl.errors import InputError
+from symctl.validate import check_float, check_sampling_time
 
 __all__ = ["fhan", "TrackingDifferentiator"]
 
@@ -49,11 +50,10 @@ class TrackingDifferentiator:
         self.r0 = np.atleast_1d(np.asarray(r0, float))
         if not np.all(np.isfinite(self.r0)) or np.any(self.r0 <= 0):
             raise InputError("r0", np.asarray(r0).tolist(), "positive acceleration bounds")
-        if not (np.isfinite(Ts) and Ts > 0):
-            raise InputError("Ts", Ts, "a positive sampling time")
+        Ts = check_sampling_time(Ts)
         self.Ts = float(Ts)
-        self.h0 = self.Ts if h0 is None else float(h0)
-        if not (np.isfinite(self.h0) and self.h0 > 0):
+        self.h0 = self.Ts if h0 is None else check_float("h0", h0, -np.inf, np.inf)
+        if self.h0 <= 0:
             raise InputError("h0", h0, "a positive filter factor (s)")
         self.v1 = self.v2 = None
 

@@ -18,6 +18,7 @@ import numpy as np
 
 from symctl.control.base import Controller
 from symctl.errors import InputError
+from symctl.validate import refuse_floating_base
 
 __all__ = ["Excitation", "NARXDataset", "generate_dataset"]
 
@@ -114,7 +115,7 @@ def generate_dataset(robot, Ts, duration, runs, seed=0, q_low=None, q_high=None,
     from symctl.traj.joint import time_grid
     from symctl.traj.reference import Reference
 
-    n = robot.nq
+    n = refuse_floating_base(robot, "generate_dataset").nq
     if runs < 3:
         raise InputError("runs", runs, "at least 3 runs (train, validation, test)")
     if len(split) != 3 or abs(sum(split) - 1) > 1e-9 or min(split) <= 0:

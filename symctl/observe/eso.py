@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from symctl.errors import InputError
+from symctl.validate import check_sampling_time
 
 __all__ = ["LinearESO", "NonlinearESO", "fal"]
 
@@ -38,8 +39,7 @@ class LinearESO:
             raise InputError("w0", self.w0.tolist(), "positive observer bandwidths (rad/s)")
         if np.any(self.b0 <= 0) or not np.all(np.isfinite(self.b0)):
             raise InputError("b0", self.b0.tolist(), "positive input gains")
-        if not (np.isfinite(Ts) and Ts > 0):
-            raise InputError("Ts", Ts, "a positive sampling time")
+        Ts = check_sampling_time(Ts)
         if discretization not in ("euler", "zoh"):
             raise InputError("discretization", discretization, "'euler' or 'zoh'")
         self.Ts, self.discretization = float(Ts), discretization

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from symctl.errors import InputError
+from symctl.validate import check_sampling_time
 
 __all__ = ["KalmanDisturbanceObserver"]
 
@@ -24,8 +25,7 @@ class KalmanDisturbanceObserver:
         self.n = self.b0.size
         if np.any(self.b0 <= 0):
             raise InputError("b0", self.b0.tolist(), "positive input gains")
-        if not (np.isfinite(Ts) and Ts > 0):
-            raise InputError("Ts", Ts, "a positive sampling time")
+        Ts = check_sampling_time(Ts)
         try:
             q_arr, r_val = np.asarray(q_process, float), float(r_meas)
         except (TypeError, ValueError):

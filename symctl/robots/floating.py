@@ -16,7 +16,7 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
-from symctl.errors import InputError
+from symctl.errors import InertiaError, InputError
 from symctl.symbolic import floating as fl
 from symctl.symbolic import spatial as sp
 from symctl.symbolic.checked import CheckedFunction
@@ -111,8 +111,17 @@ class FloatingBaseRobot:
     def nle(self):
         return self._function("nle", [self.q, self.v], [self._rnea(self.v, ca.SX.zeros(self.nv))], ["q", "v"], ["h"])
 
+    floating_base = True
+    """The root floats (fixed-base-only tools refuse it by this, :func:`symctl.validate.refuse_floating_base`)."""
+
+    singular_reason: str | None = None
+    """Why forward dynamics is refused (the free-flyer's mass matrix is singular everywhere, found
+    at load), else None."""
+
     @cached_property
     def forward_dynamics(self):
+        if self.singular_reason is not None:
+            raise InertiaError(self.singular_reason)
         self.fixed_base._regular()
         a = fl.aba_floating(self.tree, self._base, self._bodies, self.q, self.v, self.tau, self.gravity_vector,
                             self.armature)

@@ -137,6 +137,9 @@ class Robot:
     def coriolis(self):
         return self._fns.coriolis()
 
+    floating_base = False
+    """The root is welded to the world (a :class:`~symctl.robots.floating.FloatingBaseRobot` has True)."""
+
     singular_reason: str | None = None
     """Why forward dynamics is refused (singular mass matrix found at load), else None."""
 
@@ -479,8 +482,26 @@ def load_robot(name_or_path, *, payload=None, armature=None, gravity=None, ee_fr
                           InertiaWarning, stacklevel=2)
             robot.singular_reason = why
     if floating_base:
-        return _floating(robot, path, body, mass, point, unit, m0 if payload_link is not None else 0.0, arm, g)
+        floating = _floating(robot, path, body, mass, point, unit, m0 if payload_link is not None else 0.0, arm, g)
+        if inertia_check != "off":
+            _check_floating_mass_matrix(floating, inertia_check)
+        return floating
     return robot
+
+
+def _check_floating_mass_matrix(floating, inertia_check):
+    """The free-flyer's mass matrix singular everywhere: an InertiaWarning at load (or an
+    InertiaError under "error"); forward dynamics then raises with the same reason."""
+    from .floating_check import floating_singular_reason
+
+    why = floating_singular_reason(floating.pin_model, floating.name)
+    if why is None:
+        return
+    if inertia_check == "error":
+        raise InertiaError(why)
+    warnings.warn(why + "; forward_dynamics will raise, kinematics and inverse dynamics work", InertiaWarning,
+                  stacklevel=3)
+    floating.singular_reason = why
 
 
 def _floating(robot, path, body, mass, point, unit, urdf_payload_mass, arm, g):

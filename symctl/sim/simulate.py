@@ -10,7 +10,7 @@ import numpy as np
 from symctl.control.base import reset_controller
 from symctl.errors import InputError, ShapeError, SimulationDiverged
 from symctl.traj.reference import Reference
-from symctl.validate import check_choice, check_float, check_int, per_run
+from symctl.validate import check_choice, check_float, check_int, per_run, refuse_floating_base
 
 from .plant import Plant
 from .result import SimResult
@@ -101,15 +101,9 @@ def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario 
     check_float("max_speed", max_speed, 0.0, np.inf, lo_open=True, hi_open=False)
     seed = check_int("seed", seed, 0)
     first_run = check_int("first_run", first_run, 0)
-    from symctl.robots.floating import FloatingBaseRobot
     from symctl.robots.robot import Robot
 
-    if isinstance(robot, FloatingBaseRobot):
-        from symctl.errors import UnsupportedJointError
-
-        raise UnsupportedJointError(
-            f"robot '{robot.name}' has a floating base: the simulator is fixed-base for now (contacts are not "
-            "modelled); simulate robot.fixed_base, the same robot with its root welded to the world")
+    refuse_floating_base(robot, "simulate (fixed-base for now: contacts are not modelled)")
     if not isinstance(robot, Robot):
         raise InputError("robot", type(robot).__name__, "a symctl Robot (symctl.load_robot(...))")
     if not (callable(getattr(controller, "step", None)) and callable(getattr(controller, "reset", None))):

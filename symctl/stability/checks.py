@@ -14,7 +14,7 @@ import casadi as ca
 import numpy as np
 
 from symctl.errors import InputError, ShapeError
-from symctl.validate import real_array, vector
+from symctl.validate import check_sampling_time, real_array, vector
 
 from .eigen import resolve, resolved_eigenvalues
 from .routh import is_hurwitz_routh, routh_first_column
@@ -226,9 +226,7 @@ def check_eso(order: int, w0=None, gains=None, Ts=None, discretization: str = "e
                             + _cluster_note(clusters)))
     discrete_stable, w0max = None, None
     if Ts is not None:
-        Ts = float(Ts)
-        if not np.isfinite(Ts) or Ts <= 0:
-            raise InputError("Ts", Ts, "a positive sampling time")
+        Ts = check_sampling_time(Ts)
         if discretization == "euler":
             Phi = np.eye(order) + Ts * A
         else:

@@ -32,6 +32,7 @@ import casadi as ca
 import numpy as np
 
 from symctl.errors import InputError
+from symctl.validate import check_sampling_time, refuse_floating_base
 
 __all__ = ["SampledLoopReport", "linearize_at", "zoh", "check_sampled_pid", "check_sampled_ctc",
            "max_stable_ts"]
@@ -99,9 +100,16 @@ class SampledLoopReport:
 from symctl.symbolic.linearize import _vector, linearize_at, zoh  # noqa: E402  (re-exported)
 
 
-def _check_ts(Ts):
-    if isinstance(Ts, bool) or not (isinstance(Ts, (int, float, np.floating)) and np.isfinite(Ts) and Ts > 0):
-        raise InputError("Ts", Ts, "a positive sampling time in seconds")
+def _plant_robot(robot, tool):
+    """The plant of a sampled-loop check: a fixed-base robot (what its linearisation needs)."""
+    refuse_floating_base(robot, tool)
+    if not all(hasattr(robot, a) for a in ("nq", "nle", "friction", "forward_dynamics_derivatives")):
+        raise InputError("robot", type(robot).__name__, f"a symctl Robot (symctl.load_robot(...)) for {tool}")
+    return robot
+
+
+def _check_ts(Ts) -> float:
+    return check_sampling_time(Ts)
 
 
 def _poles(Acl):
@@ -169,7 +177,7 @@ def check_sampled_pid(robot, kp, ki, kd, Ts, q=None, dq=None, form=None) -> Samp
     """
     from symctl.control.pid import as_form
 
-    n = robot.nq
+    n = _plant_robot(robot, "check_sampled_pid").nq
     _check_ts(Ts)
     kp, ki, kd = (_vector(nm, g, n) for nm, g in (("kp", kp), ("ki", ki), ("kd", kd)))
     law = as_form(form)
@@ -206,12 +214,12 @@ def check_sampled_ctc(robot, kp, kv, Ts, q=None, model=None, friction: bool = Tr
     """Computed torque (:class:`symctl.control.CTC` law, model = ``model`` or the plant) held over
     each period, on the ZOH-discretised linearised plant, for a constant reference q0 (ddq_ref =
     dq_ref = 0): u = tau0 + K_x x with K_x the Jacobian of the law at (q0, 0)."""
-    from symctl.control.ctc import ctc_law_function
+    from symctl.control.ctc import check_ctc_model, ctc_law_function
 
-    n = robot.nq
+    n = _plant_robot(robot, "check_sampled_ctc").nq
     _check_ts(Ts)
     kp, kv = _vector("kp", kp, n), _vector("kv", kv, n)
-    model = model or robot
+    model = robot if model is None else check_ctc_model(model, "model", "check_sampled_ctc", n)
     q0 = np.zeros(n) if q is None else _vector("q", q, n)
     A, B, _ = linearize_at(robot, q0, None)
     law = ctc_law_function(model, friction)
@@ -228,12 +236,31 @@ def check_sampled_ctc(robot, kp, kv, Ts, q=None, model=None, friction: bool = Tr
                              poles, notes)
 
 
+def _ts_grid(Ts_grid) -> np.ndarray:
+    """A non-empty, 1-D, strictly increasing grid of positive finite sampling times."""
+    from symctl.errors import ShapeError
+    from symctl.validate import real_array
+
+    grid = real_array("Ts_grid", Ts_grid, "sampling times")
+    if grid.ndim != 1 or grid.size == 0:
+        raise ShapeError("Ts_grid", grid.shape, "(k,) with k >= 1 sampling times")
+    if np.any(grid <= 0):
+        raise InputError("Ts_grid", float(grid.min()), "positive sampling times")
+    if np.any(np.diff(grid) <= 0):
+        k = int(np.flatnonzero(np.diff(grid) <= 0)[0])
+        raise InputError("Ts_grid", f"{grid[k]:g} then {grid[k + 1]:g} at index {k}", "a strictly increasing grid")
+    return grid
+
+
 def max_stable_ts(check, Ts_grid) -> float:
     """Largest Ts of an increasing grid up to which ``check(Ts)`` is stable at every grid point
     (0.0 if the first fails): the sampling period a design needs.  ``check`` returns a report
     (its ``.stable``) or a bool."""
+    if not callable(check):
+        raise InputError("check", type(check).__name__, "a callable Ts -> report (or bool), e.g. "
+                                                         "lambda Ts: check_sampled_pid(robot, kp, ki, kd, Ts)")
     best = 0.0
-    for Ts in np.asarray(Ts_grid, float):
+    for Ts in _ts_grid(Ts_grid):
         r = check(float(Ts))
         if not (r.stable if hasattr(r, "stable") else bool(r)):
             break

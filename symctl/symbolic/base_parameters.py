@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from symctl.errors import ShapeError, SymctlWarning
-from symctl.validate import check_float, check_int, real_array
+from symctl.validate import check_float, check_int, real_array, refuse_floating_base
 
 __all__ = ["BaseParameters", "base_parameters"]
 
@@ -104,7 +104,7 @@ def base_parameters(robot, samples: int = 200, seed: int = 0, tol: float = 1e-8)
 
     from symctl.robots.verify import random_states
 
-    p = 10 * robot.nq
+    p = 10 * refuse_floating_base(robot, "base_parameters").nq
     samples = check_int("samples", samples, max(10, -(-p // robot.nq)))  # at least as many rows as columns
     seed = check_int("seed", seed, 0)
     tol = check_float("tol", tol, 0.0, 1e-2, lo_open=True)

@@ -15,7 +15,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from symctl.errors import InputError, ShapeError
-from symctl.validate import real_array
+from symctl.validate import real_array, refuse_floating_base
 
 __all__ = ["linearize", "linearize_at", "zoh"]
 
@@ -31,7 +31,7 @@ def _vector(name, value, n):
 def linearize_at(robot, q=None, dq=None):
     """Continuous (A, B, tau0) of ``x = (q, dq)`` at (q, dq) with the torque that holds it,
     ``tau0 = nle(q, dq) + F(dq)`` (:func:`linearize` at that torque; see the module doc)."""
-    n = robot.nq
+    n = refuse_floating_base(robot, "linearize_at").nq
     q0 = np.zeros(n) if q is None else _vector("q", q, n)
     dq0 = np.zeros(n) if dq is None else _vector("dq", dq, n)
     tau0 = np.asarray(robot.nle(q0, dq0)).ravel() + np.asarray(robot.friction(dq0)).ravel()
@@ -90,16 +90,16 @@ def linearize(robot, q, dq, tau, Ts=None, method: str = "zoh", as_statespace: bo
     state as output (``dt = Ts``, or continuous).  Unlike :func:`linearize_at`, (q, dq, tau)
     need not be an equilibrium: the drift ``ddq(q, dq, tau)`` is not part of the pair.
     """
-    from symctl.validate import check_float, vector
+    from symctl.validate import check_sampling_time, vector
 
-    n = robot.nq
+    n = refuse_floating_base(robot, "linearize").nq
     q, dq, tau = (vector(name, v, n, scalar_ok=False) for name, v in (("q", q), ("dq", dq), ("tau", tau)))
     if method not in ("zoh", "euler"):
         raise InputError("method", method, "'zoh' or 'euler'")
     if not isinstance(as_statespace, (bool, np.bool_)):
         raise InputError("as_statespace", as_statespace, "True or False")
     if Ts is not None:
-        Ts = check_float("Ts", Ts, 0.0, np.inf, lo_open=True, hi_open=True)
+        Ts = check_sampling_time(Ts)
     tau_eff = tau - np.asarray(robot.friction(dq)).ravel()
     d_q, d_dq, minv = (np.asarray(v) for v in robot.forward_dynamics_derivatives(q, dq, tau_eff))
     dF = np.asarray(_friction_jacobian(robot)(dq))

@@ -7,6 +7,7 @@ import casadi as ca
 import numpy as np
 
 from symctl.errors import IKError, InputError
+from symctl.validate import refuse_floating_base
 
 from .reference import Reference
 
@@ -66,7 +67,7 @@ class NumericalIK:
     """
 
     def __init__(self, robot, joints=None, q_fixed=None, reg=1e-8, tol=1e-6, frame=None, method="ipopt"):
-        n = robot.nq
+        n = refuse_floating_base(robot, "NumericalIK").nq
         self.robot = robot
         self.joints = list(range(n)) if joints is None else list(joints)
         if not self.joints or any(j < 0 or j >= n for j in self.joints):
@@ -140,7 +141,7 @@ def task_to_joint(robot, path, q, joints=None, frame=None, name=None) -> Referen
     Jacobian restricted to the moving ``joints`` (pseudo-inverse when not square); the bias
     ``Jdot dq`` is computed by CasADi AD.
     """
-    n = robot.nq
+    n = refuse_floating_base(robot, "task_to_joint").nq
     joints = list(range(n)) if joints is None else list(joints)
     qs = ca.SX.sym("q", n)
     dqs = ca.SX.sym("dq", n)

@@ -7,22 +7,16 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from symctl.errors import InputError, ShapeError
+from symctl.validate import check_sampling_time
 
 __all__ = ["Reference", "check_ts"]
 
 
 def check_ts(Ts) -> float:
     """A positive, finite sampling time: any real number (numpy scalars too, np.int64 included);
-    strings, bools and complex numbers are refused rather than converted."""
-    if isinstance(Ts, (bool, np.bool_, str, bytes, complex, np.complexfloating)):
-        raise InputError("Ts", Ts, "a positive sampling time in seconds (a real number)")
-    try:
-        Ts = float(Ts)
-    except (TypeError, ValueError):
-        raise InputError("Ts", Ts, "a positive sampling time in seconds") from None
-    if not np.isfinite(Ts) or Ts <= 0:
-        raise InputError("Ts", Ts, "a positive sampling time in seconds")
-    return Ts
+    strings, bools and complex numbers are refused rather than converted
+    (:func:`symctl.validate.check_sampling_time`)."""
+    return check_sampling_time(Ts)
 
 
 @dataclass(frozen=True)
