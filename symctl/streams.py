@@ -27,12 +27,24 @@ import numpy as np
 
 from symctl.errors import InputError, ShapeError
 
-__all__ = ["RunStreams", "BLOCK", "FAMILY_SCENARIO", "FAMILY_SOLVER"]
+__all__ = ["RunStreams", "BLOCK", "FAMILY_SCENARIO", "FAMILY_SOLVER", "MAX_RUN", "check_first_run"]
 
 BLOCK = 4096  # doubles drawn from a run's generator at a time (of one kind: uniform or normal)
 # first family key of the simulator's streams: a scenario's component i is (FAMILY_SCENARIO, i), a
 # controller's solver (FAMILY_SOLVER,): independent even when the simulation and the solver share a seed
 FAMILY_SCENARIO, FAMILY_SOLVER = 0, 1
+#: the largest run index (run indices are int64: a study's runs first_run .. first_run + runs - 1)
+MAX_RUN = 2**63 - 1
+
+
+def check_first_run(first_run, runs: int, name: str = "first_run") -> int:
+    """The index of a batch's first run: an integer >= 0 with ``first_run + runs - 1 <= MAX_RUN``."""
+    if isinstance(first_run, (bool, np.bool_)) or not isinstance(first_run, (int, np.integer)) or first_run < 0:
+        raise InputError(name, first_run, "a non-negative integer run index")
+    if int(first_run) + int(runs) - 1 > MAX_RUN:
+        raise InputError(name, first_run, f"a run index with first_run + runs - 1 <= 2**63 - 1 ({runs} runs; "
+                                          "run indices are 64-bit)")
+    return int(first_run)
 
 
 def _run_ids(runs) -> np.ndarray:
@@ -44,6 +56,10 @@ def _run_ids(runs) -> np.ndarray:
         return np.arange(int(runs))
     if not isinstance(runs, (Sequence, range, np.ndarray)):
         raise InputError("runs", type(runs).__name__, "a number of runs or a sequence of run indices")
+    if isinstance(runs, range) and len(runs) and max(runs[0], runs[-1]) > MAX_RUN:
+        raise InputError("runs", f"range({runs.start}, {runs.stop})", "run indices <= 2**63 - 1 (64-bit)")
+    if not isinstance(runs, np.ndarray) and any(isinstance(r, int) and r > MAX_RUN for r in runs):
+        raise InputError("runs", f"an index above {MAX_RUN}", "run indices <= 2**63 - 1 (64-bit)")
     ids = np.asarray(runs)
     if ids.ndim != 1 or ids.size == 0 or not np.issubdtype(ids.dtype, np.integer):
         raise InputError("runs", np.asarray(runs).tolist() if ids.size < 20 else f"{ids.size} values",
@@ -81,6 +97,27 @@ class _Buffer:
         out = self.data[:, self.pos:self.pos + m]
         self.pos += m
         return out
+
+
+def _size_tuple(size, what) -> tuple:
+    """``size`` as a tuple of non-negative ints (numpy's rules: 2.5, "3", -1 refused)."""
+    items = (size,) if isinstance(size, (int, np.integer)) and not isinstance(size, (bool, np.bool_)) else size
+    try:
+        items = tuple(items)
+    except TypeError:
+        raise InputError(f"{what} size", size, "an integer or a tuple of integers") from None
+    if any(isinstance(s, (bool, np.bool_)) or not isinstance(s, (int, np.integer)) for s in items):
+        raise InputError(f"{what} size", size, "an integer or a tuple of integers")
+    if any(s < 0 for s in items):
+        raise ShapeError(f"{what} size", tuple(int(s) for s in items), "non-negative dimensions")
+    return tuple(int(s) for s in items)
+
+
+def _finite(name, value) -> np.ndarray:
+    a = np.asarray(value, dtype=float) if not isinstance(value, (str, bytes)) else None
+    if a is None or not np.all(np.isfinite(a)):
+        raise InputError(name, value if np.ndim(value) == 0 else np.asarray(value).tolist(), "finite numbers")
+    return a
 
 
 class RunStreams:
@@ -130,7 +167,7 @@ class RunStreams:
         if size is None:
             raise InputError(f"{what} size", None,
                              f"a shape whose first axis is the batch of {self.runs} runs (RunStreams draws per run)")
-        shape = (int(size),) if isinstance(size, (int, np.integer)) else tuple(int(s) for s in size)
+        shape = _size_tuple(size, what)
         if len(shape) == 0 or shape[0] != self.runs:
             raise ShapeError(f"{what} size", shape, f"a shape ({self.runs}, ...): the first axis is the batch of runs")
         return shape
@@ -151,16 +188,28 @@ class RunStreams:
         return self._draw("uniform", self._shape(size, "random"))
 
     def uniform(self, low=0.0, high=1.0, size=None):
-        """``low + (high - low) u``, u uniform in [0, 1)."""
+        """``low + (high - low) u``, u uniform in [0, 1); bounds finite with ``low <= high`` and a
+        finite width (what ``numpy.random.Generator.uniform`` accepts)."""
+        lo, hi = _finite("uniform low", low), _finite("uniform high", high)
+        with np.errstate(over="ignore", invalid="ignore"):
+            width = hi - lo
+        if not np.all(np.isfinite(width)) or np.any(width < 0):
+            raise InputError("uniform(low, high)", (np.asarray(low).tolist(), np.asarray(high).tolist()),
+                             "low <= high with a finite width high - low")
         u = self._draw("uniform", self._shape(size, "uniform"))
-        return low + (high - low) * u
+        return lo + width * u
 
     def standard_normal(self, size=None):
         """Standard normal draws (numpy's ziggurat, on each run's generator)."""
         return self._draw("normal", self._shape(size, "standard_normal"))
 
     def normal(self, loc=0.0, scale=1.0, size=None):
-        return loc + scale * self.standard_normal(size)
+        """``loc + scale z``, z standard normal; ``scale >= 0`` and both finite (numpy refuses
+        ``scale < 0``; a NaN would pass silently there)."""
+        mean, sd = _finite("normal loc", loc), _finite("normal scale", scale)
+        if np.any(sd < 0):
+            raise InputError("normal scale", np.asarray(scale).tolist(), "a non-negative standard deviation")
+        return mean + sd * self.standard_normal(size)
 
     def integers(self, low, high=None, size=None):
         """Integers uniform in [low, high) (``high=None``: [0, low)), int64, from uniforms."""

@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from symctl import errors
 from symctl.errors import InputError, ShapeError
 from symctl.streams import BLOCK, RunStreams
 
@@ -217,3 +218,78 @@ def test_uniform_and_normal_default_to_the_unit_interval_and_the_standard_normal
     a, b = RunStreams(20, 2), RunStreams(20, 2)
     assert (np.array_equal(a.uniform(size=(2, 3)), b.random((2, 3))),
             np.array_equal(a.normal(size=(2, 3)), b.standard_normal((2, 3)))) == (True, True)
+
+
+# -- what numpy's Generator refuses, refused by name -----------------------------------------------
+
+def _streams():
+    from symctl.streams import RunStreams
+
+    return RunStreams(0, 3)
+
+
+@pytest.mark.parametrize("low, high, field", [(np.nan, 1.0, "uniform low"), (0.0, np.inf, "uniform high"),
+                                              (1.0, 0.0, "uniform(low, high)"), (-1e308, 1e308, "uniform(low, high)"),
+                                              ([0.0, np.nan], 1.0, "uniform low"), ("0", 1.0, "uniform low")])
+def test_uniform_refuses_bounds_numpy_refuses(low, high, field):
+    with pytest.raises(errors.InputError) as exc:
+        _streams().uniform(low, high, (3, 2))
+    assert exc.value.field == field
+
+
+@pytest.mark.parametrize("loc, scale, field", [(0.0, -1.0, "normal scale"), (0.0, np.nan, "normal scale"),
+                                               (np.inf, 1.0, "normal loc"), (0.0, [1.0, -0.5], "normal scale")])
+def test_normal_refuses_a_negative_or_non_finite_scale(loc, scale, field):
+    with pytest.raises(errors.InputError) as exc:
+        _streams().normal(loc, scale, (3, 2))
+    assert exc.value.field == field
+
+
+@pytest.mark.parametrize("size, error", [((3, -1), errors.ShapeError), (2.5, errors.InputError),
+                                         ((3, 2.0), errors.InputError), ((3, True), errors.InputError),
+                                         ("3", errors.InputError)])
+def test_a_negative_or_non_integer_size_is_refused(size, error):
+    with pytest.raises(error) as exc:
+        _streams().random(size)
+    assert exc.value.field == "random size"
+
+
+def test_array_bounds_broadcast_as_numpy_s():
+    from symctl.streams import RunStreams
+
+    a = RunStreams(4, 3).uniform([0.0, 1.0], [1.0, 3.0], (3, 2))
+    u = RunStreams(4, 3).random((3, 2))
+    np.testing.assert_array_equal(a, np.array([0.0, 1.0]) + np.array([1.0, 2.0]) * u)
+
+
+def test_a_normal_with_a_zero_scale_is_its_mean():
+    np.testing.assert_array_equal(_streams().normal(2.0, 0.0, (3, 2)), np.full((3, 2), 2.0))
+
+
+@pytest.mark.parametrize("runs", [range(2**63 - 1, 2**63 + 1), [2**64], [0, 2**63]])
+def test_run_indices_beyond_64_bits_are_named(runs):
+    from symctl.streams import RunStreams
+
+    with pytest.raises(errors.InputError) as exc:
+        RunStreams(0, runs)
+    assert exc.value.field == "runs"
+
+
+def test_the_largest_run_index_is_accepted():
+    from symctl.streams import MAX_RUN, RunStreams
+
+    assert RunStreams(0, [MAX_RUN]).random((1, 2)).shape == (1, 2)
+
+
+@pytest.mark.parametrize("first_run", [2**63, 2**63 - 1, 2**70])
+def test_simulate_names_a_first_run_beyond_64_bits(first_run):
+    from conftest import robot
+
+    from symctl.control import PID
+    from symctl.sim import simulate
+    from symctl.traj import multi_step
+
+    with pytest.raises(errors.InputError) as exc:
+        simulate(robot("planar2dof"), PID(2, 1.0, 0.0, 0.0, 0.01), multi_step([[0.0, 0.0]], [0.05], 0.01), runs=2,
+                 first_run=first_run)
+    assert (exc.value.field, exc.value.value) == ("first_run", first_run)

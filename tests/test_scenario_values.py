@@ -240,3 +240,87 @@ def test_a_limit_scale_outside_0_1_is_named(scale):
     with pytest.raises(errors.InputError) as exc:
         InputLimit(scale)
     assert exc.value.field == "InputLimit.scale"
+
+
+# -- every component checks what it can at construction --------------------------------------------
+
+@pytest.mark.parametrize("make, field", [
+    (lambda: PayloadChange(-1.0), "PayloadChange.mass"),
+    (lambda: PayloadChange([[0.1, 0.2]]), "PayloadChange.mass"),
+    (lambda: PayloadChange(np.nan), "PayloadChange.mass"),
+    (lambda: PayloadChange("1 kg"), "PayloadChange.mass"),
+    (lambda: PayloadChange(1.0, during=[(2.0, 1.0)]), "PayloadChange.during"),
+    (lambda: PayloadChange(1.0, during=[(0.0, 2.0), (1.0, 3.0)]), "PayloadChange.during"),
+    (lambda: PayloadChange(1.0, during="always"), "PayloadChange.during"),
+    (lambda: ParameterUncertainty(spread=1.5), "ParameterUncertainty.spread"),
+    (lambda: ParameterUncertainty(scales=[-1.0, 1.0]), "ParameterUncertainty.scales"),
+    (lambda: ParameterUncertainty(scales=np.ones((2, 2, 2))), "ParameterUncertainty.scales"),
+    (lambda: InputDisturbance(amplitude=np.nan), "InputDisturbance.amplitude"),
+    (lambda: InputDisturbance(amplitude=[[1.0]]), "InputDisturbance.amplitude"),
+    (lambda: InputDisturbance(1.0, relative="yes"), "InputDisturbance.relative"),
+    (lambda: InputDisturbance(1.0, joints=[0, 0]), "InputDisturbance.joints"),
+    (lambda: InputDisturbance(1.0, joints=[-1]), "InputDisturbance.joints"),
+    (lambda: InputDisturbance(1.0, joints="0"), "InputDisturbance.joints"),
+    (lambda: InputLimit(0.5, joints=[True]), "InputLimit.joints"),
+    (lambda: OutputDisturbance(amplitude="big"), "OutputDisturbance.amplitude"),
+    (lambda: OutputDisturbance(0.1, relative=1), "OutputDisturbance.relative"),
+    (lambda: OutputDisturbance(0.1, joints=[]), "OutputDisturbance.joints"),
+    (lambda: MeasurementNoise(mean=np.inf), "MeasurementNoise.mean"),
+    (lambda: MeasurementNoise(variance=np.ones((2, 2))), "MeasurementNoise.variance"),
+    (lambda: MeasurementNoise(variance=1e-4, joints=[1.5]), "MeasurementNoise.joints"),
+])
+def test_a_component_refuses_a_bad_setting_when_it_is_built(make, field):
+    with pytest.raises(errors.InputError) as exc:
+        make()
+    assert exc.value.field == field
+
+
+@pytest.mark.parametrize("component", [
+    InputDisturbance(1.0, kind="step", interval=(5.0, 6.0)),
+    InputDisturbance(1.0, kind="sine", interval=(-2.0, -1.0)),
+    InputLimit(0.5, interval=(0.2, 0.3)),
+    OutputDisturbance(0.1, interval=(0.105, 0.109)),
+    PayloadChange(1.0, during=[(0.0, 0.05), (1.0, 2.0)]),
+])
+def test_an_interval_that_holds_no_sample_of_the_run_warns(arm, component):
+    """The run: 11 samples, t = 0 .. 0.1 s (the payload's second interval is the one outside)."""
+    sc = Scenario(component)
+    with pytest.warns(errors.SymctlWarning, match=r"holds none of the run's samples"):
+        sc.prepare(2, arm.nq, 0.01, arm.effort_limits, arm.nominal_parameters, 0, samples=11)
+
+
+@pytest.mark.parametrize("component", [
+    InputDisturbance(1.0, kind="step", interval=(0.1, 6.0)),
+    InputDisturbance(1.0, kind="constant", interval=(5.0, 6.0)),
+    OutputDisturbance(0.1, interval=(0.0, 0.0001)),
+    InputLimit(0.5),
+])
+def test_an_interval_that_holds_a_sample_does_not_warn(arm, component):
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        Scenario(component).prepare(2, arm.nq, 0.01, arm.effort_limits, arm.nominal_parameters, 0, samples=11)
+
+
+def test_simulate_warns_about_an_interval_after_the_run(arm):
+    from symctl.sim import simulate
+
+    ref = multi_step([[0.1, 0.1]], [0.1], 0.01)
+    with pytest.warns(errors.SymctlWarning, match=r"InputDisturbance.interval: the interval \[5, 6\)"):
+        simulate(arm, PID(2, 10.0, 0.0, 1.0, 0.01), ref, scenario=Scenario(InputDisturbance(1.0, interval=(5.0, 6.0))))
+
+
+def test_two_untimed_payload_changes_warn_that_the_last_one_wins(arm):
+    with pytest.warns(errors.SymctlWarning, match=r"components \[0, 2\] are untimed PayloadChange"):
+        sc = Scenario(PayloadChange(1.0), InputDisturbance(0.0), PayloadChange(2.0))
+    P = sc.prepare(2, arm.nq, 0.01, arm.effort_limits, arm.nominal_parameters, 0)
+    assert P[:, 0].tolist() == [2.0, 2.0]
+
+
+def test_an_untimed_and_a_timed_payload_change_do_not_warn():
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        Scenario(PayloadChange(1.0), PayloadChange(2.0, during=[(0.1, 0.2)]))

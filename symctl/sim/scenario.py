@@ -10,11 +10,12 @@ does not change the draws of the others, and run r draws the same numbers in any
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from symctl.errors import InputError, ShapeError
+from symctl.errors import InputError, ShapeError, SymctlWarning
 from symctl.streams import FAMILY_SCENARIO, RunStreams
 from symctl.validate import check_choice, check_float, joint_indices, real_array, vector
 
@@ -30,6 +31,7 @@ class ScenarioContext:
     effort_limits: np.ndarray
     nominal_parameters: np.ndarray
     rng: RunStreams  # draws (runs, ...) arrays, row b from run b's own stream
+    samples: int | None = None  #: samples of the run (t_k = k Ts), None when unknown
 
 
 def _joint_mask(owner, joints, n):
@@ -41,6 +43,46 @@ def _joint_mask(owner, joints, n):
 def _per_joint(field, value, n):
     """(n,) finite amplitudes from a scalar or one value per joint."""
     return vector(field, value, n)
+
+
+def _joints_form(owner, joints):
+    """What can be checked of ``joints`` before the robot is known: None, an index or a non-empty
+    sequence of distinct non-negative indices (their range is checked at prepare)."""
+    if joints is None:
+        return
+    items = [joints] if isinstance(joints, (int, np.integer)) and not isinstance(joints, (bool, np.bool_)) else joints
+    expected = "None (all joints) or distinct non-negative joint indices"
+    try:
+        items = list(items)
+    except TypeError:
+        raise InputError(f"{owner}.joints", joints, expected) from None
+    if (not items or any(isinstance(j, (bool, np.bool_)) or not isinstance(j, (int, np.integer)) or j < 0 for j in items)
+            or len(set(int(j) for j in items)) != len(items)):
+        raise InputError(f"{owner}.joints", joints, expected)
+
+
+def _flag(field, value):
+    if not isinstance(value, (bool, np.bool_)):
+        raise InputError(field, value, "True or False")
+
+
+def _amplitudes(field, value):
+    """A finite scalar or 1-D amplitude (its length is checked against the robot at prepare)."""
+    a = real_array(field, value, "amplitudes")
+    if a.ndim > 1:
+        raise ShapeError(field, a.shape, "a scalar or one value per joint")
+    return a
+
+
+def _warn_outside(owner, interval, ctx):
+    """An interval in which no sample of the run falls: the component would never act."""
+    if ctx.samples is None or interval is None:
+        return
+    a, b = interval
+    t = np.arange(ctx.samples) * ctx.Ts
+    if not np.any((a <= t) & (t < b)):
+        warnings.warn(f"{owner}: the interval [{a:g}, {b:g}) s holds none of the run's samples (t = 0 .. "
+                      f"{t[-1]:g} s): the component never acts", SymctlWarning, stacklevel=5)
 
 
 def _interval(owner, interval):
@@ -94,6 +136,19 @@ class PayloadChange(Component):
 
     mass: float | np.ndarray = 0.0
     during: list | None = None
+
+    def __post_init__(self):  # the run count is not known yet: a scalar or 1-D mass
+        m = real_array("PayloadChange.mass", self.mass, "masses in kg")
+        if m.ndim > 1:
+            raise ShapeError("PayloadChange.mass", m.shape, "a scalar or one mass per run")
+        if np.any(m < 0):
+            raise InputError("PayloadChange.mass", self.mass, "non-negative masses in kg")
+        self.intervals()
+
+    def prepare(self, ctx):
+        super().prepare(ctx)
+        for a, b in self.intervals():
+            _warn_outside("PayloadChange.during", (a, b), ctx)
 
     def _masses(self, runs):
         m = real_array("PayloadChange.mass", self.mass, "masses in kg")
@@ -149,6 +204,16 @@ class ParameterUncertainty(Component):
     spread: float = 0.1
     scales: np.ndarray | None = None
 
+    def __post_init__(self):
+        if self.scales is None:
+            check_float("ParameterUncertainty.spread", self.spread, 0.0, 1.0, hi_open=True)
+            return
+        s = real_array("ParameterUncertainty.scales", self.scales, "scale factors")
+        if s.ndim > 2:
+            raise ShapeError("ParameterUncertainty.scales", s.shape, "a scalar, (n,) or (runs, n)")
+        if np.any(s <= 0):
+            raise InputError("ParameterUncertainty.scales", np.asarray(self.scales).tolist(), "positive scale factors")
+
     def parameters(self, p):
         p = p.copy()
         n = p.shape[1] - 1
@@ -200,11 +265,16 @@ class InputDisturbance(Component):
         check_choice("InputDisturbance.kind", self.kind, ("constant", "step", "sine"))
         check_float("InputDisturbance.frequency", self.frequency, -np.inf, np.inf, True, True)
         check_float("InputDisturbance.phase", self.phase, -np.inf, np.inf, True, True)
+        _amplitudes("InputDisturbance.amplitude", self.amplitude)
+        _flag("InputDisturbance.relative", self.relative)
+        _joints_form("InputDisturbance", self.joints)
         return _interval("InputDisturbance", self.interval) if self.kind != "constant" else (-np.inf, np.inf)
 
     def prepare(self, ctx):
         super().prepare(ctx)
         self._t = self._settings()
+        if self.kind != "constant" and self.interval is not None:
+            _warn_outside("InputDisturbance.interval", self._t, ctx)
         a = _per_joint("InputDisturbance.amplitude", self.amplitude, ctx.n)
         mask = _joint_mask("InputDisturbance", self.joints, ctx.n)
         if self.relative:
@@ -239,11 +309,14 @@ class InputLimit(Component):
 
     def _settings(self):
         check_float("InputLimit.scale", self.scale, 0.0, 1.0, lo_open=True)
+        _joints_form("InputLimit", self.joints)
         return _interval("InputLimit", self.interval) if self.interval is not None else (-np.inf, np.inf)
 
     def prepare(self, ctx):
         super().prepare(ctx)
         self._t = self._settings()
+        if self.interval is not None:
+            _warn_outside("InputLimit.interval", self._t, ctx)
         mask = _joint_mask("InputLimit", self.joints, ctx.n) > 0
         unlimited = mask & ~np.isfinite(ctx.effort_limits)
         if unlimited.any():
@@ -268,11 +341,19 @@ class OutputDisturbance(Component):
     joints: list | None = None
 
     def __post_init__(self):
-        _interval("OutputDisturbance", self.interval)
+        self._settings()
+
+    def _settings(self):
+        _amplitudes("OutputDisturbance.amplitude", self.amplitude)
+        _flag("OutputDisturbance.relative", self.relative)
+        _joints_form("OutputDisturbance", self.joints)
+        return _interval("OutputDisturbance", self.interval)
 
     def prepare(self, ctx):
         super().prepare(ctx)
-        self._t = _interval("OutputDisturbance", self.interval)  # again: fields may have changed
+        self._t = self._settings()  # again: fields may have changed
+        if self.interval is not None:
+            _warn_outside("OutputDisturbance.interval", self._t, ctx)
         self._a = (_per_joint("OutputDisturbance.amplitude", self.amplitude, ctx.n)
                    * _joint_mask("OutputDisturbance", self.joints, ctx.n))
 
@@ -302,7 +383,11 @@ class MeasurementNoise(Component):
 
     def _settings(self):
         """The robot-independent checks (at construction and at prepare)."""
+        _amplitudes("MeasurementNoise.mean", self.mean)
+        _joints_form("MeasurementNoise", self.joints)
         v = real_array("MeasurementNoise.variance", self.variance, "variances")
+        if v.ndim > 1:
+            raise ShapeError("MeasurementNoise.variance", v.shape, "a scalar or one value per joint")
         if np.any(v < 0):
             raise InputError("MeasurementNoise.variance", self.variance, "non-negative variances (rad^2)")
         if self.clip is not None:
@@ -334,6 +419,15 @@ class MeasurementNoise(Component):
         return w + self._mean
 
 
+def _warn_repeated_untimed(components):
+    """Two untimed payload changes: the later one replaces the earlier one's mass for the whole run,
+    which is unlikely to be what was meant (ParameterUncertainty factors compound by design)."""
+    payloads = [i for i, c in enumerate(components) if isinstance(c, PayloadChange) and c.during is None]
+    if len(payloads) > 1:
+        warnings.warn(f"Scenario: components {payloads} are untimed PayloadChange: only the last one's mass "
+                      "reaches the plant (give the others a during= interval)", SymctlWarning, stacklevel=3)
+
+
 @dataclass
 class Scenario:
     """A composition of components; the empty scenario is the nominal case."""
@@ -348,15 +442,18 @@ class Scenario:
                                  "a scenario component (PayloadChange, InputDisturbance, ...); pass them as "
                                  "separate arguments: Scenario(*components)")
         self.components = list(components)
+        _warn_repeated_untimed(self.components)
         self.name = name or ("+".join(type(c).__name__ for c in components) or "nominal")
         self._timed = []  # the timed PayloadChange components (set by prepare)
 
-    def prepare(self, runs, n, Ts, effort_limits, nominal_parameters, seed, first_run=0):
+    def prepare(self, runs, n, Ts, effort_limits, nominal_parameters, seed, first_run=0, samples=None):
+        """Draw and fix every component for a batch (``samples``: the run's length, so that an
+        interval holding none of its samples is warned about)."""
         ids = range(first_run, first_run + runs)
         children = [RunStreams(seed, ids, (FAMILY_SCENARIO, i)) for i in range(len(self.components))]
         for c, g in zip(self.components, children):
             c.prepare(ScenarioContext(runs, n, Ts, np.asarray(effort_limits, float),
-                                      np.asarray(nominal_parameters, float), g))
+                                      np.asarray(nominal_parameters, float), g, samples))
         p = np.tile(np.asarray(nominal_parameters, float), (runs, 1))
         for c in self.components:
             p = c.parameters(p)

@@ -11,6 +11,7 @@ from symctl.control.base import reset_controller
 from symctl.errors import InputError, ShapeError, SimulationDiverged
 from symctl.traj.reference import Reference
 from symctl.validate import check_choice, check_float, check_int, per_run, refuse_floating_base
+from symctl.streams import check_first_run
 
 from .plant import Plant
 from .result import SimResult
@@ -100,7 +101,7 @@ def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario 
     B = check_int("runs", runs, 1)
     check_float("max_speed", max_speed, 0.0, np.inf, lo_open=True, hi_open=False)
     seed = check_int("seed", seed, 0)
-    first_run = check_int("first_run", first_run, 0)
+    first_run = check_first_run(first_run, B)
     from symctl.robots.robot import Robot
 
     refuse_floating_base(robot, "simulate (fixed-base for now: contacts are not modelled)")
@@ -134,7 +135,7 @@ def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario 
     if act is not None and scenario.limits_input:
         raise InputError("scenario", scenario.name, "no InputLimit with actuators= (the command is a voltage or a "
                                                     "duty cycle, not a torque to saturate)")
-    P = scenario.prepare(B, n, Ts, robot.effort_limits, robot.nominal_parameters, seed, first_run)
+    P = scenario.prepare(B, n, Ts, robot.effort_limits, robot.nominal_parameters, seed, first_run, samples=K)
 
     q = per_run("q0", reference.q[0] if q0 is None else q0, B, n)
     dq = per_run("dq0", np.zeros(n) if dq0 is None else dq0, B, n)
