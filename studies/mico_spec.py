@@ -129,4 +129,6 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    main()
+    from symctl.study.script import run_study_script
+
+    run_study_script(main)

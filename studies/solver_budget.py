@@ -322,7 +322,7 @@ def key(kind, decomposition, *parts) -> str:
 
 
 def parse_args(argv=None):
-    from symctl.study.script import check_out_dir, study_parser
+    from symctl.study.script import check_out_dir, positive_int, study_parser
 
     ap = study_parser(__doc__, "results/solver_budget", presets=PRESETS)
     ap.add_argument("--source", default="results/chapter2_quick", help="a Chapter 2 results directory")
@@ -332,9 +332,9 @@ def parse_args(argv=None):
     ap.add_argument("--source-preset", choices=("smoke", "quick", "full"), default="quick",
                     help="the preset of the run in --source (the Chapter 2 reference scale of the closed loops; the "
                          "MICO problem's settings)")
-    ap.add_argument("--populations", type=int, nargs="+", help="P_s grid (preset default)")
-    ap.add_argument("--iterations", type=int, nargs="+", help="s_max grid (preset default)")
-    ap.add_argument("--seeds", type=int, help="seeds per cell (preset default)")
+    ap.add_argument("--populations", type=positive_int, nargs="+", help="P_s grid (preset default)")
+    ap.add_argument("--iterations", type=positive_int, nargs="+", help="s_max grid (preset default)")
+    ap.add_argument("--seeds", type=positive_int, help="seeds per cell (preset default)")
     args = ap.parse_args(argv)
     check_out_dir(args.out)
     return args

@@ -17,6 +17,9 @@ from __future__ import annotations
 import argparse
 import json
 from dataclasses import asdict
+from pathlib import Path
+
+from symctl.errors import InputError
 
 from symctl.study.thesis import check_tables, load_tables, table_readings
 
@@ -27,6 +30,8 @@ def main(argv=None):
     ap.add_argument("--all", action="store_true", help="print information findings too")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
+    if args.file is not None and not Path(args.file).is_file():
+        raise InputError("--file", args.file, "an existing thesis tables file (TOML)")
     tables = load_tables(args.file)
     found = check_tables(tables)
     if args.json:
@@ -57,4 +62,6 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    main()
+    from symctl.study.script import run_study_script
+
+    run_study_script(main)

@@ -30,6 +30,7 @@ __all__ = [
     "InertiaWarning",
     "OptimizationWarning",
     "URDFWarning",
+    "show_warning_line",
 ]
 
 
@@ -152,3 +153,14 @@ class URDFWarning(SymctlWarning):
 
 class OptimizationWarning(SymctlWarning):
     """An optimizer failed on some problem (``on_failure="warn"``); ``result.message`` says which."""
+
+
+def show_warning_line(message, category, filename, lineno, file=None, line=None):
+    """``warnings.showwarning`` for command lines: ``warning: MESSAGE`` on one line (not Python's
+    ``file:line: Category`` and the source line), the category named unless it is symctl's or
+    a plain UserWarning."""
+    import sys
+
+    text = " ".join(str(message).split())
+    kind = "" if issubclass(category, SymctlWarning) or category is UserWarning else f" ({category.__name__})"
+    print(f"warning: {text}{kind}", file=sys.stderr if file is None else file)

@@ -50,6 +50,65 @@ def test_export_to_an_impossible_path(tmp_path, capsys):
     assert "--out" in capsys.readouterr().err
 
 
+def test_export_of_a_bad_robot_creates_nothing(tmp_path, capsys):
+    out = tmp_path / "new" / "dir"
+    assert main(["export", "no_such_robot", "--out", str(out), "--no-compile"]) == 2
+    assert (capsys.readouterr().err.count("\n"), sorted(tmp_path.iterdir())) == (1, [])
+
+
+def test_a_failed_compilation_leaves_the_output_directory_absent(tmp_path, monkeypatch):
+    from symctl.codegen import export as export_module
+    from symctl.errors import CodegenError
+
+    def fail(*a, **k):
+        raise CodegenError("compilation failed (simulated)")
+
+    monkeypatch.setattr(export_module, "compile_c", fail)
+    out = tmp_path / "lib"
+    with pytest.raises(CodegenError):
+        export_module.export_robot(symctl.load_robot("planar2dof"), out)
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
+
+
+def test_a_failed_export_into_an_existing_directory_keeps_its_files(tmp_path, monkeypatch):
+    from symctl.codegen import export as export_module
+    from symctl.errors import CodegenError
+
+    def fail(*a, **k):
+        raise CodegenError("compilation failed (simulated)")
+
+    (tmp_path / "lib").mkdir()
+    (tmp_path / "lib" / "notes.txt").write_text("mine")
+    monkeypatch.setattr(export_module, "compile_c", fail)
+    with pytest.raises(CodegenError):
+        export_module.export_robot(symctl.load_robot("planar2dof"), tmp_path / "lib")
+    assert (sorted(p.name for p in tmp_path.iterdir()), sorted(p.name for p in (tmp_path / "lib").iterdir())) == \
+        (["lib"], ["notes.txt"])
+
+
+def test_an_export_into_an_existing_directory_adds_its_files(tmp_path):
+    from symctl.codegen import export_robot
+
+    (tmp_path / "lib").mkdir()
+    (tmp_path / "lib" / "notes.txt").write_text("mine")
+    export_robot(symctl.load_robot("planar2dof"), tmp_path / "lib", compile=False)
+    assert (sorted(p.name for p in tmp_path.iterdir()), sorted(p.name for p in (tmp_path / "lib").iterdir())) == \
+        (["lib"], ["manifest.json", "notes.txt", "planar2dof_dynamics.c", "planar2dof_dynamics.h"])
+
+
+def test_an_exported_directory_has_the_umask_s_mode(tmp_path):
+    import os
+
+    from symctl.codegen import export_robot
+
+    umask = os.umask(0o022)
+    try:
+        export_robot(symctl.load_robot("planar2dof"), tmp_path / "lib", compile=False)
+    finally:
+        os.umask(umask)
+    assert oct((tmp_path / "lib").stat().st_mode & 0o777) == oct(0o755)
+
+
 def test_eso_check_of_the_largest_order_gives_the_binomial_verdict_and_one_more_is_refused(capsys):
     """The largest admitted order is checked (bandwidth gains: every pole at -w0, Hurwitz); one
     more is a named CLI error, not a symbolic computation that never ends (no timing here: the
@@ -111,3 +170,36 @@ def test_subpackages_are_reachable_after_a_bare_import():
 def test_unknown_attribute_lists_the_subpackages():
     with pytest.raises(AttributeError, match="sub-packages"):
         symctl.no_such_thing  # noqa: B018
+
+
+_TRIANGLE = ('<?xml version="1.0"?><robot name="b"><link name="a"/><link name="c"><inertial><mass value="1"/>'
+             '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="5"/></inertial></link><joint name="j" '
+             'type="revolute"><parent link="a"/><child link="c"/><axis xyz="0 0 1"/>'
+             '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>')
+
+
+def test_a_warning_of_the_cli_is_one_line_without_python_s_location(tmp_path, capsys):
+    p = tmp_path / "b.urdf"
+    p.write_text(_TRIANGLE)
+    assert main(["model", str(p)]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert (len(err), err[0].startswith("warning: link 'c': principal moments"), "Warning:" in err[0],
+            ".py:" in err[0]) == (1, True, False, False)
+
+
+def test_the_cli_restores_python_s_warning_display():
+    import warnings
+
+    before = warnings.showwarning
+    main(["model", "planar2dof"])
+    assert warnings.showwarning is before
+
+
+def test_a_foreign_warning_keeps_its_category_on_its_one_line(capsys):
+    import io
+
+    from symctl.errors import show_warning_line
+
+    buf = io.StringIO()
+    show_warning_line("overflow\n  in exp", RuntimeWarning, "x.py", 3, file=buf)
+    assert buf.getvalue() == "warning: overflow in exp (RuntimeWarning)\n"

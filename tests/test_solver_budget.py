@@ -89,14 +89,16 @@ def test_the_smallest_budget_is_the_cheapest_cell_reaching_95_percent():
 @pytest.mark.parametrize("argv, field", [(["--populations", "0"], "--populations"),
                                          (["--populations", "1"], "--populations"),
                                          (["--iterations", "-3"], "--iterations"), (["--seeds", "0"], "--seeds")])
-def test_bad_grids_are_named_and_nothing_is_written(tmp_path, argv, field):
+def test_bad_grids_are_named_and_nothing_is_written(tmp_path, argv, field, capsys):
     from test_studies import study_output  # noqa: F401  (the module's path setup)
+
+    from symctl.study.script import run_study_script
 
     out = tmp_path / "o"
     src = tmp_path / "src"
-    with pytest.raises(InputError, match=f"^{field}"):
-        _module().main(["--source", str(src), "--out", str(out), "--preset", "smoke", *argv])
-    assert not out.exists()
+    with pytest.raises(SystemExit) as exc:
+        run_study_script(_module().main, ["--source", str(src), "--out", str(out), "--preset", "smoke", *argv])
+    assert (exc.value.code, field in capsys.readouterr().err, out.exists()) == (2, True, False)
 
 
 def test_a_source_without_logged_problems_is_named(tmp_path):

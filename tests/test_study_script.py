@@ -209,3 +209,116 @@ def test_every_job_script_builds_its_parser_from_the_shared_one(name):
     text = (STUDIES / name).read_text()
     assert ("study_parser(" in text, "ArgumentParser(" in text, "run_script_as_module" in text
             or "run_study_script" in text) == (True, False, True)
+
+
+# -- every option of every script, given an invalid value ---------------------------------------
+
+#: base arguments of each script (its smallest preset); the spec writers and the checker have no --out
+BASE = {**SCRIPTS, "mico_spec.py": [], "scara_spec.py": [], "thesis_consistency.py": []}
+
+
+class _Captured(Exception):
+    pass
+
+
+def _module(name, monkeypatch):
+    import importlib
+
+    monkeypatch.syspath_prepend(str(STUDIES))
+    return importlib.import_module(name[:-3])
+
+
+def _parser(module):
+    """The script's own parser, caught as its main() is about to parse."""
+    import argparse
+
+    found = {}
+
+    def capture(self, args=None, namespace=None):
+        found["parser"] = self
+        raise _Captured
+
+    original = argparse.ArgumentParser.parse_args
+    argparse.ArgumentParser.parse_args = capture
+    try:
+        with pytest.raises(_Captured):
+            module.main([])
+    finally:
+        argparse.ArgumentParser.parse_args = original
+    return found["parser"]
+
+
+def _invalid(action, tmp_path):
+    """Arguments giving ``action`` a value it must refuse (a new option without a rule fails here)."""
+    from symctl.study.argtypes import non_negative_int, positive_float, positive_int
+
+    opt = max(action.option_strings, key=len)
+    n = action.nargs if isinstance(action.nargs, int) else 1
+    if action.nargs == 0:
+        return [f"{opt}=yes"]
+    special = {"--out": lambda: [opt, str(_existing_file(tmp_path))],
+               "--scheduler": lambda: [opt, "tcp://127.0.0.1:9", "--scheduler-timeout", "1"],
+               "--source": lambda: [opt, str(tmp_path / "no_such_results")],
+               "--file": lambda: [opt, str(tmp_path / "no_such_tables.toml")]}
+    if opt in special:
+        return special[opt]()
+    if action.choices is not None:
+        return [opt] + ["no-such-choice"] * n
+    bad = {positive_int: "0", non_negative_int: "-1", positive_float: "nan"}.get(action.type)
+    assert bad is not None, f"{opt}: no invalid value known for this option (add one to _invalid)"
+    return [opt] + [bad] * n
+
+
+def _existing_file(tmp_path):
+    path = tmp_path / "taken"
+    path.write_text("x")
+    return path
+
+
+def _cases():
+    return [(name, opt) for name in sorted(BASE) for opt in _OPTIONS[name]]
+
+
+#: the long options of each script's parser (read once, from the scripts themselves, at collection)
+_OPTIONS = {}
+
+
+def pytest_generate_tests(metafunc):  # noqa: D401  (collection hook: one case per option)
+    if "script_option" in metafunc.fixturenames:
+        import sys as _sys
+
+        _sys.path.insert(0, str(STUDIES))
+        try:
+            import importlib
+
+            for name in sorted(BASE):
+                parser = _parser(importlib.import_module(name[:-3]))
+                _OPTIONS[name] = [max(a.option_strings, key=len) for a in parser._actions
+                                  if a.option_strings and a.dest != "help"]
+        finally:
+            _sys.path.remove(str(STUDIES))
+        metafunc.parametrize("script_option", _cases(), ids=[f"{n}:{o}" for n, o in _cases()])
+
+
+@pytest.mark.study
+def test_every_option_of_every_script_refuses_an_invalid_value_by_name(script_option, tmp_path, monkeypatch, capsys):
+    pytest.importorskip("distributed")
+    name, opt = script_option
+    module = _module(name, monkeypatch)
+    action = next(a for a in _parser(module)._actions if opt in a.option_strings)
+    monkeypatch.chdir(tmp_path)
+    argv = list(BASE[name]) + (["--out", str(tmp_path / "o")] if BASE[name] and opt != "--out" else [])
+    argv += _invalid(action, tmp_path)
+    made = {"taken"} if opt == "--out" else set()
+    if name == "solver_budget.py" and opt == "--scheduler":  # --source is checked first: give it a source
+        source = tmp_path / "source"
+        source.mkdir()
+        for f in ("predictor.npz", "problems_table_2_6_aoa_coupled.npz"):
+            (source / f).write_bytes(b"")
+        argv += ["--source", str(source)]
+        made.add("source")
+    with pytest.raises(SystemExit) as exc:
+        script.run_study_script(module.main, argv)
+    err = capsys.readouterr().err
+    assert (exc.value.code, opt in err, "Traceback" in err, sorted(p.name for p in tmp_path.iterdir())) == \
+        (2, True, False, sorted(made)), err

@@ -160,12 +160,13 @@ def cmd_export(args):
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise InputError("--out", args.out, "a directory (it is an existing file)")
+    robot = _robot(args)  # a bad robot fails before anything is created
     try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputError("--out", args.out, f"a directory that can be created ({exc.strerror})") from None
-    robot = _robot(args)
-    man = export_robot(robot, out, compile=not args.no_compile)
+        man = export_robot(robot, out, compile=not args.no_compile)
+    except InputError as exc:
+        if exc.field != "out_dir":
+            raise
+        raise InputError("--out", args.out, exc.expected) from None
     print(f"wrote {args.out}/{man['library'][:-3]}.c/.h" + ("" if args.no_compile else f" and {man['library']}"))
     for name, info in man["functions"].items():
         print(f"  {info['symbol']}({', '.join(info['inputs'])}) -> {', '.join(info['outputs'])}")
@@ -556,9 +557,22 @@ def _single_threaded_blas(argv) -> None:
 
 
 def main(argv=None) -> int:
+    import warnings
+
     args = build_parser().parse_args(argv)
     if argv is None and args.cmd == "study" and args.study == "run":  # (the console command, not a caller's)
         _single_threaded_blas(sys.argv[1:])
+    from symctl.errors import show_warning_line
+
+    shown = warnings.showwarning
+    warnings.showwarning = show_warning_line
+    try:
+        return _dispatch(args)
+    finally:
+        warnings.showwarning = shown
+
+
+def _dispatch(args) -> int:
     try:
         code = args.func(args)
         sys.stdout.flush()  # inside the try: a reader that left surfaces here, not at exit

@@ -9,8 +9,10 @@ one translation unit), compiles ``DIR/<name>_dynamics.so`` with the system C com
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import subprocess
+import tempfile
 from pathlib import Path
 
 import casadi as ca
@@ -36,11 +38,50 @@ def compile_c(c_file: Path, so_file: Path, flags=("-O3",)) -> Path:
     return so_file
 
 
+def _staging_dir(out: Path) -> Path:
+    """A fresh directory beside ``out`` (same file system, so the final rename is atomic)."""
+    if out.exists() and not out.is_dir():
+        raise InputError("out_dir", str(out), "a directory (it is an existing file)")
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(staging, 0o777 & ~umask)  # mkdtemp's 0700 would become out_dir's mode on rename
+        return staging
+    except OSError as exc:
+        raise InputError("out_dir", str(out), f"a directory that can be created ({exc.strerror})") from None
+
+
+def _publish(staging: Path, out: Path) -> None:
+    """Move the finished files into ``out``: a rename of the whole directory when ``out`` does not
+    exist yet, else file by file (each an atomic replace)."""
+    if not out.exists():
+        os.replace(staging, out)
+        return
+    for f in staging.iterdir():
+        os.replace(f, out / f.name)
+    staging.rmdir()
+
+
 def export_robot(robot, out_dir, *, compile: bool = True, flags=("-O3",)) -> dict:
-    """Generate (and compile) C code for every function in :data:`EXPORTED`."""
+    """Generate (and compile) C code for every function in :data:`EXPORTED`.
+
+    The files are written to a temporary directory beside ``out_dir`` and moved there only when
+    all of them (and the compiled library) exist: a failure leaves ``out_dir`` as it was."""
     refuse_floating_base(robot, "export_robot")
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    staging = _staging_dir(out)
+    try:
+        manifest = _export_into(robot, staging, compile, flags)
+        _publish(staging, out)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    return manifest
+
+
+def _export_into(robot, out: Path, compile: bool, flags) -> dict:
     base = f"{robot.name}_dynamics"
     gen = ca.CodeGenerator(f"{base}.c", {"with_header": True})
     manifest = {"robot": robot.name, "nq": robot.nq, "joint_names": robot.joint_names,

@@ -22,6 +22,7 @@ import logging
 
 from symctl.errors import OptionalDependencyError, SchedulerError
 
+from .argtypes import positive_float, positive_int
 from .chunks import DEFAULT_CHUNK_RUNS, check_chunk_runs
 
 __all__ = ["add_cluster_arguments", "study_executor", "study_runner", "StudyRunner", "check_workers_import",
@@ -36,9 +37,9 @@ def add_cluster_arguments(ap) -> None:
     ap.add_argument("--scheduler", default="none", metavar="none|local|ADDRESS",
                     help="where jobs run: 'none' this machine's process pool (default), 'local' a Dask LocalCluster "
                          "of --workers processes, or a Dask scheduler's address such as tcp://host:8786")
-    ap.add_argument("--scheduler-timeout", type=float, default=10.0, metavar="SECONDS",
+    ap.add_argument("--scheduler-timeout", type=positive_float, default=10.0, metavar="SECONDS",
                     help="seconds to reach the scheduler and its first worker (default 10)")
-    ap.add_argument("--chunk-runs", type=int, default=DEFAULT_CHUNK_RUNS, metavar="N",
+    ap.add_argument("--chunk-runs", type=positive_int, default=DEFAULT_CHUNK_RUNS, metavar="N",
                     help=f"Monte Carlo runs per task: a row of R runs becomes ceil(R / N) tasks, merged into one "
                          f"record identical for every N (default {DEFAULT_CHUNK_RUNS})")
 

@@ -19,27 +19,9 @@ from pathlib import Path
 
 from symctl.errors import InputError, SymctlError
 
-__all__ = ["study_parser", "positive_int", "non_negative_int", "check_out_dir", "run_study_script"]
+from .argtypes import non_negative_int, positive_float, positive_int
 
-
-def _count(text: str, lowest: int, what: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"got {text!r}, expected {what}") from None
-    if value < lowest:
-        raise argparse.ArgumentTypeError(f"got {value}, expected {what}")
-    return value
-
-
-def positive_int(text: str) -> int:
-    """argparse type: an integer >= 1 (``--runs 0`` is refused, never replaced by a preset default)."""
-    return _count(text, 1, "an integer >= 1")
-
-
-def non_negative_int(text: str) -> int:
-    """argparse type: an integer >= 0 (``--workers 0``: every job in this process)."""
-    return _count(text, 0, "an integer >= 0")
+__all__ = ["study_parser", "positive_int", "non_negative_int", "positive_float", "check_out_dir", "run_study_script"]
 
 
 def study_parser(doc: str, out: str, presets=None, default_preset: str = "quick", cluster: bool = True,
@@ -97,10 +79,17 @@ def check_out_dir(out) -> Path:
 def run_study_script(main, argv=None) -> int:
     """Run ``main(argv)``; a :class:`~symctl.errors.SymctlError` ends as ``NAME: error: MESSAGE`` on
     stderr and exit status 2 (no traceback), anything else propagates with its traceback."""
+    import warnings
+
+    from symctl.errors import show_warning_line
+
     prog = Path(sys.argv[0]).name if argv is None else "study"
+    shown, warnings.showwarning = warnings.showwarning, show_warning_line
     try:
         main() if argv is None else main(argv)
     except SymctlError as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         raise SystemExit(2) from None
+    finally:
+        warnings.showwarning = shown
     return 0
