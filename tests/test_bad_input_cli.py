@@ -15,7 +15,7 @@ from symctl.cli.main import build_parser, main
     (["verify", "--samples", "-3"], "--samples"),
     (["report", "--samples", "x"], "--samples"),
     (["check", "--w0", "nan", "--Ts", "0.01"], "--w0"),
-    (["check", "--kp", "nan"], "--kp"),
+    (["check", "pid", "planar2dof", "--kp", "nan", "--ki", "0", "--kd", "0", "--Ts", "0.01"], "--kp"),
     (["check", "--Ts", "0"], "--Ts"),
     (["check", "--N2", "2", "--Nu", "5"], "N_u"),
     (["check", "--b", "1", "2"], "--b0"),
@@ -203,3 +203,15 @@ def test_a_foreign_warning_keeps_its_category_on_its_one_line(capsys):
     buf = io.StringIO()
     show_warning_line("overflow\n  in exp", RuntimeWarning, "x.py", 3, file=buf)
     assert buf.getvalue() == "warning: overflow in exp (RuntimeWarning)\n"
+
+
+@pytest.mark.parametrize("argv, usage", [(["bench", "sim", "--bogus"], "usage: symctl bench sim"),
+                                         (["study", "run", "x.toml", "--out", "o", "--nope"], "usage: symctl study run"),
+                                         (["model", "planar2dof", "--nope"], "usage: symctl model"),
+                                         (["check", "--nope"], "usage: symctl check")])
+def test_an_unknown_option_of_a_sub_command_shows_that_sub_command_s_usage(capsys, argv, usage):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    err = capsys.readouterr().err
+    assert (exc.value.code, err.startswith(usage), "unrecognized arguments: --" in err.splitlines()[-1]) == \
+        (2, True, True)

@@ -183,3 +183,38 @@ def test_a_directory_is_not_a_urdf(tmp_path):
 def test_pin_q_checks_its_length():
     with pytest.raises(errors.ShapeError, match="q"):
         symctl.load_robot("planar2dof").pin_q([1.0, 2.0, 3.0])
+
+
+_LIMITLESS = ('<?xml version="1.0"?><robot name="b"><link name="a"/><link name="c"><inertial><mass value="1"/>'
+              '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>'
+              '<joint name="j" type="revolute"><parent link="a"/><child link="c"/><axis xyz="0 0 1"/>{extra}</joint>'
+              '</robot>')
+
+
+@pytest.mark.parametrize("extra, said", [("", "Joint [j] is of type REVOLUTE but it does not specify limits"),
+                                         ('<limit lower="-1" upper="1" effort="1" velocity="1"/><origin xyz="0 0 zz"/>',
+                                          "Unable to parse component [zz] to a double")])
+def test_the_urdf_parser_s_own_message_is_in_the_error_and_not_on_stderr(tmp_path, capfd, extra, said):
+    import symctl
+    from symctl import errors
+
+    p = tmp_path / "m.urdf"
+    p.write_text(_LIMITLESS.format(extra=extra))
+    with pytest.raises(errors.URDFError) as exc:
+        symctl.load_robot(p)
+    captured = capfd.readouterr()
+    assert (said in str(exc.value), "at line" in str(exc.value), captured.err) == (True, False, "")
+
+
+def test_parser_messages_drop_the_source_locations():
+    from symctl.robots.urdf_parse import parser_messages
+
+    text = "Error:   first\n         at line 607 in /project/joint.cpp\nError:   second\n"
+    assert parser_messages(text) == "first; second"
+
+
+def test_a_valid_urdf_loads_with_nothing_on_stderr(capfd):
+    import symctl
+
+    symctl.load_robot("scara3dof", floating_base=True)
+    assert capfd.readouterr().err == ""

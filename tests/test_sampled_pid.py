@@ -98,8 +98,31 @@ def test_cli_check_pid_json_and_strict(capsys):
     rc = main(["check", "pid", "planar2dof", "--kp", "40", "50", "--ki", "12", "20", "--kd", "0.03", "0.01",
                "--Ts", "0.01", "--json", "--strict"])
     out = json.loads(capsys.readouterr().out)
-    rc_missing = main(["check", "pid", "planar2dof", "--kp", "40"])
-    assert rc == 1 and out["stable"] is False and out["spectral_radius"] > 1 and rc_missing == 2
+    with pytest.raises(SystemExit) as missing:
+        main(["check", "pid", "planar2dof", "--kp", "40"])
+    err = capsys.readouterr().err.splitlines()[-1]
+    assert rc == 1 and out["stable"] is False and out["spectral_radius"] > 1 and missing.value.code == 2
+    assert err == "symctl check pid: error: the following arguments are required: --ki, --kd, --Ts"
+
+
+def test_cli_check_pid_help_lists_its_own_options(capsys):
+    from symctl.cli.main import main
+
+    with pytest.raises(SystemExit):
+        main(["check", "pid", "--help"])
+    out = capsys.readouterr().out
+    assert (out.startswith("usage: symctl check pid"), "--kp" in out, "--derivative-filter" in out, "--w0" in out,
+            "--N2" in out) == (True, True, True, False, False)
+
+
+def test_cli_check_pid_unknown_option_shows_its_usage(capsys):
+    from symctl.cli.main import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["check", "pid", "planar2dof", "--kp", "1", "--ki", "1", "--kd", "1", "--Ts", "0.01", "--bogus"])
+    err = capsys.readouterr().err
+    assert (exc.value.code, err.startswith("usage: symctl check pid"),
+            err.splitlines()[-1]) == (2, True, "symctl check pid: error: unrecognized arguments: --bogus")
 
 
 @pytest.mark.parametrize("kp, kv, Ts", [(651.4, 59.7, 0.01), (1000.0, 112.5, 0.001), (400.0, 10.0, 0.05)])

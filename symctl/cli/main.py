@@ -178,12 +178,7 @@ def cmd_check_pid(args):
     from symctl.robots import load_robot
     from symctl.stability import check_sampled_pid
 
-    if len(args.target) != 2:
-        raise InputError("symctl check pid", " ".join(args.target), "'symctl check pid ROBOT --kp .. --ki .. --kd .. --Ts ..'")
-    missing = [f"--{k}" for k in ("kp", "ki", "kd", "Ts") if getattr(args, k) is None]
-    if missing:
-        raise InputError("symctl check pid", f"missing {' '.join(missing)}", "--kp, --ki, --kd (one value or one per joint) and --Ts")
-    robot = load_robot(args.target[1])
+    robot = load_robot(args.robot)
     one = lambda v: v[0] if len(v) == 1 else v  # noqa: E731
     if args.derivative_filter < 0:
         raise InputError("--derivative-filter", args.derivative_filter, "a time constant >= 0 s (0: no filter)")
@@ -196,13 +191,6 @@ def cmd_check_pid(args):
 
 def cmd_check(args):
     from symctl.stability import check_b0_mismatch, check_eso, check_terminal_constraint
-
-    if args.target:
-        if args.target[0] != "pid":
-            from symctl.errors import InputError
-
-            raise InputError("symctl check", args.target[0], "'pid ROBOT' or no positional argument (Lemma 1 / ESO checks)")
-        return cmd_check_pid(args)
 
     report = {"lemma1": [], "eso": [], "b0": None}
     lines = []
@@ -442,6 +430,27 @@ def _add_bench_parser(add):
     bm.set_defaults(func=cmd_bench)
 
 
+def _add_check_pid_parser(ck) -> None:
+    """``symctl check pid ROBOT --kp .. --ki .. --kd .. --Ts ..``: its own sub-command, so that its
+    ``--help`` lists its own options and a missing gain is argparse's sentence."""
+    kinds = ck.add_subparsers(dest="check_kind", metavar="pid", required=False)
+    pid = kinds.add_parser("pid", formatter_class=_Formatter,
+                           help="linearised sampled-loop PID check of ROBOT (symctl check pid --help)",
+                           description="Linearise ROBOT at (q, dq), discretise it (ZOH) and close the loop with "
+                                       "symctl.control.PID's law: the poles and the verdict.")
+    pid.add_argument("robot", metavar="ROBOT", help="shipped name, example-robot-data arm or URDF path")
+    pid.add_argument("--kp", type=FINITE, nargs="+", required=True, help="proportional gain(s), one or one per joint")
+    pid.add_argument("--ki", type=FINITE, nargs="+", required=True, help="integral gain(s), one or one per joint")
+    pid.add_argument("--kd", type=FINITE, nargs="+", required=True, help="derivative gain(s), one or one per joint")
+    pid.add_argument("--Ts", type=POSITIVE, required=True, help="sampling time in s")
+    pid.add_argument("--q", type=FINITE, nargs="+", help="operating point (default: zeros)")
+    pid.add_argument("--dq", type=FINITE, nargs="+", help="operating velocity (default: zeros)")
+    _add_pid_law_options(pid)
+    pid.add_argument("--json", action="store_true", help="print JSON instead of text")
+    pid.add_argument("--strict", action="store_true", help="exit 1 if the sampled loop is unstable")
+    pid.set_defaults(func=cmd_check_pid)
+
+
 def _add_pid_law_options(ck) -> None:
     """``symctl check pid``'s reading of the PID law (symctl.control.PIDForm's fields)."""
     ck.add_argument("--pid-form", choices=("parallel", "ideal", "series"), default="parallel",
@@ -501,14 +510,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     ck = add("check", help="stability conditions: Lemma 1 (N_s, lambda), Lemma 2 (ESO), b0 mismatch; "
                            "'check pid ROBOT': sampled PID loop")
-    ck.add_argument("target", nargs="*", metavar="pid ROBOT",
-                    help="'pid ROBOT': linearised sampled-loop PID check (with --kp --ki --kd --Ts [--q])")
-    ck.add_argument("--kp", type=FINITE, nargs="+", help="PID proportional gain(s), one or one per joint")
-    ck.add_argument("--ki", type=FINITE, nargs="+", help="PID integral gain(s), one or one per joint")
-    ck.add_argument("--kd", type=FINITE, nargs="+", help="PID derivative gain(s), one or one per joint")
-    ck.add_argument("--q", type=FINITE, nargs="+", help="operating point (default: zeros)")
-    ck.add_argument("--dq", type=FINITE, nargs="+", help="operating velocity (default: zeros)")
-    _add_pid_law_options(ck)
+    _add_check_pid_parser(ck)
     ck.add_argument("--ny", type=NONNEG_INT, default=1, help="output lags n_y of the NARX regressor")
     ck.add_argument("--nu", type=NONNEG_INT, default=1, help="input lags n_u of the NARX regressor")
     ck.add_argument("--Nu", type=POS_INT, default=1, help="control horizon N_u (<= N_2)")
@@ -556,10 +558,28 @@ def _single_threaded_blas(argv) -> None:
     os.execve(sys.executable, [sys.executable, "-m", "symctl.cli.main", *argv], env)
 
 
+def _mark_parsers(parser) -> None:
+    """Every (sub-)parser records itself as the default ``_parser``: the deepest one reached wins,
+    so an unknown option is reported with the usage of the sub-command it was given to."""
+    parser.set_defaults(_parser=parser)
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for child in set(action.choices.values()):
+                _mark_parsers(child)
+
+
+def _parse(parser, argv):
+    _mark_parsers(parser)
+    args, extra = parser.parse_known_args(argv)
+    if extra:
+        args._parser.error(f"unrecognized arguments: {' '.join(extra)}")
+    return args
+
+
 def main(argv=None) -> int:
     import warnings
 
-    args = build_parser().parse_args(argv)
+    args = _parse(build_parser(), argv)
     if argv is None and args.cmd == "study" and args.study == "run":  # (the console command, not a caller's)
         _single_threaded_blas(sys.argv[1:])
     from symctl.errors import show_warning_line

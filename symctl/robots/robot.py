@@ -18,6 +18,7 @@ from .from_pinocchio import pin_inertia, to_pin_q, tree_from_pinocchio
 from .registry import resolve
 from .tree import BodyInertia, KinematicTree
 from .urdf_check import INERTIA_CHECKS, check_urdf, xml_link_masses
+from .urdf_parse import build_model
 
 __all__ = ["Robot", "load_robot"]
 
@@ -401,10 +402,7 @@ def load_robot(name_or_path, *, payload=None, armature=None, gravity=None, ee_fr
         raise InputError("floating_base", floating_base, "True or False")
     name, path, meta = resolve(name_or_path)
     root = check_urdf(path, inertia_check, floating_base)
-    try:
-        model = pin.buildModelFromUrdf(str(path))
-    except (RuntimeError, ValueError) as exc:
-        raise URDFError(f"URDF file '{path}': Pinocchio could not parse it ({exc})") from None
+    model = build_model(path)
     _cross_check_masses(root, model, path)
     n = model.nv
 
@@ -511,7 +509,7 @@ def _floating(robot, path, body, mass, point, unit, urdf_payload_mass, arm, g):
     from .floating import FloatingBaseRobot
     from .from_pinocchio import _body
 
-    ff = pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer())
+    ff = build_model(path, pin.JointModelFreeFlyer())
     if urdf_payload_mass > 0:
         ff.inertias[body + 1] = ff.inertias[body + 1] - pin_inertia(
             BodyInertia.from_com(urdf_payload_mass, point, unit * urdf_payload_mass))
