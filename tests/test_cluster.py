@@ -74,7 +74,7 @@ def cluster(tmp_path_factory):
     # spawned workers start with this process's sys.path (a worker on another machine: PYTHONPATH)
     sys.path.insert(0, str(STUDIES))
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
-                                  env=env) as lc, distributed.Client(lc, set_as_default=False) as client:
+                                  env=env, local_directory=str(tmp_path_factory.mktemp("scratch"))) as lc, distributed.Client(lc, set_as_default=False) as client:
         client.run(os.chdir, str(elsewhere))
         yield {"address": lc.scheduler_address, "cache": cache, "cwd": elsewhere}
     sys.path.remove(str(STUDIES))
@@ -229,3 +229,18 @@ def test_a_spec_study_on_the_cluster_gives_the_in_process_records(cluster, tmp_p
             scheduler_timeout=20)
     sims = sorted(p.name for p in (tmp_path / "b" / "sims").glob("*.npz"))
     assert ([k for k in a.records if a.records[k]["per_run"] != b.records[k]["per_run"]], len(sims)) == ([], 6)
+
+
+def _worker_directory():
+    return distributed.get_worker().local_directory
+
+
+@dask_workers
+def test_a_local_cluster_s_scratch_space_is_a_directory_of_the_run_removed_after_it():
+    import tempfile
+
+    with study_executor("local", workers=1, timeout=30, announce=None) as (ex, _):
+        where = Path(ex.submit(_worker_directory).result())
+        during = where.exists()
+    scratch = next(p for p in (where, *where.parents) if p.name.startswith("symctl-dask-"))
+    assert (during, scratch.parent == Path(tempfile.gettempdir()), scratch.exists()) == (True, True, False)

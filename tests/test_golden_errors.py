@@ -378,12 +378,18 @@ def _damaged_result(arm, ref, what):
     import tempfile
 
     from symctl.control import PID
-    from symctl.sim import SimResult, simulate
+    from symctl.sim import simulate
 
     global _TMP
-    _TMP = _TMP or tempfile.mkdtemp(prefix="symctl-golden-")
     res = simulate(arm, PID(2, 1, 0, 0, 0.01), ref)
-    path = res.save(Path(_TMP) / "r.npz")
+    with tempfile.TemporaryDirectory(prefix="symctl-golden-") as tmp:  # removed even when the load raises
+        _TMP = tmp
+        _load_damaged(res.save(Path(tmp) / "r.npz"), what)
+
+
+def _load_damaged(path, what):
+    from symctl.sim import SimResult
+
     z = dict(np.load(path))
     meta = json.loads(str(z["meta"]))
     key, _, kind = what.partition(" ")
@@ -439,3 +445,9 @@ if __name__ == "__main__" and "--regenerate" in sys.argv:
     warnings.simplefilter("ignore")
     GOLDEN.write_text(json.dumps({k: _text(f) for k, f in _cases().items()}, indent=1, sort_keys=True) + "\n")
     print(f"wrote {GOLDEN}")
+
+
+def test_a_damaged_result_case_leaves_no_temporary_directory():
+    case = next(k for k in json.loads(GOLDEN.read_text()) if k.startswith("SimResult.load"))
+    _text(_cases()[case])
+    assert (_TMP is not None and Path(_TMP).name.startswith("symctl-golden-"), Path(_TMP).exists()) == (True, False)

@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import shutil
+import tempfile
 
 from symctl.errors import OptionalDependencyError, SchedulerError
 
@@ -66,13 +68,20 @@ def study_executor(scheduler: str = "none", workers: int = 2, timeout: float = 1
     if isinstance(timeout, bool) or not isinstance(timeout, (int, float)) or not timeout > 0:
         raise SchedulerError("--scheduler-timeout", timeout, "a positive number of seconds")
     distributed = _distributed()
-    cluster = None
+    cluster = scratch = None
     if scheduler == "local":
         if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
             raise SchedulerError("--workers", workers, "at least one LocalCluster worker process")
-        cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                           dashboard_address=":0", silence_logs=logging.ERROR,
-                                           **({"env": env} if env else {}))
+        # the workers' scratch space: a directory of this run under the system temporary directory
+        # (Dask's default is one fixed dask-scratch-space folder shared by every run and user)
+        scratch = tempfile.mkdtemp(prefix="symctl-dask-")
+        try:
+            cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                               dashboard_address=":0", silence_logs=logging.ERROR,
+                                               local_directory=scratch, **({"env": env} if env else {}))
+        except BaseException:
+            shutil.rmtree(scratch, ignore_errors=True)
+            raise
         target = cluster
     else:
         if "://" not in scheduler:
@@ -102,6 +111,8 @@ def study_executor(scheduler: str = "none", workers: int = 2, timeout: float = 1
     finally:
         if cluster is not None:
             cluster.close()
+        if scratch is not None:
+            shutil.rmtree(scratch, ignore_errors=True)
 
 
 class StudyRunner:
