@@ -18,6 +18,7 @@ from symctl.study.runner import _safe_name, load_results, run_jobs, run_shipped,
 import cluster_jobs
 
 distributed = pytest.importorskip("distributed")
+dask = pytest.importorskip("dask")
 pytestmark = pytest.mark.xdist_group("dask")
 #: the tests that start Dask workers or clients (excluded from mutation runs, pyproject [tool.mutmut])
 dask_workers = pytest.mark.cluster
@@ -73,8 +74,10 @@ def cluster(tmp_path_factory):
     env = {"SYMCTL_CACHE": str(cache)}
     # spawned workers start with this process's sys.path (a worker on another machine: PYTHONPATH)
     sys.path.insert(0, str(STUDIES))
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
-                                  env=env, local_directory=str(tmp_path_factory.mktemp("scratch"))) as lc, distributed.Client(lc, set_as_default=False) as client:
+    scratch = str(tmp_path_factory.mktemp("scratch"))
+    with dask.config.set({"temporary-directory": scratch}), \
+            distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
+                                     env=env, local_directory=scratch) as lc, distributed.Client(lc, set_as_default=False) as client:
         client.run(os.chdir, str(elsewhere))
         yield {"address": lc.scheduler_address, "cache": cache, "cwd": elsewhere}
     sys.path.remove(str(STUDIES))

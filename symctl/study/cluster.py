@@ -76,9 +76,12 @@ def study_executor(scheduler: str = "none", workers: int = 2, timeout: float = 1
         # (Dask's default is one fixed dask-scratch-space folder shared by every run and user)
         scratch = tempfile.mkdtemp(prefix="symctl-dask-")
         try:
-            cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                               dashboard_address=":0", silence_logs=logging.ERROR,
-                                               local_directory=scratch, **({"env": env} if env else {}))
+            import dask
+
+            with dask.config.set({"temporary-directory": scratch}):  # the scheduler's workspace too
+                cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                                   dashboard_address=":0", silence_logs=logging.ERROR,
+                                                   local_directory=scratch, **({"env": env} if env else {}))
         except BaseException:
             shutil.rmtree(scratch, ignore_errors=True)
             raise
