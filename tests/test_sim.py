@@ -161,3 +161,17 @@ def test_bad_substeps_are_named():
     for bad in (0, 1.5, "many", True):
         with pytest.raises(errors.InputError, match="substeps"):
             Plant(r, 0.01, substeps=bad)
+
+
+def test_the_repr_of_a_result_is_a_few_lines_of_sizes_and_names(tmp_path):
+    from conftest import robot as _robot
+
+    from symctl.control import PID
+    from symctl.sim import SimResult, simulate
+    from symctl.traj import multi_step
+
+    res = simulate(_robot("planar2dof"), PID(2, 10.0, 0.0, 1.0, 0.01), multi_step([[0.1, 0.1]], [2.0], 0.01), runs=4)
+    text = repr(res)
+    loaded = repr(SimResult.load(res.save(tmp_path / "r.npz")))
+    assert (len(text.splitlines()), len(text) < 400, "runs=4, samples=201, joints=2" in text,
+            "u (4, 200, 2)" in text, "controller='PID'" in text, loaded == text) == (3, True, True, True, True, True)

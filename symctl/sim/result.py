@@ -58,6 +58,20 @@ class SimResult:
     current: np.ndarray | None = None
     voltage: np.ndarray | None = None
 
+    def __repr__(self) -> str:
+        """A few lines: the sizes, the names and the arrays' shapes (not their 10^5 values)."""
+        B, K, n = self.q.shape
+        m = self.meta or {}
+        scenario = m.get("scenario")
+        scen = scenario.get("name") if isinstance(scenario, dict) else scenario
+        ctrl = m.get("controller")
+        ctrl = ctrl.get("name", ctrl.get("type")) if isinstance(ctrl, dict) else ctrl
+        arrays = ", ".join(f"{k} {tuple(getattr(self, k).shape)}" for k in ("q", "dq", "y", "u", "u_cmd")
+                           + tuple(k for k in ("current", "voltage", "x_ref") if getattr(self, k) is not None))
+        return (f"SimResult(robot={m.get('robot')!r}, controller={ctrl!r}, scenario={scen!r},\n"
+                f"          runs={B}, samples={K}, joints={n}, Ts={m.get('Ts')}, t = {self.t[0]:g} .. {self.t[-1]:g} s,\n"
+                f"          arrays: {arrays})")
+
     @property
     def runs(self) -> int:
         return self.q.shape[0]
