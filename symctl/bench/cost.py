@@ -28,7 +28,7 @@ def run_cost_bench(markdown=False, batch=1000, population=8, repeats=10, problem
 
     from .dynamics import _best
     from .mpc import bench_problem, logged_problem
-    from .sim import _print
+    from .table import print_table
 
     logged = logged_problem(problems_dir) if problems_dir else None
     prob, P = logged if logged is not None else bench_problem()
@@ -64,7 +64,7 @@ def run_cost_bench(markdown=False, batch=1000, population=8, repeats=10, problem
     print(f"# symctl bench cost: {info['problem']}; {batch} problems x {population} candidates per call, one core; "
           f"per candidate {ops['madd']} multiply-adds and {ops['sigmoid']} sigmoids; measured "
           f"{roof['ns_per_madd']:.3f} ns / multiply-add, {roof['ns_per_sigmoid']:.3f} ns / sigmoid")
-    _print(["cost", "ns / candidate", "time / numpy twin"],
+    print_table(["cost", "ns / candidate", "time / numpy twin"],
            [[r["cost"], f"{r['ns_per_candidate']:.1f}", f"{r['ratio']:.3f}"] for r in rows], markdown)
     print(f"kernel (polynomial exp) = {info['kernel_over_bound']:.2f} x the roofline bound; "
           f"largest relative difference to the numpy twin {err:.2g}; the library (cost + AOA / PSO / TLBO, any "

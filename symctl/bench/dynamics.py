@@ -36,6 +36,8 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
+
+from .table import print_table
 import pinocchio as pin
 
 from symctl.codegen.export import compile_c
@@ -174,15 +176,7 @@ def run_dynamics_bench(robots, n_states=1000, repeats=5, markdown=False, seed=0)
     def fmt(r, c):
         v = r[c]
         return f"{v:.3g}" if isinstance(v, float) else str(v)
-    if markdown:
-        print("| " + " | ".join(heads) + " |")
-        print("|" + "---|" * len(heads))
-        for r in rows:
-            print("| " + " | ".join(fmt(r, c) for c in cols) + " |")
-    else:
-        print("  ".join(f"{h:>14}" for h in heads))
-        for r in rows:
-            print("  ".join(f"{fmt(r, c):>14}" for c in cols))
+    print_table(heads, [[fmt(r, c) for c in cols] for r in rows], markdown)
     sizes = graph_sizes(robots)
     print("\n# SX graph sizes (nodes) of every function")
     if markdown:

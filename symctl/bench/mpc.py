@@ -144,9 +144,9 @@ def run_mpc_bench(markdown=False, batch=1000, repeats=200, problems_dir="results
     print(f"# symctl bench mpc: 2-DoF NNMPC (N2 = 4, Nu = 1, two 8-20-1 nets), {decomposition} "
           f"({len(probs)} problem(s) of D = {probs[0].D} per sample), P_s = 8, s_max = 10; "
           f"{repeats} single samples, batch of {batch} runs; {source}")
-    from .sim import _print
+    from .table import print_table
 
-    _print(["solver", "single-run (ms / sample)", f"batched, numpy (ms / run-step, {batch} runs)",
+    print_table(["solver", "single-run (ms / sample)", f"batched, numpy (ms / run-step, {batch} runs)",
             "batched, numpy loops + C cost", "batched, C solve, 1 thread", "batched, C solve, 2 threads",
             "C solve 2 threads / single-run"], rows, markdown)
     return rows

@@ -18,6 +18,8 @@ import time
 import casadi as ca
 import numpy as np
 
+from .table import print_table
+
 __all__ = ["run_sim_bench", "run_optim_bench"]
 
 
@@ -63,7 +65,7 @@ def run_sim_bench(batches=(1, 100, 1000), steps=1000, loop_runs=5, markdown=Fals
     for r in rows:
         lines.append([str(r["batch"]), f"{r['seconds']:.3f}", f"{r['run_steps_per_s']:.4g}",
                       f"{r['run_steps_per_s'] / loop_rate:.1f}", f"{1e6 / r['run_steps_per_s']:.1f}"])
-    _print(head, lines, markdown)
+    print_table(head, lines, markdown)
     _simulate_overhead(markdown)
     _controller_costs(markdown)
     return rows, loop_rate
@@ -90,7 +92,7 @@ def _controller_costs(markdown, batch=1000, steps=200):
         res = simulate(robot, make(), ref, runs=batch)
         per[name] = float(np.nansum(res.compute_time)) / (batch * (len(ref) - 1))
     print(f"# controller time per run-step in simulate (puma560, B = {batch}, {steps} steps), ratio to CTC")
-    _print(["controller", "us / run-step", "ratio to CTC"],
+    print_table(["controller", "us / run-step", "ratio to CTC"],
            [[k, f"{v * 1e6:.2f}", f"{v / per['CTC']:.2f}"] for k, v in per.items()], markdown)
     return per
 
@@ -121,7 +123,7 @@ def _simulate_overhead(markdown, calls=20):
         lines.append([name, f"{fresh * 1e3:.1f}", f"{cached * 1e3:.2f}", f"{fresh / cached:.0f}"])
     print(f"# simulate() fixed cost per call (3-sample reference, {calls} calls): new Plant per call (baseline) "
           "vs the robot's cached plant")
-    _print(["robot", "new plant (ms)", "cached plant (ms)", "ratio"], lines, markdown)
+    print_table(["robot", "new plant (ms)", "cached plant (ms)", "ratio"], lines, markdown)
 
 
 def run_optim_bench(repeats=200, markdown=False, seed=0):
@@ -142,20 +144,8 @@ def run_optim_bench(repeats=200, markdown=False, seed=0):
         lines.append([m.upper(), f"{single * 1e3:.3f}", f"{many * 1e6:.2f}", f"{single / many:.0f}"])
     print(f"# symctl bench optim: P = 8, 10 iterations, D = 2, sphere, {repeats} single solves; "
           "1000 problems in one minimize_many")
-    _print(["method", "single solve (ms)", "per problem in a batch of 1000 (us)", "batch speed-up"], lines, markdown)
+    print_table(["method", "single solve (ms)", "per problem in a batch of 1000 (us)", "batch speed-up"], lines, markdown)
     return lines
-
-
-def _print(head, lines, markdown):
-    if markdown:
-        print("| " + " | ".join(head) + " |")
-        print("|" + "---|" * len(head))
-        for line in lines:
-            print("| " + " | ".join(line) + " |")
-    else:
-        print("  ".join(f"{h:>22}" for h in head))
-        for line in lines:
-            print("  ".join(f"{c:>22}" for c in line))
 
 
 def run_plant_bench(robots=("planar2dof", "puma560"), batch=1000, repeats=200, markdown=False, seed=0):
@@ -195,6 +185,6 @@ def run_plant_bench(robots=("planar2dof", "puma560"), batch=1000, repeats=200, m
                       f"{ea:.2e}"])
     print(f"# symctl bench plant: one sample of the RK4 plant, batch of {batch} seeded states, {repeats} calls; "
           "error = max(|q - q_ref|, Ts |dq - dq_ref|) against 64 substeps")
-    _print(["robot", "Ts (s)", "auto substeps", "1 substep (us / run-step)", "auto (us / run-step)",
+    print_table(["robot", "Ts (s)", "auto substeps", "1 substep (us / run-step)", "auto (us / run-step)",
             "time ratio auto / 1", "error, 1 substep", "error, auto"], lines, markdown)
     return lines
