@@ -237,3 +237,50 @@ def test_an_unknown_command_with_actuators_is_named(tmp_path, command):
         simulate(r, Constant(1, 0.5), multi_step([[0.0]], [0.05], 0.01), actuators=[DCMotor(L=0.0, **MOTOR)],
                  command=command, backend="vm")
     assert (exc.value.field, exc.value.value) == ("command", command)
+
+
+class _Counting(Controller):
+    """A constant command that counts its steps (a refusal must come before the first)."""
+
+    def __init__(self, n, u):
+        super().__init__(n)
+        self.u, self.steps = u, 0
+
+    def step(self, k, y, dy, reference):
+        self.steps += 1
+        return np.full((self.runs, self.n), self.u)
+
+
+_MOTORS = {"none": None, "list": "list", "tuple": "tuple"}
+_DRIVES = {"none": None, "one": "one", "list": "list", "tuple": "tuple"}
+_COMMANDS = {"default": None, "duty": "duty", "voltage": "voltage"}
+
+
+def _combination(motors, drives, n):
+    m = [DCMotor(L=0.0, **MOTOR) for _ in range(n)]
+    d = [HBridgePWM(24.0) for _ in range(n)]
+    return ({"list": m, "tuple": tuple(m)}.get(motors), {"one": d[0], "list": d, "tuple": tuple(d)}.get(drives))
+
+
+@pytest.mark.parametrize("command", sorted(_COMMANDS))
+@pytest.mark.parametrize("drives", sorted(_DRIVES))
+@pytest.mark.parametrize("motors", sorted(_MOTORS))
+def test_every_combination_of_actuators_drives_and_command_runs_or_is_refused_before_the_first_step(
+        tmp_path, motors, drives, command):
+    """Supported: actuators with duty commands (default) through drives, or voltage commands
+    without drives; no actuators with neither. Every other combination: a named InputError."""
+    r = rotor(tmp_path)
+    m, d = _combination(_MOTORS[motors], _DRIVES[drives], r.nq)
+    cmd = _COMMANDS[command]
+    kw = {k: v for k, v in (("actuators", m), ("drives", d), ("command", cmd)) if v is not None}
+    ctrl = _Counting(1, 0.5)
+    supported = (m is None and d is None and cmd is None) or (m is not None and (
+        (cmd in (None, "duty") and d is not None) or (cmd == "voltage" and d is None)))
+    try:
+        res = simulate(r, ctrl, multi_step([[0.0]], [0.05], 0.01), backend="vm", **kw)
+    except errors.InputError as exc:
+        assert (supported, ctrl.steps, exc.field in ("actuators", "drives", "command")) == (False, 0, True)
+        return
+    saved = SimResult.load(res.save(tmp_path / "r.npz"))
+    assert (supported, ctrl.steps, saved.meta == res.meta, ("actuators" in res.meta) == (m is not None)) == \
+        (True, 5, True, True)
