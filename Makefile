@@ -22,7 +22,7 @@ $(VENV)/.installed: pyproject.toml constraints.txt
 	sync
 	touch $@
 
-report: $(VENV)/.installed   ## main job: model verification + quick Chapter 2 NNMPC study (~2.5 min)
+report: $(VENV)/.installed   ## main job: model verification + quick Chapter 2 NNMPC study (2-5 min)
 	$(BIN)/symctl report
 	$(BIN)/python studies/chapter2_nnmpc.py --preset quick --out results/chapter2_quick
 
