@@ -316,7 +316,7 @@ def test_a_study_refuses_a_bad_chunk_size_before_writing(tmp_path, capsys):
     finally:
         sys.argv, sys.path[:] = argv, old_path
     assert exit_info.value.code == 2
-    assert "error: --chunk-runs: got 0" in capsys.readouterr().err
+    assert "error: argument --chunk-runs: got 0, expected an integer >= 1" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
 
 
