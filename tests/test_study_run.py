@@ -536,3 +536,28 @@ def test_the_mico_closed_form_ik_puts_pinocchio_s_end_effector_on_the_circle():
         pin.framesForwardKinematics(model, data, q)
         gaps.append(np.linalg.norm(data.oMf[frame].translation - x))
     assert max(gaps) < 1e-9
+
+
+_SPEC = "studies/specs/planar_pid_laws.toml"
+
+
+def test_study_run_onto_an_existing_file_is_a_named_error_and_writes_nothing(tmp_path, capsys):
+    from pathlib import Path
+
+    spec = Path(__file__).resolve().parents[1] / _SPEC
+    taken = tmp_path / "taken"
+    taken.write_text("x")
+    code = main(["study", "run", str(spec), "--out", str(taken)])
+    err = capsys.readouterr().err
+    assert (code, err.startswith("symctl: error: --out: got"), taken.read_text(), sorted(tmp_path.iterdir())) == \
+        (2, True, "x", [taken])
+
+
+def test_the_library_run_names_its_out_argument(tmp_path):
+    from pathlib import Path
+
+    taken = tmp_path / "taken"
+    taken.write_text("x")
+    with pytest.raises(InputError) as exc:
+        run(Study.from_toml(Path(__file__).resolve().parents[1] / _SPEC), taken, workers=0, progress=False)
+    assert (exc.value.field, exc.value.value) == ("out", str(taken))

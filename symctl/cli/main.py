@@ -312,7 +312,10 @@ def cmd_study(args):
         for spec in specs:
             sys.stdout.write(describe(spec, runs=args.runs, only=args.only))
         return 0
-    outs = [Path(args.out)] if len(specs) == 1 else [Path(args.out) / Path(p).stem for p in args.spec]
+    from symctl.study.script import check_out_dir
+
+    outs = [check_out_dir(args.out)] if len(specs) == 1 else [check_out_dir(Path(args.out) / Path(p).stem)
+                                                             for p in args.spec]
     if len(set(outs)) != len(outs):
         from symctl.errors import InputError
 

@@ -112,13 +112,14 @@ def run(study: Study, out, *, workers: int = 2, scheduler: str = "none", chunk_r
     ``only``: controller names; ``runs`` overrides the spec's number of runs."""
     from .build import trained_predictor
     from .chunks import check_chunk_runs
+    from .script import check_out_dir
 
     t0 = time.perf_counter()
     study, robot, _ = prepare(study, runs, only)
     chunk = check_chunk_runs(study.chunk_runs if chunk_runs is None else chunk_runs, "chunk_runs")
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 0:
         raise InputError("workers", workers, "a count of worker processes >= 1, or 0 to run in this process")
-    out = Path(out)
+    out = check_out_dir(out, "out")
     out.mkdir(parents=True, exist_ok=True)
     from symctl.fileio import write_text_atomic
 

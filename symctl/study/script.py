@@ -60,19 +60,19 @@ def study_parser(doc: str, out: str, presets=None, default_preset: str = "quick"
     return ap
 
 
-def check_out_dir(out) -> Path:
+def check_out_dir(out, field: str = "--out") -> Path:
     """``out`` as a :class:`~pathlib.Path` the study can write into (created later, by the study),
     or an :class:`~symctl.errors.InputError` naming ``--out``: an existing file, a directory that
     cannot be written, a ``results.jsonl`` inside it that is not a regular file."""
     path = Path(out)
     if path.exists() and not path.is_dir():
-        raise InputError("--out", str(out), "a directory (this path is an existing file)")
+        raise InputError(field, str(out), "a directory (this path is an existing file)")
     existing = next((p for p in (path, *path.parents) if p.exists()), None)
     if existing is not None and not os.access(existing, os.W_OK | os.X_OK):
-        raise InputError("--out", str(out), f"a directory this user can write ({existing} is not writable)")
+        raise InputError(field, str(out), f"a directory this user can write ({existing} is not writable)")
     log = path / "results.jsonl"
     if log.exists() and not log.is_file():
-        raise InputError("--out", str(out), "a directory whose results.jsonl is a regular file")
+        raise InputError(field, str(out), "a directory whose results.jsonl is a regular file")
     return path
 
 
