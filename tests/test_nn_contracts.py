@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from conftest import robot
 
+from symctl import errors
 from symctl.nn import generate_dataset, h_step_metrics
 from symctl.nn.data import Excitation
 
@@ -221,3 +222,37 @@ def test_a_missing_weights_file_says_what_it_should_have_been(tmp_path):
     with pytest.raises((FileFormatError, FileNotFoundError, Exception)) as exc:
         NARXPredictor.load(tmp_path / "none.npz")
     assert "symctl NARX weights file" in str(exc.value)
+
+
+def _one_net():
+    from symctl.nn import MLP
+
+    return MLP(np.ones((2, 4)), np.zeros(2), np.ones((1, 2)), np.zeros(1), np.zeros(4), np.ones(4), np.zeros(1),
+               np.ones(1), outputs=(0,))
+
+
+@pytest.mark.parametrize("Ts", [True, "0.01", 0.0, -0.01, np.nan, None])
+def test_a_predictor_refuses_a_sampling_time_that_is_not_a_positive_real(Ts):
+    from symctl.nn import NARXPredictor
+
+    with pytest.raises(errors.InputError) as exc:
+        NARXPredictor([_one_net()], 1, 1, 1, Ts)
+    assert exc.value.field == "Ts"
+
+
+def test_a_predictor_takes_a_numpy_integer_sampling_time():
+    from symctl.nn import NARXPredictor
+
+    assert NARXPredictor([_one_net()], 1, 1, 1, np.int64(1)).Ts == 1.0
+
+
+@pytest.mark.parametrize("kw, field", [({"n": 1.5}, "n"), ({"n_u": -1}, "n_u"), ({"n_y": True}, "n_y"),
+                                       ({"nets": []}, "nets"), ({"nets": "net"}, "nets"), ({"nets": [None]}, "nets")])
+def test_a_predictor_refuses_lags_that_are_not_counts_and_nets_that_are_not_networks(kw, field):
+    from symctl.nn import NARXPredictor
+
+    args = dict(nets=[_one_net()], n=1, n_u=1, n_y=1, Ts=0.01)
+    args.update(kw)
+    with pytest.raises(errors.InputError) as exc:
+        NARXPredictor(**args)
+    assert exc.value.field == field

@@ -24,6 +24,7 @@ import casadi as ca
 import numpy as np
 
 from symctl.errors import FileFormatError, InputError, NonFiniteError, ShapeError
+from symctl.validate import check_int, check_sampling_time
 
 __all__ = ["MLP", "NARXPredictor", "regressor_size", "build_regressors", "regressor_indices"]
 
@@ -157,8 +158,12 @@ class NARXPredictor:
     """The set of networks that predicts the whole output vector y(k+1) of an n-output plant."""
 
     def __init__(self, nets: list[MLP], n: int, n_u: int, n_y: int, Ts: float, meta: dict | None = None):
+        if not isinstance(nets, (list, tuple)) or not nets or not all(isinstance(net, MLP) for net in nets):
+            shown = [type(net).__name__ for net in nets] if isinstance(nets, (list, tuple)) else type(nets).__name__
+            raise InputError("nets", shown, "a non-empty list of MLP networks")
         self.nets = list(nets)
-        self.n, self.n_u, self.n_y, self.Ts = int(n), int(n_u), int(n_y), float(Ts)
+        self.n, self.n_u, self.n_y = check_int("n", n, 1), check_int("n_u", n_u, 0), check_int("n_y", n_y, 0)
+        self.Ts = check_sampling_time(Ts)
         self.meta = dict(meta or {})
         I = regressor_size(self.n, self.n_u, self.n_y)
         covered = sorted(o for net in self.nets for o in net.outputs)
