@@ -132,7 +132,53 @@ class PID(Controller):
             self.integral = self.integral + self.Ts * e
         return u
 
+    def c_code(self, precision: str = "double"):
+        """The law as C (:func:`symctl.codegen.export_controller`): one set of gains (scalars or
+        (n,)), the same form, limits and anti-windup; y = q, ref = q_ref of the sample."""
+        from symctl.codegen.controller import CController, c_array, c_real
+
+        kp, ki, kd = (batch_gain(nm, g, 1, self.n)[0] for nm, g in zip(("kp", "ki", "kd"), self._gains))
+        Kp, Ki, Kd = self.form.parallel_gains(kp, ki, kd)
+        consts = [c_array("KP", Kp, precision), c_array("KI", Ki, precision), c_array("KD", Kd, precision),
+                  f"static const real TS = {c_real(self.Ts, precision)};"]
+        if self.form.filter != 0:
+            consts.append(f"static const real TF = {c_real(self.form.filter, precision)};")
+        if self.u_limit is not None:
+            consts.append(c_array("ULIM", self.u_limit, precision))
+            if self.anti_windup:
+                consts.append(_SIGN_C)
+        return CController("PID", self.n, self.n, self.n, ("q",), ("q",), self.Ts,
+                           state=[("real", "integral", self.n), ("real", "s_prev", self.n), ("real", "d_prev", self.n),
+                                  ("int", "first", 1)],
+                           reset="int j;\nfor (j = 0; j < N; ++j) { s->integral[j] = 0; s->s_prev[j] = 0; s->d_prev[j] = 0; }\n"
+                                 "s->first[0] = 1;",
+                           step=_pid_step_c(self.form, self.u_limit is not None, self.anti_windup),
+                           support="\n".join(consts), meta=self.describe())
+
     def describe(self):
         return {"name": self.name, "kp": np.asarray(self._gains[0]).tolist(), "ki": np.asarray(self._gains[1]).tolist(),
                 "kd": np.asarray(self._gains[2]).tolist(), "Ts": self.Ts, "anti_windup": self.anti_windup,
                 **({} if self.form == PIDForm() else {"form": self.form.describe()})}
+
+
+_SIGN_C = "static real sign_of(real x) { return (real) ((x > 0) - (x < 0)); }"
+
+
+def _pid_step_c(form: PIDForm, limited: bool, anti_windup: bool) -> str:
+    """One sample of :meth:`PIDForm.law` and :meth:`PID.step` in C, the same operations in the
+    same order (so the export reproduces the Python controller's torques)."""
+    s_expr = "e" if form.derivative == "error" else "-y[j]"
+    d_expr = "(s - s->s_prev[j]) / TS" if form.filter == 0 else "(TF * s->d_prev[j] + (s - s->s_prev[j])) / (TF + TS)"
+    i_expr = "s->integral[j] + TS * e" if form.integrator == "backward" else "s->integral[j]"
+    lines = ["int j;", "for (j = 0; j < N; ++j) {", "  real e = ref[j] - y[j];",
+             f"  real sig = {s_expr};", "  real d, v;", "  if (s->first[0]) s->s_prev[j] = sig;",
+             f"  d = {d_expr.replace('(s - ', '(sig - ')};", f"  v = KP[j] * e + KI[j] * ({i_expr}) + KD[j] * d;"]
+    if limited:
+        grow = "!(sat && sign_of(e) == sign_of(v))" if anti_windup else "1"
+        lines += ["  {", "    int sat = fabs(v) >= ULIM[j];" if anti_windup else "",
+                  "    if (v > ULIM[j]) v = ULIM[j];", "    if (v < -ULIM[j]) v = -ULIM[j];",
+                  f"    s->integral[j] = s->integral[j] + TS * e * (real) ({grow});", "  }"]
+    else:
+        lines += ["  s->integral[j] = s->integral[j] + TS * e;"]
+    lines += ["  s->s_prev[j] = sig;", "  s->d_prev[j] = d;", "  u[j] = v;", "}", "s->first[0] = 0;", "return 0;"]
+    return "\n".join(lines)

@@ -1,0 +1,198 @@
+"""Controllers exported as C (symctl.codegen.export_controller) and run in closed loop through the
+exported code (symctl.control.CompiledController): the double export reproduces the Python
+controller's torques over whole runs; the single export's MAE stays within 2 % of the double's."""
+
+from __future__ import annotations
+
+import itertools
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+from conftest import robot
+
+from symctl import errors
+from symctl.codegen.controller import STRICT_FLAGS, export_controller
+from symctl.control import CTC, PID
+from symctl.control.compiled import CompiledController
+from symctl.sim import MeasurementNoise, Scenario, simulate
+from symctl.traj import multi_step, sinusoid
+
+pytestmark = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None, reason="no C compiler")
+
+FORMS = [dict(form=f, integrator=i, derivative=d, filter=tf) for f, i, d, tf in
+         itertools.product(("parallel", "ideal", "series"), ("forward", "backward"), ("error", "measurement"),
+                           (0.0, 0.02))]
+
+
+def _reference(n, Ts):
+    return sinusoid([0.4] * n, 0.3, 1.5, Ts, phase=np.linspace(0, 1.5, n))
+
+
+def _closed_loops(r, controller, tmp_path, precision="double", runs=2):
+    out = export_controller(controller, tmp_path / f"export_{precision}", precision=precision, name="ctl")
+    ref = _reference(r.nq, 0.01)
+    scenario = Scenario(MeasurementNoise(variance=1e-6))
+    py = simulate(r, controller, ref, runs=runs, scenario=scenario, seed=3)
+    c = simulate(r, CompiledController(out), ref, runs=runs, scenario=scenario, seed=3)
+    return py, c
+
+
+def _relative(a, b):
+    return float(np.max(np.abs(a - b)) / np.max(np.abs(a)))
+
+
+@pytest.mark.parametrize("form", FORMS, ids=[f"{f['form']}-{f['integrator']}-{f['derivative']}-{f['filter']}" for f in FORMS])
+def test_every_pid_form_exported_reproduces_the_python_torques(form, tmp_path):
+    r = robot("planar2dof")
+    pid = PID(2, [40.0, 50.0], [12.0, 20.0], [0.3, 0.1], 0.01, u_limit=[6.0, 2.0], form=form)
+    py, c = _closed_loops(r, pid, tmp_path)
+    assert _relative(py.u_cmd, c.u_cmd) <= 1e-12
+
+
+@pytest.mark.parametrize("u_limit, anti_windup", [([1.0, 1.0, 1.0, 1.0], False), ([1.0, 1.0, 1.0, 1.0], True),
+                                                  ([1.0, 0.5, 2.0, 1.0], True)])
+def test_the_pid_limits_and_anti_windup_are_exported_on_the_mico(u_limit, anti_windup, tmp_path):
+    """(Saturated: without a limit these gains do not hold the light MICO at Ts = 10 ms.)"""
+    r = robot("mico4dof")
+    pid = PID(4, 15.0, 2.0, 1.5, 0.01, u_limit=u_limit, anti_windup=anti_windup)
+    py, c = _closed_loops(r, pid, tmp_path)
+    assert _relative(py.u_cmd, c.u_cmd) <= 1e-12
+
+
+def test_an_unlimited_pid_with_anti_windup_exports_the_plain_integrator(tmp_path):
+    pid = PID(2, [40.0, 50.0], [12.0, 20.0], [0.3, 0.1], 0.01, anti_windup=True)
+    py, c = _closed_loops(robot("planar2dof"), pid, tmp_path)
+    assert _relative(py.u_cmd, c.u_cmd) <= 1e-12
+
+
+@pytest.mark.parametrize("name", ["planar2dof", "mico4dof"])
+def test_the_ctc_export_reproduces_the_python_torques(name, tmp_path):
+    r = robot(name)
+    py, c = _closed_loops(r, CTC(r, 400.0, 40.0), tmp_path)
+    assert _relative(py.u_cmd, c.u_cmd) <= 1e-12
+
+
+def test_a_ctc_on_a_mismatched_model_exports_that_model(tmp_path):
+    plant, model = robot("planar2dof"), robot("planar2dof", payload=1.0)
+    py, c = _closed_loops(plant, CTC(model, 400.0, 40.0, friction=False), tmp_path)
+    assert _relative(py.u_cmd, c.u_cmd) <= 1e-12
+
+
+def _mae(res):
+    return float(np.mean(np.abs(res.q - res.q_ref[None])))
+
+
+@pytest.mark.parametrize("kind", ["pid", "ctc"])
+def test_the_single_precision_export_keeps_the_mae_within_2_percent(kind, tmp_path):
+    r = robot("planar2dof")
+    ctrl = PID(2, [40.0, 50.0], [12.0, 20.0], [0.3, 0.1], 0.01) if kind == "pid" else CTC(r, 400.0, 40.0)
+    py, single = _closed_loops(r, ctrl, tmp_path, precision="single")
+    assert abs(_mae(single) - _mae(py)) <= 0.02 * _mae(py)
+
+
+def test_the_export_is_one_c_and_one_h_with_readme_makefile_and_manifest(tmp_path):
+    out = export_controller(PID(2, 1.0, 0.0, 0.0, 0.01), tmp_path / "e", name="arm_pid")
+    header = (out / "arm_pid.h").read_text()
+    assert (sorted(p.name for p in out.iterdir()), "#define ARM_PID_NY 2" in header,
+            "void arm_pid_init(arm_pid_state* s, unsigned long long seed);" in header,
+            "malloc" in (out / "arm_pid.c").read_text()) == \
+        (["Makefile", "README.md", "arm_pid.c", "arm_pid.h", "manifest.json"], True, True, False)
+
+
+def test_the_exported_gains_are_exact_hexadecimal_literals(tmp_path):
+    out = export_controller(PID(1, 0.1, 0.0, 0.0, 0.01), tmp_path / "e", name="p")
+    assert "static const real KP[1] = {0x1.999999999999ap-4};" in (out / "p.c").read_text()
+
+
+def test_a_c_program_replays_a_logged_python_closed_loop(tmp_path):
+    """The test program (built with the system compiler under the strict flags) reads the logged
+    measurements and references of a Python closed loop and compares every torque."""
+    r = robot("planar2dof")
+    pid = PID(2, [40.0, 50.0], [12.0, 20.0], [0.3, 0.1], 0.01, u_limit=[6.0, 2.0], form="ideal")
+    ref = _reference(2, 0.01)
+    res = simulate(r, pid, ref, scenario=Scenario(MeasurementNoise(variance=1e-6)), seed=5)
+    out = export_controller(pid, tmp_path / "e", name="ctl")
+    K = res.u_cmd.shape[1]
+    log = np.concatenate([res.y[0, :K], res.q_ref[:K], res.u_cmd[0]], axis=1)
+    log.astype("<f8").tofile(tmp_path / "log.bin")
+    (tmp_path / "replay.c").write_text(_REPLAY.replace("STEPS", str(K)))
+    cc = shutil.which("cc") or shutil.which("gcc")
+    build = subprocess.run([cc, *STRICT_FLAGS, "-O2", f"-I{out}", str(tmp_path / "replay.c"), str(out / "ctl.c"), "-lm",
+                            "-o", str(tmp_path / "replay")], capture_output=True, text=True)
+    run = subprocess.run([str(tmp_path / "replay"), str(tmp_path / "log.bin")], capture_output=True, text=True)
+    assert (build.returncode, run.returncode, run.stdout.strip()) == (0, 0, f"{K} samples, worst relative 0"), \
+        build.stderr + run.stdout
+
+
+_REPLAY = r"""
+#include <math.h>
+#include <stdio.h>
+#include "ctl.h"
+
+int main(int argc, char** argv) {
+  FILE* f;
+  ctl_state s;
+  double row[3 * CTL_N], u[CTL_N], worst = 0;
+  int k, j;
+  if (argc != 2 || !(f = fopen(argv[1], "rb"))) return 2;
+  ctl_init(&s, 0);
+  for (k = 0; k < STEPS; ++k) {
+    if (fread(row, sizeof(double), 3 * CTL_N, f) != 3 * CTL_N) return 3;
+    if (ctl_step(&s, row, row + CTL_N, u)) return 4;
+    for (j = 0; j < CTL_N; ++j) {
+      double d = fabs(u[j] - row[2 * CTL_N + j]) / (fabs(row[2 * CTL_N + j]) + 1e-300);
+      if (d > worst) worst = d;
+    }
+  }
+  fclose(f);
+  printf("%d samples, worst relative %g\n", STEPS, worst);
+  return worst <= 1e-12 ? 0 : 1;
+}
+"""
+
+
+# -- refused exports -------------------------------------------------------------------------------
+
+def test_an_unsupported_controller_kind_is_named(tmp_path):
+    from symctl.control import TrackingDifferentiator
+
+    with pytest.raises(errors.InputError) as exc:
+        export_controller(TrackingDifferentiator([1.0], 0.01), tmp_path / "e")
+    assert (exc.value.field, exc.value.value, (tmp_path / "e").exists()) == ("controller", "TrackingDifferentiator", False)
+
+
+@pytest.mark.parametrize("kw, field", [({"precision": "half"}, "precision"), ({"name": "2bad"}, "name"),
+                                       ({"name": "has space"}, "name"), ({"name": 3}, "name")])
+def test_bad_export_options_are_named_and_write_nothing(kw, field, tmp_path):
+    with pytest.raises(errors.InputError) as exc:
+        export_controller(PID(2, 1.0, 0.0, 0.0, 0.01), tmp_path / "e", **kw)
+    assert (exc.value.field, sorted(tmp_path.iterdir())) == (field, [])
+
+
+def test_per_run_gains_cannot_be_exported(tmp_path):
+    with pytest.raises(errors.ShapeError) as exc:
+        export_controller(PID(2, np.ones((3, 2)), 0.0, 0.0, 0.01), tmp_path / "e")
+    assert (exc.value.field, sorted(tmp_path.iterdir())) == ("kp", [])
+
+
+def test_an_export_onto_an_existing_file_is_named(tmp_path):
+    taken = tmp_path / "taken"
+    taken.write_text("x")
+    with pytest.raises(errors.InputError) as exc:
+        export_controller(PID(2, 1.0, 0.0, 0.0, 0.01), taken)
+    assert (exc.value.field, taken.read_text()) == ("out_dir", "x")
+
+
+def test_a_directory_that_is_not_an_export_is_named_by_the_loader(tmp_path):
+    with pytest.raises(errors.FileFormatError):
+        CompiledController(tmp_path)
+
+
+def test_a_step_of_the_compiled_controller_keeps_the_run_count(tmp_path):
+    out = export_controller(PID(2, 1.0, 0.0, 0.0, 0.01), tmp_path / "e")
+    c = CompiledController(out)
+    c.reset(3, first_run=7)
+    u = c.step(0, np.zeros((3, 2)), np.zeros((3, 2)), multi_step([[0.1, 0.2]], [0.05], 0.01))
+    assert (u.shape, u.dtype, np.allclose(u, [[0.1, 0.2]] * 3)) == ((3, 2), np.dtype(float), True)
