@@ -196,3 +196,55 @@ def test_a_step_of_the_compiled_controller_keeps_the_run_count(tmp_path):
     c.reset(3, first_run=7)
     u = c.step(0, np.zeros((3, 2)), np.zeros((3, 2)), multi_step([[0.1, 0.2]], [0.05], 0.01))
     assert (u.shape, u.dtype, np.allclose(u, [[0.1, 0.2]] * 3)) == ((3, 2), np.dtype(float), True)
+
+
+# -- symctl export controller ---------------------------------------------------------------------
+
+def _spec(name):
+    from pathlib import Path
+
+    return str(Path(__file__).resolve().parents[1] / "studies" / "specs" / name)
+
+
+def test_the_cli_exports_a_spec_controller_that_runs_like_the_spec_s(tmp_path, capsys):
+    from symctl.cli.main import main
+    from symctl.study import Study
+    from symctl.study.build import load
+    from symctl.study.build_control import controller
+
+    code = main(["export", "controller", _spec("planar_pid_laws.toml"), "--controller", "series-backward",
+                 "--out", str(tmp_path / "e"), "--name", "series_pid"])
+    study = Study.from_toml(_spec("planar_pid_laws.toml"))
+    r = load(study.robot)
+    ref = _reference(2, study.Ts)
+    py = simulate(r, controller(study, "series-backward", r), ref)
+    c = simulate(r, CompiledController(tmp_path / "e"), ref)
+    assert (code, "wrote" in capsys.readouterr().out, _relative(py.u_cmd, c.u_cmd) <= 1e-12) == (0, True, True)
+
+
+@pytest.mark.parametrize("argv, field", [(["--controller", "nosuch"], "--controller"),
+                                         (["--controller", "pid-pso-multi-step"], "controllers.pid-pso-multi-step.tune")])
+def test_the_cli_names_a_controller_it_cannot_export(argv, field, tmp_path, capsys):
+    from symctl.cli.main import main
+
+    code = main(["export", "controller", _spec("planar_pid_ctc.toml"), *argv, "--out", str(tmp_path / "e")])
+    err = capsys.readouterr().err
+    assert (code, err.startswith(f"symctl: error: {field}: got"), (tmp_path / "e").exists()) == (2, True, False)
+
+
+def test_the_cli_refuses_a_kind_that_is_not_exported_yet(tmp_path, capsys):
+    from symctl.cli.main import main
+
+    code = main(["export", "controller", _spec("chapter2_nnmpc.toml"), "--controller", "nnmpc-aoa",
+                 "--out", str(tmp_path / "e")])
+    assert (code, "expected an exportable kind" in capsys.readouterr().err, (tmp_path / "e").exists()) == (2, True, False)
+
+
+def test_the_cli_export_controller_help_lists_its_options(capsys):
+    from symctl.cli.main import main
+
+    with pytest.raises(SystemExit):
+        main(["export", "controller", "--help"])
+    out = capsys.readouterr().out
+    assert (out.startswith("usage: symctl export controller"), "--single" in out, "--controller" in out) == \
+        (True, True, True)

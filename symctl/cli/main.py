@@ -504,8 +504,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--seed", type=NONNEG_INT, default=0, help="seed of the random states")
     r.set_defaults(func=cmd_report)
 
-    e = add("export", help="generate and compile C code")
-    e.add_argument("robot", help="shipped name, example-robot-data arm or URDF path")
+    e = add("export", help="generate and compile C code of a robot's functions, or of a controller "
+                           "('symctl export controller --help')")
+    e.add_argument("robot", help="shipped name, example-robot-data arm or URDF path ('controller': a controller "
+                                 "of a study spec as C, see 'symctl export controller --help')")
     e.add_argument("--out", required=True, help="output directory (created; must not be an existing file)")
     _add_robot_options(e)
     e.add_argument("--no-compile", action="store_true", help="write the C code only")
@@ -571,7 +573,52 @@ def _mark_parsers(parser) -> None:
                 _mark_parsers(child)
 
 
+def _export_controller_parser() -> argparse.ArgumentParser:
+    """``symctl export controller SPEC --controller NAME --out DIR [--single] [--name C_NAME]``."""
+    p = argparse.ArgumentParser(prog="symctl export controller", formatter_class=_Formatter,
+                                description="Export a controller of a study spec as dependency-free C (one .c / .h, "
+                                            "README.md, Makefile snippet), compiled under -Wall -Wextra -Werror "
+                                            "-std=c99 before it is written; symctl.control.CompiledController runs it "
+                                            "in closed loop.")
+    p.add_argument("spec", metavar="SPEC", help="a study spec (TOML) whose controller has fixed gains")
+    p.add_argument("--controller", required=True, metavar="NAME", help="the spec's controller to export")
+    p.add_argument("--out", required=True, help="output directory (written to a temporary directory, then renamed)")
+    p.add_argument("--single", action="store_true", help="single precision (float) instead of double")
+    p.add_argument("--name", metavar="C_NAME", help="prefix of the C symbols (default: the controller's kind)")
+    p.set_defaults(func=cmd_export_controller, cmd="export", _parser=p)
+    return p
+
+
+def cmd_export_controller(args):
+    from symctl.codegen.controller import export_controller
+    from symctl.errors import InputError
+    from symctl.study import Study
+    from symctl.study.build import load
+    from symctl.study.build_control import controller
+
+    study = Study.from_toml(args.spec)
+    if args.controller not in study.controllers:
+        raise InputError("--controller", args.controller, f"a controller of the spec: {sorted(study.controllers)}")
+    kind = study.controllers[args.controller].kind
+    if kind not in ("pid", "ctc"):
+        raise InputError(f"controllers.{args.controller}.kind", kind,
+                         "an exportable kind: pid or ctc (fctc, adrc and nnmpc are not exported yet: docs/deploy.md)")
+    robot = load(study.robot)
+    ctrl = controller(study, args.controller, robot)
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise InputError("--out", args.out, "a directory (it is an existing file)")
+    export_controller(ctrl, out, precision="single" if args.single else "double", name=args.name)
+    m = json.loads((out / "manifest.json").read_text())
+    print(f"wrote {args.out}/{m['name']}.c/.h ({m['kind']}, {m['precision']} precision): y = "
+          f"{', '.join(m['measurement'])}; ref = {', '.join(m['reference'])}")
+    return 0
+
+
 def _parse(parser, argv):
+    words = sys.argv[1:] if argv is None else list(argv)
+    if words[:2] == ["export", "controller"]:
+        return _export_controller_parser().parse_args(words[2:])
     _mark_parsers(parser)
     args, extra = parser.parse_known_args(argv)
     if extra:
