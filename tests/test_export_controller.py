@@ -248,3 +248,84 @@ def test_the_cli_export_controller_help_lists_its_options(capsys):
     out = capsys.readouterr().out
     assert (out.startswith("usage: symctl export controller"), "--single" in out, "--controller" in out) == \
         (True, True, True)
+
+
+# -- ADRC: eq. 3.18 and the ESO around an exported inner controller --------------------------------
+
+def _adrc_cases(r):
+    from symctl.control.adrc import ADRC, PDAcceleration
+    from symctl.observe import LinearESO, NonlinearESO
+
+    n = r.nq
+    b0 = 1.0 / np.diag(np.asarray(r.mass_matrix(np.zeros(n))))
+    w0 = [60.0] * n
+    return {"pd-euler": lambda: ADRC(PDAcceleration(n, 100.0, 20.0), LinearESO(w0, b0, 0.01)),
+            "pd-zoh-limited": lambda: ADRC(PDAcceleration(n, 100.0, 20.0), LinearESO(w0, b0, 0.01, "zoh"),
+                                           u_limit=[4.0] * n),
+            "pd-nonlinear": lambda: ADRC(PDAcceleration(n, 100.0, 20.0), NonlinearESO(w0, b0, 0.01)),
+            "pid-torque": lambda: ADRC(PID(n, 30.0, 1.0, 2.0, 0.01), LinearESO(w0, b0, 0.01), inner_output="torque"),
+            "ctc-measured": lambda: ADRC(CTC(r, 100.0, 20.0), LinearESO(w0, b0, 0.01), inner_output="torque",
+                                         velocity="measured")}
+
+
+ADRC_CASES = [(name, case) for name in ("planar2dof", "mico4dof")
+              for case in ("pd-euler", "pd-zoh-limited", "pd-nonlinear", "pid-torque", "ctc-measured")
+              # the nonlinear ESO's fal calls pow: numpy's vectorised pow and libm's differ by one ulp for
+              # 6 % of arguments, and these MICO loops (tens of rad of error) amplify an ulp to 1e-2 over
+              # the run; its per-update agreement is the open-loop test below
+              if (name, case) != ("mico4dof", "pd-nonlinear")]
+
+
+@pytest.mark.parametrize("name, case", ADRC_CASES, ids=[f"{n}-{c}" for n, c in ADRC_CASES])
+def test_the_adrc_export_reproduces_the_python_torques(name, case, tmp_path):
+    from symctl.sim import InputDisturbance
+
+    r = robot(name)
+    make = _adrc_cases(r)[case]
+    out = export_controller(make(), tmp_path / "e", name="adrc")
+    ref = _reference(r.nq, 0.01)
+    scenario = Scenario(MeasurementNoise(variance=1e-6), InputDisturbance(0.2, kind="step", interval=(0.5, 1.0)))
+    py = simulate(r, make(), ref, runs=2, scenario=scenario, seed=2, diverged="nan")
+    c = simulate(r, CompiledController(out), ref, runs=2, scenario=scenario, seed=2, diverged="nan")
+    ok = np.isfinite(py.u_cmd)
+    assert (bool(ok.any()), np.array_equal(ok, np.isfinite(c.u_cmd)),
+            float(np.max(np.abs(py.u_cmd[ok] - c.u_cmd[ok])) / np.max(np.abs(py.u_cmd[ok]))) <= 1e-12) == (True, True, True)
+
+
+def test_the_single_precision_adrc_keeps_the_mae_within_2_percent(tmp_path):
+    r = robot("planar2dof")
+    py, single = _closed_loops(r, _adrc_cases(r)["pd-euler"](), tmp_path, precision="single")
+    assert abs(_mae(single) - _mae(py)) <= 0.02 * _mae(py)
+
+
+@pytest.mark.parametrize("kw, field", [({"model_disturbance": lambda y: 0 * y}, "model_disturbance")])
+def test_an_adrc_with_a_python_callable_is_not_exported(kw, field, tmp_path):
+    from symctl.control.adrc import ADRC, PDAcceleration
+    from symctl.observe import LinearESO
+
+    ctrl = ADRC(PDAcceleration(2, 100.0, 20.0), LinearESO([60.0, 60.0], 1.0, 0.01), **kw)
+    with pytest.raises(errors.InputError) as exc:
+        export_controller(ctrl, tmp_path / "e")
+    assert (exc.value.field, sorted(tmp_path.iterdir())) == (field, [])
+
+
+def test_the_nonlinear_eso_update_agrees_with_python_to_a_few_ulps_per_step(tmp_path):
+    """Open loop on the MICO: the same measurements and inputs into both observers, sample by
+    sample; the estimates stay within 1e-13 relative (libm pow against numpy's)."""
+    from symctl.control.adrc import ADRC, PDAcceleration
+    from symctl.observe import NonlinearESO
+
+    r = robot("mico4dof")
+    make = lambda: ADRC(PDAcceleration(4, 50.0, 10.0), NonlinearESO([40.0] * 4, 2.0, 0.01))  # noqa: E731
+    c = CompiledController(export_controller(make(), tmp_path / "e", name="adrc"))
+    py = make()
+    ref = _reference(4, 0.01)
+    rng = np.random.default_rng(0)
+    py.reset(1)
+    c.reset(1)
+    worst = 0.0
+    for k in range(100):
+        y = ref.q[k][None] + rng.normal(0, 0.05, (1, 4))
+        a, b = py.step(k, y, y * 0, ref), c.step(k, y, y * 0, ref)
+        worst = max(worst, float(np.max(np.abs(a - b)) / np.max(np.abs(a))))
+    assert worst <= 1e-13

@@ -34,7 +34,7 @@ import numpy as np
 
 from symctl.errors import CodegenError, InputError
 
-__all__ = ["CController", "export_controller", "c_real", "c_array", "casadi_c", "casadi_work", "STRICT_FLAGS", "PRECISIONS"]
+__all__ = ["CController", "nested", "export_controller", "c_real", "c_array", "casadi_c", "casadi_work", "STRICT_FLAGS", "PRECISIONS"]
 
 #: the flags every export must compile under (the issue's contract)
 STRICT_FLAGS = ("-Wall", "-Wextra", "-Werror", "-std=c99")
@@ -67,6 +67,23 @@ class CController:
     step: str = "return 0;"
     support: str = ""
     meta: dict = field(default_factory=dict)
+    #: typedefs the state needs (a nested controller's struct), placed in the header; ``@NAME@``
+    #: in ``types``, ``state`` types and ``support`` becomes the export's name
+    types: str = ""
+
+
+def nested(inner: CController, prefix: str) -> tuple:
+    """(typedef, support, state field) embedding ``inner`` in another controller's export: its
+    state a struct ``@NAME@_<prefix>_state``, its reset / step the static functions
+    ``<prefix>_reset(s)`` / ``<prefix>_step(s, y, ref, u)``."""
+    if inner.init.strip():
+        raise CodegenError(f"{inner.kind}: a nested controller with its own init cannot be exported yet")
+    fields = "\n".join(_field(t, f, c) for t, f, c in inner.state) or "  int unused;"
+    typedef = f"typedef struct {{\n{fields}\n}} @NAME@_{prefix}_state;"
+    support = (f"{inner.support}\n\nstatic void {prefix}_reset(@NAME@_{prefix}_state* s) {{\n  (void)s;\n"
+               f"{_indent(inner.reset)}\n}}\n\nstatic int {prefix}_step(@NAME@_{prefix}_state* s, const real* y, "
+               f"const real* ref, real* u) {{\n  (void)s; (void)y; (void)ref;\n{_indent(inner.step)}\n}}")
+    return typedef, support, (f"@NAME@_{prefix}_state", prefix, 1)
 
 
 def c_real(x: float, precision: str) -> str:
@@ -125,7 +142,9 @@ def header_text(cc: CController, name: str, precision: str) -> str:
     guard = f"{name.upper()}_H"
     ts_line = (f"#define {name.upper()}_TS 0.0  /* any: the law does not depend on the sampling time */"
                if cc.Ts is None else f"#define {name.upper()}_TS {c_real(cc.Ts, 'double')}  /* sampling time (s) */")
-    fields = "\n".join(_field(t.replace("real", f"{name}_real") if t == "real" else t, f, c) for t, f, c in cc.state)
+    fields = "\n".join(_field(t.replace("real", f"{name}_real") if t == "real" else t.replace("@NAME@", name), f, c)
+                       for t, f, c in cc.state)
+    types = cc.types.replace("@NAME@", name).replace("  real ", f"  {name}_real ")
     return f"""/* {name}: a {cc.kind} controller exported by symctl ({precision} precision). See README.md. */
 #ifndef {guard}
 #define {guard}
@@ -137,6 +156,8 @@ def header_text(cc: CController, name: str, precision: str) -> str:
 {ts_line}
 
 typedef {real} {name}_real;
+
+{types}
 
 typedef struct {{
 {fields or "  int unused;"}
@@ -160,7 +181,7 @@ def source_text(cc: CController, name: str, precision: str) -> str:
 typedef {name}_real real;
 #define N {cc.n}
 
-{cc.support}
+{cc.support.replace("@NAME@", name)}
 
 void {name}_init({name}_state* s, unsigned long long seed) {{
   (void)seed;

@@ -56,6 +56,16 @@ class PDAcceleration(Controller):
     def step(self, k, y, dy, reference):
         return reference.ddq[k] + self.kp * (reference.q[k] - y) + self.kd * (reference.dq[k] - dy)
 
+    def c_code(self, precision: str = "double"):
+        """u0 = ddq_ref + kp (q_ref - y) + kd (dq_ref - dy) in C; y = (q, dq), ref = (q, dq, ddq)."""
+        from symctl.codegen.controller import CController, c_array
+
+        step = ("int j;\nfor (j = 0; j < N; ++j) u[j] = ref[2 * N + j] + PD_KP[j] * (ref[j] - y[j]) "
+                "+ PD_KD[j] * (ref[N + j] - y[N + j]);\nreturn 0;")
+        return CController("PD", self.n, 2 * self.n, 3 * self.n, ("q", "dq"), ("q", "dq", "ddq"), None, step=step,
+                           support="\n".join([c_array("PD_KP", self.kp, precision), c_array("PD_KD", self.kd, precision)]),
+                           meta={"name": self.name, "kp": self.kp.tolist(), "kd": self.kd.tolist()})
+
 
 class ADRC(Controller):
     name = "ADRC"
@@ -112,6 +122,64 @@ class ADRC(Controller):
         self.estimates.append(xh.copy())
         self.observer.update(y, u)
         return u
+
+    def c_code(self, precision: str = "double"):
+        """eq. 3.18 and the ESO in C around the inner controller's own export (see
+        :func:`symctl.codegen.export_controller`); y = q (with ``velocity="measured"``: q, dq)."""
+        from symctl.codegen.controller import CController, c_array, nested
+
+        if self.inner_output == "prediction" or self.model_disturbance is not None:
+            raise InputError("inner_output" if self.inner_output == "prediction" else "model_disturbance",
+                             self.inner_output if self.inner_output == "prediction" else "a Python callable",
+                             "an ADRC whose compensation is eq. 3.18 (the NNMPC prediction reading and a model "
+                             "disturbance callable are not exported)")
+        if not callable(getattr(self.inner, "c_code", None)):
+            raise InputError("inner", type(self.inner).__name__, "an exportable inner controller (PD, PID, CTC)")
+        inner = self.inner.c_code(precision)
+        typedef, inner_support, field = nested(inner, "inner")
+        eso_consts, eso_update = self.observer.c_update(precision)
+        measured = self.velocity == "measured"
+        consts = [c_array("ADRC_B0", self.observer.b0, precision)]
+        if self.u_limit is not None:
+            consts.append(c_array("ADRC_ULIM", self.u_limit, precision))
+        return CController(self.name, self.n, 2 * self.n if measured else self.n, inner.nref,
+                           ("q", "dq") if measured else ("q",), inner.reference, inner.Ts if inner.Ts else self.observer.Ts,
+                           state=[("real", "xh", 3 * self.n), ("int", "started", 1), field], types=typedef,
+                           reset="s->started[0] = 0;\ninner_reset(s->inner);",
+                           step=self._c_step(inner, measured, eso_update),
+                           support="\n".join([inner_support, eso_consts, *consts]), meta=self.describe())
+
+    def _c_step(self, inner, measured, eso_update):
+        """The C of :meth:`step`: start the ESO at y, call the inner step with (y, velocity),
+        compensate (eq. 3.18), clip, update the ESO with the applied u."""
+        if self.inner_output in ("acceleration", "torque-literal"):
+            law = "uj = (u0[j] - x3) / ADRC_B0[j];"
+        else:
+            law = "uj = u0[j] - x3 / ADRC_B0[j];"
+        vel = "y[N + j]" if measured else "s->xh[3 * j + 1]"
+        clip = ("if (uj > ADRC_ULIM[j]) uj = ADRC_ULIM[j];\n    if (uj < -ADRC_ULIM[j]) uj = -ADRC_ULIM[j];"
+                if self.u_limit is not None else "")
+        return f"""int j, code;
+real yin[2 * N], u0[N];
+if (!s->started[0]) {{
+  for (j = 0; j < N; ++j) {{ s->xh[3 * j] = y[j]; s->xh[3 * j + 1] = 0; s->xh[3 * j + 2] = 0; }}
+  s->started[0] = 1;
+}}
+for (j = 0; j < N; ++j) {{ yin[j] = y[j]; yin[N + j] = {vel}; }}
+code = inner_step(s->inner, yin, ref, u0);
+if (code) return code;
+for (j = 0; j < N; ++j) {{
+  real x3 = s->xh[3 * j + 2], uj;
+  {law}
+  {clip}
+  u[j] = uj;
+}}
+for (j = 0; j < N; ++j) {{
+  real* x = s->xh + 3 * j;
+  real yj = y[j], uj = u[j];
+  {eso_update}
+}}
+return 0;"""
 
     def describe(self):
         return {"name": self.name, "inner": self.inner.describe() if hasattr(self.inner, "describe") else None,
