@@ -329,3 +329,32 @@ def test_the_nonlinear_eso_update_agrees_with_python_to_a_few_ulps_per_step(tmp_
         a, b = py.step(k, y, y * 0, ref), c.step(k, y, y * 0, ref)
         worst = max(worst, float(np.max(np.abs(a - b)) / np.max(np.abs(a))))
     assert worst <= 1e-13
+
+
+# -- FCTC: the CTC law plus the Mamdani term ---------------------------------------------------------
+
+@pytest.mark.parametrize("native", [True, False], ids=["compiled inference", "numpy inference"])
+@pytest.mark.parametrize("name", ["planar2dof", "mico4dof"])
+def test_the_fctc_export_reproduces_the_python_torques(name, native, tmp_path):
+    from symctl.control import FuzzyCTC
+
+    r = robot(name)
+    py, c = _closed_loops(r, FuzzyCTC(r, 300.0, 30.0, ge=2.0, gde=20.0, gu=1.5, native=native), tmp_path)
+    assert _relative(py.u_cmd, c.u_cmd) <= 1e-12
+
+
+def test_an_fctc_with_another_rule_table_exports_it(tmp_path):
+    from symctl.control import FuzzyCTC, Mamdani
+
+    r = robot("planar2dof")
+    fis = Mamdani(rules=[["NB", "NS", "Z"], ["NS", "Z", "PS"], ["Z", "PS", "PB"]])
+    py, c = _closed_loops(r, FuzzyCTC(r, 300.0, 30.0, ge=3.0, gde=10.0, gu=2.0, fis=fis), tmp_path)
+    assert _relative(py.u_cmd, c.u_cmd) <= 1e-12
+
+
+def test_the_single_precision_fctc_keeps_the_mae_within_2_percent(tmp_path):
+    from symctl.control import FuzzyCTC
+
+    r = robot("planar2dof")
+    py, single = _closed_loops(r, FuzzyCTC(r, 300.0, 30.0, ge=2.0, gde=20.0, gu=1.5), tmp_path, precision="single")
+    assert abs(_mae(single) - _mae(py)) <= 0.02 * _mae(py)

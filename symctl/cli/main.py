@@ -600,9 +600,9 @@ def cmd_export_controller(args):
     if args.controller not in study.controllers:
         raise InputError("--controller", args.controller, f"a controller of the spec: {sorted(study.controllers)}")
     kind = study.controllers[args.controller].kind
-    if kind not in ("pid", "ctc"):
+    if kind not in ("pid", "ctc", "fctc", "adrc"):
         raise InputError(f"controllers.{args.controller}.kind", kind,
-                         "an exportable kind: pid or ctc (fctc, adrc and nnmpc are not exported yet: docs/deploy.md)")
+                         "an exportable kind: pid, ctc, fctc or adrc (nnmpc is not exported yet: docs/deploy.md)")
     robot = load(study.robot)
     ctrl = controller(study, args.controller, robot)
     out = Path(args.out)

@@ -271,7 +271,7 @@ def export_controller(controller, out_dir, precision: str = "double", name: str 
         raise InputError("precision", precision, f"one of {PRECISIONS}")
     if not callable(getattr(controller, "c_code", None)):
         raise InputError("controller", type(controller).__name__,
-                         "an exportable controller (PID, CTC; see docs/deploy.md for the kinds)")
+                         "an exportable controller (PID, CTC, FCTC, ADRC around PD / PID / CTC; NNMPC: not yet)")
     cc = controller.c_code(precision)
     name = _check_name(name or cc.kind.lower())
     out = Path(out_dir)

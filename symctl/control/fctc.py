@@ -55,9 +55,56 @@ class FuzzyCTC(CTC):
         self.e_prev = e
         return tau + self.gu * self._infer(self.ge * e, self.gde * de)
 
+    def c_code(self, precision: str = "double"):
+        """CTC (the model's law through CasADi's code generator) plus ``Gu FIS(Ge e, Gde de)`` in C:
+        the Mamdani inference of ``kernels/mamdani_one.c`` (the compiled kernel's operations for
+        one evaluation: equal to the numpy inference bit for bit in double precision)."""
+        from pathlib import Path
+
+        from symctl.codegen.controller import c_array
+
+        from .native_fuzzy import NativeMamdani
+
+        cc = super().c_code(precision)
+        gains = [batch_gain(nm, g, 1, self.n)[0] for nm, g in zip(("ge", "gde", "gu"), (self._ge, self._gde, self._gu))]
+        nm = NativeMamdani(self.fis)
+        n_points = len(nm._fixed) + 5 * len(nm._edges)
+        tables = [c_array("FIS_MF_IN", nm._mf_in, precision), c_array("FIS_MF_OUT", nm._mf_out, precision),
+                  c_array("FIS_EDGES", nm._edges, precision), c_array("FIS_FIXED", nm._fixed, precision),
+                  f"static const int FIS_RULE[9] = {{{', '.join(str(int(v)) for v in nm._rules.ravel())}}};",
+                  f"static const int FIS_NET[{max(nm._net.size, 1)}] = {{{', '.join(str(int(v)) for v in nm._net.ravel()) or '0'}}};",
+                  f"#define FIS_F {len(nm._fixed)}", f"#define FIS_E {len(nm._edges)}", f"#define FIS_NP {n_points}",
+                  f"#define FIS_NCOMP {len(nm._net)}", c_array("FCTC_GE", gains[0], precision),
+                  c_array("FCTC_GDE", gains[1], precision), c_array("FCTC_GU", gains[2], precision),
+                  (Path(__file__).parent / "kernels" / "mamdani_one.c").read_text()]
+        law = cc.step.replace("return casadi_f0(arg, res, s->iw, s->w, 0) ? 1 : 0;",
+                              "if (casadi_f0(arg, res, s->iw, s->w, 0)) return 1;")
+        cc.step = law + _FUZZY_STEP_C
+        cc.support = cc.support + "\n" + "\n".join(tables)
+        cc.state = cc.state + [("real", "e_prev", self.n), ("int", "first", 1), ("real", "pts", n_points),
+                               ("real", "mu", n_points), ("real", "area", n_points), ("real", "moment", n_points)]
+        cc.reset = "s->first[0] = 1;"
+        cc.kind, cc.meta = self.name, self.describe()
+        return cc
+
     def describe(self):
         d = super().describe()
         d.update(name=self.name, ge=np.asarray(self._ge).tolist(), gde=np.asarray(self._gde).tolist(),
                  gu=np.asarray(self._gu).tolist(), input_mf=self.fis.input_mf, output_mf=self.fis.output_mf,
                  rules=[list(r) for r in self.fis.rules])
         return d
+
+
+#: after the CTC torque is in u: the fuzzy term of :meth:`FuzzyCTC.step`, the same operations
+_FUZZY_STEP_C = """
+{
+  int j;
+  for (j = 0; j < N; ++j) {
+    real e = ref[j] - y[j];
+    real de = s->first[0] ? (real) 0 : e - s->e_prev[j];
+    s->e_prev[j] = e;
+    u[j] = u[j] + FCTC_GU[j] * fis_eval(FCTC_GE[j] * e, FCTC_GDE[j] * de, s->pts, s->mu, s->area, s->moment);
+  }
+  s->first[0] = 0;
+}
+return 0;"""
