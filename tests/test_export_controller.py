@@ -358,3 +358,42 @@ def test_the_single_precision_fctc_keeps_the_mae_within_2_percent(tmp_path):
     r = robot("planar2dof")
     py, single = _closed_loops(r, FuzzyCTC(r, 300.0, 30.0, ge=2.0, gde=20.0, gu=1.5), tmp_path, precision="single")
     assert abs(_mae(single) - _mae(py)) <= 0.02 * _mae(py)
+
+
+_ADRC_SPEC = """
+[controllers.adrc]
+kind = "adrc"
+inner = "pid"
+
+[controllers.adrc.observer]
+w0 = 60.0
+b0 = "model"
+inner_output = "torque"
+"""
+
+
+def test_the_cli_exports_a_spec_adrc_whose_b0_reads_the_model(tmp_path, capsys):
+    from symctl.cli.main import main
+    from symctl.study import Study
+    from symctl.study.build import load, reference
+    from symctl.study.build_control import controller
+    from symctl.study.template import template
+
+    spec = tmp_path / "s.toml"
+    spec.write_text(template("planar2dof", ["pid", "ctc"], 2) + _ADRC_SPEC)
+    code = main(["export", "controller", str(spec), "--controller", "adrc", "--out", str(tmp_path / "e")])
+    study = Study.from_toml(spec)
+    r = load(study.robot)
+    ref, q0 = reference(study.references["sine"], r, study.Ts, "sine")
+    py = simulate(r, controller(study, "adrc", r, ref=ref, q0=q0), ref)
+    c = simulate(r, CompiledController(tmp_path / "e"), ref)
+    assert (code, capsys.readouterr().out.startswith(f"wrote {tmp_path / 'e'}/pid_adrc.c/.h"),
+            _relative(py.u_cmd, c.u_cmd) <= 1e-12) == (0, True, True)
+
+
+def test_the_cli_names_an_adrc_around_an_nnmpc(tmp_path, capsys):
+    from symctl.cli.main import main
+
+    code = main(["export", "controller", _spec("mico_adrc.toml"), "--controller", "adrc-thesis", "--out",
+                 str(tmp_path / "e")])
+    assert (code, "controllers.adrc-thesis.inner: got 'nnmpc'" in capsys.readouterr().err) == (2, True)

@@ -585,8 +585,22 @@ def _export_controller_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="output directory (written to a temporary directory, then renamed)")
     p.add_argument("--single", action="store_true", help="single precision (float) instead of double")
     p.add_argument("--name", metavar="C_NAME", help="prefix of the C symbols (default: the controller's kind)")
+    p.add_argument("--reference", metavar="NAME", help="the spec reference whose start an ADRC's b0 = 'model' reads "
+                                                       "(default: the spec's first)")
     p.set_defaults(func=cmd_export_controller, cmd="export", _parser=p)
     return p
+
+
+def _export_reference(study, name, robot):
+    """(Reference, q0) of the spec reference an export is linearised at (an ADRC's b0 = 'model'
+    reads M at its start): ``--reference`` or the spec's first."""
+    from symctl.errors import InputError
+    from symctl.study.build import reference
+
+    name = name or next(iter(study.references))
+    if name not in study.references:
+        raise InputError("--reference", name, f"a reference of the spec: {sorted(study.references)}")
+    return reference(study.references[name], robot, study.Ts, name)
 
 
 def cmd_export_controller(args):
@@ -603,8 +617,13 @@ def cmd_export_controller(args):
     if kind not in ("pid", "ctc", "fctc", "adrc"):
         raise InputError(f"controllers.{args.controller}.kind", kind,
                          "an exportable kind: pid, ctc, fctc or adrc (nnmpc is not exported yet: docs/deploy.md)")
+    spec = study.controllers[args.controller]
+    if kind == "adrc" and study.controllers[spec.inner].kind not in ("pid", "ctc", "fctc"):
+        raise InputError(f"controllers.{args.controller}.inner", spec.inner,
+                         "an exportable inner controller (pid, ctc, fctc; an NNMPC inner is not exported yet)")
     robot = load(study.robot)
-    ctrl = controller(study, args.controller, robot)
+    ref, q0 = _export_reference(study, args.reference, robot)
+    ctrl = controller(study, args.controller, robot, ref=ref, q0=q0)
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise InputError("--out", args.out, "a directory (it is an existing file)")

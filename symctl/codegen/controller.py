@@ -273,7 +273,7 @@ def export_controller(controller, out_dir, precision: str = "double", name: str 
         raise InputError("controller", type(controller).__name__,
                          "an exportable controller (PID, CTC, FCTC, ADRC around PD / PID / CTC; NNMPC: not yet)")
     cc = controller.c_code(precision)
-    name = _check_name(name or cc.kind.lower())
+    name = _check_name(name if name is not None else re.sub(r"[^a-z0-9_]", "_", cc.kind.lower()))
     out = Path(out_dir)
     staging = _staging_dir(out)
     try:
