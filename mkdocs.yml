@@ -80,6 +80,7 @@ nav:
       - The shipped URDFs: urdf.md
       - Comparing published models: compare.md
       - Code generation: codegen.md
+      - Deployable controllers: deploy.md
       - Simulation: simulation.md
       - Actuators: actuators.md
       - NN-MPC: nnmpc.md

@@ -293,3 +293,46 @@ def test_simulate_names_a_first_run_beyond_64_bits(first_run):
         simulate(robot("planar2dof"), PID(2, 1.0, 0.0, 0.0, 0.01), multi_step([[0.0, 0.0]], [0.05], 0.01), runs=2,
                  first_run=first_run)
     assert (exc.value.field, exc.value.value) == ("first_run", first_run)
+
+
+def test_a_negative_normal_scale_names_its_value_and_what_was_expected():
+    with pytest.raises(errors.InputError) as exc:
+        _streams().normal(0.0, [1.0, -0.5], (3, 2))
+    assert (exc.value.value, exc.value.expected) == ([1.0, -0.5], "a non-negative standard deviation")
+
+
+def test_reversed_uniform_bounds_name_both_and_what_was_expected():
+    with pytest.raises(errors.InputError) as exc:
+        _streams().uniform([1.0, 0.0], [0.0, 1.0], (3, 2))
+    assert (exc.value.value, exc.value.expected) == (([1.0, 0.0], [0.0, 1.0]), "low <= high with a finite width high - low")
+
+
+def test_a_non_finite_bound_names_its_value():
+    with pytest.raises(errors.InputError) as exc:
+        _streams().uniform(0.0, [1.0, np.inf], (3, 2))
+    assert (exc.value.value, exc.value.expected) == ([1.0, np.inf], "finite numbers")
+
+
+def test_a_negative_size_names_the_shape():
+    with pytest.raises(errors.ShapeError) as exc:
+        _streams().standard_normal((3, -2))
+    assert (exc.value.field, exc.value.value, exc.value.expected) == ("standard_normal size", (3, -2),
+                                                                      "non-negative dimensions")
+
+
+def test_check_first_run_names_the_batch_size_in_its_expectation():
+    from symctl.streams import MAX_RUN, check_first_run
+
+    with pytest.raises(errors.InputError) as exc:
+        check_first_run(MAX_RUN, 2)
+    assert (exc.value.field, exc.value.value, "2 runs" in exc.value.expected,
+            check_first_run(MAX_RUN, 1), check_first_run(np.int64(3), 5)) == ("first_run", MAX_RUN, True, MAX_RUN, 3)
+
+
+@pytest.mark.parametrize("first_run", [-1, True, 2.0, "0", None])
+def test_check_first_run_refuses_what_is_not_a_run_index(first_run):
+    from symctl.streams import check_first_run
+
+    with pytest.raises(errors.InputError) as exc:
+        check_first_run(first_run, 1)
+    assert (exc.value.field, exc.value.expected) == ("first_run", "a non-negative integer run index")

@@ -470,8 +470,8 @@ def build_parser() -> argparse.ArgumentParser:
     from symctl import __version__
     from symctl.stability.checks import MAX_ESO_ORDER
 
-    p = argparse.ArgumentParser(prog="symctl", description="symbolic robot models and controller comparison",
-                                formatter_class=_Formatter)
+    p = _SymctlParser(prog="symctl", description="symbolic robot models and controller comparison",
+                      formatter_class=_Formatter)
     p.add_argument("--version", action="version", version=f"symctl {__version__}")
     sub = p.add_subparsers(dest="cmd", required=True, metavar="COMMAND")
     add = lambda name, **kw: sub.add_parser(name, formatter_class=_Formatter, **kw)  # noqa: E731
@@ -634,10 +634,18 @@ def cmd_export_controller(args):
     return 0
 
 
+class _SymctlParser(argparse.ArgumentParser):
+    """The top-level parser: ``symctl export controller ...`` goes to its own parser (``export``'s
+    positional argument is a robot; a controller export has other options)."""
+
+    def parse_known_args(self, args=None, namespace=None):
+        words = sys.argv[1:] if args is None else list(args)
+        if words[:2] == ["export", "controller"]:
+            return _export_controller_parser().parse_known_args(words[2:], namespace)
+        return super().parse_known_args(words, namespace)
+
+
 def _parse(parser, argv):
-    words = sys.argv[1:] if argv is None else list(argv)
-    if words[:2] == ["export", "controller"]:
-        return _export_controller_parser().parse_args(words[2:])
     _mark_parsers(parser)
     args, extra = parser.parse_known_args(argv)
     if extra:

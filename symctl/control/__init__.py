@@ -1,6 +1,7 @@
 """Controllers with one batch step interface: PID, CTC, fuzzy CTC; Han's tracking differentiator."""
 
 from .base import Controller, batch_gain
+from .compiled import CompiledController
 from .ctc import CTC, ctc_law_function
 from .fctc import FuzzyCTC
 from .fuzzy import TABLE_4_4, Mamdani
@@ -8,4 +9,4 @@ from .pid import PID, PIDForm
 from .td import TrackingDifferentiator, fhan
 
 __all__ = ["Controller", "batch_gain", "PID", "PIDForm", "CTC", "ctc_law_function", "FuzzyCTC", "Mamdani", "TABLE_4_4",
-           "TrackingDifferentiator", "fhan"]
+           "TrackingDifferentiator", "fhan", "CompiledController"]
