@@ -336,3 +336,13 @@ def test_check_first_run_refuses_what_is_not_a_run_index(first_run):
     with pytest.raises(errors.InputError) as exc:
         check_first_run(first_run, 1)
     assert (exc.value.field, exc.value.expected) == ("first_run", "a non-negative integer run index")
+
+
+def test_an_overflowing_uniform_width_is_refused_without_a_runtime_warning():
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(errors.InputError) as exc:
+            _streams().uniform(-1e308, 1e308, (3, 2))
+    assert exc.value.field == "uniform(low, high)"

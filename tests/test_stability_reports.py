@@ -258,3 +258,42 @@ def test_check_eso_refuses_a_bool_or_string_sampling_time(Ts):
     with pytest.raises(errors.InputError) as exc:
         check_eso(3, w0=10.0, Ts=Ts)
     assert exc.value.field == "Ts"
+
+
+@pytest.mark.parametrize("grid, value, expected", [
+    ([0.001, 0.003, 0.002], "0.003 then 0.002 at index 1", "a strictly increasing grid"),
+    ([0.002, 0.002], "0.002 then 0.002 at index 0", "a strictly increasing grid"),
+    ([-0.001, 0.001], -0.001, "positive sampling times"),
+])
+def test_a_bad_grid_names_where_it_fails_and_what_was_expected(grid, value, expected):
+    with pytest.raises(errors.InputError) as exc:
+        max_stable_ts(lambda Ts: True, grid)
+    assert (exc.value.value, exc.value.expected) == (value, expected)
+
+
+@pytest.mark.parametrize("grid, shape", [([], (0,)), ([[0.001], [0.002]], (2, 1))])
+def test_a_grid_of_the_wrong_shape_names_its_shape(grid, shape):
+    with pytest.raises(errors.ShapeError) as exc:
+        max_stable_ts(lambda Ts: True, grid)
+    assert (exc.value.value, exc.value.expected) == (shape, "(k,) with k >= 1 sampling times")
+
+
+def test_a_grid_with_nan_says_it_wants_finite_sampling_times():
+    with pytest.raises(errors.NonFiniteError) as exc:
+        max_stable_ts(lambda Ts: True, [0.001, np.nan])
+    assert exc.value.expected == "finite sampling times (no NaN / inf)"
+
+
+def test_a_check_that_is_not_callable_names_its_type_and_the_expected_form():
+    with pytest.raises(errors.InputError) as exc:
+        max_stable_ts(0.5, GRID)
+    assert (exc.value.value, exc.value.expected) == ("float", "a callable Ts -> report (or bool), e.g. lambda Ts: "
+                                                              "check_sampled_pid(robot, kp, ki, kd, Ts)")
+
+
+def test_a_plant_that_is_not_a_robot_names_the_check_it_was_given_to():
+    from symctl.stability import check_sampled_ctc
+
+    with pytest.raises(errors.InputError) as exc:
+        check_sampled_ctc("planar2dof", 100.0, 20.0, 0.001)
+    assert exc.value.expected == "a symctl Robot (symctl.load_robot(...)) for check_sampled_ctc"

@@ -322,3 +322,28 @@ def test_every_option_of_every_script_refuses_an_invalid_value_by_name(script_op
     err = capsys.readouterr().err
     assert (exc.value.code, opt in err, "Traceback" in err, sorted(p.name for p in tmp_path.iterdir())) == \
         (2, True, False, sorted(made)), err
+
+
+def test_run_study_script_restores_the_warning_display_after_an_error(capsys):
+    import warnings
+
+    from symctl.errors import InputError
+
+    before = warnings.showwarning
+
+    def main():
+        raise InputError("--x", 1, "nothing")
+
+    with pytest.raises(SystemExit):
+        script.run_study_script(main)
+    assert warnings.showwarning is before
+
+
+def test_run_study_script_prints_a_warning_on_one_line(capsys):
+    import warnings
+
+    def main(argv):
+        warnings.warn("two\n  lines", UserWarning)
+
+    script.run_study_script(main, [])
+    assert capsys.readouterr().err == "warning: two lines\n"
