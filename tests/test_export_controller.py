@@ -397,3 +397,27 @@ def test_the_cli_names_an_adrc_around_an_nnmpc(tmp_path, capsys):
     code = main(["export", "controller", _spec("mico_adrc.toml"), "--controller", "adrc-thesis", "--out",
                  str(tmp_path / "e")])
     assert (code, "controllers.adrc-thesis.inner: got 'nnmpc'" in capsys.readouterr().err) == (2, True)
+
+
+# -- symctl bench controller (structure only: performance is measured, not timed in tests) ------------
+
+def test_the_latency_harness_reports_ordered_percentiles_and_the_state_size(tmp_path):
+    from symctl.bench.controller import time_export
+
+    r = time_export(PID(2, 1.0, 0.1, 0.01, 0.01), steps=2000)
+    out = export_controller(PID(2, 1.0, 0.1, 0.01, 0.01), tmp_path / "e", name="p")
+    c = CompiledController(out)
+    assert (r["median_ns"] <= r["p99_ns"] <= r["p999_ns"] <= r["worst_ns"], r["state_bytes"], r["state_bytes"] > 0) == \
+        (True, c._size, True)
+
+
+def test_the_cli_bench_controller_prints_json_with_its_baseline(capsys):
+    from symctl.cli.main import main
+
+    code = main(["bench", "controller", _spec("planar_pid_ctc.toml"), "--controller", "ctc", "--steps", "1000", "--json"])
+    import json
+
+    doc = json.loads(capsys.readouterr().out)
+    assert (code, doc["controller"], doc["steps"], sorted(doc["measured"]), sorted(doc["baseline_pid"])) == \
+        (0, "ctc", 1000, ["median_ns", "p999_ns", "p99_ns", "sink", "state_bytes", "worst_ns"],
+         ["median_ns", "p999_ns", "p99_ns", "sink", "state_bytes", "worst_ns"])

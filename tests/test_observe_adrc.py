@@ -350,3 +350,13 @@ def test_an_observer_refuses_a_bool_string_or_none_sampling_time(kind, Ts):
     with pytest.raises(errors.InputError) as exc:
         _OBSERVERS[kind](Ts)
     assert exc.value.field == "Ts"
+
+
+def test_the_zoh_matrices_are_copies_and_an_euler_observer_has_none():
+    eso = LinearESO([30.0, 40.0], 2.0, 0.01, "zoh")
+    Phi, Gu, Gy = eso.zoh_matrices
+    Phi[0, 0, 0] = 99.0
+    with pytest.raises(errors.InputError) as exc:
+        LinearESO([30.0], 2.0, 0.01).zoh_matrices
+    assert (Phi.shape, Gu.shape, Gy.shape, eso.zoh_matrices[0][0, 0, 0] != 99.0, exc.value.field) == \
+        ((2, 3, 3), (2, 3), (2, 3), True, "discretization")

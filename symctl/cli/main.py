@@ -249,6 +249,12 @@ def cmd_bench(args):
 
         run_cost_bench(markdown=args.markdown, batch=args.batch, population=args.population, repeats=args.repeats,
                        problems_dir=args.problems, as_json=args.json)
+    elif args.bench == "controller":
+        from symctl.bench.controller import run_controller_bench
+
+        ctrl = _spec_controller(args)
+        run_controller_bench(ctrl, args.controller, steps=args.steps, markdown=args.markdown, as_json=args.json,
+                             precision="single" if args.single else "double")
     elif args.bench == "mpc":
         from symctl.bench.mpc import run_mpc_bench
 
@@ -431,6 +437,16 @@ def _add_bench_parser(add):
                     help="print rows {solver, single_ms, batched_ms, threads, backend}, the roofline and the lower bound")
     bm.add_argument("--markdown", action="store_true", help=md)
     bm.set_defaults(func=cmd_bench)
+    bc = badd("controller", help="an exported controller's step: latency percentiles on one core, state size, "
+                                 "ratio to an exported PID")
+    bc.add_argument("spec", metavar="SPEC", help="a study spec whose controller has fixed gains")
+    bc.add_argument("--controller", required=True, metavar="NAME", help="the spec's controller")
+    bc.add_argument("--reference", metavar="NAME", help="the spec reference an ADRC's b0 = 'model' reads")
+    bc.add_argument("--steps", type=POS_INT, default=100000, help="timed steps")
+    bc.add_argument("--single", action="store_true", help="single precision (float)")
+    bc.add_argument("--json", action="store_true", help="print the percentiles as JSON")
+    bc.add_argument("--markdown", action="store_true", help=md)
+    bc.set_defaults(func=cmd_bench)
 
 
 def _add_check_pid_parser(ck) -> None:
@@ -603,8 +619,8 @@ def _export_reference(study, name, robot):
     return reference(study.references[name], robot, study.Ts, name)
 
 
-def cmd_export_controller(args):
-    from symctl.codegen.controller import export_controller
+def _spec_controller(args):
+    """The controller ``args.controller`` of spec ``args.spec``, if its kind can be exported."""
     from symctl.errors import InputError
     from symctl.study import Study
     from symctl.study.build import load
@@ -623,7 +639,14 @@ def cmd_export_controller(args):
                          "an exportable inner controller (pid, ctc, fctc; an NNMPC inner is not exported yet)")
     robot = load(study.robot)
     ref, q0 = _export_reference(study, args.reference, robot)
-    ctrl = controller(study, args.controller, robot, ref=ref, q0=q0)
+    return controller(study, args.controller, robot, ref=ref, q0=q0)
+
+
+def cmd_export_controller(args):
+    from symctl.codegen.controller import export_controller
+    from symctl.errors import InputError
+
+    ctrl = _spec_controller(args)
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise InputError("--out", args.out, "a directory (it is an existing file)")

@@ -137,7 +137,9 @@ class ADRC(Controller):
             raise InputError("inner", type(self.inner).__name__, "an exportable inner controller (PD, PID, CTC)")
         inner = self.inner.c_code(precision)
         typedef, inner_support, field = nested(inner, "inner")
-        eso_consts, eso_update = self.observer.c_update(precision)
+        from .eso_c import eso_update_c
+
+        eso_consts, eso_update = eso_update_c(self.observer, precision)
         measured = self.velocity == "measured"
         consts = [c_array("ADRC_B0", self.observer.b0, precision)]
         if self.u_limit is not None:

@@ -88,38 +88,13 @@ class LinearESO:
         self.x_hat = x + self.Ts * dx
         return self.x_hat
 
-    def c_update(self, precision: str = "double") -> tuple:
-        """(constants, statement): :meth:`update` of one joint in C, for an exported controller
-        (the statement advances ``real* x`` (that joint's three estimates) with ``yj``, ``uj`` and
-        joint index ``j``, the same operations in the same order).  One set of bandwidths only."""
-        from symctl.codegen.controller import c_array, c_real
-
-        if self.w0.ndim > 1:
-            raise InputError("w0", self.w0.shape, f"({self.n},): one set of bandwidths for the export")
-        consts = []
-        if self.discretization == "zoh":
-            consts += [c_array("ESO_PHI", self._Phi, precision), c_array("ESO_GU", self._Gu, precision),
-                       c_array("ESO_GY", self._Gy, precision)]
-            body = ("{ real n0, n1, n2; const real* P = ESO_PHI + 9 * j;\n"
-                    "  n0 = P[0] * x[0] + P[1] * x[1] + P[2] * x[2] + ESO_GU[3 * j] * uj + ESO_GY[3 * j] * yj;\n"
-                    "  n1 = P[3] * x[0] + P[4] * x[1] + P[5] * x[2] + ESO_GU[3 * j + 1] * uj + ESO_GY[3 * j + 1] * yj;\n"
-                    "  n2 = P[6] * x[0] + P[7] * x[1] + P[8] * x[2] + ESO_GU[3 * j + 2] * uj + ESO_GY[3 * j + 2] * yj;\n"
-                    "  x[0] = n0; x[1] = n1; x[2] = n2; }")
-            return "\n".join(consts), body
-        consts += [c_array("ESO_TS1", [self.Ts], precision), c_array("ESO_DELTA", self.delta, precision),
-                   c_array("ESO_B0", self.b0, precision)]
-        consts += self._c_gains(precision)
-        body = ("{ real e = yj - x[0], g0, g1, g2, d0, d1, d2;\n"
-                f"{self._c_g()}\n"
-                "  d0 = x[1] + g0; d1 = x[2] + g1 + ESO_B0[j] * uj; d2 = g2;\n"
-                "  x[0] = x[0] + ESO_TS1[0] * d0; x[1] = x[1] + ESO_TS1[0] * d1; x[2] = x[2] + ESO_TS1[0] * d2; }")
-        return "\n".join(consts), body
-
-    def _c_gains(self, precision):
-        return []
-
-    def _c_g(self):
-        return "  g0 = ESO_DELTA[3 * j] * e; g1 = ESO_DELTA[3 * j + 1] * e; g2 = ESO_DELTA[3 * j + 2] * e;"
+    @property
+    def zoh_matrices(self) -> tuple:
+        """(Phi (n, 3, 3), Gu (n, 3), Gy (n, 3)) of the ZOH observer ``x+ = Phi x + Gu u + Gy y``
+        per joint (copies; ``discretization="zoh"`` only)."""
+        if self.discretization != "zoh":
+            raise InputError("discretization", self.discretization, "'zoh' for the ZOH matrices")
+        return self._Phi.copy(), self._Gu.copy(), self._Gy.copy()
 
     @property
     def disturbance(self):
@@ -146,15 +121,3 @@ class NonlinearESO(LinearESO):
     def _g(self, e):
         d = self.delta if self.delta.ndim == 3 else self.delta[None]
         return np.stack([d[..., i] * fal(e, self.alpha[i], self.d) for i in range(3)], axis=-1)
-
-    def _c_gains(self, precision):
-        from symctl.codegen.controller import c_array
-
-        return [c_array("ESO_ALPHA", self.alpha, precision), c_array("ESO_D", [self.d], precision),
-                "static real eso_power(real x, real a) {  /* numpy's ** : sqrt, square, identity for 0.5, 2, 1 */\n"
-                "  return a == 1 ? x : a == 0.5 ? sqrt(x) : a == 2 ? x * x : pow(x, a);\n}",
-                "static real eso_fal(real e, real a, real d) {\n"
-                "  return fabs(e) > d ? eso_power(fabs(e), a) * (real) ((e > 0) - (e < 0)) : e / pow(d, 1 - a);\n}"]
-
-    def _c_g(self):
-        return "\n".join(f"  g{i} = ESO_DELTA[3 * j + {i}] * eso_fal(e, ESO_ALPHA[{i}], ESO_D[0]);" for i in range(3))
