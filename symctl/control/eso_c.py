@@ -1,7 +1,7 @@
 """The extended state observers' update in C, for an exported ADRC (:meth:`symctl.control.adrc.ADRC.c_code`).
 
-:func:`eso_update_c` writes :meth:`symctl.observe.LinearESO.update` (Euler or ZOH) and
-:class:`~symctl.observe.NonlinearESO`'s fal gains for one joint, the same operations in the same
+``eso_update_c`` writes ``symctl.observe.LinearESO.update`` (Euler or ZOH) and
+``NonlinearESO``'s fal gains for one joint, the same operations in the same
 order as the numpy code (``fal``'s powers as numpy evaluates them: sqrt for 0.5, the identity for
 1, a square for 2, the C library's ``pow`` otherwise).
 """
