@@ -421,3 +421,17 @@ def test_the_cli_bench_controller_prints_json_with_its_baseline(capsys):
     assert (code, doc["controller"], doc["steps"], sorted(doc["measured"]), sorted(doc["baseline_pid"])) == \
         (0, "ctc", 1000, ["median_ns", "p999_ns", "p99_ns", "sink", "state_bytes", "worst_ns"],
          ["median_ns", "p999_ns", "p99_ns", "sink", "state_bytes", "worst_ns"])
+
+
+@pytest.mark.parametrize("out", [None, 3, ""])
+def test_an_output_that_is_not_a_path_is_named(out):
+    with pytest.raises(errors.InputError) as exc:
+        export_controller(PID(2, 1.0, 0.0, 0.0, 0.01), out)
+    assert exc.value.field == "out_dir"
+
+
+@pytest.mark.parametrize("path", [None, 3.0])
+def test_the_loader_names_a_path_that_is_not_one(path):
+    with pytest.raises(errors.InputError) as exc:
+        CompiledController(path)
+    assert exc.value.field == "path"

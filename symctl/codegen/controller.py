@@ -274,8 +274,8 @@ def export_controller(controller, out_dir, precision: str = "double", name: str 
                          "an exportable controller (PID, CTC, FCTC, ADRC around PD / PID / CTC; NNMPC: not yet)")
     cc = controller.c_code(precision)
     name = _check_name(name if name is not None else re.sub(r"[^a-z0-9_]", "_", cc.kind.lower()))
+    staging = _staging_dir(out_dir)
     out = Path(out_dir)
-    staging = _staging_dir(out)
     try:
         (staging / f"{name}.h").write_text(header_text(cc, name, precision))
         (staging / f"{name}.c").write_text(source_text(cc, name, precision))

@@ -38,8 +38,12 @@ def compile_c(c_file: Path, so_file: Path, flags=("-O3",)) -> Path:
     return so_file
 
 
-def _staging_dir(out: Path) -> Path:
+def _staging_dir(out) -> Path:
     """A fresh directory beside ``out`` (same file system, so the final rename is atomic)."""
+    if not isinstance(out, (str, os.PathLike)) or not str(out):
+        raise InputError("out_dir", out if out is None or isinstance(out, str) else type(out).__name__,
+                         "a directory path (str or pathlib.Path)")
+    out = Path(out)
     if out.exists() and not out.is_dir():
         raise InputError("out_dir", str(out), "a directory (it is an existing file)")
     try:
@@ -70,8 +74,8 @@ def export_robot(robot, out_dir, *, compile: bool = True, flags=("-O3",)) -> dic
     The files are written to a temporary directory beside ``out_dir`` and moved there only when
     all of them (and the compiled library) exist: a failure leaves ``out_dir`` as it was."""
     refuse_floating_base(robot, "export_robot")
+    staging = _staging_dir(out_dir)
     out = Path(out_dir)
-    staging = _staging_dir(out)
     try:
         manifest = _export_into(robot, staging, compile, flags)
         _publish(staging, out)

@@ -69,6 +69,12 @@ class CompiledController(Controller):
     """
 
     def __init__(self, path, flags=("-O2",)):
+        import os
+
+        from symctl.errors import InputError
+
+        if not isinstance(path, (str, os.PathLike)):
+            raise InputError("path", type(path).__name__, "the directory of an exported controller (str or Path)")
         directory = Path(path)
         m = _manifest(directory)
         super().__init__(int(m["n"]))
