@@ -435,3 +435,25 @@ def test_the_loader_names_a_path_that_is_not_one(path):
     with pytest.raises(errors.InputError) as exc:
         CompiledController(path)
     assert exc.value.field == "path"
+
+
+@pytest.mark.skipif(shutil.which("c++") is None and shutil.which("g++") is None, reason="no C++ compiler")
+@pytest.mark.parametrize("n", [1, 3])
+def test_the_operation_count_of_a_plain_pid_is_the_hand_count(n):
+    """Per joint: e = ref - y, d = (e - e_prev) / Ts, u = Kp e + Ki I + Kd d, I += Ts e: 5 adds,
+    4 multiplications, 1 division."""
+    from symctl.bench.controller import count_operations
+
+    ops = count_operations(PID(n, 1.0, 0.1, 0.01, 0.01), steps=50)
+    assert ops == {"add": 5.0 * n, "mul": 4.0 * n, "div": 1.0 * n, "compare": 0.0, "fabs": 0.0, "sqrt": 0.0,
+                   "pow": 0.0, "trig": 0.0, "exp_log": 0.0}
+
+
+@pytest.mark.skipif(shutil.which("c++") is None and shutil.which("g++") is None, reason="no C++ compiler")
+def test_the_operation_count_of_a_pd_acceleration_is_the_hand_count():
+    """u = ddq_ref + kp (q_ref - y) + kd (dq_ref - dy): 4 adds and 2 multiplications per joint."""
+    from symctl.bench.controller import count_operations
+    from symctl.control.adrc import PDAcceleration
+
+    ops = count_operations(PDAcceleration(4, 100.0, 20.0), steps=20)
+    assert (ops["add"], ops["mul"], ops["div"]) == (16.0, 8.0, 0.0)

@@ -1,11 +1,13 @@
-"""``symctl bench controller``: the exported step's latency on this machine (issue 29).
+"""``symctl bench controller``: the exported step's latency and operation count (issue 29).
 
 The controller is exported (:func:`symctl.codegen.export_controller`) into a temporary directory
 with a C harness that steps it ``steps`` times on a deterministic trajectory (the measurement
 follows a sinusoidal reference with a small offset) and times every call with
 ``clock_gettime(CLOCK_MONOTONIC)``; the harness is compiled with ``-O2`` and run on one core
 (``taskset -c 0`` where available).  A PID of the same size, exported and timed in the same run, is
-the baseline: the table gives each percentile and its ratio to the PID's.
+the baseline: the table gives each percentile and its ratio to the PID's.  The operation count
+(:func:`count_operations`) rebuilds the same export as C++ with ``real`` a class whose arithmetic
+counts, and averages over the bench's trajectory (data-dependent branches: limits, fuzzy rules).
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ from pathlib import Path
 
 from symctl.errors import CodegenError
 
-__all__ = ["run_controller_bench", "time_export"]
+__all__ = ["run_controller_bench", "time_export", "count_operations"]
 
 _HARNESS = r"""
 #define _POSIX_C_SOURCE 199309L
@@ -85,6 +87,90 @@ def time_export(controller, steps: int = 100_000, precision: str = "double") -> 
     return json.loads(run.stdout)
 
 
+_COUNTING = r"""
+// the exported C built as C++ with `real` a class whose arithmetic counts (symctl bench controller)
+#include <cmath>
+#include <cstdio>
+struct OpCount { long add, mul, div, cmp, fabs_, sqrt_, pow_, trig, exp_; };
+static OpCount ops = {0, 0, 0, 0, 0, 0, 0, 0, 0};
+struct R {
+  double v;
+  R() : v(0) {}
+  R(double x) : v(x) {}
+  explicit operator double() const { return v; }
+};
+inline R operator+(R a, R b) { ++ops.add; return R(a.v + b.v); }
+inline R operator-(R a, R b) { ++ops.add; return R(a.v - b.v); }
+inline R operator*(R a, R b) { ++ops.mul; return R(a.v * b.v); }
+inline R operator/(R a, R b) { ++ops.div; return R(a.v / b.v); }
+inline R operator-(R a) { return R(-a.v); }
+inline R& operator+=(R& a, R b) { ++ops.add; a.v += b.v; return a; }
+inline bool operator<(R a, R b) { ++ops.cmp; return a.v < b.v; }
+inline bool operator>(R a, R b) { ++ops.cmp; return a.v > b.v; }
+inline bool operator<=(R a, R b) { ++ops.cmp; return a.v <= b.v; }
+inline bool operator>=(R a, R b) { ++ops.cmp; return a.v >= b.v; }
+inline bool operator==(R a, R b) { ++ops.cmp; return a.v == b.v; }
+inline bool operator!=(R a, R b) { ++ops.cmp; return a.v != b.v; }
+inline R fabs(R a) { ++ops.fabs_; return R(std::fabs(a.v)); }
+inline R sqrt(R a) { ++ops.sqrt_; return R(std::sqrt(a.v)); }
+inline R pow(R a, R b) { ++ops.pow_; return R(std::pow(a.v, b.v)); }
+inline R sin(R a) { ++ops.trig; return R(std::sin(a.v)); }
+inline R cos(R a) { ++ops.trig; return R(std::cos(a.v)); }
+inline R tan(R a) { ++ops.trig; return R(std::tan(a.v)); }
+inline R exp(R a) { ++ops.exp_; return R(std::exp(a.v)); }
+inline R log(R a) { ++ops.exp_; return R(std::log(a.v)); }
+#include "bench_cnt.h"
+#include "bench_body.inc"
+int main(int argc, char** argv) {
+  long steps = argc > 1 ? atol(argv[1]) : 1000, k;
+  int j;
+  bench_state s;
+  R y[BENCH_NY], ref[BENCH_NREF], u[BENCH_NU];
+  bench_init(&s, 0);
+  ops = OpCount{0, 0, 0, 0, 0, 0, 0, 0, 0};
+  for (k = 0; k < steps; ++k) {
+    const double t = 0.001 * (double) (k % 10000);
+    for (j = 0; j < BENCH_NREF; ++j) ref[j] = R(0.3 * std::sin(t + j));
+    for (j = 0; j < BENCH_NY; ++j) y[j] = R(0.29 * std::sin(t + j));
+    if (bench_step(&s, y, ref, u)) return 3;
+  }
+  const double n = (double) steps;
+  std::printf("{\"add\": %.2f, \"mul\": %.2f, \"div\": %.2f, \"compare\": %.2f, \"fabs\": %.2f, \"sqrt\": %.2f, "
+              "\"pow\": %.2f, \"trig\": %.2f, \"exp_log\": %.2f}\n", ops.add / n, ops.mul / n, ops.div / n, ops.cmp / n,
+              ops.fabs_ / n, ops.sqrt_ / n, ops.pow_ / n, ops.trig / n, ops.exp_ / n);
+  return 0;
+}
+"""
+
+
+def count_operations(controller, steps: int = 1000) -> dict | None:
+    """Floating-point operations per step of the exported (double) code, averaged over ``steps``
+    steps of the bench's trajectory: the export rebuilt as C++ with ``real`` a counting class
+    (adds include subtractions; compare: every comparison of reals).  None without a C++ compiler."""
+    from symctl.codegen.controller import export_controller
+
+    cxx = shutil.which("c++") or shutil.which("g++") or shutil.which("clang++")
+    if cxx is None:
+        return None
+    with tempfile.TemporaryDirectory(prefix="symctl-count-") as tmp:
+        out = export_controller(controller, Path(tmp) / "export", name="bench")
+        header = (out / "bench.h").read_text().replace("typedef double bench_real;", "typedef struct R bench_real;")
+        body = (out / "bench.c").read_text().replace('#include "bench.h"', "").replace("#include <math.h>", "")
+        (Path(tmp) / "bench_cnt.h").write_text(header)
+        (Path(tmp) / "bench_body.inc").write_text(body)
+        (Path(tmp) / "count.cpp").write_text(_COUNTING.replace("atol", "std::atol").replace("#include <cstdio>",
+                                                                                              "#include <cstdio>\n#include <cstdlib>"))
+        exe = Path(tmp) / "count"
+        build = subprocess.run([cxx, "-O1", "-std=c++17", f"-I{tmp}", str(Path(tmp) / "count.cpp"), "-o", str(exe)],
+                               capture_output=True, text=True)
+        if build.returncode != 0:
+            raise CodegenError(f"the operation-counting build failed: {build.stderr[-2000:]}")
+        run = subprocess.run([str(exe), str(int(steps))], capture_output=True, text=True)
+        if run.returncode != 0:
+            raise CodegenError(f"the operation-counting run failed (exit {run.returncode})")
+    return json.loads(run.stdout)
+
+
 def run_controller_bench(controller, label: str, steps: int = 100_000, markdown: bool = False,
                          as_json: bool = False, precision: str = "double") -> dict:
     """Print the exported step's latency beside a PID baseline of the same size (same run)."""
@@ -95,7 +181,7 @@ def run_controller_bench(controller, label: str, steps: int = 100_000, markdown:
     baseline = time_export(PID(controller.n, 1.0, 0.1, 0.01, 0.01), steps, precision)
     measured = time_export(controller, steps, precision)
     result = {"controller": label, "precision": precision, "steps": int(steps), "measured": measured,
-              "baseline_pid": baseline}
+              "baseline_pid": baseline, "operations": count_operations(controller, min(int(steps), 2000))}
     if as_json:
         print(json.dumps(result, indent=2))
         return result
@@ -106,4 +192,9 @@ def run_controller_bench(controller, label: str, steps: int = 100_000, markdown:
             for name, r in ((label, measured), ("PID (baseline)", baseline))]
     rows.append(["ratio", *(f"{measured[k] / max(baseline[k], 1.0):.1f}" for k in keys), ""])
     print_table(["step", "median (us)", "99th (us)", "99.9th (us)", "worst (us)", "state (bytes)"], rows, markdown)
+    ops = result["operations"]
+    if ops is not None:
+        print(f"# floating-point operations per step (the double export rebuilt as C++ with a counting real, "
+              f"mean over {min(int(steps), 2000)} steps)")
+        print_table(list(ops), [[f"{v:g}" for v in ops.values()]], markdown)
     return result
