@@ -26,6 +26,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from symctl.errors import InputError, ShapeError
+from symctl.validate import to_real
 
 __all__ = ["RunStreams", "BLOCK", "FAMILY_SCENARIO", "FAMILY_SOLVER", "MAX_RUN", "check_first_run"]
 
@@ -114,9 +115,9 @@ def _size_tuple(size, what) -> tuple:
 
 
 def _finite(name, value) -> np.ndarray:
-    a = np.asarray(value, dtype=float) if not isinstance(value, (str, bytes)) else None
-    if a is None or not np.all(np.isfinite(a)):
-        raise InputError(name, value if np.ndim(value) == 0 else np.asarray(value).tolist(), "finite numbers")
+    a = to_real(name, value)  # strings, objects and complex numbers: named there
+    if not np.all(np.isfinite(a)):
+        raise InputError(name, value if a.ndim == 0 else a.tolist(), "finite numbers")
     return a
 
 

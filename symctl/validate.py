@@ -20,14 +20,20 @@ def check_int(name, v, lo, hi=None) -> int:
     return int(v)
 
 
+def _real_scalar(name, v, refused: str, unconvertible: str) -> float:
+    """``float(v)`` of a real number; bools, strings and complex numbers (which float() would
+    convert or truncate) raise with ``refused``, other non-numbers with ``unconvertible``."""
+    if isinstance(v, (bool, np.bool_, str, bytes, complex, np.complexfloating)):
+        raise InputError(name, v, refused)
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        raise InputError(name, v, unconvertible) from None
+
+
 def check_float(name, v, lo, hi, lo_open=False, hi_open=False) -> float:
     """A finite real number in the interval (strings, bool and complex refused)."""
-    if isinstance(v, (bool, np.bool_, str, bytes, complex, np.complexfloating)):
-        raise InputError(name, v, "a number")
-    try:
-        x = float(v)
-    except (TypeError, ValueError):
-        raise InputError(name, v, "a number") from None
+    x = _real_scalar(name, v, "a number", "a number")
     ok = np.isfinite(x) and (x > lo if lo_open else x >= lo) and (x < hi if hi_open else x <= hi)
     if not ok:
         raise InputError(name, v, f"a number in {'(' if lo_open else '['}{lo}, {hi}{')' if hi_open else ']'}")
@@ -37,12 +43,8 @@ def check_float(name, v, lo, hi, lo_open=False, hi_open=False) -> float:
 def check_sampling_time(Ts, name: str = "Ts") -> float:
     """A positive, finite sampling time in seconds: any real number (numpy scalars too, np.int64
     included); strings, bools and complex numbers are refused rather than converted."""
-    if isinstance(Ts, (bool, np.bool_, str, bytes, complex, np.complexfloating)):
-        raise InputError(name, Ts, "a positive sampling time in seconds (a real number)")
-    try:
-        x = float(Ts)
-    except (TypeError, ValueError):
-        raise InputError(name, Ts, "a positive sampling time in seconds") from None
+    x = _real_scalar(name, Ts, "a positive sampling time in seconds (a real number)",
+                     "a positive sampling time in seconds")
     if not np.isfinite(x) or x <= 0:
         raise InputError(name, Ts, "a positive sampling time in seconds")
     return x

@@ -64,33 +64,40 @@ int main(int argc, char** argv) {
 """
 
 
-def time_export(controller, steps: int = 100_000, precision: str = "double") -> dict:
-    """Latency percentiles (ns) of ``controller``'s exported step and its state's size (bytes)."""
+def _export(controller, directory: Path, precision: str) -> Path:
     from symctl.codegen.controller import export_controller
 
-    cc = shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
-    if cc is None:
-        raise CodegenError("no C compiler found (looked for cc, gcc, clang) for the latency bench")
-    with tempfile.TemporaryDirectory(prefix="symctl-bench-") as tmp:
-        out = export_controller(controller, Path(tmp) / "export", precision=precision, name="bench")
-        harness = Path(tmp) / "harness.c"
-        harness.write_text(_HARNESS.replace("UPPER", "BENCH").replace("NAME", "bench"))
-        exe = Path(tmp) / "harness"
-        build = subprocess.run([cc, "-O2", "-std=c99", f"-I{out}", str(harness), str(out / "bench.c"), "-lm", "-o",
-                                str(exe)], capture_output=True, text=True)
-        if build.returncode != 0:
-            raise CodegenError(f"the latency harness does not compile: {build.stderr[-2000:]}")
-        pin = ["taskset", "-c", "0"] if shutil.which("taskset") else []
-        run = subprocess.run([*pin, str(exe), str(int(steps))], capture_output=True, text=True)
-        if run.returncode != 0:
-            raise CodegenError(f"the latency harness failed (exit {run.returncode}): {run.stderr[-500:]}")
+    return export_controller(controller, directory, precision=precision, name="bench")
+
+
+def _time_dir(out: Path, steps: int) -> dict:
+    """Latency percentiles of the export in ``out`` (named ``bench``), its harness built beside it."""
+    from symctl.codegen.export import c_compiler
+
+    harness, exe = out / "harness.c", out / "harness"
+    harness.write_text(_HARNESS.replace("UPPER", "BENCH").replace("NAME", "bench"))
+    build = subprocess.run([c_compiler("for the latency bench"), "-O2", "-std=c99", f"-I{out}", str(harness),
+                            str(out / "bench.c"), "-lm", "-o", str(exe)], capture_output=True, text=True)
+    if build.returncode != 0:
+        raise CodegenError(f"the latency harness does not compile: {build.stderr[-2000:]}")
+    pin = ["taskset", "-c", "0"] if shutil.which("taskset") else []
+    run = subprocess.run([*pin, str(exe), str(int(steps))], capture_output=True, text=True)
+    if run.returncode != 0:
+        raise CodegenError(f"the latency harness failed (exit {run.returncode}): {run.stderr[-500:]}")
     return json.loads(run.stdout)
+
+
+def time_export(controller, steps: int = 100_000, precision: str = "double") -> dict:
+    """Latency percentiles (ns) of ``controller``'s exported step and its state's size (bytes)."""
+    with tempfile.TemporaryDirectory(prefix="symctl-bench-") as tmp:
+        return _time_dir(_export(controller, Path(tmp) / "export", precision), steps)
 
 
 _COUNTING = r"""
 // the exported C built as C++ with `real` a class whose arithmetic counts (symctl bench controller)
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 struct OpCount { long add, mul, div, cmp, fabs_, sqrt_, pow_, trig, exp_; };
 static OpCount ops = {0, 0, 0, 0, 0, 0, 0, 0, 0};
 struct R {
@@ -122,7 +129,7 @@ inline R log(R a) { ++ops.exp_; return R(std::log(a.v)); }
 #include "bench_cnt.h"
 #include "bench_body.inc"
 int main(int argc, char** argv) {
-  long steps = argc > 1 ? atol(argv[1]) : 1000, k;
+  long steps = argc > 1 ? std::atol(argv[1]) : 1000, k;
   int j;
   bench_state s;
   R y[BENCH_NY], ref[BENCH_NREF], u[BENCH_NU];
@@ -143,32 +150,36 @@ int main(int argc, char** argv) {
 """
 
 
+def _cxx():
+    return shutil.which("c++") or shutil.which("g++") or shutil.which("clang++")
+
+
+def _count_dir(out: Path, steps: int) -> dict:
+    """Operations per step of the double export in ``out`` (named ``bench``), rebuilt beside it."""
+    header = (out / "bench.h").read_text().replace("typedef double bench_real;", "typedef struct R bench_real;")
+    body = (out / "bench.c").read_text().replace('#include "bench.h"', "").replace("#include <math.h>", "")
+    (out / "bench_cnt.h").write_text(header)
+    (out / "bench_body.inc").write_text(body)
+    (out / "count.cpp").write_text(_COUNTING)
+    exe = out / "count"
+    build = subprocess.run([_cxx(), "-O1", "-std=c++17", f"-I{out}", str(out / "count.cpp"), "-o", str(exe)],
+                           capture_output=True, text=True)
+    if build.returncode != 0:
+        raise CodegenError(f"the operation-counting build failed: {build.stderr[-2000:]}")
+    run = subprocess.run([str(exe), str(int(steps))], capture_output=True, text=True)
+    if run.returncode != 0:
+        raise CodegenError(f"the operation-counting run failed (exit {run.returncode})")
+    return json.loads(run.stdout)
+
+
 def count_operations(controller, steps: int = 1000) -> dict | None:
     """Floating-point operations per step of the exported (double) code, averaged over ``steps``
     steps of the bench's trajectory: the export rebuilt as C++ with ``real`` a counting class
     (adds include subtractions; compare: every comparison of reals).  None without a C++ compiler."""
-    from symctl.codegen.controller import export_controller
-
-    cxx = shutil.which("c++") or shutil.which("g++") or shutil.which("clang++")
-    if cxx is None:
+    if _cxx() is None:
         return None
     with tempfile.TemporaryDirectory(prefix="symctl-count-") as tmp:
-        out = export_controller(controller, Path(tmp) / "export", name="bench")
-        header = (out / "bench.h").read_text().replace("typedef double bench_real;", "typedef struct R bench_real;")
-        body = (out / "bench.c").read_text().replace('#include "bench.h"', "").replace("#include <math.h>", "")
-        (Path(tmp) / "bench_cnt.h").write_text(header)
-        (Path(tmp) / "bench_body.inc").write_text(body)
-        (Path(tmp) / "count.cpp").write_text(_COUNTING.replace("atol", "std::atol").replace("#include <cstdio>",
-                                                                                              "#include <cstdio>\n#include <cstdlib>"))
-        exe = Path(tmp) / "count"
-        build = subprocess.run([cxx, "-O1", "-std=c++17", f"-I{tmp}", str(Path(tmp) / "count.cpp"), "-o", str(exe)],
-                               capture_output=True, text=True)
-        if build.returncode != 0:
-            raise CodegenError(f"the operation-counting build failed: {build.stderr[-2000:]}")
-        run = subprocess.run([str(exe), str(int(steps))], capture_output=True, text=True)
-        if run.returncode != 0:
-            raise CodegenError(f"the operation-counting run failed (exit {run.returncode})")
-    return json.loads(run.stdout)
+        return _count_dir(_export(controller, Path(tmp) / "export", "double"), steps)
 
 
 def run_controller_bench(controller, label: str, steps: int = 100_000, markdown: bool = False,
@@ -179,9 +190,15 @@ def run_controller_bench(controller, label: str, steps: int = 100_000, markdown:
     from .table import print_table
 
     baseline = time_export(PID(controller.n, 1.0, 0.1, 0.01, 0.01), steps, precision)
-    measured = time_export(controller, steps, precision)
+    with tempfile.TemporaryDirectory(prefix="symctl-bench-") as tmp:
+        out = _export(controller, Path(tmp) / "export", precision)  # one export timed and counted
+        measured = _time_dir(out, steps)
+        ops = None
+        if _cxx() is not None:
+            counted = out if precision == "double" else _export(controller, Path(tmp) / "double", "double")
+            ops = _count_dir(counted, min(int(steps), 2000))
     result = {"controller": label, "precision": precision, "steps": int(steps), "measured": measured,
-              "baseline_pid": baseline, "operations": count_operations(controller, min(int(steps), 2000))}
+              "baseline_pid": baseline, "operations": ops}
     if as_json:
         print(json.dumps(result, indent=2))
         return result

@@ -161,16 +161,23 @@ def cmd_export(args):
     if out.exists() and not out.is_dir():
         raise InputError("--out", args.out, "a directory (it is an existing file)")
     robot = _robot(args)  # a bad robot fails before anything is created
-    try:
-        man = export_robot(robot, out, compile=not args.no_compile)
-    except InputError as exc:
-        if exc.field != "out_dir":
-            raise
-        raise InputError("--out", args.out, exc.expected) from None
+    man = _into_out(args, lambda: export_robot(robot, out, compile=not args.no_compile))
     print(f"wrote {args.out}/{man['library'][:-3]}.c/.h" + ("" if args.no_compile else f" and {man['library']}"))
     for name, info in man["functions"].items():
         print(f"  {info['symbol']}({', '.join(info['inputs'])}) -> {', '.join(info['outputs'])}")
     return 0
+
+
+def _into_out(args, export):
+    """``export()``, its output-directory errors named as the ``--out`` option they came from."""
+    from symctl.errors import InputError
+
+    try:
+        return export()
+    except InputError as exc:
+        if exc.field != "out_dir":
+            raise
+        raise InputError("--out", args.out, exc.expected) from None
 
 
 def cmd_check_pid(args):
@@ -644,13 +651,11 @@ def _spec_controller(args):
 
 def cmd_export_controller(args):
     from symctl.codegen.controller import export_controller
-    from symctl.errors import InputError
 
     ctrl = _spec_controller(args)
     out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise InputError("--out", args.out, "a directory (it is an existing file)")
-    export_controller(ctrl, out, precision="single" if args.single else "double", name=args.name)
+    _into_out(args, lambda: export_controller(ctrl, out, precision="single" if args.single else "double",
+                                              name=args.name))
     m = json.loads((out / "manifest.json").read_text())
     print(f"wrote {args.out}/{m['name']}.c/.h ({m['kind']}, {m['precision']} precision): y = "
           f"{', '.join(m['measurement'])}; ref = {', '.join(m['reference'])}")

@@ -243,10 +243,9 @@ lib{name}.a: {name}.o
 
 
 def _compile_check(directory: Path, name: str) -> None:
-    cc = shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
-    if cc is None:
-        raise CodegenError("no C compiler found (looked for cc, gcc, clang) to check the export")
-    cmd = [cc, *STRICT_FLAGS, "-c", str(directory / f"{name}.c"), "-o", str(directory / f"{name}.o")]
+    from .export import c_compiler
+
+    cmd = [c_compiler("to check the export"), *STRICT_FLAGS, "-c", str(directory / f"{name}.c"), "-o", str(directory / f"{name}.o")]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     (directory / f"{name}.o").unlink(missing_ok=True)
     if proc.returncode != 0:

@@ -20,17 +20,23 @@ import casadi as ca
 from symctl.errors import CodegenError, InputError
 from symctl.validate import refuse_floating_base
 
-__all__ = ["EXPORTED", "export_robot", "compile_c", "load_compiled"]
+__all__ = ["EXPORTED", "export_robot", "compile_c", "c_compiler", "load_compiled"]
 
 EXPORTED = ("mass_matrix", "rnea", "gravity", "nle", "coriolis", "forward_dynamics", "friction", "fk", "jacobian",
             "forward_dynamics_derivatives", "rnea_derivatives", "regressor", "com", "com_jacobian", "kinetic_energy",
             "potential_energy")
 
 
-def compile_c(c_file: Path, so_file: Path, flags=("-O3",)) -> Path:
+def c_compiler(purpose: str = "") -> str:
+    """The system C compiler (cc, else gcc, else clang), or a CodegenError saying what needed it."""
     cc = shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
     if cc is None:
-        raise CodegenError("no C compiler found (looked for cc, gcc, clang)")
+        raise CodegenError("no C compiler found (looked for cc, gcc, clang)" + (f" {purpose}" if purpose else ""))
+    return cc
+
+
+def compile_c(c_file: Path, so_file: Path, flags=("-O3",)) -> Path:
+    cc = c_compiler()
     cmd = [cc, *flags, "-fPIC", "-shared", str(c_file), "-o", str(so_file), "-lm"]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:

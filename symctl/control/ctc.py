@@ -91,14 +91,19 @@ class CTC(Controller):
         ref = (q_ref, dq_ref, ddq_ref) of the sample."""
         from symctl.codegen.controller import CController
 
+        support, state, call = self._law_c(precision)
+        return CController(self.name, self.n, 2 * self.n, 3 * self.n, ("q", "dq"), ("q", "dq", "ddq"),
+                           None, state=state, step=call + "\nreturn 0;", support=support, meta=self.describe())
+
+    def _law_c(self, precision):
+        """(support, state fields, call): the law with this controller's gains and model parameters
+        in C, the call writing the torque to ``u`` (and returning 1 if the law fails)."""
         kp, kv = batch_gain("kp", self._kp, 1, self.n)[0], batch_gain("kv", self._kv, 1, self.n)[0]
         p = np.asarray(self.model_parameters, float)
         if p.ndim != 1:
             raise ShapeError("model_parameters", p.shape, f"({p.shape[-1]},): one model for the export")
-        support, state, call = law_c(self._law, precision, consts={5: ("KP", kp), 6: ("KV", kv), 7: ("PARAM", p)},
-                                     inputs={0: "y", 1: "y + N", 2: "ref", 3: "ref + N", 4: "ref + 2 * N"})
-        return CController(self.name, self.n, 2 * self.n, 3 * self.n, ("q", "dq"), ("q", "dq", "ddq"),
-                           None, state=state, step=call, support=support, meta=self.describe())
+        return law_c(self._law, precision, consts={5: ("KP", kp), 6: ("KV", kv), 7: ("PARAM", p)},
+                     inputs={0: "y", 1: "y + N", 2: "ref", 3: "ref + N", 4: "ref + 2 * N"})
 
     def describe(self):
         return {"name": self.name, "model": self.model.name, "kp": np.asarray(self._kp).tolist(),
@@ -107,14 +112,14 @@ class CTC(Controller):
 
 
 def law_c(f: ca.Function, precision: str, consts: dict, inputs: dict):
-    """(support, state fields, step body) calling CasADi's C of ``f`` with inputs ``inputs`` (index
-    -> C pointer expression) and constant inputs ``consts`` (index -> (name, values)); output 0 is
-    written to ``u``."""
+    """(support, state fields, call) of CasADi's C of ``f`` with inputs ``inputs`` (index -> C
+    pointer expression) and constant inputs ``consts`` (index -> (name, values)); output 0 is
+    written to ``u``; the call returns 1 from the step if ``f`` fails."""
     from symctl.codegen.controller import c_array, casadi_c, casadi_work
 
     n_arg, n_res, n_iw, n_w = casadi_work(f)
     support = [casadi_c(f, "law_")] + [c_array(name, v, precision) for name, v in consts.values()]
     fill = [f"arg[{i}] = {expr};" for i, expr in inputs.items()] + [f"arg[{i}] = {name};" for i, (name, _) in consts.items()]
     body = "\n".join([f"const real* arg[{max(n_arg, 1)}];", f"real* res[{max(n_res, 1)}];", *fill, "res[0] = u;",
-                      "return casadi_f0(arg, res, s->iw, s->w, 0) ? 1 : 0;"])
+                      "if (casadi_f0(arg, res, s->iw, s->w, 0)) return 1;"])
     return "\n".join(support), [("int", "iw", n_iw), ("real", "w", n_w)], body

@@ -61,31 +61,28 @@ class FuzzyCTC(CTC):
         one evaluation: equal to the numpy inference bit for bit in double precision)."""
         from pathlib import Path
 
-        from symctl.codegen.controller import c_array
+        from symctl.codegen.controller import CController, c_array
 
-        from .native_fuzzy import NativeMamdani
+        from .native_fuzzy import mamdani_tables
 
-        cc = super().c_code(precision)
+        support, state, call = self._law_c(precision)
         gains = [batch_gain(nm, g, 1, self.n)[0] for nm, g in zip(("ge", "gde", "gu"), (self._ge, self._gde, self._gu))]
-        nm = NativeMamdani(self.fis)
-        n_points = len(nm._fixed) + 5 * len(nm._edges)
-        tables = [c_array("FIS_MF_IN", nm._mf_in, precision), c_array("FIS_MF_OUT", nm._mf_out, precision),
-                  c_array("FIS_EDGES", nm._edges, precision), c_array("FIS_FIXED", nm._fixed, precision),
-                  f"static const int FIS_RULE[9] = {{{', '.join(str(int(v)) for v in nm._rules.ravel())}}};",
-                  f"static const int FIS_NET[{max(nm._net.size, 1)}] = {{{', '.join(str(int(v)) for v in nm._net.ravel()) or '0'}}};",
-                  f"#define FIS_F {len(nm._fixed)}", f"#define FIS_E {len(nm._edges)}", f"#define FIS_NP {n_points}",
-                  f"#define FIS_NCOMP {len(nm._net)}", c_array("FCTC_GE", gains[0], precision),
+        t = mamdani_tables(self.fis)
+        n_points = t["n_points"]
+        ints = lambda a: ", ".join(str(int(v)) for v in a.ravel()) or "0"  # noqa: E731
+        tables = [c_array("FIS_MF_IN", t["mf_in"], precision), c_array("FIS_MF_OUT", t["mf_out"], precision),
+                  c_array("FIS_EDGES", t["edges"], precision), c_array("FIS_FIXED", t["fixed"], precision),
+                  f"static const int FIS_RULE[9] = {{{ints(t['rules'])}}};",
+                  f"static const int FIS_NET[{max(t['net'].size, 1)}] = {{{ints(t['net'])}}};",
+                  f"#define FIS_F {len(t['fixed'])}", f"#define FIS_E {len(t['edges'])}", f"#define FIS_NP {n_points}",
+                  f"#define FIS_NCOMP {len(t['net'])}", c_array("FCTC_GE", gains[0], precision),
                   c_array("FCTC_GDE", gains[1], precision), c_array("FCTC_GU", gains[2], precision),
                   (Path(__file__).parent / "kernels" / "mamdani_one.c").read_text()]
-        law = cc.step.replace("return casadi_f0(arg, res, s->iw, s->w, 0) ? 1 : 0;",
-                              "if (casadi_f0(arg, res, s->iw, s->w, 0)) return 1;")
-        cc.step = law + _FUZZY_STEP_C
-        cc.support = cc.support + "\n" + "\n".join(tables)
-        cc.state = cc.state + [("real", "e_prev", self.n), ("int", "first", 1), ("real", "pts", n_points),
-                               ("real", "mu", n_points), ("real", "area", n_points), ("real", "moment", n_points)]
-        cc.reset = "s->first[0] = 1;"
-        cc.kind, cc.meta = self.name, self.describe()
-        return cc
+        state = state + [("real", "e_prev", self.n), ("int", "first", 1), ("real", "pts", n_points),
+                         ("real", "mu", n_points), ("real", "area", n_points), ("real", "moment", n_points)]
+        return CController(self.name, self.n, 2 * self.n, 3 * self.n, ("q", "dq"), ("q", "dq", "ddq"), None,
+                           state=state, reset="s->first[0] = 1;", step=call + _FUZZY_STEP_C,
+                           support=support + "\n" + "\n".join(tables), meta=self.describe())
 
     def describe(self):
         d = super().describe()

@@ -15,7 +15,7 @@ from symctl.errors import CodegenError, ShapeError
 from .fuzzy import INPUT_TERMS, OUTPUT_TERMS, Mamdani
 from .native_cost import KERNEL_BOUND, native_cost_library
 
-__all__ = ["NativeMamdani", "sorting_network"]
+__all__ = ["NativeMamdani", "sorting_network", "mamdani_tables"]
 
 
 def sorting_network(n: int) -> np.ndarray:
@@ -39,20 +39,30 @@ def sorting_network(n: int) -> np.ndarray:
     return np.array([c for c in comps if c[1] < n], dtype=np.int64).reshape(-1, 2)
 
 
+def mamdani_tables(fis: Mamdani) -> dict:
+    """The arrays the C inference reads (``kernels/mamdani.c`` and, one evaluation at a time,
+    ``kernels/mamdani_one.c``): memberships, rule outputs, edges, fixed cut points and the sorting
+    network of the cut points."""
+    t = {"mf_in": np.array([fis.input_mf[k] for k in INPUT_TERMS], dtype=float),
+         "mf_out": np.array([fis.output_mf[k] for k in OUTPUT_TERMS], dtype=float),
+         "rules": np.ascontiguousarray(fis._rule_out, dtype=np.int64),
+         "edges": np.ascontiguousarray(fis._edges, dtype=float),
+         "fixed": np.ascontiguousarray(fis._fixed, dtype=float)}
+    t["n_points"] = len(t["fixed"]) + 5 * len(t["edges"])
+    if t["n_points"] > 256:
+        raise ShapeError("Mamdani cut points", t["n_points"], "at most 256 (the kernel's buffers)")
+    t["net"] = sorting_network(t["n_points"])
+    return t
+
+
 class NativeMamdani:
     """``fis(e, de)`` of a :class:`Mamdani` system (any equal shapes), in C."""
 
     def __init__(self, fis: Mamdani):
         self.fis = fis
-        self._mf_in = np.array([fis.input_mf[t] for t in INPUT_TERMS], dtype=float)
-        self._mf_out = np.array([fis.output_mf[t] for t in OUTPUT_TERMS], dtype=float)
-        self._rules = np.ascontiguousarray(fis._rule_out, dtype=np.int64)
-        self._edges = np.ascontiguousarray(fis._edges, dtype=float)
-        self._fixed = np.ascontiguousarray(fis._fixed, dtype=float)
-        n_points = len(self._fixed) + 5 * len(self._edges)
-        if n_points > 256:
-            raise ShapeError("Mamdani cut points", n_points, "at most 256 (the kernel's buffers)")
-        self._net = sorting_network(n_points)
+        t = mamdani_tables(fis)
+        self._mf_in, self._mf_out, self._rules = t["mf_in"], t["mf_out"], t["rules"]
+        self._edges, self._fixed, self._net = t["edges"], t["fixed"], t["net"]
         self._fn = native_cost_library().mamdani_eval
 
     def __call__(self, e, de) -> np.ndarray:

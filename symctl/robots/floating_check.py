@@ -36,29 +36,28 @@ def _random_configuration(model: "pin.Model", rng) -> np.ndarray:
     return q
 
 
-def _null_vectors(model: "pin.Model", seed: int) -> list[np.ndarray] | None:
-    """The smallest-eigenvalue eigenvector of M at two seeded configurations, or None when M is
-    regular at either."""
+def _null_vector(model: "pin.Model", seed: int) -> np.ndarray | None:
+    """The smallest-eigenvalue eigenvector of M at the first of two seeded configurations, or None
+    when M is regular at either."""
     rng = np.random.default_rng(seed)
     data = model.createData()
-    out = []
+    first = None
     for _ in range(2):
         M = np.array(pin.crba(model, data, _random_configuration(model, rng)))
         M = np.triu(M) + np.triu(M, 1).T
         ev, V = np.linalg.eigh(M)
         if ev[0] > _SINGULAR * max(float(ev[-1]), 1e-300):
             return None
-        out.append(V[:, 0])
-    return out
+        first = V[:, 0] if first is None else first
+    return first
 
 
 def floating_singular_reason(model: "pin.Model", name: str, seed: int = 0) -> str | None:
     """A sentence saying why the free-flyer model's mass matrix is singular, or None if it is
     regular (``model``: Pinocchio's model with a ``JointModelFreeFlyer`` root)."""
-    nulls = _null_vectors(model, seed)
-    if nulls is None:
+    v = _null_vector(model, seed)
+    if v is None:
         return None
-    v = nulls[0]
     joints = [model.names[jid] for jid in range(2, model.njoints)
               if np.any(np.abs(v[model.joints[jid].idx_v:model.joints[jid].idx_v + model.joints[jid].nv]) > _PART)]
     mass = float(model.inertias[1].mass)

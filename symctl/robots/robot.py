@@ -474,32 +474,27 @@ def load_robot(name_or_path, *, payload=None, armature=None, gravity=None, ee_fr
                       " or inertia)" if joints else "")
                    + ", so forward dynamics is undefined; give those links an <inertial>, or pass "
                    "armature=[...] (rotor inertia) to load_robot")
-            if inertia_check == "error":
-                raise InertiaError(why)
-            warnings.warn(why + "; forward_dynamics will raise, kinematics and inverse dynamics work",
-                          InertiaWarning, stacklevel=2)
-            robot.singular_reason = why
+            _singular_at_load(robot, why, inertia_check)
     if floating_base:
         floating = _floating(robot, path, body, mass, point, unit, m0 if payload_link is not None else 0.0, arm, g)
         if inertia_check != "off":
-            _check_floating_mass_matrix(floating, inertia_check)
+            from .floating_check import floating_singular_reason
+
+            why = floating_singular_reason(floating.pin_model, floating.name)
+            if why is not None:
+                _singular_at_load(floating, why, inertia_check)
         return floating
     return robot
 
 
-def _check_floating_mass_matrix(floating, inertia_check):
-    """The free-flyer's mass matrix singular everywhere: an InertiaWarning at load (or an
-    InertiaError under "error"); forward dynamics then raises with the same reason."""
-    from .floating_check import floating_singular_reason
-
-    why = floating_singular_reason(floating.pin_model, floating.name)
-    if why is None:
-        return
+def _singular_at_load(model, why, inertia_check):
+    """A mass matrix singular everywhere: an InertiaError under "error", else an InertiaWarning at
+    load, and ``forward_dynamics`` will raise ``why``."""
     if inertia_check == "error":
         raise InertiaError(why)
     warnings.warn(why + "; forward_dynamics will raise, kinematics and inverse dynamics work", InertiaWarning,
                   stacklevel=3)
-    floating.singular_reason = why
+    model.singular_reason = why
 
 
 def _floating(robot, path, body, mass, point, unit, urdf_payload_mass, arm, g):
