@@ -33,7 +33,7 @@ import numpy as np
 import symctl
 from symctl.fileio import ArraySpec, read_npz, save_npz_atomic
 from symctl.control import CTC, PID
-from symctl.control.mpc_problem import MPCSettings
+from symctl.mpc.problem import MPCSettings
 from symctl.control.nnmpc import NNMPC, overshoot_bounds
 from symctl.metrics import error_stats
 from symctl.nn import NARXDataset, NARXPredictor, generate_dataset, h_step_metrics, train_predictor

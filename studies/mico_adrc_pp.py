@@ -29,7 +29,7 @@ import numpy as np
 
 import symctl
 from symctl.control.adrc import ADRC
-from symctl.control.mpc_problem import MPCSettings
+from symctl.mpc.problem import MPCSettings
 from symctl.control.nnmpc import NNMPC
 from symctl.control.ppf import THESIS_4_10
 from symctl.metrics import error_stats

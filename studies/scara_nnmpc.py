@@ -31,7 +31,7 @@ import numpy as np
 
 import symctl
 from symctl.actuators import scara_drives, scara_motors
-from symctl.control.mpc_problem import MPCSettings
+from symctl.mpc.problem import MPCSettings
 from symctl.control.nnmpc import NNMPC, overshoot_bounds
 from symctl.errors import InputError
 from symctl.metrics import error_stats

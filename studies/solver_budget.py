@@ -140,7 +140,7 @@ def _load_best(out, decomposition, n):
 
 def cell_job(out, preset, decomposition, logged, source_kind, source_preset, method, population, iterations_grid, seeds):
     """Every (iterations, seed) of one (method, population): gap statistics per iterations."""
-    from symctl.control.mpc_solvers import MetaheuristicSolver
+    from symctl.mpc.solvers import MetaheuristicSolver
 
     cfg = PRESETS[preset]
     probs, p, x0, _ = problems(Path(out) / SOURCE, decomposition, source_kind, source_preset)
@@ -171,7 +171,7 @@ def cell_job(out, preset, decomposition, logged, source_kind, source_preset, met
 
 def gradient_job(out, preset, decomposition, logged, source_kind, source_preset, kind, warm):
     """IPOPT / SQP from the logged warm start or the box centre: the reference points."""
-    from symctl.control.mpc_solvers import GradientSolver
+    from symctl.mpc.solvers import GradientSolver
 
     cfg = PRESETS[preset]
     probs, p, x0, _ = problems(Path(out) / SOURCE, decomposition, source_kind, source_preset)

@@ -17,7 +17,7 @@ import numpy as np
 
 import symctl
 from symctl.control import Controller
-from symctl.control.mpc_problem import MPCProblem, MPCSettings
+from symctl.mpc.problem import MPCProblem, MPCSettings
 from symctl.nn import MLP, NARXPredictor
 from symctl.nn.narx import regressor_size
 from symctl.study.chunks import chunked, merge_chunk_records, per_run_stats

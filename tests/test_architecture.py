@@ -9,18 +9,34 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "symctl"
 
-#: package -> the symctl packages it may import (docs/architecture.md); the utility modules
-#: errors / validate / fileio / streams are open to every package
+#: package -> the symctl packages it may import (docs/architecture.md, "Layers"); the utility
+#: modules errors / validate / fileio / streams / memo are open to every package.  Read down the
+#: table, data flows URDF -> model -> functions -> sim / controllers -> results -> metrics -> tables.
 ALLOWED = {
-    "robots": {"symbolic"},
+    # the foundations: nothing of symctl below them
     "symbolic": set(),               # it owns the tree types (symctl.symbolic.tree) robots build
-    "codegen": set(),
-    "compare": {"robots", "symbolic"},  # a spec is compared with a loaded robot's functions
+    "codegen": set(),                # CasADi / C code generation, the compiled-kernel cache
     "actuators": set(),
     "traj": set(),                   # IK takes a robot object, it does not import the package
-    "optim": set(),
     "observe": set(),
     "metrics": set(),
+    # models and the optimizers
+    "robots": {"symbolic"},
+    "compare": {"robots", "symbolic"},  # a spec is compared with a loaded robot's functions
+    "optim": {"codegen"},            # the metaheuristics and their C solve (a compiled kernel)
+    # the MPC machinery: its problem, solvers and compiled cost; it calls the optimizers
+    "mpc": {"optim", "codegen"},
+    # the controllers (an NNMPC builds an MPC problem; the ADRC an observer; exports generate C)
+    "control": {"mpc", "optim", "codegen", "observe", "traj"},
+    "stability": {"control", "symbolic"},
+    # the simulators drive robots with controllers through actuators
+    "sim": {"actuators", "codegen", "control", "robots", "symbolic", "traj"},
+    "nn": {"control", "sim", "traj"},  # the predictor's training data is simulated
+    # the studies and the tools above everything
+    "study": {"actuators", "compare", "control", "metrics", "mpc", "nn", "observe", "optim", "robots", "sim",
+              "traj"},
+    "bench": {"codegen", "control", "mpc", "nn", "optim", "robots", "sim", "symbolic", "traj"},
+    "cli": {"bench", "codegen", "compare", "nn", "robots", "stability", "study"},
 }
 UTILITIES = {"errors", "validate", "fileio", "streams", "memo"}
 
@@ -45,6 +61,18 @@ def _imported_packages(package: str) -> set[str]:
 @pytest.mark.parametrize("package", sorted(ALLOWED))
 def test_package_imports_only_its_layer(package):
     assert _imported_packages(package) - ALLOWED[package] == set()
+
+
+def test_every_package_has_a_row_in_the_layer_table():
+    """A new sub-package states its layer: without a row it would escape the check."""
+    packages = {d.name for d in PACKAGE.iterdir() if (d / "__init__.py").is_file()}
+    assert packages == set(ALLOWED)
+
+
+def test_the_layer_table_is_one_way():
+    """The allowed directions themselves admit no cycle (a cycle in the table would let two
+    packages import each other, each within its row)."""
+    assert _cycles({p: set(allowed) for p, allowed in ALLOWED.items()}) == []
 
 
 def test_the_import_reader_sees_upward_imports():

@@ -13,7 +13,7 @@ from helpers import CALLS, merge_toy_chunks, random_predictor, robot, toy_row
 
 from symctl.control import PID
 from symctl.control.adrc import ADRC
-from symctl.control.mpc_problem import MPCSettings
+from symctl.mpc.problem import MPCSettings
 from symctl.control.nnmpc import NNMPC
 from symctl.errors import InputError
 from symctl.observe import LinearESO
@@ -101,7 +101,7 @@ def test_a_duck_typed_controller_without_first_run_still_simulates():
 
 
 def test_a_solver_bound_to_runs_refuses_a_batch_of_another_size():
-    from symctl.control.mpc_solvers import MetaheuristicSolver
+    from symctl.mpc.solvers import MetaheuristicSolver
     from symctl.errors import ShapeError
 
     ctrl = _mpc(solver="pso")

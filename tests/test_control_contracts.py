@@ -10,8 +10,8 @@ from helpers import robot, small_params, small_problem
 
 from symctl.control import PID, FuzzyCTC
 from symctl.control.fuzzy import Mamdani
-from symctl.control.mpc_problem import MPCSettings
-from symctl.control.mpc_solvers import GradientSolver, MetaheuristicSolver, SolveReport
+from symctl.mpc.problem import MPCSettings
+from symctl.mpc.solvers import GradientSolver, MetaheuristicSolver, SolveReport
 from symctl.control.nnmpc import NNMPC, _merge_reports, overshoot_bounds
 from symctl.control.td import TrackingDifferentiator, fhan
 from symctl.traj import multi_step

@@ -14,7 +14,7 @@ from helpers import mpc_params, random_predictor, robot
 from symctl import errors
 from symctl.codegen.controller import export_controller
 from symctl.control.compiled import CompiledController
-from symctl.control.mpc_problem import MPCSettings
+from symctl.mpc.problem import MPCSettings
 from symctl.control.nnmpc import NNMPC, overshoot_bounds
 from symctl.control.ppf import PPF
 from symctl.sim import MeasurementNoise, Scenario, simulate
@@ -331,7 +331,7 @@ def test_the_exported_cost_is_the_kernel_s_bit_for_bit(case, tmp_path):
     """At seeded candidates and problems: the export's constants (weights, scales, settings) are
     the kernel's to the last bit, which a closed loop alone may not show (the metaheuristics'
     decisions are comparisons of costs)."""
-    from symctl.control.native_cost import NativeCost
+    from symctl.mpc.native_cost import NativeCost
 
     ctl = _nnmpc(2, "pso", **HARNESS_CASES[case])
     prob = ctl.problem

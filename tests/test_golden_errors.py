@@ -24,8 +24,8 @@ def _cases():
     from symctl.control.fuzzy import Mamdani
     from symctl.control.nnmpc import NNMPC
     from symctl.control.adrc import ADRC, PDAcceleration
-    from symctl.control.mpc_problem import MPCProblem, MPCSettings
-    from symctl.control.mpc_solvers import GradientSolver, make_solver
+    from symctl.mpc.problem import MPCProblem, MPCSettings
+    from symctl.mpc.solvers import GradientSolver, make_solver
     from symctl.control.ppf import PPF, transformed_error
     from symctl.control.td import TrackingDifferentiator
     from symctl.metrics import overshoot, settling_time, tracking_metrics
@@ -284,7 +284,7 @@ def _chunk_cases(arm, ref):
     import tempfile
 
     from symctl.control import PID
-    from symctl.control.mpc_solvers import MetaheuristicSolver
+    from symctl.mpc.solvers import MetaheuristicSolver
     from symctl.sim import simulate
     from symctl.streams import RunStreams
     from symctl.study.chunks import check_chunk_runs, chunk_spans, concat_runs, merge_chunk_records
@@ -334,7 +334,7 @@ def _chunk_cases(arm, ref):
 def _solve_with_streams(cls):
     from helpers import random_predictor
 
-    from symctl.control.mpc_problem import MPCProblem, MPCSettings
+    from symctl.mpc.problem import MPCProblem, MPCSettings
 
     prob = MPCProblem(random_predictor(), MPCSettings(), u_min=-np.ones(2), u_max=np.ones(2))
     sol = cls("pso", population=4, iterations=2)
@@ -352,7 +352,7 @@ def _narx_twice():
 
 
 def _nnmpc_step(predictor, ref):
-    from symctl.control.mpc_problem import MPCSettings
+    from symctl.mpc.problem import MPCSettings
     from symctl.control.nnmpc import NNMPC
 
     c = NNMPC(predictor, MPCSettings(), "aoa", u_min=[-1, -1], u_max=[1, 1], compiled=False)

@@ -5,7 +5,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from symctl.control.mpc_problem import BIG, MPCProblem, MPCSettings
+from symctl.mpc.problem import BIG, MPCProblem, MPCSettings
 
 
 class LinearStub:

@@ -6,8 +6,8 @@ from helpers import robot
 from helpers import random_predictor
 
 from symctl import errors
-from symctl.control.mpc_problem import MPCProblem, MPCSettings
-from symctl.control.mpc_solvers import GradientSolver, MetaheuristicSolver
+from symctl.mpc.problem import MPCProblem, MPCSettings
+from symctl.mpc.solvers import GradientSolver, MetaheuristicSolver
 from symctl.control.nnmpc import NNMPC
 from symctl.sim import simulate
 from symctl.traj import multi_step

@@ -1,4 +1,4 @@
-"""The NNMPC problem (symctl.control.mpc_problem): parameter packing, the cost's histories, the box, the
+"""The NNMPC problem (symctl.mpc.problem): parameter packing, the cost's histories, the box, the
 settings' boundaries."""
 
 from __future__ import annotations
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from helpers import small_params, small_problem
 from symctl import errors
-from symctl.control.mpc_problem import MPCProblem, MPCSettings
+from symctl.mpc.problem import MPCProblem, MPCSettings
 from symctl.control.ppf import PPF
 
 

@@ -1,11 +1,11 @@
-"""The NNMPC solvers (symctl.control.mpc_solvers): the gradient solvers' acceptance and fallback, their |du|
+"""The NNMPC solvers (symctl.mpc.solvers): the gradient solvers' acceptance and fallback, their |du|
 constraints, a user solver object."""
 
 from __future__ import annotations
 import numpy as np
 from helpers import random_predictor, robot, small_params, small_problem
-from symctl.control.mpc_problem import MPCProblem, MPCSettings
-from symctl.control.mpc_solvers import GradientSolver
+from symctl.mpc.problem import MPCProblem, MPCSettings
+from symctl.mpc.solvers import GradientSolver
 from symctl.control.nnmpc import NNMPC
 from symctl.traj import multi_step
 
@@ -19,7 +19,7 @@ class RecordingSolver:
         self.x0 = []
 
     def solve(self, problem, p, x0=None):
-        from symctl.control.mpc_solvers import SolveReport
+        from symctl.mpc.solvers import SolveReport
 
         self.x0.append(None if x0 is None else np.array(x0))
         x = np.clip(x0, *problem.box(p)) + 0.01  # a new solution each step

@@ -1,4 +1,4 @@
-"""The compiled NNMPC cost kernel (symctl.control.native_cost, issue 13) against the CasADi graph
+"""The compiled NNMPC cost kernel (symctl.mpc.native_cost, issue 13) against the CasADi graph
 (the problem's single definition, an independent code path: SX graph, per-network normalisation)
 at random candidates and problems, for every kind of problem the controllers build."""
 
@@ -7,8 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from symctl.control.mpc_problem import MPCProblem, MPCSettings
-from symctl.control.native_cost import NativeCost, kernel_exp
+from symctl.mpc.problem import MPCProblem, MPCSettings
+from symctl.mpc.native_cost import NativeCost, kernel_exp
 from symctl.errors import InputError, NonFiniteError, ShapeError
 from symctl.nn.narx import regressor_indices
 from helpers import mpc_params, subset_predictor
@@ -172,23 +172,26 @@ def test_no_candidates_cost_nothing():
 def test_the_library_is_keyed_by_the_cpu(monkeypatch):
     """-march=native code must not be loaded on another CPU sharing the cache: the library's name
     changes with the CPU's flags (and with the source)."""
-    import symctl.control.native_cost as nc
+    import symctl.codegen.kernels as kernels
 
     names = []
     for flags in ("fpu sse2 avx2", "fpu sse2 avx2 avx512f", "fpu sse2 avx2"):
-        monkeypatch.setattr(nc, "_cpu_tag", lambda f=flags: f)
-        names.append(nc.library_stem("int x;"))
-    assert (names[0] != names[1], names[0] == names[2], nc.library_stem("int y;") != names[2]) == (True, True, True)
+        monkeypatch.setattr(kernels, "cpu_tag", lambda f=flags: f)
+        names.append(kernels.library_stem("k", "int x;", kernels.KERNEL_FLAGS))
+    assert names[0] != names[1], "another CPU's flags, the same name"
+    assert names[0] == names[2], "the same CPU, another name"
+    assert kernels.library_stem("k", "int y;", kernels.KERNEL_FLAGS) != names[2], "another source, the same name"
+    assert kernels.library_stem("k", "int x;", ("-O2",)) != names[2], "other compiler flags, the same name"
 
 
 def test_the_cpu_tag_is_the_flags_line_of_proc_cpuinfo():
     import re
     from pathlib import Path
 
-    import symctl.control.native_cost as nc
+    from symctl.codegen.kernels import cpu_tag
 
     info = Path("/proc/cpuinfo")
     if not info.is_file():
         pytest.skip("no /proc/cpuinfo")
     m = re.search(r"^(?:flags|Features)\s*:\s*(.*)$", info.read_text(), flags=re.M)
-    assert nc._cpu_tag() == m.group(1).strip()
+    assert cpu_tag() == m.group(1).strip()

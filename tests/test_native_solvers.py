@@ -1,4 +1,4 @@
-"""AOA, PSO and TLBO solved in C (symctl.control.native_solvers, issue 13) against the numpy
+"""AOA, PSO and TLBO solved in C (symctl.optim.native, issue 13) against the numpy
 solvers of symctl.optim on the same problems and seeds: the same decisions bit for bit when both
 evaluate with the compiled cost, within 1e-12 of the numpy solvers evaluating the numpy twin,
 whatever the thread count."""
@@ -8,10 +8,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from symctl.control.mpc_problem import MPCProblem, MPCSettings
-from symctl.control.mpc_solvers import MetaheuristicSolver
-from symctl.control.native_cost import NativeCost
-from symctl.control.native_solvers import evaluations, solve_native
+from symctl.mpc.problem import MPCProblem, MPCSettings
+from symctl.mpc.solvers import MetaheuristicSolver
+from symctl.mpc.native_cost import NativeCost
+from symctl.optim.native import evaluations, solve_native
 from symctl.errors import InputError, NonFiniteError, ShapeError
 from symctl.optim import minimize_many
 
@@ -165,7 +165,7 @@ def test_the_compiled_stream_is_the_compiled_aoas():
 
 @pytest.mark.parametrize("method, slot", [("aoa", 0), ("aoa", 2), ("aoa", 4), ("pso", 1), ("pso", 6), ("tlbo", 2)])
 def test_a_wrong_draw_layout_is_refused_before_the_c_code_reads_it(monkeypatch, method, slot):
-    import symctl.control.native_solvers as ns
+    import symctl.optim.native as ns
 
     real = ns._draws
 
@@ -176,19 +176,22 @@ def test_a_wrong_draw_layout_is_refused_before_the_c_code_reads_it(monkeypatch, 
 
     monkeypatch.setattr(ns, "_draws", bad)
     prob, p, lo, hi, P, S = _setup("chapter 2, P = 8", M=3)
-    with pytest.raises(ShapeError, match=rf"^{method} draws"):
+    with pytest.raises(ShapeError) as err:
         solve_native(method, NativeCost(prob), p, lo, hi, population=P, iterations=S, seed=0)
+    assert err.value.field.startswith(f"{method} draws ")
 
 
 def test_integer_draws_must_be_int64(monkeypatch):
-    import symctl.control.native_solvers as ns
+    import symctl.optim.native as ns
 
     real = ns._draws
     monkeypatch.setattr(ns, "_draws", lambda *a: tuple(x.astype(np.int32) if i == 2 else x
                                                         for i, x in enumerate(real(*a))))
     prob, p, lo, hi, P, S = _setup("chapter 2, P = 8", M=3)
-    with pytest.raises(ShapeError, match=r"^tlbo integer draws"):
+    with pytest.raises(ShapeError) as err:
         solve_native("tlbo", NativeCost(prob), p, lo, hi, population=P, iterations=S, seed=0)
+    assert err.value.field == "tlbo draws iiter dtype"
+    assert err.value.value == "int32"
 
 
 def _stream_layout_by_numpy(U, M, P, D, S):
@@ -208,12 +211,12 @@ def _stream_layout_by_numpy(U, M, P, D, S):
 
 @pytest.mark.parametrize("M, P, D, S", [(1, 8, 2, 10), (3, 5, 4, 2), (2, 2, 1, 1), (4, 40, 4, 5)])
 def test_the_c_layout_of_the_compiled_stream_is_pack_draws_fasts(M, P, D, S):
-    from symctl.control.native_cost import native_cost_library
+    from symctl.optim.native import metaheuristics_library
 
     U = np.random.default_rng(M + P).random((M, 4 * P * D + S * (3 * P * D + 3 * P)))
     U[0, 4 * P * D + 2 * P * D] = 1.0 - 2.0**-53  # the largest uniform: the index clamp at P - 2
     out = (np.empty((4, M, P, D)), np.empty((S, 3, M, P, D)), np.empty((S, 2, M, P), dtype=np.int64), np.empty((S, M, P)))
-    native_cost_library().aoa_stream_layout(U.ctypes.data, M, P, D, S, *(a.ctypes.data for a in out))
+    metaheuristics_library().aoa_stream_layout(U.ctypes.data, M, P, D, S, *(a.ctypes.data for a in out))
     ref = _stream_layout_by_numpy(U, M, P, D, S)
     assert all(np.array_equal(a, r) for a, r in zip(out, ref))
 

@@ -5,8 +5,8 @@ import pytest
 from helpers import random_predictor, robot
 
 from symctl import errors
-from symctl.control.mpc_problem import MPCProblem, MPCSettings
-from symctl.control.mpc_solvers import GradientSolver, MetaheuristicSolver
+from symctl.mpc.problem import MPCProblem, MPCSettings
+from symctl.mpc.solvers import GradientSolver, MetaheuristicSolver
 from symctl.control.nnmpc import NNMPC, overshoot_bounds
 from symctl.nn import NARXPredictor, build_regressors, generate_dataset, h_step_metrics, train_predictor
 from symctl.sim import simulate
@@ -336,7 +336,7 @@ def test_lm_residual_jacobian_equals_torch_autograd(I, H, O):
 @pytest.mark.parametrize("kw, field", [({"compiled": True}, "compiled"), ({"backend": "native", "cost": "native"},
                                                                           "backend")])
 def test_the_literal_algorithm_1_aoa_refuses_the_compiled_and_c_solvers(kw, field):
-    from symctl.control.mpc_solvers import MetaheuristicSolver
+    from symctl.mpc.solvers import MetaheuristicSolver
 
     with pytest.raises(errors.InputError) as exc:
         MetaheuristicSolver("aoa", options={"density_updates": 2}, **kw)
@@ -344,7 +344,7 @@ def test_the_literal_algorithm_1_aoa_refuses_the_compiled_and_c_solvers(kw, fiel
 
 
 def test_the_literal_algorithm_1_aoa_runs_on_numpy_under_auto():
-    from symctl.control.mpc_solvers import MetaheuristicSolver
+    from symctl.mpc.solvers import MetaheuristicSolver
 
     s = MetaheuristicSolver("aoa", options={"density_updates": 2})
     assert (s.compiled, s.backend) == (False, "numpy")

@@ -30,7 +30,7 @@ def sweep(tmp_path_factory):
 
 
 def test_every_cell_counts_the_evaluations_of_its_solver(sweep):
-    from symctl.control.native_solvers import evaluations
+    from symctl.optim.native import evaluations
 
     _, recs = sweep
     got = sorted((r["method"], r["population"], c["iterations"], c["evaluations"])

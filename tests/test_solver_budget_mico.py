@@ -34,7 +34,7 @@ def test_the_mico_run_logs_its_undisturbed_nnmpc_problems(mico_sweep):
 
 
 def test_the_mico_sweep_solves_four_dimensional_problems_on_every_cell(mico_sweep):
-    from symctl.control.native_solvers import evaluations
+    from symctl.optim.native import evaluations
 
     _, out, recs = mico_sweep
     cells = sorted((r["method"], r["population"], c["iterations"], c["evaluations"])

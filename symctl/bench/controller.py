@@ -281,7 +281,7 @@ def dsp_estimate(ops: dict, evaluations: int | None = None, method: str | None =
     each budget of :data:`DSP_BUDGETS` and, for an NNMPC (``evaluations`` candidates per step), the
     largest iteration count at ``population`` whose evaluations fit (the step's time scaled by the
     evaluations: its fixed part is counted in every candidate, so this errs low)."""
-    from symctl.control.native_solvers import evaluations as count_evaluations
+    from symctl.optim.native import evaluations as count_evaluations
 
     cyc = {**DSP_CYCLES, **(cycles or {})}
     total = sum(ops.get(k, 0.0) * c for k, c in cyc.items())
@@ -304,8 +304,8 @@ def dsp_estimate(ops: dict, evaluations: int | None = None, method: str | None =
 def nnmpc_roofline(controller) -> dict:
     """The step's candidate evaluations at the cost kernel's vectorised throughput on this core
     (:func:`symctl.bench.roofline.roofline`): the bound no evaluation order can beat."""
-    from symctl.control.native_cost import operation_counts
-    from symctl.control.native_solvers import evaluations
+    from symctl.mpc.native_cost import operation_counts
+    from symctl.optim.native import evaluations
 
     from .roofline import roofline
 

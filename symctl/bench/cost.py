@@ -7,7 +7,7 @@ candidates per call, as a metaheuristic's batched iteration evaluates them.  Row
 exponential and with libm's; every one timed in the same run (best of ``repeats``).  The roofline:
 this core's measured time per multiply-add and per sigmoid in the kernel's own inner loops
 (:func:`symctl.bench.roofline.roofline`) times the kernel's operation counts per candidate
-(:func:`~symctl.control.native_cost.operation_counts`) is the lower bound the kernel row is
+(:func:`~symctl.mpc.native_cost.operation_counts`) is the lower bound the kernel row is
 compared with.
 """
 
@@ -22,7 +22,7 @@ __all__ = ["run_cost_bench"]
 
 def run_cost_bench(markdown=False, batch=1000, population=8, repeats=10, problems_dir="results/chapter2_quick",
                    as_json=False, seed=0):
-    from symctl.control.native_cost import NativeCost, operation_counts
+    from symctl.mpc.native_cost import NativeCost, operation_counts
 
     from .roofline import roofline
 
@@ -54,7 +54,7 @@ def run_cost_bench(markdown=False, batch=1000, population=8, repeats=10, problem
             {"cost": "kernel, libm exp", "ns_per_candidate": 1e9 * t_libm / lanes, "ratio": t_libm / t_np},
             {"cost": "kernel, polynomial exp", "ns_per_candidate": 1e9 * t_poly / lanes, "ratio": t_poly / t_np},
             {"cost": "roofline bound (one core)", "ns_per_candidate": bound, "ratio": bound * lanes * 1e-9 / t_np}]
-    info = {"problem": f"{source}; D = {prob.D}, N2 = {prob.settings.N2}, networks {prob.predictor._W1.shape}",
+    info = {"problem": f"{source}; D = {prob.D}, N2 = {prob.settings.N2}, networks {prob.predictor.folded.W1.shape}",
             "lanes": lanes, "ops_per_candidate": ops, "roofline": roof,
             "kernel_over_bound": 1e9 * t_poly / lanes / bound, "max_relative_difference_to_numpy": err,
             "compile_seconds": t_compile}

@@ -19,7 +19,7 @@ __all__ = ["run_mpc_bench", "bench_problem"]
 
 
 def bench_problem(seed=0):
-    from symctl.control.mpc_problem import MPCProblem, MPCSettings
+    from symctl.mpc.problem import MPCProblem, MPCSettings
     from symctl.nn import MLP, NARXPredictor
     from symctl.robots import load_robot
 
@@ -45,7 +45,7 @@ def logged_problem(directory):
     """The trained predictor and the logged closed-loop problems of a Chapter 2 study run."""
     from pathlib import Path
 
-    from symctl.control.mpc_problem import MPCProblem, MPCSettings
+    from symctl.mpc.problem import MPCProblem, MPCSettings
     from symctl.nn import NARXPredictor
     from symctl.robots import load_robot
 
@@ -98,7 +98,7 @@ def _problems(prob, decomposition):
     """The sample's problems: the coupled one, or one per joint (the per-joint reading)."""
     from dataclasses import replace
 
-    from symctl.control.mpc_problem import MPCProblem
+    from symctl.mpc.problem import MPCProblem
 
     if decomposition != "per-joint":
         return [prob]
@@ -108,7 +108,7 @@ def _problems(prob, decomposition):
 
 def _time_metaheuristic(m, probs, P, repeats, batch, rows, jrows):
     """One metaheuristic: single-run solves, then a batch under each backend (rows appended)."""
-    from symctl.control.mpc_solvers import MetaheuristicSolver
+    from symctl.mpc.solvers import MetaheuristicSolver
 
     sol = MetaheuristicSolver(m, population=8, iterations=10, seed=0)
     for pr in probs:
@@ -141,7 +141,7 @@ def _time_metaheuristic(m, probs, P, repeats, batch, rows, jrows):
 
 def _time_gradient(kind, warm, probs, P, rows, jrows):
     """A gradient solver over the logged problems, warm-started from the previous solution or cold."""
-    from symctl.control.mpc_solvers import GradientSolver
+    from symctl.mpc.solvers import GradientSolver
 
     sol = GradientSolver(kind)
     for pr in probs:
@@ -161,8 +161,8 @@ def _print_json(probs, source, decomposition, batch, jrows):
     """The JSON form, with the roofline lower bound per run-step of each metaheuristic."""
     import json
 
-    from symctl.control.native_cost import operation_counts
-    from symctl.control.native_solvers import evaluations
+    from symctl.mpc.native_cost import operation_counts
+    from symctl.optim.native import evaluations
 
     from .roofline import roofline
 

@@ -10,7 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-from symctl.control.native_cost import FLAGS, library_source, native_cost_library
+from symctl.codegen.kernels import KERNEL_FLAGS, kernel_source
+from symctl.mpc.native_cost import native_cost_library
 
 __all__ = ["roofline", "compile_seconds"]
 
@@ -39,7 +40,8 @@ def roofline(repeats: int = 7) -> dict:
 
 
 def compile_seconds() -> float:
-    """Wall time of one compilation of the library (in a temporary directory, not the cache)."""
+    """Wall time of one compilation of the cost kernel and the metaheuristics (one file, in a
+    temporary directory, not the cache)."""
     import tempfile
     import time
 
@@ -47,7 +49,7 @@ def compile_seconds() -> float:
 
     with tempfile.TemporaryDirectory() as tmp:
         c_file = Path(tmp) / "nnmpc.c"
-        c_file.write_text(library_source())
+        c_file.write_text(kernel_source("symctl.mpc", "nnmpc_cost.c") + "\n" + kernel_source("symctl.optim", "metaheuristics.c"))
         t0 = time.perf_counter()
-        compile_c(c_file, Path(tmp) / "nnmpc.so", FLAGS)
+        compile_c(c_file, Path(tmp) / "nnmpc.so", KERNEL_FLAGS)
         return time.perf_counter() - t0

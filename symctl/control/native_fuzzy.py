@@ -1,21 +1,35 @@
 """The Mamdani inference of :class:`~symctl.control.fuzzy.Mamdani` in compiled C (issue 13).
 
-:class:`NativeMamdani` evaluates ``fis(e, de)`` with ``kernels/mamdani.c`` (in the library of
-:mod:`symctl.control.native_cost`): the same memberships, rule strengths, cut points, sorting
+:class:`NativeMamdani` evaluates ``fis(e, de)`` with ``kernels/mamdani.c`` (compiled once per machine by
+:mod:`symctl.codegen.kernels`): the same memberships, rule strengths, cut points, sorting
 and numpy's pairwise summation of the trapezoids, so its output equals the numpy inference bit for
 bit (tests/test_native_fuzzy.py), for every membership shape and rule table ``Mamdani`` accepts.
 """
 
 from __future__ import annotations
 
+import ctypes
+import functools
+
 import numpy as np
 
+from symctl.codegen.kernels import KERNEL_BOUND, KERNEL_FLAGS, kernel_library, kernel_source
 from symctl.errors import CodegenError, ShapeError
 
 from .fuzzy import INPUT_TERMS, OUTPUT_TERMS, Mamdani
-from .native_cost import KERNEL_BOUND, native_cost_library
 
-__all__ = ["closed_form_tables", "NativeMamdani", "sorting_network", "mamdani_tables"]
+__all__ = ["closed_form_tables", "NativeMamdani", "sorting_network", "mamdani_tables", "mamdani_library"]
+
+
+@functools.cache
+def mamdani_library() -> ctypes.CDLL:
+    """The compiled inference (built into the symctl cache on first use, verified before loading)."""
+    lib = kernel_library("mamdani", kernel_source("symctl.control", "mamdani.c"), KERNEL_FLAGS)
+    fn = lib.mamdani_eval
+    fn.restype = ctypes.c_int
+    fn.argtypes = [ctypes.c_void_p] * 4 + [ctypes.c_int64, ctypes.c_void_p, ctypes.c_int64] + \
+        [ctypes.c_void_p] * 3 + [ctypes.c_int64, ctypes.c_void_p, ctypes.c_int64]
+    return lib
 
 
 def sorting_network(n: int) -> np.ndarray:
@@ -91,7 +105,7 @@ class NativeMamdani:
         t = mamdani_tables(fis)
         self._mf_in, self._mf_out, self._rules = t["mf_in"], t["mf_out"], t["rules"]
         self._edges, self._fixed, self._net = t["edges"], t["fixed"], t["net"]
-        self._fn = native_cost_library().mamdani_eval
+        self._fn = mamdani_library().mamdani_eval
 
     def __call__(self, e, de) -> np.ndarray:
         e, de = np.asarray(e, dtype=float), np.asarray(de, dtype=float)

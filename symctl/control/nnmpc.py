@@ -14,8 +14,8 @@ import numpy as np
 from symctl.errors import InputError, ShapeError
 
 from .base import Controller
-from .mpc_problem import MPCProblem, MPCSettings
-from .mpc_solvers import make_solver
+from symctl.mpc.problem import MPCProblem, MPCSettings
+from symctl.mpc.solvers import make_solver
 
 __all__ = ["NNMPC", "overshoot_bounds"]
 
@@ -188,7 +188,7 @@ class NNMPC(Controller):
 
 def _merge_reports(reps):
     """One report for a sample's per-joint problems: x side by side, J (B, n), summed counts."""
-    from .mpc_solvers import SolveReport
+    from symctl.mpc.solvers import SolveReport
 
     status = [";".join(st) if any(x != "ok" for x in st) else "ok" for st in zip(*(r.status for r in reps))]
     return SolveReport(np.concatenate([r.x for r in reps], axis=1), np.stack([r.J for r in reps], axis=1), status,

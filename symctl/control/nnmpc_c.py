@@ -18,14 +18,14 @@ guarded cost for its acceptance test and GradientSolver's warm start and fallbac
 from __future__ import annotations
 
 import re
-from importlib import resources
 
 import numpy as np
 
+from symctl.codegen.kernels import kernel_source
 from symctl.errors import InputError
 from symctl.streams import FAMILY_SOLVER
 
-from .mpc_problem import BIG
+from symctl.mpc.problem import BIG
 
 __all__ = ["nnmpc_c_code", "STEP_ERRORS"]
 
@@ -36,18 +36,18 @@ STEP_ERRORS = {2: "a candidate's cost is -inf (the predictor diverged; costs mus
 
 
 def _kernel(name: str) -> str:
-    return resources.files("symctl.control").joinpath("kernels", name).read_text()
+    return kernel_source("symctl.control", name)
 
 
 def _exp_poly() -> str:
     """nnmpc_cost.c's exponential, taken from the kernel (one definition)."""
-    src = _kernel("nnmpc_cost.c")
+    src = kernel_source("symctl.mpc", "nnmpc_cost.c")
     start = src.index("static inline double exp_poly(")
     return src[start:src.index("\n}\n", start) + 3]
 
 
 def _check_exportable(ctl, precision):
-    from .mpc_solvers import GradientSolver, MetaheuristicSolver
+    from symctl.mpc.solvers import GradientSolver, MetaheuristicSolver
 
     solver = ctl.solver
     if isinstance(solver, GradientSolver) and solver.kind == "sqp":
@@ -72,15 +72,15 @@ def _solver_constants(solver, precision) -> tuple[list, str]:
     """(the C arrays of the method's schedules and hyperparameters, the C method's number)."""
     from symctl.codegen.controller import c_array
 
-    from .native_solvers import _aoa_hyper, _aoa_schedule, _optimizer
+    from symctl.optim.native import aoa_hyperparameters, aoa_schedule, checked_optimizer
 
-    opt = _optimizer(solver.method, solver.options)
+    opt = checked_optimizer(solver.method, solver.options)
     S = solver.iterations
     if solver.method == "aoa":
-        sched, explore = _aoa_schedule(S, opt.tf_switch)
+        sched, explore = aoa_schedule(S, opt.tf_switch)
         flags = ", ".join(str(int(v)) for v in explore)
         return [c_array("AOA_TF", sched[:S], precision), c_array("AOA_DD", sched[S:], precision),
-                f"static const int AOA_EXPLORE[{S}] = {{{flags}}};", c_array("AOA_HYPER", _aoa_hyper(opt), precision)]
+                f"static const int AOA_EXPLORE[{S}] = {{{flags}}};", c_array("AOA_HYPER", aoa_hyperparameters(opt), precision)]
     if solver.method == "pso":
         w, ws = [], opt.w
         for _ in range(S):  # (PSO.evolve's st["w"] update)
@@ -95,8 +95,8 @@ def _cost_constants(ctl, precision) -> list:
     from symctl.codegen.controller import c_array
 
     prob, pred = ctl.problem, ctl.predictor
-    return [c_array("W1", pred._W1, precision), c_array("B1", pred._b1, precision),
-            c_array("W2", pred._W2, precision), c_array("B2", pred._b2, precision),
+    return [c_array("W1", pred.folded.W1, precision), c_array("B1", pred.folded.b1, precision),
+            c_array("W2", pred.folded.W2, precision), c_array("B2", pred.folded.b2, precision),
             c_array("QW", prob.Q, precision), c_array("RW", prob.R, precision), c_array("EPSW", prob.eps, precision),
             c_array("DMAXW", np.where(np.isfinite(prob.du_max), prob.du_max, BIG), precision)]
 
@@ -113,12 +113,12 @@ def _problem_constants(ctl, precision) -> list:
 
 
 def _sizes(ctl, solver) -> dict:
-    from .mpc_solvers import MetaheuristicSolver
+    from symctl.mpc.solvers import MetaheuristicSolver
 
     prob, s = ctl.problem, ctl.settings
     heuristic = isinstance(solver, MetaheuristicSolver)
-    return {"NN": prob.n, "NUH": prob.nu + 1, "NYH": prob.ny + 1, "NI": ctl.predictor._W1.shape[1],
-            "NH": ctl.predictor._W1.shape[0], "NHOR": prob.Nh, "NN1": s.N1, "NN2": s.N2, "NNU": s.Nu,
+    return {"NN": prob.n, "NUH": prob.nu + 1, "NYH": prob.ny + 1, "NI": ctl.predictor.folded.W1.shape[1],
+            "NH": ctl.predictor.folded.W1.shape[0], "NHOR": prob.Nh, "NN1": s.N1, "NN2": s.N2, "NNU": s.Nu,
             "NPOP": solver.population if heuristic else 1, "NITER": solver.iterations if heuristic else 1,
             "NDMAX": max(p.D for p in ctl.problems), "NPAR": prob.n_p,
             "NMETHOD": _METHODS[solver.method] if heuristic else 3,

@@ -26,9 +26,23 @@ import numpy as np
 from symctl.errors import FileFormatError, InputError, NonFiniteError, ShapeError
 from symctl.validate import check_int, check_sampling_time
 
-__all__ = ["MLP", "NARXPredictor", "regressor_size", "build_regressors", "regressor_indices"]
+__all__ = ["MLP", "NARXPredictor", "FoldedNetwork", "regressor_size", "build_regressors", "regressor_indices"]
 
 _KEYS = ("W1", "b1", "W2", "b2", "x_mean", "x_std", "y_mean", "y_std")
+
+
+@dataclass(frozen=True)
+class FoldedNetwork:
+    """A predictor's networks as one: ``y = W2 sigmoid(W1 chi + b1) + b2`` on the raw regressor.
+
+    The normalisations are folded into the weights and every network reads the whole regressor
+    (zero weights on the entries it does not see), so a batched prediction is two matmuls; the
+    compiled cost kernel and the exported controllers read these arrays."""
+
+    W1: np.ndarray  #: (H, I) hidden weights of all networks stacked, input normalisation folded in
+    b1: np.ndarray  #: (H,) hidden biases, the input mean folded in
+    W2: np.ndarray  #: (n, H) output weights, each output's std folded in, zero off its network
+    b2: np.ndarray  #: (n,) output biases, each output's mean folded in
 
 
 def regressor_size(n: int, n_u: int, n_y: int) -> int:
@@ -182,15 +196,15 @@ class NARXPredictor:
             W = np.zeros((net.n_hidden, I))
             W[:, list(range(I)) if net.inputs is None else list(net.inputs)] = net.W1 / net.x_std
             blocks.append(W)
-        self._W1 = np.vstack(blocks)
-        self._b1 = np.concatenate([net.b1 - (net.W1 / net.x_std) @ net.x_mean for net in self.nets])
         H = np.cumsum([0] + [net.n_hidden for net in self.nets])
-        self._W2 = np.zeros((self.n, H[-1]))
-        self._b2 = np.zeros(self.n)
+        W2, b2 = np.zeros((self.n, H[-1])), np.zeros(self.n)
         for k, net in enumerate(self.nets):
             for r, o in enumerate(net.outputs):
-                self._W2[o, H[k]:H[k + 1]] = net.y_std[r] * net.W2[r]
-                self._b2[o] = net.y_mean[r] + net.y_std[r] * net.b2[r]
+                W2[o, H[k]:H[k + 1]] = net.y_std[r] * net.W2[r]
+                b2[o] = net.y_mean[r] + net.y_std[r] * net.b2[r]
+        self.folded = FoldedNetwork(np.vstack(blocks),
+                                    np.concatenate([net.b1 - (net.W1 / net.x_std) @ net.x_mean for net in self.nets]),
+                                    W2, b2)
 
     @property
     def regressor_size(self) -> int:
@@ -204,8 +218,9 @@ class NARXPredictor:
 
     def predict(self, chi: np.ndarray) -> np.ndarray:
         """y(k+1) for regressors chi (..., I) (stacked networks, one matmul each layer)."""
-        h = 1.0 / (1.0 + np.exp(-(chi @ self._W1.T + self._b1)))
-        return h @ self._W2.T + self._b2
+        f = self.folded
+        h = 1.0 / (1.0 + np.exp(-(chi @ f.W1.T + f.b1)))
+        return h @ f.W2.T + f.b2
 
     def predict_nets(self, chi: np.ndarray) -> np.ndarray:
         """Same as :meth:`predict` through each network's own normalisation (reference path)."""

@@ -81,7 +81,7 @@ def _input_bound(spec, name, robot, lim):
 
 def _nnmpc(spec, name, robot, study, predictor, ref, q0, lim):
     from symctl.control.ppf import PPF
-    from symctl.control.mpc_problem import MPCSettings
+    from symctl.mpc.problem import MPCSettings
     from symctl.control.nnmpc import NNMPC, overshoot_bounds
 
     lim = _input_bound(spec, name, robot, lim)
@@ -218,7 +218,7 @@ def tune(study, name: str, robot) -> dict:
 
 def check_controller(study, name: str, robot) -> None:
     """Every size and value of controller ``name`` that depends on the robot (no predictor needed)."""
-    from symctl.control.mpc_problem import MPCSettings
+    from symctl.mpc.problem import MPCSettings
 
     spec = study.controllers[name]
     if spec.kind in GAIN_NAMES:

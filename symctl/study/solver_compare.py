@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from symctl.control.mpc_solvers import GradientSolver, make_solver
+from symctl.mpc.solvers import GradientSolver, make_solver
 
 __all__ = ["SolverComparison", "best_known", "compare_solvers", "merge_comparisons", "plot_comparison"]
 

@@ -176,7 +176,7 @@ class TuneSpec:
 
 @dataclass(frozen=True)
 class MPCSpec:
-    """NNMPC settings (:class:`symctl.control.mpc_problem.MPCSettings`; thesis section 2.4.3's by default)."""
+    """NNMPC settings (:class:`symctl.mpc.problem.MPCSettings`; thesis section 2.4.3's by default)."""
 
     N1: int = spec_field(1, count(1), "first predicted sample in the cost")
     N2: int = spec_field(4, count(1), "prediction horizon")

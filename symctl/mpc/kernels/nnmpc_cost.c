@@ -1,4 +1,4 @@
-/* NNMPC cost of many candidates of many problems (symctl.control.native_cost).
+/* NNMPC cost of many candidates of many problems (symctl.mpc.native_cost).
  *
  * The problem (networks, horizons, weights, bounds) is data: one compiled library serves every
  * predictor, horizon and population.  The cost is MPCProblem.cost_batch's (thesis eq. 2.6 / 2.11
@@ -286,4 +286,17 @@ double nnmpc_probe_madd(const double* w, int64_t F, int64_t reps) {
 void nnmpc_probe_sigmoid(const double* x, double* y, int64_t count, int64_t reps) {
   for (int64_t r = 0; r < reps; ++r)
     for (int64_t i = 0; i < count; ++i) y[i] = 1.0 / (1.0 + exp_poly(-x[i] - 1e-300 * (double)r));
+}
+
+/* The cost's description, built once per problem (mirrored by symctl.mpc.native_cost.NNMPCProblem),
+ * and the cost as a batch_cost of the metaheuristics (symctl.optim's kernels/metaheuristics.c):
+ * ctx is a const nnmpc_problem*. */
+typedef struct {
+  const int64_t* iv;
+  const double *dv, *W1, *b1, *W2, *b2, *Q, *R, *eps, *dmax;
+} nnmpc_problem;
+
+int nnmpc_cost_call(const void* ctx, const double* p, const double* X, double* J, int64_t M, int64_t P) {
+  const nnmpc_problem* c = (const nnmpc_problem*)ctx;
+  return nnmpc_cost(c->iv, c->dv, c->W1, c->b1, c->W2, c->b2, c->Q, c->R, c->eps, c->dmax, p, X, J, M, P);
 }

@@ -1,4 +1,4 @@
-"""Solvers for :class:`~symctl.control.mpc_problem.MPCProblem`: metaheuristics and gradient.
+"""Solvers for :class:`~symctl.mpc.problem.MPCProblem`: metaheuristics and gradient.
 
 All solvers take a batch of problems ``p`` (B, n_p) with warm starts ``x0`` (B, D) and return a
 :class:`SolveReport` (x, J, per-problem status, evaluations, wall time).
@@ -49,12 +49,12 @@ class MetaheuristicSolver:
     compiler exists.
 
     ``cost``: how the numpy implementation evaluates its populations: ``"native"`` the compiled
-    kernel (:class:`~symctl.control.native_cost.NativeCost`, equal to the numpy twin to ~1e-15
+    kernel (:class:`~symctl.mpc.native_cost.NativeCost`, equal to the numpy twin to ~1e-15
     relative), ``"numpy"`` the twin (:meth:`MPCProblem.cost_batch`), ``"auto"`` native when a C
     compiler exists.
 
     ``backend``: where the solver's loops run when the compiled AOA is not used: ``"native"`` the
-    whole solve in C (:func:`~symctl.control.native_solvers.solve_native`: the same random
+    whole solve in C (:func:`~symctl.optim.native.solve_native`: the same random
     numbers and arithmetic as the numpy loops with the native cost, so the same decisions bit for
     bit, on ``threads`` OpenMP threads), ``"numpy"`` the numpy loops, ``"auto"`` native when the
     cost is native.
@@ -139,7 +139,7 @@ class MetaheuristicSolver:
 
     def _compiled_solve(self, problem, p, lo, hi):
         if self.backend == "native":  # the C solve on the compiled AOA's stream: no per-problem compilation
-            from .native_solvers import solve_native
+            from symctl.optim.native import solve_native
 
             x, J, _, _ = solve_native("aoa", self.cost_of(problem), p, lo, hi, population=self.population,
                                       iterations=self.iterations, options=self.options, threads=self.threads,
@@ -163,7 +163,7 @@ class MetaheuristicSolver:
         t0 = time.perf_counter()
         cost = self.cost_of(problem)
         if self.backend == "native":
-            from .native_solvers import solve_native
+            from symctl.optim.native import solve_native
 
             kw = {"rng": self.rng} if self._per_run() else {"seed": int(self.rng.integers(2**63))}
             x, fun, n_nan, nfev = solve_native(self.method, cost, p, lo, hi, population=self.population,

@@ -1,23 +1,27 @@
-/* AOA, PSO and TLBO on batches of NNMPC problems, in C (symctl.control.native_solvers).
+/* AOA, PSO and TLBO on batches of problems, in C (symctl.optim.native).
  *
  * The same equations as symctl/optim/aoa.py, pso.py and tlbo.py, evaluated in the same order of
  * operations (no FMA contraction, no fast-math: every product, sum and comparison is the numpy
- * code's), on the same random numbers (drawn by numpy in the numpy solvers' order and passed in),
- * with the cost of nnmpc_cost.c: a solve returns the numpy solver's decision bit for bit when the
- * numpy solver evaluates its populations with the same kernel.  Problems are independent, so they
+ * code's), on the same random numbers (drawn by numpy in the numpy solvers' order and passed in).
+ * The cost is the caller's: a batch_cost function and its context (symctl.mpc.native_cost gives
+ * the NNMPC kernel's), so a solve returns the numpy solver's decision bit for bit when the numpy
+ * solver evaluates its populations with the same function.  Problems are independent, so they
  * are split into contiguous blocks solved by `threads` OpenMP threads: the result does not depend
  * on the thread count.  Arrays are C-contiguous: populations (M, P, D), draws as documented below.
  *
- * Return codes: 0 ok, 1 a buffer bound of the cost kernel, 2 a -inf cost, 3 out of memory.
+ * Return codes: 0 ok, 1 the cost function failed, 2 a -inf cost, 3 out of memory.
  */
 #include <math.h>
 #include <stdint.h>
 #include <stdlib.h>
 
+/* f (M, P) = the cost of candidates X (M, P, D) of the M problems whose parameter rows are p
+ * (M, n_p); nonzero on failure.  Called from several threads at once (one block of problems each). */
+typedef int (*batch_cost)(const void* ctx, const double* p, const double* X, double* f, int64_t M, int64_t P);
+
 typedef struct {
-  const int64_t* iv;
-  const double* dv;
-  const double *W1, *b1, *W2, *b2, *Q, *R, *eps, *dmax;
+  batch_cost fn;
+  const void* ctx;
   int64_t n_p;
 } cost_ctx;
 
@@ -25,7 +29,7 @@ typedef struct {
  * symctl.optim.base's evaluate does. */
 static int evaluate(const cost_ctx* c, const double* p, const double* X, double* f, int64_t M, int64_t P,
                     int64_t* n_nan) {
-  if (nnmpc_cost(c->iv, c->dv, c->W1, c->b1, c->W2, c->b2, c->Q, c->R, c->eps, c->dmax, p, X, f, M, P)) return 1;
+  if (c->fn(c->ctx, p, X, f, M, P)) return 1;
   for (int64_t i = 0; i < M * P; ++i) {
     if (f[i] == -INFINITY) return 2;
     if (isnan(f[i]) || f[i] == INFINITY) {
@@ -335,17 +339,26 @@ done:
   return rc;
 }
 
-/* One entry point: method 0 AOA, 1 PSO, 2 TLBO.  cost: the 10 pointers of nnmpc_cost; n_nan_out
- * (threads): NaN / inf costs per thread block. */
-int metaheuristic_solve(int64_t method, const int64_t* iv, const double* dv, const double* W1, const double* b1,
-                        const double* W2, const double* b2, const double* Q, const double* R, const double* eps,
-                        const double* dmax, const double* p, const double* lo, const double* hi, const double* rinit,
-                        const double* riter, const int64_t* iiter, const double* fiter, const double* sched,
-                        const int64_t* explore, const double* hyper, int64_t M, int64_t P, int64_t D, int64_t S,
-                        int64_t threads, double* bx, double* bf, int64_t* n_nan_out) {
-  const cost_ctx c = {iv, dv, W1, b1, W2, b2, Q, R, eps, dmax, iv[13]};
+/* One solve's arrays and sizes (mirrored by symctl.optim.native.MetaheuristicCall): the problems'
+ * parameter rows p (M, n_p), the box lo / hi (M, D), the draws and schedules of the method (0 AOA,
+ * 1 PSO, 2 TLBO; arrays a method does not read may be NULL), the outputs bx (M, D), bf (M) and
+ * n_nan (threads): NaN / inf costs per thread block. */
+typedef struct {
+  const double *p, *lo, *hi, *rinit, *riter;
+  const int64_t* iiter;
+  const double *fiter, *sched;
+  const int64_t* explore;
+  const double* hyper;
+  int64_t method, M, P, D, S, threads, n_p;
+  double *bx, *bf;
+  int64_t* n_nan;
+} metaheuristic_call;
+
+int metaheuristic_solve(batch_cost cost, const void* ctx, const metaheuristic_call* a) {
+  const cost_ctx c = {cost, ctx, a->n_p};
+  const int64_t M = a->M, P = a->P, D = a->D, S = a->S;
+  int64_t threads = a->threads < 1 ? 1 : a->threads;
   int rc_all = 0;
-  if (threads < 1) threads = 1;
   if (threads > M) threads = M;
 #pragma omp parallel for if (threads > 1) num_threads(threads) schedule(static, 1) reduction(max : rc_all)
   for (int64_t t = 0; t < threads; ++t) {
@@ -353,15 +366,17 @@ int metaheuristic_solve(int64_t method, const int64_t* iv, const double* dv, con
     int64_t nn = 0;
     int rc = 0;
     if (m1 > m0) {
-      if (method == 0)
-        rc = aoa_block(&c, p, lo, hi, rinit, riter, iiter, fiter, sched, sched + S, explore, hyper, M, m0, m1, P,
-                       D, S, bx, bf, &nn);
-      else if (method == 1)
-        rc = pso_block(&c, p, lo, hi, rinit, riter, sched, hyper, M, m0, m1, P, D, S, bx, bf, &nn);
+      if (a->method == 0)
+        rc = aoa_block(&c, a->p, a->lo, a->hi, a->rinit, a->riter, a->iiter, a->fiter, a->sched, a->sched + S,
+                       a->explore, a->hyper, M, m0, m1, P, D, S, a->bx, a->bf, &nn);
+      else if (a->method == 1)
+        rc = pso_block(&c, a->p, a->lo, a->hi, a->rinit, a->riter, a->sched, a->hyper, M, m0, m1, P, D, S, a->bx,
+                       a->bf, &nn);
       else
-        rc = tlbo_block(&c, p, lo, hi, rinit, riter, iiter, M, m0, m1, P, D, S, bx, bf, &nn);
+        rc = tlbo_block(&c, a->p, a->lo, a->hi, a->rinit, a->riter, a->iiter, M, m0, m1, P, D, S, a->bx, a->bf,
+                        &nn);
     }
-    n_nan_out[t] = nn;
+    a->n_nan[t] = nn;
     rc_all = rc > rc_all ? rc : rc_all;
   }
   return rc_all;
@@ -398,33 +413,4 @@ void aoa_stream_layout(const double* U, int64_t M, int64_t P, int64_t D, int64_t
       }
     }
   }
-}
-
-/* The C interface as structures (mirrored by ctypes.Structure classes in
- * symctl.control.native_cost / native_solvers): the cost's description, built once per problem,
- * and one solve's arrays and sizes; the entry points below unpack them. */
-typedef struct {
-  const int64_t* iv;
-  const double *dv, *W1, *b1, *W2, *b2, *Q, *R, *eps, *dmax;
-} nnmpc_problem;
-
-typedef struct {
-  const double *p, *lo, *hi, *rinit, *riter;
-  const int64_t* iiter;
-  const double *fiter, *sched;
-  const int64_t* explore;
-  const double* hyper;
-  int64_t method, M, P, D, S, threads;
-  double *bx, *bf;
-  int64_t* n_nan;
-} metaheuristic_call;
-
-int nnmpc_cost_call(const nnmpc_problem* c, const double* p, const double* X, double* J, int64_t M, int64_t P) {
-  return nnmpc_cost(c->iv, c->dv, c->W1, c->b1, c->W2, c->b2, c->Q, c->R, c->eps, c->dmax, p, X, J, M, P);
-}
-
-int metaheuristic_solve_call(const nnmpc_problem* c, const metaheuristic_call* a) {
-  return metaheuristic_solve(a->method, c->iv, c->dv, c->W1, c->b1, c->W2, c->b2, c->Q, c->R, c->eps, c->dmax, a->p,
-                             a->lo, a->hi, a->rinit, a->riter, a->iiter, a->fiter, a->sched, a->explore, a->hyper,
-                             a->M, a->P, a->D, a->S, a->threads, a->bx, a->bf, a->n_nan);
 }

@@ -1,9 +1,9 @@
-"""AOA, PSO and TLBO solving batches of NNMPC problems in compiled C (issue 13).
+"""AOA, PSO and TLBO solving batches of problems in compiled C (issue 13).
 
 :func:`solve_native` runs the whole solve (initialisation, every iteration, the cost of every
-population) in ``kernels/metaheuristics.c`` on top of the cost kernel of
-:mod:`symctl.control.native_cost`: one library, compiled once per machine whatever the
-population, network or horizon.  Its random numbers are drawn by numpy in the numpy solvers'
+population) in ``kernels/metaheuristics.c``, calling the cost through a C function pointer: any
+:class:`CompiledCost` (the NNMPC cost kernel, :class:`symctl.mpc.NativeCost`, is one).  The library
+is compiled once per machine whatever the population, cost or horizon.  Its random numbers are drawn by numpy in the numpy solvers'
 order (``AOA.draw_init`` / ``draw_iter``, PSO's and TLBO's draws), from
 ``numpy.random.default_rng(seed)``, and its arithmetic is theirs operation for operation, so a
 native solve returns the decision of ``minimize_many(..., method, seed=seed)`` whose cost is the
@@ -15,25 +15,64 @@ into contiguous blocks, one OpenMP thread each; the result does not depend on th
 from __future__ import annotations
 
 import ctypes
+import functools
 import threading
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from symctl.codegen.kernels import KERNEL_FLAGS, kernel_library, kernel_source
 from symctl.errors import InputError, ShapeError
 from symctl.memo import BoundedCache
-from symctl.optim.aoa import AOA
-from symctl.optim.base import make_optimizer
-from symctl.optim.pso import PSO
-from symctl.optim.tlbo import TLBO
 from symctl.streams import RunStreams
 from symctl.validate import check_int
 
-from .native_cost import MetaheuristicCall, NativeCost, native_cost_library
+from .aoa import AOA
+from .base import make_optimizer
+from .pso import PSO
+from .tlbo import TLBO
 
-__all__ = ["solve_native", "evaluations"]
+__all__ = ["solve_native", "evaluations", "CompiledCost", "MetaheuristicCall", "metaheuristics_library",
+           "aoa_schedule", "aoa_hyperparameters", "checked_optimizer"]
 
 
 _METHODS = {"aoa": 0, "pso": 1, "tlbo": 2}
+
+
+@runtime_checkable
+class CompiledCost(Protocol):
+    """A cost the compiled metaheuristics can call: ``D`` decision variables, ``n_p`` parameters
+    per problem, and a C ``batch_cost`` (kernels/metaheuristics.c) with its context."""
+
+    D: int
+    n_p: int
+
+    def check_parameters(self, p) -> np.ndarray:
+        """p as a C-contiguous (M, n_p) float array, or a symctl.errors exception."""
+
+    def c_callback(self) -> tuple:
+        """``(function address, context address)``, valid while the cost lives."""
+
+
+class MetaheuristicCall(ctypes.Structure):
+    """``metaheuristic_call`` of kernels/metaheuristics.c: one solve's arrays (problems, bounds,
+    draws, schedules, hyperparameters, outputs; NULL where the method reads none) and sizes."""
+
+    _fields_ = ([(name, ctypes.c_void_p) for name in ("p", "lo", "hi", "rinit", "riter", "iiter", "fiter", "sched",
+                                                      "explore", "hyper")]
+                + [(name, ctypes.c_int64) for name in ("method", "M", "P", "D", "S", "threads", "n_p")]
+                + [(name, ctypes.c_void_p) for name in ("bx", "bf", "n_nan")])
+
+
+@functools.cache
+def metaheuristics_library() -> ctypes.CDLL:
+    """The compiled solvers (built into the symctl cache on first use, verified before loading)."""
+    lib = kernel_library("metaheuristics", kernel_source("symctl.optim", "metaheuristics.c"), KERNEL_FLAGS)
+    lib.metaheuristic_solve.restype = ctypes.c_int
+    lib.metaheuristic_solve.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.POINTER(MetaheuristicCall)]
+    lib.aoa_stream_layout.restype = None
+    lib.aoa_stream_layout.argtypes = [ctypes.c_void_p] + [ctypes.c_int64] * 4 + [ctypes.c_void_p] * 4
+    return lib
 
 
 def evaluations(method: str, population: int, iterations: int) -> int:
@@ -43,8 +82,6 @@ def evaluations(method: str, population: int, iterations: int) -> int:
 
 def _draws(method, opt, rng, M, P, D, S):
     """Every random number of the solve, in the numpy solver's order, plus its schedules."""
-    z = np.zeros(1)
-    zi = np.zeros(1, dtype=np.int64)
     if method == "aoa":
         r0 = AOA.draw_init(rng, M, P, D)
         rinit = np.stack([r0[k] for k in ("r_x", "den", "vol", "r_acc")])
@@ -56,8 +93,8 @@ def _draws(method, opt, rng, M, P, D, S):
             riter[s - 1] = (r["r_den"], r["r_vol"], r["r_pos"])
             iiter[s - 1] = (r["mr"], r["pr"])
             fiter[s - 1] = r["r_F"][..., 0]
-        sched, explore = _aoa_schedule(S, opt.tf_switch)
-        return rinit, riter, iiter, fiter, sched, explore, _aoa_hyper(opt)
+        sched, explore = aoa_schedule(S, opt.tf_switch)
+        return rinit, riter, iiter, fiter, sched, explore, aoa_hyperparameters(opt)
     if method == "pso":
         rinit = PSO.draw_init(rng, M, P, D)
         riter = np.empty((S, 2, M, P, D))
@@ -66,7 +103,7 @@ def _draws(method, opt, rng, M, P, D, S):
             riter[s] = PSO.draw_iter(rng, M, P, D)
             w[s] = ws
             ws = ws * opt.w_damping                         # (PSO.evolve's st["w"] update)
-        return rinit, riter, zi, z, w, zi, np.array([opt.c1, opt.c2, opt.v_clamp])
+        return rinit, riter, None, None, w, None, np.array([opt.c1, opt.c2, opt.v_clamp])
     rinit = TLBO.draw_init(rng, M, P, D)
     riter = np.empty((S, 2, M, P, D))
     iiter = np.empty((S, 2, M, P), dtype=np.int64)
@@ -74,14 +111,14 @@ def _draws(method, opt, rng, M, P, D, S):
         r = TLBO.draw_iter(rng, M, P, D)
         iiter[s] = (r["TF"][..., 0], r["partner"])
         riter[s] = (r["r_teacher"], r["r_learner"])
-    return rinit, riter, iiter, z, z, zi, z
+    return rinit, riter, iiter, None, None, None, None
 
 
 _SCHEDULES = {}
 _OPTIMIZERS = {}
 
 
-def _optimizer(key, options):
+def checked_optimizer(key, options):
     """The method's checked hyperparameters (symctl.optim's validation), cached per options."""
     if not options:
         if key not in _OPTIMIZERS:
@@ -90,7 +127,7 @@ def _optimizer(key, options):
     return make_optimizer(key, options)
 
 
-def _aoa_schedule(S, tf_switch):
+def aoa_schedule(S, tf_switch):
     """TF, d (eq. 2.16 / 2.17) and the phase per iteration, computed as AOA.evolve computes them
     (scalar numpy exp of Python floats), once per (S, tf_switch)."""
     key = (S, tf_switch)
@@ -100,7 +137,7 @@ def _aoa_schedule(S, tf_switch):
     return _SCHEDULES[key]
 
 
-def _aoa_hyper(opt):
+def aoa_hyperparameters(opt):
     """AOA's hyperparameters in metaheuristic_solve's order."""
     return np.array([opt.c1, opt.c2, opt.c3, opt.c4, opt.acc_low, opt.acc_high])
 
@@ -133,8 +170,8 @@ class _StreamWorkspace:
         """Addresses of the schedule (TF, d), the phases and the hyperparameters for ``opt``."""
         key = (opt.tf_switch, opt.c1, opt.c2, opt.c3, opt.c4, opt.acc_low, opt.acc_high)
         if key not in self._constants:
-            sched, explore = _aoa_schedule(self.S, opt.tf_switch)
-            arrays = (sched, explore, _aoa_hyper(opt))
+            sched, explore = aoa_schedule(self.S, opt.tf_switch)
+            arrays = (sched, explore, aoa_hyperparameters(opt))
             self._constants[key] = (arrays, tuple(x.ctypes.data for x in arrays))  # (arrays kept alive)
         return self._constants[key][1]
 
@@ -150,7 +187,7 @@ def _workspace(M, P, D, S, n_p, threads):
     return cache.get(key, lambda: _StreamWorkspace(*key))
 
 
-def solve_native(method: str, cost: NativeCost, p, lower, upper, *, population: int, iterations: int, seed: int = 0,
+def solve_native(method: str, cost: CompiledCost, p, lower, upper, *, population: int, iterations: int, seed: int = 0,
                  options: dict | None = None, threads: int = 1, draws: str = "numpy", rng=None):
     """Solve the M problems ``p`` (M, n_p) of ``cost``'s problem in the box [lower, upper] (M, D).
 
@@ -165,13 +202,14 @@ def solve_native(method: str, cost: NativeCost, p, lower, upper, *, population: 
     key = str(method).lower()
     if key not in _METHODS:
         raise InputError("method", method, f"one of {sorted(_METHODS)}")
-    if not isinstance(cost, NativeCost):
-        raise InputError("cost", type(cost).__name__, "a symctl.control.native_cost.NativeCost")
+    if not isinstance(cost, CompiledCost):
+        raise InputError("cost", type(cost).__name__, "a compiled cost (D, n_p, check_parameters, c_callback), "
+                         "e.g. symctl.mpc.NativeCost")
     P = check_int("population", population, 2)
     S = check_int("iterations", iterations, 1)
     seed = check_int("seed", seed, 0)
     threads = check_int("threads", threads, 1)
-    opt = _optimizer(key, options)
+    opt = checked_optimizer(key, options)
     p = cost.check_parameters(p)
     lo = np.ascontiguousarray(lower, dtype=float)
     hi = np.ascontiguousarray(upper, dtype=float)
@@ -180,7 +218,7 @@ def solve_native(method: str, cost: NativeCost, p, lower, upper, *, population: 
         raise InputError("bounds", (lo.shape, hi.shape), f"({M}, {D}) lower and upper bounds, one row per problem")
     if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))) or np.any(lo > hi):
         raise InputError("bounds", "non-finite or lower > upper", "finite bounds with lower <= upper")
-    lib = native_cost_library()
+    lib = metaheuristics_library()
     if rng is not None and not isinstance(rng, (np.random.Generator, RunStreams)):
         raise InputError("rng", type(rng).__name__, "None, a numpy Generator or a symctl.streams.RunStreams")
     if isinstance(rng, RunStreams) and rng.runs != M:
@@ -199,32 +237,38 @@ def solve_native(method: str, cost: NativeCost, p, lower, upper, *, population: 
         ws.nn[:] = 0
         a = ws.addr
         call = MetaheuristicCall(a["p"], a["lo"], a["hi"], a["rinit"], a["riter"], a["iiter"], a["fiter"], *consts,
-                                 0, M, P, D, S, threads, a["bx"], a["bf"], a["nn"])
-        rc = lib.metaheuristic_solve_call(ctypes.byref(cost.description()), ctypes.byref(call))
+                                 0, M, P, D, S, threads, cost.n_p, a["bx"], a["bf"], a["nn"])
+        rc = lib.metaheuristic_solve(*cost.c_callback(), ctypes.byref(call))
         _check_rc(rc)
         return ws.bx.copy(), ws.bf.copy(), int(ws.nn.sum()), evaluations(key, P, S)
     if draws == "numpy":
         arrays = _draws(key, opt, np.random.default_rng(seed) if rng is None else rng, M, P, D, S)
     else:
         raise InputError("draws", draws, "'numpy' (the numpy solvers' stream) or 'compiled' (the compiled AOA's)")
-    rinit, riter, iiter, fiter, sched, explore, hyper = (np.ascontiguousarray(a) for a in arrays)
-    # the C code reads these sizes blindly: a wrong draw layout must fail here, not read past a buffer
+    arrays = [None if a is None else np.ascontiguousarray(a) for a in arrays]
+    _check_draws(key, arrays, M, P, D, S)
+    bx, bf = np.empty((M, D)), np.empty(M)
+    nn = np.zeros(max(1, min(threads, M)), dtype=np.int64)
+    call = MetaheuristicCall(*(None if x is None else x.ctypes.data for x in (p, lo, hi, *arrays)),
+                             _METHODS[key], M, P, D, S, threads, cost.n_p, bx.ctypes.data, bf.ctypes.data, nn.ctypes.data)
+    rc = lib.metaheuristic_solve(*cost.c_callback(), ctypes.byref(call))
+    _check_rc(rc)
+    return bx, bf, int(nn.sum()), evaluations(key, P, S)
+
+
+def _check_draws(key, arrays, M, P, D, S):
+    """The C code reads these sizes blindly: a wrong draw layout must fail here, not read past a
+    buffer (None: an array the method does not read)."""
     want = {"aoa": ((4, M, P, D), (S, 3, M, P, D), (S, 2, M, P), (S, M, P), (2 * S,), (S,), (6,)),
             "pso": ((M, P, D), (S, 2, M, P, D), None, None, (S,), None, (3,)),
             "tlbo": ((M, P, D), (S, 2, M, P, D), (S, 2, M, P), None, None, None, None)}[key]
-    for name, a, shape in zip(("rinit", "riter", "iiter", "fiter", "sched", "explore", "hyper"),
-                              (rinit, riter, iiter, fiter, sched, explore, hyper), want):
-        if shape is not None and a.shape != shape:
-            raise ShapeError(f"{key} draws {name}", a.shape, f"{shape}")
-    if iiter.dtype != np.int64 or explore.dtype != np.int64:
-        raise ShapeError(f"{key} integer draws", (iiter.dtype, explore.dtype), "int64 arrays")
-    bx, bf = np.empty((M, D)), np.empty(M)
-    nn = np.zeros(max(1, min(threads, M)), dtype=np.int64)
-    call = MetaheuristicCall(*(x.ctypes.data for x in (p, lo, hi, rinit, riter, iiter, fiter, sched, explore, hyper)),
-                             _METHODS[key], M, P, D, S, threads, bx.ctypes.data, bf.ctypes.data, nn.ctypes.data)
-    rc = lib.metaheuristic_solve_call(ctypes.byref(cost.description()), ctypes.byref(call))
-    _check_rc(rc)
-    return bx, bf, int(nn.sum()), evaluations(key, P, S)
+    names = ("rinit", "riter", "iiter", "fiter", "sched", "explore", "hyper")
+    for name, a, shape in zip(names, arrays, want):
+        if (a is None) != (shape is None) or (shape is not None and a.shape != shape):
+            raise ShapeError(f"{key} draws {name}", None if a is None else a.shape, f"{shape}")
+    for name, a in zip(names, arrays):
+        if name in ("iiter", "explore") and a is not None and a.dtype != np.int64:
+            raise ShapeError(f"{key} draws {name} dtype", str(a.dtype), "int64")
 
 
 def _check_rc(rc):
@@ -232,4 +276,4 @@ def _check_rc(rc):
         raise InputError("cost(X) result", "-inf", "costs bounded below (a -inf cost makes every candidate "
                          "comparison meaningless; clip it to a finite value)")
     if rc:
-        raise MemoryError(f"metaheuristic_solve: return code {rc} (1: kernel buffer bound, 3: out of memory)")
+        raise MemoryError(f"metaheuristic_solve: return code {rc} (1: the cost function failed, 3: out of memory)")

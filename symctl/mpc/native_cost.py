@@ -20,105 +20,42 @@ vectorised), the reference.
 from __future__ import annotations
 
 import ctypes
-import hashlib
-from importlib import resources
-from pathlib import Path
+import functools
 
 import numpy as np
 
+from symctl.codegen.kernels import KERNEL_BOUND, KERNEL_FLAGS, kernel_library, kernel_source
 from symctl.errors import CodegenError, InputError, NonFiniteError, ShapeError
 
-from .mpc_problem import BIG
+from .problem import BIG
 
-__all__ = ["NativeCost", "NNMPCProblem", "MetaheuristicCall", "native_cost_library", "library_source", "kernel_exp", "operation_counts", "FLAGS"]
+__all__ = ["NativeCost", "NNMPCProblem", "native_cost_library", "kernel_exp", "operation_counts", "MAXF"]
 
-#: compiler flags of the kernel: vectorised for this CPU, no FMA contraction and no fast-math, so
-#: every lane computes exactly the C source's operations in its order
-FLAGS = ("-O3", "-march=native", "-ffp-contract=off", "-fopenmp")
 MAXF = 512  #: the kernel's bound on regressor entries, hidden neurons and history entries
-KERNEL_BOUND = "a compiled kernel refused its sizes (a buffer bound the Python side should have checked)"
-_LIB = {}
-
-
-def library_source() -> str:
-    """The library's C: the cost kernel, the metaheuristics that call it, the Mamdani inference."""
-    k = resources.files("symctl.control").joinpath("kernels")
-    return "\n".join(k.joinpath(f).read_text() for f in ("nnmpc_cost.c", "metaheuristics.c", "mamdani.c"))
-
-
-def _cpu_tag() -> str:
-    """This CPU's instruction-set flags (``-march=native`` code is only valid where they match)."""
-    import platform
-
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.startswith(("flags", "Features")):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return f"{platform.machine()} {platform.processor()}"
-
-
-def library_stem(src: str) -> str:
-    """The cached library's name: a hash of the source, the flags and the CPU's flags."""
-    return "nnmpc_cost_" + hashlib.sha256((src + " ".join(FLAGS) + _cpu_tag()).encode()).hexdigest()[:20]
-
-
-def native_cost_library() -> ctypes.CDLL:
-    """The compiled kernel (built into the symctl cache on first use, verified before loading)."""
-    if "lib" not in _LIB:
-        from symctl.codegen.cache import cache_dir, cached_library
-        from symctl.codegen.export import compile_c
-
-        src = library_source()
-        stem = library_stem(src)
-
-        def build(tmp_so: Path) -> None:
-            c_file = cache_dir() / f"{stem}.c"
-            c_file.write_text(src)
-            compile_c(c_file, tmp_so, FLAGS)
-
-        lib = ctypes.CDLL(str(cached_library(stem, build)))
-        fn = lib.nnmpc_cost
-        fn.restype = ctypes.c_int
-        fn.argtypes = [ctypes.c_void_p] * 13 + [ctypes.c_int64, ctypes.c_int64]
-        lib.nnmpc_exp.restype = None
-        lib.nnmpc_exp.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int64]
-        lib.nnmpc_probe_madd.restype = ctypes.c_double
-        lib.nnmpc_probe_madd.argtypes = [ctypes.c_void_p, ctypes.c_int64, ctypes.c_int64]
-        lib.nnmpc_cost_call.restype = ctypes.c_int
-        lib.nnmpc_cost_call.argtypes = [ctypes.POINTER(NNMPCProblem)] + [ctypes.c_void_p] * 3 + [ctypes.c_int64] * 2
-        ms = lib.metaheuristic_solve_call
-        ms.restype = ctypes.c_int
-        ms.argtypes = [ctypes.POINTER(NNMPCProblem), ctypes.POINTER(MetaheuristicCall)]
-        me = lib.mamdani_eval
-        me.restype = ctypes.c_int
-        me.argtypes = [ctypes.c_void_p] * 4 + [ctypes.c_int64, ctypes.c_void_p, ctypes.c_int64] + \
-            [ctypes.c_void_p] * 3 + [ctypes.c_int64, ctypes.c_void_p, ctypes.c_int64]
-        lib.nnmpc_probe_sigmoid.restype = None
-        lib.nnmpc_probe_sigmoid.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int64, ctypes.c_int64]
-        lib.aoa_stream_layout.restype = None
-        lib.aoa_stream_layout.argtypes = [ctypes.c_void_p] + [ctypes.c_int64] * 4 + [ctypes.c_void_p] * 4
-        _LIB["lib"] = lib
-    return _LIB["lib"]
 
 
 class NNMPCProblem(ctypes.Structure):
-    """``nnmpc_problem`` of kernels/metaheuristics.c: the cost's description (sizes and options
+    """``nnmpc_problem`` of kernels/nnmpc_cost.c: the cost's description (sizes and options
     ``iv``, weights ``dv``, the folded networks, Q, R, eps, the |du| limits)."""
 
     _fields_ = [(name, ctypes.c_void_p) for name in ("iv", "dv", "W1", "b1", "W2", "b2", "Q", "R", "eps", "dmax")]
 
 
-class MetaheuristicCall(ctypes.Structure):
-    """``metaheuristic_call`` of kernels/metaheuristics.c: one solve's arrays (problems, bounds,
-    draws, schedules, hyperparameters, outputs) and sizes."""
-
-    _fields_ = ([(name, ctypes.c_void_p) for name in ("p", "lo", "hi", "rinit", "riter", "iiter", "fiter", "sched",
-                                                      "explore", "hyper")]
-                + [(name, ctypes.c_int64) for name in ("method", "M", "P", "D", "S", "threads")]
-                + [(name, ctypes.c_void_p) for name in ("bx", "bf", "n_nan")])
+@functools.cache
+def native_cost_library() -> ctypes.CDLL:
+    """The compiled kernel (built into the symctl cache on first use, verified before loading)."""
+    lib = kernel_library("nnmpc_cost", kernel_source("symctl.mpc", "nnmpc_cost.c"), KERNEL_FLAGS)
+    lib.nnmpc_cost.restype = ctypes.c_int
+    lib.nnmpc_cost.argtypes = [ctypes.c_void_p] * 13 + [ctypes.c_int64, ctypes.c_int64]
+    lib.nnmpc_cost_call.restype = ctypes.c_int
+    lib.nnmpc_cost_call.argtypes = [ctypes.c_void_p] * 4 + [ctypes.c_int64] * 2
+    lib.nnmpc_exp.restype = None
+    lib.nnmpc_exp.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int64]
+    lib.nnmpc_probe_madd.restype = ctypes.c_double
+    lib.nnmpc_probe_madd.argtypes = [ctypes.c_void_p, ctypes.c_int64, ctypes.c_int64]
+    lib.nnmpc_probe_sigmoid.restype = None
+    lib.nnmpc_probe_sigmoid.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int64, ctypes.c_int64]
+    return lib
 
 
 def kernel_exp(x) -> np.ndarray:
@@ -134,8 +71,8 @@ def operation_counts(problem) -> dict:
     """Per candidate: the multiply-adds and sigmoids the kernel performs (its zero weights
     skipped, as the kernel skips them)."""
     pred = problem.predictor
-    macs = int(np.count_nonzero(pred._W1) + np.count_nonzero(pred._W2)) * problem.Nh
-    return {"madd": macs, "sigmoid": int(pred._W1.shape[0]) * problem.Nh}
+    macs = int(np.count_nonzero(pred.folded.W1) + np.count_nonzero(pred.folded.W2)) * problem.Nh
+    return {"madd": macs, "sigmoid": int(pred.folded.W1.shape[0]) * problem.Nh}
 
 
 class NativeCost:
@@ -155,7 +92,7 @@ class NativeCost:
             raise InputError("exp", exp, "'poly' (vectorised) or 'libm' (libm's exp per lane)")
         pred, s = problem.predictor, problem.settings
         n, nu, ny = problem.n, problem.nu, problem.ny
-        I, H = pred._W1.shape[1], pred._W1.shape[0]
+        I, H = pred.folded.W1.shape[1], pred.folded.W1.shape[0]
         for name, size in (("regressor entries", I), ("hidden neurons", H), ("input-history entries", n * (nu + 1)),
                            ("output-history entries", n * (ny + 1)), ("inputs per move", n * s.Nu)):
             if size > MAXF:
@@ -168,15 +105,15 @@ class NativeCost:
                              problem.n_p, 1 if exp == "poly" else 0], dtype=np.int64)
         self._dv = np.array([s.nu, s.rho, 1.0 - s.pp_margin, s.pp_penalty], dtype=float)
         self._arrays = [np.ascontiguousarray(a, dtype=float) for a in
-                        (pred._W1, pred._b1, pred._W2, pred._b2, problem.Q, problem.R, problem.eps,
+                        (pred.folded.W1, pred.folded.b1, pred.folded.W2, pred.folded.b2, problem.Q, problem.R, problem.eps,
                          np.where(np.isfinite(problem.du_max), problem.du_max, BIG))]
+        self._desc = NNMPCProblem(self._iv.ctypes.data, self._dv.ctypes.data, *(a.ctypes.data for a in self._arrays))
         self._fn = native_cost_library().nnmpc_cost_call
 
-    def description(self) -> NNMPCProblem:
-        """The kernel's problem description (``nnmpc_problem``), valid while this object lives."""
-        if not hasattr(self, "_desc"):
-            self._desc = NNMPCProblem(self._iv.ctypes.data, self._dv.ctypes.data, *(a.ctypes.data for a in self._arrays))
-        return self._desc
+    def c_callback(self) -> tuple:
+        """``(function, context)`` addresses of this cost as a ``batch_cost`` of the compiled
+        metaheuristics (:func:`symctl.optim.native.solve_native`): valid while this object lives."""
+        return ctypes.cast(self._fn, ctypes.c_void_p).value, ctypes.addressof(self._desc)
 
     def check_parameters(self, p: np.ndarray) -> np.ndarray:
         """p as a C-contiguous (M, n_p) float array, refusing non-finite entries (named)."""
@@ -201,7 +138,7 @@ class NativeCost:
         J = np.empty((M, P))
         if M * P == 0:
             return J
-        if self._fn(ctypes.byref(self.description()), p.ctypes.data, X.ctypes.data, J.ctypes.data, M, P):
+        if self._fn(ctypes.addressof(self._desc), p.ctypes.data, X.ctypes.data, J.ctypes.data, M, P):
             # (unreachable: __init__ checked every buffer bound)
             raise CodegenError(KERNEL_BOUND)
         return J
