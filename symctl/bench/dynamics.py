@@ -63,8 +63,8 @@ def _function(robot, fname) -> ca.Function:
     if fname == "forward_dynamics_derivatives (AD through ABA)":
         from symctl.symbolic.aba import aba
 
-        F = robot._fns
-        ddq = aba(F.tree, F.bodies(False), F.q, F.dq, F.tau, F._gravity, F._armature)
+        F = robot.functions
+        ddq = aba(F.tree, F.bodies(False), F.q, F.dq, F.tau, F.gravity, F.armature)
         J = ca.jacobian(ddq, ca.vertcat(F.q, F.dq, F.tau))
         n = robot.nq
         return ca.Function("fd_derivatives_ad", [F.q, F.dq, F.tau], [J[:, :n], J[:, n:2 * n], J[:, 2 * n:]],

@@ -13,31 +13,37 @@ from __future__ import annotations
 
 from functools import cached_property
 
-import casadi as ca
 import numpy as np
 
 from symctl.errors import InertiaError, InputError
-from symctl.symbolic import floating as fl
-from symctl.symbolic import spatial as sp
-from symctl.symbolic.checked import CheckedFunction
+from symctl.symbolic.floating_functions import FloatingFunctions
+from symctl.symbolic.function_table import FUNCTIONS
 from symctl.validate import real_array
+
+from .model import install_functions
 
 __all__ = ["FloatingBaseRobot", "QUATERNION_TOL"]
 
 #: |norm(quat) - 1| above which a numeric configuration is refused
 QUATERNION_TOL = 1e-6
-_OPTS = {"cse": True}
 
 
 class FloatingBaseRobot:
-    """A robot whose root body floats (6 unactuated DoF), built on a fixed-base :class:`Robot`.
+    """A robot whose root body floats (6 unactuated DoF), built on a fixed-base :class:`Robot`
+    (a :class:`~symctl.robots.model.RobotModel`).
 
     Attributes
     ----------
     name, urdf_path, n (actuated joints), nq = n + 7, nv = n + 6, joint_names, tree, base_inertia
-    mass_matrix, rnea, gravity, nle, forward_dynamics, com, com_jacobian, kinetic_energy, potential_energy,
-    integrate
-        ``casadi.Function`` objects (see the module docstring for the conventions).
+    mass_matrix, rnea, gravity, nle, forward_dynamics, com, com_jacobian, kinetic_energy, potential_energy
+        ``casadi.Function`` objects generated from the entries of
+        :data:`~symctl.symbolic.function_table.FUNCTIONS` a floating base has (inputs named
+        ``q, v, a, tau``; see the module docstring for the conventions).
+    fk, jacobian, integrate
+        The end-effector's pose and Jacobian (``fk_frame`` / ``jacobian_frame`` for another
+        frame), the configuration update.
+    functions
+        The :class:`~symctl.symbolic.floating_functions.FloatingFunctions` they come from.
     fixed_base
         The same robot with its root welded to the world (the manipulator functions).
     pin_model
@@ -57,13 +63,9 @@ class FloatingBaseRobot:
         self.base_inertia = base_inertia
         self.gravity_vector = fixed_base.gravity_vector
         self.armature = fixed_base.armature
-        self._bodies = fixed_base._fns.bodies(False)
-        self._base = sp.as_sx_inertia(base_inertia)
-        self.q = ca.SX.sym("q", self.nq)
-        self.v = ca.SX.sym("v", self.nv)
-        self.a = ca.SX.sym("a", self.nv)
-        self.tau = ca.SX.sym("tau", self.nv)
-        self._frames = {}
+        self.functions = FloatingFunctions(self.tree, base_inertia, fixed_base.functions.bodies(False),
+                                           self.armature, self.gravity_vector, self.tree.frame(self.ee_frame),
+                                           {"q": self._check_quaternion})
 
     def __repr__(self):
         return f"FloatingBaseRobot({self.name!r}, n={self.n}, nq={self.nq}, nv={self.nv}, total_mass={self.total_mass:.4g} kg)"
@@ -78,38 +80,12 @@ class FloatingBaseRobot:
         q[6] = 1.0
         return q
 
-    # -- checked functions ---------------------------------------------------------------------
     def _check_quaternion(self, field, q):
         norm = np.linalg.norm(q[3:7], axis=0)
         bad = np.flatnonzero(np.abs(norm - 1.0) > QUATERNION_TOL)
         if bad.size:
             raise InputError(f"{field} base quaternion (x, y, z, w)", float(norm[bad[0]]),
                              f"a unit quaternion (|quat| = 1 within {QUATERNION_TOL:g}; normalise it)")
-
-    def _function(self, name, inputs, outputs, in_names, out_names):
-        f = ca.Function(name, inputs, [ca.densify(o) for o in outputs], in_names, out_names, _OPTS)
-        return CheckedFunction(f, {"q": self._check_quaternion})
-
-    @cached_property
-    def mass_matrix(self):
-        return self._function("mass_matrix", [self.q], [fl.crba_floating(self.tree, self._base, self._bodies, self.q,
-                                                                         self.armature)], ["q"], ["M"])
-
-    def _rnea(self, v, a):
-        return fl.rnea_floating(self.tree, self._base, self._bodies, self.q, v, a, self.gravity_vector, self.armature)
-
-    @cached_property
-    def rnea(self):
-        return self._function("rnea", [self.q, self.v, self.a], [self._rnea(self.v, self.a)], ["q", "v", "a"], ["tau"])
-
-    @cached_property
-    def gravity(self):
-        z = ca.SX.zeros(self.nv)
-        return self._function("gravity", [self.q], [self._rnea(z, z)], ["q"], ["G"])
-
-    @cached_property
-    def nle(self):
-        return self._function("nle", [self.q, self.v], [self._rnea(self.v, ca.SX.zeros(self.nv))], ["q", "v"], ["h"])
 
     floating_base = True
     """The root floats (fixed-base-only tools refuse it by this, :func:`symctl.validate.refuse_floating_base`)."""
@@ -118,64 +94,35 @@ class FloatingBaseRobot:
     """Why forward dynamics is refused (the free-flyer's mass matrix is singular everywhere, found
     at load), else None."""
 
-    @cached_property
-    def forward_dynamics(self):
-        if self.singular_reason is not None:
-            raise InertiaError(self.singular_reason)
-        self.fixed_base._regular()
-        a = fl.aba_floating(self.tree, self._base, self._bodies, self.q, self.v, self.tau, self.gravity_vector,
-                            self.armature)
-        return self._function("forward_dynamics", [self.q, self.v, self.tau], [a], ["q", "v", "tau"], ["a"])
-
-    @cached_property
-    def com(self):
-        return self._function("com", [self.q], [fl.com_floating(self.tree, self._base, self._bodies, self.q)],
-                              ["q"], ["com"])
-
-    @cached_property
-    def com_jacobian(self):
-        return self._function("com_jacobian", [self.q],
-                              [fl.com_jacobian_floating(self.tree, self._base, self._bodies, self.q)], ["q"], ["J_com"])
-
-    @cached_property
-    def kinetic_energy(self):
-        """``(q, v) -> T``: the base's and the bodies' kinetic energy plus the rotors' (armature)."""
-        return self._function("kinetic_energy", [self.q, self.v], [fl.kinetic_energy_floating(
-            self.tree, self._base, self._bodies, self.q, self.v, self.armature)], ["q", "v"], ["T"])
-
-    @cached_property
-    def potential_energy(self):
-        """``q -> V = -g . sum_i m_i c_i`` (base included; zero at the world origin)."""
-        return self._function("potential_energy", [self.q], [fl.potential_energy_floating(
-            self.tree, self._base, self._bodies, self.q, self.gravity_vector)], ["q"], ["V"])
+    def _table_function(self, spec):
+        if spec.regular:
+            if self.singular_reason is not None:
+                raise InertiaError(self.singular_reason)
+            self.fixed_base._regular()
+        return self.functions.function(spec.name)
 
     @cached_property
     def integrate(self):
         """``(q, v, dt) -> q (+) v dt`` (SE(3) exponential for the base, Euler for the joints)."""
-        dt = ca.SX.sym("dt")
-        return self._function("integrate", [self.q, self.v, dt], [fl.integrate_floating(self.tree, self.q, self.v, dt)],
-                              ["q", "v", "dt"], ["q_next"])
+        return self.functions.integrate()
 
-    def _frame(self, frame):
-        return self.tree.frame(self.ee_frame if frame is None else frame)
+    @cached_property
+    def fk(self):
+        """``q -> T`` (4 x 4): the end-effector's world pose (``fk_frame()``)."""
+        return self.functions.fk()
+
+    @cached_property
+    def jacobian(self):
+        """``q -> J`` (6 x nv): the end-effector's Jacobian (``jacobian_frame()``)."""
+        return self.functions.jacobian()
 
     def fk_frame(self, frame: str | None = None):
-        """``q -> T`` (4 x 4) world pose of ``frame``."""
-        fr = self._frame(frame)
-        key = ("fk", fr.name)
-        if key not in self._frames:
-            T = fl.homogeneous(fl.frame_pose_floating(self.tree, self.q, fr))
-            self._frames[key] = self._function("fk", [self.q], [T], ["q"], ["T"])
-        return self._frames[key]
+        """``q -> T`` (4 x 4) world pose of ``frame`` (default: the end-effector)."""
+        return self.functions.fk(frame)
 
     def jacobian_frame(self, frame: str | None = None):
         """``q -> J`` (6 x nv), LOCAL_WORLD_ALIGNED (linear velocity of the origin, angular)."""
-        fr = self._frame(frame)
-        key = ("jacobian", fr.name)
-        if key not in self._frames:
-            J = fl.frame_jacobian_floating(self.tree, self.q, fr)
-            self._frames[key] = self._function("jacobian", [self.q], [J], ["q"], ["J"])
-        return self._frames[key]
+        return self.functions.jacobian(frame)
 
     def pin_q(self, q) -> np.ndarray:
         """Our configuration as Pinocchio's (continuous joints as cos, sin)."""
@@ -194,3 +141,7 @@ class FloatingBaseRobot:
             else:
                 out[jm.idx_q] = q[k]
         return out
+
+
+install_functions(FloatingBaseRobot, [s for s in FUNCTIONS.values() if s.floating is not None],
+                  FloatingBaseRobot._table_function)

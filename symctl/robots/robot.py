@@ -11,11 +11,13 @@ import numpy as np
 import pinocchio as pin
 
 from symctl.errors import InertiaError, InertiaWarning, InputError, URDFError
+from symctl.symbolic.function_table import FUNCTIONS
 from symctl.symbolic.functions import PayloadSpec, RobotFunctions
 from symctl.memo import Memo
 from symctl.validate import check_float, vector
 
 from .from_pinocchio import pin_inertia, to_pin_q, tree_from_pinocchio
+from .model import install_functions
 from .registry import resolve
 from .tree import BodyInertia, KinematicTree
 from .urdf_check import INERTIA_CHECKS, check_urdf, xml_link_masses
@@ -44,13 +46,19 @@ def _payload_from_urdf(root: ET.Element, link: str):
 
 
 class Robot:
-    """A manipulator loaded from URDF with its symbolic dynamics.
+    """A manipulator loaded from URDF with its symbolic dynamics (a :class:`~symctl.robots.model.RobotModel`).
 
     Attributes
     ----------
     name, urdf_path, nq, joint_names, ee_frame, armature, payload, gravity_vector
-    mass_matrix, rnea, gravity, coriolis, forward_dynamics, friction, fk, jacobian, nle
-        ``casadi.Function`` objects (see the package docstring for signatures).
+    mass_matrix, rnea, gravity, nle, coriolis, forward_dynamics, ...
+        One checked ``casadi.Function`` per entry of
+        :data:`~symctl.symbolic.function_table.FUNCTIONS` (generated from that table).
+    friction, fk, jacobian
+        ``casadi.Function`` objects: joint friction, the end-effector's pose and Jacobian
+        (``fk_frame`` / ``jacobian_frame`` for another frame).
+    functions
+        The :class:`~symctl.symbolic.functions.RobotFunctions` they come from.
     parametric
         The same functions with a trailing parameter vector ``p`` (see ``parameter_names``).
     tree
@@ -76,8 +84,8 @@ class Robot:
         self.meta = dict(meta)
         self.payload_spec = payload_spec
         self.base_bodies = tuple(base_bodies)
-        self._fns = RobotFunctions(tree, base_bodies, payload_spec, payload_mass, armature, gravity,
-                                   tree.frame(ee_frame))
+        self.functions = RobotFunctions(tree, base_bodies, payload_spec, payload_mass, armature, gravity,
+                                        tree.frame(ee_frame))
 
     def __repr__(self):
         return (f"Robot({self.name!r}, nq={self.nq}, ee_frame={self.ee_frame!r}, "
@@ -113,33 +121,13 @@ class Robot:
 
     @property
     def parameter_names(self) -> list[str]:
-        return self._fns.parameter_names
+        return self.functions.parameter_names
 
     @property
     def nominal_parameters(self) -> np.ndarray:
-        return self._fns.nominal_parameters
+        return self.functions.nominal_parameters
 
     # functions -------------------------------------------------------------------------
-    @cached_property
-    def mass_matrix(self):
-        return self._fns.mass_matrix()
-
-    @cached_property
-    def rnea(self):
-        return self._fns.rnea()
-
-    @cached_property
-    def gravity(self):
-        return self._fns.gravity()
-
-    @cached_property
-    def nle(self):
-        return self._fns.nle()
-
-    @cached_property
-    def coriolis(self):
-        return self._fns.coriolis()
-
     floating_base = False
     """The root is welded to the world (a :class:`~symctl.robots.floating.FloatingBaseRobot` has True)."""
 
@@ -150,33 +138,15 @@ class Robot:
         if self.singular_reason is not None:
             raise InertiaError(self.singular_reason)
 
-    @cached_property
-    def forward_dynamics(self):
-        self._regular()
-        return self._fns.forward_dynamics()
-
-    @cached_property
-    def forward_dynamics_derivatives(self):
-        """``(q, dq, tau) -> (d ddq/dq, d ddq/d dq, d ddq/d tau = M^-1)`` (friction excluded, as in
-        ``forward_dynamics``; :meth:`linearize` adds it)."""
-        self._regular()
-        return self._fns.forward_dynamics_derivatives()
-
-    @cached_property
-    def rnea_derivatives(self):
-        """``(q, dq, ddq) -> (d tau/dq, d tau/d dq, d tau/d ddq = M)``."""
-        return self._fns.rnea_derivatives()
-
-    @cached_property
-    def regressor(self):
-        """``(q, dq, ddq) -> Y`` (n, 10 n): ``rnea = Y @ inertial_parameters() + armature * ddq``
-        (Pinocchio's parameter order per body, docs/conventions.md)."""
-        return self._fns.regressor()
+    def _table_function(self, spec):
+        if spec.regular:
+            self._regular()
+        return self.functions.function(spec.name)
 
     def inertial_parameters(self) -> np.ndarray:
         """The nominal model's 10 inertial parameters per body (payload merged into its body),
         in the order of :attr:`regressor`'s columns (``inertial_parameter_names``)."""
-        return self._fns.inertial_parameters()
+        return self.functions.inertial_parameters()
 
     @property
     def inertial_parameter_names(self) -> list[str]:
@@ -191,26 +161,6 @@ class Robot:
 
         return base_parameters(self, samples=samples, seed=seed, tol=tol)
 
-    @cached_property
-    def com(self):
-        """``q -> com`` (3,): centre of mass of the moving bodies (payload included), world axes."""
-        return self._fns.com()
-
-    @cached_property
-    def com_jacobian(self):
-        """``q -> J_com`` (3, n)."""
-        return self._fns.com_jacobian()
-
-    @cached_property
-    def kinetic_energy(self):
-        """``(q, dq) -> T``: the bodies' kinetic energy plus the rotors' (armature)."""
-        return self._fns.kinetic_energy()
-
-    @cached_property
-    def potential_energy(self):
-        """``q -> V = -g . sum_i m_i c_i`` (zero at the base origin)."""
-        return self._fns.potential_energy()
-
     def frame_classical_acceleration(self, q, dq, ddq, frame: str | None = None):
         """Classical acceleration (linear of the origin, angular) (6,) of ``frame`` (default: the
         end-effector) in world axes; at ``ddq = 0`` the ``dJ/dt dq`` term of task-space control.
@@ -219,7 +169,7 @@ class Robot:
         return self.frame_classical_acceleration_function(frame)(q, dq, ddq)
 
     def frame_classical_acceleration_function(self, frame: str | None = None):
-        return self._fns.classical_acceleration(frame)
+        return self.functions.classical_acceleration(frame)
 
     def linearize(self, q, dq, tau, Ts=None, method: str = "zoh", as_statespace: bool = False):
         """The plant ``x = (q, dq)`` with friction, linearised at ``(q, dq, tau)``
@@ -230,25 +180,29 @@ class Robot:
 
     @cached_property
     def friction(self):
-        return self._fns.friction()
+        return self.functions.friction()
 
     def friction_function(self, smooth: float | None = None):
         """Friction with ``sign`` replaced by ``tanh(dq / smooth)`` when ``smooth`` is given."""
-        return self._fns.friction(smooth)
+        return self.functions.friction(smooth)
 
     @cached_property
     def fk(self):
-        return self._fns.fk()
+        """``q -> T`` (4 x 4): the end-effector's pose (``fk_frame()``)."""
+        return self.functions.fk()
 
     @cached_property
     def jacobian(self):
-        return self._fns.jacobian()
+        """``q -> J`` (6 x n): the end-effector's Jacobian (``jacobian_frame()``)."""
+        return self.functions.jacobian()
 
-    def fk_frame(self, frame: str):
-        return self._fns.fk(frame)
+    def fk_frame(self, frame: str | None = None):
+        """``q -> T`` (4 x 4) base-frame pose of ``frame`` (default: the end-effector)."""
+        return self.functions.fk(frame)
 
-    def jacobian_frame(self, frame: str):
-        return self._fns.jacobian(frame)
+    def jacobian_frame(self, frame: str | None = None):
+        """``q -> J`` (6 x n), LOCAL_WORLD_ALIGNED, of ``frame`` (default: the end-effector)."""
+        return self.functions.jacobian(frame)
 
     @cached_property
     def parametric(self):
@@ -261,32 +215,20 @@ class Robot:
 
 
 class _Parametric:
-    """``robot.parametric.<function>``: the functions with a trailing parameter vector ``p``."""
+    """``robot.parametric.<function>``: the functions with a trailing parameter vector ``p``
+    (one per entry of the table whose graph holds inertia)."""
 
     def __init__(self, robot: Robot):
         self._robot = robot
 
-    mass_matrix = cached_property(lambda self: self._robot._fns.mass_matrix(True))
-    rnea = cached_property(lambda self: self._robot._fns.rnea(True))
-    gravity = cached_property(lambda self: self._robot._fns.gravity(True))
-    nle = cached_property(lambda self: self._robot._fns.nle(True))
-    coriolis = cached_property(lambda self: self._robot._fns.coriolis(True))
+    def _table_function(self, spec):
+        if spec.regular:
+            self._robot._regular()
+        return self._robot.functions.function(spec.name, True)
 
-    rnea_derivatives = cached_property(lambda self: self._robot._fns.rnea_derivatives(True))
-    com = cached_property(lambda self: self._robot._fns.com(True))
-    com_jacobian = cached_property(lambda self: self._robot._fns.com_jacobian(True))
-    kinetic_energy = cached_property(lambda self: self._robot._fns.kinetic_energy(True))
-    potential_energy = cached_property(lambda self: self._robot._fns.potential_energy(True))
 
-    @cached_property
-    def forward_dynamics(self):
-        self._robot._regular()
-        return self._robot._fns.forward_dynamics(True)
-
-    @cached_property
-    def forward_dynamics_derivatives(self):
-        self._robot._regular()
-        return self._robot._fns.forward_dynamics_derivatives(True)
+install_functions(Robot, FUNCTIONS.values(), Robot._table_function)
+install_functions(_Parametric, [s for s in FUNCTIONS.values() if s.parametric], _Parametric._table_function)
 
 
 def _cross_check_masses(root: ET.Element, model: "pin.Model", path) -> None:

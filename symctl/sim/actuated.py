@@ -103,12 +103,12 @@ class ActuatedPlant:
         self.inductive = [k for k, m in enumerate(motors) if m.L > 0]
         ne = len(self.inductive)
         self.n_current = ne
-        F = robot._fns
+        F = robot.functions
         arm = np.asarray(robot.armature, float) + np.array([m.armature for m in motors])
         q, dq, V = ca.SX.sym("q", n), ca.SX.sym("dq", n), ca.SX.sym("V", n)
         i = ca.SX.sym("i", ne)
         p = ca.SX.sym("p", len(robot.parameter_names))
-        bodies = spatial_bodies(F.tree, F._base, F._payload, p=p)
+        bodies = spatial_bodies(F.tree, F.base_bodies, F.payload_spec, p=p)
         fric = robot.friction_function(None)
 
         def currents(ii, vv):
@@ -127,7 +127,7 @@ class ActuatedPlant:
             return ca.vertcat(*[m.torque(cur[k], vv[k]) for k, m in enumerate(motors)])
 
         def f(qq, vv, ii):
-            ddq = aba(F.tree, bodies, qq, vv, torques(ii, vv) - fric(vv), F._gravity, arm)
+            ddq = aba(F.tree, bodies, qq, vv, torques(ii, vv) - fric(vv), F.gravity, arm)
             di = ca.vertcat(*[motors[k].current_rate(ii[e], V[k], vv[k]) for e, k in enumerate(self.inductive)]) \
                 if ne else ca.SX(0, 1)
             return vv, ddq, di

@@ -20,17 +20,13 @@ import numpy as np
 from symctl.errors import InputError
 
 from . import spatial as sp
-from .aba import aba
 from .checked import CheckedFunction
-from .crba import crba
-from .derivatives import aba_derivatives, rnea_derivatives
-from .energy import center_of_mass, kinetic_energy, potential_energy
 from .friction import _check_smooth, friction_torque
+from .function_table import FUNCTIONS, christoffel_coriolis, spec_of
 from .kinematics import frame_classical_acceleration, frame_jacobian, frame_pose, homogeneous
-from .regressor import parameter_vector, regressor
-from .rnea import rnea
+from .regressor import parameter_vector
 
-__all__ = ["PayloadSpec", "RobotFunctions", "build_functions", "christoffel_coriolis", "spatial_bodies"]
+__all__ = ["PayloadSpec", "RobotFunctions", "FUNCTIONS", "christoffel_coriolis", "spatial_bodies"]
 
 _OPTS = {"cse": True}
 
@@ -78,28 +74,49 @@ def _numeric_bodies(base, payload: PayloadSpec, payload_mass: float):
     return out
 
 
-def christoffel_coriolis(M: ca.SX, q: ca.SX, dq: ca.SX) -> ca.SX:
-    """C(q, dq) from Christoffel symbols of the first kind.
+class FunctionFamily:
+    """What the fixed- and floating-base families share: the cache, the checked wrapper, the
+    frame functions.  A family has symbols ``q, dq, ddq, tau`` (named ``_in_names``), a ``tree``
+    and an end-effector frame ``_ee``."""
 
-    ``C_ij = sum_k 1/2 (dM_ij/dq_k + dM_ik/dq_j - dM_jk/dq_i) dq_k = 1/2 (Mdot + J - J^T)``
-    with ``J = d(M dq)/dq``.  With this choice ``Mdot - 2C`` is skew-symmetric.
-    """
-    Mdot = ca.jtimes(M, q, dq)
-    J = ca.jacobian(ca.mtimes(M, dq), q)
-    return 0.5 * (Mdot + J - J.T)
+    _in_names: dict = {}  #: symbol -> its input name where it differs ({"dq": "v"} floating)
+    _checks: dict | None = None  #: input name -> domain check of every function
+
+    def _symbols(self, names):
+        return [getattr(self, n) for n in names], [self._in_names.get(n, n) for n in names]
+
+    def _cached(self, key, make):
+        if key not in self._cache:
+            self._cache[key] = make()
+        return self._cache[key]
+
+    def _checked(self, fname, ins, in_names, outs, out_names, checks=None) -> CheckedFunction:
+        # dense outputs: a fixed column-major layout for generated C and numpy users
+        f = ca.Function(fname, ins, [ca.densify(o) for o in outs], in_names, list(out_names), _OPTS)
+        return CheckedFunction(f, checks if checks is not None else self._checks)
+
+    def _frame(self, frame):
+        return self._ee if frame is None else self.tree.frame(frame)
+
+    def _frame_function(self, kind, frame, inputs, build, out_name):
+        """``kind`` of ``frame`` (default: the end-effector): ``build(frame)`` on ``inputs``."""
+        fr = self._frame(frame)
+        ins, in_names = self._symbols(inputs)
+        return self._cached((kind, fr.name), lambda: self._checked(kind, ins, in_names, [build(fr)], [out_name]))
 
 
-class RobotFunctions:
-    """Nominal and parametric CasADi functions of one robot (built lazily, cached)."""
+class RobotFunctions(FunctionFamily):
+    """Nominal and parametric CasADi functions of one fixed-base robot (built lazily, cached):
+    ``function(name, parametric)`` for each of :data:`FUNCTIONS`, the frame functions, friction."""
 
     def __init__(self, tree, base_bodies, payload: PayloadSpec, payload_mass, armature, gravity, ee):
         self.tree = tree
         self.n = tree.n
-        self._base = base_bodies
-        self._payload = payload
+        self.base_bodies = tuple(base_bodies)
+        self.payload_spec = payload
         self._payload_mass = float(payload_mass)
-        self._armature = np.asarray(armature, dtype=float)
-        self._gravity = np.asarray(gravity, dtype=float)
+        self.armature = np.asarray(armature, dtype=float)
+        self.gravity = np.asarray(gravity, dtype=float)
         self._ee = ee
         self._cache = {}
         n = self.n
@@ -119,21 +136,24 @@ class RobotFunctions:
 
     def bodies(self, parametric: bool):
         if parametric:
-            return spatial_bodies(self.tree, self._base, self._payload, p=self.p)
-        return spatial_bodies(self.tree, self._base, self._payload, payload_mass=self._payload_mass)
+            return spatial_bodies(self.tree, self.base_bodies, self.payload_spec, p=self.p)
+        return spatial_bodies(self.tree, self.base_bodies, self.payload_spec, payload_mass=self._payload_mass)
 
-    def _fn(self, name, parametric, inputs, build):
-        key = (name, parametric)
+    def function(self, name: str, parametric: bool = False) -> CheckedFunction:
+        """The checked ``casadi.Function`` of robot function ``name`` (:data:`FUNCTIONS`); with
+        ``parametric`` its inputs end with the parameter vector ``p``."""
+        spec = spec_of(name)
+        if parametric and not spec.parametric:
+            raise InputError("parametric", parametric, f"False: no inertia enters '{name}'")
+        key = (name, bool(parametric))
         if key not in self._cache:
-            ins = list(inputs) + ([self.p] if parametric else [])
-            in_names = [self._name_of(s) for s in ins]
-            out = build(self.bodies(parametric))
+            ins, in_names = self._symbols(spec.inputs)
+            ins, in_names = ins + ([self.p] if parametric else []), in_names + (["p"] if parametric else [])
+            out = spec.fixed(self, self.bodies(parametric))
             outs = list(out) if isinstance(out, tuple) else [out]
-            names = _OUT_NAMES[name] if isinstance(_OUT_NAMES[name], tuple) else (_OUT_NAMES[name],)
             fname = name + ("_p" if parametric else "")
-            # dense outputs: a fixed column-major layout for generated C and numpy users
-            f = ca.Function(fname, ins, [ca.densify(o) for o in outs], in_names, list(names), _OPTS)
-            self._cache[key] = CheckedFunction(f, {"p": self._check_parameters} if parametric else None)
+            checks = {"p": self._check_parameters} if parametric else None
+            self._cache[key] = self._checked(fname, ins, in_names, outs, spec.outputs, checks)
         return self._cache[key]
 
     def _check_parameters(self, field: str, p: np.ndarray) -> None:
@@ -147,126 +167,23 @@ class RobotFunctions:
             raise InputError(f"{field} {names[1 + rows[0]]}", float(p[1 + rows[0], cols[0]]),
                              "a positive link scale (1 = nominal)")
 
-    def _name_of(self, s):
-        for nm in ("q", "dq", "ddq", "tau", "p"):
-            if s is getattr(self, nm):
-                return nm
-        raise KeyError(s)
-
-    # -- the functions -------------------------------------------------------------------
-    def mass_matrix(self, parametric=False):
-        return self._fn("mass_matrix", parametric, [self.q],
-                        lambda B: crba(self.tree, B, self.q, self._armature))
-
-    def rnea(self, parametric=False):
-        return self._fn("rnea", parametric, [self.q, self.dq, self.ddq],
-                        lambda B: rnea(self.tree, B, self.q, self.dq, self.ddq, self._gravity, self._armature))
-
-    def gravity(self, parametric=False):
-        z = ca.SX(self.n, 1)
-        return self._fn("gravity", parametric, [self.q],
-                        lambda B: rnea(self.tree, B, self.q, z, z, self._gravity, None))
-
-    def nle(self, parametric=False):
-        z = ca.SX(self.n, 1)
-        return self._fn("nle", parametric, [self.q, self.dq],
-                        lambda B: rnea(self.tree, B, self.q, self.dq, z, self._gravity, None))
-
-    def coriolis(self, parametric=False):
-        def build(B):
-            M = crba(self.tree, B, self.q, self._armature)
-            return christoffel_coriolis(M, self.q, self.dq)
-        return self._fn("coriolis", parametric, [self.q, self.dq], build)
-
-    def forward_dynamics(self, parametric=False):
-        return self._fn("forward_dynamics", parametric, [self.q, self.dq, self.tau],
-                        lambda B: aba(self.tree, B, self.q, self.dq, self.tau, self._gravity, self._armature))
-
-    def forward_dynamics_derivatives(self, parametric=False):
-        return self._fn("forward_dynamics_derivatives", parametric, [self.q, self.dq, self.tau],
-                        lambda B: aba_derivatives(self.tree, B, self.q, self.dq, self.tau, self._gravity,
-                                                  self._armature))
-
-    def rnea_derivatives(self, parametric=False):
-        return self._fn("rnea_derivatives", parametric, [self.q, self.dq, self.ddq],
-                        lambda B: rnea_derivatives(self.tree, B, self.q, self.dq, self.ddq, self._gravity,
-                                                   self._armature))
-
-    def regressor(self):
-        """Y(q, dq, ddq) (n, 10 n): tau = Y pi + armature ddq (no body inertia enters Y)."""
-        return self._fn("regressor", False, [self.q, self.dq, self.ddq],
-                        lambda B: regressor(self.tree, self.q, self.dq, self.ddq, self._gravity))
-
     def inertial_parameters(self) -> np.ndarray:
         """pi (10 n,) of the nominal model (payload merged into its body), the regressor's order."""
-        return parameter_vector(_numeric_bodies(self._base, self._payload, self._payload_mass))
-
-    def com(self, parametric=False):
-        return self._fn("com", parametric, [self.q], lambda B: center_of_mass(self.tree, B, self.q))
-
-    def com_jacobian(self, parametric=False):
-        return self._fn("com_jacobian", parametric, [self.q],
-                        lambda B: ca.jacobian(center_of_mass(self.tree, B, self.q), self.q))
-
-    def kinetic_energy(self, parametric=False):
-        return self._fn("kinetic_energy", parametric, [self.q, self.dq],
-                        lambda B: kinetic_energy(self.tree, B, self.q, self.dq, self._armature))
-
-    def potential_energy(self, parametric=False):
-        return self._fn("potential_energy", parametric, [self.q],
-                        lambda B: potential_energy(self.tree, B, self.q, self._gravity))
+        return parameter_vector(_numeric_bodies(self.base_bodies, self.payload_spec, self._payload_mass))
 
     def classical_acceleration(self, frame=None):
-        fr = self._ee if frame is None else self.tree.frame(frame)
-        key = ("classical_acceleration", fr.name)
-        if key not in self._cache:
-            a = frame_classical_acceleration(self.tree, self.q, self.dq, self.ddq, fr)
-            self._cache[key] = CheckedFunction(ca.Function("frame_classical_acceleration", [self.q, self.dq, self.ddq],
-                                                           [ca.densify(a)], ["q", "dq", "ddq"], ["a"], _OPTS))
-        return self._cache[key]
+        return self._frame_function("frame_classical_acceleration", frame, ("q", "dq", "ddq"),
+                                    lambda fr: frame_classical_acceleration(self.tree, self.q, self.dq, self.ddq, fr),
+                                    "a")
 
     def friction(self, smooth: float | None = None):
         _check_smooth(smooth)
-        key = ("friction", smooth)
-        if key not in self._cache:
-            f = ca.Function("friction" if smooth is None else "friction_smooth", [self.dq],
-                            [ca.densify(friction_torque(self.tree, self.dq, smooth))], ["dq"], ["F"], _OPTS)
-            self._cache[key] = CheckedFunction(f)
-        return self._cache[key]
+        name = "friction" if smooth is None else "friction_smooth"
+        return self._cached(("friction", smooth), lambda: self._checked(
+            name, [self.dq], ["dq"], [friction_torque(self.tree, self.dq, smooth)], ["F"]))
 
     def fk(self, frame=None):
-        fr = self._ee if frame is None else self.tree.frame(frame)
-        key = ("fk", fr.name)
-        if key not in self._cache:
-            T = homogeneous(frame_pose(self.tree, self.q, fr))
-            self._cache[key] = CheckedFunction(ca.Function("fk", [self.q], [ca.densify(T)], ["q"], ["T"], _OPTS))
-        return self._cache[key]
+        return self._frame_function("fk", frame, ("q",), lambda fr: homogeneous(frame_pose(self.tree, self.q, fr)), "T")
 
     def jacobian(self, frame=None):
-        fr = self._ee if frame is None else self.tree.frame(frame)
-        key = ("jacobian", fr.name)
-        if key not in self._cache:
-            J = frame_jacobian(self.tree, self.q, fr)
-            self._cache[key] = CheckedFunction(ca.Function("jacobian", [self.q], [ca.densify(J)], ["q"], ["J"], _OPTS))
-        return self._cache[key]
-
-
-_OUT_NAMES = {
-    "mass_matrix": "M",
-    "rnea": "tau",
-    "gravity": "G",
-    "nle": "h",
-    "coriolis": "C",
-    "forward_dynamics": "ddq",
-    "forward_dynamics_derivatives": ("d_ddq_dq", "d_ddq_ddq", "d_ddq_dtau"),
-    "rnea_derivatives": ("d_tau_dq", "d_tau_ddq", "d_tau_dddq"),
-    "regressor": "Y",
-    "com": "com",
-    "com_jacobian": "J_com",
-    "kinetic_energy": "T",
-    "potential_energy": "V",
-}
-
-
-def build_functions(*args, **kwargs) -> RobotFunctions:
-    return RobotFunctions(*args, **kwargs)
+        return self._frame_function("jacobian", frame, ("q",), lambda fr: frame_jacobian(self.tree, self.q, fr), "J")
