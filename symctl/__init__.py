@@ -15,7 +15,7 @@ from .robots import Robot, load_robot
 __version__ = "0.1.0"
 
 #: sub-packages reachable as attributes of ``symctl`` (imported lazily)
-SUBPACKAGES = ("actuators", "bench", "cli", "codegen", "compare", "control", "metrics", "nn", "observe", "optim",
+SUBPACKAGES = ("actuators", "bench", "cli", "codegen", "compare", "control", "metrics", "mpc", "nn", "observe", "optim",
                "robots", "sim", "stability", "study", "symbolic", "traj", "validate", "fileio", "streams", "memo")
 
 __all__ = ["load_robot", "Robot", "errors", "__version__", *SUBPACKAGES]

@@ -39,11 +39,22 @@ def _kernel(name: str) -> str:
     return kernel_source("symctl.control", name)
 
 
-def _exp_poly() -> str:
-    """nnmpc_cost.c's exponential, taken from the kernel (one definition)."""
+def _cost_kernel_function(signature: str) -> str:
+    """The text of the function of nnmpc_cost.c that starts with ``signature`` (one definition)."""
     src = kernel_source("symctl.mpc", "nnmpc_cost.c")
-    start = src.index("static inline double exp_poly(")
+    start = src.index(signature)
     return src[start:src.index("\n}\n", start) + 3]
+
+
+def _exp_poly() -> str:
+    """nnmpc_cost.c's exponential."""
+    return _cost_kernel_function("static inline double exp_poly(")
+
+
+def _move_costs() -> str:
+    """nnmpc_cost.c's input-move terms, in the export's real type over its NPOP candidates."""
+    text = _cost_kernel_function("static inline void move_costs(")
+    return re.sub(r"\bdouble\b", "real", text).replace("LANES", "NPOP").replace("fabs(", "FABS(")
 
 
 def _check_exportable(ctl, precision):
@@ -220,7 +231,7 @@ def nnmpc_c_code(ctl, precision: str):
     parts, reset = _sqp_parts(ctl, z, precision) if sqp else _heuristic_parts(ctl, solver, z, precision)
     support = "\n".join(["#include <stddef.h>\n#include <stdint.h>\n#include <string.h>", *parts,
                          *(f"#define {k} {v}" for k, v in {**z, **math}.items()),
-                         *_problem_constants(ctl, precision), template])
+                         *_problem_constants(ctl, precision), "" if sqp else _move_costs(), template])
     reference, nref = _reference(ctl, z)
     meta = ctl.describe()
     extra = {"horizon": {"Nh": z["NHOR"], "N2": z["NN2"]}, "step_errors": {str(k): v for k, v in STEP_ERRORS.items()}}

@@ -20,7 +20,7 @@ from symctl.symbolic.floating_functions import FloatingFunctions
 from symctl.symbolic.function_table import FUNCTIONS
 from symctl.validate import real_array
 
-from .model import install_functions
+from .model import FrameFunctions, install_functions
 
 __all__ = ["FloatingBaseRobot", "QUATERNION_TOL"]
 
@@ -28,7 +28,7 @@ __all__ = ["FloatingBaseRobot", "QUATERNION_TOL"]
 QUATERNION_TOL = 1e-6
 
 
-class FloatingBaseRobot:
+class FloatingBaseRobot(FrameFunctions):
     """A robot whose root body floats (6 unactuated DoF), built on a fixed-base :class:`Robot`
     (a :class:`~symctl.robots.model.RobotModel`).
 
@@ -105,24 +105,6 @@ class FloatingBaseRobot:
     def integrate(self):
         """``(q, v, dt) -> q (+) v dt`` (SE(3) exponential for the base, Euler for the joints)."""
         return self.functions.integrate()
-
-    @cached_property
-    def fk(self):
-        """``q -> T`` (4 x 4): the end-effector's world pose (``fk_frame()``)."""
-        return self.functions.fk()
-
-    @cached_property
-    def jacobian(self):
-        """``q -> J`` (6 x nv): the end-effector's Jacobian (``jacobian_frame()``)."""
-        return self.functions.jacobian()
-
-    def fk_frame(self, frame: str | None = None):
-        """``q -> T`` (4 x 4) world pose of ``frame`` (default: the end-effector)."""
-        return self.functions.fk(frame)
-
-    def jacobian_frame(self, frame: str | None = None):
-        """``q -> J`` (6 x nv), LOCAL_WORLD_ALIGNED (linear velocity of the origin, angular)."""
-        return self.functions.jacobian(frame)
 
     def pin_q(self, q) -> np.ndarray:
         """Our configuration as Pinocchio's (continuous joints as cos, sin)."""

@@ -17,7 +17,7 @@ import numpy as np
 
 from symctl.symbolic.function_table import FunctionSpec
 
-__all__ = ["RobotModel", "install_functions"]
+__all__ = ["RobotModel", "FrameFunctions", "install_functions"]
 
 
 class RobotModel(Protocol):
@@ -87,3 +87,27 @@ def install_functions(cls, specs: Iterable[FunctionSpec], get: Callable) -> type
         prop.__set_name__(cls, spec.name)
         setattr(cls, spec.name, prop)
     return cls
+
+
+class FrameFunctions:
+    """The frame functions of a robot model whose ``functions`` family has ``fk(frame)`` and
+    ``jacobian(frame)``: one spelling for both robot kinds (a fixed base's world is its base frame)."""
+
+    @cached_property
+    def fk(self):
+        """``q -> T`` (4 x 4): the end-effector's world pose (``fk_frame()``)."""
+        return self.functions.fk()
+
+    @cached_property
+    def jacobian(self):
+        """``q -> J`` (6 x nv), LOCAL_WORLD_ALIGNED: the end-effector's Jacobian (``jacobian_frame()``)."""
+        return self.functions.jacobian()
+
+    def fk_frame(self, frame: str | None = None):
+        """``q -> T`` (4 x 4) world pose of ``frame`` (default: the end-effector)."""
+        return self.functions.fk(frame)
+
+    def jacobian_frame(self, frame: str | None = None):
+        """``q -> J`` (6 x nv), LOCAL_WORLD_ALIGNED (linear velocity of the origin, angular), of
+        ``frame`` (default: the end-effector)."""
+        return self.functions.jacobian(frame)

@@ -17,7 +17,7 @@ from symctl.memo import Memo
 from symctl.validate import check_float, vector
 
 from .from_pinocchio import pin_inertia, to_pin_q, tree_from_pinocchio
-from .model import install_functions
+from .model import FrameFunctions, install_functions
 from .registry import resolve
 from .tree import BodyInertia, KinematicTree
 from .urdf_check import INERTIA_CHECKS, check_urdf, xml_link_masses
@@ -45,7 +45,7 @@ def _payload_from_urdf(root: ET.Element, link: str):
     raise URDFError(f"payload link '{link}' named in the metadata is not in the URDF")
 
 
-class Robot:
+class Robot(FrameFunctions):
     """A manipulator loaded from URDF with its symbolic dynamics (a :class:`~symctl.robots.model.RobotModel`).
 
     Attributes
@@ -185,24 +185,6 @@ class Robot:
     def friction_function(self, smooth: float | None = None):
         """Friction with ``sign`` replaced by ``tanh(dq / smooth)`` when ``smooth`` is given."""
         return self.functions.friction(smooth)
-
-    @cached_property
-    def fk(self):
-        """``q -> T`` (4 x 4): the end-effector's pose (``fk_frame()``)."""
-        return self.functions.fk()
-
-    @cached_property
-    def jacobian(self):
-        """``q -> J`` (6 x n): the end-effector's Jacobian (``jacobian_frame()``)."""
-        return self.functions.jacobian()
-
-    def fk_frame(self, frame: str | None = None):
-        """``q -> T`` (4 x 4) base-frame pose of ``frame`` (default: the end-effector)."""
-        return self.functions.fk(frame)
-
-    def jacobian_frame(self, frame: str | None = None):
-        """``q -> J`` (6 x n), LOCAL_WORLD_ALIGNED, of ``frame`` (default: the end-effector)."""
-        return self.functions.jacobian(frame)
 
     @cached_property
     def parametric(self):

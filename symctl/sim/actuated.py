@@ -69,8 +69,8 @@ class ActuatedPlant:
 
     Parameters
     ----------
-    robot : symctl.Robot
-    Ts : float
+    robot, Ts, substeps, backend
+        As for :class:`~symctl.sim.plant.Plant` (the stiffness estimate includes the motors).
     motors : list of DCMotor
         One per joint (``LinearDCDrive`` for a prismatic joint).
     drives : HBridgePWM or list of HBridgePWM, optional
@@ -78,8 +78,6 @@ class ActuatedPlant:
         None with ``command="voltage"``.
     command : {"duty", "voltage"}
         What the controller commands.
-    substeps : int or "auto"
-    backend : {"auto", "native", "vm"}
 
     Notes
     -----

@@ -55,9 +55,10 @@ def join(base: str, name: str) -> str:
 
 
 def require(obj, *names) -> None:
-    """The required fields (default ``...``) are given, then every field is converted
-    (:func:`check_fields`): what every spec class's ``__post_init__`` starts with."""
-    for name in names:
+    """The required fields (``names``; by default every field declared with default ``...``)
+    are given, then every field is converted (:func:`check_fields`): what every spec class's
+    ``__post_init__`` starts with."""
+    for name in names or [f.name for f in fields(obj) if f.default is ...]:
         if getattr(obj, name) is ...:
             raise InputError(join(here(obj), name), "nothing", f"a value for the required key '{name}'")
     check_fields(obj)

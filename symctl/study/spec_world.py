@@ -125,6 +125,14 @@ class RobotSpec:
 _Q0 = spec_field(None, optional(reals()), "initial plant position (absent: the reference's first sample)")
 
 
+class _Checked:
+    """A reference or scenario component: its kind or type names its class, and its required
+    fields (default ``...``) are given."""
+
+    def __post_init__(self):
+        _check_required(self)
+
+
 def _check_required(obj, *names):
     kinds, tag = (COMPONENT_TYPES, "type") if hasattr(obj, "type") else (REFERENCE_KINDS, "kind")
     mine = [k for k, cls in kinds.items() if cls is type(obj)]
@@ -143,14 +151,14 @@ class MultiStep:
     q0: tuple | None = _Q0
 
     def __post_init__(self):
-        _check_required(self, "setpoints", "durations")
+        _check_required(self)
         if isinstance(self.durations, tuple) and len(self.durations) != len(self.setpoints):
             raise InputError(f"{here(self)}.durations", list(self.durations),
                              f"one duration or {len(self.setpoints)} (one per set-point)")
 
 
 @dataclass(frozen=True)
-class Sinusoid:
+class Sinusoid(_Checked):
     """``offset + amplitude sin(2 pi frequency t + phase)`` per joint (:func:`symctl.traj.sinusoid`)."""
 
     kind: str = "sinusoid"
@@ -161,12 +169,9 @@ class Sinusoid:
     phase: float | tuple = spec_field(0.0, reals(), "phase(s), rad")
     q0: tuple | None = _Q0
 
-    def __post_init__(self):
-        _check_required(self, "amplitude", "frequency", "duration")
-
 
 @dataclass(frozen=True)
-class PointToPoint:
+class PointToPoint(_Checked):
     """Rest-to-rest cubic or quintic move from ``start`` to ``goal`` (:func:`symctl.traj.point_to_point`)."""
 
     kind: str = "quintic"
@@ -176,12 +181,9 @@ class PointToPoint:
     hold: float = spec_field(0.0, _NONNEG, "time held at the goal afterwards, s")
     q0: tuple | None = _Q0
 
-    def __post_init__(self):
-        _check_required(self, "start", "goal", "duration")
-
 
 @dataclass(frozen=True)
-class Trapezoidal:
+class Trapezoidal(_Checked):
     """Trapezoidal-velocity segments through via points (:func:`symctl.traj.trapezoidal`)."""
 
     kind: str = "trapezoidal"
@@ -190,9 +192,6 @@ class Trapezoidal:
     a_max: float | tuple = spec_field(..., reals(0.0, lo_open=True), "acceleration limit(s) per joint")
     dwell: float = spec_field(0.0, _NONNEG, "rest at every via point, s")
     q0: tuple | None = _Q0
-
-    def __post_init__(self):
-        _check_required(self, "via_points", "v_max", "a_max")
 
 
 _TASK_DOC = "joint guess for the IK of the first point, and the held joints' positions (absent: zeros)"
@@ -205,7 +204,18 @@ _MOVING = spec_field(None, optional(lambda v, p: tuple(count(0)(j, p) for j in (
 
 
 @dataclass(frozen=True)
-class Circle:
+class _TaskSpace(_Checked):
+    """What every task-space reference has besides its path: the path's plane, the IK and the start."""
+
+    normal: tuple = spec_field((0.0, 0.0, 1.0), reals(), "plane normal")
+    q_guess: tuple | None = spec_field(None, optional(reals()), _TASK_DOC)
+    ik: str | None = _IK
+    joints: tuple | None = _MOVING
+    q0: tuple | None = _Q0
+
+
+@dataclass(frozen=True)
+class Circle(_TaskSpace):
     """A circle of the end effector in task space, followed through numerical IK."""
 
     kind: str = "circle"
@@ -213,19 +223,11 @@ class Circle:
     radius: float = spec_field(..., _POS, "m")
     duration: float = spec_field(..., _POS, "s")
     turns: float = spec_field(1.0, _POS, "revolutions")
-    normal: tuple = spec_field((0.0, 0.0, 1.0), reals(), "plane normal")
     timing: str = spec_field("linear", choice("linear", "cubic", "quintic"), "time law along the path")
-    q_guess: tuple | None = spec_field(None, optional(reals()), _TASK_DOC)
-    ik: str | None = _IK
-    joints: tuple | None = _MOVING
-    q0: tuple | None = _Q0
-
-    def __post_init__(self):
-        _check_required(self, "center", "radius", "duration")
 
 
 @dataclass(frozen=True)
-class Spiral:
+class Spiral(_TaskSpace):
     """A spiral growing to a circle in task space (:func:`symctl.traj.spiral_to_circle`), through IK."""
 
     kind: str = "spiral"
@@ -235,33 +237,17 @@ class Spiral:
     spiral_time: float = spec_field(..., _POS, "s")
     circle_time: float = spec_field(..., _NONNEG, "s")
     turns_per_second: float = spec_field(0.25, _POS, "angular rate, turns / s")
-    normal: tuple = spec_field((0.0, 0.0, 1.0), reals(), "plane normal")
-    q_guess: tuple | None = spec_field(None, optional(reals()), _TASK_DOC)
-    ik: str | None = _IK
-    joints: tuple | None = _MOVING
-    q0: tuple | None = _Q0
-
-    def __post_init__(self):
-        _check_required(self, "center", "r_start", "radius", "spiral_time", "circle_time")
 
 
 @dataclass(frozen=True)
-class Square:
+class Square(_TaskSpace):
     """A square of the end effector in task space (:func:`symctl.traj.square`), through IK."""
 
     kind: str = "square"
     center: tuple = spec_field(..., reals(), "centre [x, y, z] in m")
     side: float = spec_field(..., _POS, "side length, m")
     side_time: float = spec_field(..., _POS, "time per side, s")
-    normal: tuple = spec_field((0.0, 0.0, 1.0), reals(), "plane normal")
     timing: str = spec_field("quintic", choice("linear", "cubic", "quintic"), "time law per side")
-    q_guess: tuple | None = spec_field(None, optional(reals()), _TASK_DOC)
-    ik: str | None = _IK
-    joints: tuple | None = _MOVING
-    q0: tuple | None = _Q0
-
-    def __post_init__(self):
-        _check_required(self, "center", "side", "side_time")
 
 
 REFERENCE_KINDS = {"multistep": MultiStep, "sinusoid": Sinusoid, "cubic": PointToPoint, "quintic": PointToPoint,
@@ -317,7 +303,7 @@ class Noise:
 
 
 @dataclass(frozen=True)
-class InputDisturbanceSpec:
+class InputDisturbanceSpec(_Checked):
     """Additive torque disturbance (:class:`symctl.sim.InputDisturbance`)."""
 
     type: str = "input"
@@ -330,12 +316,9 @@ class InputDisturbanceSpec:
     joints: tuple | None = _JOINTS
     random = False
 
-    def __post_init__(self):
-        _check_required(self, "amplitude")
-
 
 @dataclass(frozen=True)
-class InputLimitSpec:
+class InputLimitSpec(_Checked):
     """The effort limits lowered to ``scale`` times their value (:class:`symctl.sim.InputLimit`)."""
 
     type: str = "limit"
@@ -344,12 +327,9 @@ class InputLimitSpec:
     joints: tuple | None = _JOINTS
     random = False
 
-    def __post_init__(self):
-        _check_required(self, "scale")
-
 
 @dataclass(frozen=True)
-class OutputDisturbanceSpec:
+class OutputDisturbanceSpec(_Checked):
     """Additive disturbance on the measured output (:class:`symctl.sim.OutputDisturbance`)."""
 
     type: str = "output"
@@ -358,9 +338,6 @@ class OutputDisturbanceSpec:
     relative: bool = spec_field(False, flag, "amplitude as a fraction of the current output")
     joints: tuple | None = _JOINTS
     random = False
-
-    def __post_init__(self):
-        _check_required(self, "amplitude")
 
 
 def _during(v, path):
@@ -373,16 +350,13 @@ def _during(v, path):
 
 
 @dataclass(frozen=True)
-class PayloadSpec:
+class PayloadSpec(_Checked):
     """The plant's payload (kg), for the whole run or during intervals (:class:`symctl.sim.PayloadChange`)."""
 
     type: str = "payload"
     mass: float = spec_field(..., _NONNEG, "kg")
     during: tuple | None = spec_field(None, optional(_during), "[[t_on, t_off], ...] in s (absent: the whole run)")
     random = False
-
-    def __post_init__(self):
-        _check_required(self, "mass")
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,7 @@ static real nn_clip(real v, real lo, real hi) { /* np.clip */
  * (vectorised by a compiler told the machine, -O3 -march=native; each candidate's operations and
  * their order are those of one kernel lane whatever the vector width) */
 static void nn_costs(const real* p, const real* X, real* J, int joint, int D) {
-  real chi[NI][NPOP], hid[NH][NPOP], yhat[NN][NPOP], U[NNU * NN][NPOP], acc[NPOP], st[NPOP];
+  real chi[NI][NPOP], hid[NH][NPOP], yhat[NN][NPOP], U[NNU * NN][NPOP], uprev[NN][NPOP], acc[NPOP], st[NPOP];
   const int m = joint < 0 ? NN : 1, j0 = joint < 0 ? 0 : joint, j1 = joint < 0 ? NN : joint + 1;
   const int o_ref = NN * NUH + NN * NYH, o_lo = o_ref + NHOR * NN, o_hi = o_lo + NN2 * NN, o_eta = o_hi + NN2 * NN;
   int i, j, f, h, d, c;
@@ -89,20 +89,9 @@ static void nn_costs(const real* p, const real* X, real* J, int joint, int D) {
       }
     for (c = 0; c < NPOP; ++c) acc[c] += i + 1 > NN2 ? NU_TERM * st[c] : st[c];
   }
-  for (i = 0; i < NNU; ++i) { /* R du^2, and the exact penalty of |du| beyond its limit after the first move */
-    real sr[NPOP], sv[NPOP];
-    for (c = 0; c < NPOP; ++c) sr[c] = sv[c] = 0;
-    for (j = j0; j < j1; ++j)
-      for (c = 0; c < NPOP; ++c) {
-        const real prev = i == 0 ? p[j * NUH] : U[(i - 1) * NN + j][c], du = U[i * NN + j][c] - prev;
-        const real v = FABS(du) - DMAXW[j] > 0 ? FABS(du) - DMAXW[j] : 0;
-        sr[c] += RW[j] * (du * du);
-        sv[c] += v * v;
-      }
-    for (c = 0; c < NPOP; ++c) acc[c] += sr[c];
-    if (i > 0)
-      for (c = 0; c < NPOP; ++c) acc[c] += RHO * sv[c];
-  }
+  for (j = 0; j < NN; ++j) /* the input applied before the first move, per candidate */
+    for (c = 0; c < NPOP; ++c) uprev[j][c] = p[j * NUH];
+  move_costs(NNU, NN, j0, j1, NPOP, U, uprev, RW, DMAXW, RHO, acc); /* (nnmpc_cost.c's text) */
   for (c = 0; c < NPOP; ++c) J[c] = acc[c];
 }
 

@@ -62,6 +62,30 @@ static inline double exp_poly(double x) {
   return p * two_k;
 }
 
+/* The input moves' terms of the cost (eq. 2.6 / 3.34), added to acc[l] for the lanes l < nv: R du^2
+ * for every move, and rho times the squared excess of |du| over its limit for the later moves (the
+ * exact penalty).  U[i * n + j] holds move i of joint j, uprev[j] the input applied before the first.
+ * One definition: the exported controller (control/kernels/nnmpc_export.c) compiles this text with
+ * its own real type and lane count (symctl.control.nnmpc_c). */
+static inline void move_costs(int64_t Nu, int64_t n, int64_t j0, int64_t j1, int64_t nv, double U[][LANES],
+                              double uprev[][LANES], const double* R, const double* dmax, double rho, double* acc) {
+  for (int64_t i = 0; i < Nu; ++i) {
+    double sr[LANES], sv[LANES];
+    for (int64_t l = 0; l < nv; ++l) sr[l] = sv[l] = 0;
+    for (int64_t j = j0; j < j1; ++j)
+      for (int64_t l = 0; l < nv; ++l) {
+        const double prev = i == 0 ? uprev[j][l] : U[(i - 1) * n + j][l];
+        const double du = U[i * n + j][l] - prev;
+        const double v = fabs(du) - dmax[j] > 0 ? fabs(du) - dmax[j] : 0;
+        sr[l] += R[j] * (du * du);
+        sv[l] += v * v;
+      }
+    for (int64_t l = 0; l < nv; ++l) acc[l] += sr[l];
+    if (i > 0)
+      for (int64_t l = 0; l < nv; ++l) acc[l] += rho * sv[l];
+  }
+}
+
 /* iv: n, nu, ny, I, H, Nh, N1, N2, Nu, m, joint (-1: coupled), soft, prescribed, n_p, exp_kind
  * dv: nu_term, rho, pp_lim, pp_penalty
  * W1 (H, I) row-major with the input normalisation folded in, b1 (H), W2 (n, H), b2 (n),
@@ -224,22 +248,7 @@ static inline __attribute__((always_inline)) int cost_range(
         for (l = 0; l < nv; ++l) acc[l] += st[l];
       }
     }
-    /* input moves: R du^2, and the exact penalty of |du| beyond its limit for the later moves */
-    for (int64_t i = 0; i < Nu; ++i) {
-      double sr[LANES], sv[LANES];
-      for (l = 0; l < nv; ++l) sr[l] = sv[l] = 0.0;
-      for (int64_t j = j0; j < j1; ++j)
-        for (l = 0; l < nv; ++l) {
-          const double prev = i == 0 ? uprev[j][l] : U[(i - 1) * n + j][l];
-          const double du = U[i * n + j][l] - prev;
-          const double v = fabs(du) - dmax[j] > 0.0 ? fabs(du) - dmax[j] : 0.0;
-          sr[l] += R[j] * (du * du);
-          sv[l] += v * v;
-        }
-      for (l = 0; l < nv; ++l) acc[l] += sr[l];
-      if (i > 0)
-        for (l = 0; l < nv; ++l) acc[l] += rho * sv[l];
-    }
+    move_costs(Nu, n, j0, j1, nv, U, uprev, R, dmax, rho, acc);
     for (l = 0; l < nl; ++l) J[c0 + l] = acc[l];
   }
   return 0;
