@@ -122,6 +122,11 @@ class RobotSpec:
 
 # -- references ----------------------------------------------------------------------------------
 
+def _joint_indices(v, path):
+    """One joint index (0-based) or a list of them, as a tuple."""
+    return tuple(count(0)(j, path) for j in (v if isinstance(v, (list, tuple)) else [v]))
+
+
 _Q0 = spec_field(None, optional(reals()), "initial plant position (absent: the reference's first sample)")
 
 
@@ -199,14 +204,15 @@ _TASK_DOC = "joint guess for the IK of the first point, and the held joints' pos
 #: MICO (robot mico4dof, joints [0, 1, 2]; the result is checked against the robot's FK)
 _IK = spec_field(None, optional(choice("mico")), "closed-form IK instead of NumericalIK: 'mico' (thesis eq. "
                  "3.5-3.6; robot mico4dof, moving joints [0, 1, 2])")
-_MOVING = spec_field(None, optional(lambda v, p: tuple(count(0)(j, p) for j in (v if isinstance(v, (list, tuple)) else [v]))),
-                     "the joints the IK moves (absent: all; the others stay at q_guess)")
+_MOVING = spec_field(None, optional(_joint_indices), "the joints the IK moves (absent: all; the others stay at q_guess)")
 
 
 @dataclass(frozen=True)
 class _TaskSpace(_Checked):
-    """What every task-space reference has besides its path: the path's plane, the IK and the start."""
+    """What every task-space reference has besides its shape: the centre and plane of its path,
+    the IK and the start."""
 
+    center: tuple = spec_field(..., reals(), "centre [x, y, z] in m (base frame)")
     normal: tuple = spec_field((0.0, 0.0, 1.0), reals(), "plane normal")
     q_guess: tuple | None = spec_field(None, optional(reals()), _TASK_DOC)
     ik: str | None = _IK
@@ -219,7 +225,6 @@ class Circle(_TaskSpace):
     """A circle of the end effector in task space, followed through numerical IK."""
 
     kind: str = "circle"
-    center: tuple = spec_field(..., reals(), "centre [x, y, z] in m (base frame)")
     radius: float = spec_field(..., _POS, "m")
     duration: float = spec_field(..., _POS, "s")
     turns: float = spec_field(1.0, _POS, "revolutions")
@@ -231,7 +236,6 @@ class Spiral(_TaskSpace):
     """A spiral growing to a circle in task space (:func:`symctl.traj.spiral_to_circle`), through IK."""
 
     kind: str = "spiral"
-    center: tuple = spec_field(..., reals(), "centre [x, y, z] in m")
     r_start: float = spec_field(..., _NONNEG, "starting radius, m")
     radius: float = spec_field(..., _POS, "final radius, m")
     spiral_time: float = spec_field(..., _POS, "s")
@@ -244,7 +248,6 @@ class Square(_TaskSpace):
     """A square of the end effector in task space (:func:`symctl.traj.square`), through IK."""
 
     kind: str = "square"
-    center: tuple = spec_field(..., reals(), "centre [x, y, z] in m")
     side: float = spec_field(..., _POS, "side length, m")
     side_time: float = spec_field(..., _POS, "time per side, s")
     timing: str = spec_field("quintic", choice("linear", "cubic", "quintic"), "time law per side")
@@ -254,21 +257,25 @@ REFERENCE_KINDS = {"multistep": MultiStep, "sinusoid": Sinusoid, "cubic": PointT
                    "trapezoidal": Trapezoidal, "circle": Circle, "spiral": Spiral, "square": Square}
 
 
+def _tagged_from_dict(classes: dict, tag: str, what: str, v, path):
+    """The spec of the class a table's ``tag`` key names (``classes``: tag value -> class)."""
+    if type(v) in classes.values():
+        return v
+    if not isinstance(v, dict) or tag not in v:
+        raise InputError(f"{path}.{tag}", v.get(tag) if isinstance(v, dict) else v,
+                         f"a {what} table with a {tag}: one of {sorted(classes)}")
+    name = choice(*classes)(v[tag], f"{path}.{tag}")
+    return from_dict(classes[name], v, path)
+
+
 def reference_from_dict(v, path):
     """A reference spec of the kind its ``kind`` key names."""
-    if type(v) in REFERENCE_KINDS.values():
-        return v
-    if not isinstance(v, dict) or "kind" not in v:
-        raise InputError(f"{path}.kind", v.get("kind") if isinstance(v, dict) else v,
-                         f"a reference table with a kind: one of {sorted(REFERENCE_KINDS)}")
-    kind = choice(*REFERENCE_KINDS)(v["kind"], f"{path}.kind")
-    return from_dict(REFERENCE_KINDS[kind], v, path)
+    return _tagged_from_dict(REFERENCE_KINDS, "kind", "reference", v, path)
 
 
 # -- scenarios -----------------------------------------------------------------------------------
 
-_JOINTS = spec_field(None, optional(lambda v, p: tuple(count(0)(j, p) for j in (v if isinstance(v, (list, tuple)) else [v]))),
-                     "joint indices (0-based) it acts on (absent: all)")
+_JOINTS = spec_field(None, optional(_joint_indices), "joint indices (0-based) it acts on (absent: all)")
 
 
 @dataclass(frozen=True)
@@ -380,13 +387,8 @@ COMPONENT_TYPES = {"noise": Noise, "input": InputDisturbanceSpec, "limit": Input
 
 
 def component_from_dict(v, path):
-    if type(v) in COMPONENT_TYPES.values():
-        return v
-    if not isinstance(v, dict) or "type" not in v:
-        raise InputError(f"{path}.type", v.get("type") if isinstance(v, dict) else v,
-                         f"a component table with a type: one of {sorted(COMPONENT_TYPES)}")
-    kind = choice(*COMPONENT_TYPES)(v["type"], f"{path}.type")
-    return from_dict(COMPONENT_TYPES[kind], v, path)
+    """A scenario component of the type its ``type`` key names."""
+    return _tagged_from_dict(COMPONENT_TYPES, "type", "component", v, path)
 
 
 def scenario_from_list(v, path):
