@@ -230,3 +230,19 @@ def test_no_cache_is_written_into_an_object_s_dict():
                for i, line in enumerate(p.read_text(encoding="utf-8").splitlines(), 1) if "__dict__[" in line
                or "__dict__.setdefault" in line]
     assert planted == []
+
+
+_ORIGIN_WORDS = ("survivor", "mutant", "bugfix")
+
+
+def _origin_named(names) -> list[str]:
+    """Test files named for how their tests were found rather than for a behaviour."""
+    return sorted(n for n in names if n.startswith("test_") and any(w in n for w in _ORIGIN_WORDS))
+
+
+def test_no_test_file_is_named_for_its_origin():
+    assert _origin_named(p.name for p in Path(__file__).parent.glob("test_*.py")) == []
+
+
+def test_the_origin_reader_finds_a_survivors_file():
+    assert _origin_named(["test_pid.py", "test_control_survivors.py"]) == ["test_control_survivors.py"]

@@ -67,7 +67,7 @@ def test_every_evaluated_point_is_inside_the_bounds(method):
 
 def test_aoa_runs_exploration_then_exploitation_at_the_eq_2_16_switch():
     res = minimize(sphere, [-1] * 2, [1] * 2, "aoa", 8, 100, seed=0)
-    phases = res.info["trace_phase"]
+    phases = res.info["phases"]
     # TF = exp((s - s_max)/s_max) <= 0.5  <=>  s <= s_max (1 - ln 2) = 30.7
     assert phases == ["exploration"] * 30 + ["exploitation"] * 70
 
@@ -76,7 +76,10 @@ def test_aoa_initial_density_and_volume_in_unit_interval():
     opt = AOA()
     st = opt.init(np.random.default_rng(0), np.full((1, 3), -50.0), np.full((1, 3), 50.0), 1, 20, 3,
                   lambda X: sphere(X))
-    assert st["den"].min() >= 0 and st["den"].max() <= 1 and st["vol"].min() >= 0 and st["vol"].max() <= 1
+    assert st.den.min() >= 0
+    assert st.den.max() <= 1
+    assert st.vol.min() >= 0
+    assert st.vol.max() <= 1
 
 
 def test_nan_costs_are_treated_as_inf_and_counted():

@@ -13,6 +13,8 @@ import pytest
 
 from symctl import errors
 from symctl.optim import AOA, PSO, TLBO, minimize
+from symctl.optim.aoa import AOAState
+from symctl.optim.base import PopulationState
 
 LO, HI = np.array([[-2.0, -1.0, 0.0]]), np.array([[2.0, 3.0, 1.0]])
 TARGET = np.array([0.3, -0.2, 0.7])
@@ -68,7 +70,7 @@ def test_pso_two_iterations_follow_the_velocity_equation(seed):
         if pbf[k] < gf:
             g, gf = list(pb[k]), pbf[k]
         inertia *= wd
-    got = np.concatenate([st["x"][0].ravel(), st["v"][0].ravel(), st["pb_x"][0].ravel(), st["best_x"][0], [st["w"]]])
+    got = np.concatenate([st.x[0].ravel(), st.v[0].ravel(), st.pb_x[0].ravel(), st.best_x[0], [st.w]])
     want = np.concatenate([np.ravel(x), np.ravel(v), np.ravel(pb), g, [inertia]])
     assert np.allclose(got, want, rtol=0, atol=1e-14)
 
@@ -103,16 +105,17 @@ def test_tlbo_one_iteration_follows_teacher_and_learner_phases(seed):
         xn = np.clip(x_old[i] + r[i] * step, LO[0], HI[0])
         if f1(xn) < f_old[i]:
             x[i], f[i] = xn, f1(xn)
-    assert (np.allclose(st["x"][0], x, rtol=0, atol=1e-14), np.allclose(st["f"][0], f, rtol=0, atol=1e-14),
-            np.allclose(st["best_x"][0], x[int(np.argmin(f))], atol=1e-14)) == (True, True, True)
+    np.testing.assert_allclose(st.x[0], x, rtol=0, atol=1e-14, err_msg="positions")
+    np.testing.assert_allclose(st.f[0], f, rtol=0, atol=1e-14, err_msg="costs")
+    np.testing.assert_allclose(st.best_x[0], x[int(np.argmin(f))], rtol=0, atol=1e-14, err_msg="best position")
 
 
 # ---------------------------------------------------------------------------- AOA
 def _aoa_reference(opt, st0, s, s_max, dr):
     """Eq. 2.15-2.23 member by member (M = 1)."""
-    P, D = st0["x"].shape[1:]
-    x, den, vol, acc = (st0[k][0].copy() for k in ("x", "den", "vol", "acc"))
-    bx, bden, bvol, bacc = (st0[k][0] for k in ("best_x", "best_den", "best_vol", "best_acc"))
+    P, D = st0.x.shape[1:]
+    x, den, vol, acc = (a[0].copy() for a in (st0.x, st0.den, st0.vol, st0.acc))
+    bx, bden, bvol, bacc = (a[0] for a in (st0.best_x, st0.best_den, st0.best_vol, st0.best_acc))
     TF = math.exp((s - s_max) / s_max)                              # eq. 2.16
     dd = math.exp((s_max - s) / s_max) - s / s_max                  # eq. 2.17
     den_n = np.empty_like(den)
@@ -153,14 +156,15 @@ def test_aoa_one_iteration_follows_eq_2_15_to_2_23(s, s_max, phase):
     P, D = 5, 3
     opt = AOA(c1=2.0, c2=6.0, c3=2.0, c4=0.5, acc_low=0.1, acc_high=0.9)
     st = opt.init(np.random.default_rng(4), LO, HI, 1, P, D, cost)
-    st0 = {k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in st.items()}
+    st0 = st.copy()
     draws = AOA.draw_iter(np.random.default_rng(9), 1, P, D)
     x_new, den, vol, acc, explore = _aoa_reference(opt, st0, s, s_max, draws)
     st = opt.evolve(st, s, s_max, None, LO, HI, cost, draws=draws)
-    got = np.concatenate([st["x"][0].ravel(), st["den"][0].ravel(), st["vol"][0].ravel(), st["acc"][0].ravel()])
+    got = np.concatenate([st.x[0].ravel(), st.den[0].ravel(), st.vol[0].ravel(), st.acc[0].ravel()])
     want = np.concatenate([x_new.ravel(), den.ravel(), vol.ravel(), acc.ravel()])
-    assert (explore, st["trace_phase"][-1], np.allclose(got, want, rtol=1e-13, atol=1e-13)) == \
-        (phase, "exploration" if phase else "exploitation", True)
+    assert explore == phase
+    assert st.phases[-1] == ("exploration" if phase else "exploitation")
+    np.testing.assert_allclose(got, want, rtol=1e-13, atol=1e-13, err_msg="x, den, vol, acc")
 
 
 @pytest.mark.parametrize("s", [2, 9])
@@ -170,15 +174,15 @@ def test_aoa_literal_algorithm_1_applies_eq_2_15_again_after_the_acceleration(s)
     P, D = 5, 3
     opt = AOA(density_updates=2)
     st = opt.init(np.random.default_rng(4), LO, HI, 1, P, D, cost)
-    st0 = {k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in st.items()}
+    st0 = st.copy()
     rng = np.random.default_rng(9)
     draws = AOA.draw_iter(rng, 1, P, D)
     r_den2, r_vol2 = rng.random((1, P, D)), rng.random((1, P, D))
     x_new, den1, vol1, acc, _ = _aoa_reference(opt, st0, s, 10, draws)
-    den2 = den1 + r_den2[0] * (st0["best_den"][0] - den1)
-    vol2 = vol1 + r_vol2[0] * (st0["best_vol"][0] - vol1)
+    den2 = den1 + r_den2[0] * (st0.best_den[0] - den1)
+    vol2 = vol1 + r_vol2[0] * (st0.best_vol[0] - vol1)
     st = opt.evolve(st, s, 10, np.random.default_rng(9), LO, HI, cost)
-    got = np.concatenate([st["x"][0].ravel(), st["den"][0].ravel(), st["vol"][0].ravel(), st["acc"][0].ravel()])
+    got = np.concatenate([st.x[0].ravel(), st.den[0].ravel(), st.vol[0].ravel(), st.acc[0].ravel()])
     np.testing.assert_allclose(got, np.concatenate([x_new.ravel(), den2.ravel(), vol2.ravel(), acc.ravel()]),
                                rtol=1e-13, atol=1e-13)
 
@@ -205,11 +209,11 @@ def test_aoa_initialisation_is_eq_2_14():
     rx, den, vol, racc = (r.random((1, P, D))[0] for _ in range(4))
     want = np.concatenate([(LO[0] + rx * (HI[0] - LO[0])).ravel(), den.ravel(), vol.ravel(),
                            (LO[0] + racc * (HI[0] - LO[0])).ravel()])
-    got = np.concatenate([st[k][0].ravel() for k in ("x", "den", "vol", "acc")])
+    got = np.concatenate([a[0].ravel() for a in (st.x, st.den, st.vol, st.acc)])
     assert np.allclose(got, want, rtol=0, atol=1e-15)
 
 
-# --- ties, defaults and the all-inf start (mutation survivors of the first run) -------------------
+# --- ties, defaults and the all-inf start ---------------------------------------------------------
 
 @pytest.mark.parametrize("method", ["aoa", "pso", "tlbo"])
 def test_on_a_constant_cost_the_best_stays_the_first_initial_member(method):
@@ -224,7 +228,8 @@ def test_when_every_cost_is_inf_the_result_is_the_first_initial_member(method):
     res = minimize(lambda X: np.full(len(X), np.inf), LO[0], HI[0], method=method, population=5, iterations=3,
                    seed=8, on_failure="ignore")
     first = LO[0] + np.random.default_rng(8).random((1, 5, 3))[0, 0] * (HI[0] - LO[0])
-    assert np.allclose(res.x, first, rtol=0, atol=1e-15) and res.success is False
+    np.testing.assert_allclose(res.x, first, rtol=0, atol=1e-15, err_msg="x of a failed problem")
+    assert res.success is False
 
 
 def test_tlbo_greedy_acceptance_keeps_the_population_on_a_constant_cost():
@@ -232,9 +237,9 @@ def test_tlbo_greedy_acceptance_keeps_the_population_on_a_constant_cost():
     rng = np.random.default_rng(0)
     flat = lambda X: np.ones(X.shape[:2])  # noqa: E731
     st = opt.init(rng, LO, HI, 1, 6, 3, flat)
-    x0 = st["x"].copy()
+    x0 = st.x.copy()
     st = opt.evolve(st, 1, 1, rng, LO, HI, flat)
-    assert np.array_equal(st["x"], x0)
+    assert np.array_equal(st.x, x0)
 
 
 def test_minimize_defaults_are_aoa_p8_s10_seed0():
@@ -274,3 +279,39 @@ def test_the_failure_message_lists_ten_problems_and_says_there_are_more():
                             iterations=1)
     assert res.message.startswith("AOA: no candidate had a finite cost in problems [0, 1, 2, 3, 4, 5, 6, 7, 8, 9] "
                                   "... of 12 (48 NaN / inf costs in 48 evaluations)") and len(w) == 1
+
+
+# --- the state --------------------------------------------------------------------------------------
+
+def test_keep_best_carries_the_named_properties_with_the_best_member():
+    x = np.arange(12.0).reshape(1, 4, 3)
+    st = AOAState(x=x, f=np.array([[3.0, 1.0, 2.0, 5.0]]), best_x=np.zeros((1, 3)), best_f=np.array([2.0]),
+                  den=-x, vol=2 * x, acc=x + 1, best_den=np.zeros((1, 3)), best_vol=np.zeros((1, 3)),
+                  best_acc=np.zeros((1, 3)))
+    st.keep_best(carried=("den",))
+    np.testing.assert_array_equal(st.best_den[0], -x[0, 1], err_msg="the best member's density")
+    np.testing.assert_array_equal(st.best_vol[0], np.zeros(3), err_msg="a property not carried")
+    assert st.best_f[0] == 1.0
+
+
+def test_keep_best_keeps_the_incumbent_on_a_tie():
+    st = PopulationState(x=np.ones((1, 2, 2)), f=np.array([[2.0, 2.0]]), best_x=np.zeros((1, 2)),
+                         best_f=np.array([2.0]))
+    st.keep_best()
+    np.testing.assert_array_equal(st.best_x[0], np.zeros(2), err_msg="incumbent position")
+
+
+def test_a_state_copy_is_independent():
+    st = AOA().init(np.random.default_rng(0), LO, HI, 1, 4, 3, cost)
+    twin = st.copy()
+    st.x[0, 0, 0] += 1.0
+    st.phases.append("exploration")
+    assert twin.x[0, 0, 0] == st.x[0, 0, 0] - 1.0
+    assert twin.phases == []
+
+
+def test_the_aoa_phases_reach_the_result_info():
+    opt = AOA()
+    st = opt.init(np.random.default_rng(0), LO, HI, 1, 4, 3, cost)
+    st = opt.evolve(st, 1, 10, np.random.default_rng(1), LO, HI, cost)
+    assert st.traces() == {"phases": ["exploration"]}

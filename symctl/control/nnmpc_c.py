@@ -94,7 +94,7 @@ def _solver_constants(solver, precision) -> tuple[list, str]:
                 f"static const int AOA_EXPLORE[{S}] = {{{flags}}};", c_array("AOA_HYPER", aoa_hyperparameters(opt), precision)]
     if solver.method == "pso":
         w, ws = [], opt.w
-        for _ in range(S):  # (PSO.evolve's st["w"] update)
+        for _ in range(S):  # (PSOState.w, as PSO.evolve damps it)
             w.append(ws)
             ws = ws * opt.w_damping
         return [c_array("PSO_W", w, precision), c_array("PSO_HYPER", [opt.c1, opt.c2, opt.v_clamp], precision)]

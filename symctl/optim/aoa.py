@@ -23,19 +23,42 @@ values Hashim et al. suggest for engineering problems).  Faithfulness notes:
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
 import numpy as np
 
 from symctl.errors import InputError
 
-from .base import Optimizer, register, check_float
+from .base import Optimizer, PopulationState, register, check_float
 
-__all__ = ["AOA"]
+__all__ = ["AOA", "AOAState"]
+
+
+#: the object's properties whose values the best object carries with it
+_CARRIED = ("den", "vol", "acc")
 
 
 def _other_index(rng, M, P):
     """A random index != j for every (problem, object j)."""
     r = rng.integers(0, P - 1, size=(M, P))
     return r + (r >= np.arange(P))
+
+
+@dataclass
+class AOAState(PopulationState):
+    """The objects: positions ``x`` (costs ``f``), densities, volumes, normalised accelerations,
+    those of the best object, and the phase of every iteration so far."""
+
+    den: np.ndarray = None  #: (M, P, D) densities (eq. 2.14, 2.15)
+    vol: np.ndarray = None  #: (M, P, D) volumes
+    acc: np.ndarray = None  #: (M, P, D) normalised accelerations (eq. 2.20)
+    best_den: np.ndarray = None  #: (M, D) the best object's density
+    best_vol: np.ndarray = None  #: (M, D) its volume
+    best_acc: np.ndarray = None  #: (M, D) its acceleration
+    phases: list = field(default_factory=list)  #: "exploration" / "exploitation" per iteration (eq. 2.16)
+
+    def traces(self) -> dict:
+        return {"phases": list(self.phases)}
 
 
 @register
@@ -55,14 +78,6 @@ class AOA(Optimizer):
             raise InputError("density_updates", density_updates,
                              "1 (eq. 2.15 once per iteration, the paper) or 2 (Algorithm 1's listing, lines 15 and 24)")
         self.density_updates = int(density_updates)
-
-    def _best(self, st):
-        j = np.argmin(st["f"], axis=1)
-        m = np.arange(st["f"].shape[0])
-        better = st["f"][m, j] < st["best_f"]
-        for key, src in (("best_x", "x"), ("best_den", "den"), ("best_vol", "vol"), ("best_acc", "acc")):
-            st[key][better] = st[src][m, j][better]
-        st["best_f"][better] = st["f"][m, j][better]
 
     @staticmethod
     def phase_constants(s, s_max) -> tuple:
@@ -92,26 +107,25 @@ class AOA(Optimizer):
         acc = lo + r["r_acc"] * (hi - lo)                    # eq. 2.14
         f = evaluate(x)
         # start from object 0 so the best is a member of the population even if every cost is inf
-        st = {"x": x, "den": den, "vol": vol, "acc": acc, "f": f, "best_f": np.full(M, np.inf),
-              "best_x": x[:, 0].copy(), "best_den": den[:, 0].copy(), "best_vol": vol[:, 0].copy(),
-              "best_acc": acc[:, 0].copy(), "trace_phase": []}
-        self._best(st)
+        st = AOAState(x=x, f=f, best_x=x[:, 0].copy(), best_f=np.full(M, np.inf), den=den, vol=vol, acc=acc,
+                      best_den=den[:, 0].copy(), best_vol=vol[:, 0].copy(), best_acc=acc[:, 0].copy())
+        st.keep_best(carried=_CARRIED)
         return st
 
     def evolve(self, st, s, s_max, rng, lower, upper, evaluate, draws=None):
-        M, P, D = st["x"].shape
+        M, P, D = st.x.shape
         if draws is not None and self.density_updates != 1:
             raise InputError("density_updates", self.density_updates, "1 with precomputed draws (the compiled stream)")
         r = draws or self.draw_iter(rng, M, P, D)
         TF, d = self.phase_constants(s, s_max)                              # eq. 2.16, 2.17
-        bden, bvol, bacc, bx = (st[k][:, None, :] for k in ("best_den", "best_vol", "best_acc", "best_x"))
-        den = st["den"] + r["r_den"] * (bden - st["den"])                   # eq. 2.15
-        vol = st["vol"] + r["r_vol"] * (bvol - st["vol"])                   # eq. 2.15
+        bden, bvol, bacc, bx = (a[:, None, :] for a in (st.best_den, st.best_vol, st.best_acc, st.best_x))
+        den = st.den + r["r_den"] * (bden - st.den)                         # eq. 2.15
+        vol = st.vol + r["r_vol"] * (bvol - st.vol)                         # eq. 2.15
         explore = TF <= self.tf_switch
         m = np.arange(M)[:, None]
         if explore:
             mr = r["mr"]
-            acc = (st["den"][m, mr] + st["vol"][m, mr] * st["acc"][m, mr]) / (den * vol)   # eq. 2.18
+            acc = (st.den[m, mr] + st.vol[m, mr] * st.acc[m, mr]) / (den * vol)            # eq. 2.18
         else:
             acc = (bden + bvol * bacc) / (den * vol)                                       # eq. 2.19
         amin = acc.min(axis=1, keepdims=True)
@@ -121,15 +135,15 @@ class AOA(Optimizer):
         if self.density_updates == 2:  # Algorithm 1, line 24: eq. 2.15 again, before the positions
             den = den + rng.random((M, P, D)) * (bden - den)                                # eq. 2.15
             vol = vol + rng.random((M, P, D)) * (bvol - vol)                                # eq. 2.15
-        x = st["x"]
+        x = st.x
         if explore:
-            pr = st["x"][m, r["pr"]]
+            pr = st.x[m, r["pr"]]
             x_new = x + self.c1 * r["r_pos"] * acc_n * d * (pr - x)                        # eq. 2.21
         else:
             F = np.where(2 * r["r_F"] - self.c4 <= 0.5, 1.0, -1.0)                         # eq. 2.23
             x_new = bx + F * self.c2 * r["r_pos"] * acc_n * d * (self.c3 * TF * bx - x)    # eq. 2.22
         x_new = np.clip(x_new, lower[:, None, :], upper[:, None, :])
-        st.update(x=x_new, den=den, vol=vol, acc=acc_n, f=evaluate(x_new))
-        st["trace_phase"].append("exploration" if explore else "exploitation")
-        self._best(st)
+        st.x, st.den, st.vol, st.acc, st.f = x_new, den, vol, acc_n, evaluate(x_new)
+        st.phases.append("exploration" if explore else "exploitation")
+        st.keep_best(carried=_CARRIED)
         return st

@@ -16,6 +16,7 @@ or stay silent per ``on_failure``.  Every random draw comes from
 
 from __future__ import annotations
 
+import copy
 import inspect
 import warnings
 from dataclasses import dataclass, field
@@ -27,7 +28,7 @@ from symctl.validate import check_choice, check_float, check_int, real_array
 
 FAILURE_POLICIES = ("warn", "raise", "ignore")
 
-__all__ = ["OptimizeResult", "Optimizer", "minimize", "minimize_many", "make_optimizer", "register", "REGISTRY", "check_int", "check_float"]
+__all__ = ["OptimizeResult", "PopulationState", "Optimizer", "minimize", "minimize_many", "make_optimizer", "register", "REGISTRY", "check_int", "check_float"]
 
 
 @dataclass
@@ -47,8 +48,43 @@ class OptimizeResult:
     message: str = ""  #: why not, naming the failed problems
 
 
+@dataclass
+class PopulationState:
+    """An optimizer's state between iterations: M problems of P members in D variables.
+
+    Each algorithm extends it with its own fields (AOA's densities, PSO's velocities); what an
+    algorithm records per iteration for :attr:`OptimizeResult.info` is :meth:`traces`.
+    """
+
+    x: np.ndarray  #: (M, P, D) the population
+    f: np.ndarray  #: (M, P) its costs
+    best_x: np.ndarray  #: (M, D) the best member found so far per problem
+    best_f: np.ndarray  #: (M,) its cost (+inf until a finite cost is found)
+
+    def traces(self) -> dict:
+        """What the method recorded per iteration, for ``OptimizeResult.info`` (none here)."""
+        return {}
+
+    def copy(self):
+        """An independent copy (arrays and lists copied)."""
+        return copy.deepcopy(self)
+
+    def keep_best(self, x=None, f=None, carried=()) -> None:
+        """Take each problem's best member of (x, f) (default: the population) where it beats
+        ``best_f``; ``carried``: names ``a`` whose ``best_a`` follows the member (AOA's den, vol, acc)."""
+        x, f = (self.x if x is None else x), (self.f if f is None else f)
+        j = np.argmin(f, axis=1)
+        m = np.arange(f.shape[0])
+        better = f[m, j] < self.best_f
+        self.best_x[better] = x[m, j][better]
+        for name in carried:
+            getattr(self, "best_" + name)[better] = getattr(self, name)[m, j][better]
+        self.best_f[better] = f[m, j][better]
+
+
 class Optimizer:
-    """Base class: subclasses implement :meth:`init` and :meth:`evolve` on batched arrays."""
+    """Base class: subclasses implement :meth:`init` and :meth:`evolve` on batched arrays (a
+    :class:`PopulationState` in, the next one out)."""
 
     name = "optimizer"
 
@@ -91,18 +127,17 @@ class Optimizer:
             return np.where(bad, np.inf, f)
 
         state = self.init(rng, lower, upper, M, P, D, evaluate)
-        hist = [state["best_f"].copy()]
+        hist = [state.best_f.copy()]
         for it in range(1, S + 1):
             state = self.evolve(state, it, S, rng, lower, upper, evaluate)
-            hist.append(state["best_f"].copy())
-        failed = np.flatnonzero(~np.isfinite(state["best_f"]))
+            hist.append(state.best_f.copy())
+        failed = np.flatnonzero(~np.isfinite(state.best_f))
         message = ("" if not failed.size else
                    f"{self.name}: no candidate had a finite cost in problems {failed[:10].tolist()}"
                    f"{' ...' if failed.size > 10 else ''} of {M} ({counter['nan']} NaN / inf costs in "
                    f"{counter['nfev'] * M} evaluations): x is a random point of the box, not a solution")
-        info = {k: v for k, v in state.items() if k.startswith("trace_")}
-        info["failed"] = failed.tolist()
-        return OptimizeResult(x=state["best_x"], fun=state["best_f"], nfev=counter["nfev"], nit=S,
+        info = {**state.traces(), "failed": failed.tolist()}
+        return OptimizeResult(x=state.best_x, fun=state.best_f, nfev=counter["nfev"], nit=S,
                               history=np.array(hist), n_nan=counter["nan"], method=self.name, seed=seed,
                               info=info, success=not failed.size, message=message)
 

@@ -102,7 +102,7 @@ def _draws(method, opt, rng, M, P, D, S):
         for s in range(S):
             riter[s] = PSO.draw_iter(rng, M, P, D)
             w[s] = ws
-            ws = ws * opt.w_damping                         # (PSO.evolve's st["w"] update)
+            ws = ws * opt.w_damping                         # (PSOState.w, as PSO.evolve damps it)
         return rinit, riter, None, None, w, None, np.array([opt.c1, opt.c2, opt.v_clamp])
     rinit = TLBO.draw_init(rng, M, P, D)
     riter = np.empty((S, 2, M, P, D))

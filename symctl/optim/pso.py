@@ -8,11 +8,23 @@ Velocities start at zero.  Personal and global bests are kept greedily.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-from .base import Optimizer, register, check_float
+from .base import Optimizer, PopulationState, register, check_float
 
 __all__ = ["PSO"]
+
+
+@dataclass
+class PSOState(PopulationState):
+    """The swarm: positions ``x`` (costs ``f``), velocities, personal bests, the inertia weight."""
+
+    v: np.ndarray = None  #: (M, P, D) velocities
+    pb_x: np.ndarray = None  #: (M, P, D) each particle's best position
+    pb_f: np.ndarray = None  #: (M, P) its cost
+    w: float = 1.0  #: the inertia weight of the next iteration (w_damping^s w)
 
 
 @register
@@ -43,24 +55,20 @@ class PSO(Optimizer):
         f = evaluate(x)
         j = np.argmin(f, axis=1)
         m = np.arange(M)
-        return {"x": x, "v": np.zeros_like(x), "pb_x": x.copy(), "pb_f": f.copy(), "best_x": x[m, j].copy(),
-                "best_f": f[m, j].copy(), "w": self.w}
+        return PSOState(x=x, f=f, best_x=x[m, j].copy(), best_f=f[m, j].copy(), v=np.zeros_like(x), pb_x=x.copy(),
+                        pb_f=f.copy(), w=self.w)
 
     def evolve(self, st, it, iterations, rng, lower, upper, evaluate):
-        M, P, D = st["x"].shape
+        M, P, D = st.x.shape
         vmax = (self.v_clamp * (upper - lower))[:, None, :]
         r1, r2 = self.draw_iter(rng, M, P, D)
-        v = st["w"] * st["v"] + self.c1 * r1 * (st["pb_x"] - st["x"]) + self.c2 * r2 * (st["best_x"][:, None] - st["x"])
+        v = st.w * st.v + self.c1 * r1 * (st.pb_x - st.x) + self.c2 * r2 * (st.best_x[:, None] - st.x)
         v = np.clip(v, -vmax, vmax)
-        x = np.clip(st["x"] + v, lower[:, None, :], upper[:, None, :])
+        x = np.clip(st.x + v, lower[:, None, :], upper[:, None, :])
         f = evaluate(x)
-        imp = f < st["pb_f"]
-        st["pb_x"] = np.where(imp[..., None], x, st["pb_x"])
-        st["pb_f"] = np.where(imp, f, st["pb_f"])
-        j = np.argmin(st["pb_f"], axis=1)
-        m = np.arange(M)
-        better = st["pb_f"][m, j] < st["best_f"]
-        st["best_x"][better] = st["pb_x"][m, j][better]
-        st["best_f"][better] = st["pb_f"][m, j][better]
-        st.update(x=x, v=v, w=st["w"] * self.w_damping)
+        imp = f < st.pb_f
+        st.pb_x = np.where(imp[..., None], x, st.pb_x)
+        st.pb_f = np.where(imp, f, st.pb_f)
+        st.keep_best(st.pb_x, st.pb_f)
+        st.x, st.f, st.v, st.w = x, f, v, st.w * self.w_damping
         return st

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from .aoa import _other_index
-from .base import Optimizer, register
+from .base import Optimizer, PopulationState, register
 
 __all__ = ["TLBO"]
 
@@ -35,39 +35,31 @@ class TLBO(Optimizer):
     def init(self, rng, lower, upper, M, P, D, evaluate):
         lo, hi = lower[:, None, :], upper[:, None, :]
         x = lo + self.draw_init(rng, M, P, D) * (hi - lo)
-        f = evaluate(x)
-        st = {"x": x, "f": f, "best_x": x[:, 0].copy(), "best_f": np.full(M, np.inf)}
-        self._best(st)
+        st = PopulationState(x=x, f=evaluate(x), best_x=x[:, 0].copy(), best_f=np.full(M, np.inf))
+        st.keep_best()
         return st
-
-    def _best(self, st):
-        j = np.argmin(st["f"], axis=1)
-        m = np.arange(st["f"].shape[0])
-        better = st["f"][m, j] < st["best_f"]
-        st["best_x"][better] = st["x"][m, j][better]
-        st["best_f"][better] = st["f"][m, j][better]
 
     @staticmethod
     def _accept(st, x_new, f_new):
-        imp = f_new < st["f"]
-        st["x"] = np.where(imp[..., None], x_new, st["x"])
-        st["f"] = np.where(imp, f_new, st["f"])
+        imp = f_new < st.f
+        st.x = np.where(imp[..., None], x_new, st.x)
+        st.f = np.where(imp, f_new, st.f)
 
     def evolve(self, st, it, iterations, rng, lower, upper, evaluate):
-        M, P, D = st["x"].shape
+        M, P, D = st.x.shape
         r = self.draw_iter(rng, M, P, D)
         lo, hi = lower[:, None, :], upper[:, None, :]
-        x = st["x"]
+        x = st.x
         m = np.arange(M)
-        teacher = x[m, np.argmin(st["f"], axis=1)][:, None, :]
+        teacher = x[m, np.argmin(st.f, axis=1)][:, None, :]
         mean = x.mean(axis=1, keepdims=True)
         x_new = np.clip(x + r["r_teacher"] * (teacher - r["TF"] * mean), lo, hi)         # teacher phase
         self._accept(st, x_new, evaluate(x_new))
-        x, f = st["x"], st["f"]
+        x, f = st.x, st.f
         partner = r["partner"]
         xp, fp = x[m[:, None], partner], f[m[:, None], partner]
         direction = np.where((f < fp)[..., None], x - xp, xp - x)
         x_new = np.clip(x + r["r_learner"] * direction, lo, hi)                          # learner phase
         self._accept(st, x_new, evaluate(x_new))
-        self._best(st)
+        st.keep_best()
         return st
