@@ -197,8 +197,11 @@ def test_actuated_plant_options_are_checked(tmp_path, kw, err, pattern):
 def test_a_single_motor_not_in_a_list_is_named(tmp_path):
     from symctl.sim.actuated import ActuatedPlant
 
-    with pytest.raises(errors.ShapeError, match=r"^actuators: got 'not a list', expected one DCMotor per joint \(1 for rotor"):
+    with pytest.raises(errors.ShapeError) as raised:
         ActuatedPlant(rotor(tmp_path), 0.01, DCMotor(L=0.0, **MOTOR), HBridgePWM(24.0))
+    assert raised.value.field == "actuators"
+    assert raised.value.value == "not a list"
+    assert "one DCMotor per joint (1 for rotor" in raised.value.expected
 
 
 # -- combinations of actuators / drives / command (issue 28): supported or refused before the run ----

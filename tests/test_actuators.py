@@ -104,8 +104,9 @@ def test_motor_parameters_out_of_range_are_named(field, kw):
 
 @pytest.mark.parametrize("bad", [[np.nan], [np.inf, 0.0], "ab"])
 def test_duty_cycles_that_are_not_finite_numbers_are_refused(bad):
-    with pytest.raises(errors.InputError, match=r"^duty cycle: got "):
+    with pytest.raises(errors.InputError) as raised:
         HBridgePWM(12.0).voltage(bad)
+    assert raised.value.field == "duty cycle"
 
 
 @pytest.mark.parametrize("kw, field", [({"V_supply": 0.0}, "V_supply"), ({"V_supply": 12.0, "resolution": 0}, "resolution"),
@@ -116,8 +117,10 @@ def test_h_bridge_settings_out_of_range_are_named(kw, field):
 
 
 def test_a_lead_that_is_not_positive_is_named():
-    with pytest.raises(errors.InputError, match=r"^LinearDCDrive\.lead: got 0"):
+    with pytest.raises(errors.InputError) as raised:
         LinearDCDrive(R=1.0, L=0.0, Kt=0.02, Kb=0.02, lead=0.0, V_max=12.0)
+    assert raised.value.field == "LinearDCDrive.lead"
+    assert raised.value.value == 0.0
 
 
 def test_the_scara_drives_reach_the_thesis_ratings_as_no_load_speeds():

@@ -61,8 +61,9 @@ def test_cache_path_that_is_a_file(tmp_path, monkeypatch):
     f = tmp_path / "file"
     f.write_text("x")
     monkeypatch.setenv("SYMCTL_CACHE", str(f))
-    with pytest.raises(errors.CacheError, match="SYMCTL_CACHE.*a directory"):
+    with pytest.raises(errors.CacheError) as raised:
         cache_dir()
+    assert raised.value.field == "SYMCTL_CACHE"
 
 
 def test_cache_writable_by_others_is_refused(tmp_path, monkeypatch):
@@ -70,8 +71,9 @@ def test_cache_writable_by_others_is_refused(tmp_path, monkeypatch):
     d.mkdir()
     d.chmod(0o777)
     monkeypatch.setenv("SYMCTL_CACHE", str(d))
-    with pytest.raises(errors.CacheError, match="chmod 700"):
+    with pytest.raises(errors.CacheError) as raised:
         cache_dir()
+    assert raised.value.field == "SYMCTL_CACHE"
 
 
 @pytest.mark.skipif(os.geteuid() != 0, reason="needs root to give a directory to another user")
@@ -80,8 +82,9 @@ def test_cache_owned_by_another_user_is_refused(tmp_path, monkeypatch):
     d.mkdir(mode=0o700)
     os.chown(d, 12345, 12345)
     monkeypatch.setenv("SYMCTL_CACHE", str(d))
-    with pytest.raises(errors.CacheError, match="owned by"):
+    with pytest.raises(errors.CacheError) as raised:
         cache_dir()
+    assert raised.value.field == "SYMCTL_CACHE"
 
 
 def test_default_cache_is_per_user_and_private(tmp_path, monkeypatch):

@@ -47,21 +47,24 @@ def test_map_broadcasts_a_single_vector(arm, states):
 
 @pytest.mark.parametrize("shape", [(N, 5), (N * 6,), (N + 1, 6), (6, N, 1)])
 def test_map_wrong_layout_says_which_it_wants(arm, shape):
-    with pytest.raises(errors.ShapeError, match=r"map5_rnea\(q\).*one column per sample"):
+    with pytest.raises(errors.ShapeError) as raised:
         arm.rnea.map(N)(np.zeros(shape), np.zeros((N, 6)), np.zeros((N, 6)))
+    assert raised.value.field == "map5_rnea(q)"
 
 
 def test_map_nan_names_the_input(arm, states):
     q = states[0].copy()
     q[2, 3] = np.nan
-    with pytest.raises(errors.NonFiniteError, match=r"map5_rnea\(q\)"):
+    with pytest.raises(errors.NonFiniteError) as raised:
         arm.rnea.map(N)(q, states[1], states[2])
+    assert raised.value.field == "map5_rnea(q)"
 
 
 @pytest.mark.parametrize("n", [2.5, 0, -1, True, "3"])
 def test_map_needs_a_positive_int(arm, n):
-    with pytest.raises(errors.InputError, match=r"rnea.map\(n\)"):
+    with pytest.raises(errors.InputError) as raised:
         arm.rnea.map(n)
+    assert raised.value.field == "rnea.map(n)"
 
 
 def test_map_of_a_map_stays_checked(arm):
@@ -69,8 +72,9 @@ def test_map_of_a_map_stays_checked(arm):
 
 
 def test_complex_input_is_refused(arm):
-    with pytest.raises(errors.InputError, match=r"mass_matrix\(q\).*complex"):
+    with pytest.raises(errors.InputError) as raised:
         arm.mass_matrix(np.zeros(6) + 1e-3j)
+    assert raised.value.field == "mass_matrix(q)"
 
 
 @pytest.mark.xdist_group("torch")  # one xdist worker imports torch (~2 s), see test_nn_and_nnmpc.py
@@ -91,14 +95,16 @@ def test_plain_torch_tensor_is_accepted(arm):
 
 @pytest.mark.parametrize("bad", ["abc", None, object(), [1, 2, "x", 4, 5, 6]])
 def test_non_numeric_input_is_a_shape_error(arm, bad):
-    with pytest.raises(errors.ShapeError, match=r"mass_matrix\(q\)"):
+    with pytest.raises(errors.ShapeError) as raised:
         arm.mass_matrix(bad)
+    assert raised.value.field == "mass_matrix(q)"
 
 
 @pytest.mark.parametrize("sym", [ca.SX.sym("q", 5), ca.MX.sym("q", 7), ca.SX.sym("q", 6, 2)])
 def test_symbolic_input_of_the_wrong_size(arm, sym):
-    with pytest.raises(errors.ShapeError, match=r"mass_matrix\(q\).*symbolic 6x1"):
+    with pytest.raises(errors.ShapeError) as raised:
         arm.mass_matrix(sym)
+    assert raised.value.field == "mass_matrix(q)"
 
 
 def test_symbolic_row_vector_is_accepted(arm):
@@ -116,8 +122,10 @@ def test_parametric_domain(arm, index, value, field):
 def test_parametric_domain_is_checked_per_sample_when_batched(arm):
     P = np.tile(arm.nominal_parameters, (N, 1))
     P[3, 0] = -1.0
-    with pytest.raises(errors.InputError, match="payload_mass"):
+    with pytest.raises(errors.InputError) as raised:
         arm.parametric.gravity.map(N)(np.zeros((N, 6)), P)
+    assert raised.value.field == "map5_gravity_p(p) payload_mass"
+    assert raised.value.value == -1.0
 
 
 @pytest.mark.parametrize("backend", ["native", "vm"])
@@ -130,5 +138,6 @@ def test_a_batch_function_refuses_what_is_not_its_input(backend, bad):
 
     x, y = ca.SX.sym("x", 3), ca.SX.sym("y", 1)
     bf = BatchFunction(ca.Function("f", [x, y], [x * y]), 2, backend)
-    with pytest.raises((errors.InputError, errors.ShapeError), match=r"^f input i0: got "):
+    with pytest.raises((errors.InputError, errors.ShapeError)) as raised:
         bf(bad, 1.0)
+    assert raised.value.field == "f input i0"

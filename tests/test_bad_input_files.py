@@ -23,8 +23,10 @@ def test_an_interrupted_save_leaves_the_previous_file_intact_and_no_temporary(tm
 
 def test_suffix_like_numpy_and_no_object_arrays(tmp_path):
     p = save_npz_atomic(tmp_path / "r", compressed=False, a=np.ones(2))
-    with pytest.raises(errors.InputError, match="object"):
+    with pytest.raises(errors.InputError) as raised:
         save_npz_atomic(tmp_path / "o.npz", a=np.array([{"x": 1}], dtype=object))
+    assert raised.value.field == "array 'a' of o.npz"
+    assert raised.value.value == "an object array"
     assert p.name == "r.npz" and p.is_file() and not (tmp_path / "o.npz").exists()
 
 

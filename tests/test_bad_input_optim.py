@@ -45,24 +45,32 @@ def test_partly_nan_cost_still_succeeds_and_counts():
 
 
 def test_minus_inf_cost_is_an_error():
-    with pytest.raises(errors.InputError, match=r"cost\(X\) result.*-inf"):
+    with pytest.raises(errors.InputError) as raised:
         minimize(lambda X: np.full(len(X), -np.inf), *BOX)
+    assert raised.value.field == "cost(X) result"
+    assert raised.value.value == "-inf"
 
 
 @pytest.mark.parametrize("value", [["a"] * 8, [object()] * 8])
 def test_non_numeric_cost_is_an_error(value):
-    with pytest.raises(errors.InputError, match=r"cost\(X\) result"):
+    with pytest.raises(errors.InputError) as raised:
         minimize(lambda X: value, *BOX)
+    assert raised.value.field == "cost(X) result"
+    assert raised.value.value == "ndarray"
 
 
 def test_complex_cost_is_an_error():
-    with pytest.raises(errors.InputError, match=r"cost\(X\) result.*complex"):
+    with pytest.raises(errors.InputError) as raised:
         minimize(lambda X: sphere(X) + 1j, *BOX)
+    assert raised.value.field == "cost(X) result"
+    assert raised.value.value == "complex values"
 
 
 def test_wrong_number_of_costs_is_a_shape_error():
-    with pytest.raises(errors.ShapeError, match=r"cost\(X\) result"):
+    with pytest.raises(errors.ShapeError) as raised:
         minimize(lambda X: np.zeros(3), *BOX)
+    assert raised.value.field == "cost(X) result"
+    assert raised.value.value == (1, 3)
 
 
 def test_user_exceptions_propagate_unchanged():
@@ -77,8 +85,10 @@ def test_user_exceptions_propagate_unchanged():
 
 @pytest.mark.parametrize("lower, upper", [([], []), (np.zeros(0), np.zeros(0))])
 def test_empty_bounds(lower, upper):
-    with pytest.raises(errors.ShapeError, match="bounds.*at least one"):
+    with pytest.raises(errors.ShapeError) as raised:
         minimize(sphere, lower, upper)
+    assert raised.value.field == "bounds"
+    assert raised.value.value == ((0,), (0,))
 
 
 @pytest.mark.parametrize("lower, upper, match", [(["a", 0], [1, 1], "bounds"), ([0, np.nan], [1, 1], "bounds"),
@@ -90,8 +100,9 @@ def test_bad_bounds(lower, upper, match):
 
 @pytest.mark.parametrize("seed", [1.5, "1", -1, True])
 def test_seed_must_be_a_non_negative_int(seed):
-    with pytest.raises(errors.InputError, match="seed"):
+    with pytest.raises(errors.InputError) as raised:
         minimize(sphere, *BOX, seed=seed)
+    assert raised.value.field == "seed"
 
 
 def test_same_seed_same_result():
@@ -106,12 +117,18 @@ def test_unknown_option_lists_the_valid_ones(method, bad):
 
 
 def test_unknown_method_and_policy():
-    with pytest.raises(errors.InputError, match="method"):
+    with pytest.raises(errors.InputError) as raised:
         minimize(sphere, *BOX, method="ga")
-    with pytest.raises(errors.InputError, match="on_failure"):
+    assert raised.value.field == "method"
+    assert raised.value.value == "ga"
+    with pytest.raises(errors.InputError) as raised:
         minimize(sphere, *BOX, on_failure="shout")
+    assert raised.value.field == "on_failure"
+    assert raised.value.value == "shout"
 
 
 def test_cost_must_be_callable():
-    with pytest.raises(errors.InputError, match="cost"):
+    with pytest.raises(errors.InputError) as raised:
         minimize(3.0, *BOX)
+    assert raised.value.field == "cost"
+    assert raised.value.value == "float"

@@ -28,15 +28,17 @@ def _sim(arm, ref, **kw):
 
 @pytest.mark.parametrize("runs", [2.7, 0, -1, True, "3", None])
 def test_runs_must_be_a_positive_int(arm, ref, runs):
-    with pytest.raises(errors.InputError, match="runs"):
+    with pytest.raises(errors.InputError) as raised:
         _sim(arm, ref, runs=runs)
+    assert raised.value.field == "runs"
 
 
 @pytest.mark.parametrize("field, value", [("q0", np.zeros(3)), ("q0", np.zeros((3, 2))), ("dq0", np.zeros((2, 3))),
                                           ("q0", [0.0, np.nan]), ("dq0", "abc")])
 def test_initial_state_shapes_and_values(arm, ref, field, value):
-    with pytest.raises(errors.InputError, match=field):
+    with pytest.raises(errors.InputError) as raised:
         _sim(arm, ref, runs=2, **{field: value})
+    assert raised.value.field == field
 
 
 def test_initial_state_per_run_is_accepted(arm, ref):
@@ -47,37 +49,50 @@ def test_initial_state_per_run_is_accepted(arm, ref):
 
 @pytest.mark.parametrize("value", [np.nan, -1.0, 0.0, "fast"])
 def test_max_speed_must_be_positive(arm, ref, value):
-    with pytest.raises(errors.InputError, match="max_speed"):
+    with pytest.raises(errors.InputError) as raised:
         _sim(arm, ref, max_speed=value, diverged="nan")
+    assert raised.value.field == "max_speed"
 
 
 def test_non_integer_seed_is_refused(arm, ref):
-    with pytest.raises(errors.InputError, match="seed"):
+    with pytest.raises(errors.InputError) as raised:
         _sim(arm, ref, seed=1.5)
+    assert raised.value.field == "seed"
+    assert raised.value.value == 1.5
 
 
 def test_non_uniform_time_grid_is_refused(ref):
     t = ref.t.copy()
     t[5:] += 0.003
-    with pytest.raises(errors.InputError, match="Reference.t.*uniform"):
+    with pytest.raises(errors.InputError) as raised:
         Reference(t, ref.q, ref.dq, ref.ddq)
+    assert raised.value.field == "Reference.t"
+    assert raised.value.value == "a step of 0.013 s at sample 4 (first step 0.01 s)"
 
 
 def test_decreasing_time_grid_is_refused(ref):
-    with pytest.raises(errors.InputError, match="Reference.t"):
+    with pytest.raises(errors.InputError) as raised:
         Reference(ref.t[::-1].copy(), ref.q, ref.dq, ref.ddq)
+    assert raised.value.field == "Reference.t"
+    assert raised.value.value == "a step of -0.01 s at sample 2 (first step -0.01 s)"
 
 
 def test_controller_sampling_time_must_match_the_reference(arm, ref):
-    with pytest.raises(errors.InputError, match="PID sampling time.*0.01"):
+    with pytest.raises(errors.InputError) as raised:
         _sim(arm, ref, controller=PID(2, 10, 1, 1, Ts=0.005))
+    assert raised.value.field == "PID sampling time"
+    assert raised.value.value == 0.005
 
 
 def test_scenario_as_a_plain_list_is_refused(arm, ref):
-    with pytest.raises(errors.InputError, match="scenario.*Scenario"):
+    with pytest.raises(errors.InputError) as raised:
         _sim(arm, ref, scenario=[InputDisturbance(1.0)])
-    with pytest.raises(errors.InputError, match="Scenario component 0"):
+    assert raised.value.field == "scenario"
+    assert raised.value.value == "list"
+    with pytest.raises(errors.InputError) as raised:
         Scenario([InputDisturbance(1.0)])
+    assert raised.value.field == "Scenario component 0"
+    assert raised.value.value == "list"
 
 
 @pytest.mark.parametrize("component, field", [
@@ -114,8 +129,9 @@ def test_relative_disturbance_on_an_unlimited_joint_is_refused(tmp_path, ref):
 <joint name="j" type="continuous"><parent link="base"/><child link="a"/><axis xyz="0 0 1"/></joint></robot>""")
     r = symctl.load_robot(p)
     one = sinusoid(0.2, 0.5, 0.2, 0.01, offset=np.zeros(1))
-    with pytest.raises(errors.InputError, match="InputDisturbance.relative.*finite effort limit"):
+    with pytest.raises(errors.InputError) as raised:
         simulate(r, CTC(r, 100, 20), one, scenario=Scenario(InputDisturbance(-0.2, relative=True)), backend="vm")
+    assert raised.value.field == "InputDisturbance.relative"
 
 
 class _Kick(PID):
@@ -149,29 +165,40 @@ def test_non_finite_plant_state_is_flagged_under_nan(arm, ref):
     (lambda arm: PID(2.5, 1, 0, 0, 0.01), "n"),
 ])
 def test_controller_joint_count(arm, make, field):
-    with pytest.raises(errors.InputError, match=field):
+    with pytest.raises(errors.InputError) as raised:
         make(arm)
+    assert raised.value.field == "n (joints)"
 
 
 def test_non_numeric_gains(arm, ref):
-    with pytest.raises(errors.InputError, match="kp"):
+    with pytest.raises(errors.InputError) as raised:
         _sim(arm, ref, controller=CTC(arm, "a", 1))
+    assert raised.value.field == "kp"
+    assert raised.value.value == "a"
 
 
 def test_robot_and_controller_types(arm, ref):
-    with pytest.raises(errors.InputError, match="robot"):
+    with pytest.raises(errors.InputError) as raised:
         simulate(None, CTC(arm, 1, 1), ref)
-    with pytest.raises(errors.InputError, match="controller"):
+    assert raised.value.field == "robot"
+    assert raised.value.value == "NoneType"
+    with pytest.raises(errors.InputError) as raised:
         simulate(arm, None, ref)
+    assert raised.value.field == "controller"
+    assert raised.value.value == "NoneType"
 
 
 def test_plant_backend_is_checked_at_construction(arm):
     from symctl.sim import Plant
-    with pytest.raises(errors.InputError, match="backend"):
+    with pytest.raises(errors.InputError) as raised:
         Plant(arm, 0.01, backend="gpu")
+    assert raised.value.field == "backend"
+    assert raised.value.value == "gpu"
 
 
 def test_ragged_setpoints(arm):
     from symctl.traj import multi_step
-    with pytest.raises(errors.InputError, match="setpoints"):
+    with pytest.raises(errors.InputError) as raised:
         multi_step([[0, 1], [1]], [1, 1], 0.01)
+    assert raised.value.field == "setpoints"
+    assert raised.value.value == [[0, 1], [1]]

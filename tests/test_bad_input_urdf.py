@@ -40,14 +40,17 @@ def test_negative_damping_or_friction_name_the_joint(tmp_path, dynamics, field):
                                        ({"payload": True}, "payload"), ({"gravity": "abc"}, "gravity"),
                                        ({"gravity": [0, 0]}, "gravity"), ({"gravity": [0, "x", 1]}, "gravity")])
 def test_bad_load_arguments_are_input_errors(kw, field):
-    with pytest.raises(errors.InputError, match=field):
+    with pytest.raises(errors.InputError) as raised:
         symctl.load_robot("planar2dof", **kw)
+    assert raised.value.field == field
 
 
 def test_finite_inputs_that_overflow_inside_the_graph_raise_named_errors():
     r = symctl.load_robot("planar2dof")
-    with pytest.raises(errors.NonFiniteError, match="rnea output"):
+    with pytest.raises(errors.NonFiniteError) as raised:
         r.rnea([0.1, 0.2], [1e160, 1e160], [0.0, 0.0])
+    assert raised.value.field == "rnea output tau"
+    assert raised.value.value == "non-finite values from finite inputs"
     assert abs(float(r.rnea([0.1, 0.2], [0.0, 0.0], [0.0, 0.0])[0])) > 0  # a normal call still works
 
 
@@ -90,8 +93,10 @@ def test_parsed_masses_are_cross_checked_against_the_xml(tmp_path):
 
 
 def test_inertia_check_rejects_unknown_modes():
-    with pytest.raises(errors.InputError, match="inertia_check"):
+    with pytest.raises(errors.InputError) as raised:
         symctl.load_robot("planar2dof", inertia_check="strict")
+    assert raised.value.field == "inertia_check"
+    assert raised.value.value == "strict"
 
 
 def test_real_violation_warns_by_default_and_matches_pinocchio(tmp_path):
@@ -171,8 +176,9 @@ def test_published_urdfs_load_by_default_and_match_pinocchio(rel):
 
 @pytest.mark.parametrize("ee", [5, None.__class__, ["ee"]])
 def test_ee_frame_of_the_wrong_type(ee):
-    with pytest.raises(errors.InputError, match="ee_frame"):
+    with pytest.raises(errors.InputError) as raised:
         symctl.load_robot("planar2dof", ee_frame=ee)
+    assert raised.value.field == "ee_frame"
 
 
 def test_a_directory_is_not_a_urdf(tmp_path):
@@ -181,8 +187,10 @@ def test_a_directory_is_not_a_urdf(tmp_path):
 
 
 def test_pin_q_checks_its_length():
-    with pytest.raises(errors.ShapeError, match="q"):
+    with pytest.raises(errors.ShapeError) as raised:
         symctl.load_robot("planar2dof").pin_q([1.0, 2.0, 3.0])
+    assert raised.value.field == "q"
+    assert raised.value.value == (3,)
 
 
 _LIMITLESS = ('<?xml version="1.0"?><robot name="b"><link name="a"/><link name="c"><inertial><mass value="1"/>'

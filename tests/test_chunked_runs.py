@@ -79,8 +79,9 @@ def test_the_result_names_its_first_run():
 
 @pytest.mark.parametrize("bad", [-1, 1.5, True, "0"])
 def test_a_bad_first_run_is_named(bad):
-    with pytest.raises(InputError, match="^first_run"):
+    with pytest.raises(InputError) as raised:
         simulate(ARM, CONTROLLERS["PID (deterministic)"](), REF, runs=2, first_run=bad)
+    assert raised.value.field == "first_run"
 
 
 class _DuckPD:
@@ -107,8 +108,10 @@ def test_a_solver_bound_to_runs_refuses_a_batch_of_another_size():
     ctrl = _mpc(solver="pso")
     ctrl.reset(3, first_run=0)
     p = np.zeros((2, ctrl.problem.n_p))
-    with pytest.raises(ShapeError, match="^rng"):
+    with pytest.raises(ShapeError) as raised:
         MetaheuristicSolver.solve(ctrl.solver, ctrl.problem, p)
+    assert raised.value.field == "rng"
+    assert raised.value.value == "RunStreams of 3 runs"
 
 
 # ------------------------------------------------------------------ the chunked job runner
@@ -257,8 +260,9 @@ def test_a_finished_row_is_reused_without_running_a_chunk(tmp_path):
 
 @pytest.mark.parametrize("bad", [0, -3, True, 2.5, "10"])
 def test_a_bad_chunk_size_is_named_and_nothing_is_written(tmp_path, bad):
-    with pytest.raises(InputError, match="^chunk_runs"):
+    with pytest.raises(InputError) as raised:
         run_jobs(JOBS, tmp_path / "r" / "results.jsonl", max_workers=0, progress=False, chunk_runs=bad)
+    assert raised.value.field == "chunk_runs"
     assert not (tmp_path / "r").exists()
 
 
@@ -269,15 +273,19 @@ def test_chunk_spans_cover_the_runs_in_order(runs, chunk, spans):
 
 
 def test_check_chunk_runs_names_the_option():
-    with pytest.raises(InputError, match="^--chunk-runs: got 0"):
+    with pytest.raises(InputError) as raised:
         check_chunk_runs(0)
+    assert raised.value.field == "--chunk-runs"
+    assert raised.value.value == 0
 
 
 def test_chunks_that_do_not_tile_the_runs_are_refused():
     a = {"first_run": 0, "runs": 2, "per_run": {"x": [1.0, 2.0]}}
     c = {"first_run": 3, "runs": 1, "per_run": {"x": [3.0]}}
-    with pytest.raises(InputError, match="^chunks"):
+    with pytest.raises(InputError) as raised:
         merge_chunk_records([a, c], lambda per: {})
+    assert raised.value.field == "chunks"
+    assert raised.value.value == [(0, 2), (3, 4)]
 
 
 def test_a_study_refuses_a_bad_chunk_size_before_writing(tmp_path, capsys):

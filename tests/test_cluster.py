@@ -50,8 +50,9 @@ def test_a_job_that_removes_its_own_directory_still_returns_its_record(tmp_path)
 
 @pytest.mark.parametrize("name", ["../x", "/etc/passwd", "", ".", "a/../../b"])
 def test_shipped_file_names_never_leave_the_results_directory(name):
-    with pytest.raises(InputError, match="^shipped file name"):
+    with pytest.raises(InputError) as raised:
         _safe_name(name)
+    assert raised.value.field == "shipped file name"
 
 
 def test_shipping_through_a_process_pool_writes_the_files_on_the_client(tmp_path):
@@ -116,9 +117,11 @@ def test_an_unreachable_scheduler_is_a_named_error_and_nothing_is_written(tmp_pa
         import chapter2_nnmpc
     finally:
         sys.path.remove(str(STUDIES))
-    with pytest.raises(SchedulerError, match=r"^--scheduler: got 'tcp://127\.0\.0\.1:9'"):
+    with pytest.raises(SchedulerError) as raised:
         chapter2_nnmpc.main(["--preset", "smoke", "--out", str(out), "--scheduler", "tcp://127.0.0.1:9",
                              "--scheduler-timeout", "1"])
+    assert raised.value.field == "--scheduler"
+    assert raised.value.value == "tcp://127.0.0.1:9"
     assert not out.exists()
 
 
@@ -131,9 +134,11 @@ def test_bad_scheduler_choices_are_named(scheduler, workers, field):
 
 
 def test_a_bad_timeout_is_named():
-    with pytest.raises(SchedulerError, match="^--scheduler-timeout"):
+    with pytest.raises(SchedulerError) as raised:
         with study_executor("local", 1, timeout=0, announce=None):
             pass
+    assert raised.value.field == "--scheduler-timeout"
+    assert raised.value.value == 0
 
 
 #: the tables' columns that are measured times (they differ between any two runs)
@@ -188,8 +193,10 @@ def test_a_job_module_the_workers_cannot_import_is_a_named_error_not_a_hang(tmp_
 
     job = _unimportable_job("symctl_no_such_study")
     with study_executor("local", workers=1, timeout=30, announce=None) as (ex, _):
-        with pytest.raises(SchedulerError, match="^job function module: got 'symctl_no_such_study'"):
+        with pytest.raises(SchedulerError) as raised:
             check_workers_import(ex, [job])
+        assert raised.value.field == "job function module"
+        assert raised.value.value == "symctl_no_such_study"
 
 
 @dask_workers
@@ -197,8 +204,10 @@ def test_run_jobs_on_a_dask_executor_refuses_a_job_module_the_workers_cannot_imp
     """The check runs inside run_jobs, whoever built the executor."""
     job = _unimportable_job("symctl_no_such_study_2")
     with study_executor("local", workers=1, timeout=30, announce=None) as (ex, _):
-        with pytest.raises(SchedulerError, match="^job function module: got 'symctl_no_such_study_2'"):
+        with pytest.raises(SchedulerError) as raised:
             run_jobs([("j", job, {"out": str(tmp_path)})], tmp_path / "results.jsonl", executor=ex, progress=False)
+        assert raised.value.field == "job function module"
+        assert raised.value.value == "symctl_no_such_study_2"
     assert not (tmp_path / "results.jsonl").read_text()
 
 

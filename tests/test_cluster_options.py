@@ -51,9 +51,10 @@ def _args(**kw):
 
 @pytest.mark.parametrize("bad", [0, -1, True, 2.5])
 def test_a_bad_chunk_size_is_refused_before_any_executor(bad):
-    with pytest.raises(InputError, match="^--chunk-runs: got"):
+    with pytest.raises(InputError) as raised:
         with cluster.study_runner(_args(chunk_runs=bad)):
             pass
+    assert raised.value.field == "--chunk-runs"
 
 
 def test_the_runner_of_no_scheduler_runs_in_process_with_its_chunk_size(tmp_path):

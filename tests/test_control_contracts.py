@@ -214,5 +214,7 @@ def test_the_c_solve_on_the_compiled_stream_replaces_the_casadi_compiled_aoa():
 
 
 def test_a_non_finite_gain_names_its_field():
-    with pytest.raises(errors.InputError, match=r"^kp: got \[nan, 1\.0\], expected finite gains"):
+    with pytest.raises(errors.InputError) as raised:
         PID(2, [np.nan, 1.0], 0.0, 0.0, 0.01).reset(1)
+    assert raised.value.field == "kp"
+    assert "finite gains" in raised.value.expected

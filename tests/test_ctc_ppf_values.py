@@ -62,6 +62,8 @@ def test_funnel_with_one_joint_and_the_boundary_of_the_transform():
     f = PPF(1.0, 0.1, 2.0)
     from symctl import errors
 
-    with pytest.raises(errors.InputError, match=r"e / eta: got 1\.0"):
+    with pytest.raises(errors.InputError) as raised:
         transformed_error(np.array([1.0]), np.array([1.0]))
+    assert raised.value.field == "e / eta"
+    assert raised.value.value == 1.0
     assert (f.n, float(f(0.0)[0]), float(f(np.log(2) / 2)[0])) == (1, 1.0, 0.55)

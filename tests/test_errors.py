@@ -76,21 +76,26 @@ def test_inertia_violating_triangle_inequality(tmp_path):
 
 
 def test_wrong_vector_length_names_the_input():
-    with pytest.raises(errors.ShapeError, match=r"mass_matrix\(q\)"):
+    with pytest.raises(errors.ShapeError) as raised:
         robot("puma560").mass_matrix(np.zeros(5))
+    assert raised.value.field == "mass_matrix(q)"
+    assert raised.value.value == (5,)
 
 
 def test_wrong_number_of_arguments():
-    with pytest.raises(errors.ShapeError, match="3 inputs"):
+    with pytest.raises(errors.ShapeError) as raised:
         robot("puma560").rnea(np.zeros(6))
+    assert raised.value.field == "rnea arguments"
+    assert raised.value.value == 1
 
 
 @pytest.mark.parametrize("bad", [np.nan, np.inf])
 def test_non_finite_state_names_the_input(bad):
     dq = np.zeros(6)
     dq[2] = bad
-    with pytest.raises(errors.NonFiniteError, match=r"forward_dynamics\(dq\)"):
+    with pytest.raises(errors.NonFiniteError) as raised:
         robot("puma560").forward_dynamics(np.zeros(6), dq, np.zeros(6))
+    assert raised.value.field == "forward_dynamics(dq)"
 
 
 def test_symbolic_calls_are_not_checked():
@@ -102,13 +107,16 @@ def test_symbolic_calls_are_not_checked():
 @pytest.mark.parametrize("kw, field", [({"payload": -1.0}, "payload"), ({"armature": [1.0, 2.0]}, "armature"),
                                        ({"gravity": [0, 9.81]}, "gravity"), ({"ee_frame": "nope"}, "ee_frame")])
 def test_bad_load_options_name_the_field(kw, field):
-    with pytest.raises(errors.InputError, match=field):
+    with pytest.raises(errors.InputError) as raised:
         symctl.load_robot("mico4dof", **kw)
+    assert raised.value.field == field
 
 
 def test_bad_friction_smoothing():
-    with pytest.raises(errors.InputError, match="smooth"):
+    with pytest.raises(errors.InputError) as raised:
         robot("planar2dof").friction_function(smooth=-1.0)
+    assert raised.value.field == "smooth"
+    assert raised.value.value == -1.0
 
 
 def test_compare_spec_refuses_code(tmp_path):

@@ -140,8 +140,9 @@ def test_a_quaternion_that_is_not_unit_is_refused(scale):
     r = load("solo12")
     q = r.neutral()
     q[3:7] *= scale
-    with pytest.raises(errors.InputError, match=r"^mass_matrix\(q\) base quaternion \(x, y, z, w\): got "):
+    with pytest.raises(errors.InputError) as raised:
         r.mass_matrix(q)
+    assert raised.value.field == "mass_matrix(q) base quaternion (x, y, z, w)"
 
 
 def test_floating_base_on_a_urdf_that_already_floats_is_refused(tmp_path):
@@ -149,15 +150,19 @@ def test_floating_base_on_a_urdf_that_already_floats_is_refused(tmp_path):
     p.write_text('<?xml version="1.0"?><robot name="f"><link name="world"/><link name="b"><inertial><mass value="1"/>'
                  '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>'
                  '<joint name="float" type="floating"><parent link="world"/><child link="b"/></joint></robot>')
-    with pytest.raises(errors.InputError, match=r"^floating_base: got True, .*joint 'float'"):
+    with pytest.raises(errors.InputError) as raised:
         symctl.load_robot(p, floating_base=True)
+    assert raised.value.field == "floating_base"
     with pytest.raises(errors.UnsupportedJointError, match=r"^joint 'float': type 'floating' is not supported in a URDF: remove it and load with floating_base=True"):
         symctl.load_robot(p)
 
 
 def test_a_floating_base_flag_that_is_not_a_bool_is_refused():
-    with pytest.raises(errors.InputError, match=r"^floating_base: got 'yes', expected True or False"):
+    with pytest.raises(errors.InputError) as raised:
         symctl.load_robot("solo12", floating_base="yes")
+    assert raised.value.field == "floating_base"
+    assert raised.value.value == "yes"
+    assert "True or False" in raised.value.expected
 
 
 def test_the_simulator_refuses_a_floating_base_and_says_what_to_do():

@@ -118,8 +118,10 @@ def test_run_jobs_returns_only_the_jobs_asked_for(tmp_path):
 
 
 def test_run_jobs_refuses_duplicate_keys(tmp_path):
-    with pytest.raises(errors.InputError, match="distinct job keys"):
+    with pytest.raises(errors.InputError) as raised:
         run_jobs([("a", _job, {"x": 1}), ("a", _job, {"x": 2})], tmp_path / "r.jsonl", progress=False)
+    assert raised.value.field == "jobs"
+    assert raised.value.value == ['a']
 
 
 def test_results_lines_without_a_key_are_ignored(tmp_path):

@@ -178,15 +178,21 @@ def test_settling_window_bounds_and_band():
 @pytest.mark.parametrize("fn", [overshoot, settling_time])
 def test_a_step_of_zero_height_names_the_step(fn):
     from symctl import errors
-    with pytest.raises(errors.InputError, match=r"^step: got \(1.0, 1.0\), expected a step with r1 != r0$"):
+    with pytest.raises(errors.InputError) as raised:
         fn(np.arange(3.0), np.ones(3), 1.0, 1.0)
+    assert raised.value.field == "step"
+    assert raised.value.value == (1.0, 1.0)
+    assert "a step with r1 != r0" in raised.value.expected
 
 
 def test_tracking_metrics_output_choice_is_named():
     from symctl import errors
     res = _result(np.zeros((1, 3, 1)))
-    with pytest.raises(errors.InputError, match=r"^output: got 'z', expected 'q' or 'y'$"):
+    with pytest.raises(errors.InputError) as raised:
         tracking_metrics(res, output="z")
+    assert raised.value.field == "output"
+    assert raised.value.value == "z"
+    assert "'q' or 'y'" in raised.value.expected
 
 
 def test_step_metrics_on_the_measured_output_and_a_later_run():

@@ -309,8 +309,11 @@ def test_linearization_inputs_are_checked(kw, field):
 def test_an_unknown_frame_is_named():
     from symctl.errors import InputError
 
-    with pytest.raises(InputError, match=r"^frame: got 'no_such_frame', expected one of \["):
+    with pytest.raises(InputError) as raised:
         robot("planar2dof").frame_classical_acceleration([0, 0], [0, 0], [0, 0], "no_such_frame")
+    assert raised.value.field == "frame"
+    assert raised.value.value == "no_such_frame"
+    assert "one of [" in raised.value.expected
 
 
 def test_derivatives_of_a_robot_with_a_singular_mass_matrix_are_refused(tmp_path):

@@ -76,10 +76,14 @@ def test_ipopt_per_joint_polishes_the_grid_optimum(joint):
 
 def test_bad_decomposition_and_joint_are_named():
     pred = random_predictor()
-    with pytest.raises(errors.InputError, match="decomposition"):
+    with pytest.raises(errors.InputError) as raised:
         MPCProblem(pred, MPCSettings(decomposition="split"), u_min=-LIM, u_max=LIM)
-    with pytest.raises(errors.InputError, match="joint"):
+    assert raised.value.field == "MPCSettings.decomposition"
+    assert raised.value.value == "split"
+    with pytest.raises(errors.InputError) as raised:
         MPCProblem(pred, MPCSettings(), u_min=-LIM, u_max=LIM, joint=2)
+    assert raised.value.field == "MPCProblem.joint"
+    assert raised.value.value == 2
 
 
 @pytest.mark.parametrize("solver", ["pso", "ipopt"])

@@ -46,6 +46,9 @@ def test_the_box_of_one_problem_is_the_row_of_the_batch():
 def test_a_penalty_below_one_and_a_funnel_start_just_above_its_end_are_accepted():
     s = MPCSettings(pp_penalty=0.5)
     f = PPF(eta0=[0.2], eta_inf=[0.1999], gamma=[1.0])
-    with pytest.raises(errors.InputError, match=r"^PPF\.eta0: got \[0\.1\], expected eta0 > eta_inf"):
+    with pytest.raises(errors.InputError) as raised:
         PPF(eta0=[0.1], eta_inf=[0.1], gamma=[1.0])
+    assert raised.value.field == "PPF.eta0"
+    assert raised.value.value == [0.1]
+    assert "eta0 > eta_inf" in raised.value.expected
     assert (s.pp_penalty, f.n) == (0.5, 1)

@@ -103,10 +103,16 @@ def test_bad_shapes_and_values_are_named():
         errs.append(e.value.field)
     bad = p.copy()
     bad[1, 3] = np.nan
-    with pytest.raises(NonFiniteError, match=r"^p\[1\]: got 'NaN / inf entries', expected finite problem parameters"):
+    with pytest.raises(NonFiniteError) as raised:
         nc(np.zeros((2, 3, 2)), bad)
-    with pytest.raises(InputError, match=r"^exp: got 'fast', expected 'poly'"):
+    assert raised.value.field == "p[1]"
+    assert raised.value.value == "NaN / inf entries"
+    assert "finite problem parameters" in raised.value.expected
+    with pytest.raises(InputError) as raised:
         NativeCost(prob, exp="fast")
+    assert raised.value.field == "exp"
+    assert raised.value.value == "fast"
+    assert "'poly'" in raised.value.expected
     assert errs == ["X", "X", "p"]
 
 

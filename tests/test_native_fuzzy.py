@@ -53,8 +53,11 @@ def test_any_batch_shape():
 
 
 def test_mismatched_shapes_are_named():
-    with pytest.raises(ShapeError, match=r"^de: got \(3,\), expected the shape of e, \(2,\)"):
+    with pytest.raises(ShapeError) as raised:
         NativeMamdani(Mamdani())(np.zeros(2), np.zeros(3))
+    assert raised.value.field == "de"
+    assert raised.value.value == (3,)
+    assert "the shape of e, (2,)" in raised.value.expected
 
 
 def test_the_fuzzy_ctc_closed_loop_is_the_same_with_either_inference():
@@ -70,8 +73,11 @@ def test_the_fuzzy_ctc_closed_loop_is_the_same_with_either_inference():
 
 
 def test_a_bad_native_choice_is_named():
-    with pytest.raises(InputError, match=r"^native: got 'yes', expected 'auto', True"):
+    with pytest.raises(InputError) as raised:
         FuzzyCTC(symctl.load_robot("planar2dof"), 100.0, 20.0, native="yes")
+    assert raised.value.field == "native"
+    assert raised.value.value == "yes"
+    assert "'auto', True" in raised.value.expected
 
 
 # ---------------------------------------------------------------- against the survivors of mutation testing

@@ -120,8 +120,10 @@ def test_bad_problems_are_named():
     nc = NativeCost(prob)
     bad = p.copy()
     bad[2, 0] = np.inf
-    with pytest.raises(NonFiniteError, match=r"^p\[2\]"):
+    with pytest.raises(NonFiniteError) as raised:
         solve_native("pso", nc, bad, lo, hi, population=P, iterations=S, seed=0)
+    assert raised.value.field == "p[2]"
+    assert raised.value.value == "NaN / inf entries"
     fields = []
     for args in (("ga", nc, p, lo, hi), ("pso", prob.cost_batch, p, lo, hi), ("pso", nc, p, lo[:2], hi),
                  ("pso", nc, p, hi, lo - 1.0)):
@@ -144,8 +146,9 @@ def test_bad_mpc_solver_options_are_named(kw, field):
                                                 ("aoa", "mersenne", None)])
 def test_bad_draw_choices_are_named(method, draws, rng):
     prob, p, lo, hi, P, S = _setup("chapter 2, P = 8", M=2)
-    with pytest.raises(InputError, match=r"^draws: got '" + draws):
+    with pytest.raises(InputError) as raised:
         solve_native(method, NativeCost(prob), p, lo, hi, population=P, iterations=S, draws=draws, rng=rng)
+    assert raised.value.field == "draws"
 
 
 def test_the_compiled_stream_is_the_compiled_aoas():

@@ -79,8 +79,10 @@ def test_save_load_roundtrip_and_shape_validation(tmp_path):
 
 def test_network_input_size_must_match_n_u_n_y():
     pred = random_predictor()
-    with pytest.raises(errors.ShapeError, match="input size"):
+    with pytest.raises(errors.ShapeError) as raised:
         NARXPredictor(pred.nets, 2, 2, 1, 0.01)
+    assert raised.value.field == "network 0 input size"
+    assert raised.value.value == 8
 
 
 def test_h_step_metrics_one_step_equals_direct_prediction(trained, dataset):
@@ -234,8 +236,10 @@ def test_nnmpc_with_a_predictor_of_another_plant_is_rejected():
     r = robot("mico4dof")
     ref = multi_step([[0.1] * 4], [0.1], 0.01)
     c = NNMPC(random_predictor(), MPCSettings(), "pso", u_min=[-1, -1], u_max=[1, 1])
-    with pytest.raises(errors.ShapeError, match="controller"):
+    with pytest.raises(errors.ShapeError) as raised:
         simulate(r, c, ref)
+    assert raised.value.field == "controller"
+    assert raised.value.value == "2 joints"
 
 
 # -- terminal constraint (eq. 3.34) and prescribed performance (section 4.2) -------------------
@@ -305,8 +309,10 @@ def test_initial_error_outside_the_funnel_names_the_joint(trained):
     ref = multi_step([[0.5, 0.0]], [0.1], 0.01)
     c = NNMPC(trained.predictor, MPCSettings(prescribed=True), "pso", u_min=-r.effort_limits, u_max=r.effort_limits,
               ppf=PPF((0.4, 1.0), (0.05, 0.1), (1.0, 1.0)))
-    with pytest.raises(errors.InputError, match="joint 1"):
+    with pytest.raises(errors.InputError) as raised:
         simulate(r, c, ref, q0=[0.0, 0.0])
+    assert raised.value.field == "initial error of joint 1 (run 0)"
+    assert raised.value.value == 0.5
 
 
 @pytest.mark.parametrize("I,H,O", [(8, 10, 1), (3, 4, 2), (5, 7, 3)])

@@ -80,23 +80,30 @@ def test_training_with_input_subsets_and_a_hidden_size_per_network():
 def test_a_bad_input_subset_is_named(kw, err, pattern):
     rng = np.random.default_rng(5)
     I = 8
-    with pytest.raises(err, match=pattern):
+    with pytest.raises(err) as raised:
         MLP(rng.normal(size=(3, I)), np.zeros(3), np.ones((1, 3)), np.zeros(1), np.zeros(I), np.ones(I), np.zeros(1),
             np.ones(1), outputs=(0,), **kw)
+    assert raised.value.field == "MLP.inputs"
 
 
 def test_a_subset_beyond_the_regressor_is_named():
     rng = np.random.default_rng(6)
     net = _net(rng, (0, 1, 2, 3, 4, 5, 6, 20), (0,), 3)
-    with pytest.raises(errors.ShapeError, match=r"^network 0 inputs: got \[0, 1, 2, 3, 4, 5, 6, 20\], expected regressor indices below 12"):
+    with pytest.raises(errors.ShapeError) as raised:
         NARXPredictor([net, _net(rng, Q12, (1,), 2), _net(rng, Z, (2,), 2)], 3, 1, 1, 0.02)
+    assert raised.value.field == "network 0 inputs"
+    assert raised.value.value == [0, 1, 2, 3, 4, 5, 6, 20]
+    assert "regressor indices below 12" in raised.value.expected
 
 
 def test_an_input_index_equal_to_the_regressor_size_is_beyond_it():
     rng = np.random.default_rng(7)
     net = _net(rng, (0, 1, 2, 3, 4, 5, 6, 12), (0,), 3)
-    with pytest.raises(errors.ShapeError, match=r"^network 0 inputs: got .*12\], expected regressor indices below 12"):
+    with pytest.raises(errors.ShapeError) as raised:
         NARXPredictor([net, _net(rng, Q12, (1,), 2), _net(rng, Z, (2,), 2)], 3, 1, 1, 0.02)
+    assert raised.value.field == "network 0 inputs"
+    assert raised.value.value == [0, 1, 2, 3, 4, 5, 6, 12]
+    assert "regressor indices below 12" in raised.value.expected
 
 
 def test_a_full_width_network_of_the_wrong_size_is_named():

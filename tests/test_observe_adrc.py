@@ -86,13 +86,16 @@ def test_nonlinear_eso_runs_and_estimates_a_constant_disturbance():
                                        ({"w0": 10.0, "Ts": 0.0}, "Ts")])
 def test_bad_observer_parameters(kw, field):
     args = {"w0": 10.0, "b0": 1.0, "Ts": 0.01, **kw}
-    with pytest.raises(errors.InputError, match=field):
+    with pytest.raises(errors.InputError) as raised:
         LinearESO(args["w0"], args["b0"], args["Ts"])
+    assert raised.value.field == field
 
 
 def test_observer_order_must_match_the_plant():
-    with pytest.raises(errors.ShapeError, match="observer"):
+    with pytest.raises(errors.ShapeError) as raised:
         ADRC(PDAcceleration(2, 1.0, 1.0), LinearESO([10.0, 10.0, 10.0], 1.0, 0.01))
+    assert raised.value.field == "observer"
+    assert raised.value.value == "3 joints"
 
 
 class _ConstTorque(Controller):
@@ -284,20 +287,27 @@ def test_eso_describe_is_the_result_files_record():
 
 def test_per_run_bandwidths_must_match_the_number_of_runs():
     obs = LinearESO([[10.0], [20.0]], 1.0, 0.01)
-    with pytest.raises(errors.InputError, match=r"^w0: got \(2, 1\), expected \(3, 1\) per-run bandwidths for 3 runs$"):
+    with pytest.raises(errors.InputError) as raised:
         obs.reset(3, [0.0])
+    assert raised.value.field == "w0"
+    assert raised.value.value == (2, 1)
+    assert "(3, 1) per-run bandwidths for 3 runs" in raised.value.expected
 
 
 @pytest.mark.parametrize("alpha", [(1.0, 0.5), (1.0, 0.5, 0.0), (1.0, 0.5, 1.5), (1.0, 0.5, 0.25, 0.1)])
 def test_nonlinear_eso_exponents_are_three_in_0_1(alpha):
-    with pytest.raises(errors.InputError, match=r"^alpha: got .*, expected three exponents in \(0, 1\]$"):
+    with pytest.raises(errors.InputError) as raised:
         NonlinearESO(10.0, 1.0, 0.01, alpha=alpha)
+    assert raised.value.field == "alpha"
+    assert "three exponents in (0, 1]" in raised.value.expected
 
 
 @pytest.mark.parametrize("d", [0.0, -0.1])
 def test_nonlinear_eso_linear_zone_width_is_positive(d):
-    with pytest.raises(errors.InputError, match=r"^d: got .*, expected a positive linear-zone width$"):
+    with pytest.raises(errors.InputError) as raised:
         NonlinearESO(10.0, 1.0, 0.01, d=d)
+    assert raised.value.field == "d"
+    assert "a positive linear-zone width" in raised.value.expected
 
 
 def test_nonlinear_eso_with_per_run_bandwidths_matches_single_runs():

@@ -98,8 +98,9 @@ def test_many_problems_have_their_own_bounds():
 
 
 def test_lower_above_upper_is_an_error():
-    with pytest.raises(errors.InputError, match=r"bounds\[1\]"):
+    with pytest.raises(errors.InputError) as raised:
         minimize(sphere, [0, 2], [1, 1])
+    assert raised.value.field == "bounds[1]"
 
 
 @pytest.mark.parametrize("kw", [{"c4": 1.5}, {"acc_low": -0.1}, {"c1": 0.0}])
@@ -109,10 +110,14 @@ def test_aoa_hyperparameters_are_range_checked(kw):
 
 
 def test_unknown_method_and_bad_population():
-    with pytest.raises(errors.InputError, match="method"):
+    with pytest.raises(errors.InputError) as raised:
         minimize(sphere, [0], [1], "nelder-mead")
-    with pytest.raises(errors.InputError, match="population"):
+    assert raised.value.field == "method"
+    assert raised.value.value == "nelder-mead"
+    with pytest.raises(errors.InputError) as raised:
         minimize(sphere, [0], [1], "pso", population=1)
+    assert raised.value.field == "population"
+    assert raised.value.value == 1
 
 
 @pytest.mark.parametrize("method", ["aoa", "pso", "tlbo"])

@@ -255,10 +255,16 @@ def test_a_cost_returning_a_python_list_is_accepted():
 
 def test_cost_must_be_callable_message():
     from symctl import errors
-    with pytest.raises(errors.InputError, match=r"^cost: got 'float', expected a callable cost\(X\) -> one value per member$"):
+    with pytest.raises(errors.InputError) as raised:
         minimize(3.0, LO[0], HI[0])
-    with pytest.raises(errors.InputError, match=r"^on_failure: got 'x', expected one of"):
+    assert raised.value.field == "cost"
+    assert raised.value.value == "float"
+    assert "a callable cost(X) -> one value per member" in raised.value.expected
+    with pytest.raises(errors.InputError) as raised:
         minimize(lambda X: np.ones(len(X)), LO[0], HI[0], on_failure="x")
+    assert raised.value.field == "on_failure"
+    assert raised.value.value == "x"
+    assert "one of" in raised.value.expected
 
 
 def test_minimize_many_defaults_to_eight_members_and_ten_iterations():

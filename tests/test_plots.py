@@ -54,10 +54,16 @@ def test_the_default_unit_is_rad(captured):
 
 
 def test_a_unit_per_drawn_joint_is_required():
-    with pytest.raises(ShapeError, match=r"^units: got 1, expected one unit per drawn joint \(2\)$"):
+    with pytest.raises(ShapeError) as raised:
         plots.plot_joint_tracking({"a": _result()}, [0, 1], "unused.png", units=["rad"])
+    assert raised.value.field == "units"
+    assert raised.value.value == 1
+    assert "one unit per drawn joint (2)" in raised.value.expected
 
 
 def test_an_unknown_output_is_named():
-    with pytest.raises(InputError, match=r"^output: got 'x', expected 'q' \(true positions\) or 'y' \(measured\)$"):
+    with pytest.raises(InputError) as raised:
         plots.plot_joint_tracking({"a": _result()}, [0, 1], "unused.png", output="x")
+    assert raised.value.field == "output"
+    assert raised.value.value == "x"
+    assert "'q' (true positions) or 'y' (measured)" in raised.value.expected

@@ -11,8 +11,9 @@ from symctl.study.report import diverged_cell, metric_cell, write_table
                                  f"{float('inf'):.2f}", " NaN ", "-inf"])  # formatted too early, too
 def test_write_table_refuses_a_non_finite_number_naming_row_and_column(tmp_path, bad):
     rows = [{"a": 1.0, "b": "x"}, {"a": bad, "b": "y"}]
-    with pytest.raises(errors.NonFiniteError, match=r"t\.md row 1 column 'a'"):
+    with pytest.raises(errors.NonFiniteError) as raised:
         write_table(rows, ["a", "b"], tmp_path / "t.md")
+    assert raised.value.field == "t.md row 1 column 'a'"
 
 
 def test_write_table_writes_numbers_strings_and_dashes(tmp_path):
@@ -39,5 +40,6 @@ def test_metric_cell_keeps_finite_values_and_explains_the_others():
 
 
 def test_metric_cell_refuses_an_unexplained_nan():
-    with pytest.raises(errors.NonFiniteError, match="no run diverged"):
+    with pytest.raises(errors.NonFiniteError) as raised:
         metric_cell(np.nan, [-1, -1])
+    assert raised.value.field == "metric"

@@ -114,26 +114,30 @@ def test_a_count_means_runs_zero_to_count_minus_one():
 @pytest.mark.parametrize("size", [None, (3, 2), 3, ()])
 def test_a_draw_whose_first_axis_is_not_the_batch_is_refused(size):
     s = RunStreams(0, [0, 1])
-    with pytest.raises((InputError, ShapeError), match="^random size"):
+    with pytest.raises((InputError, ShapeError)) as raised:
         s.random(size)
+    assert raised.value.field == "random size"
 
 
 @pytest.mark.parametrize("runs", [0, -1, True, 1.5, [], [1, 1], [-1, 2], [[0, 1]], "ab", [0.5, 1.0]])
 def test_bad_runs_are_named(runs):
-    with pytest.raises(InputError, match="^runs"):
+    with pytest.raises(InputError) as raised:
         RunStreams(0, runs)
+    assert raised.value.field == "runs"
 
 
 @pytest.mark.parametrize("seed", [-1, 1.0, True, "0", None])
 def test_bad_seeds_are_named(seed):
-    with pytest.raises(InputError, match="^seed"):
+    with pytest.raises(InputError) as raised:
         RunStreams(seed, 2)
+    assert raised.value.field == "seed"
 
 
 @pytest.mark.parametrize("family", [(-1,), (True,), (1.0,), ("a",)])
 def test_bad_families_are_named(family):
-    with pytest.raises(InputError, match="^family"):
+    with pytest.raises(InputError) as raised:
         RunStreams(0, 2, family)
+    assert raised.value.field == "family"
 
 
 def test_bad_draw_arguments_are_named():
@@ -166,8 +170,9 @@ def test_integer_bounds_may_be_numpy_integers_and_arrays():
 
 @pytest.mark.parametrize("n", [1.5, True, "2", -1])
 def test_a_bad_number_of_children_is_named(n):
-    with pytest.raises(InputError, match="^n_children"):
+    with pytest.raises(InputError) as raised:
         RunStreams(0, 2).spawn(n)
+    assert raised.value.field == "n_children"
 
 
 @pytest.mark.parametrize("runs, text", [(range(3, 7), "RunStreams(seed=5, runs 3..6, family=(1,))"),

@@ -215,8 +215,9 @@ def test_an_inline_job_that_raises_keeps_the_records_before_it(tmp_path):
 def test_a_bad_worker_count_is_named(tmp_path, bad):
     from symctl.errors import InputError
 
-    with pytest.raises(InputError, match="max_workers"):
+    with pytest.raises(InputError) as raised:
         run_jobs([("a", square, {"x": 2})], tmp_path / "r.jsonl", max_workers=bad, progress=False)
+    assert raised.value.field == "max_workers"
 
 
 # -- the second mutation run's survivors ------------------------------------------------------

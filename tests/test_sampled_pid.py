@@ -84,12 +84,17 @@ def test_the_same_gains_are_stable_at_1_ms_and_the_simulation_decays():
 
 def test_bad_inputs_name_the_field():
     r = symctl.load_robot("planar2dof")
-    with pytest.raises(errors.InputError, match="Ts"):
+    with pytest.raises(errors.InputError) as raised:
         check_sampled_pid(r, 1, 1, 1, 0.0)
-    with pytest.raises(errors.ShapeError, match="kp"):
+    assert raised.value.field == "Ts"
+    assert raised.value.value == 0.0
+    with pytest.raises(errors.ShapeError) as raised:
         check_sampled_pid(r, [1, 2, 3], 1, 1, 0.01)
-    with pytest.raises(errors.InputError, match="q"):
+    assert raised.value.field == "kp"
+    assert raised.value.value == (3,)
+    with pytest.raises(errors.InputError) as raised:
         check_sampled_pid(r, 1, 1, 1, 0.01, q=[np.nan, 0])
+    assert raised.value.field == "q"
 
 
 def test_cli_check_pid_json_and_strict(capsys):

@@ -41,8 +41,11 @@ def test_load_2_readings():
 
 
 def test_an_unknown_load_2_reading_is_named():
-    with pytest.raises(InputError, match=r"load-2 reading: got 'swapped', expected one of"):
+    with pytest.raises(InputError) as raised:
         study.load_positions("swapped")
+    assert raised.value.field == "load-2 reading"
+    assert raised.value.value == "swapped"
+    assert "one of" in raised.value.expected
 
 
 def test_a_load_out_of_the_workspace_is_a_named_ik_error():

@@ -110,14 +110,18 @@ def test_payload_and_parameter_uncertainty_change_the_plant_only():
 
 def test_negative_variance_is_an_error():
     r = robot("planar2dof")
-    with pytest.raises(errors.InputError, match="variance"):
+    with pytest.raises(errors.InputError) as raised:
         simulate(r, PID(2, 1, 0, 0, 0.01), _ref(r), scenario=Scenario(MeasurementNoise(0, -1.0)))
+    assert raised.value.field == "MeasurementNoise.variance"
+    assert raised.value.value == -1.0
 
 
 def test_controller_with_wrong_number_of_joints_is_an_error():
     r = robot("planar2dof")
-    with pytest.raises(errors.ShapeError, match="controller"):
+    with pytest.raises(errors.ShapeError) as raised:
         simulate(r, CTC(robot("mico4dof"), 1, 1), _ref(r))
+    assert raised.value.field == "controller"
+    assert raised.value.value == "4 joints"
 
 
 def test_result_save_load_roundtrip(tmp_path):
@@ -160,8 +164,9 @@ def test_auto_substeps_resolve_the_stiffest_mode_of_the_2dof_arm():
 def test_bad_substeps_are_named():
     r = symctl.load_robot("planar2dof")
     for bad in (0, 1.5, "many", True):
-        with pytest.raises(errors.InputError, match="substeps"):
+        with pytest.raises(errors.InputError) as raised:
             Plant(r, 0.01, substeps=bad)
+        assert raised.value.field == "substeps"
 
 
 def test_the_repr_of_a_result_is_a_few_lines_of_sizes_and_names(tmp_path):

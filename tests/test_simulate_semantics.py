@@ -72,9 +72,11 @@ def test_when_every_run_has_diverged_the_simulation_stops_and_the_rest_is_nan(ar
 def test_raise_mode_names_the_sample_of_a_nan_torque(arm, ref):
     from symctl import errors
 
-    with pytest.raises(errors.InputError, match="script.step output at sample 3|Script.step output at sample 3"):
+    with pytest.raises(errors.InputError) as raised:
         simulate(arm, Script(2, lambda k, B: np.full((B, 2), np.nan) if k == 3 else np.zeros((B, 2))), ref,
                  backend="vm")
+    assert raised.value.field == "Script.step output at sample 3"
+    assert raised.value.value == "non-finite torque"
 
 
 def test_difference_velocity_is_the_backward_difference_of_the_measurement(arm, ref):

@@ -81,14 +81,17 @@ def test_non_hurwitz_gains():
 @pytest.mark.parametrize("kw, field", [({"w0": -1.0}, "w0"), ({"w0": 0.0}, "w0"), ({"gains": [1.0, 2.0]}, "gains"),
                                        ({"w0": 1.0, "Ts": 0.0}, "Ts")])
 def test_bad_eso_input(kw, field):
-    with pytest.raises(errors.InputError, match=field):
+    with pytest.raises(errors.InputError) as raised:
         check_eso(3, **kw)
+    assert raised.value.field == field
 
 
 def test_b0_mismatch():
     assert check_b0_mismatch([1.0, 1.0], [0.8, 0.4]).holds is False and check_b0_mismatch(1.0, 0.8).holds
-    with pytest.raises(errors.InputError, match="b0"):
+    with pytest.raises(errors.InputError) as raised:
         check_b0_mismatch(1.0, 0.0)
+    assert raised.value.field == "b0"
+    assert raised.value.value == [0.0]
 
 
 def test_cli_check_json_and_strict(capsys):

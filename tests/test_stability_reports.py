@@ -81,10 +81,16 @@ def test_required_ns_integer_arguments(args, field):
 
 
 def test_integer_messages_state_the_admissible_range():
-    with pytest.raises(errors.InputError, match=r"^N_u: got 0, expected an integer >= 1$"):
+    with pytest.raises(errors.InputError) as raised:
         required_ns(1, 1, 0, 5)
-    with pytest.raises(errors.InputError, match=r"^order: got 2.5, expected an integer in \[2, 12\] \(the symbolic"):
+    assert raised.value.field == "N_u"
+    assert raised.value.value == 0
+    assert "an integer >= 1" in raised.value.expected
+    with pytest.raises(errors.InputError) as raised:
         check_eso(2.5, w0=10.0)
+    assert raised.value.field == "order"
+    assert raised.value.value == 2.5
+    assert "an integer in [2, 12] (the symbolic" in raised.value.expected
 
 
 def test_terminal_constraint_verdict_texts():
@@ -101,8 +107,11 @@ def test_terminal_constraint_without_ns_reports_the_requirement():
 
 
 def test_control_horizon_longer_than_the_prediction_horizon_is_refused():
-    with pytest.raises(errors.InputError, match=r"^N_u: got 5, expected a control horizon N_u <= N_2 = 2"):
+    with pytest.raises(errors.InputError) as raised:
         required_ns(1, 1, 5, 2)
+    assert raised.value.field == "N_u"
+    assert raised.value.value == 5
+    assert "a control horizon N_u <= N_2 = 2" in raised.value.expected
 
 
 # --- the symbolic self-checks must be able to fail (fault injection) ----------------------------

@@ -32,12 +32,18 @@ def test_fhan_is_zero_at_the_target_at_rest_and_odd():
 
 
 def test_bad_parameters_are_named():
-    with pytest.raises(errors.InputError, match="r0"):
+    with pytest.raises(errors.InputError) as raised:
         TrackingDifferentiator(0.0, 0.01)
-    with pytest.raises(errors.InputError, match="h0"):
+    assert raised.value.field == "r0"
+    assert raised.value.value == 0.0
+    with pytest.raises(errors.InputError) as raised:
         TrackingDifferentiator(1.0, 0.01, h0=-1)
-    with pytest.raises(errors.InputError, match="reset"):
+    assert raised.value.field == "h0"
+    assert raised.value.value == -1
+    with pytest.raises(errors.InputError) as raised:
         TrackingDifferentiator(1.0, 0.01).step(1.0)
+    assert raised.value.field == "TrackingDifferentiator"
+    assert raised.value.value == "not reset"
 
 
 @pytest.mark.parametrize("Ts", [True, "0.01", None])

@@ -66,10 +66,14 @@ def test_bad_tables_file_names_the_problem(tmp_path):
     p = tmp_path / "t.toml"
     p.write_text('[[table]]\nid = "9"\ntitle = "x"\ncolumns = ["MAE"]\ndigits = 4\nconvention = "per-joint"\n'
                  'rows = [ { group = "a", row = "b", values = [1.0, 2.0] } ]\n')
-    with pytest.raises(errors.InputError, match="9.*a/b"):
+    with pytest.raises(errors.InputError) as raised:
         load_tables(p)
-    with pytest.raises(errors.InputError, match="row"):
+    assert raised.value.field == "thesis table 9 row a/b"
+    assert raised.value.value == [1.0, 2.0]
+    with pytest.raises(errors.InputError) as raised:
         thesis_row("2.6", "multi-step", "nope")
+    assert raised.value.field == "thesis table 2.6 row"
+    assert raised.value.value == ('multi-step', 'nope')
 
 
 def test_consistency_script_runs(capsys):

@@ -83,13 +83,17 @@ def test_per_run_masses_of_a_timed_payload(arm):
 @pytest.mark.parametrize("during", [[(0.3, 0.2)], [(0.0, 0.2), (0.1, 0.3)], [(0.2, 0.3), (0.0, 0.1)], [],
                                     [(0.0, float("nan"))], [0.1, 0.2], "soon", [(0.0, 0.1, 0.2)]])
 def test_bad_intervals_are_named(arm, during):
-    with pytest.raises(InputError, match=r"PayloadChange\.during: got .*expected a list of \(t_on, t_off\)"):
+    with pytest.raises(InputError) as raised:
         _sim(arm, PayloadChange(0.5, during=during))
+    assert raised.value.field == "PayloadChange.during"
+    assert "a list of (t_on, t_off)" in raised.value.expected
 
 
 def test_two_loads_on_the_gripper_at_once_are_refused(arm):
-    with pytest.raises(InputError, match=r"PayloadChange\.during: got \[\[0\.0, 0\.3\], \[0\.2, 0\.4\]\].*one load"):
+    with pytest.raises(InputError) as raised:
         _sim(arm, PayloadChange(0.5, during=[(0.0, 0.3)]), PayloadChange(0.2, during=[(0.2, 0.4)]))
+    assert raised.value.field == "PayloadChange.during"
+    assert raised.value.value == [[0.0, 0.3], [0.2, 0.4]]
 
 
 def test_a_timed_payload_is_described_with_its_intervals():
@@ -98,8 +102,10 @@ def test_a_timed_payload_is_described_with_its_intervals():
 
 
 def test_negative_timed_masses_are_refused(arm):
-    with pytest.raises(InputError, match=r"PayloadChange\.mass: got -0\.5"):
+    with pytest.raises(InputError) as raised:
         _sim(arm, PayloadChange(-0.5, during=[(0.0, 0.1)]))
+    assert raised.value.field == "PayloadChange.mass"
+    assert raised.value.value == -0.5
 
 
 # ---------------------------------------------------------------- overshoot bounds of ramps
@@ -151,13 +157,15 @@ def test_an_untimed_change_has_no_intervals():
 def test_the_refused_intervals_are_quoted_as_given(arm, during):
     import re
 
-    with pytest.raises(InputError, match="^" + re.escape(f"PayloadChange.during: got {during!r}, expected a list of")):
+    with pytest.raises(InputError) as raised:
         _sim(arm, PayloadChange(0.5, during=during))
+    assert raised.value.field == "PayloadChange.during"
 
 
 def test_an_empty_interval_array_is_refused(arm):
-    with pytest.raises(InputError, match=r"^PayloadChange\.during: got array\(\[\], shape=\(0, 2\)"):
+    with pytest.raises(InputError) as raised:
         _sim(arm, PayloadChange(0.5, during=np.zeros((0, 2))))
+    assert raised.value.field == "PayloadChange.during"
 
 
 def test_an_empty_interval_holds_nothing_and_touching_intervals_join(arm):

@@ -117,14 +117,17 @@ def test_task_to_joint_velocities_map_to_task_velocities():
 
 def test_window_longer_than_reference_is_an_error():
     ref = sinusoid(0.1, 1.0, 0.05, 0.01)
-    with pytest.raises(errors.InputError, match="horizon"):
+    with pytest.raises(errors.InputError) as raised:
         ref.window(0, 10)
+    assert raised.value.field == "horizon"
+    assert raised.value.value == 10
 
 
 @pytest.mark.parametrize("Ts", [0.0, -0.01, float("nan")])
 def test_non_positive_sampling_time(Ts):
-    with pytest.raises(errors.InputError, match="Ts"):
+    with pytest.raises(errors.InputError) as raised:
         sinusoid(0.1, 1.0, 1.0, Ts)
+    assert raised.value.field == "Ts"
 
 
 def test_the_ik_stops_at_a_finite_lower_joint_limit():

@@ -257,8 +257,11 @@ def test_numerical_ik_refuses_a_joint_index_equal_to_the_joint_count():
     from symctl import errors
     from symctl.traj.ik import NumericalIK
 
-    with pytest.raises(errors.InputError, match=r"joints: got \[0, 2\], expected indices in \[0, 1\]"):
+    with pytest.raises(errors.InputError) as raised:
         NumericalIK(robot("planar2dof"), joints=[0, 2])
+    assert raised.value.field == "joints"
+    assert raised.value.value == [0, 2]
+    assert "indices in [0, 1]" in raised.value.expected
 
 
 def test_newton_ik_solves_a_smooth_path_without_ipopt_and_ipopt_ik_calls_it_per_point():
