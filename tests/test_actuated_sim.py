@@ -61,8 +61,8 @@ def test_the_simulated_rotor_follows_the_motor_ode_and_settles_at_the_no_load_sp
     res = simulate(r, Constant(1, 0.5), ref, actuators=[m], drives=HBridgePWM(24.0), substeps=40, backend="vm")
     sol = _reference_ode(m, 12.0, 0.01, 0.4)
     w_ref = sol.sol(res.t)[0]
-    assert (float(np.max(np.abs(res.dq[0, :, 0] - w_ref))) < 1e-7 * m.no_load_speed(12.0),
-            abs(res.dq[0, -1, 0] - m.no_load_speed(12.0)) < 1e-6 * m.no_load_speed(12.0)) == (True, True)
+    assert float(np.max(np.abs(res.dq[0, :, 0] - w_ref))) < 1e-7 * m.no_load_speed(12.0)
+    assert abs(res.dq[0, -1, 0] - m.no_load_speed(12.0)) < 1e-6 * m.no_load_speed(12.0)
 
 
 def test_a_rotor_too_heavy_to_move_sees_the_stall_torque(tmp_path):
@@ -92,9 +92,12 @@ def test_an_arm_driven_through_h_bridges_keeps_its_currents_and_voltages(tmp_pat
                    backend="native")
     path = res.save(tmp_path / "r.npz")
     back = SimResult.load(path)
-    assert (res.current.shape, res.voltage.shape, bool(np.all(np.abs(res.voltage) <= 24.0)),
-            np.array_equal(back.current, res.current), np.array_equal(back.voltage, res.voltage),
-            res.meta["actuators"]["command"]) == ((2, 11, 1), (2, 10, 2), True, True, True, "duty")
+    assert res.current.shape == (2, 11, 1)
+    assert res.voltage.shape == (2, 10, 2)
+    assert bool(np.all(np.abs(res.voltage) <= 24.0))
+    assert np.array_equal(back.current, res.current)
+    assert np.array_equal(back.voltage, res.voltage)
+    assert res.meta["actuators"]["command"] == "duty"
 
 
 def test_actuator_inputs_are_checked(tmp_path):
@@ -125,8 +128,11 @@ def test_identification_data_through_the_scara_drives_records_the_applied_duty_c
     ds = generate_dataset(r, 0.02, 2.0, 3, seed=0, q_low=[-1.0, -1.0, 0.02], q_high=[1.0, 1.0, 0.14],
                           actuators=scara_motors(), drives=scara_drives())
     u = np.concatenate([ds.train_u, ds.val_u, ds.test_u])
-    assert (ds.meta["input"], float(np.abs(u).max()) <= 1.0, bool(np.allclose(u * 1000, np.round(u * 1000), atol=1e-9)),
-            ds.train_u.shape, len(ds.meta["actuators"]["motors"])) == ("duty cycle", True, True, (1, 101, 3), 3)
+    assert ds.meta["input"] == "duty cycle"
+    assert float(np.abs(u).max()) <= 1.0
+    assert bool(np.allclose(u * 1000, np.round(u * 1000), atol=1e-9))
+    assert ds.train_u.shape == (1, 101, 3)
+    assert len(ds.meta["actuators"]["motors"]) == 3
 
 
 def _rotor_A(m, J):
@@ -147,8 +153,9 @@ def test_the_auto_substeps_follow_the_rotor_odes_eigenvalues(tmp_path, L):
     m = DCMotor(L=L, **MOTOR)
     plant = ActuatedPlant(r, 0.01, [m], HBridgePWM(24.0), backend="vm")
     lam = float(np.max(np.abs(np.linalg.eigvals(_rotor_A(m, 0.01)))))
-    assert (abs(plant.stiffest - lam) < 1e-9 * lam, plant.substeps, plant.n_current) == \
-        (True, max(1, int(np.ceil(lam * 0.01 / 0.5 - 1e-9))), 1 if L else 0)
+    assert abs(plant.stiffest - lam) < 1e-9 * lam
+    assert plant.substeps == max(1, int(np.ceil(lam * 0.01 / 0.5 - 1e-9)))
+    assert plant.n_current == (1 if L else 0)
 
 
 def test_the_plant_of_a_configuration_is_built_once_and_another_gets_its_own(tmp_path):
@@ -161,7 +168,8 @@ def test_the_plant_of_a_configuration_is_built_once_and_another_gets_its_own(tmp
     d = ActuatedPlant.cached(r, 0.01, [DCMotor(L=0.0, **MOTOR)], HBridgePWM(12.0), backend="vm")
     e = ActuatedPlant.cached(r, 0.02, [DCMotor(L=0.0, **MOTOR)], HBridgePWM(24.0), backend="vm")
     f = ActuatedPlant.cached(r, 0.01, [DCMotor(L=0.0, **MOTOR)], None, command="voltage", backend="vm")
-    assert (a is b, len({id(x) for x in (a, c, d, e, f)})) == (True, 5)
+    assert a is b
+    assert len({id(x) for x in (a, c, d, e, f)}) == 5
 
 
 def test_per_joint_bridges_and_voltage_commands_reach_each_motor():
@@ -172,10 +180,11 @@ def test_per_joint_bridges_and_voltage_commands_reach_each_motor():
     duty = ActuatedPlant(arm, 0.01, motors, [HBridgePWM(24.0), HBridgePWM(12.0, deadband=0.1)], backend="vm")
     volts = ActuatedPlant(arm, 0.01, motors, command="voltage", backend="vm")
     u = np.array([[0.5, 0.05], [-2.0, 0.5]])
-    assert (duty.voltage(u).tolist(), volts.voltage(np.array([[30.0, 10.0], [-1.0, -7.0]])).tolist(),
-            duty.describe()["drives"][1], volts.describe()["drives"], volts.describe()["command"]) == \
-        ([[12.0, 0.0], [-24.0, 6.0]], [[24.0, 6.0], [-1.0, -6.0]], {"V_supply": 12.0, "resolution": None, "deadband": 0.1},
-         None, "voltage")
+    assert duty.voltage(u).tolist() == [[12.0, 0.0], [-24.0, 6.0]]
+    assert volts.voltage(np.array([[30.0, 10.0], [-1.0, -7.0]])).tolist() == [[24.0, 6.0], [-1.0, -6.0]]
+    assert duty.describe()["drives"][1] == {"V_supply": 12.0, "resolution": None, "deadband": 0.1}
+    assert volts.describe()["drives"] == None
+    assert volts.describe()["command"] == "voltage"
 
 
 @pytest.mark.parametrize("kw, err, pattern", [
@@ -213,7 +222,8 @@ def test_drives_or_a_command_without_actuators_are_refused_before_the_run(tmp_pa
     kw = {k: (HBridgePWM(24.0) if v == "bridge" else v) for k, v in kw.items()}
     with pytest.raises(errors.InputError) as exc:
         simulate(r, Constant(1, 0.5), multi_step([[0.0]], [0.05], 0.01), **kw)
-    assert (exc.value.field, exc.value.value) == (field, None)
+    assert exc.value.field == field
+    assert exc.value.value == None
 
 
 def test_drives_with_voltage_commands_are_refused(tmp_path):
@@ -221,7 +231,8 @@ def test_drives_with_voltage_commands_are_refused(tmp_path):
     with pytest.raises(errors.InputError) as exc:
         simulate(r, Constant(1, 0.5), multi_step([[0.0]], [0.05], 0.01), actuators=[DCMotor(L=0.0, **MOTOR)],
                  drives=HBridgePWM(24.0), command="voltage", backend="vm")
-    assert (exc.value.field, exc.value.value) == ("drives", "HBridgePWM")
+    assert exc.value.field == "drives"
+    assert exc.value.value == "HBridgePWM"
 
 
 def test_actuators_default_to_duty_commands_through_their_drives(tmp_path):
@@ -239,7 +250,8 @@ def test_an_unknown_command_with_actuators_is_named(tmp_path, command):
     with pytest.raises(errors.InputError) as exc:
         simulate(r, Constant(1, 0.5), multi_step([[0.0]], [0.05], 0.01), actuators=[DCMotor(L=0.0, **MOTOR)],
                  command=command, backend="vm")
-    assert (exc.value.field, exc.value.value) == ("command", command)
+    assert exc.value.field == "command"
+    assert exc.value.value == command
 
 
 class _Counting(Controller):
@@ -282,8 +294,12 @@ def test_every_combination_of_actuators_drives_and_command_runs_or_is_refused_be
     try:
         res = simulate(r, ctrl, multi_step([[0.0]], [0.05], 0.01), backend="vm", **kw)
     except errors.InputError as exc:
-        assert (supported, ctrl.steps, exc.field in ("actuators", "drives", "command")) == (False, 0, True)
+        assert supported == False
+        assert ctrl.steps == 0
+        assert exc.field in ("actuators", "drives", "command")
         return
     saved = SimResult.load(res.save(tmp_path / "r.npz"))
-    assert (supported, ctrl.steps, saved.meta == res.meta, ("actuators" in res.meta) == (m is not None)) == \
-        (True, 5, True, True)
+    assert supported == True
+    assert ctrl.steps == 5
+    assert saved.meta == res.meta
+    assert ("actuators" in res.meta) == (m is not None)

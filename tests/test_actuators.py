@@ -29,8 +29,8 @@ def test_the_no_load_speed_is_where_the_simulated_motor_settles():
     sol = _spin(m, 12.0)
     # written out: eta Kt V / (gear (R b + eta Kt Kb))
     closed = 0.8 * 0.05 * 12.0 / (50.0 * (2.0 * 1e-5 + 0.8 * 0.05 * 0.05))
-    assert (abs(sol.y[1, -1] - m.no_load_speed(12.0)) < 1e-6 * closed, abs(m.no_load_speed(12.0) - closed) < 1e-12) == \
-        (True, True)
+    assert abs(sol.y[1, -1] - m.no_load_speed(12.0)) < 1e-6 * closed
+    assert abs(m.no_load_speed(12.0) - closed) < 1e-12
 
 
 def test_the_stall_torque_is_the_torque_at_zero_speed_in_steady_state():
@@ -54,7 +54,8 @@ def test_the_electrical_power_balances_resistance_inductance_and_shaft_power():
     balance = np.trapezoid(p_in - p_r - p_emf, t) - E_L
     joint = np.trapezoid(m.torque(i, w) * w, t)
     expect_joint = np.trapezoid(m.efficiency * p_emf - m.joint_damping * w ** 2, t)
-    assert (abs(balance) < 1e-6 * E_L, abs(joint - expect_joint) < 1e-9 * abs(expect_joint)) == (True, True)
+    assert abs(balance) < 1e-6 * E_L
+    assert abs(joint - expect_joint) < 1e-9 * abs(expect_joint)
 
 
 def test_a_vanishing_inductance_converges_to_the_static_current_model():
@@ -66,7 +67,8 @@ def test_a_vanishing_inductance_converges_to_the_static_current_model():
         t = np.linspace(0.1, 0.3, 50)  # past the electrical transient (L / R)
         i, w = sol.sol(t)
         errs.append(float(np.max(np.abs(i - m0.static_current(12.0, w)))))
-    assert (errs[0] > errs[1] > errs[2], errs[2] < 1e-3 * 6.0) == (True, True)
+    assert errs[0] > errs[1] > errs[2]
+    assert errs[2] < 1e-3 * 6.0
 
 
 def test_the_rotor_is_reflected_through_the_square_of_the_gear():
@@ -83,7 +85,8 @@ def test_a_lead_screw_turns_the_motor_two_pi_over_the_lead_per_metre():
 
 def test_the_voltage_command_is_clipped_to_the_motor_rating():
     m = DCMotor(**MOTOR)
-    assert (m.stall_torque(100.0), float(m.voltage(-30.0))) == (m.stall_torque(24.0), -24.0)
+    assert m.stall_torque(100.0) == m.stall_torque(24.0)
+    assert float(m.voltage(-30.0)) == -24.0
 
 
 def test_the_h_bridge_clips_quantises_and_has_a_dead_zone():
@@ -130,8 +133,8 @@ def test_the_scara_drives_reach_the_thesis_ratings_as_no_load_speeds():
     m = scara_motors()
     rpm = 2 * np.pi / 60
     got = [m[0].no_load_speed(24.0) / rpm, m[1].no_load_speed(24.0) / rpm, m[2].no_load_speed(12.0)]
-    assert (got, [d.V_supply for d in scara_drives()]) == \
-        (pytest.approx([12.0, 12.0, 170.0 / 60.0 * 0.008], rel=1e-12), [24.0, 24.0, 12.0])
+    assert got == pytest.approx([12.0, 12.0, 170.0 / 60.0 * 0.008], rel=1e-12)
+    assert [d.V_supply for d in scara_drives()] == [24.0, 24.0, 12.0]
 
 
 def test_the_scara_motor_parameters_are_the_ones_urdf_readme_lists():
@@ -165,8 +168,11 @@ def test_integer_parameters_are_stored_as_floats_and_described_with_the_type():
     m = DCMotor(R=2, L=0, Kt=1, Kb=1, gear=10, V_max=24, efficiency=1, rotor_inertia=0, rotor_damping=0)
     d = m.describe()
     hb = HBridgePWM(12, resolution=1, deadband=0)
-    assert (d["type"], {type(v) for k, v in d.items() if k != "type"}, type(hb.V_supply), hb.resolution,
-            type(hb.deadband)) == ("DCMotor", {float}, float, 1, float)
+    assert d["type"] == "DCMotor"
+    assert {type(v) for k, v in d.items() if k != "type"} == {float}
+    assert type(hb.V_supply) == float
+    assert hb.resolution == 1
+    assert type(hb.deadband) == float
 
 
 def test_a_low_supply_voltage_and_a_one_count_resolution_are_accepted():
@@ -182,4 +188,5 @@ def test_a_duty_cycle_that_is_text_is_named_with_what_was_expected():
 
 def test_a_lead_screw_drive_has_no_rotor_by_default():
     d = LinearDCDrive(R=1.0, L=0.0, Kt=0.02, Kb=0.02, lead=0.004, V_max=12.0)
-    assert (d.armature, d.joint_damping) == (0.0, 0.0)
+    assert d.armature == 0.0
+    assert d.joint_damping == 0.0

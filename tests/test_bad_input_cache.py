@@ -36,7 +36,8 @@ def built_cache(tmp_path_factory):
     """A cache holding the probe's verified library, built once by a separate process."""
     cache = tmp_path_factory.mktemp("built") / "cache"
     proc = _run(cache)
-    assert (proc.returncode, proc.stdout.strip()) == (0, "ok"), proc.stderr
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "ok", proc.stderr
     return cache
 
 
@@ -54,7 +55,9 @@ def test_damaged_library_is_rebuilt_not_loaded(tmp_path, built_cache, damage):
         so.with_name(so.name + ".sha256").unlink()
     proc = _run(cache)  # a damaged library that reached dlopen would crash this process (SIGBUS / SIGSEGV)
     record = so.with_name(so.name + ".sha256").read_text().strip()
-    assert (proc.returncode, proc.stdout.strip(), record) == (0, "ok", file_sha256(so))
+    assert proc.returncode == 0
+    assert proc.stdout.strip() == "ok"
+    assert record == file_sha256(so)
 
 
 def test_cache_path_that_is_a_file(tmp_path, monkeypatch):
@@ -91,7 +94,8 @@ def test_default_cache_is_per_user_and_private(tmp_path, monkeypatch):
     monkeypatch.delenv("SYMCTL_CACHE", raising=False)
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
     d = cache_dir()
-    assert (d, stat.S_IMODE(d.stat().st_mode)) == (tmp_path / "xdg" / "symctl", 0o700)
+    assert d == tmp_path / "xdg" / "symctl"
+    assert stat.S_IMODE(d.stat().st_mode) == 0o700
 
 
 def test_default_cache_without_xdg_is_under_home(tmp_path, monkeypatch):
@@ -111,4 +115,6 @@ def test_cached_library_builds_once_and_records_the_hash(tmp_path, monkeypatch):
 
     a = cached_library("lib_x", build)
     b = cached_library("lib_x", build)
-    assert (a, len(builds), (a.parent / "lib_x.so.sha256").read_text().strip()) == (b, 1, file_sha256(a))
+    assert a == b
+    assert len(builds) == 1
+    assert (a.parent / "lib_x.so.sha256").read_text().strip() == file_sha256(a)

@@ -34,7 +34,9 @@ def test_bad_arguments_are_one_line_errors_with_exit_code_2(capsys, argv, field)
     except SystemExit as exc:  # argparse's own usage errors
         code = exc.code
     err = capsys.readouterr().err.strip().splitlines()
-    assert (code, field in err[-1], "Traceback" in "\n".join(err)) == (2, True, False)
+    assert code == 2
+    assert field in err[-1]
+    assert not ("Traceback" in "\n".join(err))
 
 
 def test_export_onto_an_existing_file(tmp_path, capsys):
@@ -53,7 +55,8 @@ def test_export_to_an_impossible_path(tmp_path, capsys):
 def test_export_of_a_bad_robot_creates_nothing(tmp_path, capsys):
     out = tmp_path / "new" / "dir"
     assert main(["export", "no_such_robot", "--out", str(out), "--no-compile"]) == 2
-    assert (capsys.readouterr().err.count("\n"), sorted(tmp_path.iterdir())) == (1, [])
+    assert capsys.readouterr().err.count("\n") == 1
+    assert sorted(tmp_path.iterdir()) == []
 
 
 def test_a_failed_compilation_leaves_the_output_directory_absent(tmp_path, monkeypatch):
@@ -82,8 +85,8 @@ def test_a_failed_export_into_an_existing_directory_keeps_its_files(tmp_path, mo
     monkeypatch.setattr(export_module, "compile_c", fail)
     with pytest.raises(CodegenError):
         export_module.export_robot(symctl.load_robot("planar2dof"), tmp_path / "lib")
-    assert (sorted(p.name for p in tmp_path.iterdir()), sorted(p.name for p in (tmp_path / "lib").iterdir())) == \
-        (["lib"], ["notes.txt"])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["lib"]
+    assert sorted(p.name for p in (tmp_path / "lib").iterdir()) == ["notes.txt"]
 
 
 def test_an_export_into_an_existing_directory_adds_its_files(tmp_path):
@@ -92,8 +95,8 @@ def test_an_export_into_an_existing_directory_adds_its_files(tmp_path):
     (tmp_path / "lib").mkdir()
     (tmp_path / "lib" / "notes.txt").write_text("mine")
     export_robot(symctl.load_robot("planar2dof"), tmp_path / "lib", compile=False)
-    assert (sorted(p.name for p in tmp_path.iterdir()), sorted(p.name for p in (tmp_path / "lib").iterdir())) == \
-        (["lib"], ["manifest.json", "notes.txt", "planar2dof_dynamics.c", "planar2dof_dynamics.h"])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["lib"]
+    assert sorted(p.name for p in (tmp_path / "lib").iterdir()) == ["manifest.json", "notes.txt", "planar2dof_dynamics.c", "planar2dof_dynamics.h"]
 
 
 def test_an_exported_directory_has_the_umask_s_mode(tmp_path):
@@ -118,8 +121,10 @@ def test_eso_check_of_the_largest_order_gives_the_binomial_verdict_and_one_more_
     rep = check_eso(MAX_ESO_ORDER, w0=30.0, Ts=0.01)
     code = main(["check", "--eso-order", str(MAX_ESO_ORDER + 1), "--w0", "30"])
     err = capsys.readouterr().err
-    assert (rep.hurwitz, code, f"order: got {MAX_ESO_ORDER + 1}" in err, f"[2, {MAX_ESO_ORDER}]" in err) == \
-        (True, 2, True, True)
+    assert rep.hurwitz == True
+    assert code == 2
+    assert f"order: got {MAX_ESO_ORDER + 1}" in err
+    assert f"[2, {MAX_ESO_ORDER}]" in err
 
 
 def test_version(capsys):
@@ -148,7 +153,9 @@ def test_every_option_has_help_and_shows_its_default(where, action, parser):
     text = parser.format_help()
     has_default = action.default not in (None, False) and action.default is not argparse.SUPPRESS
     shown = not has_default or "default" in (parser.formatter_class(where)._get_help_string(action) or "")
-    assert (bool(action.help), shown, action.option_strings[0] in text) == (True, True, True)
+    assert bool(action.help)
+    assert shown == True
+    assert action.option_strings[0] in text
 
 
 def test_a_closed_pipe_exits_quietly():
@@ -183,8 +190,10 @@ def test_a_warning_of_the_cli_is_one_line_without_python_s_location(tmp_path, ca
     p.write_text(_TRIANGLE)
     assert main(["model", str(p)]) == 0
     err = capsys.readouterr().err.splitlines()
-    assert (len(err), err[0].startswith("warning: link 'c': principal moments"), "Warning:" in err[0],
-            ".py:" in err[0]) == (1, True, False, False)
+    assert len(err) == 1
+    assert err[0].startswith("warning: link 'c': principal moments")
+    assert not ("Warning:" in err[0])
+    assert not (".py:" in err[0])
 
 
 def test_the_cli_restores_python_s_warning_display():
@@ -213,5 +222,6 @@ def test_an_unknown_option_of_a_sub_command_shows_that_sub_command_s_usage(capsy
     with pytest.raises(SystemExit) as exc:
         main(argv)
     err = capsys.readouterr().err
-    assert (exc.value.code, err.startswith(usage), "unrecognized arguments: --" in err.splitlines()[-1]) == \
-        (2, True, True)
+    assert exc.value.code == 2
+    assert err.startswith(usage)
+    assert "unrecognized arguments: --" in err.splitlines()[-1]

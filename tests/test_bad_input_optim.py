@@ -17,7 +17,9 @@ def sphere(X):
 def test_all_nan_cost_fails_loudly(method):
     with pytest.warns(errors.OptimizationWarning, match="no candidate had a finite cost"):
         res = minimize(lambda X: np.full(len(X), np.nan), *BOX, method=method)
-    assert (res.success, res.fun, "problems [0]" in res.message) == (False, np.inf, True)
+    assert res.success == False
+    assert res.fun == np.inf
+    assert "problems [0]" in res.message
 
 
 def test_all_nan_cost_can_raise():
@@ -31,12 +33,15 @@ def test_many_names_the_failed_problems():
         f[1] = np.nan
         return f
     res = minimize_many(cost, *BOX, problems=2, on_failure="ignore")
-    assert (res.success, res.info["failed"], bool(np.isfinite(res.fun[0]))) == (False, [1], True)
+    assert res.success == False
+    assert res.info["failed"] == [1]
+    assert bool(np.isfinite(res.fun[0]))
 
 
 def test_a_normal_run_succeeds():
     res = minimize(sphere, *BOX, population=10, iterations=20)
-    assert (res.success, res.message) == (True, "")
+    assert res.success == True
+    assert res.message == ""
 
 
 def test_partly_nan_cost_still_succeeds_and_counts():

@@ -160,11 +160,8 @@ def test_non_finite_plant_state_is_flagged_under_nan(arm, ref):
     assert k > 0 and np.isnan(res.q[0, k:]).all() and np.isfinite(res.q[0, :k]).all()
 
 
-@pytest.mark.parametrize("make, field", [
-    (lambda arm: PID(0, 1, 0, 0, 0.01), "n"),
-    (lambda arm: PID(2.5, 1, 0, 0, 0.01), "n"),
-])
-def test_controller_joint_count(arm, make, field):
+@pytest.mark.parametrize("make", [lambda arm: PID(0, 1, 0, 0, 0.01), lambda arm: PID(2.5, 1, 0, 0, 0.01)])
+def test_controller_joint_count(arm, make):
     with pytest.raises(errors.InputError) as raised:
         make(arm)
     assert raised.value.field == "n (joints)"

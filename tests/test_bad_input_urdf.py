@@ -211,7 +211,9 @@ def test_the_urdf_parser_s_own_message_is_in_the_error_and_not_on_stderr(tmp_pat
     with pytest.raises(errors.URDFError) as exc:
         symctl.load_robot(p)
     captured = capfd.readouterr()
-    assert (said in str(exc.value), "at line" in str(exc.value), captured.err) == (True, False, "")
+    assert said in str(exc.value)
+    assert not ("at line" in str(exc.value))
+    assert captured.err == ""
 
 
 def test_parser_messages_drop_the_source_locations():

@@ -12,9 +12,9 @@ def _end(row, text):
 
 def test_every_column_ends_at_the_same_place_in_the_header_and_every_row():
     head, r1, r2 = text_table(HEAD, LINES).splitlines()
-    assert ({_end(head, "single solve (ms)"), _end(r1, "1.990"), _end(r2, "100.649")},
-            {_end(head, "(us)"), _end(r1, "24.25"), _end(r2, "19.15")}, {len(head), len(r1), len(r2)}) == \
-        ({_end(head, "single solve (ms)")}, {_end(head, "(us)")}, {len(head)})
+    assert {_end(head, "single solve (ms)"), _end(r1, "1.990"), _end(r2, "100.649")} == {_end(head, "single solve (ms)")}
+    assert {_end(head, "(us)"), _end(r1, "24.25"), _end(r2, "19.15")} == {_end(head, "(us)")}
+    assert {len(head), len(r1), len(r2)} == {len(head)}
 
 
 def test_a_column_is_as_wide_as_its_widest_cell_or_header():

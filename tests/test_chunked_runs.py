@@ -63,8 +63,9 @@ def test_runs_are_the_same_in_one_batch_in_chunks_and_alone(name):
     whole = _q(make, 5, 0)
     chunks = np.concatenate([_q(make, 2, 0), _q(make, 3, 2)])
     alone = _q(make, 1, 3)
-    assert (np.array_equal(whole, chunks), np.array_equal(whole[3], alone[0]), bool(np.all(np.isfinite(whole)))) == \
-        (True, True, True)
+    assert np.array_equal(whole, chunks)
+    assert np.array_equal(whole[3], alone[0])
+    assert bool(np.all(np.isfinite(whole)))
 
 
 def test_runs_of_a_noisy_batch_differ_from_each_other():
@@ -74,7 +75,8 @@ def test_runs_of_a_noisy_batch_differ_from_each_other():
 
 def test_the_result_names_its_first_run():
     res = simulate(ARM, CONTROLLERS["PID (deterministic)"](), REF, runs=2, first_run=7)
-    assert (res.meta["first_run"], res.meta["runs"]) == (7, 2)
+    assert res.meta["first_run"] == 7
+    assert res.meta["runs"] == 2
 
 
 @pytest.mark.parametrize("bad", [-1, 1.5, True, "0"])
@@ -135,7 +137,8 @@ def test_a_row_s_record_is_the_same_for_every_chunk_size(tmp_path, chunk):
     run_jobs(JOBS, ref, max_workers=0, progress=False)
     got = tmp_path / "got.jsonl"
     run_jobs(JOBS, got, max_workers=0, progress=False, chunk_runs=chunk)
-    assert (_rows(got) == _rows(ref), sorted(load_results(got))) == (True, ["plain", "row/a", "row/b"])
+    assert _rows(got) == _rows(ref)
+    assert sorted(load_results(got)) == ["plain", "row/a", "row/b"]
 
 
 def test_the_chunks_of_a_row_are_recorded_beside_the_results(tmp_path):
@@ -149,7 +152,10 @@ def test_the_merged_record_has_the_total_runs_and_the_run_weighted_timing(tmp_pa
     # chunks of 3, 3 and 1 runs whose "seconds" are 0.1 x their runs: weighted by runs
     path = tmp_path / "results.jsonl"
     rec = run_jobs(JOBS, path, max_workers=0, progress=False, chunk_runs=3)["row/a"]
-    assert (rec["runs"], rec["seconds"], "per_run" in rec, "first_run" in rec) == (7, pytest.approx(0.1 * (3 * 3 + 3 * 3 + 1 * 1) / 7), False, False)
+    assert rec["runs"] == 7
+    assert rec["seconds"] == pytest.approx(0.1 * (3 * 3 + 3 * 3 + 1 * 1) / 7)
+    assert not ("per_run" in rec)
+    assert not ("first_run" in rec)
 
 
 def test_chunks_on_a_process_pool_merge_to_the_in_process_records(tmp_path):
@@ -176,8 +182,10 @@ def test_an_interrupted_row_resumes_from_its_finished_chunks(tmp_path):
     again = run_jobs(job, path, max_workers=0, progress=False, chunk_runs=3)
     ref = run_jobs(job, tmp_path / "ref.jsonl", max_workers=0, progress=False)
     strip = lambda r: {k: v for k, v in r.items() if k not in ("reused", "seconds", "job_seconds")}  # noqa: E731
-    assert (CALLS[:1], strip(again["row/a"]) == strip(ref["row/a"]), again["row/a"]["reused"],
-            [json.loads(x)["key"] for x in path.read_text().splitlines()]) == ([(1, 6, 1)], True, False, ["row/a"])
+    assert CALLS[:1] == [(1, 6, 1)]
+    assert strip(again["row/a"]) == strip(ref["row/a"])
+    assert again["row/a"]["reused"] == False
+    assert [json.loads(x)["key"] for x in path.read_text().splitlines()] == ["row/a"]
 
 
 def test_a_row_whose_every_chunk_is_recorded_is_merged_without_running_anything(tmp_path, capsys):
@@ -188,8 +196,10 @@ def test_a_row_whose_every_chunk_is_recorded_is_merged_without_running_anything(
     CALLS.clear()
     again = run_jobs(job, path, max_workers=2, chunk_runs=3)  # (a pool that is never used)
     out = capsys.readouterr().out
-    assert (CALLS, again["row/a"]["reused"], again["row/a"]["mean"] == first["row/a"]["mean"],
-            "3 chunks of unfinished rows reused from an earlier run" in out) == ([], True, True, True)
+    assert CALLS == []
+    assert again["row/a"]["reused"] == True
+    assert again["row/a"]["mean"] == first["row/a"]["mean"]
+    assert "3 chunks of unfinished rows reused from an earlier run" in out
 
 
 def test_recompute_recomputes_the_chunks_too(tmp_path):
@@ -231,7 +241,8 @@ def test_chunks_of_another_function_under_the_same_key_are_never_reused(tmp_path
     CALLS.clear()
     rec = run_jobs([("row/a", toy_row_2, {"seed": 1, "runs": 4})], path, max_workers=0, progress=False,
                    chunk_runs=2)["row/a"]
-    assert (CALLS, rec["mean"] == want) == ([(101, 0, 2), (101, 2, 2)], True)
+    assert CALLS == [(101, 0, 2), (101, 2, 2)]
+    assert rec["mean"] == want
 
 
 def runs_but_not_chunked(runs):
@@ -241,7 +252,8 @@ def runs_but_not_chunked(runs):
 def test_a_job_that_is_not_chunked_stays_one_task_whatever_its_runs(tmp_path):
     path = tmp_path / "results.jsonl"
     done = run_jobs([("j", runs_but_not_chunked, {"runs": 5})], path, max_workers=0, progress=False, chunk_runs=2)
-    assert (done["j"]["runs"], load_results(chunks_file(path))) == (5, {})
+    assert done["j"]["runs"] == 5
+    assert load_results(chunks_file(path)) == {}
 
 
 def test_no_progress_means_no_output(tmp_path, capsys):
@@ -254,8 +266,8 @@ def test_a_finished_row_is_reused_without_running_a_chunk(tmp_path):
     path = tmp_path / "results.jsonl"
     run_jobs(JOBS, path, max_workers=0, progress=False, chunk_runs=3)
     again = run_jobs(JOBS, path, max_workers=0, progress=False, chunk_runs=2)
-    assert ({k: r["reused"] for k, r in again.items()}, len(path.read_text().splitlines())) == \
-        ({"plain": True, "row/a": True, "row/b": True}, 3)
+    assert {k: r["reused"] for k, r in again.items()} == {"plain": True, "row/a": True, "row/b": True}
+    assert len(path.read_text().splitlines()) == 3
 
 
 @pytest.mark.parametrize("bad", [0, -3, True, 2.5, "10"])

@@ -14,7 +14,9 @@ from symctl.codegen import export_robot, load_compiled
 def test_model_json_reports_total_mass_and_matrices(capsys):
     assert main(["model", "planar2dof", "--json", "--q", "0.1", "0.2"]) == 0
     s = json.loads(capsys.readouterr().out)
-    assert (s["nq"], len(s["M"]), round(s["total_mass"], 7)) == (2, 2, round(0.3929243 + 0.0944039 + 0.2, 7))
+    assert s["nq"] == 2
+    assert len(s["M"]) == 2
+    assert round(s["total_mass"], 7) == round(0.3929243 + 0.0944039 + 0.2, 7)
 
 
 def test_compare_json_rows_have_the_documented_fields(capsys):
@@ -59,7 +61,8 @@ def test_exported_c_library_equals_symbolic_functions(tmp_path):
         ours, theirs = f(*args), fs[name](*args)
         ours, theirs = (o if isinstance(o, tuple) else (o,) for o in (ours, theirs))
         worst = max([worst] + [float(np.max(np.abs(np.array(a) - np.array(b)))) for a, b in zip(ours, theirs)])
-    assert (sorted(fs), worst < 1e-12) == (sorted(EXPORTED), True)
+    assert sorted(fs) == sorted(EXPORTED)
+    assert worst < 1e-12
 
 
 def test_bench_smoke(capsys):

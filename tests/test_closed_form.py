@@ -74,7 +74,8 @@ def test_a_parameter_override_reaches_every_term():
 def test_an_unknown_parameter_override_is_named():
     with pytest.raises(errors.InputError) as exc:
         closed_form_model("planar2dof", 2, {"mass_L": 0.0})
-    assert (exc.value.field, exc.value.value) == ("model parameters", "mass_L")
+    assert exc.value.field == "model parameters"
+    assert exc.value.value == "mass_L"
 
 
 def test_a_non_numeric_parameter_override_is_named():

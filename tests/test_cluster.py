@@ -34,18 +34,22 @@ def test_run_shipped_runs_in_a_private_directory_and_returns_what_the_job_wrote(
     res = run_shipped(cluster_jobs.read_and_write, {"out": str(tmp_path), "name": "a.txt", "value": 3}, "out",
                       {"input.txt": b"in"})
     ran = Path(res["record"]["ran_in"])
-    assert (ran != tmp_path, ran.exists(), res["files"], list(tmp_path.iterdir())) == \
-        (True, False, {"a.txt": b"in:3", "sub/a.txt.log": b"log"}, [])
+    assert ran != tmp_path
+    assert not ran.exists()
+    assert res["files"] == {"a.txt": b"in:3", "sub/a.txt.log": b"log"}
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_shipped_inputs_may_lie_several_directories_deep(tmp_path):
     res = run_shipped(cluster_jobs.read_nested, {"out": str(tmp_path)}, "out", {"a/b/input.txt": b"deep"})
-    assert (res["record"], res["files"]) == ({"text": "deep"}, {})
+    assert res["record"] == {"text": "deep"}
+    assert res["files"] == {}
 
 
 def test_a_job_that_removes_its_own_directory_still_returns_its_record(tmp_path):
     res = run_shipped(cluster_jobs.remove_own_directory, {"out": str(tmp_path)}, "out", {"x.txt": b"1"})
-    assert (res["record"], res["files"]) == ({"value": 1}, {})
+    assert res["record"] == {"value": 1}
+    assert res["files"] == {}
 
 
 @pytest.mark.parametrize("name", ["../x", "/etc/passwd", "", ".", "a/../../b"])
@@ -61,9 +65,11 @@ def test_shipping_through_a_process_pool_writes_the_files_on_the_client(tmp_path
             for i in range(3)]
     with worker_pool(2) as pool:
         done = run_jobs(jobs, tmp_path / "results.jsonl", executor=pool, ship=["input.txt"], progress=False)
-    assert ([(tmp_path / f"f{i}.txt").read_text() for i in range(3)], (tmp_path / "sub" / "f2.txt.log").read_text(),
-            sorted(done), len(_lines(tmp_path / "results.jsonl")), {done[k]["ran_in"] == str(tmp_path) for k in done}) \
-        == (["hello:0", "hello:1", "hello:2"], "log", ["j0", "j1", "j2"], 3, {False})
+    assert [(tmp_path / f"f{i}.txt").read_text() for i in range(3)] == ["hello:0", "hello:1", "hello:2"]
+    assert (tmp_path / "sub" / "f2.txt.log").read_text() == "log"
+    assert sorted(done) == ["j0", "j1", "j2"]
+    assert len(_lines(tmp_path / "results.jsonl")) == 3
+    assert {done[k]["ran_in"] == str(tmp_path) for k in done} == {False}
 
 
 @pytest.fixture(scope="module")
@@ -91,9 +97,10 @@ def test_jobs_on_the_cluster_run_with_the_workers_own_cache_and_directory(cluste
             for i in range(4)]
     with study_executor(cluster["address"], timeout=20, announce=None) as (ex, remote):
         done = run_jobs(jobs, tmp_path / "results.jsonl", executor=ex, ship=["input.txt"], progress=False)
-    assert (remote, {done[k]["cache"] for k in done}, {done[k]["cwd"] for k in done},
-            sorted(p.name for p in tmp_path.glob("f*.txt"))) == \
-        (True, {str(cluster["cache"])}, {str(cluster["cwd"])}, ["f0.txt", "f1.txt", "f2.txt", "f3.txt"])
+    assert remote == True
+    assert {done[k]["cache"] for k in done} == {str(cluster["cache"])}
+    assert {done[k]["cwd"] for k in done} == {str(cluster["cwd"])}
+    assert sorted(p.name for p in tmp_path.glob("f*.txt")) == ["f0.txt", "f1.txt", "f2.txt", "f3.txt"]
 
 
 @dask_workers
@@ -105,8 +112,9 @@ def test_a_worker_killed_mid_task_is_replaced_and_nothing_is_written_twice(tmp_p
     with study_executor("local", workers=2, timeout=30, announce=None) as (ex, _):
         done = run_jobs(jobs, tmp_path / "results.jsonl", executor=ex, progress=False)
     lines = _lines(tmp_path / "results.jsonl")
-    assert (marker.read_text(), sorted(r["key"] for r in lines), done["dies"]["value"]) == \
-        ("killed", ["dies", "ok0", "ok1", "ok2"], 1)
+    assert marker.read_text() == "killed"
+    assert sorted(r["key"] for r in lines) == ["dies", "ok0", "ok1", "ok2"]
+    assert done["dies"]["value"] == 1
 
 
 @dask_workers
@@ -222,7 +230,8 @@ def test_a_study_on_the_process_pool_in_chunks_gives_the_in_process_records_and_
     run_study("chapter2_nnmpc.py", ["--out", str(out), "--preset", "smoke", "--workers", "2", "--no-figures",
                                     "--chunk-runs", "1"])
     there = snapshot(out)
-    assert (golden_values(there) == golden_values(here), _tables(there) == _tables(here)) == (True, True)
+    assert golden_values(there) == golden_values(here)
+    assert _tables(there) == _tables(here)
 
 
 @dask_workers
@@ -240,7 +249,8 @@ def test_a_spec_study_on_the_cluster_gives_the_in_process_records(cluster, tmp_p
     b = run(s, tmp_path / "b", scheduler=cluster["address"], progress=False, figures=False, chunk_runs=2,
             scheduler_timeout=20)
     sims = sorted(p.name for p in (tmp_path / "b" / "sims").glob("*.npz"))
-    assert ([k for k in a.records if a.records[k]["per_run"] != b.records[k]["per_run"]], len(sims)) == ([], 6)
+    assert [k for k in a.records if a.records[k]["per_run"] != b.records[k]["per_run"]] == []
+    assert len(sims) == 6
 
 
 def _worker_directory():
@@ -255,4 +265,6 @@ def test_a_local_cluster_s_scratch_space_is_a_directory_of_the_run_removed_after
         where = Path(ex.submit(_worker_directory).result())
         during = where.exists()
     scratch = next(p for p in (where, *where.parents) if p.name.startswith("symctl-dask-"))
-    assert (during, scratch.parent == Path(tempfile.gettempdir()), scratch.exists()) == (True, True, False)
+    assert during == True
+    assert scratch.parent == Path(tempfile.gettempdir())
+    assert not scratch.exists()

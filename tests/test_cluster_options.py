@@ -27,12 +27,17 @@ def _parse(argv):
 
 def test_the_options_default_to_the_process_pool_ten_seconds_and_100_runs_per_task():
     a = _parse([])
-    assert (a.scheduler, a.scheduler_timeout, a.chunk_runs, DEFAULT_CHUNK_RUNS) == ("none", 10.0, 100, 100)
+    assert a.scheduler == "none"
+    assert a.scheduler_timeout == 10.0
+    assert a.chunk_runs == 100
+    assert DEFAULT_CHUNK_RUNS == 100
 
 
 def test_the_options_parse_their_types():
     a = _parse(["--scheduler", "tcp://h:1", "--scheduler-timeout", "2.5", "--chunk-runs", "7"])
-    assert (a.scheduler, a.scheduler_timeout, a.chunk_runs) == ("tcp://h:1", 2.5, 7)
+    assert a.scheduler == "tcp://h:1"
+    assert a.scheduler_timeout == 2.5
+    assert a.chunk_runs == 7
 
 
 def test_every_option_is_documented_in_the_help():
@@ -88,8 +93,10 @@ def test_a_remote_runner_ships_the_files_its_jobs_name(tmp_path):
                                tmp_path / "results.jsonl", progress=False)
     finally:
         pool.shutdown()
-    assert ((tmp_path / "o.txt").read_text(), done["j"]["ran_in"] != str(tmp_path), runner.ship({"name": "o.txt"}),
-            pool.submitted) == ("hi:1", True, ["input.txt"], 1)
+    assert (tmp_path / "o.txt").read_text() == "hi:1"
+    assert done["j"]["ran_in"] != str(tmp_path)
+    assert runner.ship({"name": "o.txt"}) == ["input.txt"]
+    assert pool.submitted == 1
 
 
 @pytest.mark.parametrize("remote", [False, True])
@@ -114,7 +121,9 @@ def test_a_local_executor_runner_does_not_ship(tmp_path):
                                tmp_path / "results.jsonl", progress=False)
     finally:
         pool.shutdown()
-    assert (done["j"]["ran_in"], runner.ship({"x": 1}), pool.submitted) == (str(tmp_path), ["input.txt"], 1)
+    assert done["j"]["ran_in"] == str(tmp_path)
+    assert runner.ship({"x": 1}) == ["input.txt"]
+    assert pool.submitted == 1
 
 
 def test_the_runner_s_pool_size_is_its_workers_unless_given(tmp_path, monkeypatch):
@@ -150,10 +159,10 @@ def test_the_import_check_asks_every_module_once_and_names_the_one_that_fails():
     bad = _Client(missing={"cluster_jobs"})
     with pytest.raises(SchedulerError) as e:
         cluster.check_workers_import(_Executor(bad), [cluster_jobs.read_and_write])
-    assert (ok.ran, str(e.value).startswith(
+    assert ok.ran == ["cluster_jobs", "json"]
+    assert (str(e.value).startswith(
         "job function module: got 'cluster_jobs', expected importable on every worker (No module named "
-        "'cluster_jobs'): put the checkout's studies/ directory on the workers' PYTHONPATH")) == \
-        (["cluster_jobs", "json"], True)
+        "'cluster_jobs'): put the checkout's studies/ directory on the workers' PYTHONPATH"))
 
 
 def test_a_job_defined_in_main_is_refused_by_the_import_check():

@@ -56,10 +56,12 @@ def test_ipopt_succeeds_inside_the_box_and_sqp_reports_each_problem():
     lo, hi = prob.box(p)
     a, b = GradientSolver("ipopt").solve(prob, p), GradientSolver("sqp").solve(prob, p)
     f = prob.cost_function()
-    assert (a.status, np.all((a.x >= lo) & (a.x <= hi)), np.all((b.x >= lo) & (b.x <= hi)), len(b.status),
-            all(s == "ok" or "fallback" in s for s in b.status),
-            np.allclose(b.J, [float(f(b.x[i], p[i])) for i in range(3)], rtol=1e-12)) == \
-        (["ok"] * 3, True, True, 3, True, True)
+    assert a.status == ["ok"] * 3
+    assert np.all((a.x >= lo) & (a.x <= hi))
+    assert np.all((b.x >= lo) & (b.x <= hi))
+    assert len(b.status) == 3
+    assert all(s == "ok" or "fallback" in s for s in b.status)
+    assert np.allclose(b.J, [float(f(b.x[i], p[i])) for i in range(3)], rtol=1e-12)
 
 
 @pytest.mark.parametrize("kind", ["ipopt", "sqp"])
@@ -71,9 +73,10 @@ def test_gradient_solvers_respect_the_move_limit_between_moves(kind):
     lo, hi = prob.box(p)
     free = GradientSolver("ipopt").solve(small_problem(Nu=3), p).x.reshape(3, 3, 2)
     ok = [i for i, s in enumerate(rep.status) if s == "ok"]
-    assert (float(np.abs(np.diff(moves[ok], axis=1)).max(initial=0.0)) <= 0.05 + 1e-6, np.all((rep.x >= lo) & (rep.x <= hi)),
-            float(np.abs(np.diff(free, axis=1)).max()) > 0.05, len(ok) == 3 if kind == "ipopt" else True) == \
-        (True, True, True, True)
+    assert float(np.abs(np.diff(moves[ok], axis=1)).max(initial=0.0)) <= 0.05 + 1e-6
+    assert np.all((rep.x >= lo) & (rep.x <= hi))
+    assert float(np.abs(np.diff(free, axis=1)).max()) > 0.05
+    assert (len(ok) == 3 if kind == "ipopt" else True)
 
 
 def test_compiled_metaheuristic_solver_reports_the_cost_of_its_solution_inside_the_box():
@@ -82,25 +85,32 @@ def test_compiled_metaheuristic_solver_reports_the_cost_of_its_solution_inside_t
     lo, hi = prob.box(p)
     rep = MetaheuristicSolver("aoa", population=5, iterations=4, seed=11, compiled=True).solve(prob, p)
     J = prob.cost_batch(rep.x[:, None, :], p)[:, 0]
-    assert (rep.info, rep.status, rep.nfev.tolist(), np.all((rep.x >= lo) & (rep.x <= hi)),
-            np.max(np.abs(rep.J - J)) < 1e-9 * max(1.0, np.max(np.abs(J)))) == \
-        ({"compiled": True}, ["ok"] * 3, [25] * 3, True, True)
+    assert rep.info == {"compiled": True}
+    assert rep.status == ["ok"] * 3
+    assert rep.nfev.tolist() == [25] * 3
+    assert np.all((rep.x >= lo) & (rep.x <= hi))
+    assert np.max(np.abs(rep.J - J)) < 1e-9 * max(1.0, np.max(np.abs(J)))
 
 
 def test_metaheuristic_defaults_and_report_info():
     s = MetaheuristicSolver()
     rep = MetaheuristicSolver("pso", population=4, iterations=2, compiled=False).solve(small_problem(), small_params(small_problem()))
-    assert ((s.method, s.population, s.iterations), sorted(rep.info), rep.x.shape, rep.J.shape) == \
-        (("aoa", 8, 10), ["n_nan"], (3, 2), (3,))
+    assert (s.method, s.population, s.iterations) == ("aoa", 8, 10)
+    assert sorted(rep.info) == ["n_nan"]
+    assert rep.x.shape == (3, 2)
+    assert rep.J.shape == (3,)
 
 
 def test_merged_per_joint_report_sums_counts_and_time_and_joins_failures():
     r1 = SolveReport(np.zeros((2, 1)), np.array([1.0, 2.0]), ["ok", "ok"], np.array([3, 4]), 0.5, {"a": 1})
     r2 = SolveReport(np.ones((2, 1)), np.array([5.0, 6.0]), ["ok", "fallback"], np.array([10, 20]), 0.25, {"b": 2})
     m = _merge_reports([r1, r2])
-    assert (m.x.tolist(), m.J.tolist(), m.status, m.nfev.tolist(), m.seconds, m.info) == \
-        ([[0.0, 1.0], [0.0, 1.0]], [[1.0, 5.0], [2.0, 6.0]], ["ok", "ok;fallback"], [13, 24], 0.75,
-         {"per_joint": [{"a": 1}, {"b": 2}]})
+    assert m.x.tolist() == [[0.0, 1.0], [0.0, 1.0]]
+    assert m.J.tolist() == [[1.0, 5.0], [2.0, 6.0]]
+    assert m.status == ["ok", "ok;fallback"]
+    assert m.nfev.tolist() == [13, 24]
+    assert m.seconds == 0.75
+    assert m.info == {"per_joint": [{"a": 1}, {"b": 2}]}
 
 
 def test_pid_without_anti_windup_integrates_while_saturated():
@@ -116,14 +126,17 @@ def test_pid_without_anti_windup_integrates_while_saturated():
     # (u(k) uses the integral up to k - 1: the switch shows at k = 6)
         assert (c.integral.dtype, np.asarray(c.step(7, np.array([[0.3]]), np.zeros((1, 1)), ref)).dtype) == \
             (np.float64, np.float64)  # (an object array of ones would give the same values)
-    assert (us[False][:6] == us[True][:6], us[True][6], us[False][6]) == (True, 0.0, 0.5)
+    assert us[False][:6] == us[True][:6]
+    assert us[True][6] == 0.0
+    assert us[False][6] == 0.5
 
 
 def test_overshoot_bounds_keep_fractional_values_of_an_integer_start():
     ref = multi_step([[1.0, -1.0], [2.0, 0.5]], [0.02, 0.02], 0.01)
     lo, hi = overshoot_bounds(ref, 0.1, q0=[0, 0])
     lo_f, hi_f = overshoot_bounds(ref, 0.1, q0=[0.0, 0.0])
-    assert (np.array_equal(lo, lo_f), np.array_equal(hi, hi_f)) == (True, True)
+    assert np.array_equal(lo, lo_f)
+    assert np.array_equal(hi, hi_f)
 
 
 def test_td_filter_records_its_parameters_in_the_reference_meta():
@@ -135,8 +148,11 @@ def test_td_filter_records_its_parameters_in_the_reference_meta():
 def test_fuzzy_ctc_describe_lists_every_gain():
     r = robot("planar2dof")
     d = FuzzyCTC(r, 300.0, 30.0, ge=2.0, gde=3.0, gu=0.5).describe()
-    assert (d["ge"], d["gde"], d["gu"], sorted(d["input_mf"]), sorted(d["output_mf"])) == \
-        (2.0, 3.0, 0.5, ["N", "P", "Z"], ["NB", "NS", "PB", "PS", "Z"])
+    assert d["ge"] == 2.0
+    assert d["gde"] == 3.0
+    assert d["gu"] == 0.5
+    assert sorted(d["input_mf"]) == ["N", "P", "Z"]
+    assert sorted(d["output_mf"]) == ["NB", "NS", "PB", "PS", "Z"]
 
 
 def test_nnmpc_describe_names_every_setting_and_the_solver_budget():
@@ -160,15 +176,18 @@ def test_solver_defaults_and_auto_compilation_follow_the_compiler(monkeypatch):
     without = MetaheuristicSolver()
     monkeypatch.setattr(native, "native_available", lambda: True)
     with_cc = MetaheuristicSolver()
-    assert ((g.kind, g.max_iter, g.tol, g.name), without.compiled, with_cc.compiled,
-            MetaheuristicSolver("pso").compiled) == (("ipopt", 100, 1e-8, "NNMPC-IPOPT"), False, True, False)
+    assert (g.kind, g.max_iter, g.tol, g.name) == ("ipopt", 100, 1e-8, "NNMPC-IPOPT")
+    assert without.compiled == False
+    assert with_cc.compiled == True
+    assert MetaheuristicSolver("pso").compiled == False
 
 
 def test_pid_first_command_is_a_float_array_with_the_derivative_term_zero():
     c = PID(2, [2.0, 3.0], 0.0, [5.0, 7.0], 0.01)
     c.reset(1)
     u = c.step(0, np.array([[0.1, -0.2]]), np.zeros((1, 2)), multi_step([[0.0, 0.0]], [1.0], 0.01))
-    assert (u.dtype, u.tolist()) == (np.float64, [[-0.2, 0.6000000000000001]])
+    assert u.dtype == np.float64
+    assert u.tolist() == [[-0.2, 0.6000000000000001]]
 
 
 def test_a_failed_gradient_solve_keeps_the_cheaper_of_warm_start_and_clipped_iterate_and_says_which():
@@ -195,7 +214,10 @@ def test_prepare_compiles_the_batch_it_is_told_and_small_batches_take_the_compil
     small = s.solve(prob, p)  # 3 problems <= compiled_max_batch, whatever the parameter vector's length
     big = MetaheuristicSolver("aoa", population=5, iterations=4, seed=11, compiled=True, compiled_max_batch=2,
                               backend="numpy").solve(prob, p)
-    assert (prepared, small.info, sorted(big.info), prob.n_p > 3) == ([3], {"compiled": True}, ["n_nan"], True)
+    assert prepared == [3]
+    assert small.info == {"compiled": True}
+    assert sorted(big.info) == ["n_nan"]
+    assert prob.n_p > 3
 
 
 def test_the_c_solve_on_the_compiled_stream_replaces_the_casadi_compiled_aoa():
@@ -208,9 +230,12 @@ def test_the_c_solve_on_the_compiled_stream_replaces_the_casadi_compiled_aoa():
     c_aoa.prepare(prob, 3)
     a, b = casadi_aoa.solve(prob, p), c_aoa.solve(prob, p)
     a2, b2 = casadi_aoa.solve(prob, p), c_aoa.solve(prob, p)  # the generators advance alike
-    assert (c_aoa._native, float(np.max(np.abs(a.x - b.x))) <= 1e-12, float(np.max(np.abs(a2.x - b2.x))) <= 1e-12,
-            float(np.max(np.abs(a.J - b.J) / np.abs(a.J))) <= 1e-12, b.info, b.nfev.tolist()) == \
-        ({}, True, True, True, {"compiled": True}, [36, 36, 36])
+    assert c_aoa._native == {}
+    assert float(np.max(np.abs(a.x - b.x))) <= 1e-12
+    assert float(np.max(np.abs(a2.x - b2.x))) <= 1e-12
+    assert float(np.max(np.abs(a.J - b.J) / np.abs(a.J))) <= 1e-12
+    assert b.info == {"compiled": True}
+    assert b.nfev.tolist() == [36, 36, 36]
 
 
 def test_a_non_finite_gain_names_its_field():

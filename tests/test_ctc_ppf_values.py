@@ -46,16 +46,17 @@ def test_thesis_funnel_eq_4_10_written_out():
     t = np.array([0.0, 1.0, 5.0, 30.0])
     want = np.stack([np.exp(-t / 5) + 0.1, np.exp(-t / 4) + 0.15, 1.2 * np.exp(-t / 5) + 0.2, np.exp(-t / 6) + 0.15],
                     axis=1)
-    assert (THESIS_4_10.n, float(np.abs(THESIS_4_10(t) - want).max()) < 1e-15, THESIS_4_10(0.0).shape) == \
-        (4, True, (4,))
+    assert THESIS_4_10.n == 4
+    assert float(np.abs(THESIS_4_10(t) - want).max()) < 1e-15
+    assert THESIS_4_10(0.0).shape == (4,)
 
 
 def test_transform_and_inverse():
     eta = np.array([0.5, 2.0])
     e = np.array([0.25, -1.5])
     eps = transformed_error(e, eta)
-    assert (np.allclose(eps, [np.arctanh(0.5), np.arctanh(-0.75)], atol=1e-15),
-            np.allclose(inverse_transform(eps, eta), e, atol=1e-15)) == (True, True)
+    assert np.allclose(eps, [np.arctanh(0.5), np.arctanh(-0.75)], atol=1e-15)
+    assert np.allclose(inverse_transform(eps, eta), e, atol=1e-15)
 
 
 def test_funnel_with_one_joint_and_the_boundary_of_the_transform():
@@ -66,4 +67,6 @@ def test_funnel_with_one_joint_and_the_boundary_of_the_transform():
         transformed_error(np.array([1.0]), np.array([1.0]))
     assert raised.value.field == "e / eta"
     assert raised.value.value == 1.0
-    assert (f.n, float(f(0.0)[0]), float(f(np.log(2) / 2)[0])) == (1, 1.0, 0.55)
+    assert f.n == 1
+    assert float(f(0.0)[0]) == 1.0
+    assert float(f(np.log(2) / 2)[0]) == 0.55

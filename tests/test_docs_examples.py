@@ -48,7 +48,8 @@ def test_page_blocks_run(page, tmp_path):
     result = docs_examples.run_page(page, tmp_path)
     # a tutorial's figures are the ones its code writes (committed beside it at full size)
     figures = re.findall(r"!\[[^\]]*\]\(([\w.-]+\.png)\)", page.read_text(encoding="utf-8")) if "tutorials" in page.parts else []
-    assert (bool(result.executed or result.skipped), [f for f in figures if not (tmp_path / f).is_file()]) == (True, [])
+    assert bool(result.executed or result.skipped)
+    assert [f for f in figures if not (tmp_path / f).is_file()] == []
 
 
 TUTORIALS = sorted((ROOT / "docs" / "tutorials").glob("*.md"))
@@ -57,7 +58,9 @@ TUTORIALS = sorted((ROOT / "docs" / "tutorials").glob("*.md"))
 def test_four_tutorials_with_their_figures():
     figures = {t.name: re.findall(r"!\[[^\]]*\]\(([\w.-]+\.png)\)", t.read_text(encoding="utf-8")) for t in TUTORIALS}
     missing = [f for fs in figures.values() for f in fs if not (ROOT / "docs" / "tutorials" / f).is_file()]
-    assert (len(TUTORIALS), all(figures.values()), missing) == (4, True, [])
+    assert len(TUTORIALS) == 4
+    assert all(figures.values())
+    assert missing == []
 
 
 @pytest.mark.parametrize("page", PAGES, ids=_id)

@@ -48,7 +48,8 @@ def test_images_are_rewritten_like_links():
 def test_code_is_never_rewritten():
     inline = 'call `fs["x"](docs/scaling.md)` here'
     fenced = "```python\nf[0](docs/scaling.md)\n```"
-    assert (_rewrite(inline, "README.md", "index.md"), _rewrite(fenced, "README.md", "index.md")) == (inline, fenced)
+    assert _rewrite(inline, "README.md", "index.md") == inline
+    assert _rewrite(fenced, "README.md", "index.md") == fenced
 
 
 def test_an_unknown_target_is_left_for_the_strict_build_to_report():
@@ -68,7 +69,8 @@ def test_the_api_reference_covers_every_subpackage_and_module():
     modules = [f"symctl.{p.parent.name}.{p.stem}" for p in (ROOT / "symctl").glob("*/*.py")
                if p.stem != "__init__" and not p.stem.startswith("_")]
     unrendered = [m for m in modules if f"::: {m}\n" not in pages[f"api/{m.split('.')[1]}.md"]]
-    assert (missing, unrendered) == ([], [])
+    assert missing == []
+    assert unrendered == []
 
 
 def test_every_subpackage_and_top_level_module_is_reachable_and_has_a_page():
@@ -101,7 +103,8 @@ def test_every_guide_page_is_in_the_nav():
              if (ROOT / "docs" / "studies") not in p.parents or p.parent == ROOT / "docs" / "studies"}
     # (published runs, their tables/ included: reached from the studies index)
     generated = set(docs_site.EXTERNAL_PAGES.values()) | {"studies/index.md"}
-    assert (pages - nav, nav - pages - generated) == (set(), set())
+    assert pages - nav == set()
+    assert nav - pages - generated == set()
 
 
 @pytest.mark.parametrize("origin", sorted(docs_site.EXTERNAL_PAGES))

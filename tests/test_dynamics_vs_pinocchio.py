@@ -77,4 +77,5 @@ def test_panda_has_prismatic_and_kinova_continuous_joints():
 
 def test_kinova_continuous_joint_is_one_angle():
     r = robot("kinova")
-    assert (r.nq, r.pin_model.nq) == (6, 9)
+    assert r.nq == 6
+    assert r.pin_model.nq == 9

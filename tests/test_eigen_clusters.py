@@ -26,7 +26,9 @@ def rotated(A, seed):
 def test_the_bandwidth_eso_is_one_n_fold_pole_at_minus_w(n, w):
     A = eso_error_matrix([comb(n, i) * w**i for i in range(1, n + 1)])
     (c,) = eigen_clusters(A)
-    assert (c.multiplicity, abs(c.value + w) <= 1e-9 * w, c.value.imag) == (n, True, 0.0)
+    assert c.multiplicity == n
+    assert abs(c.value + w) <= 1e-9 * w
+    assert c.value.imag == 0.0
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -96,7 +98,9 @@ def test_the_spread_is_the_largest_distance_between_two_members():
     lam = np.array([0.5 + 2e-6, 0.5 - 1e-6, 0.5 + 0.5e-6])
     cl = eigen_clusters(A, lam)
     single = eigen_clusters(np.diag([1.0, 3.0]))
-    assert (len(cl), cl[0].spread, [c.spread for c in single]) == (1, pytest.approx(3e-6, rel=1e-9), [0.0, 0.0])
+    assert len(cl) == 1
+    assert cl[0].spread == pytest.approx(3e-6, rel=1e-9)
+    assert [c.spread for c in single] == [0.0, 0.0]
 
 
 def test_a_cluster_across_the_real_axis_is_real_whatever_the_order_of_its_members():

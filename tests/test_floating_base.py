@@ -95,7 +95,9 @@ def test_the_random_branching_tree_fixed_base_equals_pinocchio(function, tmp_pat
             pin.computeJointJacobians(m, d, qp)
             pin.updateFramePlacements(m, d)
             errs.append(rel_err(r.jacobian(q), pin.getFrameJacobian(m, d, m.getFrameId(r.ee_frame), pin.LOCAL_WORLD_ALIGNED)))
-    assert (r.nq, len({j.parent for j in r.tree.joints}) > 2, max(errs) < TOL) == (9, True, True)
+    assert r.nq == 9
+    assert len({j.parent for j in r.tree.joints}) > 2
+    assert max(errs) < TOL
 
 
 def test_the_com_jacobian_maps_the_velocity_to_the_com_rate_through_integrate():
@@ -121,8 +123,13 @@ def test_conventions_sizes_and_neutral_configuration():
     r = load("solo12")
     q0 = r.neutral()
     T = np.asarray(r.fk_frame("base_link")(q0)) if r.pin_model.existFrame("base_link") else np.eye(4)
-    assert (r.nq, r.nv, r.n, q0[3:7].tolist(), np.allclose(T, np.eye(4)), r.mass_matrix(q0).shape,
-            abs(r.total_mass - pin.computeTotalMass(r.pin_model)) < 1e-12) == (19, 18, 12, [0, 0, 0, 1.0], True, (18, 18), True)
+    assert r.nq == 19
+    assert r.nv == 18
+    assert r.n == 12
+    assert q0[3:7].tolist() == [0, 0, 0, 1.0]
+    assert np.allclose(T, np.eye(4))
+    assert r.mass_matrix(q0).shape == (18, 18)
+    assert abs(r.total_mass - pin.computeTotalMass(r.pin_model)) < 1e-12
 
 
 def test_a_standing_robot_needs_exactly_its_weight_on_the_base():
@@ -173,8 +180,9 @@ def test_the_simulator_refuses_a_floating_base_and_says_what_to_do():
     r = load("solo12")
     with pytest.raises(errors.UnsupportedJointError) as exc:
         simulate(r, PID(12, 1.0, 0.0, 0.0, 0.01), multi_step([[0.0] * 12], [0.1], 0.01))
-    assert (exc.value.field, "not supported by simulate" in exc.value.expected, "robot.fixed_base" in exc.value.expected) \
-        == ("robot", True, True)
+    assert exc.value.field == "robot"
+    assert "not supported by simulate" in exc.value.expected
+    assert "robot.fixed_base" in exc.value.expected
 
 
 def test_symctl_verify_checks_a_legged_robot_fixed_and_floating(capsys):
@@ -182,7 +190,10 @@ def test_symctl_verify_checks_a_legged_robot_fixed_and_floating(capsys):
 
     code = main(["verify", "solo12", "--samples", "3"])
     out = capsys.readouterr().out
-    assert (code, "floating base (free-flyer root):" in out, out.count(" ok"), "FAIL" in out) == (0, True, 33, False)
+    assert code == 0
+    assert "floating base (free-flyer root):" in out
+    assert out.count(" ok") == 33
+    assert not ("FAIL" in out)
 
 
 def _fixed_base_only_tools():
@@ -214,8 +225,8 @@ def test_a_fixed_base_only_tool_names_the_floating_base(tool):
     field, call = _fixed_base_only_tools()[tool]
     with pytest.raises(errors.FloatingBaseError) as exc:
         call(load("solo12"))
-    assert (exc.value.field, f"floating-base robots are not supported by {tool.split()[0]}" in exc.value.expected) \
-        == (field, True)
+    assert exc.value.field == field
+    assert f"floating-base robots are not supported by {tool.split()[0]}" in exc.value.expected
 
 
 def test_the_floating_base_error_is_an_input_error_and_an_unsupported_joint():
@@ -290,7 +301,8 @@ def test_a_root_with_inertia_makes_the_floating_arm_regular(tmp_path):
         warnings.simplefilter("error")
         r = symctl.load_robot(_write(tmp_path, heavy), floating_base=True)
     M = np.asarray(r.mass_matrix(r.neutral()))
-    assert (r.singular_reason, bool(np.linalg.eigvalsh(M)[0] > 1e-6)) == (None, True)
+    assert r.singular_reason == None
+    assert bool(np.linalg.eigvalsh(M)[0] > 1e-6)
 
 
 @pytest.mark.parametrize("name", ["solo12", "go2", "talos", "puma560"])

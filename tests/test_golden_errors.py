@@ -433,9 +433,9 @@ def test_error_text_equals_its_golden_text(name):
 
 def test_every_case_is_a_symctl_error_with_a_golden_text():
     golden = json.loads(GOLDEN.read_text())
-    assert (sorted(golden) == sorted(_cases()),
-            [k for k, v in golden.items() if v.startswith("NOT A SYMCTL ERROR")
-             or (v == "NO ERROR") != k.endswith("(allowed)")]) == (True, [])
+    assert sorted(golden) == sorted(_cases())
+    assert ([k for k, v in golden.items() if v.startswith("NOT A SYMCTL ERROR")
+             or (v == "NO ERROR") != k.endswith("(allowed)")]) == []
 
 
 if __name__ == "__main__" and "--regenerate" in sys.argv:
@@ -450,4 +450,5 @@ if __name__ == "__main__" and "--regenerate" in sys.argv:
 def test_a_damaged_result_case_leaves_no_temporary_directory():
     case = next(k for k in json.loads(GOLDEN.read_text()) if k.startswith("SimResult.load"))
     _text(_cases()[case])
-    assert (_TMP is not None and Path(_TMP).name.startswith("symctl-golden-"), Path(_TMP).exists()) == (True, False)
+    assert _TMP is not None and Path(_TMP).name.startswith("symctl-golden-")
+    assert not Path(_TMP).exists()

@@ -15,7 +15,8 @@ def _pyproject():
 def test_torch_is_an_optional_pinned_extra():
     proj = _pyproject()["project"]
     core = [d for d in proj["dependencies"] if d.lower().startswith("torch")]
-    assert (core, proj["optional-dependencies"]["nn"]) == ([], ["torch==2.13.0"])
+    assert core == []
+    assert proj["optional-dependencies"]["nn"] == ["torch==2.13.0"]
 
 
 def test_license_is_an_spdx_string():

@@ -21,8 +21,10 @@ STUDIES = Path(__file__).resolve().parents[1] / "studies"
 def test_error_stats_definitions():
     e = np.array([[[1.0, -2.0], [3.0, 0.0]]])  # 1 run, 2 samples, 2 joints
     s = error_stats(e)
-    assert (s["mae_joint"].tolist(), s["mse_joint"].tolist(), float(s["rmse_thesis"][0]),
-            float(s["rmse_overall"][0])) == ([[2.0, 1.0]], [[5.0, 2.0]], np.sqrt(7.0), np.sqrt(3.5))
+    assert s["mae_joint"].tolist() == [[2.0, 1.0]]
+    assert s["mse_joint"].tolist() == [[5.0, 2.0]]
+    assert float(s["rmse_thesis"][0]) == np.sqrt(7.0)
+    assert float(s["rmse_overall"][0]) == np.sqrt(3.5)
 
 
 def test_overshoot_of_a_second_order_step_matches_the_closed_form():
@@ -105,8 +107,10 @@ def test_tuning_returns_the_best_simulated_candidate_and_its_true_cost():
     e = again.q_ref[None] - again.q
     true_cost = float(np.sqrt(np.mean(e ** 2, axis=1).sum(axis=-1))[0])
     finite = [c for c in seen if np.isfinite(c)]
-    assert (len(seen), res.cost == min(finite), abs(true_cost - res.cost) < 1e-12, min(finite) < max(finite)) == \
-        (6 * 5, True, True, True)
+    assert len(seen) == 6 * 5
+    assert res.cost == min(finite)
+    assert abs(true_cost - res.cost) < 1e-12
+    assert min(finite) < max(finite)
 
 
 def test_run_jobs_returns_only_the_jobs_asked_for(tmp_path):
@@ -155,9 +159,10 @@ def test_cached_artifact_is_reused_only_under_its_configuration(tmp_path):
     d = get({"seed": 2})                 # damaged: rebuilt
     (tmp_path / "dataset.npz.config.json").unlink()
     get({"seed": 2})                     # no record of its configuration: rebuilt
-    assert (built, np.array_equal(a.train_u, b.train_u), np.array_equal(c.train_u, d.train_u),
-            ["another configuration" in logs[0], "unreadable" in logs[1], "no record" in logs[2]]) == \
-        ([1, 2, 2, 2], True, True, [True, True, True])
+    assert built == [1, 2, 2, 2]
+    assert np.array_equal(a.train_u, b.train_u)
+    assert np.array_equal(c.train_u, d.train_u)
+    assert ["another configuration" in logs[0], "unreadable" in logs[1], "no record" in logs[2]] == [True, True, True]
 
 
 def test_result_log_reuses_only_the_same_configuration_and_repairs_a_torn_tail(tmp_path):
@@ -173,5 +178,9 @@ def test_result_log_reuses_only_the_same_configuration_and_repairs_a_torn_tail(t
     other = ResultLog(path).record("a", mk(2), {"runs": 50})
     b = log.record("b", mk(3), {})
     lines = path.read_text().splitlines()
-    assert (calls, same["reused"], other["v"], b["v"], len(lines), load_results(path)["a"]["v"]) == \
-        ([1, 2, 3], True, 2, 3, 3, 2)
+    assert calls == [1, 2, 3]
+    assert same["reused"] == True
+    assert other["v"] == 2
+    assert b["v"] == 3
+    assert len(lines) == 3
+    assert load_results(path)["a"]["v"] == 2

@@ -94,7 +94,8 @@ def test_downward_step_and_band():
 def test_never_settling_is_inf_and_no_overshoot_is_zero():
     t = 0.1 * np.arange(5)
     y = np.array([0, 0.2, 0.4, 0.6, 0.8])
-    assert (settling_time(t, y, 0, 1), overshoot(t, y, 0, 1)) == (np.inf, 0.0)
+    assert settling_time(t, y, 0, 1) == np.inf
+    assert overshoot(t, y, 0, 1) == 0.0
 
 
 def test_step_metrics_find_every_set_point_change():

@@ -28,7 +28,8 @@ def test_armature_enters_the_derivatives_and_the_kinetic_energy():
         a, b, c = r.forward_dynamics_derivatives(q, dq, tau)
         errs += [rel_err(a, d.ddq_dq), rel_err(b, d.ddq_dv), rel_err(c, _sym(d.Minv)),
                  rel_err(r.kinetic_energy(q, dq), pin.computeKineticEnergy(m, d, qp, dq))]
-    assert (float(np.min(r.armature)) > 0, max(errs) < TOL) == (True, True)
+    assert float(np.min(r.armature)) > 0
+    assert max(errs) < TOL
 
 
 def test_a_floating_branching_tree_with_prismatic_joints_equals_pinocchio(tmp_path):
@@ -50,7 +51,8 @@ def test_a_floating_branching_tree_with_prismatic_joints_equals_pinocchio(tmp_pa
                  rel_err(r.kinetic_energy(q, v), pin.computeKineticEnergy(m, d, qp, v))]
         errs += [rel_err(r.jacobian_frame(f)(q), pin.getFrameJacobian(m, d, m.getFrameId(f), pin.LOCAL_WORLD_ALIGNED))
                  for f in (r.ee_frame, below)]
-    assert (len(prismatic) > 0, max(errs) < TOL) == (True, True)
+    assert len(prismatic) > 0
+    assert max(errs) < TOL
 
 
 def test_each_frame_has_its_own_classical_acceleration():
@@ -82,7 +84,8 @@ def test_axis_aligned_joints_keep_the_graphs_small():
     """A coordinate-axis joint rotation keeps its structural zeros and ones (Rodrigues on sparse
     constants folds to them): the UR5 mass matrix has 278 SX nodes (docs/benchmarks.md), ABA 1270."""
     r = symctl.load_robot("ur5")
-    assert (r.mass_matrix.n_nodes(), r.forward_dynamics.n_nodes()) == (278, 1270)
+    assert r.mass_matrix.n_nodes() == 278
+    assert r.forward_dynamics.n_nodes() == 1270
 
 
 @pytest.mark.parametrize("name", ["planar2dof", "ur5"])

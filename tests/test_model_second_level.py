@@ -153,7 +153,8 @@ def test_planar_arm_base_parameters_are_the_hand_derived_six():
     # every hand combination lies in the row space of ours (and the dimensions agree)
     C = bp.combination
     resid = max(float(np.linalg.norm(h - np.linalg.lstsq(C.T, h, rcond=None)[0] @ C)) for h in hand)
-    assert (bp.rank, resid < 1e-9) == (6, True)
+    assert bp.rank == 6
+    assert resid < 1e-9
 
 
 @pytest.mark.parametrize("name, count", [("ur5", 36), ("planar2dof", 6)])
@@ -213,7 +214,8 @@ def test_base_values_of_a_wrong_length_vector_are_refused(pi, shape):
     bp = robot("planar2dof").base_parameters(samples=60, seed=1)
     with pytest.raises(ShapeError) as exc:
         bp.values(pi)
-    assert (exc.value.field, exc.value.value) == ("pi", shape)
+    assert exc.value.field == "pi"
+    assert exc.value.value == shape
 
 
 def test_base_values_refuse_nan():
@@ -232,7 +234,8 @@ def test_a_base_regressor_of_the_wrong_shape_is_refused(Y, shape):
 
     with pytest.raises(ShapeError) as exc:
         robot("planar2dof").base_parameters(samples=60, seed=1).regressor(Y)
-    assert (exc.value.field, exc.value.value) == ("Y", shape)
+    assert exc.value.field == "Y"
+    assert exc.value.value == shape
 
 
 def test_a_base_regressor_with_inf_is_refused():
@@ -291,8 +294,12 @@ def test_linearization_as_a_statespace_keeps_the_sampling_time():
     sc = r.linearize([0.1, 0.2], [0.0, 0.0], [0.5, 0.1], as_statespace=True)
     sd = r.linearize([0.1, 0.2], [0.0, 0.0], [0.5, 0.1], Ts=0.005, as_statespace=True)
     A, _ = r.linearize([0.1, 0.2], [0.0, 0.0], [0.5, 0.1])
-    assert (isinstance(sc, control.StateSpace), sc.dt, sd.dt, np.array_equal(sc.A, A), sd.nstates, sd.ninputs) == \
-        (True, 0, 0.005, True, 4, 2)
+    assert isinstance(sc, control.StateSpace)
+    assert sc.dt == 0
+    assert sd.dt == 0.005
+    assert np.array_equal(sc.A, A)
+    assert sd.nstates == 4
+    assert sd.ninputs == 2
 
 
 @pytest.mark.parametrize("kw, field", [({"q": [0.1]}, "q"), ({"tau": [np.nan, 0.0]}, "tau"), ({"Ts": 0.0}, "Ts"),
@@ -342,7 +349,8 @@ def test_a_sampling_time_whose_discretisation_overflows_is_named(method, Ts):
 
     with pytest.raises(InputError) as exc:
         robot("planar2dof").linearize([0.1, 0.2], [0.0, 0.0], [0.5, 0.1], Ts=Ts, method=method)
-    assert (exc.value.field, exc.value.value) == ("Ts", Ts)
+    assert exc.value.field == "Ts"
+    assert exc.value.value == Ts
 
 
 def test_zoh_of_an_overflowing_pair_is_named():
@@ -360,7 +368,8 @@ def test_as_statespace_accepts_only_booleans(flag):
 
     with pytest.raises(InputError) as exc:
         robot("planar2dof").linearize([0.1, 0.2], [0.0, 0.0], [0.5, 0.1], as_statespace=flag)
-    assert (exc.value.field, exc.value.value) == ("as_statespace", flag)
+    assert exc.value.field == "as_statespace"
+    assert exc.value.value == flag
 
 
 def test_as_statespace_accepts_a_numpy_bool():

@@ -40,7 +40,9 @@ def test_the_box_of_one_problem_is_the_row_of_the_batch():
     p = small_params(prob, B=3)
     lo, hi = prob.box(p)
     lo1, hi1 = prob.box(p[1])
-    assert (lo1.shape, np.array_equal(lo1, lo[1]), np.array_equal(hi1, hi[1])) == ((prob.D,), True, True)
+    assert lo1.shape == (prob.D,)
+    assert np.array_equal(lo1, lo[1])
+    assert np.array_equal(hi1, hi[1])
 
 
 def test_a_penalty_below_one_and_a_funnel_start_just_above_its_end_are_accepted():
@@ -51,4 +53,5 @@ def test_a_penalty_below_one_and_a_funnel_start_just_above_its_end_are_accepted(
     assert raised.value.field == "PPF.eta0"
     assert raised.value.value == [0.1]
     assert "eta0 > eta_inf" in raised.value.expected
-    assert (s.pp_penalty, f.n) == (0.5, 1)
+    assert s.pp_penalty == 0.5
+    assert f.n == 1

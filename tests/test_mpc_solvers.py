@@ -34,9 +34,10 @@ def test_a_failed_ipopt_solve_keeps_the_cheaper_clipped_iterate_and_says_so():
     rep = GradientSolver("ipopt", max_iter=3).solve(prob, p, x0)  # 3 iterations: not converged, but better
     f = prob.cost_function()
     warm = np.array([float(f(x0[b], p[b])) for b in range(4)])
-    assert ([s.endswith("; fallback: clipped last iterate") for s in rep.status], bool(np.all(rep.J < warm)),
-            bool(np.all((rep.x >= lo) & (rep.x <= hi))), bool(np.all(np.abs(rep.x - x0).max(axis=1) > 1e-6))) == \
-        ([True] * 4, True, True, True)
+    assert [s.endswith("; fallback: clipped last iterate") for s in rep.status] == [True] * 4
+    assert bool(np.all(rep.J < warm))
+    assert bool(np.all((rep.x >= lo) & (rep.x <= hi)))
+    assert bool(np.all(np.abs(rep.x - x0).max(axis=1) > 1e-6))
 
 
 def test_ipopt_moves_may_fall_in_either_direction_within_the_move_limit():
@@ -45,8 +46,9 @@ def test_ipopt_moves_may_fall_in_either_direction_within_the_move_limit():
     p = small_params(prob, B=3)
     rep = GradientSolver("ipopt", max_iter=200).solve(prob, p)
     du = np.diff(rep.x.reshape(3, 3, 2), axis=1)  # (B, Nu - 1, m)
-    assert (rep.status == ["ok"] * 3, bool(np.all(np.abs(du) <= 0.5 + 1e-7)),
-            bool(np.any(np.abs(np.abs(du) - 0.5) > 1e-3))) == (True, True, True)
+    assert rep.status == ["ok"] * 3
+    assert bool(np.all(np.abs(du) <= 0.5 + 1e-7))
+    assert bool(np.any(np.abs(np.abs(du) - 0.5) > 1e-3))
 
 
 def test_a_solver_object_is_used_as_given_and_receives_the_shifted_previous_solution():
@@ -60,7 +62,10 @@ def test_a_solver_object_is_used_as_given_and_receives_the_shifted_previous_solu
     x_first = c.x_prev.copy()
     c.step(1, y, y, ref)
     shifted = np.concatenate([x_first[:, 2:], x_first[:, -2:]], axis=1)
-    assert (c.solver is sol, len(sol.x0), np.array_equal(sol.x0[1], shifted), u0.shape) == (True, 2, True, (1, 2))
+    assert c.solver is sol
+    assert len(sol.x0) == 2
+    assert np.array_equal(sol.x0[1], shifted)
+    assert u0.shape == (1, 2)
 
 
 def test_ipopt_with_one_joint_move_limited_leaves_the_other_free():
@@ -70,5 +75,6 @@ def test_ipopt_with_one_joint_move_limited_leaves_the_other_free():
     p = small_params(prob, B=3)
     rep = GradientSolver("ipopt", max_iter=200).solve(prob, p)
     du = np.diff(rep.x.reshape(3, 2, 2), axis=1)[:, 0]  # (B, joint)
-    assert (rep.status == ["ok"] * 3, bool(np.all(np.abs(du[:, 0]) <= 0.2 + 1e-7)),
-            bool(np.any(np.abs(du[:, 1]) > 0.2 + 1e-3))) == (True, True, True)
+    assert rep.status == ["ok"] * 3
+    assert bool(np.all(np.abs(du[:, 0]) <= 0.2 + 1e-7))
+    assert bool(np.any(np.abs(du[:, 1]) > 0.2 + 1e-3))

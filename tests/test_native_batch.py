@@ -38,8 +38,10 @@ def test_outputs_are_written_into_the_given_arrays(two_outputs):
     out = [np.full((4, 3), np.nan), np.full((4, 2), np.nan)]
     got = two_outputs(X, Y, out=out)
     ea, eb = _expected(X, Y)
-    assert (got[0] is out[0], got[1] is out[1], np.abs(out[0] - ea).max() < 1e-15,
-            np.abs(out[1] - eb).max() < 1e-15) == (True, True, True, True)
+    assert got[0] is out[0]
+    assert got[1] is out[1]
+    assert np.abs(out[0] - ea).max() < 1e-15
+    assert np.abs(out[1] - eb).max() < 1e-15
 
 
 @pytest.mark.parametrize("bad", ["float32", "fortran", "shape", "readonly", "count", "list"])
@@ -72,7 +74,8 @@ def test_one_library_serves_every_batch_size(tmp_path, monkeypatch):
         X = rng.normal(size=(B, 2))
         out = BatchFunction(f, B, "native")(X)
         worst = max(worst, np.abs(out - np.stack([np.exp(X[:, 0]) * X[:, 1], X[:, 0] - X[:, 1]], axis=1)).max())
-    assert (len(list((tmp_path / "cache").glob("sym_native_sizes*.so"))), worst < 1e-15) == (1, True)
+    assert len(list((tmp_path / "cache").glob("sym_native_sizes*.so"))) == 1
+    assert worst < 1e-15
 
 
 @pytest.mark.parametrize("backend", ["native", "vm"])
@@ -84,4 +87,5 @@ def test_an_input_and_an_output_of_size_zero_are_carried(backend):
     f = ca.Function("f", [x, e], [2 * x, e])
     bf = BatchFunction(f, 3, backend)
     y, z = bf(np.arange(6.0).reshape(3, 2), np.zeros((3, 0)))
-    assert (y.tolist(), z.shape) == ((2 * np.arange(6.0).reshape(3, 2)).tolist(), (3, 0))
+    assert y.tolist() == (2 * np.arange(6.0).reshape(3, 2)).tolist()
+    assert z.shape == (3, 0)

@@ -76,8 +76,9 @@ def test_the_kernel_exponential_is_within_two_ulp_of_libm():
 
 def test_the_kernel_exponential_clamps_outside_the_normal_range():
     y = kernel_exp(np.array([-800.0, 800.0, -708.0, 709.0]))
-    assert (y[0] == kernel_exp(np.array([-708.0]))[0], y[1] == kernel_exp(np.array([709.0]))[0],
-            bool(np.all(np.isfinite(y)) and np.all(y > 0))) == (True, True, True)
+    assert y[0] == kernel_exp(np.array([-708.0]))[0]
+    assert y[1] == kernel_exp(np.array([709.0]))[0]
+    assert bool(np.all(np.isfinite(y)) and np.all(y > 0))
 
 
 def test_one_lane_per_problem_and_lanes_independent_of_their_block():
@@ -130,9 +131,13 @@ def test_bench_cost_reports_the_kernel_beside_its_baseline_and_roofline(capsys):
                  "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     names = [r["cost"] for r in out["rows"]]
-    assert (names[0].startswith("numpy twin"), out["rows"][0]["ratio"], len(names), out["lanes"],
-            out["ops_per_candidate"], out["max_relative_difference_to_numpy"] <= 1e-12, out["compile_seconds"] > 0) == \
-        (True, 1.0, 4, 80, {"madd": 1440, "sigmoid": 160}, True, True)
+    assert names[0].startswith("numpy twin")
+    assert out["rows"][0]["ratio"] == 1.0
+    assert len(names) == 4
+    assert out["lanes"] == 80
+    assert out["ops_per_candidate"] == {"madd": 1440, "sigmoid": 160}
+    assert out["max_relative_difference_to_numpy"] <= 1e-12
+    assert out["compile_seconds"] > 0
 
 
 # ---------------------------------------------------------------- against the survivors of mutation testing
@@ -167,7 +172,9 @@ def test_one_candidate_per_problem_and_one_problem():
     X = np.random.default_rng(1).uniform(-3, 3, (5, 1, prob.D))
     J1, Jc = NativeCost(prob)(X, p), casadi_costs(prob, X, p)
     J2 = NativeCost(prob)(X[:1].repeat(7, axis=1), p[:1])
-    assert (float(np.max(np.abs(J1 - Jc) / Jc)) <= 1e-12, bool(np.all(J2 == J2[0, 0])), J2.shape) == (True, True, (1, 7))
+    assert float(np.max(np.abs(J1 - Jc) / Jc)) <= 1e-12
+    assert bool(np.all(J2 == J2[0, 0]))
+    assert J2.shape == (1, 7)
 
 
 def test_no_candidates_cost_nothing():

@@ -49,7 +49,9 @@ def test_any_batch_shape():
     e, de = inputs(1, 60)
     e, de = e[:60].reshape(3, 4, 5), de[:60].reshape(3, 4, 5)
     out = NativeMamdani(fis)(e, de)
-    assert (out.shape, np.array_equal(out, fis(e, de)), NativeMamdani(fis)(0.3, -0.2).shape) == ((3, 4, 5), True, ())
+    assert out.shape == (3, 4, 5)
+    assert np.array_equal(out, fis(e, de))
+    assert NativeMamdani(fis)(0.3, -0.2).shape == ()
 
 
 def test_mismatched_shapes_are_named():
@@ -98,8 +100,11 @@ def test_sorting_networks_have_batchers_comparator_counts(n, count):
     from symctl.control.native_fuzzy import sorting_network
 
     net = sorting_network(n)
-    assert (len(net), net.dtype, net.shape[1], bool(np.all(net[:, 0] < net[:, 1])), int(net.max()) < n) == \
-        (count, np.int64, 2, True, True)
+    assert len(net) == count
+    assert net.dtype == np.int64
+    assert net.shape[1] == 2
+    assert bool(np.all(net[:, 0] < net[:, 1]))
+    assert int(net.max()) < n
 
 
 @pytest.mark.parametrize("n", [1, 3, 5, 9, 17, 33, 49, 50, 65])
@@ -124,15 +129,20 @@ def test_the_native_choice_is_recorded_and_kept():
 
     robot = symctl.load_robot("planar2dof")
     c = {v: FuzzyCTC(robot, 100.0, 20.0, native=v) for v in (True, False, "auto")}
-    assert ((c[True].native, type(c[True]._infer).__name__), (c[False].native, type(c[False]._infer).__name__),
-            c["auto"].native) == ((True, "NativeMamdani"), (False, "Mamdani"), native_available())
+    assert (c[True].native, type(c[True]._infer).__name__) == (True, "NativeMamdani")
+    assert (c[False].native, type(c[False]._infer).__name__) == (False, "Mamdani")
+    assert c["auto"].native == native_available()
 
 
 def test_ctc_options_reach_the_computed_torque_part():
     robot = symctl.load_robot("planar2dof")
     d = FuzzyCTC(robot, 100.0, 20.0, friction=False, ge=[1.0, 2.0], gde=3.0, gu=[4.0, 5.0]).describe()
-    assert (d["friction"], d["name"], d["ge"], d["gde"], d["gu"], d["rules"][0]) == \
-        (False, "FCTC", [1.0, 2.0], 3.0, [4.0, 5.0], ["NS", "NS", "NB"])
+    assert d["friction"] == False
+    assert d["name"] == "FCTC"
+    assert d["ge"] == [1.0, 2.0]
+    assert d["gde"] == 3.0
+    assert d["gu"] == [4.0, 5.0]
+    assert d["rules"][0] == ["NS", "NS", "NB"]
 
 
 def test_the_first_step_uses_a_zero_error_change():
@@ -158,4 +168,6 @@ def test_a_bad_gain_shape_is_named_by_its_gain(gain):
 
 def test_default_gains_are_one():
     d = FuzzyCTC(symctl.load_robot("planar2dof"), 100.0, 20.0).describe()
-    assert (d["ge"], d["gde"], d["gu"]) == (1.0, 1.0, 1.0)
+    assert d["ge"] == 1.0
+    assert d["gde"] == 1.0
+    assert d["gu"] == 1.0

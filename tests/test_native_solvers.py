@@ -58,7 +58,10 @@ def test_the_c_solve_is_the_numpy_solve_with_the_same_cost_bit_for_bit(name, met
     ref = minimize_many(lambda X: nc(X, p), lo, hi, problems=len(p), method=method, population=P, iterations=S,
                         seed=5, on_failure="ignore")
     x, f, n_nan, nfev = solve_native(method, nc, p, lo, hi, population=P, iterations=S, seed=5)
-    assert (np.array_equal(x, ref.x), np.array_equal(f, ref.fun), n_nan, nfev) == (True, True, ref.n_nan, ref.nfev)
+    assert np.array_equal(x, ref.x)
+    assert np.array_equal(f, ref.fun)
+    assert n_nan == ref.n_nan
+    assert nfev == ref.nfev
 
 
 @pytest.mark.parametrize("name", list(PROBLEMS))
@@ -69,8 +72,8 @@ def test_the_c_solve_reproduces_the_numpy_solvers_decisions(name, method):
                         iterations=S, seed=6, on_failure="ignore")
     x, f, _, _ = solve_native(method, NativeCost(prob), p, lo, hi, population=P, iterations=S, seed=6)
     scale = np.maximum(np.abs(ref.x), 1.0)
-    assert (float(np.max(np.abs(x - ref.x) / scale)) <= 1e-12,
-            float(np.max(np.abs(f - ref.fun) / np.abs(ref.fun))) <= 1e-12) == (True, True)
+    assert float(np.max(np.abs(x - ref.x) / scale)) <= 1e-12
+    assert float(np.max(np.abs(f - ref.fun) / np.abs(ref.fun))) <= 1e-12
 
 
 @pytest.mark.parametrize("method", METHODS)
@@ -102,7 +105,9 @@ def test_unreachable_references_give_no_finite_cost_in_both_backends():
 
 
 def test_evaluation_counts():
-    assert (evaluations("aoa", 8, 10), evaluations("pso", 8, 10), evaluations("tlbo", 8, 10)) == (88, 88, 168)
+    assert evaluations("aoa", 8, 10) == 88
+    assert evaluations("pso", 8, 10) == 88
+    assert evaluations("tlbo", 8, 10) == 168
 
 
 @pytest.mark.parametrize("kw, field", [(dict(population=1), "population"), (dict(iterations=0), "iterations"),

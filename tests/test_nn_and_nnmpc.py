@@ -151,7 +151,10 @@ def test_bad_horizons_and_weights(kw, field):
 def test_overshoot_bounds_of_a_multi_step_reference():
     ref = multi_step([[1.0], [0.5]], [0.1, 0.1], 0.05)
     lo, hi = overshoot_bounds(ref, 1.0, q0=[0.0])
-    assert (hi[0, 0], lo[0, 0], lo[-1, 0], hi[-1, 0]) == (1.01, -np.inf, 0.495, np.inf)
+    assert hi[0, 0] == 1.01
+    assert lo[0, 0] == -np.inf
+    assert lo[-1, 0] == 0.495
+    assert hi[-1, 0] == np.inf
 
 
 def test_overshoot_bounds_as_a_percentage_of_the_set_point():
@@ -160,8 +163,11 @@ def test_overshoot_bounds_as_a_percentage_of_the_set_point():
     ref = multi_step([[1.0], [0.5], [2.0], [1.5]], [0.1, 0.1, 0.1, 0.1], 0.05)
     lo, hi = overshoot_bounds(ref, 1.0, q0=[0.0], of="setpoint")
     step = overshoot_bounds(ref, 1.0, q0=[0.0])
-    assert (hi[0, 0], lo[2, 0], hi[4, 0], step[1][4, 0], lo[-1, 0]) == \
-        (1.01, 0.495, pytest.approx(2.02), pytest.approx(2.015), pytest.approx(1.485))
+    assert hi[0, 0] == 1.01
+    assert lo[2, 0] == 0.495
+    assert hi[4, 0] == pytest.approx(2.02)
+    assert step[1][4, 0] == pytest.approx(2.015)
+    assert lo[-1, 0] == pytest.approx(1.485)
 
 
 def test_a_set_point_of_zero_leaves_no_overshoot_margin():
@@ -173,7 +179,8 @@ def test_a_set_point_of_zero_leaves_no_overshoot_margin():
 def test_an_unknown_overshoot_basis_is_named():
     with pytest.raises(errors.InputError) as exc:
         overshoot_bounds(multi_step([[1.0]], [0.1], 0.05), 1.0, of="range")
-    assert (exc.value.field, exc.value.value) == ("overshoot_bounds.of", "range")
+    assert exc.value.field == "overshoot_bounds.of"
+    assert exc.value.value == "range"
 
 
 def test_nnmpc_closed_loop_logs_replayable_problems(trained):
@@ -353,4 +360,5 @@ def test_the_literal_algorithm_1_aoa_runs_on_numpy_under_auto():
     from symctl.mpc.solvers import MetaheuristicSolver
 
     s = MetaheuristicSolver("aoa", options={"density_updates": 2})
-    assert (s.compiled, s.backend) == (False, "numpy")
+    assert s.compiled == False
+    assert s.backend == "numpy"

@@ -37,8 +37,10 @@ def test_h_step_predictions_of_the_generating_predictor_are_exact():
     pred = random_predictor(seed=3)
     U, Y = _self_generated(pred)
     m = h_step_metrics(pred, U, Y, horizons=(1, 3, 8))
-    assert (sorted(m), sorted(m[3]), max(float(np.max(m[h]["rmse"])) for h in m) < 1e-12,
-            max(float(np.max(np.abs(m[h]["r2"] - 1.0))) for h in m) < 1e-12) == ([1, 3, 8], ["r2", "rmse"], True, True)
+    assert sorted(m) == [1, 3, 8]
+    assert sorted(m[3]) == ["r2", "rmse"]
+    assert max(float(np.max(m[h]["rmse"])) for h in m) < 1e-12
+    assert max(float(np.max(np.abs(m[h]["r2"] - 1.0))) for h in m) < 1e-12
 
 
 def test_h_step_metrics_of_a_wrong_input_sequence_are_not_exact():
@@ -59,15 +61,17 @@ def test_dataset_split_metadata_and_defaults():
     # built here, not taken from the module fixture: mutmut maps a function to the tests that call it
     small = generate_dataset(robot("planar2dof"), 0.01, 0.5, 10, seed=7, split=(0.6, 0.2, 0.2))
     m = small.meta
-    assert ((m["robot"], m["runs"], m["seed"], m["duration"], m["split_runs"], m["q_low"], m["q_high"]),
-            small.train_u.shape[0], small.val_u.shape[0], small.test_u.shape[0]) == \
-        (("planar2dof", 10, 7, 0.5, [6, 2, 2], [-1.0, -1.0], [1.0, 1.0]), 6, 2, 2)
+    assert (m["robot"], m["runs"], m["seed"], m["duration"], m["split_runs"], m["q_low"], m["q_high"]) == ("planar2dof", 10, 7, 0.5, [6, 2, 2], [-1.0, -1.0], [1.0, 1.0])
+    assert small.train_u.shape[0] == 6
+    assert small.val_u.shape[0] == 2
+    assert small.test_u.shape[0] == 2
 
 
 def test_dataset_is_a_function_of_its_seed(small):
     again = generate_dataset(robot("planar2dof"), 0.01, 0.5, 10, seed=7, split=(0.6, 0.2, 0.2))
     other = generate_dataset(robot("planar2dof"), 0.01, 0.5, 10, seed=8, split=(0.6, 0.2, 0.2))
-    assert (np.array_equal(again.train_y, small.train_y), np.array_equal(other.train_y, small.train_y)) == (True, False)
+    assert np.array_equal(again.train_y, small.train_y)
+    assert not np.array_equal(other.train_y, small.train_y)
 
 
 def test_dataset_file_is_private(small, tmp_path):
@@ -82,8 +86,11 @@ def test_excitation_is_pd_to_the_setpoint_plus_the_random_input():
     y, dy = np.array([[0.2, -0.1]]), np.array([[0.5, 1.0]])
     u = exc.step(3, y, dy, None)
     expect = np.array([3.0, 4.0]) * (exc.sp[:, 3] - y) - np.array([1.0, 2.0]) * dy + exc.ua[:, 3]
-    assert (np.allclose(u, expect, rtol=0, atol=1e-14), exc.kp.dtype, exc.kd.dtype, exc.u_amp.dtype,
-            bool(np.all(np.abs(exc.ua) <= [1, 2]))) == (True, np.float64, np.float64, np.float64, True)
+    assert np.allclose(u, expect, rtol=0, atol=1e-14)
+    assert exc.kp.dtype == np.float64
+    assert exc.kd.dtype == np.float64
+    assert exc.u_amp.dtype == np.float64
+    assert bool(np.all(np.abs(exc.ua) <= [1, 2]))
 
 
 def test_per_output_and_joint_networks_and_their_metadata(small):
@@ -91,9 +98,11 @@ def test_per_output_and_joint_networks_and_their_metadata(small):
 
     a = train_predictor(small, hidden=3, epochs=3, patience=5, seed=0)
     b = train_predictor(small, hidden=3, epochs=3, patience=5, seed=0, per_output=False)
-    assert ([n.outputs for n in a.predictor.nets], [n.outputs for n in b.predictor.nets], a.predictor.nets[0].meta,
-            [h[0][0] for h in a.history], [len(h) for h in a.history] <= [4, 4]) == \
-        ([(0,), (1,)], [(0, 1)], {"method": "lm", "epochs": len(a.history[0]) - 1, "hidden": 3}, [0, 0], True)
+    assert [n.outputs for n in a.predictor.nets] == [(0,), (1,)]
+    assert [n.outputs for n in b.predictor.nets] == [(0, 1)]
+    assert a.predictor.nets[0].meta == {"method": "lm", "epochs": len(a.history[0]) - 1, "hidden": 3}
+    assert [h[0][0] for h in a.history] == [0, 0]
+    assert [len(h) for h in a.history] <= [4, 4]
 
 
 @pytest.mark.parametrize("kind, cls", [("SX", "SXFunction"), ("MX", "MXFunction")])
@@ -122,8 +131,8 @@ def test_lm_runs_every_epoch_while_it_improves_and_its_weights_reproduce_the_rec
     net = MLP(**w, outputs=(0,))
     mse_norm = float(np.mean(((net(X) - w["y_mean"]) / w["y_std"] - (T - w["y_mean"]) / w["y_std"]) ** 2))
     best = min(range(len(hist)), key=lambda i: hist[i][2])  # the weights kept are those of the best validation
-    assert ([h[0] for h in hist], abs(mse_norm - hist[best][1]) < 1e-10 * max(1.0, hist[best][1])) == \
-        (list(range(6)), True)
+    assert [h[0] for h in hist] == list(range(6))
+    assert abs(mse_norm - hist[best][1]) < 1e-10 * max(1.0, hist[best][1])
 
 
 def test_a_constant_regressor_is_left_unscaled_not_divided_by_zero():
@@ -131,8 +140,9 @@ def test_a_constant_regressor_is_left_unscaled_not_divided_by_zero():
 
     X, T, Xv, Tv = _toy(constant_column=True)
     w, hist = train_mlp(X, T, Xv, Tv, hidden=3, method="lm", epochs=3, patience=10, seed=0)
-    assert (w["x_std"][1], bool(np.all(np.isfinite(np.array(hist)))), bool(np.all(np.isfinite(w["W1"])))) == \
-        (1.0, True, True)
+    assert w["x_std"][1] == 1.0
+    assert bool(np.all(np.isfinite(np.array(hist))))
+    assert bool(np.all(np.isfinite(w["W1"])))
 
 
 def test_training_progress_is_shown_when_asked(capsys):
@@ -168,7 +178,8 @@ def test_lm_stops_after_exactly_patience_epochs_without_validation_improvement()
     X, T = _tiny_data()
     _, hist = train_mlp(X, T, X, -T, hidden=4, method="lm", epochs=50, patience=3, seed=1)
     vals = [h[2] for h in hist]
-    assert (len(hist), all(v >= vals[0] for v in vals[1:])) == (4, True)
+    assert len(hist) == 4
+    assert all(v >= vals[0] for v in vals[1:])
 
 
 def test_adam_with_a_zero_learning_rate_leaves_the_initial_weights_and_runs_every_epoch():
@@ -179,8 +190,9 @@ def test_adam_with_a_zero_learning_rate_leaves_the_initial_weights_and_runs_ever
     X, T = _tiny_data(1)
     w0, h0 = train_mlp(X, T, X, T, hidden=4, method="adam", epochs=1, patience=50, seed=2, lr=0.0)
     w, h = train_mlp(X, T, X, T, hidden=4, method="adam", epochs=6, patience=50, seed=2, lr=0.0)
-    assert (len(h), [e for e, _, _ in h], all(np.array_equal(w[k], w0[k]) for k in ("W1", "b1", "W2", "b2"))) == \
-        (7, [0, 1, 2, 3, 4, 5, 6], True)
+    assert len(h) == 7
+    assert [e for e, _, _ in h] == [0, 1, 2, 3, 4, 5, 6]
+    assert all(np.array_equal(w[k], w0[k]) for k in ("W1", "b1", "W2", "b2"))
 
 
 def test_the_lm_progress_bar_counts_one_per_epoch(capsys):
@@ -211,7 +223,8 @@ def test_a_weights_file_with_bad_metadata_is_named_with_its_problem(tmp_path, me
     p = _weights_file(tmp_path, meta)
     with pytest.raises(FileFormatError) as exc:
         NARXPredictor.load(p)
-    assert (str(p) in str(exc.value), problem in str(exc.value)) == (True, True)
+    assert str(p) in str(exc.value)
+    assert problem in str(exc.value)
 
 
 def test_a_missing_weights_file_says_what_it_should_have_been(tmp_path):

@@ -28,8 +28,9 @@ def _scara_like(seed=0):
 def test_the_indices_are_the_lags_of_the_joints_in_the_regressor_order():
     """chi = [u1(k), u1(k-1), u2.., u3.., q1(k), q1(k-1), q2.., z..] (eq. 2.25); computed here, in
     the test (the module constants are evaluated at collection, outside any test)."""
-    assert (regressor_indices(3, 1, 1, (0, 1)), regressor_indices(3, 1, 1, [2]), regressor_indices(3, 1, 1, (1, 0))) == \
-        ((0, 1, 2, 3, 6, 7, 8, 9), (4, 5, 10, 11), (0, 1, 2, 3, 6, 7, 8, 9))
+    assert regressor_indices(3, 1, 1, (0, 1)) == (0, 1, 2, 3, 6, 7, 8, 9)
+    assert regressor_indices(3, 1, 1, [2]) == (4, 5, 10, 11)
+    assert regressor_indices(3, 1, 1, (1, 0)) == (0, 1, 2, 3, 6, 7, 8, 9)
 
 
 def test_the_stacked_prediction_equals_each_networks_pass_and_the_casadi_graph():
@@ -37,8 +38,8 @@ def test_the_stacked_prediction_equals_each_networks_pass_and_the_casadi_graph()
     chi = np.random.default_rng(1).normal(size=(20, 12))
     f = pred.casadi_step()
     cas = np.array([np.asarray(f(c)).ravel() for c in chi])
-    assert (float(np.abs(pred.predict(chi) - pred.predict_nets(chi)).max()) < 1e-13,
-            float(np.abs(pred.predict(chi) - cas).max()) < 1e-13) == (True, True)
+    assert float(np.abs(pred.predict(chi) - pred.predict_nets(chi)).max()) < 1e-13
+    assert float(np.abs(pred.predict(chi) - cas).max()) < 1e-13
 
 
 def test_a_network_does_not_see_the_entries_outside_its_inputs():
@@ -47,14 +48,16 @@ def test_a_network_does_not_see_the_entries_outside_its_inputs():
     moved = chi.copy()
     moved[:, list(Z)] += 3.0  # joint 3's entries: the q1 / q2 networks must not change
     a, b = pred.predict(chi), pred.predict(moved)
-    assert (float(np.abs(a[:, :2] - b[:, :2]).max()), bool(np.all(np.abs(a[:, 2] - b[:, 2]) > 0))) == (0.0, True)
+    assert float(np.abs(a[:, :2] - b[:, :2]).max()) == 0.0
+    assert bool(np.all(np.abs(a[:, 2] - b[:, 2]) > 0))
 
 
 def test_the_input_subsets_survive_save_and_load(tmp_path):
     pred = _scara_like()
     back = NARXPredictor.load(pred.save(tmp_path / "p.npz"))
     chi = np.random.default_rng(3).normal(size=(4, 12))
-    assert ([n.inputs for n in back.nets], np.array_equal(back.predict(chi), pred.predict(chi))) == ([Q12, Q12, Z], True)
+    assert [n.inputs for n in back.nets] == [Q12, Q12, Z]
+    assert np.array_equal(back.predict(chi), pred.predict(chi))
 
 
 @pytest.mark.xdist_group("torch")
@@ -67,23 +70,24 @@ def test_training_with_input_subsets_and_a_hidden_size_per_network():
     Y = np.cumsum(0.05 * U, axis=1)
     ds = NARXDataset(U[:2], Y[:2], U[2:], Y[2:], U[2:], Y[2:], 0.02, {})
     tr = train_predictor(ds, hidden=[7, 7, 4], epochs=3, seed=0, inputs=[Q12, Q12, Z])
-    assert ([n.inputs for n in tr.predictor.nets], [n.n_hidden for n in tr.predictor.nets]) == ([Q12, Q12, Z], [7, 7, 4])
+    assert [n.inputs for n in tr.predictor.nets] == [Q12, Q12, Z]
+    assert [n.n_hidden for n in tr.predictor.nets] == [7, 7, 4]
 
 
-@pytest.mark.parametrize("kw, err, pattern", [
-    ({"inputs": (0, 0, 1, 2, 3, 4, 5, 6)}, errors.InputError,
-     r"^MLP\.inputs: got \(0, 0, 1, 2, 3, 4, 5, 6\), expected distinct non-negative regressor indices$"),
-    ({"inputs": (0.0, 1, 2, 3, 4, 5, 6, 7)}, errors.InputError, r"^MLP\.inputs: got \(0\.0, 1,"),
-    ({"inputs": (0, 1)}, errors.ShapeError, r"^MLP\.inputs: got 2, expected 8 indices"),
-    ({"inputs": (0, 1, 2, 3, 4, 5, 6, -1)}, errors.InputError, r"^MLP\.inputs: got"),
+@pytest.mark.parametrize("kw, err, expected", [
+    ({"inputs": (0, 0, 1, 2, 3, 4, 5, 6)}, errors.InputError, "distinct non-negative regressor indices"),
+    ({"inputs": (0.0, 1, 2, 3, 4, 5, 6, 7)}, errors.InputError, "regressor indices"),
+    ({"inputs": (0, 1)}, errors.ShapeError, "8 indices"),
+    ({"inputs": (0, 1, 2, 3, 4, 5, 6, -1)}, errors.InputError, "distinct non-negative regressor indices"),
 ])
-def test_a_bad_input_subset_is_named(kw, err, pattern):
+def test_a_bad_input_subset_is_named(kw, err, expected):
     rng = np.random.default_rng(5)
     I = 8
     with pytest.raises(err) as raised:
         MLP(rng.normal(size=(3, I)), np.zeros(3), np.ones((1, 3)), np.zeros(1), np.zeros(I), np.ones(I), np.zeros(1),
             np.ones(1), outputs=(0,), **kw)
     assert raised.value.field == "MLP.inputs"
+    assert expected in raised.value.expected
 
 
 def test_a_subset_beyond_the_regressor_is_named():
@@ -126,8 +130,8 @@ def test_the_mlp_arrays_and_its_default_guarded_graph():
     chi = ca.SX.sym("chi", 4)
     g = ca.Function("g", [chi], [ca.jacobian(net.casadi(chi), chi)])
     big = np.full(4, 1e3) * np.sign(net.W1.sum(0) + 1e-9)
-    assert (sorted(net.arrays()), bool(np.all(np.isfinite(np.asarray(g(big)))) and np.all(np.isfinite(np.asarray(g(-big)))))) == \
-        (sorted(["W1", "b1", "W2", "b2", "x_mean", "x_std", "y_mean", "y_std"]), True)
+    assert sorted(net.arrays()) == sorted(["W1", "b1", "W2", "b2", "x_mean", "x_std", "y_mean", "y_std"])
+    assert bool(np.all(np.isfinite(np.asarray(g(big)))) and np.all(np.isfinite(np.asarray(g(-big)))))
 
 
 @pytest.mark.xdist_group("torch")
@@ -147,8 +151,10 @@ def test_train_predictor_defaults_metadata_seeds_and_options(capsys):
     X, T = _regressors(ds.train_u, ds.train_y, 1, 1)
     Xv, Tv = _regressors(ds.val_u, ds.val_y, 1, 1)
     w1, _ = train_mlp(X, T[:, [1]], Xv, Tv[:, [1]], 3, "adam", 1, 20, 4, lr=0.0)
-    assert ((tr.predictor.n_u, tr.predictor.n_y), tr.predictor.meta, quiet,
-            np.array_equal(tr.predictor.nets[1].W1, w1["W1"])) == ((1, 1), {"dataset": {"made": "here"}, "seed": 3}, "", True)
+    assert (tr.predictor.n_u, tr.predictor.n_y) == (1, 1)
+    assert tr.predictor.meta == {"dataset": {"made": "here"}, "seed": 3}
+    assert quiet == ""
+    assert np.array_equal(tr.predictor.nets[1].W1, w1["W1"])
 
 
 @pytest.mark.parametrize("joints, shown", [((3,), "[3]"), ((), "[]"), ((-1,), "[-1]"), ((0, 3), "[0, 3]")],
@@ -161,7 +167,8 @@ def test_regressor_indices_of_joints_that_do_not_exist_are_named(joints, shown):
 
 def test_regressor_indices_with_other_lags():
     """n = 2, n_u = 2, n_y = 0: chi = [u1(k), u1(k-1), u1(k-2), u2 x 3, y1(k), y2(k)]."""
-    assert (regressor_indices(2, 2, 0, (1,)), regressor_indices(2, 2, 0, (0, 1))) == ((3, 4, 5, 7), (0, 1, 2, 3, 4, 5, 6, 7))
+    assert regressor_indices(2, 2, 0, (1,)) == (3, 4, 5, 7)
+    assert regressor_indices(2, 2, 0, (0, 1)) == (0, 1, 2, 3, 4, 5, 6, 7)
 
 
 def test_integer_weights_become_floats_and_a_zero_output_scale_is_refused():
@@ -170,8 +177,10 @@ def test_integer_weights_become_floats_and_a_zero_output_scale_is_refused():
     with pytest.raises(errors.InputError) as exc:
         MLP(np.ones((2, I)), np.zeros(2), np.ones((1, 2)), np.zeros(1), np.zeros(I), np.ones(I), np.zeros(1), np.zeros(1),
             outputs=(0,))
-    assert (exc.value.field, exc.value.value) == ("MLP.y_std", 0.0)
-    assert (net.W1.dtype, net.y_std.dtype) == (np.dtype(float), np.dtype(float))
+    assert exc.value.field == "MLP.y_std"
+    assert exc.value.value == 0.0
+    assert net.W1.dtype == np.dtype(float)
+    assert net.y_std.dtype == np.dtype(float)
 
 
 def test_non_finite_weights_name_the_array():
@@ -242,7 +251,8 @@ def test_a_zero_denormal_or_negative_std_is_refused_by_name(x_std, y_std, field)
 def test_a_normal_std_whose_folded_weights_overflow_is_refused():
     with pytest.raises(errors.InputError) as exc:
         _mlp_with_scales([1.0, 1e-300], [1.0], W1=1e10)
-    assert (exc.value.field, exc.value.value) == ("MLP.x_std", 1e-300)
+    assert exc.value.field == "MLP.x_std"
+    assert exc.value.value == 1e-300
 
 
 def test_the_smallest_normal_std_is_accepted():

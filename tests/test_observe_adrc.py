@@ -46,8 +46,10 @@ def test_euler_eso_diverges_beyond_the_checker_bound_and_converges_below():
     Ts = 0.01
     ok = _double_integrator(LinearESO(0.9 * 2 / Ts, 1.0, Ts), f=1.0, b0=1.0, Ts=Ts, K=400, u=lambda k: 0.0)
     bad = _double_integrator(LinearESO(1.1 * 2 / Ts, 1.0, Ts), f=1.0, b0=1.0, Ts=Ts, K=400, u=lambda k: 0.0)
-    assert (check_eso(3, w0=0.9 * 2 / Ts, Ts=Ts).discrete_stable, check_eso(3, w0=1.1 * 2 / Ts, Ts=Ts).discrete_stable,
-            abs(ok[-1, 2] - 1.0) < 1e-6, np.abs(bad[-1]).max() > 1e6) == (True, False, True, True)
+    assert check_eso(3, w0=0.9 * 2 / Ts, Ts=Ts).discrete_stable == True
+    assert check_eso(3, w0=1.1 * 2 / Ts, Ts=Ts).discrete_stable == False
+    assert abs(ok[-1, 2] - 1.0) < 1e-6
+    assert np.abs(bad[-1]).max() > 1e6
 
 
 class _Torque(Controller):
@@ -153,14 +155,16 @@ def test_algorithm_2_puts_the_estimate_in_the_prediction_and_applies_u_unchanged
     u = adrc.step(4, y, y, ref)
     i = np.arange(1, 5) * 0.01
     want = x3[:, None, :] * (i**2 / 2)[None, :, None]   # x3 held over the horizon: x3 (i Ts)^2 / 2
-    assert (bool(np.any(x3 != 0)), np.allclose(inner.seen[-1], want, rtol=1e-14, atol=0),
-            np.array_equal(u, np.broadcast_to([1.5, -0.7], (3, 2)))) == (True, True, True)
+    assert bool(np.any(x3 != 0))
+    assert np.allclose(inner.seen[-1], want, rtol=1e-14, atol=0)
+    assert np.array_equal(u, np.broadcast_to([1.5, -0.7], (3, 2)))
 
 
 def test_algorithm_2_needs_an_inner_controller_with_a_prediction():
     with pytest.raises(errors.InputError) as exc:
         ADRC(_ConstTorque(2, [0.0, 0.0]), LinearESO([20.0, 30.0], 1.0, 0.01), inner_output="prediction")
-    assert (exc.value.field, exc.value.value) == ("inner", "_ConstTorque")
+    assert exc.value.field == "inner"
+    assert exc.value.value == "_ConstTorque"
 
 
 def test_an_nnmpc_output_offset_shifts_its_reference_window(monkeypatch):
@@ -187,7 +191,8 @@ def test_an_nnmpc_output_offset_shifts_its_reference_window(monkeypatch):
     nn.output_offset = d
     with pytest.raises(Stop):
         nn.step(0, np.zeros((2, 2)), np.zeros((2, 2)), ref)
-    assert (np.allclose(got[0], ref.window(0, 3)[None] - d, rtol=0, atol=0), nn.output_offset) == (True, None)
+    assert np.allclose(got[0], ref.window(0, 3)[None] - d, rtol=0, atol=0)
+    assert nn.output_offset == None
 
 
 # --- fal and the nonlinear ESO with alpha < 1 (issue 10) ---------------------------------------
@@ -340,8 +345,9 @@ def test_adrc_clips_its_command_at_the_limit_and_feeds_the_clipped_one_to_the_es
     ref_eso = LinearESO([20.0, 30.0], b0, 0.01)
     ref_eso.reset(1, y)
     ref_eso.update(y, np.clip(uf, -lim, lim))
-    assert (uf.tolist(), u.tolist(), np.allclose(eso.x_hat, ref_eso.x_hat, rtol=0, atol=0)) == \
-        ([[1.5, -0.7]], [[1.0, -0.1]], True)
+    assert uf.tolist() == [[1.5, -0.7]]
+    assert u.tolist() == [[1.0, -0.1]]
+    assert np.allclose(eso.x_hat, ref_eso.x_hat, rtol=0, atol=0)
 
 
 _OBSERVERS = {"LinearESO": lambda Ts: LinearESO(10.0, 1.0, Ts), "NonlinearESO": lambda Ts: NonlinearESO(10.0, 1.0, Ts),
@@ -368,5 +374,8 @@ def test_the_zoh_matrices_are_copies_and_an_euler_observer_has_none():
     Phi[0, 0, 0] = 99.0
     with pytest.raises(errors.InputError) as exc:
         LinearESO([30.0], 2.0, 0.01).zoh_matrices
-    assert (Phi.shape, Gu.shape, Gy.shape, eso.zoh_matrices[0][0, 0, 0] != 99.0, exc.value.field) == \
-        ((2, 3, 3), (2, 3), (2, 3), True, "discretization")
+    assert Phi.shape == (2, 3, 3)
+    assert Gu.shape == (2, 3)
+    assert Gy.shape == (2, 3)
+    assert eso.zoh_matrices[0][0, 0, 0] != 99.0
+    assert exc.value.field == "discretization"

@@ -19,8 +19,9 @@ def test_kalman_gain_is_the_dare_steady_state_gain_of_the_zoh_model(b0, Ts, q, r
     H = np.array([[1.0, 0, 0]])
     P = solve_discrete_are(F.T, H.T, np.diag(q) * Ts, np.array([[r]]))
     K = (P @ H.T / (H @ P @ H.T + r)).ravel()
-    assert (float(np.abs(obs.F[0] - F).max()) < 1e-14, float(np.abs(obs.G[0] - G).max()) < 1e-15,
-            float(np.abs(obs.K[0] - K).max() / np.abs(K).max()) < 1e-8) == (True, True, True)
+    assert float(np.abs(obs.F[0] - F).max()) < 1e-14
+    assert float(np.abs(obs.G[0] - G).max()) < 1e-15
+    assert float(np.abs(obs.K[0] - K).max() / np.abs(K).max()) < 1e-8
 
 
 @pytest.mark.parametrize("b0, Ts, q, r", [(2.0, 0.01, (1e-8, 1e-6, 1.0), 1e-6), (0.5, 0.02, (0.0, 1e-4, 10.0), 1e-4)])
@@ -49,7 +50,7 @@ def test_kalman_refuses_noise_that_never_corrects_the_disturbance(q):
     assert raised.value.field == "q_process"
 
 
-@pytest.mark.parametrize("dare, why", [("raise", r"\(no solution here\)"), ("nan", r"\(the Riccati solution is not finite\)")])
+@pytest.mark.parametrize("dare, why", [("raise", "(no solution here)"), ("nan", "(the Riccati solution is not finite)")])
 def test_kalman_names_a_riccati_equation_without_a_usable_solution(monkeypatch, dare, why):
     import scipy.linalg
 
@@ -65,13 +66,15 @@ def test_kalman_names_a_riccati_equation_without_a_usable_solution(monkeypatch, 
         KalmanDisturbanceObserver([1.0], 0.01)
     assert raised.value.field == "q_process"
     assert raised.value.value == [1e-08, 1e-06, 1.0]
+    assert why in raised.value.expected
 
 
 def test_kalman_reset_puts_the_measurement_in_the_position_and_zeros_elsewhere():
     obs = KalmanDisturbanceObserver([1.0, 2.0], 0.01)
     obs.reset(3, np.array([0.5, -0.25]))
-    assert (obs.x_hat.shape, obs.x_hat[:, :, 0].tolist(), float(np.abs(obs.x_hat[:, :, 1:]).max())) == \
-        ((3, 2, 3), [[0.5, -0.25]] * 3, 0.0)
+    assert obs.x_hat.shape == (3, 2, 3)
+    assert obs.x_hat[:, :, 0].tolist() == [[0.5, -0.25]] * 3
+    assert float(np.abs(obs.x_hat[:, :, 1:]).max()) == 0.0
 
 
 def test_kalman_update_is_the_fixed_gain_filter_written_out():
@@ -82,7 +85,8 @@ def test_kalman_update_is_the_fixed_gain_filter_written_out():
     xp = x0 + obs.K[0] * (y - x0[0])
     want = obs.F[0] @ xp + obs.G[0] * u
     got = obs.update(np.array([[y]]), np.array([[u]]))[0, 0]
-    assert (float(np.abs(got - want).max()) < 1e-15, float(obs.disturbance[0, 0]) == float(want[2])) == (True, True)
+    assert float(np.abs(got - want).max()) < 1e-15
+    assert float(obs.disturbance[0, 0]) == float(want[2])
 
 
 def test_nonlinear_eso_with_per_run_bandwidths_equals_one_observer_per_run():
@@ -100,4 +104,6 @@ def test_nonlinear_eso_with_per_run_bandwidths_equals_one_observer_per_run():
         u = rng.normal(size=(3, 2))
         xb = batch.update(y, u).copy()
         xs = np.concatenate([s.update(y[r:r + 1], u[r:r + 1]) for r, s in enumerate(singles)])
-    assert (xb.shape, batch.disturbance.shape, float(np.abs(xb - xs).max()) < 1e-12) == ((3, 2, 3), (3, 2), True)
+    assert xb.shape == (3, 2, 3)
+    assert batch.disturbance.shape == (3, 2)
+    assert float(np.abs(xb - xs).max()) < 1e-12

@@ -191,7 +191,8 @@ def test_aoa_literal_algorithm_1_applies_eq_2_15_again_after_the_acceleration(s)
 def test_aoa_density_updates_other_than_1_or_2_are_named(value):
     with pytest.raises(errors.InputError) as exc:
         AOA(density_updates=value)
-    assert (exc.value.field, exc.value.value) == ("density_updates", value)
+    assert exc.value.field == "density_updates"
+    assert exc.value.value == value
 
 
 def test_the_literal_aoa_refuses_precomputed_draws():
@@ -245,7 +246,11 @@ def test_tlbo_greedy_acceptance_keeps_the_population_on_a_constant_cost():
 def test_minimize_defaults_are_aoa_p8_s10_seed0():
     a = minimize(lambda X: np.sum(X ** 2, axis=1), LO[0], HI[0])
     b = minimize(lambda X: np.sum(X ** 2, axis=1), LO[0], HI[0], method="aoa", population=8, iterations=10, seed=0)
-    assert (a.method, a.nfev, a.nit, a.seed, np.array_equal(a.x, b.x)) == ("AOA", 88, 10, 0, True)
+    assert a.method == "AOA"
+    assert a.nfev == 88
+    assert a.nit == 10
+    assert a.seed == 0
+    assert np.array_equal(a.x, b.x)
 
 
 def test_a_cost_returning_a_python_list_is_accepted():
@@ -271,7 +276,9 @@ def test_minimize_many_defaults_to_eight_members_and_ten_iterations():
     from symctl.optim import minimize_many
 
     res = minimize_many(lambda X: (X ** 2).sum(-1), [-1.0], [1.0], problems=2)
-    assert (res.nit, res.nfev, res.history.shape) == (10, 8 * 11, (11, 2))
+    assert res.nit == 10
+    assert res.nfev == 8 * 11
+    assert res.history.shape == (11, 2)
 
 
 def test_the_failure_message_lists_ten_problems_and_says_there_are_more():

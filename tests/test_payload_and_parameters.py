@@ -156,4 +156,5 @@ def test_rotor_inertia_equals_pinocchio_armature(fn):
             ref = pin.rnea(model, d, qp, dq, ddq)
             ours = r.parametric.rnea(q, dq, ddq, p) if fn.startswith("parametric") else r.rnea(q, dq, ddq)
         worst = max(worst, rel_err(ours, ref))
-    assert (float(np.min(r.armature)) > 0, worst < 1e-12) == (True, True)
+    assert float(np.min(r.armature)) > 0
+    assert worst < 1e-12

@@ -48,7 +48,8 @@ def test_pid_equals_its_equations_over_twenty_steps(lim, aw):
     got = np.stack([pid.step(k, y[k], np.zeros((B, n)), ref) for k in range(K)])
     want = _by_hand(kp.tolist(), ki.tolist(), kd.tolist(), Ts, lim, aw, r, y)
     saturated = 0 if lim is None else int(np.sum(np.abs(want) >= np.asarray(lim) - 1e-12))
-    assert (float(np.abs(got - want).max()) < 1e-12, saturated > 0 or lim is None) == (True, True)
+    assert float(np.abs(got - want).max()) < 1e-12
+    assert saturated > 0 or lim is None
 
 
 def test_pid_description():
@@ -137,7 +138,9 @@ def test_a_bad_pid_law_names_field_value_and_expectation(form, field, value, exp
 
     with pytest.raises(InputError) as e:
         PID(2, 1.0, 0.0, 0.0, 0.01, form=form)
-    assert (e.value.field, e.value.value, e.value.expected) == (field, value, expected)
+    assert e.value.field == field
+    assert e.value.value == value
+    assert e.value.expected == expected
 
 
 def test_a_filter_of_one_second_is_filtered():

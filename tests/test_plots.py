@@ -38,8 +38,8 @@ def test_the_drawn_outputs_and_errors_are_the_chosen_ones(captured, output, shif
     ax, ex = captured[0].axes[0], captured[0].axes[1]
     line = [ln for ln in ax.get_lines() if ln.get_label() == "a"][0]
     err = ex.get_lines()[0]
-    assert (np.array_equal(line.get_ydata(), r.q[0, :, 0] + shift),
-            np.array_equal(err.get_ydata(), -(r.q[0, :, 0] + shift))) == (True, True)
+    assert np.array_equal(line.get_ydata(), r.q[0, :, 0] + shift)
+    assert np.array_equal(err.get_ydata(), -(r.q[0, :, 0] + shift))
 
 
 def test_each_joint_is_labelled_with_its_unit(captured):

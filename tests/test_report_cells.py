@@ -24,9 +24,9 @@ def test_write_table_writes_numbers_strings_and_dashes(tmp_path):
 
 
 def test_diverged_cell_for_one_run_and_for_several():
-    assert (diverged_cell([22], 0.02), diverged_cell([-1, 40, 31, -1]), diverged_cell([5, 7], 0.5)) == \
-        ("diverged at sample 22 (t = 0.44 s)", "2 of 4 runs diverged (first at sample 31)",
-         "2 of 2 runs diverged (first at sample 5 (t = 2.5 s))")
+    assert diverged_cell([22], 0.02) == "diverged at sample 22 (t = 0.44 s)"
+    assert diverged_cell([-1, 40, 31, -1]) == "2 of 4 runs diverged (first at sample 31)"
+    assert diverged_cell([5, 7], 0.5) == "2 of 2 runs diverged (first at sample 5 (t = 2.5 s))"
 
 
 def test_diverged_cell_without_a_divergence_is_an_error():
@@ -35,8 +35,11 @@ def test_diverged_cell_without_a_divergence_is_an_error():
 
 
 def test_metric_cell_keeps_finite_values_and_explains_the_others():
-    assert (metric_cell(0.5), metric_cell(None), metric_cell("n/a"), metric_cell(np.nan, [3], 0.01),
-            metric_cell(np.float64(2.0), [3])) == (0.5, None, "n/a", "diverged at sample 3 (t = 0.03 s)", 2.0)
+    assert metric_cell(0.5) == 0.5
+    assert metric_cell(None) == None
+    assert metric_cell("n/a") == "n/a"
+    assert metric_cell(np.nan, [3], 0.01) == "diverged at sample 3 (t = 0.03 s)"
+    assert metric_cell(np.float64(2.0), [3]) == 2.0
 
 
 def test_metric_cell_refuses_an_unexplained_nan():

@@ -47,7 +47,8 @@ def test_marginal_and_zero_coefficient_polynomials_are_not_hurwitz(c):
 
 @pytest.mark.parametrize("c", [[1, 1], [3, 2], [-1, -3, -2], [1, 3, 3, 1], [2, 1, 2, 0.5]])
 def test_stable_polynomials_of_any_sign_and_scale(c):
-    assert (is_hurwitz_routh(c), _hurwitz_by_roots(c)) == (True, True)
+    assert is_hurwitz_routh(c) == True
+    assert _hurwitz_by_roots(c) == True
 
 
 def test_first_column_of_a_cubic_in_closed_form():

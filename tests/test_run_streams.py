@@ -54,8 +54,8 @@ def test_uniform_and_normal_scale_the_standard_draws():
     a, b = RunStreams(6, range(2)), RunStreams(6, range(2))
     u = a.uniform(-2.0, 3.0, size=(2, 4))
     n = a.normal(1.0, 0.5, size=(2, 3))
-    assert (np.allclose(u, -2.0 + 5.0 * b.random((2, 4)), rtol=0, atol=1e-15),
-            np.allclose(n, 1.0 + 0.5 * b.standard_normal((2, 3)), rtol=0, atol=1e-15)) == (True, True)
+    assert np.allclose(u, -2.0 + 5.0 * b.random((2, 4)), rtol=0, atol=1e-15)
+    assert np.allclose(n, 1.0 + 0.5 * b.standard_normal((2, 3)), rtol=0, atol=1e-15)
 
 
 def test_integers_are_the_floor_of_scaled_uniforms_inside_their_range():
@@ -63,13 +63,18 @@ def test_integers_are_the_floor_of_scaled_uniforms_inside_their_range():
     k = a.integers(1, 3, size=(4, 2000))
     u = b.random((4, 2000))
     counts = np.bincount(k.ravel(), minlength=3)
-    assert (k.dtype, np.array_equal(k, 1 + np.floor(2 * u).astype(np.int64)), k.min(), k.max(),
-            abs(counts[1] / k.size - 0.5) < 0.02) == (np.int64, True, 1, 2, True)
+    assert k.dtype == np.int64
+    assert np.array_equal(k, 1 + np.floor(2 * u).astype(np.int64))
+    assert k.min() == 1
+    assert k.max() == 2
+    assert abs(counts[1] / k.size - 0.5) < 0.02
 
 
 def test_integers_with_one_bound_start_at_zero_and_never_reach_high():
     k = RunStreams(9, range(2)).integers(7, size=(2, 5000))
-    assert (k.min(), k.max(), len(np.unique(k))) == (0, 6, 7)
+    assert k.min() == 0
+    assert k.max() == 6
+    assert len(np.unique(k)) == 7
 
 
 def _mixed_draws(s):
@@ -84,7 +89,8 @@ def test_a_run_draws_the_same_numbers_alone_in_a_chunk_or_in_the_whole_batch():
     chunks = np.concatenate([_mixed_draws(RunStreams(11, range(0, 4), (0, 2))),
                              _mixed_draws(RunStreams(11, range(4, 6), (0, 2)))])
     alone = _mixed_draws(RunStreams(11, [3], (0, 2)))
-    assert (np.array_equal(whole, chunks), np.array_equal(whole[3], alone[0])) == (True, True)
+    assert np.array_equal(whole, chunks)
+    assert np.array_equal(whole[3], alone[0])
 
 
 def test_the_order_of_the_runs_in_the_batch_does_not_matter():
@@ -97,14 +103,16 @@ def test_spawned_families_are_the_named_families_and_differ_from_each_other():
     kids = RunStreams(13, [0, 1], (4,)).spawn(2)
     same = RunStreams(13, [0, 1], (4, 1))
     x0, x1 = kids[0].random((2, 5)), kids[1].random((2, 5))
-    assert ([k.family for k in kids], np.array_equal(x1, same.random((2, 5))), np.allclose(x0, x1)) == \
-        ([(4, 0), (4, 1)], True, False)
+    assert [k.family for k in kids] == [(4, 0), (4, 1)]
+    assert np.array_equal(x1, same.random((2, 5)))
+    assert not np.allclose(x0, x1)
 
 
 def test_different_seeds_runs_and_families_give_different_numbers():
     base = RunStreams(0, [0]).random((1, 8))
-    assert (np.allclose(base, RunStreams(1, [0]).random((1, 8))), np.allclose(base, RunStreams(0, [1]).random((1, 8))),
-            np.allclose(base, RunStreams(0, [0], (0,)).random((1, 8)))) == (False, False, False)
+    assert not np.allclose(base, RunStreams(1, [0]).random((1, 8)))
+    assert not np.allclose(base, RunStreams(0, [1]).random((1, 8)))
+    assert not np.allclose(base, RunStreams(0, [0], (0,)).random((1, 8)))
 
 
 def test_a_count_means_runs_zero_to_count_minus_one():
@@ -185,8 +193,8 @@ def test_the_repr_names_the_seed_the_runs_and_the_family(runs, text):
 
 def test_the_float64_dtype_may_be_named_in_any_spelling():
     a, b = RunStreams(16, 2), RunStreams(16, 2)
-    assert (np.array_equal(a.random((2, 3), dtype="float64"), b.random((2, 3))),
-            np.array_equal(a.random((2, 1), dtype=np.dtype("f8")), b.random((2, 1)))) == (True, True)
+    assert np.array_equal(a.random((2, 3), dtype="float64"), b.random((2, 3)))
+    assert np.array_equal(a.random((2, 1), dtype=np.dtype("f8")), b.random((2, 1)))
 
 
 def test_integers_never_reach_high_even_for_the_largest_uniform(monkeypatch):
@@ -202,7 +210,8 @@ def test_a_draw_that_empties_the_buffer_exactly_draws_no_block_early():
     u = np.concatenate([s.random((1, 5)), s.random((1, BLOCK - 5))], axis=1)
     n = s.standard_normal((1, 3))
     g = reference_generator(17, (), 2)
-    assert (np.array_equal(u[0], g.random(BLOCK)), np.array_equal(n[0], g.standard_normal(BLOCK)[:3])) == (True, True)
+    assert np.array_equal(u[0], g.random(BLOCK))
+    assert np.array_equal(n[0], g.standard_normal(BLOCK)[:3])
 
 
 def test_a_refill_draws_only_the_blocks_it_needs():
@@ -210,8 +219,8 @@ def test_a_refill_draws_only_the_blocks_it_needs():
     u = np.concatenate([s.random((1, 5)), s.random((1, BLOCK))], axis=1)
     n = s.standard_normal((1, 2))
     g = reference_generator(18, (), 0)
-    assert (np.array_equal(u[0], g.random(2 * BLOCK)[:BLOCK + 5]), np.array_equal(n[0], g.standard_normal(BLOCK)[:2])) \
-        == (True, True)
+    assert np.array_equal(u[0], g.random(2 * BLOCK)[:BLOCK + 5])
+    assert np.array_equal(n[0], g.standard_normal(BLOCK)[:2])
 
 
 def test_a_single_run_and_a_one_element_draw_work():
@@ -221,8 +230,8 @@ def test_a_single_run_and_a_one_element_draw_work():
 
 def test_uniform_and_normal_default_to_the_unit_interval_and_the_standard_normal():
     a, b = RunStreams(20, 2), RunStreams(20, 2)
-    assert (np.array_equal(a.uniform(size=(2, 3)), b.random((2, 3))),
-            np.array_equal(a.normal(size=(2, 3)), b.standard_normal((2, 3)))) == (True, True)
+    assert np.array_equal(a.uniform(size=(2, 3)), b.random((2, 3)))
+    assert np.array_equal(a.normal(size=(2, 3)), b.standard_normal((2, 3)))
 
 
 # -- what numpy's Generator refuses, refused by name -----------------------------------------------
@@ -297,32 +306,37 @@ def test_simulate_names_a_first_run_beyond_64_bits(first_run):
     with pytest.raises(errors.InputError) as exc:
         simulate(robot("planar2dof"), PID(2, 1.0, 0.0, 0.0, 0.01), multi_step([[0.0, 0.0]], [0.05], 0.01), runs=2,
                  first_run=first_run)
-    assert (exc.value.field, exc.value.value) == ("first_run", first_run)
+    assert exc.value.field == "first_run"
+    assert exc.value.value == first_run
 
 
 def test_a_negative_normal_scale_names_its_value_and_what_was_expected():
     with pytest.raises(errors.InputError) as exc:
         _streams().normal(0.0, [1.0, -0.5], (3, 2))
-    assert (exc.value.value, exc.value.expected) == ([1.0, -0.5], "a non-negative standard deviation")
+    assert exc.value.value == [1.0, -0.5]
+    assert exc.value.expected == "a non-negative standard deviation"
 
 
 def test_reversed_uniform_bounds_name_both_and_what_was_expected():
     with pytest.raises(errors.InputError) as exc:
         _streams().uniform([1.0, 0.0], [0.0, 1.0], (3, 2))
-    assert (exc.value.value, exc.value.expected) == (([1.0, 0.0], [0.0, 1.0]), "low <= high with a finite width high - low")
+    assert exc.value.value == ([1.0, 0.0], [0.0, 1.0])
+    assert exc.value.expected == "low <= high with a finite width high - low"
 
 
 def test_a_non_finite_bound_names_its_value():
     with pytest.raises(errors.InputError) as exc:
         _streams().uniform(0.0, [1.0, np.inf], (3, 2))
-    assert (exc.value.value, exc.value.expected) == ([1.0, np.inf], "finite numbers")
+    assert exc.value.value == [1.0, np.inf]
+    assert exc.value.expected == "finite numbers"
 
 
 def test_a_negative_size_names_the_shape():
     with pytest.raises(errors.ShapeError) as exc:
         _streams().standard_normal((3, -2))
-    assert (exc.value.field, exc.value.value, exc.value.expected) == ("standard_normal size", (3, -2),
-                                                                      "non-negative dimensions")
+    assert exc.value.field == "standard_normal size"
+    assert exc.value.value == (3, -2)
+    assert exc.value.expected == "non-negative dimensions"
 
 
 def test_check_first_run_names_the_batch_size_in_its_expectation():
@@ -330,8 +344,11 @@ def test_check_first_run_names_the_batch_size_in_its_expectation():
 
     with pytest.raises(errors.InputError) as exc:
         check_first_run(MAX_RUN, 2)
-    assert (exc.value.field, exc.value.value, "2 runs" in exc.value.expected,
-            check_first_run(MAX_RUN, 1), check_first_run(np.int64(3), 5)) == ("first_run", MAX_RUN, True, MAX_RUN, 3)
+    assert exc.value.field == "first_run"
+    assert exc.value.value == MAX_RUN
+    assert "2 runs" in exc.value.expected
+    assert check_first_run(MAX_RUN, 1) == MAX_RUN
+    assert check_first_run(np.int64(3), 5) == 3
 
 
 @pytest.mark.parametrize("first_run", [-1, True, 2.0, "0", None])
@@ -340,7 +357,8 @@ def test_check_first_run_refuses_what_is_not_a_run_index(first_run):
 
     with pytest.raises(errors.InputError) as exc:
         check_first_run(first_run, 1)
-    assert (exc.value.field, exc.value.expected) == ("first_run", "a non-negative integer run index")
+    assert exc.value.field == "first_run"
+    assert exc.value.expected == "a non-negative integer run index"
 
 
 def test_an_overflowing_uniform_width_is_refused_without_a_runtime_warning():

@@ -21,8 +21,8 @@ def test_job_hash_is_the_sha256_of_the_sorted_json_of_name_kwargs_and_context():
     text = json.dumps({"fn": f"{__name__}.square", "kwargs": {"x": 3, "a": [1, 2]}, "context": {"p": 1}},
                       sort_keys=True, default=repr)
     plain = json.dumps({"fn": f"{__name__}.square", "kwargs": {"x": 3}}, sort_keys=True, default=repr)
-    assert (job_hash(square, {"a": [1, 2], "x": 3}, {"p": 1}), job_hash(square, {"x": 3})) == \
-        (hashlib.sha256(text.encode()).hexdigest()[:16], hashlib.sha256(plain.encode()).hexdigest()[:16])
+    assert job_hash(square, {"a": [1, 2], "x": 3}, {"p": 1}) == hashlib.sha256(text.encode()).hexdigest()[:16]
+    assert job_hash(square, {"x": 3}) == hashlib.sha256(plain.encode()).hexdigest()[:16]
 
 
 def test_job_hash_of_a_callable_object_uses_its_repr_and_unjsonable_arguments_their_repr():
@@ -47,10 +47,12 @@ def test_run_jobs_writes_exact_lines_and_reports_reuse(tmp_path, capsys):
     with ThreadPoolExecutor(1) as ex:
         again = run_jobs(jobs, path, executor=ex, progress=True)
     out = capsys.readouterr().out
-    assert (sorted(first), [r["reused"] for r in first.values()], lines[0]["y"] + lines[1]["y"],
-            {tuple(sorted(r)) for r in lines}, [again[k]["reused"] for k in "ab"],
-            f"{path}: 2 of 2 jobs reused" in out) == \
-        (["a", "b"], [False, False], 13, {("job_hash", "job_seconds", "key", "y")}, [True, True], True)
+    assert sorted(first) == ["a", "b"]
+    assert [r["reused"] for r in first.values()] == [False, False]
+    assert lines[0]["y"] + lines[1]["y"] == 13
+    assert {tuple(sorted(r)) for r in lines} == {("job_hash", "job_seconds", "key", "y")}
+    assert [again[k]["reused"] for k in "ab"] == [True, True]
+    assert f"{path}: 2 of 2 jobs reused" in out
 
 
 def test_a_stale_record_is_recomputed_and_said_so(tmp_path, capsys):
@@ -59,9 +61,11 @@ def test_a_stale_record_is_recomputed_and_said_so(tmp_path, capsys):
         run_jobs([("a", square, {"x": 2})], path, executor=ex, progress=False)
         out = run_jobs([("a", square, {"x": 5})], path, executor=ex, progress=True)
     msg = capsys.readouterr().out
-    assert (out["a"]["y"], out["a"]["reused"], len(path.read_text().splitlines()),
-            "1 earlier records have another configuration and are recomputed: a" in msg,
-            load_results(path)["a"]["y"]) == (25, False, 2, True, 25)
+    assert out["a"]["y"] == 25
+    assert out["a"]["reused"] == False
+    assert len(path.read_text().splitlines()) == 2
+    assert "1 earlier records have another configuration and are recomputed: a" in msg
+    assert load_results(path)["a"]["y"] == 25
 
 
 def test_recompute_ignores_earlier_records_and_keeps_the_file(tmp_path):
@@ -69,7 +73,8 @@ def test_recompute_ignores_earlier_records_and_keeps_the_file(tmp_path):
     with ThreadPoolExecutor(1) as ex:
         run_jobs([("a", square, {"x": 2})], path, executor=ex, progress=False)
         out = run_jobs([("a", square, {"x": 2})], path, executor=ex, progress=False, recompute=True)
-    assert (out["a"]["reused"], len(path.read_text().splitlines())) == (False, 2)
+    assert out["a"]["reused"] == False
+    assert len(path.read_text().splitlines()) == 2
 
 
 def test_a_returned_reused_flag_is_not_written(tmp_path):
@@ -79,7 +84,8 @@ def test_a_returned_reused_flag_is_not_written(tmp_path):
     path = tmp_path / "r.jsonl"
     with ThreadPoolExecutor(1) as ex:
         out = run_jobs([("a", flagged, {"x": 1})], path, executor=ex, progress=False)
-    assert ("reused" in json.loads(path.read_text()), out["a"]["reused"]) == (False, False)
+    assert not ("reused" in json.loads(path.read_text()))
+    assert out["a"]["reused"] == False
 
 
 @pytest.mark.parametrize("content, kept", [(b'{"key": "a"}\n{"key": "b"', b'{"key": "a"}\n'),
@@ -90,24 +96,26 @@ def test_torn_tail_repair_cuts_only_the_last_unfinished_line(tmp_path, content, 
     p.write_bytes(content)
     runner._repair_torn_tail(p)
     runner._repair_torn_tail(tmp_path / "absent.jsonl")  # nothing to repair
-    assert (p.read_bytes(), (tmp_path / "absent.jsonl").exists()) == (kept, False)
+    assert p.read_bytes() == kept
+    assert not (tmp_path / "absent.jsonl").exists()
 
 
 def test_reuse_summary_wording():
     done = {"a": {"reused": True}, "b": {"reused": False}, "c": {}}
-    assert (reuse_summary(done), reuse_summary(done, ["b", "c", "zz"]), reuse_summary({"a": {"reused": True}})) == \
-        ("1 of 3 jobs reused from an earlier run's results.jsonl (same configuration); pass --recompute to "
-         "recompute them", "all 2 jobs computed in this run",
-         "1 of 1 jobs reused from an earlier run's results.jsonl (same configuration); pass --recompute to "
+    assert reuse_summary(done) == ("1 of 3 jobs reused from an earlier run's results.jsonl (same configuration); pass --recompute to "
+         "recompute them")
+    assert reuse_summary(done, ["b", "c", "zz"]) == "all 2 jobs computed in this run"
+    assert reuse_summary({"a": {"reused": True}}) == ("1 of 1 jobs reused from an earlier run's results.jsonl (same configuration); pass --recompute to "
          "recompute them")
 
 
 def test_worker_pool_has_the_parent_watchdog_initializer_and_two_workers_at_most():
     pool = runner.worker_pool()
     try:
-        assert (pool._initializer is runner._die_with_parent, pool._initargs == (os.getpid(),),
-                pool._max_workers == min(2, os.cpu_count() or 1), runner.worker_pool(3)._max_workers) == \
-            (True, True, True, 3)
+        assert pool._initializer is runner._die_with_parent
+        assert pool._initargs == (os.getpid(),)
+        assert pool._max_workers == min(2, os.cpu_count() or 1)
+        assert runner.worker_pool(3)._max_workers == 3
     finally:
         pool.shutdown()
 
@@ -149,9 +157,12 @@ def test_result_log_reuses_the_same_config_recomputes_another_and_caches_in_memo
     again = ResultLog(path).record("k", make, {"c": 1})
     other = ResultLog(path).record("k", make, {"c": 2})
     fresh = ResultLog(path, recompute=True).record("k", make, {"c": 1})
-    assert ((a["v"], a["reused"]), a2 is a, (again["v"], again["reused"]), (other["v"], other["reused"]),
-            (fresh["v"], fresh["reused"]), len(path.read_text().splitlines())) == \
-        ((1, False), True, (1, True), (2, False), (3, False), 3)
+    assert (a["v"], a["reused"]) == (1, False)
+    assert a2 is a
+    assert (again["v"], again["reused"]) == (1, True)
+    assert (other["v"], other["reused"]) == (2, False)
+    assert (fresh["v"], fresh["reused"]) == (3, False)
+    assert len(path.read_text().splitlines()) == 3
 
 
 def test_duplicate_keys_are_named_in_the_error(tmp_path):
@@ -170,7 +181,9 @@ def test_the_context_is_part_of_every_jobs_configuration(tmp_path):
         run_jobs([("a", square, {"x": 2})], path, executor=ex, progress=False, context={"preset": 1})
         same = run_jobs([("a", square, {"x": 2})], path, executor=ex, progress=False, context={"preset": 1})
         other = run_jobs([("a", square, {"x": 2})], path, executor=ex, progress=False, context={"preset": 2})
-    assert (same["a"]["reused"], other["a"]["reused"], len(path.read_text().splitlines())) == (True, False, 2)
+    assert same["a"]["reused"] == True
+    assert other["a"]["reused"] == False
+    assert len(path.read_text().splitlines()) == 2
 
 
 @pytest.mark.parametrize("n, tail", [(5, "a0, a1, a2, a3, a4\n"), (7, "a0, a1, a2, a3, a4 ...\n")])
@@ -195,8 +208,9 @@ def test_max_workers_zero_runs_in_this_process_in_order_and_writes_each_record_a
     jobs = [("c", job, {"x": 4, "key": "c"}), ("a", job, {"x": 2, "key": "a"}), ("b", job, {"x": 3, "key": "b"})]
     out = run_jobs(jobs, path, max_workers=0, progress=False)
     lines = [json.loads(x) for x in path.read_text().splitlines()]
-    assert (seen, [r["key"] for r in lines], [out[k]["y"] for k in "abc"]) == \
-        ([("c", 0, os.getpid()), ("a", 1, os.getpid()), ("b", 2, os.getpid())], ["c", "a", "b"], [4, 9, 16])
+    assert seen == [("c", 0, os.getpid()), ("a", 1, os.getpid()), ("b", 2, os.getpid())]
+    assert [r["key"] for r in lines] == ["c", "a", "b"]
+    assert [out[k]["y"] for k in "abc"] == [4, 9, 16]
 
 
 def test_an_inline_job_that_raises_keeps_the_records_before_it(tmp_path):
@@ -247,7 +261,8 @@ def worker_pid(x):
 def test_the_default_runs_jobs_in_a_pool_of_its_own_that_is_shut_down(tmp_path):
     out = run_jobs([("a", worker_pid, {"x": 1})], tmp_path / "r.jsonl", progress=False)
     pid = out["a"]["pid"]
-    assert (pid != os.getpid(), _gone(pid)) == (True, True)
+    assert pid != os.getpid()
+    assert _gone(pid) == True
 
 
 def test_the_worker_count_reaches_the_pool(tmp_path, monkeypatch):
@@ -287,7 +302,8 @@ def test_another_job_function_makes_a_record_stale(tmp_path):
     path = tmp_path / "r.jsonl"
     run_jobs([("a", square, {"x": 2})], path, max_workers=0, progress=False)
     out = run_jobs([("a", cube, {"x": 2})], path, max_workers=0, progress=False)
-    assert (out["a"]["y"], out["a"]["reused"] if "reused" in out["a"] else False) == (8, False)
+    assert out["a"]["y"] == 8
+    assert (out["a"]["reused"] if "reused" in out["a"] else False) == False
 
 
 def test_six_stale_records_are_listed_with_an_ellipsis(tmp_path, capsys):
@@ -309,7 +325,8 @@ def test_result_log_recompute_ignores_a_record_of_the_same_configuration(tmp_pat
 
     ResultLog(path).record("k", make, {"c": 1})
     fresh = ResultLog(path, recompute=True).record("k", make, {"c": 1})
-    assert ((fresh["v"], fresh["reused"]), len(calls)) == ((2, False), 2)
+    assert (fresh["v"], fresh["reused"]) == (2, False)
+    assert len(calls) == 2
 
 
 def test_result_log_fingerprints_a_record_as_job_hash_does(tmp_path):
@@ -351,7 +368,9 @@ def test_a_run_without_chunked_rows_writes_no_chunk_file(tmp_path):
 def test_the_progress_bar_counts_tasks_one_by_one(tmp_path, capsys):
     run_jobs([(k, square, {"x": i}) for i, k in enumerate("abc")], tmp_path / "r.jsonl", max_workers=0)
     err = capsys.readouterr().err
-    assert ("3/3" in err, "4/3" not in err and "6/3" not in err, "task/s" in err) == (True, True, True)
+    assert "3/3" in err
+    assert "4/3" not in err and "6/3" not in err
+    assert "task/s" in err
 
 
 class _StandInDaskExecutor(ThreadPoolExecutor):
@@ -397,8 +416,10 @@ def test_a_reused_record_keeps_its_job_s_compute_time(tmp_path):
     first = run_jobs([("a", square, {"x": 2})], path, max_workers=0, progress=False)
     again = run_jobs([("a", square, {"x": 2})], path, max_workers=0, progress=False)
     secs = first["a"]["job_seconds"]
-    assert (secs >= 0, again["a"]["reused"], again["a"]["job_seconds"] == secs, compute_seconds(again)) == \
-        (True, True, True, (secs, 0))
+    assert secs >= 0
+    assert again["a"]["reused"] == True
+    assert again["a"]["job_seconds"] == secs
+    assert compute_seconds(again) == (secs, 0)
 
 
 def test_records_without_a_job_time_are_counted_apart():

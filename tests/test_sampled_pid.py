@@ -116,8 +116,11 @@ def test_cli_check_pid_help_lists_its_own_options(capsys):
     with pytest.raises(SystemExit):
         main(["check", "pid", "--help"])
     out = capsys.readouterr().out
-    assert (out.startswith("usage: symctl check pid"), "--kp" in out, "--derivative-filter" in out, "--w0" in out,
-            "--N2" in out) == (True, True, True, False, False)
+    assert out.startswith("usage: symctl check pid")
+    assert "--kp" in out
+    assert "--derivative-filter" in out
+    assert not ("--w0" in out)
+    assert not ("--N2" in out)
 
 
 def test_cli_check_pid_unknown_option_shows_its_usage(capsys):
@@ -126,8 +129,9 @@ def test_cli_check_pid_unknown_option_shows_its_usage(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["check", "pid", "planar2dof", "--kp", "1", "--ki", "1", "--kd", "1", "--Ts", "0.01", "--bogus"])
     err = capsys.readouterr().err
-    assert (exc.value.code, err.startswith("usage: symctl check pid"),
-            err.splitlines()[-1]) == (2, True, "symctl check pid: error: unrecognized arguments: --bogus")
+    assert exc.value.code == 2
+    assert err.startswith("usage: symctl check pid")
+    assert err.splitlines()[-1] == "symctl check pid: error: unrecognized arguments: --bogus"
 
 
 @pytest.mark.parametrize("kp, kv, Ts", [(651.4, 59.7, 0.01), (1000.0, 112.5, 0.001), (400.0, 10.0, 0.05)])
@@ -227,7 +231,8 @@ def test_cli_check_pid_refuses_a_negative_filter(capsys):
 
     rc = main(["check", "pid", "planar2dof", "--kp", "40", "--ki", "1", "--kd", "0.1", "--Ts", "0.01",
                "--derivative-filter", "-1"])
-    assert (rc, "--derivative-filter: got -1.0" in capsys.readouterr().err) == (2, True)
+    assert rc == 2
+    assert "--derivative-filter: got -1.0" in capsys.readouterr().err
 
 
 def test_the_report_names_the_law_and_its_parallel_gains():

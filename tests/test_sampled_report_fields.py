@@ -29,4 +29,6 @@ def test_report_gains_are_attributes_and_an_unknown_attribute_names_itself():
     rep = check_sampled_ctc(robot("planar2dof"), 600.0, 50.0, 0.01)
     with pytest.raises(AttributeError, match="^nosuch$"):
         rep.nosuch
-    assert (rep.kp.tolist(), rep.kv.tolist(), sorted(rep.gains)) == ([600.0, 600.0], [50.0, 50.0], ["kp", "kv"])
+    assert rep.kp.tolist() == [600.0, 600.0]
+    assert rep.kv.tolist() == [50.0, 50.0]
+    assert sorted(rep.gains) == ["kp", "kv"]

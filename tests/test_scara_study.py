@@ -37,7 +37,9 @@ def test_every_via_point_of_table_2_16_is_where_the_urdf_puts_the_electromagnet(
 
 def test_load_2_readings():
     pub, mir = study.load_positions("published"), study.load_positions("mirrored")
-    assert (pub[1][1] == pub[1][2], mir[1][2], [pub[i] == mir[i] for i in (0, 2)]) == (True, (0.2, 0.15), [True, True])
+    assert pub[1][1] == pub[1][2]
+    assert mir[1][2] == (0.2, 0.15)
+    assert [pub[i] == mir[i] for i in (0, 2)] == [True, True]
 
 
 def test_an_unknown_load_2_reading_is_named():
@@ -66,15 +68,16 @@ def test_the_magnet_grips_at_the_initial_and_releases_at_the_final_position(scar
         errs.append(abs(mass - e["mass"]))
     masses = [c.mass for c in comps]
     windows = [c.intervals().tolist() for c in comps]
-    assert (max(errs) <= 1e-12, masses, windows) == (True, [0.3, 0.4, 1.4],
-                                                      [[[e["grip"], e["release"]]] for e in events])
+    assert max(errs) <= 1e-12
+    assert masses == [0.3, 0.4, 1.4]
+    assert windows == [[[e["grip"], e["release"]]] for e in events]
 
 
 def test_the_arm_is_still_at_the_grip_and_lifts_right_after_it():
     ref, _, _, events = study.pick_and_place("quick", "mirrored")
     kg = [int(round(e["grip"] / ref.Ts)) for e in events]
-    assert ([bool(np.all(ref.dq[k - 1] == 0)) for k in kg], [bool(ref.dq[k + 1, 2] > 0) for k in kg]) == \
-        ([True] * 3, [True] * 3)
+    assert [bool(np.all(ref.dq[k - 1] == 0)) for k in kg] == [True] * 3
+    assert [bool(ref.dq[k + 1, 2] > 0) for k in kg] == [True] * 3
 
 
 def test_the_pick_and_place_reference_respects_half_the_no_load_speeds():
@@ -84,8 +87,11 @@ def test_the_pick_and_place_reference_respects_half_the_no_load_speeds():
 
 def test_the_sinusoid_experiment_of_section_2_5_4():
     ref, (dist,) = study.sinusoid_experiment("quick")
-    assert (ref.t[-1], dist.interval, np.allclose(dist.amplitude, [-math.radians(30), -math.radians(30), 0.03]),
-            ref.Ts, dist.relative) == (40.0, (9.0, 29.0), True, 0.02, False)
+    assert ref.t[-1] == 40.0
+    assert dist.interval == (9.0, 29.0)
+    assert np.allclose(dist.amplitude, [-math.radians(30), -math.radians(30), 0.03])
+    assert ref.Ts == 0.02
+    assert dist.relative == False
 
 
 def test_metrics_are_in_degrees_and_millimetres():
@@ -116,14 +122,16 @@ def test_table_2_12_implies_a_spread_of_48_degrees():
 def test_table_2_13_r2_read_as_rounded_contradicts_table_2_12_and_as_truncated_does_not():
     (msg,) = _spread("2.13", "1", "RMSE q1")
     lo, hi = 0.0144 / math.sqrt(1.5e-4), 0.0144 / math.sqrt(0.5e-4)  # rounded 0.9999: R^2 in [0.99985, 0.99995]
-    assert (f"R^2 rounded: [{lo:.4g}, {hi:.4g}]" in msg, f"R^2 truncated: >= {0.0144 / math.sqrt(1e-4):.4g}" in msg,
-            hi < 48) == (True, True, True)
+    assert f"R^2 rounded: [{lo:.4g}, {hi:.4g}]" in msg
+    assert f"R^2 truncated: >= {0.0144 / math.sqrt(1e-4):.4g}" in msg
+    assert hi < 48
 
 
 def test_table_2_13_at_h_10_agrees_with_table_2_12():
     (msg,) = _spread("2.13", "10", "RMSE q1")
     lo, hi = 3.3354 / math.sqrt(1 - 0.99515), 3.3354 / math.sqrt(1 - 0.99525)
-    assert (f"R^2 rounded: [{lo:.4g}, {hi:.4g}]" in msg, lo <= 48.17 <= hi) == (True, True)
+    assert f"R^2 rounded: [{lo:.4g}, {hi:.4g}]" in msg
+    assert lo <= 48.17 <= hi
 
 
 # ---------------------------------------------------------------- the implied-spread check itself

@@ -34,7 +34,8 @@ def test_explicit_parameter_scales_multiply_the_link_parameters_as_given(arm, sc
 
 def test_zero_payload_and_an_instant_interval_are_accepted(arm):
     P = _params(arm, PayloadChange(0.0), InputDisturbance(1.0, "step", (0.5, 0.5)), OutputDisturbance(0.1, (0.2, 0.2)))
-    assert (P[:, 0].tolist(), P.shape) == ([0.0, 0.0, 0.0], (3, 3))
+    assert P[:, 0].tolist() == [0.0, 0.0, 0.0]
+    assert P.shape == (3, 3)
 
 
 def test_payload_mass_per_run_is_used_per_run(arm):
@@ -62,16 +63,18 @@ def test_result_metadata_with_numpy_values_survives_save_and_load(arm, tmp_path)
     res = simulate(arm, PID(2, 10.0, 0.0, 1.0, 0.01), ref, scenario=Scenario(ParameterUncertainty(scales=np.array([1.0, 2.0]))))
     res.meta["extra"] = {"a": np.float64(1.5), "b": np.arange(3), "c": np.int64(7)}
     back = SimResult.load(res.save(tmp_path / "r.npz"))
-    assert (back.meta["extra"], back.meta["scenario"]["components"][0]["scales"], np.array_equal(back.q, res.q)) == \
-        ({"a": 1.5, "b": [0, 1, 2], "c": 7}, [1.0, 2.0], True)
+    assert back.meta["extra"] == {"a": 1.5, "b": [0, 1, 2], "c": 7}
+    assert back.meta["scenario"]["components"][0]["scales"] == [1.0, 2.0]
+    assert np.array_equal(back.q, res.q)
 
 
 def test_parameter_uncertainties_compound_and_record_what_they_drew(arm):
     a, b = ParameterUncertainty(scales=2.0), ParameterUncertainty(spread=0.3)
     P = _params(arm, a, b)
     p0 = np.asarray(arm.nominal_parameters, float)
-    assert (np.allclose(P[:, 1:], p0[1:] * 2.0 * b.drawn), a.drawn.tolist() == [[2.0, 2.0]] * 3,
-            bool(np.all((b.drawn >= 0.7) & (b.drawn <= 1.3)))) == (True, True, True)
+    assert np.allclose(P[:, 1:], p0[1:] * 2.0 * b.drawn)
+    assert a.drawn.tolist() == [[2.0, 2.0]] * 3
+    assert bool(np.all((b.drawn >= 0.7) & (b.drawn <= 1.3)))
 
 
 def _one_step_inputs(arm, component, t):
@@ -87,8 +90,11 @@ def test_input_disturbance_values_masked_joints_relative_and_sine_phase(arm):
     end = _one_step_inputs(arm, InputDisturbance(1.5, "step", (0.1, 0.2)), 0.2)
     rel = _one_step_inputs(arm, InputDisturbance(-0.2, "constant", relative=True), 0.0)
     sine = _one_step_inputs(arm, InputDisturbance(2.0, "sine", frequency=3.0, phase=0.4), 0.25)
-    assert (step.tolist(), float(np.abs(before).max()), float(np.abs(end).max()), np.allclose(rel, -0.2 * lim),
-            np.allclose(sine, 2.0 * np.sin(3.0 * 0.25 + 0.4))) == ([[0.0, 1.5], [0.0, 1.5]], 0.0, 0.0, True, True)
+    assert step.tolist() == [[0.0, 1.5], [0.0, 1.5]]
+    assert float(np.abs(before).max()) == 0.0
+    assert float(np.abs(end).max()) == 0.0
+    assert np.allclose(rel, -0.2 * lim)
+    assert np.allclose(sine, 2.0 * np.sin(3.0 * 0.25 + 0.4))
 
 
 def test_output_disturbance_is_absolute_unless_relative_and_off_at_the_interval_end(arm):
@@ -98,9 +104,9 @@ def test_output_disturbance_is_absolute_unless_relative_and_off_at_the_interval_
         return sc.measure(int(round(t / 0.01)), t, y)
 
     y = np.array([[0.4, -0.2]])
-    assert (np.allclose(out(OutputDisturbance(0.1, (0.0, 0.5)), 0.1, y), [[0.5, -0.1]], atol=1e-15),
-            np.allclose(out(OutputDisturbance(0.5, (0.0, 0.5), True), 0.1, y), [[0.6, -0.3]], atol=1e-15),
-            out(OutputDisturbance(0.1, (0.0, 0.5)), 0.5, y).tolist()) == (True, True, [[0.4, -0.2]])
+    assert np.allclose(out(OutputDisturbance(0.1, (0.0, 0.5)), 0.1, y), [[0.5, -0.1]], atol=1e-15)
+    assert np.allclose(out(OutputDisturbance(0.5, (0.0, 0.5), True), 0.1, y), [[0.6, -0.3]], atol=1e-15)
+    assert out(OutputDisturbance(0.1, (0.0, 0.5)), 0.5, y).tolist() == [[0.4, -0.2]]
 
 
 def test_noise_free_measurement_and_a_clip_of_half_a_radian_are_accepted(arm):
@@ -145,7 +151,8 @@ def test_a_relative_disturbance_may_skip_an_unlimited_joint_but_not_act_on_it(tm
     with pytest.raises(errors.InputError, match=r"InputDisturbance.relative: got True, expected joints with a finite "
                                                 r"effort limit \(joints \[1\] have none"):
         prep(InputDisturbance(-0.2, "constant", relative=True))
-    assert (masked.tolist(), zero.tolist()) == ([[-2.0, 0.0]], [[-2.0, 0.0]])
+    assert masked.tolist() == [[-2.0, 0.0]]
+    assert zero.tolist() == [[-2.0, 0.0]]
 
 
 def test_descriptions_after_a_run_hold_settings_only_and_plain_lists(arm, tmp_path):
@@ -157,10 +164,10 @@ def test_descriptions_after_a_run_hold_settings_only_and_plain_lists(arm, tmp_pa
     d = [c.describe() for c in comps]
     res.meta["where"] = Path("some/dir")  # not JSON: saved as its text
     back = SimResult.load(res.save(tmp_path / "r.npz"))
-    assert (d[0], d[1], back.meta["where"]) == (
-        {"type": "InputDisturbance", "amplitude": [1.0, 2.0], "kind": "constant", "interval": (0.5, 0.6),
-         "frequency": 1.0, "phase": 0.0, "relative": False, "joints": None},
-        {"type": "ParameterUncertainty", "spread": 0.2}, "some/dir")
+    assert d[0] == ({"type": "InputDisturbance", "amplitude": [1.0, 2.0], "kind": "constant", "interval": (0.5, 0.6),
+         "frequency": 1.0, "phase": 0.0, "relative": False, "joints": None})
+    assert d[1] == {"type": "ParameterUncertainty", "spread": 0.2}
+    assert back.meta["where"] == "some/dir"
 
 
 def test_a_constant_disturbance_ignores_its_interval(arm):
@@ -178,7 +185,8 @@ def _noise(arm, comp, runs=4000, samples=5):
 
 def test_uniform_noise_stays_within_its_half_width_around_the_mean(arm):
     w = _noise(arm, MeasurementNoise(8.93e-4, clip=0.0873, distribution="uniform")) - 8.93e-4
-    assert (float(np.abs(w).max()) <= 0.0873, float(np.abs(w).max()) > 0.087) == (True, True)
+    assert float(np.abs(w).max()) <= 0.0873
+    assert float(np.abs(w).max()) > 0.087
 
 
 def test_uniform_noise_has_variance_half_width_squared_over_three(arm):
@@ -188,7 +196,8 @@ def test_uniform_noise_has_variance_half_width_squared_over_three(arm):
 
 def test_uniform_noise_acts_only_on_its_joints(arm):
     w = _noise(arm, MeasurementNoise(0.0, clip=0.1, joints=[1], distribution="uniform"), runs=10)
-    assert (float(np.abs(w[..., 0]).max()), float(np.abs(w[..., 1]).max()) > 0) == (0.0, True)
+    assert float(np.abs(w[..., 0]).max()) == 0.0
+    assert float(np.abs(w[..., 1]).max()) > 0
 
 
 @pytest.mark.parametrize("kw, field", [({"distribution": "uniform"}, "MeasurementNoise.clip"),
@@ -231,8 +240,8 @@ def test_lowered_limits_in_closed_loop_bound_the_applied_torque(arm):
     res = simulate(arm, PID(2, 400.0, 0.0, 5.0, 0.01), ref, scenario=Scenario(InputLimit(0.8, (0.2, 0.6))))
     lim = np.asarray(arm.effort_limits, float)
     during = (res.t[:-1] >= 0.2) & (res.t[:-1] < 0.6)
-    assert (float(np.abs(res.u[0, during]).max(axis=0)[0]) <= 0.8 * lim[0] * (1 + 1e-12),
-            float(np.abs(res.u[0, ~during]).max(axis=0)[0]) > 0.8 * lim[0]) == (True, True)
+    assert float(np.abs(res.u[0, during]).max(axis=0)[0]) <= 0.8 * lim[0] * (1 + 1e-12)
+    assert float(np.abs(res.u[0, ~during]).max(axis=0)[0]) > 0.8 * lim[0]
 
 
 @pytest.mark.parametrize("scale", [0.0, 1.2, -0.5, "0.8", True])

@@ -60,7 +60,8 @@ def test_input_step_disturbance_is_added_only_in_its_interval():
                                                                                relative=True)))
     d = res.u[0] - np.clip(res.u_cmd[0], -r.effort_limits, r.effort_limits)
     inside = (ref.t[:-1] >= 0.3) & (ref.t[:-1] < 0.6)
-    assert (np.allclose(d[inside], [-3.0, -1.4]), np.allclose(d[~inside], 0.0)) == (True, True)
+    assert np.allclose(d[inside], [-3.0, -1.4])
+    assert np.allclose(d[~inside], 0.0)
 
 
 def test_sine_input_disturbance():
@@ -85,7 +86,8 @@ def test_measurement_noise_has_the_requested_mean_and_variance():
     res = simulate(r, PID(2, 0, 0, 0, 0.01), ref, runs=200,
                    scenario=Scenario(MeasurementNoise(mean=8.93e-4, variance=0.0026)))
     w = res.y - res.q
-    assert (abs(w.mean() - 8.93e-4) < 5e-4, abs(w.var() - 0.0026) < 5e-5) == (True, True)
+    assert abs(w.mean() - 8.93e-4) < 5e-4
+    assert abs(w.var() - 0.0026) < 5e-5
 
 
 def test_scenarios_are_reproducible_and_components_independent():
@@ -179,15 +181,22 @@ def test_the_repr_of_a_result_is_a_few_lines_of_sizes_and_names(tmp_path):
     res = simulate(_robot("planar2dof"), PID(2, 10.0, 0.0, 1.0, 0.01), multi_step([[0.1, 0.1]], [2.0], 0.01), runs=4)
     text = repr(res)
     loaded = repr(SimResult.load(res.save(tmp_path / "r.npz")))
-    assert (len(text.splitlines()), len(text) < 400, "runs=4, samples=201, joints=2" in text,
-            "u (4, 200, 2)" in text, "controller='PID'" in text, loaded == text) == (3, True, True, True, True, True)
+    assert len(text.splitlines()) == 3
+    assert len(text) < 400
+    assert "runs=4, samples=201, joints=2" in text
+    assert "u (4, 200, 2)" in text
+    assert "controller='PID'" in text
+    assert loaded == text
 
 
 def test_the_plant_step_function_names_its_inputs_and_outputs():
     f = Plant(robot("planar2dof"), 0.01).step_function
-    assert (f.name_in(), f.name_out()) == (["q", "dq", "u", "p"], ["q_next", "dq_next", "u_applied"])
+    assert f.name_in() == ["q", "dq", "u", "p"]
+    assert f.name_out() == ["q_next", "dq_next", "u_applied"]
 
 
 def test_the_result_meta_records_the_sampling_time_and_the_robot():
     res = simulate(robot("planar2dof"), OneRow(2), multi_step([[0.0, 0.0]], [0.03], 0.01))
-    assert (res.meta["Ts"], res.meta["robot"], res.meta["runs"]) == (0.01, "planar2dof", 1)
+    assert res.meta["Ts"] == 0.01
+    assert res.meta["robot"] == "planar2dof"
+    assert res.meta["runs"] == 1

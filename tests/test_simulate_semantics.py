@@ -46,10 +46,13 @@ def test_a_nan_torque_freezes_that_run_from_the_next_sample_and_the_others_go_on
         return u
 
     res = simulate(arm, Script(2, tq), ref, runs=3, diverged="nan", backend="vm")
-    assert (res.meta["diverged"], bool(np.isnan(res.q[1, 4:]).all()), bool(np.isfinite(res.q[1, :4]).all()),
-            bool(np.isnan(res.u[1, 3:]).all()), bool(np.isfinite(res.u[1, :3]).all()),
-            bool(np.isfinite(res.q[[0, 2]]).all()), bool(np.isfinite(res.compute_time).all())) == \
-        ([-1, 4, -1], True, True, True, True, True, True)
+    assert res.meta["diverged"] == [-1, 4, -1]
+    assert bool(np.isnan(res.q[1, 4:]).all())
+    assert bool(np.isfinite(res.q[1, :4]).all())
+    assert bool(np.isnan(res.u[1, 3:]).all())
+    assert bool(np.isfinite(res.u[1, :3]).all())
+    assert bool(np.isfinite(res.q[[0, 2]]).all())
+    assert bool(np.isfinite(res.compute_time).all())
 
 
 def test_a_speed_beyond_max_speed_is_a_divergence_at_that_sample(arm, ref):
@@ -57,16 +60,21 @@ def test_a_speed_beyond_max_speed_is_a_divergence_at_that_sample(arm, ref):
     res = simulate(arm, Script(2, lambda k, B: big), ref, runs=2, diverged="nan", max_speed=10.0, backend="vm")
     d = res.meta["diverged"][1]
     speeds = np.abs(res.dq[1, :d])
-    assert (res.meta["diverged"][0], 1 <= d <= 10, bool(np.all(speeds <= 10.0)), bool(np.isnan(res.dq[1, d:]).all())) == \
-        (-1, True, True, True)
+    assert res.meta["diverged"][0] == -1
+    assert 1 <= d <= 10
+    assert bool(np.all(speeds <= 10.0))
+    assert bool(np.isnan(res.dq[1, d:]).all())
 
 
 def test_when_every_run_has_diverged_the_simulation_stops_and_the_rest_is_nan(arm, ref):
     ctrl = Script(2, lambda k, B: np.full((B, 2), np.nan) if k >= 2 else np.zeros((B, 2)))
     res = simulate(arm, ctrl, ref, runs=2, diverged="nan", backend="vm")
-    assert (res.meta["diverged"], [k for k, _, _ in ctrl.seen], bool(np.isnan(res.compute_time[3:]).all()),
-            bool(np.isfinite(res.compute_time[:3]).all()), bool(np.isnan(res.u_cmd[:, 3:]).all()),
-            res.q.shape) == ([3, 3], [0, 1, 2], True, True, True, (2, 11, 2))
+    assert res.meta["diverged"] == [3, 3]
+    assert [k for k, _, _ in ctrl.seen] == [0, 1, 2]
+    assert bool(np.isnan(res.compute_time[3:]).all())
+    assert bool(np.isfinite(res.compute_time[:3]).all())
+    assert bool(np.isnan(res.u_cmd[:, 3:]).all())
+    assert res.q.shape == (2, 11, 2)
 
 
 def test_raise_mode_names_the_sample_of_a_nan_torque(arm, ref):
@@ -99,8 +107,10 @@ def test_controller_sees_the_noisy_measurement_and_the_torque_is_saturated(arm, 
     ctrl = Script(2, lambda k, B: np.tile(3 * lim, (B, 1)))
     res = simulate(arm, ctrl, ref, scenario=Scenario(MeasurementNoise(0.0, 1e-4)), seed=4, backend="vm")
     y_seen = np.array([s[1][0] for s in ctrl.seen])
-    assert (float(np.abs(y_seen - res.y[0, :10]).max()), bool(np.any(res.y[0] != res.q[0])),
-            np.allclose(res.u[0], lim), np.allclose(res.u_cmd[0], 3 * lim)) == (0.0, True, True, True)
+    assert float(np.abs(y_seen - res.y[0, :10]).max()) == 0.0
+    assert bool(np.any(res.y[0] != res.q[0]))
+    assert np.allclose(res.u[0], lim)
+    assert np.allclose(res.u_cmd[0], 3 * lim)
 
 
 def test_plant_without_saturation_applies_the_commanded_torque(arm):
@@ -112,8 +122,9 @@ def test_plant_without_saturation_applies_the_commanded_torque(arm):
     _, _, ua_sat = Plant(arm, 0.01, backend="vm").step(q, dq, u, arm.nominal_parameters)
     q2, _, ua = Plant(arm, 0.01, saturate=False, backend="vm").step(q, dq, u, arm.nominal_parameters)
     q1, _, _ = Plant(arm, 0.01, backend="vm").step(q, dq, u, arm.nominal_parameters)
-    assert (ua.tolist(), ua_sat.tolist(), bool(np.all(np.abs(q2) > np.abs(q1)))) == \
-        ((3 * lim)[None].tolist(), lim[None].tolist(), True)
+    assert ua.tolist() == (3 * lim)[None].tolist()
+    assert ua_sat.tolist() == lim[None].tolist()
+    assert bool(np.all(np.abs(q2) > np.abs(q1)))
 
 
 def test_auto_substeps_follow_the_stiffest_mode_and_are_capped(arm):
@@ -122,23 +133,28 @@ def test_auto_substeps_follow_the_stiffest_mode_and_are_capped(arm):
     lam = stiffest_mode(arm)
     p = Plant(arm, 0.01)
     big = Plant(arm, 50.0)  # a long sample: the rule would ask for more than the cap
-    assert (p.substeps, p.stiffest == lam, big.substeps, lam * 0.01 / p.substeps <= AUTO_LAMBDA_H,
-            lam * 0.01 / (p.substeps - 1) > AUTO_LAMBDA_H if p.substeps > 1 else True) == \
-        (int(np.ceil(lam * 0.01 / AUTO_LAMBDA_H - 1e-9)), True, AUTO_MAX_SUBSTEPS, True, True)
+    assert p.substeps == int(np.ceil(lam * 0.01 / AUTO_LAMBDA_H - 1e-9))
+    assert p.stiffest == lam
+    assert big.substeps == AUTO_MAX_SUBSTEPS
+    assert lam * 0.01 / p.substeps <= AUTO_LAMBDA_H
+    assert (lam * 0.01 / (p.substeps - 1) > AUTO_LAMBDA_H if p.substeps > 1 else True)
 
 
 def test_the_cached_plant_is_reused_per_robot_and_options(arm):
     from symctl.sim import Plant
 
     a = Plant.cached(arm, 0.01)
-    assert (Plant.cached(arm, 0.01) is a, Plant.cached(arm, 0.02) is a, Plant.cached(arm, 0.01, substeps=2) is a,
-            Plant.cached(arm, 0.01, backend="vm") is a) == (True, False, False, False)
+    assert Plant.cached(arm, 0.01) is a
+    assert not (Plant.cached(arm, 0.02) is a)
+    assert not (Plant.cached(arm, 0.01, substeps=2) is a)
+    assert not (Plant.cached(arm, 0.01, backend="vm") is a)
 
 
 def test_a_command_of_one_row_is_applied_to_every_run():
     r = symctl.load_robot("planar2dof")
     res = simulate(r, OneRow(2), multi_step([[0.0, 0.0]], [0.05], 0.01), runs=3)
-    assert (res.u.shape, bool(np.all(res.u == np.array([0.5, -0.25])))) == ((3, 5, 2), True)
+    assert res.u.shape == (3, 5, 2)
+    assert bool(np.all(res.u == np.array([0.5, -0.25])))
 
 
 def test_an_output_disturbance_at_the_end_reaches_the_last_measurement():
@@ -146,4 +162,5 @@ def test_an_output_disturbance_at_the_end_reaches_the_last_measurement():
     ref = multi_step([[0.0, 0.0]], [0.05], 0.01)  # t = 0 .. 0.05
     res = simulate(r, OneRow(2), ref, scenario=Scenario(OutputDisturbance([0.1, 0.0], (0.045, 1.0))))
     d = res.y[0] - res.q[0]
-    assert (np.allclose(d[-1], [0.1, 0.0]), np.allclose(d[:-1], 0.0)) == (True, True)
+    assert np.allclose(d[-1], [0.1, 0.0])
+    assert np.allclose(d[:-1], 0.0)

@@ -55,7 +55,9 @@ def test_fractions_are_fractions_and_the_grid_table_has_every_cell(sweep):
     fr = [c[f] for r in recs.values() if "rows" in r and "method" in r for c in r["rows"]
           for f in ("within_1pct", "within_10pct")]
     table = list(csv.DictReader((out / "budget_grid.csv").read_text().splitlines()))
-    assert (min(fr) >= 0.0, max(fr) <= 1.0, len(table)) == (True, True, 3 * 2 * 3 + 4)
+    assert min(fr) >= 0.0
+    assert max(fr) <= 1.0
+    assert len(table) == 3 * 2 * 3 + 4
 
 
 def test_ipopt_warm_is_at_the_best_known_cost(sweep):
@@ -71,9 +73,10 @@ def test_the_smallest_budget_is_the_cheapest_cell_reaching_95_percent():
              ("aoa", 8): {"rows": [{"iterations": 5, "evaluations": 48, "ms_per_solve": 0.15, "within_1pct": 0.97}]},
              ("pso", 4): {"rows": [{"iterations": 5, "evaluations": 24, "ms_per_solve": 0.1, "within_1pct": 0.5}]}}
     got = sb(cells)
-    assert ((got["aoa"]["by_evaluations"]["evaluations"], got["aoa"]["by_evaluations"]["population"]),
-            (got["aoa"]["by_time"]["ms_per_solve"], got["aoa"]["by_time"]["population"]), got["pso"], got["tlbo"]) == \
-        ((44, 4), (0.15, 8), None, None)
+    assert (got["aoa"]["by_evaluations"]["evaluations"], got["aoa"]["by_evaluations"]["population"]) == (44, 4)
+    assert (got["aoa"]["by_time"]["ms_per_solve"], got["aoa"]["by_time"]["population"]) == (0.15, 8)
+    assert got["pso"] == None
+    assert got["tlbo"] == None
 
 
 @pytest.mark.parametrize("argv, field", [(["--populations", "0"], "--populations"),
@@ -86,7 +89,9 @@ def test_bad_grids_are_named_and_nothing_is_written(tmp_path, argv, field, capsy
     src = tmp_path / "src"
     with pytest.raises(SystemExit) as exc:
         run_study_script(solver_budget_module().main, ["--source", str(src), "--out", str(out), "--preset", "smoke", *argv])
-    assert (exc.value.code, field in capsys.readouterr().err, out.exists()) == (2, True, False)
+    assert exc.value.code == 2
+    assert field in capsys.readouterr().err
+    assert not out.exists()
 
 
 def test_a_source_without_logged_problems_is_named(tmp_path):
@@ -101,7 +106,7 @@ def test_the_closed_loop_rows_are_run_at_each_methods_budgets(sweep):
     out, recs = sweep
     cl = {k: r for k, r in recs.items() if k.startswith("closed-loop/")}
     rows = list(csv.DictReader((out / "budget_closed_loop.csv").read_text().splitlines()))
-    assert ({"aoa", "pso", "tlbo", "ipopt"} == {r["method"] for r in cl.values()},
-            any(r["population"] == 8 and r["iterations"] == 10 for r in cl.values() if r["method"] == "aoa"),
-            all(np.isfinite(r["mae"]) and r["mae"] > 0 for r in cl.values()),
-            {r["budget"] for r in rows} >= {"thesis (8 x 10)", "IPOPT's time per solve", "—"}) == (True, True, True, True)
+    assert {"aoa", "pso", "tlbo", "ipopt"} == {r["method"] for r in cl.values()}
+    assert any(r["population"] == 8 and r["iterations"] == 10 for r in cl.values() if r["method"] == "aoa")
+    assert all(np.isfinite(r["mae"]) and r["mae"] > 0 for r in cl.values())
+    assert {r["budget"] for r in rows} >= {"thesis (8 x 10)", "IPOPT's time per solve", "—"}

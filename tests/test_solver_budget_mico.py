@@ -42,9 +42,10 @@ def test_the_mico_sweep_solves_four_dimensional_problems_on_every_cell(mico_swee
     fr = [c["within_1pct"] for k, r in recs.items() if k.startswith("cell/") for c in r["rows"]]
     cl = list(csv.DictReader((out / "budget_closed_loop.csv").read_text().splitlines()))
     assert (cells == sorted((m, P, S, evaluations(m, P, S)) for m in ("aoa", "pso", "tlbo") for P in (4, 8)
-                            for S in (2, 4)),
-            all(0.0 <= f <= 1.0 for f in fr), not any(k.startswith("closed-loop/") for k in recs),
-            cl[0]["budget"]) == (True, True, True, "not run")
+                            for S in (2, 4)))
+    assert all(0.0 <= f <= 1.0 for f in fr)
+    assert not any(k.startswith("closed-loop/") for k in recs)
+    assert cl[0]["budget"] == "not run"
 
 
 def test_ipopt_warm_is_at_the_best_known_cost_on_the_mico_problems(mico_sweep):

@@ -61,7 +61,9 @@ def test_routh_hurwitz_agrees_with_numeric_roots_on_random_polynomials():
 def test_euler_discretisation_boundary_is_w0_ts_equal_2(order):
     Ts = 0.01
     below, above = check_eso(order, w0=1.99 / Ts, Ts=Ts), check_eso(order, w0=2.01 / Ts, Ts=Ts)
-    assert (below.discrete_stable, above.discrete_stable, below.max_w0_for_Ts) == (True, False, 2 / Ts)
+    assert below.discrete_stable == True
+    assert above.discrete_stable == False
+    assert below.max_w0_for_Ts == 2 / Ts
 
 
 def test_hurwitz_observer_unstable_once_discretised_is_reported():

@@ -23,7 +23,8 @@ def test_max_stable_ts_stops_at_the_first_failure_even_if_later_points_pass():
 
 
 def test_max_stable_ts_is_zero_when_the_first_point_fails_and_the_last_when_none_does():
-    assert (max_stable_ts(lambda Ts: False, GRID), max_stable_ts(lambda Ts: True, GRID)) == (0.0, 0.02)
+    assert max_stable_ts(lambda Ts: False, GRID) == 0.0
+    assert max_stable_ts(lambda Ts: True, GRID) == 0.02
 
 
 def test_max_stable_ts_reads_reports():
@@ -51,10 +52,17 @@ def test_report_poles_are_sorted_by_decreasing_modulus(report):
 
 def test_report_dict_mirrors_the_properties(report):
     d = report.to_dict()
-    assert (d["robot"], d["controller"], d["Ts"], d["q"], d["kp"], d["stable"], d["spectral_radius"],
-            d["dominant_frequency_hz"], d["growth_rate_per_s"], len(d["poles"]), d["poles"][0]) == \
-        ("planar2dof", "PID", 0.01, [0.3, -0.2], [318.0, 134.0], report.stable, report.spectral_radius,
-         report.dominant_frequency_hz, report.growth_rate, 8, [report.poles[0].real, report.poles[0].imag])
+    assert d["robot"] == "planar2dof"
+    assert d["controller"] == "PID"
+    assert d["Ts"] == 0.01
+    assert d["q"] == [0.3, -0.2]
+    assert d["kp"] == [318.0, 134.0]
+    assert d["stable"] == report.stable
+    assert d["spectral_radius"] == report.spectral_radius
+    assert d["dominant_frequency_hz"] == report.dominant_frequency_hz
+    assert d["growth_rate_per_s"] == report.growth_rate
+    assert len(d["poles"]) == 8
+    assert d["poles"][0] == [report.poles[0].real, report.poles[0].imag]
 
 
 def test_report_text(report):
@@ -95,15 +103,21 @@ def test_integer_messages_state_the_admissible_range():
 
 def test_terminal_constraint_verdict_texts():
     a, b = check_terminal_constraint(1, 3, 4, 4, N_s=1, lam=0.0)   # n_y = 1, n_u = 3, N_u = N_2 = 4
-    assert (a.holds, a.condition, a.reason.startswith("condition violated: N_s = 1 < required 4;"),
-            "eq. 3.26: N_s >= n_y + 1 = 2" in a.reason, "eq. 3.28: N_s >= n_u + 1 + N_u - N_2 = 4" in a.reason,
-            b.holds, b.reason.startswith("lambda = 0.0 <= 0"), "not guaranteed" in b.reason) == \
-        (False, "Lemma 1(a) constraint horizon", True, True, True, False, True, True)
+    assert a.holds == False
+    assert a.condition == "Lemma 1(a) constraint horizon"
+    assert a.reason.startswith("condition violated: N_s = 1 < required 4;")
+    assert "eq. 3.26: N_s >= n_y + 1 = 2" in a.reason
+    assert "eq. 3.28: N_s >= n_u + 1 + N_u - N_2 = 4" in a.reason
+    assert b.holds == False
+    assert b.reason.startswith("lambda = 0.0 <= 0")
+    assert "not guaranteed" in b.reason
 
 
 def test_terminal_constraint_without_ns_reports_the_requirement():
     (v,) = check_terminal_constraint(2, 1, 1, 4)
-    assert (v.holds, v.reason.startswith("required N_s = 3:"), v.details) == (None, True, {"required": 3})
+    assert v.holds == None
+    assert v.reason.startswith("required N_s = 3:")
+    assert v.details == {"required": 3}
 
 
 def test_control_horizon_longer_than_the_prediction_horizon_is_refused():
@@ -178,7 +192,8 @@ def test_sampled_pid_arguments_name_the_field(field, kw):
 def test_sampled_loop_sampling_time_is_checked(Ts):
     with pytest.raises(errors.InputError) as exc:
         check_sampled_pid(robot("planar2dof"), 10.0, 1.0, 0.1, Ts)
-    assert (exc.value.field, exc.value.expected.startswith("a positive sampling time in seconds")) == ("Ts", True)
+    assert exc.value.field == "Ts"
+    assert exc.value.expected.startswith("a positive sampling time in seconds")
 
 
 # -- the contracts of the sampled-loop checks ----------------------------------------------------
@@ -213,7 +228,8 @@ def test_the_sampled_checks_take_any_real_numpy_scalar(Ts):
 
     pid = check_sampled_pid(robot("planar2dof"), 10.0, 1.0, 0.1, Ts)
     ctc = check_sampled_ctc(robot("planar2dof"), 100.0, 20.0, Ts)
-    assert (pid.Ts, ctc.Ts) == (float(Ts), float(Ts))
+    assert pid.Ts == float(Ts)
+    assert ctc.Ts == float(Ts)
 
 
 @pytest.mark.parametrize("Ts", [True, np.True_, "0.01", b"0.01", 0.01j, None])
@@ -230,7 +246,8 @@ def test_the_sampled_ctc_check_refuses_a_model_of_other_joints():
 
     with pytest.raises(errors.ShapeError) as exc:
         check_sampled_ctc(robot("planar2dof"), 100.0, 20.0, 0.001, model=robot("scara3dof"))
-    assert (exc.value.field, exc.value.value) == ("model", "a model of 3 joints")
+    assert exc.value.field == "model"
+    assert exc.value.value == "a model of 3 joints"
 
 
 @pytest.mark.parametrize("model", ["planar2dof", 3, object()])
@@ -239,7 +256,8 @@ def test_the_sampled_ctc_check_refuses_a_model_that_is_not_a_robot(model):
 
     with pytest.raises(errors.InputError) as exc:
         check_sampled_ctc(robot("planar2dof"), 100.0, 20.0, 0.001, model=model)
-    assert (exc.value.field, exc.value.value) == ("model", type(model).__name__)
+    assert exc.value.field == "model"
+    assert exc.value.value == type(model).__name__
 
 
 def test_the_sampled_ctc_check_takes_a_model_with_another_payload():
@@ -254,7 +272,8 @@ def test_the_sampled_ctc_check_takes_a_model_with_another_payload():
 def test_the_sampled_checks_refuse_a_plant_that_is_not_a_robot(plant):
     with pytest.raises(errors.InputError) as exc:
         check_sampled_pid(plant, 10.0, 1.0, 0.1, 0.01)
-    assert (exc.value.field, exc.value.value) == ("robot", type(plant).__name__)
+    assert exc.value.field == "robot"
+    assert exc.value.value == type(plant).__name__
 
 
 @pytest.mark.parametrize("Ts", [np.int64(1), np.float32(0.01)])
@@ -277,14 +296,16 @@ def test_check_eso_refuses_a_bool_or_string_sampling_time(Ts):
 def test_a_bad_grid_names_where_it_fails_and_what_was_expected(grid, value, expected):
     with pytest.raises(errors.InputError) as exc:
         max_stable_ts(lambda Ts: True, grid)
-    assert (exc.value.value, exc.value.expected) == (value, expected)
+    assert exc.value.value == value
+    assert exc.value.expected == expected
 
 
 @pytest.mark.parametrize("grid, shape", [([], (0,)), ([[0.001], [0.002]], (2, 1))])
 def test_a_grid_of_the_wrong_shape_names_its_shape(grid, shape):
     with pytest.raises(errors.ShapeError) as exc:
         max_stable_ts(lambda Ts: True, grid)
-    assert (exc.value.value, exc.value.expected) == (shape, "(k,) with k >= 1 sampling times")
+    assert exc.value.value == shape
+    assert exc.value.expected == "(k,) with k >= 1 sampling times"
 
 
 def test_a_grid_with_nan_says_it_wants_finite_sampling_times():
@@ -296,7 +317,8 @@ def test_a_grid_with_nan_says_it_wants_finite_sampling_times():
 def test_a_check_that_is_not_callable_names_its_type_and_the_expected_form():
     with pytest.raises(errors.InputError) as exc:
         max_stable_ts(0.5, GRID)
-    assert (exc.value.value, exc.value.expected) == ("float", "a callable Ts -> report (or bool), e.g. lambda Ts: "
+    assert exc.value.value == "float"
+    assert exc.value.expected == ("a callable Ts -> report (or bool), e.g. lambda Ts: "
                                                               "check_sampled_pid(robot, kp, ki, kd, Ts)")
 
 

@@ -113,8 +113,9 @@ def test_every_number_equals_the_golden_run(name, tmp_path_factory):
     rtol = ROUNDING_SENSITIVE.get(name, {})
     wrong = [f"{k}.{f}: {got[k].get(f)} != {v}" for k, fields in want.items() if k in got for f, v in fields.items()
              if f not in got[k] or not _close(got[k][f], v, rtol=rtol.get(k, 1e-6))]
-    assert (sorted(got) == sorted(want), [f for k in got if k in want for f in got[k] if f not in want[k]], wrong) == \
-        (True, [], [])
+    assert sorted(got) == sorted(want)
+    assert [f for k in got if k in want for f in got[k] if f not in want[k]] == []
+    assert wrong == []
 
 
 @pytest.mark.parametrize("name", STUDY_PARAMS)
@@ -157,7 +158,8 @@ def test_every_figure_the_report_names_is_a_png_image(name, tmp_path_factory):
     run = study_output(name, tmp_path_factory)
     names = re.findall(r"^!\[[^\]]*\]\(([^)]+\.png)\)$", run["files"]["REPORT.md"], flags=re.M)
     heads = [(run["out"] / f).read_bytes()[:8] if (run["out"] / f).is_file() else b"" for f in names]
-    assert (len(names) >= 2, all(h == b"\x89PNG\r\n\x1a\n" for h in heads)) == (True, True)
+    assert len(names) >= 2
+    assert all(h == b"\x89PNG\r\n\x1a\n" for h in heads)
 
 
 @pytest.mark.study
@@ -183,9 +185,12 @@ def test_chapter2_second_reading_reuses_the_first_and_sits_beside_it(tmp_path_fa
 def test_puma_wide_bounds_reading_is_reported_beside_the_thesis_bounds(tmp_path_factory):
     files = study_output("puma", tmp_path_factory)["files"]
     t = records(files)["tune/spiral/FCTC@wide-4x2"]
-    assert (t["bounds"], t["upper"], t["budget"], "| wide | 4x2 |" in files["table_4_6_4_7.md"],
-            "| thesis |" in files["table_4_6_4_7.md"], "wide bounds:" in files["REPORT.md"]) == \
-        ("wide", [5000, 1000, 1000, 10000, 250], [4, 2], True, True, True)
+    assert t["bounds"] == "wide"
+    assert t["upper"] == [5000, 1000, 1000, 10000, 250]
+    assert t["budget"] == [4, 2]
+    assert "| wide | 4x2 |" in files["table_4_6_4_7.md"]
+    assert "| thesis |" in files["table_4_6_4_7.md"]
+    assert "wide bounds:" in files["REPORT.md"]
 
 
 @pytest.mark.study
@@ -274,5 +279,6 @@ def test_scara_rerun_reuses_every_job_and_writes_the_same_tables(tmp_path_factor
     again = snapshot(out)
     tables = [f for f in first["files"] if f.startswith("table_") and f.endswith(".csv")]
     lines = again["results.jsonl"].splitlines()
-    assert (len(tables), [again[f] == first["files"][f] for f in tables], len(lines) == len(first["files"]["results.jsonl"].splitlines())) == \
-        (4, [True] * 4, True)
+    assert len(tables) == 4
+    assert [again[f] == first["files"][f] for f in tables] == [True] * 4
+    assert len(lines) == len(first["files"]["results.jsonl"].splitlines())

@@ -76,7 +76,8 @@ def test_init_prints_a_spec_that_validates(arm3, capsys):
     assert main(["study", "init", "--robot", str(arm3), "--controllers", "pid", "ctc", "nnmpc-aoa", "nnmpc-ipopt",
                  "--runs", "8"]) == 0
     s = Study.from_toml_text(capsys.readouterr().out)
-    assert (s.runs, list(s.controllers)) == (8, ["pid", "ctc", "nnmpc-aoa", "nnmpc-ipopt"])
+    assert s.runs == 8
+    assert list(s.controllers) == ["pid", "ctc", "nnmpc-aoa", "nnmpc-ipopt"]
 
 
 def test_init_refuses_an_unknown_controller(arm3):
@@ -84,7 +85,8 @@ def test_init_refuses_an_unknown_controller(arm3):
 
     with pytest.raises(InputError) as e:
         template(str(arm3), ["pid", "lqr"])
-    assert (e.value.field, e.value.value) == ("--controllers", "lqr")
+    assert e.value.field == "--controllers"
+    assert e.value.value == "lqr"
 
 
 def test_run_writes_every_file(init_run):
@@ -112,8 +114,9 @@ def test_noise_table_has_intervals_and_the_report_a_sentence_per_table(init_run)
     res, out = init_run
     t = res.table("sine-noise")
     report = (out / "REPORT.md").read_text()
-    assert (t.stats.kind, t.stats.row("pid").metrics["rmse"].low is not None,
-            sum(line.startswith("- Table ") for line in report.splitlines())) == ("monte carlo", True, 2)
+    assert t.stats.kind == "monte carlo"
+    assert t.stats.row("pid").metrics["rmse"].low is not None
+    assert sum(line.startswith("- Table ") for line in report.splitlines()) == 2
 
 
 def test_deterministic_rows_are_simulated_once(init_run):
@@ -130,9 +133,8 @@ def test_the_spec_file_of_the_results_is_the_validated_spec(init_run):
 def test_a_rerun_reuses_every_record_and_gives_the_same_tables(init_run):
     res, out = init_run
     again = run(res.study, out, workers=0, progress=False, figures=False)
-    assert (all(r.get("reused") for r in again.records.values()),
-            again.table("sine-noise").per_run["pid"]["rmse"].tolist()) == \
-        (True, res.table("sine-noise").per_run["pid"]["rmse"].tolist())
+    assert all(r.get("reused") for r in again.records.values())
+    assert again.table("sine-noise").per_run["pid"]["rmse"].tolist() == res.table("sine-noise").per_run["pid"]["rmse"].tolist()
 
 
 def test_common_random_numbers_every_controller_sees_run_0s_noise(init_run):
@@ -173,8 +175,9 @@ def test_editing_one_controller_recomputes_only_its_rows(tmp_path):
 
 def test_only_and_runs_override(tmp_path):
     res = run(Study.from_dict(PLANAR), tmp_path, workers=0, progress=False, figures=False, only=["ctc"], runs=3)
-    assert (list(res.study.controllers), res.study.runs, len(res.table("s-noise").per_run["ctc"]["rmse"])) == \
-        (["ctc"], 3, 3)
+    assert list(res.study.controllers) == ["ctc"]
+    assert res.study.runs == 3
+    assert len(res.table("s-noise").per_run["ctc"]["rmse"]) == 3
 
 
 def test_show_lists_the_jobs(tmp_path, capsys):
@@ -182,7 +185,8 @@ def test_show_lists_the_jobs(tmp_path, capsys):
     p.write_text(Study.from_dict(PLANAR).to_toml())
     assert main(["study", "show", str(p)]) == 0
     out = capsys.readouterr().out
-    assert ("row/ctc/s/noise: 5 run(s)" in out, "row/ctc/s/nominal: 1 run(s)" in out) == (True, True)
+    assert "row/ctc/s/noise: 5 run(s)" in out
+    assert "row/ctc/s/nominal: 1 run(s)" in out
 
 
 def test_tuned_gains_are_within_the_bounds_and_used(tmp_path):
@@ -201,7 +205,8 @@ def test_tuned_gains_are_within_the_bounds_and_used(tmp_path):
     from symctl.metrics import error_stats
 
     rmse = error_stats(sim.q_ref[None] - sim.q)["rmse_overall"][0]
-    assert (ok, res.table("s-nominal").per_run["pid"]["rmse"][0]) == (True, rmse)
+    assert ok == True
+    assert res.table("s-nominal").per_run["pid"]["rmse"][0] == rmse
 
 
 def test_every_controller_kind_runs_one_closed_loop(tmp_path):
@@ -255,7 +260,10 @@ def test_the_cache_key_is_the_calls_arguments(counted, tmp_path):
     got_data = {k: v for k, v in counted["data"][0].items() if k not in ("actuators", "drives")}
     got_net = {k: v for k, v in counted["train"][0].items() if k != "progress"}
     key = json.loads((tmp_path / "predictor.npz.config.json").read_text())["config"]
-    assert (got_data, got_net, key["data"], key["network"]) == (data, net, data, net)
+    assert got_data == data
+    assert got_net == net
+    assert key["data"] == data
+    assert key["network"] == net
 
 
 @pytest.mark.parametrize("path, value, retrain, regenerate", [
@@ -269,20 +277,23 @@ def test_changing_a_training_argument_recomputes(counted, tmp_path, path, value,
     d = copy.deepcopy(PRED)
     d["predictor"][path[0]][path[1]] = value
     _train(d, tmp_path)
-    assert (len(counted["train"]) - 1, len(counted["data"]) - 1) == (retrain, regenerate)
+    assert len(counted["train"]) - 1 == retrain
+    assert len(counted["data"]) - 1 == regenerate
 
 
 @pytest.mark.parametrize("key, value", [("runs", 3), ("seed", 5), ("name", "other"), ("metrics", ["mae"])])
 def test_nothing_else_recomputes(counted, tmp_path, key, value):
     _train(PRED, tmp_path)
     _train(dict(PRED, **{key: value}), tmp_path)
-    assert (len(counted["train"]), len(counted["data"])) == (1, 1)
+    assert len(counted["train"]) == 1
+    assert len(counted["data"]) == 1
 
 
 def test_a_new_sampling_time_is_a_new_data_set(counted, tmp_path):
     _train(PRED, tmp_path)
     _train(dict(PRED, Ts=0.005), tmp_path)
-    assert (len(counted["train"]), len(counted["data"])) == (2, 2)
+    assert len(counted["train"]) == 2
+    assert len(counted["data"]) == 2
 
 
 # -- bad specs: named errors, nothing written ------------------------------------------------------
@@ -319,7 +330,8 @@ def test_bad_specs_are_named_and_write_nothing(tmp_path, changes, field):
     out = tmp_path / "out"
     with pytest.raises(InputError) as e:
         run(Study.from_dict(_bad(tmp_path, **changes)), out, workers=0, progress=False)
-    assert (e.value.field, out.exists()) == (field, False)
+    assert e.value.field == field
+    assert not out.exists()
 
 
 @pytest.mark.parametrize("reference, field", [
@@ -334,13 +346,15 @@ def test_a_reference_the_robot_cannot_follow_is_refused(arm3, tmp_path, referenc
     out = tmp_path / "out"
     with pytest.raises(InputError) as e:
         run(Study.from_dict(d), out, workers=0, progress=False)
-    assert (e.value.field, out.exists()) == (field, False)
+    assert e.value.field == field
+    assert not out.exists()
 
 
 def test_wrong_gain_count_names_the_robot(tmp_path):
     with pytest.raises(InputError) as e:
         run(Study.from_dict(_bad(tmp_path, controllers__pid__gains__kp=[1, 2, 3])), tmp_path / "o", workers=0)
-    assert (e.value.value, e.value.expected) == ("3 values", "2 (robot 'planar2dof' has 2 joints)")
+    assert e.value.value == "3 values"
+    assert e.value.expected == "2 (robot 'planar2dof' has 2 joints)"
 
 
 def test_cli_bad_spec_exits_2_and_writes_nothing(tmp_path, capsys):
@@ -348,7 +362,9 @@ def test_cli_bad_spec_exits_2_and_writes_nothing(tmp_path, capsys):
     p.write_text(Study.from_dict(PLANAR).to_toml().replace("runs = 5", "runs = -1"))
     out = tmp_path / "out"
     code = main(["study", "run", str(p), "--out", str(out), "--workers", "0"])
-    assert (code, out.exists(), "runs: got -1" in capsys.readouterr().err) == (2, False, True)
+    assert code == 2
+    assert not out.exists()
+    assert "runs: got -1" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("limits, warns", [("warn", True), ("off", False)])
@@ -364,7 +380,8 @@ def test_limits_warn_or_off_runs_a_reference_beyond_the_limits(arm3, tmp_path, l
         warnings.simplefilter("always")
         res = run(Study.from_dict(d), tmp_path, workers=0, progress=False, figures=False)
     hit = [x for x in w if issubclass(x.category, SymctlWarning) and "references.r" in str(x.message)]
-    assert (bool(hit), "row/c/r/nominal" in res.records) == (warns, True)
+    assert bool(hit) == warns
+    assert "row/c/r/nominal" in res.records
 
 
 def test_several_specs_run_into_their_own_directories(tmp_path, capsys):
@@ -372,14 +389,16 @@ def test_several_specs_run_into_their_own_directories(tmp_path, capsys):
         (tmp_path / f"{name}.toml").write_text(Study.from_dict(dict(PLANAR, name=name, runs=2)).to_toml())
     code = main(["study", "run", str(tmp_path / "a.toml"), str(tmp_path / "b.toml"), "--out", str(tmp_path / "out"),
                  "--workers", "0", "--no-figures"])
-    assert (code, [Study.from_toml(tmp_path / "out" / n / "spec.toml").name for n in ("a", "b")]) == (0, ["a", "b"])
+    assert code == 0
+    assert [Study.from_toml(tmp_path / "out" / n / "spec.toml").name for n in ("a", "b")] == ["a", "b"]
 
 
 def test_a_bad_second_spec_stops_before_the_first_runs(tmp_path):
     (tmp_path / "a.toml").write_text(Study.from_dict(PLANAR).to_toml())
     (tmp_path / "b.toml").write_text('name = "b"\nrobot = "planar2dof"\nrunz = 3\n')
     code = main(["study", "run", str(tmp_path / "a.toml"), str(tmp_path / "b.toml"), "--out", str(tmp_path / "out")])
-    assert (code, (tmp_path / "out").exists()) == (2, False)
+    assert code == 2
+    assert not (tmp_path / "out").exists()
 
 
 def test_a_killed_run_resumes_and_equals_an_uninterrupted_one(tmp_path):
@@ -413,8 +432,8 @@ def test_a_killed_run_resumes_and_equals_an_uninterrupted_one(tmp_path):
     proc.wait()
     resumed = run(Study.from_dict(d), out, workers=0, progress=False, figures=False)
     fresh = run(Study.from_dict(d), tmp_path / "fresh", workers=0, progress=False, figures=False)
-    assert (killed, all(resumed.records[k]["per_run"] == fresh.records[k]["per_run"] for k in fresh.records)) == \
-        (True, True)
+    assert killed == True
+    assert all(resumed.records[k]["per_run"] == fresh.records[k]["per_run"] for k in fresh.records)
 
 
 def test_per_joint_metrics_equal_numpy_on_the_saved_run(tmp_path):
@@ -449,8 +468,9 @@ def test_a_closed_form_model_that_does_not_fit_is_refused_before_any_run(tmp_pat
     d["controllers"]["ctc"]["model"] = model
     with pytest.raises(errors.InputError) as exc:
         run(Study.from_dict(d), tmp_path / "o", workers=0, progress=False, figures=False)
-    assert (exc.value.field, exc.value.value, (tmp_path / "o" / "results.jsonl").exists()) == \
-        ("controllers.ctc.model.closed_form", value, False)
+    assert exc.value.field == "controllers.ctc.model.closed_form"
+    assert exc.value.value == value
+    assert not (tmp_path / "o" / "results.jsonl").exists()
 
 
 def test_a_ctc_whose_model_lacks_the_payload_is_a_different_row(tmp_path):
@@ -468,8 +488,8 @@ def test_a_summed_metric_table_changes_only_its_own_rows_fingerprints():
     d["tables"] = [{"name": "plain", "reference": "s", "controllers": ["pid", "ctc"]},
                    {"name": "summed", "reference": "s", "controllers": ["ctc"], "metrics": ["mse_sum"]}]
     plain, summed = Study.from_dict(PLANAR), Study.from_dict(d)
-    assert (row_config(summed, "pid", "s", "nominal") == row_config(plain, "pid", "s", "nominal"),
-            row_config(summed, "ctc", "s", "nominal").get("metrics")) == (True, ["mse_sum"])
+    assert row_config(summed, "pid", "s", "nominal") == row_config(plain, "pid", "s", "nominal")
+    assert row_config(summed, "ctc", "s", "nominal").get("metrics") == ["mse_sum"]
 
 
 def test_notes_reach_the_report_and_no_fingerprint(tmp_path):
@@ -478,10 +498,10 @@ def test_notes_reach_the_report_and_no_fingerprint(tmp_path):
     d = dict(copy.deepcopy(PLANAR), notes=["the thesis ran 1000 runs per row; 5 here"])
     r = run(Study.from_dict(d), tmp_path / "o", workers=0, progress=False, figures=False)
     report = (tmp_path / "o" / "REPORT.md").read_text()
-    assert ("- note: the thesis ran 1000 runs per row; 5 here" in report,
-            row_config(Study.from_dict(d), "pid", "s", "nominal") == row_config(Study.from_dict(PLANAR), "pid", "s",
-                                                                                 "nominal"),
-            len(r.records) > 0) == (True, True, True)
+    assert "- note: the thesis ran 1000 runs per row; 5 here" in report
+    assert (row_config(Study.from_dict(d), "pid", "s", "nominal") == row_config(Study.from_dict(PLANAR), "pid", "s",
+                                                                                 "nominal"))
+    assert len(r.records) > 0
 
 
 def test_summed_metrics_equal_numpy_on_the_saved_run(tmp_path):
@@ -504,8 +524,8 @@ def test_summed_metrics_enter_the_fingerprint_only_when_a_table_shows_one():
 
     plain = Study.from_dict(copy.deepcopy(PLANAR))
     summed = Study.from_dict(dict(copy.deepcopy(PLANAR), metrics=["mae", "mse_sum"]))
-    assert ("metrics" not in row_config(plain, "pid", "s", "nominal"),
-            row_config(summed, "pid", "s", "nominal").get("metrics")) == (True, ["mse_sum"])
+    assert "metrics" not in row_config(plain, "pid", "s", "nominal")
+    assert row_config(summed, "pid", "s", "nominal").get("metrics") == ["mse_sum"]
 
 
 def test_the_mico_closed_form_ik_puts_pinocchio_s_end_effector_on_the_circle():
@@ -541,8 +561,10 @@ def test_study_run_onto_an_existing_file_is_a_named_error_and_writes_nothing(tmp
     taken.write_text("x")
     code = main(["study", "run", str(spec), "--out", str(taken)])
     err = capsys.readouterr().err
-    assert (code, err.startswith("symctl: error: --out: got"), taken.read_text(), sorted(tmp_path.iterdir())) == \
-        (2, True, "x", [taken])
+    assert code == 2
+    assert err.startswith("symctl: error: --out: got")
+    assert taken.read_text() == "x"
+    assert sorted(tmp_path.iterdir()) == [taken]
 
 
 def test_the_library_run_names_its_out_argument(tmp_path):
@@ -552,4 +574,5 @@ def test_the_library_run_names_its_out_argument(tmp_path):
     taken.write_text("x")
     with pytest.raises(InputError) as exc:
         run(Study.from_toml(Path(__file__).resolve().parents[1] / _SPEC), taken, workers=0, progress=False)
-    assert (exc.value.field, exc.value.value) == ("out", str(taken))
+    assert exc.value.field == "out"
+    assert exc.value.value == str(taken)

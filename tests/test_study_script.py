@@ -45,8 +45,12 @@ def test_non_negative_int_accepts_zero_and_refuses_negative():
 
 def test_study_parser_has_the_shared_options():
     args = script.study_parser("Doc line.\nmore", "results/x", presets=["smoke", "quick"]).parse_args([])
-    assert (args.out, args.preset, args.workers, args.recompute, args.no_figures, args.scheduler) == \
-        ("results/x", "quick", 2, False, False, "none")
+    assert args.out == "results/x"
+    assert args.preset == "quick"
+    assert args.workers == 2
+    assert args.recompute == False
+    assert args.no_figures == False
+    assert args.scheduler == "none"
 
 
 def test_study_parser_describes_its_options():
@@ -88,16 +92,18 @@ def test_check_out_dir_refuses_an_existing_file(tmp_path):
     f.write_text("x")
     with pytest.raises(InputError) as info:
         script.check_out_dir(f)
-    assert (info.value.field, info.value.value, info.value.expected) == \
-        ("--out", str(f), "a directory (this path is an existing file)")
+    assert info.value.field == "--out"
+    assert info.value.value == str(f)
+    assert info.value.expected == "a directory (this path is an existing file)"
 
 
 def test_check_out_dir_refuses_a_results_file_that_is_a_directory(tmp_path):
     (tmp_path / "results.jsonl").mkdir()
     with pytest.raises(InputError) as info:
         script.check_out_dir(tmp_path)
-    assert (info.value.field, info.value.value, info.value.expected) == \
-        ("--out", str(tmp_path), "a directory whose results.jsonl is a regular file")
+    assert info.value.field == "--out"
+    assert info.value.value == str(tmp_path)
+    assert info.value.expected == "a directory whose results.jsonl is a regular file"
 
 
 def test_check_out_dir_asks_for_write_and_search_access_on_the_nearest_existing_parent(tmp_path, monkeypatch):
@@ -105,8 +111,9 @@ def test_check_out_dir_asks_for_write_and_search_access_on_the_nearest_existing_
     monkeypatch.setattr(script.os, "access", lambda p, mode: asked.append((Path(p), mode)) or False)
     with pytest.raises(InputError) as info:
         script.check_out_dir(tmp_path / "new" / "out")
-    assert (info.value.field, info.value.value, asked) == \
-        ("--out", str(tmp_path / "new" / "out"), [(tmp_path, os.W_OK | os.X_OK)])
+    assert info.value.field == "--out"
+    assert info.value.value == str(tmp_path / "new" / "out")
+    assert asked == [(tmp_path, os.W_OK | os.X_OK)]
     assert info.value.expected == f"a directory this user can write ({tmp_path} is not writable)"
 
 
@@ -144,7 +151,8 @@ def test_run_study_script_lets_a_bug_keep_its_traceback():
 
 def test_run_study_script_returns_0_after_main_and_passes_its_argv():
     got = []
-    assert (script.run_study_script(got.append, ["--x"]), got) == (0, [["--x"]])
+    assert script.run_study_script(got.append, ["--x"]) == 0
+    assert got == [["--x"]]
 
 
 def test_run_study_script_names_the_script_it_runs_as(capsys, monkeypatch):
@@ -167,15 +175,18 @@ def test_every_script_refuses_an_out_that_is_a_file_before_any_work(tmp_path, na
     out = tmp_path / "taken"
     out.write_text("x")
     r = _run(name, *SCRIPTS[name], "--out", str(out), cwd=tmp_path)
-    assert (r.returncode, r.stderr.splitlines()[-1].startswith(f"{name}: error: --out: got"), sorted(os.listdir(tmp_path))) \
-        == (2, True, ["taken"]), r.stderr
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.splitlines()[-1].startswith(f"{name}: error: --out: got"), r.stderr
+    assert sorted(os.listdir(tmp_path)) == ["taken"], r.stderr
 
 
 @pytest.mark.parametrize("name", sorted(n for n in SCRIPTS if n != "solver_budget.py"))
 def test_every_script_refuses_a_bad_count_before_any_work(tmp_path, name):
     r = _run(name, *SCRIPTS[name], "--out", str(tmp_path / "o"), "--workers", "-1", cwd=tmp_path) \
         if name != "planar_pid_ctc.py" else _run(name, "--runs", "0", "--out", str(tmp_path / "o"), cwd=tmp_path)
-    assert (r.returncode, "Traceback" in r.stderr, (tmp_path / "o").exists()) == (2, False, False), r.stderr
+    assert r.returncode == 2, r.stderr
+    assert not ("Traceback" in r.stderr), r.stderr
+    assert not (tmp_path / "o").exists(), r.stderr
 
 
 @pytest.mark.parametrize("name", ["chapter2_nnmpc.py", "mico_adrc_pp.py", "scara_nnmpc.py", "puma_fctc.py"])
@@ -183,8 +194,10 @@ def test_an_unreachable_scheduler_is_one_line_and_exit_2(tmp_path, name):
     pytest.importorskip("distributed")
     r = _run(name, *SCRIPTS[name], "--out", str(tmp_path / "o"), "--scheduler", "tcp://127.0.0.1:9",
              "--scheduler-timeout", "1", cwd=tmp_path)
-    assert (r.returncode, r.stderr.count("\n"), "error: --scheduler: got 'tcp://127.0.0.1:9'" in r.stderr,
-            (tmp_path / "o").exists()) == (2, 1, True, False), r.stderr
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.count("\n") == 1, r.stderr
+    assert "error: --scheduler: got 'tcp://127.0.0.1:9'" in r.stderr, r.stderr
+    assert not (tmp_path / "o").exists(), r.stderr
 
 
 def _functions():
@@ -207,8 +220,10 @@ def test_no_study_edits_sys_path():
 @pytest.mark.parametrize("name", sorted(SCRIPTS))
 def test_every_job_script_builds_its_parser_from_the_shared_one(name):
     text = (STUDIES / name).read_text()
-    assert ("study_parser(" in text, "ArgumentParser(" in text, "run_script_as_module" in text
-            or "run_study_script" in text) == (True, False, True)
+    assert "study_parser(" in text
+    assert not ("ArgumentParser(" in text)
+    assert ("run_script_as_module" in text
+            or "run_study_script" in text)
 
 
 # -- every option of every script, given an invalid value ---------------------------------------
@@ -320,8 +335,10 @@ def test_every_option_of_every_script_refuses_an_invalid_value_by_name(script_op
     with pytest.raises(SystemExit) as exc:
         script.run_study_script(module.main, argv)
     err = capsys.readouterr().err
-    assert (exc.value.code, opt in err, "Traceback" in err, sorted(p.name for p in tmp_path.iterdir())) == \
-        (2, True, False, sorted(made)), err
+    assert exc.value.code == 2, err
+    assert opt in err, err
+    assert not ("Traceback" in err), err
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(made), err
 
 
 def test_run_study_script_restores_the_warning_display_after_an_error(capsys):
@@ -357,4 +374,6 @@ def test_run_script_as_module_puts_the_script_s_directory_first_once_and_runs_it
     script.run_script_as_module(d / "symctl_test_study_a.py")
     script.run_script_as_module(d / "symctl_test_study_a.py")
     mod = sys.modules.pop("symctl_test_study_a")
-    assert (mod.RAN, sys.path.count(str(d)), sys.path[0]) == ([str(d), str(d)], 1, str(d))
+    assert mod.RAN == [str(d), str(d)]
+    assert sys.path.count(str(d)) == 1
+    assert sys.path[0] == str(d)

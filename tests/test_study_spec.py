@@ -97,8 +97,10 @@ def test_python_construction_equals_the_parsed_spec():
 
 def test_defaults_are_filled_in():
     d = Study.from_dict(spec(controllers={"a": {"kind": "nnmpc", "solver": "pso"}}, predictor={})).to_dict()
-    assert (d["runs"], d["controllers"]["a"]["budget"], d["controllers"]["a"]["mpc"]["N2"],
-            d["predictor"]["network"]["method"]) == (8, {"population": 8, "iterations": 10, "compiled": "auto"}, 4, "lm")
+    assert d["runs"] == 8
+    assert d["controllers"]["a"]["budget"] == {"population": 8, "iterations": 10, "compiled": "auto"}
+    assert d["controllers"]["a"]["mpc"]["N2"] == 4
+    assert d["predictor"]["network"]["method"] == "lm"
 
 
 def test_default_tables_are_one_per_reference_and_scenario():
@@ -187,7 +189,8 @@ def test_nnmpc_without_a_predictor_table_is_an_error():
 
 def test_adrc_must_wrap_a_controller_of_the_study():
     e = error_of(spec(controllers={"a": {"kind": "adrc", "inner": "nope", "observer": {"w0": 10}}}))
-    assert (e.field, e.value) == ("controllers.a.inner", "nope")
+    assert e.field == "controllers.a.inner"
+    assert e.value == "nope"
 
 
 def test_gains_and_tune_are_exclusive():
@@ -227,7 +230,8 @@ def test_a_toml_syntax_error_names_the_file_and_line(tmp_path):
     p.write_text('name = "x"\n[robot\nname = "planar2dof"\n')
     with pytest.raises(FileFormatError) as e:
         Study.from_toml(p)
-    assert (e.value.path, "line 2" in e.value.problem) == (str(p), True)
+    assert e.value.path == str(p)
+    assert "line 2" in e.value.problem
 
 
 def test_a_missing_file_is_named(tmp_path):
@@ -255,8 +259,8 @@ def test_the_reference_page_spec_is_a_valid_study():
     page = (Path(__file__).resolve().parents[1] / "docs" / "study_specs.md").read_text(encoding="utf-8")
     block = re.search(r"```toml\n(.*?)```", page, re.S).group(1)
     s = Study.from_toml_text(block, "docs/study_specs.md")
-    assert (sorted(s.controllers), [t.name for t in s.resolved_tables()]) == (
-        ["adrc", "aoa", "ctc", "pid", "pid-tuned"], ["steps-noisy"])
+    assert sorted(s.controllers) == ["adrc", "aoa", "ctc", "pid", "pid-tuned"]
+    assert [t.name for t in s.resolved_tables()] == ["steps-noisy"]
 
 
 @pytest.mark.parametrize("name, joint", [("mae_q1", 0), ("mse_q2", 1), ("rmse_q12", 11), ("mae", None), ("rmse_sum", None)])
@@ -292,13 +296,17 @@ def test_row_fingerprints_carry_per_joint_metrics_only_when_a_table_shows_one():
 
     plain = row_config(Study.from_dict(spec()), "pid", "steps", "nominal")
     joint = row_config(Study.from_dict(spec(metrics=["rmse", "mae_q1"])), "pid", "steps", "nominal")
-    assert ("metrics" in plain, joint.get("metrics")) == (False, ["mae_q1"])
+    assert not ("metrics" in plain)
+    assert joint.get("metrics") == ["mae_q1"]
 
 
 def test_a_pid_law_is_read_with_its_defaults():
     s = Study.from_dict(spec(controllers__pid__law={"form": "series"}))
     law = s.controllers["pid"].law
-    assert (law.form, law.integrator, law.derivative, law.filter) == ("series", "forward", "error", 0.0)
+    assert law.form == "series"
+    assert law.integrator == "forward"
+    assert law.derivative == "error"
+    assert law.filter == 0.0
 
 
 @pytest.mark.parametrize("law, field", [({"form": "isa"}, "controllers.pid.law.form"),

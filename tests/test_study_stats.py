@@ -25,7 +25,8 @@ def test_t_interval_is_the_textbook_one():
 def test_bootstrap_interval_is_scipys_bca_with_the_seed():
     ref = ss.bootstrap((X,), np.mean, n_resamples=500, method="BCa", random_state=np.random.default_rng(3))
     iv = mean_interval(X, "bootstrap", 0.95, seed=3, resamples=500)
-    assert (iv.low, iv.high) == (ref.confidence_interval.low, ref.confidence_interval.high)
+    assert iv.low == ref.confidence_interval.low
+    assert iv.high == ref.confidence_interval.high
 
 
 def test_bootstrap_interval_is_reproducible_and_seed_dependent():
@@ -41,7 +42,10 @@ def test_a_wider_confidence_gives_a_wider_interval():
 @pytest.mark.parametrize("values", [[3.0], [2.0, 2.0, 2.0]])
 def test_no_interval_for_one_or_identical_values(values):
     iv = mean_interval(values)
-    assert (iv.value, iv.low, iv.high, iv.n) == (values[0], None, None, len(values))
+    assert iv.value == values[0]
+    assert iv.low == None
+    assert iv.high == None
+    assert iv.n == len(values)
 
 
 def test_unknown_interval_method_is_named():
@@ -76,7 +80,8 @@ def test_unpaired_lengths_are_refused():
 def test_holm_by_hand():
     # sorted p: 0.01 (x3 = 0.03), 0.02 (x2 = 0.04), 0.04 (x1 = 0.04, monotone), None kept
     out = holm([0.04, None, 0.01, 0.02])
-    assert (out[1], [out[0], out[2], out[3]]) == (None, pytest.approx([0.04, 0.03, 0.04], rel=1e-12))
+    assert out[1] == None
+    assert [out[0], out[2], out[3]] == pytest.approx([0.04, 0.03, 0.04], rel=1e-12)
 
 
 def test_holm_caps_at_one():
@@ -103,8 +108,10 @@ def _table(per, random=None, **kw):
 def test_best_row_is_the_lowest_mean_and_others_are_tested_against_it():
     t = _table({"a": X + 1.0, "b": X})
     a = t.row("a")
-    assert (t.best, a.p_value, a.ratio, a.difference.value) == ("b", ss.wilcoxon(X + 1.0, X).pvalue,
-                                                               pytest.approx((X + 1).mean() / X.mean()), 1.0)
+    assert t.best == "b"
+    assert a.p_value == ss.wilcoxon(X + 1.0, X).pvalue
+    assert a.ratio == pytest.approx((X + 1).mean() / X.mean())
+    assert a.difference.value == 1.0
 
 
 def test_holm_applies_within_the_table():
@@ -117,7 +124,10 @@ def test_holm_applies_within_the_table():
 def test_the_best_row_has_no_test():
     t = _table({"a": X + 1.0, "b": X})
     r = t.row("b")
-    assert (r.p_value, r.p_holm, r.difference, r.ratio) == (None, None, None, 1.0)
+    assert r.p_value == None
+    assert r.p_holm == None
+    assert r.difference == None
+    assert r.ratio == 1.0
 
 
 def test_identical_rows_are_not_distinguishable():
@@ -128,29 +138,38 @@ def test_identical_rows_are_not_distinguishable():
 def test_one_run_table_has_no_interval_and_no_p():
     t = _table({"a": [1.0], "b": [2.0]})
     r = t.row("b")
-    assert (t.kind, r.metrics["rmse"].low, r.p_value, r.difference.low) == ("one run", None, None, None)
+    assert t.kind == "one run"
+    assert r.metrics["rmse"].low == None
+    assert r.p_value == None
+    assert r.difference.low == None
 
 
 def test_deterministic_table_says_so():
     t = _table({"a": [1.0] * 5, "b": [2.0] * 5}, random={"a": False, "b": False})
-    assert (t.kind, t.row("b").p_value, bool(t.notes)) == ("deterministic", None, True)
+    assert t.kind == "deterministic"
+    assert t.row("b").p_value == None
+    assert bool(t.notes)
 
 
 def test_two_deterministic_rows_in_a_random_table_are_not_tested():
     t = _table({"a": [1.0] * 12, "b": [2.0] * 12, "c": X + 2}, random={"a": False, "b": False, "c": True})
-    assert (t.row("b").p_value, t.row("c").p_value) == (None, ss.wilcoxon(X + 2, np.ones(12)).pvalue)
+    assert t.row("b").p_value == None
+    assert t.row("c").p_value == ss.wilcoxon(X + 2, np.ones(12)).pvalue
 
 
 def test_a_deterministic_row_has_no_interval_in_a_random_table():
     t = _table({"a": [1.0] * 12, "c": X + 2}, random={"a": False, "c": True})
-    assert (t.row("a").metrics["rmse"].low, t.row("a").metrics["rmse"].n) == (None, 1)
+    assert t.row("a").metrics["rmse"].low == None
+    assert t.row("a").metrics["rmse"].n == 1
 
 
 def test_diverged_runs_are_counted_and_left_out_of_the_ranking():
     bad = X.copy()
     bad[3] = np.nan
     t = _table({"a": bad - 1.0, "b": X})
-    assert (t.best, t.row("a").diverged, t.row("a").p_value) == ("b", 1, None)
+    assert t.best == "b"
+    assert t.row("a").diverged == 1
+    assert t.row("a").p_value == None
 
 
 def test_table_rows_carry_every_column():
@@ -164,7 +183,9 @@ def test_sentence_names_best_indistinguishable_and_worse():
     noise = np.array([0.02, -0.01, 0.03, 0.01, -0.02, 0.04, -0.02, 0.01, -0.03, -0.01, 0.02, 0.05])
     t = _table({"far": X + 1.0, "best": X, "close": X + noise})
     s = summary_sentence(t, "ref", "scen")
-    assert ("best by rmse is best" in s, "close (" in s.split("worse")[0], "worse: far by" in s) == (True, True, True)
+    assert "best by rmse is best" in s
+    assert "close (" in s.split("worse")[0]
+    assert "worse: far by" in s
 
 
 def test_sentence_warns_when_runs_are_too_few_for_significance():
@@ -176,12 +197,15 @@ def test_an_unknown_row_is_named():
     t = _table({"a": X, "b": X + 1})
     with pytest.raises(InputError) as e:
         t.row("lqr")
-    assert (e.value.field, e.value.value, "['a', 'b']" in e.value.expected) == ("controller", "lqr", True)
+    assert e.value.field == "controller"
+    assert e.value.value == "lqr"
+    assert "['a', 'b']" in e.value.expected
 
 
 def test_two_runs_are_enough_for_intervals():
     t = _table({"a": [1.0, 1.2], "b": [2.0, 2.5]})
-    assert (t.kind, t.row("a").metrics["rmse"].low is not None) == ("monte carlo", True)
+    assert t.kind == "monte carlo"
+    assert t.row("a").metrics["rmse"].low is not None
 
 
 @pytest.mark.parametrize("n, p", [(0, 1.0), (1, 1.0), (2, 0.5), (5, 0.0625)])
@@ -208,7 +232,12 @@ def test_the_paired_median_uses_the_tables_seed_resamples_and_level():
 def test_a_row_whose_every_run_diverged_has_no_value():
     t = _table({"a": [np.nan] * 4, "b": [1.0, 2.0, 1.5, 1.2]})
     iv = t.row("a").metrics["rmse"]
-    assert (np.isnan(iv.value), iv.low, iv.high, iv.n, t.row("a").diverged, t.best) == (True, None, None, 0, 4, "b")
+    assert np.isnan(iv.value)
+    assert iv.low == None
+    assert iv.high == None
+    assert iv.n == 0
+    assert t.row("a").diverged == 4
+    assert t.best == "b"
 
 
 def test_other_metrics_leave_out_the_runs_the_first_metric_diverged_in():
@@ -216,14 +245,16 @@ def test_other_metrics_leave_out_the_runs_the_first_metric_diverged_in():
     per = {"a": {"rmse": rmse, "mae": np.array([5.0, 100.0, 6.0, 5.5, 6.5])},
            "b": {"rmse": rmse + 1, "mae": np.array([1.0, 1.0, 1.0, 1.0, 1.0])}}
     t = table_statistics("T", per, ("rmse", "mae"), {"a": True, "b": True})
-    assert (t.row("a").metrics["mae"].value, t.row("a").metrics["mae"].n) == (5.75, 4)
+    assert t.row("a").metrics["mae"].value == 5.75
+    assert t.row("a").metrics["mae"].n == 4
 
 
 def test_the_first_metric_ranks_and_counts_divergence():
     per = {"a": {"mae": np.array([1.0, 1.0, np.nan]), "rmse": np.array([5.0, 5.0, 5.0])},
            "b": {"mae": np.array([2.0, 2.0, 2.0]), "rmse": np.array([1.0, 1.0, 1.0])}}
     t = table_statistics("T", per, ("mae", "rmse"), {"a": True, "b": True})
-    assert (t.best, t.row("a").diverged) == ("b", 1)
+    assert t.best == "b"
+    assert t.row("a").diverged == 1
 
 
 # -- the report's sentences, word for word ---------------------------------------------------------
@@ -288,28 +319,30 @@ def test_bootstrap_interval_at_another_level_is_scipys():
     ref = ss.bootstrap((X,), np.mean, confidence_level=0.8, n_resamples=300, method="BCa",
                        random_state=np.random.default_rng(2))
     iv = mean_interval(X, "bootstrap", 0.8, seed=2, resamples=300)
-    assert (iv.low, iv.high) == (ref.confidence_interval.low, ref.confidence_interval.high)
+    assert iv.low == ref.confidence_interval.low
+    assert iv.high == ref.confidence_interval.high
 
 
 def test_median_difference_defaults_and_level():
     d = RNG.normal(0.3, 0.1, 10)
     ref = ss.bootstrap((d,), np.median, confidence_level=0.8, n_resamples=2000, method="percentile",
                        random_state=np.random.default_rng(0))
-    assert (median_difference(d) == median_difference(d, 0.95, 0, 2000),
-            (median_difference(d, 0.8).low, median_difference(d, 0.8).high) == tuple(ref.confidence_interval)) == \
-        (True, True)
+    assert median_difference(d) == median_difference(d, 0.95, 0, 2000)
+    assert (median_difference(d, 0.8).low, median_difference(d, 0.8).high) == tuple(ref.confidence_interval)
 
 
 def test_unknown_interval_method_names_value_and_choices():
     with pytest.raises(InputError) as e:
         mean_interval(X, "wald")
-    assert (e.value.value, "'t' or 'bootstrap'" in e.value.expected) == ("wald", True)
+    assert e.value.value == "wald"
+    assert "'t' or 'bootstrap'" in e.value.expected
 
 
 def test_unpaired_lengths_name_the_shapes():
     with pytest.raises(InputError) as e:
         paired_p_value([1.0, 2.0], [1.0])
-    assert (e.value.value, "same runs" in e.value.expected) == (((2,), (1,)), True)
+    assert e.value.value == ((2,), (1,))
+    assert "same runs" in e.value.expected
 
 
 def test_two_pairs_are_tested():
@@ -328,9 +361,9 @@ def test_notes_say_why_there_is_no_statistic():
     det = _table({"a": [1.0] * 3, "b": [2.0] * 3}, random={"a": False, "b": False})
     one = _table({"a": [1.0], "b": [2.0]})
     mc = _table({"a": X, "b": X + 1})
-    assert (det.notes, one.notes, mc.notes) == (
-        ["deterministic: no confidence interval or p-value (every run of every row is identical)"],
-        ["one run: no confidence interval or p-value"], [])
+    assert det.notes == ["deterministic: no confidence interval or p-value (every run of every row is identical)"]
+    assert one.notes == ["one run: no confidence interval or p-value"]
+    assert mc.notes == []
 
 
 def test_the_first_metric_alone_picks_the_best_row():
@@ -342,4 +375,6 @@ def test_the_first_metric_alone_picks_the_best_row():
 @pytest.mark.parametrize("d, has_interval", [([0.1, 0.3], True), ([0.2] * 5, False), ([0.4], False)])
 def test_median_difference_interval_needs_two_distinct_values(d, has_interval):
     iv = median_difference(d, resamples=200)
-    assert (iv.value, iv.n, iv.low is not None) == (np.median(d), len(d), has_interval)
+    assert iv.value == np.median(d)
+    assert iv.n == len(d)
+    assert (iv.low is not None) == has_interval

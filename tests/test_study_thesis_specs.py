@@ -52,8 +52,9 @@ def test_planar_spec_tuning_finds_the_scripts_gains(planar, reference):
     want = GOLDEN["planar"][f"tune/{reference}/6x3/True"]
     rec = planar.records[f"tune/pid-pso-{reference}"]
     got = {f"{g}.{j}": rec["gains"][g][j] for g in ("kp", "ki", "kd") for j in (0, 1)}
-    assert (got, rec["evaluations"], rec["cost"]) == (pytest.approx({k: want[k] for k in got}, rel=1e-12),
-                                                      want["evaluations"], pytest.approx(want["tuning_rmse"], rel=1e-12))
+    assert got == pytest.approx({k: want[k] for k in got}, rel=1e-12)
+    assert rec["evaluations"] == want["evaluations"]
+    assert rec["cost"] == pytest.approx(want["tuning_rmse"], rel=1e-12)
 
 
 # -- the PID laws: studies/specs/planar_pid_laws.toml at the planar script's --quick sizes ----------
@@ -276,7 +277,8 @@ def test_mico_spec_rows_equal_the_scripts_golden_numbers(mico, ours, golden):
 def test_the_algorithm_2_row_with_the_model_b0_differs_from_eq_3_18_s_and_stays_finite(mico):
     rec = mico.records["row/adrc-model-prediction/circle/step"]["per_run"]
     other = mico.records["row/adrc-model/circle/step"]["per_run"]
-    assert (all(x == x for x in rec["mae_q1"]), rec["mae_q1"] != other["mae_q1"]) == (True, True)
+    assert all(x == x for x in rec["mae_q1"])
+    assert rec["mae_q1"] != other["mae_q1"]
 
 
 def test_the_committed_mico_spec_is_what_its_generator_writes():
@@ -317,7 +319,9 @@ def test_the_docs_quote_the_published_spec_vs_script_comparison():
     readme = " ".join((ROOT / "README.md").read_text().split())
     specs = " ".join((ROOT / "docs" / "study_specs.md").read_text().split())
     said = f"all {n} cells compared" if bad == 0 else f"{n - bad} of {n} cells"
-    assert (said in readme, said in specs, len(lines) - 1) == (True, True, bad)
+    assert said in readme
+    assert said in specs
+    assert len(lines) - 1 == bad
 
 
 def test_the_docs_state_the_one_difference_and_that_threads_do_not_explain_it():
@@ -327,7 +331,9 @@ def test_the_docs_state_the_one_difference_and_that_threads_do_not_explain_it():
     tlbo = next(r for r in rows if r[:2] == ["multi-step", "tlbo"])
     specs = " ".join((ROOT / "docs" / "study_specs.md").read_text().split())
     differs = [line for line in lines[1:] if "nnmpc-tlbo/multi-step" in line]
-    assert (len(differs), f"{float(tlbo[3])!r}" in specs, "refute that cause" in specs) == (1, True, True)
+    assert len(differs) == 1
+    assert f"{float(tlbo[3])!r}" in specs
+    assert "refute that cause" in specs
 
 
 def test_the_readme_quotes_the_published_pid_law_table():
@@ -341,8 +347,8 @@ def test_the_readme_quotes_the_published_pid_law_table():
     quoted = (f"spectral radius {rho['parallel (ours)']}", f"ρ = {rho['ideal (ISA)']} / {rho['series']}",
               f"{row['ideal (ISA)'][3]} / {row['series'][3]} against its {row['ideal (ISA)'][4]}")
     unstable = [k for k, v in row.items() if "UNSTABLE" in v[10]]
-    assert ([q for q in quoted if q not in readme], sorted(unstable)) == \
-        ([], sorted(["parallel (ours)", "parallel, backward-Euler integrator", "parallel, derivative of the measurement",
+    assert [q for q in quoted if q not in readme] == []
+    assert sorted(unstable) == (sorted(["parallel (ours)", "parallel, backward-Euler integrator", "parallel, derivative of the measurement",
                      "parallel, derivative filter Tf = Ts", "series, backward-Euler integrator"]))
 
 
@@ -356,10 +362,12 @@ def test_docs_quote_the_published_thesis_gain_puma_run():
     ratio = {c: mean[c] / mean["ctc"] for c in ("pid-parallel", "pid-series", "pid-ideal")}
     claims = re.search(r"the parallel PID is (\d+)x worse than the CTC, the series one (\d+)x, the ideal one "
                        r"\(Ki = kp ki = 1e6\) over (\d+)x", doc).groups()
-    assert (f"angles is {mean['ctc']} rad" in doc, min(mean, key=mean.get),
-            int(claims[0]) == round(ratio["pid-parallel"]), int(claims[1]) == round(ratio["pid-series"]),
-            ratio["pid-ideal"] > int(claims[2]), mean["fctc-unit-scalings"] == mean["fctc-no-fuzzy"]) == \
-        (True, "ctc", True, True, True, True)
+    assert f"angles is {mean['ctc']} rad" in doc
+    assert min(mean, key=mean.get) == "ctc"
+    assert int(claims[0]) == round(ratio["pid-parallel"])
+    assert int(claims[1]) == round(ratio["pid-series"])
+    assert ratio["pid-ideal"] > int(claims[2])
+    assert mean["fctc-unit-scalings"] == mean["fctc-no-fuzzy"]
 
 
 def test_the_readme_quotes_the_later_specs_wall_times():
@@ -385,8 +393,10 @@ def test_docs_state_the_published_equal_evaluation_ordering(reference):
             for line in path.read_text().splitlines() if line.startswith("| ") and "(mean [" not in line}
     doc = " ".join((ROOT / "docs" / "studies.md").read_text().split())
     order = sorted(["nnmpc-tlbo-4x10", "nnmpc-pso", "nnmpc-tlbo-8x5", "nnmpc-aoa"], key=mean.get)
-    assert (order, "TLBO 4 x 10 stays ahead of PSO and AOA" in doc, "TLBO 8 x 5 falls behind PSO but stays ahead of AOA"
-            in doc) == (["nnmpc-tlbo-4x10", "nnmpc-pso", "nnmpc-tlbo-8x5", "nnmpc-aoa"], True, True)
+    assert order == ["nnmpc-tlbo-4x10", "nnmpc-pso", "nnmpc-tlbo-8x5", "nnmpc-aoa"]
+    assert "TLBO 4 x 10 stays ahead of PSO and AOA" in doc
+    assert ("TLBO 8 x 5 falls behind PSO but stays ahead of AOA"
+            in doc)
 
 
 # -- CTC model readings: studies/specs/planar_ctc_models.toml at the planar script's --quick sizes --

@@ -84,27 +84,30 @@ def test_consistency_script_runs(capsys):
     sys.argv = ["thesis_consistency.py"]
     runpy.run_path(str(Path(__file__).resolve().parents[1] / "studies" / "thesis_consistency.py"), run_name="__main__")
     out = capsys.readouterr().out
-    assert ("3 violations" in out, "Table 2.6: none common to all rows" in out,
-            f"Table 2.15: {ALL_SUMS}" in out) == (True, True, True)
+    assert "3 violations" in out
+    assert "Table 2.6: none common to all rows" in out
+    assert f"Table 2.15: {ALL_SUMS}" in out
 
 
 def test_transcribed_prediction_tables_3_4_and_4_1_have_every_horizon():
     t = load_tables()
-    assert ([r["row"] for r in t["3.4"].rows], [r["row"] for r in t["4.1"].rows],
-            t["4.1"].value("h", "10", "RMSE q4")) == (["1", "2", "4", "7", "10", "15"], ["1", "2", "3", "5", "10"], 0.168985)
+    assert [r["row"] for r in t["3.4"].rows] == ["1", "2", "4", "7", "10", "15"]
+    assert [r["row"] for r in t["4.1"].rows] == ["1", "2", "3", "5", "10"]
+    assert t["4.1"].value("h", "10", "RMSE q4") == 0.168985
 
 
 def test_a_single_run_row_must_reach_rmse2_equal_n_mse_under_the_sqrt_sum_reading():
     # RMSE^2 / MSE = 1.5: below n = 2, possible for averaged runs, not for a row that cannot vary
     row = [[0.02, 1e-3, 0.03873]]
-    assert (SQRT_SUM in _excluded(check_tables(_table(row, single=True))),
-            SQRT_SUM in _excluded(check_tables(_table(row)))) == (True, False)
+    assert SQRT_SUM in _excluded(check_tables(_table(row, single=True)))
+    assert not (SQRT_SUM in _excluded(check_tables(_table(row))))
 
 
 def test_the_summed_reading_allows_a_single_run_ratio_between_1_and_n():
     found = check_tables(_table([[0.02, 1e-3, 0.03873]], single=True))
     possible = next(f.message for f in found if f.check == "readings")
-    assert (ALL_SUMS in possible, SQRT_SUM in possible) == (True, False)
+    assert ALL_SUMS in possible
+    assert not (SQRT_SUM in possible)
 
 
 def test_the_summed_reading_needs_mae_at_most_rmse():
@@ -121,7 +124,8 @@ def test_table_readings_lists_the_rows_that_exclude_each_reading():
     tabs = _table([[0.02, 1e-3, 0.03873], [0.0095, 4.2e-5, 0.0088]])
     tabs["T"].rows[0]["single_run"] = True
     ex = table_readings(tabs["T"], check_tables(tabs))
-    assert (ex[SQRT_SUM], ex[ALL_SUMS]) == (["g / 0"], ["g / 1"])
+    assert ex[SQRT_SUM] == ["g / 0"]
+    assert ex[ALL_SUMS] == ["g / 1"]
 
 
 def test_a_prediction_error_that_falls_with_the_horizon_is_reported():
@@ -145,8 +149,9 @@ def test_a_rising_r2_is_reported_beyond_its_printed_digit_only():
 def test_table_4_2_s_peak_error_is_checked_against_e0_under_each_unit_reading():
     found = [f for f in check_tables() if f.table == "4.2" and f.check == "peak vs initial error"]
     joint3 = next(f.message for f in found if f.group == "3" and f.row == "PP-NNMPC")
-    assert (len(found), "e(0) = +0.26 deg" in joint3, joint3.endswith("fits q0 in rad, metrics in deg")) == \
-        (8, True, True)
+    assert len(found) == 8
+    assert "e(0) = +0.26 deg" in joint3
+    assert joint3.endswith("fits q0 in rad, metrics in deg")
 
 
 def test_the_peak_check_scales_the_bound_by_the_overshoot():
@@ -176,8 +181,9 @@ def test_flag_notes_explain_each_flagged_row_of_the_tables_asked_for():
 
     found = check_tables()
     note = flag_notes(("2.10",), found)
-    assert ("Table 2.10 multi-step / +50% output is flagged (duplicated cells)" in note, "3.10" in note,
-            flag_notes(("2.6",), found)) == (True, False, "")
+    assert "Table 2.10 multi-step / +50% output is flagged (duplicated cells)" in note
+    assert not ("3.10" in note)
+    assert flag_notes(("2.6",), found) == ""
 
 
 # -- horizon monotonicity, by its structured fields -------------------------------------------------
@@ -193,13 +199,20 @@ def _mono(found):
 
 def test_a_falling_rmse_is_reported_with_its_column_horizons_and_values():
     (f,) = _mono(check_tables(_horizons(["RMSE z"], [(1, [0.037]), (2, [0.0354]), (3, [0.0386])])))
-    assert (f.table, f.group, f.row, f.violation, f.data["column"], f.data["direction"], f.data["h"],
-            f.data["values"]) == ("T", "h", "2", False, "RMSE z", "falls", ("1", "2"), (0.037, 0.0354))
+    assert f.table == "T"
+    assert f.group == "h"
+    assert f.row == "2"
+    assert f.violation == False
+    assert f.data["column"] == "RMSE z"
+    assert f.data["direction"] == "falls"
+    assert f.data["h"] == ("1", "2")
+    assert f.data["values"] == (0.037, 0.0354)
 
 
 def test_a_rising_r2_is_reported_as_rising():
     (f,) = _mono(check_tables(_horizons(["R2 z"], [(1, [0.9981]), (2, [0.9995])])))
-    assert (f.data["direction"], f.data["tolerance"]) == ("rises", pytest.approx(1e-4))
+    assert f.data["direction"] == "rises"
+    assert f.data["tolerance"] == pytest.approx(1e-4)
 
 
 @pytest.mark.parametrize("cols, rows", [
@@ -244,9 +257,10 @@ def test_the_peak_check_bounds_each_unit_reading_of_a_degree_q0():
     import math
 
     f = _peak(_peak_table())
-    assert (f.data["e0"], f.data["e0_rad"], f.data["peak"], f.data["bounds"]) == \
-        (0.5, pytest.approx(0.5 * math.pi / 180), pytest.approx(0.4),
-         pytest.approx({"q0 and metrics in one unit": 0.5, "q0 in deg, metrics in rad": 0.5 * math.pi / 180,
+    assert f.data["e0"] == 0.5
+    assert f.data["e0_rad"] == pytest.approx(0.5 * math.pi / 180)
+    assert f.data["peak"] == pytest.approx(0.4)
+    assert f.data["bounds"] == (pytest.approx({"q0 and metrics in one unit": 0.5, "q0 in deg, metrics in rad": 0.5 * math.pi / 180,
                         "q0 in rad, metrics in deg": 0.5 * 180 / math.pi}))
 
 
@@ -258,8 +272,8 @@ def test_the_peak_check_of_a_radian_q0_has_its_two_readings():
     import math
 
     f = _peak(_peak_table(unit="rad"))
-    assert (f.data["e0_rad"], f.data["bounds"]) == \
-        (pytest.approx(0.5), pytest.approx({"q0 and metrics in rad": 0.5, "metrics in deg": 0.5 * 180 / math.pi}))
+    assert f.data["e0_rad"] == pytest.approx(0.5)
+    assert f.data["bounds"] == pytest.approx({"q0 and metrics in rad": 0.5, "metrics in deg": 0.5 * 180 / math.pi})
 
 
 def test_the_peak_check_measures_e0_from_the_reference_start():
@@ -273,14 +287,16 @@ def test_without_an_overshoot_column_the_bound_is_e0_itself():
 def test_an_overshoot_above_100_percent_widens_the_bound_and_one_below_does_not():
     wide = _peak(_peak_table(overshoot=150.0)).data["bounds"]["q0 and metrics in one unit"]
     small = _peak(_peak_table(overshoot=30.0)).data["bounds"]["q0 and metrics in one unit"]
-    assert (wide, small) == (pytest.approx(0.75), pytest.approx(0.5))
+    assert wide == pytest.approx(0.75)
+    assert small == pytest.approx(0.5)
 
 
 def test_a_missing_row_names_the_group_and_row_and_the_rows_there_are():
     t = load_tables()["2.6"]
     with pytest.raises(errors.InputError) as exc:
         t.value("multi-step", "LQR", "MAE")
-    assert (exc.value.value, "('multi-step', 'PID')" in exc.value.expected) == (("multi-step", "LQR"), True)
+    assert exc.value.value == ("multi-step", "LQR")
+    assert "('multi-step', 'PID')" in exc.value.expected
 
 
 # -- every reading's bounds at their boundaries (n = 2 joints, 4 printed digits: tol = 1e-3) ---------
@@ -329,8 +345,8 @@ def test_a_mae_beyond_a_sqrt_mse_excludes_the_reading(reading):
 def test_a_mae_beyond_b_rmse_excludes_the_reading(reading):
     a, b, lo, hi = BOUNDS[reading]
     rmse = (hi * MSE) ** 0.5
-    assert (_status(b * rmse * (1 + 2 * TOL), rmse)[reading], _status(b * rmse * (1 + 0.5 * TOL), rmse)[reading]) == \
-        (False, True)
+    assert _status(b * rmse * (1 + 2 * TOL), rmse)[reading] == False
+    assert _status(b * rmse * (1 + 0.5 * TOL), rmse)[reading] == True
 
 
 @pytest.mark.parametrize("reading", list(BOUNDS))
@@ -345,8 +361,9 @@ def test_a_single_run_below_lo_mse_excludes_the_reading_and_an_averaged_one_does
     a, b, lo, hi = BOUNDS[reading]
     below = (lo * MSE * (1 - 6 * TOL)) ** 0.5
     near = (lo * MSE * (1 - 1.5 * TOL)) ** 0.5
-    assert (_status(1e-6, below, single=True)[reading], _status(1e-6, below)[reading],
-            _status(1e-6, near, single=True)[reading]) == (False, True, True)
+    assert _status(1e-6, below, single=True)[reading] == False
+    assert _status(1e-6, below)[reading] == True
+    assert _status(1e-6, near, single=True)[reading] == True
 
 
 def test_rows_without_mse_or_without_both_mae_and_rmse_are_not_checked():
@@ -367,8 +384,8 @@ def test_a_per_joint_table_has_the_one_joint_reading_only():
 def test_a_reading_s_exclusion_names_the_bound_it_breaks():
     found = check_tables(_table([[0.2, 1e-2, 0.1]]))
     msg = next(f.message for f in found if f.check == "metric bounds")  # (impossible under every reading)
-    assert ("all means over joints: MAE = 0.2 > sqrt(MSE) = 0.1, MAE = 0.2 > RMSE = 0.1" in msg,
-            f"{SQRT_SUM}: MAE = 0.2 > 1.41421 RMSE = 0.1414" in msg) == (True, True)
+    assert "all means over joints: MAE = 0.2 > sqrt(MSE) = 0.1, MAE = 0.2 > RMSE = 0.1" in msg
+    assert f"{SQRT_SUM}: MAE = 0.2 > 1.41421 RMSE = 0.1414" in msg
 
 
 def test_the_published_consistency_output_is_what_the_script_prints(capsys):

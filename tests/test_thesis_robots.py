@@ -32,7 +32,8 @@ def sdh_transform(theta, d, a, alpha):
 def test_shipped_urdf_is_what_the_generator_writes(name):
     urdf, meta = thesis.build(name)
     r = robot(name)
-    assert (r.urdf_path.read_text(), r.urdf_path.with_suffix(".json").read_text()) == (urdf, meta)
+    assert r.urdf_path.read_text() == urdf
+    assert r.urdf_path.with_suffix(".json").read_text() == meta
 
 
 def _puma_mdh_model(armature: bool):

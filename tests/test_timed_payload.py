@@ -50,7 +50,8 @@ def test_before_the_grip_the_run_is_the_nominal_one_and_after_it_is_not(arm):
     a = _sim(arm, PayloadChange(0.7, during=[(0.2, 0.4)]))
     nominal = _sim(arm)
     # the payload acts on the period starting at t = 0.2 (sample 20): q(21) is the first to differ
-    assert (np.array_equal(a.q[:, :21], nominal.q[:, :21]), bool(np.all(a.q[0, 21] != nominal.q[0, 21]))) == (True, True)
+    assert np.array_equal(a.q[:, :21], nominal.q[:, :21])
+    assert bool(np.all(a.q[0, 21] != nominal.q[0, 21]))
 
 
 def test_the_payload_schedule_equals_a_hand_switched_plant(arm):
@@ -76,8 +77,8 @@ def test_per_run_masses_of_a_timed_payload(arm):
     res = simulate(arm, Hold(), _ref(), runs=2, q0=[0.3, -0.4],
                    scenario=Scenario(PayloadChange([arm.payload, 0.9], during=[(0.1, 0.3)])))
     nominal = _sim(arm)
-    assert (float(np.max(np.abs(res.q[0] - nominal.q[0]))) <= 1e-13,
-            float(np.max(np.abs(res.q[1] - nominal.q[0]))) > 1e-6) == (True, True)
+    assert float(np.max(np.abs(res.q[0] - nominal.q[0]))) <= 1e-13
+    assert float(np.max(np.abs(res.q[1] - nominal.q[0]))) > 1e-6
 
 
 @pytest.mark.parametrize("during", [[(0.3, 0.2)], [(0.0, 0.2), (0.1, 0.3)], [(0.2, 0.3), (0.0, 0.1)], [],
@@ -118,7 +119,8 @@ def test_overshoot_bounds_of_a_ramp_hold_the_move_target():
     lo, hi = overshoot_bounds(ref, 5.0, q0=[0.0])
     want_hi = np.r_[np.inf, np.full(7, 1.05), np.full(4, np.inf)]
     want_lo = np.r_[np.full(8, -np.inf), np.full(4, 0.5 - 0.025)]
-    assert (np.array_equal(hi[:, 0], want_hi), np.allclose(lo[:, 0], want_lo, rtol=0, atol=1e-15)) == (True, True)
+    assert np.array_equal(hi[:, 0], want_hi)
+    assert np.allclose(lo[:, 0], want_lo, rtol=0, atol=1e-15)
 
 
 def test_overshoot_bounds_of_trapezoidal_moves_never_cut_the_reference():
@@ -134,7 +136,8 @@ def test_arrival_times_are_the_samples_the_via_points_are_reached():
     ks = [int(round(a / 0.02)) for a in ref.meta["arrival"]]
     reached = [bool(np.allclose(ref.q[k], v, rtol=0, atol=1e-12)) for k, v in zip(ks, via)]
     before = [bool(np.any(np.abs(ref.q[k - 1] - v) > 1e-9)) for k, v in zip(ks[1:], via[1:])]
-    assert (reached, before) == ([True] * 4, [True] * 3)
+    assert reached == [True] * 4
+    assert before == [True] * 3
 
 
 def test_each_move_starts_after_the_dwell_at_its_via_point():
@@ -144,7 +147,8 @@ def test_each_move_starts_after_the_dwell_at_its_via_point():
     arr = ref.meta["arrival"]
     held = [bool(np.all(ref.q[int(round(a / 0.02)):int(round(s / 0.02)) + 1, 0] == v[0]))
             for a, s, v in zip(arr, starts, via)]
-    assert (np.allclose(np.array(starts) - np.array(arr[:2]), 0.3), held) == (True, [True, True])
+    assert np.allclose(np.array(starts) - np.array(arr[:2]), 0.3)
+    assert held == [True, True]
 
 
 # ---------------------------------------------------------------- edges of the interval rules
@@ -155,11 +159,11 @@ def test_an_untimed_change_has_no_intervals():
 @pytest.mark.parametrize("during", [[(0.3, 0.2)], [(0.0, 0.2), (0.1, 0.3)], [(0.0, 0.1), (0.2, 0.3), (0.25, 0.4)],
                                     [[0.0, float("inf")]], [("a", "b")]])
 def test_the_refused_intervals_are_quoted_as_given(arm, during):
-    import re
-
     with pytest.raises(InputError) as raised:
         _sim(arm, PayloadChange(0.5, during=during))
     assert raised.value.field == "PayloadChange.during"
+    assert repr(raised.value.value) == repr(during)
+    assert raised.value.expected.startswith("a list of")
 
 
 def test_an_empty_interval_array_is_refused(arm):
@@ -172,7 +176,8 @@ def test_an_empty_interval_holds_nothing_and_touching_intervals_join(arm):
     nominal, joined = _sim(arm), _sim(arm, PayloadChange(0.7, during=[(0.1, 0.3)]))
     empty = _sim(arm, PayloadChange(0.7, during=[(0.2, 0.2)]))
     touching = _sim(arm, PayloadChange(0.7, during=[(0.1, 0.2), (0.2, 0.3)]))
-    assert (np.array_equal(empty.q, nominal.q), np.array_equal(touching.q, joined.q)) == (True, True)
+    assert np.array_equal(empty.q, nominal.q)
+    assert np.array_equal(touching.q, joined.q)
 
 
 def test_one_load_released_as_the_next_is_gripped_is_allowed(arm):
@@ -208,8 +213,10 @@ def test_a_user_component_sees_the_sampling_time_and_the_nominal_parameters(arm)
             seen.update(Ts=ctx.Ts, p=np.array(ctx.nominal_parameters), lim=np.array(ctx.effort_limits))
 
     _sim(arm, Probe())
-    assert (seen["Ts"], np.array_equal(seen["p"], arm.nominal_parameters), seen["p"].dtype,
-            np.array_equal(seen["lim"], arm.effort_limits)) == (0.01, True, np.float64, True)
+    assert seen["Ts"] == 0.01
+    assert np.array_equal(seen["p"], arm.nominal_parameters)
+    assert seen["p"].dtype == np.float64
+    assert np.array_equal(seen["lim"], arm.effort_limits)
 
 
 def test_overshoot_bounds_scale_with_the_move_not_its_end_value():
@@ -218,19 +225,22 @@ def test_overshoot_bounds_scale_with_the_move_not_its_end_value():
     q = np.array([0.2, 0.6, 1.0, 1.0, 0.6, 0.6])[:, None]
     ref = Reference(np.arange(6) * 0.1, q, 0 * q, 0 * q)
     lo, hi = overshoot_bounds(ref, 5.0, q0=[0.0])
-    assert (np.allclose(hi[:4, 0], [0.2 + 0.05 * 0.2, 1.04, 1.04, 1.04], rtol=0, atol=1e-15),
-            np.allclose(lo[4:, 0], 0.6 - 0.05 * 0.4, rtol=0, atol=1e-15),
-            bool(np.all(np.isinf(lo[:4, 0])) and np.all(np.isinf(hi[4:, 0])))) == (True, True, True)
+    assert np.allclose(hi[:4, 0], [0.2 + 0.05 * 0.2, 1.04, 1.04, 1.04], rtol=0, atol=1e-15)
+    assert np.allclose(lo[4:, 0], 0.6 - 0.05 * 0.4, rtol=0, atol=1e-15)
+    assert bool(np.all(np.isinf(lo[:4, 0])) and np.all(np.isinf(hi[4:, 0])))
 
 
 def test_overshoot_bounds_without_q0_start_unbounded_until_the_first_move():
     q = np.array([0.0, 0.5, 1.0, 1.0])[:, None]
     lo, hi = overshoot_bounds(Reference(np.arange(4) * 0.1, q, 0 * q, 0 * q), 5.0)
-    assert (float(hi[0, 0]), float(lo[0, 0]), float(hi[1, 0])) == (np.inf, -np.inf, 1.05)
+    assert float(hi[0, 0]) == np.inf
+    assert float(lo[0, 0]) == -np.inf
+    assert float(hi[1, 0]) == 1.05
 
 
 def test_scenario_names():
     from symctl.sim import InputDisturbance
 
-    assert (Scenario().name, Scenario(PayloadChange(1.0), InputDisturbance(0.1)).name,
-            Scenario(PayloadChange(1.0), name="lab").name) == ("nominal", "PayloadChange+InputDisturbance", "lab")
+    assert Scenario().name == "nominal"
+    assert Scenario(PayloadChange(1.0), InputDisturbance(0.1)).name == "PayloadChange+InputDisturbance"
+    assert Scenario(PayloadChange(1.0), name="lab").name == "lab"

@@ -57,7 +57,8 @@ def test_task_paths_have_consistent_analytic_derivatives(make):
 def test_spiral_ends_on_the_circle():
     p = spiral_to_circle([0, 0, 0], 0.0, 0.1, 1.0, 1.0, 1e-3)
     r = np.linalg.norm(p.x[:, :2], axis=1)
-    assert (abs(r[0]) < 1e-12, np.allclose(r[p.t >= 1.0], 0.1, atol=1e-12)) == (True, True)
+    assert abs(r[0]) < 1e-12
+    assert np.allclose(r[p.t >= 1.0], 0.1, atol=1e-12)
 
 
 def test_square_visits_its_four_corners():
@@ -112,7 +113,8 @@ def test_task_to_joint_velocities_map_to_task_velocities():
     ref = task_to_joint(r, path, q, joints=[0, 1, 2])
     v = np.array([np.array(r.jacobian(ref.q[k]))[:3] @ ref.dq[k] for k in range(len(ref))])
     fd = np.gradient(ref.dq, ref.t, axis=0)
-    assert (np.abs(v - path.dx).max() < 1e-9, np.abs(fd - ref.ddq)[2:-2].max() < 1e-2) == (True, True)
+    assert np.abs(v - path.dx).max() < 1e-9
+    assert np.abs(fd - ref.ddq)[2:-2].max() < 1e-2
 
 
 def test_window_longer_than_reference_is_an_error():
@@ -138,7 +140,8 @@ def test_the_ik_stops_at_a_finite_lower_joint_limit():
     target = np.asarray(r.fk([-3.3, 0.4]))[:3, 3]
     q = ik.solve(target[None], q_start=[-3.1, 0.4])[0]
     lo = r.position_limits[:, 0]
-    assert (bool(np.all(q >= lo - 1e-9)), float(np.linalg.norm(np.asarray(r.fk(q))[:3, 3] - target)) < 1e-6) == (True, True)
+    assert bool(np.all(q >= lo - 1e-9))
+    assert float(np.linalg.norm(np.asarray(r.fk(q))[:3, 3] - target)) < 1e-6
 
 
 def test_the_ik_starts_from_the_given_configuration():
@@ -149,7 +152,8 @@ def test_the_ik_starts_from_the_given_configuration():
     target = np.asarray(r.fk(q_true))[:3, 3]
     mirrored = ik.solve(target[None], q_start=[0.3 + 0.9, -0.9])[0]
     near = ik.solve(target[None], q_start=[0.35, 0.85])[0]
-    assert (np.allclose(near, q_true, atol=1e-5), bool(mirrored[1] < 0)) == (True, True)
+    assert np.allclose(near, q_true, atol=1e-5)
+    assert bool(mirrored[1] < 0)
 
 
 def test_the_window_past_the_end_holds_the_last_sample():
@@ -158,4 +162,5 @@ def test_the_window_past_the_end_holds_the_last_sample():
     ref = sinusoid(0.5, 1.0, 0.1, 0.01, offset=[0.0])  # consecutive samples differ
     K = len(ref.t)
     w = ref.window(K - 2, 3)
-    assert (w[:, 0].tolist(), float(ref.q[-1, 0]) != float(ref.q[-2, 0])) == ([float(ref.q[-1, 0])] * 3, True)
+    assert w[:, 0].tolist() == [float(ref.q[-1, 0])] * 3
+    assert float(ref.q[-1, 0]) != float(ref.q[-2, 0])

@@ -14,7 +14,10 @@ TS = 0.125  # exact in binary: sample times are exact, so a < / <= slip at an ed
 
 def test_time_grid_has_duration_over_ts_plus_one_samples_and_ends_at_the_duration():
     t = time_grid(1.0, TS)
-    assert (len(t), t[0], t[-1], float(np.max(np.abs(np.diff(t) - TS)))) == (9, 0.0, 1.0, 0.0)
+    assert len(t) == 9
+    assert t[0] == 0.0
+    assert t[-1] == 1.0
+    assert float(np.max(np.abs(np.diff(t) - TS))) == 0.0
 
 
 def test_multi_step_values_sample_by_sample():
@@ -22,8 +25,12 @@ def test_multi_step_values_sample_by_sample():
     # edges at 0.25 and 0.75 s: the new set-point starts exactly at its edge
     want = [[1.0, -1.0], [1.0, -1.0], [2.0, 0.5], [2.0, 0.5], [2.0, 0.5], [2.0, 0.5], [3.0, 0.0], [3.0, 0.0],
             [3.0, 0.0]]
-    assert (ref.q.tolist(), float(np.abs(ref.dq).max()), float(np.abs(ref.ddq).max()), ref.name, ref.Ts,
-            ref.meta["durations"]) == (want, 0.0, 0.0, "multi-step", TS, [0.25, 0.5, 0.25])
+    assert ref.q.tolist() == want
+    assert float(np.abs(ref.dq).max()) == 0.0
+    assert float(np.abs(ref.ddq).max()) == 0.0
+    assert ref.name == "multi-step"
+    assert ref.Ts == TS
+    assert ref.meta["durations"] == [0.25, 0.5, 0.25]
 
 
 def test_sinusoid_equals_its_closed_form_per_joint():
@@ -34,13 +41,15 @@ def test_sinusoid_equals_its_closed_form_per_joint():
     dq = np.stack([A[j] * 2 * np.pi * f[j] * np.cos(2 * np.pi * f[j] * t + ph[j]) for j in range(2)], axis=1)
     ddq = np.stack([-A[j] * (2 * np.pi * f[j]) ** 2 * np.sin(2 * np.pi * f[j] * t + ph[j]) for j in range(2)], axis=1)
     err = max(np.abs(ref.q - q).max(), np.abs(ref.dq - dq).max(), np.abs(ref.ddq - ddq).max())
-    assert (ref.q.shape, err < 1e-12) == ((17, 2), True)
+    assert ref.q.shape == (17, 2)
+    assert err < 1e-12
 
 
 def test_sinusoid_broadcasts_a_scalar_amplitude_over_the_joints_of_the_offset():
     ref = sinusoid(1.0, 0.25, 1.0, TS, offset=[0.0, 1.0, 2.0])
-    assert (ref.n, float(ref.q[2, 2]), float(ref.q[2, 0])) == (3, 2.0 + np.sin(2 * np.pi * 0.25 * 0.25),
-                                                              np.sin(2 * np.pi * 0.25 * 0.25))
+    assert ref.n == 3
+    assert float(ref.q[2, 2]) == 2.0 + np.sin(2 * np.pi * 0.25 * 0.25)
+    assert float(ref.q[2, 0]) == np.sin(2 * np.pi * 0.25 * 0.25)
 
 
 @pytest.mark.parametrize("kind, peak_speed", [("cubic", 1.5), ("quintic", 1.875)])
@@ -49,10 +58,15 @@ def test_point_to_point_midpoint_peak_speed_and_hold(kind, peak_speed):
     (quintic) at the midpoint; after the move the position is held at qf with zero derivatives."""
     ref = point_to_point([0.0], [1.0], 1.0, TS, kind=kind, hold=0.5)
     mid = 4  # t = 0.5
-    assert (len(ref), abs(ref.q[mid, 0] - 0.5) < 1e-15, abs(ref.dq[mid, 0] - peak_speed) < 1e-12,
-            ref.q[0, 0], ref.dq[0, 0], abs(ref.q[8, 0] - 1.0) < 1e-14, ref.q[-1, 0] == ref.q[8, 0],
-            float(np.abs(ref.dq[9:]).max()), float(np.abs(ref.ddq[9:]).max())) == \
-        (13, True, True, 0.0, 0.0, True, True, 0.0, 0.0)
+    assert len(ref) == 13
+    assert abs(ref.q[mid, 0] - 0.5) < 1e-15
+    assert abs(ref.dq[mid, 0] - peak_speed) < 1e-12
+    assert ref.q[0, 0] == 0.0
+    assert ref.dq[0, 0] == 0.0
+    assert abs(ref.q[8, 0] - 1.0) < 1e-14
+    assert ref.q[-1, 0] == ref.q[8, 0]
+    assert float(np.abs(ref.dq[9:]).max()) == 0.0
+    assert float(np.abs(ref.ddq[9:]).max()) == 0.0
 
 
 @pytest.mark.parametrize("kind", ["linear", "cubic", "quintic"])
@@ -61,8 +75,11 @@ def test_time_laws_go_from_0_to_1_and_their_derivatives_are_those_of_the_polynom
     s, ds, dds = time_law(tau, kind)
     poly = {"linear": [0, 1], "cubic": [0, 0, 3, -2], "quintic": [0, 0, 0, 10, -15, 6]}[kind]
     P = np.polynomial.Polynomial(poly)
-    assert (s[0], s[-1], np.allclose(s, P(tau), atol=1e-15), np.allclose(ds, P.deriv()(tau), atol=1e-13),
-            np.allclose(dds, P.deriv(2)(tau), atol=1e-12)) == (0.0, 1.0, True, True, True)
+    assert s[0] == 0.0
+    assert s[-1] == 1.0
+    assert np.allclose(s, P(tau), atol=1e-15)
+    assert np.allclose(ds, P.deriv()(tau), atol=1e-13)
+    assert np.allclose(dds, P.deriv(2)(tau), atol=1e-12)
 
 
 def test_time_law_clips_outside_the_unit_interval():
@@ -87,8 +104,9 @@ def test_circle_radius_plane_angle_and_speed():
 def test_circle_phase_sets_the_starting_point_and_cubic_timing_starts_and_stops_at_rest():
     a = circle([0, 0, 0], 1.0, 1.0, TS, phase=0.0)
     b = circle([0, 0, 0], 1.0, 1.0, TS, phase=np.pi, timing="cubic")
-    assert (np.allclose(a.x[0], -b.x[0], atol=1e-15), float(np.abs(b.dx[[0, -1]]).max()) < 1e-15,
-            float(np.abs(a.dx[0]).max()) > 1.0) == (True, True, True)
+    assert np.allclose(a.x[0], -b.x[0], atol=1e-15)
+    assert float(np.abs(b.dx[[0, -1]]).max()) < 1e-15
+    assert float(np.abs(a.dx[0]).max()) > 1.0
 
 
 def test_spiral_radius_follows_the_quintic_law_then_stays_and_the_angle_rate_is_constant():
@@ -98,17 +116,18 @@ def test_spiral_radius_follows_the_quintic_law_then_stays_and_the_angle_rate_is_
     s = np.clip(t / Tsp, 0, 1)
     radius = r0 + (r1 - r0) * (10 * s**3 - 15 * s**4 + 6 * s**5)
     ang = np.unwrap(np.arctan2(path.x[:, 1], path.x[:, 0]) - np.arctan2(path.x[0, 1], path.x[0, 0]))
-    assert (float(np.abs(np.linalg.norm(path.x, axis=1) - radius).max()) < 1e-15,
-            float(np.abs(ang - 2 * np.pi * tps * t).max()) < 1e-12, float(np.abs(path.x[:, 2]).max()),
-            len(t)) == (True, True, 0.0, 17)
+    assert float(np.abs(np.linalg.norm(path.x, axis=1) - radius).max()) < 1e-15
+    assert float(np.abs(ang - 2 * np.pi * tps * t).max()) < 1e-12
+    assert float(np.abs(path.x[:, 2]).max()) == 0.0
+    assert len(t) == 17
 
 
 def test_spiral_velocity_is_the_derivative_of_its_position():
     path = spiral_to_circle([0.1, 0.2, 0.3], 0.03, 0.1, 0.5, 0.5, 1e-4, turns_per_second=1.0)
     fd = (path.x[2:] - path.x[:-2]) / 2e-4
     fdd = (path.x[2:] - 2 * path.x[1:-1] + path.x[:-2]) / 1e-8
-    assert (float(np.abs(fd - path.dx[1:-1]).max()) < 1e-6, float(np.abs(fdd - path.ddx[1:-1]).max()) < 1e-3) == \
-        (True, True)
+    assert float(np.abs(fd - path.dx[1:-1]).max()) < 1e-6
+    assert float(np.abs(fdd - path.ddx[1:-1]).max()) < 1e-3
 
 
 def test_square_corners_side_lengths_and_stops():
@@ -125,23 +144,31 @@ def test_square_corners_side_lengths_and_stops():
 
 def test_window_holds_the_last_sample_past_the_end_and_starts_after_k():
     ref = multi_step([[1.0], [2.0], [3.0]], [0.25, 0.25, 0.25], TS)  # 7 samples
-    assert (ref.window(0, 3).ravel().tolist(), ref.window(4, 4).ravel().tolist(),
-            ref.window(2, 3, start=0).ravel().tolist()) == ([1.0, 2.0, 2.0], [3.0, 3.0, 3.0, 3.0], [2.0, 2.0, 3.0, 3.0])
+    assert ref.window(0, 3).ravel().tolist() == [1.0, 2.0, 2.0]
+    assert ref.window(4, 4).ravel().tolist() == [3.0, 3.0, 3.0, 3.0]
+    assert ref.window(2, 3, start=0).ravel().tolist() == [2.0, 2.0, 3.0, 3.0]
 
 
 def test_with_joints_embeds_the_moving_joints_and_holds_the_others():
     ref = sinusoid([1.0, 2.0], 1.0, 0.5, TS)
     big = ref.with_joints(4, [1, 3], [0.1, 0.2, 0.3, 0.4])
-    assert (big.n, np.array_equal(big.q[:, [1, 3]], ref.q), np.array_equal(big.dq[:, [1, 3]], ref.dq),
-            np.array_equal(big.ddq[:, [1, 3]], ref.ddq), big.q[:, 0].tolist() == [0.1] * 5,
-            big.q[:, 2].tolist() == [0.3] * 5, float(np.abs(big.dq[:, [0, 2]]).max()),
-            big.meta["joints"]) == (4, True, True, True, True, True, 0.0, [1, 3])
+    assert big.n == 4
+    assert np.array_equal(big.q[:, [1, 3]], ref.q)
+    assert np.array_equal(big.dq[:, [1, 3]], ref.dq)
+    assert np.array_equal(big.ddq[:, [1, 3]], ref.ddq)
+    assert big.q[:, 0].tolist() == [0.1] * 5
+    assert big.q[:, 2].tolist() == [0.3] * 5
+    assert float(np.abs(big.dq[:, [0, 2]]).max()) == 0.0
+    assert big.meta["joints"] == [1, 3]
 
 
 def test_reference_properties():
     ref = Reference(np.arange(4) * 0.5 + 1.0, np.zeros((4, 2)), np.zeros((4, 2)), np.zeros((4, 2)))
     one = Reference(np.array([0.0]), np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1)))
-    assert (ref.n, ref.Ts, len(ref), one.Ts) == (2, 0.5, 4, 0.0)
+    assert ref.n == 2
+    assert ref.Ts == 0.5
+    assert len(ref) == 4
+    assert one.Ts == 0.0
 
 
 @pytest.mark.parametrize("elbow", [1, -1])
@@ -156,16 +183,17 @@ def test_scara_ik_is_inverted_by_the_planar_forward_kinematics_written_out(elbow
     x, y = rad * np.cos(ang), rad * np.sin(ang)
     q1, q2 = scara_ik(x, y, l1, l2, elbow=elbow)
     fx, fy = l1 * np.cos(q1) + l2 * np.cos(q1 + q2), l1 * np.sin(q1) + l2 * np.sin(q1 + q2)
-    assert (max(np.abs(fx - x).max(), np.abs(fy - y).max()) < 1e-12, bool(np.all(np.sign(q2) == elbow))) == \
-        (True, True)
+    assert max(np.abs(fx - x).max(), np.abs(fy - y).max()) < 1e-12
+    assert bool(np.all(np.sign(q2) == elbow))
 
 
 def test_scara_ik_reaches_the_workspace_boundary_without_error():
     from symctl.traj import scara_ik
 
     q1, q2 = scara_ik(np.array([0.7, 0.0]), np.array([0.0, 0.1]), 0.4, 0.3)
-    assert (abs(float(q2[0])) < 1e-7, abs(float(q1[0])) < 1e-7, abs(abs(float(q2[1])) - np.pi) < 1e-7) == \
-        (True, True, True)
+    assert abs(float(q2[0])) < 1e-7
+    assert abs(float(q1[0])) < 1e-7
+    assert abs(abs(float(q2[1])) - np.pi) < 1e-7
 
 
 def test_task_to_joint_velocity_and_acceleration_of_the_planar_arm_by_hand():
@@ -191,10 +219,14 @@ def test_task_to_joint_velocity_and_acceleration_of_the_planar_arm_by_hand():
     path = TaskPath(np.array([0.0, 0.01]), fk, path_dx, path_ddx, name="by hand", meta={"kind": "test"})
     ref = task_to_joint(arm, path, q)
     named = task_to_joint(arm, path, q, frame=arm.ee_frame, name="renamed")
-    assert (J.shape, float(np.abs(ref.dq - dq_true).max()) < 1e-9, float(np.abs(ref.ddq - ddq_true).max()) < 1e-6,
-            ref.meta, ref.name, ref.x is path.x or np.array_equal(ref.x, path.x), named.name,
-            float(np.abs(named.ddq - ref.ddq).max()) < 1e-12) == \
-        ((3, 2), True, True, {"kind": "test", "joints": [0, 1]}, "by hand", True, "renamed", True)
+    assert J.shape == (3, 2)
+    assert float(np.abs(ref.dq - dq_true).max()) < 1e-9
+    assert float(np.abs(ref.ddq - ddq_true).max()) < 1e-6
+    assert ref.meta == {"kind": "test", "joints": [0, 1]}
+    assert ref.name == "by hand"
+    assert ref.x is path.x or np.array_equal(ref.x, path.x)
+    assert named.name == "renamed"
+    assert float(np.abs(named.ddq - ref.ddq).max()) < 1e-12
 
 
 def test_circle_starts_where_its_documented_plane_basis_says():
@@ -216,18 +248,12 @@ def test_default_names_and_meta_of_every_reference():
         square([0, 0, 0], 0.1, 0.25, TS)
     ms, sn = multi_step([[0.0]], [0.5], TS), sinusoid([0.5], [1.0], 0.5, TS, offset=[0.1], phase=[0.2])
     p2p = point_to_point([0.0], [1.0], 0.5, TS, kind="cubic", hold=0.25)
-    assert ((c.name, c.meta["kind"], c.meta["radius"], c.meta["turns"], c.meta["timing"], c.meta["normal"]),
-            (s.name, s.meta["kind"], s.meta["r_start"], s.meta["turns_per_second"]),
-            (sq.name, sq.meta["kind"], sq.meta["side"], sq.meta["timing"]),
-            (ms.name, ms.meta["kind"], ms.meta["setpoints"]),
-            (sn.name, sn.meta["kind"], sn.meta["amplitude"], sn.meta["frequency_hz"], sn.meta["offset"], sn.meta["phase"]),
-            (p2p.name, p2p.meta["kind"], p2p.meta["q0"], p2p.meta["qf"], p2p.meta["duration"], p2p.meta["hold"])) == \
-        (("circle", "circle", 0.1, 2.0, "linear", [0.0, 0.0, 1.0]),
-         ("spiral-to-circle", "spiral_to_circle", 0.0, 0.25),
-         ("square", "square", 0.1, "quintic"),
-         ("multi-step", "multi_step", [[0.0]]),
-         ("sinusoid", "sinusoid", [0.5], [1.0], [0.1], [0.2]),
-         ("cubic point-to-point", "cubic", [0.0], [1.0], 0.5, 0.25))
+    assert (c.name, c.meta["kind"], c.meta["radius"], c.meta["turns"], c.meta["timing"], c.meta["normal"]) == ("circle", "circle", 0.1, 2.0, "linear", [0.0, 0.0, 1.0])
+    assert (s.name, s.meta["kind"], s.meta["r_start"], s.meta["turns_per_second"]) == ("spiral-to-circle", "spiral_to_circle", 0.0, 0.25)
+    assert (sq.name, sq.meta["kind"], sq.meta["side"], sq.meta["timing"]) == ("square", "square", 0.1, "quintic")
+    assert (ms.name, ms.meta["kind"], ms.meta["setpoints"]) == ("multi-step", "multi_step", [[0.0]])
+    assert (sn.name, sn.meta["kind"], sn.meta["amplitude"], sn.meta["frequency_hz"], sn.meta["offset"], sn.meta["phase"]) == ("sinusoid", "sinusoid", [0.5], [1.0], [0.1], [0.2])
+    assert (p2p.name, p2p.meta["kind"], p2p.meta["q0"], p2p.meta["qf"], p2p.meta["duration"], p2p.meta["hold"]) == ("cubic point-to-point", "cubic", [0.0], [1.0], 0.5, 0.25)
 
 
 def test_numerical_ik_holds_the_fixed_joints_reaches_a_named_frame_and_prints_nothing(capfd):
@@ -246,9 +272,11 @@ def test_numerical_ik_holds_the_fixed_joints_reaches_a_named_frame_and_prints_no
     q = NumericalIK(r, joints=[0, 1, 2], q_fixed=q_fixed).solve([x], q_start=[0.1, 0.4, -0.2, 0, 0, 0])
     q5 = NumericalIK(r, joints=[0, 1, 2], q_fixed=q_fixed, frame="link5").solve([x5], q_start=[0.1, 0.4, -0.2, 0, 0, 0])
     out = capfd.readouterr()
-    assert (q[0, 3:].tolist(), float(np.abs(np.array(r.fk(q[0]))[:3, 3] - x).max()) < 1e-6,
-            float(np.abs(np.array(r.fk_frame("link5")(q5[0]))[:3, 3] - x5).max()) < 1e-6, out.out, out.err) == \
-        ([0.3, -0.4, 0.5], True, True, "", "")
+    assert q[0, 3:].tolist() == [0.3, -0.4, 0.5]
+    assert float(np.abs(np.array(r.fk(q[0]))[:3, 3] - x).max()) < 1e-6
+    assert float(np.abs(np.array(r.fk_frame("link5")(q5[0]))[:3, 3] - x5).max()) < 1e-6
+    assert out.out == ""
+    assert out.err == ""
 
 
 def test_numerical_ik_refuses_a_joint_index_equal_to_the_joint_count():
@@ -289,8 +317,10 @@ def test_newton_ik_solves_a_smooth_path_without_ipopt_and_ipopt_ik_calls_it_per_
         q = ik.solve(path.x, q_start=first[0])         # along the path: the counted solves
         x = np.array([np.array(r.fk(qk))[:3, 3] for qk in q])
         counts[method] = (n[0], float(np.abs(x - path.x).max()) < 1e-6)
-    assert (counts["newton"][1], counts["ipopt"][1], counts["ipopt"][0] == len(path.x),
-            counts["newton"][0]) == (True, True, True, 0)
+    assert counts["newton"][1] == True
+    assert counts["ipopt"][1] == True
+    assert counts["ipopt"][0] == len(path.x)
+    assert counts["newton"][0] == 0
 
 
 def test_ik_start_may_be_the_moving_joints_only_or_a_full_configuration():
@@ -320,9 +350,9 @@ def test_mico_ik_on_the_workspace_boundary_is_finite_and_exact():
             pts.append([R * np.cos(a) * np.cos(0.4), R * np.cos(a) * np.sin(0.4), l1 + R * np.sin(a)])
     pts = np.array(pts)
     q1, q2, q3 = mico_ik(pts[:, 0], pts[:, 1], pts[:, 2], l1, l2, l3, l4)
-    assert (bool(np.all(np.isfinite(np.concatenate([q1, q2, q3])))),
-            np.allclose(np.abs(q3[:3]), np.pi / 2, atol=1e-6), np.allclose(np.abs(q3[3:]), np.pi / 2, atol=1e-6)) == \
-        (True, True, True)
+    assert bool(np.all(np.isfinite(np.concatenate([q1, q2, q3]))))
+    assert np.allclose(np.abs(q3[:3]), np.pi / 2, atol=1e-6)
+    assert np.allclose(np.abs(q3[3:]), np.pi / 2, atol=1e-6)
 
 
 def test_square_every_sample_and_its_acceleration_by_the_quintic_law():
@@ -340,37 +370,44 @@ def test_square_every_sample_and_its_acceleration_by_the_quintic_law():
         D = corners[seg + 1] - corners[seg]
         want_x.append(corners[seg] + s_ * D)
         want_ddx.append(dds / T**2 * D)
-    assert (len(path.t), float(np.abs(path.x - want_x).max()) < 1e-15,
-            float(np.abs(path.ddx - want_ddx).max()) < 1e-12) == (17, True, True)
+    assert len(path.t) == 17
+    assert float(np.abs(path.x - want_x).max()) < 1e-15
+    assert float(np.abs(path.ddx - want_ddx).max()) < 1e-12
 
 
 def test_circle_in_an_oblique_plane_keeps_its_radius():
     n = np.array([1.0, 2.0, 2.0]) / 3.0
     path = circle([0.0, 0.0, 0.0], 0.3, 1.0, TS, normal=(1, 2, 2))
-    assert (float(np.abs(np.linalg.norm(path.x, axis=1) - 0.3).max()) < 1e-15,
-            float(np.abs(path.x @ n).max()) < 1e-15) == (True, True)
+    assert float(np.abs(np.linalg.norm(path.x, axis=1) - 0.3).max()) < 1e-15
+    assert float(np.abs(path.x @ n).max()) < 1e-15
 
 
 def test_sinusoid_defaults_per_joint_frequencies_and_zero_frequency():
     a = sinusoid(1.0, 1.0, 1.0, TS)                       # offset 0, phase 0: starts at 0
     b = sinusoid(1.0, [0.5, 1.0], 1.0, TS)                # two joints from the frequencies
     c = sinusoid([0.3], 0.0, 1.0, TS, offset=[0.2], phase=[np.pi / 2])  # f = 0: constant
-    assert (a.q[0, 0], b.n, float(b.q[2, 0]), float(b.q[2, 1]), float(np.ptp(c.q)), float(c.q[0, 0])) == \
-        (0.0, 2, np.sin(2 * np.pi * 0.5 * 0.25), np.sin(2 * np.pi * 1.0 * 0.25), 0.0, 0.5)
+    assert a.q[0, 0] == 0.0
+    assert b.n == 2
+    assert float(b.q[2, 0]) == np.sin(2 * np.pi * 0.5 * 0.25)
+    assert float(b.q[2, 1]) == np.sin(2 * np.pi * 1.0 * 0.25)
+    assert float(np.ptp(c.q)) == 0.0
+    assert float(c.q[0, 0]) == 0.5
 
 
 def test_cubic_move_keeps_its_acceleration_at_the_final_sample_of_the_move():
     """The cubic's acceleration at t = T is -6 (qf - q0) / T^2 (it is zero only after the move)."""
     ref = point_to_point([0.0], [1.0], 1.0, TS, kind="cubic", hold=0.25)
-    assert (abs(ref.ddq[8, 0] + 6.0) < 1e-12, ref.ddq[9, 0], ref.ddq[0, 0] == 6.0) == (True, 0.0, True)
+    assert abs(ref.ddq[8, 0] + 6.0) < 1e-12
+    assert ref.ddq[9, 0] == 0.0
+    assert ref.ddq[0, 0] == 6.0
 
 
 def test_circle_with_a_cubic_time_law_has_the_acceleration_of_its_position():
     path = circle([0.1, 0.2, 0.3], 0.2, 1.0, 1e-4, turns=2.0, timing="cubic", normal=(1, 2, 2))
     fdd = (path.x[2:] - 2 * path.x[1:-1] + path.x[:-2]) / 1e-8
     fd = (path.x[2:] - path.x[:-2]) / 2e-4
-    assert (float(np.abs(fd - path.dx[1:-1]).max()) < 1e-5, float(np.abs(fdd - path.ddx[1:-1]).max()) < 1e-2) == \
-        (True, True)
+    assert float(np.abs(fd - path.dx[1:-1]).max()) < 1e-5
+    assert float(np.abs(fdd - path.ddx[1:-1]).max()) < 1e-2
 
 
 def test_every_path_records_its_whole_definition():
@@ -378,13 +415,13 @@ def test_every_path_records_its_whole_definition():
     s = spiral_to_circle([1, 2, 3], 0.02, 0.1, 0.5, 0.5, TS, turns_per_second=0.5, normal=(0, 0, 2))
     q = square([1, 2, 3], 0.2, 0.25, TS, normal=(1, 0, 0), timing="cubic")
     p = sinusoid(1.0, 0.5, 1.0, TS, phase=[0.0, 0.5, 1.0])  # the joint count from the phases alone
-    assert (c.meta, s.meta, q.meta, p.n) == (
-        {"kind": "circle", "center": [1.0, 2.0, 3.0], "radius": 0.1, "turns": 2.0, "duration": 1.0,
-         "normal": [0.0, 1.0, 0.0], "timing": "cubic"},
-        {"kind": "spiral_to_circle", "center": [1.0, 2.0, 3.0], "r_start": 0.02, "radius": 0.1, "spiral_time": 0.5,
-         "circle_time": 0.5, "turns_per_second": 0.5, "normal": [0.0, 0.0, 2.0]},
-        {"kind": "square", "center": [1.0, 2.0, 3.0], "side": 0.2, "side_time": 0.25, "normal": [1.0, 0.0, 0.0],
-         "timing": "cubic"}, 3)
+    assert c.meta == ({"kind": "circle", "center": [1.0, 2.0, 3.0], "radius": 0.1, "turns": 2.0, "duration": 1.0,
+         "normal": [0.0, 1.0, 0.0], "timing": "cubic"})
+    assert s.meta == ({"kind": "spiral_to_circle", "center": [1.0, 2.0, 3.0], "r_start": 0.02, "radius": 0.1, "spiral_time": 0.5,
+         "circle_time": 0.5, "turns_per_second": 0.5, "normal": [0.0, 0.0, 2.0]})
+    assert q.meta == ({"kind": "square", "center": [1.0, 2.0, 3.0], "side": 0.2, "side_time": 0.25, "normal": [1.0, 0.0, 0.0],
+         "timing": "cubic"})
+    assert p.n == 3
 
 
 @pytest.mark.parametrize("scale, reachable", [(1 + 1e-13, True), (1 + 1e-6, False)])
@@ -419,5 +456,6 @@ def test_task_to_joint_of_the_first_joint_only_and_of_another_frame():
     dx = np.array([J[:, 0] * 0.7, J[:, 0] * 0.7])  # only joint 1 moves
     path = TaskPath(np.array([0.0, 0.01]), np.zeros((2, 3)), dx, np.zeros((2, 3)))
     ref = task_to_joint(arm, path, q, joints=[0], frame="link2")
-    assert (np.allclose(ref.dq[0], [0.7, 0.0], atol=1e-12), ref.meta["joints"], float(np.abs(ref.dq[:, 1]).max())) == \
-        (True, [0], 0.0)
+    assert np.allclose(ref.dq[0], [0.7, 0.0], atol=1e-12)
+    assert ref.meta["joints"] == [0]
+    assert float(np.abs(ref.dq[:, 1]).max()) == 0.0

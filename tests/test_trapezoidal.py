@@ -14,15 +14,16 @@ VM, AM, TS = [2.0, 1.0, 0.2], [4.0, 3.0, 1.0], 0.01
 
 def test_no_joint_exceeds_its_velocity_or_acceleration_limit():
     r = trapezoidal(VIA, VM, AM, TS, dwell=0.1)
-    assert (bool(np.all(np.abs(r.dq) <= np.array(VM) * (1 + 1e-12))),
-            bool(np.all(np.abs(r.ddq) <= np.array(AM) * (1 + 1e-12)))) == (True, True)
+    assert bool(np.all(np.abs(r.dq) <= np.array(VM) * (1 + 1e-12)))
+    assert bool(np.all(np.abs(r.ddq) <= np.array(AM) * (1 + 1e-12)))
 
 
 def test_every_via_point_is_reached_on_a_sample_at_rest_and_held_for_the_dwell():
     r = trapezoidal(VIA, VM, AM, TS, dwell=0.1)
     hits = [np.flatnonzero(np.all(np.abs(r.q - p) < 1e-12, axis=1)) for p in np.array(VIA)]
     # the first via point is held for 10 samples before moving, each later one for 11 (reached + dwell)
-    assert ([len(h) for h in hits], bool(np.all(r.dq[np.concatenate(hits)] == 0.0))) == ([11, 11, 11, 11], True)
+    assert [len(h) for h in hits] == [11, 11, 11, 11]
+    assert bool(np.all(r.dq[np.concatenate(hits)] == 0.0))
 
 
 def test_the_position_is_the_integral_of_the_velocity_and_the_velocity_of_the_acceleration():
@@ -33,33 +34,42 @@ def test_the_position_is_the_integral_of_the_velocity_and_the_velocity_of_the_ac
     dq_err = np.abs(np.diff(r.q, axis=0) - TS * 0.5 * (r.dq[1:] + r.dq[:-1]))
     a_err = np.abs(np.diff(r.dq, axis=0) - TS * r.ddq[:-1])
     segments = len(VIA) - 1
-    assert (float(dq_err.max()) <= max(AM) * TS ** 2, int(np.sum(a_err > 1e-9, axis=0).max()) <= 2 * segments,
-            int(np.sum(dq_err > 1e-12, axis=0).max()) <= 2 * segments) == (True, True, True)
+    assert float(dq_err.max()) <= max(AM) * TS ** 2
+    assert int(np.sum(a_err > 1e-9, axis=0).max()) <= 2 * segments
+    assert int(np.sum(dq_err > 1e-12, axis=0).max()) <= 2 * segments
 
 
 def test_the_time_grid_name_and_metadata():
     r = trapezoidal(VIA, VM, AM, TS, dwell=0.05)
-    assert (r.t[:3].tolist(), r.name, sorted(r.meta), r.meta["kind"], r.meta["dwell"], len(r.meta["segments"]),
-            sorted(r.meta["segments"][0])) == \
-        ([0.0, TS, 2 * TS], "trapezoidal", ["a_max", "arrival", "dwell", "kind", "segments", "v_max", "via_points"],
-         "trapezoidal", 0.05, 3, ["cruise", "duration", "minimum", "start"])
+    assert r.t[:3].tolist() == [0.0, TS, 2 * TS]
+    assert r.name == "trapezoidal"
+    assert sorted(r.meta) == ["a_max", "arrival", "dwell", "kind", "segments", "v_max", "via_points"]
+    assert r.meta["kind"] == "trapezoidal"
+    assert r.meta["dwell"] == 0.05
+    assert len(r.meta["segments"]) == 3
+    assert sorted(r.meta["segments"][0]) == ["cruise", "duration", "minimum", "start"]
 
 
 def test_deceleration_starts_on_the_sample_where_its_phase_begins():
     """d = 3, v = 1.5, a = 3: accelerate 0.5 s, cruise 1.5 s, decelerate from t = 2.0 s (sample 200)."""
     r = trapezoidal([[0.0], [3.0]], 1.5, 3.0, 0.01)
-    assert (r.ddq[49, 0], r.ddq[50, 0], r.ddq[199, 0], r.ddq[200, 0]) == (3.0, 0.0, 0.0, -3.0)
+    assert r.ddq[49, 0] == 3.0
+    assert r.ddq[50, 0] == 0.0
+    assert r.ddq[199, 0] == 0.0
+    assert r.ddq[200, 0] == -3.0
 
 
 def test_the_cruise_threshold_is_v_squared_over_a():
     """v = 2, a = 2: v^2 / a = 2 <= d = 3 cruises (T = d / v + v / a = 2.5), d = 1 is a triangle."""
-    assert (float(segment_time(3.0, 2.0, 2.0)), float(segment_time(1.0, 2.0, 2.0))) == \
-        (pytest.approx(2.5), pytest.approx(2 * np.sqrt(0.5)))
+    assert float(segment_time(3.0, 2.0, 2.0)) == pytest.approx(2.5)
+    assert float(segment_time(1.0, 2.0, 2.0)) == pytest.approx(2 * np.sqrt(0.5))
 
 
 def test_a_move_shorter_than_a_sample_takes_one_sample():
     r = trapezoidal([[0.0], [1e-6]], 1.0, 1.0, 0.01)
-    assert (r.meta["segments"][0]["duration"], len(r.t), float(r.q[1, 0])) == (0.01, 2, 1e-6)
+    assert r.meta["segments"][0]["duration"] == 0.01
+    assert len(r.t) == 2
+    assert float(r.q[1, 0]) == 1e-6
 
 
 def test_the_slowest_joint_of_each_segment_moves_in_its_least_time_and_the_others_finish_with_it():
@@ -67,7 +77,8 @@ def test_the_slowest_joint_of_each_segment_moves_in_its_least_time_and_the_other
     d = np.diff(np.array(VIA), axis=0)
     for seg, dk in zip(r.meta["segments"], d):
         T_min = max(abs(x) / v + v / a if abs(x) >= v * v / a else 2 * np.sqrt(abs(x) / a) for x, v, a in zip(dk, VM, AM))
-        assert (abs(seg["minimum"] - T_min) < 1e-12, -1e-12 <= seg["duration"] - T_min < TS + 1e-12) == (True, True)
+        assert abs(seg["minimum"] - T_min) < 1e-12
+        assert -1e-12 <= seg["duration"] - T_min < TS + 1e-12
 
 
 def test_a_short_move_is_a_triangle_that_peaks_below_the_speed_limit():
@@ -82,12 +93,14 @@ def test_a_short_move_is_a_triangle_that_peaks_below_the_speed_limit():
 def test_a_long_move_cruises_at_the_speed_limit():
     r = trapezoidal([[0.0], [3.0]], 1.5, 3.0, 0.01)
     cruising = np.isclose(r.dq[:, 0], 1.5, rtol=0, atol=1e-12)
-    assert (int(cruising.sum()) > 50, float(segment_time(3.0, 1.5, 3.0))) == (True, pytest.approx(3.0 / 1.5 + 1.5 / 3.0))
+    assert int(cruising.sum()) > 50
+    assert float(segment_time(3.0, 1.5, 3.0)) == pytest.approx(3.0 / 1.5 + 1.5 / 3.0)
 
 
 def test_a_joint_that_does_not_move_stays_at_rest():
     r = trapezoidal([[0.0, 0.3], [1.0, 0.3]], 1.0, 2.0, 0.01)
-    assert (bool(np.all(r.q[:, 1] == 0.3)), bool(np.all(r.dq[:, 1] == 0.0))) == (True, True)
+    assert bool(np.all(r.q[:, 1] == 0.3))
+    assert bool(np.all(r.dq[:, 1] == 0.0))
 
 
 @pytest.mark.parametrize("kw, field", [({"via_points": [[0.0]]}, "via_points"), ({"v_max": 0.0}, "v_max"),

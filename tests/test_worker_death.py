@@ -63,4 +63,5 @@ def test_a_worker_dies_with_its_killed_parent(mode):
             os.killpg(parent.pid, signal.SIGKILL)  # whatever is left of the group
         except ProcessLookupError:
             pass
-    assert (alive_before, gone_after) == (True, True)
+    assert alive_before == True
+    assert gone_after == True

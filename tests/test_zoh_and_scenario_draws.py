@@ -30,9 +30,11 @@ def test_parameter_uncertainty_is_uniform_on_its_interval():
     s = p[:, 1:]
     # U(1 - s, 1 + s): mean 1, variance (2 s)^2 / 12, inside the interval, every quarter equally full
     quarters = np.histogram(s, bins=4, range=(1 - spread, 1 + spread))[0] / s.size
-    assert (abs(s.mean() - 1) < 3e-3, abs(s.var() - (2 * spread) ** 2 / 12) < 3e-4,
-            s.min() >= 1 - spread and s.max() <= 1 + spread, np.allclose(quarters, 0.25, atol=0.01),
-            np.allclose(p[:, 0], 0.0)) == (True, True, True, True, True)
+    assert abs(s.mean() - 1) < 3e-3
+    assert abs(s.var() - (2 * spread) ** 2 / 12) < 3e-4
+    assert s.min() >= 1 - spread and s.max() <= 1 + spread
+    assert np.allclose(quarters, 0.25, atol=0.01)
+    assert np.allclose(p[:, 0], 0.0)
 
 
 def test_parameter_uncertainty_depends_on_the_seed_only():
@@ -57,9 +59,11 @@ def test_measurement_noise_mean_variance_clip_and_joints():
     from scipy.stats import norm
     k = 1.5
     clipped_var = 0.02 ** 2 * (1 - 2 * k * norm.pdf(k) - 2 * (1 - k ** 2) * norm.sf(k))
-    assert (abs(dev[:, 0].var() - clipped_var) < 0.02 * clipped_var, np.abs(dev).max() <= 0.03 + 1e-15,
-            abs(w[:, 1].mean() + 0.02) < 1e-4, abs(dev[:, 1].std() - 0.01) < 1e-4,
-            np.all(w[:, 2] == 0.0)) == (True, True, True, True, True)
+    assert abs(dev[:, 0].var() - clipped_var) < 0.02 * clipped_var
+    assert np.abs(dev).max() <= 0.03 + 1e-15
+    assert abs(w[:, 1].mean() + 0.02) < 1e-4
+    assert abs(dev[:, 1].std() - 0.01) < 1e-4
+    assert np.all(w[:, 2] == 0.0)
 
 
 def test_noise_restricted_to_joints():
