@@ -164,3 +164,18 @@ def test_an_output_disturbance_at_the_end_reaches_the_last_measurement():
     d = res.y[0] - res.q[0]
     assert np.allclose(d[-1], [0.1, 0.0])
     assert np.allclose(d[:-1], 0.0)
+
+
+# --- the drive protocol -------------------------------------------------------------------------------
+
+def test_both_drives_offer_every_member_of_the_drive_protocol():
+    import typing
+
+    from symctl.sim.drives import MotorDrive, PlantDrive, TorqueDrive
+
+    members = [m for m in vars(PlantDrive) if not m.startswith("_")]
+    assert sorted(members) == ["commit", "finish", "meta", "record", "step"]
+    for cls in (TorqueDrive, MotorDrive):
+        missing = [m for m in members if vars(cls).get(m) is None]
+        assert missing == [], cls.__name__
+    assert typing.get_type_hints(PlantDrive.commit)["return"] is type(None)

@@ -13,6 +13,7 @@ from symctl.traj.reference import Reference
 from symctl.validate import check_choice, check_float, check_int, per_run, refuse_floating_base
 from symctl.streams import check_first_run
 
+from .drives import MotorDrive, TorqueDrive
 from .plant import Plant
 from .result import SimResult
 from .scenario import Scenario
@@ -108,7 +109,7 @@ def simulate(robot, controller, reference, *, runs: int = 1, scenario: Scenario 
     rec = _Recording(B, K, n, q, dq)
     reset_controller(controller, B, first_run)
     batch = plant.batch(B)
-    drive = _TorqueDrive(batch, scenario) if act is None else _MotorDrive(batch, scenario, act, B, K, n)
+    drive = TorqueDrive(batch, scenario) if act is None else MotorDrive(batch, scenario, act, B, K, n)
     steps = range(K - 1)
     if progress:
         from tqdm import tqdm
@@ -214,63 +215,6 @@ def _command(controller, k, y, dy, reference, rec, B, n, diverged):
         u = np.where(finite[:, None], u, 0.0)
     rec.UC[:, k] = u
     return u, finite
-
-
-class _TorqueDrive:
-    """The plant driven by joint torques: the scenario's input disturbance and limit, then one
-    ZOH period.  (The drive protocol: ``step`` -> (q, dq, applied torque) with its own extra
-    states pending, ``commit(alive)`` keeps them, ``record(k)``, ``meta()`` its entries of the result's
-    meta, ``finish(result, div_at, meta)``.)"""
-
-    def __init__(self, batch, scenario):
-        self.batch, self.scenario = batch, scenario
-
-    def step(self, k, t, q, dq, u, params):
-        return self.batch(q, dq, self.scenario.drive(k, t, q, u), params)
-
-    def commit(self, alive) -> None:
-        pass
-
-    def record(self, k) -> None:
-        pass
-
-    def meta(self) -> dict:
-        return {}
-
-    def finish(self, res, div_at, meta) -> None:
-        pass
-
-
-class _MotorDrive:
-    """The plant driven through DC motors (ActuatedPlant): the command becomes armature voltages;
-    the motors' currents are extra states, recorded with the voltages."""
-
-    def __init__(self, batch, scenario, act, B, K, n):
-        self.batch, self.scenario, self.act = batch, scenario, act
-        self.cur = np.zeros((B, act.n_current))
-        self.CUR = np.zeros((B, K, act.n_current))
-        self.VOLT = np.empty((B, K - 1, n))
-        self._pending = None
-
-    def step(self, k, t, q, dq, u, params):
-        self.VOLT[:, k] = volts = self.act.voltage(u + self.scenario.input(k, t, q))
-        q_new, dq_new, self._pending, ua = self.batch(q, dq, self.cur, volts, params)
-        return q_new, dq_new, ua
-
-    def commit(self, alive) -> None:
-        self.cur = self._pending if alive is None else np.where(alive[:, None], self._pending, self.cur)
-
-    def record(self, k) -> None:
-        self.CUR[:, k + 1] = self.cur
-
-    def meta(self) -> dict:
-        return {"actuators": self.act.describe()}
-
-    def finish(self, res, div_at, meta) -> None:
-        for b in np.flatnonzero(div_at >= 0):
-            self.CUR[b, div_at[b]:] = np.nan
-            self.VOLT[b, div_at[b] - 1:] = np.nan
-        res.current, res.voltage = self.CUR, self.VOLT
 
 
 class _Recording:
