@@ -65,7 +65,21 @@ class RobotNotFoundError(SymctlError, FileNotFoundError):
 
 
 class URDFError(SymctlError, ValueError):
-    """A URDF file is malformed or describes something symctl cannot model."""
+    """A URDF file is malformed or describes something symctl cannot model.
+
+    ``where`` names the file, link or joint at fault (``"joint 'shoulder' <limit>"``, ``"link
+    'arm'"``, ``"URDF file 'x.urdf'"``; empty when the error has no single place) and ``problem``
+    what is wrong with it; the message is ``"{where}: {problem}"``.
+    """
+
+    def __init__(self, where: str, problem: str | None = None):
+        if problem is None:  # (one argument: a message naming no single place)
+            where, problem = "", where
+        self.where, self.problem = str(where), str(problem)
+        super().__init__(f"{self.where}: {self.problem}" if self.where else self.problem)
+
+    def __reduce__(self):
+        return (type(self), (self.where, self.problem))
 
 
 class UnsupportedJointError(URDFError):

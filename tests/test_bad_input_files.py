@@ -171,15 +171,19 @@ def test_non_positive_sampling_time(tmp_path, Ts):
 def test_inconsistent_predictor_shapes(tmp_path):
     from symctl.nn.narx import NARXPredictor
     p = _predictor_file(tmp_path)
-    with pytest.raises(errors.FileFormatError, match="MLP.b1"):
+    with pytest.raises(errors.FileFormatError) as raised:
         NARXPredictor.load(_rewrite(p, net0_b1=np.zeros(99)))
+    assert raised.value.path.endswith("predictor.npz")
+    assert "MLP.b1" in raised.value.problem
 
 
 def test_inconsistent_result_shapes(tmp_path):
     from symctl.sim import SimResult
     p = _result_file(tmp_path)
-    with pytest.raises(errors.FileFormatError, match="'u' has shape"):
+    with pytest.raises(errors.FileFormatError) as raised:
         SimResult.load(_rewrite(p, u=np.zeros((2, 1, 2))))
+    assert raised.value.path.endswith("result.npz")
+    assert "'u' has shape" in raised.value.problem
 
 
 def test_diverged_runs_load_with_their_nan(tmp_path):

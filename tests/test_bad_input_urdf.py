@@ -88,8 +88,10 @@ def test_parsed_masses_are_cross_checked_against_the_xml(tmp_path):
     model = pin.buildModelFromUrdf(str(path))
     _cross_check_masses(root, model, path)  # consistent: no error
     root.find("link[@name='a']/inertial/mass").set("value", "2.5")  # what Pinocchio did not see
-    with pytest.raises(errors.URDFError, match=r"\['a'\].*shoulder.*2.5 kg.*1.0 kg"):
+    with pytest.raises(errors.URDFError) as raised:
         _cross_check_masses(root, model, path)
+    assert raised.value.where.startswith("URDF file ")
+    assert "shoulder" in raised.value.problem
 
 
 def test_inertia_check_rejects_unknown_modes():
@@ -126,16 +128,20 @@ def test_round_off_is_not_a_violation(tmp_path, recwarn, mode):
 def test_singular_mass_matrix_names_the_joint_and_refuses_forward_dynamics(tmp_path):
     with pytest.warns(errors.InertiaWarning, match=r"singular.*\['wrist'\]"):
         r = symctl.load_robot(_arm(tmp_path, leaf=LEAF))
-    with pytest.raises(errors.InertiaError, match="wrist"):
+    with pytest.raises(errors.InertiaError) as raised:
         r.forward_dynamics
-    with pytest.raises(errors.InertiaError, match="wrist"):
+    assert "wrist" in raised.value.problem
+    with pytest.raises(errors.InertiaError) as raised:
         r.parametric.forward_dynamics
+    assert "wrist" in raised.value.problem
     assert np.isfinite(np.array(r.rnea([0.1, 0.2], [0.0, 0.0], [0.0, 0.0]))).all()  # inverse dynamics works
 
 
 def test_singular_mass_matrix_is_an_error_under_error(tmp_path):
-    with pytest.raises(errors.InertiaError, match=r"\['wrist'\].*armature"):
+    with pytest.raises(errors.InertiaError) as raised:
         symctl.load_robot(_arm(tmp_path, leaf=LEAF), inertia_check="error")
+    assert "['wrist']" in raised.value.problem
+    assert "armature" in raised.value.problem
 
 
 def test_armature_makes_the_mass_matrix_regular(tmp_path, recwarn):

@@ -39,13 +39,17 @@ def test_unknown_robot_name_lists_choices():
 def test_malformed_xml(tmp_path):
     p = tmp_path / "bad.urdf"
     p.write_text("<robot name='x'><link name='a'></robot>")
-    with pytest.raises(errors.URDFError, match="malformed XML"):
+    with pytest.raises(errors.URDFError) as raised:
         symctl.load_robot(p)
+    assert raised.value.where.startswith("URDF file ")
+    assert "malformed XML" in raised.value.problem
 
 
 def test_no_movable_joint(tmp_path):
-    with pytest.raises(errors.URDFError, match="no movable joint"):
+    with pytest.raises(errors.URDFError) as raised:
         symctl.load_robot(urdf(tmp_path, joint_type="fixed"))
+    assert raised.value.where.startswith("URDF file ")
+    assert "no movable joint" in raised.value.problem
 
 
 @pytest.mark.parametrize("jtype", ["floating", "planar", "spherical"])
@@ -56,23 +60,30 @@ def test_unsupported_joint_type_names_the_joint(tmp_path, jtype):
 
 def test_negative_mass_names_the_link_under_every_inertia_check(tmp_path):
     for mode in ("warn", "error", "off"):
-        with pytest.raises(errors.InertiaError, match="link 'arm'"):
+        with pytest.raises(errors.InertiaError) as raised:
             symctl.load_robot(urdf(tmp_path, m=-1.0), inertia_check=mode)
+        assert raised.value.where == "link 'arm'"
 
 
 def test_zero_mass_with_inertia_names_the_link_under_error(tmp_path):
-    with pytest.raises(errors.InertiaError, match="link 'arm'.*inertia_check='warn'"):
+    with pytest.raises(errors.InertiaError) as raised:
         symctl.load_robot(urdf(tmp_path, m=0.0), inertia_check="error")
+    assert raised.value.where == "link 'arm'"
+    assert "inertia_check='warn'" in raised.value.problem
 
 
 def test_indefinite_inertia_names_the_link(tmp_path):
-    with pytest.raises(errors.InertiaError, match="link 'arm'.*positive semi-definite"):
+    with pytest.raises(errors.InertiaError) as raised:
         symctl.load_robot(urdf(tmp_path, ixx=-0.1), inertia_check="error")
+    assert raised.value.where == "link 'arm'"
+    assert "positive semi-definite" in raised.value.problem
 
 
 def test_inertia_violating_triangle_inequality(tmp_path):
-    with pytest.raises(errors.InertiaError, match="triangle inequality"):
+    with pytest.raises(errors.InertiaError) as raised:
         symctl.load_robot(urdf(tmp_path, ixx=0.01, iyy=0.01, izz=1.0), inertia_check="error")
+    assert raised.value.where == "link 'arm'"
+    assert "triangle inequality" in raised.value.problem
 
 
 def test_wrong_vector_length_names_the_input():
@@ -138,3 +149,31 @@ def test_compare_spec_bad_reference(tmp_path):
     p.write_text('robot = "planar2dof"\n[terms.M11]\nexpr = "1"\nreference = "M[5,0]"\n')
     with pytest.raises(errors.CompareSpecError, match="out of range"):
         compare_model(p)
+
+
+# --- the URDF errors' structure --------------------------------------------------------------------
+
+def test_a_urdf_error_is_where_then_what():
+    e = errors.InertiaError("link 'arm'", "<inertial> has no <mass>")
+    assert str(e) == "link 'arm': <inertial> has no <mass>"
+
+
+def test_a_urdf_error_without_a_place_is_its_problem():
+    e = errors.URDFError("the mass matrix is singular")
+    assert e.where == ""
+    assert str(e) == "the mass matrix is singular"
+
+
+def test_a_urdf_error_keeps_its_fields_through_a_process_boundary():
+    import copy
+
+    e = copy.copy(errors.UnsupportedJointError("joint 'j'", "type 'planar' is not supported"))
+    assert type(e) is errors.UnsupportedJointError
+    assert e.where == "joint 'j'"
+    assert e.problem == "type 'planar' is not supported"
+
+
+def test_a_floating_base_error_is_an_input_error_with_fields():
+    e = errors.FloatingBaseError("robot", "solo12", "a fixed-base robot")
+    assert e.field == "robot"
+    assert isinstance(e, errors.UnsupportedJointError)

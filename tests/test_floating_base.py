@@ -160,8 +160,10 @@ def test_floating_base_on_a_urdf_that_already_floats_is_refused(tmp_path):
     with pytest.raises(errors.InputError) as raised:
         symctl.load_robot(p, floating_base=True)
     assert raised.value.field == "floating_base"
-    with pytest.raises(errors.UnsupportedJointError, match=r"^joint 'float': type 'floating' is not supported in a URDF: remove it and load with floating_base=True"):
+    with pytest.raises(errors.UnsupportedJointError) as raised:
         symctl.load_robot(p)
+    assert raised.value.where == "joint 'float'"
+    assert "type 'floating' is not supported in a URDF: remove it and load with floating_base=True" in raised.value.problem
 
 
 def test_a_floating_base_flag_that_is_not_a_bool_is_refused():
@@ -272,8 +274,9 @@ def test_forward_dynamics_of_a_singular_floating_arm_raises_the_load_reason(tmp_
 
 
 def test_inertia_check_error_refuses_a_singular_floating_arm(tmp_path):
-    with pytest.raises(errors.InertiaError, match=r"singular at every configuration"):
+    with pytest.raises(errors.InertiaError) as raised:
         symctl.load_robot(_write(tmp_path, _ARM_ON_A_MASSLESS_ROOT), floating_base=True, inertia_check="error")
+    assert "singular at every configuration" in raised.value.problem
 
 
 def test_inertia_check_off_skips_the_floating_check(tmp_path):

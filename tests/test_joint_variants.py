@@ -53,5 +53,6 @@ def test_a_helical_or_multi_dof_joint_is_refused_by_name(tmp_path):
     p = tmp_path / "f.urdf"
     p.write_text(f"""<?xml version="1.0"?><robot name="f"><link name="base"/>{LINK.format(n="a", m=1.0)}
 <joint name="free" type="floating"><parent link="base"/><child link="a"/></joint></robot>""")
-    with pytest.raises(errors.SymctlError, match="free"):
+    with pytest.raises(errors.SymctlError) as raised:
         symctl.load_robot(p)
+    assert raised.value.where == "joint 'free'"

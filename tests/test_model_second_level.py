@@ -337,8 +337,9 @@ def test_derivatives_of_a_robot_with_a_singular_mass_matrix_are_refused(tmp_path
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         r = symctl.load_robot(p)
-    with pytest.raises(errors.InertiaError, match=r"mass matrix is singular"):
+    with pytest.raises(errors.InertiaError) as raised:
         r.forward_dynamics_derivatives([0.1], [0.0], [0.0])
+    assert "mass matrix is singular" in raised.value.problem
     assert np.asarray(r.rnea_derivatives([0.1], [0.0], [0.0])[2]).tolist() == [[0.0]]
 
 

@@ -47,7 +47,13 @@ PACKAGES = {"symbolic": "symctl.symbolic.*", "metrics": "symctl.metrics.*", "sta
             "study.stats": "symctl.study.stats.*", "study.spec_fields": "symctl.study.spec_fields.*",
             "study.script": "symctl.study.script.*", "control.pid": "symctl.control.pid.*",
             "stability.sampled_pid": "symctl.stability.sampled_pid.*", "study.thesis": "symctl.study.thesis.*",
-            "compare.closed_form": "symctl.compare.closed_form.*"}
+            "compare.closed_form": "symctl.compare.closed_form.*",
+            # the modules issue 30 wrote or rewrote (a shard each: minutes, not the package's hours)
+            "optim.base": "symctl.optim.base.*", "optim.aoa": "symctl.optim.aoa.*", "optim.pso": "symctl.optim.pso.*",
+            "optim.tlbo": "symctl.optim.tlbo.*", "symbolic.function_table": "symctl.symbolic.function_table.*",
+            "symbolic.functions": "symctl.symbolic.functions.*",
+            "symbolic.floating_functions": "symctl.symbolic.floating_functions.*",
+            "study.spec_world": "symctl.study.spec_world.*", "sim.drives": "symctl.sim.drives.*"}
 LINE = re.compile(r"^\s*(symctl\.[\w.ǁ]+__mutmut_\d+): (.+)$")
 #: functions that run only in child processes (pool-worker initialisers): mutmut's coverage pass
 #: records the tests of the pytest process only, so it never runs the tests that exercise them.

@@ -30,7 +30,7 @@ def _joint_kind(jmodel, name: str, model=None):
     """
     short = jmodel.shortname()
     unsupported = UnsupportedJointError(
-        f"joint '{name}': Pinocchio joint model {short} is not supported, expected a "
+        f"joint '{name}'", f"Pinocchio joint model {short} is not supported, expected a "
         "revolute, continuous or prismatic joint")
     if jmodel.nv != 1 or jmodel.nq not in (1, 2):
         raise unsupported
@@ -78,7 +78,7 @@ def tree_from_pinocchio(model: "pin.Model", name: str) -> KinematicTree:
         kind, axis, continuous = _joint_kind(jm, jname, model)
         if jm.idx_v != jid - 1:
             raise UnsupportedJointError(
-                f"joint '{jname}': velocity index {jm.idx_v} != {jid - 1}; expected one DoF per joint"
+                f"joint '{jname}'", f"velocity index {jm.idx_v} != {jid - 1}; expected one DoF per joint"
             )
         M = model.jointPlacements[jid]
         iv, iq = jm.idx_v, jm.idx_q

@@ -230,7 +230,7 @@ def _cross_check_masses(root: ET.Element, model: "pin.Model", path) -> None:
         got = float(model.inertias[jid].mass)
         if abs(got - want) > 1e-9 * max(1.0, abs(want)):
             raise URDFError(
-                f"URDF file '{path}': links {links} of joint '{model.names[jid]}' have a total "
+                f"URDF file '{path}'", f"links {links} of joint '{model.names[jid]}' have a total "
                 f"<mass> of {want} kg in the XML but Pinocchio parsed {got} kg (urdfdom dropped an "
                 "<inertial> it could not read; see its stderr), expected the two to agree")
 

@@ -19,7 +19,7 @@ import numpy as np
 from symctl.errors import (InertiaError, InertiaWarning, InputError, RobotNotFoundError,
                            UnsupportedJointError, URDFError, URDFWarning)
 
-__all__ = ["check_urdf", "check_inertial", "inertia_violation", "xml_link_masses", "SUPPORTED_JOINT_TYPES",
+__all__ = ["check_urdf", "check_inertial", "inertia_violation", "inertia_problem", "xml_link_masses", "SUPPORTED_JOINT_TYPES",
            "INERTIA_CHECKS"]
 
 SUPPORTED_JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed")
@@ -39,11 +39,11 @@ def _floats(text: str | None, n: int, where: str) -> np.ndarray:
     try:
         vals = np.array([float(t) for t in (text or "").split()])
     except ValueError:
-        raise URDFError(f"{where}: expected {n} numbers, got {text!r}") from None
+        raise URDFError(where, f"expected {n} numbers, got {text!r}") from None
     if vals.size != n:
-        raise URDFError(f"{where}: expected {n} numbers, got {text!r}")
+        raise URDFError(where, f"expected {n} numbers, got {text!r}")
     if not np.all(np.isfinite(vals)):
-        raise URDFError(f"{where}: expected finite numbers, got {text!r}")
+        raise URDFError(where, f"expected finite numbers, got {text!r}")
     return vals
 
 
@@ -63,11 +63,11 @@ def _check_joint_numbers(joint, name: str, jtype: str) -> None:
         where = f"joint '{name}' <limit>"
         lo, hi = _attr(lim, "lower", where), _attr(lim, "upper", where)
         if jtype != "continuous" and lo is not None and hi is not None and lo > hi:
-            raise URDFError(f"{where}: lower = {lo} > upper = {hi}, expected lower <= upper")
+            raise URDFError(where, f"lower = {lo} > upper = {hi}, expected lower <= upper")
         for key in ("effort", "velocity"):
             v = _attr(lim, key, where)
             if v is not None and v < 0:
-                raise URDFError(f"{where}: {key} = {v}, expected a positive limit (0 = none)")
+                raise URDFError(where, f"{key} = {v}, expected a positive limit (0 = none)")
             if v == 0.0:
                 # Many published URDFs (example-robot-data's kinova, romeo, double pendulum) write
                 # 0 for "not given"; taken literally it would clip every torque to zero.
@@ -79,11 +79,18 @@ def _check_joint_numbers(joint, name: str, jtype: str) -> None:
         for key in ("damping", "friction"):
             v = _attr(dyn, key, where)
             if v is not None and v < 0:
-                raise URDFError(f"{where}: {key} = {v}, expected a non-negative coefficient")
+                raise URDFError(where, f"{key} = {v}, expected a non-negative coefficient")
 
 
 def inertia_violation(link_name: str, mass: float, inertia: np.ndarray) -> str | None:
-    """Why (mass, inertia about the CoM) is not a physical body, or ``None`` when it is.
+    """Why (mass, inertia about the CoM) is not a physical body (``"link '<name>': ..."``), or
+    ``None`` when it is (:func:`inertia_problem`)."""
+    problem = inertia_problem(mass, inertia)
+    return None if problem is None else f"link '{link_name}': {problem}"
+
+
+def inertia_problem(mass: float, inertia: np.ndarray) -> str | None:
+    """What makes (mass, inertia about the CoM) not a physical body, or ``None`` when it is.
 
     Accepted: ``mass > 0`` (or ``mass == 0`` with a zero tensor: a massless link, which many
     published URDFs write instead of omitting ``<inertial>``); a symmetric tensor that is
@@ -92,19 +99,17 @@ def inertia_violation(link_name: str, mass: float, inertia: np.ndarray) -> str |
     A point mass (zero tensor) and a rod (one zero principal moment) are accepted.
     """
     if mass == 0.0 and np.any(inertia != 0.0):
-        return (f"link '{link_name}': <mass value> = 0.0 with a non-zero inertia tensor, expected a "
-                "positive mass in kg (a massless link has mass 0 and zero inertia, or no <inertial>)")
+        return ("<mass value> = 0.0 with a non-zero inertia tensor, expected a positive mass in kg (a "
+                "massless link has mass 0 and zero inertia, or no <inertial>)")
     if mass == 0.0:
         return None
     eig = np.linalg.eigvalsh(inertia)
     tol = INERTIA_ATOL + INERTIA_RTOL * float(np.max(np.abs(eig)))
     if eig.min() < -tol:
-        return (f"link '{link_name}': inertia tensor has eigenvalues {eig.tolist()}, expected a "
-                "positive semi-definite tensor")
+        return f"inertia tensor has eigenvalues {eig.tolist()}, expected a positive semi-definite tensor"
     a, b, c = eig
     if a + b < c - tol:
-        return (f"link '{link_name}': principal moments {eig.tolist()} violate the triangle "
-                "inequality I1 + I2 >= I3 by "
+        return (f"principal moments {eig.tolist()} violate the triangle inequality I1 + I2 >= I3 by "
                 f"{c - a - b:.3g} kg m^2, expected a physically realisable body")
     return None
 
@@ -116,18 +121,18 @@ def check_inertial(link_name: str, mass: float, inertia: np.ndarray, inertia_che
     algorithms would silently produce garbage.
     """
     if not np.isfinite(mass) or mass < 0.0:
-        raise InertiaError(f"link '{link_name}': <mass value> = {mass!r}, expected a non-negative "
+        raise InertiaError(f"link '{link_name}'", f"<mass value> = {mass!r}, expected a non-negative "
                            "mass in kg")
     if inertia_check == "off":
         return
-    why = inertia_violation(link_name, mass, inertia)
-    if why is None:
+    problem = inertia_problem(mass, inertia)
+    if problem is None:
         return
     if inertia_check == "error":
-        raise InertiaError(why + "; load_robot(..., inertia_check='warn') (CLI --inertia-check warn) "
-                           "loads it anyway, as Pinocchio does")
-    warnings.warn(why + " (loaded as written, as Pinocchio does; inertia_check='error' refuses it)",
-                  InertiaWarning, stacklevel=4)
+        raise InertiaError(f"link '{link_name}'", problem + "; load_robot(..., inertia_check='warn') (CLI "
+                           "--inertia-check warn) loads it anyway, as Pinocchio does")
+    warnings.warn(f"link '{link_name}': {problem} (loaded as written, as Pinocchio does; inertia_check='error' "
+                  "refuses it)", InertiaWarning, stacklevel=4)
 
 
 def xml_link_masses(root: ET.Element) -> dict[str, float]:
@@ -180,9 +185,9 @@ def _parse_root(path: Path) -> ET.Element:
     try:
         root = ET.parse(path).getroot()
     except ET.ParseError as exc:
-        raise URDFError(f"URDF file '{path}': malformed XML ({exc})") from None
+        raise URDFError(f"URDF file '{path}'", f"malformed XML ({exc})") from None
     if root.tag != "robot":
-        raise URDFError(f"URDF file '{path}': root element is <{root.tag}>, expected <robot>")
+        raise URDFError(f"URDF file '{path}'", f"root element is <{root.tag}>, expected <robot>")
     return root
 
 
@@ -196,11 +201,11 @@ def _check_joints(root, path: Path, floating_base: bool) -> None:
             if floating_base:
                 raise InputError("floating_base", True, f"a URDF whose root is not already floating: joint '{name}' "
                                  f"of '{path}' is a floating joint; remove it (floating_base=True adds the free-flyer root)")
-            raise UnsupportedJointError(f"joint '{name}': type 'floating' is not supported in a URDF: remove it and "
+            raise UnsupportedJointError(f"joint '{name}'", "type 'floating' is not supported in a URDF: remove it and "
                                         "load with floating_base=True (symctl adds the free-flyer root itself)")
         if jtype in _UNSUPPORTED or jtype not in SUPPORTED_JOINT_TYPES:
             raise UnsupportedJointError(
-                f"joint '{name}': type '{jtype}' is not supported, expected one of "
+                f"joint '{name}'", f"type '{jtype}' is not supported, expected one of "
                 f"{SUPPORTED_JOINT_TYPES} (symctl models fixed-base manipulators)"
             )
         if joint.find("mimic") is not None:
@@ -217,10 +222,10 @@ def _check_joints(root, path: Path, floating_base: bool) -> None:
             if axis is not None:
                 v = _floats(axis.get("xyz"), 3, f"joint '{name}' <axis xyz>")
                 if np.linalg.norm(v) == 0.0:
-                    raise URDFError(f"joint '{name}': <axis xyz> is the zero vector")
+                    raise URDFError(f"joint '{name}'", "<axis xyz> is the zero vector")
     if movable == 0:
         raise URDFError(
-            f"URDF file '{path}': no movable joint (revolute, continuous or prismatic) found"
+            f"URDF file '{path}'", "no movable joint (revolute, continuous or prismatic) found"
         )
 
 
@@ -235,12 +240,12 @@ def _link_inertial(inertial, lname: str) -> tuple[float, np.ndarray]:
                 _floats(origin.get(key), 3, f"link '{lname}' <inertial><origin {key}>")
     mass_el = inertial.find("mass")
     if mass_el is None:
-        raise InertiaError(f"link '{lname}': <inertial> has no <mass>")
+        raise InertiaError(f"link '{lname}'", "<inertial> has no <mass>")
     try:
         mass = float(mass_el.get("value"))
     except (TypeError, ValueError):
         raise InertiaError(
-            f"link '{lname}': <mass value> = {mass_el.get('value')!r}, expected a number"
+            f"link '{lname}'", f"<mass value> = {mass_el.get('value')!r}, expected a number"
         ) from None
     in_el = inertial.find("inertia")
     if in_el is None:
@@ -248,8 +253,8 @@ def _link_inertial(inertial, lname: str) -> tuple[float, np.ndarray]:
     try:
         v = {k: float(in_el.get(k, "0")) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
     except ValueError:
-        raise InertiaError(f"link '{lname}': <inertia> has a non-numeric entry") from None
+        raise InertiaError(f"link '{lname}'", "<inertia> has a non-numeric entry") from None
     inertia = np.array([[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]], [v["ixz"], v["iyz"], v["izz"]]])
     if not np.all(np.isfinite(inertia)):
-        raise InertiaError(f"link '{lname}': <inertia> has a non-finite entry")
+        raise InertiaError(f"link '{lname}'", "<inertia> has a non-finite entry")
     return mass, inertia

@@ -52,7 +52,7 @@ def build_model(path, *root_joint) -> "pin.Model":
     said = parser_messages(text[0])
     if error is not None:
         detail = f"{said} ({error})" if said else str(error)
-        raise URDFError(f"URDF file '{path}': Pinocchio could not parse it: {detail}")
+        raise URDFError(f"URDF file '{path}'", f"Pinocchio could not parse it: {detail}")
     if said:
         warnings.warn(f"URDF file '{path}': the URDF parser reported: {said}", URDFWarning, stacklevel=3)
     return model
