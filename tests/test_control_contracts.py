@@ -95,7 +95,9 @@ def test_compiled_metaheuristic_solver_reports_the_cost_of_its_solution_inside_t
 def test_metaheuristic_defaults_and_report_info():
     s = MetaheuristicSolver()
     rep = MetaheuristicSolver("pso", population=4, iterations=2, compiled=False).solve(small_problem(), small_params(small_problem()))
-    assert (s.method, s.population, s.iterations) == ("aoa", 8, 10)
+    assert s.method == "aoa"
+    assert s.population == 8
+    assert s.iterations == 10
     assert sorted(rep.info) == ["n_nan"]
     assert rep.x.shape == (3, 2)
     assert rep.J.shape == (3,)
@@ -176,7 +178,10 @@ def test_solver_defaults_and_auto_compilation_follow_the_compiler(monkeypatch):
     without = MetaheuristicSolver()
     monkeypatch.setattr(native, "native_available", lambda: True)
     with_cc = MetaheuristicSolver()
-    assert (g.kind, g.max_iter, g.tol, g.name) == ("ipopt", 100, 1e-8, "NNMPC-IPOPT")
+    assert g.kind == "ipopt"
+    assert g.max_iter == 100
+    assert g.tol == 1e-8
+    assert g.name == "NNMPC-IPOPT"
     assert without.compiled == False
     assert with_cc.compiled == True
     assert MetaheuristicSolver("pso").compiled == False

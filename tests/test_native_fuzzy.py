@@ -129,8 +129,10 @@ def test_the_native_choice_is_recorded_and_kept():
 
     robot = symctl.load_robot("planar2dof")
     c = {v: FuzzyCTC(robot, 100.0, 20.0, native=v) for v in (True, False, "auto")}
-    assert (c[True].native, type(c[True]._infer).__name__) == (True, "NativeMamdani")
-    assert (c[False].native, type(c[False]._infer).__name__) == (False, "Mamdani")
+    assert c[True].native == True
+    assert type(c[True]._infer).__name__ == "NativeMamdani"
+    assert c[False].native == False
+    assert type(c[False]._infer).__name__ == "Mamdani"
     assert c["auto"].native == native_available()
 
 

@@ -61,7 +61,13 @@ def test_dataset_split_metadata_and_defaults():
     # built here, not taken from the module fixture: mutmut maps a function to the tests that call it
     small = generate_dataset(robot("planar2dof"), 0.01, 0.5, 10, seed=7, split=(0.6, 0.2, 0.2))
     m = small.meta
-    assert (m["robot"], m["runs"], m["seed"], m["duration"], m["split_runs"], m["q_low"], m["q_high"]) == ("planar2dof", 10, 7, 0.5, [6, 2, 2], [-1.0, -1.0], [1.0, 1.0])
+    assert m["robot"] == "planar2dof"
+    assert m["runs"] == 10
+    assert m["seed"] == 7
+    assert m["duration"] == 0.5
+    assert m["split_runs"] == [6, 2, 2]
+    assert m["q_low"] == [-1.0, -1.0]
+    assert m["q_high"] == [1.0, 1.0]
     assert small.train_u.shape[0] == 6
     assert small.val_u.shape[0] == 2
     assert small.test_u.shape[0] == 2

@@ -151,7 +151,8 @@ def test_train_predictor_defaults_metadata_seeds_and_options(capsys):
     X, T = _regressors(ds.train_u, ds.train_y, 1, 1)
     Xv, Tv = _regressors(ds.val_u, ds.val_y, 1, 1)
     w1, _ = train_mlp(X, T[:, [1]], Xv, Tv[:, [1]], 3, "adam", 1, 20, 4, lr=0.0)
-    assert (tr.predictor.n_u, tr.predictor.n_y) == (1, 1)
+    assert tr.predictor.n_u == 1
+    assert tr.predictor.n_y == 1
     assert tr.predictor.meta == {"dataset": {"made": "here"}, "seed": 3}
     assert quiet == ""
     assert np.array_equal(tr.predictor.nets[1].W1, w1["W1"])

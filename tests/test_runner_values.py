@@ -157,11 +157,15 @@ def test_result_log_reuses_the_same_config_recomputes_another_and_caches_in_memo
     again = ResultLog(path).record("k", make, {"c": 1})
     other = ResultLog(path).record("k", make, {"c": 2})
     fresh = ResultLog(path, recompute=True).record("k", make, {"c": 1})
-    assert (a["v"], a["reused"]) == (1, False)
+    assert a["v"] == 1
+    assert a["reused"] == False
     assert a2 is a
-    assert (again["v"], again["reused"]) == (1, True)
-    assert (other["v"], other["reused"]) == (2, False)
-    assert (fresh["v"], fresh["reused"]) == (3, False)
+    assert again["v"] == 1
+    assert again["reused"] == True
+    assert other["v"] == 2
+    assert other["reused"] == False
+    assert fresh["v"] == 3
+    assert fresh["reused"] == False
     assert len(path.read_text().splitlines()) == 3
 
 
@@ -325,7 +329,8 @@ def test_result_log_recompute_ignores_a_record_of_the_same_configuration(tmp_pat
 
     ResultLog(path).record("k", make, {"c": 1})
     fresh = ResultLog(path, recompute=True).record("k", make, {"c": 1})
-    assert (fresh["v"], fresh["reused"]) == (2, False)
+    assert fresh["v"] == 2
+    assert fresh["reused"] == False
     assert len(calls) == 2
 
 

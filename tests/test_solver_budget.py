@@ -73,8 +73,10 @@ def test_the_smallest_budget_is_the_cheapest_cell_reaching_95_percent():
              ("aoa", 8): {"rows": [{"iterations": 5, "evaluations": 48, "ms_per_solve": 0.15, "within_1pct": 0.97}]},
              ("pso", 4): {"rows": [{"iterations": 5, "evaluations": 24, "ms_per_solve": 0.1, "within_1pct": 0.5}]}}
     got = sb(cells)
-    assert (got["aoa"]["by_evaluations"]["evaluations"], got["aoa"]["by_evaluations"]["population"]) == (44, 4)
-    assert (got["aoa"]["by_time"]["ms_per_solve"], got["aoa"]["by_time"]["population"]) == (0.15, 8)
+    assert got["aoa"]["by_evaluations"]["evaluations"] == 44
+    assert got["aoa"]["by_evaluations"]["population"] == 4
+    assert got["aoa"]["by_time"]["ms_per_solve"] == 0.15
+    assert got["aoa"]["by_time"]["population"] == 8
     assert got["pso"] == None
     assert got["tlbo"] == None
 

@@ -248,12 +248,35 @@ def test_default_names_and_meta_of_every_reference():
         square([0, 0, 0], 0.1, 0.25, TS)
     ms, sn = multi_step([[0.0]], [0.5], TS), sinusoid([0.5], [1.0], 0.5, TS, offset=[0.1], phase=[0.2])
     p2p = point_to_point([0.0], [1.0], 0.5, TS, kind="cubic", hold=0.25)
-    assert (c.name, c.meta["kind"], c.meta["radius"], c.meta["turns"], c.meta["timing"], c.meta["normal"]) == ("circle", "circle", 0.1, 2.0, "linear", [0.0, 0.0, 1.0])
-    assert (s.name, s.meta["kind"], s.meta["r_start"], s.meta["turns_per_second"]) == ("spiral-to-circle", "spiral_to_circle", 0.0, 0.25)
-    assert (sq.name, sq.meta["kind"], sq.meta["side"], sq.meta["timing"]) == ("square", "square", 0.1, "quintic")
-    assert (ms.name, ms.meta["kind"], ms.meta["setpoints"]) == ("multi-step", "multi_step", [[0.0]])
-    assert (sn.name, sn.meta["kind"], sn.meta["amplitude"], sn.meta["frequency_hz"], sn.meta["offset"], sn.meta["phase"]) == ("sinusoid", "sinusoid", [0.5], [1.0], [0.1], [0.2])
-    assert (p2p.name, p2p.meta["kind"], p2p.meta["q0"], p2p.meta["qf"], p2p.meta["duration"], p2p.meta["hold"]) == ("cubic point-to-point", "cubic", [0.0], [1.0], 0.5, 0.25)
+    assert c.name == "circle"
+    assert c.meta["kind"] == "circle"
+    assert c.meta["radius"] == 0.1
+    assert c.meta["turns"] == 2.0
+    assert c.meta["timing"] == "linear"
+    assert c.meta["normal"] == [0.0, 0.0, 1.0]
+    assert s.name == "spiral-to-circle"
+    assert s.meta["kind"] == "spiral_to_circle"
+    assert s.meta["r_start"] == 0.0
+    assert s.meta["turns_per_second"] == 0.25
+    assert sq.name == "square"
+    assert sq.meta["kind"] == "square"
+    assert sq.meta["side"] == 0.1
+    assert sq.meta["timing"] == "quintic"
+    assert ms.name == "multi-step"
+    assert ms.meta["kind"] == "multi_step"
+    assert ms.meta["setpoints"] == [[0.0]]
+    assert sn.name == "sinusoid"
+    assert sn.meta["kind"] == "sinusoid"
+    assert sn.meta["amplitude"] == [0.5]
+    assert sn.meta["frequency_hz"] == [1.0]
+    assert sn.meta["offset"] == [0.1]
+    assert sn.meta["phase"] == [0.2]
+    assert p2p.name == "cubic point-to-point"
+    assert p2p.meta["kind"] == "cubic"
+    assert p2p.meta["q0"] == [0.0]
+    assert p2p.meta["qf"] == [1.0]
+    assert p2p.meta["duration"] == 0.5
+    assert p2p.meta["hold"] == 0.25
 
 
 def test_numerical_ik_holds_the_fixed_joints_reaches_a_named_frame_and_prints_nothing(capfd):
