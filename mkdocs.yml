@@ -54,6 +54,7 @@ plugins:
             # Sphinx roles (:class:`~symctl.x.Y`) in the docstrings -> cross-references / code
             extensions:
               - tools/griffe_roles.py:SphinxRoles
+              - tools/griffe_generated.py:GeneratedMembers
             docstring_style: numpy
             filters: public
             members_order: source

@@ -15,6 +15,7 @@ from helpers import load_tool
 ROOT = Path(__file__).resolve().parents[1]
 docs_site = load_tool("docs_site")
 griffe_roles = load_tool("griffe_roles")
+griffe_generated = load_tool("griffe_generated")
 
 SITE_FILES = {"scaling.md", "errors.md", "studies.md", "studies/mico_full/REPORT.md", "tutorials/urdf_to_c.md",
               "index.md", "urdf.md", "developers.md"}
@@ -128,3 +129,21 @@ def test_sphinx_roles_become_markdown(role, markdown):
 def test_text_without_roles_is_unchanged():
     text = "a ratio: b / b0 in (0, 2); ``code``: and `x`"
     assert griffe_roles.convert_roles(text) == text
+
+
+def test_the_site_lists_every_generated_robot_function_with_its_spec_docstring():
+    from symctl.robots.robot import Robot
+    from symctl.symbolic.function_table import FUNCTIONS
+
+    got = griffe_generated.generated_members(Robot)
+    assert got == {name: spec.doc for name, spec in FUNCTIONS.items()}
+
+
+def test_a_class_without_generated_members_adds_none():
+    from symctl.robots.model import FrameFunctions
+
+    assert griffe_generated.generated_members(FrameFunctions) == {}
+
+
+def test_the_robots_pages_list_inherited_members():
+    assert "inherited_members: true" in docs_site._package_page("robots")

@@ -54,6 +54,11 @@ def api_pages() -> dict[str, str]:
     return pages
 
 
+#: packages whose classes inherit public members from a mixin (symctl.robots.model.FrameFunctions:
+#: fk, jacobian, fk_frame, jacobian_frame): their pages list the inherited members too
+INHERITING = {"robots"}
+
+
 def _package_modules(name: str) -> list[str]:
     """The modules of sub-package ``symctl.<name>``, in file order (no private ``_x`` modules)."""
     package_dir = ROOT / "symctl" / name
@@ -70,7 +75,10 @@ def _package_page(name: str) -> str:
         lines.append("      members: false")
     lines.append("")
     for module in modules:
-        lines += [f"::: symctl.{name}.{module}", ""]
+        lines += [f"::: symctl.{name}.{module}"]
+        if name in INHERITING:
+            lines += ["    options:", "      inherited_members: true"]
+        lines.append("")
     return "\n".join(lines)
 
 

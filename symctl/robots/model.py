@@ -82,11 +82,24 @@ def install_functions(cls, specs: Iterable[FunctionSpec], get: Callable) -> type
     """Give ``cls`` one cached property per spec: ``obj.<spec.name> = get(obj, spec)``,
     documented by ``spec.doc`` (the attributes are generated, never listed by hand)."""
     for spec in specs:
-        prop = cached_property(lambda self, s=spec: get(self, s))
-        prop.__doc__ = spec.doc
+        prop = cached_property(_getter(cls, spec, get))
         prop.__set_name__(cls, spec.name)
         setattr(cls, spec.name, prop)
     return cls
+
+
+def _getter(cls, spec: FunctionSpec, get: Callable):
+    """``get(obj, spec)`` as a method of ``cls`` named and documented by the spec (so that help()
+    and the API pages show it as the class's own member)."""
+    def getter(self):
+        return get(self, spec)
+
+    getter.__name__ = spec.name
+    getter.__qualname__ = f"{cls.__qualname__}.{spec.name}"
+    getter.__module__ = cls.__module__
+    getter.__doc__ = spec.doc
+    getter.function_spec = spec  # (the documentation site's griffe extension lists these members)
+    return getter
 
 
 class FrameFunctions:

@@ -30,8 +30,8 @@ from .rnea import rnea
 
 __all__ = ["FunctionSpec", "FUNCTIONS", "FLOATING_NAMES", "spec_of", "christoffel_coriolis"]
 
-#: how a floating-base family names the fixed-base symbols (base-frame velocity, acceleration)
 FLOATING_NAMES = {"dq": "v", "ddq": "a"}
+"""How a floating-base family names the fixed-base symbols (base-frame velocity, acceleration)."""
 
 
 @dataclass(frozen=True)
@@ -129,8 +129,9 @@ _SPECS = (
                  floating=lambda F, B: fl.potential_energy_floating(F.tree, F.base, B, F.q, F.gravity)),
 )
 
-#: every robot function by name, in declaration order
 FUNCTIONS: dict[str, FunctionSpec] = {s.name: s for s in _SPECS}
+"""Every robot function by name, in declaration order: the one table robots' functions and
+attributes are generated from."""
 
 
 def spec_of(name: str) -> FunctionSpec:
