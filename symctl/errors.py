@@ -135,8 +135,17 @@ class OptimizationError(SymctlError, RuntimeError):
 
 
 class IKError(SymctlError, ValueError):
-    """A task-space point cannot be reached (inverse kinematics without a solution); the message
-    names the point, its coordinates and the reachable range."""
+    """A task-space point cannot be reached (inverse kinematics without a solution): ``point`` its
+    index along the path, ``position`` its coordinates (x, y[, z]) in m, ``problem`` why (the
+    reachable range, or the best residual)."""
+
+    def __init__(self, point: int, position, problem: str):
+        self.point, self.position, self.problem = int(point), tuple(float(v) for v in position), str(problem)
+        coords = ", ".join(f"{axis}={v:.6g}" for axis, v in zip("xyz", self.position))
+        super().__init__(f"point {self.point} ({coords}) {self.problem}")
+
+    def __reduce__(self):
+        return (type(self), (self.point, self.position, self.problem))
 
 
 class SimulationDiverged(SymctlError, RuntimeError):

@@ -177,3 +177,16 @@ def test_a_floating_base_error_is_an_input_error_with_fields():
     e = errors.FloatingBaseError("robot", "solo12", "a fixed-base robot")
     assert e.field == "robot"
     assert isinstance(e, errors.UnsupportedJointError)
+
+
+def test_an_ik_error_names_the_point_and_its_coordinates():
+    e = errors.IKError(2, (0.5, 0.25, 1.0), "is out of reach")
+    assert str(e) == "point 2 (x=0.5, y=0.25, z=1) is out of reach"
+
+
+def test_an_ik_error_keeps_its_fields_through_a_process_boundary():
+    import copy
+
+    e = copy.copy(errors.IKError(1, (0.4, 0.1), "is out of reach"))
+    assert e.point == 1
+    assert e.position == (0.4, 0.1)

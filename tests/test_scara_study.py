@@ -51,8 +51,11 @@ def test_an_unknown_load_2_reading_is_named():
 
 
 def test_a_load_out_of_the_workspace_is_a_named_ik_error():
-    with pytest.raises(IKError, match=r"point 0 \(x=0\.4, y=0\.1\) is out of reach \(\|x,y\| must lie in \[0\.0585, 0\.3345\] m\)"):
+    with pytest.raises(IKError) as raised:
         study.joint_point(0.4, 0.1, 0.05)
+    assert raised.value.point == 0
+    assert raised.value.position == (0.4, 0.1)
+    assert raised.value.problem == "is out of reach (|x,y| must lie in [0.0585, 0.3345] m)"
 
 
 @pytest.mark.parametrize("reading", study.LOAD2_READINGS)

@@ -68,8 +68,10 @@ def test_square_visits_its_four_corners():
 
 
 def test_scara_ik_out_of_reach_names_the_point():
-    with pytest.raises(IKError, match="point 1"):
+    with pytest.raises(IKError) as raised:
         scara_ik([0.2, 0.5], [0.0, 0.0], thesis.SCARA["l1"], thesis.SCARA["l2"])
+    assert raised.value.point == 1
+    assert raised.value.position == (0.5, 0.0)
 
 
 def test_mico_eq_3_5_inverts_the_urdf_forward_kinematics():
@@ -87,8 +89,10 @@ def test_mico_eq_3_5_inverts_the_urdf_forward_kinematics():
 
 def test_mico_ik_out_of_reach():
     p = thesis.MICO
-    with pytest.raises(IKError, match="out of reach"):
+    with pytest.raises(IKError) as raised:
         mico_ik(2.0, 0.0, 0.3, p["l1"], p["l2"], p["l3"], p["l4"])
+    assert raised.value.position == (2.0, 0.0, 0.3)
+    assert raised.value.problem.startswith("is out of reach")
 
 
 @pytest.mark.parametrize("method", ["ipopt", "newton"])
@@ -101,9 +105,11 @@ def test_numerical_ik_reaches_points_on_a_path(method):
 
 
 def test_numerical_ik_unreachable_point_is_named():
-    with pytest.raises(IKError, match=r"point 1 \(x=3"):
+    with pytest.raises(IKError) as raised:
         NumericalIK(robot("puma560"), joints=[0, 1, 2]).solve([[0.45, 0.15, 0.25], [3.0, 0.0, 0.0]],
                                                                 q_start=[0, 0.43, -0.25, 0, 0, 0])
+    assert raised.value.point == 1
+    assert raised.value.position == (3.0, 0.0, 0.0)
 
 
 def test_task_to_joint_velocities_map_to_task_velocities():

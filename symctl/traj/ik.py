@@ -21,8 +21,8 @@ def scara_ik(x, y, l1, l2, elbow: int = 1):
     bad = np.flatnonzero(np.abs(c2) > 1 + 1e-12)
     if bad.size:
         k = int(bad[0])
-        raise IKError(f"point {k} (x={np.ravel(x)[k]:.6g}, y={np.ravel(y)[k]:.6g}) is out of reach "
-                      f"(|x,y| must lie in [{abs(l1 - l2):.6g}, {l1 + l2:.6g}] m)")
+        raise IKError(k, (np.ravel(x)[k], np.ravel(y)[k]),
+                      f"is out of reach (|x,y| must lie in [{abs(l1 - l2):.6g}, {l1 + l2:.6g}] m)")
     q2 = elbow * np.arccos(np.clip(c2, -1, 1))
     q1 = np.arctan2(y, x) - np.arctan2(l2 * np.sin(q2), l1 + l2 * np.cos(q2))
     return q1, q2
@@ -44,7 +44,7 @@ def mico_ik(x, y, z, l1, l2, l3, l4):
     bad = np.flatnonzero((np.abs(s3) > 1 + 1e-12) | (np.abs(cphi) > 1 + 1e-12))
     if bad.size:
         k = int(bad[0])
-        raise IKError(f"point {k} (x={np.ravel(x)[k]:.6g}, y={np.ravel(y)[k]:.6g}, z={np.ravel(z)[k]:.6g}) "
+        raise IKError(k, (np.ravel(x)[k], np.ravel(y)[k], np.ravel(z)[k]),
                       f"is out of reach (distance from the shoulder must lie in [{abs(l2 - L):.6g}, {l2 + L:.6g}] m)")
     q1 = np.arctan2(y, x)
     psi = np.arctan2(z - l1, r)
@@ -115,8 +115,7 @@ class NumericalIK:
             z = np.asarray(sol["x"]).ravel()
             res = float(np.linalg.norm(np.asarray(self._pos(z, self.q_fixed)).ravel() - p))
             if not res <= self.tol:
-                raise IKError(f"point {k} (x={p[0]:.6g}, y={p[1]:.6g}, z={p[2]:.6g}) is not reachable: "
-                              f"best position residual {res:.3g} m > tol {self.tol:g} m")
+                raise IKError(k, p[:3], f"is not reachable: best position residual {res:.3g} m > tol {self.tol:g} m")
             out[k, self.joints] = z
             zprev = z
         return out
