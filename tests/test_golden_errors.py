@@ -1,8 +1,9 @@
-"""Every error a user can provoke in the numerical core, pinned as golden text (issue 10): the
-exception type and the whole message (field, value, what was expected), which docs/errors.md
-promises.  A test that only matches a word of a message would pass with a wrong value or a
-garbled explanation; these do not.  After a deliberate change of wording, regenerate and read the
-diff:
+"""Every error a user can provoke in the numerical core, pinned by its structure (issue 10, issue 30):
+for each case the exception type and its structured fields (``field``; ``where`` of a URDF error,
+the file of a FileFormatError, the point of an IKError), in tests/golden/error_fields.json; and the
+whole message (field, value, what was expected) of a short list of representative cases, the
+texts a person reads, in tests/golden/errors.json.  After a deliberate change, regenerate both
+and read the diff:
 
     .venv/bin/python tests/test_golden_errors.py --regenerate
 """
@@ -15,6 +16,18 @@ import numpy as np
 import pytest
 
 GOLDEN = Path(__file__).with_name("golden") / "errors.json"
+FIELDS = Path(__file__).with_name("golden") / "error_fields.json"
+
+#: the cases whose whole message is pinned: one or two per area and kind of message
+REPRESENTATIVE = (
+    "check_ts(0)", "multi_step durations count", "Reference t non-uniform", "circle normal 0", "trapezoidal v_max 2-D",
+    "scara_ik out of reach", "mico_ik out of reach", "LinearESO w0 < 0", "Kalman q length", "check_eso w0 and gains",
+    "terminal lambda inf", "AOA acc_low below 0", "minimize cost shape", "minimize options type",
+    "settling_time r1 == r0", "tracking_metrics output", "simulate diverged", "simulate reference",
+    "SimResult.load dq shape", "Plant substeps", "MPCSettings N1 > N2", "PID n 0", "FuzzyCTC gu NaN",
+    "Mamdani triangle", "NARXPredictor outputs twice", "MLP x_std 0", "RunStreams runs repeated",
+    "run_jobs chunk_runs 0", "mapped mass_matrix symbolic of another size", "TD step before reset",
+)
 
 
 def _cases():
@@ -414,28 +427,65 @@ def _load_damaged(path, what):
     SimResult.load(path)
 
 
+def _raised(fn):
+    """What ``fn()`` raised (None when nothing)."""
+    try:
+        fn()
+    except Exception as exc:  # noqa: BLE001 - recorded, so the test shows what leaked
+        return exc
+    return None
+
+
 def _text(fn):
     from symctl.errors import SymctlError
 
-    try:
-        fn()
-    except SymctlError as exc:  # temporary paths replaced: the text is the same on every run
-        return f"{type(exc).__name__}: {exc}".replace(str(_TMP), "<tmp>") if _TMP else f"{type(exc).__name__}: {exc}"
-    except Exception as exc:  # noqa: BLE001 - recorded, so the test shows what leaked
+    exc = _raised(fn)
+    if exc is None:
+        return "NO ERROR"
+    if not isinstance(exc, SymctlError):
         return f"NOT A SYMCTL ERROR {type(exc).__name__}: {exc}"
-    return "NO ERROR"
+    text = f"{type(exc).__name__}: {exc}"  # temporary paths replaced: the text is the same on every run
+    return text.replace(str(_TMP), "<tmp>") if _TMP else text
+
+
+def _fields(fn) -> dict:
+    """The type and structured fields of what ``fn()`` raised."""
+    from symctl.errors import SymctlError
+
+    exc = _raised(fn)
+    if exc is None:
+        return {"type": "NO ERROR"}
+    if not isinstance(exc, SymctlError):
+        return {"type": f"NOT A SYMCTL ERROR {type(exc).__name__}"}
+    out = {"type": type(exc).__name__}
+    for name in ("field", "where", "point", "sample"):
+        if hasattr(exc, name):
+            out[name] = getattr(exc, name)
+    if hasattr(exc, "path"):
+        out["file"] = Path(exc.path).name
+    return out
 
 
 @pytest.mark.parametrize("name", list(json.loads(GOLDEN.read_text())) if GOLDEN.is_file() else [])
-def test_error_text_equals_its_golden_text(name):
+def test_a_representative_error_text_equals_its_golden_text(name):
     assert _text(_cases()[name]) == json.loads(GOLDEN.read_text())[name]
 
 
-def test_every_case_is_a_symctl_error_with_a_golden_text():
-    golden = json.loads(GOLDEN.read_text())
+@pytest.mark.parametrize("name", list(json.loads(FIELDS.read_text())) if FIELDS.is_file() else [])
+def test_an_error_s_type_and_fields_equal_their_golden_values(name):
+    assert _fields(_cases()[name]) == json.loads(FIELDS.read_text())[name]
+
+
+def test_every_case_is_a_symctl_error_with_golden_fields():
+    golden = json.loads(FIELDS.read_text())
     assert sorted(golden) == sorted(_cases())
-    assert ([k for k, v in golden.items() if v.startswith("NOT A SYMCTL ERROR")
-             or (v == "NO ERROR") != k.endswith("(allowed)")]) == []
+    bad = [k for k, v in golden.items() if v["type"].startswith("NOT A SYMCTL ERROR")
+           or (v["type"] == "NO ERROR") != k.endswith("(allowed)")]
+    assert bad == []
+
+
+def test_the_golden_texts_are_the_representative_cases():
+    assert sorted(json.loads(GOLDEN.read_text())) == sorted(REPRESENTATIVE)
 
 
 if __name__ == "__main__" and "--regenerate" in sys.argv:
@@ -443,12 +493,14 @@ if __name__ == "__main__" and "--regenerate" in sys.argv:
     import warnings
 
     warnings.simplefilter("ignore")
-    GOLDEN.write_text(json.dumps({k: _text(f) for k, f in _cases().items()}, indent=1, sort_keys=True) + "\n")
-    print(f"wrote {GOLDEN}")
+    cases = _cases()
+    FIELDS.write_text(json.dumps({k: _fields(f) for k, f in cases.items()}, indent=1, sort_keys=True) + "\n")
+    GOLDEN.write_text(json.dumps({k: _text(cases[k]) for k in REPRESENTATIVE}, indent=1, sort_keys=True) + "\n")
+    print(f"wrote {FIELDS} and {GOLDEN}")
 
 
 def test_a_damaged_result_case_leaves_no_temporary_directory():
-    case = next(k for k in json.loads(GOLDEN.read_text()) if k.startswith("SimResult.load"))
+    case = next(k for k in json.loads(FIELDS.read_text()) if k.startswith("SimResult.load"))
     _text(_cases()[case])
     assert _TMP is not None and Path(_TMP).name.startswith("symctl-golden-")
     assert not Path(_TMP).exists()
