@@ -328,3 +328,46 @@ def test_the_aoa_phases_reach_the_result_info():
     st = opt.init(np.random.default_rng(0), LO, HI, 1, 4, 3, cost)
     st = opt.evolve(st, 1, 10, np.random.default_rng(1), LO, HI, cost)
     assert st.traces() == {"phases": ["exploration"]}
+
+
+# --- PSO: hyperparameter ranges, the state after init, ties ------------------------------------------
+
+_PSO_OUTSIDE = [("c1", -0.01), ("c1", 10.01), ("c2", -0.01), ("c2", 10.01), ("w", -0.01), ("w", 2.01),
+                ("w_damping", 0.0), ("w_damping", 1.01), ("v_clamp", 0.0), ("v_clamp", 1.01)]
+_PSO_BOUNDS = [("c1", 0.0), ("c1", 10.0), ("c2", 0.0), ("c2", 10.0), ("w", 0.0), ("w", 2.0), ("w_damping", 1.0),
+               ("v_clamp", 1.0)]
+
+
+@pytest.mark.parametrize("name, value", _PSO_OUTSIDE)
+def test_a_pso_hyperparameter_outside_its_range_names_itself(name, value):
+    with pytest.raises(errors.InputError) as raised:
+        PSO(**{name: value})
+    assert raised.value.field == name
+    assert raised.value.value == value
+
+
+@pytest.mark.parametrize("name, value", _PSO_BOUNDS)
+def test_a_pso_hyperparameter_at_its_bound_is_accepted(name, value):
+    assert getattr(PSO(**{name: value}), name) == value
+
+
+@pytest.mark.parametrize("method", [AOA, PSO, TLBO])
+def test_after_init_the_state_holds_the_population_s_costs(method):
+    st = method().init(np.random.default_rng(1), LO, HI, 1, 4, 3, cost)
+    np.testing.assert_array_equal(st.f, cost(st.x), err_msg="costs of the initial population")
+
+
+def test_pso_velocities_start_at_zero_in_the_population_s_shape():
+    st = PSO().init(np.random.default_rng(1), LO, HI, 1, 4, 3, cost)
+    assert st.v.shape == (1, 4, 3)
+    assert st.v.dtype == np.float64
+    assert not st.v.any()
+
+
+def test_a_pso_personal_best_moves_only_on_a_strict_improvement():
+    flat = lambda X: np.ones(X.shape[:2])  # noqa: E731
+    opt = PSO()
+    st = opt.init(np.random.default_rng(2), LO, HI, 1, 5, 3, flat)
+    first = st.pb_x.copy()
+    st = opt.evolve(st, 1, 3, np.random.default_rng(3), LO, HI, flat)
+    np.testing.assert_array_equal(st.pb_x, first, err_msg="personal bests on a constant cost")
