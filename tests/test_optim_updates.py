@@ -371,3 +371,44 @@ def test_a_pso_personal_best_moves_only_on_a_strict_improvement():
     first = st.pb_x.copy()
     st = opt.evolve(st, 1, 3, np.random.default_rng(3), LO, HI, flat)
     np.testing.assert_array_equal(st.pb_x, first, err_msg="personal bests on a constant cost")
+
+
+# --- AOA: ties of the phase switch and of eq. 2.23, the start from object 0 ---------------------------
+
+def test_aoa_explores_when_tf_equals_its_switch():
+    # s = s_max gives TF = exp(0) = 1 exactly: with tf_switch = 1 eq. 2.16's TF <= switch explores
+    opt = AOA(tf_switch=1.0)
+    st = opt.init(np.random.default_rng(0), LO, HI, 1, 4, 3, cost)
+    st = opt.evolve(st, 5, 5, np.random.default_rng(1), LO, HI, cost)
+    assert st.phases == ["exploration"]
+
+
+def test_aoa_eq_2_23_gives_plus_one_at_its_tie():
+    # 2 r_F - C4 = 0.5 exactly (r_F = 0.5, C4 = 0.5): F = +1 (eq. 2.23: T <= 0.5)
+    P, D = 5, 3
+    opt = AOA(c4=0.5)
+    st = opt.init(np.random.default_rng(4), LO, HI, 1, P, D, cost)
+    st0 = st.copy()
+    draws = AOA.draw_iter(np.random.default_rng(9), 1, P, D)
+    draws["r_F"][:] = 0.5
+    x_new, *_ = _aoa_reference(opt, st0, 9, 10, draws)
+    st = opt.evolve(st, 9, 10, None, LO, HI, cost, draws=draws)
+    np.testing.assert_allclose(st.x[0], x_new, rtol=1e-13, atol=1e-13, err_msg="positions with F = +1")
+
+
+def test_aoa_starts_from_object_0_when_no_cost_is_finite():
+    inf = lambda X: np.full(X.shape[:2], np.inf)  # noqa: E731
+    st = AOA().init(np.random.default_rng(3), LO, HI, 1, 4, 3, inf)
+    np.testing.assert_array_equal(st.best_den, st.den[:, 0], err_msg="density of object 0")
+    np.testing.assert_array_equal(st.best_vol, st.vol[:, 0], err_msg="volume of object 0")
+    np.testing.assert_array_equal(st.best_acc, st.acc[:, 0], err_msg="acceleration of object 0")
+
+
+def test_aoa_with_precomputed_draws_refuses_the_literal_listing_by_name():
+    opt = AOA(density_updates=2)
+    st = opt.init(np.random.default_rng(0), LO, HI, 1, 4, 3, cost)
+    with pytest.raises(errors.InputError) as raised:
+        opt.evolve(st, 1, 3, None, LO, HI, cost, draws=AOA.draw_iter(np.random.default_rng(1), 1, 4, 3))
+    assert raised.value.field == "density_updates"
+    assert raised.value.value == 2
+    assert raised.value.expected == "1 with precomputed draws (the compiled stream)"
