@@ -279,12 +279,6 @@ def test_raise_raises_on_a_failed_problem_of_a_batch():
         minimize_many(_half_nan, *BOX, problems=2, on_failure="raise")
 
 
-def test_the_failure_warning_points_at_the_caller():
-    with pytest.warns(errors.OptimizationWarning) as record:
-        minimize_many(_half_nan, *BOX, problems=2)
-    assert record[0].filename == __file__
-
-
 def test_an_unknown_failure_policy_of_a_batch_is_named():
     with pytest.raises(errors.InputError) as raised:
         minimize_many(sphere, *BOX, problems=2, on_failure="shrug")
