@@ -186,8 +186,8 @@ def test_the_failure_message_lists_ten_problems_then_an_ellipsis(failed, ellipsi
         return f
 
     res = minimize_many(cost, *BOX, problems=12, population=4, iterations=1, on_failure="ignore")
-    assert (" ..." in res.message) == ellipsis
-    assert "of 12 (" in res.message
+    listed = "problems [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]" + (" ..." if ellipsis else "") + " of 12 ("
+    assert listed in res.message
 
 
 def test_a_run_stream_of_another_size_is_named():
@@ -220,7 +220,7 @@ def test_bounds_that_are_not_numbers_name_which_bound(lower, upper, field):
     with pytest.raises(errors.InputError) as raised:
         minimize(sphere, lower, upper)
     assert raised.value.field == field
-    assert "bounds" in raised.value.expected
+    assert raised.value.expected == "real bounds (a rectangular array of numbers)"
 
 
 def test_an_empty_lower_bound_is_refused_as_empty():
