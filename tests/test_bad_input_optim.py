@@ -301,3 +301,11 @@ def test_every_method_is_registered_under_its_lower_case_name():
     from symctl.optim.base import REGISTRY
 
     assert REGISTRY == {"aoa": AOA, "pso": PSO, "tlbo": TLBO}
+
+
+def test_minimize_names_a_cost_that_is_not_callable():
+    with pytest.raises(errors.InputError) as raised:
+        minimize("sphere", *BOX)
+    assert raised.value.field == "cost"
+    assert raised.value.value == "str"
+    assert raised.value.expected == "a callable cost(X) -> one value per member"
