@@ -201,6 +201,8 @@ def test_the_literal_aoa_refuses_precomputed_draws():
     with pytest.raises(errors.InputError) as exc:
         opt.evolve(st, 1, 10, None, LO, HI, cost, draws=AOA.draw_iter(np.random.default_rng(1), 1, 4, 3))
     assert exc.value.field == "density_updates"
+    assert exc.value.value == 2
+    assert exc.value.expected == "1 with precomputed draws (the compiled stream)"
 
 
 def test_aoa_initialisation_is_eq_2_14():
@@ -402,13 +404,3 @@ def test_aoa_starts_from_object_0_when_no_cost_is_finite():
     np.testing.assert_array_equal(st.best_den, st.den[:, 0], err_msg="density of object 0")
     np.testing.assert_array_equal(st.best_vol, st.vol[:, 0], err_msg="volume of object 0")
     np.testing.assert_array_equal(st.best_acc, st.acc[:, 0], err_msg="acceleration of object 0")
-
-
-def test_aoa_with_precomputed_draws_refuses_the_literal_listing_by_name():
-    opt = AOA(density_updates=2)
-    st = opt.init(np.random.default_rng(0), LO, HI, 1, 4, 3, cost)
-    with pytest.raises(errors.InputError) as raised:
-        opt.evolve(st, 1, 3, None, LO, HI, cost, draws=AOA.draw_iter(np.random.default_rng(1), 1, 4, 3))
-    assert raised.value.field == "density_updates"
-    assert raised.value.value == 2
-    assert raised.value.expected == "1 with precomputed draws (the compiled stream)"

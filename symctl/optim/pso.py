@@ -14,7 +14,7 @@ import numpy as np
 
 from .base import Optimizer, PopulationState, register, check_float
 
-__all__ = ["PSO"]
+__all__ = ["PSO", "PSOState"]
 
 
 @dataclass
@@ -53,10 +53,10 @@ class PSO(Optimizer):
         lo, hi = lower[:, None, :], upper[:, None, :]
         x = lo + self.draw_init(rng, M, P, D) * (hi - lo)
         f = evaluate(x)
-        j = np.argmin(f, axis=1)
-        m = np.arange(M)
-        return PSOState(x=x, f=f, best_x=x[m, j].copy(), best_f=f[m, j].copy(), v=np.zeros_like(x), pb_x=x.copy(),
-                        pb_f=f.copy(), w=self.w)
+        st = PSOState(x=x, f=f, best_x=x[:, 0].copy(), best_f=np.full(M, np.inf), v=np.zeros_like(x), pb_x=x.copy(),
+                      pb_f=f.copy(), w=self.w)
+        st.keep_best()
+        return st
 
     def evolve(self, st, it, iterations, rng, lower, upper, evaluate):
         M, P, D = st.x.shape

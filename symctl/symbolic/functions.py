@@ -145,16 +145,15 @@ class RobotFunctions(FunctionFamily):
         spec = spec_of(name)
         if parametric and not spec.parametric:
             raise InputError("parametric", parametric, f"False: no inertia enters '{name}'")
-        key = (name, bool(parametric))
-        if key not in self._cache:
+
+        def make():
             ins, in_names = self._symbols(spec.inputs)
             ins, in_names = ins + ([self.p] if parametric else []), in_names + (["p"] if parametric else [])
             out = spec.fixed(self, self.bodies(parametric))
             outs = list(out) if isinstance(out, tuple) else [out]
-            fname = name + ("_p" if parametric else "")
             checks = {"p": self._check_parameters} if parametric else None
-            self._cache[key] = self._checked(fname, ins, in_names, outs, spec.outputs, checks)
-        return self._cache[key]
+            return self._checked(name + ("_p" if parametric else ""), ins, in_names, outs, spec.outputs, checks)
+        return self._cached((name, bool(parametric)), make)
 
     def _check_parameters(self, field: str, p: np.ndarray) -> None:
         """p = [payload mass >= 0, one link scale > 0 per joint] (a column per sample)."""
